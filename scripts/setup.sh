@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# One-command set-up on a fresh Debian/Ubuntu machine (run as root or with sudo):
+# the system library open3d needs, a CPU build of torch, then staticmap with its test extras in .venv.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+if ! ldconfig -p 2>/dev/null | grep -q 'libusb-1.0.so.0'; then
+    if command -v apt-get >/dev/null 2>&1; then
+        SUDO=""
+        [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+        $SUDO apt-get update -qq
+        $SUDO apt-get install -y -qq libusb-1.0-0
+    else
+        echo "setup: install libusb-1.0 with your package manager (open3d needs it)" >&2
+    fi
+fi
+
+PYTHON="${PYTHON:-python3}"
+[ -x .venv/bin/python ] || "$PYTHON" -m venv .venv
+# STATICMAP_TORCH picks the torch build; the default is the pinned CPU build.
+.venv/bin/python -m pip install -q "${STATICMAP_TORCH:-torch==2.13.0}"
+.venv/bin/python -m pip install -q -e ".[test]"
+.venv/bin/staticmap --version

@@ -1,0 +1,53 @@
+"""Config helpers: pydantic sections, YAML override, the effective config saved with every run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TypeVar
+
+import yaml
+from pydantic import BaseModel, ValidationError
+
+from staticmap.errors import DataError
+
+ConfigT = TypeVar("ConfigT", bound=BaseModel)
+
+
+def load_config(model: type[ConfigT], path: str | Path | None = None, **overrides) -> ConfigT:
+    """Defaults of ``model``, updated by a YAML file (nested sections merge), then by ``overrides``."""
+    values: dict = {}
+    if path is not None:
+        path = Path(path)
+        try:
+            loaded = yaml.safe_load(path.read_text()) or {}
+        except (OSError, yaml.YAMLError) as error:
+            raise DataError(path, f"cannot read the config: {error}") from None
+        if not isinstance(loaded, dict):
+            raise DataError(path, "a config file must hold a mapping of sections")
+        values = loaded
+    values = _merge(values, {k: v for k, v in overrides.items() if v is not None})
+    try:
+        return model.model_validate(values)
+    except ValidationError as error:
+        raise DataError(path, f"invalid config: {error}") from None
+
+
+def dump_config(config: BaseModel) -> str:
+    return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False)
+
+
+def write_config(config: BaseModel, path: str | Path) -> None:
+    """Save the effective config (atomically) next to a run's outputs."""
+    from staticmap.atomic import write_text
+
+    write_text(path, dump_config(config))
+
+
+def _merge(base: dict, update: dict) -> dict:
+    merged = dict(base)
+    for key, value in update.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = _merge(merged[key], value)
+        else:
+            merged[key] = value
+    return merged

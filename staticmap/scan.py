@@ -1,0 +1,98 @@
+"""The scan data model shared by every stage: one LiDAR sweep and a sequence of them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterator, Protocol, runtime_checkable
+
+import numpy as np
+
+
+@dataclass
+class Scan:
+    """One LiDAR sweep in the sensor frame.
+
+    points: (N, 3) float32, metres, sensor frame.
+    intensity: (N,) float32 remission in [0, 1], or None.
+    times: (N,) float64 per-point time in seconds relative to ``timestamp``, or None.
+    labels: (N,) uint32 SemanticKITTI labels (semantic id in the lower 16 bits,
+        instance id in the upper 16), or None.
+    pose: (4, 4) ground-truth pose, sensor to world, or None.
+    """
+
+    points: np.ndarray
+    index: int = 0
+    timestamp: float = 0.0
+    intensity: np.ndarray | None = None
+    times: np.ndarray | None = None
+    labels: np.ndarray | None = None
+    pose: np.ndarray | None = None
+    source: Path | None = field(default=None, compare=False)
+
+    def __post_init__(self) -> None:
+        self.points = np.ascontiguousarray(self.points, dtype=np.float32).reshape(-1, 3)
+        n = len(self.points)
+        for name, dtype in (("intensity", np.float32), ("times", np.float64), ("labels", np.uint32)):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            value = np.ascontiguousarray(value, dtype=dtype).reshape(-1)
+            if len(value) != n:
+                from staticmap.errors import DataError
+
+                raise DataError(
+                    self.source, f"{name} has {len(value)} entries for {n} points", self.index
+                )
+            setattr(self, name, value)
+        if self.pose is not None:
+            self.pose = np.asarray(self.pose, dtype=np.float64).reshape(4, 4)
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    @property
+    def semantic(self) -> np.ndarray | None:
+        """Semantic ids (lower 16 bits of the labels), or None without labels."""
+        return None if self.labels is None else (self.labels & 0xFFFF).astype(np.uint16)
+
+    def select(self, mask: np.ndarray) -> "Scan":
+        """A copy that keeps the points where ``mask`` is true (or the given indices)."""
+        def pick(a):
+            return None if a is None else a[mask]
+
+        return Scan(
+            points=self.points[mask],
+            index=self.index,
+            timestamp=self.timestamp,
+            intensity=pick(self.intensity),
+            times=pick(self.times),
+            labels=pick(self.labels),
+            pose=self.pose,
+            source=self.source,
+        )
+
+    def world_points(self, pose: np.ndarray | None = None) -> np.ndarray:
+        """Points in the world frame with ``pose`` (default: the scan's ground-truth pose)."""
+        pose = self.pose if pose is None else pose
+        if pose is None:
+            raise ValueError(f"scan {self.index} has no pose")
+        return (self.points.astype(np.float64) @ pose[:3, :3].T + pose[:3, 3]).astype(np.float32)
+
+
+@runtime_checkable
+class Sequence(Protocol):
+    """A sized, indexable iterable of scans with optional ground-truth poses (N, 4, 4)."""
+
+    format: str
+    path: Path
+    poses: np.ndarray | None
+
+    def __len__(self) -> int: ...
+
+    def __getitem__(self, index: int) -> Scan: ...
+
+    def __iter__(self) -> Iterator[Scan]: ...
+
+    @property
+    def has_labels(self) -> bool: ...
