@@ -1,0 +1,166 @@
+"""KISS-ICP odometry over a sequence, keeping scan points one-to-one with later stages.
+
+The range mask
+--------------
+kiss-icp crops every frame by range *after* deskewing, so the frame it returns has fewer
+points than the scan and no index map back. staticmap applies one shared range mask itself,
+before kiss-icp, on the raw sensor-frame points::
+
+    mask = isfinite(points).all(1) & (min_range < |p|) & (|p| < max_range)
+
+(``range_mask``). Every later stage (MOS, map integrator) uses the same mask, so point ``k``
+of the odometry output is point ``flatnonzero(mask)[k]`` of the scan. The masked points are
+deskewed with kiss-icp's own C++ preprocessor (no crop) and handed to kiss-icp with its
+cropping disabled, so kiss-icp sees exactly these points.
+
+Bad input
+---------
+- fewer than ``min_points`` points in range: ICP is skipped and the pose is the
+  constant-velocity prediction (status ``degenerate``);
+- a step longer than ``max_step`` metres or an ICP result far from the prediction: a warning,
+  status ``jump`` (the pose graph gives that increment a weak noise model);
+- per-point times that are constant, non-finite or absent: no deskewing for that scan (kiss-icp
+  aborts the process on constant times), with one warning per sequence.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+from pydantic import BaseModel, Field
+
+from staticmap.scan import Scan
+
+log = logging.getLogger(__name__)
+
+# Points are kept strictly inside (min_range, max_range) with this margin (metres).
+_MARGIN = 1e-6
+
+
+class OdometryConfig(BaseModel):
+    """Odometry settings; ``None`` means derived from the data (``derive_config``)."""
+
+    max_range: float | None = Field(None, gt=0, description="m; None = from the scans")
+    min_range: float = Field(0.0, ge=0, description="m")
+    voxel_size: float | None = Field(None, gt=0, description="m; None = max_range / 100")
+    deskew: bool = True
+    min_points: int = Field(100, ge=3, description="fewer points in range: no ICP")
+    max_step: float = Field(5.0, gt=0, description="m per scan before a jump is reported")
+    max_deviation: float = Field(2.0, gt=0, description="m between ICP and the prediction")
+    max_num_threads: int = Field(0, ge=0, description="kiss-icp threads, 0 = all")
+
+
+@dataclass
+class OdometryFrame:
+    """One registered scan: its pose, the range mask and the deskewed points it kept."""
+
+    index: int
+    pose: np.ndarray
+    mask: np.ndarray
+    points: np.ndarray
+    status: str = "ok"
+
+
+def range_mask(points: np.ndarray, min_range: float, max_range: float) -> np.ndarray:
+    """The shared range mask (N,) of raw sensor-frame points: finite and inside the range."""
+    points = np.asarray(points)
+    ranges = np.linalg.norm(points, axis=1)
+    finite = np.isfinite(points).all(axis=1)
+    with np.errstate(invalid="ignore"):
+        return finite & (ranges > min_range + _MARGIN) & (ranges < max_range - _MARGIN)
+
+
+def derive_config(config: OdometryConfig, scans: list[Scan]) -> OdometryConfig:
+    """Fill ``max_range`` (99.5th percentile of the sample's ranges, rounded up to 5 m, at
+    most 200 m) and ``voxel_size`` (max_range / 100, as kiss-icp does) from sample scans."""
+    max_range = config.max_range
+    if max_range is None:
+        ranges = [np.linalg.norm(s.points, axis=1) for s in scans if len(s)]
+        ranges = np.concatenate(ranges) if ranges else np.zeros(0)
+        ranges = ranges[np.isfinite(ranges)]
+        top = float(np.percentile(ranges, 99.5)) if len(ranges) else 100.0
+        max_range = float(np.clip(5.0 * np.ceil(top / 5.0 + 1e-9), 5.0, 200.0))
+    voxel = config.voxel_size if config.voxel_size is not None else max(max_range / 100.0, 0.05)
+    return config.model_copy(update={"max_range": max_range, "voxel_size": voxel})
+
+
+def kiss_config(config: OdometryConfig):
+    """The kiss-icp config for a derived ``OdometryConfig``."""
+    from kiss_icp.config import load_config
+
+    if config.max_range is None or config.voxel_size is None:
+        raise ValueError("derive the odometry config first (max_range and voxel_size unset)")
+    kiss = load_config(None)
+    kiss.data.max_range = config.max_range
+    kiss.data.min_range = config.min_range
+    kiss.data.deskew = config.deskew
+    kiss.mapping.voxel_size = config.voxel_size
+    kiss.registration.max_num_threads = config.max_num_threads
+    return kiss
+
+
+def usable_times(scan: Scan) -> bool:
+    """True when the scan's per-point times can drive deskewing (finite, not constant)."""
+    times = scan.times
+    if times is None or len(times) == 0 or not np.isfinite(times).all():
+        return False
+    return float(times.max() - times.min()) > 1e-9
+
+
+class Odometry:
+    """KISS-ICP with the shared range mask, deskewing and the bad-input policy above."""
+
+    def __init__(self, config: OdometryConfig):
+        from kiss_icp.kiss_icp import KissICP
+        from kiss_icp.preprocess import Preprocessor
+
+        self.config = config
+        self.kiss = KissICP(kiss_config(config))
+        # Deskew without cropping; kiss-icp's own preprocessor becomes a pass-through.
+        self._deskewer = Preprocessor(np.inf, 0.0, True, config.max_num_threads)
+        self.kiss.preprocessor = Preprocessor(np.inf, 0.0, False, config.max_num_threads)
+        self._warned_times = False
+        self._frames = 0
+
+    def register(self, scan: Scan) -> OdometryFrame:
+        """Register one scan; returns its pose (sensor to odometry world) and kept points."""
+        cfg = self.config
+        mask = range_mask(scan.points, cfg.min_range, cfg.max_range)
+        points = scan.points[mask].astype(np.float64)
+        first = self._frames == 0
+        self._frames += 1
+        if len(points) < cfg.min_points:
+            log.warning(
+                "%s frame %d: %d points in range (< %d): constant-velocity prediction",
+                scan.source or "sequence", scan.index, len(points), cfg.min_points,
+            )
+            kiss = self.kiss
+            kiss.last_pose = kiss.last_pose @ (np.eye(4) if first else kiss.last_delta)
+            return OdometryFrame(scan.index, kiss.last_pose.copy(), mask, points.astype(np.float32), "degenerate")
+        if cfg.deskew and scan.times is not None and not first:
+            if usable_times(scan):
+                points = self._deskewer.preprocess(points, scan.times[mask], self.kiss.last_delta)
+            elif not self._warned_times:
+                self._warned_times = True
+                log.warning(
+                    "%s frame %d: per-point times are constant or invalid: not deskewing such scans",
+                    scan.source or "sequence", scan.index,
+                )
+        previous = self.kiss.last_pose.copy()
+        prediction = previous @ self.kiss.last_delta
+        frame, _ = self.kiss.register_frame(points, np.array([]))
+        if len(frame) != len(points):
+            raise RuntimeError("kiss-icp changed the number of points despite cropping disabled")
+        pose = self.kiss.last_pose.copy()
+        step = float(np.linalg.norm((np.linalg.inv(previous) @ pose)[:3, 3]))
+        deviation = float(np.linalg.norm((np.linalg.inv(prediction) @ pose)[:3, 3]))
+        status = "ok"
+        if not first and (step > cfg.max_step or deviation > cfg.max_deviation):
+            status = "jump"
+            log.warning(
+                "%s frame %d: sudden jump (step %.1f m, %.1f m off the prediction)",
+                scan.source or "sequence", scan.index, step, deviation,
+            )
+        return OdometryFrame(scan.index, pose, mask, frame.astype(np.float32), status)

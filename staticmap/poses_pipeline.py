@@ -1,0 +1,156 @@
+"""The poses stage chain: odometry -> loop closures -> pose graph -> evaluation.
+
+Each stage is callable on its own (``run_odometry``, ``LoopDetector``, ``optimize_pose_graph``,
+``trajectory_error``); ``estimate_poses`` chains them in one pass over the sequence, so a lazy
+sequence is read once.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from pydantic import BaseModel
+
+from staticmap.loop_closure import Closure, LoopClosureConfig, LoopDetector
+from staticmap.odometry import Odometry, OdometryConfig, OdometryFrame, derive_config
+from staticmap.pose_graph import PoseGraphConfig, optimize_pose_graph
+from staticmap.scan import Sequence
+from staticmap.trajectory import trajectory_error
+
+log = logging.getLogger(__name__)
+
+
+class PosesConfig(BaseModel):
+    """Settings of the whole poses chain (one section per stage)."""
+
+    odometry: OdometryConfig = OdometryConfig()
+    loops: LoopClosureConfig = LoopClosureConfig()
+    graph: PoseGraphConfig = PoseGraphConfig()
+    detect_loops: bool = True
+    sample_scans: int = 5
+
+
+@dataclass
+class OdometryRun:
+    """Odometry poses (N,4,4), per-scan status and frame timestamps."""
+
+    poses: np.ndarray
+    status: list[str]
+    timestamps: np.ndarray
+    seconds: float = 0.0
+
+
+@dataclass
+class PosesResult:
+    """Everything the poses chain produced."""
+
+    config: PosesConfig
+    odometry: OdometryRun
+    poses: np.ndarray
+    closures: list[Closure] = field(default_factory=list)
+    rejected: list[tuple[Closure, str]] = field(default_factory=list)
+    candidates: int = 0
+    local_maps: int = 0
+    seconds: dict[str, float] = field(default_factory=dict)
+    errors: dict[str, dict] | None = None
+
+
+def resolve_config(config: PosesConfig | None, sequence: Sequence) -> PosesConfig:
+    """The config with data-derived odometry settings filled in from a few sample scans."""
+    config = config or PosesConfig()
+    if len(sequence) == 0:
+        from staticmap.errors import DataError
+
+        raise DataError(sequence.path, "the sequence has no scans")
+    count = min(config.sample_scans, len(sequence))
+    picks = np.unique(np.linspace(0, len(sequence) - 1, count).astype(int))
+    odometry = derive_config(config.odometry, [sequence[int(i)] for i in picks])
+    return config.model_copy(update={"odometry": odometry})
+
+
+def run_odometry(
+    sequence: Sequence,
+    config: OdometryConfig,
+    on_frame: Callable[[OdometryFrame], None] | None = None,
+    progress: bool = True,
+) -> OdometryRun:
+    """KISS-ICP over the sequence; ``on_frame`` sees each registered frame (deskewed points)."""
+    from tqdm.auto import tqdm
+
+    odometry = Odometry(config)
+    poses, status, stamps = [], [], []
+    busy = 0.0
+    for scan in tqdm(sequence, total=len(sequence), unit=" scans", desc="odometry",
+                     disable=not progress):
+        start = time.perf_counter()
+        frame = odometry.register(scan)
+        busy += time.perf_counter() - start
+        poses.append(frame.pose)
+        status.append(frame.status)
+        stamps.append(scan.timestamp)
+        if on_frame is not None:
+            on_frame(frame)
+    stamps = np.asarray(stamps, dtype=np.float64)
+    if len(stamps) > 1 and not np.all(np.diff(stamps) > 0):
+        repeats = int(np.sum(np.diff(stamps) <= 0))
+        log.warning("%s: %d scan timestamps do not increase (duplicates or out of order)",
+                    sequence.path, repeats)
+    return OdometryRun(np.stack(poses), status, stamps, busy)
+
+
+def estimate_poses(
+    sequence: Sequence, config: PosesConfig | None = None, progress: bool = True
+) -> PosesResult:
+    """Odometry, loop closures and pose-graph smoothing of a sequence, evaluated on its GT."""
+    config = resolve_config(config, sequence)
+    detector = LoopDetector(config.loops, config.odometry.max_range) if config.detect_loops else None
+    loop_seconds = [0.0]
+    position = [0]  # closures and the graph index scans by position in the sequence
+
+    def feed(frame: OdometryFrame) -> None:
+        if detector is not None:
+            start = time.perf_counter()
+            detector.add(position[0], frame.points, frame.pose)
+            loop_seconds[0] += time.perf_counter() - start
+        position[0] += 1
+
+    odometry = run_odometry(sequence, config.odometry, feed, progress)
+    closures: list[Closure] = []
+    if detector is not None:
+        start = time.perf_counter()
+        closures = detector.finish()
+        loop_seconds[0] += time.perf_counter() - start
+    start = time.perf_counter()
+    weak = np.array([s != "ok" for s in odometry.status])
+    graph = optimize_pose_graph(odometry.poses, closures, config.graph, weak)
+    result = PosesResult(
+        config=config, odometry=odometry, poses=graph.poses, closures=graph.accepted,
+        rejected=graph.rejected,
+        candidates=detector.candidates if detector else 0,
+        local_maps=len(detector.local_maps) if detector else 0,
+        seconds={"odometry": odometry.seconds, "loops": loop_seconds[0],
+                 "graph": time.perf_counter() - start},
+    )
+    if not config.detect_loops:
+        log.info("loop detection is off: the smoothed poses are the odometry poses")
+    result.errors = evaluate(result, sequence.poses)
+    return result
+
+
+def evaluate(result: PosesResult, reference: np.ndarray | None) -> dict[str, dict] | None:
+    """ATE/RPE of the odometry and the smoothed poses against ground truth, if any."""
+    if reference is None:
+        return None
+    reference = np.asarray(reference, dtype=np.float64)
+    if reference.shape != result.poses.shape or len(reference) < 3:
+        log.warning("ground-truth poses %s do not match %d scans: no evaluation",
+                    reference.shape, len(result.poses))
+        return None
+    return {
+        "odometry": trajectory_error(result.odometry.poses, reference).as_dict(),
+        "smoothed": trajectory_error(result.poses, reference).as_dict(),
+    }
