@@ -1,0 +1,103 @@
+"""Moving agents: cars in the other lanes, walkers on the sidewalks, cyclists on bike lanes.
+
+Each agent follows the road loop at a fixed lateral offset with its own speed profile; some
+stop and start again. No agent uses the ego lane, so traffic never drives through the ego car.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from staticmap.simulation import road as cross
+from staticmap.simulation import shapes
+from staticmap.simulation.config import TrafficConfig
+from staticmap.simulation.scene import car_parts, person_parts
+
+MOVING_CAR, MOVING_CYCLIST, MOVING_PERSON = 252, 253, 254
+_DT = 0.02  # integration step of the speed profiles, seconds
+
+
+@dataclass
+class Agent:
+    semantic: int
+    instance: int
+    offset: float  # lateral offset from the centre line
+    direction: int  # +1 with the loop's arc length, -1 against it
+    start: float  # arc length at t=0
+    distance: np.ndarray  # travelled distance sampled every _DT seconds
+    parts: list[tuple[np.ndarray, np.ndarray]]
+    reflectivity: float
+
+    def arc_length(self, t: float) -> float:
+        i = min(int(t / _DT), len(self.distance) - 1)
+        return self.start + self.direction * float(self.distance[i])
+
+
+def speed_profile(rng: np.random.Generator, cruise: float, duration: float, stop_and_go: bool,
+                  acceleration: float) -> np.ndarray:
+    """Distance travelled over time: cruise, and for stop-and-go agents, stops of 2-6 s."""
+    steps = int(duration / _DT) + 2
+    target = np.full(steps, cruise)
+    if stop_and_go:
+        t = rng.uniform(1.0, 8.0)
+        while t < duration:
+            stop = rng.uniform(2.0, 6.0)
+            target[int(t / _DT): int((t + stop) / _DT)] = 0.0
+            t += stop + rng.uniform(4.0, 12.0)
+    speed = np.empty(steps)
+    v = target[0]
+    for i in range(steps):  # acceleration-limited tracking of the target speed
+        v += np.clip(target[i] - v, -acceleration * _DT, acceleration * _DT)
+        speed[i] = v
+    return np.concatenate([[0.0], np.cumsum(speed[:-1] * _DT)])
+
+
+def make_agents(rng: np.random.Generator, config: TrafficConfig, loop_length: float,
+                duration: float, first_instance: int) -> list[Agent]:
+    agents: list[Agent] = []
+    instance = first_instance
+
+    def add(semantic, offset, direction, cruise, acceleration, parts, reflectivity):
+        nonlocal instance
+        stop_and_go = rng.random() < config.stop_and_go
+        distance = speed_profile(rng, cruise, duration, stop_and_go, acceleration)
+        agents.append(Agent(semantic, instance, offset, direction, rng.uniform(0, loop_length),
+                            distance, parts, reflectivity))
+        instance += 1
+
+    lanes = [(cross.SAME_LANE, 1), (cross.ONCOMING_LANES[0], -1), (cross.ONCOMING_LANES[1], -1)]
+    for k in range(config.moving_cars):
+        offset, direction = lanes[k % len(lanes)]
+        # Speeds from walking pace to 15 m/s; one in five crawls.
+        cruise = rng.uniform(1.5, 3.0) if rng.random() < 0.2 else rng.uniform(5.0, 15.0)
+        add(MOVING_CAR, offset, direction, cruise, 2.0,
+            car_parts(rng.uniform(3.9, 4.9), rng.uniform(1.7, 1.95)), 0.6)
+    for _ in range(config.pedestrians):
+        side = rng.choice([-1, 1])
+        add(MOVING_PERSON, side * (cross.WALKWAY + rng.uniform(-0.8, 0.8)), rng.choice([-1, 1]),
+            rng.uniform(0.8, 1.7), 1.0, person_parts(rng.uniform(1.55, 1.9)), 0.35)
+    for _ in range(config.cyclists):
+        side = rng.choice([-1, 1])
+        bike_v, bike_t = shapes.box(1.7, 0.5, 1.0)
+        rider_v, rider_t = shapes.box(0.5, 0.42, 0.75)
+        parts = [(bike_v, bike_t), (rider_v + [-0.1, 0, 1.0], rider_t)]
+        add(MOVING_CYCLIST, side * cross.BIKE_LANE, -side, rng.uniform(3.0, 7.0), 1.5, parts, 0.45)
+    return agents
+
+
+def agents_mesh(agents: list[Agent], loop: cross.RoadLoop, terrain, t: float,
+                centre: np.ndarray, radius: float) -> shapes.MeshBuilder:
+    """Meshes of the agents within ``radius`` of ``centre`` at time ``t``."""
+    builder = shapes.MeshBuilder()
+    for agent in agents:
+        xy, tangent = loop.frame(agent.arc_length(t), agent.offset)
+        if np.hypot(*(xy - centre[:2])) > radius:
+            continue
+        yaw = float(np.arctan2(tangent[1], tangent[0])) + (np.pi if agent.direction < 0 else 0.0)
+        z = float(terrain.height(xy)[0])
+        for vertices, triangles in agent.parts:
+            builder.add(shapes.place(vertices, yaw, [xy[0], xy[1], z]), triangles,
+                        agent.semantic, agent.instance, agent.reflectivity)
+    return builder
