@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from staticmap.cli.app import app
-# Command modules are imported below as they are added.
+from staticmap.cli import simulate  # noqa: F401,E402  (registers the command)
 from staticmap.errors import StaticMapError
 
 

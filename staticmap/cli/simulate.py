@@ -1,0 +1,56 @@
+"""``staticmap simulate``: write a synthetic sequence with exact labels and poses."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from staticmap.cli.app import app
+
+
+@app.command()
+def simulate(
+    out: Path = typer.Argument(..., help="Output folder (SemanticKITTI layout: velodyne/, labels/, poses.txt)."),
+    frames: int = typer.Option(100, "--frames", "-n", min=1, help="Number of scans (10 Hz)."),
+    seed: int = typer.Option(0, "--seed", "-s", help="Seed of the town, the traffic and the noise."),
+    beams: Optional[int] = typer.Option(None, help="LiDAR beams: 64 (HDL-64E), 32 (HDL-32E), 16, or any."),
+    columns: Optional[int] = typer.Option(None, help="Azimuth steps per revolution."),
+    max_range: Optional[float] = typer.Option(None, help="Maximum range in metres."),
+    speed: Optional[float] = typer.Option(None, help="Ego cruise speed in m/s."),
+    moving_cars: Optional[int] = typer.Option(None, help="Number of moving cars."),
+    pedestrians: Optional[int] = typer.Option(None, help="Number of walking pedestrians."),
+    cyclists: Optional[int] = typer.Option(None, help="Number of cyclists."),
+    config: Optional[Path] = typer.Option(None, "--config", "-c", help="YAML with SimulationConfig fields."),
+    preview: bool = typer.Option(False, help="Also write preview.png, a top-down view of the sequence."),
+    overwrite: bool = typer.Option(False, help="Replace OUT if it exists."),
+) -> None:
+    """Simulate a closed-loop urban drive and write it in the SemanticKITTI layout.
+
+    Example: [bold]staticmap simulate data/sim --frames 100 --seed 0[/bold]
+    """
+    from staticmap.config import load_config, write_config
+    from staticmap.datasets import write_semantic_kitti
+    from staticmap.simulation import SimulationConfig, simulate as make_sequence
+
+    overrides = {
+        "frames": frames,
+        "seed": seed,
+        "speed": speed,
+        "sensor": {"beams": beams, "columns": columns, "max_range": max_range},
+        "traffic": {"moving_cars": moving_cars, "pedestrians": pedestrians, "cyclists": cyclists},
+    }
+    overrides = {k: ({kk: vv for kk, vv in v.items() if vv is not None} if isinstance(v, dict) else v)
+                 for k, v in overrides.items()}
+    settings = load_config(SimulationConfig, config, **overrides)
+    sequence = make_sequence(settings)
+    write_semantic_kitti(out, sequence, overwrite=overwrite)
+    write_config(settings, out / "simulation.yaml")
+    if preview:
+        from staticmap.topdown import accumulate, plot_topdown
+
+        points, moving = accumulate(sequence, step=max(1, frames // 60), every_nth_point=2)
+        plot_topdown(points, moving, out / "preview.png", f"simulated sequence, seed {seed}",
+                     sequence.poses[:, :3, 3])
+    typer.echo(f"wrote {frames} scans to {out}")
