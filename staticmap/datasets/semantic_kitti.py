@@ -1,0 +1,108 @@
+"""Reader of the SemanticKITTI / KITTI odometry layout of one sequence.
+
+``velodyne/NNNNNN.bin`` scans, optional ``labels/NNNNNN.label``, optional ``poses.txt``
+(camera poses, turned into LiDAR poses with ``Tr`` from ``calib.txt``: T_lidar = inv(Tr) @ P @ Tr)
+and optional ``times.txt``.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from staticmap.datasets import kitti_io
+from staticmap.datasets.base import (
+    ScanSequence,
+    check_count,
+    default_timestamps,
+    drop_non_finite,
+    scan_files,
+)
+from staticmap.errors import DataError
+from staticmap.scan import Scan
+
+log = logging.getLogger(__name__)
+
+
+def camera_to_lidar_poses(camera_poses: np.ndarray, tr: np.ndarray) -> np.ndarray:
+    """KITTI camera poses to LiDAR poses; ``tr`` maps LiDAR to camera coordinates."""
+    return np.linalg.inv(tr) @ camera_poses @ tr
+
+
+def lidar_to_camera_poses(lidar_poses: np.ndarray, tr: np.ndarray) -> np.ndarray:
+    return tr @ lidar_poses @ np.linalg.inv(tr)
+
+
+class SemanticKittiSequence(ScanSequence):
+    """One sequence folder (``.../sequences/08``) holding ``velodyne/`` and maybe more."""
+
+    format = "semantic-kitti"
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.files = scan_files(self.path / "velodyne", ".bin")
+        if not self.files:
+            raise DataError(self.path / "velodyne", "no scans found (expected NNNNNN.bin files)")
+        n = len(self.files)
+        self.label_files = self._find_labels(n)
+        self.calib_tr = self._read_tr()
+        self.poses = self._read_poses(n)
+        times_path = self.path / "times.txt"
+        if times_path.exists():
+            self.timestamps = check_count(times_path, kitti_io.read_times(times_path), n, "timestamps")
+        else:
+            self.timestamps = default_timestamps(n)
+
+    def _find_labels(self, n: int) -> list[Path] | None:
+        folder = self.path / "labels"
+        if not folder.is_dir():
+            return None
+        files = [folder / f"{scan.stem}.label" for scan in self.files]
+        missing = [f for f in files if not f.exists()]
+        if len(missing) == n:
+            return None
+        if missing:
+            frame = files.index(missing[0])
+            raise DataError(missing[0], f"label file missing ({len(missing)} of {n} scans have none)", frame)
+        return files
+
+    def _read_tr(self) -> np.ndarray:
+        calib = self.path / "calib.txt"
+        if calib.exists():
+            return kitti_io.read_calib_tr(calib)
+        if (self.path / "poses.txt").exists():
+            log.warning("%s: no calib.txt; taking poses.txt as LiDAR poses (Tr = identity)", self.path)
+        return np.eye(4)
+
+    def _read_poses(self, n: int) -> np.ndarray | None:
+        poses_path = self.path / "poses.txt"
+        if not poses_path.exists():
+            return None
+        camera_poses = check_count(poses_path, kitti_io.read_kitti_poses(poses_path), n, "poses")
+        return camera_to_lidar_poses(camera_poses, self.calib_tr)
+
+    def __len__(self) -> int:
+        return len(self.files)
+
+    @property
+    def has_labels(self) -> bool:
+        return self.label_files is not None
+
+    def _read(self, index: int) -> Scan:
+        path = self.files[index]
+        points, remission = kitti_io.read_bin(path, frame=index)
+        labels = None
+        if self.label_files is not None:
+            labels = kitti_io.read_label(self.label_files[index], frame=index, expected=len(points))
+        scan = Scan(
+            points=points,
+            index=index,
+            timestamp=float(self.timestamps[index]),
+            intensity=remission,
+            labels=labels,
+            pose=None if self.poses is None else self.poses[index],
+            source=path,
+        )
+        return drop_non_finite(scan)

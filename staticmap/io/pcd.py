@@ -1,0 +1,221 @@
+"""PCD v0.7 files in numpy: header (FIELDS/SIZE/TYPE/COUNT, VIEWPOINT), DATA ascii, binary
+and binary_compressed (LZF) on reading; ascii and binary on writing.
+
+``read_pcd`` returns the columns by field name (shape (N,) for COUNT 1, (N, COUNT) otherwise)
+and the VIEWPOINT ``tx ty tz qw qx qy qz``. Problems raise ``DataError`` naming the file.
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from staticmap.atomic import atomic_open
+from staticmap.errors import DataError
+from staticmap.io.lzf import lzf_decompress
+
+IDENTITY_VIEWPOINT = np.array([0, 0, 0, 1, 0, 0, 0], dtype=np.float64)
+_KINDS = {"F": "f", "I": "i", "U": "u"}
+MAX_HEADER_LINES = 64
+
+
+@dataclass
+class PcdHeader:
+    fields: list[str]
+    sizes: list[int]
+    types: list[str]
+    counts: list[int]
+    points: int
+    viewpoint: np.ndarray
+    data: str
+
+    def dtype(self) -> np.dtype:
+        return np.dtype(
+            [(name, f"<{_KINDS[t]}{s}", (c,)) for name, s, t, c in zip(self.fields, self.sizes, self.types, self.counts)]
+        )
+
+
+def _unique(names: list[str]) -> list[str]:
+    """PCL pads with repeated ``_`` fields; numpy needs unique names."""
+    seen: dict[str, int] = {}
+    out = []
+    for name in names:
+        seen[name] = seen.get(name, 0) + 1
+        out.append(name if seen[name] == 1 else f"{name}_{seen[name] - 1}")
+    return out
+
+
+def parse_header(path: Path, raw: bytes, frame: int | None = None) -> tuple[PcdHeader, int]:
+    """The header and the byte offset where the data starts."""
+    entries: dict[str, list[str]] = {}
+    offset = 0
+    for _ in range(MAX_HEADER_LINES):
+        end = raw.find(b"\n", offset)
+        line = raw[offset : len(raw) if end < 0 else end].decode("ascii", "replace").strip()
+        offset = len(raw) if end < 0 else end + 1
+        if not line or line.startswith("#"):
+            continue
+        key, *values = line.split()
+        entries[key.upper()] = values
+        if key.upper() == "DATA" or end < 0:
+            break
+    if "DATA" not in entries:
+        raise DataError(path, "unreadable PCD header: no DATA line", frame)
+
+    def ints(key: str, default: list[int] | None = None) -> list[int]:
+        if key not in entries:
+            if default is None:
+                raise DataError(path, f"unreadable PCD header: no {key} line", frame)
+            return default
+        try:
+            return [int(v) for v in entries[key]]
+        except ValueError:
+            raise DataError(path, f"unreadable PCD header: {key} {' '.join(entries[key])}", frame) from None
+
+    fields = entries.get("FIELDS")
+    if not fields:
+        raise DataError(path, "unreadable PCD header: no FIELDS line", frame)
+    sizes = ints("SIZE")
+    types = [t.upper() for t in entries.get("TYPE", [])]
+    counts = ints("COUNT", [1] * len(fields))
+    if not (len(sizes) == len(types) == len(counts) == len(fields)):
+        raise DataError(
+            path, f"unreadable PCD header: {len(fields)} FIELDS but {len(sizes)} SIZE, "
+            f"{len(types)} TYPE and {len(counts)} COUNT entries", frame,
+        )
+    for name, size, kind in zip(fields, sizes, types):
+        if kind not in _KINDS or size not in ((4, 8) if kind == "F" else (1, 2, 4, 8)):
+            raise DataError(path, f"unreadable PCD header: field {name!r} has TYPE {kind} SIZE {size}", frame)
+    width, height = ints("WIDTH", [-1])[0], ints("HEIGHT", [1])[0]
+    points = ints("POINTS", [width * height])[0]
+    if points < 0:
+        raise DataError(path, "unreadable PCD header: no POINTS or WIDTH line", frame)
+    try:
+        viewpoint = np.array(entries.get("VIEWPOINT", IDENTITY_VIEWPOINT), dtype=np.float64)
+    except ValueError:
+        viewpoint = np.zeros(0)
+    if viewpoint.shape != (7,):
+        raise DataError(path, "unreadable PCD header: VIEWPOINT needs 7 numbers", frame)
+    data = entries["DATA"][0].lower() if entries["DATA"] else ""
+    header = PcdHeader(_unique(fields), sizes, types, counts, points, viewpoint, data)
+    return header, offset
+
+
+def _decode(path: Path, header: PcdHeader, body: bytes, frame: int | None) -> np.ndarray:
+    dtype, n = header.dtype(), header.points
+    if header.data == "binary":
+        if len(body) < n * dtype.itemsize:
+            raise DataError(
+                path, f"truncated PCD data: {len(body)} bytes for {n} points of {dtype.itemsize} bytes", frame
+            )
+        return np.frombuffer(body, dtype=dtype, count=n)
+    if header.data == "ascii":
+        try:
+            values = np.asarray(body.decode("ascii").split(), dtype=np.float64)
+        except (UnicodeDecodeError, ValueError) as error:
+            raise DataError(path, f"unreadable ascii PCD data ({error})", frame) from None
+        width = sum(header.counts)
+        if len(values) != n * width:
+            raise DataError(path, f"truncated PCD data: {len(values)} values for {n} points of {width}", frame)
+        table = values.reshape(n, width)
+        out = np.empty(n, dtype=dtype)
+        column = 0
+        for name, count in zip(header.fields, header.counts):
+            out[name] = table[:, column : column + count]
+            column += count
+        return out
+    if header.data == "binary_compressed":
+        if len(body) < 8:
+            raise DataError(path, "truncated PCD data: no compressed-size words", frame)
+        packed, size = np.frombuffer(body[:8], dtype="<u4")
+        try:
+            plain = lzf_decompress(body[8 : 8 + int(packed)], int(size))
+        except ValueError as error:
+            raise DataError(path, f"corrupt binary_compressed PCD data ({error})", frame) from None
+        if int(size) != n * dtype.itemsize:
+            raise DataError(path, f"binary_compressed PCD holds {size} bytes, {n} points need {n * dtype.itemsize}", frame)
+        out, offset = np.empty(n, dtype=dtype), 0
+        for name in header.fields:  # the columns are stored one after the other
+            column_dtype = dtype[name]
+            out[name] = np.frombuffer(plain, dtype=column_dtype, count=n, offset=offset)
+            offset += n * column_dtype.itemsize
+        return out
+    raise DataError(path, f"unsupported PCD DATA {header.data!r} (expected ascii, binary or binary_compressed)", frame)
+
+
+def read_pcd(
+    path: str | Path, frame: int | None = None, fields: tuple[str, ...] | None = None
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Read a PCD file: ({field: column}, viewpoint (7,) ``tx ty tz qw qx qy qz``).
+
+    ``fields`` restricts the columns that are extracted (all by default); a missing one raises.
+    """
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as error:
+        raise DataError(path, f"cannot read PCD ({error.strerror})", frame) from error
+    header, offset = parse_header(path, raw, frame)
+    wanted = header.fields if fields is None else list(fields)
+    missing = [name for name in wanted if name not in header.fields]
+    if missing:
+        raise DataError(
+            path, f"PCD has no {', '.join(missing)} field (FIELDS {' '.join(header.fields)})", frame
+        )
+    table = _decode(path, header, raw[offset:], frame)
+    columns = {}
+    for name in wanted:
+        column = np.ascontiguousarray(table[name])
+        columns[name] = column.reshape(-1) if column.shape[1:] == (1,) else column
+    return columns, header.viewpoint
+
+
+def _type_of(name: str, column: np.ndarray) -> tuple[str, int, int]:
+    kind = {"f": "F", "i": "I", "u": "U", "b": "U"}.get(column.dtype.kind)
+    if kind is None:
+        raise TypeError(f"PCD field {name!r}: cannot store dtype {column.dtype}")
+    return kind, column.dtype.itemsize, 1 if column.ndim == 1 else column.shape[1]
+
+
+def write_pcd(
+    path: str | Path,
+    columns: dict[str, np.ndarray],
+    viewpoint: np.ndarray | None = None,
+    data: str = "binary",
+) -> None:
+    """Write columns (each (N,) or (N, COUNT)) as a PCD v0.7 file, atomically."""
+    arrays = {name: np.asarray(c) if np.asarray(c).dtype != bool else np.asarray(c, np.uint8) for name, c in columns.items()}
+    n = len(next(iter(arrays.values()))) if arrays else 0
+    if any(len(a) != n for a in arrays.values()):
+        raise ValueError(f"PCD columns differ in length: { {k: len(a) for k, a in arrays.items()} }")
+    specs = [_type_of(name, a) for name, a in arrays.items()]
+    viewpoint = IDENTITY_VIEWPOINT if viewpoint is None else np.asarray(viewpoint, np.float64).reshape(7)
+    header = PcdHeader(list(arrays), [s for _, s, _ in specs], [k for k, _, _ in specs],
+                       [c for _, _, c in specs], n, viewpoint, data)
+    table = np.empty(n, dtype=header.dtype())
+    for name, column in arrays.items():
+        table[name] = column.reshape(n, -1)
+    text = (
+        "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\n"
+        f"FIELDS {' '.join(header.fields)}\nSIZE {' '.join(map(str, header.sizes))}\n"
+        f"TYPE {' '.join(header.types)}\nCOUNT {' '.join(map(str, header.counts))}\n"
+        f"WIDTH {n}\nHEIGHT 1\nVIEWPOINT {' '.join(f'{v:.15g}' for v in viewpoint)}\n"
+        f"POINTS {n}\nDATA {data}\n"
+    )
+    if data == "binary":
+        body = table.tobytes()
+    elif data == "ascii":
+        flat = [table[name].reshape(n, -1) for name in header.fields]
+        formats = [("%.9g" if s == 4 else "%.17g") if k == "F" else "%d"
+                   for (k, s, c) in specs for _ in range(c)]
+        buffer = io.StringIO()
+        if n:
+            np.savetxt(buffer, np.hstack([f.astype(np.float64) for f in flat]), fmt=formats)
+        body = buffer.getvalue().encode("ascii")
+    else:
+        raise NotImplementedError(f"writing PCD DATA {data!r} is not supported (use binary or ascii)")
+    with atomic_open(path, "wb") as handle:
+        handle.write(text.encode("ascii") + body)

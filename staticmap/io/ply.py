@@ -1,0 +1,106 @@
+"""PLY point clouds in numpy: the ``vertex`` element of ascii, binary_little_endian and
+binary_big_endian files on reading; binary_little_endian on writing.
+
+Why not open3d: its tensor PLY writer (0.20) cannot store UInt32 (our ``label`` field) and
+refuses empty clouds, and its reader returns an empty cloud for an unreadable file instead of
+failing. This module keeps every column's dtype exactly.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from staticmap.atomic import atomic_open
+from staticmap.errors import DataError
+
+_TYPES = {
+    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
+    "short": "i2", "int16": "i2", "ushort": "u2", "uint16": "u2",
+    "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
+    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
+}
+_NAMES = {"i1": "char", "u1": "uchar", "i2": "short", "u2": "ushort", "i4": "int",
+          "u4": "uint", "f4": "float", "f8": "double"}
+_FORMATS = {"ascii": None, "binary_little_endian": "<", "binary_big_endian": ">"}
+
+
+def _parse_header(path: Path, raw: bytes, frame: int | None):
+    end = raw.find(b"end_header")
+    if not raw.startswith(b"ply") or end < 0:
+        raise DataError(path, "not a PLY file (no 'ply' magic or no end_header)", frame)
+    start = raw.find(b"\n", end) + 1
+    fmt, elements = None, []  # elements: [name, count, [(property, type)]]
+    for line in raw[:end].decode("ascii", "replace").splitlines()[1:]:
+        words = line.split()
+        if not words or words[0] in ("comment", "obj_info"):
+            continue
+        if words[0] == "format" and len(words) >= 2 and words[1] in _FORMATS:
+            fmt = words[1]
+        elif words[0] == "element" and len(words) == 3 and words[2].isdigit():
+            elements.append([words[1], int(words[2]), []])
+        elif words[0] == "property" and elements and len(words) == 3 and words[1] in _TYPES:
+            elements[-1][2].append((words[2], _TYPES[words[1]]))
+        elif words[0] == "property" and elements and words[1:2] == ["list"]:
+            elements[-1][2].append((words[-1], "list"))
+        else:
+            raise DataError(path, f"unreadable PLY header line {line.strip()!r}", frame)
+    if fmt is None:
+        raise DataError(path, "unreadable PLY header: no supported format line", frame)
+    return fmt, elements, start
+
+
+def read_ply(path: str | Path, frame: int | None = None) -> dict[str, np.ndarray]:
+    """The columns of the ``vertex`` element by property name, in their stored dtypes."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as error:
+        raise DataError(path, f"cannot read PLY ({error.strerror})", frame) from error
+    fmt, elements, offset = _parse_header(path, raw, frame)
+    order = _FORMATS[fmt]
+    lines = raw[offset:].decode("ascii", "replace").splitlines() if order is None else None
+    for name, count, properties in elements:
+        if name != "vertex" and any(t == "list" for _, t in properties):
+            raise DataError(path, f"PLY element {name!r} with list properties precedes the vertices", frame)
+        if order is None:
+            rows, lines = lines[:count], lines[count:]
+        if name != "vertex":
+            offset += count * sum(np.dtype(t).itemsize for _, t in properties)
+            continue
+        if any(t == "list" for _, t in properties):
+            raise DataError(path, "PLY vertex element with a list property is not supported", frame)
+        dtype = np.dtype([(p, order + t if order else t) for p, t in properties])
+        if order is None:
+            try:
+                table = np.asarray(" ".join(rows).split(), dtype=np.float64)
+                table = table.reshape(count, len(properties))
+            except ValueError:
+                raise DataError(path, f"truncated or unreadable ascii PLY data ({count} vertices)", frame) from None
+            return {p: table[:, k].astype(t) for k, (p, t) in enumerate(properties)}
+        if len(raw) - offset < count * dtype.itemsize:
+            raise DataError(path, f"truncated PLY data: {count} vertices need {count * dtype.itemsize} bytes", frame)
+        table = np.frombuffer(raw, dtype=dtype, count=count, offset=offset)
+        return {p: table[p].astype(t) for p, t in properties}
+    raise DataError(path, "PLY file has no vertex element", frame)
+
+
+def write_ply(path: str | Path, columns: dict[str, np.ndarray]) -> None:
+    """Write (N,) columns as the vertex element of a binary little-endian PLY, atomically."""
+    arrays = {name: np.asarray(column).reshape(-1) for name, column in columns.items()}
+    n = len(next(iter(arrays.values()))) if arrays else 0
+    if any(len(a) != n for a in arrays.values()):
+        raise ValueError(f"PLY columns differ in length: { {k: len(a) for k, a in arrays.items()} }")
+    kinds = {name: a.dtype.str[1:] if a.dtype != bool else "u1" for name, a in arrays.items()}
+    unknown = [name for name, k in kinds.items() if k not in _NAMES]
+    if unknown:
+        raise TypeError(f"PLY cannot store columns {unknown} of dtypes {[str(arrays[u].dtype) for u in unknown]}")
+    table = np.empty(n, dtype=[(name, "<" + kind) for name, kind in kinds.items()])
+    for name, column in arrays.items():
+        table[name] = column
+    header = ["ply", "format binary_little_endian 1.0", "comment written by staticmap", f"element vertex {n}"]
+    header += [f"property {_NAMES[kind]} {name}" for name, kind in kinds.items()]
+    header.append("end_header\n")
+    with atomic_open(path, "wb") as handle:
+        handle.write("\n".join(header).encode("ascii") + table.tobytes())
