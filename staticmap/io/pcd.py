@@ -186,36 +186,47 @@ def write_pcd(
     viewpoint: np.ndarray | None = None,
     data: str = "binary",
 ) -> None:
-    """Write columns (each (N,) or (N, COUNT)) as a PCD v0.7 file, atomically."""
-    arrays = {name: np.asarray(c) if np.asarray(c).dtype != bool else np.asarray(c, np.uint8) for name, c in columns.items()}
+    """Write columns (each (N,) or (N, COUNT)) as a PCD v0.7 file, atomically.
+
+    ``viewpoint`` is ``tx ty tz qw qx qy qz`` (identity by default); ``data`` is binary or ascii.
+    """
+    arrays = {name: np.asarray(c) for name, c in columns.items()}
+    arrays = {name: a.astype(np.uint8) if a.dtype == bool else a for name, a in arrays.items()}
     n = len(next(iter(arrays.values()))) if arrays else 0
     if any(len(a) != n for a in arrays.values()):
-        raise ValueError(f"PCD columns differ in length: { {k: len(a) for k, a in arrays.items()} }")
+        lengths = {name: len(a) for name, a in arrays.items()}
+        raise ValueError(f"PCD columns differ in length: {lengths}")
     specs = [_type_of(name, a) for name, a in arrays.items()]
-    viewpoint = IDENTITY_VIEWPOINT if viewpoint is None else np.asarray(viewpoint, np.float64).reshape(7)
-    header = PcdHeader(list(arrays), [s for _, s, _ in specs], [k for k, _, _ in specs],
-                       [c for _, _, c in specs], n, viewpoint, data)
+    kinds, sizes, counts = ([spec[k] for spec in specs] for k in range(3))
+    viewpoint = IDENTITY_VIEWPOINT if viewpoint is None else np.asarray(viewpoint, np.float64)
+    header = PcdHeader(list(arrays), sizes, kinds, counts, n, viewpoint.reshape(7), data)
     table = np.empty(n, dtype=header.dtype())
-    for name, column in arrays.items():
-        table[name] = column.reshape(n, -1)
+    for (name, column), count in zip(arrays.items(), counts):
+        table[name] = column.reshape(n, count)
     text = (
         "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\n"
-        f"FIELDS {' '.join(header.fields)}\nSIZE {' '.join(map(str, header.sizes))}\n"
-        f"TYPE {' '.join(header.types)}\nCOUNT {' '.join(map(str, header.counts))}\n"
-        f"WIDTH {n}\nHEIGHT 1\nVIEWPOINT {' '.join(f'{v:.15g}' for v in viewpoint)}\n"
+        f"FIELDS {' '.join(header.fields)}\nSIZE {' '.join(map(str, sizes))}\n"
+        f"TYPE {' '.join(kinds)}\nCOUNT {' '.join(map(str, counts))}\n"
+        f"WIDTH {n}\nHEIGHT 1\nVIEWPOINT {' '.join(f'{v:.15g}' for v in header.viewpoint)}\n"
         f"POINTS {n}\nDATA {data}\n"
     )
     if data == "binary":
         body = table.tobytes()
     elif data == "ascii":
-        flat = [table[name].reshape(n, -1) for name in header.fields]
-        formats = [("%.9g" if s == 4 else "%.17g") if k == "F" else "%d"
-                   for (k, s, c) in specs for _ in range(c)]
-        buffer = io.StringIO()
-        if n:
-            np.savetxt(buffer, np.hstack([f.astype(np.float64) for f in flat]), fmt=formats)
-        body = buffer.getvalue().encode("ascii")
+        body = _ascii_body(table, header).encode("ascii")
     else:
         raise NotImplementedError(f"writing PCD DATA {data!r} is not supported (use binary or ascii)")
     with atomic_open(path, "wb") as handle:
         handle.write(text.encode("ascii") + body)
+
+
+def _ascii_body(table: np.ndarray, header: PcdHeader) -> str:
+    """Rows of text with enough digits to read every value back exactly."""
+    formats = []
+    for kind, size, count in zip(header.types, header.sizes, header.counts):
+        formats += [("%.9g" if size == 4 else "%.17g") if kind == "F" else "%d"] * count
+    buffer = io.StringIO()
+    if len(table):
+        flat = [table[name].reshape(len(table), -1).astype(np.float64) for name in header.fields]
+        np.savetxt(buffer, np.hstack(flat), fmt=formats)
+    return buffer.getvalue()
