@@ -19,17 +19,24 @@ def make_scans(count=3, seed=0):
         n = int(rng.integers(50, 120))
         angle = rng.uniform(-np.pi, np.pi)
         pose = np.eye(4)
-        pose[:3, :3] = [[np.cos(angle), 0, np.sin(angle)], [0, 1, 0], [-np.sin(angle), 0, np.cos(angle)]]
+        pose[:3, :3] = [
+            [np.cos(angle), 0, np.sin(angle)],
+            [0, 1, 0],
+            [-np.sin(angle), 0, np.cos(angle)],
+        ]
         pose[:3, 3] = rng.normal(size=3) * 50
-        scans.append(Scan(
-            points=rng.normal(size=(n, 3)) * 20,
-            intensity=rng.random(n),
-            labels=rng.choice([9, 10, 40, 251, 252, 259, 260], n) | (rng.integers(0, 5, n) << 16),
-            times=rng.random(n) * 0.1,
-            pose=pose,
-            index=i,
-            timestamp=0.1 * i + 5.0,
-        ))
+        scans.append(
+            Scan(
+                points=rng.normal(size=(n, 3)) * 20,
+                intensity=rng.random(n),
+                labels=rng.choice([9, 10, 40, 251, 252, 259, 260], n)
+                | (rng.integers(0, 5, n) << 16),
+                times=rng.random(n) * 0.1,
+                pose=pose,
+                index=i,
+                timestamp=0.1 * i + 5.0,
+            )
+        )
     return scans
 
 
@@ -72,7 +79,9 @@ def test_npy_without_intensity_and_bad_shape(tmp_path):
 
 def test_folder_errors(tmp_path):
     (tmp_path / "empty").mkdir()
-    with pytest.raises(DataError, match="empty: no scans found in this folder, expected one of: velodyne"):
+    with pytest.raises(
+        DataError, match="empty: no scans found in this folder, expected one of: velodyne"
+    ):
         open_sequence(tmp_path / "empty")
     (tmp_path / "empty" / "notes.txt").write_text("hello")
     with pytest.raises(DataError, match="no scans found"):
@@ -95,7 +104,9 @@ def test_folder_poses_checked_at_open_and_pcd_without_xyz(tmp_path):
     write_pcd(out / "000001.pcd", {"a": np.zeros(3, np.float32)})
     with pytest.raises(DataError, match=r"000001\.pcd: frame 1: no x/y/z field"):
         open_sequence(out)[1]
-    (out / "000002.pcd").write_bytes(b"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 9\nDATA binary\n\0\0")
+    (out / "000002.pcd").write_bytes(
+        b"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 9\nDATA binary\n\0\0"
+    )
     with pytest.raises(DataError, match=r"000002\.pcd: frame 2: truncated PCD data"):
         open_sequence(out)[2]
 
@@ -141,8 +152,11 @@ def test_dynamicmap_round_trip_and_ground_truth(tmp_path):
 def test_dynamicmap_reader_never_reads_frame_intensity(tmp_path):
     scans = make_scans(1)
     out = write_dynamicmap(tmp_path / "dm", scans, progress=False)
-    write_pcd(out / "pcd" / "000000.pcd", {"x": np.zeros(2, np.float32), "y": np.ones(2, np.float32),
-              "z": np.ones(2, np.float32)}, viewpoint=pose_to_viewpoint(scans[0].pose))
+    write_pcd(
+        out / "pcd" / "000000.pcd",
+        {"x": np.zeros(2, np.float32), "y": np.ones(2, np.float32), "z": np.ones(2, np.float32)},
+        viewpoint=pose_to_viewpoint(scans[0].pose),
+    )
     got = open_sequence(out)[0]  # no intensity field at all: still readable
     assert got.intensity is None and len(got) == 2
 

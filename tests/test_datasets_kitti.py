@@ -20,14 +20,20 @@ def make_scans(count=3, seed=0, labels=True, poses=True):
     scans = []
     for i in range(count):
         n = int(rng.integers(50, 120))
-        scans.append(Scan(
-            points=rng.normal(size=(n, 3)) * 20,
-            intensity=rng.random(n),
-            labels=(rng.choice([9, 10, 40, 252, 254], n) | (rng.integers(0, 5, n) << 16)) if labels else None,
-            pose=random_pose(rng) if poses else None,
-            index=i,
-            timestamp=0.1 * i + 5.0,
-        ))
+        scans.append(
+            Scan(
+                points=rng.normal(size=(n, 3)) * 20,
+                intensity=rng.random(n),
+                labels=(
+                    (rng.choice([9, 10, 40, 252, 254], n) | (rng.integers(0, 5, n) << 16))
+                    if labels
+                    else None
+                ),
+                pose=random_pose(rng) if poses else None,
+                index=i,
+                timestamp=0.1 * i + 5.0,
+            )
+        )
     return scans
 
 
@@ -48,7 +54,9 @@ def test_semantic_kitti_round_trip_with_non_identity_tr(tmp_path):
     tr[:3, :3] = tr[:3, :3] @ np.array([[0, -1, 0], [0, 0, -1], [1, 0, 0]])  # KITTI-like axes
     out = write_semantic_kitti(tmp_path / "seq", scans, calib_tr=tr, progress=False)
     camera = kitti_io.read_kitti_poses(out / "poses.txt")
-    np.testing.assert_allclose(camera, tr @ np.stack([s.pose for s in scans]) @ np.linalg.inv(tr), atol=1e-6)
+    np.testing.assert_allclose(
+        camera, tr @ np.stack([s.pose for s in scans]) @ np.linalg.inv(tr), atol=1e-6
+    )
     seq = open_sequence(out)
     assert seq.format == "semantic-kitti" and seq.has_labels and len(seq) == 3
     np.testing.assert_allclose(seq.poses, np.stack([s.pose for s in scans]), atol=1e-6)
@@ -83,14 +91,18 @@ def test_bin_size_not_multiple_of_16(tmp_path):
     write_semantic_kitti(tmp_path / "s", make_scans(2), progress=False)
     (tmp_path / "s" / "velodyne" / "000001.bin").write_bytes(b"\0" * 40)
     seq = open_sequence(tmp_path / "s")
-    with pytest.raises(DataError, match=r"000001\.bin: frame 1: size 40 bytes is not a multiple of 16"):
+    with pytest.raises(
+        DataError, match=r"000001\.bin: frame 1: size 40 bytes is not a multiple of 16"
+    ):
         seq[1]
 
 
 def test_label_count_differs_from_scan(tmp_path):
     write_semantic_kitti(tmp_path / "s", make_scans(2), progress=False)
     kitti_io.write_label(tmp_path / "s" / "labels" / "000000.label", np.zeros(3, np.uint32))
-    with pytest.raises(DataError, match=r"000000\.label: frame 0: 3 labels for a scan of \d+ points"):
+    with pytest.raises(
+        DataError, match=r"000000\.label: frame 0: 3 labels for a scan of \d+ points"
+    ):
         open_sequence(tmp_path / "s")[0]
 
 
@@ -107,7 +119,9 @@ def test_malformed_poses_row(tmp_path):
     lines = (out / "poses.txt").read_text().splitlines()
     lines[1] = " ".join(lines[1].split()[:11])
     (out / "poses.txt").write_text("\n".join(lines) + "\n")
-    with pytest.raises(DataError, match=r"poses\.txt: frame 1: line 2: expected 12 numbers, got 11"):
+    with pytest.raises(
+        DataError, match=r"poses\.txt: frame 1: line 2: expected 12 numbers, got 11"
+    ):
         open_sequence(out)
     lines[1] = lines[0].replace(lines[0].split()[3], "abc", 1)
     (out / "poses.txt").write_text("\n".join(lines) + "\n")

@@ -71,11 +71,23 @@ def test_lzf_overlapping_back_reference():
         ("FIELDS x y z\nSIZE 4 4 4\nTYPE F Q F\nPOINTS 2\nDATA binary\n", "field 'y' has TYPE Q"),
         ("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS two\nDATA binary\n", "POINTS two"),
         ("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 2\n", "no DATA line"),
-        ("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 2\nVIEWPOINT 0 0\nDATA ascii\n", "VIEWPOINT"),
-        ("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 2\nDATA binary\n" + "\0" * 20, "truncated PCD data"),
-        ("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 2\nDATA ascii\n1 2 3\n4 5\n", "truncated PCD data"),
+        (
+            "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 2\nVIEWPOINT 0 0\nDATA ascii\n",
+            "VIEWPOINT",
+        ),
+        (
+            "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 2\nDATA binary\n" + "\0" * 20,
+            "truncated PCD data",
+        ),
+        (
+            "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 2\nDATA ascii\n1 2 3\n4 5\n",
+            "truncated PCD data",
+        ),
         ("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 1\nDATA ascii\n1 b 3\n", "unreadable ascii"),
-        ("FIELDS x\nSIZE 4\nTYPE F\nPOINTS 1\nDATA binary_compressed\n\x09\0\0\0\x04\0\0\0", "corrupt"),
+        (
+            "FIELDS x\nSIZE 4\nTYPE F\nPOINTS 1\nDATA binary_compressed\n\x09\0\0\0\x04\0\0\0",
+            "corrupt",
+        ),
         ("FIELDS x\nSIZE 4\nTYPE F\nPOINTS 1\nDATA zip\n", "unsupported PCD DATA 'zip'"),
     ],
 )
@@ -106,8 +118,10 @@ def test_ply_round_trip_exact_and_errors(tmp_path):
 
 
 def test_ply_ascii_and_open3d_file(tmp_path):
-    text = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n" \
+    text = (
+        "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
         "property float z\nproperty uchar red\nend_header\n1 2 3 255\n4.5 5 6 0\n"
+    )
     (tmp_path / "a.ply").write_text(text)
     got = read_ply(tmp_path / "a.ply")
     np.testing.assert_array_equal(got["x"], np.array([1, 4.5], np.float32))

@@ -6,6 +6,7 @@ import sys
 
 from staticmap.cli.app import app
 # Command modules are imported below as they are added.
+import staticmap.cli.info  # noqa: F401  (registers `staticmap info`)
 from staticmap.errors import StaticMapError
 
 

@@ -51,7 +51,9 @@ class ScanSequence:
         return False
 
     def __repr__(self) -> str:
-        return f"{type(self).__name__}({str(self.path)!r}, scans={len(self)}, format={self.format!r})"
+        return (
+            f"{type(self).__name__}({str(self.path)!r}, scans={len(self)}, format={self.format!r})"
+        )
 
 
 def scan_files(folder: Path, suffix: str) -> list[Path]:
@@ -68,7 +70,9 @@ def check_count(path: Path, values: np.ndarray, scans: int, what: str) -> np.nda
     if len(values) < scans:
         raise DataError(path, f"{len(values)} {what} for {scans} scans", frame=len(values))
     if len(values) > scans:
-        log.warning("%s: %d %s for %d scans; using the first %d", path, len(values), what, scans, scans)
+        log.warning(
+            "%s: %d %s for %d scans; using the first %d", path, len(values), what, scans, scans
+        )
     return values[:scans]
 
 
@@ -83,6 +87,9 @@ def drop_non_finite(scan: Scan) -> Scan:
         return scan
     log.warning(
         "%s: frame %d: dropped %d of %d points with NaN/inf coordinates",
-        scan.source, scan.index, int((~finite).sum()), len(finite),
+        scan.source,
+        scan.index,
+        int((~finite).sum()),
+        len(finite),
     )
     return scan.select(finite)

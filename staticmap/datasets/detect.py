@@ -57,7 +57,8 @@ def open_sequence(path: str | Path, sequence: str | int | None = None) -> Sequen
     if (path / "sequences").is_dir():
         available = sorted(p.name for p in (path / "sequences").iterdir() if p.is_dir())
         raise DataError(
-            path, f"a dataset root: choose a sequence id (available: {', '.join(available) or 'none'})"
+            path,
+            f"a dataset root: choose a sequence id (available: {', '.join(available) or 'none'})",
         )
     counts = {suffix: len(list(path.glob(f"*{suffix}"))) for suffix in SCAN_SUFFIXES}
     found = [suffix for suffix, count in counts.items() if count]
@@ -66,4 +67,6 @@ def open_sequence(path: str | Path, sequence: str | int | None = None) -> Sequen
         raise DataError(path, f"scans of several formats ({listing}); keep one format per folder")
     if found:
         return ScanFolder(path, suffix=found[0])
-    raise DataError(path, "no scans found in this folder, expected one of: " + "; ".join(EXPECTED_LAYOUTS))
+    raise DataError(
+        path, "no scans found in this folder, expected one of: " + "; ".join(EXPECTED_LAYOUTS)
+    )

@@ -16,7 +16,8 @@ import numpy as np
 
 from staticmap.datasets.base import ScanSequence, default_timestamps, drop_non_finite, scan_files
 from staticmap.errors import DataError
-from staticmap.io.pcd import parse_header, read_pcd
+from staticmap.io.pcd import read_pcd
+from staticmap.io.pcd_header import parse_header
 from staticmap.scan import Scan
 
 GT_CLOUD = "gt_cloud.pcd"
@@ -78,7 +79,13 @@ class DynamicMapSequence(ScanSequence):
         world = np.stack([columns[a] for a in "xyz"], axis=1).astype(np.float64)
         pose = self.poses[index]
         sensor = (world - pose[:3, 3]) @ pose[:3, :3]  # inverse pose: R^T (p - t)
-        scan = Scan(points=sensor, index=index, timestamp=float(self.timestamps[index]), pose=pose, source=path)
+        scan = Scan(
+            points=sensor,
+            index=index,
+            timestamp=float(self.timestamps[index]),
+            pose=pose,
+            source=path,
+        )
         return drop_non_finite(scan)
 
     def ground_truth_map(self) -> tuple[np.ndarray, np.ndarray]:

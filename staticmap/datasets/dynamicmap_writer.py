@@ -28,7 +28,9 @@ log = logging.getLogger(__name__)
 
 def frame_columns(points: np.ndarray, moving: np.ndarray) -> dict[str, np.ndarray]:
     return {
-        "x": points[:, 0], "y": points[:, 1], "z": points[:, 2],
+        "x": points[:, 0],
+        "y": points[:, 1],
+        "z": points[:, 2],
         "intensity": moving.astype(np.float32),
     }
 
@@ -43,9 +45,13 @@ def write_dynamicmap(
     with atomic_directory(out_dir, overwrite=overwrite) as partial:
         labelled = OptionalColumn("labels")
         world_parts, moving_parts = [], []
-        for frame, scan in enumerate(tqdm(scans, desc="writing frames", unit="scan", disable=not progress)):
+        for frame, scan in enumerate(
+            tqdm(scans, desc="writing frames", unit="scan", disable=not progress)
+        ):
             if scan.pose is None:
-                raise ValueError(f"frame {frame} has no pose; the DynamicMap layout needs one per frame")
+                raise ValueError(
+                    f"frame {frame} has no pose; the DynamicMap layout needs one per frame"
+                )
             labelled.add(frame, None if scan.labels is None else True)
             world = scan.world_points()
             moving = np.zeros(len(world), bool) if scan.labels is None else is_moving(scan.labels)

@@ -50,7 +50,11 @@ def read_npy(path: Path, frame: int) -> dict:
     except (OSError, ValueError) as error:
         raise DataError(path, f"cannot read .npy scan ({error})", frame) from None
     if array.ndim != 2 or array.shape[1] not in (3, 4) or array.dtype.kind not in "fiu":
-        raise DataError(path, f"expected an (N, 3) or (N, 4) numeric array, got {array.shape} {array.dtype}", frame)
+        raise DataError(
+            path,
+            f"expected an (N, 3) or (N, 4) numeric array, got {array.shape} {array.dtype}",
+            frame,
+        )
     return {"points": array[:, :3], "intensity": array[:, 3] if array.shape[1] == 4 else None}
 
 
@@ -71,7 +75,9 @@ class ScanFolder(ScanSequence):
             self.poses = check_count(poses_path, kitti_io.read_kitti_poses(poses_path), n, "poses")
         self.timestamps = default_timestamps(n)
         if times_path.exists():
-            self.timestamps = check_count(times_path, kitti_io.read_times(times_path), n, "timestamps")
+            self.timestamps = check_count(
+                times_path, kitti_io.read_times(times_path), n, "timestamps"
+            )
         self._has_labels: bool | None = None
 
     def __len__(self) -> int:

@@ -21,7 +21,11 @@ FOLDER_FORMATS = ("ply", "pcd", "bin", "npy")
 def scan_columns(scan: Scan) -> dict[str, np.ndarray]:
     """The columns a PLY or PCD scan stores: x, y, z and whichever of intensity/label/time exist."""
     columns = {axis: scan.points[:, k] for k, axis in enumerate("xyz")}
-    for name, value in (("intensity", scan.intensity), ("label", scan.labels), ("time", scan.times)):
+    for name, value in (
+        ("intensity", scan.intensity),
+        ("label", scan.labels),
+        ("time", scan.times),
+    ):
         if value is not None:
             columns[name] = value
     return columns
@@ -35,7 +39,11 @@ def write_scan_file(path: Path, scan: Scan, fmt: str) -> None:
     elif fmt == "bin":
         kitti_io.write_bin(path, scan.points, scan.intensity)
     else:  # npy: (N, 4) with intensity, (N, 3) without; labels and times are not kept
-        array = scan.points if scan.intensity is None else np.column_stack([scan.points, scan.intensity])
+        array = (
+            scan.points
+            if scan.intensity is None
+            else np.column_stack([scan.points, scan.intensity])
+        )
         with atomic_open(path, "wb") as handle:
             np.save(handle, np.ascontiguousarray(array, dtype=np.float32))
 
@@ -57,7 +65,9 @@ def write_scan_folder(
     with atomic_directory(out_dir, overwrite=overwrite) as partial:
         poses = OptionalColumn("poses")
         times = []
-        for frame, scan in enumerate(tqdm(scans, desc=f"writing {fmt} scans", unit="scan", disable=not progress)):
+        for frame, scan in enumerate(
+            tqdm(scans, desc=f"writing {fmt} scans", unit="scan", disable=not progress)
+        ):
             write_scan_file(partial / f"{scan_name(frame)}.{fmt}", scan, fmt)
             poses.add(frame, scan.pose)
             times.append(scan.timestamp)

@@ -45,7 +45,9 @@ def write_bin(path: str | Path, points: np.ndarray, intensity: np.ndarray | None
         handle.write(data.tobytes())
 
 
-def read_label(path: str | Path, frame: int | None = None, expected: int | None = None) -> np.ndarray:
+def read_label(
+    path: str | Path, frame: int | None = None, expected: int | None = None
+) -> np.ndarray:
     """Read a SemanticKITTI .label file: (N,) uint32, semantic id in the lower 16 bits.
 
     ``expected`` is the point count of the matching scan; a different count raises.
@@ -56,7 +58,9 @@ def read_label(path: str | Path, frame: int | None = None, expected: int | None 
     except OSError as error:
         raise DataError(path, f"cannot read labels ({error.strerror})", frame) from error
     if len(raw) % 4:
-        raise DataError(path, f"size {len(raw)} bytes is not a multiple of 4 (uint32 labels)", frame)
+        raise DataError(
+            path, f"size {len(raw)} bytes is not a multiple of 4 (uint32 labels)", frame
+        )
     labels = np.frombuffer(raw, dtype="<u4").astype(np.uint32)
     if expected is not None and len(labels) != expected:
         raise DataError(path, f"{len(labels)} labels for a scan of {expected} points", frame)

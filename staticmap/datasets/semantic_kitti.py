@@ -51,7 +51,9 @@ class SemanticKittiSequence(ScanSequence):
         self.poses = self._read_poses(n)
         times_path = self.path / "times.txt"
         if times_path.exists():
-            self.timestamps = check_count(times_path, kitti_io.read_times(times_path), n, "timestamps")
+            self.timestamps = check_count(
+                times_path, kitti_io.read_times(times_path), n, "timestamps"
+            )
         else:
             self.timestamps = default_timestamps(n)
 
@@ -65,7 +67,9 @@ class SemanticKittiSequence(ScanSequence):
             return None
         if missing:
             frame = files.index(missing[0])
-            raise DataError(missing[0], f"label file missing ({len(missing)} of {n} scans have none)", frame)
+            raise DataError(
+                missing[0], f"label file missing ({len(missing)} of {n} scans have none)", frame
+            )
         return files
 
     def _read_tr(self) -> np.ndarray:
@@ -73,7 +77,9 @@ class SemanticKittiSequence(ScanSequence):
         if calib.exists():
             return kitti_io.read_calib_tr(calib)
         if (self.path / "poses.txt").exists():
-            log.warning("%s: no calib.txt; taking poses.txt as LiDAR poses (Tr = identity)", self.path)
+            log.warning(
+                "%s: no calib.txt; taking poses.txt as LiDAR poses (Tr = identity)", self.path
+            )
         return np.eye(4)
 
     def _read_poses(self, n: int) -> np.ndarray | None:

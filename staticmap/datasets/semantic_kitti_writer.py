@@ -39,7 +39,9 @@ def write_semantic_kitti(
         poses = OptionalColumn("poses")
         has_labels = OptionalColumn("labels")
         times = []
-        for frame, scan in enumerate(tqdm(scans, desc="writing scans", unit="scan", disable=not progress)):
+        for frame, scan in enumerate(
+            tqdm(scans, desc="writing scans", unit="scan", disable=not progress)
+        ):
             name = scan_name(frame)
             kitti_io.write_bin(partial / "velodyne" / f"{name}.bin", scan.points, scan.intensity)
             has_labels.add(frame, None if scan.labels is None else True)

@@ -1,1 +1,1 @@
-"""Point-cloud file formats written in numpy: PCD (``staticmap.io.pcd``) and PLY (``staticmap.io.ply``)."""
+"""Point-cloud file formats in numpy: PCD (``staticmap.io.pcd``), PLY (``staticmap.io.ply``)."""

@@ -8,7 +8,6 @@ and the VIEWPOINT ``tx ty tz qw qx qy qz``. Problems raise ``DataError`` naming 
 from __future__ import annotations
 
 import io
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -16,92 +15,7 @@ import numpy as np
 from staticmap.atomic import atomic_open
 from staticmap.errors import DataError
 from staticmap.io.lzf import lzf_decompress
-
-IDENTITY_VIEWPOINT = np.array([0, 0, 0, 1, 0, 0, 0], dtype=np.float64)
-_KINDS = {"F": "f", "I": "i", "U": "u"}
-MAX_HEADER_LINES = 64
-
-
-@dataclass
-class PcdHeader:
-    fields: list[str]
-    sizes: list[int]
-    types: list[str]
-    counts: list[int]
-    points: int
-    viewpoint: np.ndarray
-    data: str
-
-    def dtype(self) -> np.dtype:
-        return np.dtype(
-            [(name, f"<{_KINDS[t]}{s}", (c,)) for name, s, t, c in zip(self.fields, self.sizes, self.types, self.counts)]
-        )
-
-
-def _unique(names: list[str]) -> list[str]:
-    """PCL pads with repeated ``_`` fields; numpy needs unique names."""
-    seen: dict[str, int] = {}
-    out = []
-    for name in names:
-        seen[name] = seen.get(name, 0) + 1
-        out.append(name if seen[name] == 1 else f"{name}_{seen[name] - 1}")
-    return out
-
-
-def parse_header(path: Path, raw: bytes, frame: int | None = None) -> tuple[PcdHeader, int]:
-    """The header and the byte offset where the data starts."""
-    entries: dict[str, list[str]] = {}
-    offset = 0
-    for _ in range(MAX_HEADER_LINES):
-        end = raw.find(b"\n", offset)
-        line = raw[offset : len(raw) if end < 0 else end].decode("ascii", "replace").strip()
-        offset = len(raw) if end < 0 else end + 1
-        if not line or line.startswith("#"):
-            continue
-        key, *values = line.split()
-        entries[key.upper()] = values
-        if key.upper() == "DATA" or end < 0:
-            break
-    if "DATA" not in entries:
-        raise DataError(path, "unreadable PCD header: no DATA line", frame)
-
-    def ints(key: str, default: list[int] | None = None) -> list[int]:
-        if key not in entries:
-            if default is None:
-                raise DataError(path, f"unreadable PCD header: no {key} line", frame)
-            return default
-        try:
-            return [int(v) for v in entries[key]]
-        except ValueError:
-            raise DataError(path, f"unreadable PCD header: {key} {' '.join(entries[key])}", frame) from None
-
-    fields = entries.get("FIELDS")
-    if not fields:
-        raise DataError(path, "unreadable PCD header: no FIELDS line", frame)
-    sizes = ints("SIZE")
-    types = [t.upper() for t in entries.get("TYPE", [])]
-    counts = ints("COUNT", [1] * len(fields))
-    if not (len(sizes) == len(types) == len(counts) == len(fields)):
-        raise DataError(
-            path, f"unreadable PCD header: {len(fields)} FIELDS but {len(sizes)} SIZE, "
-            f"{len(types)} TYPE and {len(counts)} COUNT entries", frame,
-        )
-    for name, size, kind in zip(fields, sizes, types):
-        if kind not in _KINDS or size not in ((4, 8) if kind == "F" else (1, 2, 4, 8)):
-            raise DataError(path, f"unreadable PCD header: field {name!r} has TYPE {kind} SIZE {size}", frame)
-    width, height = ints("WIDTH", [-1])[0], ints("HEIGHT", [1])[0]
-    points = ints("POINTS", [width * height])[0]
-    if points < 0:
-        raise DataError(path, "unreadable PCD header: no POINTS or WIDTH line", frame)
-    try:
-        viewpoint = np.array(entries.get("VIEWPOINT", IDENTITY_VIEWPOINT), dtype=np.float64)
-    except ValueError:
-        viewpoint = np.zeros(0)
-    if viewpoint.shape != (7,):
-        raise DataError(path, "unreadable PCD header: VIEWPOINT needs 7 numbers", frame)
-    data = entries["DATA"][0].lower() if entries["DATA"] else ""
-    header = PcdHeader(_unique(fields), sizes, types, counts, points, viewpoint, data)
-    return header, offset
+from staticmap.io.pcd_header import IDENTITY_VIEWPOINT, PcdHeader, parse_header
 
 
 def _decode(path: Path, header: PcdHeader, body: bytes, frame: int | None) -> np.ndarray:
@@ -109,7 +23,9 @@ def _decode(path: Path, header: PcdHeader, body: bytes, frame: int | None) -> np
     if header.data == "binary":
         if len(body) < n * dtype.itemsize:
             raise DataError(
-                path, f"truncated PCD data: {len(body)} bytes for {n} points of {dtype.itemsize} bytes", frame
+                path,
+                f"truncated PCD data: {len(body)} bytes for {n} points of {dtype.itemsize} bytes",
+                frame,
             )
         return np.frombuffer(body, dtype=dtype, count=n)
     if header.data == "ascii":
@@ -119,7 +35,9 @@ def _decode(path: Path, header: PcdHeader, body: bytes, frame: int | None) -> np
             raise DataError(path, f"unreadable ascii PCD data ({error})", frame) from None
         width = sum(header.counts)
         if len(values) != n * width:
-            raise DataError(path, f"truncated PCD data: {len(values)} values for {n} points of {width}", frame)
+            raise DataError(
+                path, f"truncated PCD data: {len(values)} values for {n} points of {width}", frame
+            )
         table = values.reshape(n, width)
         out = np.empty(n, dtype=dtype)
         column = 0
@@ -136,14 +54,22 @@ def _decode(path: Path, header: PcdHeader, body: bytes, frame: int | None) -> np
         except ValueError as error:
             raise DataError(path, f"corrupt binary_compressed PCD data ({error})", frame) from None
         if int(size) != n * dtype.itemsize:
-            raise DataError(path, f"binary_compressed PCD holds {size} bytes, {n} points need {n * dtype.itemsize}", frame)
+            raise DataError(
+                path,
+                f"binary_compressed PCD holds {size} bytes, {n} points need {n * dtype.itemsize}",
+                frame,
+            )
         out, offset = np.empty(n, dtype=dtype), 0
         for name in header.fields:  # the columns are stored one after the other
             column_dtype = dtype[name]
             out[name] = np.frombuffer(plain, dtype=column_dtype, count=n, offset=offset)
             offset += n * column_dtype.itemsize
         return out
-    raise DataError(path, f"unsupported PCD DATA {header.data!r} (expected ascii, binary or binary_compressed)", frame)
+    raise DataError(
+        path,
+        f"unsupported PCD DATA {header.data!r} (expected ascii, binary or binary_compressed)",
+        frame,
+    )
 
 
 def read_pcd(
@@ -215,7 +141,9 @@ def write_pcd(
     elif data == "ascii":
         body = _ascii_body(table, header).encode("ascii")
     else:
-        raise NotImplementedError(f"writing PCD DATA {data!r} is not supported (use binary or ascii)")
+        raise NotImplementedError(
+            f"writing PCD DATA {data!r} is not supported (use binary or ascii)"
+        )
     with atomic_open(path, "wb") as handle:
         handle.write(text.encode("ascii") + body)
 

@@ -15,14 +15,19 @@ import numpy as np
 from staticmap.atomic import atomic_open
 from staticmap.errors import DataError
 
-_TYPES = {
-    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
-    "short": "i2", "int16": "i2", "ushort": "u2", "uint16": "u2",
-    "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
-    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
+# PLY scalar type names (both spellings) and the numpy codes they stand for.
+_ALIASES = {
+    "i1": ("char", "int8"),
+    "u1": ("uchar", "uint8"),
+    "i2": ("short", "int16"),
+    "u2": ("ushort", "uint16"),
+    "i4": ("int", "int32"),
+    "u4": ("uint", "uint32"),
+    "f4": ("float", "float32"),
+    "f8": ("double", "float64"),
 }
-_NAMES = {"i1": "char", "u1": "uchar", "i2": "short", "u2": "ushort", "i4": "int",
-          "u4": "uint", "f4": "float", "f8": "double"}
+_TYPES = {name: code for code, names in _ALIASES.items() for name in names}
+_NAMES = {code: names[0] for code, names in _ALIASES.items()}
 _FORMATS = {"ascii": None, "binary_little_endian": "<", "binary_big_endian": ">"}
 
 
@@ -63,7 +68,9 @@ def read_ply(path: str | Path, frame: int | None = None) -> dict[str, np.ndarray
     lines = raw[offset:].decode("ascii", "replace").splitlines() if order is None else None
     for name, count, properties in elements:
         if name != "vertex" and any(t == "list" for _, t in properties):
-            raise DataError(path, f"PLY element {name!r} with list properties precedes the vertices", frame)
+            raise DataError(
+                path, f"PLY element {name!r} with list properties precedes the vertices", frame
+            )
         if order is None:
             rows, lines = lines[:count], lines[count:]
         if name != "vertex":
@@ -77,10 +84,16 @@ def read_ply(path: str | Path, frame: int | None = None) -> dict[str, np.ndarray
                 table = np.asarray(" ".join(rows).split(), dtype=np.float64)
                 table = table.reshape(count, len(properties))
             except ValueError:
-                raise DataError(path, f"truncated or unreadable ascii PLY data ({count} vertices)", frame) from None
+                raise DataError(
+                    path, f"truncated or unreadable ascii PLY data ({count} vertices)", frame
+                ) from None
             return {p: table[:, k].astype(t) for k, (p, t) in enumerate(properties)}
         if len(raw) - offset < count * dtype.itemsize:
-            raise DataError(path, f"truncated PLY data: {count} vertices need {count * dtype.itemsize} bytes", frame)
+            raise DataError(
+                path,
+                f"truncated PLY data: {count} vertices need {count * dtype.itemsize} bytes",
+                frame,
+            )
         table = np.frombuffer(raw, dtype=dtype, count=count, offset=offset)
         return {p: table[p].astype(t) for p, t in properties}
     raise DataError(path, "PLY file has no vertex element", frame)
@@ -91,15 +104,25 @@ def write_ply(path: str | Path, columns: dict[str, np.ndarray]) -> None:
     arrays = {name: np.asarray(column).reshape(-1) for name, column in columns.items()}
     n = len(next(iter(arrays.values()))) if arrays else 0
     if any(len(a) != n for a in arrays.values()):
-        raise ValueError(f"PLY columns differ in length: { {k: len(a) for k, a in arrays.items()} }")
+        raise ValueError(
+            f"PLY columns differ in length: { {k: len(a) for k, a in arrays.items()} }"
+        )
     kinds = {name: a.dtype.str[1:] if a.dtype != bool else "u1" for name, a in arrays.items()}
     unknown = [name for name, k in kinds.items() if k not in _NAMES]
     if unknown:
-        raise TypeError(f"PLY cannot store columns {unknown} of dtypes {[str(arrays[u].dtype) for u in unknown]}")
+        raise TypeError(
+            f"PLY cannot store columns {unknown} of dtypes "
+            f"{[str(arrays[u].dtype) for u in unknown]}"
+        )
     table = np.empty(n, dtype=[(name, "<" + kind) for name, kind in kinds.items()])
     for name, column in arrays.items():
         table[name] = column
-    header = ["ply", "format binary_little_endian 1.0", "comment written by staticmap", f"element vertex {n}"]
+    header = [
+        "ply",
+        "format binary_little_endian 1.0",
+        "comment written by staticmap",
+        f"element vertex {n}",
+    ]
     header += [f"property {_NAMES[kind]} {name}" for name, kind in kinds.items()]
     header.append("end_header\n")
     with atomic_open(path, "wb") as handle:

@@ -1,0 +1,84 @@
+"""``staticmap info PATH``: what a sequence holds (format, scans, points, labels, poses)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from staticmap.cli.app import app
+
+
+def _yes_no(value: bool) -> str:
+    return "yes" if value else "no"
+
+
+def print_info(info: dict) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    summary = Table(title=f"{info['path']}", show_header=False)
+    summary.add_column("field", style="bold")
+    summary.add_column("value")
+    per_scan = info["points_per_scan"]
+    rows = [
+        ("format", info["format"]),
+        ("scans", str(info["scans"])),
+        (
+            "points per scan",
+            f"min {per_scan['min']}, mean {per_scan['mean']:.1f}, max {per_scan['max']}",
+        ),
+        ("labels", _yes_no(info["has_labels"])),
+        ("poses", _yes_no(info["has_poses"])),
+    ]
+    if info.get("duration_s") is not None:
+        rows.append(("duration", f"{info['duration_s']:.2f} s"))
+    if info["trajectory_length_m"] is not None:
+        rows.append(("trajectory length", f"{info['trajectory_length_m']:.1f} m"))
+    if info["moving_fraction"] is not None:
+        rows.append(
+            ("moving fraction", f"{100 * info['moving_fraction']:.2f} % of labelled points")
+        )
+    gt = info.get("ground_truth_map")
+    if gt:
+        rows.append(("ground-truth map", f"{gt['points']} points, {gt['dynamic_points']} dynamic"))
+    for row in rows:
+        summary.add_row(*row)
+    console.print(summary)
+    if info["labels"]:
+        histogram = Table(title="labels")
+        for column, justify in (
+            ("id", "right"),
+            ("name", "left"),
+            ("points", "right"),
+            ("share", "right"),
+        ):
+            histogram.add_column(column, justify=justify)
+        for row in info["labels"]:
+            histogram.add_row(
+                str(row["id"]), row["name"], str(row["points"]), f"{100 * row['fraction']:.2f} %"
+            )
+        console.print(histogram)
+
+
+@app.command()
+def info(
+    path: Path = typer.Argument(
+        ..., help="A sequence folder, a dataset root (with --sequence) or a folder of scans."
+    ),
+    sequence: Optional[str] = typer.Option(
+        None, "--sequence", "-s", help="Sequence id under a KITTI dataset root, e.g. 08."
+    ),
+    as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
+) -> None:
+    """Show what a LiDAR sequence holds: format, scans, points per scan, labels and poses."""
+    from staticmap.info import sequence_info
+
+    summary = sequence_info(path, sequence=sequence, progress=True)
+    if as_json:
+        typer.echo(json.dumps(summary, indent=2))
+    else:
+        print_info(summary)

@@ -1,0 +1,88 @@
+"""A summary of a LiDAR sequence: format, scan and point counts, labels, poses.
+
+``sequence_info(path)`` reads every scan once (with a progress bar) and returns a plain dict
+that the ``staticmap info`` command prints as a table or as JSON.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from staticmap.labels import is_moving, name, semantic
+from staticmap.scan import Sequence
+
+
+def label_histogram(counts: np.ndarray) -> list[dict]:
+    """Rows (id, name, points, fraction of the points that carry labels) for the ids present."""
+    total = int(counts.sum())
+    return [
+        {
+            "id": int(i),
+            "name": name(i),
+            "points": int(counts[i]),
+            "fraction": float(counts[i] / total),
+        }
+        for i in np.flatnonzero(counts)
+    ]
+
+
+def trajectory_length(poses: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1).sum())
+
+
+def sequence_info(
+    source: Sequence | str | Path, sequence: str | None = None, progress: bool = True
+) -> dict:
+    """Summary of a sequence (or of the sequence at a path, see ``open_sequence``).
+
+    ``moving_fraction`` is the share of moving points (classes 251-259) among the labelled
+    points, those not 'unlabeled' (0) or 'outlier' (1); None without labels.
+    """
+    if isinstance(source, (str, Path)):
+        from staticmap.datasets import open_sequence
+
+        source = open_sequence(source, sequence=sequence)
+    seq = source
+    sizes = np.zeros(len(seq), dtype=np.int64)
+    counts = np.zeros(1 << 16, dtype=np.int64)
+    moving = 0
+    for k, scan in enumerate(
+        tqdm(seq, total=len(seq), desc="reading scans", unit="scan", disable=not progress)
+    ):
+        sizes[k] = len(scan)
+        if scan.labels is not None:
+            counts += np.bincount(semantic(scan.labels), minlength=1 << 16)
+            moving += int(is_moving(scan.labels).sum())
+    labelled = int(counts[2:].sum())
+    info = {
+        "path": str(seq.path),
+        "format": seq.format,
+        "scans": len(seq),
+        "points": int(sizes.sum()),
+        "points_per_scan": {
+            "min": int(sizes.min()),
+            "mean": float(sizes.mean()),
+            "max": int(sizes.max()),
+        },
+        "has_labels": bool(seq.has_labels),
+        "has_poses": seq.poses is not None,
+        "trajectory_length_m": None if seq.poses is None else trajectory_length(seq.poses),
+        "labels": label_histogram(counts) if counts.any() else [],
+        "labelled_points": labelled,
+        "moving_points": moving,
+        "moving_fraction": moving / labelled if labelled else None,
+    }
+    timestamps = getattr(seq, "timestamps", None)
+    if timestamps is not None and len(timestamps):
+        info["duration_s"] = float(timestamps[-1] - timestamps[0])
+    if getattr(seq, "has_ground_truth", False):
+        points, dynamic = seq.ground_truth_map()
+        info["ground_truth_map"] = {
+            "points": int(len(points)),
+            "dynamic_points": int(dynamic.sum()),
+            "dynamic_fraction": float(dynamic.mean()) if len(dynamic) else None,
+        }
+    return info
