@@ -3,7 +3,7 @@ import logging
 import numpy as np
 import pytest
 
-from staticmap import DataError, Scan, open_sequence
+from staticmap import DataError, Scan, Sequence, open_sequence
 from staticmap.datasets import kitti_io, write_semantic_kitti
 
 
@@ -160,3 +160,15 @@ def test_calib_and_times_round_trip(tmp_path):
     times = np.array([0.0, 0.1037, 1234.5678901])
     kitti_io.write_times(tmp_path / "times.txt", times)
     np.testing.assert_allclose(kitti_io.read_times(tmp_path / "times.txt"), times, rtol=1e-9)
+
+
+def test_partial_labels_and_short_times_fail_at_open(tmp_path):
+    out = write_semantic_kitti(tmp_path / "s", make_scans(3), progress=False)
+    assert isinstance(open_sequence(out), Sequence)
+    (out / "times.txt").write_text("0.0\n0.1\n")
+    with pytest.raises(DataError, match=r"times\.txt: frame 2: 2 timestamps for 3 scans"):
+        open_sequence(out)
+    (out / "times.txt").unlink()
+    (out / "labels" / "000001.label").unlink()
+    with pytest.raises(DataError, match=r"000001\.label: frame 1: label file missing"):
+        open_sequence(out)

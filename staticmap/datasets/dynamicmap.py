@@ -58,6 +58,8 @@ class DynamicMapSequence(ScanSequence):
         try:
             with open(path, "rb") as handle:
                 head = handle.read(HEADER_BYTES)
+                if b"DATA" not in head:  # an unusually long header: read on
+                    head += handle.read()
         except OSError as error:
             raise DataError(path, f"cannot read PCD ({error.strerror})", index) from error
         header, _ = parse_header(path, head, index)

@@ -31,7 +31,7 @@ _NAMES = {code: names[0] for code, names in _ALIASES.items()}
 _FORMATS = {"ascii": None, "binary_little_endian": "<", "binary_big_endian": ">"}
 
 
-def _parse_header(path: Path, raw: bytes, frame: int | None):
+def _parse_header(path: Path, raw: bytes, frame: int | None) -> tuple[str, list, int]:
     end = raw.find(b"end_header")
     if not raw.startswith(b"ply") or end < 0:
         raise DataError(path, "not a PLY file (no 'ply' magic or no end_header)", frame)
