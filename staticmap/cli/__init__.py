@@ -5,7 +5,9 @@ from __future__ import annotations
 import sys
 
 from staticmap.cli.app import app
-from staticmap.cli import simulate  # noqa: F401,E402  (registers the command)
+# Each import registers the commands of one module.
+import staticmap.cli.info  # noqa: F401
+import staticmap.cli.simulate  # noqa: F401
 from staticmap.errors import StaticMapError
 
 
@@ -13,6 +15,6 @@ def main() -> None:
     """Entry point: user-facing errors print one line, not a traceback."""
     try:
         app()
-    except StaticMapError as error:
+    except (StaticMapError, FileExistsError) as error:
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)

@@ -1,0 +1,1 @@
+"""Point-cloud file formats in numpy: PCD (``staticmap.io.pcd``), PLY (``staticmap.io.ply``)."""
