@@ -5,7 +5,9 @@ from __future__ import annotations
 import sys
 
 from staticmap.cli.app import app
-# Command modules are imported below as they are added.
+# Each import registers the commands of one module.
+import staticmap.cli.info  # noqa: F401
+import staticmap.cli.simulate  # noqa: F401
 from staticmap.errors import StaticMapError
 
 
@@ -13,6 +15,6 @@ def main() -> None:
     """Entry point: user-facing errors print one line, not a traceback."""
     try:
         app()
-    except StaticMapError as error:
+    except (StaticMapError, FileExistsError) as error:
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)
