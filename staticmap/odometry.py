@@ -17,8 +17,12 @@ Bad input
 ---------
 - fewer than ``min_points`` points in range: ICP is skipped and the pose is the
   constant-velocity prediction (status ``degenerate``);
+- a time gap of more than ``max_gap`` typical scan periods (dropped scans): the
+  constant-velocity prediction is extrapolated over the gap before ICP, and the scan gets
+  status ``jump``;
 - a step longer than ``max_step`` metres or an ICP result far from the prediction: a warning,
-  status ``jump`` (the pose graph gives that increment a weak noise model);
+  status ``jump``. The pose graph gives the increment into a ``jump`` scan a weak noise model.
+  (A jump in place without a time gap that ICP does not notice cannot be seen here.)
 - per-point times that are constant, non-finite or absent: no deskewing for that scan (kiss-icp
   aborts the process on constant times), with one warning per sequence.
 """
@@ -49,6 +53,7 @@ class OdometryConfig(BaseModel):
     min_points: int = Field(100, ge=3, description="fewer points in range: no ICP")
     max_step: float = Field(5.0, gt=0, description="m per scan before a jump is reported")
     max_deviation: float = Field(2.0, gt=0, description="m between ICP and the prediction")
+    max_gap: float = Field(2.5, gt=1, description="scan periods before a time gap is a jump")
     max_num_threads: int = Field(0, ge=0, description="kiss-icp threads, 0 = all")
 
 
@@ -123,6 +128,7 @@ class Odometry:
         self.kiss.preprocessor = Preprocessor(np.inf, 0.0, False, config.max_num_threads)
         self._warned_times = False
         self._frames = 0
+        self._stamps: list[float] = []
 
     def register(self, scan: Scan) -> OdometryFrame:
         """Register one scan; returns its pose (sensor to odometry world) and kept points."""
@@ -148,6 +154,15 @@ class Odometry:
                     "%s frame %d: per-point times are constant or invalid: not deskewing such scans",
                     scan.source or "sequence", scan.index,
                 )
+        gap = self._time_gap(scan)
+        if gap > 1.0:
+            log.warning(
+                "%s frame %d: sudden jump (%.1f scan periods since the last scan): "
+                "extrapolating the motion over the gap",
+                scan.source or "sequence", scan.index, gap,
+            )
+            steps = max(int(round(gap)), 1)
+            self.kiss.last_delta = np.linalg.matrix_power(self.kiss.last_delta, steps)
         previous = self.kiss.last_pose.copy()
         prediction = previous @ self.kiss.last_delta
         frame, _ = self.kiss.register_frame(points, np.array([]))
@@ -156,7 +171,7 @@ class Odometry:
         pose = self.kiss.last_pose.copy()
         step = float(np.linalg.norm((np.linalg.inv(previous) @ pose)[:3, 3]))
         deviation = float(np.linalg.norm((np.linalg.inv(prediction) @ pose)[:3, 3]))
-        status = "ok"
+        status = "jump" if gap > 1.0 else "ok"
         if not first and (step > cfg.max_step or deviation > cfg.max_deviation):
             status = "jump"
             log.warning(
@@ -164,3 +179,16 @@ class Odometry:
                 scan.source or "sequence", scan.index, step, deviation,
             )
         return OdometryFrame(scan.index, pose, mask, frame.astype(np.float32), status)
+
+    def _time_gap(self, scan: Scan) -> float:
+        """Scan periods since the previous scan when more than ``max_gap``, else 0."""
+        stamps = self._stamps
+        stamps.append(float(scan.timestamp))
+        if len(stamps) < 3:
+            return 0.0
+        periods = np.diff(stamps[-11:-1])
+        periods = periods[periods > 0]
+        if len(periods) == 0:
+            return 0.0
+        ratio = (stamps[-1] - stamps[-2]) / float(np.median(periods))
+        return ratio if ratio > self.config.max_gap else 0.0

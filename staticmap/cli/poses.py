@@ -1,0 +1,44 @@
+"""``staticmap poses SEQ --out DIR``: odometry, loop closures and a smoothed trajectory."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from staticmap.cli.app import app
+
+
+@app.command()
+def poses(
+    sequence: Path = typer.Argument(..., help="A LiDAR sequence (SemanticKITTI layout, scan folder, ...)."),
+    out: Path = typer.Option(..., "--out", "-o", help="Output folder."),
+    no_loops: bool = typer.Option(False, "--no-loops", help="Odometry only: no loop closures."),
+    config: Optional[Path] = typer.Option(None, "--config", "-c", help="YAML with PosesConfig sections."),
+    sequence_id: Optional[str] = typer.Option(None, "--sequence", "-s", help="Sequence id under a dataset root."),
+    overwrite: bool = typer.Option(False, help="Replace OUT if it exists."),
+) -> None:
+    """Estimate the trajectory: KISS-ICP odometry, loop closures, GTSAM smoothing.
+
+    Writes odometry_poses.txt and poses.txt (KITTI), poses_tum.txt, trajectory.json (closures,
+    ATE/RPE before and after smoothing when the sequence has ground-truth poses) and
+    trajectory.png. Example: [bold]staticmap poses data/sim --out runs/sim[/bold]
+    """
+    from staticmap import open_sequence
+    from staticmap.atomic import atomic_directory
+    from staticmap.config import load_config, write_config
+    from staticmap.poses_output import write_outputs
+    from staticmap.poses_pipeline import PosesConfig, estimate_poses
+
+    settings = load_config(PosesConfig, config, detect_loops=False if no_loops else None)
+    data = open_sequence(sequence, sequence=sequence_id)
+    result = estimate_poses(data, settings)
+    with atomic_directory(out, overwrite=overwrite) as folder:
+        summary = write_outputs(result, folder, data.poses, sequence)
+        write_config(result.config, folder / "config.yaml")
+    line = f"{summary['scans']} scans, {len(summary['closures'])} loop closures"
+    if summary["error"]:
+        before, after = summary["error"]["odometry"], summary["error"]["smoothed"]
+        line += f", ATE {before['ate_rmse']:.3f} m -> {after['ate_rmse']:.3f} m"
+    typer.echo(f"{line}; wrote {out}")

@@ -1,0 +1,57 @@
+"""Trajectory files: TUM (``t tx ty tz qx qy qz qw``) and trajectory.json.
+
+KITTI pose files are read and written by ``staticmap.datasets.kitti_io``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from staticmap.atomic import write_text
+
+log = logging.getLogger(__name__)
+
+
+def tum_timestamps(timestamps: np.ndarray, rate_hz: float = 10.0) -> np.ndarray:
+    """Timestamps usable in a TUM file: the given ones when they strictly increase, else
+    frame index / ``rate_hz`` (evo associates poses by time, so duplicates would break it)."""
+    timestamps = np.asarray(timestamps, dtype=np.float64)
+    if len(timestamps) < 2 or (np.isfinite(timestamps).all() and np.all(np.diff(timestamps) > 0)):
+        return timestamps
+    log.warning("scan timestamps do not strictly increase: the TUM file uses index / %g Hz", rate_hz)
+    return np.arange(len(timestamps)) / rate_hz
+
+
+def write_tum_poses(path: str | Path, timestamps: np.ndarray, poses: np.ndarray) -> None:
+    """Write (N,4,4) poses with their (N,) timestamps in the TUM trajectory format."""
+    from scipy.spatial.transform import Rotation
+
+    poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
+    stamps = tum_timestamps(timestamps)
+    if len(stamps) != len(poses):
+        raise ValueError(f"{len(stamps)} timestamps for {len(poses)} poses")
+    quaternions = Rotation.from_matrix(poses[:, :3, :3]).as_quat()  # x, y, z, w
+    lines = [
+        " ".join(f"{v:.9f}" for v in (t, *pose[:3, 3], *q))
+        for t, pose, q in zip(stamps, poses, quaternions)
+    ]
+    write_text(path, "".join(line + "\n" for line in lines))
+
+
+def read_tum_poses(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Timestamps (N,) and poses (N,4,4) of a TUM trajectory file."""
+    from scipy.spatial.transform import Rotation
+
+    rows = np.loadtxt(path, ndmin=2)
+    poses = np.tile(np.eye(4), (len(rows), 1, 1))
+    poses[:, :3, :3] = Rotation.from_quat(rows[:, 4:8]).as_matrix()
+    poses[:, :3, 3] = rows[:, 1:4]
+    return rows[:, 0], poses
+
+
+def write_json(path: str | Path, data: dict) -> None:
+    write_text(path, json.dumps(data, indent=2) + "\n")
