@@ -1,8 +1,10 @@
 """Loop closures: place recognition on local maps (map_closures), verified by ICP and overlap.
 
 Scans are accumulated, with their odometry poses, into local maps of ``local_map_distance``
-metres of travel (voxelised at ``voxel_size``; each map keeps the previous map's points within
-sensor range, as map_closures' own pipeline does). Each finished local map is a query to
+metres of travel (voxelised at ``voxel_size``). Unlike map_closures' own pipeline, a map
+does not inherit the previous map's points: two maps that share points would agree with
+each other however wrong the odometry that placed them, so a closure between them would only
+confirm the drift it should correct. Each finished local map is a query to
 map_closures (BEV density image, ORB features, HBST matching, 2D RANSAC), which also adds it
 to its database. Every candidate is then verified geometrically: point-to-plane ICP between
 the two local maps (open3d), started from the candidate's pose, must converge with a small
@@ -136,16 +138,11 @@ class LoopDetector:
             if closure is not None:
                 closure.inliers = int(candidate.number_of_inliers)
                 self.closures.append(closure)
-        if next_anchor_pose is None:
-            return
-        # Keep the points near the new anchor, re-expressed in its frame.
-        to_new = np.linalg.inv(np.linalg.inv(self._anchor_pose) @ next_anchor_pose)
-        self._voxels.remove_far_away_points(np.linalg.inv(to_new)[:3, 3])
-        kept = self._voxels.point_cloud()
+        # The next local map starts empty: maps that shared points would only echo the
+        # odometry that placed those points, and a closure must be an independent measurement.
         self._voxels.clear()
-        if len(kept):
-            self._voxels.add_points(kept @ to_new[:3, :3].T + to_new[:3, 3])
-        self._anchor_pose, self._anchor = next_anchor_pose.copy(), next_anchor
+        if next_anchor_pose is not None:
+            self._anchor_pose, self._anchor = next_anchor_pose.copy(), next_anchor
 
 
 def _shift(dz: float) -> np.ndarray:

@@ -137,6 +137,9 @@ def estimate_poses(
     )
     if not config.detect_loops:
         log.info("loop detection is off: the smoothed poses are the odometry poses")
+    elif not graph.accepted:
+        log.warning("%s: no loop closure accepted (%d candidates; no revisit?): the smoothed "
+                    "poses are the odometry poses", sequence.path, result.candidates)
     result.errors = evaluate(result, sequence.poses)
     return result
 

@@ -1,0 +1,64 @@
+"""End to end: ``staticmap poses`` on a short simulated sequence, and the Python API."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from staticmap.cli import app
+
+
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sim") / "seq"
+    result = CliRunner().invoke(app, ["simulate", str(out), "--frames", "25", "--beams", "32",
+                                      "--columns", "512"])
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def test_poses_command_writes_every_output(simulated, tmp_path):
+    from staticmap.datasets.kitti_io import read_kitti_poses
+
+    out = tmp_path / "run"
+    result = CliRunner().invoke(app, ["poses", str(simulated), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    for name in ("odometry_poses.txt", "poses.txt", "poses_tum.txt", "trajectory.json",
+                 "trajectory.png", "config.yaml"):
+        assert (out / name).is_file(), name
+    poses = read_kitti_poses(out / "poses.txt")
+    assert poses.shape == (25, 4, 4)
+    assert len((out / "poses_tum.txt").read_text().splitlines()) == 25
+    summary = json.loads((out / "trajectory.json").read_text())
+    assert summary["scans"] == 25 and summary["loop_detection"] is True
+    # A short straight-ish drive: no revisit, so smoothing leaves the odometry as it is.
+    assert summary["closures"] == []
+    assert np.allclose(poses, read_kitti_poses(out / "odometry_poses.txt"), atol=1e-9)
+    error = summary["error"]
+    assert error["odometry"]["ate_rmse"] < 0.3
+    assert error["smoothed"]["ate_rmse"] <= error["odometry"]["ate_rmse"] + 1e-9
+    assert "ATE" in result.output
+
+
+def test_no_loops_flag_and_existing_output(simulated, tmp_path):
+    out = tmp_path / "run"
+    first = CliRunner().invoke(app, ["poses", str(simulated), "--out", str(out), "--no-loops"])
+    assert first.exit_code == 0, first.output
+    summary = json.loads((out / "trajectory.json").read_text())
+    assert summary["loop_detection"] is False and summary["local_maps"] == 0
+    again = CliRunner().invoke(app, ["poses", str(simulated), "--out", str(out), "--no-loops"])
+    assert again.exit_code != 0  # refuses to overwrite without --overwrite
+
+
+def test_python_api_runs_the_same_stages(simulated):
+    from staticmap import open_sequence
+    from staticmap.poses_pipeline import PosesConfig, estimate_poses
+
+    sequence = open_sequence(simulated)
+    result = estimate_poses(sequence, PosesConfig(detect_loops=False), progress=False)
+    assert result.poses.shape == (len(sequence), 4, 4)
+    assert np.array_equal(result.poses, result.odometry.poses)
+    assert result.errors["odometry"]["frames"] == len(sequence)
