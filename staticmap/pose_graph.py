@@ -11,7 +11,11 @@ Closures go through three defences before they can bend the trajectory:
    have drifted over the distance travelled between its two scans;
 2. the robust kernel during Levenberg-Marquardt, started from a solution in which the
    gated closures are trusted (so a true closure with a large drift correction is not
-   mistaken for an outlier at the odometry initialisation);
+   mistaken for an outlier at the odometry initialisation). The Cauchy width is 10 loop
+   sigmas (1 m / 5 degrees): a Cauchy cost grows only logarithmically, and with a narrow
+   kernel a lone true closure loses against the cost of bending hundreds of odometry
+   factors (measured: width 3 drops the single closure of a simulated loop with a
+   0.05 deg/scan yaw drift; width 10 keeps it and cuts the ATE from 4.9 m to 0.3 m);
 3. a consistency check after the solve: a closure whose residual stays far above its noise
    model is inconsistent with the rest of the graph; it is dropped and the graph re-solved.
 
@@ -42,7 +46,7 @@ class PoseGraphConfig(BaseModel):
     loop_sigma_translation: float = Field(0.1, gt=0, description="m")
     loop_sigma_rotation_deg: float = Field(0.5, gt=0, description="degrees")
     robust_kernel: Literal["cauchy", "huber"] = "cauchy"
-    kernel_width: float = Field(1.0, gt=0, description="in whitened units (sigmas)")
+    kernel_width: float = Field(10.0, gt=0, description="in loop sigmas (10: 1 m / 5 deg)")
     gate_translation_m: float = Field(3.0, ge=0, description="allowed correction at zero travel")
     gate_translation_fraction: float = Field(0.2, ge=0, description="allowed drift per m travelled")
     gate_rotation_deg: float = Field(3.0, ge=0, description="allowed rotation correction at zero travel")
