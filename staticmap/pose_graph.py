@@ -33,6 +33,7 @@ import numpy as np
 from pydantic import BaseModel, Field
 
 from staticmap.loop_closure import Closure
+from staticmap.pose_graph_gtsam import closure_residual, solve_graph
 
 log = logging.getLogger(__name__)
 
@@ -100,9 +101,9 @@ def optimize_pose_graph(
             candidates.append(closure)
     while candidates:
         # Trusted solve first (Gaussian loops), then the robust solve started from it.
-        trusted, _ = _solve(poses, weak, candidates, config, robust=False, initial=poses)
-        smoothed, errors = _solve(poses, weak, candidates, config, robust=True, initial=trusted)
-        residuals = [_closure_residual(c, smoothed, config) for c in candidates]
+        trusted, _ = solve_graph(poses, weak, candidates, config, robust=False, initial=poses)
+        smoothed, errors = solve_graph(poses, weak, candidates, config, robust=True, initial=trusted)
+        residuals = [closure_residual(c, smoothed, config) for c in candidates]
         worst = int(np.argmax(residuals))
         if residuals[worst] <= config.consistency_sigmas:
             result.poses, result.accepted = smoothed, candidates
@@ -140,57 +141,3 @@ def _gate(closure: Closure, poses: np.ndarray, config: PoseGraphConfig) -> str:
 def _rotation_deg(rotation: np.ndarray) -> float:
     cos = np.clip((np.trace(rotation) - 1.0) / 2.0, -1.0, 1.0)
     return float(np.degrees(np.arccos(cos)))
-
-
-def _closure_residual(closure: Closure, poses: np.ndarray, config: PoseGraphConfig) -> float:
-    """Largest whitened residual component of a closure on a trajectory."""
-    import gtsam
-
-    predicted = gtsam.Pose3(np.linalg.inv(poses[closure.target]) @ poses[closure.source])
-    error = gtsam.Pose3.Logmap(predicted.between(gtsam.Pose3(closure.relative_pose)))
-    sigmas = _loop_sigmas(config)
-    return float(np.max(np.abs(error) / sigmas))
-
-
-def _loop_sigmas(config: PoseGraphConfig) -> np.ndarray:
-    rot = np.radians(config.loop_sigma_rotation_deg)
-    return np.array([rot, rot, rot] + [config.loop_sigma_translation] * 3)
-
-
-def _solve(poses, weak, closures, config, robust: bool, initial: np.ndarray):
-    import gtsam
-
-    graph = gtsam.NonlinearFactorGraph()
-    prior = gtsam.noiseModel.Diagonal.Sigmas(np.full(6, 1e-6))
-    graph.add(gtsam.PriorFactorPose3(0, gtsam.Pose3(poses[0]), prior))
-    rot = np.radians(config.odometry_sigma_rotation_deg)
-    odo_sigmas = np.array([rot] * 3 + [config.odometry_sigma_translation] * 3)
-    normal = gtsam.noiseModel.Diagonal.Sigmas(odo_sigmas)
-    weakened = gtsam.noiseModel.Diagonal.Sigmas(odo_sigmas * config.weak_factor)
-    for i in range(1, len(poses)):
-        delta = gtsam.Pose3(np.linalg.inv(poses[i - 1]) @ poses[i])
-        graph.add(gtsam.BetweenFactorPose3(i - 1, i, delta, weakened if weak[i] else normal))
-    loop_noise = gtsam.noiseModel.Diagonal.Sigmas(_loop_sigmas(config))
-    if robust:
-        kernel = (
-            gtsam.noiseModel.mEstimator.Cauchy.Create(config.kernel_width)
-            if config.robust_kernel == "cauchy"
-            else gtsam.noiseModel.mEstimator.Huber.Create(config.kernel_width)
-        )
-        loop_noise = gtsam.noiseModel.Robust.Create(kernel, loop_noise)
-    for closure in closures:
-        graph.add(
-            gtsam.BetweenFactorPose3(
-                closure.target, closure.source, gtsam.Pose3(closure.relative_pose), loop_noise
-            )
-        )
-    values = gtsam.Values()
-    for i, pose in enumerate(initial):
-        values.insert(i, gtsam.Pose3(pose))
-    params = gtsam.LevenbergMarquardtParams()
-    params.setMaxIterations(config.max_iterations)
-    optimizer = gtsam.LevenbergMarquardtOptimizer(graph, values, params)
-    start_error = graph.error(values)
-    solution = optimizer.optimize()
-    out = np.stack([solution.atPose3(i).matrix() for i in range(len(poses))])
-    return out, (float(start_error), float(graph.error(solution)))

@@ -1,0 +1,75 @@
+"""Odometry settings, the shared range mask, and settings derived from the data.
+
+See ``staticmap.odometry`` for how the range mask keeps scan points one-to-one with the
+points later stages see.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import BaseModel, Field
+
+from staticmap.scan import Scan
+
+# Points are kept strictly inside (min_range, max_range) with this margin (metres).
+_MARGIN = 1e-6
+
+
+class OdometryConfig(BaseModel):
+    """Odometry settings; ``None`` means derived from the data (``derive_config``)."""
+
+    max_range: float | None = Field(None, gt=0, description="m; None = from the scans")
+    min_range: float = Field(0.0, ge=0, description="m")
+    voxel_size: float | None = Field(None, gt=0, description="m; None = max_range / 100")
+    deskew: bool = True
+    min_points: int = Field(100, ge=3, description="fewer points in range: no ICP")
+    max_step: float = Field(5.0, gt=0, description="m per scan before a jump is reported")
+    max_deviation: float = Field(2.0, gt=0, description="m between ICP and the prediction")
+    max_gap: float = Field(2.5, gt=1, description="scan periods before a time gap is a jump")
+    max_num_threads: int = Field(0, ge=0, description="kiss-icp threads, 0 = all")
+
+
+def range_mask(points: np.ndarray, min_range: float, max_range: float) -> np.ndarray:
+    """The shared range mask (N,) of raw sensor-frame points: finite and inside the range."""
+    points = np.asarray(points)
+    ranges = np.linalg.norm(points, axis=1)
+    finite = np.isfinite(points).all(axis=1)
+    with np.errstate(invalid="ignore"):
+        return finite & (ranges > min_range + _MARGIN) & (ranges < max_range - _MARGIN)
+
+
+def derive_config(config: OdometryConfig, scans: list[Scan]) -> OdometryConfig:
+    """Fill ``max_range`` (99.5th percentile of the sample's ranges, rounded up to 5 m, at
+    most 200 m) and ``voxel_size`` (max_range / 100, as kiss-icp does) from sample scans."""
+    max_range = config.max_range
+    if max_range is None:
+        ranges = [np.linalg.norm(s.points, axis=1) for s in scans if len(s)]
+        ranges = np.concatenate(ranges) if ranges else np.zeros(0)
+        ranges = ranges[np.isfinite(ranges)]
+        top = float(np.percentile(ranges, 99.5)) if len(ranges) else 100.0
+        max_range = float(np.clip(5.0 * np.ceil(top / 5.0 + 1e-9), 5.0, 200.0))
+    voxel = config.voxel_size if config.voxel_size is not None else max(max_range / 100.0, 0.05)
+    return config.model_copy(update={"max_range": max_range, "voxel_size": voxel})
+
+
+def kiss_config(config: OdometryConfig):
+    """The kiss-icp config for a derived ``OdometryConfig``."""
+    from kiss_icp.config import load_config
+
+    if config.max_range is None or config.voxel_size is None:
+        raise ValueError("derive the odometry config first (max_range and voxel_size unset)")
+    kiss = load_config(None)
+    kiss.data.max_range = config.max_range
+    kiss.data.min_range = config.min_range
+    kiss.data.deskew = config.deskew
+    kiss.mapping.voxel_size = config.voxel_size
+    kiss.registration.max_num_threads = config.max_num_threads
+    return kiss
+
+
+def usable_times(scan: Scan) -> bool:
+    """True when the scan's per-point times can drive deskewing (finite, not constant)."""
+    times = scan.times
+    if times is None or len(times) == 0 or not np.isfinite(times).all():
+        return False
+    return float(times.max() - times.min()) > 1e-9
