@@ -2,7 +2,8 @@
 
 1. Odometry frames per second: staticmap's ``Odometry.register`` (range mask, deskew
    guard, bad-input checks) against kiss-icp's own ``KissICP.register_frame`` on the same
-   in-memory scans, same config, same process, interleaved runs, best of ``--repeats``.
+   in-memory scans (per-point times from the azimuth, so both deskew), same config, same
+   process, interleaved runs, best of ``--repeats``.
 2. Loop detection (local maps, map_closures queries, ICP/overlap verification) and the
    GTSAM graph solve for ``--loop-frames`` scans, fed with ground-truth poses plus an
    injected yaw drift (so the graph has work to do).
@@ -21,6 +22,9 @@ import time
 
 import numpy as np
 
+# Benchmark the checkout this script lives in, not whichever staticmap is installed.
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
 
 def _machine() -> str:
     cpu = platform.processor() or platform.machine()
@@ -38,7 +42,11 @@ def _simulate(frames: int):
     from staticmap.simulation import SimulationConfig, simulate
 
     sequence = simulate(SimulationConfig(frames=frames, seed=0))  # 64 beams by default
-    return sequence, [sequence[i] for i in range(frames)]
+    scans = [sequence[i] for i in range(frames)]
+    for scan in scans:  # per-point times from the azimuth of a spinning sensor: deskew on
+        azimuth = np.arctan2(scan.points[:, 1], scan.points[:, 0])
+        scan.times = (azimuth + np.pi) / (2 * np.pi) * 0.1
+    return sequence, scans
 
 
 def bench_odometry(scans, config, repeats: int) -> tuple[float, float]:
@@ -47,18 +55,24 @@ def bench_odometry(scans, config, repeats: int) -> tuple[float, float]:
     from staticmap.odometry import Odometry, kiss_config
 
     ours, theirs = [], []
-    raw = [scan.points.astype(np.float64) for scan in scans]
-    for _ in range(repeats):
+    raw = [(scan.points.astype(np.float64), scan.times) for scan in scans]
+    def run_ours() -> None:
         odometry = Odometry(config)
         start = time.perf_counter()
         for scan in scans:
             odometry.register(scan)
         ours.append(time.perf_counter() - start)
+
+    def run_theirs() -> None:
         kiss = KissICP(kiss_config(config))
         start = time.perf_counter()
-        for points in raw:
-            kiss.register_frame(points, np.array([]))
+        for points, times in raw:
+            kiss.register_frame(points, times)
         theirs.append(time.perf_counter() - start)
+
+    for repeat in range(repeats):  # alternate who goes first
+        for run in (run_ours, run_theirs) if repeat % 2 == 0 else (run_theirs, run_ours):
+            run()
     return len(scans) / min(ours), len(scans) / min(theirs)
 
 

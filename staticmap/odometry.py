@@ -46,6 +46,14 @@ from staticmap.scan import Scan
 log = logging.getLogger(__name__)
 
 
+class _PassThrough:
+    """Stands in for kiss-icp's preprocessor: the points arrive masked and deskewed."""
+
+    @staticmethod
+    def preprocess(frame: np.ndarray, timestamps: np.ndarray, relative_motion: np.ndarray) -> np.ndarray:
+        return frame
+
+
 @dataclass
 class OdometryFrame:
     """One registered scan: its pose, the range mask and the deskewed points it kept."""
@@ -68,7 +76,7 @@ class Odometry:
         self.kiss = KissICP(kiss_config(config))
         # Deskew without cropping; kiss-icp's own preprocessor becomes a pass-through.
         self._deskewer = Preprocessor(np.inf, 0.0, True, config.max_num_threads)
-        self.kiss.preprocessor = Preprocessor(np.inf, 0.0, False, config.max_num_threads)
+        self.kiss.preprocessor = _PassThrough()
         self._warned_times = False
         self._frames = 0
         self._stamps: list[float] = []

@@ -2,7 +2,25 @@
 
 Each stage is callable on its own (``run_odometry``, ``LoopDetector``, ``optimize_pose_graph``,
 ``trajectory_error``); ``estimate_poses`` chains them in one pass over the sequence, so a lazy
-sequence is read once.
+sequence is read once::
+
+    from staticmap import open_sequence
+    from staticmap.poses_pipeline import PosesConfig, estimate_poses
+    from staticmap.poses_output import write_outputs
+
+    sequence = open_sequence("data/sim")
+    result = estimate_poses(sequence, PosesConfig())
+    result.poses, result.closures, result.errors      # smoothed (N,4,4), closures, ATE/RPE
+    write_outputs(result, "runs/sim", sequence.poses)  # what `staticmap poses` writes
+
+Stage by stage (e.g. to feed the loop detector poses of your own)::
+
+    config = resolve_config(PosesConfig(), sequence)  # max range / voxel from the data
+    detector = LoopDetector(config.loops, config.odometry.max_range)
+    frames = []
+    run = run_odometry(sequence, config.odometry,
+                       lambda f: detector.add(len(frames), f.points, f.pose) or frames.append(f.index))
+    graph = optimize_pose_graph(run.poses, detector.finish(), config.graph)
 """
 
 from __future__ import annotations
