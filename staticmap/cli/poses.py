@@ -21,9 +21,9 @@ def poses(
 ) -> None:
     """Estimate the trajectory: KISS-ICP odometry, loop closures, GTSAM smoothing.
 
-    Writes odometry_poses.txt and poses.txt (KITTI), poses_tum.txt, trajectory.json (closures,
-    ATE/RPE before and after smoothing when the sequence has ground-truth poses) and
-    trajectory.png. Example: [bold]staticmap poses data/sim --out runs/sim[/bold]
+    Writes odometry_poses.txt and poses.txt (KITTI), poses_tum.txt, trajectory.json (closures, and ATE/RPE before and after smoothing where the sequence has ground-truth poses) and trajectory.png.
+
+    Example: [bold]staticmap poses data/sim --out runs/sim[/bold]
     """
     from staticmap import open_sequence
     from staticmap.atomic import atomic_directory
