@@ -1,0 +1,70 @@
+"""Voxel grid sampling of a (multi-scan, possibly batched) point cloud, as Pointcept's GridSample."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+
+@dataclass
+class GridSampled:
+    """Result of :func:`grid_sample`.
+
+    ``index`` picks one raw point per voxel (the voxel order is sorted by (batch, voxel key));
+    ``inverse`` maps every raw point to its voxel; ``grid_coord`` is ``floor(coord / size)`` minus
+    the per-sample minimum, so it is >= 0.
+    """
+
+    index: torch.Tensor
+    inverse: torch.Tensor
+    grid_coord: torch.Tensor
+    counts: torch.Tensor
+
+
+def grid_coordinates(coord: torch.Tensor, grid_size: float, batch: torch.Tensor | None = None) -> torch.Tensor:
+    """``floor(coord / grid_size)`` shifted so that each batch sample starts at 0."""
+    cells = torch.floor(coord / grid_size).long()
+    if batch is None or batch.numel() == 0:
+        return cells - cells.min(dim=0).values if cells.numel() else cells
+    size = int(batch.max()) + 1
+    mins = torch.full((size, 3), torch.iinfo(torch.long).max, dtype=torch.long, device=coord.device)
+    mins = mins.scatter_reduce(0, batch[:, None].expand(-1, 3), cells, reduce="amin")
+    return cells - mins[batch]
+
+
+def voxel_key(grid_coord: torch.Tensor, batch: torch.Tensor | None = None) -> torch.Tensor:
+    """One int64 per (batch, voxel): 20 bits per axis, batch above them."""
+    g = grid_coord.long()
+    if bool((g < 0).any()) or bool((g >= 1 << 20).any()):
+        raise ValueError("grid coordinates must lie in [0, 2^20) to be hashed")
+    key = (g[:, 0] << 40) | (g[:, 1] << 20) | g[:, 2]
+    if batch is not None:
+        key = key | (batch.long() << 60)
+    return key
+
+
+def grid_sample(coord: torch.Tensor, grid_size: float, batch: torch.Tensor | None = None,
+                mode: str = "random", generator: torch.Generator | None = None) -> GridSampled:
+    """Keep one point per voxel: a random member (``mode="random"``, the training rule) or the
+    first one in input order (``mode="first"``)."""
+    if coord.dim() != 2 or coord.shape[1] != 3:
+        raise ValueError(f"coord must be (N, 3), got {tuple(coord.shape)}")
+    if batch is not None and batch.numel() and int(batch.max()) >= 8:
+        raise ValueError("grid_sample hashes at most 8 batch samples at once")
+    grid_coord = grid_coordinates(coord, grid_size, batch)
+    key = voxel_key(grid_coord, batch)
+    if mode == "random":
+        perm = torch.randperm(key.numel(), generator=generator, device=key.device)
+    elif mode == "first":
+        perm = torch.arange(key.numel(), device=key.device)
+    else:
+        raise ValueError(f"unknown grid-sample mode {mode!r}")
+    unique, inverse, counts = torch.unique(key, sorted=True, return_inverse=True, return_counts=True)
+    # For each voxel, the member that comes first in `perm` order.
+    rank = torch.empty_like(perm)
+    rank[perm] = torch.arange(perm.numel(), device=perm.device)
+    best = torch.full((unique.numel(),), perm.numel(), dtype=torch.long, device=key.device)
+    best = best.scatter_reduce(0, inverse, rank, reduce="amin")
+    index = perm[best]
+    return GridSampled(index=index, inverse=inverse, grid_coord=grid_coord[index], counts=counts)

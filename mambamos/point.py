@@ -1,0 +1,71 @@
+"""The ``Point`` structure carried through the network (after Point Transformer V3's ``Point``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import torch
+
+from mambamos.serialization import ORDERS, encode, orders_and_inverses, serialization_depth
+from mambamos.sparse import neighbour_table
+
+
+@dataclass
+class Point:
+    """A batch of voxelized multi-scan points at one level of the U-Net.
+
+    ``coord`` (N, 3) metres, ``grid_coord`` (N, 3) int64 >= 0, ``batch`` (N,) sample index
+    (sorted or not), ``tn`` (N,) scan index (0 is the current scan), ``feat`` (N, C).
+    ``num_scans`` is the window length F; ``bt = num_scans * batch + tn`` groups single scans.
+    Serialized codes/orders/inverses are (k, N), one row per entry of ``order_names``.
+    ``cpe_input``, when set, is what the next block's positional encoding convolves instead of
+    ``feat`` (the official unpooling quirk: only the projected skip features).
+    """
+
+    coord: torch.Tensor
+    grid_coord: torch.Tensor
+    batch: torch.Tensor
+    tn: torch.Tensor
+    feat: torch.Tensor
+    num_scans: int
+    order_names: tuple[str, ...] = ORDERS
+    serialized_depth: int = 0
+    serialized_code: torch.Tensor | None = None
+    serialized_order: torch.Tensor | None = None
+    serialized_inverse: torch.Tensor | None = None
+    cpe_input: torch.Tensor | None = None
+    pooling_parent: "Point | None" = None
+    pooling_inverse: torch.Tensor | None = None
+    _neighbours: torch.Tensor | None = field(default=None, repr=False)
+
+    def __len__(self) -> int:
+        return self.coord.shape[0]
+
+    @property
+    def batch_size(self) -> int:
+        return int(self.batch.max()) + 1 if self.batch.numel() else 0
+
+    @property
+    def bt(self) -> torch.Tensor:
+        """Single-scan group id: ``num_scans * batch + tn``."""
+        return self.batch * self.num_scans + self.tn
+
+    def serialize(self, order_names: tuple[str, ...] | None = None) -> "Point":
+        """Compute codes, orders and inverses for ``order_names`` (in this order)."""
+        if order_names is not None:
+            self.order_names = tuple(order_names)
+        self.serialized_depth = serialization_depth(self.grid_coord)
+        codes = torch.stack([encode(self.grid_coord, self.batch, self.serialized_depth, name)
+                             for name in self.order_names])
+        self.set_codes(codes)
+        return self
+
+    def set_codes(self, codes: torch.Tensor) -> None:
+        self.serialized_code = codes
+        self.serialized_order, self.serialized_inverse = orders_and_inverses(codes)
+
+    def neighbours(self) -> torch.Tensor:
+        """The (N, 27) submanifold neighbour table of this level, built once and cached."""
+        if self._neighbours is None:
+            self._neighbours = neighbour_table(self.grid_coord, self.batch)
+        return self._neighbours

@@ -1,0 +1,44 @@
+"""Packing serialized points into zero-padded (B, L, C) sequences and back."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+
+@dataclass
+class Packing:
+    """Where each of N items (given in sequence order) goes in a (groups, length) padded layout."""
+
+    group: torch.Tensor  # (N,) row of each item
+    position: torch.Tensor  # (N,) column of each item
+    groups: int
+    length: int
+
+    def pad(self, values: torch.Tensor, fill: torch.Tensor | None = None) -> torch.Tensor:
+        """(N, C) -> (groups, length, C), padding with ``fill`` (C,) or zeros."""
+        shape = (self.groups, self.length, values.shape[1])
+        if fill is None:
+            out = values.new_zeros(shape)
+        else:
+            out = fill.to(values.dtype).expand(shape).clone()
+        return out.index_put((self.group, self.position), values)
+
+    def unpad(self, padded: torch.Tensor) -> torch.Tensor:
+        """(groups, length, C) -> (N, C) in the original item order."""
+        return padded[self.group, self.position]
+
+
+def packing(group_of_item: torch.Tensor, groups: int | None = None) -> Packing:
+    """Packing of items listed in sequence order into their groups; items keep their relative
+    order inside a group and each group is padded at its tail to the longest group."""
+    if group_of_item.numel() == 0:
+        return Packing(group_of_item, group_of_item, groups or 0, 0)
+    groups = int(group_of_item.max()) + 1 if groups is None else groups
+    counts = torch.bincount(group_of_item, minlength=groups)
+    starts = torch.cumsum(counts, 0) - counts
+    order = torch.argsort(group_of_item, stable=True)
+    position = torch.empty_like(group_of_item)
+    position[order] = torch.arange(group_of_item.numel(), device=group_of_item.device) - starts[group_of_item[order]]
+    return Packing(group_of_item, position, groups, int(counts.max()))
