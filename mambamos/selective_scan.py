@@ -101,7 +101,8 @@ def _block_step(u, delta, A, B, C, x0, chunk: int):
                            _unchunk_bc(B, length), _unchunk_bc(C, length), x0, size // 2)
     eS = torch.exp(S)
     dBu = (delta * u).unsqueeze(-1) * B
-    h = eS * torch.cumsum(dBu * torch.exp(-S), dim=3)
+    # Length-1 chunks are the plain recurrence step (no e^{+S} that could overflow).
+    h = dBu if size == 1 else eS * torch.cumsum(dBu * torch.exp(-S), dim=3)
     decay, end = eS[:, :, :, -1], h[:, :, :, -1]  # (B, D, K, N)
     starts = []
     x = x0

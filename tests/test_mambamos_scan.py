@@ -1,0 +1,95 @@
+"""The chunked selective scan equals the sequential reference (outputs and gradients)."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from mambamos.selective_scan import (scan_backend, selective_scan, selective_scan_chunked,
+                                     selective_scan_sequential)
+
+TOL = {torch.float64: 1e-4, torch.float32: 1e-3}
+
+
+def make_inputs(length, dtype, batch=2, dim=3, state=4, seed=0, grouped=False, delta_scale=0.5):
+    gen = torch.Generator().manual_seed(seed)
+
+    def rand(*shape):
+        return torch.randn(*shape, generator=gen, dtype=dtype)
+
+    bc_shape = (batch, 1, state, length) if grouped else (batch, state, length)
+    tensors = dict(u=rand(batch, dim, length), delta=rand(batch, dim, length) * delta_scale,
+                   A=-torch.exp(rand(dim, state)), B=rand(*bc_shape), C=rand(*bc_shape),
+                   D=rand(dim), z=rand(batch, dim, length), delta_bias=rand(dim))
+    return {k: v.requires_grad_() for k, v in tensors.items()}
+
+
+def relative_error(ref: torch.Tensor, got: torch.Tensor) -> float:
+    scale = ref.norm().item()
+    diff = (ref - got).norm().item()
+    return diff / scale if scale > 1e-12 else diff
+
+
+def compare(length, dtype, use_z, use_d, **kwargs):
+    x = make_inputs(length, dtype, **kwargs)
+    args = (x["u"], x["delta"], x["A"], x["B"], x["C"])
+    extra = dict(D=x["D"] if use_d else None, z=x["z"] if use_z else None,
+                 delta_bias=x["delta_bias"], delta_softplus=True)
+    ref = selective_scan_sequential(*args, **extra)
+    got = selective_scan_chunked(*args, **extra, chunk=16, block=128)
+    assert got.shape == ref.shape == (x["u"].shape[0], x["u"].shape[1], length)
+    assert relative_error(ref, got) < TOL[dtype]
+    grad_out = torch.randn_like(ref)
+    inputs = [x[k] for k in ("u", "delta", "A", "B", "C", "delta_bias")]
+    inputs += [x["D"]] if use_d else []
+    inputs += [x["z"]] if use_z else []
+    ref_grads = torch.autograd.grad(ref, inputs, grad_out)
+    got_grads = torch.autograd.grad(got, inputs, grad_out)
+    for ref_grad, got_grad in zip(ref_grads, got_grads):
+        assert torch.isfinite(got_grad).all()
+        assert relative_error(ref_grad, got_grad) < TOL[dtype]
+
+
+@pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
+@pytest.mark.parametrize("length", [1, 7, 64, 1000])
+@pytest.mark.parametrize("use_z,use_d", [(True, True), (False, False)])
+def test_chunked_matches_sequential(length, dtype, use_z, use_d):
+    compare(length, dtype, use_z, use_d)
+
+
+@pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
+@pytest.mark.parametrize("use_z,use_d", [(True, True), (False, False)])
+def test_chunked_matches_sequential_length_10000(dtype, use_z, use_d):
+    compare(10_000, dtype, use_z, use_d, batch=1, dim=2, state=2)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
+def test_chunked_matches_sequential_length_10000_wide(dtype):
+    compare(10_000, dtype, True, True, batch=2, dim=16, state=16, grouped=True)
+
+
+@pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
+def test_strong_decay_stays_finite_and_exact(dtype):
+    # delta*|A| sums to thousands over a chunk: exp(-S) would overflow without chunk splitting.
+    compare(300, dtype, True, True, grouped=True, delta_scale=30.0)
+
+
+def test_last_state_and_default_chunks_agree():
+    x = make_inputs(500, torch.float64)
+    args = [x[k].detach() for k in ("u", "delta", "A", "B", "C")]
+    ref, ref_state = selective_scan_sequential(*args, return_last_state=True)
+    got, got_state = selective_scan_chunked(*args, return_last_state=True)
+    assert relative_error(ref, got) < 1e-10
+    assert relative_error(ref_state, got_state) < 1e-10
+
+
+def test_dispatch_uses_plain_pytorch_on_cpu():
+    u = torch.zeros(1, 2, 3)
+    assert scan_backend(u) == "chunked"
+    assert scan_backend(u, "sequential") == "sequential"
+    with pytest.raises(ValueError):
+        scan_backend(u, "bogus")
+    x = make_inputs(20, torch.float32)
+    args = [x[k].detach() for k in ("u", "delta", "A", "B", "C")]
+    assert torch.allclose(selective_scan(*args), selective_scan_sequential(*args), atol=1e-5)

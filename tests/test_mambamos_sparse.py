@@ -1,0 +1,105 @@
+"""Submanifold convolution against dense conv3d and spconv; pooling and unpooling."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+import torch.nn.functional as F
+
+from mambamos.point import Point
+from mambamos.pooling import SerializedPooling, SerializedUnpooling
+from mambamos.sparse import SubMConv3d, neighbour_table
+
+
+def random_voxels(seed=0, side=7, count=120, batches=2):
+    gen = torch.Generator().manual_seed(seed)
+    grids, batch = [], []
+    for b in range(batches):
+        g = torch.unique(torch.randint(0, side, (count, 3), generator=gen), dim=0)
+        grids.append(g)
+        batch.append(torch.full((g.shape[0],), b))
+    return torch.cat(grids), torch.cat(batch)
+
+
+def test_neighbour_table_finds_exactly_the_occupied_neighbours():
+    grid, batch = random_voxels()
+    table = neighbour_table(grid, batch)
+    n = grid.shape[0]
+    assert torch.equal(table[:, 13], torch.arange(n))  # the centre offset is the voxel itself
+    occupied = {(int(b), *map(int, g)) for g, b in zip(grid, batch)}
+    for i in range(0, n, 7):
+        for k in range(27):
+            dx, dy, dz = k // 9 - 1, (k // 3) % 3 - 1, k % 3 - 1
+            key = (int(batch[i]), int(grid[i, 0]) + dx, int(grid[i, 1]) + dy, int(grid[i, 2]) + dz)
+            j = int(table[i, k])
+            if key in occupied:
+                assert j < n and (int(batch[j]), *map(int, grid[j])) == key
+            else:
+                assert j == n
+
+
+def test_submconv_equals_dense_conv3d_on_active_voxels():
+    grid, batch = random_voxels()
+    torch.manual_seed(0)
+    conv = SubMConv3d(5, 6)
+    feat = torch.randn(grid.shape[0], 5)
+    out = conv(feat, neighbour_table(grid, batch))
+    dense = torch.zeros(2, 5, 7, 7, 7)
+    dense[batch, :, grid[:, 0], grid[:, 1], grid[:, 2]] = feat
+    weight = conv.weight.permute(0, 4, 1, 2, 3)  # (out, 3, 3, 3, in) -> (out, in, 3, 3, 3)
+    expected = F.conv3d(dense, weight, conv.bias, padding=1)[batch, :, grid[:, 0], grid[:, 1], grid[:, 2]]
+    assert torch.allclose(out, expected, atol=1e-5)
+
+
+def test_submconv_equals_spconv_with_the_same_weight():
+    spconv = pytest.importorskip("spconv.pytorch")
+    grid, batch = random_voxels(seed=3)
+    torch.manual_seed(1)
+    conv = SubMConv3d(4, 5)
+    reference = spconv.SubMConv3d(4, 5, 3, bias=True, indice_key="cpe")
+    assert tuple(reference.weight.shape) == tuple(conv.weight.shape)
+    with torch.no_grad():
+        reference.weight.copy_(conv.weight)
+        reference.bias.copy_(conv.bias)
+    feat = torch.randn(grid.shape[0], 4)
+    sparse = spconv.SparseConvTensor(feat, torch.cat([batch[:, None], grid], 1).int(), [7, 7, 7], 2)
+    expected = reference(sparse).features
+    assert torch.allclose(conv(feat, neighbour_table(grid, batch)), expected, atol=1e-5)
+
+
+def make_point(seed=0):
+    grid, batch = random_voxels(seed=seed, side=16, count=400)
+    gen = torch.Generator().manual_seed(seed)
+    n = grid.shape[0]
+    point = Point(coord=grid.float() * 0.1 + 0.05, grid_coord=grid, batch=batch,
+                  tn=torch.randint(0, 3, (n,), generator=gen), feat=torch.randn(n, 8, generator=gen),
+                  num_scans=3)
+    return point.serialize()
+
+
+def test_pooling_then_unpooling_restores_the_fine_level():
+    point = make_point()
+    fine_order = point.serialized_order.clone()
+    fine_codes = point.serialized_code.clone()
+    pool = SerializedPooling(8, 12).eval()
+    coarse = pool(point, torch.Generator().manual_seed(0))
+    inverse = coarse.pooling_inverse
+    # every fine voxel lies in its coarse voxel, coarse voxels are unique, codes are parents
+    assert torch.equal(coarse.grid_coord[inverse], point.grid_coord >> 1)
+    assert torch.equal(coarse.batch[inverse], point.batch)
+    for k, name in enumerate(coarse.order_names):
+        row = point.order_names.index(name)
+        assert torch.equal(coarse.serialized_code[k][inverse], fine_codes[row] >> 3)
+    # coarse feature = max over children of the projection (before BN/GELU), mean coordinate
+    projected = pool.proj(point.feat)
+    first = int(inverse[0])
+    members = inverse == first
+    assert torch.allclose(coarse.coord[first], point.coord[members].mean(0))
+    expected = pool.act(pool.norm(projected[members].max(0).values[None]))[0]
+    assert torch.allclose(coarse.feat[first], expected, atol=1e-5)
+    unpool = SerializedUnpooling(12, 8, 6).eval()
+    fine = unpool(coarse)
+    assert fine is point and fine.feat.shape == (len(point), 6)
+    assert torch.equal(fine.serialized_order, fine_order)
+    # fine = proj_skip(fine features) + proj(coarse)[inverse]; the CPE input is the skip part only
+    assert torch.allclose(fine.feat - fine.cpe_input, unpool.proj(coarse.feat)[inverse], atol=1e-6)
