@@ -87,4 +87,4 @@ class MambaMOS(nn.Module):
         generator = None
         if not self.training:  # the pooling order shuffles are seeded: eval outputs are repeatable
             generator = torch.Generator().manual_seed(self.config.order_seed)
-        return self.seg_head(self.backbone(point, generator).feat)
+        return self.seg_head(self.backbone(point.fresh(), generator).feat)

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import torch
 
 from mambamos.serialization import ORDERS, encode, orders_and_inverses, serialization_depth
-from mambamos.sparse import neighbour_table
+from mambamos.sparse import neighbour_pairs
 
 
 @dataclass
@@ -36,7 +36,7 @@ class Point:
     cpe_input: torch.Tensor | None = None
     pooling_parent: "Point | None" = None
     pooling_inverse: torch.Tensor | None = None
-    _neighbours: torch.Tensor | None = field(default=None, repr=False)
+    _neighbours: list | None = field(default=None, repr=False)
 
     def __len__(self) -> int:
         return self.coord.shape[0]
@@ -49,6 +49,12 @@ class Point:
     def bt(self) -> torch.Tensor:
         """Single-scan group id: ``num_scans * batch + tn``."""
         return self.batch * self.num_scans + self.tn
+
+    def fresh(self) -> "Point":
+        """A new Point with the same input fields and nothing derived (the model never
+        modifies the Point it is given)."""
+        return Point(coord=self.coord, grid_coord=self.grid_coord, batch=self.batch, tn=self.tn,
+                     feat=self.feat, num_scans=self.num_scans, order_names=self.order_names)
 
     def serialize(self, order_names: tuple[str, ...] | None = None) -> "Point":
         """Compute codes, orders and inverses for ``order_names`` (in this order)."""
@@ -64,8 +70,9 @@ class Point:
         self.serialized_code = codes
         self.serialized_order, self.serialized_inverse = orders_and_inverses(codes)
 
-    def neighbours(self) -> torch.Tensor:
-        """The (N, 27) submanifold neighbour table of this level, built once and cached."""
+    def neighbours(self) -> list:
+        """The submanifold neighbour pairs of this level (see ``sparse.neighbour_pairs``),
+        built once and shared by the encoder and decoder blocks of the level."""
         if self._neighbours is None:
-            self._neighbours = neighbour_table(self.grid_coord, self.batch)
+            self._neighbours = neighbour_pairs(self.grid_coord, self.batch)
         return self._neighbours

@@ -44,11 +44,12 @@ class ModelConfig:
 PRESETS: dict[str, ModelConfig] = {
     "paper": ModelConfig(),
     # Small enough to train on two CPU cores in about an hour and to label a 64-beam 8-scan
-    # window well under a second: coarser voxels, narrower and shallower stages, 8 SSM states.
+    # window in well under a second of one core: 0.25 m voxels, one block per stage, narrow stages,
+    # 8 SSM states and no SSM expansion (d_inner = C).
     "cpu": ModelConfig(
-        enc_depths=(1, 1, 1, 1, 1), enc_channels=(16, 24, 32, 48, 64),
-        dec_depths=(1, 1, 1, 1), dec_channels=(24, 24, 32, 48),
-        d_state=8, mlp_ratio=2.0, drop_path=0.1, grid_size=0.2,
+        enc_depths=(1, 1, 1, 1, 1), enc_channels=(16, 32, 48, 64, 96),
+        dec_depths=(1, 1, 1, 1), dec_channels=(16, 32, 48, 64),
+        d_state=8, expand=1, mlp_ratio=2.0, drop_path=0.1, grid_size=0.25,
     ),
 }
 

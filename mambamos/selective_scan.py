@@ -101,16 +101,24 @@ def _block_step(u, delta, A, B, C, x0, chunk: int):
                            _unchunk_bc(B, length), _unchunk_bc(C, length), x0, size // 2)
     eS = torch.exp(S)
     dBu = (delta * u).unsqueeze(-1) * B
-    # Length-1 chunks are the plain recurrence step (no e^{+S} that could overflow).
-    h = dBu if size == 1 else eS * torch.cumsum(dBu * torch.exp(-S), dim=3)
-    decay, end = eS[:, :, :, -1], h[:, :, :, -1]  # (B, D, K, N)
+    grad = torch.is_grad_enabled() and any(t.requires_grad for t in (u, delta, A, B, C, x0))
+    if size == 1:
+        h_local = dBu  # state from a zero start after one step
+    elif grad:
+        h_local = eS * torch.cumsum(dBu * torch.exp(-S), dim=3)
+    else:  # inference: same arithmetic, in place (e^{-S} as 1 / e^{S} is safe without backward)
+        h_local = torch.cumsum(dBu.mul_(torch.reciprocal(eS)), dim=3).mul_(eS)
+    decay, end = eS[:, :, :, -1], h_local[:, :, :, -1]  # (B, D, K, N)
     starts = []
     x = x0
     for k in range(chunks):
         starts.append(x)
         x = decay[:, :, k] * x + end[:, :, k]
-    x_start = torch.stack(starts, dim=2)
-    y = ((h + eS * x_start.unsqueeze(3)) * C).sum(-1)  # (B, D, K, T)
+    x_start = torch.stack(starts, dim=2).unsqueeze(3)
+    if grad:
+        y = ((h_local + eS * x_start) * C).sum(-1)  # (B, D, K, T)
+    else:
+        y = eS.mul_(x_start).add_(h_local).mul_(C).sum(-1)
     return y.reshape(batch, dim, chunks * size)[..., :length], x
 
 

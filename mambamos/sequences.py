@@ -15,10 +15,13 @@ class Packing:
     position: torch.Tensor  # (N,) column of each item
     groups: int
     length: int
+    identity: bool = False  # a single group whose positions are 0..N-1
 
     def pad(self, values: torch.Tensor, fill: torch.Tensor | None = None) -> torch.Tensor:
         """(N, C) -> (groups, length, C), padding with ``fill`` (C,) or zeros."""
         shape = (self.groups, self.length, values.shape[1])
+        if self.groups == 1 and self.length == values.shape[0] and self.identity:
+            return values.unsqueeze(0)  # one full group in order: nothing to move
         if fill is None:
             out = values.new_zeros(shape)
         else:
@@ -27,6 +30,8 @@ class Packing:
 
     def unpad(self, padded: torch.Tensor) -> torch.Tensor:
         """(groups, length, C) -> (N, C) in the original item order."""
+        if self.groups == 1 and self.identity:
+            return padded[0, : self.length]
         return padded[self.group, self.position]
 
 
@@ -41,4 +46,5 @@ def packing(group_of_item: torch.Tensor, groups: int | None = None) -> Packing:
     order = torch.argsort(group_of_item, stable=True)
     position = torch.empty_like(group_of_item)
     position[order] = torch.arange(group_of_item.numel(), device=group_of_item.device) - starts[group_of_item[order]]
-    return Packing(group_of_item, position, groups, int(counts.max()))
+    identity = groups == 1
+    return Packing(group_of_item, position, groups, int(counts.max()), identity)

@@ -1,6 +1,6 @@
 """Sparse voxel neighbourhoods and the submanifold 3x3x3 convolution, in plain PyTorch.
 
-The neighbour table is built from sorted int64 voxel keys and ``searchsorted``. Its 27 columns
+Neighbours are found from sorted int64 voxel keys and ``searchsorted``. The 27 kernel offsets
 follow spconv's KRSC kernel layout: column ``k = (dx + 1) * 9 + (dy + 1) * 3 + (dz + 1)`` holds the
 voxel at offset (dx, dy, dz) along (x, y, z) of ``grid_coord``, and it is multiplied by
 ``weight[:, dx + 1, dy + 1, dz + 1, :]`` (weights are (out, 3, 3, 3, in) as official checkpoints
@@ -23,25 +23,45 @@ def _keys(grid_coord: torch.Tensor, batch: torch.Tensor, extent: torch.Tensor) -
     return ((batch.long() * extent[0] + g[:, 0]) * extent[1] + g[:, 1]) * extent[2] + g[:, 2]
 
 
+def _lookup(grid_coord: torch.Tensor, batch: torch.Tensor, offsets: torch.Tensor) -> torch.Tensor:
+    """(N, len(offsets)) index of the voxel at each offset, N where there is none."""
+    n = grid_coord.shape[0]
+    extent = grid_coord.long().amax(dim=0) + 3
+    sorted_keys, sort_index = torch.sort(_keys(grid_coord, batch, extent))
+    k = offsets.shape[0]
+    query = _keys((grid_coord.long()[:, None, :] + offsets[None]).reshape(-1, 3),
+                  batch.repeat_interleave(k), extent)
+    pos = torch.searchsorted(sorted_keys, query).clamp_max(n - 1)
+    found = sorted_keys[pos] == query
+    return torch.where(found, sort_index[pos], torch.full_like(pos, n)).view(n, k)
+
+
 def neighbour_table(grid_coord: torch.Tensor, batch: torch.Tensor) -> torch.Tensor:
     """(N, 27) index of each voxel's neighbour at every kernel offset, N where there is none.
 
     Voxels must be unique per (batch, grid_coord).
     """
+    if grid_coord.shape[0] == 0:
+        return torch.zeros(0, 27, dtype=torch.long, device=grid_coord.device)
+    return _lookup(grid_coord, batch, OFFSETS.to(grid_coord.device))
+
+
+def neighbour_pairs(grid_coord: torch.Tensor, batch: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor] | None]:
+    """Per kernel offset k, (output rows, input rows) of the voxel pairs at that offset; None
+    for the centre (k = 13, every voxel itself). Only the 13 offsets before the centre are
+    looked up: offset 26 - k is offset k with the roles of the two voxels exchanged."""
     n = grid_coord.shape[0]
-    device = grid_coord.device
+    empty = torch.zeros(0, dtype=torch.long, device=grid_coord.device)
     if n == 0:
-        return torch.zeros(0, 27, dtype=torch.long, device=device)
-    extent = grid_coord.long().amax(dim=0) + 3
-    keys = _keys(grid_coord, batch, extent)
-    sorted_keys, sort_index = torch.sort(keys)
-    offsets = OFFSETS.to(device)
-    query = _keys((grid_coord.long()[:, None, :] + offsets[None]).reshape(-1, 3),
-                  batch.repeat_interleave(27), extent)
-    pos = torch.searchsorted(sorted_keys, query).clamp_max(n - 1)
-    found = sorted_keys[pos] == query
-    table = torch.where(found, sort_index[pos], torch.full_like(pos, n))
-    return table.view(n, 27)
+        return [None if k == 13 else (empty, empty) for k in range(27)]
+    table = _lookup(grid_coord, batch, OFFSETS[:13].to(grid_coord.device))
+    pairs: list = [None] * 27
+    for k in range(13):
+        rows = torch.nonzero(table[:, k] < n).squeeze(1)
+        sources = table[rows, k]
+        pairs[k] = (rows, sources)
+        pairs[26 - k] = (sources, rows)
+    return pairs
 
 
 class SubMConv3d(nn.Module):
@@ -65,15 +85,17 @@ class SubMConv3d(nn.Module):
         if self.bias is not None:
             nn.init.uniform_(self.bias, -bound, bound)
 
-    def forward(self, feat: torch.Tensor, table: torch.Tensor) -> torch.Tensor:
-        """``feat`` (N, in) and a :func:`neighbour_table` (N, 27) -> (N, out)."""
-        padded = torch.cat([feat, feat.new_zeros(1, feat.shape[1])], dim=0)
+    def forward(self, feat: torch.Tensor, pairs: list) -> torch.Tensor:
+        """``feat`` (N, in) and the level's :func:`neighbour_pairs` -> (N, out)."""
         kernels = self.weight.reshape(self.out_channels, 27, self.in_channels)
-        out = feat.new_zeros(feat.shape[0], self.out_channels)
-        for k in range(27):
-            out = out + padded[table[:, k]] @ kernels[:, k].t()
+        out = feat @ kernels[:, 13].t()
         if self.bias is not None:
             out = out + self.bias
+        for k, pair in enumerate(pairs):
+            if pair is None or pair[0].numel() == 0:
+                continue
+            rows, sources = pair
+            out = out.index_add(0, rows, feat[sources] @ kernels[:, k].t())
         return out
 
     def extra_repr(self) -> str:

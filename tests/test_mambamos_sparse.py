@@ -8,7 +8,7 @@ import torch.nn.functional as F
 
 from mambamos.point import Point
 from mambamos.pooling import SerializedPooling, SerializedUnpooling
-from mambamos.sparse import SubMConv3d, neighbour_table
+from mambamos.sparse import SubMConv3d, neighbour_pairs, neighbour_table
 
 
 @pytest.fixture(autouse=True, scope="module")
@@ -46,6 +46,17 @@ def test_neighbour_table_finds_exactly_the_occupied_neighbours():
                 assert j < n and (int(batch[j]), *map(int, grid[j])) == key
             else:
                 assert j == n
+    # the pairs list the same neighbours, offsets 14..26 mirrored from 0..12
+    pairs = neighbour_pairs(grid, batch)
+    for k in range(27):
+        if k == 13:
+            assert pairs[k] is None
+            continue
+        rows, sources = pairs[k]
+        expected_rows = torch.nonzero(table[:, k] < n).squeeze(1)
+        order = torch.argsort(rows)
+        assert torch.equal(rows[order], expected_rows)
+        assert torch.equal(sources[order], table[expected_rows, k])
 
 
 def test_submconv_equals_dense_conv3d_on_active_voxels():
@@ -53,7 +64,7 @@ def test_submconv_equals_dense_conv3d_on_active_voxels():
     torch.manual_seed(0)
     conv = SubMConv3d(5, 6)
     feat = torch.randn(grid.shape[0], 5)
-    out = conv(feat, neighbour_table(grid, batch))
+    out = conv(feat, neighbour_pairs(grid, batch))
     dense = torch.zeros(2, 5, 7, 7, 7)
     dense[batch, :, grid[:, 0], grid[:, 1], grid[:, 2]] = feat
     weight = conv.weight.permute(0, 4, 1, 2, 3)  # (out, 3, 3, 3, in) -> (out, in, 3, 3, 3)
@@ -74,7 +85,7 @@ def test_submconv_equals_spconv_with_the_same_weight():
     feat = torch.randn(grid.shape[0], 4)
     sparse = spconv.SparseConvTensor(feat, torch.cat([batch[:, None], grid], 1).int(), [7, 7, 7], 2)
     expected = reference(sparse).features
-    assert torch.allclose(conv(feat, neighbour_table(grid, batch)), expected, atol=1e-5)
+    assert torch.allclose(conv(feat, neighbour_pairs(grid, batch)), expected, atol=1e-5)
 
 
 def make_point(seed=0):
