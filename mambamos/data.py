@@ -10,6 +10,34 @@ import torch
 from mambamos.grid import grid_sample
 from mambamos.point import Point
 
+# SemanticKITTI ids -> MambaMOS classes: 0 unlabeled, 1 static, 2 movable (a movable class at
+# rest), 3 moving. As the official ``get_learning_map``.
+MOVABLE_IDS = (10, 11, 13, 15, 16, 18, 20, 30, 31, 32, 250)
+
+
+def mos_classes(labels: np.ndarray) -> np.ndarray:
+    """The 4-class MOS target of SemanticKITTI labels (instance bits are ignored)."""
+    semantic = np.asarray(labels).astype(np.int64) & 0xFFFF
+    out = np.zeros(semantic.shape, dtype=np.int64)
+    out[(semantic == 9) | ((semantic >= 40) & (semantic <= 99))] = 1
+    out[np.isin(semantic, MOVABLE_IDS)] = 2
+    out[(semantic >= 251) & (semantic <= 259)] = 3
+    return out
+
+
+def scans_to_current_frame(scans: Seq, poses: Seq[np.ndarray] | None = None) -> list[np.ndarray]:
+    """Points of ``scans`` (``scans[0]`` the current one, then its predecessors) in the current
+    scan's sensor frame, using ``poses`` (sensor to world, 4x4) or each scan's own ``pose``."""
+    poses = [scan.pose for scan in scans] if poses is None else list(poses)
+    if any(pose is None for pose in poses):
+        raise ValueError("every scan of a window needs a pose")
+    to_current = np.linalg.inv(np.asarray(poses[0], dtype=np.float64))
+    out = []
+    for scan, pose in zip(scans, poses):
+        transform = to_current @ np.asarray(pose, dtype=np.float64)
+        out.append((scan.points @ transform[:3, :3].T + transform[:3, 3]).astype(np.float32))
+    return out
+
 
 def window_to_point(points: Seq[np.ndarray], intensities: Seq[np.ndarray | None] | None = None,
                     grid_size: float = 0.09, num_scans: int | None = None,

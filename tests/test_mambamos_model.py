@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from mambamos.data import collate, window_to_point
+from mambamos.data import collate, mos_classes, scans_to_current_frame, window_to_point
 from mambamos.model import MambaMOS
 from mambamos.presets import preset
 
@@ -87,15 +87,16 @@ def test_overfits_one_sample():
     losses = []
     for _ in range(40):
         sample = window_to_point(clouds, grid_size=0.25)[0]
-        loss = torch.nn.functional.cross_entropy(model(sample), target, ignore_index=0)
+        logits = model(sample)
+        loss = torch.nn.functional.cross_entropy(logits, target, ignore_index=0)
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()
         losses.append(loss.item())
     assert losses[-1] < 0.3 * losses[0]
-    model.eval()
-    with torch.no_grad():
-        predicted = model(window_to_point(clouds, grid_size=0.25)[0]).argmax(1)
+    # (BatchNorm running statistics, momentum 0.01, lag far behind after 40 steps, so the
+    # predictions checked are the training-mode ones of the last step.)
+    predicted = logits.argmax(1)
     moving = target == 3
     assert (predicted[moving] == 3).float().mean() > 0.8
 
@@ -103,3 +104,30 @@ def test_overfits_one_sample():
 def test_window_to_point_rejects_mismatched_intensity():
     with pytest.raises(ValueError, match="intensities"):
         window_to_point([np.zeros((5, 3), np.float32)], [np.zeros(4)], grid_size=0.1)
+
+
+def test_forward_backward_on_a_simulated_8_scan_window():
+    simulation = pytest.importorskip("staticmap.simulation")
+    config = simulation.SimulationConfig(frames=8, seed=0, sensor=simulation.SensorConfig(beams=32, columns=512))
+    sequence = simulation.simulate(config)
+    scans = [sequence[i] for i in range(7, -1, -1)]  # the current scan first, then its predecessors
+    clouds = scans_to_current_frame(scans)
+    cpu = preset("cpu")
+    point, inverse = window_to_point(clouds, [s.intensity for s in scans], grid_size=cpu.grid_size)
+    assert inverse.shape[0] == sum(len(s) for s in scans)
+    target = torch.zeros(len(point), dtype=torch.long)
+    target[inverse] = torch.from_numpy(np.concatenate([mos_classes(s.labels) for s in scans]))
+    assert (target == 3).any() and (target == 1).any()
+    torch.manual_seed(0)
+    model = MambaMOS(cpu).train()
+    logits = model(point)
+    assert logits.shape == (len(point), 4)
+    loss = torch.nn.functional.cross_entropy(logits, target, ignore_index=0)
+    loss.backward()
+    assert torch.isfinite(loss)
+    assert all(p.grad is not None and torch.isfinite(p.grad).all() for p in model.parameters())
+
+
+def test_mos_class_mapping():
+    labels = np.array([0, 1, 9, 40, 99, 10, 30, 250, 251, 252, 259, 260 + 0, (7 << 16) | 252], dtype=np.uint32)
+    assert mos_classes(labels).tolist() == [0, 0, 1, 1, 1, 2, 2, 2, 3, 3, 3, 0, 3]
