@@ -47,8 +47,10 @@ class Point:
 
     @property
     def bt(self) -> torch.Tensor:
-        """Single-scan group id: ``num_scans * batch + tn``."""
-        return self.batch * self.num_scans + self.tn
+        """Single-scan group id: ``T * batch + tn`` with T = ``num_scans`` (or more, should a
+        scan index exceed it), so that every (sample, scan) pair has its own id."""
+        scans = max(self.num_scans, int(self.tn.max()) + 1 if self.tn.numel() else 1)
+        return self.batch * scans + self.tn
 
     def fresh(self) -> "Point":
         """A new Point with the same input fields and nothing derived (the model never

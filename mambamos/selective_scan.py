@@ -53,6 +53,12 @@ def _prepare(u, delta, A, B, C, delta_bias, delta_softplus):
 
 
 def _finish(y, u, D, z, out_dtype):
+    if not (torch.is_grad_enabled() and any(t is not None and t.requires_grad for t in (y, u, D, z))):
+        if D is not None:  # inference: in place, no (B, D, L) temporaries
+            y.addcmul_(u, D.to(y.dtype)[None, :, None])
+        if z is not None:
+            y.mul_(F.silu(z.to(y.dtype)))
+        return y.to(out_dtype)
     out = y if D is None else y + u * D.to(y.dtype)[None, :, None]
     if z is not None:
         out = out * F.silu(z.to(y.dtype))
@@ -145,19 +151,23 @@ def selective_scan_chunked(u, delta, A, B, C, D=None, z=None, delta_bias=None,
     u, delta, A, B, C = _prepare(u, delta, A, B, C, delta_bias, delta_softplus)
     batch, dim, length = u.shape
     x = u.new_zeros(batch, dim, A.shape[1])
-    if use_checkpoint is None:
-        use_checkpoint = torch.is_grad_enabled() and any(
-            t.requires_grad for t in (u, delta, A, B, C))
+    grad = torch.is_grad_enabled() and any(t.requires_grad for t in (u, delta, A, B, C))
+    use_checkpoint = grad if use_checkpoint is None else use_checkpoint
     ys = []
+    y = None if grad else u.new_empty(batch, dim, length)  # inference: write in place, no concat
     for start in range(0, length, block):
         part = slice(start, start + block)
         args = (u[..., part], delta[..., part], A, B[..., part], C[..., part], x, chunk)
         if use_checkpoint:
-            y, x = checkpoint(_block_step, *args, use_reentrant=False)
+            y_part, x = checkpoint(_block_step, *args, use_reentrant=False)
         else:
-            y, x = _block_step(*args)
-        ys.append(y)
-    y = torch.cat(ys, dim=-1) if ys else u.new_zeros(batch, dim, 0)
+            y_part, x = _block_step(*args)
+        if y is None:
+            ys.append(y_part)
+        else:
+            y[..., part] = y_part
+    if y is None:
+        y = torch.cat(ys, dim=-1) if ys else u.new_zeros(batch, dim, 0)
     out = _finish(y, u, D, z, out_dtype)
     return (out, x) if return_last_state else out
 

@@ -102,3 +102,17 @@ def test_dispatch_uses_plain_pytorch_on_cpu():
     x = make_inputs(20, torch.float32)
     args = [x[k].detach() for k in ("u", "delta", "A", "B", "C")]
     assert torch.allclose(selective_scan(*args), selective_scan_sequential(*args), atol=1e-5)
+
+
+@pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
+@pytest.mark.parametrize("delta_scale", [0.5, 30.0])
+def test_inference_path_matches_sequential(dtype, delta_scale):
+    # Without grad the chunked scan works in place; it must give the same numbers.
+    x = make_inputs(1000, dtype, grouped=True, delta_scale=delta_scale)
+    args = [x[k].detach() for k in ("u", "delta", "A", "B", "C")]
+    extra = dict(D=x["D"].detach(), z=x["z"].detach(), delta_bias=x["delta_bias"].detach(), delta_softplus=True)
+    with torch.no_grad():
+        ref = selective_scan_sequential(*args, **extra)
+        got = selective_scan_chunked(*args, **extra, chunk=32, block=256)
+    assert torch.isfinite(got).all()
+    assert relative_error(ref, got) < TOL[dtype]
