@@ -57,12 +57,18 @@ def run_scan_case(kind: str, length: int, dim: int, state: int) -> dict:
     A = -torch.exp(torch.randn(dim, state, generator=gen))
     B = torch.randn(1, state, length, generator=gen)
     C = torch.randn(1, state, length, generator=gen)
+    def backward(scan):
+        inputs = [t.requires_grad_() for t in (u, delta, B, C)]
+        scan(*inputs[:2], A, *inputs[2:]).sum().backward()
+
     functions = {"chunked": lambda: selective_scan_chunked(u, delta, A, B, C),
                  "sequential": lambda: selective_scan_sequential(u, delta, A, B, C),
-                 "naive-full-state": lambda: naive_full_state_scan(u, delta, A, B, C)}
+                 "naive-full-state": lambda: naive_full_state_scan(u, delta, A, B, C),
+                 "chunked fwd+bwd": lambda: backward(selective_scan_chunked),
+                 "sequential fwd+bwd": lambda: backward(selective_scan_sequential)}
     before = rss_mib()
     start, cpu = time.perf_counter(), time.process_time()
-    with torch.no_grad():
+    with torch.set_grad_enabled(kind.endswith("bwd")):
         functions[kind]()
     return {"seconds": time.perf_counter() - start, "cpu_seconds": time.process_time() - cpu,
             "peak_mib": peak_mib() - before}
@@ -149,6 +155,8 @@ def main() -> None:
     parser.add_argument("--state", type=int, default=16, help="scan state size N")
     parser.add_argument("--reference-max", type=int, default=100_000,
                         help="longest L for the sequential and naive scans (they are slow)")
+    parser.add_argument("--grad-max", type=int, default=100_000,
+                        help="longest L for the forward+backward rows")
     parser.add_argument("--beams", type=int, default=64)
     parser.add_argument("--columns", type=int, default=1024)
     parser.add_argument("--skip-paper", action="store_true")
@@ -165,12 +173,14 @@ def main() -> None:
     print(f"machine: {machine()}; torch threads {args.threads}")
     print("command: python " + " ".join(sys.argv))
     print()
-    print(f"Selective scan, B=1, D={args.dim}, N={args.state}, float32, forward without grad")
+    print(f"Selective scan, B=1, D={args.dim}, N={args.state}, float32 (forward without grad unless fwd+bwd)")
     print("| L | implementation | wall s | CPU s | peak MiB |")
     print("|---|---|---|---|---|")
     for length in args.lengths:
-        for kind in ("chunked", "sequential", "naive-full-state"):
-            if kind != "chunked" and length > args.reference_max:
+        for kind in ("chunked", "sequential", "naive-full-state", "chunked fwd+bwd", "sequential fwd+bwd"):
+            if kind.endswith("bwd") and length > (args.grad_max if kind.startswith("chunked") else args.reference_max // 10):
+                continue
+            if kind in ("sequential", "naive-full-state") and length > args.reference_max:
                 need = 3 * args.dim * args.state * length * 4 / 2**20
                 note = f"~{need:,.0f} (est.)" if kind == "naive-full-state" else "-"
                 print(f"| {length:,} | {kind} | not run | - | {note} |")

@@ -12,9 +12,11 @@ has the closed form ``x_t = e^{S_t} (x_0 + sum_{s<=t} e^{-S_s} dBu_s)`` with ``S
 tokens (a whole number of chunks) are evaluated at once to cut Python overhead. When some chunk's
 cumulative decay would overflow ``exp``, the chunk length is halved for that block (length 1 is
 the plain recurrence step), so the result is exact and finite for any length and any decay.
-Gradients come from autograd over this code; under grad each block is checkpointed, so the
-working memory is O(B * D * N * block) plus the (B, D, L) inputs and outputs and one (B, D, N)
-state per block.
+Gradients come from autograd over this code; under grad each block is checkpointed (reentrant
+checkpointing: the non-reentrant kind kept the block intermediates alive here), so the working
+memory is O(B * D * N * block) plus the (B, D, L) inputs and outputs and one (B, D, N) state per
+block. Reentrant checkpointing supports ``loss.backward()`` but not ``torch.autograd.grad``;
+pass ``use_checkpoint=False`` for the latter.
 """
 
 from __future__ import annotations
@@ -159,7 +161,7 @@ def selective_scan_chunked(u, delta, A, B, C, D=None, z=None, delta_bias=None,
         part = slice(start, start + block)
         args = (u[..., part], delta[..., part], A, B[..., part], C[..., part], x, chunk)
         if use_checkpoint:
-            y_part, x = checkpoint(_block_step, *args, use_reentrant=False)
+            y_part, x = checkpoint(_block_step, *args, use_reentrant=True)
         else:
             y_part, x = _block_step(*args)
         if y is None:

@@ -53,7 +53,8 @@ def compare(length, dtype, use_z, use_d, **kwargs):
     inputs += [x["D"]] if use_d else []
     inputs += [x["z"]] if use_z else []
     ref_grads = torch.autograd.grad(ref, inputs, grad_out)
-    got_grads = torch.autograd.grad(got, inputs, grad_out)
+    (got * grad_out).sum().backward()  # through the (reentrant) checkpointed blocks
+    got_grads = [t.grad for t in inputs]
     for ref_grad, got_grad in zip(ref_grads, got_grads):
         assert torch.isfinite(got_grad).all()
         assert relative_error(ref_grad, got_grad) < TOL[dtype]
