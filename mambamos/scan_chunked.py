@@ -15,16 +15,33 @@ from mambamos.scan_reference import finish, prepare
 _EXP_LIMIT = {torch.float64: 600.0, torch.float32: 60.0}
 
 
+def _safe_chunk(delta: torch.Tensor, A: torch.Tensor, size: int) -> int:
+    """The largest power-of-two fraction of ``size`` for which no chunk's cumulative decay
+    ``sum_t delta_t * max_n |A_dn|`` (the exact worst case over n) exceeds the exp limit."""
+    limit = _EXP_LIMIT[delta.dtype]
+    rate = delta * A.abs().amax(dim=1)[None, :, None]  # (B, D, L)
+    length = rate.shape[-1]
+    while size > 1:
+        chunks = -(-length // size)
+        sums = F.pad(rate, (0, chunks * size - length)).view(*rate.shape[:2], chunks, size).sum(-1)
+        if bool(sums.amax() <= limit):
+            break
+        size //= 2
+    return size
+
+
 def _block_step(u, delta, A, B, C, x0, chunk: int):
     """Scan one block of tokens as K chunks of length T, all chunks at once.
 
-    u, delta: (B, D, L); B, C: (B, G, N, L) with G in {1, D}; x0: (B, D, N). Inside every chunk
-    the state from a zero start is ``h_t = e^{S_t} cumsum_s(e^{-S_s} dBu_s)``; the chunk start
-    states are then carried sequentially over the K chunks (tiny (B, D, N) steps) and added as
-    ``e^{S_t} x_start``. Returns y (B, D, L) and the final state.
+    u, delta: (B, D, L); B, C: (B, G, N, L) with G in {1, D}; x0: (B, D, N). In every chunk
+    ``S_t = A * cumsum_{s<=t}(delta_s)`` (A is constant in time, so the cumulative sum runs over
+    (B, D, T) only), and from a zero start the state is ``e^{S_t} q_t`` with
+    ``q_t = cumsum_s(e^{-S_s} dBu_s)``. The chunk start states are carried sequentially over the
+    K chunks (tiny (B, D, N) steps); then ``y_t = sum_n C_t (e^{S_t} q_t + e^{S_t} x_start)``.
+    Returns y (B, D, L) and the final state.
     """
     batch, dim, length = u.shape
-    size = min(chunk, length)
+    size = _safe_chunk(delta.detach(), A.detach(), min(chunk, length))
     chunks = -(-length // size)
     extra = chunks * size - length
     if extra:  # delta = 0 on padding: decay 1 and no input, so the state passes through unchanged
@@ -34,21 +51,17 @@ def _block_step(u, delta, A, B, C, x0, chunk: int):
     delta = delta.view(batch, dim, chunks, size)
     B = B.view(batch, B.shape[1], B.shape[2], chunks, size).permute(0, 1, 3, 4, 2)  # (B, G, K, T, N)
     C = C.view(batch, C.shape[1], C.shape[2], chunks, size).permute(0, 1, 3, 4, 2)
-    S = torch.cumsum(delta.unsqueeze(-1) * A[:, None, None, :], dim=3)  # (B, D, K, T, N)
-    if size > 1 and bool(S[:, :, :, -1].abs().amax() > _EXP_LIMIT[u.dtype]):
-        # Some chunk decays too much for exp(+-S): halve the chunk length (length 1 is exact).
-        return _block_step(_unchunk(u, length), _unchunk(delta, length), A,
-                           _unchunk_bc(B, length), _unchunk_bc(C, length), x0, size // 2)
-    eS = torch.exp(S)
+    S = torch.cumsum(delta, dim=3).unsqueeze(-1) * A[:, None, None, :]  # (B, D, K, T, N)
     dBu = (delta * u).unsqueeze(-1) * B
     grad = torch.is_grad_enabled() and any(t.requires_grad for t in (u, delta, A, B, C, x0))
-    if size == 1:
-        h_local = dBu  # state from a zero start after one step
-    elif grad:
-        h_local = eS * torch.cumsum(dBu * torch.exp(-S), dim=3)
-    else:  # inference: same arithmetic, in place (e^{-S} as 1 / e^{S} is safe without backward)
-        h_local = torch.cumsum(dBu.mul_(torch.reciprocal(eS)), dim=3).mul_(eS)
-    decay, end = eS[:, :, :, -1], h_local[:, :, :, -1]  # (B, D, K, N)
+    # h: the state from a zero start at the chunk's beginning (one step: dBu, no e^{-S}).
+    if grad:
+        eS = torch.exp(S)
+        h = dBu if size == 1 else eS * torch.cumsum(dBu * torch.exp(-S), dim=3)
+    else:  # inference: the same arithmetic in place (dividing by e^{S} needs no backward)
+        eS = S.exp_()
+        h = dBu if size == 1 else torch.cumsum(dBu.div_(eS), dim=3).mul_(eS)
+    decay, end = eS[:, :, :, -1], h[:, :, :, -1]  # (B, D, K, N)
     starts = []
     x = x0
     for k in range(chunks):
@@ -56,18 +69,10 @@ def _block_step(u, delta, A, B, C, x0, chunk: int):
         x = decay[:, :, k] * x + end[:, :, k]
     x_start = torch.stack(starts, dim=2).unsqueeze(3)
     if grad:
-        y = ((h_local + eS * x_start) * C).sum(-1)  # (B, D, K, T)
+        y = ((h + eS * x_start) * C).sum(-1)  # (B, D, K, T)
     else:
-        y = eS.mul_(x_start).add_(h_local).mul_(C).sum(-1)
+        y = eS.mul_(x_start).add_(h).mul_(C).sum(-1)
     return y.reshape(batch, dim, chunks * size)[..., :length], x
-
-
-def _unchunk(t, length):
-    return t.reshape(t.shape[0], t.shape[1], -1)[..., :length]
-
-
-def _unchunk_bc(t, length):  # (B, G, K, T, N) -> (B, G, N, L)
-    return t.permute(0, 1, 4, 2, 3).reshape(t.shape[0], t.shape[1], t.shape[4], -1)[..., :length]
 
 
 def selective_scan_chunked(u, delta, A, B, C, D=None, z=None, delta_bias=None,
