@@ -92,16 +92,19 @@ def run_model_case(preset_name: str, beams: int, columns: int) -> dict:
     from mambamos.presets import preset
 
     clouds, intensity = simulated_window(beams, columns)
-    config = preset(preset_name)
+    training = preset_name.endswith("+train")
+    config = preset(preset_name.removesuffix("+train"))
     torch.manual_seed(0)
-    model = MambaMOS(config).eval()
+    model = MambaMOS(config).train(training)
     point, _ = window_to_point(clouds, intensity, grid_size=config.grid_size)
     before = rss_mib()
     times, cpus = [], []
-    with torch.no_grad():
-        for _ in range(2 if preset_name == "paper" else 3):
+    with torch.set_grad_enabled(training):
+        for _ in range(2 if config.enc_channels[-1] >= 512 else 3):
             start, cpu = time.perf_counter(), time.process_time()
-            model(point)
+            logits = model(point)
+            if training:  # one training step's forward and backward
+                logits.logsumexp(dim=1).mean().backward()
             times.append(time.perf_counter() - start)
             cpus.append(time.process_time() - cpu)
     return {"raw_points": int(sum(len(c) for c in clouds)), "voxels": len(point), "grid": config.grid_size,
@@ -194,10 +197,11 @@ def main() -> None:
                 print(f"| {length:,} | {kind} | {result['seconds']:.2f} | {result['cpu_seconds']:.2f} | {result['peak_mib']:.0f} |")
         sys.stdout.flush()
     print()
-    print(f"Model forward (eval, no grad) on an 8-scan window, simulated {args.beams}-beam x {args.columns} columns")
+    print(f"Model on an 8-scan window, simulated {args.beams}-beam x {args.columns} columns "
+          "(forward in eval mode without grad; +train: forward and backward in train mode)")
     print("| preset | parameters | raw points | grid m | voxels | wall s | CPU s | peak MiB |")
     print("|---|---|---|---|---|---|---|---|")
-    for name in ("cpu",) if args.skip_paper else ("cpu", "paper"):
+    for name in ("cpu", "cpu+train") if args.skip_paper else ("cpu", "cpu+train", "paper"):
         extra = ["--case", "model", "--kind", name, "--beams", str(args.beams), "--columns", str(args.columns)]
         r = spawn(extra, args.threads, args.timeout)
         if r is None:
