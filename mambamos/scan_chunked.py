@@ -17,9 +17,10 @@ _EXP_LIMIT = {torch.float64: 600.0, torch.float32: 60.0}
 
 def _safe_chunk(delta: torch.Tensor, A: torch.Tensor, size: int) -> int:
     """The largest power-of-two fraction of ``size`` for which no chunk's cumulative decay
-    ``sum_t delta_t * max_n |A_dn|`` (the exact worst case over n) exceeds the exp limit."""
+    ``sum_t |delta_t| * max_n |A_dn|`` (exact for the worst n when delta >= 0) exceeds the
+    exp limit."""
     limit = _EXP_LIMIT[delta.dtype]
-    rate = delta * A.abs().amax(dim=1)[None, :, None]  # (B, D, L)
+    rate = delta.abs() * A.abs().amax(dim=1)[None, :, None]  # (B, D, L), bounds |S| per chunk
     length = rate.shape[-1]
     while size > 1:
         chunks = -(-length // size)
