@@ -32,6 +32,7 @@ def simulate(
     """
     from staticmap.config import load_config, write_config
     from staticmap.datasets import write_semantic_kitti
+    from staticmap.labels import is_moving
     from staticmap.simulation import SimulationConfig, simulate as make_sequence
 
     overrides = {
@@ -45,12 +46,26 @@ def simulate(
                  for k, v in overrides.items()}
     settings = load_config(SimulationConfig, config, **overrides)
     sequence = make_sequence(settings)
-    write_semantic_kitti(out, sequence, overwrite=overwrite)
+    preview_points: list = []
+    step = max(1, frames // 60)
+
+    def scans():
+        # Keep a thinned copy of every step-th scan for the preview while writing.
+        for scan in sequence:
+            if preview and scan.index % step == 0:
+                keep = slice(None, None, 2)
+                preview_points.append((scan.world_points()[keep], is_moving(scan.labels)[keep]))
+            yield scan
+
+    write_semantic_kitti(out, scans(), overwrite=overwrite)
     write_config(settings, out / "simulation.yaml")
     if preview:
-        from staticmap.topdown import accumulate, plot_topdown
+        import numpy as np
 
-        points, moving = accumulate(sequence, step=max(1, frames // 60), every_nth_point=2)
+        from staticmap.topdown import plot_topdown
+
+        points = np.concatenate([p for p, _ in preview_points])
+        moving = np.concatenate([m for _, m in preview_points])
         plot_topdown(points, moving, out / "preview.png", f"simulated sequence, seed {seed}",
                      sequence.poses[:, :3, 3])
     typer.echo(f"wrote {frames} scans to {out}")

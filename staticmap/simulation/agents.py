@@ -63,8 +63,12 @@ def make_agents(rng: np.random.Generator, config: TrafficConfig, loop_length: fl
         nonlocal instance
         stop_and_go = rng.random() < config.stop_and_go
         distance = speed_profile(rng, cruise, duration, stop_and_go, acceleration)
-        agents.append(Agent(semantic, instance, offset, direction, rng.uniform(0, loop_length),
-                            distance, parts, reflectivity))
+        # Nobody starts within 40 m of the ego's start (arc length 0): while the ego stands
+        # still, KISS-ICP's adaptive threshold is still wide and a passing car drags the
+        # estimate along (measured: 0.7 m of drift in the first second). Later encounters stay.
+        start = rng.uniform(40.0, loop_length - 40.0)
+        agents.append(Agent(semantic, instance, offset, direction, start, distance, parts,
+                            reflectivity))
         instance += 1
 
     lanes = [(cross.SAME_LANE, 1), (cross.ONCOMING_LANES[0], -1), (cross.ONCOMING_LANES[1], -1)]

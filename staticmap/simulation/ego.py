@@ -46,7 +46,11 @@ class EgoMotion:
             v = max(v + a * _DT, 0.0)
             s += v * _DT
             arc[i], speed[i], accel[i] = s, v, a
-        self.arc, self.speed, self.accel = arc, speed, accel
+        # The body answers acceleration through its springs: a first-order lag of 0.3 s.
+        body = np.zeros(steps)
+        for i in range(1, steps):
+            body[i] = body[i - 1] + (accel[i] - body[i - 1]) * _DT / 0.3
+        self.arc, self.speed, self.accel = arc, speed, body
         self.wobble = rng.uniform(0, 2 * np.pi, size=4)
 
     def _sample(self, values: np.ndarray, t: float) -> float:
@@ -57,18 +61,20 @@ class EgoMotion:
         s, v, a = self._sample(self.arc, t), self._sample(self.speed, t), self._sample(self.accel, t)
         xy, tangent = self.loop.frame(s, cross.EGO_LANE)
         normal = np.array([-tangent[1], tangent[0]])
-        yaw = np.arctan2(tangent[1], tangent[0]) + 0.002 * np.sin(2.1 * t + self.wobble[0])
+        # Body oscillations grow with speed: a car waiting at rest does not rock.
+        rocking = min(v / 5.0, 1.0)
+        yaw = np.arctan2(tangent[1], tangent[0]) + rocking * 0.002 * np.sin(2.1 * t + self.wobble[0])
         h = self.terrain.height
         front, back = h(xy + tangent * WHEELBASE / 2)[0], h(xy - tangent * WHEELBASE / 2)[0]
         left, right = h(xy + normal * TRACK / 2)[0], h(xy - normal * TRACK / 2)[0]
         ground = (front + back + left + right) / 4
         # Left turns (positive yaw rate) push the body outwards: right side down is +roll.
         yaw_rate = v / self._turn_radius(s)
-        pitch = -np.arctan((front - back) / WHEELBASE) - 0.004 * a
-        pitch += 0.0025 * np.sin(2 * np.pi * 1.3 * t + self.wobble[1])
+        pitch = -np.arctan((front - back) / WHEELBASE) - 0.0015 * a  # squat and dive, ~0.09 deg per m/s^2
+        pitch += rocking * 0.0025 * np.sin(2 * np.pi * 1.3 * t + self.wobble[1])
         roll = np.arctan((left - right) / TRACK) + 0.006 * v * yaw_rate
-        roll += 0.0017 * np.sin(2 * np.pi * 1.1 * t + self.wobble[2])
-        heave = 0.015 * np.sin(2 * np.pi * 1.7 * t + self.wobble[3]) * min(v / 5.0, 1.0)
+        roll += rocking * 0.0017 * np.sin(2 * np.pi * 1.1 * t + self.wobble[2])
+        heave = rocking * 0.015 * np.sin(2 * np.pi * 1.7 * t + self.wobble[3])
         pose = np.eye(4)
         pose[:3, :3] = rotation_rpy(roll, pitch, yaw)
         pose[:3, 3] = [xy[0], xy[1], ground + self.sensor_height + heave]

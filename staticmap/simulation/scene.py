@@ -44,7 +44,45 @@ def add_buildings(builder: shapes.MeshBuilder, loop: RoadLoop, terrain: Terrain,
                 vertices = shapes.place(shapes.box(length, depth, height + 0.5)[0], yaw,
                                         [xy[0], xy[1], base])
                 builder.add(vertices, triangles, 50, 0, float(rng.uniform(0.25, 0.45)))
+                add_facade_pillars(builder, loop, rng, s, length, side * setback, base, height)
             s += length + gap
+
+
+def add_facade_pillars(builder: shapes.MeshBuilder, loop: RoadLoop, rng: np.random.Generator,
+                       start: float, length: float, offset: float, base: float, height: float) -> None:
+    """Pilasters every few metres along a facade: real facades are not flat planes, and their
+    relief is what pins odometry along the street."""
+    spacing = rng.uniform(2.5, 6.0)
+    depth = rng.uniform(0.25, 0.6)
+    inward = -np.sign(offset)  # towards the street
+    for along in np.arange(start + 0.3, start + length - 0.2, spacing):
+        xy, tangent = loop.frame(along, offset + inward * depth / 2)
+        vertices, triangles = shapes.box(0.45, depth, height)
+        builder.add(shapes.place(vertices, _heading(tangent), [xy[0], xy[1], base + 0.5]),
+                    triangles, 50, 0, 0.4)
+
+
+def add_verge_clutter(builder: shapes.MeshBuilder, loop: RoadLoop, terrain: Terrain,
+                      rng: np.random.Generator) -> None:
+    """Fence runs (51) and bushes (70) on the verge between the sidewalk and the buildings."""
+    for side in (+1, -1):
+        s = rng.uniform(0, 20)
+        while s < loop.length:
+            run = rng.uniform(4, 14)
+            if loop.is_straight(s) and loop.is_straight(s + run):
+                xy, tangent = loop.frame(s + run / 2, side * 14.0)
+                z = float(terrain.height(xy)[0])
+                vertices, triangles = shapes.box(run, 0.08, rng.uniform(0.8, 1.4))
+                builder.add(shapes.place(vertices, _heading(tangent), [xy[0], xy[1], z - 0.1]),
+                            triangles, 51, 0, 0.3)
+            s += run + rng.uniform(10, 40)
+        for _ in range(int(loop.length / 12)):
+            xy, _ = loop.frame(rng.uniform(0, loop.length), side * rng.uniform(12.7, 13.9))
+            z = float(terrain.height(xy)[0])
+            radius = rng.uniform(0.4, 0.9)
+            vertices, triangles = shapes.sphere(radius, rings=5, segments=8)
+            builder.add(shapes.place(vertices * [1.0, 1.0, 0.8], 0.0, [xy[0], xy[1], z + radius * 0.5]),
+                        triangles, 70, 0, 0.45)
 
 
 def add_street_furniture(builder: shapes.MeshBuilder, loop: RoadLoop, terrain: Terrain,
@@ -62,7 +100,7 @@ def add_street_furniture(builder: shapes.MeshBuilder, loop: RoadLoop, terrain: T
                 vertices, triangles = shapes.box(0.1, 0.7, 0.7)
                 builder.add(shapes.place(vertices, _heading(tangent), [xy[0], xy[1], z + 2.2]),
                             triangles, 81, 0, 0.9)
-            s += rng.uniform(14, 30)
+            s += rng.uniform(10, 25)
         s = rng.uniform(0, 10)
         while s < loop.length:
             xy, _ = loop.frame(s, side * rng.uniform(12.9, 13.7))
@@ -74,7 +112,7 @@ def add_street_furniture(builder: shapes.MeshBuilder, loop: RoadLoop, terrain: T
             vertices, triangles = shapes.sphere(radius)
             builder.add(shapes.place(vertices, 0.0, [xy[0], xy[1], z + trunk + radius * 0.8]),
                         triangles, 70, 0, 0.45)
-            s += rng.uniform(8, 22)
+            s += rng.uniform(6, 18)
 
 
 def car_parts(length: float, width: float) -> list[tuple[np.ndarray, np.ndarray]]:

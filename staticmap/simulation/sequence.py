@@ -37,6 +37,7 @@ class SimulatedSequence:
         self._objects = shapes.MeshBuilder()
         scene.add_buildings(self._objects, self.loop, self.terrain, rng)
         scene.add_street_furniture(self._objects, self.loop, self.terrain, rng)
+        scene.add_verge_clutter(self._objects, self.loop, self.terrain, rng)
         next_instance = scene.add_parked(self._objects, self.loop, self.terrain, rng, world, 1)
         duration = config.frames / config.rate_hz + 1.0
         self.agents = traffic.make_agents(rng, config.traffic, self.loop.length, duration, next_instance)
