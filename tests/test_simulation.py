@@ -8,7 +8,7 @@ from staticmap.simulation.road import RoadLoop
 
 @pytest.fixture(scope="module")
 def small_sequence():
-    config = SimulationConfig(frames=30, seed=3)
+    config = SimulationConfig(frames=80, seed=3)
     config.sensor.beams, config.sensor.columns = 32, 512
     return simulate(config)
 
@@ -37,7 +37,7 @@ def test_scan_contents(small_sequence):
 
 
 def test_moving_and_movable_classes_over_the_sequence(small_sequence):
-    labels = np.concatenate([small_sequence[i].labels for i in range(0, 30, 3)])
+    labels = np.concatenate([small_sequence[i].labels for i in range(40, 80, 4)])
     classes = set(np.unique(semantic(labels)).tolist())
     assert 252 in classes and (254 in classes or 253 in classes)  # moving car, person/cyclist
     assert 10 in classes  # parked cars are static instances of a movable class
@@ -71,5 +71,5 @@ def test_loop_is_closed():
 
 
 def test_index_out_of_range(small_sequence):
-    with pytest.raises(IndexError, match="frame 30 out of range"):
-        small_sequence[30]
+    with pytest.raises(IndexError, match="frame 80 out of range"):
+        small_sequence[80]
