@@ -20,7 +20,7 @@ class WorldConfig(BaseModel):
     block_height: float = Field(60.0, ge=40.0, description="y extent of the road loop, metres")
     corner_radius: float = Field(16.0, ge=8.0, le=20.0, description="turn radius of the loop, metres")
     relief: float = Field(1.0, ge=0.0, description="scale of the ground relief (slopes, bumps)")
-    parked_cars: int = Field(16, ge=0)
+    parked_cars: int = Field(30, ge=0)
     standing_people: int = Field(6, ge=0)
 
 

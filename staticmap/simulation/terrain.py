@@ -17,7 +17,7 @@ class Terrain:
         self.loop = loop
         self.tilt = rng.uniform(-0.015, 0.015, size=2) * relief
         # (amplitude m, wavelength m) bands: hills, undulations, road bumps.
-        bands = [(0.45, 40.0, 90.0), (0.08, 6.0, 14.0), (0.025, 1.5, 4.0)]
+        bands = [(0.45, 40.0, 90.0), (0.15, 6.0, 14.0), (0.05, 1.5, 4.0)]
         waves = []
         for amplitude, shortest, longest in bands:
             for _ in range(3):
@@ -26,6 +26,10 @@ class Terrain:
                 k = 2 * np.pi / wavelength * np.array([np.cos(direction), np.sin(direction)])
                 waves.append((amplitude * relief / 3 * rng.uniform(0.6, 1.4), k, rng.uniform(0, 2 * np.pi)))
         self.waves = waves
+        # Rougher ground off the road (grass, soil): short bumps that only the verge carries.
+        self.rough = [(0.04 * relief * rng.uniform(0.6, 1.4),
+                       2 * np.pi / rng.uniform(1.0, 3.0) * np.array([np.cos(a), np.sin(a)]),
+                       rng.uniform(0, 2 * np.pi)) for a in rng.uniform(0, 2 * np.pi, size=4)]
 
     def relief(self, xy: np.ndarray) -> np.ndarray:
         xy = np.asarray(xy, dtype=np.float64)
@@ -43,7 +47,10 @@ class Terrain:
 
     def height(self, xy: np.ndarray) -> np.ndarray:
         xy = np.atleast_2d(xy)
-        return self.relief(xy) + self.step(self.loop.lateral_offset(xy))
+        offset = self.loop.lateral_offset(xy)
+        verge = np.clip((np.abs(offset) - cross.SIDEWALK_EDGE) / 1.0, 0.0, 1.0)
+        rough = sum(a * np.sin(xy @ k + p) for a, k, p in self.rough)
+        return self.relief(xy) + self.step(offset) + verge * rough
 
     def ground_label(self, xy: np.ndarray) -> np.ndarray:
         """SemanticKITTI ids of ground points: road 40, parking 44, sidewalk 48, terrain 72."""
