@@ -24,15 +24,6 @@ SMALL = dict(enc_depths=(1, 2, 1, 1, 1), enc_channels=(8, 8, 16, 16, 24), dec_de
              dec_channels=(8, 8, 16, 16), d_state=4, mlp_ratio=2.0)
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    """Small tensors on a shared machine run fastest (and steadiest) on one thread."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
-
-
 @pytest.fixture(scope="module")
 def paper_model():
     return MambaMOS(preset("paper"))

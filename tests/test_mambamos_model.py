@@ -11,15 +11,6 @@ from mambamos.model import MambaMOS
 from mambamos.presets import preset
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    """Small tensors on a shared machine run fastest (and steadiest) on one thread."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
-
-
 TINY = dict(enc_depths=(1, 1, 1, 1, 1), enc_channels=(8, 8, 16, 16, 16), dec_depths=(1, 1, 1, 1),
             dec_channels=(8, 8, 16, 16), d_state=4, mlp_ratio=2.0, drop_path=0.0, tcbe_dropout=0.0)
 

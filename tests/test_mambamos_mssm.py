@@ -2,22 +2,12 @@
 
 from __future__ import annotations
 
-import pytest
 import torch
 import torch.nn.functional as F
 
 from mambamos.mssm import MotionAwareStateSpaceModel
 from mambamos.scan_reference import selective_scan_sequential
 from mambamos.sequences import packing
-
-
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    """Small tensors on a shared machine run fastest (and steadiest) on one thread."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
 
 
 def zero_pad(values: torch.Tensor, groups: list[torch.Tensor]) -> torch.Tensor:

@@ -9,14 +9,6 @@ from mambamos.selective_scan import (scan_backend, selective_scan, selective_sca
                                      selective_scan_sequential)
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    """Small tensors on a shared machine run fastest (and steadiest) on one thread."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
-
 TOL = {torch.float64: 1e-4, torch.float32: 1e-3}
 
 

@@ -10,15 +10,6 @@ from mambamos.serialization import (ORDERS, encode, hilbert_key, orders_and_inve
                                     serialization_depth, z_order_key)
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    """Small tensors on a shared machine run fastest (and steadiest) on one thread."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
-
-
 def full_grid(depth: int) -> torch.Tensor:
     side = torch.arange(1 << depth)
     return torch.stack(torch.meshgrid(side, side, side, indexing="ij"), dim=-1).reshape(-1, 3)

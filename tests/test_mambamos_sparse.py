@@ -11,15 +11,6 @@ from mambamos.pooling import SerializedPooling, SerializedUnpooling
 from mambamos.sparse import SubMConv3d, neighbour_pairs, neighbour_table
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    """Small tensors on a shared machine run fastest (and steadiest) on one thread."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
-
-
 
 def random_voxels(seed=0, side=7, count=120, batches=2):
     gen = torch.Generator().manual_seed(seed)
