@@ -93,8 +93,11 @@ def infer_config(state: dict[str, torch.Tensor], base: ModelConfig | None = None
 
 
 def load_model(path: str | Path, config: ModelConfig | None = None) -> MambaMOS:
-    """A model from our checkpoint or from an official one (``model_best.pth``), on the CPU."""
-    path = Path(path)
+    """A model from our checkpoint or from an official one (``model_best.pth``), on the CPU.
+    A bare name such as ``default`` names weights shipped in ``mambamos/weights/``."""
+    from mambamos.weights import resolve_weights
+
+    path = resolve_weights(path)
     raw = _read(path)
     if isinstance(raw, dict) and raw.get("format") == FORMAT:
         config = config or ModelConfig.from_dict(raw["config"])

@@ -53,3 +53,73 @@ def convert(official: str = typer.Argument(..., help="Official model_best.pth (P
 
     model = convert_official(official, out)
     typer.echo(f"wrote {out}: {count_parameters(model):,} parameters")
+
+
+@app.command()
+def train(
+    data: list[str] = typer.Option(..., "--data", "-d", help="SemanticKITTI-layout sequence folder (repeat for more)."),
+    preset_name: str = typer.Option("cpu", "--preset", help="Model preset: cpu or paper."),
+    out: str = typer.Option("runs/mambamos", "--out", "-o", help="Run folder: last.pt, log.jsonl, settings.json."),
+    epochs: float = typer.Option(50.0, help="Epochs (may be fractional); the OneCycle schedule spans them."),
+    batch_size: int = typer.Option(1, help="Windows per step and process."),
+    lr: float = typer.Option(None, help="Base learning rate (default: 8e-5 x global batch for paper, 2e-3 for cpu)."),
+    max_voxels: int = typer.Option(None, help="Sphere-crop every window to at most this many voxels."),
+    max_steps: int = typer.Option(None, help="Stop after this many steps (checkpoint kept, resumable)."),
+    threads: int = typer.Option(None, help="torch CPU threads per process."),
+    cache_scans: bool = typer.Option(False, help="Keep every scan read in memory."),
+    resume: bool = typer.Option(True, help="Resume from OUT/last.pt when it exists."),
+) -> None:
+    """Train MambaMOS (single process, or every rank under torchrun).
+
+    Example: [bold]mambamos train --data data/sim/train_100 --data data/sim/train_101 --preset cpu[/bold]
+    """
+    from mambamos.presets import PRESETS
+    from mambamos.train import TrainSettings, train as run_training
+
+    if preset_name not in PRESETS:
+        raise typer.BadParameter(f"unknown preset {preset_name!r}; choose one of {sorted(PRESETS)}")
+    paths = [part for item in data for part in item.split(",") if part]
+    last = run_training(TrainSettings(data=paths, out=out, preset=preset_name, epochs=epochs, batch_size=batch_size,
+                                      lr=lr, max_voxels=max_voxels, max_steps=max_steps, threads=threads,
+                                      cache_scans=cache_scans, resume=resume))
+    typer.echo(f"checkpoint: {last}")
+
+
+@app.command("eval")
+def evaluate(
+    weights: str = typer.Option("default", "--weights", "-w", help="Checkpoint file or shipped name (default)."),
+    data: list[str] = typer.Option(..., "--data", "-d", help="Labelled sequence folder (repeat for more)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the scores as JSON."),
+    max_frames: int = typer.Option(None, help="Score only the first N frames of each sequence."),
+) -> None:
+    """Moving IoU (official protocol, current scans) and the IoU/recall/precision by distance."""
+    import json
+
+    from mambamos.checkpoint import load_model
+    from mambamos.evaluate import evaluate_sequence, format_result
+    from staticmap.datasets import open_sequence
+
+    model = load_model(weights)
+    results = {}
+    for path in data:
+        results[path] = evaluate_sequence(model, open_sequence(path), progress=not as_json, max_frames=max_frames)
+    if as_json:
+        typer.echo(json.dumps({"weights": weights, "sequences": results}, indent=2))
+        return
+    for path, result in results.items():
+        typer.echo(format_result(result, title=f"{path} (weights {weights})"))
+
+
+@app.command()
+def predict(
+    sequence: str = typer.Argument(..., help="Sequence folder (any layout staticmap reads, with poses)."),
+    out: str = typer.Option(..., "--out", "-o", help="Writes OUT/predictions/*.label and OUT/probabilities/*.npy."),
+    weights: str = typer.Option("default", "--weights", "-w", help="Checkpoint file or shipped name (default)."),
+) -> None:
+    """Per-scan moving predictions: .label files (9 static, 251 moving) and moving probabilities."""
+    from mambamos.checkpoint import load_model
+    from mambamos.predict import write_predictions
+    from staticmap.datasets import open_sequence
+
+    folder = write_predictions(load_model(weights), open_sequence(sequence), out)
+    typer.echo(f"wrote {folder}")

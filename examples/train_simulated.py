@@ -1,0 +1,76 @@
+"""How the shipped default weights were made: the ``cpu`` preset trained on simulated sequences.
+
+    python examples/train_simulated.py data/sim            # simulate, then train (hours on 2 cores)
+    python examples/train_simulated.py data/sim --only-data
+
+Training sequences use seeds 100-105 with mixed sensors and traffic; the evaluation sequences
+(seeds 900 and 901) are never used for training. Afterwards:
+
+    mambamos eval --weights runs/sim/last.pt --data data/sim/eval_900
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+from pathlib import Path
+
+# (name, seed, overrides of staticmap.simulation.SimulationConfig)
+TRAIN_SEQUENCES = [
+    ("train_100", 100, {"sensor": {"beams": 64}}),
+    ("train_101", 101, {"sensor": {"beams": 32}, "traffic": {"pedestrians": 30, "cyclists": 8}}),
+    ("train_102", 102, {"sensor": {"beams": 64}, "speed": 12.0, "traffic": {"moving_cars": 16}}),
+    ("train_103", 103, {"sensor": {"beams": 32}, "speed": 5.0, "traffic": {"pedestrians": 24}}),
+    ("train_104", 104, {"sensor": {"beams": 64}, "traffic": {"cyclists": 10, "stop_and_go": 0.6}}),
+    ("train_105", 105, {"sensor": {"beams": 32}, "speed": 10.0, "traffic": {"moving_cars": 14, "pedestrians": 20}}),
+]
+EVAL_SEQUENCES = [
+    ("eval_900", 900, {"sensor": {"beams": 64}}),
+    ("eval_901", 901, {"sensor": {"beams": 32}}),
+]
+TRAIN_FRAMES, EVAL_FRAMES = 150, 100
+
+
+def make_data(root: Path, overwrite: bool = False) -> tuple[list[Path], list[Path]]:
+    """Simulate the training and evaluation sequences under ``root`` (SemanticKITTI layout)."""
+    from staticmap.config import write_config
+    from staticmap.datasets import write_semantic_kitti
+    from staticmap.simulation import SimulationConfig, simulate
+
+    def build(specs, frames):
+        paths = []
+        for name, seed, overrides in specs:
+            out = root / name
+            paths.append(out)
+            if out.exists() and not overwrite:
+                continue
+            settings = SimulationConfig(frames=frames, seed=seed, **overrides)
+            write_semantic_kitti(out, simulate(settings), overwrite=overwrite)
+            write_config(settings, out / "simulation.yaml")
+        return paths
+
+    return build(TRAIN_SEQUENCES, TRAIN_FRAMES), build(EVAL_SEQUENCES, EVAL_FRAMES)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("root", type=Path, help="where the simulated sequences go")
+    parser.add_argument("--run", type=Path, default=Path("runs/sim"), help="checkpoints and log")
+    parser.add_argument("--epochs", type=float, default=1.7, help="the default weights: 1.7 (1530 steps)")
+    parser.add_argument("--only-data", action="store_true")
+    args = parser.parse_args()
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
+    train, _ = make_data(args.root)
+    if args.only_data:
+        return
+    from mambamos.train import TrainSettings, train as run_training
+
+    # The settings of the shipped default weights: one window per step, sphere crop to at most
+    # 14000 voxels (0.25 m), base lr 3e-3 (blocks 3e-4), one CPU thread.
+    run_training(TrainSettings(data=[str(p) for p in train], preset="cpu", epochs=args.epochs,
+                               out=str(args.run), batch_size=1, lr=3e-3, max_voxels=14000,
+                               cache_scans=True, threads=1, save_every_s=120))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,129 @@
+"""Multi-scan training samples from SemanticKITTI-layout sequences (real or simulated).
+
+A sample of frame ``k`` is the window of scans ``k, k-1, ..., k-F+1`` (indices clamped at 0, so
+the start of a sequence repeats frame 0, as the official loader), moved into the sensor frame of
+scan ``k`` with the poses, with features x, y, z, intensity, tn (tn = 0 for the current scan).
+Every scan's points carry their own labels mapped to the 4 MOS classes. Training samples are
+augmented, grid sampled (one random point per voxel) and sphere cropped.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence as Seq
+
+import numpy as np
+import torch
+
+from mambamos.augment import augment_points, sphere_crop
+from mambamos.data import collate, mos_classes, scans_to_current_frame
+from mambamos.grid import grid_sample
+from mambamos.point import Point
+from staticmap.errors import DataError
+
+log = logging.getLogger(__name__)
+
+
+def window_frames(frame: int, num_scans: int) -> list[int]:
+    """Frames of the window ending at ``frame``: current first, clamped at the sequence start."""
+    return [max(frame - i, 0) for i in range(num_scans)]
+
+
+def read_window(sequence, frame: int, num_scans: int) -> list:
+    """The scans of the window ending at ``frame`` (current scan first)."""
+    return [sequence[i] for i in window_frames(frame, num_scans)]
+
+
+@dataclass
+class Sample:
+    point: Point  # one voxel per row, batch index 0
+    target: torch.Tensor  # (M,) MOS class of each voxel's kept point
+
+
+def build_sample(points: Seq[np.ndarray], intensities: Seq[np.ndarray], classes: Seq[np.ndarray],
+                 grid_size: float, num_scans: int, rng: np.random.Generator, augment: bool = True,
+                 crop_rate: float = 0.8, max_voxels: int | None = None) -> Sample:
+    """Merge a window (already in the current frame), augment, grid sample, crop."""
+    xyz = np.concatenate([np.asarray(p, np.float32).reshape(-1, 3) for p in points])
+    inten = np.concatenate([np.asarray(i, np.float32).reshape(-1) for i in intensities])
+    tn = np.concatenate([np.full(len(p), i, np.int64) for i, p in enumerate(points)])
+    target = np.concatenate([np.asarray(c, np.int64).reshape(-1) for c in classes])
+    if augment:
+        xyz = augment_points(xyz, rng)
+    generator = torch.Generator().manual_seed(int(rng.integers(1 << 62)))
+    sampled = grid_sample(torch.from_numpy(xyz), grid_size, mode="random" if augment else "first",
+                          generator=generator)
+    index = sampled.index.numpy()
+    grid_coord = sampled.grid_coord
+    if augment or max_voxels is not None:
+        kept = sphere_crop(xyz[index], rng, crop_rate if augment else 1.0, max_voxels)
+        index, grid_coord = index[kept], grid_coord[torch.from_numpy(kept)]
+        grid_coord = grid_coord - grid_coord.min(dim=0).values
+    coord = torch.from_numpy(xyz[index])
+    feat = torch.cat([coord, torch.from_numpy(inten[index])[:, None],
+                      torch.from_numpy(tn[index]).float()[:, None]], dim=1)
+    point = Point(coord=coord, grid_coord=grid_coord, batch=torch.zeros(len(index), dtype=torch.long),
+                  tn=torch.from_numpy(tn[index]), feat=feat, num_scans=num_scans)
+    return Sample(point=point, target=torch.from_numpy(target[index]))
+
+
+class MultiScanDataset(torch.utils.data.Dataset):
+    """All frames of the given labelled sequences as multi-scan samples.
+
+    ``augment`` switches the training transforms (and random voxel picks) on; ``set_epoch``
+    changes the random draws, which are otherwise fixed per (seed, epoch, index).
+    """
+
+    def __init__(self, paths: Seq[str | Path], num_scans: int = 8, grid_size: float = 0.09,
+                 augment: bool = True, crop_rate: float = 0.8, max_voxels: int | None = None,
+                 seed: int = 0, cache_scans: bool = False):
+        from staticmap.datasets import open_sequence
+
+        if not paths:
+            raise ValueError("no training sequences given")
+        self.sequences = []
+        for path in paths:
+            sequence = open_sequence(path)
+            if not sequence.has_labels:
+                raise DataError(path, "sequence has no labels (labels/*.label) to train on")
+            if sequence.poses is None:
+                raise DataError(path, "sequence has no poses (poses.txt) to build scan windows")
+            self.sequences.append(sequence)
+        self.items = [(s, k) for s, sequence in enumerate(self.sequences) for k in range(len(sequence))]
+        self.num_scans, self.grid_size, self.augment = num_scans, grid_size, augment
+        self.crop_rate, self.max_voxels, self.seed, self.epoch = crop_rate, max_voxels, seed, 0
+        self.cache: dict[tuple[int, int], object] | None = {} if cache_scans else None
+        log.info("%d samples from %d sequences", len(self.items), len(self.sequences))
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    def _scan(self, s: int, frame: int):
+        if self.cache is None:
+            return self.sequences[s][frame]
+        if (s, frame) not in self.cache:
+            self.cache[(s, frame)] = self.sequences[s][frame]
+        return self.cache[(s, frame)]
+
+    def __getitem__(self, index: int) -> Sample:
+        s, frame = self.items[index]
+        scans = [self._scan(s, k) for k in window_frames(frame, self.num_scans)]
+        for offset, scan in zip(window_frames(frame, self.num_scans), scans):
+            if scan.labels is None:
+                raise DataError(self.sequences[s].path, "scan has no labels", frame=offset)
+        points = scans_to_current_frame(scans)
+        intensities = [np.zeros(len(scan.points), np.float32) if scan.intensity is None else scan.intensity
+                       for scan in scans]
+        rng = np.random.default_rng([self.seed, self.epoch, index])
+        return build_sample(points, intensities, [mos_classes(scan.labels) for scan in scans], self.grid_size,
+                            self.num_scans, rng, self.augment, self.crop_rate, self.max_voxels)
+
+
+def collate_samples(samples: Seq[Sample]) -> tuple[Point, torch.Tensor]:
+    """A batch: the collated Point and the concatenated voxel targets."""
+    return collate([s.point for s in samples]), torch.cat([s.target for s in samples])

@@ -1,0 +1,104 @@
+"""Evaluation by the official MOS protocol, plus the paper's Table 2 split by distance.
+
+Every frame is predicted as the current scan of its window; only the current scan's points are
+scored. Points labelled unlabeled (class 0) are ignored; a moving point predicted static or
+movable is a false negative, a static or movable point predicted moving a false positive.
+Counts are summed over all frames of the sequence (micro average), then
+IoU = TP / (TP + FP + FN), recall = TP / (TP + FN), precision = TP / (TP + FP).
+Distance bins use the range of each point from the sensor: < 20 m, 20-50 m, >= 50 m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mambamos.data import mos_classes
+
+MOVING = 3
+DISTANCE_BINS = (("< 20 m", 0.0, 20.0), ("20-50 m", 20.0, 50.0), (">= 50 m", 50.0, np.inf))
+
+
+@dataclass
+class Counts:
+    tp: int = 0
+    fp: int = 0
+    fn: int = 0
+    points: int = 0  # scored (labelled) points
+
+    def add(self, predicted_moving: np.ndarray, moving: np.ndarray) -> None:
+        self.tp += int(np.sum(predicted_moving & moving))
+        self.fp += int(np.sum(predicted_moving & ~moving))
+        self.fn += int(np.sum(~predicted_moving & moving))
+        self.points += int(len(moving))
+
+    @staticmethod
+    def _ratio(a: int, b: int) -> float:
+        return a / b if b else float("nan")
+
+    def scores(self) -> dict:
+        return {"iou": self._ratio(self.tp, self.tp + self.fp + self.fn), "recall": self._ratio(self.tp, self.tp + self.fn),
+                "precision": self._ratio(self.tp, self.tp + self.fp), "tp": self.tp, "fp": self.fp, "fn": self.fn,
+                "points": self.points}
+
+
+@dataclass
+class MOSEvaluator:
+    """Accumulates moving-object counts over frames: overall and per distance bin."""
+
+    total: Counts = field(default_factory=Counts)
+    by_distance: dict[str, Counts] = field(default_factory=lambda: {name: Counts() for name, _, _ in DISTANCE_BINS})
+    frames: int = 0
+
+    def add(self, predicted_class: np.ndarray, target_class: np.ndarray, points: np.ndarray) -> None:
+        """One current scan: predicted and true 4-class ids, and its sensor-frame points."""
+        predicted_class, target_class = np.asarray(predicted_class), np.asarray(target_class)
+        if predicted_class.shape != target_class.shape:
+            raise ValueError(f"{predicted_class.shape} predictions for {target_class.shape} labels")
+        scored = target_class != 0
+        predicted_moving = predicted_class[scored] == MOVING
+        moving = target_class[scored] == MOVING
+        self.total.add(predicted_moving, moving)
+        distance = np.linalg.norm(np.asarray(points, np.float64)[scored], axis=1)
+        for name, low, high in DISTANCE_BINS:
+            inside = (distance >= low) & (distance < high)
+            self.by_distance[name].add(predicted_moving[inside], moving[inside])
+        self.frames += 1
+
+    def add_labels(self, predicted_class: np.ndarray, labels: np.ndarray, points: np.ndarray) -> None:
+        """As ``add`` with raw SemanticKITTI labels as the truth."""
+        self.add(predicted_class, mos_classes(labels), points)
+
+    def result(self) -> dict:
+        return {"frames": self.frames, "moving": self.total.scores(),
+                "by_distance": {name: counts.scores() for name, counts in self.by_distance.items()}}
+
+
+def evaluate_sequence(model, sequence, progress: bool = True, max_frames: int | None = None) -> dict:
+    """The official protocol over one labelled sequence (every frame, or the first ``max_frames``)."""
+    from mambamos.predict import predict_sequence
+    from staticmap.errors import DataError
+
+    if not sequence.has_labels:
+        raise DataError(getattr(sequence, "path", "?"), "sequence has no labels to evaluate against")
+    evaluator = MOSEvaluator()
+    for frame, probs in predict_sequence(model, sequence, progress=progress):
+        if max_frames is not None and frame >= max_frames:
+            break
+        scan = sequence[frame]
+        evaluator.add_labels(np.argmax(probs, axis=1), scan.labels, scan.points)
+    return evaluator.result()
+
+
+def format_result(result: dict, title: str = "") -> str:
+    """The moving IoU line and the distance table as plain text."""
+    moving = result["moving"]
+    lines = [title] if title else []
+    lines.append(f"moving IoU {100 * moving['iou']:.2f} %  (recall {100 * moving['recall']:.2f} %, "
+                 f"precision {100 * moving['precision']:.2f} %) over {result['frames']} current scans")
+    lines.append(f"{'distance':<10}{'IoU %':>8}{'recall %':>10}{'precision %':>13}{'moving pts':>12}{'points':>10}")
+    for name, s in result["by_distance"].items():
+        lines.append(f"{name:<10}{100 * s['iou']:>8.2f}{100 * s['recall']:>10.2f}{100 * s['precision']:>13.2f}"
+                     f"{s['tp'] + s['fn']:>12d}{s['points']:>10d}")
+    return "\n".join(lines)

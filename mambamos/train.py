@@ -1,0 +1,209 @@
+"""Training MambaMOS: CE + Lovasz, AdamW (block params at 0.1x lr), OneCycle, resumable checkpoints.
+
+One process trains on the CPU or one GPU; launched by ``torchrun`` (``WORLD_SIZE`` > 1) every
+process joins a ``torch.distributed`` group (NCCL on CUDA, gloo on CPU), the model is wrapped in
+``DistributedDataParallel`` and each rank takes every ``world``-th sample of the epoch's
+permutation. Rank 0 writes ``last.pt`` (model, optimizer, scheduler, scaler, step, settings)
+every ``save_every_s`` seconds and at the end, and one JSON line per step to ``log.jsonl``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from mambamos.checkpoint import FORMAT
+from mambamos.dataset import MultiScanDataset, collate_samples
+from mambamos.losses import mos_loss
+from mambamos.model import MambaMOS
+from mambamos.point import Point
+from mambamos.presets import ModelConfig, preset
+from staticmap.atomic import atomic_path
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class TrainSettings:
+    data: list[str]
+    out: str = "runs/mambamos"
+    preset: str = "cpu"
+    model_overrides: dict = field(default_factory=dict)
+    epochs: float = 50  # may be fractional: the schedule spans ceil(epochs x batches per epoch) steps
+    batch_size: int = 1  # per process
+    lr: float | None = None  # base lr; None: 8e-5 x global batch (official) for paper, 2e-3 for cpu
+    block_lr_scale: float = 0.1
+    weight_decay: float = 0.005
+    crop_rate: float = 0.8
+    max_voxels: int | None = None
+    max_steps: int | None = None  # stop early (the schedule still spans all epochs)
+    save_every_s: float = 300.0
+    amp: bool = True  # only on CUDA
+    cache_scans: bool = False  # keep every scan read in memory (small data sets, slow disks)
+    threads: int | None = None
+    seed: int = 1024
+    resume: bool = True
+
+
+@dataclass
+class Distributed:
+    rank: int = 0
+    world: int = 1
+    device: torch.device = torch.device("cpu")
+
+    @property
+    def main(self) -> bool:
+        return self.rank == 0
+
+
+def setup_distributed() -> Distributed:
+    """Join the process group that ``torchrun`` describes in the environment, if any."""
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    cuda = torch.cuda.is_available()
+    if world <= 1:
+        return Distributed(device=torch.device("cuda" if cuda else "cpu"))
+    local = int(os.environ.get("LOCAL_RANK", "0"))
+    if not torch.distributed.is_initialized():
+        torch.distributed.init_process_group(backend="nccl" if cuda else "gloo")
+    if cuda:
+        torch.cuda.set_device(local)
+    return Distributed(rank=torch.distributed.get_rank(), world=torch.distributed.get_world_size(),
+                       device=torch.device(f"cuda:{local}" if cuda else "cpu"))
+
+
+def point_to(point: Point, device: torch.device) -> Point:
+    return Point(coord=point.coord.to(device), grid_coord=point.grid_coord.to(device), batch=point.batch.to(device),
+                 tn=point.tn.to(device), feat=point.feat.to(device), num_scans=point.num_scans)
+
+
+def base_lr(settings: TrainSettings, world: int) -> float:
+    if settings.lr is not None:
+        return settings.lr
+    return 8e-5 * settings.batch_size * world if settings.preset == "paper" else 2e-3
+
+
+def make_optimizer(model: torch.nn.Module, lr: float, settings: TrainSettings, total_steps: int):
+    """AdamW with two groups (names containing ``block`` at ``block_lr_scale``) and OneCycle."""
+    block = [p for n, p in model.named_parameters() if "block" in n]
+    other = [p for n, p in model.named_parameters() if "block" not in n]
+    block_lr = lr * settings.block_lr_scale
+    optimizer = torch.optim.AdamW([{"params": other, "lr": lr}, {"params": block, "lr": block_lr}],
+                                  lr=lr, weight_decay=settings.weight_decay)
+    scheduler = torch.optim.lr_scheduler.OneCycleLR(
+        optimizer, max_lr=[lr, block_lr], total_steps=max(total_steps, 1), pct_start=0.05,
+        anneal_strategy="cos", div_factor=10.0, final_div_factor=1000.0)
+    return optimizer, scheduler
+
+
+def save_training_state(path: Path, model: MambaMOS, optimizer, scheduler, scaler, step: int,
+                        settings: TrainSettings) -> None:
+    payload = {"format": FORMAT, "version": 1, "config": model.config.to_dict(), "state_dict": model.state_dict(),
+               "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
+               "scaler": scaler.state_dict(), "step": step, "settings": asdict(settings)}
+    with atomic_path(path) as tmp:
+        torch.save(payload, tmp)
+
+
+def epoch_indices(n: int, epoch: int, seed: int, dist: Distributed) -> list[int]:
+    """This rank's share of the epoch's permutation (equal shares: the tail is wrapped)."""
+    order = np.random.default_rng([seed, epoch]).permutation(n)
+    per_rank = -(-n // dist.world)
+    order = np.concatenate([order, order[: per_rank * dist.world - n]])
+    return order[dist.rank::dist.world].tolist()
+
+
+def train(settings: TrainSettings) -> Path:
+    """Run (or resume) a training; returns the path of the last checkpoint."""
+    return run_training(settings)[0]
+
+
+def run_training(settings: TrainSettings) -> tuple[Path, MambaMOS]:
+    """As :func:`train`, also returning the trained model (the local replica under DDP)."""
+    if settings.threads:
+        torch.set_num_threads(settings.threads)
+    dist = setup_distributed()
+    torch.manual_seed(settings.seed + dist.rank)
+    out = Path(settings.out)
+    last = out / "last.pt"
+    config: ModelConfig = preset(settings.preset, **settings.model_overrides)
+    dataset = MultiScanDataset(settings.data, num_scans=config.num_scans, grid_size=config.grid_size, augment=True,
+                               crop_rate=settings.crop_rate, max_voxels=settings.max_voxels, seed=settings.seed,
+                               cache_scans=settings.cache_scans)
+    batches_per_epoch = -(-(-(-len(dataset) // dist.world)) // settings.batch_size)
+    total_steps = int(np.ceil(batches_per_epoch * settings.epochs))
+    model = MambaMOS(config).to(dist.device)
+    optimizer, scheduler = make_optimizer(model, base_lr(settings, dist.world), settings, total_steps)
+    use_amp = settings.amp and dist.device.type == "cuda"
+    scaler = torch.amp.GradScaler("cuda", enabled=use_amp)
+    step = 0
+    if settings.resume and last.exists():
+        state = torch.load(last, map_location=dist.device, weights_only=True)
+        model.load_state_dict(state["state_dict"])
+        optimizer.load_state_dict(state["optimizer"])
+        scheduler.load_state_dict(state["scheduler"])
+        scaler.load_state_dict(state["scaler"])
+        step = int(state["step"])
+        log.info("resumed %s at step %d of %d", last, step, total_steps)
+    net = model
+    if dist.world > 1:
+        net = torch.nn.parallel.DistributedDataParallel(
+            model, device_ids=[dist.device.index] if dist.device.type == "cuda" else None)
+    if dist.main:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "settings.json").write_text(json.dumps(asdict(settings), indent=2))
+    stop = total_steps if settings.max_steps is None else min(total_steps, settings.max_steps)
+    net.train()
+    saved_at = time.monotonic()
+    progress = tqdm(total=stop, initial=step, desc="training", unit="step", disable=not dist.main)
+    log_file = (out / "log.jsonl").open("a") if dist.main else None
+    try:
+        while step < stop:
+            epoch, offset = divmod(step, batches_per_epoch)
+            dataset.set_epoch(epoch)
+            indices = epoch_indices(len(dataset), epoch, settings.seed, dist)
+            batches = [indices[i:i + settings.batch_size] for i in range(0, len(indices), settings.batch_size)]
+            for batch in batches[offset:]:
+                if step >= stop:
+                    break
+                started = time.perf_counter()
+                point, target = collate_samples([dataset[i] for i in batch])
+                point, target = point_to(point, dist.device), target.to(dist.device)
+                with torch.autocast(device_type=dist.device.type, dtype=torch.float16, enabled=use_amp):
+                    logits = net(point)
+                losses = mos_loss(logits.float(), target)
+                optimizer.zero_grad(set_to_none=True)
+                scaler.scale(losses["loss"]).backward()
+                scaler.step(optimizer)
+                scaler.update()
+                scheduler.step()
+                step += 1
+                seconds = time.perf_counter() - started
+                rate = len(batch) * dist.world / seconds
+                record = {"step": step, "epoch": epoch, **{k: round(float(v.detach()), 5) for k, v in losses.items()},
+                          "lr": scheduler.get_last_lr()[0], "samples_per_s": round(rate, 4),
+                          "voxels": len(point), "time": round(time.time(), 1)}
+                progress.update(1)
+                progress.set_postfix(loss=f"{record['loss']:.3f}", samples_s=f"{rate:.2f}")
+                if log_file is not None:
+                    log_file.write(json.dumps(record) + "\n")
+                    log_file.flush()
+                    if time.monotonic() - saved_at > settings.save_every_s:
+                        save_training_state(last, model, optimizer, scheduler, scaler, step, settings)
+                        saved_at = time.monotonic()
+        if dist.main:
+            save_training_state(last, model, optimizer, scheduler, scaler, step, settings)
+    finally:
+        progress.close()
+        if log_file is not None:
+            log_file.close()
+    if dist.world > 1:
+        torch.distributed.barrier()
+    return last, model
