@@ -2,6 +2,7 @@
 
     python examples/train_simulated.py data/sim            # simulate, then train (hours on 2 cores)
     python examples/train_simulated.py data/sim --only-data
+    python examples/train_simulated.py data/sim --plot runs/sim/log.jsonl docs/images/loss_curve.png
 
 Training sequences use seeds 100-105 with mixed sensors and traffic; the evaluation sequences
 (seeds 900 and 901) are never used for training. Afterwards:
@@ -52,14 +53,50 @@ def make_data(root: Path, overwrite: bool = False) -> tuple[list[Path], list[Pat
     return build(TRAIN_SEQUENCES, TRAIN_FRAMES), build(EVAL_SEQUENCES, EVAL_FRAMES)
 
 
+def plot_loss_curve(log_path: Path, png: Path, smooth: int = 25) -> None:
+    """Loss (total, CE, Lovasz; running mean over ``smooth`` steps) and learning rate per step."""
+    import json
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    records = [json.loads(line) for line in log_path.read_text().splitlines() if line.strip()]
+    step = np.array([r["step"] for r in records])
+    kernel = np.ones(smooth) / smooth
+    figure, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, height_ratios=[3, 1])
+    for key, color in (("loss", "black"), ("ce", "tab:blue"), ("lovasz", "tab:orange")):
+        values = np.array([r[key] for r in records])
+        top.plot(step, values, color=color, alpha=0.15, linewidth=0.8)
+        if len(values) >= smooth:
+            top.plot(step[smooth - 1:], np.convolve(values, kernel, mode="valid"), color=color, label=key)
+    top.set_ylabel(f"loss (running mean of {smooth})")
+    top.legend()
+    top.grid(alpha=0.3)
+    top.set_title(f"MambaMOS cpu preset on simulated sequences ({len(records)} steps)")
+    bottom.plot(step, [r["lr"] for r in records], color="tab:green")
+    bottom.set_ylabel("base lr")
+    bottom.set_xlabel("step (one 8-scan window)")
+    bottom.grid(alpha=0.3)
+    figure.tight_layout()
+    png.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(png, dpi=110)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("root", type=Path, help="where the simulated sequences go")
     parser.add_argument("--run", type=Path, default=Path("runs/sim"), help="checkpoints and log")
     parser.add_argument("--epochs", type=float, default=1.7, help="the default weights: 1.7 (1530 steps)")
     parser.add_argument("--only-data", action="store_true")
+    parser.add_argument("--plot", nargs=2, type=Path, metavar=("LOG", "PNG"), help="only plot a log.jsonl")
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
+    if args.plot:
+        plot_loss_curve(*args.plot)
+        return
     train, _ = make_data(args.root)
     if args.only_data:
         return

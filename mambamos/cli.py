@@ -123,3 +123,7 @@ def predict(
 
     folder = write_predictions(load_model(weights), open_sequence(sequence), out)
     typer.echo(f"wrote {folder}")
+
+
+if __name__ == "__main__":  # python -m mambamos.cli (torchrun -m mambamos.cli train ...)
+    main()
