@@ -35,7 +35,8 @@ def train_rate(path: Path, preset_name: str, steps: int, max_voxels: int | None,
     from mambamos.losses import mos_loss
     from mambamos.model import MambaMOS
     from mambamos.presets import preset
-    from mambamos.train import TrainSettings, make_optimizer, point_to
+    from mambamos.distributed import point_to
+    from mambamos.train import TrainSettings, make_optimizer
 
     config = preset(preset_name)
     data = MultiScanDataset([path], num_scans=config.num_scans, grid_size=config.grid_size, max_voxels=max_voxels)

@@ -35,7 +35,7 @@ def _device(model: MambaMOS) -> torch.device:
 @torch.inference_mode()
 def predict_window(model: MambaMOS, scans: Seq, poses: Seq[np.ndarray] | None = None) -> list[np.ndarray]:
     """Class probabilities (n_i, 4) of every point of every scan of the window."""
-    from mambamos.train import point_to
+    from mambamos.distributed import point_to
 
     if not scans:
         raise ValueError("a window needs at least one scan")

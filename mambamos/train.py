@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -22,9 +21,9 @@ from tqdm import tqdm
 
 from mambamos.checkpoint import FORMAT
 from mambamos.dataset import MultiScanDataset, collate_samples
+from mambamos.distributed import epoch_indices, point_to, setup_distributed
 from mambamos.losses import mos_loss
 from mambamos.model import MambaMOS
-from mambamos.point import Point
 from mambamos.presets import ModelConfig, preset
 from staticmap.atomic import atomic_path
 
@@ -53,37 +52,6 @@ class TrainSettings:
     resume: bool = True
 
 
-@dataclass
-class Distributed:
-    rank: int = 0
-    world: int = 1
-    device: torch.device = torch.device("cpu")
-
-    @property
-    def main(self) -> bool:
-        return self.rank == 0
-
-
-def setup_distributed() -> Distributed:
-    """Join the process group that ``torchrun`` describes in the environment, if any."""
-    world = int(os.environ.get("WORLD_SIZE", "1"))
-    cuda = torch.cuda.is_available()
-    if world <= 1:
-        return Distributed(device=torch.device("cuda" if cuda else "cpu"))
-    local = int(os.environ.get("LOCAL_RANK", "0"))
-    if not torch.distributed.is_initialized():
-        torch.distributed.init_process_group(backend="nccl" if cuda else "gloo")
-    if cuda:
-        torch.cuda.set_device(local)
-    return Distributed(rank=torch.distributed.get_rank(), world=torch.distributed.get_world_size(),
-                       device=torch.device(f"cuda:{local}" if cuda else "cpu"))
-
-
-def point_to(point: Point, device: torch.device) -> Point:
-    return Point(coord=point.coord.to(device), grid_coord=point.grid_coord.to(device), batch=point.batch.to(device),
-                 tn=point.tn.to(device), feat=point.feat.to(device), num_scans=point.num_scans)
-
-
 def base_lr(settings: TrainSettings, world: int) -> float:
     if settings.lr is not None:
         return settings.lr
@@ -110,14 +78,6 @@ def save_training_state(path: Path, model: MambaMOS, optimizer, scheduler, scale
                "scaler": scaler.state_dict(), "step": step, "settings": asdict(settings)}
     with atomic_path(path) as tmp:
         torch.save(payload, tmp)
-
-
-def epoch_indices(n: int, epoch: int, seed: int, dist: Distributed) -> list[int]:
-    """This rank's share of the epoch's permutation (equal shares: the tail is wrapped)."""
-    order = np.random.default_rng([seed, epoch]).permutation(n)
-    per_rank = -(-n // dist.world)
-    order = np.concatenate([order, order[: per_rank * dist.world - n]])
-    return order[dist.rank::dist.world].tolist()
 
 
 def train(settings: TrainSettings) -> Path:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mambamos.train import Distributed, epoch_indices
+from mambamos.distributed import Distributed, epoch_indices
 
 ROOT = Path(__file__).resolve().parents[1]
 
