@@ -24,23 +24,17 @@ def accumulate(sequence, step: int = 1, every_nth_point: int = 1, poses: np.ndar
     return np.concatenate(points), np.concatenate(moving)
 
 
-def plot_topdown(points: np.ndarray, moving: np.ndarray | None, path: str | Path,
-                 title: str = "", trajectory: np.ndarray | None = None, dpi: int = 150) -> Path:
-    """Write a PNG: static points shaded by height, moving points red, optional trajectory."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+def draw_topdown(axis, points: np.ndarray, moving: np.ndarray | None, title: str = "",
+                 trajectory: np.ndarray | None = None, moving_name: str = "moving points") -> None:
+    """Draw one top-down view on a matplotlib axis: static shaded by height, moving red."""
     moving = np.zeros(len(points), bool) if moving is None else moving
-    figure, axis = plt.subplots(figsize=(9, 7))
     static = points[~moving]
     low, high = np.percentile(static[:, 2], [2, 98]) if len(static) else (0, 1)
     axis.scatter(static[:, 0], static[:, 1], c=static[:, 2], s=0.05, cmap="Greys",
                  vmin=low - (high - low) * 0.6, vmax=high, linewidths=0, rasterized=True)
     if moving.any():
         axis.scatter(points[moving, 0], points[moving, 1], s=0.15, c="#e0301e", linewidths=0,
-                     rasterized=True, label=f"moving points ({int(moving.sum()):,})")
+                     rasterized=True, label=f"{moving_name} ({int(moving.sum()):,})")
     if trajectory is not None:
         axis.plot(trajectory[:, 0], trajectory[:, 1], color="#1f77b4", lw=1.2, label="sensor path")
     axis.set_aspect("equal")
@@ -49,9 +43,28 @@ def plot_topdown(points: np.ndarray, moving: np.ndarray | None, path: str | Path
     axis.set_title(title)
     if moving.any() or trajectory is not None:
         axis.legend(loc="upper right", markerscale=20, fontsize=8)
+
+
+def plot_panels(panels: list[dict], path: str | Path, dpi: int = 150) -> Path:
+    """Write a PNG of side-by-side top-down views; each panel holds ``draw_topdown`` arguments."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(1, len(panels), figsize=(9 * len(panels), 7), squeeze=False)
+    for axis, panel in zip(axes[0], panels):
+        draw_topdown(axis, **panel)
     figure.tight_layout()
     path = Path(path)
     with atomic_path(path) as tmp:
         figure.savefig(tmp, dpi=dpi, format="png")
     plt.close(figure)
     return path
+
+
+def plot_topdown(points: np.ndarray, moving: np.ndarray | None, path: str | Path,
+                 title: str = "", trajectory: np.ndarray | None = None, dpi: int = 150) -> Path:
+    """Write a PNG: static points shaded by height, moving points red, optional trajectory."""
+    return plot_panels([{"points": points, "moving": moving, "title": title,
+                         "trajectory": trajectory}], path, dpi=dpi)

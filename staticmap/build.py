@@ -1,0 +1,113 @@
+"""The pipeline: sequence -> poses -> moving beliefs -> voxel map -> outputs and ghost report.
+
+``build_static_map(sequence, config, out)`` runs every stage and returns the report dict.
+Ground truth for SA/DA is every scan's points in the map's own frame (built with the same
+poses the map uses), so pose error does not count against the integrator.
+"""
+
+from __future__ import annotations
+
+import logging
+import tempfile
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from staticmap.build_config import BuildConfig
+from staticmap.build_inputs import FrameRange, check_output_folder, parse_frames, resolve_poses
+from staticmap.config import write_config
+from staticmap.errors import DataError
+from staticmap.integrator import VoxelMapIntegrator
+from staticmap.integrator import export
+from staticmap.labelers import logit, make_labeler
+from staticmap.labels import is_moving
+from staticmap.metrics import score_map
+from staticmap.report import make_report, plot_report, write_report
+
+logger = logging.getLogger(__name__)
+
+
+class StageTimer(dict):
+    @contextmanager
+    def __call__(self, stage: str):
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self[stage] = self.get(stage, 0.0) + time.perf_counter() - start
+
+
+def build_static_map(sequence, config: BuildConfig | None = None, out: str | Path = "map",
+                     frames: str | None = None, progress: bool = True) -> dict:
+    """Build the clean static map of ``sequence`` into ``out``; returns the report."""
+    config = config or BuildConfig()
+    out = check_output_folder(Path(out))
+    view = FrameRange(sequence, parse_frames(frames, len(sequence)))
+    labeler = make_labeler(config.labeler)
+    if labeler.needs_labels and not view.has_labels:
+        raise DataError(view.path, f"the {labeler.name} labeler needs ground-truth labels")
+    times = StageTimer()
+    with times("poses"):
+        poses, pose_source = resolve_poses(view, config.poses)
+    if len(poses) != len(view):
+        raise DataError(view.path, f"{len(poses)} poses for {len(view)} frames")
+    threshold = float(logit(np.array([config.labeler.threshold]))[0])
+    with tempfile.TemporaryDirectory(prefix=".staticmap-work-", dir=out) as work:
+        integrator = VoxelMapIntegrator(config.integrator, work, mos_threshold=threshold)
+        timestamps = _integrate(view, poses, labeler, integrator, times, progress)
+        if config.integrator.use_free_space:
+            with times("free space"), tqdm(total=len(view), desc="free space", unit="scan",
+                                          disable=not progress) as bar:
+                integrator.integrate_free_space(bar)
+        result = integrator.result()
+        scores = None
+        if view.has_labels:
+            with times("metrics"):
+                chunks = ((d["points"], d["moving_gt"]) for _, d in integrator.scan_data())
+                scores = score_map(result.points[result.static], chunks)
+        with times("write"):
+            export.write_maps(out, result)
+            export.write_poses(out, poses, timestamps)
+            if config.output.labels:
+                for index, moving in integrator.scan_labels():
+                    export.write_scan_labels(out, index, moving)
+            if config.output.format == "dynamicmap":
+                export.write_dynamicmap_output(out, result, config.output.method_name)
+            if config.output.picture:
+                plot_report(out, result, poses, config.output.picture_points)
+            write_config(config, out / "config.yaml")
+    report = make_report(result, len(view), scores, dict(times), labeler=labeler.name,
+                         pose_source=pose_source, sequence=str(view.path),
+                         frame_range=[view.frames.start, view.frames.stop])
+    write_report(out, report)
+    return report
+
+
+def _integrate(view, poses, labeler, integrator, times, progress) -> np.ndarray:
+    """Read, label and insert every scan; returns the timestamps."""
+    timestamps = np.zeros(len(view))
+
+    def posed_scans():
+        for k in range(len(view)):
+            with times("read"):
+                scan = view[k]
+            timestamps[k] = scan.timestamp
+            yield scan, poses[k]
+
+    labelled = labeler.label(posed_scans())
+    bar = tqdm(total=len(view), desc="integrate", unit="scan", disable=not progress)
+    with bar:
+        for k in range(len(view)):
+            with times("label"):
+                scan, log_odds = next(labelled)
+            with times("integrate"):
+                pose = poses[k]
+                moving_gt = None if scan.labels is None else is_moving(scan.labels)
+                integrator.add_scan(scan.index, scan.world_points(pose), pose[:3, 3], log_odds,
+                                    scan.intensity, moving_gt)
+            bar.update(1)
+    times["label"] -= times.get("read", 0.0)  # reading happens inside the labeler's pull
+    return timestamps

@@ -1,0 +1,36 @@
+"""The effective configuration of ``staticmap build``: labeler, integrator, poses, output."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, Field
+
+from staticmap.integrator.config import IntegratorConfig
+from staticmap.labelers.base import LabelerConfig
+
+
+class PosesConfig(BaseModel):
+    source: Literal["odometry", "smoothed", "ground-truth"] = Field(
+        "smoothed",
+        description="odometry (KISS-ICP), smoothed (pose graph with loop closures) or the "
+        "sequence's ground-truth poses",
+    )
+    pipeline: dict = Field(default_factory=dict, description="settings for estimate_poses")
+
+
+class OutputConfig(BaseModel):
+    format: Literal["ply", "dynamicmap"] = Field(
+        "ply", description="dynamicmap also writes the clean map as <method>_output.pcd"
+    )
+    method_name: str = Field("staticmap", description="<method> of the dynamicmap output name")
+    labels: bool = Field(True, description="write labels/NNNNNN.label (251 moving, 9 static)")
+    picture: bool = Field(True, description="write report.png")
+    picture_points: int = Field(200_000, ge=1000, description="points drawn per view at most")
+
+
+class BuildConfig(BaseModel):
+    labeler: LabelerConfig = LabelerConfig()
+    integrator: IntegratorConfig = IntegratorConfig()
+    poses: PosesConfig = PosesConfig()
+    output: OutputConfig = OutputConfig()

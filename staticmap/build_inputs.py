@@ -1,0 +1,90 @@
+"""Inputs of a build: the frame range, the poses the map uses, a writable output folder."""
+
+from __future__ import annotations
+
+import logging
+import tempfile
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+
+from staticmap.build_config import PosesConfig
+from staticmap.errors import DataError
+from staticmap.scan import Scan
+
+logger = logging.getLogger(__name__)
+
+
+def parse_frames(text: str | None, count: int) -> range:
+    """'A:B' (either side may be empty) -> the frame indices of a sequence of ``count``."""
+    if not text:
+        return range(count)
+    start, sep, stop = text.partition(":")
+    try:
+        if not sep:
+            raise ValueError
+        frames = range(count)[slice(int(start) if start else None, int(stop) if stop else None)]
+    except ValueError:
+        raise DataError(None, f"--frames {text!r}: expected A:B, e.g. 0:100") from None
+    if len(frames) == 0:
+        raise DataError(None, f"--frames {text!r} selects no frame of {count}")
+    return frames
+
+
+class FrameRange:
+    """A view of frames ``frames`` of a sequence, itself a Sequence."""
+
+    def __init__(self, sequence, frames: range):
+        self.sequence, self.frames = sequence, frames
+        self.format, self.path = sequence.format, sequence.path
+        poses = getattr(sequence, "poses", None)
+        self.poses = None if poses is None else np.asarray(poses)[frames.start:frames.stop:frames.step]
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    def __getitem__(self, index: int) -> Scan:
+        return self.sequence[self.frames[index]]
+
+    def __iter__(self) -> Iterator[Scan]:
+        for index in range(len(self)):
+            yield self[index]
+
+    @property
+    def has_labels(self) -> bool:
+        return bool(self.sequence.has_labels)
+
+
+def resolve_poses(sequence, config: PosesConfig) -> tuple[np.ndarray, str]:
+    """The (N, 4, 4) poses the map uses and the name of their source."""
+    ground_truth = None if sequence.poses is None else np.asarray(sequence.poses, np.float64)
+    if config.source == "ground-truth":
+        if ground_truth is None:
+            raise DataError(sequence.path, "the sequence has no ground-truth poses; "
+                            "use poses.source: smoothed or odometry")
+        return ground_truth, "ground-truth"
+    try:
+        from staticmap.poses_pipeline import estimate_poses  # type: ignore[import-not-found]
+    except ImportError:
+        if ground_truth is None:
+            raise NotImplementedError(
+                "the odometry / pose-graph stage (staticmap.poses_pipeline) is not installed yet, "
+                "and the sequence has no poses of its own") from None
+        logger.warning("staticmap.poses_pipeline is not available: using ground-truth poses")
+        return ground_truth, "ground-truth (poses pipeline unavailable)"
+    result = estimate_poses(sequence, config.pipeline)
+    poses = result.poses if config.source == "smoothed" else result.odometry.poses
+    return np.asarray(poses, np.float64), config.source
+
+
+def check_output_folder(out: Path) -> Path:
+    """Create ``out`` and prove it writable before any work; DataError otherwise."""
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".write-test-"):
+            pass
+    except OSError as error:
+        raise DataError(out, f"the output folder is not writable ({error.strerror})") from None
+    return out

@@ -1,0 +1,112 @@
+"""``staticmap build`` (sequence -> clean static map + ghost report) and ``staticmap compare``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from staticmap.cli.app import app
+
+
+@app.command()
+def build(
+    sequence: Path = typer.Argument(..., help="Sequence folder (SemanticKITTI, scan folder, DynamicMap)."),
+    out: Path = typer.Option(..., "--out", "-o", help="Output folder (created; must be writable)."),
+    labeler: Optional[str] = typer.Option(None, help="mambamos (default), oracle (ground truth) or none."),
+    weights: Optional[Path] = typer.Option(None, help="MambaMOS weights (default: the shipped ones)."),
+    config: Optional[Path] = typer.Option(None, "--config", "-c", help="YAML with BuildConfig sections."),
+    frames: Optional[str] = typer.Option(None, help="Frame range A:B (Python slice, B excluded)."),
+    poses: Optional[str] = typer.Option(None, help="Pose source: smoothed, odometry or ground-truth."),
+    format: Optional[str] = typer.Option(None, "--format", help="ply (default) or dynamicmap."),
+    dataset_sequence: Optional[str] = typer.Option(None, "--sequence", "-s",
+                                                   help="Sequence id under a dataset root, e.g. 08."),
+) -> None:
+    """Build a clean static map and a ghost report from a LiDAR sequence.
+
+    Example: [bold]staticmap build data/sim --out map --labeler oracle[/bold]
+    """
+    from staticmap.build import build_static_map
+    from staticmap.build_config import BuildConfig
+    from staticmap.build_inputs import check_output_folder
+    from staticmap.config import load_config
+    from staticmap.datasets import open_sequence
+    from staticmap.report import format_table
+
+    check_output_folder(out)  # before any work
+    overrides = {"labeler": {"name": labeler, "weights": str(weights) if weights else None},
+                 "poses": {"source": poses}, "output": {"format": format}}
+    overrides = {k: {kk: vv for kk, vv in v.items() if vv is not None} for k, v in overrides.items()}
+    settings = load_config(BuildConfig, config, **overrides)
+    data = open_sequence(sequence, dataset_sequence)
+    report = build_static_map(data, settings, out, frames=frames)
+    typer.echo(format_table({f"{report['labeler']} labeler": report}))
+    typer.echo(f"wrote {out}/static_map.ply, raw_map.ply, report.json, report.png")
+
+
+@app.command()
+def compare(
+    raw: Path = typer.Argument(..., help="The raw (uncleaned) map, PLY or PCD."),
+    clean: Path = typer.Argument(..., help="The clean map, PLY or PCD."),
+    gt: Optional[Path] = typer.Option(None, "--gt", help="Sequence for ghost counts (labels or rays)."),
+    poses_file: Optional[Path] = typer.Option(
+        None, "--poses", help="KITTI poses of the maps' frame (default: poses.txt beside CLEAN, "
+        "else the sequence's own poses)."),
+    frames: Optional[str] = typer.Option(
+        None, help="Frames of SEQ the maps hold (default: from report.json beside CLEAN)."),
+) -> None:
+    """Print the ghost table of two maps (by ground-truth labels, or by free-space conflicts).
+
+    Example: [bold]staticmap compare map/raw_map.ply map/static_map.ply --gt data/sim[/bold]
+    """
+    from staticmap.build_inputs import FrameRange, parse_frames
+    from staticmap.compare import compare_maps
+    from staticmap.datasets import open_sequence
+    from staticmap.datasets.kitti_io import read_kitti_poses
+    from staticmap.errors import DataError
+    from staticmap.report import format_table
+
+    maps = {"raw": _read_points(raw), "clean": _read_points(clean)}
+    sequence = poses = None
+    if gt is not None:
+        data = open_sequence(gt)
+        report_file = clean.parent / "report.json"
+        if frames is None and report_file.exists():
+            start, stop = json.loads(report_file.read_text()).get("frame_range", [None, None])
+            frames = f"{start}:{stop}"
+        sequence = FrameRange(data, parse_frames(frames, len(data)))
+        if poses_file is None and (clean.parent / "poses.txt").exists():
+            poses_file = clean.parent / "poses.txt"
+        poses = read_kitti_poses(poses_file) if poses_file else sequence.poses
+        if poses is None or len(poses) != len(sequence):
+            raise DataError(poses_file or gt, f"need {len(sequence)} poses for the frames compared")
+    reports = compare_maps(maps, sequence, poses, progress=True)
+    for report in reports.values():
+        report["raw_points"] = len(maps["raw"])
+        report["static_points"] = report["points"]
+        report["removed_points"] = len(maps["raw"]) - report["points"]
+        if "ghosts" in report:
+            report["ghosts_after"] = report["ghosts"]
+    typer.echo(format_table(reports))
+
+
+def _read_points(path: Path):
+    import numpy as np
+
+    from staticmap.errors import DataError
+
+    if path.suffix.lower() == ".pcd":
+        from staticmap.io.pcd import read_pcd
+
+        columns, _viewpoint = read_pcd(path)
+    elif path.suffix.lower() == ".ply":
+        from staticmap.io.ply import read_ply
+
+        columns = read_ply(path)
+    else:
+        raise DataError(path, "a map must be a .ply or .pcd file")
+    if not {"x", "y", "z"} <= set(columns):
+        raise DataError(path, "the map has no x, y, z columns")
+    return np.stack([columns["x"], columns["y"], columns["z"]], axis=1).astype(np.float32)

@@ -1,0 +1,50 @@
+"""Write a build's outputs, each atomically: maps, poses, labels."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from staticmap.atomic import write_text
+from staticmap.datasets.kitti_io import write_kitti_poses, write_label
+from staticmap.integrator.map import MapResult
+from staticmap.io.ply import write_ply
+from staticmap.labels import MOVING_ID, STATIC_ID
+
+
+def write_maps(out: Path, result: MapResult) -> None:
+    """static_map.ply (the kept points) and raw_map.ply (everything), x y z intensity."""
+    def columns(mask):
+        xyz = result.points[mask]
+        return {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2],
+                "intensity": result.intensity[mask]}
+
+    write_ply(out / "raw_map.ply", columns(slice(None)))
+    write_ply(out / "static_map.ply", columns(result.static))
+
+
+def write_dynamicmap_output(out: Path, result: MapResult, method: str) -> Path:
+    """The clean map as the DynamicMap benchmark expects a method's output: x y z PCD."""
+    from staticmap.io.pcd import write_pcd
+
+    path = out / f"{method}_output.pcd"
+    xyz = result.points[result.static]
+    write_pcd(path, {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2]})
+    return path
+
+
+def write_poses(out: Path, poses: np.ndarray, timestamps: np.ndarray) -> None:
+    """poses.txt (KITTI rows of 12) and poses_tum.txt (t x y z qx qy qz qw)."""
+    from scipy.spatial.transform import Rotation
+
+    write_kitti_poses(out / "poses.txt", poses)
+    quaternions = Rotation.from_matrix(poses[:, :3, :3]).as_quat()  # x y z w
+    rows = [f"{t:.9f} " + " ".join(f"{v:.9g}" for v in (*pose[:3, 3], *q))
+            for t, pose, q in zip(timestamps, poses, quaternions)]
+    write_text(out / "poses_tum.txt", "".join(row + "\n" for row in rows))
+
+
+def write_scan_labels(out: Path, index: int, moving: np.ndarray) -> None:
+    labels = np.where(moving, MOVING_ID, STATIC_ID).astype(np.uint32)
+    write_label(out / "labels" / f"{index:06d}.label", labels)

@@ -1,0 +1,64 @@
+"""Free-space evidence: voxels that rays of other scans pass through (DUFOMap's void space).
+
+Only the occupied voxels and their d_p neighbourhood are tracked, so memory follows the map.
+A scan does not free voxels within d_p of its own hits (pose error). An occupied voxel is void
+when at least ``min_free_scans`` scans saw it free and every voxel of its d_p neighbourhood
+was seen free too: unknown space (under the ground, inside walls) is dilated by d_p, so grazing
+rays do not erase surfaces.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from staticmap.integrator.config import IntegratorConfig
+from staticmap.integrator.keys import neighbour_offsets
+from staticmap.integrator.rays import free_space_keys
+from staticmap.integrator.voxels import lookup_sorted
+
+
+def dilate(keys: np.ndarray, radius: int, block: int = 200_000) -> np.ndarray:
+    """Sorted unique keys of the (2r+1)^3 neighbourhoods of ``keys``."""
+    keys = np.unique(keys)
+    if radius == 0:
+        return keys
+    offsets = neighbour_offsets(radius)
+    parts = [np.unique((keys[i:i + block, None] + offsets).ravel())
+             for i in range(0, len(keys), block)]
+    return np.unique(np.concatenate(parts)) if parts else keys
+
+
+class FreeSpace:
+    def __init__(self, occupied_keys: np.ndarray, config: IntegratorConfig):
+        self.config = config
+        self.occupied = occupied_keys  # key per voxel id
+        self.tracked = dilate(occupied_keys, config.pose_error)  # sorted
+        self.free_scans = np.zeros(len(self.tracked), np.int32)
+
+    def add_scan(self, origin: np.ndarray, points: np.ndarray, hit_keys: np.ndarray) -> None:
+        """Count the tracked voxels this scan's rays see free (not near its own hits)."""
+        seen = []
+        for keys in free_space_keys(origin, points, self.config):
+            positions = lookup_sorted(self.tracked, keys)
+            seen.append(np.unique(positions[positions >= 0]))
+        if not seen:
+            return
+        seen = np.unique(np.concatenate(seen))
+        hits = dilate(hit_keys, self.config.pose_error)
+        seen = seen[lookup_sorted(hits, self.tracked[seen]) < 0]
+        self.free_scans[seen] += 1
+
+    def void(self) -> np.ndarray:
+        """Per occupied voxel id: seen through by enough scans, with a seen-free neighbourhood."""
+        own = self.free_scans[lookup_sorted(self.tracked, self.occupied)]
+        void = own >= self.config.min_free_scans
+        radius = self.config.pose_error
+        if radius:
+            candidates = np.flatnonzero(void)
+            offsets = neighbour_offsets(radius, include_centre=False)
+            seen = np.zeros(len(candidates), np.int32)
+            for offset in offsets:
+                around = lookup_sorted(self.tracked, self.occupied[candidates] + offset)
+                seen += self.free_scans[around] > 0
+            void[candidates] = seen >= self.config.free_neighbours * len(offsets)
+        return void

@@ -1,0 +1,52 @@
+"""The labeler interface and the factory that picks a labeler by name."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Iterable, Iterator, Literal, Protocol, runtime_checkable
+
+import numpy as np
+from pydantic import BaseModel, Field
+
+from staticmap.scan import Scan
+
+
+class LabelerConfig(BaseModel):
+    name: Literal["mambamos", "oracle", "none"] = Field(
+        "mambamos", description="mambamos (learned), oracle (ground-truth labels), none (raw)"
+    )
+    weights: Path | None = Field(None, description="MambaMOS weights; None = the default weights")
+    window: int = Field(8, ge=1, description="F: scans per MambaMOS window")
+    threshold: float = Field(
+        0.5, gt=0.0, lt=1.0, description="a point with fused moving probability above this is moving"
+    )
+    oracle_confidence: float = Field(
+        0.99, gt=0.5, lt=1.0, description="probability the oracle gives its ground-truth answer"
+    )
+
+
+@runtime_checkable
+class LabelerProtocol(Protocol):
+    """Turns a stream of posed scans into per-point moving log-odds, one scan out per scan in."""
+
+    name: str
+    needs_labels: bool
+
+    def label(self, scans: Iterable[tuple[Scan, np.ndarray]]) -> Iterator[tuple[Scan, np.ndarray]]:
+        """Yield ``(scan, log_odds)`` for every ``(scan, pose)`` in order; log_odds (N,) float32."""
+        ...
+
+
+def make_labeler(config: LabelerConfig) -> LabelerProtocol:
+    """The labeler named by ``config.name``."""
+    if config.name == "oracle":
+        from staticmap.labelers.simple import OracleLabeler
+
+        return OracleLabeler(config.oracle_confidence)
+    if config.name == "none":
+        from staticmap.labelers.simple import NoLabeler
+
+        return NoLabeler()
+    from staticmap.labelers.mambamos import MambaMOSLabeler
+
+    return MambaMOSLabeler(config)

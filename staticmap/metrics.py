@@ -1,0 +1,87 @@
+"""Map-cleaning scores exactly as the DynamicMap benchmark computes them.
+
+Every ground-truth point is scored by its nearest output point: farther than 0.05 m means the
+point was removed. SA = static kept / static, DA = dynamic removed / dynamic (in %),
+AA = sqrt(SA * DA), HA = 2 SA DA / (SA + DA). Ghosts before = dynamic ground-truth points
+(all of them are in a raw map), ghosts after = dynamic ground-truth points kept.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Iterable
+
+import numpy as np
+
+TOLERANCE = 0.05  # metres, the benchmark's min_dis
+
+
+@dataclass
+class GhostScores:
+    static_points: int  # N_s, ground-truth static points
+    dynamic_points: int  # N_d
+    static_kept: int
+    dynamic_removed: int
+
+    @property
+    def SA(self) -> float:
+        return 100.0 * self.static_kept / self.static_points if self.static_points else 100.0
+
+    @property
+    def DA(self) -> float:
+        return 100.0 * self.dynamic_removed / self.dynamic_points if self.dynamic_points else 100.0
+
+    @property
+    def AA(self) -> float:
+        return float(np.sqrt(self.SA * self.DA))
+
+    @property
+    def HA(self) -> float:
+        total = self.SA + self.DA
+        return 2.0 * self.SA * self.DA / total if total else 0.0
+
+    @property
+    def ghosts_before(self) -> int:
+        return self.dynamic_points
+
+    @property
+    def ghosts_after(self) -> int:
+        return self.dynamic_points - self.dynamic_removed
+
+    def as_dict(self) -> dict:
+        scores = {name: round(getattr(self, name), 4) for name in ("SA", "DA", "AA", "HA")}
+        return {**asdict(self), **scores, "ghosts_before": self.ghosts_before,
+                "ghosts_after": self.ghosts_after}
+
+
+def score_map(output_points: np.ndarray, gt_chunks: Iterable[tuple[np.ndarray, np.ndarray]],
+              tolerance: float = TOLERANCE) -> GhostScores:
+    """Score an output map against ground truth given as chunks of (points, dynamic flags)."""
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(np.asarray(output_points, np.float64)) if len(output_points) else None
+    counts = np.zeros(4, np.int64)  # N_s, N_d, static kept, dynamic removed
+    for points, dynamic in gt_chunks:
+        dynamic = np.asarray(dynamic, bool)
+        if tree is None:
+            removed = np.ones(len(points), bool)
+        else:
+            distance, _ = tree.query(np.asarray(points, np.float64), k=1,
+                                     distance_upper_bound=tolerance * 1.5)
+            removed = distance > tolerance
+        counts += [(~dynamic).sum(), dynamic.sum(), (~dynamic & ~removed).sum(),
+                   (dynamic & removed).sum()]
+    return GhostScores(*(int(c) for c in counts))
+
+
+def ground_truth_chunks(sequence, poses: np.ndarray):
+    """(world points, dynamic flags) of every scan of a labelled sequence, with ``poses``."""
+    from staticmap.labels import is_moving
+
+    for k in range(len(sequence)):
+        scan = sequence[k]
+        if scan.labels is None:
+            from staticmap.errors import DataError
+
+            raise DataError(scan.source, "no ground-truth labels for this scan", scan.index)
+        yield scan.world_points(poses[k]), is_moving(scan.labels)

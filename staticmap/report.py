@@ -1,0 +1,98 @@
+"""The ghost report: report.json, the printed table and report.png."""
+
+from __future__ import annotations
+
+import json
+import resource
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from staticmap.atomic import write_text
+from staticmap.integrator.map import MapResult
+from staticmap.metrics import GhostScores
+
+ROWS = [("frames", "frames"), ("raw_points", "raw map points"),
+        ("static_points", "static map points"), ("removed_points", "removed points"),
+        ("ghosts_before", "ghost points before"), ("ghosts_after", "ghost points after"),
+        ("SA", "SA (static kept) %"), ("DA", "DA (dynamic removed) %"),
+        ("AA", "AA %"), ("HA", "HA %")]
+
+
+def peak_memory_mb() -> float:
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return rss / (1024 * 1024) if sys.platform == "darwin" else rss / 1024
+
+
+def make_report(result: MapResult, frames: int, scores: GhostScores | None,
+                times: dict[str, float], **facts) -> dict:
+    """The report dict. Ghosts by ground truth where labels exist, else by free-space conflicts."""
+    report = {"frames": frames, "raw_points": int(len(result.points)),
+              "static_points": int(result.static.sum()),
+              "removed_points": int(result.moving.sum()),
+              "free_space_conflicts_before": int(result.void.sum()),
+              "free_space_conflicts_after": int((result.void & result.static).sum())}
+    if scores is not None:
+        report.update(ghosts_before=scores.ghosts_before, ghosts_after=scores.ghosts_after,
+                      ghost_source="ground-truth labels",
+                      **{k: round(getattr(scores, k), 3) for k in ("SA", "DA", "AA", "HA")},
+                      ground_truth=scores.as_dict())
+    else:
+        report.update(ghosts_before=report["free_space_conflicts_before"],
+                      ghosts_after=report["free_space_conflicts_after"],
+                      ghost_source="free-space conflicts (no labels)")
+    report.update(voxels=result.voxels, **facts,
+                  seconds={k: round(v, 3) for k, v in times.items()},
+                  peak_memory_mb=round(peak_memory_mb(), 1))
+    return report
+
+
+def write_report(out: Path, report: dict) -> None:
+    write_text(out / "report.json", json.dumps(report, indent=2) + "\n")
+
+
+def format_table(reports: dict[str, dict]) -> str:
+    """A plain-text table: one column per report (e.g. raw vs clean, or one per labeler)."""
+    names = list(reports)
+    lines = [["", *names]]
+    for key, title in ROWS:
+        if any(key in r for r in reports.values()):
+            lines.append([title, *(_cell(r.get(key)) for r in reports.values())])
+    for stage in sorted({s for r in reports.values() for s in r.get("seconds", {})}):
+        lines.append([f"time: {stage} [s]",
+                      *(_cell(r.get("seconds", {}).get(stage)) for r in reports.values())])
+    widths = [max(len(row[k]) for row in lines) for k in range(len(lines[0]))]
+    text = ["  ".join(cell.ljust(w) if k == 0 else cell.rjust(w)
+                      for k, (cell, w) in enumerate(zip(row, widths))) for row in lines]
+    text.insert(1, "-" * len(text[0]))
+    source = {r.get("ghost_source") for r in reports.values()} - {None}
+    if source:
+        text.append(f"ghosts counted by: {', '.join(sorted(source))}")
+    return "\n".join(text)
+
+
+def _cell(value) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.2f}"
+    return f"{value:,}" if isinstance(value, (int, np.integer)) else str(value)
+
+
+def plot_report(out: Path, result: MapResult, trajectory: np.ndarray, max_points: int) -> Path:
+    """report.png: the raw map with removed points in red, and the clean map."""
+    from staticmap.topdown import plot_panels
+
+    rng = np.random.default_rng(0)
+    pick = np.arange(len(result.points))
+    if len(pick) > max_points:
+        pick = np.sort(rng.choice(pick, max_points, replace=False))
+    points, moving = result.points[pick], result.moving[pick]
+    panels = [
+        {"points": points, "moving": moving, "trajectory": trajectory[:, :3, 3],
+         "title": f"raw map ({len(result.points):,} points)", "moving_name": "removed points"},
+        {"points": points[~moving], "moving": None, "trajectory": trajectory[:, :3, 3],
+         "title": f"static map ({int(result.static.sum()):,} points)"},
+    ]
+    return plot_panels(panels, out / "report.png")
