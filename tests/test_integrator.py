@@ -1,0 +1,88 @@
+"""Voxel map integrator: keys, the hashed index, the per-voxel cap and free-space evidence."""
+
+import numpy as np
+
+from staticmap.integrator import IntegratorConfig, VoxelIndex, VoxelMapIntegrator
+from staticmap.integrator.keys import neighbour_offsets, pack, unpack, voxel_keys
+
+
+def test_keys_round_trip_and_neighbours_are_constant_offsets():
+    coords = np.array([[0, 0, 0], [-5, 7, -1000], [1000, -3, 2]])
+    assert (unpack(pack(coords)) == coords).all()
+    offsets = neighbour_offsets(1)
+    assert len(offsets) == 27 and len(neighbour_offsets(1, include_centre=False)) == 26
+    neighbours = unpack(pack(coords[1:2]) + offsets)
+    assert (np.abs(neighbours - coords[1]).max(axis=1) <= 1).all()
+    assert len({tuple(n) for n in neighbours}) == 27
+
+
+def test_voxel_index_keeps_ids_stable_and_looks_up_missing_keys():
+    index = VoxelIndex()
+    first = index.insert(np.array([50, 10, 50, 30]))
+    assert list(first) == [2, 0, 2, 1]  # new keys get the next ids in key order
+    second = index.insert(np.array([30, 20, 10]))
+    assert list(second) == [1, 3, 0] and len(index) == 4
+    assert list(index.lookup(np.array([20, 99, 50]))) == [3, -1, 2]
+    assert list(index.keys_by_id()) == [10, 30, 50, 20]
+
+
+def wall_scene(frames=9):
+    """A wall at x=10, ground at z=0 and a box moving 1 m per frame at x=5 (sensor at z=1.5)."""
+    rng = np.random.default_rng(0)
+    scenes = []
+    for k in range(frames):
+        origin = np.array([0.0, k * 1.0, 1.5])
+        wall = np.c_[np.full(3000, 10.0), rng.uniform(-8, 16, 3000), rng.uniform(0, 4, 3000)]
+        ground = np.c_[rng.uniform(1, 10, 3000), rng.uniform(-8, 16, 3000), np.zeros(3000)]
+        box = np.c_[rng.uniform(4.7, 5.3, 300), rng.uniform(-0.3, 0.3, 300) + k,
+                    rng.uniform(0.3, 0.9, 300)]
+        points = np.concatenate([wall, ground, box]).astype(np.float32)
+        moving = np.r_[np.zeros(6000, bool), np.ones(300, bool)]
+        scenes.append((origin, points, moving))
+    return scenes
+
+
+def integrate(config, tmp_path, log_odds_for=None):
+    integrator = VoxelMapIntegrator(config, tmp_path)
+    for k, (origin, points, moving) in enumerate(wall_scene()):
+        log_odds = np.where(moving, 5.0, -5.0) if log_odds_for == "oracle" else np.full(len(points), -5.0)
+        integrator.add_scan(k, points, origin, log_odds.astype(np.float32), moving_gt=moving)
+    if config.use_free_space:
+        integrator.integrate_free_space()
+    return integrator.result()
+
+
+def test_free_space_removes_the_moving_box_and_keeps_the_wall_and_ground(tmp_path):
+    result = integrate(IntegratorConfig(), tmp_path)
+    static_lost = (result.moving & ~result.moving_gt).sum()
+    dynamic_found = (result.moving & result.moving_gt).sum()
+    assert static_lost <= 0.001 * (~result.moving_gt).sum()
+    assert dynamic_found >= 0.85 * result.moving_gt.sum()
+    assert (result.void == result.moving).all()  # no MOS evidence: only free-space conflicts
+
+
+def test_grazing_rays_erase_the_ground_without_the_unknown_dilation(tmp_path):
+    kept = integrate(IntegratorConfig(), tmp_path / "a")
+    naive = integrate(IntegratorConfig(pose_error=0, sensor_noise=0.0), tmp_path / "b")
+    lost = lambda r: (r.moving & ~r.moving_gt).sum()  # noqa: E731
+    assert lost(naive) > 10 * max(lost(kept), 10)
+
+
+def test_mos_evidence_alone_drops_exactly_the_labelled_points(tmp_path):
+    result = integrate(IntegratorConfig(use_free_space=False), tmp_path, log_odds_for="oracle")
+    assert (result.moving == result.moving_gt).all()
+    assert not result.void.any()
+
+
+def test_memory_follows_the_mapped_area_not_the_scan_count(tmp_path):
+    config = IntegratorConfig(max_points_per_voxel=5, use_free_space=False)
+    integrator = VoxelMapIntegrator(config, tmp_path)
+    points = np.random.default_rng(1).uniform(0, 2, (4000, 3)).astype(np.float32)
+    for k in range(6):
+        integrator.add_scan(k, points, np.zeros(3), np.zeros(len(points), np.float32))
+    voxels = len(integrator.index)
+    assert voxels == len(np.unique(voxel_keys(points, 0.1)))
+    assert integrator.point_count.max() <= 5
+    assert integrator.store.size <= 5 * voxels < 6 * len(points)
+    integrator.add_scan(6, points, np.zeros(3), np.zeros(len(points), np.float32))
+    assert len(integrator.index) == voxels
