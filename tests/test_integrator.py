@@ -86,3 +86,28 @@ def test_memory_follows_the_mapped_area_not_the_scan_count(tmp_path):
     assert integrator.store.size <= 5 * voxels < 6 * len(points)
     integrator.add_scan(6, points, np.zeros(3), np.zeros(len(points), np.float32))
     assert len(integrator.index) == voxels
+
+
+def test_compare_counts_free_space_conflicts_without_labels(tmp_path):
+    from staticmap.compare import compare_maps
+    from staticmap.scan import Scan
+
+    scenes = wall_scene()
+    poses = np.tile(np.eye(4), (len(scenes), 1, 1))
+    poses[:, :3, 3] = [origin for origin, _, _ in scenes]
+
+    class Unlabelled:
+        has_labels = False
+
+        def __len__(self):
+            return len(scenes)
+
+        def __getitem__(self, k):
+            return Scan(points=scenes[k][1] - scenes[k][0], index=k, pose=poses[k])
+
+    raw = np.concatenate([points for _, points, _ in scenes])
+    moving = np.concatenate([m for _, _, m in scenes])
+    reports = compare_maps({"raw": raw, "clean": raw[~moving]}, Unlabelled(), poses)
+    assert reports["clean"]["ghosts"] == 0
+    assert reports["raw"]["ghosts"] >= 0.85 * moving.sum()
+    assert reports["raw"]["ghost_source"].startswith("free-space")

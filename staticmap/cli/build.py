@@ -90,6 +90,9 @@ def compare(
         if "ghosts" in report:
             report["ghosts_after"] = report["ghosts"]
     typer.echo(format_table(reports))
+    if gt is None:
+        typer.echo("ghost points: pass --gt SEQ (labels give SA/DA; without labels its rays "
+                   "give free-space conflicts)")
 
 
 def _read_points(path: Path):

@@ -1,0 +1,81 @@
+"""Static-map quality and speed on simulated sequences: the ablation rows of docs/ablation.md.
+
+Run: python benchmarks/bench_static_map.py [--frames 100] [--beams 32] [--columns 1024]
+     [--seeds 11 12] [--out bench_out]
+Rows per seed: raw accumulation; free-space evidence only (labeler none); MOS evidence only and
+both, with the oracle labeler standing in for MambaMOS until its default weights ship (and
+MambaMOS itself, when ``mambamos.predict`` is importable). Ground-truth poses throughout, so the
+numbers measure the integrator, not the odometry. Prints a Markdown table with the machine and
+the command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import re
+import sys
+import time
+from pathlib import Path
+
+from staticmap.build import build_static_map
+from staticmap.build_config import BuildConfig
+from staticmap.datasets import open_sequence, write_semantic_kitti
+from staticmap.simulation import SimulationConfig, simulate
+
+ROWS = {
+    "raw accumulation": ("none", False, False),
+    "free space only": ("none", False, True),
+    "MOS only (oracle stand-in)": ("oracle", True, False),
+    "MOS + free space (oracle stand-in)": ("oracle", True, True),
+}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=100)
+    parser.add_argument("--beams", type=int, default=32)
+    parser.add_argument("--columns", type=int, default=1024)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[11])
+    parser.add_argument("--out", type=Path, default=Path("bench_out"))
+    args = parser.parse_args()
+    rows = dict(ROWS)
+    try:
+        import mambamos.predict  # noqa: F401
+
+        rows["MOS + free space (MambaMOS)"] = ("mambamos", True, True)
+    except ImportError:
+        pass
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+          f"python {platform.python_version()}")
+    print("command: python " + " ".join(sys.argv))
+    print()
+    print("| seed | row | frames | raw points | ghosts before | ghosts after | SA | DA | AA | HA "
+          "| free space s/scan | total s | peak MB |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for seed in args.seeds:
+        folder = args.out / f"sim_seed{seed}"
+        if not folder.exists():
+            config = SimulationConfig(frames=args.frames, seed=seed, standstill=0.0)
+            config.sensor.beams, config.sensor.columns = args.beams, args.columns
+            write_semantic_kitti(folder, simulate(config), progress=False)
+        sequence = open_sequence(folder)
+        for name, (labeler, use_mos, use_free_space) in rows.items():
+            settings = BuildConfig.model_validate({
+                "labeler": {"name": labeler}, "poses": {"source": "ground-truth"},
+                "integrator": {"use_mos": use_mos, "use_free_space": use_free_space},
+                "output": {"picture": False, "labels": False}})
+            start = time.perf_counter()
+            r = build_static_map(sequence, settings, args.out / f"seed{seed}" / re.sub("[^a-z0-9]+", "-", name.lower()),
+                                 progress=False)
+            total = time.perf_counter() - start
+            per_scan = r["seconds"].get("free space", 0.0) / r["frames"]
+            print(f"| {seed} | {name} | {r['frames']} | {r['raw_points']:,} | "
+                  f"{r['ghosts_before']:,} | {r['ghosts_after']:,} | {r['SA']:.2f} | "
+                  f"{r['DA']:.2f} | {r['AA']:.2f} | {r['HA']:.2f} | {per_scan:.3f} | "
+                  f"{total:.1f} | {r['peak_memory_mb']:.0f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
