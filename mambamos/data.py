@@ -1,0 +1,81 @@
+"""Building the network input from a window of scans (the interface training and labelling use)."""
+
+from __future__ import annotations
+
+from typing import Sequence as Seq
+
+import numpy as np
+import torch
+
+from mambamos.grid import grid_sample
+from mambamos.point import Point
+
+# SemanticKITTI ids -> MambaMOS classes: 0 unlabeled, 1 static, 2 movable (a movable class at
+# rest), 3 moving. As the official ``get_learning_map``.
+MOVABLE_IDS = (10, 11, 13, 15, 16, 18, 20, 30, 31, 32, 250)
+
+
+def mos_classes(labels: np.ndarray) -> np.ndarray:
+    """The 4-class MOS target of SemanticKITTI labels (instance bits are ignored)."""
+    semantic = np.asarray(labels).astype(np.int64) & 0xFFFF
+    out = np.zeros(semantic.shape, dtype=np.int64)
+    out[(semantic == 9) | ((semantic >= 40) & (semantic <= 99))] = 1
+    out[np.isin(semantic, MOVABLE_IDS)] = 2
+    out[(semantic >= 251) & (semantic <= 259)] = 3
+    return out
+
+
+def scans_to_current_frame(scans: Seq, poses: Seq[np.ndarray] | None = None) -> list[np.ndarray]:
+    """Points of ``scans`` (``scans[0]`` the current one, then its predecessors) in the current
+    scan's sensor frame, using ``poses`` (sensor to world, 4x4) or each scan's own ``pose``."""
+    poses = [scan.pose for scan in scans] if poses is None else list(poses)
+    if any(pose is None for pose in poses):
+        raise ValueError("every scan of a window needs a pose")
+    to_current = np.linalg.inv(np.asarray(poses[0], dtype=np.float64))
+    out = []
+    for scan, pose in zip(scans, poses):
+        transform = to_current @ np.asarray(pose, dtype=np.float64)
+        out.append((scan.points @ transform[:3, :3].T + transform[:3, 3]).astype(np.float32))
+    return out
+
+
+def window_to_point(points: Seq[np.ndarray], intensities: Seq[np.ndarray | None] | None = None,
+                    grid_size: float = 0.09, num_scans: int | None = None,
+                    generator: torch.Generator | None = None, mode: str = "first",
+                    ) -> tuple[Point, torch.Tensor]:
+    """One window of F scans, already in the current scan's frame (``points[0]`` is the
+    current scan, ``points[i]`` the i-th predecessor), to a voxelized :class:`Point`.
+
+    Features are [x, y, z, intensity, tn] with tn = i. Returns the Point (batch index 0) and
+    ``inverse`` (sum of scan sizes,): the voxel of every raw point, scans concatenated in order,
+    so per-point logits are ``logits[inverse]``.
+    """
+    num_scans = len(points) if num_scans is None else num_scans
+    if not points:
+        raise ValueError("a window needs at least one scan")
+    coords, feats = [], []
+    for i, xyz in enumerate(points):
+        xyz = np.asarray(xyz, dtype=np.float32).reshape(-1, 3)
+        inten = None if intensities is None else intensities[i]
+        inten = np.zeros(len(xyz), np.float32) if inten is None else np.asarray(inten, np.float32).reshape(-1)
+        if len(inten) != len(xyz):
+            raise ValueError(f"scan {i}: {len(inten)} intensities for {len(xyz)} points")
+        coords.append(xyz)
+        feats.append(np.column_stack([xyz, inten, np.full(len(xyz), i, np.float32)]))
+    coord = torch.from_numpy(np.concatenate(coords))
+    feat = torch.from_numpy(np.concatenate(feats))
+    sampled = grid_sample(coord, grid_size, mode=mode, generator=generator)
+    index = sampled.index
+    point = Point(coord=coord[index], grid_coord=sampled.grid_coord, batch=torch.zeros(len(index), dtype=torch.long),
+                  tn=feat[index, 4].long(), feat=feat[index], num_scans=num_scans)
+    return point, sampled.inverse
+
+
+def collate(points: Seq[Point]) -> Point:
+    """Concatenate single-sample Points into one batch (batch index = position in the list)."""
+    if not points:
+        raise ValueError("nothing to collate")
+    return Point(coord=torch.cat([p.coord for p in points]), grid_coord=torch.cat([p.grid_coord for p in points]),
+                 batch=torch.cat([torch.full((len(p),), i, dtype=torch.long) for i, p in enumerate(points)]),
+                 tn=torch.cat([p.tn for p in points]), feat=torch.cat([p.feat for p in points]),
+                 num_scans=max(p.num_scans for p in points))
