@@ -51,13 +51,13 @@ def build_static_map(sequence, config: BuildConfig | None = None, out: str | Pat
         raise DataError(view.path, f"the {labeler.name} labeler needs ground-truth labels")
     times = StageTimer()
     with times("poses"):
-        poses, pose_source = resolve_poses(view, config.poses)
+        poses, mos_poses, pose_source = resolve_poses(view, config.poses)
     if len(poses) != len(view):
         raise DataError(view.path, f"{len(poses)} poses for {len(view)} frames")
     threshold = float(logit(np.array([config.labeler.threshold]))[0])
     with tempfile.TemporaryDirectory(prefix=".staticmap-work-", dir=out) as work:
         integrator = VoxelMapIntegrator(config.integrator, work, mos_threshold=threshold)
-        timestamps = _integrate(view, poses, labeler, integrator, times, progress)
+        timestamps = _integrate(view, poses, mos_poses, labeler, integrator, times, progress)
         if config.integrator.use_free_space:
             with times("free space"), tqdm(total=len(view), desc="free space", unit="scan",
                                           disable=not progress) as bar:
@@ -86,8 +86,8 @@ def build_static_map(sequence, config: BuildConfig | None = None, out: str | Pat
     return report
 
 
-def _integrate(view, poses, labeler, integrator, times, progress) -> np.ndarray:
-    """Read, label and insert every scan; returns the timestamps."""
+def _integrate(view, poses, mos_poses, labeler, integrator, times, progress) -> np.ndarray:
+    """Read, label (windows posed with ``mos_poses``) and insert every scan (with ``poses``)."""
     timestamps = np.zeros(len(view))
 
     def posed_scans():
@@ -95,7 +95,7 @@ def _integrate(view, poses, labeler, integrator, times, progress) -> np.ndarray:
             with times("read"):
                 scan = view[k]
             timestamps[k] = scan.timestamp
-            yield scan, poses[k]
+            yield scan, mos_poses[k]
 
     labelled = labeler.label(posed_scans())
     bar = tqdm(total=len(view), desc="integrate", unit="scan", disable=not progress)

@@ -56,14 +56,18 @@ class FrameRange:
         return bool(self.sequence.has_labels)
 
 
-def resolve_poses(sequence, config: PosesConfig) -> tuple[np.ndarray, str]:
-    """The (N, 4, 4) poses the map uses and the name of their source."""
+def resolve_poses(sequence, config: PosesConfig) -> tuple[np.ndarray, np.ndarray, str]:
+    """The (N, 4, 4) poses of the map, those of the MOS windows, and the name of their source.
+
+    The MOS windows use the odometry poses (locally consistent, as the network was trained);
+    the map uses ``config.source``.
+    """
     ground_truth = None if sequence.poses is None else np.asarray(sequence.poses, np.float64)
     if config.source == "ground-truth":
         if ground_truth is None:
             raise DataError(sequence.path, "the sequence has no ground-truth poses; "
                             "use poses.source: smoothed or odometry")
-        return ground_truth, "ground-truth"
+        return ground_truth, ground_truth, "ground-truth"
     try:
         from staticmap.poses_pipeline import estimate_poses  # type: ignore[import-not-found]
     except ImportError:
@@ -72,10 +76,11 @@ def resolve_poses(sequence, config: PosesConfig) -> tuple[np.ndarray, str]:
                 "the odometry / pose-graph stage (staticmap.poses_pipeline) is not installed yet, "
                 "and the sequence has no poses of its own") from None
         logger.warning("staticmap.poses_pipeline is not available: using ground-truth poses")
-        return ground_truth, "ground-truth (poses pipeline unavailable)"
+        return ground_truth, ground_truth, "ground-truth (poses pipeline unavailable)"
     result = estimate_poses(sequence, config.pipeline)
-    poses = result.poses if config.source == "smoothed" else result.odometry.poses
-    return np.asarray(poses, np.float64), config.source
+    odometry = np.asarray(result.odometry.poses, np.float64)
+    poses = np.asarray(result.poses, np.float64) if config.source == "smoothed" else odometry
+    return poses, odometry, config.source
 
 
 def check_output_folder(out: Path) -> Path:

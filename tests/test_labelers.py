@@ -66,11 +66,43 @@ def test_oracle_without_labels_names_the_frame():
         list(oracle.label(scans(2, labels=False)))
 
 
-def test_mambamos_labeler_explains_what_is_missing():
-    try:
-        import mambamos.predict  # noqa: F401
-    except ImportError:
-        with pytest.raises(NotImplementedError, match="issue 5"):
-            make_labeler(LabelerConfig(name="mambamos"))
-    else:
-        pytest.skip("mambamos.predict exists; the labeler is wired")
+def test_mambamos_without_weights_explains_what_is_missing():
+    with pytest.raises(NotImplementedError, match="issue 5"):
+        make_labeler(LabelerConfig(name="mambamos"))
+    with pytest.raises(DataError, match="no such"):
+        make_labeler(LabelerConfig(name="mambamos", weights="/nonexistent/weights.pt"))
+
+
+@pytest.fixture
+def one_torch_thread():
+    torch = pytest.importorskip("torch")
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # index_add with several threads is ~100x slower on a loaded 2-core box
+    yield torch
+    torch.set_num_threads(threads)
+
+
+def test_mambamos_labeler_runs_weights_over_sliding_windows(tmp_path, one_torch_thread):
+    torch = one_torch_thread
+    from mambamos.checkpoint import save_checkpoint
+    from mambamos.model import MambaMOS
+    from mambamos.presets import preset
+
+    torch.manual_seed(0)
+    save_checkpoint(MambaMOS(preset("cpu", num_scans=2)).eval(), tmp_path / "w.pt")
+    labeler = make_labeler(LabelerConfig(name="mambamos", weights=tmp_path / "w.pt", window=2))
+    rng = np.random.default_rng(0)
+    posed = []
+    for k in range(3):
+        pose = np.eye(4)
+        pose[0, 3] = 0.5 * k
+        points = rng.uniform(-3, 3, (150 + 10 * k, 3))
+        posed.append((Scan(points=points, index=k, intensity=rng.uniform(0, 1, len(points))), pose))
+    calls = []
+    original = labeler.predict
+    labeler.predict = lambda window, poses: calls.append(len(window)) or original(window, poses)
+    out = list(labeler.label(iter(posed)))
+    assert calls == [1, 2, 2]
+    assert [scan.index for scan, _ in out] == [0, 1, 2]
+    for (scan, log_odds), k in zip(out, range(3)):
+        assert log_odds.shape == (150 + 10 * k,) and np.isfinite(log_odds).all()
