@@ -24,11 +24,16 @@ from staticmap.build_config import BuildConfig
 from staticmap.datasets import open_sequence, write_semantic_kitti
 from staticmap.simulation import SimulationConfig, simulate
 
+OFF, FREE, MOS, BOTH = ({"use_mos": m, "use_free_space": f}
+                        for m, f in ((False, False), (False, True), (True, False), (True, True)))
+# row name -> (labeler, integrator settings)
 ROWS = {
-    "raw accumulation": ("none", False, False),
-    "free space only": ("none", False, True),
-    "MOS only (oracle stand-in)": ("oracle", True, False),
-    "MOS + free space (oracle stand-in)": ("oracle", True, True),
+    "raw accumulation": ("none", OFF),
+    "free space only": ("none", FREE),
+    "free space only, d_p = 0 (no dilation)": ("none", {**FREE, "pose_error": 0}),
+    "free space only, d_s = 0 (no hit margin)": ("none", {**FREE, "sensor_noise": 0.0}),
+    "MOS only (oracle stand-in)": ("oracle", MOS),
+    "MOS + free space (oracle stand-in)": ("oracle", BOTH),
 }
 
 
@@ -44,16 +49,16 @@ def main() -> None:
     try:
         import mambamos.predict  # noqa: F401
 
-        rows["MOS + free space (MambaMOS)"] = ("mambamos", True, True)
+        rows["MOS + free space (MambaMOS)"] = ("mambamos", BOTH)
     except ImportError:
         pass
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"python {platform.python_version()}")
     print("command: python " + " ".join(sys.argv))
     print()
-    print("| seed | row | frames | raw points | ghosts before | ghosts after | SA | DA | AA | HA "
-          "| free space s/scan | total s | peak MB |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| seed | row | frames | raw points | ghosts before | ghosts after | static lost | SA | DA "
+          "| AA | HA | free space s/scan | total s | peak MB |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for seed in args.seeds:
         folder = args.out / f"sim_seed{seed}"
         if not folder.exists():
@@ -61,18 +66,20 @@ def main() -> None:
             config.sensor.beams, config.sensor.columns = args.beams, args.columns
             write_semantic_kitti(folder, simulate(config), progress=False)
         sequence = open_sequence(folder)
-        for name, (labeler, use_mos, use_free_space) in rows.items():
+        for name, (labeler, integrator) in rows.items():
             settings = BuildConfig.model_validate({
                 "labeler": {"name": labeler}, "poses": {"source": "ground-truth"},
-                "integrator": {"use_mos": use_mos, "use_free_space": use_free_space},
+                "integrator": integrator,
                 "output": {"picture": False, "labels": False}})
             start = time.perf_counter()
             r = build_static_map(sequence, settings, args.out / f"seed{seed}" / re.sub("[^a-z0-9]+", "-", name.lower()),
                                  progress=False)
             total = time.perf_counter() - start
             per_scan = r["seconds"].get("free space", 0.0) / r["frames"]
+            gt = r["ground_truth"]
+            lost = gt["static_points"] - gt["static_kept"]
             print(f"| {seed} | {name} | {r['frames']} | {r['raw_points']:,} | "
-                  f"{r['ghosts_before']:,} | {r['ghosts_after']:,} | {r['SA']:.2f} | "
+                  f"{r['ghosts_before']:,} | {r['ghosts_after']:,} | {lost:,} | {r['SA']:.3f} | "
                   f"{r['DA']:.2f} | {r['AA']:.2f} | {r['HA']:.2f} | {per_scan:.3f} | "
                   f"{total:.1f} | {r['peak_memory_mb']:.0f} |", flush=True)
 

@@ -150,6 +150,12 @@ def test_bad_frame_range_and_config_name_the_problem(sim, tmp_path):
     assert result.exit_code != 0 and "voxel_size" in str(result.exception)
 
 
+def test_cli_explains_a_missing_stage_in_one_line(sim, tmp_path):
+    result = CliRunner().invoke(app, ["build", str(sim), "--out", str(tmp_path / "m"),
+                                      "--poses", "ground-truth"])  # mambamos, no weights yet
+    assert result.exit_code == 2 and "--weights PATH" in result.output
+
+
 def test_cli_build_then_compare(sim, tmp_path):
     settings = tmp_path / "settings.yaml"
     settings.write_text("poses:\n  source: ground-truth\nintegrator:\n  voxel_size: 0.15\n")
