@@ -1,0 +1,108 @@
+"""Labelers: log-odds fusion, sliding windows, oracle and none."""
+
+import numpy as np
+import pytest
+
+from staticmap.errors import DataError
+from staticmap.labelers import LabelerConfig, LabelerProtocol, LogOddsFusion, logit, make_labeler, probability
+from staticmap.labelers.window import sliding_window_labels
+from staticmap.scan import Scan
+
+
+def scans(count=5, points=4, labels=True):
+    for k in range(count):
+        lab = np.array([251, 40, 9, 252][:points], np.uint32) if labels else None
+        yield Scan(points=np.ones((points, 3)) * k, index=k, labels=lab), np.eye(4)
+
+
+def test_fusion_sums_log_odds_with_a_half_prior():
+    fusion = LogOddsFusion()
+    fusion.add(3, np.array([0.9, 0.2]))
+    fusion.add(3, np.array([0.8, 0.4]))
+    expected = logit(np.array([0.9, 0.2])) + logit(np.array([0.8, 0.4]))
+    assert fusion.count(3) == 2
+    np.testing.assert_allclose(fusion.pop(3), expected, rtol=1e-5)
+    assert len(fusion) == 0
+    np.testing.assert_allclose(probability(logit(np.array([0.3]))), [0.3], rtol=1e-5)
+
+
+def test_fusion_rejects_a_prediction_of_the_wrong_size():
+    fusion = LogOddsFusion()
+    fusion.add(0, np.zeros(3) + 0.5)
+    with pytest.raises(ValueError, match="3 points"):
+        fusion.add(0, np.zeros(2) + 0.5)
+
+
+def test_every_scan_is_predicted_in_up_to_F_windows_and_yielded_once_in_order():
+    calls = {}
+
+    def predict(window_scans, poses):
+        assert len(poses) == len(window_scans) <= 3
+        for scan in window_scans:
+            calls[scan.index] = calls.get(scan.index, 0) + 1
+        return [np.full(len(s), 0.7) for s in window_scans]
+
+    out = list(sliding_window_labels(scans(6), window=3, predict=predict))
+    assert [scan.index for scan, _ in out] == list(range(6))
+    assert calls == {0: 3, 1: 3, 2: 3, 3: 3, 4: 2, 5: 1}
+    one = float(logit(np.array([0.7]))[0])
+    for scan, log_odds in out:
+        np.testing.assert_allclose(log_odds, calls[scan.index] * one, rtol=1e-5)
+
+
+def test_oracle_marks_moving_labels_and_none_marks_nothing():
+    oracle = make_labeler(LabelerConfig(name="oracle"))
+    none = make_labeler(LabelerConfig(name="none"))
+    assert isinstance(oracle, LabelerProtocol) and isinstance(none, LabelerProtocol)
+    for _scan, log_odds in oracle.label(scans(2)):
+        assert list(log_odds > 0) == [True, False, False, True]
+    for _scan, log_odds in none.label(scans(2)):
+        assert (log_odds < -5).all()
+
+
+def test_oracle_without_labels_names_the_frame():
+    oracle = make_labeler(LabelerConfig(name="oracle"))
+    with pytest.raises(DataError, match="frame 0"):
+        list(oracle.label(scans(2, labels=False)))
+
+
+def test_mambamos_without_weights_explains_what_is_missing():
+    with pytest.raises(NotImplementedError, match="issue 5"):
+        make_labeler(LabelerConfig(name="mambamos"))
+    with pytest.raises(DataError, match="no such"):
+        make_labeler(LabelerConfig(name="mambamos", weights="/nonexistent/weights.pt"))
+
+
+@pytest.fixture
+def one_torch_thread():
+    torch = pytest.importorskip("torch")
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # index_add with several threads is ~100x slower on a loaded 2-core box
+    yield torch
+    torch.set_num_threads(threads)
+
+
+def test_mambamos_labeler_runs_weights_over_sliding_windows(tmp_path, one_torch_thread):
+    torch = one_torch_thread
+    from mambamos.checkpoint import save_checkpoint
+    from mambamos.model import MambaMOS
+    from mambamos.presets import preset
+
+    torch.manual_seed(0)
+    save_checkpoint(MambaMOS(preset("cpu", num_scans=2)).eval(), tmp_path / "w.pt")
+    labeler = make_labeler(LabelerConfig(name="mambamos", weights=tmp_path / "w.pt", window=2))
+    rng = np.random.default_rng(0)
+    posed = []
+    for k in range(3):
+        pose = np.eye(4)
+        pose[0, 3] = 0.5 * k
+        points = rng.uniform(-3, 3, (150 + 10 * k, 3))
+        posed.append((Scan(points=points, index=k, intensity=rng.uniform(0, 1, len(points))), pose))
+    calls = []
+    original = labeler.predict
+    labeler.predict = lambda window, poses: calls.append(len(window)) or original(window, poses)
+    out = list(labeler.label(iter(posed)))
+    assert calls == [1, 2, 2]
+    assert [scan.index for scan, _ in out] == [0, 1, 2]
+    for (scan, log_odds), k in zip(out, range(3)):
+        assert log_odds.shape == (150 + 10 * k,) and np.isfinite(log_odds).all()
