@@ -51,7 +51,7 @@ def build_static_map(sequence, config: BuildConfig | None = None, out: str | Pat
         raise DataError(view.path, f"the {labeler.name} labeler needs ground-truth labels")
     times = StageTimer()
     with times("poses"):
-        poses, mos_poses, pose_source = resolve_poses(view, config.poses)
+        poses, mos_poses, pose_source = resolve_poses(view, config.poses, progress)
     if len(poses) != len(view):
         raise DataError(view.path, f"{len(poses)} poses for {len(view)} frames")
     threshold = float(logit(np.array([config.labeler.threshold]))[0])

@@ -8,6 +8,7 @@ from pydantic import BaseModel, Field
 
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.labelers.base import LabelerConfig
+from staticmap.poses_pipeline import PosesConfig as PosesChainConfig
 
 
 class PosesConfig(BaseModel):
@@ -16,7 +17,9 @@ class PosesConfig(BaseModel):
         description="odometry (KISS-ICP), smoothed (pose graph with loop closures) or the "
         "sequence's ground-truth poses",
     )
-    pipeline: dict = Field(default_factory=dict, description="settings for estimate_poses")
+    chain: PosesChainConfig = Field(
+        default_factory=PosesChainConfig,
+        description="odometry, loop closure and pose graph settings (those of staticmap poses)")
 
 
 class OutputConfig(BaseModel):

@@ -56,7 +56,8 @@ class FrameRange:
         return bool(self.sequence.has_labels)
 
 
-def resolve_poses(sequence, config: PosesConfig) -> tuple[np.ndarray, np.ndarray, str]:
+def resolve_poses(sequence, config: PosesConfig, progress: bool = True
+                  ) -> tuple[np.ndarray, np.ndarray, str]:
     """The (N, 4, 4) poses of the map, those of the MOS windows, and the name of their source.
 
     The MOS windows use the odometry poses (locally consistent, as the network was trained);
@@ -68,16 +69,9 @@ def resolve_poses(sequence, config: PosesConfig) -> tuple[np.ndarray, np.ndarray
             raise DataError(sequence.path, "the sequence has no ground-truth poses; "
                             "use poses.source: smoothed or odometry")
         return ground_truth, ground_truth, "ground-truth"
-    try:
-        from staticmap.poses_pipeline import estimate_poses  # type: ignore[import-not-found]
-    except ImportError:
-        if ground_truth is None:
-            raise NotImplementedError(
-                "the odometry / pose-graph stage (staticmap.poses_pipeline) is not installed yet, "
-                "and the sequence has no poses of its own") from None
-        logger.warning("staticmap.poses_pipeline is not available: using ground-truth poses")
-        return ground_truth, ground_truth, "ground-truth (poses pipeline unavailable)"
-    result = estimate_poses(sequence, config.pipeline)
+    from staticmap.poses_pipeline import estimate_poses
+
+    result = estimate_poses(sequence, config.chain, progress=progress)
     odometry = np.asarray(result.odometry.poses, np.float64)
     poses = np.asarray(result.poses, np.float64) if config.source == "smoothed" else odometry
     return poses, odometry, config.source

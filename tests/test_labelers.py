@@ -66,24 +66,14 @@ def test_oracle_without_labels_names_the_frame():
         list(oracle.label(scans(2, labels=False)))
 
 
-def test_mambamos_without_weights_explains_what_is_missing():
-    with pytest.raises(NotImplementedError, match="issue 5"):
-        make_labeler(LabelerConfig(name="mambamos"))
+def test_mambamos_with_a_missing_weights_file_names_it():
     with pytest.raises(DataError, match="no such"):
         make_labeler(LabelerConfig(name="mambamos", weights="/nonexistent/weights.pt"))
 
 
-@pytest.fixture
-def one_torch_thread():
-    torch = pytest.importorskip("torch")
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # index_add with several threads is ~100x slower on a loaded 2-core box
-    yield torch
-    torch.set_num_threads(threads)
+def test_mambamos_labeler_runs_weights_over_sliding_windows(tmp_path):
+    import torch
 
-
-def test_mambamos_labeler_runs_weights_over_sliding_windows(tmp_path, one_torch_thread):
-    torch = one_torch_thread
     from mambamos.checkpoint import save_checkpoint
     from mambamos.model import MambaMOS
     from mambamos.presets import preset

@@ -60,7 +60,6 @@ def test_mismatched_shapes_raise():
 
 @pytest.fixture(scope="module")
 def tiny_setup(tmp_path_factory):
-    torch.set_num_threads(1)
     root = tmp_path_factory.mktemp("tiny")
     sequence = write_tiny_sequence(root / "seq", frames=3)
     model = MambaMOS(preset("cpu", **TINY_MODEL))

@@ -20,7 +20,6 @@ from staticmap.errors import DataError
 
 @pytest.fixture(scope="module")
 def model():
-    torch.set_num_threads(1)
     return MambaMOS(preset("cpu", **TINY_MODEL)).eval()
 
 

@@ -19,14 +19,6 @@ from mambamos_tiny import TINY_MODEL, tiny_scans, write_tiny_sequence
 from staticmap.errors import DataError
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
-
-
 @pytest.fixture(scope="module")
 def sequence(tmp_path_factory):
     return write_tiny_sequence(tmp_path_factory.mktemp("train") / "seq", frames=4)

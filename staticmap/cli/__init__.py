@@ -7,6 +7,7 @@ import sys
 from staticmap.cli.app import app
 # Each import registers the commands of one module.
 import staticmap.cli.build  # noqa: F401
+import staticmap.cli.demo  # noqa: F401
 import staticmap.cli.info  # noqa: F401
 import staticmap.cli.poses  # noqa: F401
 import staticmap.cli.simulate  # noqa: F401

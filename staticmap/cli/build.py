@@ -41,11 +41,7 @@ def build(
     overrides = {k: {kk: vv for kk, vv in v.items() if vv is not None} for k, v in overrides.items()}
     settings = load_config(BuildConfig, config, **overrides)
     data = open_sequence(sequence, dataset_sequence)
-    try:
-        report = build_static_map(data, settings, out, frames=frames)
-    except NotImplementedError as error:  # a stage that has not landed yet: one line, no traceback
-        typer.echo(f"error: {error}", err=True)
-        raise typer.Exit(2) from None
+    report = build_static_map(data, settings, out, frames=frames)
     typer.echo(format_table({f"{report['labeler']} labeler": report}))
     typer.echo(f"wrote {out}/static_map.ply, raw_map.ply, report.json, report.png")
 

@@ -1,0 +1,44 @@
+"""``staticmap demo``: simulate a short drive and build its clean map with the default weights."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from staticmap.cli.app import app
+
+# Seed 42 is none of the training (100-105) or evaluation (900, 901) seeds of the default weights.
+DEMO_SEED = 42
+
+
+@app.command()
+def demo(
+    out: Path = typer.Option(Path("staticmap_demo"), "--out", "-o", help="Output folder."),
+    frames: int = typer.Option(60, "--frames", "-n", min=10, help="Scans to simulate (10 Hz)."),
+    seed: int = typer.Option(DEMO_SEED, "--seed", "-s", help="Seed of the simulated town and traffic."),
+) -> None:
+    """Simulate a drive with traffic and build its clean static map with the default MambaMOS
+    weights (KISS-ICP poses, smoothed): prints the ghost table. A few minutes on 2 cores.
+
+    Writes OUT/sequence (SemanticKITTI layout) and OUT/map (static_map.ply, raw_map.ply,
+    report.json, report.png, ...).
+    """
+    from staticmap.build import build_static_map
+    from staticmap.build_config import BuildConfig
+    from staticmap.build_inputs import check_output_folder
+    from staticmap.config import write_config
+    from staticmap.datasets import open_sequence, write_semantic_kitti
+    from staticmap.report import format_table
+    from staticmap.simulation import SimulationConfig, simulate
+
+    check_output_folder(out)  # before any work
+    sequence_dir, map_dir = out / "sequence", out / "map"
+    settings = SimulationConfig(frames=frames, seed=seed)
+    if not (sequence_dir / "simulation.yaml").is_file():
+        typer.echo(f"simulating {frames} scans (seed {seed}) into {sequence_dir}")
+        write_semantic_kitti(sequence_dir, simulate(settings), overwrite=True)
+        write_config(settings, sequence_dir / "simulation.yaml")
+    report = build_static_map(open_sequence(sequence_dir), BuildConfig(), map_dir)
+    typer.echo(format_table({"mambamos labeler": report}))
+    typer.echo(f"wrote {map_dir}/static_map.ply, raw_map.ply, report.json, report.png")
