@@ -12,3 +12,17 @@ dispatch), ``tcbe``, ``mssm``, ``block``, ``model`` (the U-Net and head), ``pres
 from __future__ import annotations
 
 __version__ = "0.1.0"
+
+__all__ = ["__version__", "load_model", "predict_window", "predict_sequence", "preset"]
+
+# name -> module, imported on first access (PEP 562) so ``import mambamos`` stays torch-free
+_LAZY = {"load_model": "mambamos.checkpoint", "predict_window": "mambamos.predict",
+         "predict_sequence": "mambamos.predict", "preset": "mambamos.presets"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'mambamos' has no attribute {name!r}")

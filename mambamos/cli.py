@@ -68,6 +68,7 @@ def train(
     threads: int = typer.Option(None, help="torch CPU threads per process."),
     cache_scans: bool = typer.Option(False, help="Keep every scan read in memory."),
     resume: bool = typer.Option(True, help="Resume from OUT/last.pt when it exists."),
+    init: str = typer.Option(None, help="Start from these weights (file or shipped name), fresh schedule."),
 ) -> None:
     """Train MambaMOS (single process, or every rank under torchrun).
 
@@ -81,7 +82,7 @@ def train(
     paths = [part for item in data for part in item.split(",") if part]
     last = run_training(TrainSettings(data=paths, out=out, preset=preset_name, epochs=epochs, batch_size=batch_size,
                                       lr=lr, max_voxels=max_voxels, max_steps=max_steps, threads=threads,
-                                      cache_scans=cache_scans, resume=resume))
+                                      cache_scans=cache_scans, resume=resume, init=init))
     typer.echo(f"checkpoint: {last}")
 
 
@@ -91,11 +92,14 @@ def evaluate(
     data: list[str] = typer.Option(..., "--data", "-d", help="Labelled sequence folder (repeat for more)."),
     as_json: bool = typer.Option(False, "--json", help="Print the scores as JSON."),
     max_frames: int = typer.Option(None, help="Score only the first N frames of each sequence."),
+    threads: int = typer.Option(None, help="torch CPU threads (1 is fastest on a busy machine)."),
 ) -> None:
     """Moving IoU (official protocol, current scans) and the IoU/recall/precision by distance."""
     import json
 
     from mambamos.checkpoint import load_model
+
+    _set_threads(threads)
     from mambamos.evaluate import evaluate_sequence, format_result
     from staticmap.datasets import open_sequence
 
@@ -115,14 +119,24 @@ def predict(
     sequence: str = typer.Argument(..., help="Sequence folder (any layout staticmap reads, with poses)."),
     out: str = typer.Option(..., "--out", "-o", help="Writes OUT/predictions/*.label and OUT/probabilities/*.npy."),
     weights: str = typer.Option("default", "--weights", "-w", help="Checkpoint file or shipped name (default)."),
+    threads: int = typer.Option(None, help="torch CPU threads (1 is fastest on a busy machine)."),
 ) -> None:
     """Per-scan moving predictions: .label files (9 static, 251 moving) and moving probabilities."""
     from mambamos.checkpoint import load_model
     from mambamos.predict import write_predictions
     from staticmap.datasets import open_sequence
 
+    _set_threads(threads)
+
     folder = write_predictions(load_model(weights), open_sequence(sequence), out)
     typer.echo(f"wrote {folder}")
+
+
+def _set_threads(threads: int | None) -> None:
+    if threads:
+        import torch
+
+        torch.set_num_threads(threads)
 
 
 if __name__ == "__main__":  # python -m mambamos.cli (torchrun -m mambamos.cli train ...)

@@ -50,6 +50,7 @@ class TrainSettings:
     threads: int | None = None
     seed: int = 1024
     resume: bool = True
+    init: str | None = None  # start from these weights (file or shipped name); fresh optimizer
 
 
 def base_lr(settings: TrainSettings, world: int) -> float:
@@ -104,6 +105,11 @@ def run_training(settings: TrainSettings) -> tuple[Path, MambaMOS]:
     use_amp = settings.amp and dist.device.type == "cuda"
     scaler = torch.amp.GradScaler("cuda", enabled=use_amp)
     step = 0
+    if settings.init and not (settings.resume and last.exists()):
+        from mambamos.checkpoint import load_model
+
+        model.load_state_dict(load_model(settings.init, config).state_dict())
+        log.info("initialized from %s", settings.init)
     if settings.resume and last.exists():
         state = torch.load(last, map_location=dist.device, weights_only=True)
         model.load_state_dict(state["state_dict"])

@@ -18,6 +18,8 @@ fi
 PYTHON="${PYTHON:-python3}"
 [ -x .venv/bin/python ] || "$PYTHON" -m venv .venv
 # STATICMAP_TORCH picks the torch build; the default is the pinned CPU build.
-.venv/bin/python -m pip install -q "${STATICMAP_TORCH:-torch==2.13.0}"
+# Unquoted on purpose: the variable may carry pip options (--index-url ...).
+# shellcheck disable=SC2086
+.venv/bin/python -m pip install -q ${STATICMAP_TORCH:-torch==2.13.0}
 .venv/bin/python -m pip install -q -e ".[test]"
 .venv/bin/staticmap --version

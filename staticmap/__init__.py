@@ -11,7 +11,20 @@ __version__ = "0.1.0"
 from staticmap.errors import DataError, StaticMapError
 from staticmap.scan import Scan, Sequence
 
-__all__ = ["DataError", "Scan", "Sequence", "StaticMapError", "__version__", "open_sequence"]
+__all__ = ["BuildConfig", "DataError", "PosesConfig", "Scan", "Sequence", "StaticMapError",
+           "__version__", "build_static_map", "estimate_poses", "open_sequence"]
+
+# name -> module, imported on first access (PEP 562)
+_LAZY = {"build_static_map": "staticmap.build", "BuildConfig": "staticmap.build_config",
+         "estimate_poses": "staticmap.poses_pipeline", "PosesConfig": "staticmap.poses_pipeline"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'staticmap' has no attribute {name!r}")
 
 
 def open_sequence(path, sequence: str | None = None, **kwargs) -> Sequence:

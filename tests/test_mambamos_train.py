@@ -146,3 +146,15 @@ def test_collate_batches_samples(sequence):
     dataset = MultiScanDataset([sequence], num_scans=3, grid_size=0.5)
     point, target = collate_samples([dataset[0], dataset[1]])
     assert point.batch_size == 2 and len(point) == len(target)
+
+
+def test_training_can_start_from_given_weights(sequence, tmp_path):
+    first = TrainSettings(data=[str(sequence)], out=str(tmp_path / "a"), model_overrides=TINY_MODEL,
+                          epochs=1, max_steps=1, lr=1e-3)
+    start, trained = run_training(first)
+    second = TrainSettings(data=[str(sequence)], out=str(tmp_path / "b"), model_overrides=TINY_MODEL,
+                           epochs=1, max_steps=0, lr=1e-3, init=str(start))
+    _, initialized = run_training(second)  # no step taken: the weights are the given ones
+    for key, value in trained.state_dict().items():
+        assert torch.equal(value, initialized.state_dict()[key])
+    assert torch.load(tmp_path / "b" / "last.pt", weights_only=True)["step"] == 0

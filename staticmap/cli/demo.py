@@ -18,8 +18,10 @@ def demo(
     frames: int = typer.Option(60, "--frames", "-n", min=10, help="Scans to simulate (10 Hz)."),
     seed: int = typer.Option(DEMO_SEED, "--seed", "-s", help="Seed of the simulated town and traffic."),
 ) -> None:
-    """Simulate a drive with traffic and build its clean static map with the default MambaMOS
-    weights (KISS-ICP poses, smoothed): prints the ghost table. A few minutes on 2 cores.
+    """Simulate a drive and build its clean static map with the default MambaMOS weights.
+
+    Poses come from KISS-ICP and the pose graph, as for real data; the ghost table is printed
+    at the end. A few minutes on 2 cores.
 
     Writes OUT/sequence (SemanticKITTI layout) and OUT/map (static_map.ply, raw_map.ply,
     report.json, report.png, ...).
