@@ -2,10 +2,10 @@
 
 Run: python benchmarks/bench_static_map.py [--frames 100] [--beams 32] [--columns 1024]
      [--seeds 11 12] [--out bench_out]
-Rows per seed: raw accumulation; free-space evidence only (labeler none); MOS evidence only and
-both, with the oracle labeler standing in for MambaMOS until its default weights ship (and
-MambaMOS itself, when ``mambamos.predict`` is importable). Ground-truth poses throughout, so the
-numbers measure the integrator, not the odometry. Prints a Markdown table with the machine and
+Rows per seed: raw accumulation; free-space evidence only (labeler none, with the d_p / d_s
+variants); MOS evidence only and both, with ground-truth labels (the oracle: the integrator's
+own losses) and with MambaMOS (the shipped default weights). Ground-truth poses throughout, so
+the numbers measure the labels and the integrator, not the odometry. Prints a Markdown table with the machine and
 the command.
 """
 
@@ -32,8 +32,10 @@ ROWS = {
     "free space only": ("none", FREE),
     "free space only, d_p = 0 (no dilation)": ("none", {**FREE, "pose_error": 0}),
     "free space only, d_s = 0 (no hit margin)": ("none", {**FREE, "sensor_noise": 0.0}),
-    "MOS only (oracle stand-in)": ("oracle", MOS),
-    "MOS + free space (oracle stand-in)": ("oracle", BOTH),
+    "MOS only (oracle labels)": ("oracle", MOS),
+    "MOS + free space (oracle labels)": ("oracle", BOTH),
+    "MOS only (MambaMOS)": ("mambamos", MOS),
+    "MOS + free space (MambaMOS)": ("mambamos", BOTH),
 }
 
 
@@ -46,12 +48,6 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("bench_out"))
     args = parser.parse_args()
     rows = dict(ROWS)
-    try:
-        import mambamos.predict  # noqa: F401
-
-        rows["MOS + free space (MambaMOS)"] = ("mambamos", BOTH)
-    except ImportError:
-        pass
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"python {platform.python_version()}")
     print("command: python " + " ".join(sys.argv))

@@ -33,7 +33,8 @@ def _device(model: MambaMOS) -> torch.device:
 
 
 @torch.inference_mode()
-def predict_window(model: MambaMOS, scans: Seq, poses: Seq[np.ndarray] | None = None) -> list[np.ndarray]:
+def predict_window(model: MambaMOS, scans: Seq, poses: Seq[np.ndarray] | None = None,
+                   seed: int = 0) -> list[np.ndarray]:
     """Class probabilities (n_i, 4) of every point of every scan of the window."""
     from mambamos.distributed import point_to
 
@@ -42,8 +43,14 @@ def predict_window(model: MambaMOS, scans: Seq, poses: Seq[np.ndarray] | None = 
     model.eval()
     points = scans_to_current_frame(scans, poses)
     intensities = [scan.intensity for scan in scans]
+    # Random voxel representatives, as in training: taking the first point of each voxel would
+    # give every voxel the current scan touches tn = 0, a pattern training only shows for
+    # surfaces no earlier scan saw (moving objects), and parked cars would come out moving.
+    # A fixed seed keeps the prediction deterministic.
+    generator = torch.Generator().manual_seed(seed)
     point, inverse = window_to_point(points, intensities, grid_size=model.config.grid_size,
-                                     num_scans=model.config.num_scans)
+                                     num_scans=model.config.num_scans, generator=generator,
+                                     mode="random")
     logits = model(point_to(point, _device(model)))
     probs = torch.softmax(logits.float(), dim=1).cpu()[inverse].numpy()
     sizes = np.cumsum([0] + [len(p) for p in points])
