@@ -92,7 +92,7 @@ def evaluate(
     data: list[str] = typer.Option(..., "--data", "-d", help="Labelled sequence folder (repeat for more)."),
     as_json: bool = typer.Option(False, "--json", help="Print the scores as JSON."),
     max_frames: int = typer.Option(None, help="Score only the first N frames of each sequence."),
-    threads: int = typer.Option(None, help="torch CPU threads (1 is fastest on a busy machine)."),
+    threads: int = typer.Option(1, help="torch CPU threads (more were 10-20x slower on a busy 2-core machine)."),
 ) -> None:
     """Moving IoU (official protocol, current scans) and the IoU/recall/precision by distance."""
     import json
@@ -119,7 +119,7 @@ def predict(
     sequence: str = typer.Argument(..., help="Sequence folder (any layout staticmap reads, with poses)."),
     out: str = typer.Option(..., "--out", "-o", help="Writes OUT/predictions/*.label and OUT/probabilities/*.npy."),
     weights: str = typer.Option("default", "--weights", "-w", help="Checkpoint file or shipped name (default)."),
-    threads: int = typer.Option(None, help="torch CPU threads (1 is fastest on a busy machine)."),
+    threads: int = typer.Option(1, help="torch CPU threads (more were 10-20x slower on a busy 2-core machine)."),
 ) -> None:
     """Per-scan moving predictions: .label files (9 static, 251 moving) and moving probabilities."""
     from mambamos.checkpoint import load_model

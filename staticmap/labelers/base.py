@@ -17,6 +17,9 @@ class LabelerConfig(BaseModel):
     )
     weights: Path | None = Field(None, description="MambaMOS weights; None = the default weights")
     window: int = Field(8, ge=1, description="F: scans per MambaMOS window")
+    threads: int = Field(
+        1, ge=1, description="torch CPU threads for MambaMOS: 1 by default, as more threads were "
+        "10-20x slower on a busy 2-core machine; raise it on an idle machine with many cores")
     threshold: float = Field(
         0.5, gt=0.0, lt=1.0, description="a point with fused moving probability above this is moving"
     )

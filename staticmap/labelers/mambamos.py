@@ -27,8 +27,11 @@ class MambaMOSLabeler:
     needs_labels = False
 
     def __init__(self, config: LabelerConfig):
+        import torch
+
         from mambamos.checkpoint import load_model
 
+        torch.set_num_threads(config.threads)
         self.model = load_model(config.weights or "default")
         self.window = min(config.window, self.model.config.num_scans)
         if self.window < config.window:
