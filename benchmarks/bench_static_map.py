@@ -21,8 +21,10 @@ from pathlib import Path
 
 from staticmap.build import build_static_map
 from staticmap.build_config import BuildConfig
-from staticmap.datasets import open_sequence, write_semantic_kitti
-from staticmap.simulation import SimulationConfig, simulate
+from staticmap.datasets import open_sequence
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the shared _sequences module
+from _sequences import drive, ensure_sequence  # noqa: E402
 
 OFF, FREE, MOS, BOTH = ({"use_mos": m, "use_free_space": f}
                         for m, f in ((False, False), (False, True), (True, False), (True, True)))
@@ -60,11 +62,8 @@ def main() -> None:
           "| AA | HA | free space s/scan | total s | peak MB |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for seed in args.seeds:
-        folder = args.out / f"sim_seed{seed}"
-        if not folder.exists():
-            config = SimulationConfig(frames=args.frames, seed=seed, standstill=0.0)
-            config.sensor.beams, config.sensor.columns = args.beams, args.columns
-            write_semantic_kitti(folder, simulate(config), progress=False)
+        folder = ensure_sequence(args.out / f"sim_seed{seed}",
+                                 drive(args.frames, seed, args.beams, args.columns))
         sequence = open_sequence(folder)
         for name, (labeler, integrator) in rows.items():
             settings = BuildConfig.model_validate({
