@@ -2,7 +2,7 @@
 
 Run: python benchmarks/compare_removal.py [--frames 60] [--columns 1024] [--out compare_out]
      [--methods raw dufomap ...] [--sequences seed31 ...] [--weights PATH]
-     [--picture docs/images/removal_aa_vs_speed.png]
+     [--picture docs/images/removal_aa_vs_speed.png] [--merge | --replot]
 
 Every sequence is simulated once and written to disk; every method reads the same scans with
 the same (ground-truth) poses, so the numbers compare the removal, not the odometry. Every
@@ -295,6 +295,7 @@ def plot(rows: list[dict], path: Path) -> None:
         ax.set_title(name, fontsize=10)
         ax.set_xlabel("seconds per scan (removal only, 1 thread)")
         ax.set_ylabel("AA %")
+        ax.set_ylim(-3, 103)  # the same scale in every panel
         ax.grid(True, which="both", alpha=0.3)
     for ax in axes.ravel()[len(sequences):]:
         ax.axis("off")
@@ -306,6 +307,50 @@ def plot(rows: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
+def machine() -> str:
+    """CPU model, cores, Python and the load at the start (timings are only comparable within
+    one run: the machine may be shared)."""
+    model = platform.processor() or platform.machine()
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        names = [line.split(":", 1)[1].strip() for line in cpuinfo.read_text().splitlines()
+                 if line.startswith("model name")]
+        model = names[0] if names else model
+    load = f", load {os.getloadavg()[0]:.1f}" if hasattr(os, "getloadavg") else ""
+    return f"{model}, {os.cpu_count()} cores{load}, python {platform.python_version()}"
+
+
+def skip_mambamos(methods: list[str], weights: str | None) -> tuple[list[str], list[str]]:
+    """The methods that can run, and notes on the ones left out."""
+    uses_mos = [m for m in methods if STATICMAP.get(m, (None, None))[1] == "mambamos"]
+    reason = mambamos_available(weights) if uses_mos else None
+    if reason is None:
+        return methods, []
+    return [m for m in methods if m not in uses_mos], [reason]
+
+
+def previous_rows(path: Path, frames: int) -> list[dict]:
+    """Rows of an earlier run with the same frame count (for --merge / --replot)."""
+    if not path.exists():
+        return []
+    return [r for r in json.loads(path.read_text()) if r["frames"] == frames]
+
+
+def run_all(args, methods: list[str], rows: list[dict]) -> list[dict]:
+    """Run ``methods`` on every sequence; a new row replaces an old one of the same pair."""
+    for name in args.sequences if methods else []:
+        title, settings = SEQUENCES[name]
+        folder = ensure_sequence(args.out / name, drive(args.frames, columns=args.columns,
+                                                        **settings))
+        for method in methods:
+            row = {"sequence": title, **isolated(evaluate, method, str(folder), args.weights)}
+            rows = [r for r in rows if (r["sequence"], r["method"]) != (title, method)] + [row]
+            print(f"  {title}: {TITLES[method]} done, AA {row['AA']:.2f}, "
+                  f"{row['seconds_per_scan']:.3f} s/scan", file=sys.stderr, flush=True)
+    order = {title: k for k, (title, _) in enumerate(SEQUENCES.values())}
+    return sorted(rows, key=lambda r: (order.get(r["sequence"], 99), METHODS.index(r["method"])))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=60)
@@ -315,38 +360,30 @@ def main() -> None:
     parser.add_argument("--weights", help="MambaMOS checkpoint (default: the shipped weights)")
     parser.add_argument("--out", type=Path, default=Path("compare_out"))
     parser.add_argument("--picture", type=Path, default=Path("docs/images/removal_aa_vs_speed.png"))
+    parser.add_argument("--merge", action="store_true",
+                        help="keep the other rows of the last run in --out (e.g. add MambaMOS rows)")
+    parser.add_argument("--replot", action="store_true",
+                        help="run nothing: print the table and draw the picture of the last run")
     args = parser.parse_args()
     for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[name] = "1"  # inherited by the spawned methods: one thread each, like DUFOMap's
-    methods = list(args.methods)
-    notes = []
-    if any(STATICMAP.get(m, (None, None))[1] == "mambamos" for m in methods):
-        reason = mambamos_available(args.weights)
-        if reason:
-            notes.append(reason)
-            methods = [m for m in methods if STATICMAP.get(m, (None, None))[1] != "mambamos"]
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"python {platform.python_version()}")
+    results = args.out / "compare_removal.json"
+    rows = previous_rows(results, args.frames) if args.merge or args.replot else []
+    methods, notes = skip_mambamos([] if args.replot else list(args.methods), args.weights)
+    print(f"machine: {machine()}")
     print("command: python " + " ".join(sys.argv))
     for note in notes:
         print(f"note: {note}")
-    print(f"note: process baseline (imports only) {isolated(baseline_memory_mb):.0f} MB of peak")
+    if methods:
+        print(f"note: process baseline (imports only) {isolated(baseline_memory_mb):.0f} MB of peak")
     started = time.perf_counter()
-    rows = []
-    for name in args.sequences:
-        title, settings = SEQUENCES[name]
-        folder = ensure_sequence(args.out / name, drive(args.frames, columns=args.columns,
-                                                        **settings))
-        for method in methods:
-            row = {"sequence": title, **isolated(evaluate, method, str(folder), args.weights)}
-            rows.append(row)
-            print(f"  {title}: {TITLES[method]} done, AA {row['AA']:.2f}, "
-                  f"{row['seconds_per_scan']:.3f} s/scan", file=sys.stderr, flush=True)
+    rows = run_all(args, methods, rows)
     print()
     print(table(rows))
     print()
     print(f"total wall time: {(time.perf_counter() - started) / 60:.1f} min")
-    (args.out / "compare_removal.json").write_text(json.dumps(rows, indent=2) + "\n")
+    args.out.mkdir(parents=True, exist_ok=True)
+    results.write_text(json.dumps(rows, indent=2) + "\n")
     plot(rows, args.picture)
     print(f"picture: {args.picture}")
 

@@ -71,3 +71,19 @@ def test_table_and_picture(folder, tmp_path):
 
 def test_mambamos_rows_skip_without_weights(tmp_path):
     assert "does not exist" in cr.mambamos_available(str(tmp_path / "missing.pt"))
+
+
+def test_staticmap_scored_like_its_own_report(folder, tmp_path):
+    """Hiding the labels from the build changes nothing but who scores the map."""
+    from staticmap.build import build_static_map
+    from staticmap.build_config import BuildConfig
+
+    _, labeler, integrator = cr.STATICMAP["staticmap-free-space"]
+    config = BuildConfig.model_validate({
+        "labeler": {"name": labeler}, "poses": {"source": "ground-truth"},
+        "integrator": integrator, "output": {"picture": False, "labels": False}})
+    report = build_static_map(cr.load(folder)[0], config, tmp_path / "map", progress=False)
+    row = cr.evaluate("staticmap-free-space", folder)
+    assert row["ghosts_after"] == report["ghosts_after"]
+    for key in SCORES:
+        assert row[key] == pytest.approx(report[key], abs=1e-3)
