@@ -3,8 +3,8 @@
 Run: python benchmarks/bench_static_map.py [--frames 100] [--beams 32] [--columns 1024]
      [--seeds 11 12] [--out bench_out]
 Rows per seed: raw accumulation; free-space evidence only (labeler none); MOS evidence only and
-both, with the oracle labeler standing in for MambaMOS until its default weights ship (and
-MambaMOS itself, when ``mambamos.predict`` is importable). Ground-truth poses throughout, so the
+both, with the oracle labeler standing in for MambaMOS, and MambaMOS itself once its default
+weights ship. Ground-truth poses throughout, so the
 numbers measure the integrator, not the odometry. Prints a Markdown table with the machine and
 the command.
 """
@@ -19,6 +19,7 @@ import sys
 import time
 from pathlib import Path
 
+from mambamos.weights import shipped_names
 from staticmap.build import build_static_map
 from staticmap.build_config import BuildConfig
 from staticmap.datasets import open_sequence
@@ -48,12 +49,8 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("bench_out"))
     args = parser.parse_args()
     rows = dict(ROWS)
-    try:
-        import mambamos.predict  # noqa: F401
-
+    if "default" in shipped_names():  # importable is not enough: the weights may not ship yet
         rows["MOS + free space (MambaMOS)"] = ("mambamos", BOTH)
-    except ImportError:
-        pass
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"python {platform.python_version()}")
     print("command: python " + " ".join(sys.argv))
