@@ -87,3 +87,22 @@ def test_staticmap_scored_like_its_own_report(folder, tmp_path):
     assert row["ghosts_after"] == report["ghosts_after"]
     for key in SCORES:
         assert row[key] == pytest.approx(report[key], abs=1e-3)
+
+
+def test_mambamos_rows_run_with_given_weights(folder, tmp_path):
+    """The MOS rows' code path, with a tiny untrained network standing in for the weights."""
+    import torch
+
+    from mambamos.checkpoint import save_checkpoint
+    from mambamos.model import MambaMOS
+    from mambamos.presets import preset
+    from mambamos_tiny import TINY_MODEL
+
+    torch.manual_seed(0)
+    weights = tmp_path / "tiny.pt"
+    save_checkpoint(MambaMOS(preset("cpu", **TINY_MODEL)).eval(), weights)
+    assert cr.mambamos_available(str(weights)) is None
+    for method in ("staticmap-mambamos", "staticmap-both"):
+        row = cr.evaluate(method, folder, str(weights))
+        check_row(row, method)
+        assert row["mos_seconds_per_scan"] > 0.0
