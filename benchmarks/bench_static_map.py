@@ -5,8 +5,8 @@ Run: python benchmarks/bench_static_map.py [--frames 100] [--beams 32] [--column
 Rows per seed: raw accumulation; free-space evidence only (labeler none, with the d_p / d_s
 variants); MOS evidence only and both, with ground-truth labels (the oracle: the integrator's
 own losses) and with MambaMOS (the shipped default weights). Ground-truth poses throughout, so
-the numbers measure the labels and the integrator, not the odometry. Prints a Markdown table with the machine and
-the command.
+the numbers measure the labels and the integrator, not the odometry. Prints a Markdown
+table with the machine and the command.
 """
 
 from __future__ import annotations
@@ -21,8 +21,10 @@ from pathlib import Path
 
 from staticmap.build import build_static_map
 from staticmap.build_config import BuildConfig
-from staticmap.datasets import open_sequence, write_semantic_kitti
-from staticmap.simulation import SimulationConfig, simulate
+from staticmap.datasets import open_sequence
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the shared _sequences module
+from _sequences import drive, ensure_sequence  # noqa: E402
 
 OFF, FREE, MOS, BOTH = ({"use_mos": m, "use_free_space": f}
                         for m, f in ((False, False), (False, True), (True, False), (True, True)))
@@ -47,7 +49,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[11])
     parser.add_argument("--out", type=Path, default=Path("bench_out"))
     args = parser.parse_args()
-    rows = dict(ROWS)
+
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"python {platform.python_version()}")
     print("command: python " + " ".join(sys.argv))
@@ -56,13 +58,10 @@ def main() -> None:
           "| AA | HA | free space s/scan | total s | peak MB |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for seed in args.seeds:
-        folder = args.out / f"sim_seed{seed}"
-        if not folder.exists():
-            config = SimulationConfig(frames=args.frames, seed=seed, standstill=0.0)
-            config.sensor.beams, config.sensor.columns = args.beams, args.columns
-            write_semantic_kitti(folder, simulate(config), progress=False)
+        folder = ensure_sequence(args.out / f"sim_seed{seed}",
+                                 drive(args.frames, seed, args.beams, args.columns))
         sequence = open_sequence(folder)
-        for name, (labeler, integrator) in rows.items():
+        for name, (labeler, integrator) in ROWS.items():
             settings = BuildConfig.model_validate({
                 "labeler": {"name": labeler}, "poses": {"source": "ground-truth"},
                 "integrator": integrator,
