@@ -1,4 +1,4 @@
-"""Static-map quality and speed on simulated sequences: the ablation rows of docs/ablation.md.
+"""Static-map quality and speed on simulated sequences: the ablation table of docs/benchmarks.md.
 
 Run: python benchmarks/bench_static_map.py [--frames 100] [--beams 32] [--columns 1024]
      [--seeds 11 12] [--out bench_out]

@@ -55,8 +55,12 @@ def build_static_map(sequence, config: BuildConfig | None = None, out: str | Pat
     if len(poses) != len(view):
         raise DataError(view.path, f"{len(poses)} poses for {len(view)} frames")
     threshold = float(logit(np.array([config.labeler.threshold]))[0])
+    integrator_config = config.integrator
+    if pose_source != "ground-truth":
+        integrator_config = integrator_config.model_copy(
+            update={"pose_error": integrator_config.estimated_pose_error})
     with tempfile.TemporaryDirectory(prefix=".staticmap-work-", dir=out) as work:
-        integrator = VoxelMapIntegrator(config.integrator, work, mos_threshold=threshold)
+        integrator = VoxelMapIntegrator(integrator_config, work, mos_threshold=threshold)
         timestamps = _integrate(view, poses, mos_poses, labeler, integrator, times, progress)
         if config.integrator.use_free_space:
             with times("free space"), tqdm(total=len(view), desc="free space", unit="scan",
@@ -80,7 +84,8 @@ def build_static_map(sequence, config: BuildConfig | None = None, out: str | Pat
                 plot_report(out, result, poses, config.output.picture_points)
             write_config(config, out / "config.yaml")
     report = make_report(result, len(view), scores, dict(times), labeler=labeler.name,
-                         pose_source=pose_source, sequence=str(view.path),
+                         pose_source=pose_source, free_space_pose_error=integrator_config.pose_error,
+                         sequence=str(view.path),
                          frame_range=[view.frames.start, view.frames.stop])
     write_report(out, report)
     return report

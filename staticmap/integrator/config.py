@@ -16,7 +16,13 @@ class IntegratorConfig(BaseModel):
         0.25, ge=0.0, description="d_s: the last metres of each ray before its hit mark nothing free"
     )
     pose_error: int = Field(
-        1, ge=0, le=3, description="d_p in voxels: hits and unknown space are dilated by this much"
+        1, ge=0, le=3, description="d_p in voxels: hits and unknown space are dilated by this much "
+        "(with ground-truth poses)"
+    )
+    estimated_pose_error: int = Field(
+        2, ge=0, le=3, description="d_p with estimated poses (odometry, smoothed): their error "
+        "lets rays see through static surfaces at d_p = 1 (SA 97.9 instead of 99.6 on a simulated "
+        "drive with KISS-ICP poses)"
     )
     min_free_scans: int = Field(
         1, ge=1, description="scans that must see a voxel free before its points are dropped"
