@@ -111,3 +111,42 @@ def test_compare_counts_free_space_conflicts_without_labels(tmp_path):
     assert reports["clean"]["ghosts"] == 0
     assert reports["raw"]["ghosts"] >= 0.85 * moving.sum()
     assert reports["raw"]["ghost_source"].startswith("free-space")
+
+
+def test_block_set_answers_membership_like_a_search_of_the_sorted_keys():
+    from staticmap.integrator.blocks import BlockSet
+    from staticmap.integrator.voxels import lookup_sorted
+
+    rng = np.random.default_rng(3)
+    keys = np.unique(pack(rng.integers(-40, 40, (3000, 3))))
+    queries = rng.integers(-60, 60, (20000, 3)).astype(np.int32)  # many outside the box
+    expected = lookup_sorted(keys, pack(queries)) >= 0
+    for max_cells in (1 << 27, 1):  # the dense grid and the sorted block keys
+        blocks = BlockSet(keys, max_cells=max_cells)
+        assert blocks.dense == (max_cells > 1)
+        assert (blocks.contains(*queries.T) == expected).all()
+        # a box that holds a key is always reported (one voxel boxes here)
+        assert (blocks.touches(list(queries.T), list(queries.T))[expected]).all()
+    assert not BlockSet(np.empty(0, np.int64)).contains(*queries.T).any()
+
+
+def test_ray_segments_left_out_hold_no_tracked_voxel():
+    """The block filter drops only samples that the full lookup would not find."""
+    from staticmap.integrator.blocks import BlockSet
+    from staticmap.integrator.freespace import dilate
+    from staticmap.integrator.rays import free_space_voxels
+
+    scenes = wall_scene(frames=3)
+    for config in (IntegratorConfig(), IntegratorConfig(ray_step=0.6, chunk_samples=10_000)):
+        tracked = dilate(np.concatenate([voxel_keys(p, config.voxel_size) for _, p, _ in scenes]), 1)
+        blocks = BlockSet(tracked)
+        for origin, points, _ in scenes:
+            def found(filter_blocks):
+                keys = [pack(np.stack(axes, axis=1))
+                        for axes in free_space_voxels(origin, points, config, filter_blocks)]
+                keys = np.concatenate(keys)
+                return np.unique(keys[np.isin(keys, tracked)]), len(keys)
+            every, samples = found(None)
+            kept, fewer = found(blocks)
+            assert len(every) > 100 and (kept == every).all()
+            assert fewer < samples  # the filter does drop samples in empty air

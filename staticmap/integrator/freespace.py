@@ -11,9 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from staticmap.integrator.blocks import BlockSet
 from staticmap.integrator.config import IntegratorConfig
-from staticmap.integrator.keys import neighbour_offsets
-from staticmap.integrator.rays import free_space_keys
+from staticmap.integrator.keys import neighbour_offsets, pack_axes
+from staticmap.integrator.rays import free_space_voxels
 from staticmap.integrator.voxels import lookup_sorted
 
 
@@ -34,13 +35,15 @@ class FreeSpace:
         self.occupied = occupied_keys  # key per voxel id
         self.tracked = dilate(occupied_keys, config.pose_error)  # sorted
         self.free_scans = np.zeros(len(self.tracked), np.int32)
+        self.blocks = BlockSet(self.tracked)  # tells tracked samples apart without a search
 
     def add_scan(self, origin: np.ndarray, points: np.ndarray, hit_keys: np.ndarray) -> None:
         """Count the tracked voxels this scan's rays see free (not near its own hits)."""
         seen = []
-        for keys in free_space_keys(origin, points, self.config):
-            positions = lookup_sorted(self.tracked, keys)
-            seen.append(np.unique(positions[positions >= 0]))
+        for axes in free_space_voxels(origin, points, self.config, self.blocks):
+            tracked = self.blocks.contains(*axes)
+            keys = pack_axes(*(a[tracked].astype(np.int64) for a in axes))
+            seen.append(np.unique(np.searchsorted(self.tracked, keys)))  # every key is there
         if not seen:
             return
         seen = np.unique(np.concatenate(seen))

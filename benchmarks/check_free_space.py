@@ -1,0 +1,120 @@
+"""Check that the free-space pass gives exactly the results of the pre-speed-up implementation.
+
+Run: python benchmarks/check_free_space.py [--variant-scans 12] (plus bench_free_space.py's
+     --frames/--beams/--columns/--seed/--cache to pick the simulated drive)
+The reference below is the implementation before the block filter (every ray sample looked
+up by binary search in the sorted tracked keys), kept here only. Both count, on the same
+scans, the scans that saw each tracked voxel free, and flag the void voxels; the per-voxel
+counts and the flags must be identical. Default settings on the whole drive, then settings
+variants (d_p, d_s, ray step and stride, tiny chunks) on its first ``--variant-scans`` scans.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from staticmap.integrator import IntegratorConfig
+from staticmap.integrator.freespace import FreeSpace, dilate
+from staticmap.integrator.keys import pack_axes
+from staticmap.integrator.voxels import lookup_sorted
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_free_space import filled_integrator, load_scans  # noqa: E402
+
+
+def reference_keys(origin, points, config):
+    """The former rays.free_space_keys: keys of every free-space sample, in chunks."""
+    voxel = config.voxel_size
+    origin = np.asarray(origin, dtype=np.float64).reshape(3)
+    rays = (np.asarray(points, dtype=np.float64)[:: config.ray_stride] - origin) / voxel
+    ranges = np.linalg.norm(rays, axis=1)
+    lengths = np.minimum(ranges - config.sensor_noise / voxel, config.free_space_range / voxel)
+    step = config.ray_step
+    usable = lengths > step
+    directions = (rays[usable] / ranges[usable, None]).astype(np.float32)
+    counts = np.floor(lengths[usable] / step).astype(np.int64)
+    ends = np.cumsum(counts)
+    origin_voxels = (origin / voxel).astype(np.float32)
+    start = 0
+    while start < len(counts):
+        base = ends[start - 1] if start else 0
+        stop = max(start + 1, int(np.searchsorted(ends, base + config.chunk_samples, "right")))
+        chunk = counts[start:stop]
+        ray = np.repeat(np.arange(start, stop, dtype=np.int32), chunk)
+        first = np.repeat((np.cumsum(chunk) - chunk).astype(np.float32), chunk)
+        t = (np.arange(len(ray), dtype=np.float32) - first + np.float32(0.5)) * np.float32(step)
+        axes = [np.floor(origin_voxels[a] + directions[ray, a] * t).astype(np.int64)
+                for a in range(3)]
+        yield pack_axes(*axes)
+        start = stop
+
+
+class ReferenceFreeSpace(FreeSpace):
+    """FreeSpace with the former add_scan (void() is shared: it did not change)."""
+
+    def add_scan(self, origin, points, hit_keys):
+        seen = []
+        for keys in reference_keys(origin, points, self.config):
+            positions = lookup_sorted(self.tracked, keys)
+            seen.append(np.unique(positions[positions >= 0]))
+        if not seen:
+            return
+        seen = np.unique(np.concatenate(seen))
+        hits = dilate(hit_keys, self.config.pose_error)
+        seen = seen[lookup_sorted(hits, self.tracked[seen]) < 0]
+        self.free_scans[seen] += 1
+
+
+def compare(scans: dict, config: IntegratorConfig, limit: int | None) -> bool:
+    with tempfile.TemporaryDirectory() as work:
+        integrator = filled_integrator(scans, Path(work), config)
+        keys = integrator.index.keys_by_id()
+        spaces, seconds = [ReferenceFreeSpace(keys, config), FreeSpace(keys, config)], [0.0, 0.0]
+        for n, (_index, data) in enumerate(integrator.scan_data()):
+            if limit is not None and n >= limit:
+                break
+            for s, space in enumerate(spaces):
+                start = time.perf_counter()
+                space.add_scan(data["origin"], data["points"], keys[data["voxel"]])
+                seconds[s] += time.perf_counter() - start
+    old, new = spaces
+    same = (old.tracked == new.tracked).all() and (old.free_scans == new.free_scans).all()
+    old_void, new_void = old.void(), new.void()
+    same = bool(same and (old_void == new_void).all())
+    changed = config.model_dump(exclude_defaults=True)
+    print(f"| {changed or 'defaults'} | {n if limit else n + 1} | {int((new.free_scans > 0).sum()):,} "
+          f"| {int(new_void.sum()):,} | {seconds[0]:.1f} | {seconds[1]:.1f} | "
+          f"{'identical' if same else 'DIFFERENT'} |", flush=True)
+    return same
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=60)
+    parser.add_argument("--beams", type=int, default=64)
+    parser.add_argument("--columns", type=int, default=1024)
+    parser.add_argument("--seed", type=int, default=31)
+    parser.add_argument("--cache", type=Path,
+                        default=Path(tempfile.gettempdir()) / "staticmap_free_space_scans.npz")
+    parser.add_argument("--variant-scans", type=int, default=12)
+    args = parser.parse_args()
+    scans = load_scans(args.cache, args.frames, args.beams, args.columns, args.seed)
+    variants = [{"pose_error": 0}, {"pose_error": 2}, {"sensor_noise": 0.0},
+                {"ray_step": 0.5}, {"ray_step": 0.7, "ray_stride": 3}, {"chunk_samples": 10_000},
+                {"voxel_size": 0.2, "free_space_range": 30.0}]
+    print("| settings | scans | voxels seen free | void voxels | reference s | new s | counts and void |")
+    print("|---|---|---|---|---|---|---|")
+    ok = compare(scans, IntegratorConfig(), None)
+    for variant in variants:
+        ok &= compare(scans, IntegratorConfig(**variant), args.variant_scans)
+    sys.exit(0 if ok else 1)
+
+
+if __name__ == "__main__":
+    main()

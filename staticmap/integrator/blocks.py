@@ -1,0 +1,94 @@
+"""Exact membership of voxels in a key set by two dense lookups instead of a binary search.
+
+The free-space pass asks, for millions of ray samples per scan, whether a voxel is tracked.
+A binary search of the sorted keys costs ~21 cache-missing probes per sample; here it costs two
+gathers. Level 1: a grid over the keys' bounding box of blocks (``2**bits`` voxels a side)
+holding a block number. Level 2: a boolean table of the voxels of each block that holds a key.
+A last, all-False block answers for empty blocks and for blocks outside the box, so lookups
+need no masking. Memory: one int32 per block of the box plus ``8**bits`` bytes per non-empty
+block; when the box would exceed ``max_cells`` blocks (a long, straight drive), the block
+numbers come from a sorted array of block keys instead (slower, bounded by the map).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from staticmap.integrator.keys import pack_axes, unpack
+from staticmap.integrator.voxels import lookup_sorted
+
+
+class BlockSet:
+    def __init__(self, keys: np.ndarray, bits: int = 3, max_cells: int = 1 << 27):
+        self.bits = bits
+        self.size = 1 << bits  # block edge in voxels
+        coords = unpack(np.asarray(keys, dtype=np.int64))
+        blocks = coords >> bits  # arithmetic shift: floor division, also below zero
+        if len(blocks):
+            self.low = [int(v) for v in blocks.min(0)]
+            self.shape = [int(v) for v in blocks.max(0) + 1 - blocks.min(0)]
+        else:
+            self.low, self.shape = [0, 0, 0], [0, 0, 0]
+        block_keys, block_of_key = np.unique(pack_axes(*blocks.T), return_inverse=True)
+        self.count = len(block_keys)  # non-empty blocks; number ``count`` is the empty one
+        cells = int(np.prod(self.shape))
+        self.dense = cells <= max_cells
+        if self.dense:
+            self.grid = np.full(cells + 1, self.count, np.int32)  # the extra cell: outside
+            self.grid[self._cells(*unpack(block_keys).T)] = np.arange(self.count, dtype=np.int32)
+        else:
+            self.block_keys = block_keys
+        self.table = np.zeros((self.count + 1) * self.size ** 3, bool)
+        self.table[block_of_key.reshape(-1) * self.size ** 3 + self._local(*coords.T)] = True
+
+    def _cells(self, bi: np.ndarray, bj: np.ndarray, bk: np.ndarray) -> np.ndarray:
+        """Grid cell of each block; the extra last cell for blocks outside the box."""
+        rel = [np.asarray(b) - low for b, low in zip((bi, bj, bk), self.low)]
+        # A negative offset wraps to a huge unsigned value: one comparison per axis.
+        inside = np.ones(len(rel[0]), bool)
+        for r, n in zip(rel, self.shape):
+            inside &= r.view(np.uint64 if r.dtype == np.int64 else np.uint32) < n
+        cells = (rel[0] * self.shape[1] + rel[1]) * self.shape[2] + rel[2]
+        return np.where(inside, cells, int(np.prod(self.shape)))
+
+    def _local(self, i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
+        mask, b = self.size - 1, self.bits
+        return ((i & mask) << (2 * b)) | ((j & mask) << b) | (k & mask)
+
+    def block_numbers(self, bi: np.ndarray, bj: np.ndarray, bk: np.ndarray) -> np.ndarray:
+        """Number of each block (given by block coordinates); ``count`` where it holds no key."""
+        if self.dense:
+            return self.grid[self._cells(bi, bj, bk)]
+        numbers = lookup_sorted(self.block_keys, pack_axes(*(np.asarray(b, np.int64) for b in (bi, bj, bk))))
+        return np.where(numbers < 0, self.count, numbers)
+
+    def occupied(self, bi: np.ndarray, bj: np.ndarray, bk: np.ndarray) -> np.ndarray:
+        """Whether each block (given by block coordinates) holds a key."""
+        return self.block_numbers(bi, bj, bk) < self.count
+
+    def contains(self, i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
+        """Whether each voxel (given by int32 or int64 voxel coordinates) is in the key set."""
+        b = self.bits
+        numbers = self.block_numbers(i >> b, j >> b, k >> b).astype(np.int64)
+        return self.table[numbers * self.size ** 3 + self._local(i, j, k)]
+
+    def touches(self, first: list[np.ndarray], last: list[np.ndarray]) -> np.ndarray:
+        """Whether the voxel box spanned by ``first`` and ``last`` (per-axis voxel coordinates,
+        one box per entry) may hold a key: one of its blocks holds one, or it spans more than
+        two blocks along an axis (not checked; kept, to stay exact)."""
+        low = [np.minimum(f, l) >> self.bits for f, l in zip(first, last)]
+        high = [np.maximum(f, l) >> self.bits for f, l in zip(first, last)]
+        hit = self.occupied(*low)
+        # Most boxes lie in one block; only those crossing a block face look at more blocks.
+        crossing = np.flatnonzero(~hit & ((low[0] != high[0]) | (low[1] != high[1])
+                                          | (low[2] != high[2])))
+        low = [b[crossing] for b in low]
+        high = [b[crossing] for b in high]
+        more = np.zeros(len(crossing), bool)
+        for a in range(3):
+            more |= high[a] - low[a] > 1
+        for corner in range(1, 8):
+            pick = [high[a] if corner >> a & 1 else low[a] for a in range(3)]
+            more |= self.occupied(*pick)
+        hit[crossing] = more
+        return hit
