@@ -31,10 +31,12 @@ class BlockSet:
             self.low, self.shape = [0, 0, 0], [0, 0, 0]
         block_keys, block_of_key = np.unique(pack_axes(*blocks.T), return_inverse=True)
         self.count = len(block_keys)  # non-empty blocks; number ``count`` is the empty one
-        cells = int(np.prod(self.shape))
+        # One empty cell of padding around the box: blocks outside are clamped onto it.
+        self.padded = [n + 2 for n in self.shape]
+        cells = int(np.prod(self.padded))
         self.dense = cells <= max_cells
         if self.dense:
-            self.grid = np.full(cells + 1, self.count, np.int32)  # the extra cell: outside
+            self.grid = np.full(cells, self.count, np.int32)
             self.grid[self._cells(*unpack(block_keys).T)] = np.arange(self.count, dtype=np.int32)
         else:
             self.block_keys = block_keys
@@ -42,14 +44,16 @@ class BlockSet:
         self.table[block_of_key.reshape(-1) * self.size ** 3 + self._local(*coords.T)] = True
 
     def _cells(self, bi: np.ndarray, bj: np.ndarray, bk: np.ndarray) -> np.ndarray:
-        """Grid cell of each block; the extra last cell for blocks outside the box."""
-        rel = [np.asarray(b) - low for b, low in zip((bi, bj, bk), self.low)]
-        # A negative offset wraps to a huge unsigned value: one comparison per axis.
-        inside = np.ones(len(rel[0]), bool)
-        for r, n in zip(rel, self.shape):
-            inside &= r.view(np.uint64 if r.dtype == np.int64 else np.uint32) < n
-        cells = (rel[0] * self.shape[1] + rel[1]) * self.shape[2] + rel[2]
-        return np.where(inside, cells, int(np.prod(self.shape)))
+        """Grid cell of each block (int32 in, int32 out); a padding cell for blocks outside."""
+        # Clamping costs one pass per axis; a bounds mask and np.where took twice as long.
+        c = [np.asarray(b) - (low - 1) for b, low in zip((bi, bj, bk), self.low)]
+        for a in range(3):
+            np.clip(c[a], 0, self.padded[a] - 1, out=c[a])
+        cells = c[0] * self.padded[1]
+        cells += c[1]
+        cells *= self.padded[2]
+        cells += c[2]
+        return cells
 
     def _local(self, i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
         mask, b = self.size - 1, self.bits

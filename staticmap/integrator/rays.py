@@ -24,11 +24,11 @@ from staticmap.integrator.config import IntegratorConfig
 Axes = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
-def _voxels(origin: np.ndarray, directions: np.ndarray, ray: np.ndarray, sample: np.ndarray,
-            step: float) -> Axes:
+def _voxels(origin: np.ndarray, directions: list[np.ndarray], ray: np.ndarray,
+            sample: np.ndarray, step: float) -> Axes:
     """int32 voxel coordinates of sample ``sample`` (index along its ray) of ray ``ray``."""
     t = (sample.astype(np.float32) + np.float32(0.5)) * np.float32(step)
-    return tuple(np.floor(origin[a] + directions[ray, a] * t).astype(np.int32) for a in range(3))
+    return tuple(np.floor(origin[a] + directions[a][ray] * t).astype(np.int32) for a in range(3))
 
 
 def _within(lengths: np.ndarray) -> np.ndarray:
@@ -48,7 +48,8 @@ def free_space_voxels(origin: np.ndarray, points: np.ndarray, config: Integrator
     lengths = np.minimum(ranges - config.sensor_noise / voxel, config.free_space_range / voxel)
     step = config.ray_step
     usable = lengths > step
-    directions = (rays[usable] / ranges[usable, None]).astype(np.float32)
+    unit = (rays[usable] / ranges[usable, None]).astype(np.float32)
+    directions = [np.ascontiguousarray(unit[:, a]) for a in range(3)]  # 1-D gathers are faster
     counts = np.floor(lengths[usable] / step).astype(np.int64)
     ends = np.cumsum(counts)
     origin_voxels = (origin / voxel).astype(np.float32)
