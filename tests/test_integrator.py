@@ -125,9 +125,32 @@ def test_block_set_answers_membership_like_a_search_of_the_sorted_keys():
         blocks = BlockSet(keys, max_cells=max_cells)
         assert blocks.dense == (max_cells > 1)
         assert (blocks.contains(*queries.T) == expected).all()
-        # a box that holds a key is always reported (one voxel boxes here)
-        assert (blocks.touches(list(queries.T), list(queries.T))[expected]).all()
     assert not BlockSet(np.empty(0, np.int64)).contains(*queries.T).any()
+
+
+def test_block_set_reports_every_box_that_holds_a_key():
+    from staticmap.integrator.blocks import BlockSet
+    from staticmap.integrator.voxels import lookup_sorted
+
+    rng = np.random.default_rng(4)
+    keys = np.unique(pack(rng.integers(-30, 30, (400, 3))))
+    first = rng.integers(-45, 45, (3000, 3)).astype(np.int32)
+    last = first + rng.integers(-7, 8, (3000, 3)).astype(np.int32)  # segments of < 8 voxels
+    low, high = np.minimum(first, last), np.maximum(first, last)
+    holds = np.array([
+        (lookup_sorted(keys, pack(np.stack(np.meshgrid(*[np.arange(a, b + 1) for a, b in zip(lo, hi)],
+                                                        indexing="ij"), -1).reshape(-1, 3))) >= 0).any()
+        for lo, hi in zip(low, high)])
+    answers = []
+    for max_cells in (1 << 27, 1):  # the dense grid (corner masks) and the sorted block keys
+        blocks = BlockSet(keys, max_cells=max_cells)
+        touches = blocks.touches(tuple(first.T), tuple(last.T))
+        assert touches[holds].all()  # never drops a box with a key
+        answers.append(touches)
+    # Both answer the same where the dense grid does not clamp (boxes off the grid may be kept).
+    on_grid = ((low >> 3 >= blocks.low) & (low >> 3 < np.add(blocks.low, blocks.shape))).all(1)
+    assert on_grid.sum() > 1000 and (answers[0] == answers[1])[on_grid].all()
+    assert holds.sum() < answers[1].sum() < len(holds)  # and it does drop empty boxes
 
 
 def test_ray_segments_left_out_hold_no_tracked_voxel():

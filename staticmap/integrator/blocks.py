@@ -40,6 +40,8 @@ class BlockSet:
             self.grid[self._cells(*unpack(block_keys).T)] = np.arange(self.count, dtype=np.int32)
         else:
             self.block_keys = block_keys
+        if self.dense:
+            self.masks = self._grid_corner_masks()
         self.table = np.zeros((self.count + 1) * self.size ** 3, bool)
         self.table[block_of_key.reshape(-1) * self.size ** 3 + self._local(*coords.T)] = True
 
@@ -76,23 +78,38 @@ class BlockSet:
         numbers = self.block_numbers(i >> b, j >> b, k >> b).astype(np.int64)
         return self.table[numbers * self.size ** 3 + self._local(i, j, k)]
 
-    def touches(self, first: list[np.ndarray], last: list[np.ndarray]) -> np.ndarray:
+    def _grid_corner_masks(self) -> np.ndarray:
+        """The corner mask (see ``corner_masks``) of every grid cell, from the dense grid."""
+        occupied = (self.grid < self.count).reshape(self.padded)
+        masks = np.zeros(self.padded, np.uint8)
+        for c, (di, dj, dk) in enumerate(_CORNERS):
+            n = self.padded
+            masks[:n[0] - di, :n[1] - dj, :n[2] - dk] |= occupied[di:, dj:, dk:].astype(np.uint8) << c
+        return masks.ravel()
+
+    def corner_masks(self, bi: np.ndarray, bj: np.ndarray, bk: np.ndarray) -> np.ndarray:
+        """uint8 per block: bit c set where the block at offset ``_CORNERS[c]`` holds a key."""
+        if self.dense:
+            return self.masks[self._cells(bi, bj, bk)]
+        masks = np.zeros(len(bi), np.uint8)
+        for c, (di, dj, dk) in enumerate(_CORNERS):
+            masks |= self.occupied(bi + di, bj + dj, bk + dk).astype(np.uint8) << c
+        return masks
+
+    def touches(self, first: Axes, last: Axes) -> np.ndarray:
         """Whether the voxel box spanned by ``first`` and ``last`` (per-axis voxel coordinates,
         one box per entry) may hold a key: one of its blocks holds one, or it spans more than
-        two blocks along an axis (not checked; kept, to stay exact)."""
+        two blocks along an axis (not checked; kept, to stay exact). One lookup per box: the
+        corner mask of its lowest block, against the corners the box reaches."""
         low = [np.minimum(f, l) >> self.bits for f, l in zip(first, last)]
-        high = [np.maximum(f, l) >> self.bits for f, l in zip(first, last)]
-        hit = self.occupied(*low)
-        # Most boxes lie in one block; only those crossing a block face look at more blocks.
-        crossing = np.flatnonzero(~hit & ((low[0] != high[0]) | (low[1] != high[1])
-                                          | (low[2] != high[2])))
-        low = [b[crossing] for b in low]
-        high = [b[crossing] for b in high]
-        more = np.zeros(len(crossing), bool)
-        for a in range(3):
-            more |= high[a] - low[a] > 1
-        for corner in range(1, 8):
-            pick = [high[a] if corner >> a & 1 else low[a] for a in range(3)]
-            more |= self.occupied(*pick)
-        hit[crossing] = more
-        return hit
+        span = [(np.maximum(f, l) >> self.bits) - b for f, l, b in zip(first, last, low)]
+        wide = (span[0] | span[1] | span[2]) > 1
+        reach = (span[0] | (span[1] << 1) | (span[2] << 2)) & 7
+        return ((self.corner_masks(*low) & _REACHED[reach]) != 0) | wide
+
+
+Axes = tuple[np.ndarray, np.ndarray, np.ndarray]
+# Block offsets of the 2 x 2 x 2 blocks from a box's lowest block; bit a of c: +1 along axis a.
+_CORNERS = [(c & 1, c >> 1 & 1, c >> 2 & 1) for c in range(8)]
+# _REACHED[r]: the corner bits inside a box reaching one block further along each axis a set in r.
+_REACHED = np.array([sum(1 << c for c in range(8) if c & ~r == 0) for r in range(8)], np.uint8)
