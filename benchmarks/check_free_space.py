@@ -20,12 +20,23 @@ from pathlib import Path
 import numpy as np
 
 from staticmap.integrator import IntegratorConfig
-from staticmap.integrator.freespace import FreeSpace, dilate
-from staticmap.integrator.keys import pack_axes
+from staticmap.integrator.freespace import FreeSpace
+from staticmap.integrator.keys import neighbour_offsets, pack_axes
 from staticmap.integrator.voxels import lookup_sorted
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_free_space import filled_integrator, load_scans  # noqa: E402
+
+
+def reference_dilate(keys, radius, block=200_000):
+    """The former freespace.dilate: all (2r+1)^3 offsets at once, in blocks of keys."""
+    keys = np.unique(keys)
+    if radius == 0:
+        return keys
+    offsets = neighbour_offsets(radius)
+    parts = [np.unique((keys[i:i + block, None] + offsets).ravel())
+             for i in range(0, len(keys), block)]
+    return np.unique(np.concatenate(parts)) if parts else keys
 
 
 def reference_keys(origin, points, config):
@@ -56,7 +67,13 @@ def reference_keys(origin, points, config):
 
 
 class ReferenceFreeSpace(FreeSpace):
-    """FreeSpace with the former add_scan (void() is shared: it did not change)."""
+    """FreeSpace with the former dilation and add_scan (void() is shared: it did not change)."""
+
+    def __init__(self, occupied_keys, config):
+        self.config = config
+        self.occupied = occupied_keys
+        self.tracked = reference_dilate(occupied_keys, config.pose_error)
+        self.free_scans = np.zeros(len(self.tracked), np.int32)
 
     def add_scan(self, origin, points, hit_keys):
         seen = []
@@ -66,7 +83,7 @@ class ReferenceFreeSpace(FreeSpace):
         if not seen:
             return
         seen = np.unique(np.concatenate(seen))
-        hits = dilate(hit_keys, self.config.pose_error)
+        hits = reference_dilate(hit_keys, self.config.pose_error)
         seen = seen[lookup_sorted(hits, self.tracked[seen]) < 0]
         self.free_scans[seen] += 1
 

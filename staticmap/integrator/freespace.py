@@ -13,20 +13,22 @@ import numpy as np
 
 from staticmap.integrator.blocks import BlockSet
 from staticmap.integrator.config import IntegratorConfig
-from staticmap.integrator.keys import neighbour_offsets, pack_axes
+from staticmap.integrator.keys import AXIS_STEPS, neighbour_offsets, pack_axes
 from staticmap.integrator.rays import free_space_voxels
 from staticmap.integrator.voxels import lookup_sorted
 
 
-def dilate(keys: np.ndarray, radius: int, block: int = 200_000) -> np.ndarray:
-    """Sorted unique keys of the (2r+1)^3 neighbourhoods of ``keys``."""
+def dilate(keys: np.ndarray, radius: int) -> np.ndarray:
+    """Sorted unique keys of the (2r+1)^3 neighbourhoods of ``keys``.
+
+    One axis at a time (the cube is a product of three segments): each step sorts 2r+1 copies
+    of its input; all (2r+1)^3 offsets at once sorted 27 copies of the input (for r = 1), about
+    twice the work on a scan's hits.
+    """
     keys = np.unique(keys)
-    if radius == 0:
-        return keys
-    offsets = neighbour_offsets(radius)
-    parts = [np.unique((keys[i:i + block, None] + offsets).ravel())
-             for i in range(0, len(keys), block)]
-    return np.unique(np.concatenate(parts)) if parts else keys
+    for step in AXIS_STEPS if radius else ():
+        keys = np.unique(np.concatenate([keys + d * step for d in range(-radius, radius + 1)]))
+    return keys
 
 
 class FreeSpace:

@@ -12,6 +12,7 @@ import numpy as np
 _BITS = 21
 _OFFSET = 1 << (_BITS - 1)
 _LIMIT = _OFFSET - 1
+AXIS_STEPS = (1 << (2 * _BITS), 1 << _BITS, 1)  # key change of one voxel along x, y, z
 
 
 def voxel_coordinates(points: np.ndarray, voxel_size: float) -> np.ndarray:
