@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from staticmap.integrator.keys import pack_axes, unpack
+from staticmap.integrator.keys import pack_axes, unpack_axes
 from staticmap.integrator.voxels import lookup_sorted
 
 
@@ -22,28 +22,29 @@ class BlockSet:
     def __init__(self, keys: np.ndarray, bits: int = 3, max_cells: int = 1 << 27):
         self.bits = bits
         self.size = 1 << bits  # block edge in voxels
-        coords = unpack(np.asarray(keys, dtype=np.int64))
-        blocks = coords >> bits  # arithmetic shift: floor division, also below zero
-        if len(blocks):
-            self.low = [int(v) for v in blocks.min(0)]
-            self.shape = [int(v) for v in blocks.max(0) + 1 - blocks.min(0)]
+        coords = unpack_axes(keys)
+        blocks = [c >> bits for c in coords]  # arithmetic shift: floor division, also below zero
+        if len(keys):
+            self.low = [int(b.min()) for b in blocks]
+            self.shape = [int(b.max()) + 1 - low for b, low in zip(blocks, self.low)]
         else:
             self.low, self.shape = [0, 0, 0], [0, 0, 0]
-        block_keys, block_of_key = np.unique(pack_axes(*blocks.T), return_inverse=True)
-        self.count = len(block_keys)  # non-empty blocks; number ``count`` is the empty one
         # One empty cell of padding around the box: blocks outside are clamped onto it.
         self.padded = [n + 2 for n in self.shape]
-        cells = int(np.prod(self.padded))
-        self.dense = cells <= max_cells
-        if self.dense:
-            self.grid = np.full(cells, self.count, np.int32)
-            self.grid[self._cells(*unpack(block_keys).T)] = np.arange(self.count, dtype=np.int32)
-        else:
-            self.block_keys = block_keys
-        if self.dense:
+        self.dense = int(np.prod(self.padded)) <= max_cells
+        if self.dense:  # number the used cells in grid order: no sort of the keys
+            cells = self._cells(*blocks)
+            used = np.zeros(int(np.prod(self.padded)), bool)
+            used[cells] = True
+            self.count = int(used.sum())  # non-empty blocks; number ``count`` is the empty one
+            self.grid = np.where(used, np.cumsum(used, dtype=np.int32) - 1, self.count).astype(np.int32)
+            number = self.grid[cells]
             self.masks = self._grid_corner_masks()
+        else:
+            self.block_keys, number = np.unique(pack_axes(*blocks), return_inverse=True)
+            self.count = len(self.block_keys)
         self.table = np.zeros((self.count + 1) * self.size ** 3, bool)
-        self.table[block_of_key.reshape(-1) * self.size ** 3 + self._local(*coords.T)] = True
+        self.table[number.reshape(-1).astype(np.int64) * self.size ** 3 + self._local(*coords)] = True
 
     def _cells(self, bi: np.ndarray, bj: np.ndarray, bk: np.ndarray) -> np.ndarray:
         """Grid cell of each block (int32 in, int32 out); a padding cell for blocks outside."""

@@ -41,6 +41,13 @@ def unpack(keys: np.ndarray) -> np.ndarray:
     return c - _OFFSET
 
 
+def unpack_axes(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Voxel coordinates of ``keys`` per axis (contiguous int64 arrays: fast to reduce)."""
+    keys = np.asarray(keys, dtype=np.int64)
+    mask = (1 << _BITS) - 1
+    return tuple(((keys >> shift) & mask) - _OFFSET for shift in (2 * _BITS, _BITS, 0))
+
+
 def voxel_keys(points: np.ndarray, voxel_size: float) -> np.ndarray:
     return pack(voxel_coordinates(points, voxel_size))
 
