@@ -28,4 +28,7 @@ class IntegratorConfig(BaseModel):
     free_space_range: float = Field(60.0, gt=0.0, description="free space is marked up to this range")
     ray_step: float = Field(1.0, gt=0.0, le=1.0, description="ray sample spacing, in voxel sizes")
     ray_stride: int = Field(1, ge=1, description="cast every n-th ray of a scan")
-    chunk_samples: int = Field(2_000_000, ge=10_000, description="ray samples processed at once")
+    chunk_samples: int = Field(
+        500_000, ge=10_000,
+        description="ray samples processed at once (bounds memory; the block filter's arrays stay in cache)",
+    )
