@@ -44,15 +44,13 @@ class FreeSpace:
         seen = []
         for axes in free_space_voxels(origin, points, self.config, self.blocks):
             tracked = self.blocks.contains(*axes)
-            keys = np.unique(pack_axes(*(a[tracked].astype(np.int64) for a in axes)))
-            # Every key is tracked; searching the unique keys in order is ~2.5x faster.
-            seen.append(np.searchsorted(self.tracked, keys))
+            seen.append(np.unique(pack_axes(*(a[tracked].astype(np.int64) for a in axes))))
         if not seen:
             return
-        seen = np.unique(np.concatenate(seen))
-        hits = dilate(hit_keys, self.config.pose_error)
-        seen = seen[lookup_sorted(hits, self.tracked[seen]) < 0]
-        self.free_scans[seen] += 1
+        seen = np.unique(np.concatenate(seen))  # keys of the tracked voxels seen free
+        seen = seen[lookup_sorted(dilate(hit_keys, self.config.pose_error), seen) < 0]
+        # Every key is tracked: one search per voxel, in key order (cache-friendly).
+        self.free_scans[np.searchsorted(self.tracked, seen)] += 1
 
     def void(self) -> np.ndarray:
         """Per occupied voxel id: seen through by enough scans, with a seen-free neighbourhood."""
