@@ -42,8 +42,9 @@ def load_scans(cache: Path, frames: int, beams: int, columns: int, seed: int) ->
         points.append(scan.world_points(pose).astype(np.float32))
         moving.append(is_moving(scan.labels))
         sizes.append(len(points[-1]))
-    scans = {"settings": settings, "points": np.concatenate(points), "moving": np.concatenate(moving),
-             "sizes": np.asarray(sizes), "poses": np.asarray(sequence.poses)}
+    scans = {"settings": settings, "points": np.concatenate(points),
+             "moving": np.concatenate(moving), "sizes": np.asarray(sizes),
+             "poses": np.asarray(sequence.poses)}
     cache.parent.mkdir(parents=True, exist_ok=True)
     np.savez(cache, **scans)
     return scans
@@ -52,7 +53,8 @@ def load_scans(cache: Path, frames: int, beams: int, columns: int, seed: int) ->
 def split(scans: dict) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """(world points, 4x4 pose, moving) per scan."""
     parts = np.split(np.arange(len(scans["points"])), np.cumsum(scans["sizes"])[:-1])
-    return [(scans["points"][p], scans["poses"][k], scans["moving"][p]) for k, p in enumerate(parts)]
+    return [(scans["points"][p], scans["poses"][k], scans["moving"][p])
+            for k, p in enumerate(parts)]
 
 
 def filled_integrator(scans: dict, work_dir: Path, config: IntegratorConfig | None = None
@@ -91,7 +93,8 @@ def main() -> None:
     parser.add_argument("--beams", type=int, default=64)
     parser.add_argument("--columns", type=int, default=1024)
     parser.add_argument("--seed", type=int, default=31)
-    parser.add_argument("--cache", type=Path, default=Path(tempfile.gettempdir()) / "staticmap_free_space_scans.npz")
+    parser.add_argument("--cache", type=Path,
+                        default=Path(tempfile.gettempdir()) / "staticmap_free_space_scans.npz")
     parser.add_argument("--skip-dufomap", action="store_true")
     args = parser.parse_args()
 
@@ -108,10 +111,11 @@ def main() -> None:
     print(f"load average (1 min) before / after: {load_before[0]:.2f} / {load_after[0]:.2f} "
           "(a shared machine: the timings move with it)")
     print()
-    print("| scans | points per scan | ours free-space s/scan | DUFOMap s/scan (1 thread) | ratio |")
+    print("| scans | points per scan | ours free-space s/scan | DUFOMap s/scan (1 thread) "
+          "| ratio |")
     print("|---|---|---|---|---|")
-    print(f"| {frames} | {int(np.mean(scans['sizes'])):,} | {ours:.3f} | {theirs:.3f} | "
-          f"{ours / theirs:.2f}x |")
+    ratio = "-" if args.skip_dufomap else f"{ours / theirs:.2f}x"
+    print(f"| {frames} | {int(np.mean(scans['sizes'])):,} | {ours:.3f} | {theirs:.3f} | {ratio} |")
 
 
 if __name__ == "__main__":

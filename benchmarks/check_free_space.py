@@ -93,9 +93,11 @@ def compare(scans: dict, config: IntegratorConfig, limit: int | None) -> bool:
         integrator = filled_integrator(scans, Path(work), config)
         keys = integrator.index.keys_by_id()
         spaces, seconds = [ReferenceFreeSpace(keys, config), FreeSpace(keys, config)], [0.0, 0.0]
-        for n, (_index, data) in enumerate(integrator.scan_data()):
-            if limit is not None and n >= limit:
+        scans_cast = 0
+        for _index, data in integrator.scan_data():
+            if limit is not None and scans_cast >= limit:
                 break
+            scans_cast += 1
             for s, space in enumerate(spaces):
                 start = time.perf_counter()
                 space.add_scan(data["origin"], data["points"], keys[data["voxel"]])
@@ -105,7 +107,7 @@ def compare(scans: dict, config: IntegratorConfig, limit: int | None) -> bool:
     old_void, new_void = old.void(), new.void()
     same = bool(same and (old_void == new_void).all())
     changed = config.model_dump(exclude_defaults=True)
-    print(f"| {changed or 'defaults'} | {n if limit else n + 1} | {int((new.free_scans > 0).sum()):,} "
+    print(f"| {changed or 'defaults'} | {scans_cast} | {int((new.free_scans > 0).sum()):,} "
           f"| {int(new_void.sum()):,} | {seconds[0]:.1f} | {seconds[1]:.1f} | "
           f"{'identical' if same else 'DIFFERENT'} |", flush=True)
     return same
@@ -125,7 +127,8 @@ def main() -> None:
     variants = [{"pose_error": 0}, {"pose_error": 2}, {"sensor_noise": 0.0},
                 {"ray_step": 0.5}, {"ray_step": 0.7, "ray_stride": 3}, {"chunk_samples": 10_000},
                 {"voxel_size": 0.2, "free_space_range": 30.0}]
-    print("| settings | scans | voxels seen free | void voxels | reference s | new s | counts and void |")
+    print("| settings | scans | voxels seen free | void voxels | reference s | new s "
+          "| counts and void |")
     print("|---|---|---|---|---|---|---|")
     ok = compare(scans, IntegratorConfig(), None)
     for variant in variants:

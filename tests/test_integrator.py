@@ -137,10 +137,13 @@ def test_block_set_reports_every_box_that_holds_a_key():
     first = rng.integers(-45, 45, (3000, 3)).astype(np.int32)
     last = first + rng.integers(-7, 8, (3000, 3)).astype(np.int32)  # segments of < 8 voxels
     low, high = np.minimum(first, last), np.maximum(first, last)
-    holds = np.array([
-        (lookup_sorted(keys, pack(np.stack(np.meshgrid(*[np.arange(a, b + 1) for a, b in zip(lo, hi)],
-                                                        indexing="ij"), -1).reshape(-1, 3))) >= 0).any()
-        for lo, hi in zip(low, high)])
+
+    def box(lo, hi):  # every voxel of a box
+        axes = np.meshgrid(*[np.arange(a, b + 1) for a, b in zip(lo, hi)], indexing="ij")
+        return np.stack(axes, -1).reshape(-1, 3)
+
+    holds = np.array([(lookup_sorted(keys, pack(box(lo, hi))) >= 0).any()
+                      for lo, hi in zip(low, high)])
     answers = []
     for max_cells in (1 << 27, 1):  # the dense grid (corner masks) and the sorted block keys
         blocks = BlockSet(keys, max_cells=max_cells)
@@ -161,7 +164,8 @@ def test_ray_segments_left_out_hold_no_tracked_voxel():
 
     scenes = wall_scene(frames=3)
     for config in (IntegratorConfig(), IntegratorConfig(ray_step=0.6, chunk_samples=10_000)):
-        tracked = dilate(np.concatenate([voxel_keys(p, config.voxel_size) for _, p, _ in scenes]), 1)
+        hits = [voxel_keys(points, config.voxel_size) for _, points, _ in scenes]
+        tracked = dilate(np.concatenate(hits), 1)
         blocks = BlockSet(tracked)
         for origin, points, _ in scenes:
             def found(filter_blocks):

@@ -4,10 +4,12 @@ The free-space pass asks, for millions of ray samples per scan, whether a voxel 
 A binary search of the sorted keys costs ~21 cache-missing probes per sample; here it costs two
 gathers. Level 1: a grid over the keys' bounding box of blocks (``2**bits`` voxels a side)
 holding a block number. Level 2: a boolean table of the voxels of each block that holds a key.
-A last, all-False block answers for empty blocks and for blocks outside the box, so lookups
-need no masking. Memory: one int32 per block of the box plus ``8**bits`` bytes per non-empty
-block; when the box would exceed ``max_cells`` blocks (a long, straight drive), the block
-numbers come from a sorted array of block keys instead (slower, bounded by the map).
+An all-False last block answers for empty blocks, and a ring of empty cells around the box for
+blocks outside it (coordinates are clamped onto the ring), so lookups need no masking. Per
+cell, a mask of which of the 2 x 2 x 2 blocks from it hold keys tests a ray segment's box in
+one lookup (``touches``). Memory: 5 bytes per block of the box plus ``8**bits`` bytes per
+non-empty block; when the box would exceed ``max_cells`` blocks (a long, straight drive), the
+block numbers come from a sorted array of block keys instead (slower, bounded by the map).
 """
 
 from __future__ import annotations
@@ -37,14 +39,16 @@ class BlockSet:
             used = np.zeros(int(np.prod(self.padded)), bool)
             used[cells] = True
             self.count = int(used.sum())  # non-empty blocks; number ``count`` is the empty one
-            self.grid = np.where(used, np.cumsum(used, dtype=np.int32) - 1, self.count).astype(np.int32)
+            numbers = np.cumsum(used, dtype=np.int32) - 1
+            self.grid = np.where(used, numbers, self.count).astype(np.int32)
             number = self.grid[cells]
             self.masks = self._grid_corner_masks()
         else:
             self.block_keys, number = np.unique(pack_axes(*blocks), return_inverse=True)
             self.count = len(self.block_keys)
         self.table = np.zeros((self.count + 1) * self.size ** 3, bool)
-        self.table[number.reshape(-1).astype(np.int64) * self.size ** 3 + self._local(*coords)] = True
+        slots = number.reshape(-1).astype(np.int64) * self.size ** 3 + self._local(*coords)
+        self.table[slots] = True
 
     def _cells(self, bi: np.ndarray, bj: np.ndarray, bk: np.ndarray) -> np.ndarray:
         """Grid cell of each block (int32 in, int32 out); a padding cell for blocks outside."""
@@ -66,7 +70,8 @@ class BlockSet:
         """Number of each block (given by block coordinates); ``count`` where it holds no key."""
         if self.dense:
             return self.grid[self._cells(bi, bj, bk)]
-        numbers = lookup_sorted(self.block_keys, pack_axes(*(np.asarray(b, np.int64) for b in (bi, bj, bk))))
+        block_keys = pack_axes(*(np.asarray(b, np.int64) for b in (bi, bj, bk)))
+        numbers = lookup_sorted(self.block_keys, block_keys)
         return np.where(numbers < 0, self.count, numbers)
 
     def occupied(self, bi: np.ndarray, bj: np.ndarray, bk: np.ndarray) -> np.ndarray:
@@ -83,9 +88,10 @@ class BlockSet:
         """The corner mask (see ``corner_masks``) of every grid cell, from the dense grid."""
         occupied = (self.grid < self.count).reshape(self.padded)
         masks = np.zeros(self.padded, np.uint8)
+        n = self.padded
         for c, (di, dj, dk) in enumerate(_CORNERS):
-            n = self.padded
-            masks[:n[0] - di, :n[1] - dj, :n[2] - dk] |= occupied[di:, dj:, dk:].astype(np.uint8) << c
+            bit = occupied[di:, dj:, dk:].astype(np.uint8) << c
+            masks[:n[0] - di, :n[1] - dj, :n[2] - dk] |= bit  # cells past the grid: empty
         return masks.ravel()
 
     def corner_masks(self, bi: np.ndarray, bj: np.ndarray, bk: np.ndarray) -> np.ndarray:

@@ -30,5 +30,5 @@ class IntegratorConfig(BaseModel):
     ray_stride: int = Field(1, ge=1, description="cast every n-th ray of a scan")
     chunk_samples: int = Field(
         500_000, ge=10_000,
-        description="ray samples processed at once (bounds memory; the block filter's arrays stay in cache)",
+        description="ray samples processed at once (bounds memory; smaller chunks stay in cache)",
     )
