@@ -111,3 +111,69 @@ def test_compare_counts_free_space_conflicts_without_labels(tmp_path):
     assert reports["clean"]["ghosts"] == 0
     assert reports["raw"]["ghosts"] >= 0.85 * moving.sum()
     assert reports["raw"]["ghost_source"].startswith("free-space")
+
+
+def test_block_set_answers_membership_like_a_search_of_the_sorted_keys():
+    from staticmap.integrator.blocks import BlockSet
+    from staticmap.integrator.voxels import lookup_sorted
+
+    rng = np.random.default_rng(3)
+    keys = np.unique(pack(rng.integers(-40, 40, (3000, 3))))
+    queries = rng.integers(-60, 60, (20000, 3)).astype(np.int32)  # many outside the box
+    expected = lookup_sorted(keys, pack(queries)) >= 0
+    for max_cells in (1 << 27, 1):  # the dense grid and the sorted block keys
+        blocks = BlockSet(keys, max_cells=max_cells)
+        assert blocks.dense == (max_cells > 1)
+        assert (blocks.contains(*queries.T) == expected).all()
+    assert not BlockSet(np.empty(0, np.int64)).contains(*queries.T).any()
+
+
+def test_block_set_reports_every_box_that_holds_a_key():
+    from staticmap.integrator.blocks import BlockSet
+    from staticmap.integrator.voxels import lookup_sorted
+
+    rng = np.random.default_rng(4)
+    keys = np.unique(pack(rng.integers(-30, 30, (400, 3))))
+    first = rng.integers(-45, 45, (3000, 3)).astype(np.int32)
+    last = first + rng.integers(-7, 8, (3000, 3)).astype(np.int32)  # segments of < 8 voxels
+    low, high = np.minimum(first, last), np.maximum(first, last)
+
+    def box(lo, hi):  # every voxel of a box
+        axes = np.meshgrid(*[np.arange(a, b + 1) for a, b in zip(lo, hi)], indexing="ij")
+        return np.stack(axes, -1).reshape(-1, 3)
+
+    holds = np.array([(lookup_sorted(keys, pack(box(lo, hi))) >= 0).any()
+                      for lo, hi in zip(low, high)])
+    answers = []
+    for max_cells in (1 << 27, 1):  # the dense grid (corner masks) and the sorted block keys
+        blocks = BlockSet(keys, max_cells=max_cells)
+        touches = blocks.touches(tuple(first.T), tuple(last.T))
+        assert touches[holds].all()  # never drops a box with a key
+        answers.append(touches)
+    # Both answer the same where the dense grid does not clamp (boxes off the grid may be kept).
+    on_grid = ((low >> 3 >= blocks.low) & (low >> 3 < np.add(blocks.low, blocks.shape))).all(1)
+    assert on_grid.sum() > 1000 and (answers[0] == answers[1])[on_grid].all()
+    assert holds.sum() < answers[1].sum() < len(holds)  # and it does drop empty boxes
+
+
+def test_ray_segments_left_out_hold_no_tracked_voxel():
+    """The block filter drops only samples that the full lookup would not find."""
+    from staticmap.integrator.blocks import BlockSet
+    from staticmap.integrator.freespace import dilate
+    from staticmap.integrator.rays import free_space_voxels
+
+    scenes = wall_scene(frames=3)
+    for config in (IntegratorConfig(), IntegratorConfig(ray_step=0.6, chunk_samples=10_000)):
+        hits = [voxel_keys(points, config.voxel_size) for _, points, _ in scenes]
+        tracked = dilate(np.concatenate(hits), 1)
+        blocks = BlockSet(tracked)
+        for origin, points, _ in scenes:
+            def found(filter_blocks):
+                keys = [pack(np.stack(axes, axis=1))
+                        for axes in free_space_voxels(origin, points, config, filter_blocks)]
+                keys = np.concatenate(keys)
+                return np.unique(keys[np.isin(keys, tracked)]), len(keys)
+            every, samples = found(None)
+            kept, fewer = found(blocks)
+            assert len(every) > 100 and (kept == every).all()
+            assert fewer < samples  # the filter does drop samples in empty air

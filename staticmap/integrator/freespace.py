@@ -11,21 +11,24 @@ from __future__ import annotations
 
 import numpy as np
 
+from staticmap.integrator.blocks import BlockSet
 from staticmap.integrator.config import IntegratorConfig
-from staticmap.integrator.keys import neighbour_offsets
-from staticmap.integrator.rays import free_space_keys
+from staticmap.integrator.keys import AXIS_STEPS, neighbour_offsets, pack_axes
+from staticmap.integrator.rays import free_space_voxels
 from staticmap.integrator.voxels import lookup_sorted
 
 
-def dilate(keys: np.ndarray, radius: int, block: int = 200_000) -> np.ndarray:
-    """Sorted unique keys of the (2r+1)^3 neighbourhoods of ``keys``."""
+def dilate(keys: np.ndarray, radius: int) -> np.ndarray:
+    """Sorted unique keys of the (2r+1)^3 neighbourhoods of ``keys``.
+
+    One axis at a time (the cube is a product of three segments): each step sorts 2r+1 copies
+    of its input; all (2r+1)^3 offsets at once sorted 27 copies of the input (for r = 1), about
+    twice the work on a scan's hits.
+    """
     keys = np.unique(keys)
-    if radius == 0:
-        return keys
-    offsets = neighbour_offsets(radius)
-    parts = [np.unique((keys[i:i + block, None] + offsets).ravel())
-             for i in range(0, len(keys), block)]
-    return np.unique(np.concatenate(parts)) if parts else keys
+    for step in AXIS_STEPS if radius else ():
+        keys = np.unique(np.concatenate([keys + d * step for d in range(-radius, radius + 1)]))
+    return keys
 
 
 class FreeSpace:
@@ -34,19 +37,20 @@ class FreeSpace:
         self.occupied = occupied_keys  # key per voxel id
         self.tracked = dilate(occupied_keys, config.pose_error)  # sorted
         self.free_scans = np.zeros(len(self.tracked), np.int32)
+        self.blocks = BlockSet(self.tracked)  # tells tracked samples apart without a search
 
     def add_scan(self, origin: np.ndarray, points: np.ndarray, hit_keys: np.ndarray) -> None:
         """Count the tracked voxels this scan's rays see free (not near its own hits)."""
         seen = []
-        for keys in free_space_keys(origin, points, self.config):
-            positions = lookup_sorted(self.tracked, keys)
-            seen.append(np.unique(positions[positions >= 0]))
+        for axes in free_space_voxels(origin, points, self.config, self.blocks):
+            tracked = self.blocks.contains(*axes)
+            seen.append(np.unique(pack_axes(*(a[tracked].astype(np.int64) for a in axes))))
         if not seen:
             return
-        seen = np.unique(np.concatenate(seen))
-        hits = dilate(hit_keys, self.config.pose_error)
-        seen = seen[lookup_sorted(hits, self.tracked[seen]) < 0]
-        self.free_scans[seen] += 1
+        seen = np.unique(np.concatenate(seen))  # keys of the tracked voxels seen free
+        seen = seen[lookup_sorted(dilate(hit_keys, self.config.pose_error), seen) < 0]
+        # Every key is tracked: one search per voxel, in key order (cache-friendly).
+        self.free_scans[np.searchsorted(self.tracked, seen)] += 1
 
     def void(self) -> np.ndarray:
         """Per occupied voxel id: seen through by enough scans, with a seen-free neighbourhood."""

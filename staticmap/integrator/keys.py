@@ -12,6 +12,7 @@ import numpy as np
 _BITS = 21
 _OFFSET = 1 << (_BITS - 1)
 _LIMIT = _OFFSET - 1
+AXIS_STEPS = (1 << (2 * _BITS), 1 << _BITS, 1)  # key change of one voxel along x, y, z
 
 
 def voxel_coordinates(points: np.ndarray, voxel_size: float) -> np.ndarray:
@@ -38,6 +39,13 @@ def unpack(keys: np.ndarray) -> np.ndarray:
     mask = (1 << _BITS) - 1
     c = np.stack([(keys >> (2 * _BITS)) & mask, (keys >> _BITS) & mask, keys & mask], axis=1)
     return c - _OFFSET
+
+
+def unpack_axes(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Voxel coordinates of ``keys`` per axis (contiguous int64 arrays: fast to reduce)."""
+    keys = np.asarray(keys, dtype=np.int64)
+    mask = (1 << _BITS) - 1
+    return tuple(((keys >> shift) & mask) - _OFFSET for shift in (2 * _BITS, _BITS, 0))
 
 
 def voxel_keys(points: np.ndarray, voxel_size: float) -> np.ndarray:
