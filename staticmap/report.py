@@ -91,7 +91,9 @@ def plot_report(out: Path, result: MapResult, trajectory: np.ndarray, max_points
     points, moving = result.points[pick], result.moving[pick]
     panels = [
         {"points": points, "moving": moving, "trajectory": trajectory[:, :3, 3],
-         "title": f"raw map ({len(result.points):,} points)", "moving_name": "removed points"},
+         "title": f"raw map ({len(result.points):,} points)",
+         # the legend counts drawn points; name the total so a thinned picture does not mislead
+         "moving_name": f"removed points, {int(result.moving.sum()):,} in all; drawn"},
         {"points": points[~moving], "moving": None, "trajectory": trajectory[:, :3, 3],
          "title": f"static map ({int(result.static.sum()):,} points)"},
     ]
