@@ -87,14 +87,19 @@ def time_dufomap(scans: dict) -> float:
     return time.perf_counter() - start
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_scan_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options that pick the simulated drive (and its cache), shared with check_free_space."""
     parser.add_argument("--frames", type=int, default=60)
     parser.add_argument("--beams", type=int, default=64)
     parser.add_argument("--columns", type=int, default=1024)
     parser.add_argument("--seed", type=int, default=31)
     parser.add_argument("--cache", type=Path,
                         default=Path(tempfile.gettempdir()) / "staticmap_free_space_scans.npz")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_scan_arguments(parser)
     parser.add_argument("--skip-dufomap", action="store_true")
     args = parser.parse_args()
 

@@ -25,7 +25,7 @@ from staticmap.integrator.keys import neighbour_offsets, pack_axes
 from staticmap.integrator.voxels import lookup_sorted
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_free_space import filled_integrator, load_scans  # noqa: E402
+from bench_free_space import add_scan_arguments, filled_integrator, load_scans  # noqa: E402
 
 
 def reference_dilate(keys, radius, block=200_000):
@@ -115,12 +115,7 @@ def compare(scans: dict, config: IntegratorConfig, limit: int | None) -> bool:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--frames", type=int, default=60)
-    parser.add_argument("--beams", type=int, default=64)
-    parser.add_argument("--columns", type=int, default=1024)
-    parser.add_argument("--seed", type=int, default=31)
-    parser.add_argument("--cache", type=Path,
-                        default=Path(tempfile.gettempdir()) / "staticmap_free_space_scans.npz")
+    add_scan_arguments(parser)
     parser.add_argument("--variant-scans", type=int, default=12)
     args = parser.parse_args()
     scans = load_scans(args.cache, args.frames, args.beams, args.columns, args.seed)
