@@ -1,6 +1,7 @@
 """How the shipped default weights were made: the ``cpu`` preset trained on simulated sequences.
 
     python examples/train_simulated.py data/sim            # simulate, then train (hours on 2 cores)
+    python examples/train_simulated.py data/sim --recipe official   # the first default weights' recipe
     python examples/train_simulated.py data/sim --only-data
     python examples/train_simulated.py data/sim --plot runs/sim/log.jsonl docs/images/loss_curve.png
 
@@ -28,12 +29,43 @@ TRAIN_SEQUENCES = [
 EVAL_SEQUENCES = [
     ("eval_900", 900, {"sensor": {"beams": 64}}),
     ("eval_901", 901, {"sensor": {"beams": 32}}),
+    # Sensors no training sequence has: a VLP-16 mounted high, and 128 beams.
+    ("eval_902", 902, {"sensor": {"beams": 16, "height": 2.3}}),
+    ("eval_903", 903, {"sensor": {"beams": 128}}),
 ]
 TRAIN_FRAMES, EVAL_FRAMES = 150, 100
+# The motion recipe (weights of 2026-12-16 on): the six above plus sequences whose sensor,
+# mounting, rate, speed, town and traffic are drawn at random (``randomized_sequences``).
+# VLP-16 and 128-beam sensors are never drawn: they stay unseen for the evaluation.
+RANDOMIZED_SEEDS = range(200, 212)
 
 
-def make_data(root: Path, overwrite: bool = False) -> tuple[list[Path], list[Path]]:
-    """Simulate the training and evaluation sequences under ``root`` (SemanticKITTI layout)."""
+def randomized_overrides(seed: int) -> dict:
+    """SimulationConfig overrides drawn from ``seed``: what carries no motion information varies."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    return {
+        "rate_hz": float(rng.choice([10.0, 10.0, 12.5, 20.0])),
+        "speed": float(rng.uniform(3.0, 15.0)),
+        "sensor": {"beams": int(rng.choice([32, 40, 48, 64, 64])), "columns": int(rng.choice([512, 1024, 1024, 2048])),
+                   "height": float(rng.uniform(1.4, 2.5)), "range_noise": float(rng.uniform(0.01, 0.04)),
+                   "dropout": float(rng.uniform(0.0, 0.1))},
+        "world": {"block_width": float(rng.uniform(60, 140)), "block_height": float(rng.uniform(45, 100)),
+                  "relief": float(rng.uniform(0.3, 1.5)), "parked_cars": int(rng.integers(10, 60)),
+                  "standing_people": int(rng.integers(0, 30))},
+        "traffic": {"moving_cars": int(rng.integers(0, 20)), "pedestrians": int(rng.integers(0, 30)),
+                    "cyclists": int(rng.integers(0, 10)), "stop_and_go": float(rng.uniform(0.0, 0.7))},
+    }
+
+
+def randomized_sequences() -> list[tuple[str, int, dict]]:
+    return [(f"random_{seed}", seed, randomized_overrides(seed)) for seed in RANDOMIZED_SEEDS]
+
+
+def make_data(root: Path, overwrite: bool = False, recipe: str = "motion") -> tuple[list[Path], list[Path]]:
+    """Simulate the training and evaluation sequences under ``root`` (SemanticKITTI layout);
+    ``recipe`` "official" is the six sequences of the first weights, "motion" adds the randomized ones."""
     from staticmap.config import write_config
     from staticmap.datasets import write_semantic_kitti
     from staticmap.simulation import SimulationConfig, simulate
@@ -43,14 +75,16 @@ def make_data(root: Path, overwrite: bool = False) -> tuple[list[Path], list[Pat
         for name, seed, overrides in specs:
             out = root / name
             paths.append(out)
-            if out.exists() and not overwrite:
+            # simulation.yaml is written last: a folder without it is an interrupted run.
+            if (out / "simulation.yaml").exists() and not overwrite:
                 continue
             settings = SimulationConfig(frames=frames, seed=seed, **overrides)
-            write_semantic_kitti(out, simulate(settings), overwrite=overwrite)
+            write_semantic_kitti(out, simulate(settings), overwrite=True)
             write_config(settings, out / "simulation.yaml")
         return paths
 
-    return build(TRAIN_SEQUENCES, TRAIN_FRAMES), build(EVAL_SEQUENCES, EVAL_FRAMES)
+    train = TRAIN_SEQUENCES + (randomized_sequences() if recipe == "motion" else [])
+    return build(train, TRAIN_FRAMES), build(EVAL_SEQUENCES, EVAL_FRAMES)
 
 
 def plot_loss_curve(log_path: Path, png: Path, smooth: int = 25) -> None:
@@ -89,7 +123,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("root", type=Path, help="where the simulated sequences go")
     parser.add_argument("--run", type=Path, default=Path("runs/sim"), help="checkpoints and log")
-    parser.add_argument("--epochs", type=float, default=1.7, help="the default weights: 1.7 (1530 steps)")
+    parser.add_argument("--recipe", choices=["motion", "official"], default="motion",
+                        help="motion: randomized sequences and window transforms (mambamos.window_augment), "
+                             "fine-tuned from --init; official: the first default weights' recipe")
+    parser.add_argument("--epochs", type=float, default=None,
+                        help="default: 1.7 (official, 1530 steps), 1.0 (motion)")
+    parser.add_argument("--init", default="default", help="motion recipe: start from these weights ('' for none)")
+    parser.add_argument("--lr", type=float, default=None, help="base lr (official 3e-3, motion 2e-3)")
     parser.add_argument("--only-data", action="store_true")
     parser.add_argument("--plot", nargs=2, type=Path, metavar=("LOG", "PNG"), help="only plot a log.jsonl")
     args = parser.parse_args()
@@ -97,16 +137,20 @@ def main() -> None:
     if args.plot:
         plot_loss_curve(*args.plot)
         return
-    train, _ = make_data(args.root)
+    train, _ = make_data(args.root, recipe=args.recipe)
     if args.only_data:
         return
     from mambamos.train import TrainSettings, train as run_training
 
-    # The settings of the shipped default weights: one window per step, sphere crop to at most
-    # 14000 voxels (0.25 m), base lr 3e-3 (blocks 3e-4), one CPU thread.
-    run_training(TrainSettings(data=[str(p) for p in train], preset="cpu", epochs=args.epochs,
-                               out=str(args.run), batch_size=1, lr=3e-3, max_voxels=14000,
-                               cache_scans=True, threads=1, save_every_s=120))
+    # One window per step, sphere crop to at most 14000 voxels (0.25 m), blocks at 0.1x lr, one
+    # CPU thread (two were 10-20x slower on a busy 2-core machine).
+    motion = args.recipe == "motion"
+    run_training(TrainSettings(
+        data=[str(p) for p in train], preset="cpu", out=str(args.run), batch_size=1,
+        epochs=args.epochs if args.epochs is not None else (1.0 if motion else 1.7),
+        lr=args.lr if args.lr is not None else (2e-3 if motion else 3e-3), max_voxels=14000,
+        cache_scans=not motion, threads=1, save_every_s=120,
+        init=(args.init or None) if motion else None, window_augment={} if motion else None))
 
 
 if __name__ == "__main__":

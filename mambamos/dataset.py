@@ -21,6 +21,7 @@ from mambamos.augment import augment_points, sphere_crop
 from mambamos.data import collate, mos_classes, scans_to_current_frame
 from mambamos.grid import grid_sample
 from mambamos.point import Point
+from mambamos.window_augment import Window, WindowAugmentConfig, at_rest, augment_window, window_offsets
 from staticmap.errors import DataError
 
 log = logging.getLogger(__name__)
@@ -78,7 +79,8 @@ class MultiScanDataset(torch.utils.data.Dataset):
 
     def __init__(self, paths: Seq[str | Path], num_scans: int = 8, grid_size: float = 0.09,
                  augment: bool = True, crop_rate: float = 0.8, max_voxels: int | None = None,
-                 seed: int = 0, cache_scans: bool = False):
+                 seed: int = 0, cache_scans: bool = False,
+                 window_augment: WindowAugmentConfig | None = None):
         from staticmap.datasets import open_sequence
 
         if not paths:
@@ -95,6 +97,7 @@ class MultiScanDataset(torch.utils.data.Dataset):
         self.num_scans, self.grid_size, self.augment = num_scans, grid_size, augment
         self.crop_rate, self.max_voxels, self.seed, self.epoch = crop_rate, max_voxels, seed, 0
         self.cache: dict[tuple[int, int], object] | None = {} if cache_scans else None
+        self.window_augment = window_augment if augment else None
         log.info("%d samples from %d sequences", len(self.items), len(self.sequences))
 
     def set_epoch(self, epoch: int) -> None:
@@ -112,16 +115,45 @@ class MultiScanDataset(torch.utils.data.Dataset):
 
     def __getitem__(self, index: int) -> Sample:
         s, frame = self.items[index]
-        scans = [self._scan(s, k) for k in window_frames(frame, self.num_scans)]
-        for offset, scan in zip(window_frames(frame, self.num_scans), scans):
+        rng = np.random.default_rng([self.seed, self.epoch, index])
+        if self.window_augment is None:
+            frames = window_frames(frame, self.num_scans)
+        else:
+            frames = [max(frame - offset, 0) for offset in window_offsets(rng, self.num_scans, self.window_augment)]
+        scans = [self._scan(s, k) for k in frames]
+        for offset, scan in zip(frames, scans):
             if scan.labels is None:
                 raise DataError(self.sequences[s].path, "scan has no labels", frame=offset)
-        points = scans_to_current_frame(scans)
-        intensities = [np.zeros(len(scan.points), np.float32) if scan.intensity is None else scan.intensity
-                       for scan in scans]
-        rng = np.random.default_rng([self.seed, self.epoch, index])
-        return build_sample(points, intensities, [mos_classes(scan.labels) for scan in scans], self.grid_size,
-                            self.num_scans, rng, self.augment, self.crop_rate, self.max_voxels)
+        if self.window_augment is not None:
+            window = augment_window(scan_window(scans), rng, self.window_augment)
+            points, intensities, classes = window.points, window.intensity, window.classes
+            if len(window) == 1:  # one scan alone holds no evidence of motion
+                classes = [at_rest(classes[0])]
+        else:
+            points = scans_to_current_frame(scans)
+            intensities = [np.zeros(len(scan.points), np.float32) if scan.intensity is None else scan.intensity
+                           for scan in scans]
+            classes = [mos_classes(scan.labels) for scan in scans]
+        return build_sample(points, intensities, classes, self.grid_size, self.num_scans, rng, self.augment,
+                            self.crop_rate, self.max_voxels)
+
+
+def scan_window(scans: Seq) -> Window:
+    """A :class:`Window` of labelled, posed scans (current first) in the current scan's frame."""
+    points = scans_to_current_frame(scans)
+    to_current = np.linalg.inv(np.asarray(scans[0].pose, dtype=np.float64))
+    origins = np.stack([(to_current @ np.asarray(scan.pose, dtype=np.float64))[:3, 3] for scan in scans])
+    seconds = np.array([scans[0].timestamp - scan.timestamp for scan in scans], dtype=np.float64)
+    if len(scans) > 1 and not np.any(seconds > 0):  # no times: KITTI's 10 Hz
+        seconds = 0.1 * np.array([scans[0].index - scan.index for scan in scans], dtype=np.float64)
+    labels = [np.asarray(scan.labels, dtype=np.int64) for scan in scans]
+    return Window(points=points,
+                  intensity=[np.zeros(len(scan.points), np.float32) if scan.intensity is None
+                             else np.asarray(scan.intensity, np.float32) for scan in scans],
+                  classes=[mos_classes(label) for label in labels],
+                  semantic=[label & 0xFFFF for label in labels],
+                  instance=[label >> 16 for label in labels],
+                  origins=origins, seconds=np.maximum(seconds, 0.0))
 
 
 def collate_samples(samples: Seq[Sample]) -> tuple[Point, torch.Tensor]:

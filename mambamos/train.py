@@ -25,6 +25,7 @@ from mambamos.distributed import epoch_indices, point_to, setup_distributed
 from mambamos.losses import mos_loss
 from mambamos.model import MambaMOS
 from mambamos.presets import ModelConfig, preset
+from mambamos.window_augment import WindowAugmentConfig
 from staticmap.atomic import atomic_path
 
 log = logging.getLogger(__name__)
@@ -51,6 +52,9 @@ class TrainSettings:
     seed: int = 1024
     resume: bool = True
     init: str | None = None  # start from these weights (file or shipped name); fresh optimizer
+    # Window transforms that remove appearance shortcuts (mambamos.window_augment): None (the
+    # official augmentations only), or WindowAugmentConfig fields ({} for its defaults).
+    window_augment: dict | None = None
 
 
 def base_lr(settings: TrainSettings, world: int) -> float:
@@ -97,7 +101,9 @@ def run_training(settings: TrainSettings) -> tuple[Path, MambaMOS]:
     config: ModelConfig = preset(settings.preset, **settings.model_overrides)
     dataset = MultiScanDataset(settings.data, num_scans=config.num_scans, grid_size=config.grid_size, augment=True,
                                crop_rate=settings.crop_rate, max_voxels=settings.max_voxels, seed=settings.seed,
-                               cache_scans=settings.cache_scans)
+                               cache_scans=settings.cache_scans,
+                               window_augment=None if settings.window_augment is None
+                               else WindowAugmentConfig(**settings.window_augment))
     batches_per_epoch = -(-(-(-len(dataset) // dist.world)) // settings.batch_size)
     total_steps = int(np.ceil(batches_per_epoch * settings.epochs))
     model = MambaMOS(config).to(dist.device)

@@ -1,0 +1,162 @@
+"""Training windows with no shortcut: what carries no motion information is randomized.
+
+The official augmentations (``mambamos.augment``) move the whole merged cloud. A network trained
+with them alone on a simulator learns what moving things *look like* there (shapes, places, clean
+surfaces) and flags real facades, hedges and parked cars. These transforms act on the window scan
+by scan, before merging, so that appearance stops predicting the label and only the temporal cue
+(points of the current scan where older scans saw nothing, and the reverse) does:
+
+- ``frozen``: every scan is the current scan (nothing can move): all labelled at rest;
+- ``single``: the older scans are dropped: no temporal evidence, all labelled at rest;
+- object freeze: a moving instance's older points are replaced by copies of its current points:
+  the same shape, standing still, labelled at rest;
+- motion injection: a random chunk of static structure (a piece of hedge, facade, a parked car)
+  is moved between scans and labelled moving: any shape can move;
+- porous regions: static points re-drawn along their rays in every scan (vegetation, glass);
+- pose noise, rolling-shutter sweep distortion, intensity and sensor-height changes.
+
+Window frame selection (keyframe strides, short windows at a sequence start) lives in
+``mambamos.dataset``; this module works on a :class:`Window` already in the current frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+STATIC, MOVABLE, MOVING = 1, 2, 3  # MambaMOS classes (0 is ignored)
+GROUND_SEMANTICS = (40, 44, 48, 49, 60, 72)  # road, parking, sidewalk, other-ground, lane-marking, terrain
+
+
+@dataclass
+class Window:
+    """The scans of one window in the current sensor frame, current scan first."""
+
+    points: list[np.ndarray]  # (n_i, 3) float32
+    intensity: list[np.ndarray]  # (n_i,) float32
+    classes: list[np.ndarray]  # (n_i,) int64 MambaMOS classes
+    semantic: list[np.ndarray]  # (n_i,) SemanticKITTI semantic ids
+    instance: list[np.ndarray]  # (n_i,) instance ids (0: none)
+    origins: np.ndarray  # (F, 3) each scan's sensor origin in the current frame
+    seconds: np.ndarray  # (F,) time of each scan before the current one (>= 0)
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    def map(self, function) -> "Window":
+        """A window whose every per-scan list went through ``function(i, point_arrays) -> arrays``."""
+        out = [function(i, (self.points[i], self.intensity[i], self.classes[i], self.semantic[i],
+                            self.instance[i])) for i in range(len(self))]
+        return replace(self, points=[o[0] for o in out], intensity=[o[1] for o in out],
+                       classes=[o[2] for o in out], semantic=[o[3] for o in out], instance=[o[4] for o in out])
+
+
+@dataclass
+class WindowAugmentConfig:
+    """Probabilities (per window, unless named per object) and strengths of the transforms."""
+
+    frozen: float = 0.08  # the current scan repeated F times
+    frozen_noise: float = 0.5  # share of frozen windows whose copies get fresh range noise/dropout
+    freeze_object: float = 0.25  # per moving instance: shown standing still instead
+    inject_motion: float = 0.5  # a window gets 1-3 moved chunks of static structure
+    inject_speed: tuple[float, float] = (0.4, 14.0)  # m/s; a third of the draws below 2 m/s
+    porous: float = 0.5  # a window gets 2-8 regions of static points re-drawn per scan
+    pose_noise: float = 0.5  # older scans get a few cm / a few tenths of a degree of pose error
+    pose_sigma: tuple[float, float] = (0.03, 0.2)  # metres, degrees
+    sweep_distortion: float = 0.3  # raw (not deskewed) sweeps: points shifted by the in-sweep motion
+    intensity: float = 0.3  # scaled, shuffled or zeroed
+    height: float = 0.3  # the sensor mounted higher or lower (all z shifted)
+    stride: float = 0.25  # keyframe windows: every s-th scan (s = 5 is 2 Hz at 10 Hz)
+    strides: tuple[int, ...] = (2, 3, 5)
+    single: float = 0.06  # the current scan alone: no temporal evidence, all at rest
+    short: float = 0.06  # windows of 2..F-1 scans, as at a sequence start
+
+
+def at_rest(classes: np.ndarray) -> np.ndarray:
+    """Classes of a window without temporal evidence: moving becomes movable at rest."""
+    return np.where(classes == MOVING, MOVABLE, classes)
+
+
+def frozen_window(window: Window, rng: np.random.Generator, noisy: bool) -> Window:
+    """Every scan a copy of the current one, all at rest (copies re-noised when ``noisy``)."""
+    current = tuple(a[0] for a in (window.points, window.intensity, window.classes, window.semantic, window.instance))
+    origin = window.origins[0]
+
+    def copy(i: int, _arrays):
+        xyz, inten, classes, semantic, instance = current
+        if noisy and i > 0:
+            keep = rng.random(len(xyz)) >= rng.uniform(0.0, 0.1)
+            rays = xyz[keep] - origin
+            ranges = np.linalg.norm(rays, axis=1, keepdims=True)
+            noise = rng.normal(0.0, rng.uniform(0.005, 0.03), (len(rays), 1))
+            xyz = (origin + rays * (1.0 + noise / np.maximum(ranges, 1e-6))).astype(np.float32)
+            inten, classes, semantic, instance = inten[keep], classes[keep], semantic[keep], instance[keep]
+        return xyz, inten, at_rest(classes), semantic, instance
+
+    frozen = window.map(copy)
+    return replace(frozen, origins=np.repeat(window.origins[:1], len(window), axis=0))
+
+
+def freeze_objects(window: Window, rng: np.random.Generator, probability: float) -> Window:
+    """Moving instances (each with ``probability``) shown standing where the current scan sees them."""
+    current_moving = window.classes[0] == MOVING
+    instances = [k for k in np.unique(window.instance[0][current_moving]) if k != 0]
+    chosen = [k for k in instances if rng.random() < probability]
+    if not chosen:
+        return window
+    in_current = np.isin(window.instance[0], chosen) & current_moving
+    template = tuple(a[0][in_current] for a in (window.points, window.intensity, window.classes,
+                                                window.semantic, window.instance))
+
+    def replace_scan(i: int, arrays):
+        chosen_here = np.isin(arrays[4], chosen) & (arrays[2] == MOVING)
+        if i == 0:
+            out = list(arrays)
+            out[2] = np.where(chosen_here, MOVABLE, arrays[2])
+            return tuple(out)
+        keep = ~chosen_here
+        sampled = rng.random(len(template[0])) < rng.uniform(0.6, 1.0)  # another scan samples it differently
+        jitter = rng.normal(0.0, 0.01, (int(sampled.sum()), 3)).astype(np.float32)
+        parts = [np.concatenate([a[keep], t[sampled]]) for a, t in zip(arrays, template)]
+        parts[0] = np.concatenate([arrays[0][keep], template[0][sampled] + jitter])
+        parts[2] = np.concatenate([arrays[2][keep], np.full(int(sampled.sum()), MOVABLE)])
+        return tuple(parts)
+
+    return window.map(replace_scan)
+
+
+def augment_window(window: Window, rng: np.random.Generator, config: WindowAugmentConfig) -> Window:
+    """All transforms, each drawn with its probability; returns a new window."""
+    from mambamos import window_motion as motion
+
+    if len(window) > 1 and rng.random() < config.frozen:
+        window = frozen_window(window, rng, noisy=rng.random() < config.frozen_noise)
+    elif len(window) > 1:
+        window = freeze_objects(window, rng, config.freeze_object)
+        if rng.random() < config.inject_motion:
+            window = motion.inject_motion(window, rng, config.inject_speed)
+    if rng.random() < config.porous:
+        window = motion.porous_regions(window, rng)
+    if rng.random() < config.pose_noise:
+        window = motion.pose_noise(window, rng, config.pose_sigma)
+    if rng.random() < config.sweep_distortion:
+        window = motion.sweep_distortion(window, rng)
+    if rng.random() < config.intensity:
+        window = motion.intensity_change(window, rng)
+    if rng.random() < config.height:
+        window = motion.height_change(window, rng)
+    return window
+
+
+def window_offsets(rng: np.random.Generator, num_scans: int, config: WindowAugmentConfig) -> list[int]:
+    """How far back each scan of a training window lies (0 first): consecutive, strided or short."""
+    stride = int(rng.choice(config.strides)) if rng.random() < config.stride else 1
+    draw = rng.random()
+    if draw < config.single or num_scans == 1:
+        count = 1
+    elif draw < config.single + config.short and num_scans > 2:
+        count = int(rng.integers(2, num_scans))
+    else:
+        count = num_scans
+    return [i * stride for i in range(count)]

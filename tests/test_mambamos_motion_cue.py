@@ -1,0 +1,78 @@
+"""The shipped weights label motion, not appearance (issue 10): windows where nothing can move,
+a drive with no moving agent, and the real KITTI-360 drive."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mambamos.checkpoint import load_model
+from mambamos.predict import MOVING, predict_window
+from real_data import require_kitti360
+
+
+def moving_share(model, scans, poses=None) -> float:
+    """Share of the current scan's points whose argmax is 'moving'."""
+    probabilities = predict_window(model, scans, poses)[0]
+    return float(np.mean(np.argmax(probabilities, axis=1) == MOVING))
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model("default")
+
+
+@pytest.fixture(scope="module")
+def unseen_drive():
+    from staticmap.simulation import SimulationConfig, simulate
+
+    # Seed 950 is never trained on; 64 beams, default traffic.
+    return simulate(SimulationConfig(frames=24, seed=950))
+
+
+@pytest.fixture(scope="module")
+def kitti360():
+    from staticmap.datasets import open_sequence
+    from staticmap.poses_pipeline import PosesConfig, estimate_poses
+
+    sequence = open_sequence(require_kitti360())
+    poses = estimate_poses(sequence, PosesConfig(detect_loops=False), progress=False).odometry.poses
+    return [sequence[i] for i in range(len(sequence))], poses
+
+
+@pytest.mark.parametrize("frame", [12, 23])
+def test_a_frozen_window_has_nothing_moving(model, unseen_drive, frame):
+    scan = unseen_drive[frame]
+    assert moving_share(model, [scan] * model.config.num_scans) <= 0.001
+
+
+@pytest.mark.parametrize("frame", [12, 23])
+def test_a_single_scan_has_almost_nothing_moving(model, unseen_drive, frame):
+    assert moving_share(model, [unseen_drive[frame]]) <= 0.01
+
+
+def test_a_drive_without_moving_agents_is_static(model):
+    from staticmap.simulation import SimulationConfig, simulate
+
+    parked = simulate(SimulationConfig(frames=20, seed=951, traffic={"moving_cars": 0, "pedestrians": 0,
+                                                                      "cyclists": 0},
+                                       world={"parked_cars": 50, "standing_people": 20}))
+    shares = [moving_share(model, [parked[max(k - i, 0)] for i in range(model.config.num_scans)])
+              for k in range(7, 20, 3)]
+    assert np.mean(shares) <= 0.003, shares
+
+
+def test_real_frozen_and_single_windows(model, kitti360):
+    scans, poses = kitti360
+    for frame in (10, 25):
+        assert moving_share(model, [scans[frame]] * model.config.num_scans) <= 0.001
+        assert moving_share(model, [scans[frame]]) <= 0.01
+
+
+def test_real_drive_flags_at_most_two_percent(model, kitti360):
+    scans, poses = kitti360
+    shares = []
+    for frame in range(7, len(scans), 4):
+        window = [max(frame - i, 0) for i in range(model.config.num_scans)]
+        shares.append(moving_share(model, [scans[i] for i in window], [poses[i] for i in window]))
+    assert np.mean(shares) <= 0.02, [round(100 * s, 2) for s in shares]
