@@ -13,6 +13,7 @@ by scan, before merging, so that appearance stops predicting the label and only 
 - motion injection: a random chunk of static structure (a piece of hedge, facade, a parked car)
   is moved between scans and labelled moving: any shape can move;
 - porous regions: static points re-drawn along their rays in every scan (vegetation, glass);
+- occluded regions: static structure that only the current scan, or only older scans, see;
 - pose noise, rolling-shutter sweep distortion, intensity and sensor-height changes.
 
 Window frame selection (keyframe strides, short windows at a sequence start) lives in
@@ -62,6 +63,7 @@ class WindowAugmentConfig:
     inject_motion: float = 0.5  # a window gets 1-3 moved chunks of static structure
     inject_speed: tuple[float, float] = (0.4, 14.0)  # m/s; a third of the draws below 2 m/s
     porous: float = 0.5  # a window gets 2-8 regions of static points re-drawn per scan
+    occlude: float = 0.4  # a window gets 1-4 static regions that only some of its scans see
     pose_noise: float = 0.5  # older scans get a few cm / a few tenths of a degree of pose error
     pose_sigma: tuple[float, float] = (0.03, 0.2)  # metres, degrees
     sweep_distortion: float = 0.3  # raw (not deskewed) sweeps: points shifted by the in-sweep motion
@@ -136,6 +138,8 @@ def augment_window(window: Window, rng: np.random.Generator, config: WindowAugme
         window = freeze_objects(window, rng, config.freeze_object)
         if rng.random() < config.inject_motion:
             window = motion.inject_motion(window, rng, config.inject_speed)
+    if rng.random() < config.occlude:
+        window = motion.occlude_regions(window, rng)
     if rng.random() < config.porous:
         window = motion.porous_regions(window, rng)
     if rng.random() < config.pose_noise:

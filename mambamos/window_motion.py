@@ -170,3 +170,29 @@ def height_change(window: Window, rng: np.random.Generator) -> Window:
     shifted = window.map(lambda i, a: (a[0] + np.array([0, 0, dz], np.float32), *a[1:]))
     shifted.origins = window.origins + np.array([0.0, 0.0, dz])
     return shifted
+
+
+def occlude_regions(window: Window, rng: np.random.Generator) -> Window:
+    """1-4 regions of static structure seen by only some scans (occlusion, a narrow field of view):
+    either the older scans lose their points there (the current scan sees it first) or the current
+    scan does. Labels stay static, so novelty alone, without a displaced trail, is not motion."""
+    candidates = np.flatnonzero(_structure(
+        (window.points[0], None, window.classes[0], window.semantic[0], None), 50.0, window.origins[0]))
+    if len(candidates) < 20 or len(window) < 2:
+        return window
+    regions = []
+    for _ in range(int(rng.integers(1, 5))):
+        centre = window.points[0][rng.choice(candidates)].astype(np.float64)
+        hide_current = rng.random() < 0.3
+        hidden = {0} if hide_current else set(np.flatnonzero(rng.random(len(window) - 1) < rng.uniform(0.5, 1.0)) + 1)
+        regions.append((_random_box(rng, centre, (0.3, 3.0), (0.3, 2.0)), hidden))
+
+    def hide(i: int, arrays):
+        keep = np.ones(len(arrays[0]), bool)
+        structure = _structure(arrays, 1e9, window.origins[i])
+        for inside, hidden in regions:
+            if i in hidden:
+                keep &= ~(inside(arrays[0]) & structure)
+        return tuple(a[keep] for a in arrays)
+
+    return window.map(hide)

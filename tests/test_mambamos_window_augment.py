@@ -8,7 +8,7 @@ import pytest
 from mambamos.dataset import MultiScanDataset, scan_window
 from mambamos.window_augment import (MOVABLE, MOVING, WindowAugmentConfig, at_rest, augment_window,
                                      freeze_objects, frozen_window, window_offsets)
-from mambamos.window_motion import (height_change, inject_motion, intensity_change, porous_regions,
+from mambamos.window_motion import (height_change, inject_motion, intensity_change, occlude_regions, porous_regions,
                                     pose_noise, sweep_distortion)
 from mambamos_tiny import tiny_scans, write_tiny_sequence
 from staticmap.scan import Scan
@@ -90,6 +90,13 @@ def test_porous_regions_redraw_static_points_in_every_scan(window):
     assert all(changed)
     assert not np.array_equal(porous.points[1], porous.points[2])  # a fresh draw per scan
     assert all(not (c == MOVING).any() for c in porous.classes)
+
+
+def test_occluded_regions_hide_static_points_from_some_scans(window):
+    hidden = occlude_regions(window, np.random.default_rng(6))
+    lost = [len(a) - len(b) for a, b in zip(window.points, hidden.points)]
+    assert any(n > 0 for n in lost) and all(n >= 0 for n in lost)
+    assert all((b == MOVING).sum() == (a == MOVING).sum() for a, b in zip(window.classes, hidden.classes))
 
 
 def test_pose_noise_keeps_the_current_scan_and_moves_older_ones_rigidly(window):
