@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import sys
+from pathlib import Path
 
 import typer
 
@@ -108,7 +109,7 @@ def evaluate(
     for path in data:
         results[path] = evaluate_sequence(model, open_sequence(path), progress=not as_json, max_frames=max_frames)
     if as_json:
-        typer.echo(json.dumps({"weights": weights, "sequences": results}, indent=2))
+        typer.echo(json.dumps({"weights": weights, "sequences": results}, indent=2, allow_nan=False))
         return
     for path, result in results.items():
         typer.echo(format_result(result, title=f"{path} (weights {weights})"))
@@ -116,19 +117,25 @@ def evaluate(
 
 @app.command()
 def predict(
-    sequence: str = typer.Argument(..., help="Sequence folder (any layout staticmap reads, with poses)."),
+    sequence: str = typer.Argument(..., help="Sequence folder, bag or capture (any layout staticmap reads)."),
     out: str = typer.Option(..., "--out", "-o", help="Writes OUT/predictions/*.label and OUT/probabilities/*.npy."),
     weights: str = typer.Option("default", "--weights", "-w", help="Checkpoint file or shipped name (default)."),
     threads: int = typer.Option(1, help="torch CPU threads (more were 10-20x slower on a busy 2-core machine)."),
+    poses: str = typer.Option(None, "--poses", help="KITTI poses file (sensor to world, one row per scan); "
+                              "default: the sequence's poses, else estimated with KISS-ICP as staticmap build does."),
+    topic: str = typer.Option(None, "--topic", "-t", help="PointCloud2 topic of a ROS bag (when it has several)."),
 ) -> None:
     """Per-scan moving predictions: .label files (9 static, 251 moving) and moving probabilities."""
     from mambamos.checkpoint import load_model
     from mambamos.predict import write_predictions
     from staticmap.datasets import open_sequence
+    from staticmap.datasets.base import check_count
+    from staticmap.datasets.kitti_io import read_kitti_poses
 
     _set_threads(threads)
-
-    folder = write_predictions(load_model(weights), open_sequence(sequence), out)
+    data = open_sequence(sequence, topic=topic)
+    given = None if poses is None else check_count(Path(poses), read_kitti_poses(poses), len(data), "poses")
+    folder = write_predictions(load_model(weights), data, out, poses=given)
     typer.echo(f"wrote {folder}")
 
 

@@ -10,12 +10,14 @@ Distance bins use the range of each point from the sensor: < 20 m, 20-50 m, >= 5
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from mambamos.data import mos_classes
 
+log = logging.getLogger(__name__)
 MOVING = 3
 DISTANCE_BINS = (("< 20 m", 0.0, 20.0), ("20-50 m", 20.0, 50.0), (">= 50 m", 50.0, np.inf))
 
@@ -34,8 +36,9 @@ class Counts:
         self.points += int(len(moving))
 
     @staticmethod
-    def _ratio(a: int, b: int) -> float:
-        return a / b if b else float("nan")
+    def _ratio(a: int, b: int) -> float | None:
+        # None, not NaN, where a ratio is undefined (an empty distance bin): strict JSON (null).
+        return a / b if b else None
 
     def scores(self) -> dict:
         return {"iou": self._ratio(self.tp, self.tp + self.fp + self.fn), "recall": self._ratio(self.tp, self.tp + self.fn),
@@ -83,22 +86,39 @@ def evaluate_sequence(model, sequence, progress: bool = True, max_frames: int | 
     if not sequence.has_labels:
         raise DataError(getattr(sequence, "path", "?"), "sequence has no labels to evaluate against")
     evaluator = MOSEvaluator()
+    unlabelled = 0
     for frame, probs in predict_sequence(model, sequence, progress=progress):
         if max_frames is not None and frame >= max_frames:
             break
         scan = sequence[frame]
+        if scan.labels is None:  # labels on some frames only: score the labelled ones
+            unlabelled += 1
+            continue
         evaluator.add_labels(np.argmax(probs, axis=1), scan.labels, scan.points)
-    return evaluator.result()
+    result = evaluator.result()
+    result["unlabelled_frames"] = unlabelled
+    if unlabelled:
+        log.info("%s: scored %d labelled frames; %d frames have no labels",
+                 getattr(sequence, "path", "?"), evaluator.frames, unlabelled)
+    return result
+
+
+def _percent(value: float | None, width: int) -> str:
+    return f"{'-':>{width}}" if value is None else f"{100 * value:>{width}.2f}"
 
 
 def format_result(result: dict, title: str = "") -> str:
-    """The moving IoU line and the distance table as plain text."""
+    """The moving IoU line and the distance table as plain text ('-' where undefined)."""
     moving = result["moving"]
     lines = [title] if title else []
-    lines.append(f"moving IoU {100 * moving['iou']:.2f} %  (recall {100 * moving['recall']:.2f} %, "
-                 f"precision {100 * moving['precision']:.2f} %) over {result['frames']} current scans")
+    scored = f"over {result['frames']} current scans"
+    if result.get("unlabelled_frames"):
+        scored += f" ({result['unlabelled_frames']} frames without labels not scored)"
+    lines.append(f"moving IoU {_percent(moving['iou'], 0).strip()} %  (recall "
+                 f"{_percent(moving['recall'], 0).strip()} %, precision "
+                 f"{_percent(moving['precision'], 0).strip()} %) {scored}")
     lines.append(f"{'distance':<10}{'IoU %':>8}{'recall %':>10}{'precision %':>13}{'moving pts':>12}{'points':>10}")
     for name, s in result["by_distance"].items():
-        lines.append(f"{name:<10}{100 * s['iou']:>8.2f}{100 * s['recall']:>10.2f}{100 * s['precision']:>13.2f}"
-                     f"{s['tp'] + s['fn']:>12d}{s['points']:>10d}")
+        lines.append(f"{name:<10}{_percent(s['iou'], 8)}{_percent(s['recall'], 10)}"
+                     f"{_percent(s['precision'], 13)}{s['tp'] + s['fn']:>12d}{s['points']:>10d}")
     return "\n".join(lines)

@@ -20,7 +20,6 @@ import torch
 from tqdm import tqdm
 
 from mambamos.data import scans_to_current_frame, window_to_point
-from mambamos.dataset import read_window
 from mambamos.model import MambaMOS
 
 log = logging.getLogger(__name__)
@@ -67,32 +66,61 @@ def to_semantic_kitti(probs: np.ndarray) -> np.ndarray:
     return np.where(moving, MOVING_ID, STATIC_ID).astype(np.uint32)
 
 
+def window_poses(sequence, poses: np.ndarray | None = None, progress: bool = True) -> np.ndarray:
+    """Poses (N, 4, 4) that put each window in its current frame: ``poses`` when given, else the
+    sequence's own, else KISS-ICP odometry estimated as ``staticmap build`` does for its MOS
+    windows (locally consistent, no loop closures: the windows only span F scans)."""
+    from staticmap.errors import DataError
+
+    path = getattr(sequence, "path", None)
+    if poses is None:
+        poses = getattr(sequence, "poses", None)
+    if poses is None:
+        from staticmap.poses_pipeline import PosesConfig, estimate_poses
+
+        log.info("%s: no poses; estimating them with KISS-ICP odometry", path)
+        result = estimate_poses(sequence, PosesConfig(detect_loops=False), progress=progress)
+        poses = result.odometry.poses
+    poses = np.asarray(poses, dtype=np.float64)
+    if poses.shape != (len(sequence), 4, 4):
+        raise DataError(path, f"{len(poses)} poses for {len(sequence)} scans")
+    return poses
+
+
 def predict_sequence(model: MambaMOS, sequence, num_scans: int | None = None,
-                     progress: bool = True) -> Iterator[tuple[int, np.ndarray]]:
-    """``(frame, probs of the current scan)`` for every frame of ``sequence``."""
+                     progress: bool = True, poses: np.ndarray | None = None
+                     ) -> Iterator[tuple[int, np.ndarray]]:
+    """``(frame, probs of the current scan)`` for every frame of ``sequence``.
+
+    ``poses`` (N, 4, 4) default to the sequence's, else they are estimated (``window_poses``).
+    """
+    from mambamos.dataset import window_frames
+
     num_scans = num_scans or model.config.num_scans
-    if getattr(sequence, "poses", None) is None:
-        from staticmap.errors import DataError
-
-        raise DataError(getattr(sequence, "path", "?"), "sequence has no poses; MambaMOS needs them")
+    poses = window_poses(sequence, poses, progress)
     for frame in tqdm(range(len(sequence)), desc="predicting", unit="scan", disable=not progress):
-        scans = read_window(sequence, frame, num_scans)
-        yield frame, predict_window(model, scans)[0]
+        frames = window_frames(frame, num_scans)
+        scans = [sequence[i] for i in frames]
+        yield frame, predict_window(model, scans, [poses[i] for i in frames])[0]
 
 
-def write_predictions(model: MambaMOS, sequence, out: str | Path, progress: bool = True) -> Path:
+def write_predictions(model: MambaMOS, sequence, out: str | Path, progress: bool = True,
+                      poses: np.ndarray | None = None) -> Path:
     """``out/predictions/NNNNNN.label`` (9 static, 251 moving) and ``out/probabilities/NNNNNN.npy``
-    (float32 moving probability per point) for every scan; each file is written atomically."""
-    from staticmap.atomic import atomic_path
+    (float32 moving probability per point) for every scan; each file is written atomically.
+    A run that fails leaves ``out`` as it found it (removed if the run created it)."""
+    from staticmap.atomic import atomic_path, removed_on_failure
     from staticmap.datasets.kitti_io import write_label
 
     out = Path(out)
-    (out / "predictions").mkdir(parents=True, exist_ok=True)
-    (out / "probabilities").mkdir(parents=True, exist_ok=True)
-    for frame, probs in predict_sequence(model, sequence, progress=progress):
-        write_label(out / "predictions" / f"{frame:06d}.label", to_semantic_kitti(probs))
-        with atomic_path(out / "probabilities" / f"{frame:06d}.npy") as tmp:
-            with open(tmp, "wb") as handle:
-                np.save(handle, moving_probability(probs).astype(np.float32))
+    with removed_on_failure(out):
+        for frame, probs in predict_sequence(model, sequence, progress=progress, poses=poses):
+            if frame == 0:  # folders appear with the first prediction, not before the poses
+                (out / "predictions").mkdir(parents=True, exist_ok=True)
+                (out / "probabilities").mkdir(parents=True, exist_ok=True)
+            write_label(out / "predictions" / f"{frame:06d}.label", to_semantic_kitti(probs))
+            with atomic_path(out / "probabilities" / f"{frame:06d}.npy") as tmp:
+                with open(tmp, "wb") as handle:
+                    np.save(handle, moving_probability(probs).astype(np.float32))
     log.info("wrote %d predictions to %s", len(sequence), out)
     return out

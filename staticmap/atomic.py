@@ -73,3 +73,28 @@ def atomic_directory(path: str | Path, overwrite: bool = False) -> Iterator[Path
     finally:
         if partial.exists():
             shutil.rmtree(partial, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def removed_on_failure(path: str | Path) -> Iterator[Path]:
+    """Undo what the block added under the folder ``path`` if it raises.
+
+    A failed build or predict must not leave empty or half-filled output folders: on an
+    exception the folder is removed if the block created it, else only the entries the block
+    added are removed (what was there before is kept). The exception propagates.
+    """
+    path = Path(path)
+    existed = path.exists()
+    before = set(path.iterdir()) if existed and path.is_dir() else set()
+    try:
+        yield path
+    except BaseException:
+        if not existed:
+            shutil.rmtree(path, ignore_errors=True)
+        elif path.is_dir():
+            for entry in set(path.iterdir()) - before:
+                if entry.is_dir() and not entry.is_symlink():
+                    shutil.rmtree(entry, ignore_errors=True)
+                else:
+                    entry.unlink(missing_ok=True)
+        raise

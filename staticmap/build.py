@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from staticmap.atomic import removed_on_failure
 from staticmap.build_config import BuildConfig
 from staticmap.build_inputs import FrameRange, check_output_folder, parse_frames, resolve_poses
 from staticmap.config import write_config
@@ -42,7 +43,15 @@ class StageTimer(dict):
 
 def build_static_map(sequence, config: BuildConfig | None = None, out: str | Path = "map",
                      frames: str | None = None, progress: bool = True) -> dict:
-    """Build the clean static map of ``sequence`` into ``out``; returns the report."""
+    """Build the clean static map of ``sequence`` into ``out``; returns the report.
+
+    A build that fails leaves ``out`` as it found it (removed if the build created it)."""
+    with removed_on_failure(out):
+        return _build(sequence, config, out, frames, progress)
+
+
+def _build(sequence, config: BuildConfig | None, out: str | Path, frames: str | None,
+           progress: bool) -> dict:
     config = config or BuildConfig()
     out = check_output_folder(Path(out))
     view = FrameRange(sequence, parse_frames(frames, len(sequence)))
@@ -61,16 +70,18 @@ def build_static_map(sequence, config: BuildConfig | None = None, out: str | Pat
             update={"pose_error": integrator_config.estimated_pose_error})
     with tempfile.TemporaryDirectory(prefix=".staticmap-work-", dir=out) as work:
         integrator = VoxelMapIntegrator(integrator_config, work, mos_threshold=threshold)
-        timestamps = _integrate(view, poses, mos_poses, labeler, integrator, times, progress)
+        timestamps, labelled = _integrate(view, poses, mos_poses, labeler, integrator, times,
+                                          progress)
         if config.integrator.use_free_space:
             with times("free space"), tqdm(total=len(view), desc="free space", unit="scan",
                                           disable=not progress) as bar:
                 integrator.integrate_free_space(bar)
         result = integrator.result()
         scores = None
-        if view.has_labels:
+        if labelled:  # labels on some frames only: score the labelled ones
             with times("metrics"):
-                chunks = ((d["points"], d["moving_gt"]) for _, d in integrator.scan_data())
+                chunks = ((d["points"], d["moving_gt"]) for index, d in integrator.scan_data()
+                          if index in labelled)
                 scores = score_map(result.points[result.static], chunks)
         with times("write"):
             export.write_maps(out, result)
@@ -85,15 +96,19 @@ def build_static_map(sequence, config: BuildConfig | None = None, out: str | Pat
             write_config(config, out / "config.yaml")
     report = make_report(result, len(view), scores, dict(times), labeler=labeler.name,
                          pose_source=pose_source, free_space_pose_error=integrator_config.pose_error,
-                         sequence=str(view.path),
+                         sequence=str(view.path), labelled_frames=len(labelled),
                          frame_range=[view.frames.start, view.frames.stop])
     write_report(out, report)
     return report
 
 
-def _integrate(view, poses, mos_poses, labeler, integrator, times, progress) -> np.ndarray:
-    """Read, label (windows posed with ``mos_poses``) and insert every scan (with ``poses``)."""
+def _integrate(view, poses, mos_poses, labeler, integrator, times, progress
+               ) -> tuple[np.ndarray, set[int]]:
+    """Read, label (windows posed with ``mos_poses``) and insert every scan (with ``poses``).
+
+    Returns the timestamps and the indices of the scans that had ground-truth labels."""
     timestamps = np.zeros(len(view))
+    with_labels: set[int] = set()
 
     def posed_scans():
         for k in range(len(view)):
@@ -111,8 +126,10 @@ def _integrate(view, poses, mos_poses, labeler, integrator, times, progress) -> 
             with times("integrate"):
                 pose = poses[k]
                 moving_gt = None if scan.labels is None else is_moving(scan.labels)
+                if moving_gt is not None:
+                    with_labels.add(scan.index)
                 integrator.add_scan(scan.index, scan.world_points(pose), pose[:3, 3], log_odds,
                                     scan.intensity, moving_gt)
             bar.update(1)
     times["label"] -= times.get("read", 0.0)  # reading happens inside the labeler's pull
-    return timestamps
+    return timestamps, with_labels

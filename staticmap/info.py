@@ -34,31 +34,39 @@ def trajectory_length(poses: np.ndarray) -> float:
 
 
 def sequence_info(
-    source: Sequence | str | Path, sequence: str | None = None, progress: bool = True
+    source: Sequence | str | Path, sequence: str | None = None, progress: bool = True,
+    topic: str | None = None,
 ) -> dict:
     """Summary of a sequence (or of the sequence at a path, see ``open_sequence``).
 
     ``moving_fraction`` is the share of moving points (classes 251-259) among the labelled
     points, those not 'unlabeled' (0) or 'outlier' (1); None without labels.
     """
+    opened = None
     if isinstance(source, (str, Path)):
         from staticmap.datasets import open_sequence
 
-        source = open_sequence(source, sequence=sequence)
+        opened = Path(source).expanduser()
+        source = open_sequence(source, sequence=sequence, topic=topic)
     seq = source
     sizes = np.zeros(len(seq), dtype=np.int64)
     counts = np.zeros(1 << 16, dtype=np.int64)
     moving = 0
+    labelled_frames = 0
     for k, scan in enumerate(
         tqdm(seq, total=len(seq), desc="reading scans", unit="scan", disable=not progress)
     ):
         sizes[k] = len(scan)
         if scan.labels is not None:
+            labelled_frames += 1
             counts += np.bincount(semantic(scan.labels), minlength=1 << 16)
             moving += int(is_moving(scan.labels).sum())
     labelled = int(counts[2:].sum())
+    # The path the user opened; the reader's own path where it differs (a velodyne/ folder
+    # is read as its KITTI sequence, whose labels and poses lie beside it).
     info = {
-        "path": str(seq.path),
+        "path": str(opened if opened is not None and sequence is None else seq.path),
+        "read_as": str(seq.path),
         "format": seq.format,
         "scans": len(seq),
         "points": int(sizes.sum()),
@@ -68,6 +76,7 @@ def sequence_info(
             "max": int(sizes.max()),
         },
         "has_labels": bool(seq.has_labels),
+        "labelled_frames": labelled_frames,
         "has_poses": seq.poses is not None,
         "trajectory_length_m": None if seq.poses is None else trajectory_length(seq.poses),
         "labels": label_histogram(counts) if counts.any() else [],

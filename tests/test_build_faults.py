@@ -81,6 +81,5 @@ def test_ctrl_c_mid_build_cleans_up_its_temporary_files(sim, tmp_path):
         assert process.wait(60) != 0
     finally:
         process.kill()
-    assert_no_truncated_output(out)
-    assert not list(out.glob(".*")), "temporary files left after Ctrl-C"
-    assert not (out / "report.json").exists()
+    # The build created OUT, so a failed build removes it whole (issue 13, rough edge 3).
+    assert not out.exists(), "a build interrupted by Ctrl-C left its output folder behind"

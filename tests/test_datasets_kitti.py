@@ -162,7 +162,7 @@ def test_calib_and_times_round_trip(tmp_path):
     np.testing.assert_allclose(kitti_io.read_times(tmp_path / "times.txt"), times, rtol=1e-9)
 
 
-def test_partial_labels_and_short_times_fail_at_open(tmp_path):
+def test_short_times_fail_at_open_and_partial_labels_are_read(tmp_path):
     out = write_semantic_kitti(tmp_path / "s", make_scans(3), progress=False)
     assert isinstance(open_sequence(out), Sequence)
     (out / "times.txt").write_text("0.0\n0.1\n")
@@ -170,5 +170,6 @@ def test_partial_labels_and_short_times_fail_at_open(tmp_path):
         open_sequence(out)
     (out / "times.txt").unlink()
     (out / "labels" / "000001.label").unlink()
-    with pytest.raises(DataError, match=r"000001\.label: frame 1: label file missing"):
-        open_sequence(out)
+    sequence = open_sequence(out)
+    assert sequence.has_labels and sequence.labelled_frames == [0, 2]
+    assert sequence[1].labels is None and sequence[2].labels is not None

@@ -38,12 +38,15 @@ def main_callback(
 
 
 def setup_logging(level: int = logging.INFO) -> None:
+    from rich.console import Console
     from rich.logging import RichHandler
 
+    # Logs go to stderr so that stdout carries only the result (``info --json | jq`` works).
     logging.basicConfig(
         level=level,
         format="%(message)s",
         datefmt="[%X]",
-        handlers=[RichHandler(show_path=False, rich_tracebacks=False)],
+        handlers=[RichHandler(console=Console(stderr=True), show_path=False,
+                              rich_tracebacks=False)],
         force=True,
     )

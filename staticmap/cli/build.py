@@ -13,7 +13,8 @@ from staticmap.cli.app import app
 
 @app.command()
 def build(
-    sequence: Path = typer.Argument(..., help="Sequence folder (SemanticKITTI, scan folder, DynamicMap)."),
+    sequence: Path = typer.Argument(..., help="Sequence folder (SemanticKITTI, KITTI raw, scan "
+                                 "folder, DynamicMap), ROS bag, MCAP or Ouster capture."),
     out: Path = typer.Option(..., "--out", "-o", help="Output folder (created; must be writable)."),
     labeler: Optional[str] = typer.Option(None, help="mambamos (default), oracle (ground truth) or none."),
     weights: Optional[Path] = typer.Option(None, help="MambaMOS weights (default: the shipped ones)."),
@@ -23,11 +24,14 @@ def build(
     format: Optional[str] = typer.Option(None, "--format", help="ply (default) or dynamicmap."),
     dataset_sequence: Optional[str] = typer.Option(None, "--sequence", "-s",
                                                    help="Sequence id under a dataset root, e.g. 08."),
+    topic: Optional[str] = typer.Option(None, "--topic", "-t",
+                                        help="PointCloud2 topic of a ROS bag (when it has several)."),
 ) -> None:
     """Build a clean static map and a ghost report from a LiDAR sequence.
 
     Example: [bold]staticmap build data/sim --out map --labeler oracle[/bold]
     """
+    from staticmap.atomic import removed_on_failure
     from staticmap.build import build_static_map
     from staticmap.build_config import BuildConfig
     from staticmap.build_inputs import check_output_folder
@@ -35,14 +39,19 @@ def build(
     from staticmap.datasets import open_sequence
     from staticmap.report import format_table
 
-    check_output_folder(out)  # before any work
-    overrides = {"labeler": {"name": labeler, "weights": str(weights) if weights else None},
-                 "poses": {"source": poses}, "output": {"format": format}}
-    overrides = {k: {kk: vv for kk, vv in v.items() if vv is not None} for k, v in overrides.items()}
-    settings = load_config(BuildConfig, config, **overrides)
-    data = open_sequence(sequence, dataset_sequence)
-    report = build_static_map(data, settings, out, frames=frames)
+    with removed_on_failure(out):  # a failed build leaves no empty output folder behind
+        check_output_folder(out)  # before any work
+        overrides = {"labeler": {"name": labeler, "weights": str(weights) if weights else None},
+                     "poses": {"source": poses}, "output": {"format": format}}
+        overrides = {k: {kk: vv for kk, vv in v.items() if vv is not None}
+                     for k, v in overrides.items()}
+        settings = load_config(BuildConfig, config, **overrides)
+        data = open_sequence(sequence, dataset_sequence, topic=topic)
+        report = build_static_map(data, settings, out, frames=frames)
     typer.echo(format_table({f"{report['labeler']} labeler": report}))
+    if 0 < report.get("labelled_frames", 0) < report["frames"]:
+        typer.echo(f"ghosts scored on the {report['labelled_frames']} of {report['frames']} "
+                   "frames that have labels")
     typer.echo(f"wrote {out}/static_map.ply, raw_map.ply, report.json, report.png")
 
 

@@ -24,14 +24,20 @@ def print_info(info: dict) -> None:
     summary.add_column("field", style="bold")
     summary.add_column("value")
     per_scan = info["points_per_scan"]
-    rows = [
+    rows = []
+    if info.get("read_as") and info["read_as"] != info["path"]:
+        rows.append(("read as", info["read_as"]))
+    labels = _yes_no(info["has_labels"])
+    if info["has_labels"] and info.get("labelled_frames", info["scans"]) < info["scans"]:
+        labels += f" ({info['labelled_frames']} of {info['scans']} scans)"
+    rows += [
         ("format", info["format"]),
         ("scans", str(info["scans"])),
         (
             "points per scan",
             f"min {per_scan['min']}, mean {per_scan['mean']:.1f}, max {per_scan['max']}",
         ),
-        ("labels", _yes_no(info["has_labels"])),
+        ("labels", labels),
         ("poses", _yes_no(info["has_poses"])),
     ]
     if info.get("duration_s") is not None:
@@ -72,12 +78,15 @@ def info(
     sequence: Optional[str] = typer.Option(
         None, "--sequence", "-s", help="Sequence id under a KITTI dataset root, e.g. 08."
     ),
+    topic: Optional[str] = typer.Option(
+        None, "--topic", "-t", help="PointCloud2 topic of a ROS bag (when it has several)."
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
 ) -> None:
     """Show what a LiDAR sequence holds: format, scans, points per scan, labels and poses."""
     from staticmap.info import sequence_info
 
-    summary = sequence_info(path, sequence=sequence, progress=True)
+    summary = sequence_info(path, sequence=sequence, progress=True, topic=topic)
     if as_json:
         typer.echo(json.dumps(summary, indent=2))
     else:

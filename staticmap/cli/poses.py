@@ -18,6 +18,8 @@ def poses(
     config: Optional[Path] = typer.Option(None, "--config", "-c", help="YAML with PosesConfig sections."),
     sequence_id: Optional[str] = typer.Option(None, "--sequence", "-s", help="Sequence id under a dataset root."),
     overwrite: bool = typer.Option(False, help="Replace OUT if it exists."),
+    topic: Optional[str] = typer.Option(None, "--topic", "-t",
+                                        help="PointCloud2 topic of a ROS bag (when it has several)."),
 ) -> None:
     """Estimate the trajectory: KISS-ICP odometry, loop closures, GTSAM smoothing.
 
@@ -32,7 +34,7 @@ def poses(
     from staticmap.poses_pipeline import PosesConfig, estimate_poses
 
     settings = load_config(PosesConfig, config, detect_loops=False if no_loops else None)
-    data = open_sequence(sequence, sequence=sequence_id)
+    data = open_sequence(sequence, sequence=sequence_id, topic=topic)
     result = estimate_poses(data, settings)
     with atomic_directory(out, overwrite=overwrite) as folder:
         summary = write_outputs(result, folder, data.poses, sequence)

@@ -32,10 +32,13 @@ def find_sequence_folder(root: Path, sequence: str) -> Path:
     )
 
 
-def open_sequence(path: str | Path, sequence: str | int | None = None) -> Sequence:
+def open_sequence(
+    path: str | Path, sequence: str | int | None = None, topic: str | None = None
+) -> Sequence:
     """Open the sequence at ``path`` with the reader its layout calls for.
 
-    ``sequence`` picks a sequence under a KITTI dataset root (``root/sequences/<id>``).
+    ``sequence`` picks a sequence under a KITTI dataset root (``root/sequences/<id>``);
+    ``topic`` the PointCloud2 topic of a ROS bag.
     """
     from staticmap.datasets.dynamicmap import DynamicMapSequence
     from staticmap.datasets.folder import SCAN_SUFFIXES, ScanFolder

@@ -57,20 +57,21 @@ class SemanticKittiSequence(ScanSequence):
         else:
             self.timestamps = default_timestamps(n)
 
-    def _find_labels(self, n: int) -> list[Path] | None:
+    def _find_labels(self, n: int) -> list[Path | None] | None:
+        """Label file of every scan, None where a scan has none (labels on some frames only
+        are accepted: scoring uses the labelled frames); None when no scan has one."""
         folder = self.path / "labels"
         if not folder.is_dir():
             return None
         files = [folder / f"{scan.stem}.label" for scan in self.files]
-        missing = [f for f in files if not f.exists()]
-        if len(missing) == n:
+        found: list[Path | None] = [f if f.exists() else None for f in files]
+        labelled = sum(f is not None for f in found)
+        if labelled == 0:
             return None
-        if missing:
-            frame = files.index(missing[0])
-            raise DataError(
-                missing[0], f"label file missing ({len(missing)} of {n} scans have none)", frame
-            )
-        return files
+        if labelled < n:
+            log.info("%s: %d of %d scans have labels; the others are read without",
+                     folder, labelled, n)
+        return found
 
     def _read_tr(self) -> np.ndarray:
         calib = self.path / "calib.txt"
@@ -94,14 +95,23 @@ class SemanticKittiSequence(ScanSequence):
 
     @property
     def has_labels(self) -> bool:
+        """True when at least one scan has labels (see ``labelled_frames``)."""
         return self.label_files is not None
+
+    @property
+    def labelled_frames(self) -> list[int]:
+        """Indices of the scans that have a label file."""
+        if self.label_files is None:
+            return []
+        return [k for k, f in enumerate(self.label_files) if f is not None]
 
     def _read(self, index: int) -> Scan:
         path = self.files[index]
         points, remission = kitti_io.read_bin(path, frame=index)
         labels = None
-        if self.label_files is not None:
-            labels = kitti_io.read_label(self.label_files[index], frame=index, expected=len(points))
+        label_file = None if self.label_files is None else self.label_files[index]
+        if label_file is not None:
+            labels = kitti_io.read_label(label_file, frame=index, expected=len(points))
         scan = Scan(
             points=points,
             index=index,

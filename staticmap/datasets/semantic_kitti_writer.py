@@ -26,7 +26,8 @@ def write_semantic_kitti(
     """Write ``scans`` as one SemanticKITTI sequence folder and return its path.
 
     Scans go to velodyne/NNNNNN.bin (frames numbered in iteration order), labels to
-    labels/NNNNNN.label when the scans have them, LiDAR poses to poses.txt as camera poses
+    labels/NNNNNN.label for the scans that have them (some frames only is fine, as the reader
+    accepts), LiDAR poses to poses.txt as camera poses
     (Tr @ T_lidar @ inv(Tr); equal to the LiDAR poses with the default identity ``calib_tr``),
     calib.txt (P0-P3 identity, Tr), and times.txt (``timestamps``, else each scan's timestamp).
     The folder is built under a temporary name and appears only when complete; an existing
@@ -37,14 +38,12 @@ def write_semantic_kitti(
     with atomic_directory(out_dir, overwrite=overwrite) as partial:
         (partial / "velodyne").mkdir()
         poses = OptionalColumn("poses")
-        has_labels = OptionalColumn("labels")
         times = []
         for frame, scan in enumerate(
             tqdm(scans, desc="writing scans", unit="scan", disable=not progress)
         ):
             name = scan_name(frame)
             kitti_io.write_bin(partial / "velodyne" / f"{name}.bin", scan.points, scan.intensity)
-            has_labels.add(frame, None if scan.labels is None else True)
             if scan.labels is not None:
                 kitti_io.write_label(partial / "labels" / f"{name}.label", scan.labels)
             poses.add(frame, scan.pose)
