@@ -53,10 +53,12 @@ def sequence_info(
     counts = np.zeros(1 << 16, dtype=np.int64)
     moving = 0
     labelled_frames = 0
+    timed_scans = 0
     for k, scan in enumerate(
         tqdm(seq, total=len(seq), desc="reading scans", unit="scan", disable=not progress)
     ):
         sizes[k] = len(scan)
+        timed_scans += scan.times is not None
         if scan.labels is not None:
             labelled_frames += 1
             counts += np.bincount(semantic(scan.labels), minlength=1 << 16)
@@ -78,12 +80,16 @@ def sequence_info(
         "has_labels": bool(seq.has_labels),
         "labelled_frames": labelled_frames,
         "has_poses": seq.poses is not None,
+        "scans_with_point_times": int(timed_scans),
         "trajectory_length_m": None if seq.poses is None else trajectory_length(seq.poses),
         "labels": label_histogram(counts) if counts.any() else [],
         "labelled_points": labelled,
         "moving_points": moving,
         "moving_fraction": moving / labelled if labelled else None,
     }
+    describe = getattr(seq, "describe", None)
+    if callable(describe):  # reader-specific facts: a bag's topics and fields
+        info.update(describe())
     timestamps = getattr(seq, "timestamps", None)
     if timestamps is not None and len(timestamps):
         info["duration_s"] = float(timestamps[-1] - timestamps[0])

@@ -40,6 +40,12 @@ def print_info(info: dict) -> None:
         ("labels", labels),
         ("poses", _yes_no(info["has_poses"])),
     ]
+    if info.get("scans_with_point_times"):
+        rows.append(("per-point times", f"{info['scans_with_point_times']} scans (deskewed)"))
+    if info.get("topic"):
+        rows.append(("topic", f"{info['topic']} ({info['message_type']})"))
+    if info.get("fields"):
+        rows.append(("fields", ", ".join(f"{f['name']} {f['type']}" for f in info["fields"])))
     if info.get("duration_s") is not None:
         rows.append(("duration", f"{info['duration_s']:.2f} s"))
     if info["trajectory_length_m"] is not None:
@@ -54,6 +60,13 @@ def print_info(info: dict) -> None:
     for row in rows:
         summary.add_row(*row)
     console.print(summary)
+    if info.get("topics"):
+        topics = Table(title="topics")
+        for column, justify in (("topic", "left"), ("type", "left"), ("messages", "right")):
+            topics.add_column(column, justify=justify)
+        for name, topic in info["topics"].items():
+            topics.add_row(name, topic["type"], str(topic["messages"]))
+        console.print(topics)
     if info["labels"]:
         histogram = Table(title="labels")
         for column, justify in (
@@ -73,7 +86,8 @@ def print_info(info: dict) -> None:
 @app.command()
 def info(
     path: Path = typer.Argument(
-        ..., help="A sequence folder, a dataset root (with --sequence) or a folder of scans."
+        ..., help="A sequence folder, a dataset root (with --sequence), a folder of scans, a ROS bag "
+        "(.bag, ROS 2 folder, .db3, .mcap) or an Ouster capture (.pcap, .osf)."
     ),
     sequence: Optional[str] = typer.Option(
         None, "--sequence", "-s", help="Sequence id under a KITTI dataset root, e.g. 08."
