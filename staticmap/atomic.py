@@ -80,17 +80,21 @@ def removed_on_failure(path: str | Path) -> Iterator[Path]:
     """Undo what the block added under the folder ``path`` if it raises.
 
     A failed build or predict must not leave empty or half-filled output folders: on an
-    exception the folder is removed if the block created it, else only the entries the block
-    added are removed (what was there before is kept). The exception propagates.
+    exception the folder is removed if the block created it (with the parents it created),
+    else only the entries the block added are removed (what was there before is kept). The
+    exception propagates.
     """
     path = Path(path)
     existed = path.exists()
     before = set(path.iterdir()) if existed and path.is_dir() else set()
+    created = path  # the outermost folder of ``path`` that does not exist yet
+    while not existed and not created.parent.exists():
+        created = created.parent
     try:
         yield path
     except BaseException:
         if not existed:
-            shutil.rmtree(path, ignore_errors=True)
+            shutil.rmtree(created, ignore_errors=True)
         elif path.is_dir():
             for entry in set(path.iterdir()) - before:
                 if entry.is_dir() and not entry.is_symlink():

@@ -2,7 +2,8 @@
 
 Each scan's points are put into the range image of an OS-1-64 (512 x 10) with the simulator's
 beam elevations: every point goes to the pixel whose beam direction is nearest (within 0.6
-degrees), the nearest point of a pixel wins, and its range becomes the pixel's RANGE (mm). Column timestamps sweep the 100 ms
+degrees), the nearest point of a pixel wins, and its range becomes the pixel's RANGE (mm).
+Column timestamps sweep the 100 ms
 of a turn. The frames are written as an OSF, or as lidar packets in a pcap with the metadata
 JSON beside it.
 """
@@ -79,8 +80,8 @@ def write_capture(path: Path, scans, start_ns: int = 1_700_000_000_000_000_000) 
         writer.close()
         return path
     packet_format = core.PacketFormat(info)
-    packets = [packet for frame in frames
-               for packet in core.frame_to_packets(frame, packet_format, info.init_id, int(info.sn))]
+    packets = [packet for frame in frames for packet in
+               core.frame_to_packets(frame, packet_format, info.init_id, int(info.sn))]
     pcap.record(packets, str(path), lidar_port=7502, imu_port=7503)
     path.with_suffix(".json").write_text(info.to_json_string())
     return path

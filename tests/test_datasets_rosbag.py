@@ -78,7 +78,7 @@ def test_raw_mcap_and_db3_files_open_without_their_folder(bags):
         assert len(open_sequence(storage)) == FRAMES
 
 
-@pytest.mark.parametrize("kind", ["ros1", "sqlite3"])
+@pytest.mark.parametrize("kind", list(KINDS))
 def test_livox_custom_msg(tmp_path, kind):
     scans = small_scans(2)
     bag = write_rosbag(tmp_path / KINDS[kind], scans, kind=kind, livox=True, stamp_offset=START)
@@ -119,6 +119,23 @@ def test_several_topics_need_a_choice_listing_them(tmp_path):
     info = json.loads(result.stdout)
     assert info["topic"] == "/front/points" and set(info["topics"]) == {"/front/points",
                                                                         "/rear/points"}
+
+
+def test_a_bag_without_point_clouds_names_its_topics(tmp_path):
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS1_NOETIC)
+    msgtype = "std_msgs/msg/String"
+    with Writer(tmp_path / "chat.bag") as writer:
+        connection = writer.add_connection("/chatter", msgtype, typestore=typestore)
+        message = typestore.types[msgtype](data="hello")
+        writer.write(connection, 1, typestore.serialize_ros1(message, msgtype))
+    with pytest.raises(DataError, match=r"chat\.bag: no sensor_msgs/PointCloud2 or Livox "
+                       r"CustomMsg topic in the bag \(topics: /chatter \(std_msgs/msg/String"):
+        open_sequence(tmp_path / "chat.bag")
+    with pytest.raises(FileExistsError):
+        write_rosbag(tmp_path / "chat.bag", small_scans(1), kind="ros1")
 
 
 def test_random_access_matches_streaming(bags):

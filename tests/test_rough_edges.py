@@ -104,13 +104,15 @@ def test_predict_without_poses_estimates_them_or_takes_a_file(partly_labelled, t
     assert len(list((tmp_path / "est" / "predictions").glob("*.label"))) == FRAMES
     poses_file = tmp_path / "poses.txt"
     write_kitti_poses(poses_file, open_sequence(partly_labelled).poses)
-    result = runner.invoke(mambamos_app, ["predict", str(no_poses), "--out", str(tmp_path / "file"),
-                                          "--weights", str(tiny_weights), "--poses", str(poses_file)])
+    result = runner.invoke(mambamos_app, ["predict", str(no_poses), "--out",
+                                          str(tmp_path / "file"), "--weights", str(tiny_weights),
+                                          "--poses", str(poses_file)])
     assert result.exit_code == 0, result.output
     assert len(list((tmp_path / "file" / "probabilities").glob("*.npy"))) == FRAMES
     write_kitti_poses(poses_file, open_sequence(partly_labelled).poses[:2])
-    result = runner.invoke(mambamos_app, ["predict", str(no_poses), "--out", str(tmp_path / "short"),
-                                          "--weights", str(tiny_weights), "--poses", str(poses_file)])
+    result = runner.invoke(mambamos_app, ["predict", str(no_poses), "--out",
+                                          str(tmp_path / "short"), "--weights", str(tiny_weights),
+                                          "--poses", str(poses_file)])
     assert isinstance(result.exception, DataError)
     assert "poses.txt: frame 2: 2 poses for 6 scans" in str(result.exception)
     assert not (tmp_path / "short").exists()
@@ -129,7 +131,7 @@ def test_failed_build_and_predict_leave_nothing_behind(partly_labelled, tmp_path
     result = runner.invoke(app, ["build", str(partly_labelled), "--out", str(out),
                                  "--labeler", "oracle", "--poses", "ground-truth"])
     assert "oracle labeler needs ground-truth labels" in str(result.exception)
-    assert not out.exists()
+    assert not (tmp_path / "deep").exists()  # nor the parent the build made for it
     # An existing (user-made) folder is kept, with nothing added to it.
     kept = tmp_path / "kept"
     kept.mkdir()

@@ -86,8 +86,8 @@ def print_info(info: dict) -> None:
 @app.command()
 def info(
     path: Path = typer.Argument(
-        ..., help="A sequence folder, a dataset root (with --sequence), a folder of scans, a ROS bag "
-        "(.bag, ROS 2 folder, .db3, .mcap) or an Ouster capture (.pcap, .osf)."
+        ..., help="A sequence folder, a dataset root (with --sequence), a folder of scans, a "
+        "ROS bag (.bag, ROS 2 folder, .db3, .mcap) or an Ouster capture (.pcap, .osf)."
     ),
     sequence: Optional[str] = typer.Option(
         None, "--sequence", "-s", help="Sequence id under a KITTI dataset root, e.g. 08."

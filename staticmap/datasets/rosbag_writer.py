@@ -2,7 +2,8 @@
 
 Scans become ``sensor_msgs/PointCloud2`` messages (x, y, z float32, intensity float32 0-255
 as Velodyne drivers write it, and, for scans with per-point times, a time field in one
-driver's convention) or Livox ``CustomMsg`` messages. Made for tests and for handing simulated drives to ROS tools.
+driver's convention) or Livox ``CustomMsg`` messages. Made for tests and for handing
+simulated drives to ROS tools.
 """
 
 from __future__ import annotations
@@ -96,6 +97,8 @@ def write_rosbag(path: str | Path, scans: Iterable[Scan], kind: BagKind = "mcap"
     typestore.register(livox_types())
     msgtype = "livox_ros_driver2/msg/CustomMsg" if livox else "sensor_msgs/msg/PointCloud2"
     path = Path(path)
+    if path.exists():
+        raise FileExistsError(f"{path} exists; a bag is never overwritten")
     if kind == "ros1":
         from rosbags.rosbag1 import Writer
 
@@ -108,8 +111,6 @@ def write_rosbag(path: str | Path, scans: Iterable[Scan], kind: BagKind = "mcap"
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     plugin = StoragePlugin.MCAP if kind == "mcap" else StoragePlugin.SQLITE3
-    if path.exists():
-        raise FileExistsError(f"{path} exists; a bag is never overwritten")
     path.parent.mkdir(parents=True, exist_ok=True)
     # Written under a temporary parent with its final name (the storage file and metadata.yaml
     # are named after the folder), then moved into place when complete.
