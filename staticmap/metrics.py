@@ -75,13 +75,12 @@ def score_map(output_points: np.ndarray, gt_chunks: Iterable[tuple[np.ndarray, n
 
 
 def ground_truth_chunks(sequence, poses: np.ndarray):
-    """(world points, dynamic flags) of every scan of a labelled sequence, with ``poses``."""
+    """(world points, dynamic flags) of every labelled scan of a sequence, with ``poses``.
+
+    Scans without labels (labels on some frames only) are left out of the scoring."""
     from staticmap.labels import is_moving
 
     for k in range(len(sequence)):
         scan = sequence[k]
-        if scan.labels is None:
-            from staticmap.errors import DataError
-
-            raise DataError(scan.source, "no ground-truth labels for this scan", scan.index)
-        yield scan.world_points(poses[k]), is_moving(scan.labels)
+        if scan.labels is not None:
+            yield scan.world_points(poses[k]), is_moving(scan.labels)

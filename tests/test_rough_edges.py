@@ -67,6 +67,11 @@ def test_partial_labels_build_scores_the_labelled_frames(partly_labelled, tmp_pa
     report = json.loads((tmp_path / "none" / "report.json").read_text())
     assert report["labelled_frames"] == 3 and report["ghost_source"] == "ground-truth labels"
     assert "ghosts scored on the 3 of 6 frames that have labels" in none.output
+    compare = runner.invoke(app, ["compare", str(tmp_path / "none" / "raw_map.ply"),
+                                  str(tmp_path / "none" / "static_map.ply"), "--gt",
+                                  str(partly_labelled)])
+    assert compare.exit_code == 0, compare.output
+    assert "ground-truth labels" in compare.stdout
     # Frames 0:3 have no labels at all: the build runs and counts ghosts by free space.
     head = runner.invoke(app, ["build", str(partly_labelled), "--out", str(tmp_path / "head"),
                                "--labeler", "none", "--poses", "ground-truth", "--frames", "0:3"])
