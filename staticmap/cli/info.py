@@ -42,6 +42,8 @@ def print_info(info: dict) -> None:
     ]
     if info.get("scans_with_point_times"):
         rows.append(("per-point times", f"{info['scans_with_point_times']} scans (deskewed)"))
+    if info.get("sensor"):
+        rows.append(("sensor", f"{info['sensor']} (serial {info.get('serial', '?')})"))
     if info.get("topic"):
         rows.append(("topic", f"{info['topic']} ({info['message_type']})"))
     if info.get("fields"):
