@@ -15,7 +15,9 @@ from staticmap.simulation import shapes
 from staticmap.simulation.config import TrafficConfig
 from staticmap.simulation.scene import car_parts, person_parts
 
-MOVING_CAR, MOVING_CYCLIST, MOVING_PERSON = 252, 253, 254
+MOVING_CAR, MOVING_CYCLIST, MOVING_PERSON, MOVING_OTHER = 252, 253, 254, 259
+# The static class of each moving one: car, bicyclist, person, other-vehicle.
+STATIC_CLASS = {MOVING_CAR: 10, MOVING_CYCLIST: 31, MOVING_PERSON: 30, MOVING_OTHER: 20}
 _DT = 0.02  # integration step of the speed profiles, seconds
 
 
@@ -29,10 +31,30 @@ class Agent:
     distance: np.ndarray  # travelled distance sampled every _DT seconds
     parts: list[tuple[np.ndarray, np.ndarray]]
     reflectivity: float
+    static_semantic: int = 0  # the class it has while it stands still (stopped_static)
+    lateral: np.ndarray | None = None  # offset added over time (pulling out, crossing), every _DT
+    heading: float = 0.0  # yaw relative to the direction of travel
+
+    def _step(self, t: float) -> int:
+        return max(0, min(int(t / _DT), len(self.distance) - 1))
 
     def arc_length(self, t: float) -> float:
-        i = min(int(t / _DT), len(self.distance) - 1)
-        return self.start + self.direction * float(self.distance[i])
+        return self.start + self.direction * float(self.distance[self._step(t)])
+
+    def offset_at(self, t: float) -> float:
+        return self.offset + (0.0 if self.lateral is None else float(self.lateral[self._step(t)]))
+
+    def speed(self, t: float) -> float:
+        i = min(self._step(t), len(self.distance) - 2)
+        along = self.distance[i + 1] - self.distance[i]
+        across = 0.0 if self.lateral is None else self.lateral[i + 1] - self.lateral[i]
+        return float(np.hypot(along, across) / _DT)
+
+    def semantic_at(self, t: float, stopped_static: bool) -> int:
+        """Its class at ``t``: the static one while it stands (below 0.1 m/s) if asked to."""
+        if stopped_static and self.static_semantic and self.speed(t) < 0.1:
+            return self.static_semantic
+        return self.semantic
 
 
 def speed_profile(rng: np.random.Generator, cruise: float, duration: float, stop_and_go: bool,
@@ -46,9 +68,14 @@ def speed_profile(rng: np.random.Generator, cruise: float, duration: float, stop
             stop = rng.uniform(2.0, 6.0)
             target[int(t / _DT): int((t + stop) / _DT)] = 0.0
             t += stop + rng.uniform(4.0, 12.0)
-    speed = np.empty(steps)
+    return track(target, acceleration)
+
+
+def track(target: np.ndarray, acceleration: float) -> np.ndarray:
+    """Distance travelled (every _DT) by acceleration-limited tracking of a target speed."""
+    speed = np.empty(len(target))
     v = target[0]
-    for i in range(steps):  # acceleration-limited tracking of the target speed
+    for i in range(len(target)):
         v += np.clip(target[i] - v, -acceleration * _DT, acceleration * _DT)
         speed[i] = v
     return np.concatenate([[0.0], np.cumsum(speed[:-1] * _DT)])
@@ -68,7 +95,7 @@ def make_agents(rng: np.random.Generator, config: TrafficConfig, loop_length: fl
         # estimate along (measured: 0.7 m of drift in the first second). Later encounters stay.
         start = rng.uniform(40.0, loop_length - 40.0)
         agents.append(Agent(semantic, instance, offset, direction, start, distance, parts,
-                            reflectivity))
+                            reflectivity, STATIC_CLASS[semantic]))
         instance += 1
 
     lanes = [(cross.SAME_LANE, 1), (cross.ONCOMING_LANES[0], -1), (cross.ONCOMING_LANES[1], -1)]
@@ -92,16 +119,18 @@ def make_agents(rng: np.random.Generator, config: TrafficConfig, loop_length: fl
 
 
 def agents_mesh(agents: list[Agent], loop: cross.RoadLoop, terrain, t: float,
-                centre: np.ndarray, radius: float) -> shapes.MeshBuilder:
+                centre: np.ndarray, radius: float, stopped_static: bool = False) -> shapes.MeshBuilder:
     """Meshes of the agents within ``radius`` of ``centre`` at time ``t``."""
     builder = shapes.MeshBuilder()
     for agent in agents:
-        xy, tangent = loop.frame(agent.arc_length(t), agent.offset)
+        xy, tangent = loop.frame(agent.arc_length(t), agent.offset_at(t))
         if np.hypot(*(xy - centre[:2])) > radius:
             continue
         yaw = float(np.arctan2(tangent[1], tangent[0])) + (np.pi if agent.direction < 0 else 0.0)
+        yaw += agent.heading
         z = float(terrain.height(xy)[0])
+        semantic = agent.semantic_at(t, stopped_static)
         for vertices, triangles in agent.parts:
             builder.add(shapes.place(vertices, yaw, [xy[0], xy[1], z]), triangles,
-                        agent.semantic, agent.instance, agent.reflectivity)
+                        semantic, agent.instance, agent.reflectivity)
     return builder

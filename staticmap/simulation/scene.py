@@ -23,8 +23,11 @@ def _clear_of_road(loop: RoadLoop, footprint_xy: np.ndarray, margin: float) -> b
 
 
 def add_buildings(builder: shapes.MeshBuilder, loop: RoadLoop, terrain: Terrain,
-                  rng: np.random.Generator) -> None:
-    """Rows of boxes on both sides with varying setback, so facades have corners and gaps."""
+                  rng: np.random.Generator) -> list[int]:
+    """Rows of boxes on both sides with varying setback, so facades have corners and gaps.
+
+    Returns the solid indices of the building boxes (for glass facades)."""
+    buildings = []
     for side in (+1, -1):
         s = rng.uniform(0, 10)
         while s < loop.length:
@@ -43,9 +46,10 @@ def add_buildings(builder: shapes.MeshBuilder, loop: RoadLoop, terrain: Terrain,
                 base = float(terrain.height(corners).min()) - 0.5
                 vertices = shapes.place(shapes.box(length, depth, height + 0.5)[0], yaw,
                                         [xy[0], xy[1], base])
-                builder.add(vertices, triangles, 50, 0, float(rng.uniform(0.25, 0.45)))
+                buildings.append(builder.add(vertices, triangles, 50, 0, float(rng.uniform(0.25, 0.45))))
                 add_facade_pillars(builder, loop, rng, s, length, side * setback, base, height)
             s += length + gap
+    return buildings
 
 
 def add_facade_pillars(builder: shapes.MeshBuilder, loop: RoadLoop, rng: np.random.Generator,
@@ -82,7 +86,7 @@ def add_verge_clutter(builder: shapes.MeshBuilder, loop: RoadLoop, terrain: Terr
             radius = rng.uniform(0.4, 0.9)
             vertices, triangles = shapes.sphere(radius, rings=5, segments=8)
             builder.add(shapes.place(vertices * [1.0, 1.0, 0.8], 0.0, [xy[0], xy[1], z + radius * 0.5]),
-                        triangles, 70, 0, 0.45)
+                        triangles, 70, 0, 0.45, shapes.VEGETATION)
 
 
 def add_street_furniture(builder: shapes.MeshBuilder, loop: RoadLoop, terrain: Terrain,
@@ -111,7 +115,7 @@ def add_street_furniture(builder: shapes.MeshBuilder, loop: RoadLoop, terrain: T
             radius = rng.uniform(1.1, 2.0)
             vertices, triangles = shapes.sphere(radius)
             builder.add(shapes.place(vertices, 0.0, [xy[0], xy[1], z + trunk + radius * 0.8]),
-                        triangles, 70, 0, 0.45)
+                        triangles, 70, 0, 0.45, shapes.VEGETATION)
             s += rng.uniform(6, 18)
 
 

@@ -8,6 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
+# Surface materials: how a ray that reaches a triangle behaves (staticmap.simulation.returns).
+SOLID, VEGETATION, GLASS, THIN = 0, 1, 2, 3
+
 _BOX_VERTICES = np.array(
     [[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (0.0, 1.0)], dtype=np.float64
 )
@@ -58,6 +61,21 @@ def sphere(radius: float, rings: int = 6, segments: int = 10) -> tuple[np.ndarra
     return vertices, np.array(triangles, dtype=np.int64)
 
 
+def convex_blob(rng: np.random.Generator, size: np.ndarray, points: int = 14) -> tuple[np.ndarray, np.ndarray]:
+    """Convex hull of random points in an ellipsoid of extents ``size`` (x, y, z), standing on z=0."""
+    from scipy.spatial import ConvexHull
+
+    direction = rng.normal(size=(points, 3))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    cloud = direction * rng.uniform(0.6, 1.0, (points, 1)) * np.asarray(size) / 2
+    hull = ConvexHull(cloud)
+    used = np.unique(hull.simplices)
+    remap = np.full(points, -1)
+    remap[used] = np.arange(len(used))
+    vertices = cloud[used] - [0.0, 0.0, cloud[used, 2].min()]
+    return vertices, remap[hull.simplices].astype(np.int64)
+
+
 def place(vertices: np.ndarray, yaw: float, position) -> np.ndarray:
     """Rotate about z by ``yaw`` and translate to ``position`` (x, y, z)."""
     c, s = np.cos(yaw), np.sin(yaw)
@@ -72,14 +90,27 @@ class MeshBuilder:
         self._vertices: list[np.ndarray] = []
         self._triangles: list[np.ndarray] = []
         self._attributes: list[tuple[int, int, float, int]] = []
+        self._materials: list[int] = []
         self._count = 0
 
     def add(self, vertices: np.ndarray, triangles: np.ndarray, semantic: int,
-            instance: int = 0, reflectivity: float = 0.3) -> None:
+            instance: int = 0, reflectivity: float = 0.3, material: int = SOLID) -> int:
+        """Add one solid; returns its index (for ``set_material``)."""
         self._vertices.append(vertices)
         self._triangles.append(triangles + self._count)
         self._attributes.append((semantic, instance, reflectivity, len(triangles)))
+        self._materials.append(material)
         self._count += len(vertices)
+        return len(self._attributes) - 1
+
+    def set_material(self, solid: int, material: int) -> None:
+        self._materials[solid] = material
+
+    def surface(self) -> tuple[np.ndarray, np.ndarray]:
+        """(per-triangle material uint8, per-triangle solid index int64), in ``build`` order."""
+        counts = [a[3] for a in self._attributes]
+        return (np.repeat(np.asarray(self._materials, np.uint8), counts),
+                np.repeat(np.arange(len(counts)), counts))
 
     def __len__(self) -> int:
         return len(self._attributes)
