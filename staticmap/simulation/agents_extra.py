@@ -57,7 +57,7 @@ def pulling_out(rng: np.random.Generator, config: TrafficConfig, loop_length: fl
         side = int(rng.choice([-1, 1]))
         lane = cross.SAME_LANE if side < 0 else cross.ONCOMING_LANES[1]
         target = np.full(int(duration / _DT) + 2, rng.uniform(3.0, 10.0))
-        target[: int(rng.uniform(0.0, 0.6) * duration / _DT)] = 0.0
+        target[: max(1, int(rng.uniform(0.0, 0.6) * duration / _DT))] = 0.0  # parked, then off
         distance = track(target, 2.0)
         blend = 0.5 * (1 + np.cos(np.pi * np.minimum(distance / PULL_OUT_DISTANCE, 1.0)))
         cars.append(_agent(MOVING_CAR, instance, lane, -side, rng.uniform(40.0, loop_length - 40.0),

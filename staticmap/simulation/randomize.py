@@ -54,7 +54,7 @@ def _returns(rng: np.random.Generator) -> dict:
             "glass_pass": rng.uniform(0.3, 0.9), "glass_behind": rng.uniform(0.2, 0.8),
             "thin_return": rng.uniform(0.1, 0.6), "mixed_pixels": rng.uniform(0.0, 0.5),
             "mixed_pixel_edge": rng.uniform(0.5, 2.0), "self_return_scans": rng.uniform(0.0, 0.6),
-            "self_return_share": rng.uniform(0.01, 0.2)}
+            "self_return_share": rng.uniform(0.005, 0.05)}
 
 
 def randomized_config(seed: int, frames: int = 150, **overrides) -> SimulationConfig:

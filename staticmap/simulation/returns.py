@@ -85,17 +85,15 @@ def static_resolver(config: ReturnsConfig, rng: np.random.Generator):
 def mix_edges(ranges: np.ndarray, columns: int, share: float, edge: float,
               rng: np.random.Generator) -> np.ndarray:
     """Ranges with a ``share`` of the returns next to a depth edge (a jump of more than ``edge``
-    to a neighbour in azimuth or elevation) blended towards that neighbour's range."""
+    to a neighbour in azimuth) blended towards that neighbour's range.
+
+    Only azimuth neighbours count: neighbouring beams on the ground lie metres apart in range
+    (the rings spread with distance), which is no edge."""
     grid = ranges.reshape(columns, -1)
     mixed = grid.copy()
     done = np.zeros(grid.shape, bool)
-    neighbours = [np.roll(grid, 1, 0), np.roll(grid, -1, 0)]  # azimuth wraps round
-    for shift in (1, -1):
-        rolled = np.roll(grid, shift, 1)
-        rolled[:, 0 if shift == 1 else -1] = np.inf  # elevation does not
-        neighbours.append(rolled)
     finite = np.isfinite(grid)
-    for other in neighbours:
+    for other in (np.roll(grid, 1, 0), np.roll(grid, -1, 0)):  # azimuth wraps round
         step = np.where(finite & np.isfinite(other), other - np.where(finite, grid, 0.0), 0.0)
         pick = (np.abs(step) > edge) & ~done & (rng.random(grid.shape) < share)
         weight = rng.uniform(0.1, 0.9, grid.shape)
