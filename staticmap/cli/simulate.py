@@ -16,6 +16,8 @@ def simulate(
     frames: int = typer.Option(100, "--frames", "-n", min=1, help="Number of scans (10 Hz)."),
     seed: int = typer.Option(0, "--seed", "-s", help="Seed of the town, the traffic and the noise."),
     beams: Optional[int] = typer.Option(None, help="LiDAR beams: 64 (HDL-64E), 32 (HDL-32E), 16, or any."),
+    model: Optional[str] = typer.Option(None, help="Sensor model: hdl-64e, hdl-32e, vlp-16, os1-64, os1-128 (sets the beams)."),
+    sweep: Optional[str] = typer.Option(None, help="snapshot (deskewed scans) or raw (motion-distorted sweeps with per-point times)."),
     columns: Optional[int] = typer.Option(None, help="Azimuth steps per revolution."),
     max_range: Optional[float] = typer.Option(None, help="Maximum range in metres."),
     speed: Optional[float] = typer.Option(None, help="Ego cruise speed in m/s."),
@@ -23,6 +25,8 @@ def simulate(
     pedestrians: Optional[int] = typer.Option(None, help="Number of walking pedestrians."),
     cyclists: Optional[int] = typer.Option(None, help="Number of cyclists."),
     config: Optional[Path] = typer.Option(None, "--config", "-c", help="YAML with SimulationConfig fields."),
+    randomize: bool = typer.Option(False, help="Draw sensor, town, traffic and sensor effects from the seed "
+                                   "(staticmap.simulation.randomized_config); the options above override the draw."),
     preview: bool = typer.Option(False, help="Also write preview.png, a top-down view of the sequence."),
     overwrite: bool = typer.Option(False, help="Replace OUT if it exists."),
 ) -> None:
@@ -33,18 +37,28 @@ def simulate(
     from staticmap.config import load_config, write_config
     from staticmap.datasets import write_semantic_kitti
     from staticmap.labels import is_moving
-    from staticmap.simulation import SimulationConfig, simulate as make_sequence
+    from staticmap.errors import DataError
+    from staticmap.simulation import SimulationConfig, randomized_config, simulate as make_sequence
 
     overrides = {
         "frames": frames,
         "seed": seed,
         "speed": speed,
-        "sensor": {"beams": beams, "columns": columns, "max_range": max_range},
+        "sensor": {"beams": beams, "model": model, "sweep": sweep, "columns": columns, "max_range": max_range},
         "traffic": {"moving_cars": moving_cars, "pedestrians": pedestrians, "cyclists": cyclists},
     }
     overrides = {k: ({kk: vv for kk, vv in v.items() if vv is not None} if isinstance(v, dict) else v)
                  for k, v in overrides.items()}
-    settings = load_config(SimulationConfig, config, **overrides)
+    if randomize and config is not None:
+        raise typer.BadParameter("--randomize draws the whole config: give it without --config")
+    if randomize:
+        overrides = {k: v for k, v in overrides.items() if k not in ("frames", "seed") and v not in (None, {})}
+        try:
+            settings = randomized_config(seed, frames, **overrides)
+        except ValueError as error:  # pydantic's ValidationError is a ValueError
+            raise DataError(None, f"invalid config: {error}") from None
+    else:
+        settings = load_config(SimulationConfig, config, **overrides)
     sequence = make_sequence(settings)
     preview_points: list = []
     step = max(1, frames // 60)
