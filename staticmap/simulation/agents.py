@@ -122,13 +122,17 @@ def agents_mesh(agents: list[Agent], loop: cross.RoadLoop, terrain, t: float,
                 centre: np.ndarray, radius: float, stopped_static: bool = False) -> shapes.MeshBuilder:
     """Meshes of the agents within ``radius`` of ``centre`` at time ``t``."""
     builder = shapes.MeshBuilder()
-    for agent in agents:
-        xy, tangent = loop.frame(agent.arc_length(t), agent.offset_at(t))
-        if np.hypot(*(xy - centre[:2])) > radius:
-            continue
+    if not agents:
+        return builder
+    # One vectorised road and terrain query for all agents: per agent they cost most of a scan.
+    xy_all, tangent_all = loop.frame(np.array([a.arc_length(t) for a in agents]),
+                                     np.array([a.offset_at(t) for a in agents]))
+    near = np.flatnonzero(np.hypot(*(xy_all - centre[:2]).T) <= radius)
+    heights = terrain.height(xy_all[near]) if len(near) else np.zeros(0)
+    for k, z in zip(near, heights):
+        agent, xy, tangent, z = agents[k], xy_all[k], tangent_all[k], float(z)
         yaw = float(np.arctan2(tangent[1], tangent[0])) + (np.pi if agent.direction < 0 else 0.0)
         yaw += agent.heading
-        z = float(terrain.height(xy)[0])
         semantic = agent.semantic_at(t, stopped_static)
         for vertices, triangles in agent.parts:
             builder.add(shapes.place(vertices, yaw, [xy[0], xy[1], z]), triangles,
