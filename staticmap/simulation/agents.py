@@ -1,7 +1,8 @@
 """Moving agents: cars in the other lanes, walkers on the sidewalks, cyclists on bike lanes.
 
 Each agent follows the road loop at a fixed lateral offset with its own speed profile; some
-stop and start again. No agent uses the ego lane, so traffic never drives through the ego car.
+stop and start again. No agent here uses the ego lane, so traffic never drives through the ego
+car (the crossings of ``agents_extra`` enter it only where the ego is not).
 """
 
 from __future__ import annotations

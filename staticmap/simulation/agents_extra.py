@@ -1,8 +1,8 @@
 """More movers: generic shapes in every place, people crossing the road, cars pulling out.
 
-The crossings pass through the ego lane, so each is checked against the ego's drive and
-moved in time (or dropped) until the ego is never within reach of it: nothing moves through
-the ego car.
+The crossings pass through the ego lane, so each is checked against the ego's drive and drawn
+again (place and timing; after 30 tries it is left out) until the ego is never within reach of
+it: nothing moves through the ego car.
 """
 
 from __future__ import annotations

@@ -75,11 +75,13 @@ class TrafficConfig(BaseModel):
     generic_movers: int = Field(0, ge=0, description="moving generic shapes (moving-other-vehicle, 259: "
                                 "boxes 0.3-6 m, cylinders, convex blobs, fence segments) in the lanes, "
                                 "parking strips and on sidewalks")
-    crossing_pedestrians: int = Field(0, ge=0, description="people (254) who cross the road; a crossing "
-                                      "is moved in time until the ego is clear of it")
+    crossing_pedestrians: int = Field(0, ge=0, description="people (254) who cross the road, to and fro "
+                                      "with waits at the kerbs; a crossing that would meet the ego is "
+                                      "drawn again (up to 30 times, else left out)")
     pulling_out: int = Field(0, ge=0, description="cars (252) that stand at the curb and pull out into "
                              "the outer lanes")
-    stopped_static: bool = Field(False, description="label an agent that stands still (below 0.1 m/s) "
+    stopped_static: bool = Field(False, description="label an agent that stands still (below 0.1 m/s: "
+                                 "1 cm between 10 Hz scans, under the range noise) "
                                  "with its static class (car 10, person 30, bicyclist 31, other-vehicle "
                                  "20): a car waiting at a light does not move. Off: the old labels (an "
                                  "agent is moving for the whole drive)")
