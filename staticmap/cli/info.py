@@ -24,16 +24,30 @@ def print_info(info: dict) -> None:
     summary.add_column("field", style="bold")
     summary.add_column("value")
     per_scan = info["points_per_scan"]
-    rows = [
+    rows = []
+    if info.get("read_as") and info["read_as"] != info["path"]:
+        rows.append(("read as", info["read_as"]))
+    labels = _yes_no(info["has_labels"])
+    if info["has_labels"] and info.get("labelled_frames", info["scans"]) < info["scans"]:
+        labels += f" ({info['labelled_frames']} of {info['scans']} scans)"
+    rows += [
         ("format", info["format"]),
         ("scans", str(info["scans"])),
         (
             "points per scan",
             f"min {per_scan['min']}, mean {per_scan['mean']:.1f}, max {per_scan['max']}",
         ),
-        ("labels", _yes_no(info["has_labels"])),
+        ("labels", labels),
         ("poses", _yes_no(info["has_poses"])),
     ]
+    if info.get("scans_with_point_times"):
+        rows.append(("per-point times", f"{info['scans_with_point_times']} scans (deskewed)"))
+    if info.get("sensor"):
+        rows.append(("sensor", f"{info['sensor']} (serial {info.get('serial', '?')})"))
+    if info.get("topic"):
+        rows.append(("topic", f"{info['topic']} ({info['message_type']})"))
+    if info.get("fields"):
+        rows.append(("fields", ", ".join(f"{f['name']} {f['type']}" for f in info["fields"])))
     if info.get("duration_s") is not None:
         rows.append(("duration", f"{info['duration_s']:.2f} s"))
     if info["trajectory_length_m"] is not None:
@@ -48,6 +62,13 @@ def print_info(info: dict) -> None:
     for row in rows:
         summary.add_row(*row)
     console.print(summary)
+    if info.get("topics"):
+        topics = Table(title="topics")
+        for column, justify in (("topic", "left"), ("type", "left"), ("messages", "right")):
+            topics.add_column(column, justify=justify)
+        for name, topic in info["topics"].items():
+            topics.add_row(name, topic["type"], str(topic["messages"]))
+        console.print(topics)
     if info["labels"]:
         histogram = Table(title="labels")
         for column, justify in (
@@ -67,17 +88,21 @@ def print_info(info: dict) -> None:
 @app.command()
 def info(
     path: Path = typer.Argument(
-        ..., help="A sequence folder, a dataset root (with --sequence) or a folder of scans."
+        ..., help="A sequence folder, a dataset root (with --sequence), a folder of scans, a "
+        "ROS bag (.bag, ROS 2 folder, .db3, .mcap) or an Ouster capture (.pcap, .osf)."
     ),
     sequence: Optional[str] = typer.Option(
         None, "--sequence", "-s", help="Sequence id under a KITTI dataset root, e.g. 08."
+    ),
+    topic: Optional[str] = typer.Option(
+        None, "--topic", "-t", help="PointCloud2 topic of a ROS bag (when it has several)."
     ),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
 ) -> None:
     """Show what a LiDAR sequence holds: format, scans, points per scan, labels and poses."""
     from staticmap.info import sequence_info
 
-    summary = sequence_info(path, sequence=sequence, progress=True)
+    summary = sequence_info(path, sequence=sequence, progress=True, topic=topic)
     if as_json:
         typer.echo(json.dumps(summary, indent=2))
     else:
