@@ -30,14 +30,20 @@ EVAL_SEQUENCES = [
     ("eval_900", 900, {"sensor": {"beams": 64}}),
     ("eval_901", 901, {"sensor": {"beams": 32}}),
     # Sensors no training sequence has: a VLP-16 mounted high, and 128 beams.
-    ("eval_902", 902, {"sensor": {"beams": 16, "height": 2.3}}),
-    ("eval_903", 903, {"sensor": {"beams": 128}}),
+    ("eval_902", 902, {"sensor": {"model": "vlp-16", "height": 2.3}}),
+    ("eval_903", 903, {"sensor": {"model": "os1-128"}}),
 ]
 TRAIN_FRAMES, EVAL_FRAMES = 150, 100
-# The motion recipe (weights of 2026-12-16 on): the six above plus sequences whose sensor,
-# mounting, rate, speed, town and traffic are drawn at random (``randomized_sequences``).
-# VLP-16 and 128-beam sensors are never drawn: they stay unseen for the evaluation.
-RANDOMIZED_SEEDS = range(200, 212)
+# The motion recipe (the default weights of 2026-12-16 on) adds two kinds of sequences:
+# - "random": the first simulator's knobs drawn at random (``randomized_overrides``);
+# - "real": ``staticmap.simulation.randomized_config`` (sensor models, raw sweeps, porous
+#   vegetation, glass, wires, mixed pixels, self-returns, clutter, static movables in the lanes).
+# The OS1-128 sensor and the generic moving/static shapes are never drawn: they stay unseen for the
+# evaluation (eval_903 and the new-shape tests).
+RANDOM_SEEDS = (200, 201, 202, 204)
+REAL_SEEDS = range(300, 308)
+REAL_MODELS = ("hdl-64e", "hdl-32e", "vlp-16", "os1-64")
+REAL_FRAMES = 120
 
 
 def randomized_overrides(seed: int) -> dict:
@@ -59,8 +65,17 @@ def randomized_overrides(seed: int) -> dict:
     }
 
 
-def randomized_sequences() -> list[tuple[str, int, dict]]:
-    return [(f"random_{seed}", seed, randomized_overrides(seed)) for seed in RANDOMIZED_SEEDS]
+def motion_configs() -> list[tuple[str, object]]:
+    """(name, SimulationConfig) of the sequences the motion recipe adds."""
+    from staticmap.simulation import SimulationConfig, randomized_config
+
+    configs = [(f"random_{seed}", SimulationConfig(frames=TRAIN_FRAMES, seed=seed, **randomized_overrides(seed)))
+               for seed in RANDOM_SEEDS]
+    configs += [(f"rand_{seed}", randomized_config(seed, frames=REAL_FRAMES,
+                                                   sensor={"model": REAL_MODELS[seed % len(REAL_MODELS)]},
+                                                   traffic={"generic_movers": 0}, world={"static_generic": 0}))
+                for seed in REAL_SEEDS]
+    return configs
 
 
 def make_data(root: Path, overwrite: bool = False, recipe: str = "motion") -> tuple[list[Path], list[Path]]:
@@ -70,21 +85,23 @@ def make_data(root: Path, overwrite: bool = False, recipe: str = "motion") -> tu
     from staticmap.datasets import write_semantic_kitti
     from staticmap.simulation import SimulationConfig, simulate
 
-    def build(specs, frames):
+    def build(configs):
         paths = []
-        for name, seed, overrides in specs:
+        for name, settings in configs:
             out = root / name
             paths.append(out)
             # simulation.yaml is written last: a folder without it is an interrupted run.
             if (out / "simulation.yaml").exists() and not overwrite:
                 continue
-            settings = SimulationConfig(frames=frames, seed=seed, **overrides)
             write_semantic_kitti(out, simulate(settings), overwrite=True)
             write_config(settings, out / "simulation.yaml")
         return paths
 
-    train = TRAIN_SEQUENCES + (randomized_sequences() if recipe == "motion" else [])
-    return build(train, TRAIN_FRAMES), build(EVAL_SEQUENCES, EVAL_FRAMES)
+    def plain(specs, frames):
+        return [(name, SimulationConfig(frames=frames, seed=seed, **overrides)) for name, seed, overrides in specs]
+
+    train = plain(TRAIN_SEQUENCES, TRAIN_FRAMES) + (motion_configs() if recipe == "motion" else [])
+    return build(train), build(plain(EVAL_SEQUENCES, EVAL_FRAMES))
 
 
 def plot_loss_curve(log_path: Path, png: Path, smooth: int = 25) -> None:

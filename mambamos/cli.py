@@ -70,6 +70,10 @@ def train(
     cache_scans: bool = typer.Option(False, help="Keep every scan read in memory."),
     resume: bool = typer.Option(True, help="Resume from OUT/last.pt when it exists."),
     init: str = typer.Option(None, help="Start from these weights (file or shipped name), fresh schedule."),
+    motion_augment: bool = typer.Option(
+        False, help="Window transforms that remove appearance shortcuts (frozen/single windows, object "
+        "freeze, motion injection, porous and occluded regions, pose noise, sweep distortion); the "
+        "default weights' recipe (docs/model_card.md)."),
 ) -> None:
     """Train MambaMOS (single process, or every rank under torchrun).
 
@@ -83,7 +87,8 @@ def train(
     paths = [part for item in data for part in item.split(",") if part]
     last = run_training(TrainSettings(data=paths, out=out, preset=preset_name, epochs=epochs, batch_size=batch_size,
                                       lr=lr, max_voxels=max_voxels, max_steps=max_steps, threads=threads,
-                                      cache_scans=cache_scans, resume=resume, init=init))
+                                      cache_scans=cache_scans, resume=resume, init=init,
+                                      window_augment={} if motion_augment else None))
     typer.echo(f"checkpoint: {last}")
 
 

@@ -76,3 +76,45 @@ def test_real_drive_flags_at_most_two_percent(model, kitti360):
         window = [max(frame - i, 0) for i in range(model.config.num_scans)]
         shares.append(moving_share(model, [scans[i] for i in window], [poses[i] for i in window]))
     assert np.mean(shares) <= 0.02, [round(100 * s, 2) for s in shares]
+
+
+@pytest.fixture(scope="module")
+def new_shapes():
+    """Boxes, cylinders, convex blobs and fence segments (shapes no training sequence has) moving
+    in the lanes and on the sidewalks, and the same shapes, cars and people standing in the lanes
+    and at the curbs."""
+    from staticmap.simulation import SimulationConfig, simulate
+
+    return simulate(SimulationConfig(
+        frames=60, seed=960, traffic={"moving_cars": 0, "pedestrians": 0, "cyclists": 0, "generic_movers": 40,
+                                      "stopped_static": True},
+        world={"static_generic": 25, "lane_parked_cars": 8, "road_people": 8}))
+
+
+def test_anything_can_move_and_anything_can_stand(model, new_shapes):
+    from mambamos.data import MOVABLE_IDS, mos_classes
+
+    moving_found = moving_total = standing_flagged = standing_total = 0
+    for frame in range(24, len(new_shapes), 4):
+        scans = [new_shapes[max(frame - i, 0)] for i in range(model.config.num_scans)]
+        flagged = np.argmax(predict_window(model, scans)[0], axis=1) == MOVING
+        classes = mos_classes(scans[0].labels)
+        moving_found += int((flagged & (classes == 3)).sum())
+        moving_total += int((classes == 3).sum())
+        standing = np.isin(scans[0].semantic, MOVABLE_IDS)
+        standing_flagged += int((flagged & standing).sum())
+        standing_total += int(standing.sum())
+    assert moving_total > 2000 and standing_total > 2000
+    assert moving_found / moving_total >= 0.80, (moving_found, moving_total)
+    assert standing_flagged / standing_total <= 0.01, (standing_flagged, standing_total)
+
+
+def test_real_build_keeps_the_static_structure(tmp_path):
+    """`staticmap build` on the first 12 real scans keeps >= 97 % of the raw map (the full 30-scan
+    figure is in docs/model_card.md)."""
+    from staticmap import BuildConfig, build_static_map
+    from staticmap.datasets import open_sequence
+
+    sequence = open_sequence(require_kitti360())
+    report = build_static_map(sequence, BuildConfig(), tmp_path / "map", frames="0:12", progress=False)
+    assert report["static_points"] / report["raw_points"] >= 0.97, report
