@@ -85,6 +85,8 @@ def build_static_map(sequence, config: BuildConfig | None = None, out: str | Pat
             write_config(config, out / "config.yaml")
     report = make_report(result, len(view), scores, dict(times), labeler=labeler.name,
                          pose_source=pose_source, free_space_pose_error=integrator_config.pose_error,
+                         held_out_every=integrator_config.holdout_every,
+                         guard=integrator_config.guard.enabled,
                          sequence=str(view.path),
                          frame_range=[view.frames.start, view.frames.stop])
     write_report(out, report)
@@ -112,7 +114,7 @@ def _integrate(view, poses, mos_poses, labeler, integrator, times, progress) -> 
                 pose = poses[k]
                 moving_gt = None if scan.labels is None else is_moving(scan.labels)
                 integrator.add_scan(scan.index, scan.world_points(pose), pose[:3, 3], log_odds,
-                                    scan.intensity, moving_gt)
+                                    scan.intensity, moving_gt, scan.timestamp)
             bar.update(1)
     times["label"] -= times.get("read", 0.0)  # reading happens inside the labeler's pull
     return timestamps

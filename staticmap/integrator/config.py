@@ -5,6 +5,41 @@ from __future__ import annotations
 from pydantic import BaseModel, Field
 
 
+class PersistenceGuardConfig(BaseModel):
+    """When MOS evidence may not remove a voxel: it is hit in place, scan after scan, while the
+    sensor moves. Free-space evidence (the voxel seen through) removes it all the same."""
+
+    enabled: bool = Field(True, description="MOS evidence cannot remove persistently hit voxels")
+    cell_size: float = Field(
+        0.3, gt=0.0, description="horizontal cell edge (metres) over which hits are counted: a "
+        "0.1 m voxel of a surface at 20 m is hit by only some scans (beams 0.14 m apart), a "
+        "0.3 m cell by most")
+    cell_height: float = Field(
+        0.15, gt=0.0, description="vertical cell edge (metres): finer than the horizontal one so "
+        "that the ground does not vouch for the wheels and feet above it (0.3 m cells kept 26 "
+        "moving points of simulated seed 31 against MOS, 0.15 m cells 2)")
+    min_hit_ratio: float = Field(
+        0.7, gt=0.0, le=1.0, description="share of the scans that observed the cell (hit it, or "
+        "saw an occupied voxel of it free without a hit) that hit it: 'most' of them; a walker "
+        "or car passing through leaves its cells seen free before and after")
+    min_hit_scans: int = Field(
+        5, ge=1, description="scans that hit the cell: fewer say nothing about persistence")
+    min_span: float = Field(
+        0.4, ge=0.0, description="seconds between the first and the last hit (5 scans at 10 Hz): "
+        "longer spans lost real static structure on KITTI-360 (the ego passes it at 10 m/s), "
+        "while the viewpoint change below is what tells stopped agents apart")
+    min_travel: float = Field(
+        1.0, ge=0.0, description="metres the sensor travelled between the first and the last hit: "
+        "a standstill sensor cannot tell a person who stands from one who walks past, so it "
+        "never guards (pose jitter of a few centimetres must not count as travel)")
+    min_viewpoint_change: float = Field(
+        20.0, ge=0.0, le=180.0, description="degrees between the directions the cell was seen "
+        "from at its first and last hit: static structure beside the street is passed and seen "
+        "from the side (KITTI-360: 95 % of the cells kept against MOS turn by more than 22 "
+        "deg), while agents that the ego follows or meets along the street are seen along much "
+        "the same line of sight (at 15 deg instead of 20, 10x more moving points were kept)")
+
+
 class IntegratorConfig(BaseModel):
     voxel_size: float = Field(0.1, gt=0.0, description="voxel edge in metres")
     max_points_per_voxel: int = Field(
@@ -12,6 +47,14 @@ class IntegratorConfig(BaseModel):
     )
     use_mos: bool = Field(True, description="drop points the labeler judges moving")
     use_free_space: bool = Field(True, description="drop points in voxels that rays see through")
+    guard: PersistenceGuardConfig = Field(
+        default_factory=PersistenceGuardConfig,
+        description="persistence guard: what the map keeps seeing in place is static, whatever "
+        "the network says")
+    holdout_every: int = Field(
+        10, ge=0, description="every n-th scan's rays are held out of the removal and only count "
+        "the kept points they see through: a label-free ghost estimate that is not circular "
+        "(0: none held out, all rays remove; 10 keeps 90 % of the free-space evidence)")
     sensor_noise: float = Field(
         0.25, ge=0.0, description="d_s: the last metres of each ray before its hit mark nothing free"
     )

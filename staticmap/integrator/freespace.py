@@ -5,6 +5,9 @@ A scan does not free voxels within d_p of its own hits (pose error). An occupied
 when at least ``min_free_scans`` scans saw it free and every voxel of its d_p neighbourhood
 was seen free too: unknown space (under the ground, inside walls) is dilated by d_p, so grazing
 rays do not erase surfaces.
+
+Held-out scans count in a separate tally (``held_out_scans``) that the removal never reads:
+their rays give a label-free ghost estimate of the map the other scans' rays cleaned.
 """
 
 from __future__ import annotations
@@ -37,24 +40,31 @@ class FreeSpace:
         self.occupied = occupied_keys  # key per voxel id
         self.tracked = dilate(occupied_keys, config.pose_error)  # sorted
         self.free_scans = np.zeros(len(self.tracked), np.int32)
+        self.held_out_scans = np.zeros(len(self.tracked), np.int32)
         self.blocks = BlockSet(self.tracked)  # tells tracked samples apart without a search
 
-    def add_scan(self, origin: np.ndarray, points: np.ndarray, hit_keys: np.ndarray) -> None:
-        """Count the tracked voxels this scan's rays see free (not near its own hits)."""
+    def add_scan(self, origin: np.ndarray, points: np.ndarray, hit_keys: np.ndarray,
+                 held_out: bool = False) -> np.ndarray:
+        """Count the tracked voxels this scan's rays see free (not near its own hits), in the
+        held-out tally when ``held_out``; returns their keys."""
         seen = []
         for axes in free_space_voxels(origin, points, self.config, self.blocks):
             tracked = self.blocks.contains(*axes)
             seen.append(np.unique(pack_axes(*(a[tracked].astype(np.int64) for a in axes))))
         if not seen:
-            return
+            return np.empty(0, np.int64)
         seen = np.unique(np.concatenate(seen))  # keys of the tracked voxels seen free
         seen = seen[lookup_sorted(dilate(hit_keys, self.config.pose_error), seen) < 0]
         # Every key is tracked: one search per voxel, in key order (cache-friendly).
-        self.free_scans[np.searchsorted(self.tracked, seen)] += 1
+        tally = self.held_out_scans if held_out else self.free_scans
+        tally[np.searchsorted(self.tracked, seen)] += 1
+        return seen
 
-    def void(self) -> np.ndarray:
-        """Per occupied voxel id: seen through by enough scans, with a seen-free neighbourhood."""
-        own = self.free_scans[lookup_sorted(self.tracked, self.occupied)]
+    def void(self, held_out: bool = False) -> np.ndarray:
+        """Per occupied voxel id: seen through by enough scans, with a seen-free neighbourhood
+        (by the held-out scans' rays alone when ``held_out``)."""
+        tally = self.held_out_scans if held_out else self.free_scans
+        own = tally[lookup_sorted(self.tracked, self.occupied)]
         void = own >= self.config.min_free_scans
         radius = self.config.pose_error
         if radius:
@@ -63,6 +73,6 @@ class FreeSpace:
             seen = np.zeros(len(candidates), np.int32)
             for offset in offsets:
                 around = lookup_sorted(self.tracked, self.occupied[candidates] + offset)
-                seen += self.free_scans[around] > 0
+                seen += tally[around] > 0
             void[candidates] = seen >= self.config.free_neighbours * len(offsets)
         return void

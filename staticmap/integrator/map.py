@@ -9,8 +9,10 @@ from typing import Iterator
 
 import numpy as np
 
+from staticmap.datasets.base import DEFAULT_SCAN_PERIOD_S
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.freespace import FreeSpace
+from staticmap.integrator.guard import PersistenceGuard
 from staticmap.integrator.keys import voxel_keys
 from staticmap.integrator.store import PointStore
 from staticmap.integrator.voxels import VoxelIndex
@@ -28,6 +30,10 @@ class MapResult:
     moving_gt: np.ndarray  # (M,) bool ground truth (all False without labels)
     void: np.ndarray  # (M,) bool: the point's voxel is seen free (a free-space conflict)
     voxels: int
+    mos: np.ndarray | None = None  # (M,) bool: the labeler judged it moving (before the guard)
+    guarded: np.ndarray | None = None  # (M,) bool: in a voxel the persistence guard protects
+    held_out_void: np.ndarray | None = None  # (M,) bool: held-out scans see its voxel through
+    held_out_scans: int = 0  # scans whose rays only counted, never removed
 
     @property
     def static(self) -> np.ndarray:
@@ -48,12 +54,20 @@ class VoxelMapIntegrator:
         self.store = PointStore()
         self.scans: list[int] = []
         self.void: np.ndarray | None = None
+        self.guard = PersistenceGuard(config.guard)
+        self.guarded: np.ndarray | None = None  # per voxel id, set by ``decide_guard``
+        self.held_out_void: np.ndarray | None = None
+        self.held_out_count = 0
 
     def add_scan(self, index: int, world_points: np.ndarray, origin: np.ndarray,
                  log_odds: np.ndarray, intensity: np.ndarray | None = None,
-                 moving_gt: np.ndarray | None = None) -> None:
+                 moving_gt: np.ndarray | None = None, timestamp: float | None = None) -> None:
+        """Insert one scan; ``timestamp`` (seconds) defaults to ``index`` scans at 10 Hz."""
         n = len(world_points)
+        timestamp = index * DEFAULT_SCAN_PERIOD_S if timestamp is None else timestamp
         ids = self.index.insert(voxel_keys(world_points, self.config.voxel_size))
+        self.guard.add_scan(world_points, origin, timestamp, ids)
+        self.guarded = None
         self._grow(len(self.index))
         kept = self._under_cap(ids)
         np.add.at(self.mos_sum, ids, np.clip(log_odds, -20, 20))
@@ -63,7 +77,8 @@ class VoxelMapIntegrator:
                           log_odds=log_odds[kept], scan=np.full(kept.sum(), index),
                           point=np.flatnonzero(kept), moving_gt=moving_gt[kept])
         np.savez(self._scan_file(index), points=world_points.astype(np.float32), voxel=ids,
-                 origin=np.asarray(origin, np.float64), log_odds=log_odds.astype(np.float32),
+                 origin=np.asarray(origin, np.float64), time=float(timestamp),
+                 log_odds=log_odds.astype(np.float32),
                  moving_gt=moving_gt)
         self.scans.append(index)
 
@@ -97,34 +112,76 @@ class VoxelMapIntegrator:
             with np.load(self._scan_file(index)) as data:
                 yield index, {name: data[name] for name in data.files}
 
+    def held_out(self, position: int) -> bool:
+        """Whether the scan at this position of the sequence is held out of the removal."""
+        every = self.config.holdout_every
+        return every > 0 and position % every == every - 1
+
     def integrate_free_space(self, progress=None) -> np.ndarray:
-        """Cast every scan's rays; returns (and keeps) the per-voxel 'seen free' flags."""
+        """Cast every scan's rays; returns (and keeps) the per-voxel 'seen free' flags.
+
+        Held-out scans' rays go to a tally of their own (``held_out_void``), never to ``void``.
+        """
         keys = self.index.keys_by_id()
         space = FreeSpace(keys, self.config)
-        for _index, data in self.scan_data():
-            space.add_scan(data["origin"], data["points"], keys[data["voxel"]])
+        self.held_out_count = 0
+        for position, (_index, data) in enumerate(self.scan_data()):
+            held_out = self.held_out(position)
+            self.held_out_count += held_out
+            seen = space.add_scan(data["origin"], data["points"], keys[data["voxel"]], held_out)
+            if not held_out:  # occupied voxels seen free: where something was and is not now
+                seen = seen[self.index.lookup(seen) >= 0]
+                self.guard.add_free(data["points"], seen, self.config.voxel_size, data["time"])
             if progress is not None:
                 progress.update(1)
         self.void = space.void()
+        self.held_out_void = space.void(held_out=True) if self.held_out_count else None
+        self.decide_guard()
         logger.info("free space: %d of %d voxels seen through", int(self.void.sum()), len(self.void))
         return self.void
 
+    def decide_guard(self) -> np.ndarray:
+        """Per voxel id: protected from MOS evidence by the persistence guard."""
+        if not self.config.guard.enabled:
+            self.guarded = np.zeros(len(self.index), bool)
+        else:
+            keys = self.index.keys_by_id()
+            self.guarded = self.guard.persistent(keys, self.config.voxel_size)
+            logger.info("persistence guard: %d of %d voxels persistent",
+                        int(self.guarded.sum()), len(self.guarded))
+        return self.guarded
+
+    def _guarded(self) -> np.ndarray:
+        if self.guarded is None:
+            self.decide_guard()  # no free-space pass: nothing was seen through
+        return self.guarded
+
+    def _mos(self, log_odds: np.ndarray, voxel: np.ndarray) -> np.ndarray:
+        """MOS evidence after the guard: moving by the labeler and not persistently hit."""
+        if not self.config.use_mos:
+            return np.zeros(len(voxel), bool)
+        return (log_odds > self.mos_threshold) & ~self._guarded()[voxel]
+
     def moving_points(self, log_odds: np.ndarray, voxel: np.ndarray) -> np.ndarray:
         """The decision for points with these log-odds in these voxels."""
-        moving = np.zeros(len(voxel), bool)
-        if self.config.use_mos:
-            moving |= log_odds > self.mos_threshold
+        moving = self._mos(log_odds, voxel)
         if self.config.use_free_space and self.void is not None:
             moving |= self.void[voxel]
         return moving
 
     def result(self) -> MapResult:
-        voxel = self.store.column("voxel")
-        void = np.zeros(len(voxel), bool) if self.void is None else self.void[voxel]
+        voxel, log_odds = self.store.column("voxel"), self.store.column("log_odds")
+        used = self.config.use_free_space and self.void is not None
+        void = self.void[voxel] if used else np.zeros(len(voxel), bool)
+        moving = self.moving_points(log_odds, voxel)  # decides the guard when still undecided
+        held_out = None if self.held_out_void is None else self.held_out_void[voxel]
         return MapResult(points=self.store.column("xyz"), intensity=self.store.column("intensity"),
-                         moving=self.moving_points(self.store.column("log_odds"), voxel),
-                         moving_gt=self.store.column("moving_gt"), void=void,
-                         voxels=len(self.index))
+                         moving=moving, moving_gt=self.store.column("moving_gt"), void=void,
+                         voxels=len(self.index),
+                         mos=(log_odds > self.mos_threshold) if self.config.use_mos
+                         else np.zeros(len(voxel), bool),
+                         guarded=self._guarded()[voxel], held_out_void=held_out,
+                         held_out_scans=self.held_out_count)
 
     def scan_labels(self) -> Iterator[tuple[int, np.ndarray]]:
         """(scan index, moving flag of every point of the scan), for the per-scan .label files."""

@@ -1,0 +1,115 @@
+"""The persistence guard: a voxel the map keeps seeing in place is static, whatever MOS says.
+
+A moving object cannot hold the same place while the sensor drives past and sees it from many
+viewpoints; static structure does. Per cell (``cell_size`` by ``cell_height``, coarser than the
+map's voxels so that sparse beams at range still hit it in most scans) the guard keeps how many
+scans hit it, and the time, sensor odometer and sensor origin at its first and last hit. A voxel
+is persistent when its cell was hit by at least ``min_hit_scans`` scans over ``min_span``
+seconds, ``min_travel`` metres of sensor travel and ``min_viewpoint_change`` degrees of
+viewing direction, and when those hits are most (``min_hit_ratio``) of the scans that observed
+the cell: the hits plus the scans whose rays passed through an occupied voxel of the cell (the
+free-space pass saw it free) without hitting the cell. A scan whose rays stopped short of the
+cell (occlusion) or missed it between beams observed nothing there and does not count.
+Held-out scans' rays do not count (they only estimate ghosts).
+
+Cases, by construction: a car waiting at a light while the ego drives past it is kept (it
+stands in place) unless a later scan sees through where it stood; a parked car that leaves is
+static while it stood and kept against MOS, and removed by free space where later scans see
+through its place (the documented choice: free space has the last word); a slow pedestrian's
+cells are seen free before and after it passes, so it is hit in too few of the scans that
+observed them; a standstill ego never travels ``min_travel`` nor changes its viewpoint, so a
+person walking past a parked sensor is never guarded.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from staticmap.integrator.config import PersistenceGuardConfig
+from staticmap.integrator.keys import unpack, voxel_keys
+from staticmap.integrator.voxels import VoxelIndex
+
+
+class PersistenceGuard:
+    def __init__(self, config: PersistenceGuardConfig):
+        self.config = config
+        self._edges = np.array([config.cell_size, config.cell_size, config.cell_height])
+        self.cells = VoxelIndex()
+        self.hit_scans = np.zeros(0, np.int32)
+        self.voxel_hits = np.zeros(0, np.int32)  # scans that hit each map voxel (by voxel id)
+        self.free_scans = np.zeros(0, np.int32)  # scans that saw into a cell and did not hit it
+        self.free_outside = np.zeros(0, np.int32)  # ... before its first or after its last hit
+        # time (s), odometer (m) and sensor origin (x, y, z) at each cell's first and last hit
+        self.first = np.zeros((0, 5))
+        self.last = np.zeros((0, 5))
+        self.odometer = 0.0
+        self._origin: np.ndarray | None = None
+
+    def add_scan(self, world_points: np.ndarray, origin: np.ndarray, timestamp: float,
+                 voxel_ids: np.ndarray) -> None:
+        """Record which cells (and map voxels, ``voxel_ids`` of the points) this scan hits, once
+        each, at this time and sensor travel."""
+        grow = int(voxel_ids.max()) + 1 - len(self.voxel_hits) if len(voxel_ids) else 0
+        if grow > 0:
+            self.voxel_hits = np.concatenate([self.voxel_hits, np.zeros(grow, np.int32)])
+        self.voxel_hits[np.unique(voxel_ids)] += 1
+        origin = np.asarray(origin, np.float64).reshape(3)
+        if self._origin is not None:
+            self.odometer += float(np.linalg.norm(origin - self._origin))
+        self._origin = origin
+        cells = np.unique(self.cells.insert(self._cell_keys(world_points)))
+        new = len(self.cells) - len(self.hit_scans)
+        if new > 0:
+            self.hit_scans = np.concatenate([self.hit_scans, np.zeros(new, np.int32)])
+            self.first = np.concatenate([self.first, np.full((new, 5), np.nan)])
+            self.last = np.concatenate([self.last, np.zeros((new, 5))])
+        now = (float(timestamp), self.odometer, *origin)
+        unseen = self.hit_scans[cells] == 0
+        self.first[cells[unseen]] = now
+        self.last[cells] = now
+        self.hit_scans[cells] += 1
+
+    def add_free(self, world_points: np.ndarray, seen_keys: np.ndarray, voxel_size: float,
+                 timestamp: float) -> None:
+        """Count the cells a scan saw into (voxels of them seen free) without hitting them."""
+        if len(self.free_scans) < len(self.hit_scans):
+            self.free_scans = np.zeros(len(self.hit_scans), np.int32)
+            self.free_outside = np.zeros(len(self.hit_scans), np.int32)
+        seen = self.cell_of_voxels(seen_keys, voxel_size)
+        hit = self.cells.lookup(self._cell_keys(world_points))
+        seen = np.setdiff1d(seen[seen >= 0], hit)  # unique; a hit cell counts as hit
+        self.free_scans[seen] += 1
+        outside = (timestamp < self.first[seen, 0]) | (timestamp > self.last[seen, 0])
+        self.free_outside[seen[outside]] += 1
+
+    def _cell_keys(self, points: np.ndarray) -> np.ndarray:
+        return voxel_keys(np.asarray(points, np.float64) / self._edges, 1.0)
+
+    def viewpoint_change(self, cell: np.ndarray) -> np.ndarray:
+        """Degrees between the directions the cell was seen from at its first and last hit."""
+        centre = (unpack(self.cells.keys_by_id()[cell]) + 0.5) * self._edges
+        a, b = centre - self.first[cell, 2:], centre - self.last[cell, 2:]
+        cos = (a * b).sum(1) / np.maximum(np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1),
+                                          1e-9)
+        return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+    def cell_of_voxels(self, voxel_keys_: np.ndarray, voxel_size: float) -> np.ndarray:
+        """Cell id of each map voxel (by its centre); -1 where no scan hit the cell."""
+        centres = (unpack(voxel_keys_) + 0.5) * voxel_size
+        return self.cells.lookup(self._cell_keys(centres))
+
+    def persistent(self, voxel_keys_: np.ndarray, voxel_size: float) -> np.ndarray:
+        """Per voxel: persistently hit in place (see the module docstring)."""
+        config = self.config
+        cell = self.cell_of_voxels(voxel_keys_, voxel_size)
+        known = cell >= 0
+        result = np.zeros(len(cell), bool)
+        cell = cell[known]
+        hits = self.hit_scans[cell]
+        free = self.free_scans[cell] if len(self.free_scans) else np.zeros(len(cell))
+        span = self.last[cell] - self.first[cell]  # (time, travel)
+        result[known] = ((hits >= config.min_hit_scans)
+                         & (hits >= config.min_hit_ratio * (hits + free))
+                         & (span[:, 0] >= config.min_span) & (span[:, 1] >= config.min_travel))
+        result[known] &= self.viewpoint_change(cell) >= config.min_viewpoint_change
+        return result
