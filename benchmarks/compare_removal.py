@@ -58,13 +58,18 @@ SEQUENCES: dict[str, tuple[str, dict]] = {
 }
 
 # method name -> (row title, staticmap labeler, integrator settings); None for other tools.
+# No scan is held out (holdout_every 0): the benchmark scores by labels, and every method here
+# uses all the rays.
 STATICMAP = {
     "staticmap-mambamos": ("staticmap, MambaMOS only", "mambamos",
-                           {"use_mos": True, "use_free_space": False}),
+                           {"use_mos": True, "use_free_space": False, "holdout_every": 0}),
     "staticmap-free-space": ("staticmap, free space only", "none",
-                             {"use_mos": False, "use_free_space": True}),
+                             {"use_mos": False, "use_free_space": True, "holdout_every": 0}),
     "staticmap-both": ("staticmap, MambaMOS + free space", "mambamos",
-                       {"use_mos": True, "use_free_space": True}),
+                       {"use_mos": True, "use_free_space": True, "holdout_every": 0}),
+    "staticmap-both-no-guard": ("staticmap, MambaMOS + free space, no persistence guard",
+                                "mambamos", {"use_mos": True, "use_free_space": True,
+                                             "holdout_every": 0, "guard": {"enabled": False}}),
 }
 TITLES = {
     "raw": "raw accumulation",
@@ -271,7 +276,8 @@ def table(rows: list[dict]) -> str:
 
 
 MARKERS = {"raw": "x", "dufomap": "s", "dor-fusion": "^", "dor-range-scan-ratio": "v",
-           "staticmap-mambamos": "P", "staticmap-free-space": "o", "staticmap-both": "*"}
+           "staticmap-mambamos": "P", "staticmap-free-space": "o", "staticmap-both": "*",
+           "staticmap-both-no-guard": "X"}
 
 
 def plot(rows: list[dict], path: Path) -> None:

@@ -1,4 +1,10 @@
-"""The ghost report: report.json, the printed table and report.png."""
+"""The ghost report: report.json, the printed table and report.png.
+
+Without labels nothing the removal used can count what it left: the removal's own free-space
+test would find 0 ghosts after by construction. The label-free figures are instead: the removed
+points by the evidence that removed them, the points the persistence guard kept against MOS,
+and the kept points that held-out scans (whose rays the removal never used) see through.
+"""
 
 from __future__ import annotations
 
@@ -15,6 +21,13 @@ from staticmap.metrics import GhostScores
 
 ROWS = [("frames", "frames"), ("raw_points", "raw map points"),
         ("static_points", "static map points"), ("removed_points", "removed points"),
+        ("removed_by_mos_only", "removed by MOS only"),
+        ("removed_by_free_space_only", "removed by free space only"),
+        ("removed_by_both", "removed by MOS and free space"),
+        ("guard_kept_against_mos", "kept by the guard against MOS"),
+        ("held_out_scans", "held-out scans"),
+        ("held_out_ghosts_before", "held-out rays see through, raw"),
+        ("held_out_ghosts_after", "held-out rays see through, kept"),
         ("ghosts_before", "ghost points before"), ("ghosts_after", "ghost points after"),
         ("SA", "SA (static kept) %"), ("DA", "DA (dynamic removed) %"),
         ("AA", "AA %"), ("HA", "HA %")]
@@ -27,25 +40,54 @@ def peak_memory_mb() -> float:
 
 def make_report(result: MapResult, frames: int, scores: GhostScores | None,
                 times: dict[str, float], **facts) -> dict:
-    """The report dict. Ghosts by ground truth where labels exist, else by free-space conflicts."""
+    """The report dict. Ghosts by ground truth where labels exist, else estimated by the rays of
+    the held-out scans (None where no scan was held out)."""
     report = {"frames": frames, "raw_points": int(len(result.points)),
               "static_points": int(result.static.sum()),
               "removed_points": int(result.moving.sum()),
-              "free_space_conflicts_before": int(result.void.sum()),
-              "free_space_conflicts_after": int((result.void & result.static).sum())}
+              **removal_evidence(result), **held_out_estimate(result),
+              "free_space_conflicts_before": int(result.void.sum())}
     if scores is not None:
         report.update(ghosts_before=scores.ghosts_before, ghosts_after=scores.ghosts_after,
                       ghost_source="ground-truth labels",
                       **{k: round(getattr(scores, k), 3) for k in ("SA", "DA", "AA", "HA")},
                       ground_truth=scores.as_dict())
     else:
-        report.update(ghosts_before=report["free_space_conflicts_before"],
-                      ghosts_after=report["free_space_conflicts_after"],
-                      ghost_source="free-space conflicts (no labels)")
+        report.update(ghosts_before=report["held_out_ghosts_before"],
+                      ghosts_after=report["held_out_ghosts_after"],
+                      ghost_source=HELD_OUT_SOURCE if result.held_out_void is not None
+                      else "none (no labels, no held-out scans: integrator.holdout_every)")
     report.update(voxels=result.voxels, **facts,
                   seconds={k: round(v, 3) for k, v in times.items()},
                   peak_memory_mb=round(peak_memory_mb(), 1))
     return report
+
+
+EVIDENCE_ROWS = ("removed_by_mos_only", "removed_by_free_space_only", "removed_by_both",
+                 "guard_kept_against_mos")
+HELD_OUT_SOURCE = "held-out scans' rays (no labels; rays the removal did not use)"
+
+
+def removal_evidence(result: MapResult) -> dict[str, int]:
+    """Removed points by the evidence that removed them, and the points the guard kept."""
+    n = len(result.points)
+    mos = np.zeros(n, bool) if result.mos is None else result.mos
+    guarded = np.zeros(n, bool) if result.guarded is None else result.guarded
+    by_mos = mos & ~guarded & result.moving  # MOS evidence the guard let through
+    return {"removed_by_mos_only": int((by_mos & ~result.void).sum()),
+            "removed_by_free_space_only": int((result.void & ~by_mos).sum()),
+            "removed_by_both": int((by_mos & result.void).sum()),
+            "guard_kept_against_mos": int((mos & guarded & result.static).sum())}
+
+
+def held_out_estimate(result: MapResult) -> dict:
+    """Raw and kept points whose voxels the held-out scans see through (None: none held out)."""
+    if result.held_out_void is None:
+        return {"held_out_scans": result.held_out_scans, "held_out_ghosts_before": None,
+                "held_out_ghosts_after": None}
+    return {"held_out_scans": result.held_out_scans,
+            "held_out_ghosts_before": int(result.held_out_void.sum()),
+            "held_out_ghosts_after": int((result.held_out_void & result.static).sum())}
 
 
 def write_report(out: Path, report: dict) -> None:
@@ -89,12 +131,20 @@ def plot_report(out: Path, result: MapResult, trajectory: np.ndarray, max_points
     if len(pick) > max_points:
         pick = np.sort(rng.choice(pick, max_points, replace=False))
     points, moving = result.points[pick], result.moving[pick]
+    evidence = removal_evidence(result)
+    estimate = held_out_estimate(result)
+    seen = ("no scan held out" if estimate["held_out_ghosts_after"] is None else
+            f"held-out rays ({estimate['held_out_scans']} scans) see through "
+            f"{estimate['held_out_ghosts_after']:,} kept of {estimate['held_out_ghosts_before']:,} raw")
     panels = [
         {"points": points, "moving": moving, "trajectory": trajectory[:, :3, 3],
          "title": f"raw map ({len(result.points):,} points)",
          # the legend counts drawn points; name the total so a thinned picture does not mislead
          "moving_name": f"removed points, {int(result.moving.sum()):,} in all; drawn"},
         {"points": points[~moving], "moving": None, "trajectory": trajectory[:, :3, 3],
-         "title": f"static map ({int(result.static.sum()):,} points)"},
+         "title": f"static map ({int(result.static.sum()):,} points)\n"
+                  f"removed by MOS only {evidence['removed_by_mos_only']:,}, free space only "
+                  f"{evidence['removed_by_free_space_only']:,}, both {evidence['removed_by_both']:,}; "
+                  f"kept by the guard against MOS {evidence['guard_kept_against_mos']:,}\n{seen}"},
     ]
     return plot_panels(panels, out / "report.png")

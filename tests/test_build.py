@@ -80,7 +80,8 @@ def test_free_space_alone_keeps_static_and_clears_every_conflict(sim, tmp_path):
                               progress=False)
     assert report["ghosts_after"] < report["ghosts_before"]
     assert report["SA"] >= 99.9
-    assert report["free_space_conflicts_after"] == 0 < report["free_space_conflicts_before"]
+    assert report["removed_by_free_space_only"] == report["removed_points"] > 0
+    assert report["removed_points"] == report["free_space_conflicts_before"]
 
 
 class Unlabelled:
@@ -103,10 +104,11 @@ def test_a_sequence_without_labels_gets_a_label_free_report(sim, tmp_path):
     data = Unlabelled(open_sequence(sim))
     report = build_static_map(data, config(labeler={"name": "none"}), tmp_path, frames="1:",
                               progress=False)
-    assert report["ghost_source"].startswith("free-space")
+    assert report["ghost_source"].startswith("held-out scans")  # not the removal's own rays
     assert "SA" not in report and report["frames"] == FRAMES - 1
-    assert report["ghosts_before"] == report["free_space_conflicts_before"] > 0
-    assert report["ghosts_after"] == 0
+    assert report["held_out_scans"] == 2  # every 10th of 29
+    assert report["ghosts_before"] == report["held_out_ghosts_before"] > 0
+    assert report["ghosts_after"] == report["held_out_ghosts_after"] <= report["ghosts_before"]
     with pytest.raises(DataError, match="needs ground-truth labels"):
         build_static_map(data, config(labeler={"name": "oracle"}), tmp_path / "o", progress=False)
 

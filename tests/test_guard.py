@@ -49,18 +49,20 @@ def object_kept(result):
     return (result.static & result.moving_gt).sum() / result.moving_gt.sum()
 
 
-@pytest.mark.parametrize("free_space", [False, True])
-def test_a_parked_car_flagged_by_mos_is_kept_while_the_sensor_drives_past(tmp_path, free_space):
+def test_a_parked_car_flagged_by_mos_is_kept_while_the_sensor_drives_past(tmp_path):
     scenes = list(street(30, 5.0, lambda k: (5.0, 7.0, 0.6)))  # 3 s, 15 m of travel
-    kept = build(scenes, tmp_path / "on", free_space)
+    kept = build(scenes, tmp_path / "on")
     assert object_kept(kept) >= 0.95
     assert kept.guarded[kept.moving_gt].mean() >= 0.95 and kept.mos[kept.moving_gt].all()
-    off = build(scenes, tmp_path / "off", free_space, enabled=False)
+    off = build(scenes, tmp_path / "off", enabled=False)
     assert object_kept(off) == 0.0
+    # Without the free-space pass no ray says which scans saw a cell empty: no protection.
+    blind = build(scenes, tmp_path / "blind", free_space=False)
+    assert object_kept(blind) == 0.0 and not blind.guarded.any()
 
 
 def test_a_standstill_sensor_guards_nothing_not_even_a_person_who_stands(tmp_path):
-    standing = build(street(30, 0.0, lambda k: (5.0, 0.0, 0.9)), tmp_path / "a", False)
+    standing = build(street(30, 0.0, lambda k: (5.0, 0.0, 0.9)), tmp_path / "a")
     assert object_kept(standing) == 0.0 and not standing.guarded.any()
 
 
@@ -74,9 +76,10 @@ def test_a_slow_pedestrian_is_not_guarded_while_the_sensor_drives(tmp_path):
     # the rays to the wall behind see its cells free before and after it passes.
     scenes = list(street(40, 5.0, lambda k: (5.0, 3.0 + 0.08 * k, 0.9)))
     walking = build(scenes, tmp_path / "a", True)
-    assert object_kept(walking) <= 0.02
-    # Without the seen-free scans nothing tells it from a parked object: MOS is overruled.
-    assert object_kept(build(scenes, tmp_path / "b", False)) > 0.2
+    assert object_kept(walking) == 0.0 and not walking.guarded[walking.moving_gt].any()
+    # The scans that saw its cells empty are what decide: ignore them and it would be guarded.
+    blind = build(scenes, tmp_path / "b", True, min_hit_ratio=0.01)
+    assert blind.guarded[blind.moving_gt].mean() > 0.2
 
 
 def test_a_car_waiting_at_a_light_is_kept_and_removed_once_seen_through(tmp_path):
@@ -87,8 +90,6 @@ def test_a_car_waiting_at_a_light_is_kept_and_removed_once_seen_through(tmp_path
     seen_through = result.void & result.moving_gt
     assert seen_through.sum() >= 0.5 * result.moving_gt.sum()
     assert result.moving[seen_through].all()  # ... free space removes it all the same
-    without_free_space = build(scenes, tmp_path / "b", False, min_hit_ratio=0.5)
-    assert object_kept(without_free_space) >= 0.9
 
 
 def test_seen_free_scans_count_against_persistence(tmp_path):
@@ -102,6 +103,7 @@ def test_seen_free_scans_count_against_persistence(tmp_path):
 
 def test_the_guard_needs_travel_and_time(tmp_path):
     parked = list(street(30, 5.0, lambda k: (5.0, 7.0, 0.6)))
-    assert object_kept(build(parked, tmp_path / "a", False, min_travel=20.0)) == 0.0
-    assert object_kept(build(parked, tmp_path / "b", False, min_span=4.0)) == 0.0
-    assert object_kept(build(parked, tmp_path / "c", False, min_hit_scans=31)) == 0.0
+    assert object_kept(build(parked, tmp_path / "a", min_travel=20.0)) == 0.0
+    assert object_kept(build(parked, tmp_path / "b", min_span=4.0)) == 0.0
+    assert object_kept(build(parked, tmp_path / "c", min_hit_scans=31)) == 0.0
+    assert object_kept(build(parked, tmp_path / "d", min_viewpoint_change=150.0)) == 0.0  # passed: ~110 deg

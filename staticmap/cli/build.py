@@ -66,15 +66,17 @@ def compare(
     from staticmap.datasets import open_sequence
     from staticmap.datasets.kitti_io import read_kitti_poses
     from staticmap.errors import DataError
-    from staticmap.report import format_table
+    from staticmap.integrator import IntegratorConfig
+    from staticmap.report import EVIDENCE_ROWS, format_table
 
     maps = {"raw": _read_points(raw), "clean": _read_points(clean)}
+    report_file = clean.parent / "report.json"
+    built = json.loads(report_file.read_text()) if report_file.exists() else {}
     sequence = poses = None
     if gt is not None:
         data = open_sequence(gt)
-        report_file = clean.parent / "report.json"
-        if frames is None and report_file.exists():
-            start, stop = json.loads(report_file.read_text()).get("frame_range", [None, None])
+        if frames is None and "frame_range" in built:
+            start, stop = built["frame_range"]
             frames = f"{start}:{stop}"
         sequence = FrameRange(data, parse_frames(frames, len(data)))
         if poses_file is None and (clean.parent / "poses.txt").exists():
@@ -82,7 +84,13 @@ def compare(
         poses = read_kitti_poses(poses_file) if poses_file else sequence.poses
         if poses is None or len(poses) != len(sequence):
             raise DataError(poses_file or gt, f"need {len(sequence)} poses for the frames compared")
-    reports = compare_maps(maps, sequence, poses, progress=True)
+    # The build's own free-space settings, and its held-out scans (not circular).
+    integrator = IntegratorConfig(pose_error=built.get("free_space_pose_error", 1))
+    reports = compare_maps(maps, sequence, poses, integrator, progress=True,
+                           held_out_every=built.get("held_out_every", 0))
+    for key in EVIDENCE_ROWS:  # what removed the clean map's points, from its build report
+        if key in built:
+            reports["clean"][key] = built[key]
     for report in reports.values():
         report["raw_points"] = len(maps["raw"])
         report["static_points"] = report["points"]

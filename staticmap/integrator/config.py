@@ -9,7 +9,9 @@ class PersistenceGuardConfig(BaseModel):
     """When MOS evidence may not remove a voxel: it is hit in place, scan after scan, while the
     sensor moves. Free-space evidence (the voxel seen through) removes it all the same."""
 
-    enabled: bool = Field(True, description="MOS evidence cannot remove persistently hit voxels")
+    enabled: bool = Field(
+        True, description="MOS evidence cannot remove persistently hit voxels; needs the "
+        "free-space pass (use_free_space), whose rays tell which scans saw a cell empty")
     cell_size: float = Field(
         0.3, gt=0.0, description="horizontal cell edge (metres) over which hits are counted: a "
         "0.1 m voxel of a surface at 20 m is hit by only some scans (beams 0.14 m apart), a "

@@ -36,23 +36,16 @@ class PersistenceGuard:
         self._edges = np.array([config.cell_size, config.cell_size, config.cell_height])
         self.cells = VoxelIndex()
         self.hit_scans = np.zeros(0, np.int32)
-        self.voxel_hits = np.zeros(0, np.int32)  # scans that hit each map voxel (by voxel id)
         self.free_scans = np.zeros(0, np.int32)  # scans that saw into a cell and did not hit it
-        self.free_outside = np.zeros(0, np.int32)  # ... before its first or after its last hit
         # time (s), odometer (m) and sensor origin (x, y, z) at each cell's first and last hit
         self.first = np.zeros((0, 5))
         self.last = np.zeros((0, 5))
         self.odometer = 0.0
         self._origin: np.ndarray | None = None
 
-    def add_scan(self, world_points: np.ndarray, origin: np.ndarray, timestamp: float,
-                 voxel_ids: np.ndarray) -> None:
-        """Record which cells (and map voxels, ``voxel_ids`` of the points) this scan hits, once
-        each, at this time and sensor travel."""
-        grow = int(voxel_ids.max()) + 1 - len(self.voxel_hits) if len(voxel_ids) else 0
-        if grow > 0:
-            self.voxel_hits = np.concatenate([self.voxel_hits, np.zeros(grow, np.int32)])
-        self.voxel_hits[np.unique(voxel_ids)] += 1
+    def add_scan(self, world_points: np.ndarray, origin: np.ndarray, timestamp: float) -> None:
+        """Record which cells this scan hits (once per cell), at this time, sensor travel and
+        sensor origin."""
         origin = np.asarray(origin, np.float64).reshape(3)
         if self._origin is not None:
             self.odometer += float(np.linalg.norm(origin - self._origin))
@@ -69,18 +62,18 @@ class PersistenceGuard:
         self.last[cells] = now
         self.hit_scans[cells] += 1
 
-    def add_free(self, world_points: np.ndarray, seen_keys: np.ndarray, voxel_size: float,
-                 timestamp: float) -> None:
+    def clear_free(self) -> None:
+        """Forget the seen-free counts (before a free-space pass)."""
+        self.free_scans = np.zeros(len(self.hit_scans), np.int32)
+
+    def add_free(self, world_points: np.ndarray, seen_keys: np.ndarray, voxel_size: float) -> None:
         """Count the cells a scan saw into (voxels of them seen free) without hitting them."""
         if len(self.free_scans) < len(self.hit_scans):
             self.free_scans = np.zeros(len(self.hit_scans), np.int32)
-            self.free_outside = np.zeros(len(self.hit_scans), np.int32)
         seen = self.cell_of_voxels(seen_keys, voxel_size)
         hit = self.cells.lookup(self._cell_keys(world_points))
         seen = np.setdiff1d(seen[seen >= 0], hit)  # unique; a hit cell counts as hit
         self.free_scans[seen] += 1
-        outside = (timestamp < self.first[seen, 0]) | (timestamp > self.last[seen, 0])
-        self.free_outside[seen[outside]] += 1
 
     def _cell_keys(self, points: np.ndarray) -> np.ndarray:
         return voxel_keys(np.asarray(points, np.float64) / self._edges, 1.0)

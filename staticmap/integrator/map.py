@@ -66,7 +66,7 @@ class VoxelMapIntegrator:
         n = len(world_points)
         timestamp = index * DEFAULT_SCAN_PERIOD_S if timestamp is None else timestamp
         ids = self.index.insert(voxel_keys(world_points, self.config.voxel_size))
-        self.guard.add_scan(world_points, origin, timestamp, ids)
+        self.guard.add_scan(world_points, origin, timestamp)
         self.guarded = None
         self._grow(len(self.index))
         kept = self._under_cap(ids)
@@ -77,8 +77,7 @@ class VoxelMapIntegrator:
                           log_odds=log_odds[kept], scan=np.full(kept.sum(), index),
                           point=np.flatnonzero(kept), moving_gt=moving_gt[kept])
         np.savez(self._scan_file(index), points=world_points.astype(np.float32), voxel=ids,
-                 origin=np.asarray(origin, np.float64), time=float(timestamp),
-                 log_odds=log_odds.astype(np.float32),
+                 origin=np.asarray(origin, np.float64), log_odds=log_odds.astype(np.float32),
                  moving_gt=moving_gt)
         self.scans.append(index)
 
@@ -125,13 +124,14 @@ class VoxelMapIntegrator:
         keys = self.index.keys_by_id()
         space = FreeSpace(keys, self.config)
         self.held_out_count = 0
+        self.guard.clear_free()
         for position, (_index, data) in enumerate(self.scan_data()):
             held_out = self.held_out(position)
             self.held_out_count += held_out
             seen = space.add_scan(data["origin"], data["points"], keys[data["voxel"]], held_out)
             if not held_out:  # occupied voxels seen free: where something was and is not now
                 seen = seen[self.index.lookup(seen) >= 0]
-                self.guard.add_free(data["points"], seen, self.config.voxel_size, data["time"])
+                self.guard.add_free(data["points"], seen, self.config.voxel_size)
             if progress is not None:
                 progress.update(1)
         self.void = space.void()
@@ -141,8 +141,9 @@ class VoxelMapIntegrator:
         return self.void
 
     def decide_guard(self) -> np.ndarray:
-        """Per voxel id: protected from MOS evidence by the persistence guard."""
-        if not self.config.guard.enabled:
+        """Per voxel id: protected from MOS evidence by the persistence guard. Without a
+        free-space pass nothing says which scans saw a cell empty, so nothing is protected."""
+        if not self.config.guard.enabled or self.void is None:
             self.guarded = np.zeros(len(self.index), bool)
         else:
             keys = self.index.keys_by_id()
@@ -153,7 +154,7 @@ class VoxelMapIntegrator:
 
     def _guarded(self) -> np.ndarray:
         if self.guarded is None:
-            self.decide_guard()  # no free-space pass: nothing was seen through
+            self.decide_guard()  # no free-space pass: the guard protects nothing
         return self.guarded
 
     def _mos(self, log_odds: np.ndarray, voxel: np.ndarray) -> np.ndarray:

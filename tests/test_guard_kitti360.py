@@ -1,0 +1,45 @@
+"""The persistence guard on real scans: 12 of the 30 KITTI-360 scans in shared/data, built with
+the shipped MambaMOS weights. Without the guard the network removes about 40 % of this static
+street; with it the map keeps what is hit in place from changing viewpoints.
+(The full 30-scan figure is in docs/benchmarks.md.)"""
+
+from pathlib import Path
+
+import pytest
+
+from staticmap.build import build_static_map
+from staticmap.build_config import BuildConfig
+from staticmap.datasets import open_sequence
+
+DRIVE = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "kitti360_drive"
+FALLBACK = Path("/work/shared/data/kitti360_drive")
+
+
+def drive() -> Path:
+    for root in (DRIVE.resolve(), FALLBACK):
+        if (root / "velodyne").is_dir() and any((root / "velodyne").glob("*.bin")):
+            return root / "velodyne"
+    pytest.skip("the real KITTI-360 scans (shared/data/kitti360_drive/velodyne/*.bin) are not "
+                "on this machine")
+
+
+def test_the_guard_keeps_the_static_street_of_real_scans(tmp_path):
+    from mambamos.weights import shipped_names
+
+    if "default" not in shipped_names():
+        pytest.skip("mambamos/weights/default.pt is not shipped")
+    config = BuildConfig.model_validate({"output": {"picture": False, "labels": False}})
+    report = build_static_map(open_sequence(drive()), config, tmp_path / "map", frames="0:12",
+                              progress=False)
+    kept = report["static_points"] / report["raw_points"]
+    print(f"\nKITTI-360 scans 0-11: kept {100 * kept:.2f} % of {report['raw_points']:,}; guard kept "
+          f"{report['guard_kept_against_mos']:,} against MOS; MOS removed "
+          f"{report['removed_by_mos_only'] + report['removed_by_both']:,}")
+    assert report["guard"] is True
+    assert report["guard_kept_against_mos"] > 5 * report["removed_by_mos_only"]
+    assert kept >= KEPT_AT_LEAST
+
+
+# Measured 2026-12-16 with the shipped default weights (see docs/benchmarks.md for the figure
+# and the guard-off baseline); set a little under it so that thread timing cannot flip it.
+KEPT_AT_LEAST = 0.90
