@@ -133,9 +133,10 @@ def plot_report(out: Path, result: MapResult, trajectory: np.ndarray, max_points
     points, moving = result.points[pick], result.moving[pick]
     evidence = removal_evidence(result)
     estimate = held_out_estimate(result)
-    seen = ("no scan held out" if estimate["held_out_ghosts_after"] is None else
-            f"held-out rays ({estimate['held_out_scans']} scans) see through "
-            f"{estimate['held_out_ghosts_after']:,} kept of {estimate['held_out_ghosts_before']:,} raw")
+    after, before = estimate["held_out_ghosts_after"], estimate["held_out_ghosts_before"]
+    seen = ("no scan held out" if after is None else
+            f"held-out rays ({estimate['held_out_scans']} scans) see through {after:,} kept "
+            f"of {before:,} raw")
     panels = [
         {"points": points, "moving": moving, "trajectory": trajectory[:, :3, 3],
          "title": f"raw map ({len(result.points):,} points)",
@@ -144,7 +145,8 @@ def plot_report(out: Path, result: MapResult, trajectory: np.ndarray, max_points
         {"points": points[~moving], "moving": None, "trajectory": trajectory[:, :3, 3],
          "title": f"static map ({int(result.static.sum()):,} points)\n"
                   f"removed by MOS only {evidence['removed_by_mos_only']:,}, free space only "
-                  f"{evidence['removed_by_free_space_only']:,}, both {evidence['removed_by_both']:,}; "
+                  f"{evidence['removed_by_free_space_only']:,}, "
+                  f"both {evidence['removed_by_both']:,}\n"
                   f"kept by the guard against MOS {evidence['guard_kept_against_mos']:,}\n{seen}"},
     ]
     return plot_panels(panels, out / "report.png")

@@ -3,7 +3,6 @@ the sensor moves; free space still removes what is seen through; a standstill se
 nothing."""
 
 import numpy as np
-import pytest
 
 from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator
 
@@ -106,4 +105,5 @@ def test_the_guard_needs_travel_and_time(tmp_path):
     assert object_kept(build(parked, tmp_path / "a", min_travel=20.0)) == 0.0
     assert object_kept(build(parked, tmp_path / "b", min_span=4.0)) == 0.0
     assert object_kept(build(parked, tmp_path / "c", min_hit_scans=31)) == 0.0
-    assert object_kept(build(parked, tmp_path / "d", min_viewpoint_change=150.0)) == 0.0  # passed: ~110 deg
+    # passed from the side, its direction turns by about 110 degrees
+    assert object_kept(build(parked, tmp_path / "d", min_viewpoint_change=150.0)) == 0.0

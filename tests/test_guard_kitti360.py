@@ -32,7 +32,8 @@ def test_the_guard_keeps_the_static_street_of_real_scans(tmp_path):
     report = build_static_map(open_sequence(drive()), config, tmp_path / "map", frames="0:12",
                               progress=False)
     kept = report["static_points"] / report["raw_points"]
-    print(f"\nKITTI-360 scans 0-11: kept {100 * kept:.2f} % of {report['raw_points']:,}; guard kept "
+    print(f"\nKITTI-360 scans 0-11: kept {100 * kept:.2f} % of {report['raw_points']:,}; "
+          f"guard kept "
           f"{report['guard_kept_against_mos']:,} against MOS; MOS removed "
           f"{report['removed_by_mos_only'] + report['removed_by_both']:,}")
     assert report["guard"] is True

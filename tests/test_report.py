@@ -83,7 +83,7 @@ def test_a_held_out_scan_only_counts_what_it_sees_through(tmp_path):
     report = make_report(held, 2, None, {})
     assert report["held_out_ghosts_after"] == (held.held_out_void & held.static).sum()
     assert report["held_out_ghosts_after"] >= 0.5 * box.sum()
-    assert (held.held_out_void[box].sum() == held.held_out_void.sum())  # the wall is never seen through
+    assert held.held_out_void[box].sum() == held.held_out_void.sum()  # never the wall
 
 
 def test_compare_counts_only_the_held_out_scans():
@@ -139,5 +139,6 @@ def test_cli_compare_prints_the_build_figures(tmp_path):
     rows = {line.split("  ")[0]: line.split() for line in result.output.splitlines()}
     assert rows["kept by the guard against MOS"][-1] == "5"
     assert rows["removed by MOS only"][-1] == "7"
-    assert rows["ghost points after"][-1] == "0" and int(rows["ghost points after"][-2].replace(",", "")) >= 1000
+    after = rows["ghost points after"]
+    assert after[-1] == "0" and int(after[-2].replace(",", "")) >= 1000
     assert "held-out scans' rays" in result.output
