@@ -56,7 +56,8 @@ class IntegratorConfig(BaseModel):
     holdout_every: int = Field(
         10, ge=0, description="every n-th scan's rays are held out of the removal and only count "
         "the kept points they see through: a label-free ghost estimate that is not circular "
-        "(0: none held out, all rays remove; 10 keeps 90 % of the free-space evidence)")
+        "(0: none held out, all rays remove; 10 keeps 90 % of the free-space evidence: on "
+        "simulated seed 31 DA 87.08 instead of 87.41)")
     sensor_noise: float = Field(
         0.25, ge=0.0, description="d_s: the last metres of each ray before its hit mark nothing free"
     )
