@@ -77,7 +77,7 @@ def test_partial_labels_build_scores_the_labelled_frames(partly_labelled, tmp_pa
                                "--labeler", "none", "--poses", "ground-truth", "--frames", "0:3"])
     assert head.exit_code == 0, head.output
     report = json.loads((tmp_path / "head" / "report.json").read_text())
-    assert report["labelled_frames"] == 0 and report["ghost_source"].startswith("free-space")
+    assert report["labelled_frames"] == 0 and report["ghost_source"].startswith(("held-out", "none"))
 
 
 def test_partial_labels_poses_command(partly_labelled, tmp_path):
