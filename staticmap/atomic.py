@@ -55,24 +55,13 @@ def write_text(path: str | Path, text: str) -> None:
 def atomic_directory(path: str | Path, overwrite: bool = False) -> Iterator[Path]:
     """Build a folder under a temporary name and rename it to ``path`` only when complete.
 
-    An interrupted run leaves ``path`` untouched (and a ``.partial`` folder that is removed).
+    A non-empty ``path`` is refused (DataError) unless ``overwrite``; see
+    :func:`staticmap.output_folder.output_folder` (lock, leftovers of killed runs).
     """
-    path = Path(path)
-    if path.exists() and not overwrite and any(path.iterdir()):
-        raise FileExistsError(f"{path} exists and is not empty (use --overwrite to replace it)")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    partial = path.parent / f".{path.name}.partial"
-    if partial.exists():
-        shutil.rmtree(partial)
-    partial.mkdir()
-    try:
-        yield partial
-        if path.exists():
-            shutil.rmtree(path)
-        os.replace(partial, path)
-    finally:
-        if partial.exists():
-            shutil.rmtree(partial, ignore_errors=True)
+    from staticmap.output_folder import output_folder
+
+    with output_folder(path, overwrite=overwrite) as work:
+        yield work
 
 
 @contextlib.contextmanager

@@ -8,17 +8,17 @@ poses the map uses), so pose error does not count against the integrator.
 from __future__ import annotations
 
 import logging
-import tempfile
+import os
 import time
+import uuid
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
-from staticmap.atomic import removed_on_failure
 from staticmap.build_config import BuildConfig
-from staticmap.build_inputs import FrameRange, check_output_folder, parse_frames, resolve_poses
+from staticmap.build_inputs import FrameRange, parse_frames, resolve_poses
 from staticmap.config import write_config
 from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
@@ -26,14 +26,21 @@ from staticmap.integrator import export
 from staticmap.labelers import logit, make_labeler
 from staticmap.labels import is_moving
 from staticmap.metrics import score_map
+from staticmap.output_folder import output_folder
 from staticmap.report import make_report, plot_report, write_report
 
 logger = logging.getLogger(__name__)
 
 
+PAUSE_ENV = "STATICMAP_PAUSE_AT"  # "STAGE:MARKER": crash tests kill the build at a stage
+
+
 class StageTimer(dict):
+    """Seconds per stage; pauses at the stage named in $STATICMAP_PAUSE_AT (crash tests)."""
+
     @contextmanager
     def __call__(self, stage: str):
+        _pause_if_asked(stage)
         start = time.perf_counter()
         try:
             yield
@@ -41,19 +48,42 @@ class StageTimer(dict):
             self[stage] = self.get(stage, 0.0) + time.perf_counter() - start
 
 
+def _pause_if_asked(stage: str) -> None:
+    asked, _, marker = os.environ.get(PAUSE_ENV, "").partition(":")
+    if asked == stage:
+        logger.warning("pausing at stage %r ($%s)", stage, PAUSE_ENV)
+        Path(marker).touch()
+        time.sleep(120)
+
+
 def build_static_map(sequence, config: BuildConfig | None = None, out: str | Path = "map",
-                     frames: str | None = None, progress: bool = True) -> dict:
+                     frames: str | None = None, progress: bool = True,
+                     overwrite: bool = False) -> dict:
     """Build the clean static map of ``sequence`` into ``out``; returns the report.
 
-    A build that fails leaves ``out`` as it found it (removed if the build created it)."""
-    with removed_on_failure(out):
-        return _build(sequence, config, out, frames, progress)
-
-
-def _build(sequence, config: BuildConfig | None, out: str | Path, frames: str | None,
-           progress: bool) -> dict:
+    The run is written in a work folder beside ``out`` and moved into place when complete,
+    so a failed or killed build leaves the previous result (or nothing). A non-empty ``out``
+    is refused unless ``overwrite`` (which replaces the whole folder)."""
     config = config or BuildConfig()
-    out = check_output_folder(Path(out))
+    out = Path(out)
+    if _inside(Path(sequence.path), out):
+        raise DataError(out, f"the output folder holds the input {sequence.path}")
+    with output_folder(out, overwrite=overwrite) as work:
+        report = _build(sequence, config, work, frames, progress)
+        with StageTimer()("move"):
+            pass  # the stage marker of the crash tests: complete, not yet in place
+    return report
+
+
+def _inside(path: Path, folder: Path) -> bool:
+    path, folder = path.resolve(), folder.resolve()
+    return path == folder or folder in path.parents
+
+
+def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
+           progress: bool) -> dict:
+    """Run every stage, writing the outputs into the (work) folder ``out``."""
+    run_id = uuid.uuid4().hex
     view = FrameRange(sequence, parse_frames(frames, len(sequence)))
     labeler = make_labeler(config.labeler)
     if labeler.needs_labels and not view.has_labels:
@@ -68,7 +98,7 @@ def _build(sequence, config: BuildConfig | None, out: str | Path, frames: str | 
     if pose_source != "ground-truth":
         integrator_config = integrator_config.model_copy(
             update={"pose_error": integrator_config.estimated_pose_error})
-    with tempfile.TemporaryDirectory(prefix=".staticmap-work-", dir=out) as work:
+    with _scan_store(out) as work:
         integrator = VoxelMapIntegrator(integrator_config, work, mos_threshold=threshold)
         timestamps, labelled = _integrate(view, poses, mos_poses, labeler, integrator, times,
                                           progress)
@@ -84,7 +114,7 @@ def _build(sequence, config: BuildConfig | None, out: str | Path, frames: str | 
                           if index in labelled)
                 scores = score_map(result.points[result.static], chunks)
         with times("write"):
-            export.write_maps(out, result)
+            export.write_maps(out, result, run_id)
             export.write_poses(out, poses, timestamps)
             if config.output.labels:
                 for index, moving in integrator.scan_labels():
@@ -97,9 +127,21 @@ def _build(sequence, config: BuildConfig | None, out: str | Path, frames: str | 
     report = make_report(result, len(view), scores, dict(times), labeler=labeler.name,
                          pose_source=pose_source, free_space_pose_error=integrator_config.pose_error,
                          sequence=str(view.path), labelled_frames=len(labelled),
-                         frame_range=[view.frames.start, view.frames.stop])
+                         frame_range=[view.frames.start, view.frames.stop], run_id=run_id)
     write_report(out, report)
     return report
+
+
+@contextmanager
+def _scan_store(out: Path):
+    """The integrator's per-scan files: inside the work folder, removed before it is moved."""
+    import shutil
+
+    work = out / ".scans"
+    try:
+        yield work
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
 
 
 def _integrate(view, poses, mos_poses, labeler, integrator, times, progress

@@ -1,4 +1,8 @@
-"""An interrupted build (Ctrl-C or kill) never leaves a truncated PLY, JSON or label file."""
+"""A killed or interrupted build leaves the previous complete result or nothing (issue 15).
+
+The build pauses at a stage when $STATICMAP_PAUSE_AT names it (and touches a marker file):
+each test kills it there and looks at the output folder.
+"""
 
 import json
 import os
@@ -10,76 +14,139 @@ from pathlib import Path
 
 import pytest
 
+from staticmap.build import PAUSE_ENV
 from staticmap.datasets import write_semantic_kitti
-from staticmap.io.ply import read_ply
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.simulation.config import SensorConfig
 
 ROOT = Path(__file__).resolve().parents[1]
+# The default run kills in the three stages that matter most (mid-map, mid-write, complete but
+# not yet moved); -m slow adds the others.
+STAGES = [pytest.param(stage, marks=[] if stage in ("integrate", "write", "move")
+                       else pytest.mark.slow)
+          for stage in ["poses", "read", "integrate", "free space", "metrics", "write", "move"]]
 
 
 @pytest.fixture(scope="module")
 def sim(tmp_path_factory):
     path = tmp_path_factory.mktemp("faults") / "sim"
-    config = SimulationConfig(frames=12, seed=2, standstill=0.0,
-                              sensor=SensorConfig(beams=32, columns=512))
+    config = SimulationConfig(frames=6, seed=2, standstill=0.0,
+                              sensor=SensorConfig(beams=16, columns=256))
     write_semantic_kitti(path, simulate(config), progress=False)
     return path
 
 
-def start_build(sim: Path, out: Path) -> subprocess.Popen:
-    command = [sys.executable, "-c", "from staticmap.cli import main; main()", "build", str(sim),
-               "--out", str(out), "--labeler", "none", "--poses", "ground-truth"]
-    return subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, env={**os.environ, "PYTHONPATH": str(ROOT)})
+def build_command(sim: Path, out: Path, *extra: str) -> list[str]:
+    return [sys.executable, "-c", "from staticmap.cli import main; main()", "build", str(sim),
+            "--out", str(out), "--labeler", "none", "--poses", "ground-truth", *extra]
 
 
-def wait_for(condition, process, timeout=120.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        if process.poll() is not None:
-            return False
-        time.sleep(0.02)
-    return False
+def run_build(sim: Path, out: Path, *extra: str) -> subprocess.CompletedProcess:
+    return subprocess.run(build_command(sim, out, *extra), cwd=ROOT, capture_output=True,
+                          text=True, env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=300)
 
 
-def assert_no_truncated_output(out: Path) -> None:
-    for path in out.iterdir():
-        if path.name.startswith("."):
-            continue  # temporary names (only a SIGKILL can leave them behind)
-        if path.suffix == ".ply":
-            read_ply(path)  # raises on a truncated file
-        elif path.suffix == ".json":
-            json.loads(path.read_text())
-    for label in (out / "labels").glob("*.label") if (out / "labels").exists() else []:
-        assert label.stat().st_size % 4 == 0
-
-
-def test_killed_while_writing_leaves_only_complete_files(sim, tmp_path):
-    out = tmp_path / "out"
-    process = start_build(sim, out)
+def build_killed_at(sim: Path, out: Path, stage: str, sig: int, *extra: str) -> int:
+    """Start a build, wait until it pauses at ``stage``, send ``sig``; its exit status."""
+    marker = out.parent / f"paused-{stage.replace(' ', '-')}"
+    env = {**os.environ, "PYTHONPATH": str(ROOT), PAUSE_ENV: f"{stage}:{marker}"}
+    process = subprocess.Popen(build_command(sim, out, *extra), cwd=ROOT, env=env,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        assert wait_for(lambda: (out / "raw_map.ply").exists(), process), "never reached writing"
-        process.send_signal(signal.SIGKILL)
-        process.wait(30)
+        deadline = time.monotonic() + 240
+        while not marker.exists():
+            assert process.poll() is None, f"the build ended before the {stage!r} stage"
+            assert time.monotonic() < deadline, f"never reached the {stage!r} stage"
+            time.sleep(0.05)
+        os.kill(process.pid, sig)
+        return process.wait(60)
     finally:
         process.kill()
-    assert (out / "raw_map.ply").exists()
-    assert_no_truncated_output(out)
-    assert not (out / "report.json").exists()  # written last, so the run reads as unfinished
+        marker.unlink(missing_ok=True)
 
 
-def test_ctrl_c_mid_build_cleans_up_its_temporary_files(sim, tmp_path):
-    out = tmp_path / "out"
-    process = start_build(sim, out)
+def run_id(out: Path) -> str:
+    return json.loads((out / "report.json").read_text())["run_id"]
+
+
+@pytest.fixture(scope="module")
+def previous(sim, tmp_path_factory):
+    """A complete earlier run (6 frames) that every killed --overwrite run must leave intact."""
+    out = tmp_path_factory.mktemp("previous") / "map"
+    done = run_build(sim, out)
+    assert done.returncode == 0, done.stderr
+    return out
+
+
+def listing(folder: Path) -> dict[str, int]:
+    return {str(p.relative_to(folder)): p.stat().st_size for p in folder.rglob("*")}
+
+
+@pytest.mark.parametrize("stage", STAGES)
+def test_sigkill_at_any_stage_leaves_the_previous_run_whole(sim, previous, tmp_path, stage):
+    out = tmp_path / "map"
+    os.system(f"cp -a {previous} {out}")
+    before, before_id = listing(out), run_id(out)
+    assert build_killed_at(sim, out, stage, signal.SIGKILL, "--overwrite", "--frames",
+                           "0:3") == -signal.SIGKILL
+    assert listing(out) == before and run_id(out) == before_id
+    # The next run removes what the killed one left beside the folder, and replaces it whole.
+    assert run_build(sim, out, "--overwrite", "--frames", "0:3").returncode == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["map"]
+    assert sorted(p.name for p in (out / "labels").iterdir()) == [
+        "000000.label", "000001.label", "000002.label"]  # no stale labels of frames 3-5
+    assert run_id(out) != before_id and not [p for p in out.rglob(".*")]
+
+
+@pytest.mark.parametrize("stage,sig", [("integrate", signal.SIGKILL), ("write", signal.SIGTERM),
+                                       ("free space", signal.SIGINT)])
+def test_a_killed_first_run_leaves_no_folder(sim, tmp_path, stage, sig):
+    out = tmp_path / "new" / "map"
+    status = build_killed_at(sim, out, stage, sig)
+    assert status != 0
+    if sig == signal.SIGKILL:  # nothing can clean up after SIGKILL: only hidden leftovers
+        assert not out.exists()
+        assert all(p.name.startswith(".map.") for p in out.parent.iterdir())
+        assert run_build(sim, out).returncode == 0
+        assert sorted(p.name for p in out.parent.iterdir()) == ["map"]
+    else:  # SIGTERM and Ctrl-C unwind: the work folder and the parents it made are gone
+        assert not (tmp_path / "new").exists()
+
+
+def test_a_second_build_into_a_busy_folder_is_refused(sim, tmp_path):
+    out = tmp_path / "map"
+    marker = tmp_path / "paused"
+    env = {**os.environ, "PYTHONPATH": str(ROOT), PAUSE_ENV: f"integrate:{marker}"}
+    first = subprocess.Popen(build_command(sim, out), cwd=ROOT, env=env,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        work = lambda: [p for p in out.glob(".staticmap-work-*/scan_*.npz")]  # noqa: E731
-        assert wait_for(lambda: len(work()) >= 3, process), "never started integrating"
-        process.send_signal(signal.SIGINT)
-        assert process.wait(60) != 0
+        deadline = time.monotonic() + 240
+        while not marker.exists() and time.monotonic() < deadline and first.poll() is None:
+            time.sleep(0.05)
+        second = run_build(sim, out, "--overwrite")
+        assert second.returncode == 2
+        assert f"another run (pid {first.pid}) is writing this output folder" in second.stderr
     finally:
-        process.kill()
-    # The build created OUT, so a failed build removes it whole (issue 13, rough edge 3).
-    assert not out.exists(), "a build interrupted by Ctrl-C left its output folder behind"
+        first.kill()
+        first.wait(60)
+
+
+def test_a_non_empty_folder_needs_overwrite(sim, previous, tmp_path):
+    done = run_build(sim, previous, "--frames", "0:2")
+    assert done.returncode == 2 and "not empty (pass --overwrite" in done.stderr
+    assert len(list((previous / "labels").iterdir())) == 6
+
+
+def test_compare_refuses_maps_of_two_builds(sim, previous, tmp_path):
+    other = tmp_path / "other"
+    assert run_build(sim, other, "--frames", "0:3").returncode == 0
+    mixed = [sys.executable, "-c", "from staticmap.cli import main; main()", "compare",
+             str(other / "raw_map.ply"), str(previous / "static_map.ply")]
+    done = subprocess.run(mixed, cwd=ROOT, capture_output=True, text=True,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=120)
+    assert done.returncode == 2 and "come from different builds" in done.stderr
+    same = mixed[:-2] + [str(other / "raw_map.ply"), str(other / "static_map.ply")]
+    done = subprocess.run(same, cwd=ROOT, capture_output=True, text=True,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "removed points" in done.stdout

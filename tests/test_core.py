@@ -3,6 +3,7 @@ import pytest
 
 from staticmap import DataError, Scan
 from staticmap.atomic import atomic_directory, atomic_open
+from staticmap.errors import DataError
 from staticmap.labels import is_moving, semantic
 
 
@@ -48,7 +49,7 @@ def test_atomic_directory_is_all_or_nothing(tmp_path):
     with atomic_directory(target) as partial:
         (partial / "a.bin").write_bytes(b"x")
     assert (target / "a.bin").read_bytes() == b"x"
-    with pytest.raises(FileExistsError):
+    with pytest.raises(DataError, match="not empty"):
         with atomic_directory(target):
             pass
 

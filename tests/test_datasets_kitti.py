@@ -145,7 +145,7 @@ def test_nan_points_dropped_with_warning(tmp_path, caplog):
 
 def test_writer_refuses_a_non_empty_folder(tmp_path):
     write_semantic_kitti(tmp_path / "s", make_scans(2), progress=False)
-    with pytest.raises(FileExistsError):
+    with pytest.raises(DataError, match="not empty"):
         write_semantic_kitti(tmp_path / "s", make_scans(1), progress=False)
     write_semantic_kitti(tmp_path / "s", make_scans(1), overwrite=True, progress=False)
     assert len(open_sequence(tmp_path / "s")) == 1

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 
 from staticmap.cli.app import app
@@ -16,8 +17,18 @@ from staticmap.errors import StaticMapError
 
 def main() -> None:
     """Entry point: user-facing errors print one line, not a traceback."""
+    # SIGTERM (kill, a scheduler's time limit) unwinds like Ctrl-C: work folders are removed.
+    signal.signal(signal.SIGTERM, _terminated)
     try:
         app()
     except (StaticMapError, FileExistsError) as error:
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)
+    except OSError as error:  # full disk, permissions: the system's words and the file
+        where = f"{error.filename}: " if error.filename else ""
+        print(f"error: {where}{error.strerror or error}", file=sys.stderr)
+        sys.exit(2)
+
+
+def _terminated(signum, frame) -> None:
+    raise SystemExit(128 + signum)

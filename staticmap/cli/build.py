@@ -15,7 +15,10 @@ from staticmap.cli.app import app
 def build(
     sequence: Path = typer.Argument(..., help="Sequence folder (SemanticKITTI, KITTI raw, scan "
                                  "folder, DynamicMap), ROS bag, MCAP or Ouster capture."),
-    out: Path = typer.Option(..., "--out", "-o", help="Output folder (created; must be writable)."),
+    out: Path = typer.Option(..., "--out", "-o", help="Output folder (created; must be empty, "
+                             "or pass --overwrite)."),
+    overwrite: bool = typer.Option(False, help="Replace the contents of a non-empty --out "
+                                   "(the previous run is removed once the new one is complete)."),
     labeler: Optional[str] = typer.Option(None, help="mambamos (default), oracle (ground truth) or none."),
     weights: Optional[Path] = typer.Option(None, help="MambaMOS weights (default: the shipped ones)."),
     config: Optional[Path] = typer.Option(None, "--config", "-c", help="YAML with BuildConfig sections."),
@@ -31,23 +34,27 @@ def build(
 
     Example: [bold]staticmap build data/sim --out map --labeler oracle[/bold]
     """
-    from staticmap.atomic import removed_on_failure
     from staticmap.build import build_static_map
     from staticmap.build_config import BuildConfig
-    from staticmap.build_inputs import check_output_folder
     from staticmap.config import load_config
     from staticmap.datasets import open_sequence
+    from staticmap.errors import DataError
+    from staticmap.output_folder import check_output
     from staticmap.report import format_table
 
-    with removed_on_failure(out):  # a failed build leaves no empty output folder behind
-        check_output_folder(out)  # before any work
-        overrides = {"labeler": {"name": labeler, "weights": str(weights) if weights else None},
-                     "poses": {"source": poses}, "output": {"format": format}}
-        overrides = {k: {kk: vv for kk, vv in v.items() if vv is not None}
-                     for k, v in overrides.items()}
-        settings = load_config(BuildConfig, config, **overrides)
-        data = open_sequence(sequence, dataset_sequence, topic=topic)
-        report = build_static_map(data, settings, out, frames=frames)
+    check_output(out, overwrite)  # before any work (the build takes the lock when it starts)
+
+    overrides = {"labeler": {"name": labeler, "weights": str(weights) if weights else None},
+                 "poses": {"source": poses}, "output": {"format": format}}
+    overrides = {k: {kk: vv for kk, vv in v.items() if vv is not None}
+                 for k, v in overrides.items()}
+    settings = load_config(BuildConfig, config, **overrides)
+    if weights is not None and settings.labeler.name != "mambamos":
+        raise DataError(weights, f"--weights is for the mambamos labeler, not "
+                        f"{settings.labeler.name!r}")
+    data = open_sequence(sequence, dataset_sequence, topic=topic)
+    # The run is written beside OUT and moved into place when complete.
+    report = build_static_map(data, settings, out, frames=frames, overwrite=overwrite)
     typer.echo(format_table({f"{report['labeler']} labeler": report}))
     if 0 < report.get("labelled_frames", 0) < report["frames"]:
         typer.echo(f"ghosts scored on the {report['labelled_frames']} of {report['frames']} "
@@ -77,6 +84,7 @@ def compare(
     from staticmap.errors import DataError
     from staticmap.report import format_table
 
+    _check_same_run(raw, clean)
     maps = {"raw": _read_points(raw), "clean": _read_points(clean)}
     sequence = poses = None
     if gt is not None:
@@ -102,6 +110,38 @@ def compare(
     if gt is None:
         typer.echo("ghost points: pass --gt SEQ (labels give SA/DA; without labels its rays "
                    "give free-space conflicts)")
+
+
+def _check_same_run(raw: Path, clean: Path) -> None:
+    """Refuse maps of two different builds (e.g. one left by a killed overwrite in old versions):
+    their point counts would be compared as if one were cleaned from the other."""
+    from staticmap.errors import DataError
+
+    ids = {path: _run_id(path) for path in (raw, clean)}
+    report_file = clean.parent / "report.json"
+    if report_file.exists() and ids[clean] is not None:
+        try:
+            ids[report_file] = json.loads(report_file.read_text()).get("run_id")
+        except (OSError, ValueError):
+            ids[report_file] = None
+    known = {path: run for path, run in ids.items() if run is not None}
+    if len(set(known.values())) > 1:
+        runs = ", ".join(f"{path.name}: {run[:8]}" for path, run in known.items())
+        raise DataError(clean, f"these files come from different builds ({runs}); compare "
+                        "the raw and static maps of one build")
+
+
+def _run_id(path: Path) -> str | None:
+    """The ``run_id`` comment of a PLY map (None for other files or maps without one)."""
+    if path.suffix.lower() != ".ply" or not path.is_file():
+        return None
+    from staticmap.io.ply import read_ply_comments
+
+    for comment in read_ply_comments(path):
+        key, _, value = comment.partition(" ")
+        if key == "run_id" and value:
+            return value.strip()
+    return None
 
 
 def _read_points(path: Path):

@@ -41,6 +41,7 @@ def demo(
         typer.echo(f"simulating {frames} scans (seed {seed}) into {sequence_dir}")
         write_semantic_kitti(sequence_dir, simulate(settings), overwrite=True)
         write_config(settings, sequence_dir / "simulation.yaml")
-    report = build_static_map(open_sequence(sequence_dir), BuildConfig(), map_dir)
+    # A rerun of the demo replaces its own map.
+    report = build_static_map(open_sequence(sequence_dir), BuildConfig(), map_dir, overwrite=True)
     typer.echo(format_table({"mambamos labeler": report}))
     typer.echo(f"wrote {map_dir}/static_map.ply, raw_map.ply, report.json, report.png")

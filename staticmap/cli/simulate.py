@@ -33,7 +33,10 @@ def simulate(
     from staticmap.config import load_config, write_config
     from staticmap.datasets import write_semantic_kitti
     from staticmap.labels import is_moving
+    from staticmap.output_folder import check_output
     from staticmap.simulation import SimulationConfig, simulate as make_sequence
+
+    check_output(out, overwrite)  # before any work
 
     overrides = {
         "frames": frames,

@@ -31,7 +31,7 @@ def write_semantic_kitti(
     (Tr @ T_lidar @ inv(Tr); equal to the LiDAR poses with the default identity ``calib_tr``),
     calib.txt (P0-P3 identity, Tr), and times.txt (``timestamps``, else each scan's timestamp).
     The folder is built under a temporary name and appears only when complete; an existing
-    non-empty ``out_dir`` raises FileExistsError unless ``overwrite``.
+    non-empty ``out_dir`` raises DataError unless ``overwrite``.
     """
     tr = np.eye(4) if calib_tr is None else np.asarray(calib_tr, dtype=np.float64).reshape(4, 4)
     given_times = None if timestamps is None else np.asarray(list(timestamps), dtype=np.float64)

@@ -99,8 +99,23 @@ def read_ply(path: str | Path, frame: int | None = None) -> dict[str, np.ndarray
     raise DataError(path, "PLY file has no vertex element", frame)
 
 
-def write_ply(path: str | Path, columns: dict[str, np.ndarray]) -> None:
-    """Write (N,) columns as the vertex element of a binary little-endian PLY, atomically."""
+def read_ply_comments(path: str | Path) -> list[str]:
+    """The ``comment`` lines of a PLY header, without the keyword."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as handle:
+            head = handle.read(65536)
+    except OSError as error:
+        raise DataError(path, f"cannot read PLY ({error.strerror})") from error
+    lines = head.split(b"end_header")[0].decode("ascii", "replace").splitlines()
+    return [line[len("comment "):].strip() for line in lines if line.startswith("comment ")]
+
+
+def write_ply(path: str | Path, columns: dict[str, np.ndarray],
+              comments: list[str] = ()) -> None:
+    """Write (N,) columns as the vertex element of a binary little-endian PLY, atomically.
+
+    ``comments`` become header ``comment`` lines (one line each)."""
     arrays = {name: np.asarray(column).reshape(-1) for name, column in columns.items()}
     n = len(next(iter(arrays.values()))) if arrays else 0
     if any(len(a) != n for a in arrays.values()):
@@ -121,6 +136,7 @@ def write_ply(path: str | Path, columns: dict[str, np.ndarray]) -> None:
         "ply",
         "format binary_little_endian 1.0",
         "comment written by staticmap",
+        *(f"comment {' '.join(str(c).split())}" for c in comments),
         f"element vertex {n}",
     ]
     header += [f"property {_NAMES[kind]} {name}" for name, kind in kinds.items()]
