@@ -108,19 +108,58 @@ def write_predictions(model: MambaMOS, sequence, out: str | Path, progress: bool
                       poses: np.ndarray | None = None) -> Path:
     """``out/predictions/NNNNNN.label`` (9 static, 251 moving) and ``out/probabilities/NNNNNN.npy``
     (float32 moving probability per point) for every scan; each file is written atomically.
-    A run that fails leaves ``out`` as it found it (removed if the run created it)."""
+    Both have one entry per point of the input scan: points the reader dropped (NaN/inf) get
+    label 0 (unlabeled) and probability NaN. A run that fails leaves ``out`` as it found it
+    (removed if the run created it)."""
     from staticmap.atomic import atomic_path, removed_on_failure
     from staticmap.datasets.kitti_io import write_label
+    from staticmap.scan import per_input_point
 
     out = Path(out)
+    recorded = _RecordsKept(sequence)
     with removed_on_failure(out):
-        for frame, probs in predict_sequence(model, sequence, progress=progress, poses=poses):
+        for frame, probs in predict_sequence(model, recorded, progress=progress, poses=poses):
             if frame == 0:  # folders appear with the first prediction, not before the poses
                 (out / "predictions").mkdir(parents=True, exist_ok=True)
                 (out / "probabilities").mkdir(parents=True, exist_ok=True)
-            write_label(out / "predictions" / f"{frame:06d}.label", to_semantic_kitti(probs))
+            kept = recorded.kept.get(frame)
+            labels = per_input_point(to_semantic_kitti(probs), kept, 0)
+            moving = per_input_point(moving_probability(probs).astype(np.float32), kept, np.nan)
+            write_label(out / "predictions" / f"{frame:06d}.label", labels)
             with atomic_path(out / "probabilities" / f"{frame:06d}.npy") as tmp:
                 with open(tmp, "wb") as handle:
-                    np.save(handle, moving_probability(probs).astype(np.float32))
+                    np.save(handle, moving)
     log.info("wrote %d predictions to %s", len(sequence), out)
     return out
+
+
+class _RecordsKept:
+    """The sequence, recording the ``kept`` mask of the last scans read (by position).
+
+    Only the last ``KEEP`` reads are remembered: a window is far shorter, and a pass over the
+    whole sequence (pose estimation) must not hold every scan's mask."""
+
+    KEEP = 64
+
+    def __init__(self, sequence):
+        self._sequence = sequence
+        self.kept: dict[int, np.ndarray | None] = {}
+
+    def __getattr__(self, name):
+        return getattr(self._sequence, name)
+
+    def __len__(self) -> int:
+        return len(self._sequence)
+
+    def __getitem__(self, index: int):
+        scan = self._sequence[index]
+        position = int(index) % len(self._sequence)
+        self.kept.pop(position, None)  # re-inserted as the newest
+        self.kept[position] = scan.kept
+        if len(self.kept) > self.KEEP:
+            del self.kept[next(iter(self.kept))]
+        return scan
+
+    def __iter__(self):
+        for index in range(len(self)):
+            yield self[index]

@@ -23,6 +23,7 @@ from staticmap.config import write_config
 from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
 from staticmap.integrator import export
+from staticmap.kept_points import KeptPoints
 from staticmap.labelers import logit, make_labeler
 from staticmap.labels import is_moving
 from staticmap.metrics import score_map
@@ -100,8 +101,9 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
             update={"pose_error": integrator_config.estimated_pose_error})
     with _scan_store(out) as work:
         integrator = VoxelMapIntegrator(integrator_config, work, mos_threshold=threshold)
+        kept = KeptPoints(work / "kept")
         timestamps, labelled = _integrate(view, poses, mos_poses, labeler, integrator, times,
-                                          progress)
+                                          progress, kept)
         if config.integrator.use_free_space:
             with times("free space"), tqdm(total=len(view), desc="free space", unit="scan",
                                           disable=not progress) as bar:
@@ -118,7 +120,9 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
             export.write_poses(out, poses, timestamps)
             if config.output.labels:
                 for index, moving in integrator.scan_labels():
-                    export.write_scan_labels(out, index, moving)
+                    # One entry per input point: dropped (NaN) points get label 0, unlabeled.
+                    labels = export.scan_label_ids(moving)
+                    export.write_scan_labels(out, index, kept.per_input_point(index, labels))
             if config.output.format == "dynamicmap":
                 export.write_dynamicmap_output(out, result, config.output.method_name)
             if config.output.picture:
@@ -127,7 +131,8 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
     report = make_report(result, len(view), scores, dict(times), labeler=labeler.name,
                          pose_source=pose_source, free_space_pose_error=integrator_config.pose_error,
                          sequence=str(view.path), labelled_frames=len(labelled),
-                         frame_range=[view.frames.start, view.frames.stop], run_id=run_id)
+                         frame_range=[view.frames.start, view.frames.stop], run_id=run_id,
+                         dropped_points=kept.dropped)
     write_report(out, report)
     return report
 
@@ -144,7 +149,7 @@ def _scan_store(out: Path):
         shutil.rmtree(work, ignore_errors=True)
 
 
-def _integrate(view, poses, mos_poses, labeler, integrator, times, progress
+def _integrate(view, poses, mos_poses, labeler, integrator, times, progress, kept: KeptPoints
                ) -> tuple[np.ndarray, set[int]]:
     """Read, label (windows posed with ``mos_poses``) and insert every scan (with ``poses``).
 
@@ -170,6 +175,7 @@ def _integrate(view, poses, mos_poses, labeler, integrator, times, progress
                 moving_gt = None if scan.labels is None else is_moving(scan.labels)
                 if moving_gt is not None:
                     with_labels.add(scan.index)
+                kept.add(scan)
                 integrator.add_scan(scan.index, scan.world_points(pose), pose[:3, 3], log_odds,
                                     scan.intensity, moving_gt)
             bar.update(1)

@@ -9,6 +9,16 @@ from typing import Iterator, Protocol, runtime_checkable
 import numpy as np
 
 
+def per_input_point(values: np.ndarray, kept: np.ndarray | None, fill=0) -> np.ndarray:
+    """Values of the kept points spread over all input points (``fill`` at the dropped ones)."""
+    values = np.asarray(values)
+    if kept is None:
+        return values
+    full = np.full((len(kept), *values.shape[1:]), fill, dtype=values.dtype)
+    full[kept] = values
+    return full
+
+
 @dataclass
 class Scan:
     """One LiDAR sweep in the sensor frame.
@@ -19,6 +29,9 @@ class Scan:
     labels: (N,) uint32 SemanticKITTI labels (semantic id in the lower 16 bits,
         instance id in the upper 16), or None.
     pose: (4, 4) ground-truth pose, sensor to world, or None.
+    kept: (M,) bool over the M points of the source file, true for the N points kept (the
+        reader dropped the others: NaN/inf coordinates), or None when every point was kept.
+        Per-point outputs use it to keep one entry per point of the input.
     """
 
     points: np.ndarray
@@ -29,6 +42,7 @@ class Scan:
     labels: np.ndarray | None = None
     pose: np.ndarray | None = None
     source: Path | None = field(default=None, compare=False)
+    kept: np.ndarray | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         self.points = np.ascontiguousarray(self.points, dtype=np.float32).reshape(-1, 3)
@@ -47,6 +61,10 @@ class Scan:
             setattr(self, name, value)
         if self.pose is not None:
             self.pose = np.asarray(self.pose, dtype=np.float64).reshape(4, 4)
+        if self.kept is not None:
+            self.kept = np.asarray(self.kept, dtype=bool).reshape(-1)
+            if int(self.kept.sum()) != n:
+                raise ValueError(f"kept marks {int(self.kept.sum())} points for {n} points")
 
     def __len__(self) -> int:
         return len(self.points)
@@ -56,8 +74,20 @@ class Scan:
         """Semantic ids (lower 16 bits of the labels), or None without labels."""
         return None if self.labels is None else (self.labels & 0xFFFF).astype(np.uint16)
 
+    @property
+    def input_points(self) -> int:
+        """The number of points of the source file (those the reader dropped included)."""
+        return len(self.points) if self.kept is None else len(self.kept)
+
+    def per_input_point(self, values: np.ndarray, fill=0) -> np.ndarray:
+        """(N,) values of the kept points -> (M,) values of the input's points, ``fill`` where
+        the reader dropped a point: per-point outputs line up with the input file."""
+        return per_input_point(values, self.kept, fill)
+
     def select(self, mask: np.ndarray) -> "Scan":
-        """A copy that keeps the points where ``mask`` is true (or the given indices)."""
+        """A copy that keeps the points where ``mask`` is true (or the given indices).
+
+        ``kept`` is not carried: a selection is a new point set, not the input file's."""
         def pick(a):
             return None if a is None else a[mask]
 

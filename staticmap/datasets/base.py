@@ -80,7 +80,9 @@ def drop_non_finite(scan: Scan) -> Scan:
     """Drop points with a NaN or infinite coordinate (and their intensity, time and label).
 
     Documented behaviour of every reader: such points cannot be mapped, so they are removed
-    with a warning that names the file and the frame rather than failing the sequence.
+    with a warning that names the file and the frame rather than failing the sequence. The
+    scan's ``kept`` marks the points kept among the file's, so that per-point outputs (labels)
+    still have one entry per input point.
     """
     finite = np.isfinite(scan.points).all(axis=1)
     if finite.all():
@@ -90,6 +92,16 @@ def drop_non_finite(scan: Scan) -> Scan:
         scan.source,
         scan.index,
         int((~finite).sum()),
-        len(finite),
+        scan.input_points,
     )
-    return scan.select(finite)
+    kept = finite if scan.kept is None else _compose(scan.kept, finite)
+    selected = scan.select(finite)
+    selected.kept = kept
+    return selected
+
+
+def _compose(kept: np.ndarray, then: np.ndarray) -> np.ndarray:
+    """The mask over the file of keeping ``then`` among the points ``kept`` marks."""
+    both = kept.copy()
+    both[kept] = then
+    return both

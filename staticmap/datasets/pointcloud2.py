@@ -84,7 +84,8 @@ def decode_pointcloud2(message, stamp_ns: int) -> dict:
     """Scan fields of a PointCloud2: ``points`` (N, 3), ``intensity`` and ``times`` or None.
 
     Organized clouds (``is_dense`` false) mark missing returns with NaN: those points are
-    dropped here, quietly, as they are not bad data.
+    dropped here, quietly, as they are not bad data (``kept`` marks the others, so per-point
+    outputs keep one entry per point of the message).
     """
     cloud = structured_points(message)
     names = cloud.dtype.names or ()
@@ -103,4 +104,5 @@ def decode_pointcloud2(message, stamp_ns: int) -> dict:
         finite = np.isfinite(points).all(axis=1)
         if not finite.all():
             fields = {k: None if v is None else v[finite] for k, v in fields.items()}
+            fields["kept"] = finite
     return fields

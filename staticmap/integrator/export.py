@@ -48,6 +48,11 @@ def write_poses(out: Path, poses: np.ndarray, timestamps: np.ndarray) -> None:
     write_text(out / "poses_tum.txt", "".join(row + "\n" for row in rows))
 
 
-def write_scan_labels(out: Path, index: int, moving: np.ndarray) -> None:
-    labels = np.where(moving, MOVING_ID, STATIC_ID).astype(np.uint32)
-    write_label(out / "labels" / f"{index:06d}.label", labels)
+def scan_label_ids(moving: np.ndarray) -> np.ndarray:
+    """SemanticKITTI ids of a scan's points: 251 moving, 9 static."""
+    return np.where(moving, MOVING_ID, STATIC_ID).astype(np.uint32)
+
+
+def write_scan_labels(out: Path, index: int, labels: np.ndarray) -> None:
+    """labels/NNNNNN.label: one uint32 SemanticKITTI id per point of the input scan."""
+    write_label(out / "labels" / f"{index:06d}.label", np.asarray(labels, np.uint32))
