@@ -24,6 +24,7 @@ from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
 from staticmap.integrator import export
 from staticmap.kept_points import KeptPoints
+from staticmap.local_frame import check_in_grid, local_origin, origin_comments, shifted
 from staticmap.labelers import logit, make_labeler
 from staticmap.labels import is_moving
 from staticmap.metrics import score_map
@@ -94,6 +95,9 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
         poses, mos_poses, pose_source = resolve_poses(view, config.poses, progress)
     if len(poses) != len(view):
         raise DataError(view.path, f"{len(poses)} poses for {len(view)} frames")
+    # Everything downstream works in the local frame (small float32 coordinates).
+    origin = local_origin(poses)
+    poses, mos_poses = shifted(poses, origin), shifted(mos_poses, origin)
     threshold = float(logit(np.array([config.labeler.threshold]))[0])
     integrator_config = config.integrator
     if pose_source != "ground-truth":
@@ -116,7 +120,7 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
                           if index in labelled)
                 scores = score_map(result.points[result.static], chunks)
         with times("write"):
-            export.write_maps(out, result, run_id)
+            export.write_maps(out, result, [f"run_id {run_id}", *origin_comments(origin)])
             export.write_poses(out, poses, timestamps)
             if config.output.labels:
                 for index, moving in integrator.scan_labels():
@@ -132,7 +136,8 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
                          pose_source=pose_source, free_space_pose_error=integrator_config.pose_error,
                          sequence=str(view.path), labelled_frames=len(labelled),
                          frame_range=[view.frames.start, view.frames.stop], run_id=run_id,
-                         dropped_points=kept.dropped)
+                         dropped_points=kept.dropped, map_origin=origin.tolist(),
+                         map_frame="local: the input frame minus map_origin (maps, poses.txt)")
     write_report(out, report)
     return report
 
@@ -176,8 +181,11 @@ def _integrate(view, poses, mos_poses, labeler, integrator, times, progress, kep
                 if moving_gt is not None:
                     with_labels.add(scan.index)
                 kept.add(scan)
-                integrator.add_scan(scan.index, scan.world_points(pose), pose[:3, 3], log_odds,
-                                    scan.intensity, moving_gt)
+                world = scan.world_points(pose)
+                check_in_grid(world, integrator.config.voxel_size, scan.source or view.path,
+                              scan.index)
+                integrator.add_scan(scan.index, world, pose[:3, 3], log_odds, scan.intensity,
+                                    moving_gt)
             bar.update(1)
     times["label"] -= times.get("read", 0.0)  # reading happens inside the labeler's pull
     return timestamps, with_labels

@@ -10,6 +10,7 @@ from typing import Iterator
 import numpy as np
 
 from staticmap.build_config import PosesConfig
+from staticmap.datasets.base import check_poses
 from staticmap.errors import DataError
 from staticmap.scan import Scan
 
@@ -63,11 +64,13 @@ def resolve_poses(sequence, config: PosesConfig, progress: bool = True
     The MOS windows use the odometry poses (locally consistent, as the network was trained);
     the map uses ``config.source``.
     """
-    ground_truth = None if sequence.poses is None else np.asarray(sequence.poses, np.float64)
     if config.source == "ground-truth":
-        if ground_truth is None:
+        if sequence.poses is None:
             raise DataError(sequence.path, "the sequence has no ground-truth poses; "
                             "use poses.source: smoothed or odometry")
+        # Whatever the reader: a NaN or non-rotation pose stops here, not in poses.txt.
+        ground_truth = check_poses(sequence.path, sequence.poses,
+                                   getattr(getattr(sequence, "frames", None), "start", 0))
         return ground_truth, ground_truth, "ground-truth"
     from staticmap.poses_pipeline import estimate_poses
 

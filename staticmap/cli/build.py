@@ -99,6 +99,8 @@ def compare(
         poses = read_kitti_poses(poses_file) if poses_file else sequence.poses
         if poses is None or len(poses) != len(sequence):
             raise DataError(poses_file or gt, f"need {len(sequence)} poses for the frames compared")
+        if poses_file is None:  # the sequence's poses are in the input frame, not the map's
+            poses = _in_map_frame(poses, clean)
     reports = compare_maps(maps, sequence, poses, progress=True)
     for report in reports.values():
         report["raw_points"] = len(maps["raw"])
@@ -129,6 +131,16 @@ def _check_same_run(raw: Path, clean: Path) -> None:
         runs = ", ".join(f"{path.name}: {run[:8]}" for path, run in known.items())
         raise DataError(clean, f"these files come from different builds ({runs}); compare "
                         "the raw and static maps of one build")
+
+
+def _in_map_frame(poses, clean: Path):
+    """Input-frame poses shifted by the origin in the map's PLY header (see local_frame)."""
+    from staticmap.io.ply import read_ply_comments
+    from staticmap.local_frame import read_origin, shifted
+
+    if clean.suffix.lower() != ".ply":
+        return poses
+    return shifted(poses, read_origin(read_ply_comments(clean)))
 
 
 def _run_id(path: Path) -> str | None:

@@ -63,6 +63,9 @@ class DynamicMapSequence(ScanSequence):
         except OSError as error:
             raise DataError(path, f"cannot read PCD ({error.strerror})", index) from error
         header, _ = parse_header(path, head, index)
+        if not np.isfinite(header.viewpoint).all():
+            values = " ".join(f"{v:g}" for v in header.viewpoint)
+            raise DataError(path, f"VIEWPOINT has NaN/inf values ({values})", index)
         try:
             return viewpoint_to_pose(header.viewpoint)
         except ValueError as error:

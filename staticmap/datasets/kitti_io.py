@@ -102,7 +102,9 @@ def read_kitti_poses(path: str | Path) -> np.ndarray:
     rows = _read_rows(Path(path), 12, "poses")
     poses = np.tile(np.eye(4), (len(rows), 1, 1))
     poses[:, :3, :4] = rows.reshape(-1, 3, 4)
-    return poses
+    from staticmap.datasets.base import check_poses
+
+    return check_poses(Path(path), poses)
 
 
 def write_kitti_poses(path: str | Path, poses: np.ndarray) -> None:

@@ -13,16 +13,15 @@ from staticmap.io.ply import write_ply
 from staticmap.labels import MOVING_ID, STATIC_ID
 
 
-def write_maps(out: Path, result: MapResult, run_id: str | None = None) -> None:
+def write_maps(out: Path, result: MapResult, comments: list[str] = ()) -> None:
     """static_map.ply (the kept points) and raw_map.ply (everything), x y z intensity.
 
-    ``run_id`` goes into both headers (``comment run_id ...``): compare refuses a mixed pair."""
+    ``comments`` go into both headers (the build's run id and the map's origin)."""
     def columns(mask):
         xyz = result.points[mask]
         return {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2],
                 "intensity": result.intensity[mask]}
 
-    comments = [] if run_id is None else [f"run_id {run_id}"]
     write_ply(out / "raw_map.ply", columns(slice(None)), comments)
     write_ply(out / "static_map.ply", columns(result.static), comments)
 

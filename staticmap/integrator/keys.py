@@ -12,6 +12,7 @@ import numpy as np
 _BITS = 21
 _OFFSET = 1 << (_BITS - 1)
 _LIMIT = _OFFSET - 1
+COORDINATE_LIMIT = _LIMIT  # the largest |voxel coordinate| a key holds
 AXIS_STEPS = (1 << (2 * _BITS), 1 << _BITS, 1)  # key change of one voxel along x, y, z
 
 
