@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import difflib
+import typing
 from pathlib import Path
 from typing import TypeVar
 
@@ -19,13 +21,17 @@ def load_config(model: type[ConfigT], path: str | Path | None = None, **override
     if path is not None:
         path = Path(path)
         try:
-            loaded = yaml.safe_load(path.read_text()) or {}
+            loaded = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+        except UnicodeDecodeError:
+            raise DataError(path, "cannot read the config: not UTF-8 text (a binary file?)") \
+                from None
         except (OSError, yaml.YAMLError) as error:
             raise DataError(path, f"cannot read the config: {error}") from None
         if not isinstance(loaded, dict):
             raise DataError(path, "a config file must hold a mapping of sections")
         values = loaded
     values = _merge(values, {k: v for k, v in overrides.items() if v is not None})
+    _check_keys(model, values, path, "")
     try:
         return model.model_validate(values)
     except ValidationError as error:
@@ -41,6 +47,31 @@ def write_config(config: BaseModel, path: str | Path) -> None:
     from staticmap.atomic import write_text
 
     write_text(path, dump_config(config))
+
+
+def _check_keys(model: type[BaseModel], values: dict, path: Path | None, where: str) -> None:
+    """Unknown keys are errors (pydantic would drop ``voxel_sise`` silently), with the
+    nearest known name as a suggestion."""
+    fields = model.model_fields
+    for key, value in values.items():
+        name = f"{where}{key}"
+        if key not in fields:
+            close = difflib.get_close_matches(str(key), list(fields), n=1, cutoff=0.6)
+            hint = f"did you mean {where + close[0]!r}?" if close else \
+                f"known keys here: {', '.join(fields)}"
+            raise DataError(path, f"unknown config key {name!r}; {hint}")
+        section = _model_of(fields[key].annotation)
+        if section is not None and isinstance(value, dict):
+            _check_keys(section, value, path, f"{name}.")
+
+
+def _model_of(annotation) -> type[BaseModel] | None:
+    """The BaseModel a field holds (also inside Optional[...]), else None."""
+    candidates = typing.get_args(annotation) or (annotation,)
+    for candidate in candidates:
+        if isinstance(candidate, type) and issubclass(candidate, BaseModel):
+            return candidate
+    return None
 
 
 def _merge(base: dict, update: dict) -> dict:

@@ -57,8 +57,17 @@ class ScanSequence:
 
 
 def scan_files(folder: Path, suffix: str) -> list[Path]:
-    """Files of one suffix, sorted by name, without hidden (temporary) files."""
-    return sorted(p for p in folder.glob(f"*{suffix}") if not p.name.startswith("."))
+    """Files of one suffix, sorted by name, without hidden (temporary) files.
+
+    Only regular files are scans: reading a FIFO (or a device) named like one would block
+    forever, so such an entry is an error naming it (skipping it would shift the frames)."""
+    files = sorted(p for p in folder.glob(f"*{suffix}") if not p.name.startswith("."))
+    for frame, path in enumerate(files):
+        if not path.is_file():
+            kind = "a folder" if path.is_dir() else "a FIFO, socket or device"
+            raise DataError(path, f"not a regular file ({kind}): only regular files are scans",
+                            frame)
+    return files
 
 
 def default_timestamps(count: int) -> np.ndarray:

@@ -27,6 +27,13 @@ def _decode(path: Path, header: PcdHeader, body: bytes, frame: int | None) -> np
                 f"truncated PCD data: {len(body)} bytes for {n} points of {dtype.itemsize} bytes",
                 frame,
             )
+        if len(body) >= (n + 1) * dtype.itemsize:  # a stray byte or newline is tolerated
+            raise DataError(
+                path,
+                f"POINTS {n} but the data holds {len(body) // dtype.itemsize} points: the header "
+                "would hide the rest",
+                frame,
+            )
         return np.frombuffer(body, dtype=dtype, count=n)
     if header.data == "ascii":
         try:

@@ -96,6 +96,9 @@ def parse_header(path: Path, raw: bytes, frame: int | None = None) -> tuple[PcdH
     points = ints("POINTS", [width * height])[0]
     if points < 0:
         raise DataError(path, "unreadable PCD header: no POINTS or WIDTH line", frame)
+    if width >= 0 and points != width * height:
+        raise DataError(path, f"unreadable PCD header: POINTS {points} but WIDTH x HEIGHT "
+                        f"{width} x {height} = {width * height}", frame)
     try:
         viewpoint = np.array(entries.get("VIEWPOINT", IDENTITY_VIEWPOINT), dtype=np.float64)
     except ValueError:
