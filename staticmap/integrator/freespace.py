@@ -41,10 +41,16 @@ class FreeSpace:
 
     def add_scan(self, origin: np.ndarray, points: np.ndarray, hit_keys: np.ndarray) -> None:
         """Count the tracked voxels this scan's rays see free (not near its own hits)."""
-        seen = []
+        seen, held, merged = [], 0, 0
         for axes in free_space_voxels(origin, points, self.config, self.blocks):
             tracked = self.blocks.contains(*axes)
             seen.append(np.unique(pack_axes(*(a[tracked].astype(np.int64) for a in axes))))
+            held += len(seen[-1])
+            # A dense scan: merge as it goes, so memory follows the voxels it sees, not its
+            # samples; merging only once the parts double the merged set keeps it O(n log n).
+            if held > 2 * max(self.config.chunk_samples, merged):
+                seen = [np.unique(np.concatenate(seen))]
+                held = merged = len(seen[0])
         if not seen:
             return
         seen = np.unique(np.concatenate(seen))  # keys of the tracked voxels seen free
