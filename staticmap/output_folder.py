@@ -25,6 +25,10 @@ from staticmap.errors import DataError
 logger = logging.getLogger(__name__)
 
 
+# What a build writes into OUT (atomic writes used ``.<stem>.XXXX.tmp<suffix>`` beside them).
+_OUTPUT_STEMS = ("raw_map", "static_map", "report", "config", "poses", "poses_tum")
+
+
 def _names(out: Path) -> tuple[str, str, str]:
     """Prefixes of the work folder, the moved-aside previous run, and the lock file of ``out``."""
     return f".{out.name}.work-", f".{out.name}.old-", f".{out.name}.lock"
@@ -129,7 +133,9 @@ def _clean_leftovers(out: Path) -> None:
         logger.info("removing %s, the work folder of a killed run", entry)
         shutil.rmtree(entry, ignore_errors=True)
     if out.is_dir():  # temporary files of runs before the work folder existed
-        for entry in list(out.glob(".staticmap-work-*")) + list(out.glob(".*.tmp.*")):
+        old_style = [out.glob(".staticmap-work-*"), out.glob(".*_output.*.tmp.*"),
+                     *(out.glob(f".{stem}.*.tmp.*") for stem in _OUTPUT_STEMS)]
+        for entry in [entry for entries in old_style for entry in entries]:
             logger.info("removing %s, left by a killed run", entry)
             if entry.is_dir():
                 shutil.rmtree(entry, ignore_errors=True)

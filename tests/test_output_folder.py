@@ -71,10 +71,12 @@ def test_leftovers_of_killed_runs_are_removed_or_restored(tmp_path):
                  tmp_path / ".map.old-77" / ".static_map.q.tmp.ply"]
     old_style[0].mkdir()
     old_style[1].write_bytes(b"")
+    (tmp_path / ".map.old-77" / ".mine.tmp.txt").write_text("not ours")
     with pytest.raises(DataError, match="not empty"):
         with output_folder(out):
             pass
-    assert [p.name for p in out.iterdir()] == ["a"]  # restored, old-style temporaries removed
+    # Restored, the old-style temporaries removed, a user's file that looks alike kept.
+    assert sorted(p.name for p in out.iterdir()) == [".mine.tmp.txt", "a"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["map"]
 
 

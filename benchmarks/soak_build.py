@@ -1,0 +1,110 @@
+"""Soak: memory and work-folder size of ``build`` along a long drive around the same blocks.
+
+Run: python benchmarks/soak_build.py [--frames 2000] [--beams 32] [--columns 512] [--every 100]
+     [--labeler none] [--poses ground-truth] [--max-points-per-voxel 60]
+The simulated drive circles one block (about 350 scans a lap at 8 m/s), so the mapped area
+is covered after the first lap and memory should stop growing. Every ``--every`` scans read,
+the table gets the resident memory now, the peak so far (ru_maxrss) and the size of the
+build's work folder on disk; the last rows are the end of the integrate, free-space and write
+stages. Prints a Markdown table with the machine, the command, the load average and the growth
+per scan over the second half of the drive.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from staticmap.build import build_static_map
+from staticmap.build_config import BuildConfig
+from staticmap.report import peak_memory_mb
+from staticmap.simulation import SimulationConfig, simulate
+
+
+def resident_mb() -> float:
+    with open("/proc/self/statm") as handle:
+        return int(handle.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def folder_mb(out: Path) -> float:
+    """Bytes under the build's work folder(s) beside ``out``."""
+    total = 0
+    for work in out.parent.glob(f".{out.name}.work-*"):
+        total += sum(p.stat().st_size for p in work.rglob("*") if p.is_file())
+    return total / 2**20
+
+
+class Sampled:
+    """The sequence; reading scan k (k a multiple of ``every``) samples memory and disk."""
+
+    def __init__(self, sequence, out: Path, every: int):
+        self.sequence, self.out, self.every = sequence, out, every
+        self.format, self.path, self.poses = sequence.format, sequence.path, sequence.poses
+        self.has_labels = sequence.has_labels
+        self.rows: list[tuple] = []
+        self.start = time.perf_counter()
+
+    def sample(self, label) -> None:
+        self.rows.append((label, resident_mb(), peak_memory_mb(), folder_mb(self.out),
+                          time.perf_counter() - self.start))
+
+    def __len__(self) -> int:
+        return len(self.sequence)
+
+    def __getitem__(self, k: int):
+        if k and k % self.every == 0:
+            self.sample(k)
+        return self.sequence[k]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=2000)
+    parser.add_argument("--beams", type=int, default=32)
+    parser.add_argument("--columns", type=int, default=512)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--every", type=int, default=100)
+    parser.add_argument("--labeler", default="none")
+    parser.add_argument("--poses", default="ground-truth")
+    parser.add_argument("--max-points-per-voxel", type=int, default=None,
+                        help="integrator.max_points_per_voxel (default: the config's)")
+    args = parser.parse_args()
+    config = SimulationConfig(frames=args.frames, seed=args.seed, standstill=0.0)
+    config.sensor.beams, config.sensor.columns = args.beams, args.columns
+    integrator = {} if args.max_points_per_voxel is None else {
+        "max_points_per_voxel": args.max_points_per_voxel}
+    settings = BuildConfig.model_validate({"labeler": {"name": args.labeler},
+                                           "poses": {"source": args.poses},
+                                           "integrator": integrator,
+                                           "output": {"picture": False}})
+    with tempfile.TemporaryDirectory() as folder:
+        out = Path(folder) / "map"
+        drive = Sampled(simulate(config), out, args.every)
+        report = build_static_map(drive, settings, out, progress=False)
+        drive.sample("end of build")
+        output_mb = sum(p.stat().st_size for p in out.rglob("*") if p.is_file()) / 2**20
+    print(f"machine: {platform.node()} {platform.machine()}, {os.cpu_count()} cores, "
+          f"load average {os.getloadavg()[0]:.1f}")
+    print("command: python " + " ".join(sys.argv))
+    print(f"max_points_per_voxel {settings.integrator.max_points_per_voxel}, "
+          f"raw map points {report['raw_points']:,}, voxels {report['voxels']:,}, "
+          f"outputs {output_mb:.0f} MB, stage seconds {report['seconds']}")
+    print()
+    print("| scans read | RSS now [MB] | peak RSS [MB] | work folder [MB] | elapsed [s] |")
+    print("|---|---:|---:|---:|---:|")
+    for label, now, peak, disk, elapsed in drive.rows:
+        print(f"| {label} | {now:,.0f} | {peak:,.0f} | {disk:,.1f} | {elapsed:,.0f} |")
+    half = [r for r in drive.rows if isinstance(r[0], int) and r[0] >= args.frames // 2]
+    if len(half) >= 2:
+        (k0, _, p0, d0, _), (k1, _, p1, d1, _) = half[0], half[-1]
+        print(f"\nsecond half: peak RSS {(p1 - p0) / (k1 - k0):+.3f} MB/scan, work folder "
+              f"{(d1 - d0) / (k1 - k0):+.3f} MB/scan")
+
+
+if __name__ == "__main__":
+    main()
