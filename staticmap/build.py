@@ -78,6 +78,9 @@ def build_static_map(sequence, config: BuildConfig | None = None, out: str | Pat
 
 
 def _inside(path: Path, folder: Path) -> bool:
+    """Whether the input ``path`` lies in ``folder`` (which --overwrite would replace)."""
+    if not path.exists():  # an in-memory sequence's name
+        return False
     path, folder = path.resolve(), folder.resolve()
     return path == folder or folder in path.parents
 

@@ -121,3 +121,12 @@ def test_a_full_disk_is_a_one_line_error_and_leaves_nothing(sim, tmp_path, monke
     assert capsys.readouterr().err.strip().splitlines()[-1] == \
         f"error: {tmp_path / 'x.ply'}: No space left on device"
     assert sorted(p.name for p in tmp_path.iterdir()) == []  # no raw_map.ply, no work folder
+
+
+def test_overwrite_never_replaces_a_folder_that_holds_the_input(sim):
+    from staticmap.build import build_static_map
+
+    with pytest.raises(DataError, match="the output folder holds the input"):
+        build_static_map(open_sequence(sim), BuildConfig(), sim.parent, overwrite=True,
+                         progress=False)
+    assert len(open_sequence(sim)) == 4
