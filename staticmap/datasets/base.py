@@ -57,8 +57,17 @@ class ScanSequence:
 
 
 def scan_files(folder: Path, suffix: str) -> list[Path]:
-    """Files of one suffix, sorted by name, without hidden (temporary) files."""
-    return sorted(p for p in folder.glob(f"*{suffix}") if not p.name.startswith("."))
+    """Files of one suffix, sorted by name, without hidden (temporary) files.
+
+    Only regular files are scans: reading a FIFO (or a device) named like one would block
+    forever, so such an entry is an error naming it (skipping it would shift the frames)."""
+    files = sorted(p for p in folder.glob(f"*{suffix}") if not p.name.startswith("."))
+    for frame, path in enumerate(files):
+        if not path.is_file():
+            kind = "a folder" if path.is_dir() else "a FIFO, socket or device"
+            raise DataError(path, f"not a regular file ({kind}): only regular files are scans",
+                            frame)
+    return files
 
 
 def default_timestamps(count: int) -> np.ndarray:
@@ -76,11 +85,36 @@ def check_count(path: Path, values: np.ndarray, scans: int, what: str) -> np.nda
     return values[:scans]
 
 
+# |R^T R - I| above this is not a rotation: 6-digit KITTI rows are orthonormal to ~1e-6, and a
+# scaled or sheared matrix would silently distort every scan put into the map.
+ROTATION_TOLERANCE = 1e-3
+
+
+def check_poses(path: Path | None, poses: np.ndarray, first_frame: int = 0) -> np.ndarray:
+    """(N, 4, 4) poses must be finite rigid transforms; DataError naming the frame otherwise."""
+    poses = np.asarray(poses, dtype=np.float64)
+    finite = np.isfinite(poses).all(axis=(1, 2))
+    if not finite.all():
+        frame = int(np.argmin(finite))
+        raise DataError(path, "the pose has NaN/inf values", first_frame + frame)
+    rotations = poses[:, :3, :3]
+    error = np.abs(np.swapaxes(rotations, 1, 2) @ rotations - np.eye(3)).max(axis=(1, 2))
+    bad = (error > ROTATION_TOLERANCE) | (np.linalg.det(rotations) <= 0)
+    if bad.any():
+        frame = int(np.argmax(bad))
+        raise DataError(path, f"the pose's 3x3 block is not a rotation (|R^T R - I| = "
+                        f"{error[frame]:.3g}, det {np.linalg.det(rotations[frame]):.3g})",
+                        first_frame + frame)
+    return poses
+
+
 def drop_non_finite(scan: Scan) -> Scan:
     """Drop points with a NaN or infinite coordinate (and their intensity, time and label).
 
     Documented behaviour of every reader: such points cannot be mapped, so they are removed
-    with a warning that names the file and the frame rather than failing the sequence.
+    with a warning that names the file and the frame rather than failing the sequence. The
+    scan's ``kept`` marks the points kept among the file's, so that per-point outputs (labels)
+    still have one entry per input point.
     """
     finite = np.isfinite(scan.points).all(axis=1)
     if finite.all():
@@ -90,6 +124,16 @@ def drop_non_finite(scan: Scan) -> Scan:
         scan.source,
         scan.index,
         int((~finite).sum()),
-        len(finite),
+        scan.input_points,
     )
-    return scan.select(finite)
+    kept = finite if scan.kept is None else _compose(scan.kept, finite)
+    selected = scan.select(finite)
+    selected.kept = kept
+    return selected
+
+
+def _compose(kept: np.ndarray, then: np.ndarray) -> np.ndarray:
+    """The mask over the file of keeping ``then`` among the points ``kept`` marks."""
+    both = kept.copy()
+    both[kept] = then
+    return both

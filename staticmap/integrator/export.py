@@ -13,15 +13,17 @@ from staticmap.io.ply import write_ply
 from staticmap.labels import MOVING_ID, STATIC_ID
 
 
-def write_maps(out: Path, result: MapResult) -> None:
-    """static_map.ply (the kept points) and raw_map.ply (everything), x y z intensity."""
+def write_maps(out: Path, result: MapResult, comments: list[str] = ()) -> None:
+    """static_map.ply (the kept points) and raw_map.ply (everything), x y z intensity.
+
+    ``comments`` go into both headers (the build's run id and the map's origin)."""
     def columns(mask):
         xyz = result.points[mask]
         return {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2],
                 "intensity": result.intensity[mask]}
 
-    write_ply(out / "raw_map.ply", columns(slice(None)))
-    write_ply(out / "static_map.ply", columns(result.static))
+    write_ply(out / "raw_map.ply", columns(slice(None)), comments)
+    write_ply(out / "static_map.ply", columns(result.static), comments)
 
 
 def write_dynamicmap_output(out: Path, result: MapResult, method: str) -> Path:
@@ -45,6 +47,11 @@ def write_poses(out: Path, poses: np.ndarray, timestamps: np.ndarray) -> None:
     write_text(out / "poses_tum.txt", "".join(row + "\n" for row in rows))
 
 
-def write_scan_labels(out: Path, index: int, moving: np.ndarray) -> None:
-    labels = np.where(moving, MOVING_ID, STATIC_ID).astype(np.uint32)
-    write_label(out / "labels" / f"{index:06d}.label", labels)
+def scan_label_ids(moving: np.ndarray) -> np.ndarray:
+    """SemanticKITTI ids of a scan's points: 251 moving, 9 static."""
+    return np.where(moving, MOVING_ID, STATIC_ID).astype(np.uint32)
+
+
+def write_scan_labels(out: Path, index: int, labels: np.ndarray) -> None:
+    """labels/NNNNNN.label: one uint32 SemanticKITTI id per point of the input scan."""
+    write_label(out / "labels" / f"{index:06d}.label", np.asarray(labels, np.uint32))
