@@ -8,32 +8,41 @@ poses the map uses), so pose error does not count against the integrator.
 from __future__ import annotations
 
 import logging
-import tempfile
+import os
 import time
+import uuid
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
-from staticmap.atomic import removed_on_failure
 from staticmap.build_config import BuildConfig
-from staticmap.build_inputs import FrameRange, check_output_folder, parse_frames, resolve_poses
+from staticmap.build_inputs import FrameRange, parse_frames, resolve_poses
 from staticmap.config import write_config
 from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
 from staticmap.integrator import export
+from staticmap.kept_points import KeptPoints
+from staticmap.local_frame import check_in_grid, local_origin, origin_comments, shifted
 from staticmap.labelers import logit, make_labeler
 from staticmap.labels import is_moving
 from staticmap.metrics import score_map
+from staticmap.output_folder import output_folder
 from staticmap.report import make_report, plot_report, write_report
 
 logger = logging.getLogger(__name__)
 
 
+PAUSE_ENV = "STATICMAP_PAUSE_AT"  # "STAGE:MARKER": crash tests kill the build at a stage
+
+
 class StageTimer(dict):
+    """Seconds per stage; pauses at the stage named in $STATICMAP_PAUSE_AT (crash tests)."""
+
     @contextmanager
     def __call__(self, stage: str):
+        _pause_if_asked(stage)
         start = time.perf_counter()
         try:
             yield
@@ -41,19 +50,45 @@ class StageTimer(dict):
             self[stage] = self.get(stage, 0.0) + time.perf_counter() - start
 
 
+def _pause_if_asked(stage: str) -> None:
+    asked, _, marker = os.environ.get(PAUSE_ENV, "").partition(":")
+    if asked == stage:
+        logger.warning("pausing at stage %r ($%s)", stage, PAUSE_ENV)
+        Path(marker).touch()
+        time.sleep(120)
+
+
 def build_static_map(sequence, config: BuildConfig | None = None, out: str | Path = "map",
-                     frames: str | None = None, progress: bool = True) -> dict:
+                     frames: str | None = None, progress: bool = True,
+                     overwrite: bool = False) -> dict:
     """Build the clean static map of ``sequence`` into ``out``; returns the report.
 
-    A build that fails leaves ``out`` as it found it (removed if the build created it)."""
-    with removed_on_failure(out):
-        return _build(sequence, config, out, frames, progress)
-
-
-def _build(sequence, config: BuildConfig | None, out: str | Path, frames: str | None,
-           progress: bool) -> dict:
+    The run is written in a work folder beside ``out`` and moved into place when complete,
+    so a failed or killed build leaves the previous result (or nothing). A non-empty ``out``
+    is refused unless ``overwrite`` (which replaces the whole folder)."""
     config = config or BuildConfig()
-    out = check_output_folder(Path(out))
+    out = Path(out)
+    if _inside(Path(sequence.path), out):
+        raise DataError(out, f"the output folder holds the input {sequence.path}")
+    with output_folder(out, overwrite=overwrite) as work:
+        report = _build(sequence, config, work, frames, progress)
+        with StageTimer()("move"):
+            pass  # the stage marker of the crash tests: complete, not yet in place
+    return report
+
+
+def _inside(path: Path, folder: Path) -> bool:
+    """Whether the input ``path`` lies in ``folder`` (which --overwrite would replace)."""
+    if not path.exists():  # an in-memory sequence's name
+        return False
+    path, folder = path.resolve(), folder.resolve()
+    return path == folder or folder in path.parents
+
+
+def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
+           progress: bool) -> dict:
+    """Run every stage, writing the outputs into the (work) folder ``out``."""
+    run_id = uuid.uuid4().hex
     view = FrameRange(sequence, parse_frames(frames, len(sequence)))
     labeler = make_labeler(config.labeler)
     if labeler.needs_labels and not view.has_labels:
@@ -63,15 +98,19 @@ def _build(sequence, config: BuildConfig | None, out: str | Path, frames: str | 
         poses, mos_poses, pose_source = resolve_poses(view, config.poses, progress)
     if len(poses) != len(view):
         raise DataError(view.path, f"{len(poses)} poses for {len(view)} frames")
+    # Everything downstream works in the local frame (small float32 coordinates).
+    origin = local_origin(poses)
+    poses, mos_poses = shifted(poses, origin), shifted(mos_poses, origin)
     threshold = float(logit(np.array([config.labeler.threshold]))[0])
     integrator_config = config.integrator
     if pose_source != "ground-truth":
         integrator_config = integrator_config.model_copy(
             update={"pose_error": integrator_config.estimated_pose_error})
-    with tempfile.TemporaryDirectory(prefix=".staticmap-work-", dir=out) as work:
+    with _scan_store(out) as work:
         integrator = VoxelMapIntegrator(integrator_config, work, mos_threshold=threshold)
+        kept = KeptPoints(work / "kept")
         timestamps, labelled = _integrate(view, poses, mos_poses, labeler, integrator, times,
-                                          progress)
+                                          progress, kept)
         if config.integrator.use_free_space:
             with times("free space"), tqdm(total=len(view), desc="free space", unit="scan",
                                           disable=not progress) as bar:
@@ -84,11 +123,13 @@ def _build(sequence, config: BuildConfig | None, out: str | Path, frames: str | 
                           if index in labelled)
                 scores = score_map(result.points[result.static], chunks)
         with times("write"):
-            export.write_maps(out, result)
+            export.write_maps(out, result, [f"run_id {run_id}", *origin_comments(origin)])
             export.write_poses(out, poses, timestamps)
             if config.output.labels:
                 for index, moving in integrator.scan_labels():
-                    export.write_scan_labels(out, index, moving)
+                    # One entry per input point: dropped (NaN) points get label 0, unlabeled.
+                    labels = export.scan_label_ids(moving)
+                    export.write_scan_labels(out, index, kept.per_input_point(index, labels))
             if config.output.format == "dynamicmap":
                 export.write_dynamicmap_output(out, result, config.output.method_name)
             if config.output.picture:
@@ -96,13 +137,29 @@ def _build(sequence, config: BuildConfig | None, out: str | Path, frames: str | 
             write_config(config, out / "config.yaml")
     report = make_report(result, len(view), scores, dict(times), labeler=labeler.name,
                          pose_source=pose_source, free_space_pose_error=integrator_config.pose_error,
+                         held_out_every=integrator_config.holdout_every,
+                         guard=integrator_config.guard.enabled,
                          sequence=str(view.path), labelled_frames=len(labelled),
-                         frame_range=[view.frames.start, view.frames.stop])
+                         frame_range=[view.frames.start, view.frames.stop], run_id=run_id,
+                         dropped_points=kept.dropped, map_origin=origin.tolist(),
+                         map_frame="local: the input frame minus map_origin (maps, poses.txt)")
     write_report(out, report)
     return report
 
 
-def _integrate(view, poses, mos_poses, labeler, integrator, times, progress
+@contextmanager
+def _scan_store(out: Path):
+    """The integrator's per-scan files: inside the work folder, removed before it is moved."""
+    import shutil
+
+    work = out / ".scans"
+    try:
+        yield work
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def _integrate(view, poses, mos_poses, labeler, integrator, times, progress, kept: KeptPoints
                ) -> tuple[np.ndarray, set[int]]:
     """Read, label (windows posed with ``mos_poses``) and insert every scan (with ``poses``).
 
@@ -128,8 +185,12 @@ def _integrate(view, poses, mos_poses, labeler, integrator, times, progress
                 moving_gt = None if scan.labels is None else is_moving(scan.labels)
                 if moving_gt is not None:
                     with_labels.add(scan.index)
-                integrator.add_scan(scan.index, scan.world_points(pose), pose[:3, 3], log_odds,
-                                    scan.intensity, moving_gt)
+                kept.add(scan)
+                world = scan.world_points(pose)
+                check_in_grid(world, integrator.config.voxel_size, scan.source or view.path,
+                              scan.index)
+                integrator.add_scan(scan.index, world, pose[:3, 3], log_odds, scan.intensity,
+                                    moving_gt, scan.timestamp)
             bar.update(1)
     times["label"] -= times.get("read", 0.0)  # reading happens inside the labeler's pull
     return timestamps, with_labels

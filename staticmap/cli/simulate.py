@@ -38,7 +38,10 @@ def simulate(
     from staticmap.datasets import write_semantic_kitti
     from staticmap.labels import is_moving
     from staticmap.errors import DataError
+    from staticmap.output_folder import check_output
     from staticmap.simulation import SimulationConfig, randomized_config, simulate as make_sequence
+
+    check_output(out, overwrite)  # before any work
 
     overrides = {
         "frames": frames,
