@@ -1,4 +1,5 @@
-"""Loop closures: place recognition on local maps (map_closures), verified by ICP and overlap.
+"""Loop closures: candidates from place recognition on local maps (map_closures) and from the
+odometry trajectory's proximity (``loop_proximity``), all verified by the same ICP and overlap.
 
 Scans are accumulated, with their odometry poses, into local maps of ``local_map_distance``
 metres of travel (voxelised at ``voxel_size``). Unlike map_closures' own pipeline, a map
@@ -6,7 +7,9 @@ does not inherit the previous map's points: two maps that share points would agr
 each other however wrong the odometry that placed them, so a closure between them would only
 confirm the drift it should correct. Each finished local map is a query to
 map_closures (BEV density image, ORB features, HBST matching, 2D RANSAC), which also adds it
-to its database. Every candidate is then verified geometrically: point-to-plane ICP between
+to its database; the proximity source proposes the nearest earlier maps by the odometry
+prior (``LoopClosureConfig.sources`` picks one source or both). Every candidate is then
+verified geometrically: point-to-plane ICP between
 the two local maps (open3d), started from the candidate's pose, must converge with a small
 residual, and the aligned maps must overlap (shared voxels over the smaller map) by at least
 ``min_overlap``. A verified candidate becomes a ``Closure`` between the two maps' anchor scans.
@@ -20,9 +23,12 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, Field
+
+from staticmap.loop_proximity import Correction, ProximityConfig, correction_from, proximity_candidates
 
 log = logging.getLogger(__name__)
 
@@ -42,10 +48,13 @@ class Closure:
     fitness: float = 0.0
     rmse: float = 0.0
     overlap: float = 0.0
+    origins: tuple[str, ...] = ()  # the candidate sources that proposed this pair of maps
+    maps: tuple[int, int] = (-1, -1)  # (query, reference) local map ids
 
     def as_dict(self) -> dict:
         return {
-            "source": self.source, "target": self.target,
+            "source": self.source, "target": self.target, "origins": list(self.origins),
+            "maps": list(self.maps),
             "relative_pose": np.asarray(self.relative_pose).round(6).tolist(),
             "inliers": self.inliers, "fitness": round(self.fitness, 4),
             "rmse": round(self.rmse, 4), "overlap": round(self.overlap, 4),
@@ -63,6 +72,9 @@ class LoopClosureConfig(BaseModel):
     min_fitness: float = Field(0.3, gt=0, le=1, description="ICP fitness (matched share)")
     min_overlap: float = Field(0.4, gt=0, le=1, description="shared voxels / smaller map")
     max_icp_correction: float = Field(3.0, gt=0, description="m ICP may move the candidate")
+    sources: Literal["map_closures", "proximity", "both"] = Field(
+        "both", description="candidate sources: place recognition, the odometry prior, or both")
+    proximity: ProximityConfig = ProximityConfig()
 
 
 @dataclass
@@ -74,10 +86,20 @@ class LocalMap:
     scans: tuple[int, int]
     points: np.ndarray = field(repr=False)
     ground: float = 0.0
+    pose: np.ndarray = field(default_factory=lambda: np.eye(4), repr=False)  # odometry, anchor
+    travel: float = 0.0  # odometry path length at the anchor, m
+    centre: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)  # mean scan position
+
+
+SOURCES = ("map_closures", "proximity")
 
 
 class LoopDetector:
-    """Feed it every registered scan in order; ``finish()`` returns the verified closures."""
+    """Feed it every registered scan in order; ``finish()`` returns the verified closures.
+
+    ``counts[source]`` holds the candidates each source proposed and how many were verified
+    (a pair both sources propose counts for both, and is verified once per distinct guess).
+    """
 
     def __init__(self, config: LoopClosureConfig, max_range: float):
         from map_closures.config import MapClosuresConfig
@@ -86,6 +108,7 @@ class LoopDetector:
 
         self.config = config
         self.max_range = max_range
+        self.sources = SOURCES if config.sources == "both" else (config.sources,)
         self._places = MapClosures(
             MapClosuresConfig(
                 density_map_resolution=config.voxel_size, inliers_threshold=config.inliers_threshold
@@ -93,56 +116,106 @@ class LoopDetector:
         )
         self._voxels = VoxelMap(config.voxel_size, max_range)
         self.local_maps: list[LocalMap] = []
-        self.candidates = 0
+        self.counts = {source: {"candidates": 0, "verified": 0} for source in self.sources}
         self.closures: list[Closure] = []
+        self._correction: Correction | None = None
         self._anchor_pose: np.ndarray | None = None
         self._anchor = self._last = 0
-        self._last_pose = np.eye(4)
+        self._anchor_travel = self._travel = 0.0
+        self._last_pose: np.ndarray | None = None
+        self._positions: list[np.ndarray] = []
+
+    @property
+    def candidates(self) -> int:
+        """Candidates proposed by all sources together."""
+        return sum(count["candidates"] for count in self.counts.values())
 
     def add(self, index: int, points: np.ndarray, pose: np.ndarray) -> None:
         """Integrate a scan (deskewed, sensor frame) with its odometry pose."""
+        if self._last_pose is not None:
+            self._travel += float(np.linalg.norm(pose[:3, 3] - self._last_pose[:3, 3]))
         if self._anchor_pose is None:
-            self._anchor_pose, self._anchor = pose.copy(), index
+            self._anchor_pose, self._anchor, self._anchor_travel = pose.copy(), index, self._travel
         in_map = np.linalg.inv(self._anchor_pose) @ pose
         if len(points):
             self._voxels.integrate_frame(np.asarray(points, np.float64), in_map)
         self._last, self._last_pose = index, pose
+        self._positions.append(pose[:3, 3].copy())
         if np.linalg.norm(in_map[:3, 3]) > self.config.local_map_distance:
-            self._close_local_map(next_anchor_pose=pose, next_anchor=index)
+            self._close_local_map()
+            self._anchor_pose, self._anchor, self._anchor_travel = pose.copy(), index, self._travel
 
     def finish(self) -> list[Closure]:
         """Query the last partial local map and return every verified closure."""
         if self._anchor_pose is not None and self._voxels.num_voxels() > 0:
-            self._close_local_map(next_anchor_pose=None, next_anchor=None)
+            self._close_local_map()
+            self._anchor_pose = None
         return self.closures
 
-    def _close_local_map(self, next_anchor_pose, next_anchor) -> None:
-        from staticmap.loop_verify import ground_height, verify_candidate
+    def _close_local_map(self) -> None:
+        from staticmap.loop_verify import ground_height
 
         points = self._voxels.point_cloud()
         ground = ground_height(points)
         local = LocalMap(len(self.local_maps), self._anchor, (self._anchor, self._last),
-                         points.astype(np.float32), ground)
+                         points.astype(np.float32), ground, self._anchor_pose.copy(),
+                         self._anchor_travel, np.mean(self._positions, axis=0))
+        self._positions = []
+        earlier = list(self.local_maps)
         self.local_maps.append(local)
-        shifted = points - [0.0, 0.0, ground]
-        for candidate in self._places.get_closures(local.id, shifted):
-            if candidate.number_of_inliers < self.config.inliers_threshold:
-                continue
-            self.candidates += 1
-            reference = self.local_maps[candidate.source_id]
-            # map_closures' pose maps reference-map points into the query map (shifted frames).
-            t_query_ref = (
-                _shift(-ground) @ np.asarray(candidate.pose) @ _shift(reference.ground)
-            )
-            closure = verify_candidate(reference, local, t_query_ref, self.config)
-            if closure is not None:
-                closure.inliers = int(candidate.number_of_inliers)
-                self.closures.append(closure)
+        # Reference map id -> [(source, T_query_ref guess, RANSAC inliers)], place recognition first.
+        proposals: dict[int, list[tuple[str, np.ndarray, int]]] = {}
+        if "map_closures" in self.sources:
+            for reference, guess, inliers in self._place_candidates(local):
+                proposals.setdefault(reference.id, []).append(("map_closures", guess, inliers))
+        if "proximity" in self.sources:
+            for reference, guess in proximity_candidates(local, earlier, self.config.proximity,
+                                                         self._correction):
+                proposals.setdefault(reference.id, []).append(("proximity", guess, 0))
+        for reference_id, offers in proposals.items():
+            self._verify(self.local_maps[reference_id], local, offers)
         # The next local map starts empty: maps that shared points would only echo the
         # odometry that placed those points, and a closure must be an independent measurement.
         self._voxels.clear()
-        if next_anchor_pose is not None:
-            self._anchor_pose, self._anchor = next_anchor_pose.copy(), next_anchor
+
+    def _place_candidates(self, local: LocalMap) -> list[tuple[LocalMap, np.ndarray, int]]:
+        shifted = local.points.astype(np.float64) - [0.0, 0.0, local.ground]
+        found = []
+        for candidate in self._places.get_closures(local.id, shifted):
+            if candidate.number_of_inliers < self.config.inliers_threshold:
+                continue
+            reference = self.local_maps[candidate.source_id]
+            # map_closures' pose maps reference-map points into the query map (shifted frames).
+            guess = _shift(-local.ground) @ np.asarray(candidate.pose) @ _shift(reference.ground)
+            found.append((reference, guess, int(candidate.number_of_inliers)))
+        return found
+
+    def _verify(self, reference: LocalMap, local: LocalMap, offers: list) -> None:
+        from staticmap.loop_verify import verify_candidate
+
+        origins = tuple(source for source, _, _ in offers)
+        for source in origins:
+            self.counts[source]["candidates"] += 1
+        tried: list[np.ndarray] = []
+        for source, guess, _ in offers:
+            if any(np.allclose(guess, seen, atol=0.05) for seen in tried):
+                continue  # the same start gives the same ICP answer
+            tried.append(guess)
+            allowed = self.config.max_icp_correction
+            if source == "proximity":
+                proximity = self.config.proximity
+                allowed = min(allowed + proximity.icp_correction_per_m * (local.travel - reference.travel),
+                              proximity.max_radius)
+            closure = verify_candidate(reference, local, guess, self.config, allowed)
+            if closure is None:
+                continue
+            closure.origins, closure.maps = origins, (local.id, reference.id)
+            closure.inliers = max(inliers for _, _, inliers in offers)
+            for source in origins:
+                self.counts[source]["verified"] += 1
+            self.closures.append(closure)
+            self._correction = correction_from(closure, local.pose, reference.pose, local.travel)
+            return
 
 
 def _shift(dz: float) -> np.ndarray:

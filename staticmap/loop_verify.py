@@ -32,8 +32,12 @@ def voxel_overlap(a: np.ndarray, b: np.ndarray, voxel: float) -> float:
     return shared / min(len(keys_a), len(keys_b))
 
 
-def verify_candidate(reference, query, t_query_ref: np.ndarray, config):
-    """A ``Closure`` (query anchor -> reference anchor) if ICP and overlap accept, else None."""
+def verify_candidate(reference, query, t_query_ref: np.ndarray, config,
+                     max_correction: float | None = None):
+    """A ``Closure`` (query anchor -> reference anchor) if ICP and overlap accept, else None.
+
+    ``max_correction`` (m the ICP may move the guess) defaults to ``config.max_icp_correction``;
+    a guess from the odometry prior is allowed its drift on top."""
     import open3d as o3d
 
     from staticmap.loop_closure import Closure
@@ -54,7 +58,7 @@ def verify_candidate(reference, query, t_query_ref: np.ndarray, config):
         result.fitness >= config.min_fitness
         and result.inlier_rmse <= config.max_rmse
         and overlap >= config.min_overlap
-        and correction <= config.max_icp_correction
+        and correction <= (config.max_icp_correction if max_correction is None else max_correction)
     )
     log.info(
         "loop candidate maps %d->%d (scans %d->%d): fitness %.2f rmse %.2f overlap %.2f "

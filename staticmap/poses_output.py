@@ -30,6 +30,8 @@ def summary(result: PosesResult, sequence_path: str | Path | None = None) -> dic
         "loop_detection": result.config.detect_loops,
         "local_maps": result.local_maps,
         "loop_candidates": result.candidates,
+        "loop_sources": result.config.loops.sources,
+        "candidate_sources": result.sources,
         "closures": [c.as_dict() for c in result.closures],
         "rejected_closures": [dict(c.as_dict(), reason=why) for c, why in result.rejected],
         "degenerate_scans": np.flatnonzero(status == "degenerate").tolist(),

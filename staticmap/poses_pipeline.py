@@ -73,6 +73,8 @@ class PosesResult:
     rejected: list[tuple[Closure, str]] = field(default_factory=list)
     candidates: int = 0
     local_maps: int = 0
+    # Per candidate source: candidates proposed, verified by ICP, used by the graph.
+    sources: dict[str, dict[str, int]] = field(default_factory=dict)
     seconds: dict[str, float] = field(default_factory=dict)
     errors: dict[str, dict] | None = None
 
@@ -150,16 +152,25 @@ def estimate_poses(
         rejected=graph.rejected,
         candidates=detector.candidates if detector else 0,
         local_maps=len(detector.local_maps) if detector else 0,
+        sources=source_counts(detector.counts, graph.accepted) if detector else {},
         seconds={"odometry": odometry.seconds, "loops": loop_seconds[0],
                  "graph": time.perf_counter() - start},
     )
     if not config.detect_loops:
         log.info("loop detection is off: the smoothed poses are the odometry poses")
     elif not graph.accepted:
-        log.warning("%s: no loop closure accepted (%d candidates; no revisit?): the smoothed "
-                    "poses are the odometry poses", sequence.path, result.candidates)
+        per_source = ", ".join(f"{n} from {source}" for source, n in
+                               ((s, c["candidates"]) for s, c in result.sources.items()))
+        log.warning("%s: no loop closure accepted (%s; no revisit?): the smoothed "
+                    "poses are the odometry poses", sequence.path, per_source)
     result.errors = evaluate(result, sequence.poses)
     return result
+
+
+def source_counts(counts: dict[str, dict[str, int]], used: list[Closure]) -> dict[str, dict[str, int]]:
+    """Candidates and verified closures per source, with the closures the graph used."""
+    return {source: dict(count, used=sum(source in c.origins for c in used))
+            for source, count in counts.items()}
 
 
 def evaluate(result: PosesResult, reference: np.ndarray | None) -> dict[str, dict] | None:

@@ -47,7 +47,11 @@ def test_the_detector_finds_verified_revisits_with_accurate_poses(world):
         truth = INV(poses[closure.target]) @ poses[closure.source]
         error = INV(truth) @ closure.relative_pose
         assert np.linalg.norm(error[:3, 3]) < 0.3 and _rotation_deg(error[:3, :3]) < 1.0
-        assert closure.overlap >= 0.4 and closure.inliers >= 5
+        assert closure.overlap >= 0.4 and closure.origins
+        if "map_closures" in closure.origins:
+            assert closure.inliers >= 5
+    counts = detector.counts
+    assert counts["proximity"]["verified"] >= 1 and counts["map_closures"]["verified"] >= 1
 
 
 def test_verification_rejects_a_candidate_between_different_places(world):

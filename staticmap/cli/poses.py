@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from enum import Enum
 from pathlib import Path
 from typing import Optional
 
@@ -10,11 +11,21 @@ import typer
 from staticmap.cli.app import app
 
 
+class LoopSources(str, Enum):
+    map_closures = "map_closures"
+    proximity = "proximity"
+    both = "both"
+
+
 @app.command()
 def poses(
     sequence: Path = typer.Argument(..., help="A LiDAR sequence (SemanticKITTI layout, scan folder, ...)."),
     out: Path = typer.Option(..., "--out", "-o", help="Output folder."),
     no_loops: bool = typer.Option(False, "--no-loops", help="Odometry only: no loop closures."),
+    loops: Optional[LoopSources] = typer.Option(
+        None, "--loops", case_sensitive=False,
+        help="Loop candidate sources: map_closures (place recognition), proximity (the odometry "
+             "prior) or both [default: both, or the config file's loops.sources]."),
     config: Optional[Path] = typer.Option(None, "--config", "-c", help="YAML with PosesConfig sections."),
     sequence_id: Optional[str] = typer.Option(None, "--sequence", "-s", help="Sequence id under a dataset root."),
     overwrite: bool = typer.Option(False, help="Replace OUT if it exists."),
@@ -33,13 +44,17 @@ def poses(
     from staticmap.poses_output import write_outputs
     from staticmap.poses_pipeline import PosesConfig, estimate_poses
 
-    settings = load_config(PosesConfig, config, detect_loops=False if no_loops else None)
+    settings = load_config(PosesConfig, config, detect_loops=False if no_loops else None,
+                           loops={"sources": loops.value} if loops else None)
     data = open_sequence(sequence, sequence=sequence_id, topic=topic)
     result = estimate_poses(data, settings)
     with atomic_directory(out, overwrite=overwrite) as folder:
         summary = write_outputs(result, folder, data.poses, sequence)
         write_config(result.config, folder / "config.yaml")
     line = f"{summary['scans']} scans, {len(summary['closures'])} loop closures"
+    if summary["candidate_sources"]:
+        line += " (" + ", ".join(f"{name} {count['candidates']} candidates/{count['used']} used"
+                                 for name, count in summary["candidate_sources"].items()) + ")"
     if summary["error"]:
         before, after = summary["error"]["odometry"], summary["error"]["smoothed"]
         line += f", ATE {before['ate_rmse']:.3f} m -> {after['ate_rmse']:.3f} m"

@@ -1,0 +1,72 @@
+"""Ground truth for loop detection: which local maps revisit an earlier place, which were found.
+
+A local map revisits an earlier one when, placed by the ground-truth anchor poses, the two share
+at least ``min_overlap`` of the smaller map's voxels (the overlap verification asks for) and lie
+at least ``min_travel`` m of true path apart (nearer maps are neighbours, not a loop). A revisit
+is found when a closure used by the graph joins the map to any earlier map with a relative pose
+that agrees with the ground truth; a closure that does not agree is a false closure.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from staticmap.loop_verify import voxel_overlap
+
+
+@dataclass
+class RevisitScore:
+    """Revisits (query map -> earlier maps it overlaps) and how the closures covered them."""
+
+    revisits: dict[int, list[int]] = field(default_factory=dict)
+    found: list[int] = field(default_factory=list)
+    false_closures: list[tuple[int, int]] = field(default_factory=list)
+
+    @property
+    def recall(self) -> float:
+        return len(self.found) / len(self.revisits) if self.revisits else 1.0
+
+    @property
+    def missed(self) -> list[int]:
+        return sorted(set(self.revisits) - set(self.found))
+
+
+def true_revisits(local_maps: list, truth: np.ndarray, min_overlap: float, voxel: float,
+                  min_travel: float, near: float = 40.0) -> dict[int, list[int]]:
+    """Query map id -> earlier map ids it revisits, by ground-truth poses ``truth`` (N,4,4)."""
+    path = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(truth[:, :3, 3], axis=0), axis=1))]
+    revisits: dict[int, list[int]] = {}
+    for q, query in enumerate(local_maps):
+        for reference in local_maps[:q]:
+            if path[query.anchor] - path[reference.anchor] < min_travel:
+                continue
+            t_query_ref = np.linalg.inv(truth[query.anchor]) @ truth[reference.anchor]
+            if np.linalg.norm(t_query_ref[:3, 3]) > near:
+                continue
+            moved = reference.points @ t_query_ref[:3, :3].T + t_query_ref[:3, 3]
+            if voxel_overlap(moved, query.points, 2 * voxel) >= min_overlap:
+                revisits.setdefault(query.id, []).append(reference.id)
+    return revisits
+
+
+def closure_error(closure, truth: np.ndarray) -> tuple[float, float]:
+    """(m, deg) between a closure's relative pose and the ground truth's."""
+    expected = np.linalg.inv(truth[closure.target]) @ truth[closure.source]
+    error = np.linalg.inv(expected) @ closure.relative_pose
+    cos = np.clip((np.trace(error[:3, :3]) - 1.0) / 2.0, -1.0, 1.0)
+    return float(np.linalg.norm(error[:3, 3])), float(np.degrees(np.arccos(cos)))
+
+
+def score_revisits(revisits: dict[int, list[int]], used: list, truth: np.ndarray,
+                   max_error_m: float = 1.0, max_error_deg: float = 2.0) -> RevisitScore:
+    """Which revisits the used closures found, and which used closures are false."""
+    score = RevisitScore(revisits=revisits)
+    for closure in used:
+        translation, rotation = closure_error(closure, truth)
+        if translation > max_error_m or rotation > max_error_deg:
+            score.false_closures.append(closure.maps)
+        elif closure.maps[0] in revisits and closure.maps[0] not in score.found:
+            score.found.append(closure.maps[0])
+    return score
