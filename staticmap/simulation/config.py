@@ -13,6 +13,7 @@ from pydantic import BaseModel, Field, model_validator
 
 from staticmap.simulation.config_returns import ReturnsConfig
 from staticmap.simulation.sensors import MODEL_BEAMS, SensorModel
+from staticmap.simulation.towns import TownConfig
 
 
 class SensorConfig(BaseModel):
@@ -97,5 +98,6 @@ class SimulationConfig(BaseModel):
     standstill: float = Field(0.5, ge=0.0, description="seconds at rest before driving off")
     sensor: SensorConfig = SensorConfig()
     world: WorldConfig = WorldConfig()
+    town: TownConfig = TownConfig()
     traffic: TrafficConfig = TrafficConfig()
     returns: ReturnsConfig = ReturnsConfig()

@@ -23,17 +23,20 @@ def _clear_of_road(loop: RoadLoop, footprint_xy: np.ndarray, margin: float) -> b
 
 
 def add_buildings(builder: shapes.MeshBuilder, loop: RoadLoop, terrain: Terrain,
-                  rng: np.random.Generator) -> list[int]:
+                  rng: np.random.Generator, extra_setback: float = 0.0,
+                  gap_scale: float = 1.0) -> list[int]:
     """Rows of boxes on both sides with varying setback, so facades have corners and gaps.
+
+    ``extra_setback`` (m) widens the street between facades; ``gap_scale`` scales the gaps.
 
     Returns the solid indices of the building boxes (for glass facades)."""
     buildings = []
     for side in (+1, -1):
         s = rng.uniform(0, 10)
         while s < loop.length:
-            length, gap = rng.uniform(8, 24), rng.uniform(1.5, 9)
+            length, gap = rng.uniform(8, 24), rng.uniform(1.5, 9) * gap_scale
             depth, height = rng.uniform(7, 13), rng.uniform(5, 18)
-            setback = cross.BUILDING_LINE + rng.uniform(0, 3)
+            setback = cross.BUILDING_LINE + extra_setback + rng.uniform(0, 3)
             centre_s = s + length / 2
             if not (loop.is_straight(s) and loop.is_straight(s + length)):
                 s += 2.0  # step past the turn and try again
@@ -42,7 +45,7 @@ def add_buildings(builder: shapes.MeshBuilder, loop: RoadLoop, terrain: Terrain,
             yaw = _heading(tangent)
             vertices, triangles = shapes.box(length, depth, height)
             corners = shapes.place(vertices, yaw, [xy[0], xy[1], 0.0])[:, :2]
-            if _clear_of_road(loop, corners, cross.BUILDING_LINE - 0.5):
+            if _clear_of_road(loop, corners, cross.BUILDING_LINE + extra_setback - 0.5):
                 base = float(terrain.height(corners).min()) - 0.5
                 vertices = shapes.place(shapes.box(length, depth, height + 0.5)[0], yaw,
                                         [xy[0], xy[1], base])

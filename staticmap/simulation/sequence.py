@@ -14,8 +14,8 @@ from staticmap.simulation import agents as traffic
 from staticmap.simulation import agents_extra, clutter, ego_body, generic, lidar, returns, scene, shapes, sweep
 from staticmap.simulation.config import SimulationConfig
 from staticmap.simulation.ego import EgoMotion
-from staticmap.simulation.road import RoadLoop
 from staticmap.simulation.terrain import Terrain
+from staticmap.simulation.towns import clear_of_return_passes, make_road
 
 logger = logging.getLogger(__name__)
 
@@ -36,15 +36,17 @@ class SimulatedSequence:
         self.path = Path(f"simulated-seed{config.seed}")
         rng = np.random.default_rng(config.seed)
         world = config.world
-        self.loop = RoadLoop(world.block_width, world.block_height, world.corner_radius)
+        self.loop = make_road(config.town, world.block_width, world.block_height, world.corner_radius)
         self.terrain = Terrain(self.loop, rng, world.relief)
         self._objects = shapes.MeshBuilder()
-        buildings = scene.add_buildings(self._objects, self.loop, self.terrain, rng)
+        buildings = scene.add_buildings(self._objects, self.loop, self.terrain, rng,
+                                        config.town.facade_setback, config.town.building_gap)
         scene.add_street_furniture(self._objects, self.loop, self.terrain, rng)
         scene.add_verge_clutter(self._objects, self.loop, self.terrain, rng)
         next_instance = scene.add_parked(self._objects, self.loop, self.terrain, rng, world, 1)
         duration = config.frames / config.rate_hz + 1.0
         self.agents = traffic.make_agents(rng, config.traffic, self.loop.length, duration, next_instance)
+        self.agents = clear_of_return_passes(self.agents, config.town)
         self.ego = EgoMotion(self.loop, self.terrain, rng, config.speed, config.standstill,
                              duration, config.sensor.height)
         self._add_optional_world(buildings, next_instance + len(self.agents), duration)
