@@ -68,7 +68,9 @@ class LoopClosureConfig(BaseModel):
     voxel_size: float = Field(0.5, gt=0, description="local map voxel = density map cell, m")
     inliers_threshold: int = Field(5, ge=3, description="map_closures RANSAC inliers")
     icp_distance: float = Field(1.0, gt=0, description="ICP correspondence distance, m")
-    max_rmse: float = Field(0.35, gt=0, description="ICP inlier RMSE, m")
+    max_rmse: float = Field(0.4, gt=0, description="ICP inlier RMSE, m: point-to-point over the "
+                            "1 m correspondences; sparse 32-beam maps of a true revisit reach 0.37 "
+                            "(rings far apart), a wrong alignment spreads towards 0.58 (uniform)")
     min_fitness: float = Field(0.3, gt=0, le=1, description="ICP fitness (matched share)")
     min_overlap: float = Field(0.4, gt=0, le=1, description="shared voxels / smaller map")
     max_icp_correction: float = Field(3.0, gt=0, description="m ICP may move the candidate")

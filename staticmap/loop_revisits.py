@@ -5,6 +5,12 @@ at least ``min_overlap`` of the smaller map's voxels (the overlap verification a
 at least ``min_travel`` m of true path apart (nearer maps are neighbours, not a loop). A revisit
 is found when a closure used by the graph joins the map to any earlier map with a relative pose
 that agrees with the ground truth; a closure that does not agree is a false closure.
+
+Agreement is judged in the ground plane (horizontal offset and heading), where a closure to the
+wrong place shows: roll and pitch of a single anchor scan are not what a closure measures (it
+aligns two local maps, so it inherits the attitude the odometry gave the anchor inside its map;
+on the simulated towns' bumpy streets that is off by up to 3 degrees from the true attitude of
+that one scan, for the odometry as much as for the closure).
 """
 
 from __future__ import annotations
@@ -52,11 +58,13 @@ def true_revisits(local_maps: list, truth: np.ndarray, min_overlap: float, voxel
 
 
 def closure_error(closure, truth: np.ndarray) -> tuple[float, float]:
-    """(m, deg) between a closure's relative pose and the ground truth's."""
+    """(horizontal m, heading deg) between a closure's relative pose and the ground truth's,
+    in the target scan's frame."""
     expected = np.linalg.inv(truth[closure.target]) @ truth[closure.source]
-    error = np.linalg.inv(expected) @ closure.relative_pose
-    cos = np.clip((np.trace(error[:3, :3]) - 1.0) / 2.0, -1.0, 1.0)
-    return float(np.linalg.norm(error[:3, 3])), float(np.degrees(np.arccos(cos)))
+    offset = closure.relative_pose[:2, 3] - expected[:2, 3]
+    heading = lambda pose: np.arctan2(pose[1, 0], pose[0, 0])  # noqa: E731
+    turn = np.angle(np.exp(1j * (heading(closure.relative_pose) - heading(expected))))
+    return float(np.linalg.norm(offset)), float(np.degrees(abs(turn)))
 
 
 def score_revisits(revisits: dict[int, list[int]], used: list, truth: np.ndarray,
