@@ -34,7 +34,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from benchmarks.bench_odometry import _machine  # noqa: E402
+from benchmarks.bench_odometry import _machine
 
 # name: (what differs, SimulationConfig fields)
 TOWNS = {
@@ -43,14 +43,14 @@ TOWNS = {
     "big-block-fast": ("140x90 m block, 14 m/s, HDL-32E, 10 Hz", {
         "speed": 14.0, "sensor": {"model": "hdl-32e", "columns": 512},
         "world": {"block_width": 140.0, "block_height": 90.0, "corner_radius": 20.0}}),
-    "two-blocks-wide-sparse": ("2x1 blocks 60x50 m round the outside, facades +8 m, gaps x3, "
-                                 "hedges, 10 m/s, HDL-32E, 10 Hz", {
+    "two-blocks-wide-sparse": (("2x1 blocks 60x50 m round the outside, facades +8 m, gaps x3, "
+                                  "hedges, 10 m/s, HDL-32E, 10 Hz"), {
         "speed": 10.0, "sensor": {"model": "hdl-32e", "columns": 512},
         "world": {"block_width": 60.0, "block_height": 50.0, "corner_radius": 12.0, "hedges": 0.3},
         "town": {"route": "perimeter", "blocks_x": 2, "blocks_y": 1, "facade_setback": 8.0,
                  "building_gap": 3.0}}),
-    "three-blocks-two-way": ("3x1 blocks 60x45 m, one street driven both ways, 8 m/s, "
-                              "HDL-32E, 5 Hz", {
+    "three-blocks-two-way": (("3x1 blocks 60x45 m, one street driven both ways, 8 m/s, "
+                               "HDL-32E, 5 Hz"), {
         "speed": 8.0, "rate_hz": 5.0, "sensor": {"model": "hdl-32e", "columns": 512},
         "world": {"block_width": 60.0, "block_height": 45.0, "corner_radius": 12.0},
         "town": {"route": "three_blocks"}}),
@@ -73,7 +73,7 @@ def town_config(fields: dict, extra: float, seed: int):
     probe = simulate(config)
     target = probe.loop.length + extra
     seconds = float(np.searchsorted(probe.ego.arc, target)) * 0.01  # EgoMotion steps 10 ms
-    frames = int(math.ceil(seconds * config.rate_hz)) + 1
+    frames = math.ceil(seconds * config.rate_hz) + 1
     return config.model_copy(update={"frames": frames}), probe.loop.length
 
 
@@ -169,8 +169,10 @@ def main() -> None:
     results = {}
     for name in names:
         results[name] = run_town(TOWNS[name][1], args.extra, args.drift, args.seed)
+        # Each town's rows as soon as it is done: a long run that stops still leaves them.
         print(f"# {name}: done in {results[name]['wall_s']:.0f} s; missed revisits (map ids): "
-              f"clean {results[name]['clean']['missed']}, drift {results[name]['drift']['missed']}",
+              f"clean {results[name]['clean']['missed']}, drift {results[name]['drift']['missed']}\n"
+              f"{_row(name, results[name], 'clean')}\n{_row(name, results[name], 'drift')}",
               file=sys.stderr, flush=True)
     print(f"machine: {_machine()}")
     print(f"command: python {' '.join(sys.argv)}\n")

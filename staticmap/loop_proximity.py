@@ -25,9 +25,11 @@ class ProximityConfig(BaseModel):
     """Search radius and separation of the proximity candidate source."""
 
     radius: float = Field(
-        14.0, gt=0, description="m between map centres (mean scan position) at zero travel: two "
-        "passes along a street have map centres up to half a local map (10 m) apart along it, an "
-        "opposite-direction pass drives two lanes (3.2 m) across")
+        30.0, gt=0, description="m between map centres (mean scan position) at zero travel: maps "
+        "hold everything within the sensor's range (60-120 m) of 20 m of road, so maps whose "
+        "centres are more than a local map apart along a street still share many voxels (by the "
+        "simulated towns' ground truth, maps a local map or more apart are revisits); only the "
+        "nearest ``max_candidates`` are tried")
     radius_per_m: float = Field(
         0.03, ge=0, description="radius growth per m of path since the earlier map: room for odometry "
         "drift (KISS-ICP drifts well under 1 %; a 3 % cone also keeps a 1-2 deg heading error)")

@@ -62,8 +62,7 @@ def closure_error(closure, truth: np.ndarray) -> tuple[float, float]:
     in the target scan's frame."""
     expected = np.linalg.inv(truth[closure.target]) @ truth[closure.source]
     offset = closure.relative_pose[:2, 3] - expected[:2, 3]
-    heading = lambda pose: np.arctan2(pose[1, 0], pose[0, 0])  # noqa: E731
-    turn = np.angle(np.exp(1j * (heading(closure.relative_pose) - heading(expected))))
+    turn = np.angle(np.exp(1j * (_heading(closure.relative_pose) - _heading(expected))))
     return float(np.linalg.norm(offset)), float(np.degrees(abs(turn)))
 
 
@@ -78,3 +77,7 @@ def score_revisits(revisits: dict[int, list[int]], used: list, truth: np.ndarray
         elif closure.maps[0] in revisits and closure.maps[0] not in score.found:
             score.found.append(closure.maps[0])
     return score
+
+
+def _heading(pose: np.ndarray) -> float:
+    return float(np.arctan2(pose[1, 0], pose[0, 0]))
