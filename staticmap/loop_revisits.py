@@ -1,8 +1,11 @@
 """Ground truth for loop detection: which local maps revisit an earlier place, which were found.
 
-A local map revisits an earlier one when, placed by the ground-truth anchor poses, the two share
-at least ``min_overlap`` of the smaller map's voxels (the overlap verification asks for) and lie
-at least ``min_travel`` m of true path apart (nearer maps are neighbours, not a loop). A revisit
+A local map revisits an earlier one when the ego drove there again: the true paths of the two
+maps' scans come within ``max_path_distance`` m (the same street in either lane or direction, or a
+crossing; a parallel street one block away is no revisit, though an 80 m sensor sees the same
+facades from it), placed by the ground-truth anchor poses the two share at least ``min_overlap``
+of the smaller map's voxels (what the verification asks for), and they lie at least
+``min_travel`` m of true path apart (nearer maps are neighbours, not a loop). A revisit
 is found when a closure used by the graph joins the map to any earlier map with a relative pose
 that agrees with the ground truth; a closure that does not agree is a false closure.
 
@@ -40,13 +43,16 @@ class RevisitScore:
 
 
 def true_revisits(local_maps: list, truth: np.ndarray, min_overlap: float, voxel: float,
-                  min_travel: float, near: float = 40.0) -> dict[int, list[int]]:
+                  min_travel: float, max_path_distance: float = 10.0,
+                  near: float = 40.0) -> dict[int, list[int]]:
     """Query map id -> earlier map ids it revisits, by ground-truth poses ``truth`` (N,4,4)."""
     path = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(truth[:, :3, 3], axis=0), axis=1))]
     revisits: dict[int, list[int]] = {}
     for q, query in enumerate(local_maps):
         for reference in local_maps[:q]:
             if path[query.anchor] - path[reference.anchor] < min_travel:
+                continue
+            if _path_gap(truth, query.scans, reference.scans) > max_path_distance:
                 continue
             t_query_ref = np.linalg.inv(truth[query.anchor]) @ truth[reference.anchor]
             if np.linalg.norm(t_query_ref[:3, 3]) > near:
@@ -81,3 +87,10 @@ def score_revisits(revisits: dict[int, list[int]], used: list, truth: np.ndarray
 
 def _heading(pose: np.ndarray) -> float:
     return float(np.arctan2(pose[1, 0], pose[0, 0]))
+
+
+def _path_gap(truth: np.ndarray, scans_a: tuple[int, int], scans_b: tuple[int, int]) -> float:
+    """Closest distance between the true positions of two scan ranges (inclusive), m."""
+    a = truth[scans_a[0] : scans_a[1] + 1, :3, 3]
+    b = truth[scans_b[0] : scans_b[1] + 1, :3, 3]
+    return float(np.min(np.linalg.norm(a[:, None] - b[None], axis=2)))
