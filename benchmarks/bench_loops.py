@@ -9,9 +9,10 @@ both candidate sources (map_closures and proximity):
 2. with the odometry poses carrying an injected yaw drift of ``--drift`` degrees per metre
    travelled (a revisit after a long drive with drift).
 
-Each detector's closures go through the pose graph. A revisit is a local map that, placed by
-the ground-truth poses, shares at least ``min_overlap`` of its voxels with an earlier map at
-least ``proximity.min_travel`` m of path back (``staticmap.loop_revisits``); it is found when
+Each detector's closures go through the pose graph. A revisit is a local map whose true path
+comes within 10 m of an earlier map's, at least ``proximity.min_travel`` m of path back, and that,
+placed by the ground-truth poses, shares at least ``min_overlap`` of its voxels with it
+(``staticmap.loop_revisits``); it is found when
 a closure the graph used joins it to an earlier map within 1 m / 2 deg of the ground truth;
 a used closure off by more is a false closure. "map_closures alone" counts the revisits found
 by used closures that map_closures proposed (the same run: without the proximity source's
