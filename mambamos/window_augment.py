@@ -45,10 +45,13 @@ class Window:
     def __len__(self) -> int:
         return len(self.points)
 
+    def scan(self, i: int) -> tuple[np.ndarray, ...]:
+        """Scan ``i``'s per-point arrays: points, intensity, classes, semantic, instance."""
+        return self.points[i], self.intensity[i], self.classes[i], self.semantic[i], self.instance[i]
+
     def map(self, function) -> "Window":
         """A window whose every per-scan list went through ``function(i, point_arrays) -> arrays``."""
-        out = [function(i, (self.points[i], self.intensity[i], self.classes[i], self.semantic[i],
-                            self.instance[i])) for i in range(len(self))]
+        out = [function(i, self.scan(i)) for i in range(len(self))]
         return replace(self, points=[o[0] for o in out], intensity=[o[1] for o in out],
                        classes=[o[2] for o in out], semantic=[o[3] for o in out], instance=[o[4] for o in out])
 
@@ -82,7 +85,7 @@ def at_rest(classes: np.ndarray) -> np.ndarray:
 
 def frozen_window(window: Window, rng: np.random.Generator, noisy: bool) -> Window:
     """Every scan a copy of the current one, all at rest (copies re-noised when ``noisy``)."""
-    current = tuple(a[0] for a in (window.points, window.intensity, window.classes, window.semantic, window.instance))
+    current = window.scan(0)
     origin = window.origins[0]
 
     def copy(i: int, _arrays):
@@ -108,8 +111,7 @@ def freeze_objects(window: Window, rng: np.random.Generator, probability: float)
     if not chosen:
         return window
     in_current = np.isin(window.instance[0], chosen) & current_moving
-    template = tuple(a[0][in_current] for a in (window.points, window.intensity, window.classes,
-                                                window.semantic, window.instance))
+    template = tuple(a[in_current] for a in window.scan(0))
 
     def replace_scan(i: int, arrays):
         chosen_here = np.isin(arrays[4], chosen) & (arrays[2] == MOVING)
@@ -120,10 +122,10 @@ def freeze_objects(window: Window, rng: np.random.Generator, probability: float)
         keep = ~chosen_here
         sampled = rng.random(len(template[0])) < rng.uniform(0.6, 1.0)  # another scan samples it differently
         jitter = rng.normal(0.0, 0.01, (int(sampled.sum()), 3)).astype(np.float32)
-        parts = [np.concatenate([a[keep], t[sampled]]) for a, t in zip(arrays, template)]
-        parts[0] = np.concatenate([arrays[0][keep], template[0][sampled] + jitter])
-        parts[2] = np.concatenate([arrays[2][keep], np.full(int(sampled.sum()), MOVABLE)])
-        return tuple(parts)
+        copies = [t[sampled] for t in template]
+        copies[0] = copies[0] + jitter
+        copies[2] = np.full(len(copies[2]), MOVABLE)
+        return tuple(np.concatenate([a[keep], c]) for a, c in zip(arrays, copies))
 
     return window.map(replace_scan)
 

@@ -45,7 +45,7 @@ def inject_motion(window: Window, rng: np.random.Generator, speed: tuple[float, 
     it stands and the older scans see it where it came from."""
     for _ in range(int(rng.integers(1, 4))):
         candidates = np.flatnonzero(_structure(
-            (window.points[0], None, window.classes[0], window.semantic[0], None), 45.0, window.origins[0]))
+            window.scan(0), 45.0, window.origins[0]))
         if len(candidates) < 20:
             return window
         centre = window.points[0][rng.choice(candidates)].astype(np.float64)
@@ -80,7 +80,7 @@ def porous_regions(window: Window, rng: np.random.Generator) -> Window:
     """2-8 regions of static points whose returns are re-drawn along their rays in every scan,
     as leaves and glass return: a share passes deeper, a share is lost, fresh in every scan."""
     candidates = np.flatnonzero(_structure(
-        (window.points[0], None, window.classes[0], window.semantic[0], None), 50.0, window.origins[0]))
+        window.scan(0), 50.0, window.origins[0]))
     if len(candidates) < 20:
         return window
     regions = []
@@ -177,7 +177,7 @@ def occlude_regions(window: Window, rng: np.random.Generator) -> Window:
     either the older scans lose their points there (the current scan sees it first) or the current
     scan does. Labels stay static, so novelty alone, without a displaced trail, is not motion."""
     candidates = np.flatnonzero(_structure(
-        (window.points[0], None, window.classes[0], window.semantic[0], None), 50.0, window.origins[0]))
+        window.scan(0), 50.0, window.origins[0]))
     if len(candidates) < 20 or len(window) < 2:
         return window
     regions = []
