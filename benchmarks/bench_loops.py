@@ -12,7 +12,7 @@ both candidate sources (map_closures and proximity):
 Each detector's closures go through the pose graph. A revisit is a local map whose true path
 comes within 10 m of an earlier map's, at least ``proximity.min_travel`` m of path back, and that,
 placed by the ground-truth poses, shares at least ``min_overlap`` of its voxels with it
-(``staticmap.loop_revisits``); it is found when
+(``staticmap.poses.loops.revisits``); it is found when
 a closure the graph used joins it to an earlier map within 1 m / 2 deg of the ground truth;
 a used closure off by more is a false closure. "map_closures alone" counts the revisits found
 by used closures that map_closures proposed (the same run: without the proximity source's
@@ -89,9 +89,9 @@ def drifted_step(step: np.ndarray, degrees_per_m: float) -> np.ndarray:
 
 
 def evaluate(detector, poses, truth, graph_config, seconds: float) -> dict:
-    from staticmap.loop_revisits import score_revisits, true_revisits
-    from staticmap.pose_graph import optimize_pose_graph
-    from staticmap.trajectory import trajectory_error
+    from staticmap.poses.graph import optimize_pose_graph
+    from staticmap.poses.loops.revisits import score_revisits, true_revisits
+    from staticmap.poses.trajectory import trajectory_error
 
     config = detector.config
     result = optimize_pose_graph(poses, detector.closures, graph_config)
@@ -109,8 +109,8 @@ def evaluate(detector, poses, truth, graph_config, seconds: float) -> dict:
 
 
 def run_town(fields: dict, extra: float, drift: float, seed: int) -> dict:
-    from staticmap.loop_closure import LoopDetector
-    from staticmap.poses_pipeline import PosesConfig, resolve_config, run_odometry
+    from staticmap.poses.loops.detector import LoopDetector
+    from staticmap.poses.pipeline import PosesConfig, resolve_config, run_odometry
     from staticmap.simulation import simulate
 
     config, length = town_config(fields, extra, seed)

@@ -52,7 +52,8 @@ def _simulate(frames: int):
 def bench_odometry(scans, config, repeats: int) -> tuple[float, float]:
     from kiss_icp.kiss_icp import KissICP
 
-    from staticmap.odometry import Odometry, kiss_config
+    from staticmap.poses.odometry import Odometry
+    from staticmap.poses.odometry_config import kiss_config
 
     ours, theirs = [], []
     raw = [(scan.points.astype(np.float64), scan.times) for scan in scans]
@@ -79,10 +80,10 @@ def bench_odometry(scans, config, repeats: int) -> tuple[float, float]:
 def bench_loops(sequence, scans, config) -> dict:
     from scipy.spatial.transform import Rotation
 
-    from staticmap.loop_closure import LoopClosureConfig, LoopDetector
-    from staticmap.odometry import range_mask
-    from staticmap.pose_graph import optimize_pose_graph
-    from staticmap.trajectory import trajectory_error
+    from staticmap.poses.graph import optimize_pose_graph
+    from staticmap.poses.loops.detector import LoopClosureConfig, LoopDetector
+    from staticmap.poses.odometry import range_mask
+    from staticmap.poses.trajectory import trajectory_error
 
     drift = np.eye(4)
     drift[:3, :3] = Rotation.from_euler("z", 0.05, degrees=True).as_matrix()
@@ -117,7 +118,7 @@ def main() -> None:
     import logging
 
     logging.basicConfig(level=logging.WARNING)
-    from staticmap.odometry import OdometryConfig, derive_config
+    from staticmap.poses.odometry_config import OdometryConfig, derive_config
 
     sequence, scans = _simulate(args.frames)
     config = derive_config(OdometryConfig(), scans[:: max(1, len(scans) // 5)])

@@ -25,7 +25,7 @@ def odometry_poses(sequence, cache: Path | None) -> np.ndarray:
     """KISS-ICP poses of the drive (cached: the odometry does not change with the weights)."""
     if cache is not None and cache.exists():
         return np.load(cache)
-    from staticmap.poses_pipeline import PosesConfig, estimate_poses
+    from staticmap.poses.pipeline import PosesConfig, estimate_poses
 
     result = estimate_poses(sequence, PosesConfig(detect_loops=False))
     poses = result.odometry.poses

@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
-from typing import Iterator, Sequence as Seq
+from typing import Iterator
+from typing import Sequence as Seq
 
 import numpy as np
 import torch
@@ -76,7 +77,7 @@ def window_poses(sequence, poses: np.ndarray | None = None, progress: bool = Tru
     if poses is None:
         poses = getattr(sequence, "poses", None)
     if poses is None:
-        from staticmap.poses_pipeline import PosesConfig, estimate_poses
+        from staticmap.poses.pipeline import PosesConfig, estimate_poses
 
         log.info("%s: no poses; estimating them with KISS-ICP odometry", path)
         result = estimate_poses(sequence, PosesConfig(detect_loops=False), progress=progress)

@@ -16,7 +16,7 @@ __all__ = ["BuildConfig", "DataError", "PosesConfig", "Scan", "Sequence", "Stati
 
 # name -> module, imported on first access (PEP 562)
 _LAZY = {"build_static_map": "staticmap.build", "BuildConfig": "staticmap.build_config",
-         "estimate_poses": "staticmap.poses_pipeline", "PosesConfig": "staticmap.poses_pipeline"}
+         "estimate_poses": "staticmap.poses.pipeline", "PosesConfig": "staticmap.poses.pipeline"}
 
 
 def __getattr__(name: str):

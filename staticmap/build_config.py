@@ -8,7 +8,7 @@ from pydantic import BaseModel, Field
 
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.labelers.base import LabelerConfig
-from staticmap.poses_pipeline import PosesConfig as PosesChainConfig
+from staticmap.poses.pipeline import PosesConfig as PosesChainConfig
 
 
 class PosesConfig(BaseModel):

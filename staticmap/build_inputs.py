@@ -72,7 +72,7 @@ def resolve_poses(sequence, config: PosesConfig, progress: bool = True
         ground_truth = check_poses(sequence.path, sequence.poses,
                                    getattr(getattr(sequence, "frames", None), "start", 0))
         return ground_truth, ground_truth, "ground-truth"
-    from staticmap.poses_pipeline import estimate_poses
+    from staticmap.poses.pipeline import estimate_poses
 
     result = estimate_poses(sequence, config.chain, progress=progress)
     odometry = np.asarray(result.odometry.poses, np.float64)

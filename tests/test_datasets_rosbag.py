@@ -146,7 +146,8 @@ def test_random_access_matches_streaming(bags):
 
 
 def test_per_point_times_reach_kiss_icp_deskew(tmp_path, sim_scans):
-    from staticmap.odometry import Odometry, OdometryConfig, derive_config
+    from staticmap.poses.odometry import Odometry
+    from staticmap.poses.odometry_config import OdometryConfig, derive_config
 
     timed = [Scan(points=s.points, index=s.index, timestamp=s.timestamp, intensity=s.intensity,
                   times=azimuth_times(s.points)) for s in sim_scans[:3]]

@@ -6,9 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from staticmap.loop_closure import LocalMap, LoopClosureConfig, LoopDetector
-from staticmap.loop_verify import ground_height, verify_candidate, voxel_overlap
-from staticmap.pose_graph import optimize_pose_graph
+from staticmap.poses.graph import optimize_pose_graph
+from staticmap.poses.loops.closure import LocalMap
+from staticmap.poses.loops.detector import LoopClosureConfig, LoopDetector
+from staticmap.poses.loops.verify import ground_height, verify_candidate, voxel_overlap
 from tests.test_odometry_synthetic import loop_trajectory, render_scan, street_scene
 
 INV = np.linalg.inv

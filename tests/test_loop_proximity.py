@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from staticmap.loop_closure import LoopClosureConfig, LoopDetector
-from staticmap.loop_proximity import Correction, ProximityConfig, proximity_candidates
-from staticmap.loop_revisits import score_revisits, true_revisits
-from staticmap.pose_graph import optimize_pose_graph
-from staticmap.trajectory import trajectory_error
+from staticmap.poses.graph import optimize_pose_graph
+from staticmap.poses.loops.detector import LoopClosureConfig, LoopDetector
+from staticmap.poses.loops.proximity import Correction, ProximityConfig, proximity_candidates
+from staticmap.poses.loops.revisits import score_revisits, true_revisits
+from staticmap.poses.trajectory import trajectory_error
 from tests.test_odometry_synthetic import loop_trajectory, render_scan, street_scene
 
 INV = np.linalg.inv

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from real_data import require_kitti360
 
 from mambamos.checkpoint import load_model
 from mambamos.predict import MOVING, predict_window
-from real_data import require_kitti360
 
 
 def moving_share(model, scans, poses=None) -> float:
@@ -33,7 +33,7 @@ def unseen_drive():
 @pytest.fixture(scope="module")
 def kitti360():
     from staticmap.datasets import open_sequence
-    from staticmap.poses_pipeline import PosesConfig, estimate_poses
+    from staticmap.poses.pipeline import PosesConfig, estimate_poses
 
     sequence = open_sequence(require_kitti360())
     poses = estimate_poses(sequence, PosesConfig(detect_loops=False), progress=False).odometry.poses

@@ -7,10 +7,11 @@ import logging
 import numpy as np
 import pytest
 
-from staticmap.odometry import Odometry, OdometryConfig, derive_config, range_mask, usable_times
-from staticmap.poses_pipeline import PosesConfig, resolve_config, run_odometry
+from staticmap.poses.odometry import Odometry, range_mask, usable_times
+from staticmap.poses.odometry_config import OdometryConfig, derive_config
+from staticmap.poses.pipeline import PosesConfig, resolve_config, run_odometry
+from staticmap.poses.trajectory import trajectory_error
 from staticmap.scan import Scan
-from staticmap.trajectory import trajectory_error
 from tests.test_odometry_synthetic import make_loop_sequence
 
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from staticmap.loop_closure import Closure
-from staticmap.pose_graph import PoseGraphConfig, optimize_pose_graph, smooth_trajectory
-from staticmap.trajectory import trajectory_error
+from staticmap.poses.graph import PoseGraphConfig, optimize_pose_graph, smooth_trajectory
+from staticmap.poses.loops.closure import Closure
+from staticmap.poses.trajectory import trajectory_error
 from tests.test_odometry_synthetic import loop_trajectory
 
 INV = np.linalg.inv

@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from staticmap.loop_closure import Closure, LoopDetector
-from staticmap.pose_graph import optimize_pose_graph
-from staticmap.poses_pipeline import PosesConfig, resolve_config, run_odometry
-from staticmap.trajectory import trajectory_error
+from staticmap.poses.graph import optimize_pose_graph
+from staticmap.poses.loops.closure import Closure
+from staticmap.poses.loops.detector import LoopDetector
+from staticmap.poses.pipeline import PosesConfig, resolve_config, run_odometry
+from staticmap.poses.trajectory import trajectory_error
 
 pytestmark = pytest.mark.slow
 log = logging.getLogger(__name__)

@@ -55,7 +55,7 @@ def test_no_loops_flag_and_existing_output(simulated, tmp_path):
 
 def test_python_api_runs_the_same_stages(simulated):
     from staticmap import open_sequence
-    from staticmap.poses_pipeline import PosesConfig, estimate_poses
+    from staticmap.poses.pipeline import PosesConfig, estimate_poses
 
     sequence = open_sequence(simulated)
     result = estimate_poses(sequence, PosesConfig(detect_loops=False), progress=False)

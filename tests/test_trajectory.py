@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from staticmap.trajectory import (
+from staticmap.poses.trajectory import (
     absolute_trajectory_error,
     relative_pose_errors,
     trajectory_error,
@@ -90,7 +90,7 @@ def test_tum_round_trip_and_duplicate_timestamps(tmp_path, caplog):
 
 
 def test_plot_writes_a_png(tmp_path):
-    from staticmap.trajectory_plot import plot_trajectories
+    from staticmap.poses.plot import plot_trajectories
 
     poses = _random_trajectory(20)
     plot_trajectories(tmp_path / "t.png", {"ground truth": poses, "smoothed": _noisy(poses)}, [(15, 2)])

@@ -42,8 +42,8 @@ def poses(
     from staticmap.atomic import atomic_directory
     from staticmap.config import load_config, write_config
     from staticmap.output_folder import check_output
-    from staticmap.poses_output import write_outputs
-    from staticmap.poses_pipeline import PosesConfig, estimate_poses
+    from staticmap.poses.output import write_outputs
+    from staticmap.poses.pipeline import PosesConfig, estimate_poses
 
     check_output(out, overwrite)  # before the odometry, not after it
     settings = load_config(PosesConfig, config, detect_loops=False if no_loops else None,

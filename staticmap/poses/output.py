@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.poses_pipeline import PosesResult
+from staticmap.poses.pipeline import PosesResult
 
 log = logging.getLogger(__name__)
 
@@ -47,8 +47,8 @@ def write_outputs(result: PosesResult, out: str | Path, reference: np.ndarray | 
                   sequence_path: str | Path | None = None) -> dict:
     """Write every output file into the folder ``out``; returns the summary written."""
     from staticmap.datasets.kitti_io import write_kitti_poses
+    from staticmap.poses.plot import plot_trajectories
     from staticmap.trajectory_io import write_json, write_tum_poses
-    from staticmap.trajectory_plot import plot_trajectories
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -61,7 +61,7 @@ def write_outputs(result: PosesResult, out: str | Path, reference: np.ndarray | 
     write_json(out / FILES["summary"], data)
     trajectories = {}
     if reference is not None and result.errors is not None:
-        from staticmap.trajectory import align_trajectory
+        from staticmap.poses.trajectory import align_trajectory
 
         # Show the estimates in the ground-truth frame (aligned as the ATE is).
         trajectories["ground truth"] = np.asarray(reference, float)

@@ -40,7 +40,7 @@ def verify_candidate(reference, query, t_query_ref: np.ndarray, config,
     a guess from the odometry prior is allowed its drift on top."""
     import open3d as o3d
 
-    from staticmap.loop_types import Closure
+    from staticmap.poses.loops.closure import Closure
 
     source = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(reference.points.astype(np.float64)))
     target = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(query.points.astype(np.float64)))

@@ -34,16 +34,30 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from staticmap.odometry_config import (  # noqa: F401  (re-exported: one import for users)
-    OdometryConfig,
-    derive_config,
-    kiss_config,
-    range_mask,
-    usable_times,
-)
+from staticmap.poses.odometry_config import OdometryConfig, kiss_config
 from staticmap.scan import Scan
 
 log = logging.getLogger(__name__)
+
+# Points are kept strictly inside (min_range, max_range) with this margin (metres).
+_MARGIN = 1e-6
+
+
+def range_mask(points: np.ndarray, min_range: float, max_range: float) -> np.ndarray:
+    """The shared range mask (N,) of raw sensor-frame points: finite and inside the range."""
+    points = np.asarray(points)
+    ranges = np.linalg.norm(points, axis=1)
+    finite = np.isfinite(points).all(axis=1)
+    with np.errstate(invalid="ignore"):
+        return finite & (ranges > min_range + _MARGIN) & (ranges < max_range - _MARGIN)
+
+
+def usable_times(scan: Scan) -> bool:
+    """True when the scan's per-point times can drive deskewing (finite, not constant)."""
+    times = scan.times
+    if times is None or len(times) == 0 or not np.isfinite(times).all():
+        return False
+    return float(times.max() - times.min()) > 1e-9
 
 
 class _PassThrough:

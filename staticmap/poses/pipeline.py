@@ -5,8 +5,8 @@ Each stage is callable on its own (``run_odometry``, ``LoopDetector``, ``optimiz
 sequence is read once::
 
     from staticmap import open_sequence
-    from staticmap.poses_pipeline import PosesConfig, estimate_poses
-    from staticmap.poses_output import write_outputs
+    from staticmap.poses.pipeline import PosesConfig, estimate_poses
+    from staticmap.poses.output import write_outputs
 
     sequence = open_sequence("data/sim")
     result = estimate_poses(sequence, PosesConfig())
@@ -33,11 +33,13 @@ from typing import Callable
 import numpy as np
 from pydantic import BaseModel
 
-from staticmap.loop_closure import Closure, LoopClosureConfig, LoopDetector
-from staticmap.odometry import Odometry, OdometryConfig, OdometryFrame, derive_config
-from staticmap.pose_graph import PoseGraphConfig, optimize_pose_graph
+from staticmap.poses.graph import PoseGraphConfig, optimize_pose_graph
+from staticmap.poses.loops.closure import Closure
+from staticmap.poses.loops.detector import LoopClosureConfig, LoopDetector
+from staticmap.poses.odometry import Odometry, OdometryFrame
+from staticmap.poses.odometry_config import OdometryConfig, derive_config
+from staticmap.poses.trajectory import trajectory_error
 from staticmap.scan import Sequence
-from staticmap.trajectory import trajectory_error
 
 log = logging.getLogger(__name__)
 

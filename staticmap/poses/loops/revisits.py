@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from staticmap.loop_verify import voxel_overlap
+from staticmap.poses.loops.verify import voxel_overlap
 
 
 @dataclass

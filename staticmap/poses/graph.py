@@ -32,8 +32,8 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, Field
 
-from staticmap.loop_closure import Closure
-from staticmap.pose_graph_gtsam import closure_residual, solve_graph
+from staticmap.poses.graph_gtsam import closure_residual, solve_graph
+from staticmap.poses.loops.closure import Closure
 
 log = logging.getLogger(__name__)
 

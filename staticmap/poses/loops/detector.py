@@ -27,15 +27,15 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, Field
 
-from staticmap.loop_proximity import (
+from staticmap.poses.loops.closure import SOURCES, Closure, LocalMap
+from staticmap.poses.loops.proximity import (
     Correction,
     ProximityConfig,
     correction_from,
     proximity_candidates,
 )
-from staticmap.loop_types import SOURCES, Closure, LocalMap
 
-__all__ = ["SOURCES", "Closure", "LocalMap", "LoopClosureConfig", "LoopDetector"]
+__all__ = ["LoopClosureConfig", "LoopDetector"]
 
 log = logging.getLogger(__name__)
 
@@ -117,7 +117,7 @@ class LoopDetector:
         return self.closures
 
     def _close_local_map(self) -> None:
-        from staticmap.loop_verify import ground_height
+        from staticmap.poses.loops.verify import ground_height
 
         points = self._voxels.point_cloud()
         ground = ground_height(points)
@@ -155,7 +155,7 @@ class LoopDetector:
         return found
 
     def _verify(self, reference: LocalMap, local: LocalMap, offers: list) -> None:
-        from staticmap.loop_verify import verify_candidate
+        from staticmap.poses.loops.verify import verify_candidate
 
         origins = tuple(source for source, _, _ in offers)
         for source in origins:

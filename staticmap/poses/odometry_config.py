@@ -1,8 +1,4 @@
-"""Odometry settings, the shared range mask, and settings derived from the data.
-
-See ``staticmap.odometry`` for how the range mask keeps scan points one-to-one with the
-points later stages see.
-"""
+"""Odometry settings and the settings derived from the data (range, voxel size, kiss-icp's own config)."""
 
 from __future__ import annotations
 
@@ -10,9 +6,6 @@ import numpy as np
 from pydantic import BaseModel, Field
 
 from staticmap.scan import Scan
-
-# Points are kept strictly inside (min_range, max_range) with this margin (metres).
-_MARGIN = 1e-6
 
 
 class OdometryConfig(BaseModel):
@@ -27,15 +20,6 @@ class OdometryConfig(BaseModel):
     max_deviation: float = Field(2.0, gt=0, description="m between ICP and the prediction")
     max_gap: float = Field(2.5, gt=1, description="scan periods before a time gap is a jump")
     max_num_threads: int = Field(0, ge=0, description="kiss-icp threads, 0 = all")
-
-
-def range_mask(points: np.ndarray, min_range: float, max_range: float) -> np.ndarray:
-    """The shared range mask (N,) of raw sensor-frame points: finite and inside the range."""
-    points = np.asarray(points)
-    ranges = np.linalg.norm(points, axis=1)
-    finite = np.isfinite(points).all(axis=1)
-    with np.errstate(invalid="ignore"):
-        return finite & (ranges > min_range + _MARGIN) & (ranges < max_range - _MARGIN)
 
 
 def derive_config(config: OdometryConfig, scans: list[Scan]) -> OdometryConfig:
@@ -65,11 +49,3 @@ def kiss_config(config: OdometryConfig):
     kiss.mapping.voxel_size = config.voxel_size
     kiss.registration.max_num_threads = config.max_num_threads
     return kiss
-
-
-def usable_times(scan: Scan) -> bool:
-    """True when the scan's per-point times can drive deskewing (finite, not constant)."""
-    times = scan.times
-    if times is None or len(times) == 0 or not np.isfinite(times).all():
-        return False
-    return float(times.max() - times.min()) > 1e-9
