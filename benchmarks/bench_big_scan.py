@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.build import build_static_map
-from staticmap.build_config import BuildConfig
-from staticmap.report import peak_memory_mb
+from staticmap.build.config import BuildConfig
+from staticmap.build.pipeline import build_static_map
+from staticmap.build.report import peak_memory_mb
 from staticmap.scan import Scan
 
 

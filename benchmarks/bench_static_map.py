@@ -19,8 +19,8 @@ import sys
 import time
 from pathlib import Path
 
-from staticmap.build import build_static_map
-from staticmap.build_config import BuildConfig
+from staticmap.build.config import BuildConfig
+from staticmap.build.pipeline import build_static_map
 from staticmap.datasets import open_sequence
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the shared _sequences module

@@ -170,8 +170,8 @@ class _WithoutLabels:
 
 
 def run_staticmap(folder: Path, options: dict) -> Output:
-    from staticmap.build import build_static_map
-    from staticmap.build_config import BuildConfig
+    from staticmap.build.config import BuildConfig
+    from staticmap.build.pipeline import build_static_map
     from staticmap.io.ply import read_ply
 
     _, labeler, integrator = STATICMAP[options["method"]]

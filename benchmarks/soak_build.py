@@ -20,9 +20,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from staticmap.build import build_static_map
-from staticmap.build_config import BuildConfig
-from staticmap.report import peak_memory_mb
+from staticmap.build.config import BuildConfig
+from staticmap.build.pipeline import build_static_map
+from staticmap.build.report import peak_memory_mb
 from staticmap.simulation import SimulationConfig, simulate
 
 

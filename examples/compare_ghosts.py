@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 
 import staticmap
-from staticmap.build import build_static_map
-from staticmap.build_config import BuildConfig
+from staticmap.build.config import BuildConfig
+from staticmap.build.pipeline import build_static_map
+from staticmap.build.report import format_table
 from staticmap.compare import compare_maps
 from staticmap.io.ply import read_ply
-from staticmap.report import format_table
 
 folder = Path(sys.argv[1]) if len(sys.argv) > 1 else None
 if folder is None:

@@ -80,7 +80,8 @@ def train(
     Example: [bold]mambamos train --data data/sim/train_100 --data data/sim/train_101 --preset cpu[/bold]
     """
     from mambamos.presets import PRESETS
-    from mambamos.train import TrainSettings, train as run_training
+    from mambamos.train import TrainSettings
+    from mambamos.train import train as run_training
 
     if preset_name not in PRESETS:
         raise typer.BadParameter(f"unknown preset {preset_name!r}; choose one of {sorted(PRESETS)}")
@@ -135,7 +136,7 @@ def predict(
     from mambamos.predict import write_predictions
     from staticmap.datasets import open_sequence
     from staticmap.datasets.base import check_count
-    from staticmap.datasets.kitti_io import read_kitti_poses
+    from staticmap.io.kitti import read_kitti_poses
 
     _set_threads(threads)
     data = open_sequence(sequence, topic=topic)

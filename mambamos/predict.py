@@ -113,7 +113,7 @@ def write_predictions(model: MambaMOS, sequence, out: str | Path, progress: bool
     label 0 (unlabeled) and probability NaN. A run that fails leaves ``out`` as it found it
     (removed if the run created it)."""
     from staticmap.atomic import atomic_path, removed_on_failure
-    from staticmap.datasets.kitti_io import write_label
+    from staticmap.io.kitti import write_label
     from staticmap.scan import per_input_point
 
     out = Path(out)

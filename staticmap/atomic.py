@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import shutil
 import tempfile
@@ -49,6 +50,11 @@ def atomic_open(path: str | Path, mode: str = "w") -> Iterator[IO]:
 def write_text(path: str | Path, text: str) -> None:
     with atomic_open(path, "w") as handle:
         handle.write(text)
+
+
+def write_json(path: str | Path, data: dict) -> None:
+    """``data`` as indented JSON (report.json, trajectory.json), atomically."""
+    write_text(path, json.dumps(data, indent=2) + "\n")
 
 
 @contextlib.contextmanager

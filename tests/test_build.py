@@ -8,12 +8,12 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from staticmap.build import build_static_map
-from staticmap.build_config import BuildConfig
+from staticmap.build.config import BuildConfig
+from staticmap.build.pipeline import build_static_map
 from staticmap.cli import app
 from staticmap.datasets import open_sequence, write_semantic_kitti
-from staticmap.datasets.kitti_io import read_kitti_poses, read_label
 from staticmap.errors import DataError
+from staticmap.io.kitti import read_kitti_poses, read_label
 from staticmap.io.ply import read_ply
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.simulation.config import SensorConfig, TrafficConfig

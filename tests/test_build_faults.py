@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from staticmap.build import PAUSE_ENV
+from staticmap.build.pipeline import PAUSE_ENV
 from staticmap.datasets import write_semantic_kitti
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.simulation.config import SensorConfig

@@ -75,8 +75,8 @@ def test_mambamos_rows_skip_without_weights(tmp_path):
 
 def test_staticmap_scored_like_its_own_report(folder, tmp_path):
     """Hiding the labels from the build changes nothing but who scores the map."""
-    from staticmap.build import build_static_map
-    from staticmap.build_config import BuildConfig
+    from staticmap.build.config import BuildConfig
+    from staticmap.build.pipeline import build_static_map
 
     _, labeler, integrator = cr.STATICMAP["staticmap-free-space"]
     config = BuildConfig.model_validate({
@@ -92,11 +92,11 @@ def test_staticmap_scored_like_its_own_report(folder, tmp_path):
 def test_mambamos_rows_run_with_given_weights(folder, tmp_path):
     """The MOS rows' code path, with a tiny untrained network standing in for the weights."""
     import torch
+    from mambamos_tiny import TINY_MODEL
 
     from mambamos.checkpoint import save_checkpoint
     from mambamos.model import MambaMOS
     from mambamos.presets import preset
-    from mambamos_tiny import TINY_MODEL
 
     torch.manual_seed(0)
     weights = tmp_path / "tiny.pt"

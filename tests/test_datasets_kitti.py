@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from staticmap import DataError, Scan, Sequence, open_sequence
-from staticmap.datasets import kitti_io, write_semantic_kitti
+from staticmap.datasets import write_semantic_kitti
+from staticmap.io import kitti
 
 
 def random_pose(rng):
@@ -53,7 +54,7 @@ def test_semantic_kitti_round_trip_with_non_identity_tr(tmp_path):
     tr = random_pose(np.random.default_rng(7))
     tr[:3, :3] = tr[:3, :3] @ np.array([[0, -1, 0], [0, 0, -1], [1, 0, 0]])  # KITTI-like axes
     out = write_semantic_kitti(tmp_path / "seq", scans, calib_tr=tr, progress=False)
-    camera = kitti_io.read_kitti_poses(out / "poses.txt")
+    camera = kitti.read_kitti_poses(out / "poses.txt")
     np.testing.assert_allclose(
         camera, tr @ np.stack([s.pose for s in scans]) @ np.linalg.inv(tr), atol=1e-6
     )
@@ -67,7 +68,7 @@ def test_semantic_kitti_round_trip_with_non_identity_tr(tmp_path):
 def test_identity_tr_poses_txt_holds_lidar_poses_and_dataset_root(tmp_path):
     scans = make_scans(count=2, labels=False)
     write_semantic_kitti(tmp_path / "root" / "sequences" / "08", scans, progress=False)
-    poses = kitti_io.read_kitti_poses(tmp_path / "root" / "sequences" / "08" / "poses.txt")
+    poses = kitti.read_kitti_poses(tmp_path / "root" / "sequences" / "08" / "poses.txt")
     np.testing.assert_allclose(poses, np.stack([s.pose for s in scans]), atol=1e-9)
     for sequence in ("08", "8", 8):
         seq = open_sequence(tmp_path / "root", sequence=sequence)
@@ -80,8 +81,8 @@ def test_identity_tr_poses_txt_holds_lidar_poses_and_dataset_root(tmp_path):
 
 
 def test_kitti_without_poses_or_times(tmp_path):
-    kitti_io.write_bin(tmp_path / "velodyne" / "000000.bin", np.ones((4, 3)))
-    kitti_io.write_bin(tmp_path / "velodyne" / "000001.bin", np.ones((5, 3)))
+    kitti.write_bin(tmp_path / "velodyne" / "000000.bin", np.ones((4, 3)))
+    kitti.write_bin(tmp_path / "velodyne" / "000001.bin", np.ones((5, 3)))
     seq = open_sequence(tmp_path)
     assert seq.poses is None and seq[1].pose is None and seq[1].timestamp == pytest.approx(0.1)
     assert len(seq[1]) == 5 and np.all(seq[0].intensity == 0)
@@ -99,7 +100,7 @@ def test_bin_size_not_multiple_of_16(tmp_path):
 
 def test_label_count_differs_from_scan(tmp_path):
     write_semantic_kitti(tmp_path / "s", make_scans(2), progress=False)
-    kitti_io.write_label(tmp_path / "s" / "labels" / "000000.label", np.zeros(3, np.uint32))
+    kitti.write_label(tmp_path / "s" / "labels" / "000000.label", np.zeros(3, np.uint32))
     with pytest.raises(
         DataError, match=r"000000\.label: frame 0: 3 labels for a scan of \d+ points"
     ):
@@ -153,13 +154,13 @@ def test_writer_refuses_a_non_empty_folder(tmp_path):
 
 def test_calib_and_times_round_trip(tmp_path):
     tr = random_pose(np.random.default_rng(3))
-    kitti_io.write_calib(tmp_path / "calib.txt", tr)
-    calib = kitti_io.read_calib(tmp_path / "calib.txt")
+    kitti.write_calib(tmp_path / "calib.txt", tr)
+    calib = kitti.read_calib(tmp_path / "calib.txt")
     assert sorted(calib) == ["P0", "P1", "P2", "P3", "Tr"]
-    np.testing.assert_allclose(kitti_io.read_calib_tr(tmp_path / "calib.txt"), tr, atol=1e-12)
+    np.testing.assert_allclose(kitti.read_calib_tr(tmp_path / "calib.txt"), tr, atol=1e-12)
     times = np.array([0.0, 0.1037, 1234.5678901])
-    kitti_io.write_times(tmp_path / "times.txt", times)
-    np.testing.assert_allclose(kitti_io.read_times(tmp_path / "times.txt"), times, rtol=1e-9)
+    kitti.write_times(tmp_path / "times.txt", times)
+    np.testing.assert_allclose(kitti.read_times(tmp_path / "times.txt"), times, rtol=1e-9)
 
 
 def test_short_times_fail_at_open_and_partial_labels_are_read(tmp_path):

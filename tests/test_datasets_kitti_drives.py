@@ -14,9 +14,10 @@ from scipy.spatial.transform import Rotation
 from typer.testing import CliRunner
 
 from staticmap.cli import app
-from staticmap.datasets import kitti_io, open_sequence
+from staticmap.datasets import open_sequence
 from staticmap.datasets.kitti_raw import EARTH_RADIUS_M
 from staticmap.errors import DataError
+from staticmap.io import kitti
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.simulation.config import SensorConfig
 
@@ -48,7 +49,7 @@ def write_velodyne_points(drive: Path, scans) -> None:
     data = drive / "velodyne_points" / "data"
     data.mkdir(parents=True)
     for k, scan in enumerate(scans):
-        kitti_io.write_bin(data / f"{k:010d}.bin", scan.points, scan.intensity)
+        kitti.write_bin(data / f"{k:010d}.bin", scan.points, scan.intensity)
     start = np.datetime64("2011-09-26T13:02:25.000000000", "ns")
     stamps = [str(start + np.timedelta64(int(s.timestamp * 1e9), "ns")).replace("T", " ")
               for s in scans]

@@ -13,6 +13,7 @@ pytest.importorskip("ouster.sdk", reason="the Ouster reader needs ouster-sdk "
                     "(pip install --no-deps ouster-sdk more-itertools)")
 
 from ouster_capture import PERIOD_NS, write_capture  # noqa: E402
+
 from staticmap.cli import app  # noqa: E402
 from staticmap.datasets import open_sequence  # noqa: E402
 from staticmap.errors import DataError  # noqa: E402
@@ -72,7 +73,7 @@ def test_info_poses_and_build_on_a_capture(captures, sim_scans, tmp_path, suffix
     assert {"RANGE", "REFLECTIVITY"} <= {f["name"] for f in info["fields"]}
     result = runner.invoke(app, ["poses", str(captures[suffix]), "--out", str(tmp_path / "p")])
     assert result.exit_code == 0, result.output
-    from staticmap.datasets.kitti_io import read_kitti_poses
+    from staticmap.io.kitti import read_kitti_poses
 
     poses = read_kitti_poses(tmp_path / "p" / "poses.txt")
     truth = np.stack([s.pose for s in sim_scans])

@@ -183,7 +183,7 @@ def test_poses_and_build_on_a_bag(bags, sim_scans, tmp_path, kind):
     runner = CliRunner()
     result = runner.invoke(app, ["poses", str(bags[kind]), "--out", str(tmp_path / "poses")])
     assert result.exit_code == 0, result.output
-    from staticmap.datasets.kitti_io import read_kitti_poses
+    from staticmap.io.kitti import read_kitti_poses
 
     poses = read_kitti_poses(tmp_path / "poses" / "poses.txt")
     truth = np.stack([s.pose for s in sim_scans])

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from staticmap.build_config import BuildConfig
+from staticmap.build.config import BuildConfig
 from staticmap.cli import app
 from staticmap.config import load_config
 from staticmap.datasets import open_sequence, write_semantic_kitti
@@ -105,13 +105,13 @@ def test_poses_and_simulate_check_their_output_before_the_work(sim, tmp_path):
 
 def test_a_full_disk_is_a_one_line_error_and_leaves_nothing(sim, tmp_path, monkeypatch,
                                                             capsys):
-    import staticmap.integrator.export as export
+    import staticmap.build.outputs as outputs
     from staticmap.cli import main
 
     def full(*args, **kwargs):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(tmp_path / "x.ply"))
 
-    monkeypatch.setattr(export, "write_ply", full)
+    monkeypatch.setattr(outputs, "write_ply", full)
     out = tmp_path / "map"
     monkeypatch.setattr(sys, "argv", ["staticmap", "build", str(sim), "--out", str(out),
                                       "--labeler", "none", "--poses", "ground-truth"])
@@ -124,7 +124,7 @@ def test_a_full_disk_is_a_one_line_error_and_leaves_nothing(sim, tmp_path, monke
 
 
 def test_overwrite_never_replaces_a_folder_that_holds_the_input(sim):
-    from staticmap.build import build_static_map
+    from staticmap.build.pipeline import build_static_map
 
     with pytest.raises(DataError, match="the output folder holds the input"):
         build_static_map(open_sequence(sim), BuildConfig(), sim.parent, overwrite=True,

@@ -6,17 +6,17 @@ import json
 
 import numpy as np
 import pytest
+from mambamos_tiny import TINY_MODEL
 from typer.testing import CliRunner
 
 from mambamos.checkpoint import save_checkpoint
 from mambamos.cli import app as mambamos_app
 from mambamos.model import MambaMOS
 from mambamos.presets import preset
-from mambamos_tiny import TINY_MODEL
 from staticmap.cli import app
 from staticmap.datasets import open_sequence, write_semantic_kitti
 from staticmap.datasets.base import drop_non_finite
-from staticmap.datasets.kitti_io import read_label
+from staticmap.io.kitti import read_label
 from staticmap.scan import Scan
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.simulation.config import SensorConfig

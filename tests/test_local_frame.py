@@ -8,11 +8,11 @@ import json
 import numpy as np
 import pytest
 
-from staticmap.build import build_static_map
-from staticmap.build_config import BuildConfig
+from staticmap.build.config import BuildConfig
+from staticmap.build.pipeline import build_static_map
 from staticmap.datasets import open_sequence, write_dynamicmap, write_semantic_kitti
-from staticmap.datasets.kitti_io import read_kitti_poses
 from staticmap.errors import DataError
+from staticmap.io.kitti import read_kitti_poses
 from staticmap.io.ply import read_ply, read_ply_comments
 from staticmap.local_frame import read_origin
 from staticmap.simulation import SimulationConfig, simulate

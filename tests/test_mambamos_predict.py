@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from mambamos_tiny import TINY_MODEL, tiny_scans, write_tiny_sequence
 from typer.testing import CliRunner
 
 from mambamos.checkpoint import load_model, save_checkpoint
@@ -14,7 +15,6 @@ from mambamos.model import MambaMOS
 from mambamos.predict import moving_probability, predict_window, to_semantic_kitti
 from mambamos.presets import preset
 from mambamos.weights import WEIGHTS_DIR, resolve_weights
-from mambamos_tiny import TINY_MODEL, tiny_scans, write_tiny_sequence
 from staticmap.errors import DataError
 
 
@@ -40,7 +40,7 @@ def test_semantic_kitti_ids():
 
 
 def test_predict_command_writes_labels_and_probabilities(model, tmp_path):
-    from staticmap.datasets.kitti_io import read_label
+    from staticmap.io.kitti import read_label
 
     sequence = write_tiny_sequence(tmp_path / "seq", frames=3)
     save_checkpoint(model, tmp_path / "tiny.pt")

@@ -21,7 +21,7 @@ def simulated(tmp_path_factory):
 
 
 def test_poses_command_writes_every_output(simulated, tmp_path):
-    from staticmap.datasets.kitti_io import read_kitti_poses
+    from staticmap.io.kitti import read_kitti_poses
 
     out = tmp_path / "run"
     result = CliRunner().invoke(app, ["poses", str(simulated), "--out", str(out)])

@@ -6,10 +6,10 @@ import json
 import numpy as np
 from typer.testing import CliRunner
 
+from staticmap.build.report import format_table, make_report, removal_evidence
 from staticmap.compare import compare_maps, held_out_positions
 from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator
 from staticmap.integrator.map import MapResult
-from staticmap.report import format_table, make_report, removal_evidence
 
 
 def result_with(mos, guarded, void, held_out_void=None):
@@ -113,7 +113,7 @@ def test_compare_counts_only_the_held_out_scans():
 
 def test_cli_compare_prints_the_build_figures(tmp_path):
     from staticmap.cli import app
-    from staticmap.datasets.kitti_io import write_kitti_poses
+    from staticmap.io.kitti import write_kitti_poses
     from staticmap.io.ply import write_ply
 
     origin, scans = ghost_scene()

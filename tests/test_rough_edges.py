@@ -13,6 +13,7 @@ import json
 
 import numpy as np
 import pytest
+from mambamos_tiny import TINY_MODEL, write_tiny_sequence
 from typer.testing import CliRunner
 
 from mambamos.checkpoint import save_checkpoint
@@ -20,11 +21,10 @@ from mambamos.cli import app as mambamos_app
 from mambamos.evaluate import MOSEvaluator, format_result
 from mambamos.model import MambaMOS
 from mambamos.presets import preset
-from mambamos_tiny import TINY_MODEL, write_tiny_sequence
 from staticmap.cli import app
 from staticmap.datasets import open_sequence, write_semantic_kitti
-from staticmap.datasets.kitti_io import write_kitti_poses
 from staticmap.errors import DataError
+from staticmap.io.kitti import write_kitti_poses
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.simulation.config import SensorConfig
 

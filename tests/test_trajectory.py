@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from staticmap.io.tum import read_tum_poses, tum_timestamps, write_tum_poses
 from staticmap.poses.trajectory import (
     absolute_trajectory_error,
     relative_pose_errors,
     trajectory_error,
     umeyama_alignment,
 )
-from staticmap.trajectory_io import read_tum_poses, tum_timestamps, write_tum_poses
 
 
 def _random_trajectory(n: int = 60, seed: int = 0) -> np.ndarray:
@@ -87,6 +87,22 @@ def test_tum_round_trip_and_duplicate_timestamps(tmp_path, caplog):
     duplicated[4] = duplicated[3]
     assert np.allclose(tum_timestamps(duplicated), np.arange(10) / 10.0)
     assert "do not strictly increase" in caplog.text
+
+
+def test_build_and_poses_stage_write_the_same_tum_file(tmp_path):
+    # staticmap build and staticmap poses both write poses_tum.txt: one writer, so one format
+    # and the same strictly-increasing timestamps evo needs, even from duplicated stamps.
+    from staticmap.build.outputs import write_poses
+
+    poses = _random_trajectory(10)
+    stamps = np.arange(10) * 0.1 + 5.0
+    stamps[4] = stamps[3]
+    write_poses(tmp_path, poses, stamps)
+    write_tum_poses(tmp_path / "poses_stage.txt", stamps, poses)
+    written = (tmp_path / "poses_tum.txt").read_text()
+    assert written == (tmp_path / "poses_stage.txt").read_text()
+    read_stamps, read_poses = read_tum_poses(tmp_path / "poses_tum.txt")
+    assert np.all(np.diff(read_stamps) > 0) and np.allclose(read_poses, poses, atol=1e-8)
 
 
 def test_plot_writes_a_png(tmp_path):

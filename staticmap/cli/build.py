@@ -34,13 +34,13 @@ def build(
 
     Example: [bold]staticmap build data/sim --out map --labeler oracle[/bold]
     """
-    from staticmap.build import build_static_map
-    from staticmap.build_config import BuildConfig
+    from staticmap.build.config import BuildConfig
+    from staticmap.build.pipeline import build_static_map
+    from staticmap.build.report import format_table
     from staticmap.config import load_config
     from staticmap.datasets import open_sequence
     from staticmap.errors import DataError
     from staticmap.output_folder import check_output
-    from staticmap.report import format_table
 
     check_output(out, overwrite)  # before any work (the build takes the lock when it starts)
 
@@ -77,13 +77,13 @@ def compare(
 
     Example: [bold]staticmap compare map/raw_map.ply map/static_map.ply --gt data/sim[/bold]
     """
-    from staticmap.build_inputs import FrameRange, parse_frames
+    from staticmap.build.inputs import FrameRange, parse_frames
+    from staticmap.build.report import EVIDENCE_ROWS, format_table
     from staticmap.compare import compare_maps
     from staticmap.datasets import open_sequence
-    from staticmap.datasets.kitti_io import read_kitti_poses
     from staticmap.errors import DataError
     from staticmap.integrator import IntegratorConfig
-    from staticmap.report import EVIDENCE_ROWS, format_table
+    from staticmap.io.kitti import read_kitti_poses
 
     _check_same_run(raw, clean)
     maps = {"raw": _read_points(raw), "clean": _read_points(clean)}

@@ -26,12 +26,12 @@ def demo(
     Writes OUT/sequence (SemanticKITTI layout) and OUT/map (static_map.ply, raw_map.ply,
     report.json, report.png, ...).
     """
-    from staticmap.build import build_static_map
-    from staticmap.build_config import BuildConfig
-    from staticmap.build_inputs import check_output_folder
+    from staticmap.build.config import BuildConfig
+    from staticmap.build.inputs import check_output_folder
+    from staticmap.build.pipeline import build_static_map
+    from staticmap.build.report import format_table
     from staticmap.config import write_config
     from staticmap.datasets import open_sequence, write_semantic_kitti
-    from staticmap.report import format_table
     from staticmap.simulation import SimulationConfig, simulate
 
     check_output_folder(out)  # before any work

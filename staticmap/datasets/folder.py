@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.datasets import kitti_io
 from staticmap.datasets.base import (
     ScanSequence,
     check_count,
@@ -22,6 +21,7 @@ from staticmap.datasets.base import (
     scan_files,
 )
 from staticmap.errors import DataError
+from staticmap.io import kitti
 from staticmap.io.pcd import read_pcd
 from staticmap.io.ply import read_ply
 from staticmap.scan import Scan
@@ -72,11 +72,11 @@ class ScanFolder(ScanSequence):
         poses_path, times_path = self.path / "poses.txt", self.path / "times.txt"
         self.poses = None
         if poses_path.exists():
-            self.poses = check_count(poses_path, kitti_io.read_kitti_poses(poses_path), n, "poses")
+            self.poses = check_count(poses_path, kitti.read_kitti_poses(poses_path), n, "poses")
         self.timestamps = default_timestamps(n)
         if times_path.exists():
             self.timestamps = check_count(
-                times_path, kitti_io.read_times(times_path), n, "timestamps"
+                times_path, kitti.read_times(times_path), n, "timestamps"
             )
         self._has_labels: bool | None = None
 
@@ -92,7 +92,7 @@ class ScanFolder(ScanSequence):
 
     def _fields(self, path: Path, index: int) -> dict:
         if self.suffix == ".bin":
-            points, remission = kitti_io.read_bin(path, frame=index)
+            points, remission = kitti.read_bin(path, frame=index)
             return {"points": points, "intensity": remission}
         if self.suffix == ".npy":
             return read_npy(path, index)

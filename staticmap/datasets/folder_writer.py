@@ -9,8 +9,8 @@ import numpy as np
 from tqdm import tqdm
 
 from staticmap.atomic import atomic_directory, atomic_open
-from staticmap.datasets import kitti_io
 from staticmap.datasets.writing import OptionalColumn, scan_name
+from staticmap.io import kitti
 from staticmap.io.pcd import write_pcd
 from staticmap.io.ply import write_ply
 from staticmap.scan import Scan
@@ -37,7 +37,7 @@ def write_scan_file(path: Path, scan: Scan, fmt: str) -> None:
     elif fmt == "pcd":
         write_pcd(path, scan_columns(scan))
     elif fmt == "bin":
-        kitti_io.write_bin(path, scan.points, scan.intensity)
+        kitti.write_bin(path, scan.points, scan.intensity)
     else:  # npy: (N, 4) with intensity, (N, 3) without; labels and times are not kept
         array = (
             scan.points
@@ -72,6 +72,6 @@ def write_scan_folder(
             poses.add(frame, scan.pose)
             times.append(scan.timestamp)
         if poses.present:
-            kitti_io.write_kitti_poses(partial / "poses.txt", np.stack(poses.values))
-        kitti_io.write_times(partial / "times.txt", np.asarray(times, dtype=np.float64))
+            kitti.write_kitti_poses(partial / "poses.txt", np.stack(poses.values))
+        kitti.write_times(partial / "times.txt", np.asarray(times, dtype=np.float64))
     return Path(out_dir)

@@ -14,10 +14,15 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.datasets import kitti_io
-from staticmap.datasets.base import ScanSequence, check_count, default_timestamps, drop_non_finite
-from staticmap.datasets.base import scan_files
+from staticmap.datasets.base import (
+    ScanSequence,
+    check_count,
+    default_timestamps,
+    drop_non_finite,
+    scan_files,
+)
 from staticmap.errors import DataError
+from staticmap.io import kitti
 from staticmap.scan import Scan
 
 log = logging.getLogger(__name__)
@@ -92,7 +97,7 @@ class VelodyneDrive(ScanSequence):
 
     def _read(self, index: int) -> Scan:
         path = self.files[index]
-        points, remission = kitti_io.read_bin(path, frame=index)
+        points, remission = kitti.read_bin(path, frame=index)
         scan = Scan(points=points, index=index, timestamp=float(self.timestamps[index]),
                     intensity=remission, pose=None if self.poses is None else self.poses[index],
                     source=path)

@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.datasets import kitti_io
 from staticmap.datasets.base import (
     ScanSequence,
     check_count,
@@ -21,6 +20,7 @@ from staticmap.datasets.base import (
     scan_files,
 )
 from staticmap.errors import DataError
+from staticmap.io import kitti
 from staticmap.scan import Scan
 
 log = logging.getLogger(__name__)
@@ -52,7 +52,7 @@ class SemanticKittiSequence(ScanSequence):
         times_path = self.path / "times.txt"
         if times_path.exists():
             self.timestamps = check_count(
-                times_path, kitti_io.read_times(times_path), n, "timestamps"
+                times_path, kitti.read_times(times_path), n, "timestamps"
             )
         else:
             self.timestamps = default_timestamps(n)
@@ -76,7 +76,7 @@ class SemanticKittiSequence(ScanSequence):
     def _read_tr(self) -> np.ndarray:
         calib = self.path / "calib.txt"
         if calib.exists():
-            return kitti_io.read_calib_tr(calib)
+            return kitti.read_calib_tr(calib)
         if (self.path / "poses.txt").exists():
             log.warning(
                 "%s: no calib.txt; taking poses.txt as LiDAR poses (Tr = identity)", self.path
@@ -87,7 +87,7 @@ class SemanticKittiSequence(ScanSequence):
         poses_path = self.path / "poses.txt"
         if not poses_path.exists():
             return None
-        camera_poses = check_count(poses_path, kitti_io.read_kitti_poses(poses_path), n, "poses")
+        camera_poses = check_count(poses_path, kitti.read_kitti_poses(poses_path), n, "poses")
         return camera_to_lidar_poses(camera_poses, self.calib_tr)
 
     def __len__(self) -> int:
@@ -107,11 +107,11 @@ class SemanticKittiSequence(ScanSequence):
 
     def _read(self, index: int) -> Scan:
         path = self.files[index]
-        points, remission = kitti_io.read_bin(path, frame=index)
+        points, remission = kitti.read_bin(path, frame=index)
         labels = None
         label_file = None if self.label_files is None else self.label_files[index]
         if label_file is not None:
-            labels = kitti_io.read_label(label_file, frame=index, expected=len(points))
+            labels = kitti.read_label(label_file, frame=index, expected=len(points))
         scan = Scan(
             points=points,
             index=index,

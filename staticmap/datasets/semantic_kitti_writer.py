@@ -9,9 +9,9 @@ import numpy as np
 from tqdm import tqdm
 
 from staticmap.atomic import atomic_directory
-from staticmap.datasets import kitti_io
 from staticmap.datasets.semantic_kitti import lidar_to_camera_poses
 from staticmap.datasets.writing import OptionalColumn, scan_name
+from staticmap.io import kitti
 from staticmap.scan import Scan
 
 
@@ -43,9 +43,9 @@ def write_semantic_kitti(
             tqdm(scans, desc="writing scans", unit="scan", disable=not progress)
         ):
             name = scan_name(frame)
-            kitti_io.write_bin(partial / "velodyne" / f"{name}.bin", scan.points, scan.intensity)
+            kitti.write_bin(partial / "velodyne" / f"{name}.bin", scan.points, scan.intensity)
             if scan.labels is not None:
-                kitti_io.write_label(partial / "labels" / f"{name}.label", scan.labels)
+                kitti.write_label(partial / "labels" / f"{name}.label", scan.labels)
             poses.add(frame, scan.pose)
             times.append(scan.timestamp)
         if given_times is not None:
@@ -54,7 +54,7 @@ def write_semantic_kitti(
             times = given_times
         if poses.present:
             camera = lidar_to_camera_poses(np.stack(poses.values), tr)
-            kitti_io.write_kitti_poses(partial / "poses.txt", camera)
-        kitti_io.write_calib(partial / "calib.txt", tr)
-        kitti_io.write_times(partial / "times.txt", np.asarray(times, dtype=np.float64))
+            kitti.write_kitti_poses(partial / "poses.txt", camera)
+        kitti.write_calib(partial / "calib.txt", tr)
+        kitti.write_times(partial / "times.txt", np.asarray(times, dtype=np.float64))
     return Path(out_dir)

@@ -1,1 +1,3 @@
-"""Point-cloud file formats in numpy: PCD (``staticmap.io.pcd``), PLY (``staticmap.io.ply``)."""
+"""File formats in numpy, the one home of readers and writers: KITTI / SemanticKITTI
+(``staticmap.io.kitti``), TUM trajectories (``staticmap.io.tum``), PCD (``staticmap.io.pcd``)
+and PLY (``staticmap.io.ply``)."""

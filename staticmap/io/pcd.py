@@ -16,6 +16,7 @@ from staticmap.atomic import atomic_open
 from staticmap.errors import DataError
 from staticmap.io.lzf import lzf_decompress
 from staticmap.io.pcd_header import IDENTITY_VIEWPOINT, PcdHeader, parse_header
+from staticmap.io.reading import read_bytes
 
 
 def _decode(path: Path, header: PcdHeader, body: bytes, frame: int | None) -> np.ndarray:
@@ -87,10 +88,7 @@ def read_pcd(
     ``fields`` restricts the columns that are extracted (all by default); a missing one raises.
     """
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as error:
-        raise DataError(path, f"cannot read PCD ({error.strerror})", frame) from error
+    raw = read_bytes(path, "PCD", frame)
     header, offset = parse_header(path, raw, frame)
     wanted = header.fields if fields is None else list(fields)
     missing = [name for name in wanted if name not in header.fields]

@@ -14,6 +14,7 @@ import numpy as np
 
 from staticmap.atomic import atomic_open
 from staticmap.errors import DataError
+from staticmap.io.reading import read_bytes
 
 # PLY scalar type names (both spellings) and the numpy codes they stand for.
 _ALIASES = {
@@ -59,10 +60,7 @@ def _parse_header(path: Path, raw: bytes, frame: int | None) -> tuple[str, list,
 def read_ply(path: str | Path, frame: int | None = None) -> dict[str, np.ndarray]:
     """The columns of the ``vertex`` element by property name, in their stored dtypes."""
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as error:
-        raise DataError(path, f"cannot read PLY ({error.strerror})", frame) from error
+    raw = read_bytes(path, "PLY", frame)
     fmt, elements, offset = _parse_header(path, raw, frame)
     order = _FORMATS[fmt]
     lines = raw[offset:].decode("ascii", "replace").splitlines() if order is None else None

@@ -1,11 +1,10 @@
-"""Trajectory files: TUM (``t tx ty tz qx qy qz qw``) and trajectory.json.
+"""TUM trajectory files (``t tx ty tz qx qy qz qw``), the one TUM writer of both stages.
 
-KITTI pose files are read and written by ``staticmap.datasets.kitti_io``.
+KITTI pose files are read and written by ``staticmap.io.kitti``.
 """
 
 from __future__ import annotations
 
-import json
 import logging
 from pathlib import Path
 
@@ -52,6 +51,3 @@ def read_tum_poses(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     poses[:, :3, 3] = rows[:, 1:4]
     return rows[:, 0], poses
 
-
-def write_json(path: str | Path, data: dict) -> None:
-    write_text(path, json.dumps(data, indent=2) + "\n")

@@ -6,10 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.atomic import write_text
-from staticmap.datasets.kitti_io import write_kitti_poses, write_label
 from staticmap.integrator.map import MapResult
+from staticmap.io.kitti import write_kitti_poses, write_label
 from staticmap.io.ply import write_ply
+from staticmap.io.tum import write_tum_poses
 from staticmap.labels import MOVING_ID, STATIC_ID
 
 
@@ -37,14 +37,9 @@ def write_dynamicmap_output(out: Path, result: MapResult, method: str) -> Path:
 
 
 def write_poses(out: Path, poses: np.ndarray, timestamps: np.ndarray) -> None:
-    """poses.txt (KITTI rows of 12) and poses_tum.txt (t x y z qx qy qz qw)."""
-    from scipy.spatial.transform import Rotation
-
+    """poses.txt (KITTI rows of 12) and poses_tum.txt (the same writer as ``staticmap poses``)."""
     write_kitti_poses(out / "poses.txt", poses)
-    quaternions = Rotation.from_matrix(poses[:, :3, :3]).as_quat()  # x y z w
-    rows = [f"{t:.9f} " + " ".join(f"{v:.9g}" for v in (*pose[:3, 3], *q))
-            for t, pose, q in zip(timestamps, poses, quaternions)]
-    write_text(out / "poses_tum.txt", "".join(row + "\n" for row in rows))
+    write_tum_poses(out / "poses_tum.txt", timestamps, poses)
 
 
 def scan_label_ids(moving: np.ndarray) -> np.ndarray:

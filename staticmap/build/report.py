@@ -8,14 +8,13 @@ and the kept points that held-out scans (whose rays the removal never used) see 
 
 from __future__ import annotations
 
-import json
 import resource
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from staticmap.atomic import write_text
+from staticmap.atomic import write_json
 from staticmap.integrator.map import MapResult
 from staticmap.metrics import GhostScores
 
@@ -91,7 +90,7 @@ def held_out_estimate(result: MapResult) -> dict:
 
 
 def write_report(out: Path, report: dict) -> None:
-    write_text(out / "report.json", json.dumps(report, indent=2) + "\n")
+    write_json(out / "report.json", report)
 
 
 def format_table(reports: dict[str, dict]) -> str:

@@ -12,6 +12,7 @@ import numpy as np
 
 from staticmap.atomic import atomic_open, write_text
 from staticmap.errors import DataError
+from staticmap.io.reading import read_bytes
 
 BIN_RECORD_BYTES = 16  # float32 x, y, z, remission
 
@@ -19,10 +20,7 @@ BIN_RECORD_BYTES = 16  # float32 x, y, z, remission
 def read_bin(path: str | Path, frame: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Read a KITTI velodyne scan: (N, 3) float32 points and (N,) float32 remission."""
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as error:
-        raise DataError(path, f"cannot read scan ({error.strerror})", frame) from error
+    raw = read_bytes(path, "scan", frame)
     if len(raw) % BIN_RECORD_BYTES:
         raise DataError(
             path,
@@ -53,10 +51,7 @@ def read_label(
     ``expected`` is the point count of the matching scan; a different count raises.
     """
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as error:
-        raise DataError(path, f"cannot read labels ({error.strerror})", frame) from error
+    raw = read_bytes(path, "labels", frame)
     if len(raw) % 4:
         raise DataError(
             path, f"size {len(raw)} bytes is not a multiple of 4 (uint32 labels)", frame

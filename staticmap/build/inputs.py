@@ -9,7 +9,7 @@ from typing import Iterator
 
 import numpy as np
 
-from staticmap.build_config import PosesConfig
+from staticmap.build.config import PosesConfig
 from staticmap.datasets.base import check_poses
 from staticmap.errors import DataError
 from staticmap.scan import Scan

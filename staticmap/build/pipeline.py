@@ -17,19 +17,19 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from staticmap.build_config import BuildConfig
-from staticmap.build_inputs import FrameRange, parse_frames, resolve_poses
+from staticmap.build import outputs
+from staticmap.build.config import BuildConfig
+from staticmap.build.inputs import FrameRange, parse_frames, resolve_poses
+from staticmap.build.report import make_report, plot_report, write_report
 from staticmap.config import write_config
 from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
-from staticmap.integrator import export
 from staticmap.kept_points import KeptPoints
-from staticmap.local_frame import check_in_grid, local_origin, origin_comments, shifted
 from staticmap.labelers import logit, make_labeler
 from staticmap.labels import is_moving
+from staticmap.local_frame import check_in_grid, local_origin, origin_comments, shifted
 from staticmap.metrics import score_map
 from staticmap.output_folder import output_folder
-from staticmap.report import make_report, plot_report, write_report
 
 logger = logging.getLogger(__name__)
 
@@ -123,15 +123,15 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
                           if index in labelled)
                 scores = score_map(result.points[result.static], chunks)
         with times("write"):
-            export.write_maps(out, result, [f"run_id {run_id}", *origin_comments(origin)])
-            export.write_poses(out, poses, timestamps)
+            outputs.write_maps(out, result, [f"run_id {run_id}", *origin_comments(origin)])
+            outputs.write_poses(out, poses, timestamps)
             if config.output.labels:
                 for index, moving in integrator.scan_labels():
                     # One entry per input point: dropped (NaN) points get label 0, unlabeled.
-                    labels = export.scan_label_ids(moving)
-                    export.write_scan_labels(out, index, kept.per_input_point(index, labels))
+                    labels = outputs.scan_label_ids(moving)
+                    outputs.write_scan_labels(out, index, kept.per_input_point(index, labels))
             if config.output.format == "dynamicmap":
-                export.write_dynamicmap_output(out, result, config.output.method_name)
+                outputs.write_dynamicmap_output(out, result, config.output.method_name)
             if config.output.picture:
                 plot_report(out, result, poses, config.output.picture_points)
             write_config(config, out / "config.yaml")
