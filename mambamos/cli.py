@@ -8,6 +8,8 @@ from pathlib import Path
 
 import typer
 
+from mambamos.weights import DEFAULT_WEIGHTS
+
 app = typer.Typer(
     name="mambamos",
     help="MambaMOS moving-object segmentation in plain PyTorch (CPU, or CUDA kernels when present).",
@@ -18,7 +20,7 @@ app = typer.Typer(
 
 @app.callback()
 def main_callback(verbose: bool = typer.Option(False, "--verbose", "-v", help="Debug logging.")) -> None:
-    from staticmap.cli.app import setup_logging
+    from staticmap.logs import setup_logging
 
     setup_logging(logging.DEBUG if verbose else logging.INFO)
 
@@ -95,7 +97,7 @@ def train(
 
 @app.command("eval")
 def evaluate(
-    weights: str = typer.Option("default", "--weights", "-w", help="Checkpoint file or shipped name (default)."),
+    weights: str = typer.Option(DEFAULT_WEIGHTS, "--weights", "-w", help="Checkpoint file or shipped name (default)."),
     data: list[str] = typer.Option(..., "--data", "-d", help="Labelled sequence folder (repeat for more)."),
     as_json: bool = typer.Option(False, "--json", help="Print the scores as JSON."),
     max_frames: int = typer.Option(None, help="Score only the first N frames of each sequence."),
@@ -125,7 +127,7 @@ def evaluate(
 def predict(
     sequence: str = typer.Argument(..., help="Sequence folder, bag or capture (any layout staticmap reads)."),
     out: str = typer.Option(..., "--out", "-o", help="Writes OUT/predictions/*.label and OUT/probabilities/*.npy."),
-    weights: str = typer.Option("default", "--weights", "-w", help="Checkpoint file or shipped name (default)."),
+    weights: str = typer.Option(DEFAULT_WEIGHTS, "--weights", "-w", help="Checkpoint file or shipped name (default)."),
     threads: int = typer.Option(1, help="torch CPU threads (more were 10-20x slower on a busy 2-core machine)."),
     poses: str = typer.Option(None, "--poses", help="KITTI poses file (sensor to world, one row per scan); "
                               "default: the sequence's poses, else estimated with KISS-ICP as staticmap build does."),

@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 WEIGHTS_DIR = Path(__file__).resolve().parent
+# The shipped weights used when none are named (docs/model_card.md).
+DEFAULT_WEIGHTS = "default"
 
 
 def shipped_names() -> list[str]:
@@ -23,9 +25,3 @@ def resolve_weights(name_or_path: str | Path) -> Path:
 
     raise DataError(path, f"no such checkpoint file or shipped weights (shipped: {shipped_names() or 'none'})")
 
-
-def load_weights(name_or_path: str | Path = "default"):
-    """The model of a shipped name (``default``) or of a checkpoint file, in eval mode on the CPU."""
-    from mambamos.checkpoint import load_model
-
-    return load_model(name_or_path)

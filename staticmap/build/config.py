@@ -7,7 +7,7 @@ from typing import Literal
 from pydantic import BaseModel, Field
 
 from staticmap.integrator.config import IntegratorConfig
-from staticmap.labelers.base import LabelerConfig
+from staticmap.labelers.config import LabelerConfig
 from staticmap.poses.pipeline import PosesConfig as PosesChainConfig
 
 

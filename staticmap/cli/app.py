@@ -9,6 +9,8 @@ import logging
 
 import typer
 
+from staticmap.logs import setup_logging
+
 app = typer.Typer(
     name="staticmap",
     help="Clean static maps from LiDAR sequences: odometry, pose-graph smoothing, "
@@ -35,18 +37,3 @@ def main_callback(
     ),
 ) -> None:
     setup_logging(logging.DEBUG if verbose else logging.INFO)
-
-
-def setup_logging(level: int = logging.INFO) -> None:
-    from rich.console import Console
-    from rich.logging import RichHandler
-
-    # Logs go to stderr so that stdout carries only the result (``info --json | jq`` works).
-    logging.basicConfig(
-        level=level,
-        format="%(message)s",
-        datefmt="[%X]",
-        handlers=[RichHandler(console=Console(stderr=True), show_path=False,
-                              rich_tracebacks=False)],
-        force=True,
-    )

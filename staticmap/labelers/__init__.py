@@ -5,7 +5,8 @@ yields ``(scan, moving_log_odds)`` in the same order, where ``moving_log_odds`` 
 (positive = moving). ``make_labeler(config)`` picks one by name.
 """
 
-from staticmap.labelers.base import LabelerConfig, LabelerProtocol, make_labeler
+from staticmap.labelers.base import LabelerProtocol, make_labeler
+from staticmap.labelers.config import LabelerConfig
 from staticmap.labelers.fusion import LogOddsFusion, logit, probability
 
 __all__ = ["LabelerConfig", "LabelerProtocol", "LogOddsFusion", "logit", "make_labeler", "probability"]

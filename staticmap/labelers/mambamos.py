@@ -13,7 +13,7 @@ from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
-from staticmap.labelers.base import LabelerConfig
+from staticmap.labelers.config import LabelerConfig
 from staticmap.labelers.window import sliding_window_labels
 from staticmap.scan import Scan
 
@@ -30,9 +30,10 @@ class MambaMOSLabeler:
         import torch
 
         from mambamos.checkpoint import load_model
+        from mambamos.weights import DEFAULT_WEIGHTS
 
         torch.set_num_threads(config.threads)
-        self.model = load_model(config.weights or "default")
+        self.model = load_model(config.weights or DEFAULT_WEIGHTS)
         self.window = min(config.window, self.model.config.num_scans)
         if self.window < config.window:
             logger.warning("window %d > the %d scans the weights were trained on; using %d",
