@@ -49,7 +49,7 @@ def naive_full_state_scan(u, delta, A, B, C):
 def run_scan_case(kind: str, length: int, dim: int, state: int) -> dict:
     import torch
 
-    from mambamos.selective_scan import selective_scan_chunked, selective_scan_sequential
+    from mambamos.ops.selective_scan import selective_scan_chunked, selective_scan_sequential
 
     gen = torch.Generator().manual_seed(0)
     u = torch.randn(1, dim, length, generator=gen)
@@ -75,9 +75,8 @@ def run_scan_case(kind: str, length: int, dim: int, state: int) -> dict:
 
 
 def simulated_window(beams: int, columns: int, scans: int = 8):
-    from staticmap.simulation import SensorConfig, SimulationConfig, simulate
-
     from mambamos.data import scans_to_current_frame
+    from staticmap.simulation import SensorConfig, SimulationConfig, simulate
 
     sequence = simulate(SimulationConfig(frames=scans + 12, seed=0, sensor=SensorConfig(beams=beams, columns=columns)))
     window = [sequence[i] for i in range(scans + 11, 11, -1)]  # current scan first, while driving

@@ -31,12 +31,11 @@ def simulated(root: Path, beams: int, frames: int) -> Path:
 def train_rate(path: Path, preset_name: str, steps: int, max_voxels: int | None, device: str) -> tuple[float, int]:
     import torch
 
-    from mambamos.dataset import MultiScanDataset, collate_samples
-    from mambamos.losses import mos_loss
     from mambamos.model import MambaMOS
     from mambamos.presets import preset
-    from mambamos.distributed import point_to
-    from mambamos.train import TrainSettings, make_optimizer
+    from mambamos.training.dataset import MultiScanDataset, collate_samples
+    from mambamos.training.losses import mos_loss
+    from mambamos.training.train import TrainSettings, make_optimizer
 
     config = preset(preset_name)
     data = MultiScanDataset([path], num_scans=config.num_scans, grid_size=config.grid_size, max_voxels=max_voxels)
@@ -48,7 +47,7 @@ def train_rate(path: Path, preset_name: str, steps: int, max_voxels: int | None,
     for step in range(steps + 1):  # the first step warms up and is not timed
         started = time.perf_counter()
         point, target = collate_samples([data[10 + step]])
-        point, target = point_to(point, torch.device(device)), target.to(device)
+        point, target = point.to(torch.device(device)), target.to(device)
         with torch.autocast(device_type=device, dtype=torch.float16, enabled=amp):
             logits = model(point)
         loss = mos_loss(logits.float(), target)["loss"]
@@ -68,9 +67,9 @@ def train_rate(path: Path, preset_name: str, steps: int, max_voxels: int | None,
 def eval_rate(path: Path, preset_name: str, frames: int, device: str) -> float:
     import torch
 
-    from mambamos.dataset import read_window
+    from mambamos.data import read_window
+    from mambamos.inference.predict import predict_window
     from mambamos.model import MambaMOS
-    from mambamos.predict import predict_window
     from mambamos.presets import preset
     from staticmap.datasets import open_sequence
 

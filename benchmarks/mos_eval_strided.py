@@ -1,4 +1,4 @@
-"""Moving IoU by the official protocol (``mambamos.evaluate.MOSEvaluator``) on every k-th frame:
+"""Moving IoU by the official protocol (``mambamos.inference.evaluate.MOSEvaluator``) on every k-th frame:
 a cheaper ``mambamos eval`` for a shared CPU (docs/model_card.md uses k = 2)::
 
     python benchmarks/mos_eval_strided.py --weights default --stride 2 data/sim/eval_900 data/sim/eval_901
@@ -22,9 +22,9 @@ def main() -> None:
     import torch
 
     from mambamos.checkpoint import load_model
-    from mambamos.dataset import read_window
-    from mambamos.evaluate import MOSEvaluator, format_result
-    from mambamos.predict import predict_window
+    from mambamos.data import read_window
+    from mambamos.inference.evaluate import MOSEvaluator, format_result
+    from mambamos.inference.predict import predict_window
     from staticmap.datasets import open_sequence
 
     torch.set_num_threads(1)

@@ -141,7 +141,7 @@ def main() -> None:
     parser.add_argument("root", type=Path, help="where the simulated sequences go")
     parser.add_argument("--run", type=Path, default=Path("runs/sim"), help="checkpoints and log")
     parser.add_argument("--recipe", choices=["motion", "official"], default="motion",
-                        help="motion: randomized sequences and window transforms (mambamos.window_augment), "
+                        help="motion: randomized sequences and window transforms (mambamos.training.window_augment), "
                              "fine-tuned from --init; official: the first default weights' recipe")
     parser.add_argument("--epochs", type=float, default=None,
                         help="default: 1.7 (official, 1530 steps), 1.0 (motion)")
@@ -157,7 +157,8 @@ def main() -> None:
     train, _ = make_data(args.root, recipe=args.recipe)
     if args.only_data:
         return
-    from mambamos.train import TrainSettings, train as run_training
+    from mambamos.training.train import TrainSettings
+    from mambamos.training.train import train as run_training
 
     # One window per step, sphere crop to at most 14000 voxels (0.25 m), blocks at 0.1x lr, one
     # CPU thread (two were 10-20x slower on a busy 2-core machine).

@@ -2,11 +2,11 @@
 
 Uses ``mamba_ssm``'s selective-scan kernel when it is installed and a GPU is present.
 
-Modules: ``serialization`` (z-order/Hilbert codes), ``grid`` (voxel sampling), ``sparse``
-(neighbour lookup, SubMConv3d), ``pooling``, ``selective_scan`` (chunked scan, reference,
-dispatch), ``tcbe``, ``mssm``, ``block``, ``model`` (the U-Net and head), ``presets``
-(``paper``, ``cpu``), ``data`` (window -> ``Point``), ``checkpoint`` (ours and official
-``model_best.pth``), ``summary``. Importing the package itself does not import torch.
+Layout: ``ops/`` (serialization, grid sampling, sparse conv, pooling, token packing, the
+selective scan), ``blocks/`` (TCBE, MSSM, the U-Net block), ``model`` (the U-Net and head),
+``point`` (the ``Point`` batch), ``presets`` (``paper``, ``cpu``), ``data`` (window -> ``Point``),
+``checkpoint`` (ours and official ``model_best.pth``), ``weights/`` (shipped weights),
+``training/`` and ``inference/``. Importing the package itself does not import torch.
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ __version__ = "0.1.0"
 __all__ = ["__version__", "load_model", "predict_window", "predict_sequence", "preset"]
 
 # name -> module, imported on first access (PEP 562) so ``import mambamos`` stays torch-free
-_LAZY = {"load_model": "mambamos.checkpoint", "predict_window": "mambamos.predict",
-         "predict_sequence": "mambamos.predict", "preset": "mambamos.presets"}
+_LAZY = {"load_model": "mambamos.checkpoint", "predict_window": "mambamos.inference.predict",
+         "predict_sequence": "mambamos.inference.predict", "preset": "mambamos.presets"}
 
 
 def __getattr__(name: str):

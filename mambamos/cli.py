@@ -82,8 +82,8 @@ def train(
     Example: [bold]mambamos train --data data/sim/train_100 --data data/sim/train_101 --preset cpu[/bold]
     """
     from mambamos.presets import PRESETS
-    from mambamos.train import TrainSettings
-    from mambamos.train import train as run_training
+    from mambamos.training.train import TrainSettings
+    from mambamos.training.train import train as run_training
 
     if preset_name not in PRESETS:
         raise typer.BadParameter(f"unknown preset {preset_name!r}; choose one of {sorted(PRESETS)}")
@@ -109,7 +109,7 @@ def evaluate(
     from mambamos.checkpoint import load_model
 
     _set_threads(threads)
-    from mambamos.evaluate import evaluate_sequence, format_result
+    from mambamos.inference.evaluate import evaluate_sequence, format_result
     from staticmap.datasets import open_sequence
 
     model = load_model(weights)
@@ -135,7 +135,7 @@ def predict(
 ) -> None:
     """Per-scan moving predictions: .label files (9 static, 251 moving) and moving probabilities."""
     from mambamos.checkpoint import load_model
-    from mambamos.predict import write_predictions
+    from mambamos.inference.predict import write_predictions
     from staticmap.datasets import open_sequence
     from staticmap.datasets.base import check_count
     from staticmap.io.kitti import read_kitti_poses

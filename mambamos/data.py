@@ -7,7 +7,7 @@ from typing import Sequence as Seq
 import numpy as np
 import torch
 
-from mambamos.grid import grid_sample
+from mambamos.ops.grid import grid_sample
 from mambamos.point import Point
 
 # SemanticKITTI ids -> MambaMOS classes: 0 unlabeled, 1 static, 2 movable (a movable class at
@@ -23,6 +23,16 @@ def mos_classes(labels: np.ndarray) -> np.ndarray:
     out[np.isin(semantic, MOVABLE_IDS)] = 2
     out[(semantic >= 251) & (semantic <= 259)] = 3
     return out
+
+
+def window_frames(frame: int, num_scans: int) -> list[int]:
+    """Frames of the window ending at ``frame``: current first, clamped at the sequence start."""
+    return [max(frame - i, 0) for i in range(num_scans)]
+
+
+def read_window(sequence, frame: int, num_scans: int) -> list:
+    """The scans of the window ending at ``frame`` (current scan first)."""
+    return [sequence[i] for i in window_frames(frame, num_scans)]
 
 
 def scans_to_current_frame(scans: Seq, poses: Seq[np.ndarray] | None = None) -> list[np.ndarray]:

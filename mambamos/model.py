@@ -10,11 +10,11 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from mambamos.block import Block
+from mambamos.blocks.block import Block
+from mambamos.blocks.tcbe import TCBE
+from mambamos.ops.pooling import SerializedPooling, SerializedUnpooling
 from mambamos.point import Point
-from mambamos.pooling import SerializedPooling, SerializedUnpooling
 from mambamos.presets import ModelConfig
-from mambamos.tcbe import TCBE
 
 
 class Stage(nn.Module):

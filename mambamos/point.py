@@ -6,8 +6,8 @@ from dataclasses import dataclass, field
 
 import torch
 
-from mambamos.serialization import ORDERS, encode, orders_and_inverses, serialization_depth
-from mambamos.sparse import neighbour_pairs
+from mambamos.ops.serialization import ORDERS, encode, orders_and_inverses, serialization_depth
+from mambamos.ops.sparse import neighbour_pairs
 
 
 @dataclass
@@ -57,6 +57,12 @@ class Point:
         modifies the Point it is given)."""
         return Point(coord=self.coord, grid_coord=self.grid_coord, batch=self.batch, tn=self.tn,
                      feat=self.feat, num_scans=self.num_scans, order_names=self.order_names)
+
+    def to(self, device: torch.device) -> "Point":
+        """The same input fields on ``device`` (nothing derived, as ``fresh``)."""
+        return Point(coord=self.coord.to(device), grid_coord=self.grid_coord.to(device),
+                     batch=self.batch.to(device), tn=self.tn.to(device), feat=self.feat.to(device),
+                     num_scans=self.num_scans, order_names=self.order_names)
 
     def serialize(self, order_names: tuple[str, ...] | None = None) -> "Point":
         """Compute codes, orders and inverses for ``order_names`` (in this order)."""

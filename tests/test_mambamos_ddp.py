@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mambamos.distributed import Distributed, epoch_indices
+from mambamos.training.distributed import Distributed, epoch_indices
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -46,9 +46,9 @@ def test_two_gloo_processes_train_identical_replicas(tmp_path):
 
 def main(sequence: str, out: str, report: str) -> None:
     import torch
-
-    from mambamos.train import run_training, TrainSettings
     from mambamos_tiny import TINY_MODEL
+
+    from mambamos.training.train import TrainSettings, run_training
 
     torch.set_num_threads(1)
     settings = TrainSettings(data=[sequence], out=out, model_overrides=TINY_MODEL, epochs=1, max_steps=2, lr=1e-3)

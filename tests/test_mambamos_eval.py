@@ -7,14 +7,14 @@ import json
 import numpy as np
 import pytest
 import torch
+from mambamos_tiny import TINY_MODEL, write_tiny_sequence
 from typer.testing import CliRunner
 
 from mambamos.checkpoint import save_checkpoint
 from mambamos.cli import app
-from mambamos.evaluate import MOSEvaluator, evaluate_sequence, format_result
+from mambamos.inference.evaluate import MOSEvaluator, evaluate_sequence, format_result
 from mambamos.model import MambaMOS
 from mambamos.presets import preset
-from mambamos_tiny import TINY_MODEL, write_tiny_sequence
 
 
 def test_iou_matches_hand_computation():

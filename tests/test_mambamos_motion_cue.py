@@ -8,7 +8,7 @@ import pytest
 from real_data import require_kitti360
 
 from mambamos.checkpoint import load_model
-from mambamos.predict import MOVING, predict_window
+from mambamos.inference.predict import MOVING, predict_window
 
 
 def moving_share(model, scans, poses=None) -> float:

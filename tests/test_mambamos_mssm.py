@@ -5,9 +5,9 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from mambamos.mssm import MotionAwareStateSpaceModel
-from mambamos.scan_reference import selective_scan_sequential
-from mambamos.sequences import packing
+from mambamos.blocks.mssm import MotionAwareStateSpaceModel
+from mambamos.ops.packing import packing
+from mambamos.ops.selective_scan.reference import selective_scan_sequential
 
 
 def zero_pad(values: torch.Tensor, groups: list[torch.Tensor]) -> torch.Tensor:

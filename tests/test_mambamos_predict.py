@@ -11,8 +11,8 @@ from typer.testing import CliRunner
 
 from mambamos.checkpoint import load_model, save_checkpoint
 from mambamos.cli import app
+from mambamos.inference.predict import moving_probability, predict_window, to_semantic_kitti
 from mambamos.model import MambaMOS
-from mambamos.predict import moving_probability, predict_window, to_semantic_kitti
 from mambamos.presets import preset
 from mambamos.weights import WEIGHTS_DIR, resolve_weights
 from staticmap.errors import DataError

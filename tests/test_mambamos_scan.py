@@ -5,9 +5,12 @@ from __future__ import annotations
 import pytest
 import torch
 
-from mambamos.selective_scan import (scan_backend, selective_scan, selective_scan_chunked,
-                                     selective_scan_sequential)
-
+from mambamos.ops.selective_scan import (
+    scan_backend,
+    selective_scan,
+    selective_scan_chunked,
+    selective_scan_sequential,
+)
 
 TOL = {torch.float64: 1e-4, torch.float32: 1e-3}
 

@@ -5,9 +5,15 @@ from __future__ import annotations
 import pytest
 import torch
 
-from mambamos.grid import grid_sample
-from mambamos.serialization import (ORDERS, encode, hilbert_key, orders_and_inverses,
-                                    serialization_depth, z_order_key)
+from mambamos.ops.grid import grid_sample
+from mambamos.ops.serialization import (
+    ORDERS,
+    encode,
+    hilbert_key,
+    orders_and_inverses,
+    serialization_depth,
+    z_order_key,
+)
 
 
 def full_grid(depth: int) -> torch.Tensor:

@@ -6,10 +6,9 @@ import pytest
 import torch
 import torch.nn.functional as F
 
+from mambamos.ops.pooling import SerializedPooling, SerializedUnpooling
+from mambamos.ops.sparse import SubMConv3d, neighbour_pairs, neighbour_table
 from mambamos.point import Point
-from mambamos.pooling import SerializedPooling, SerializedUnpooling
-from mambamos.sparse import SubMConv3d, neighbour_pairs, neighbour_table
-
 
 
 def random_voxels(seed=0, side=7, count=120, batches=2):

@@ -7,15 +7,22 @@ import json
 import numpy as np
 import pytest
 import torch
+from mambamos_tiny import TINY_MODEL, tiny_scans, write_tiny_sequence
 
-from mambamos.augment import augment_points, random_flip, random_jitter, random_rotate_z, sphere_crop
 from mambamos.checkpoint import load_model
-from mambamos.dataset import MultiScanDataset, build_sample, collate_samples, window_frames
-from mambamos.losses import lovasz_softmax, mos_loss
+from mambamos.data import window_frames
 from mambamos.model import MambaMOS
 from mambamos.presets import preset
-from mambamos.train import TrainSettings, make_optimizer, run_training
-from mambamos_tiny import TINY_MODEL, tiny_scans, write_tiny_sequence
+from mambamos.training.augment import (
+    augment_points,
+    random_flip,
+    random_jitter,
+    random_rotate_z,
+    sphere_crop,
+)
+from mambamos.training.dataset import MultiScanDataset, build_sample, collate_samples
+from mambamos.training.losses import lovasz_softmax, mos_loss
+from mambamos.training.train import TrainSettings, make_optimizer, run_training
 from staticmap.errors import DataError
 
 

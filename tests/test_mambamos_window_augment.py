@@ -1,16 +1,30 @@
-"""The training-window transforms that remove appearance shortcuts (mambamos.window_augment)."""
+"""The training-window transforms that remove appearance shortcuts (mambamos.training.window_augment)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from mambamos.dataset import MultiScanDataset, scan_window
-from mambamos.window_augment import (MOVABLE, MOVING, WindowAugmentConfig, at_rest, augment_window,
-                                     freeze_objects, frozen_window, window_offsets)
-from mambamos.window_motion import (height_change, inject_motion, intensity_change, occlude_regions, porous_regions,
-                                    pose_noise, sweep_distortion)
 from mambamos_tiny import tiny_scans, write_tiny_sequence
+
+from mambamos.training.dataset import MultiScanDataset, scan_window
+from mambamos.training.window import MOVABLE, MOVING
+from mambamos.training.window_augment import (
+    WindowAugmentConfig,
+    at_rest,
+    augment_window,
+    freeze_objects,
+    frozen_window,
+    window_offsets,
+)
+from mambamos.training.window_motion import (
+    height_change,
+    inject_motion,
+    intensity_change,
+    occlude_regions,
+    porous_regions,
+    pose_noise,
+    sweep_distortion,
+)
 from staticmap.scan import Scan
 
 

@@ -18,7 +18,7 @@ from typer.testing import CliRunner
 
 from mambamos.checkpoint import save_checkpoint
 from mambamos.cli import app as mambamos_app
-from mambamos.evaluate import MOSEvaluator, format_result
+from mambamos.inference.evaluate import MOSEvaluator, format_result
 from mambamos.model import MambaMOS
 from mambamos.presets import preset
 from staticmap.cli import app
@@ -156,7 +156,7 @@ def test_failed_build_and_predict_leave_nothing_behind(partly_labelled, tmp_path
 
 def test_failed_predict_midway_removes_its_folders(partly_labelled, tmp_path, tiny_weights):
     from mambamos.checkpoint import load_model
-    from mambamos.predict import write_predictions
+    from mambamos.inference.predict import write_predictions
 
     class Breaks:
         """A sequence whose fourth scan cannot be read."""

@@ -44,7 +44,7 @@ class MambaMOSLabeler:
 
     def predict(self, window: Sequence[Scan], poses: np.ndarray) -> list[np.ndarray]:
         """Moving probabilities of every point of every scan of a window (oldest first)."""
-        from mambamos.predict import moving_probability, predict_window
+        from mambamos.inference.predict import moving_probability, predict_window
 
         # mambamos windows run newest first (scan 0 is the current one).
         probabilities = predict_window(self.model, list(window)[::-1], list(poses[::-1]))

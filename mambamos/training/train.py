@@ -20,12 +20,12 @@ import torch
 from tqdm import tqdm
 
 from mambamos.checkpoint import FORMAT
-from mambamos.dataset import MultiScanDataset, collate_samples
-from mambamos.distributed import epoch_indices, point_to, setup_distributed
-from mambamos.losses import mos_loss
 from mambamos.model import MambaMOS
 from mambamos.presets import ModelConfig, preset
-from mambamos.window_augment import WindowAugmentConfig
+from mambamos.training.dataset import MultiScanDataset, collate_samples
+from mambamos.training.distributed import epoch_indices, setup_distributed
+from mambamos.training.losses import mos_loss
+from mambamos.training.window_augment import WindowAugmentConfig
 from staticmap.atomic import atomic_path
 
 log = logging.getLogger(__name__)
@@ -52,7 +52,7 @@ class TrainSettings:
     seed: int = 1024
     resume: bool = True
     init: str | None = None  # start from these weights (file or shipped name); fresh optimizer
-    # Window transforms that remove appearance shortcuts (mambamos.window_augment): None (the
+    # Window transforms that remove appearance shortcuts (mambamos.training.window_augment): None (the
     # official augmentations only), or WindowAugmentConfig fields ({} for its defaults).
     window_augment: dict | None = None
 
@@ -147,7 +147,7 @@ def run_training(settings: TrainSettings) -> tuple[Path, MambaMOS]:
                     break
                 started = time.perf_counter()
                 point, target = collate_samples([dataset[i] for i in batch])
-                point, target = point_to(point, dist.device), target.to(dist.device)
+                point, target = point.to(dist.device), target.to(dist.device)
                 with torch.autocast(device_type=dist.device.type, dtype=torch.float16, enabled=use_amp):
                     logits = net(point)
                 losses = mos_loss(logits.float(), target)

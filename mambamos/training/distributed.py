@@ -1,4 +1,4 @@
-"""Processes and devices: the ``torchrun`` process group, moving a Point, sharding an epoch."""
+"""Processes and devices: the ``torchrun`` process group and sharding an epoch."""
 
 from __future__ import annotations
 
@@ -7,8 +7,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
-
-from mambamos.point import Point
 
 
 @dataclass
@@ -35,11 +33,6 @@ def setup_distributed() -> Distributed:
         torch.cuda.set_device(local)
     return Distributed(rank=torch.distributed.get_rank(), world=torch.distributed.get_world_size(),
                        device=torch.device(f"cuda:{local}" if cuda else "cpu"))
-
-
-def point_to(point: Point, device: torch.device) -> Point:
-    return Point(coord=point.coord.to(device), grid_coord=point.grid_coord.to(device), batch=point.batch.to(device),
-                 tn=point.tn.to(device), feat=point.feat.to(device), num_scans=point.num_scans)
 
 
 def epoch_indices(n: int, epoch: int, seed: int, dist: Distributed) -> list[int]:

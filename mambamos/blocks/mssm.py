@@ -16,9 +16,9 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from mambamos.ops.packing import Packing, packing
+from mambamos.ops.selective_scan import selective_scan
 from mambamos.point import Point
-from mambamos.selective_scan import selective_scan
-from mambamos.sequences import Packing, packing
 
 
 class MotionAwareStateSpaceModel(nn.Module):

@@ -10,9 +10,9 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from mambamos.ops.packing import packing
+from mambamos.ops.pooling import batch_norm
 from mambamos.point import Point
-from mambamos.pooling import batch_norm
-from mambamos.sequences import packing
 
 
 def _conv(in_channels: int, out_channels: int) -> nn.Conv1d:

@@ -25,8 +25,8 @@ import logging
 
 import torch
 
-from mambamos.scan_chunked import selective_scan_chunked
-from mambamos.scan_reference import selective_scan_sequential
+from mambamos.ops.selective_scan.chunked import selective_scan_chunked
+from mambamos.ops.selective_scan.reference import selective_scan_sequential
 
 __all__ = ["mamba_ssm_kernel", "scan_backend", "selective_scan", "selective_scan_chunked",
            "selective_scan_sequential"]

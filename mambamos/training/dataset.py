@@ -17,24 +17,20 @@ from typing import Sequence as Seq
 import numpy as np
 import torch
 
-from mambamos.augment import augment_points, sphere_crop
-from mambamos.data import collate, mos_classes, scans_to_current_frame
-from mambamos.grid import grid_sample
+from mambamos.data import collate, mos_classes, scans_to_current_frame, window_frames
+from mambamos.ops.grid import grid_sample
 from mambamos.point import Point
-from mambamos.window_augment import Window, WindowAugmentConfig, at_rest, augment_window, window_offsets
+from mambamos.training.augment import augment_points, sphere_crop
+from mambamos.training.window import Window
+from mambamos.training.window_augment import (
+    WindowAugmentConfig,
+    at_rest,
+    augment_window,
+    window_offsets,
+)
 from staticmap.errors import DataError
 
 log = logging.getLogger(__name__)
-
-
-def window_frames(frame: int, num_scans: int) -> list[int]:
-    """Frames of the window ending at ``frame``: current first, clamped at the sequence start."""
-    return [max(frame - i, 0) for i in range(num_scans)]
-
-
-def read_window(sequence, frame: int, num_scans: int) -> list:
-    """The scans of the window ending at ``frame`` (current scan first)."""
-    return [sequence[i] for i in window_frames(frame, num_scans)]
 
 
 @dataclass

@@ -1,6 +1,6 @@
 """Training windows with no shortcut: what carries no motion information is randomized.
 
-The official augmentations (``mambamos.augment``) move the whole merged cloud. A network trained
+The official augmentations (``mambamos.training.augment``) move the whole merged cloud. A network trained
 with them alone on a simulator learns what moving things *look like* there (shapes, places, clean
 surfaces) and flags real facades, hedges and parked cars. These transforms act on the window scan
 by scan, before merging, so that appearance stops predicting the label and only the temporal cue
@@ -17,7 +17,7 @@ by scan, before merging, so that appearance stops predicting the label and only 
 - pose noise, rolling-shutter sweep distortion, intensity and sensor-height changes.
 
 Window frame selection (keyframe strides, short windows at a sequence start) lives in
-``mambamos.dataset``; this module works on a :class:`Window` already in the current frame.
+``mambamos.training.dataset``; this module works on a :class:`Window` already in the current frame.
 """
 
 from __future__ import annotations
@@ -26,34 +26,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-STATIC, MOVABLE, MOVING = 1, 2, 3  # MambaMOS classes (0 is ignored)
-GROUND_SEMANTICS = (40, 44, 48, 49, 60, 72)  # road, parking, sidewalk, other-ground, lane-marking, terrain
-
-
-@dataclass
-class Window:
-    """The scans of one window in the current sensor frame, current scan first."""
-
-    points: list[np.ndarray]  # (n_i, 3) float32
-    intensity: list[np.ndarray]  # (n_i,) float32
-    classes: list[np.ndarray]  # (n_i,) int64 MambaMOS classes
-    semantic: list[np.ndarray]  # (n_i,) SemanticKITTI semantic ids
-    instance: list[np.ndarray]  # (n_i,) instance ids (0: none)
-    origins: np.ndarray  # (F, 3) each scan's sensor origin in the current frame
-    seconds: np.ndarray  # (F,) time of each scan before the current one (>= 0)
-
-    def __len__(self) -> int:
-        return len(self.points)
-
-    def scan(self, i: int) -> tuple[np.ndarray, ...]:
-        """Scan ``i``'s per-point arrays: points, intensity, classes, semantic, instance."""
-        return self.points[i], self.intensity[i], self.classes[i], self.semantic[i], self.instance[i]
-
-    def map(self, function) -> "Window":
-        """A window whose every per-scan list went through ``function(i, point_arrays) -> arrays``."""
-        out = [function(i, self.scan(i)) for i in range(len(self))]
-        return replace(self, points=[o[0] for o in out], intensity=[o[1] for o in out],
-                       classes=[o[2] for o in out], semantic=[o[3] for o in out], instance=[o[4] for o in out])
+from mambamos.training import window_motion as motion
+from mambamos.training.window import MOVABLE, MOVING, Window
 
 
 @dataclass
@@ -132,7 +106,6 @@ def freeze_objects(window: Window, rng: np.random.Generator, probability: float)
 
 def augment_window(window: Window, rng: np.random.Generator, config: WindowAugmentConfig) -> Window:
     """All transforms, each drawn with its probability; returns a new window."""
-    from mambamos import window_motion as motion
 
     if len(window) > 1 and rng.random() < config.frozen:
         window = frozen_window(window, rng, noisy=rng.random() < config.frozen_noise)

@@ -1,6 +1,6 @@
 """The chunked selective scan: closed form inside chunks, state carried across them.
 
-See :mod:`mambamos.selective_scan` for the shapes and the method.
+See :mod:`mambamos.ops.selective_scan` for the shapes and the method.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import torch
 import torch.nn.functional as F
 from torch.utils.checkpoint import checkpoint
 
-from mambamos.scan_reference import finish, prepare
+from mambamos.ops.selective_scan.reference import finish, prepare
 
 # Largest |cumulative delta*A| inside a chunk for which exp(+-S) stays far from overflow.
 _EXP_LIMIT = {torch.float64: 600.0, torch.float32: 60.0}

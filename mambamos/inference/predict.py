@@ -36,7 +36,6 @@ def _device(model: MambaMOS) -> torch.device:
 def predict_window(model: MambaMOS, scans: Seq, poses: Seq[np.ndarray] | None = None,
                    seed: int = 0) -> list[np.ndarray]:
     """Class probabilities (n_i, 4) of every point of every scan of the window."""
-    from mambamos.distributed import point_to
 
     if not scans:
         raise ValueError("a window needs at least one scan")
@@ -51,7 +50,7 @@ def predict_window(model: MambaMOS, scans: Seq, poses: Seq[np.ndarray] | None = 
     point, inverse = window_to_point(points, intensities, grid_size=model.config.grid_size,
                                      num_scans=model.config.num_scans, generator=generator,
                                      mode="random")
-    logits = model(point_to(point, _device(model)))
+    logits = model(point.to(_device(model)))
     probs = torch.softmax(logits.float(), dim=1).cpu()[inverse].numpy()
     sizes = np.cumsum([0] + [len(p) for p in points])
     return [probs[sizes[i]:sizes[i + 1]] for i in range(len(points))]
@@ -95,7 +94,7 @@ def predict_sequence(model: MambaMOS, sequence, num_scans: int | None = None,
 
     ``poses`` (N, 4, 4) default to the sequence's, else they are estimated (``window_poses``).
     """
-    from mambamos.dataset import window_frames
+    from mambamos.data import window_frames
 
     num_scans = num_scans or model.config.num_scans
     poses = window_poses(sequence, poses, progress)

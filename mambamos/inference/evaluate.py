@@ -80,7 +80,7 @@ class MOSEvaluator:
 
 def evaluate_sequence(model, sequence, progress: bool = True, max_frames: int | None = None) -> dict:
     """The official protocol over one labelled sequence (every frame, or the first ``max_frames``)."""
-    from mambamos.predict import predict_sequence
+    from mambamos.inference.predict import predict_sequence
     from staticmap.errors import DataError
 
     if not sequence.has_labels:

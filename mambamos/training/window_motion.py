@@ -1,11 +1,11 @@
-"""Per-scan transforms of a training :class:`~mambamos.window_augment.Window` that add motion,
-surface inconsistency and sensor error (see ``mambamos.window_augment`` for why)."""
+"""Per-scan transforms of a training :class:`~mambamos.training.window_augment.Window` that add motion,
+surface inconsistency and sensor error (see ``mambamos.training.window_augment`` for why)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from mambamos.window_augment import GROUND_SEMANTICS, MOVING, STATIC, MOVABLE, Window
+from mambamos.training.window import GROUND_SEMANTICS, MOVABLE, MOVING, STATIC, Window
 
 
 def _structure(arrays, max_range: float, origin: np.ndarray) -> np.ndarray:

@@ -5,9 +5,9 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from mambamos.mssm import MotionAwareStateSpaceModelBlock
+from mambamos.blocks.mssm import MotionAwareStateSpaceModelBlock
+from mambamos.ops.sparse import SubMConv3d
 from mambamos.point import Point
-from mambamos.sparse import SubMConv3d
 
 
 class DropPath(nn.Module):
