@@ -58,19 +58,6 @@ def write_json(path: str | Path, data: dict) -> None:
 
 
 @contextlib.contextmanager
-def atomic_directory(path: str | Path, overwrite: bool = False) -> Iterator[Path]:
-    """Build a folder under a temporary name and rename it to ``path`` only when complete.
-
-    A non-empty ``path`` is refused (DataError) unless ``overwrite``; see
-    :func:`staticmap.output_folder.output_folder` (lock, leftovers of killed runs).
-    """
-    from staticmap.output_folder import output_folder
-
-    with output_folder(path, overwrite=overwrite) as work:
-        yield work
-
-
-@contextlib.contextmanager
 def removed_on_failure(path: str | Path) -> Iterator[Path]:
     """Undo what the block added under the folder ``path`` if it raises.
 

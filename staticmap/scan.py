@@ -8,6 +8,8 @@ from typing import Iterator, Protocol, runtime_checkable
 
 import numpy as np
 
+from staticmap.errors import DataError
+
 
 def per_input_point(values: np.ndarray, kept: np.ndarray | None, fill=0) -> np.ndarray:
     """Values of the kept points spread over all input points (``fill`` at the dropped ones)."""
@@ -53,8 +55,6 @@ class Scan:
                 continue
             value = np.ascontiguousarray(value, dtype=dtype).reshape(-1)
             if len(value) != n:
-                from staticmap.errors import DataError
-
                 raise DataError(
                     self.source, f"{name} has {len(value)} entries for {n} points", self.index
                 )
@@ -126,3 +126,30 @@ class Sequence(Protocol):
 
     @property
     def has_labels(self) -> bool: ...
+
+
+# Scan rate assumed when a sequence has no timestamps (KITTI's Velodyne HDL-64 turns at 10 Hz).
+DEFAULT_SCAN_PERIOD_S = 0.1
+
+
+# |R^T R - I| above this is not a rotation: 6-digit KITTI rows are orthonormal to ~1e-6, and a
+# scaled or sheared matrix would silently distort every scan put into the map.
+ROTATION_TOLERANCE = 1e-3
+
+
+def check_poses(path: Path | None, poses: np.ndarray, first_frame: int = 0) -> np.ndarray:
+    """(N, 4, 4) poses must be finite rigid transforms; DataError naming the frame otherwise."""
+    poses = np.asarray(poses, dtype=np.float64)
+    finite = np.isfinite(poses).all(axis=(1, 2))
+    if not finite.all():
+        frame = int(np.argmin(finite))
+        raise DataError(path, "the pose has NaN/inf values", first_frame + frame)
+    rotations = poses[:, :3, :3]
+    error = np.abs(np.swapaxes(rotations, 1, 2) @ rotations - np.eye(3)).max(axis=(1, 2))
+    bad = (error > ROTATION_TOLERANCE) | (np.linalg.det(rotations) <= 0)
+    if bad.any():
+        frame = int(np.argmax(bad))
+        raise DataError(path, f"the pose's 3x3 block is not a rotation (|R^T R - I| = "
+                        f"{error[frame]:.3g}, det {np.linalg.det(rotations[frame]):.3g})",
+                        first_frame + frame)
+    return poses

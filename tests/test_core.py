@@ -2,9 +2,10 @@ import numpy as np
 import pytest
 
 from staticmap import DataError, Scan
-from staticmap.atomic import atomic_directory, atomic_open
+from staticmap.atomic import atomic_open
 from staticmap.errors import DataError
 from staticmap.labels import is_moving, semantic
+from staticmap.output_folder import output_folder
 
 
 def test_scan_casts_and_checks_lengths():
@@ -39,18 +40,18 @@ def test_atomic_open_leaves_nothing_on_failure(tmp_path):
     assert not target.exists() and list(tmp_path.iterdir()) == []
 
 
-def test_atomic_directory_is_all_or_nothing(tmp_path):
+def test_output_folder_is_all_or_nothing(tmp_path):
     target = tmp_path / "seq"
     with pytest.raises(KeyboardInterrupt):
-        with atomic_directory(target) as partial:
+        with output_folder(target) as partial:
             (partial / "a.bin").write_bytes(b"x")
             raise KeyboardInterrupt
     assert not target.exists() and list(tmp_path.iterdir()) == []
-    with atomic_directory(target) as partial:
+    with output_folder(target) as partial:
         (partial / "a.bin").write_bytes(b"x")
     assert (target / "a.bin").read_bytes() == b"x"
     with pytest.raises(DataError, match="not empty"):
-        with atomic_directory(target):
+        with output_folder(target):
             pass
 
 

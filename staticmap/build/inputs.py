@@ -10,9 +10,8 @@ from typing import Iterator
 import numpy as np
 
 from staticmap.build.config import PosesConfig
-from staticmap.datasets.base import check_poses
 from staticmap.errors import DataError
-from staticmap.scan import Scan
+from staticmap.scan import Scan, check_poses
 
 logger = logging.getLogger(__name__)
 

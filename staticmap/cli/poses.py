@@ -39,9 +39,8 @@ def poses(
     Example: [bold]staticmap poses data/sim --out runs/sim[/bold]
     """
     from staticmap import open_sequence
-    from staticmap.atomic import atomic_directory
     from staticmap.config import load_config, write_config
-    from staticmap.output_folder import check_output
+    from staticmap.output_folder import check_output, output_folder
     from staticmap.poses.output import write_outputs
     from staticmap.poses.pipeline import PosesConfig, estimate_poses
 
@@ -50,7 +49,7 @@ def poses(
                            loops={"sources": loops.value} if loops else None)
     data = open_sequence(sequence, sequence=sequence_id, topic=topic)
     result = estimate_poses(data, settings)
-    with atomic_directory(out, overwrite=overwrite) as folder:
+    with output_folder(out, overwrite=overwrite) as folder:
         summary = write_outputs(result, folder, data.poses, sequence)
         write_config(result.config, folder / "config.yaml")
     line = f"{summary['scans']} scans, {len(summary['closures'])} loop closures"

@@ -16,11 +16,11 @@ from typing import Iterable
 import numpy as np
 from tqdm import tqdm
 
-from staticmap.atomic import atomic_directory
 from staticmap.datasets.dynamicmap import GT_CLOUD, pose_to_viewpoint
 from staticmap.datasets.writing import OptionalColumn, scan_name
 from staticmap.io.pcd import write_pcd
 from staticmap.labels import is_moving
+from staticmap.output_folder import output_folder
 from staticmap.scan import Scan
 
 log = logging.getLogger(__name__)
@@ -42,7 +42,7 @@ def write_dynamicmap(
 
     Without labels the frames get intensity 0 and no gt_cloud.pcd is written.
     """
-    with atomic_directory(out_dir, overwrite=overwrite) as partial:
+    with output_folder(out_dir, overwrite=overwrite) as partial:
         labelled = OptionalColumn("labels")
         world_parts, moving_parts = [], []
         for frame, scan in enumerate(

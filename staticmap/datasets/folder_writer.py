@@ -8,11 +8,12 @@ from typing import Iterable
 import numpy as np
 from tqdm import tqdm
 
-from staticmap.atomic import atomic_directory, atomic_open
+from staticmap.atomic import atomic_open
 from staticmap.datasets.writing import OptionalColumn, scan_name
 from staticmap.io import kitti
 from staticmap.io.pcd import write_pcd
 from staticmap.io.ply import write_ply
+from staticmap.output_folder import output_folder
 from staticmap.scan import Scan
 
 FOLDER_FORMATS = ("ply", "pcd", "bin", "npy")
@@ -62,7 +63,7 @@ def write_scan_folder(
     """
     if fmt not in FOLDER_FORMATS:
         raise ValueError(f"unknown scan format {fmt!r}; choose one of {', '.join(FOLDER_FORMATS)}")
-    with atomic_directory(out_dir, overwrite=overwrite) as partial:
+    with output_folder(out_dir, overwrite=overwrite) as partial:
         poses = OptionalColumn("poses")
         times = []
         for frame, scan in enumerate(

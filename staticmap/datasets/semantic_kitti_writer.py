@@ -8,10 +8,10 @@ from typing import Iterable
 import numpy as np
 from tqdm import tqdm
 
-from staticmap.atomic import atomic_directory
 from staticmap.datasets.semantic_kitti import lidar_to_camera_poses
 from staticmap.datasets.writing import OptionalColumn, scan_name
 from staticmap.io import kitti
+from staticmap.output_folder import output_folder
 from staticmap.scan import Scan
 
 
@@ -35,7 +35,7 @@ def write_semantic_kitti(
     """
     tr = np.eye(4) if calib_tr is None else np.asarray(calib_tr, dtype=np.float64).reshape(4, 4)
     given_times = None if timestamps is None else np.asarray(list(timestamps), dtype=np.float64)
-    with atomic_directory(out_dir, overwrite=overwrite) as partial:
+    with output_folder(out_dir, overwrite=overwrite) as partial:
         (partial / "velodyne").mkdir()
         poses = OptionalColumn("poses")
         times = []

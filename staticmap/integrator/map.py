@@ -9,13 +9,13 @@ from typing import Iterator
 
 import numpy as np
 
-from staticmap.datasets.base import DEFAULT_SCAN_PERIOD_S
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.freespace import FreeSpace
 from staticmap.integrator.guard import PersistenceGuard
 from staticmap.integrator.keys import voxel_keys
 from staticmap.integrator.store import PointStore
 from staticmap.integrator.voxels import VoxelIndex
+from staticmap.scan import DEFAULT_SCAN_PERIOD_S
 
 logger = logging.getLogger(__name__)
 

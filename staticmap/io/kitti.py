@@ -13,6 +13,7 @@ import numpy as np
 from staticmap.atomic import atomic_open, write_text
 from staticmap.errors import DataError
 from staticmap.io.reading import read_bytes
+from staticmap.scan import check_poses
 
 BIN_RECORD_BYTES = 16  # float32 x, y, z, remission
 
@@ -97,8 +98,6 @@ def read_kitti_poses(path: str | Path) -> np.ndarray:
     rows = _read_rows(Path(path), 12, "poses")
     poses = np.tile(np.eye(4), (len(rows), 1, 1))
     poses[:, :3, :4] = rows.reshape(-1, 3, 4)
-    from staticmap.datasets.base import check_poses
-
     return check_poses(Path(path), poses)
 
 
