@@ -40,7 +40,7 @@ def train_rate(path: Path, preset_name: str, steps: int, max_voxels: int | None,
     config = preset(preset_name)
     data = MultiScanDataset([path], num_scans=config.num_scans, grid_size=config.grid_size, max_voxels=max_voxels)
     model = MambaMOS(config).to(device).train()
-    optimizer, scheduler = make_optimizer(model, 1e-3, TrainSettings(data=[]), total_steps=steps + 1)
+    optimizer, scheduler = make_optimizer(model, 1e-3, TrainSettings(data=[], out=""), total_steps=steps + 1)
     amp = device == "cuda"
     scaler = torch.amp.GradScaler("cuda", enabled=amp)
     times, voxels = [], 0

@@ -62,7 +62,7 @@ def convert(official: str = typer.Argument(..., help="Official model_best.pth (P
 def train(
     data: list[str] = typer.Option(..., "--data", "-d", help="SemanticKITTI-layout sequence folder (repeat for more)."),
     preset_name: str = typer.Option("cpu", "--preset", help="Model preset: cpu or paper."),
-    out: str = typer.Option("runs/mambamos", "--out", "-o", help="Run folder: last.pt, log.jsonl, settings.json."),
+    out: str = typer.Option(..., "--out", "-o", help="Run folder: last.pt, log.jsonl, settings.json."),
     epochs: float = typer.Option(50.0, help="Epochs (may be fractional); the OneCycle schedule spans them."),
     batch_size: int = typer.Option(1, help="Windows per step and process."),
     lr: float = typer.Option(None, help="Base learning rate (default: 8e-5 x global batch for paper, 2e-3 for cpu)."),
@@ -79,7 +79,7 @@ def train(
 ) -> None:
     """Train MambaMOS (single process, or every rank under torchrun).
 
-    Example: [bold]mambamos train --data data/sim/train_100 --data data/sim/train_101 --preset cpu[/bold]
+    Example: [bold]mambamos train --data data/sim/train_100 --data data/sim/train_101 --preset cpu --out runs/sim[/bold]
     """
     from mambamos.presets import PRESETS
     from mambamos.training.train import TrainSettings

@@ -10,20 +10,6 @@ import torch
 from mambamos.ops.grid import grid_sample
 from mambamos.point import Point
 
-# SemanticKITTI ids -> MambaMOS classes: 0 unlabeled, 1 static, 2 movable (a movable class at
-# rest), 3 moving. As the official ``get_learning_map``.
-MOVABLE_IDS = (10, 11, 13, 15, 16, 18, 20, 30, 31, 32, 250)
-
-
-def mos_classes(labels: np.ndarray) -> np.ndarray:
-    """The 4-class MOS target of SemanticKITTI labels (instance bits are ignored)."""
-    semantic = np.asarray(labels).astype(np.int64) & 0xFFFF
-    out = np.zeros(semantic.shape, dtype=np.int64)
-    out[(semantic == 9) | ((semantic >= 40) & (semantic <= 99))] = 1
-    out[np.isin(semantic, MOVABLE_IDS)] = 2
-    out[(semantic >= 251) & (semantic <= 259)] = 3
-    return out
-
 
 def window_frames(frame: int, num_scans: int) -> list[int]:
     """Frames of the window ending at ``frame``: current first, clamped at the sequence start."""

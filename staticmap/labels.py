@@ -1,4 +1,5 @@
-"""SemanticKITTI label ids and the moving / movable classes."""
+"""The label vocabulary of both packages: SemanticKITTI ids, the moving / movable classes
+and MambaMOS's 4 classes (``mos_classes``)."""
 
 from __future__ import annotations
 
@@ -18,8 +19,12 @@ NAMES: dict[int, str] = {
 }
 
 MOVABLE_IDS = (10, 11, 13, 15, 16, 18, 20, 30, 31, 32, 250)
-STATIC_ID = 9
+STATIC_ID = 9  # the ids a build or a prediction writes into .label files
 MOVING_ID = 251
+
+# MambaMOS's 4 classes (network output and training target), as the official
+# ``get_learning_map``: ignored (unlabeled, outlier), static, movable at rest, moving.
+MOS_IGNORED, MOS_STATIC, MOS_MOVABLE, MOS_MOVING = 0, 1, 2, 3
 
 
 def semantic(labels: np.ndarray) -> np.ndarray:
@@ -33,9 +38,14 @@ def is_moving(labels: np.ndarray) -> np.ndarray:
     return (sem >= 251) & (sem <= 259)
 
 
-def is_unlabeled(labels: np.ndarray) -> np.ndarray:
-    """True for 'unlabeled' (0) and 'outlier' (1), which evaluation ignores."""
-    return semantic(labels) <= 1
+def mos_classes(labels: np.ndarray) -> np.ndarray:
+    """The 4-class MOS target (``MOS_*``) of SemanticKITTI labels (instance bits are ignored)."""
+    ids = semantic(labels).astype(np.int64)
+    out = np.full(ids.shape, MOS_IGNORED, dtype=np.int64)
+    out[(ids == STATIC_ID) | ((ids >= 40) & (ids <= 99))] = MOS_STATIC
+    out[np.isin(ids, MOVABLE_IDS)] = MOS_MOVABLE
+    out[(ids >= 251) & (ids <= 259)] = MOS_MOVING
+    return out
 
 
 def name(semantic_id: int) -> str:

@@ -70,11 +70,6 @@ class Scan:
         return len(self.points)
 
     @property
-    def semantic(self) -> np.ndarray | None:
-        """Semantic ids (lower 16 bits of the labels), or None without labels."""
-        return None if self.labels is None else (self.labels & 0xFFFF).astype(np.uint16)
-
-    @property
     def input_points(self) -> int:
         """The number of points of the source file (those the reader dropped included)."""
         return len(self.points) if self.kept is None else len(self.kept)

@@ -11,7 +11,7 @@ from staticmap.output_folder import output_folder
 def test_scan_casts_and_checks_lengths():
     scan = Scan(points=np.zeros((5, 3)), intensity=np.ones(5), labels=np.arange(5) | (7 << 16))
     assert scan.points.dtype == np.float32 and scan.labels.dtype == np.uint32
-    assert list(scan.semantic) == [0, 1, 2, 3, 4]
+    assert list(semantic(scan.labels)) == [0, 1, 2, 3, 4]
     with pytest.raises(DataError, match="labels has 4 entries for 5 points"):
         Scan(points=np.zeros((5, 3)), labels=np.zeros(4))
 

@@ -4,7 +4,14 @@ import numpy as np
 import pytest
 
 from staticmap.errors import DataError
-from staticmap.labelers import LabelerConfig, LabelerProtocol, LogOddsFusion, logit, make_labeler, probability
+from staticmap.labelers import (
+    LabelerConfig,
+    LabelerProtocol,
+    LogOddsFusion,
+    logit,
+    make_labeler,
+    probability,
+)
 from staticmap.labelers.window import sliding_window_labels
 from staticmap.scan import Scan
 
@@ -38,6 +45,8 @@ def test_every_scan_is_predicted_in_up_to_F_windows_and_yielded_once_in_order():
 
     def predict(window_scans, poses):
         assert len(poses) == len(window_scans) <= 3
+        indices = [scan.index for scan in window_scans]
+        assert indices == sorted(indices, reverse=True)  # newest first, as mambamos
         for scan in window_scans:
             calls[scan.index] = calls.get(scan.index, 0) + 1
         return [np.full(len(s), 0.7) for s in window_scans]

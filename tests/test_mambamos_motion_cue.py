@@ -94,14 +94,14 @@ def new_shapes():
 
 
 def _new_shape_counts(model, sequence) -> dict[str, int]:
-    from mambamos.data import MOVABLE_IDS, mos_classes
+    from staticmap.labels import MOVABLE_IDS, mos_classes, semantic
 
     counts = dict(moving_found=0, moving=0, standing_flagged=0, standing=0)
     for frame in range(24, len(sequence), 4):
         scans = [sequence[max(frame - i, 0)] for i in range(model.config.num_scans)]
         flagged = np.argmax(predict_window(model, scans)[0], axis=1) == MOVING
         moving = mos_classes(scans[0].labels) == 3
-        standing = np.isin(scans[0].semantic, MOVABLE_IDS)
+        standing = np.isin(semantic(scans[0].labels), MOVABLE_IDS)
         counts["moving_found"] += int((flagged & moving).sum())
         counts["moving"] += int(moving.sum())
         counts["standing_flagged"] += int((flagged & standing).sum())

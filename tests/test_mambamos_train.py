@@ -116,7 +116,7 @@ def test_lovasz_is_zero_for_perfect_and_ignores_label_zero():
 
 def test_block_parameters_get_a_tenth_of_the_learning_rate():
     model = MambaMOS(preset("cpu", **TINY_MODEL))
-    optimizer, scheduler = make_optimizer(model, 1e-3, TrainSettings(data=[]), total_steps=100)
+    optimizer, scheduler = make_optimizer(model, 1e-3, TrainSettings(data=[], out=""), total_steps=100)
     other, block = optimizer.param_groups
     assert block["lr"] == pytest.approx(other["lr"] * 0.1)
     assert other["weight_decay"] == block["weight_decay"] == 0.005

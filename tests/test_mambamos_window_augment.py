@@ -7,7 +7,6 @@ import pytest
 from mambamos_tiny import tiny_scans, write_tiny_sequence
 
 from mambamos.training.dataset import MultiScanDataset, scan_window
-from mambamos.training.window import MOVABLE, MOVING
 from mambamos.training.window_augment import (
     WindowAugmentConfig,
     at_rest,
@@ -25,6 +24,7 @@ from mambamos.training.window_motion import (
     pose_noise,
     sweep_distortion,
 )
+from staticmap.labels import MOS_MOVABLE, MOS_MOVING
 from staticmap.scan import Scan
 
 
@@ -65,8 +65,8 @@ def test_frozen_window_repeats_the_current_scan_at_rest(window):
     assert len(frozen) == len(window)
     for i in range(len(frozen)):
         assert np.array_equal(frozen.points[i], window.points[0])
-        assert not (frozen.classes[i] == MOVING).any()
-        assert (frozen.classes[i] == MOVABLE).sum() == (window.classes[0] == MOVING).sum()
+        assert not (frozen.classes[i] == MOS_MOVING).any()
+        assert (frozen.classes[i] == MOS_MOVABLE).sum() == (window.classes[0] == MOS_MOVING).sum()
     assert np.allclose(frozen.origins, window.origins[0])
     noisy = frozen_window(window, rng, noisy=True)
     assert len(noisy.points[1]) < len(window.points[0])  # fresh dropout
@@ -75,9 +75,9 @@ def test_frozen_window_repeats_the_current_scan_at_rest(window):
 
 def test_frozen_object_stands_where_the_current_scan_sees_it(window):
     frozen = freeze_objects(window, np.random.default_rng(0), probability=1.0)
-    car_now = window.points[0][window.classes[0] == MOVING]
+    car_now = window.points[0][window.classes[0] == MOS_MOVING]
     for i in range(len(frozen)):
-        assert not (frozen.classes[i] == MOVING).any()
+        assert not (frozen.classes[i] == MOS_MOVING).any()
         car = frozen.points[i][frozen.instance[i] == 7]
         # Every copy lies within jitter of the current car's place (the old trail is gone).
         assert np.abs(car.mean(0) - car_now.mean(0)).max() < 0.1
@@ -87,11 +87,11 @@ def test_frozen_object_stands_where_the_current_scan_sees_it(window):
 def test_injected_chunks_move_and_are_labelled_moving(window):
     static_window = freeze_objects(window, np.random.default_rng(0), 1.0)  # no real mover left
     moved = inject_motion(static_window, np.random.default_rng(5), (5.0, 5.0))
-    now = moved.classes[0] == MOVING
+    now = moved.classes[0] == MOS_MOVING
     assert now.sum() >= 10
     # In the current scan the chunk stands where it was (same points); older copies moved away.
     assert np.array_equal(moved.points[0], static_window.points[0])
-    oldest = moved.points[-1][moved.classes[-1] == MOVING]
+    oldest = moved.points[-1][moved.classes[-1] == MOS_MOVING]
     assert len(oldest) and np.linalg.norm(oldest.mean(0) - moved.points[0][now].mean(0)) > 0.5
     assert not np.isin(moved.semantic[0][now], (40, 44, 48, 49, 60, 72)).any()  # ground never moves
 
@@ -103,14 +103,14 @@ def test_porous_regions_redraw_static_points_in_every_scan(window):
                for p in porous.points]
     assert all(changed)
     assert not np.array_equal(porous.points[1], porous.points[2])  # a fresh draw per scan
-    assert all(not (c == MOVING).any() for c in porous.classes)
+    assert all(not (c == MOS_MOVING).any() for c in porous.classes)
 
 
 def test_occluded_regions_hide_static_points_from_some_scans(window):
     hidden = occlude_regions(window, np.random.default_rng(6))
     lost = [len(a) - len(b) for a, b in zip(window.points, hidden.points)]
     assert any(n > 0 for n in lost) and all(n >= 0 for n in lost)
-    assert all((b == MOVING).sum() == (a == MOVING).sum() for a, b in zip(window.classes, hidden.classes))
+    assert all((b == MOS_MOVING).sum() == (a == MOS_MOVING).sum() for a, b in zip(window.classes, hidden.classes))
 
 
 def test_pose_noise_keeps_the_current_scan_and_moves_older_ones_rigidly(window):
@@ -158,7 +158,7 @@ def test_augment_window_and_the_training_dataset(tmp_path):
     for index in range(len(dataset)):
         sample = dataset[index]
         if int(sample.point.tn.max()) == 0:  # a single scan: nothing is labelled moving
-            assert not (sample.target == MOVING).any()
+            assert not (sample.target == MOS_MOVING).any()
     plain = MultiScanDataset([folder], num_scans=3, grid_size=0.5, augment=False,
                              window_augment=WindowAugmentConfig())
     assert plain.window_augment is None  # evaluation samples are never transformed

@@ -15,10 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mambamos.data import mos_classes
+from staticmap.labels import MOS_MOVING, mos_classes
 
 log = logging.getLogger(__name__)
-MOVING = 3
 DISTANCE_BINS = (("< 20 m", 0.0, 20.0), ("20-50 m", 20.0, 50.0), (">= 50 m", 50.0, np.inf))
 
 
@@ -60,8 +59,8 @@ class MOSEvaluator:
         if predicted_class.shape != target_class.shape:
             raise ValueError(f"{predicted_class.shape} predictions for {target_class.shape} labels")
         scored = target_class != 0
-        predicted_moving = predicted_class[scored] == MOVING
-        moving = target_class[scored] == MOVING
+        predicted_moving = predicted_class[scored] == MOS_MOVING
+        moving = target_class[scored] == MOS_MOVING
         self.total.add(predicted_moving, moving)
         distance = np.linalg.norm(np.asarray(points, np.float64)[scored], axis=1)
         for name, low, high in DISTANCE_BINS:

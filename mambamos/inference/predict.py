@@ -22,10 +22,9 @@ from tqdm import tqdm
 
 from mambamos.data import scans_to_current_frame, window_to_point
 from mambamos.model import MambaMOS
+from staticmap.labels import MOS_MOVING, MOVING_ID, STATIC_ID
 
 log = logging.getLogger(__name__)
-MOVING = 3
-STATIC_ID, MOVING_ID = 9, 251  # SemanticKITTI ids written to .label files
 
 
 def _device(model: MambaMOS) -> torch.device:
@@ -57,12 +56,12 @@ def predict_window(model: MambaMOS, scans: Seq, poses: Seq[np.ndarray] | None = 
 
 
 def moving_probability(probs: np.ndarray) -> np.ndarray:
-    return np.asarray(probs)[:, MOVING]
+    return np.asarray(probs)[:, MOS_MOVING]
 
 
 def to_semantic_kitti(probs: np.ndarray) -> np.ndarray:
     """uint32 labels: 251 where the moving class wins, else 9."""
-    moving = np.argmax(probs, axis=1) == MOVING
+    moving = np.argmax(probs, axis=1) == MOS_MOVING
     return np.where(moving, MOVING_ID, STATIC_ID).astype(np.uint32)
 
 

@@ -17,7 +17,7 @@ from typing import Sequence as Seq
 import numpy as np
 import torch
 
-from mambamos.data import collate, mos_classes, scans_to_current_frame, window_frames
+from mambamos.data import collate, scans_to_current_frame, window_frames
 from mambamos.ops.grid import grid_sample
 from mambamos.point import Point
 from mambamos.training.augment import augment_points, sphere_crop
@@ -29,6 +29,7 @@ from mambamos.training.window_augment import (
     window_offsets,
 )
 from staticmap.errors import DataError
+from staticmap.labels import mos_classes
 
 log = logging.getLogger(__name__)
 

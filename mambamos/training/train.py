@@ -34,7 +34,7 @@ log = logging.getLogger(__name__)
 @dataclass
 class TrainSettings:
     data: list[str]
-    out: str = "runs/mambamos"
+    out: str  # the run folder (last.pt, log.jsonl, settings.json); no default into the working folder
     preset: str = "cpu"
     model_overrides: dict = field(default_factory=dict)
     epochs: float = 50  # may be fractional: the schedule spans ceil(epochs x batches per epoch) steps

@@ -6,7 +6,6 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-STATIC, MOVABLE, MOVING = 1, 2, 3  # MambaMOS classes (0 is ignored)
 GROUND_SEMANTICS = (40, 44, 48, 49, 60, 72)  # road, parking, sidewalk, other-ground, lane-marking, terrain
 
 

@@ -27,7 +27,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from mambamos.training import window_motion as motion
-from mambamos.training.window import MOVABLE, MOVING, Window
+from mambamos.training.window import Window
+from staticmap.labels import MOS_MOVABLE, MOS_MOVING
 
 
 @dataclass
@@ -54,7 +55,7 @@ class WindowAugmentConfig:
 
 def at_rest(classes: np.ndarray) -> np.ndarray:
     """Classes of a window without temporal evidence: moving becomes movable at rest."""
-    return np.where(classes == MOVING, MOVABLE, classes)
+    return np.where(classes == MOS_MOVING, MOS_MOVABLE, classes)
 
 
 def frozen_window(window: Window, rng: np.random.Generator, noisy: bool) -> Window:
@@ -79,7 +80,7 @@ def frozen_window(window: Window, rng: np.random.Generator, noisy: bool) -> Wind
 
 def freeze_objects(window: Window, rng: np.random.Generator, probability: float) -> Window:
     """Moving instances (each with ``probability``) shown standing where the current scan sees them."""
-    current_moving = window.classes[0] == MOVING
+    current_moving = window.classes[0] == MOS_MOVING
     instances = [k for k in np.unique(window.instance[0][current_moving]) if k != 0]
     chosen = [k for k in instances if rng.random() < probability]
     if not chosen:
@@ -88,17 +89,17 @@ def freeze_objects(window: Window, rng: np.random.Generator, probability: float)
     template = tuple(a[in_current] for a in window.scan(0))
 
     def replace_scan(i: int, arrays):
-        chosen_here = np.isin(arrays[4], chosen) & (arrays[2] == MOVING)
+        chosen_here = np.isin(arrays[4], chosen) & (arrays[2] == MOS_MOVING)
         if i == 0:
             out = list(arrays)
-            out[2] = np.where(chosen_here, MOVABLE, arrays[2])
+            out[2] = np.where(chosen_here, MOS_MOVABLE, arrays[2])
             return tuple(out)
         keep = ~chosen_here
         sampled = rng.random(len(template[0])) < rng.uniform(0.6, 1.0)  # another scan samples it differently
         jitter = rng.normal(0.0, 0.01, (int(sampled.sum()), 3)).astype(np.float32)
         copies = [t[sampled] for t in template]
         copies[0] = copies[0] + jitter
-        copies[2] = np.full(len(copies[2]), MOVABLE)
+        copies[2] = np.full(len(copies[2]), MOS_MOVABLE)
         return tuple(np.concatenate([a[keep], c]) for a, c in zip(arrays, copies))
 
     return window.map(replace_scan)

@@ -5,14 +5,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from mambamos.training.window import GROUND_SEMANTICS, MOVABLE, MOVING, STATIC, Window
+from mambamos.training.window import GROUND_SEMANTICS, Window
+from staticmap.labels import MOS_MOVABLE, MOS_MOVING, MOS_STATIC
 
 
 def _structure(arrays, max_range: float, origin: np.ndarray) -> np.ndarray:
     """Static or at-rest points that are not ground, within ``max_range`` of ``origin``."""
     xyz, _, classes, semantic, _ = arrays
     near = np.linalg.norm(xyz - origin, axis=1) < max_range
-    return np.isin(classes, (STATIC, MOVABLE)) & ~np.isin(semantic, GROUND_SEMANTICS) & near
+    return np.isin(classes, (MOS_STATIC, MOS_MOVABLE)) & ~np.isin(semantic, GROUND_SEMANTICS) & near
 
 
 def _random_box(rng: np.random.Generator, centre: np.ndarray, horizontal: tuple, vertical: tuple):
@@ -68,7 +69,7 @@ def inject_motion(window: Window, rng: np.random.Generator, speed: tuple[float, 
             moved = (xyz[members] - centre) @ rotation.T + centre - velocity * t
             xyz, classes = xyz.copy(), classes.copy()
             xyz[members] = moved.astype(np.float32)
-            classes[members] = MOVING
+            classes[members] = MOS_MOVING
             return xyz, inten, classes, semantic, instance
 
         if np.count_nonzero(inside(window.points[0])) >= 10:

@@ -58,7 +58,7 @@ def _pause_if_asked(stage: str) -> None:
         time.sleep(120)
 
 
-def build_static_map(sequence, config: BuildConfig | None = None, out: str | Path = "map",
+def build_static_map(sequence, config: BuildConfig | None, out: str | Path,
                      frames: str | None = None, progress: bool = True,
                      overwrite: bool = False) -> dict:
     """Build the clean static map of ``sequence`` into ``out``; returns the report.

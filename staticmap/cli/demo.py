@@ -14,7 +14,7 @@ DEMO_SEED = 42
 
 @app.command()
 def demo(
-    out: Path = typer.Option(Path("staticmap_demo"), "--out", "-o", help="Output folder."),
+    out: Path = typer.Option(..., "--out", "-o", help="Output folder."),
     frames: int = typer.Option(60, "--frames", "-n", min=10, help="Scans to simulate (10 Hz)."),
     seed: int = typer.Option(DEMO_SEED, "--seed", "-s", help="Seed of the simulated town and traffic."),
 ) -> None:

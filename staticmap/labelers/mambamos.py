@@ -43,9 +43,8 @@ class MambaMOSLabeler:
         return sliding_window_labels(scans, self.window, self.predict)
 
     def predict(self, window: Sequence[Scan], poses: np.ndarray) -> list[np.ndarray]:
-        """Moving probabilities of every point of every scan of a window (oldest first)."""
+        """Moving probabilities of every point of every scan of a window (newest first)."""
         from mambamos.inference.predict import moving_probability, predict_window
 
-        # mambamos windows run newest first (scan 0 is the current one).
-        probabilities = predict_window(self.model, list(window)[::-1], list(poses[::-1]))
-        return [moving_probability(p).astype(np.float32) for p in probabilities[::-1]]
+        probabilities = predict_window(self.model, list(window), list(poses))
+        return [moving_probability(p).astype(np.float32) for p in probabilities]

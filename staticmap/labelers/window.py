@@ -10,7 +10,8 @@ import numpy as np
 from staticmap.labelers.fusion import LogOddsFusion
 from staticmap.scan import Scan
 
-# predict(scans, poses) -> one (N_i,) moving-probability array per scan of the window.
+# predict(scans, poses) -> one (N_i,) moving-probability array per scan of the window. Windows
+# run newest first (scan 0 is the current one), as mambamos takes them.
 WindowPredictor = Callable[[Sequence[Scan], np.ndarray], list]
 
 
@@ -37,8 +38,9 @@ def sliding_window_labels(
 
 
 def _predict_into(fusion: LogOddsFusion, items: list, predict: WindowPredictor) -> None:
-    window_scans = [scan for scan, _ in items]
-    poses = np.stack([pose for _, pose in items])
+    newest_first = items[::-1]  # the buffer holds the scans oldest first
+    window_scans = [scan for scan, _ in newest_first]
+    poses = np.stack([pose for _, pose in newest_first])
     predictions = predict(window_scans, poses)
     if len(predictions) != len(window_scans):
         raise ValueError(f"predictor gave {len(predictions)} outputs for {len(window_scans)} scans")
