@@ -35,7 +35,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from benchmarks.bench_odometry import _machine
+from benchmarks._common import machine
 
 # name: (what differs, SimulationConfig fields)
 TOWNS = {
@@ -175,7 +175,7 @@ def main() -> None:
               f"clean {results[name]['clean']['missed']}, drift {results[name]['drift']['missed']}\n"
               f"{_row(name, results[name], 'clean')}\n{_row(name, results[name], 'drift')}",
               file=sys.stderr, flush=True)
-    print(f"machine: {_machine()}")
+    print(f"machine: {machine()}")
     print(f"command: python {' '.join(sys.argv)}\n")
     print("| town | what differs |\n|---|---|")
     for name in names:

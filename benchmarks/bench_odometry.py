@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import sys
 import time
 
@@ -24,18 +23,7 @@ import numpy as np
 
 # Benchmark the checkout this script lives in, not whichever staticmap is installed.
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-
-def _machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as handle:
-            names = [line.split(":", 1)[1].strip() for line in handle if line.startswith("model name")]
-        cpu = names[0] if names else cpu
-    except OSError:
-        pass
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return f"{cpu}, {os.cpu_count()} cores, load {load:.1f}, Python {platform.python_version()}"
+from benchmarks._common import machine  # noqa: E402
 
 
 def _simulate(frames: int):
@@ -127,7 +115,7 @@ def main() -> None:
     loop_sequence, loop_scans = (sequence, scans) if args.loop_frames == args.frames else _simulate(args.loop_frames)
     loops = bench_loops(loop_sequence, loop_scans, config)
 
-    print(f"machine: {_machine()}")
+    print(f"machine: {machine()}")
     print(f"command: python {' '.join(sys.argv)}")
     print(f"scans: simulated 64-beam, {points:.0f} points each, max_range {config.max_range} m, "
           f"voxel {config.voxel_size} m\n")

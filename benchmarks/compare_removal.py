@@ -26,7 +26,6 @@ import dataclasses
 import json
 import logging
 import os
-import platform
 import resource
 import sys
 import tempfile
@@ -39,6 +38,7 @@ from typing import Callable
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the shared _sequences module
+from _common import machine  # noqa: E402
 from _sequences import drive, ensure_sequence  # noqa: E402
 
 logger = logging.getLogger(__name__)
@@ -251,11 +251,11 @@ def mambamos_available(weights: str | None) -> str | None:
     """None when MambaMOS rows can run, else why not."""
     if weights is not None:
         return None if Path(weights).exists() else f"--weights {weights} does not exist"
-    from mambamos.weights import shipped_names
+    from mambamos.weights import DEFAULT_WEIGHTS, shipped_names
 
-    if "default" in shipped_names():
+    if DEFAULT_WEIGHTS in shipped_names():
         return None
-    return "MambaMOS rows skipped: mambamos/weights/default.pt is not shipped yet (or pass --weights)"
+    return f"MambaMOS rows skipped: mambamos/weights/{DEFAULT_WEIGHTS}.pt is missing (or pass --weights)"
 
 
 def _cell(value, spec: str) -> str:
@@ -311,19 +311,6 @@ def plot(rows: list[dict], path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
-
-
-def machine() -> str:
-    """CPU model, cores, Python and the load at the start (timings are only comparable within
-    one run: the machine may be shared)."""
-    model = platform.processor() or platform.machine()
-    cpuinfo = Path("/proc/cpuinfo")
-    if cpuinfo.exists():
-        names = [line.split(":", 1)[1].strip() for line in cpuinfo.read_text().splitlines()
-                 if line.startswith("model name")]
-        model = names[0] if names else model
-    load = f", load {os.getloadavg()[0]:.1f}" if hasattr(os, "getloadavg") else ""
-    return f"{model}, {os.cpu_count()} cores{load}, python {platform.python_version()}"
 
 
 def skip_mambamos(methods: list[str], weights: str | None) -> tuple[list[str], list[str]]:

@@ -5,7 +5,7 @@ The same as the CLI:
     staticmap build data/sim --out data/sim_map --labeler oracle --poses ground-truth
 Run: python examples/build_static_map.py [SEQUENCE_FOLDER] [OUT] [LABELER]
 Without a folder it simulates a short 32-beam drive first. LABELER is oracle (ground-truth
-labels, the default here), none (free-space evidence only) or mambamos (once its weights ship).
+labels, the default here), none (free-space evidence only) or mambamos (the shipped default weights).
 """
 
 import sys

@@ -17,17 +17,14 @@ from ouster_capture import PERIOD_NS, write_capture  # noqa: E402
 from staticmap.cli import app  # noqa: E402
 from staticmap.datasets import open_sequence  # noqa: E402
 from staticmap.errors import DataError  # noqa: E402
-from staticmap.simulation import SimulationConfig, simulate  # noqa: E402
-from staticmap.simulation.config import SensorConfig  # noqa: E402
 
 FRAMES = 8
 START_NS = 1_700_000_000_000_000_000
 
 
 @pytest.fixture(scope="module")
-def sim_scans():
-    config = SimulationConfig(frames=FRAMES, seed=7, sensor=SensorConfig(beams=64, columns=512))
-    return list(simulate(config))
+def sim_scans(simulated_scans):
+    return simulated_scans(FRAMES, beams=64, columns=512)
 
 
 @pytest.fixture(scope="module")

@@ -16,8 +16,6 @@ from staticmap.datasets import open_sequence  # noqa: E402
 from staticmap.datasets.rosbag_writer import pointcloud2, write_rosbag  # noqa: E402
 from staticmap.errors import DataError  # noqa: E402
 from staticmap.scan import Scan  # noqa: E402
-from staticmap.simulation import SimulationConfig, simulate  # noqa: E402
-from staticmap.simulation.config import SensorConfig  # noqa: E402
 
 FRAMES = 8
 START = 1.7e9  # header stamps in 2023, as a real recording has
@@ -31,9 +29,8 @@ def azimuth_times(points: np.ndarray, period: float = 0.1) -> np.ndarray:
 
 
 @pytest.fixture(scope="module")
-def sim_scans():
-    config = SimulationConfig(frames=FRAMES, seed=7, sensor=SensorConfig(beams=16, columns=360))
-    return list(simulate(config))
+def sim_scans(simulated_scans):
+    return simulated_scans(FRAMES, beams=16, columns=360)
 
 
 @pytest.fixture(scope="module")

@@ -27,7 +27,6 @@ def test_fusion_sums_log_odds_with_a_half_prior():
     fusion.add(3, np.array([0.9, 0.2]))
     fusion.add(3, np.array([0.8, 0.4]))
     expected = logit(np.array([0.9, 0.2])) + logit(np.array([0.8, 0.4]))
-    assert fusion.count(3) == 2
     np.testing.assert_allclose(fusion.pop(3), expected, rtol=1e-5)
     assert len(fusion) == 0
     np.testing.assert_allclose(probability(logit(np.array([0.3]))), [0.3], rtol=1e-5)

@@ -7,7 +7,7 @@ import torch
 import torch.nn.functional as F
 
 from mambamos.ops.pooling import SerializedPooling, SerializedUnpooling
-from mambamos.ops.sparse import SubMConv3d, neighbour_pairs, neighbour_table
+from mambamos.ops.sparse import SubMConv3d, neighbour_pairs
 from mambamos.point import Point
 
 
@@ -21,32 +21,22 @@ def random_voxels(seed=0, side=7, count=120, batches=2):
     return torch.cat(grids), torch.cat(batch)
 
 
-def test_neighbour_table_finds_exactly_the_occupied_neighbours():
+def test_neighbour_pairs_find_exactly_the_occupied_neighbours():
     grid, batch = random_voxels()
-    table = neighbour_table(grid, batch)
-    n = grid.shape[0]
-    assert torch.equal(table[:, 13], torch.arange(n))  # the centre offset is the voxel itself
-    occupied = {(int(b), *map(int, g)) for g, b in zip(grid, batch)}
-    for i in range(0, n, 7):
-        for k in range(27):
-            dx, dy, dz = k // 9 - 1, (k // 3) % 3 - 1, k % 3 - 1
-            key = (int(batch[i]), int(grid[i, 0]) + dx, int(grid[i, 1]) + dy, int(grid[i, 2]) + dz)
-            j = int(table[i, k])
-            if key in occupied:
-                assert j < n and (int(batch[j]), *map(int, grid[j])) == key
-            else:
-                assert j == n
-    # the pairs list the same neighbours, offsets 14..26 mirrored from 0..12
     pairs = neighbour_pairs(grid, batch)
+    n = grid.shape[0]
+    assert pairs[13] is None  # the centre offset is every voxel itself
+    occupied = {(int(b), *map(int, g)): j for j, (g, b) in enumerate(zip(grid, batch))}
     for k in range(27):
         if k == 13:
-            assert pairs[k] is None
             continue
         rows, sources = pairs[k]
-        expected_rows = torch.nonzero(table[:, k] < n).squeeze(1)
-        order = torch.argsort(rows)
-        assert torch.equal(rows[order], expected_rows)
-        assert torch.equal(sources[order], table[expected_rows, k])
+        found = dict(zip(rows.tolist(), sources.tolist()))
+        assert len(found) == len(rows)  # one neighbour per voxel and offset
+        dx, dy, dz = k // 9 - 1, (k // 3) % 3 - 1, k % 3 - 1
+        for i in range(n):
+            key = (int(batch[i]), int(grid[i, 0]) + dx, int(grid[i, 1]) + dy, int(grid[i, 2]) + dz)
+            assert found.get(i) == occupied.get(key)
 
 
 def test_submconv_equals_dense_conv3d_on_active_voxels():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from staticmap.poses.graph import PoseGraphConfig, optimize_pose_graph, smooth_trajectory
+from staticmap.poses.graph import PoseGraphConfig, optimize_pose_graph
 from staticmap.poses.loops.closure import Closure
 from staticmap.poses.trajectory import trajectory_error
 from tests.test_odometry_synthetic import loop_trajectory
@@ -43,10 +43,10 @@ def loop():
 
 def test_without_closures_the_odometry_comes_back_unchanged(loop):
     _, odometry, _ = loop
-    assert np.array_equal(smooth_trajectory(odometry, []), odometry)
+    assert np.array_equal(optimize_pose_graph(odometry, []).poses, odometry)
     # A closure that the graph rejects also leaves the odometry exactly as it was.
     wrong = Closure(200, 40, np.eye(4))
-    assert np.array_equal(smooth_trajectory(odometry, [wrong]), odometry)
+    assert np.array_equal(optimize_pose_graph(odometry, [wrong]).poses, odometry)
 
 
 def test_closures_cut_injected_yaw_drift_by_80_percent(loop):
@@ -83,7 +83,7 @@ def test_a_wrong_closure_moves_the_trajectory_by_less_than_half_a_metre(loop, ga
 
 def test_huber_kernel_also_recovers_the_loop(loop):
     reference, odometry, closures = loop
-    poses = smooth_trajectory(odometry, closures, PoseGraphConfig(robust_kernel="huber"))
+    poses = optimize_pose_graph(odometry, closures, PoseGraphConfig(robust_kernel="huber")).poses
     assert trajectory_error(poses, reference).ate_rmse < 0.2 * trajectory_error(odometry, reference).ate_rmse
 
 
@@ -103,7 +103,7 @@ def test_a_weak_odometry_edge_lets_a_closure_absorb_a_jump():
 
 def test_bad_shapes_and_indices():
     with pytest.raises(ValueError, match="N, 4, 4"):
-        smooth_trajectory(np.eye(4), [])
+        optimize_pose_graph(np.eye(4), []).poses
     poses = loop_trajectory(step=2.0, laps=0.5)
     result = optimize_pose_graph(poses, [Closure(5, 500, np.eye(4))])
     assert "not in" in result.rejected[0][1]

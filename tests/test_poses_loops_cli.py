@@ -12,12 +12,8 @@ from staticmap.cli import app
 
 
 @pytest.fixture(scope="module")
-def simulated(tmp_path_factory):
-    out = tmp_path_factory.mktemp("sim") / "seq"
-    result = CliRunner().invoke(app, ["simulate", str(out), "--frames", "12", "--beams", "32",
-                                      "--columns", "512"])
-    assert result.exit_code == 0, result.output
-    return out
+def simulated(simulated_sequence):
+    return simulated_sequence(12)
 
 
 @pytest.mark.parametrize("sources, expected", [

@@ -36,16 +36,6 @@ def _lookup(grid_coord: torch.Tensor, batch: torch.Tensor, offsets: torch.Tensor
     return torch.where(found, sort_index[pos], torch.full_like(pos, n)).view(n, k)
 
 
-def neighbour_table(grid_coord: torch.Tensor, batch: torch.Tensor) -> torch.Tensor:
-    """(N, 27) index of each voxel's neighbour at every kernel offset, N where there is none.
-
-    Voxels must be unique per (batch, grid_coord).
-    """
-    if grid_coord.shape[0] == 0:
-        return torch.zeros(0, 27, dtype=torch.long, device=grid_coord.device)
-    return _lookup(grid_coord, batch, OFFSETS.to(grid_coord.device))
-
-
 def neighbour_pairs(grid_coord: torch.Tensor, batch: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor] | None]:
     """Per kernel offset k, (output rows, input rows) of the voxel pairs at that offset; None
     for the centre (k = 13, every voxel itself). Only the 13 offsets before the centre are

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import logging
 import tempfile
 from pathlib import Path
 from typing import Iterator
@@ -12,8 +11,6 @@ import numpy as np
 from staticmap.build.config import PosesConfig
 from staticmap.errors import DataError
 from staticmap.scan import Scan, check_poses
-
-logger = logging.getLogger(__name__)
 
 
 def parse_frames(text: str | None, count: int) -> range:

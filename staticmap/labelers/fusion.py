@@ -26,32 +26,21 @@ class LogOddsFusion:
     def __init__(self, prior: float = 0.5):
         self.prior_log_odds = float(logit(np.array([prior]))[0])
         self._sums: dict[int, np.ndarray] = {}
-        self._counts: dict[int, int] = {}
 
     def add(self, scan_index: int, probabilities: np.ndarray) -> None:
         """Fuse one prediction (moving probabilities for every point of the scan)."""
         update = logit(probabilities) - self.prior_log_odds
         if scan_index not in self._sums:
             self._sums[scan_index] = np.full(len(update), self.prior_log_odds, np.float32)
-            self._counts[scan_index] = 0
         if len(update) != len(self._sums[scan_index]):
             raise ValueError(
                 f"scan {scan_index}: {len(update)} predictions for "
                 f"{len(self._sums[scan_index])} points"
             )
         self._sums[scan_index] += update
-        self._counts[scan_index] += 1
-
-    def count(self, scan_index: int) -> int:
-        """How many predictions the scan has received so far."""
-        return self._counts.get(scan_index, 0)
-
-    def log_odds(self, scan_index: int) -> np.ndarray:
-        return self._sums[scan_index].copy()
 
     def pop(self, scan_index: int) -> np.ndarray:
         """The fused log-odds of a scan; its accumulator is freed."""
-        self._counts.pop(scan_index)
         return self._sums.pop(scan_index)
 
     def __len__(self) -> int:

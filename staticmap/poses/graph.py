@@ -67,16 +67,6 @@ class PoseGraphResult:
     final_error: float = 0.0
 
 
-def smooth_trajectory(
-    odometry_poses: np.ndarray,
-    closures: list[Closure],
-    config: PoseGraphConfig | None = None,
-    weak_scans: np.ndarray | None = None,
-) -> np.ndarray:
-    """Smoothed poses (N,4,4) from odometry poses and loop closures (see ``optimize_pose_graph``)."""
-    return optimize_pose_graph(odometry_poses, closures, config, weak_scans).poses
-
-
 def optimize_pose_graph(
     odometry_poses: np.ndarray,
     closures: list[Closure],

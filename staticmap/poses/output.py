@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-import logging
 from pathlib import Path
 
 import numpy as np
 
 from staticmap.poses.pipeline import PosesResult
-
-log = logging.getLogger(__name__)
 
 FILES = {
     "odometry_poses": "odometry_poses.txt",

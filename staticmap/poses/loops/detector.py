@@ -21,7 +21,6 @@ anchor (sensor frames sit a sensor height above it); the shift is undone on the 
 
 from __future__ import annotations
 
-import logging
 from typing import Literal
 
 import numpy as np
@@ -36,8 +35,6 @@ from staticmap.poses.loops.proximity import (
 )
 
 __all__ = ["LoopClosureConfig", "LoopDetector"]
-
-log = logging.getLogger(__name__)
 
 
 class LoopClosureConfig(BaseModel):
