@@ -36,7 +36,8 @@ def odometry_poses(sequence, cache: Path | None) -> np.ndarray:
 
 def flagged_shares(model, scans: list, poses: np.ndarray, frames: list[int]) -> dict[str, list[float]]:
     """Moving share of the current scan in the posed, frozen and single-scan windows."""
-    from mambamos.inference.predict import MOVING, predict_window
+    from mambamos.inference.predict import predict_window
+    from staticmap.labels import MOS_MOVING
 
     num_scans = model.config.num_scans
     shares: dict[str, list[float]] = {"window": [], "frozen": [], "single": []}
@@ -49,7 +50,7 @@ def flagged_shares(model, scans: list, poses: np.ndarray, frames: list[int]) -> 
         }
         for name, (window, window_poses) in cases.items():
             probabilities = predict_window(model, window, window_poses)[0]
-            shares[name].append(float(np.mean(np.argmax(probabilities, axis=1) == MOVING)))
+            shares[name].append(float(np.mean(np.argmax(probabilities, axis=1) == MOS_MOVING)))
     return shares
 
 

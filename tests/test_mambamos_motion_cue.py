@@ -8,13 +8,14 @@ import pytest
 from real_data import require_kitti360
 
 from mambamos.checkpoint import load_model
-from mambamos.inference.predict import MOVING, predict_window
+from mambamos.inference.predict import predict_window
+from staticmap.labels import MOS_MOVING
 
 
 def moving_share(model, scans, poses=None) -> float:
     """Share of the current scan's points whose argmax is 'moving'."""
     probabilities = predict_window(model, scans, poses)[0]
-    return float(np.mean(np.argmax(probabilities, axis=1) == MOVING))
+    return float(np.mean(np.argmax(probabilities, axis=1) == MOS_MOVING))
 
 
 @pytest.fixture(scope="module")
@@ -99,7 +100,7 @@ def _new_shape_counts(model, sequence) -> dict[str, int]:
     counts = dict(moving_found=0, moving=0, standing_flagged=0, standing=0)
     for frame in range(24, len(sequence), 4):
         scans = [sequence[max(frame - i, 0)] for i in range(model.config.num_scans)]
-        flagged = np.argmax(predict_window(model, scans)[0], axis=1) == MOVING
+        flagged = np.argmax(predict_window(model, scans)[0], axis=1) == MOS_MOVING
         moving = mos_classes(scans[0].labels) == 3
         standing = np.isin(semantic(scans[0].labels), MOVABLE_IDS)
         counts["moving_found"] += int((flagged & moving).sum())
