@@ -90,11 +90,13 @@ def drifted_step(step: np.ndarray, degrees_per_m: float) -> np.ndarray:
 
 def evaluate(detector, poses, truth, graph_config, seconds: float) -> dict:
     from staticmap.loop_revisits import score_revisits, true_revisits
-    from staticmap.pose_graph import optimize_pose_graph
+    from staticmap.loop_passes import close_loops
     from staticmap.trajectory import trajectory_error
 
     config = detector.config
-    result = optimize_pose_graph(poses, detector.closures, graph_config)
+    start = time.perf_counter()
+    result = close_loops(poses, detector, graph_config)  # the graph, and more rounds of candidates
+    seconds += time.perf_counter() - start
     revisits = true_revisits(detector.local_maps, truth, config.min_overlap, config.voxel_size,
                              config.proximity.min_travel)
     score = score_revisits(revisits, result.accepted, truth)
@@ -103,7 +105,7 @@ def evaluate(detector, poses, truth, graph_config, seconds: float) -> dict:
     return {"maps": len(detector.local_maps), "revisits": len(revisits), "recall": score.recall,
             "recall_places": places.recall, "false": len(score.false_closures),
             "missed": score.missed, "counts": detector.counts, "used": used,
-            "accepted": len(result.accepted), "seconds": seconds,
+            "accepted": len(result.accepted), "rounds": list(detector.rounds), "seconds": seconds,
             "ate_before": trajectory_error(poses, truth).ate_rmse,
             "ate_after": trajectory_error(result.poses, truth).ate_rmse}
 

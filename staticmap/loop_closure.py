@@ -55,6 +55,11 @@ class LoopClosureConfig(BaseModel):
     max_icp_correction: float = Field(3.0, gt=0, description="m ICP may move the candidate")
     sources: Literal["map_closures", "proximity", "both"] = Field(
         "both", description="candidate sources: place recognition, the odometry prior, or both")
+    passes: int = Field(
+        2, ge=1, description="rounds of proximity candidates (``loop_passes``): after the pose "
+        "graph has used the first round's closures the drift around them is corrected, so the "
+        "maps just before a revisit's first closure, whose prior was 7-10 m and 7-12 deg off with "
+        "0.03 deg/m of yaw drift (too far for the ICP), are proposed again from the smoothed poses")
     proximity: ProximityConfig = ProximityConfig()
 
 
@@ -82,6 +87,8 @@ class LoopDetector:
         self.local_maps: list[LocalMap] = []
         self.counts = {source: {"candidates": 0, "verified": 0} for source in self.sources}
         self.closures: list[Closure] = []
+        self.tried: dict[tuple[int, int], list[np.ndarray]] = {}  # (query, reference) -> guesses
+        self.rounds: list[int] = []  # closures verified per round (``loop_passes.close_loops``)
         self._correction: Correction | None = None
         self._anchor_pose: np.ndarray | None = None
         self._anchor = self._last = 0
@@ -155,12 +162,19 @@ class LoopDetector:
         return found
 
     def _verify(self, reference: LocalMap, local: LocalMap, offers: list) -> None:
+        closure = self.verify_offers(reference, local, offers)
+        if closure is not None:
+            self._correction = correction_from(closure, local.pose, reference.pose, local.travel)
+
+    def verify_offers(self, reference: LocalMap, local: LocalMap, offers: list) -> Closure | None:
+        """ICP from each distinct (source, T_query_ref guess, inliers) offer until one passes the
+        gates; the closure is counted per proposing source and kept in ``closures``."""
         from staticmap.loop_verify import verify_candidate
 
         origins = tuple(source for source, _, _ in offers)
         for source in origins:
             self.counts[source]["candidates"] += 1
-        tried: list[np.ndarray] = []
+        tried = self.tried.setdefault((local.id, reference.id), [])
         for source, guess, _ in offers:
             if any(np.allclose(guess, seen, atol=0.05) for seen in tried):
                 continue  # the same start gives the same ICP answer
@@ -178,8 +192,8 @@ class LoopDetector:
             for source in origins:
                 self.counts[source]["verified"] += 1
             self.closures.append(closure)
-            self._correction = correction_from(closure, local.pose, reference.pose, local.travel)
-            return
+            return closure
+        return None
 
 
 def _shift(dz: float) -> np.ndarray:

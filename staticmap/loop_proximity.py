@@ -50,6 +50,12 @@ class ProximityConfig(BaseModel):
     correction_travel: float = Field(
         150.0, ge=0, description="m of path after a verified closure over which its drift "
         "correction moves the prior; farther on the drift has grown again")
+    retry_shift: float = Field(
+        0.5, ge=0, description="m: a later round retries a pair already tried only if its guess "
+        "moved more than this (or ``retry_turn_deg``); ICP with 1 m correspondences started "
+        "nearer than that to a failed start ends in the same place")
+    retry_turn_deg: float = Field(1.0, ge=0, description="deg, see ``retry_shift`` (1 deg moves "
+                                  "a point 20 m away, a local map's length, by 0.35 m)")
 
 
 @dataclass
