@@ -89,6 +89,7 @@ class LoopDetector:
         self.closures: list[Closure] = []
         self.tried: dict[tuple[int, int], list[np.ndarray]] = {}  # (query, reference) -> guesses
         self.rounds: list[int] = []  # closures verified per round (``loop_passes.close_loops``)
+        self.round_seconds = 0.0  # time of the rounds after the first
         self._correction: Correction | None = None
         self._anchor_pose: np.ndarray | None = None
         self._anchor = self._last = 0

@@ -15,6 +15,7 @@ see every closure of every round.
 from __future__ import annotations
 
 import logging
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -66,15 +67,18 @@ def reverify(detector: LoopDetector, poses: np.ndarray) -> list[Closure]:
 def close_loops(poses: np.ndarray, detector: LoopDetector, config: PoseGraphConfig | None = None,
                 weak_scans: np.ndarray | None = None) -> PoseGraphResult:
     """The pose graph over the detector's closures, re-solved after each round that adds some
-    (at most ``LoopClosureConfig.passes`` rounds; ``detector.rounds`` counts each's closures)."""
+    (at most ``LoopClosureConfig.passes`` rounds; ``detector.rounds`` counts each's closures,
+    ``detector.round_seconds`` is the later rounds' candidate search and ICP)."""
     result = optimize_pose_graph(poses, detector.closures, config, weak_scans)
-    detector.rounds = [len(detector.closures)]
+    detector.rounds, detector.round_seconds = [len(detector.closures)], 0.0
     if "proximity" not in detector.sources:
         return result
     for _ in range(1, detector.config.passes):
         if not result.accepted:
             break  # nothing corrected: the poses are the odometry's, already searched
+        start = time.perf_counter()
         found = reverify(detector, result.poses)
+        detector.round_seconds += time.perf_counter() - start
         detector.rounds.append(len(found))
         if not found:
             break

@@ -20,7 +20,8 @@ Stage by stage (e.g. to feed the loop detector poses of your own)::
     frames = []
     run = run_odometry(sequence, config.odometry,
                        lambda f: detector.add(len(frames), f.points, f.pose) or frames.append(f.index))
-    graph = optimize_pose_graph(run.poses, detector.finish(), config.graph)
+    detector.finish()
+    graph = close_loops(run.poses, detector, config.graph)  # or optimize_pose_graph: one round
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import numpy as np
 from pydantic import BaseModel
 
 from staticmap.loop_closure import Closure, LoopClosureConfig, LoopDetector
+from staticmap.loop_passes import close_loops
 from staticmap.odometry import Odometry, OdometryConfig, OdometryFrame, derive_config
 from staticmap.pose_graph import PoseGraphConfig, optimize_pose_graph
 from staticmap.scan import Sequence
@@ -146,7 +148,11 @@ def estimate_poses(
         loop_seconds[0] += time.perf_counter() - start
     start = time.perf_counter()
     weak = np.array([s != "ok" for s in odometry.status])
-    graph = optimize_pose_graph(odometry.poses, closures, config.graph, weak)
+    if detector is not None:  # the graph, then more rounds of candidates from its solution
+        graph = close_loops(odometry.poses, detector, config.graph, weak)
+        loop_seconds[0] += detector.round_seconds
+    else:
+        graph = optimize_pose_graph(odometry.poses, closures, config.graph, weak)
     result = PosesResult(
         config=config, odometry=odometry, poses=graph.poses, closures=graph.accepted,
         rejected=graph.rejected,
@@ -154,7 +160,7 @@ def estimate_poses(
         local_maps=len(detector.local_maps) if detector else 0,
         sources=source_counts(detector.counts, graph.accepted) if detector else {},
         seconds={"odometry": odometry.seconds, "loops": loop_seconds[0],
-                 "graph": time.perf_counter() - start},
+                 "graph": time.perf_counter() - start - (detector.round_seconds if detector else 0.0)},
     )
     if not config.detect_loops:
         log.info("loop detection is off: the smoothed poses are the odometry poses")
