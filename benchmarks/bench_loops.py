@@ -9,9 +9,10 @@ both candidate sources (map_closures and proximity):
 2. with the odometry poses carrying an injected yaw drift of ``--drift`` degrees per metre
    travelled (a revisit after a long drive with drift).
 
-Each detector's closures go through the pose graph. A revisit is a local map whose true path
-comes within 10 m of an earlier map's, at least ``proximity.min_travel`` m of path back, and that,
-placed by the ground-truth poses, shares at least ``min_overlap`` of its voxels with it
+Each detector's closures go through the pose graph, and the proximity source proposes again
+from the graph's solution (``staticmap.loop_passes``: a second round). A revisit is a local
+map whose true path comes within 10 m of an earlier map's, at least ``proximity.min_travel`` m
+of path back, and that, placed by the ground-truth poses, shares at least ``min_overlap`` of its voxels with it
 (``staticmap.loop_revisits``); it is found when
 a closure the graph used joins it to an earlier map within 1 m / 2 deg of the ground truth;
 a used closure off by more is a false closure. "map_closures alone" counts the revisits found
@@ -89,8 +90,8 @@ def drifted_step(step: np.ndarray, degrees_per_m: float) -> np.ndarray:
 
 
 def evaluate(detector, poses, truth, graph_config, seconds: float) -> dict:
-    from staticmap.loop_revisits import score_revisits, true_revisits
     from staticmap.loop_passes import close_loops
+    from staticmap.loop_revisits import score_revisits, true_revisits
     from staticmap.trajectory import trajectory_error
 
     config = detector.config
@@ -154,6 +155,7 @@ def _row(name: str, town: dict, case: str) -> str:
     return (f"| {name} | {town['frames']} / {town['route_m']:.0f} m | {r['maps']} | {r['revisits']} "
             f"| {c['map_closures']['candidates']} / {c['proximity']['candidates']} "
             f"| {c['map_closures']['verified']} / {c['proximity']['verified']} "
+            f"| {sum(r['rounds'][1:])} "
             f"| {r['accepted']} ({u['map_closures']} / {u['proximity']}) "
             f"| {100 * r['recall']:.0f} % ({100 * r['recall_places']:.0f} %) | {r['false']} "
             f"| {r['ate_before']:.3f} -> {r['ate_after']:.3f} "
@@ -183,11 +185,11 @@ def main() -> None:
     for name in names:
         print(f"| {name} | {TOWNS[name][0]} |")
     header = ("| town | scans / route | local maps | revisits | candidates (map_closures / proximity) "
-              "| verified (mc / prox) | closures used (mc / prox) | recall (map_closures alone) "
-              "| false used | ATE m: odometry -> smoothed | ATE cut | loop detection s |")
+              "| verified (mc / prox) | of them in round 2 | closures used (mc / prox) "
+              "| recall (map_closures alone) | false used | ATE m: odometry -> smoothed | ATE cut | loop detection s |")
     for case, title in (("clean", "KISS-ICP odometry as it is"),
                         ("drift", f"odometry with {args.drift} deg/m of injected yaw drift")):
-        print(f"\n{title}:\n\n{header}\n|" + "---|" * 12)
+        print(f"\n{title}:\n\n{header}\n|" + "---|" * 13)
         for name in names:
             print(_row(name, results[name], case))
 

@@ -56,8 +56,9 @@ def reverify(detector: LoopDetector, poses: np.ndarray) -> list[Closure]:
             if pair in closed or not moved_enough(guess, detector.tried.get(pair, []),
                                                   config.retry_shift, config.retry_turn_deg):
                 continue
+            offer = [("proximity", guess, 0)]
             closure = detector.verify_offers(detector.local_maps[reference.id],
-                                             detector.local_maps[query.id], [("proximity", guess, 0)])
+                                             detector.local_maps[query.id], offer)
             if closure is not None:
                 closed.add(pair)
                 found.append(closure)

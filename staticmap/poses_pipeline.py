@@ -148,9 +148,11 @@ def estimate_poses(
         loop_seconds[0] += time.perf_counter() - start
     start = time.perf_counter()
     weak = np.array([s != "ok" for s in odometry.status])
+    later_rounds = 0.0
     if detector is not None:  # the graph, then more rounds of candidates from its solution
         graph = close_loops(odometry.poses, detector, config.graph, weak)
-        loop_seconds[0] += detector.round_seconds
+        later_rounds = detector.round_seconds  # loop detection's time, not the graph's
+        loop_seconds[0] += later_rounds
     else:
         graph = optimize_pose_graph(odometry.poses, closures, config.graph, weak)
     result = PosesResult(
@@ -160,7 +162,7 @@ def estimate_poses(
         local_maps=len(detector.local_maps) if detector else 0,
         sources=source_counts(detector.counts, graph.accepted) if detector else {},
         seconds={"odometry": odometry.seconds, "loops": loop_seconds[0],
-                 "graph": time.perf_counter() - start - (detector.round_seconds if detector else 0.0)},
+                 "graph": time.perf_counter() - start - later_rounds},
     )
     if not config.detect_loops:
         log.info("loop detection is off: the smoothed poses are the odometry poses")
