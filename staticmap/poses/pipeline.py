@@ -20,7 +20,8 @@ Stage by stage (e.g. to feed the loop detector poses of your own)::
     frames = []
     run = run_odometry(sequence, config.odometry,
                        lambda f: detector.add(len(frames), f.points, f.pose) or frames.append(f.index))
-    graph = optimize_pose_graph(run.poses, detector.finish(), config.graph)
+    detector.finish()
+    graph = close_loops(run.poses, detector, config.graph)  # or optimize_pose_graph: one round
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ from staticmap.poses.loops.detector import LoopClosureConfig, LoopDetector
 from staticmap.poses.odometry import Odometry, OdometryFrame
 from staticmap.poses.odometry_config import OdometryConfig, derive_config
 from staticmap.poses.trajectory import trajectory_error
+from staticmap.poses.loops.passes import close_loops
 from staticmap.scan import Sequence
 
 log = logging.getLogger(__name__)
@@ -148,7 +150,13 @@ def estimate_poses(
         loop_seconds[0] += time.perf_counter() - start
     start = time.perf_counter()
     weak = np.array([s != "ok" for s in odometry.status])
-    graph = optimize_pose_graph(odometry.poses, closures, config.graph, weak)
+    later_rounds = 0.0
+    if detector is not None:  # the graph, then more rounds of candidates from its solution
+        graph = close_loops(odometry.poses, detector, config.graph, weak)
+        later_rounds = detector.round_seconds  # loop detection's time, not the graph's
+        loop_seconds[0] += later_rounds
+    else:
+        graph = optimize_pose_graph(odometry.poses, closures, config.graph, weak)
     result = PosesResult(
         config=config, odometry=odometry, poses=graph.poses, closures=graph.accepted,
         rejected=graph.rejected,
@@ -156,7 +164,7 @@ def estimate_poses(
         local_maps=len(detector.local_maps) if detector else 0,
         sources=source_counts(detector.counts, graph.accepted) if detector else {},
         seconds={"odometry": odometry.seconds, "loops": loop_seconds[0],
-                 "graph": time.perf_counter() - start},
+                 "graph": time.perf_counter() - start - later_rounds},
     )
     if not config.detect_loops:
         log.info("loop detection is off: the smoothed poses are the odometry poses")
