@@ -23,6 +23,7 @@ from staticmap.errors import DataError
 
 log = logging.getLogger(__name__)
 FORMAT = "mambamos"
+WINDOW_CONTEXT_KEY = "backbone.embedding.window_context.weight"  # absent from official files
 
 
 def save_checkpoint(model: MambaMOS, path: str | Path, extra: dict | None = None) -> None:
@@ -78,8 +79,11 @@ def infer_config(state: dict[str, torch.Tensor], base: ModelConfig | None = None
     channels = enc[0][1]
     a_log = state["backbone.enc.enc0.block0.attn.mamba.A_log"]
     fc1 = state["backbone.enc.enc0.block0.mlp.0.fc1.weight"]
+    context = state.get(WINDOW_CONTEXT_KEY)
     return ModelConfig(**{
         **base.to_dict(),
+        "window_context": context is not None,
+        "num_scans": base.num_scans if context is None else context.shape[1],
         "in_channels": state["backbone.embedding.stem.0.weight"].shape[1] + 1,
         "num_classes": state["seg_head.weight"].shape[0],
         "enc_depths": tuple(enc[s][0] for s in range(len(enc))),
@@ -109,6 +113,10 @@ def load_model(path: str | Path, config: ModelConfig | None = None) -> MambaMOS:
         except (KeyError, ValueError) as error:
             raise DataError(path, f"not a MambaMOS checkpoint ({error})") from error
     model = MambaMOS(config)
+    if config.window_context and WINDOW_CONTEXT_KEY not in state:
+        # Weights trained without the window context: it starts at zero and outputs stay identical.
+        log.info("%s: no window context in the weights; adding it zero-initialised", path)
+        state = {**state, WINDOW_CONTEXT_KEY: model.state_dict()[WINDOW_CONTEXT_KEY]}
     try:
         model.load_state_dict(state, strict=True)
     except RuntimeError as error:

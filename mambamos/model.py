@@ -46,7 +46,8 @@ class MambaMOSBackbone(nn.Module):
         self.config = config
         mssm = dict(d_state=config.d_state, d_conv=config.d_conv, expand=config.expand,
                     scan_backend=config.scan_backend, scan_chunk=config.scan_chunk)
-        self.embedding = TCBE(config.in_channels, config.enc_channels[0], config.tcbe_dropout)
+        self.embedding = TCBE(config.in_channels, config.enc_channels[0], config.tcbe_dropout,
+                              config.num_scans if config.window_context else None)
         enc_rates = torch.linspace(0, config.drop_path, sum(config.enc_depths)).tolist()
         dec_rates = torch.linspace(0, config.drop_path, sum(config.dec_depths)).tolist()
         self.enc = nn.Module()

@@ -25,6 +25,9 @@ class ModelConfig:
     scan_backend: str = "auto"
     scan_chunk: int = 64
     order_seed: int = 0  # seeds the pooling order shuffles in eval mode (deterministic outputs)
+    # Adds each sample's scan presence to the TCBE features (mambamos.window_context): without it
+    # a lone scan is flagged as a mover. Off in the official layout; zero-initialised when on.
+    window_context: bool = False
 
     def __post_init__(self) -> None:
         stages = len(self.enc_depths)
@@ -45,11 +48,11 @@ PRESETS: dict[str, ModelConfig] = {
     "paper": ModelConfig(),
     # Small enough to train on two CPU cores in about an hour and to label a 64-beam 8-scan
     # window in well under a second of one core: 0.25 m voxels, one block per stage, narrow stages,
-    # 8 SSM states and no SSM expansion (d_inner = C).
+    # 8 SSM states and no SSM expansion (d_inner = C); the window context (issue 10) on.
     "cpu": ModelConfig(
         enc_depths=(1, 1, 1, 1, 1), enc_channels=(16, 32, 48, 64, 96),
         dec_depths=(1, 1, 1, 1), dec_channels=(16, 32, 48, 64),
-        d_state=8, expand=1, mlp_ratio=2.0, drop_path=0.1, grid_size=0.25,
+        d_state=8, expand=1, mlp_ratio=2.0, drop_path=0.1, grid_size=0.25, window_context=True,
     ),
 }
 

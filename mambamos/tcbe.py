@@ -2,7 +2,9 @@
 
 ``f = GELU(BN(Conv1d(s + t2 + s * t1)))`` with ``s = GELU(Conv1d(x, y, z, i))``,
 ``t1 = GELU(Conv1d_{1->1}(tn + 1))`` (broadcast over channels) and
-``t2 = GELU(Conv1d_{1->C}(tn + 1))``; every convolution has kernel 3, padding 1 and no bias.
+``t2 = GELU(Conv1d_{1->C}(tn + 1))``; every convolution has kernel 3, padding 1 and no bias. With ``num_scans`` set, a zero-initialised
+:class:`~mambamos.window_context.WindowContext` adds each sample's scan presence (not in the
+official model, whose state_dict names stay as they are).
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from torch import nn
 from mambamos.point import Point
 from mambamos.pooling import batch_norm
 from mambamos.sequences import packing
+from mambamos.window_context import WindowContext
 
 
 def _conv(in_channels: int, out_channels: int) -> nn.Conv1d:
@@ -20,7 +23,8 @@ def _conv(in_channels: int, out_channels: int) -> nn.Conv1d:
 
 
 class TCBE(nn.Module):
-    def __init__(self, in_channels: int = 5, embed_channels: int = 32, dropout: float = 0.3):
+    def __init__(self, in_channels: int = 5, embed_channels: int = 32, dropout: float = 0.3,
+                 num_scans: int | None = None):
         super().__init__()
         if in_channels < 2:
             raise ValueError("TCBE needs spatial channels plus the scan index as the last channel")
@@ -29,6 +33,8 @@ class TCBE(nn.Module):
         self.tn_stem2 = nn.Sequential(_conv(1, embed_channels), nn.GELU())
         self.stem_final = nn.Sequential(_conv(embed_channels, embed_channels), batch_norm(embed_channels), nn.GELU())
         self.dropout = nn.Dropout(dropout)
+        if num_scans is not None:
+            self.window_context = WindowContext(num_scans, embed_channels)
 
     def forward(self, point: Point) -> torch.Tensor:
         """Per-point embedding (N, C) of ``point.feat`` = [spatial..., tn], along order 0."""
@@ -40,4 +46,7 @@ class TCBE(nn.Module):
         s = self.stem(spatial)
         fused = s + self.tn_stem2(time) + s * self.tn_stem1(time)
         out = self.dropout(self.stem_final(fused))
-        return pack.unpad(out.transpose(1, 2))[point.serialized_inverse[0]]
+        out = pack.unpad(out.transpose(1, 2))[point.serialized_inverse[0]]
+        if hasattr(self, "window_context"):
+            out = out + self.window_context(point.tn, point.batch)
+        return out

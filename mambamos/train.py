@@ -41,6 +41,10 @@ class TrainSettings:
     batch_size: int = 1  # per process
     lr: float | None = None  # base lr; None: 8e-5 x global batch (official) for paper, 2e-3 for cpu
     block_lr_scale: float = 0.1
+    # The window context (mambamos.window_context) starts at zero when fine-tuning weights made
+    # without it; AdamW moves a weight by about lr per step, so at a fine-tuning lr (5e-4) it would
+    # take thousands of steps to shift whole windows' features. 10x lets ~1,000 steps do it.
+    context_lr_scale: float = 10.0
     weight_decay: float = 0.005
     crop_rate: float = 0.8
     max_voxels: int | None = None
@@ -64,14 +68,19 @@ def base_lr(settings: TrainSettings, world: int) -> float:
 
 
 def make_optimizer(model: torch.nn.Module, lr: float, settings: TrainSettings, total_steps: int):
-    """AdamW with two groups (names containing ``block`` at ``block_lr_scale``) and OneCycle."""
-    block = [p for n, p in model.named_parameters() if "block" in n]
-    other = [p for n, p in model.named_parameters() if "block" not in n]
-    block_lr = lr * settings.block_lr_scale
-    optimizer = torch.optim.AdamW([{"params": other, "lr": lr}, {"params": block, "lr": block_lr}],
+    """AdamW with groups (names containing ``block`` at ``block_lr_scale``, the window context, when
+    the model has one, at ``context_lr_scale``) and OneCycle."""
+    named = list(model.named_parameters())
+    block = [p for n, p in named if "block" in n]
+    context = [p for n, p in named if "window_context" in n]
+    other = [p for n, p in named if "block" not in n and "window_context" not in n]
+    groups = [(other, lr), (block, lr * settings.block_lr_scale)]
+    if context:
+        groups.append((context, lr * settings.context_lr_scale))
+    optimizer = torch.optim.AdamW([{"params": params, "lr": group_lr} for params, group_lr in groups],
                                   lr=lr, weight_decay=settings.weight_decay)
     scheduler = torch.optim.lr_scheduler.OneCycleLR(
-        optimizer, max_lr=[lr, block_lr], total_steps=max(total_steps, 1), pct_start=0.05,
+        optimizer, max_lr=[group_lr for _, group_lr in groups], total_steps=max(total_steps, 1), pct_start=0.05,
         anneal_strategy="cos", div_factor=10.0, final_div_factor=1000.0)
     return optimizer, scheduler
 

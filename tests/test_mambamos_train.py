@@ -110,12 +110,14 @@ def test_lovasz_is_zero_for_perfect_and_ignores_label_zero():
 def test_block_parameters_get_a_tenth_of_the_learning_rate():
     model = MambaMOS(preset("cpu", **TINY_MODEL))
     optimizer, scheduler = make_optimizer(model, 1e-3, TrainSettings(data=[]), total_steps=100)
-    other, block = optimizer.param_groups
+    other, block, context = optimizer.param_groups
     assert block["lr"] == pytest.approx(other["lr"] * 0.1)
+    assert context["lr"] == pytest.approx(other["lr"] * 10)  # the zero-initialised window context
     assert other["weight_decay"] == block["weight_decay"] == 0.005
     names = {id(p): n for n, p in model.named_parameters()}
     assert all("block" in names[id(p)] for p in block["params"])
-    assert not any("block" in names[id(p)] for p in other["params"])
+    assert [names[id(p)] for p in context["params"]] == ["backbone.embedding.window_context.weight"]
+    assert not any("block" in names[id(p)] or "window_context" in names[id(p)] for p in other["params"])
     for _ in range(5):
         optimizer.step()
         scheduler.step()
