@@ -56,6 +56,12 @@ class TrainSettings:
     seed: int = 1024
     resume: bool = True
     init: str | None = None  # start from these weights (file or shipped name); fresh optimizer
+    # Normalize with the running BatchNorm statistics while training (and leave them as they are),
+    # as inference does. With one window per step, training-mode BatchNorm normalizes each window
+    # by its own statistics, which hides window-level facts such as "no older scan": default.pt
+    # flagged 0.7-8 % of a lone scan with per-window statistics and 25-38 % with the running ones
+    # (issue 10). The affine BatchNorm parameters still train.
+    freeze_batch_norm: bool = False
     # Window transforms that remove appearance shortcuts (mambamos.window_augment): None (the
     # official augmentations only), or WindowAugmentConfig fields ({} for its defaults).
     window_augment: dict | None = None
@@ -83,6 +89,14 @@ def make_optimizer(model: torch.nn.Module, lr: float, settings: TrainSettings, t
         optimizer, max_lr=[group_lr for _, group_lr in groups], total_steps=max(total_steps, 1), pct_start=0.05,
         anneal_strategy="cos", div_factor=10.0, final_div_factor=1000.0)
     return optimizer, scheduler
+
+
+def freeze_batch_norm(model: torch.nn.Module) -> int:
+    """Put every BatchNorm layer in eval mode (running statistics used, not updated); the count."""
+    layers = [m for m in model.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
+    for layer in layers:
+        layer.eval()
+    return len(layers)
 
 
 def save_training_state(path: Path, model: MambaMOS, optimizer, scheduler, scaler, step: int,
@@ -142,6 +156,8 @@ def run_training(settings: TrainSettings) -> tuple[Path, MambaMOS]:
         (out / "settings.json").write_text(json.dumps(asdict(settings), indent=2))
     stop = total_steps if settings.max_steps is None else min(total_steps, settings.max_steps)
     net.train()
+    if settings.freeze_batch_norm:
+        freeze_batch_norm(model)
     saved_at = time.monotonic()
     progress = tqdm(total=stop, initial=step, desc="training", unit="step", disable=not dist.main)
     log_file = (out / "log.jsonl").open("a") if dist.main else None

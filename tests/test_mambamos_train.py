@@ -160,3 +160,15 @@ def test_training_can_start_from_given_weights(sequence, tmp_path):
     for key, value in trained.state_dict().items():
         assert torch.equal(value, initialized.state_dict()[key])
     assert torch.load(tmp_path / "b" / "last.pt", weights_only=True)["step"] == 0
+
+
+def test_frozen_batch_norm_trains_with_the_running_statistics(sequence, tmp_path):
+    settings = TrainSettings(data=[str(sequence)], out=str(tmp_path / "run"), model_overrides=TINY_MODEL,
+                             epochs=1, max_steps=2, lr=1e-3, freeze_batch_norm=True)
+    torch.manual_seed(settings.seed)
+    fresh = MambaMOS(preset("cpu", **TINY_MODEL)).state_dict()
+    _, model = run_training(settings)
+    trained = model.state_dict()
+    stats = [k for k in trained if k.endswith(("running_mean", "running_var", "num_batches_tracked"))]
+    assert stats and all(torch.equal(trained[k], fresh[k]) for k in stats)
+    assert not torch.equal(trained["seg_head.weight"], fresh["seg_head.weight"])  # the rest trains
