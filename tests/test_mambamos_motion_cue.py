@@ -47,7 +47,8 @@ def test_a_frozen_window_has_nothing_moving(model, unseen_drive, frame):
 
 
 @pytest.mark.xfail(strict=True, reason="issue 10: the default weights flag 25-38 % of a lone scan "
-                   "(no older scan, so no motion evidence) even with 30 % single-scan training windows")
+                   "(no older scan, so no motion evidence): training-mode BatchNorm hid it; stage 4 "
+                   "(frozen BatchNorm) reached 0.4-2.5 % but lost IoU (model card)")
 @pytest.mark.parametrize("frame", [12, 23])
 def test_a_single_scan_has_almost_nothing_moving(model, unseen_drive, frame):
     assert moving_share(model, [unseen_drive[frame]]) <= 0.01
