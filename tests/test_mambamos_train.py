@@ -117,12 +117,14 @@ def test_lovasz_is_zero_for_perfect_and_ignores_label_zero():
 def test_block_parameters_get_a_tenth_of_the_learning_rate():
     model = MambaMOS(preset("cpu", **TINY_MODEL))
     optimizer, scheduler = make_optimizer(model, 1e-3, TrainSettings(data=[], out=""), total_steps=100)
-    other, block = optimizer.param_groups
+    other, block, context = optimizer.param_groups
     assert block["lr"] == pytest.approx(other["lr"] * 0.1)
+    assert context["lr"] == pytest.approx(other["lr"] * 10)  # the zero-initialised window context
     assert other["weight_decay"] == block["weight_decay"] == 0.005
     names = {id(p): n for n, p in model.named_parameters()}
     assert all("block" in names[id(p)] for p in block["params"])
-    assert not any("block" in names[id(p)] for p in other["params"])
+    assert [names[id(p)] for p in context["params"]] == ["backbone.embedding.window_context.weight"]
+    assert not any("block" in names[id(p)] or "window_context" in names[id(p)] for p in other["params"])
     for _ in range(5):
         optimizer.step()
         scheduler.step()
@@ -165,3 +167,15 @@ def test_training_can_start_from_given_weights(sequence, tmp_path):
     for key, value in trained.state_dict().items():
         assert torch.equal(value, initialized.state_dict()[key])
     assert torch.load(tmp_path / "b" / "last.pt", weights_only=True)["step"] == 0
+
+
+def test_frozen_batch_norm_trains_with_the_running_statistics(sequence, tmp_path):
+    settings = TrainSettings(data=[str(sequence)], out=str(tmp_path / "run"), model_overrides=TINY_MODEL,
+                             epochs=1, max_steps=2, lr=1e-3, freeze_batch_norm=True)
+    torch.manual_seed(settings.seed)
+    fresh = MambaMOS(preset("cpu", **TINY_MODEL)).state_dict()
+    _, model = run_training(settings)
+    trained = model.state_dict()
+    stats = [k for k in trained if k.endswith(("running_mean", "running_var", "num_batches_tracked"))]
+    assert stats and all(torch.equal(trained[k], fresh[k]) for k in stats)
+    assert not torch.equal(trained["seg_head.weight"], fresh["seg_head.weight"])  # the rest trains

@@ -41,6 +41,10 @@ class TrainSettings:
     batch_size: int = 1  # per process
     lr: float | None = None  # base lr; None: 8e-5 x global batch (official) for paper, 2e-3 for cpu
     block_lr_scale: float = 0.1
+    # The window context (mambamos.blocks.window_context) starts at zero when fine-tuning weights made
+    # without it; AdamW moves a weight by about lr per step, so at a fine-tuning lr (5e-4) it would
+    # take thousands of steps to shift whole windows' features. 10x lets ~1,000 steps do it.
+    context_lr_scale: float = 10.0
     weight_decay: float = 0.005
     crop_rate: float = 0.8
     max_voxels: int | None = None
@@ -52,6 +56,12 @@ class TrainSettings:
     seed: int = 1024
     resume: bool = True
     init: str | None = None  # start from these weights (file or shipped name); fresh optimizer
+    # Normalize with the running BatchNorm statistics while training (and leave them as they are),
+    # as inference does. With one window per step, training-mode BatchNorm normalizes each window
+    # by its own statistics, which hides window-level facts such as "no older scan": default.pt
+    # flagged 0.7-8 % of a lone scan with per-window statistics and 25-38 % with the running ones
+    # (issue 10). The affine BatchNorm parameters still train.
+    freeze_batch_norm: bool = False
     # Window transforms that remove appearance shortcuts (mambamos.training.window_augment): None (the
     # official augmentations only), or WindowAugmentConfig fields ({} for its defaults).
     window_augment: dict | None = None
@@ -64,16 +74,29 @@ def base_lr(settings: TrainSettings, world: int) -> float:
 
 
 def make_optimizer(model: torch.nn.Module, lr: float, settings: TrainSettings, total_steps: int):
-    """AdamW with two groups (names containing ``block`` at ``block_lr_scale``) and OneCycle."""
-    block = [p for n, p in model.named_parameters() if "block" in n]
-    other = [p for n, p in model.named_parameters() if "block" not in n]
-    block_lr = lr * settings.block_lr_scale
-    optimizer = torch.optim.AdamW([{"params": other, "lr": lr}, {"params": block, "lr": block_lr}],
+    """AdamW with groups (names containing ``block`` at ``block_lr_scale``, the window context, when
+    the model has one, at ``context_lr_scale``) and OneCycle."""
+    named = list(model.named_parameters())
+    block = [p for n, p in named if "block" in n]
+    context = [p for n, p in named if "window_context" in n]
+    other = [p for n, p in named if "block" not in n and "window_context" not in n]
+    groups = [(other, lr), (block, lr * settings.block_lr_scale)]
+    if context:
+        groups.append((context, lr * settings.context_lr_scale))
+    optimizer = torch.optim.AdamW([{"params": params, "lr": group_lr} for params, group_lr in groups],
                                   lr=lr, weight_decay=settings.weight_decay)
     scheduler = torch.optim.lr_scheduler.OneCycleLR(
-        optimizer, max_lr=[lr, block_lr], total_steps=max(total_steps, 1), pct_start=0.05,
+        optimizer, max_lr=[group_lr for _, group_lr in groups], total_steps=max(total_steps, 1), pct_start=0.05,
         anneal_strategy="cos", div_factor=10.0, final_div_factor=1000.0)
     return optimizer, scheduler
+
+
+def freeze_batch_norm(model: torch.nn.Module) -> int:
+    """Put every BatchNorm layer in eval mode (running statistics used, not updated); the count."""
+    layers = [m for m in model.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
+    for layer in layers:
+        layer.eval()
+    return len(layers)
 
 
 def save_training_state(path: Path, model: MambaMOS, optimizer, scheduler, scaler, step: int,
@@ -133,6 +156,8 @@ def run_training(settings: TrainSettings) -> tuple[Path, MambaMOS]:
         (out / "settings.json").write_text(json.dumps(asdict(settings), indent=2))
     stop = total_steps if settings.max_steps is None else min(total_steps, settings.max_steps)
     net.train()
+    if settings.freeze_batch_norm:
+        freeze_batch_norm(model)
     saved_at = time.monotonic()
     progress = tqdm(total=stop, initial=step, desc="training", unit="step", disable=not dist.main)
     log_file = (out / "log.jsonl").open("a") if dist.main else None
