@@ -144,6 +144,56 @@ def predict(
     typer.echo(f"wrote {folder}")
 
 
+@app.command()
+def adapt(
+    sequence: str = typer.Argument(..., help="The drive to adapt to (any layout staticmap reads); no labels needed."),
+    out: str = typer.Option(..., "--out", "-o", help="Adapted weights (.pt); the model card is written beside "
+                            "them (.md). Load them with --weights OUT."),
+    init: str = typer.Option("default", "--weights", "-w", help="Weights to start from (file or shipped name)."),
+    steps: int = typer.Option(None, help="Fine-tune steps (default 240: the 15-minute budget of a 100-scan "
+                              "64-beam drive on 2 cores); more take longer and may learn more."),
+    seconds: float = typer.Option(None, help="Stop fine-tuning after this many seconds (default 540)."),
+    labels: str = typer.Option(None, "--labels", help="Then label the drive with the adapted weights: "
+                               "LABELS/predictions/*.label and LABELS/probabilities/*.npy."),
+    config: str = typer.Option(None, "--config", "-c", help="YAML with an AdaptConfig (staticmap.adapt)."),
+    poses: str = typer.Option(None, "--poses", help="KITTI poses file (sensor to world, one row per scan); "
+                              "default: the sequence's poses, else KISS-ICP odometry."),
+    topic: str = typer.Option(None, "--topic", "-t", help="PointCloud2 topic of a ROS bag (when it has several)."),
+) -> None:
+    """Self-adaptation: the drive labels itself (what other scans see through is moving, what many
+    viewpoints keep hitting is static) and the weights are fine-tuned on it, on the CPU.
+
+    The adapted weights are kept only when a held-out part of the drive agrees better with its
+    pseudo-labels; otherwise OUT holds the starting weights unchanged (the card says which).
+    """
+    from mambamos.predict import window_poses
+    from staticmap.adapt import AdaptConfig
+    from staticmap.adapt.run import adapt_sequence
+    from staticmap.config import load_config
+    from staticmap.datasets import open_sequence
+    from staticmap.datasets.base import check_count
+    from staticmap.datasets.kitti_io import read_kitti_poses
+    from staticmap.integrator import IntegratorConfig
+
+    overrides = {key: value for key, value in {"init": init, "steps": steps, "max_seconds": seconds}.items()
+                 if value is not None}
+    settings = load_config(AdaptConfig, config, **overrides)
+    data = open_sequence(sequence, topic=topic)
+    given = None if poses is None else check_count(Path(poses), read_kitti_poses(poses), len(data), "poses")
+    posed = window_poses(data, given)
+    integrator = IntegratorConfig()
+    if given is None and data.poses is None:  # estimated poses: the build's wider d_p
+        integrator = integrator.model_copy(update={"pose_error": integrator.estimated_pose_error})
+    result = adapt_sequence(data, posed, posed, out, settings, integrator)
+    kept = "adapted" if result.adopted else f"starting weights kept ({result.summary['reason']})"
+    typer.echo(f"wrote {result.weights} ({kept}) and {result.card}")
+    if labels:
+        from mambamos.checkpoint import load_model
+        from mambamos.predict import write_predictions
+
+        typer.echo(f"wrote {write_predictions(load_model(result.weights), data, labels, poses=posed)}")
+
+
 def _set_threads(threads: int | None) -> None:
     if threads:
         import torch

@@ -76,6 +76,20 @@ def make_optimizer(model: torch.nn.Module, lr: float, settings: TrainSettings, t
     return optimizer, scheduler
 
 
+def train_step(net: torch.nn.Module, point, target: torch.Tensor, optimizer, scheduler, scaler,
+               use_amp: bool = False) -> dict[str, torch.Tensor]:
+    """One optimizer step on a batch (CE + Lovasz, class 0 ignored); returns the losses."""
+    with torch.autocast(device_type=target.device.type, dtype=torch.float16, enabled=use_amp):
+        logits = net(point)
+    losses = mos_loss(logits.float(), target)
+    optimizer.zero_grad(set_to_none=True)
+    scaler.scale(losses["loss"]).backward()
+    scaler.step(optimizer)
+    scaler.update()
+    scheduler.step()
+    return losses
+
+
 def save_training_state(path: Path, model: MambaMOS, optimizer, scheduler, scaler, step: int,
                         settings: TrainSettings) -> None:
     payload = {"format": FORMAT, "version": 1, "config": model.config.to_dict(), "state_dict": model.state_dict(),
@@ -148,14 +162,7 @@ def run_training(settings: TrainSettings) -> tuple[Path, MambaMOS]:
                 started = time.perf_counter()
                 point, target = collate_samples([dataset[i] for i in batch])
                 point, target = point_to(point, dist.device), target.to(dist.device)
-                with torch.autocast(device_type=dist.device.type, dtype=torch.float16, enabled=use_amp):
-                    logits = net(point)
-                losses = mos_loss(logits.float(), target)
-                optimizer.zero_grad(set_to_none=True)
-                scaler.scale(losses["loss"]).backward()
-                scaler.step(optimizer)
-                scaler.update()
-                scheduler.step()
+                losses = train_step(net, point, target, optimizer, scheduler, scaler, use_amp)
                 step += 1
                 seconds = time.perf_counter() - started
                 rate = len(batch) * dist.world / seconds

@@ -106,6 +106,11 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
     if pose_source != "ground-truth":
         integrator_config = integrator_config.model_copy(
             update={"pose_error": integrator_config.estimated_pose_error})
+    adaptation = None
+    if config.adapt.enabled:
+        with times("adapt"):
+            adaptation = _adapt(view, poses, mos_poses, config, integrator_config, out, progress)
+        labeler = make_labeler(config.labeler.model_copy(update={"weights": adaptation.weights}))
     with _scan_store(out) as work:
         integrator = VoxelMapIntegrator(integrator_config, work, mos_threshold=threshold)
         kept = KeptPoints(work / "kept")
@@ -143,8 +148,27 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
                          frame_range=[view.frames.start, view.frames.stop], run_id=run_id,
                          dropped_points=kept.dropped, map_origin=origin.tolist(),
                          map_frame="local: the input frame minus map_origin (maps, poses.txt)")
+    if adaptation is not None:
+        report.update(adapted_weights=adaptation.weights.name, adapted_card=adaptation.card.name,
+                      adaptation={key: adaptation.summary.get(key) for key in (
+                          "adopted", "reason", "steps", "seconds", "pseudo_labels")})
     write_report(out, report)
     return report
+
+
+def _adapt(view, poses, mos_poses, config: BuildConfig, integrator_config, out: Path, progress: bool):
+    """Self-adaptation of the labeler's weights to this drive, written into the (work) folder."""
+    from staticmap.adapt.run import adapt_sequence
+
+    if config.labeler.name != "mambamos":
+        raise DataError(view.path, f"--adapt adapts MambaMOS weights; the labeler is "
+                        f"{config.labeler.name!r}")
+    adapt = config.adapt
+    if config.labeler.weights is not None:  # adapt the weights the build would label with
+        adapt = adapt.model_copy(update={"init": str(config.labeler.weights)})
+    adapt = adapt.model_copy(update={"threads": config.labeler.threads})
+    return adapt_sequence(view, poses, mos_poses, out / adapt.weights_name, adapt,
+                          integrator_config, progress)
 
 
 @contextmanager

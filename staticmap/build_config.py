@@ -6,6 +6,7 @@ from typing import Literal
 
 from pydantic import BaseModel, Field
 
+from staticmap.adapt.config import BuildAdaptConfig
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.labelers.base import LabelerConfig
 from staticmap.poses_pipeline import PosesConfig as PosesChainConfig
@@ -37,3 +38,5 @@ class BuildConfig(BaseModel):
     integrator: IntegratorConfig = IntegratorConfig()
     poses: PosesConfig = PosesConfig()
     output: OutputConfig = OutputConfig()
+    adapt: BuildAdaptConfig = Field(default_factory=BuildAdaptConfig,
+                                    description="self-adaptation of the MambaMOS weights to the drive")

@@ -29,6 +29,9 @@ def build(
                                                    help="Sequence id under a dataset root, e.g. 08."),
     topic: Optional[str] = typer.Option(None, "--topic", "-t",
                                         help="PointCloud2 topic of a ROS bag (when it has several)."),
+    adapt: bool = typer.Option(False, "--adapt", help="Adapt the MambaMOS weights to this drive "
+                               "first (pseudo-labels from the drive itself, a CPU fine-tune; "
+                               "several minutes): they label the map and are written beside it."),
 ) -> None:
     """Build a clean static map and a ghost report from a LiDAR sequence.
 
@@ -45,7 +48,8 @@ def build(
     check_output(out, overwrite)  # before any work (the build takes the lock when it starts)
 
     overrides = {"labeler": {"name": labeler, "weights": str(weights) if weights else None},
-                 "poses": {"source": poses}, "output": {"format": format}}
+                 "poses": {"source": poses}, "output": {"format": format},
+                 "adapt": {"enabled": True if adapt else None}}
     overrides = {k: {kk: vv for kk, vv in v.items() if vv is not None}
                  for k, v in overrides.items()}
     settings = load_config(BuildConfig, config, **overrides)
@@ -60,6 +64,9 @@ def build(
         typer.echo(f"ghosts scored on the {report['labelled_frames']} of {report['frames']} "
                    "frames that have labels")
     typer.echo(f"wrote {out}/static_map.ply, raw_map.ply, report.json, report.png")
+    if "adapted_weights" in report:
+        kept = "adapted" if report["adaptation"]["adopted"] else "the starting weights, kept"
+        typer.echo(f"wrote {out}/{report['adapted_weights']} ({kept}) and {report['adapted_card']}")
 
 
 @app.command()
