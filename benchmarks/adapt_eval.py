@@ -21,7 +21,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from real_mos_check import DEFAULT_DRIVE, flagged_shares, odometry_poses
 
 
@@ -96,12 +95,12 @@ def _score(check: dict) -> str:
 
 
 def real_rows(drive: Path, config, work: Path, poses_cache: Path) -> list[str]:
+    from mambamos.checkpoint import load_model
     from staticmap.adapt.run import adapt_sequence
     from staticmap.build import build_static_map
     from staticmap.build_config import BuildConfig
     from staticmap.datasets import open_sequence
     from staticmap.integrator import IntegratorConfig
-    from mambamos.checkpoint import load_model
 
     sequence = open_sequence(drive / "velodyne")
     poses = odometry_poses(sequence, poses_cache)

@@ -80,7 +80,8 @@ def train(
     Example: [bold]mambamos train --data data/sim/train_100 --data data/sim/train_101 --preset cpu[/bold]
     """
     from mambamos.presets import PRESETS
-    from mambamos.train import TrainSettings, train as run_training
+    from mambamos.train import TrainSettings
+    from mambamos.train import train as run_training
 
     if preset_name not in PRESETS:
         raise typer.BadParameter(f"unknown preset {preset_name!r}; choose one of {sorted(PRESETS)}")

@@ -168,7 +168,7 @@ def _adapt(view, poses, mos_poses, config: BuildConfig, integrator_config, out: 
         adapt = adapt.model_copy(update={"init": str(config.labeler.weights)})
     adapt = adapt.model_copy(update={"threads": config.labeler.threads})
     return adapt_sequence(view, poses, mos_poses, out / adapt.weights_name, adapt,
-                          integrator_config, progress)
+                          integrator_config, progress, work_dir=out)
 
 
 @contextmanager

@@ -22,13 +22,13 @@ def card_text(weights_name: str, summary: dict) -> str:
         "",
         f"- Holds: **{verdict}**. Why: {summary['reason']}.",
         f"- Source sequence: `{summary['source_sequence']}` ({summary['scans']} scans), no labels used.",
-        f"- Started from: `{summary['init']}`; {summary['steps']} fine-tune steps at lr "
-        f"{summary['lr']:g} in {summary.get('fine_tune_seconds', 0)} s; "
-        f"{summary['seconds']} s in all (pseudo-labels {summary['pseudo_label_seconds']} s) "
-        f"on {summary['machine'] or 'this machine'}.",
-        f"- Pseudo-labels (points): moving {counts['moving']:,}, static {counts['static']:,}, "
-        f"ignored {counts['ignored']:,}; training part: moving "
-        f"{summary['pseudo_labels_training']['moving']:,} of {summary['training_frames']} frames.",
+        (f"- Started from: `{summary['init']}`; {summary['steps']} fine-tune steps at lr "
+         f"{summary['lr']:g} in {summary.get('fine_tune_seconds', 0)} s; "
+         f"{summary['seconds']} s in all (pseudo-labels {summary['pseudo_label_seconds']} s) "
+         f"on {summary['machine'] or 'this machine'}."),
+        (f"- Pseudo-labels (points): moving {counts['moving']:,}, static {counts['static']:,}, "
+         f"ignored {counts['ignored']:,}; training part: moving "
+         f"{summary['pseudo_labels_training']['moving']:,} of {summary['training_frames']} frames."),
         "",
         f"Held-out check on frames {summary['held_out_frames']} (pseudo-labels, not ground truth):",
         "",

@@ -44,7 +44,7 @@ def card_path(weights: str | Path) -> Path:
 def split_frames(count: int, config: AdaptConfig) -> tuple[list[int], list[int]]:
     """Training frames (windows ending there hold no held-out scan) and the held-out frames
     scored by the check (``check_frames`` of them, evenly spread over the held-out tail)."""
-    held = int(round(count * config.holdout_share)) if config.holdout_share > 0 else 0
+    held = round(count * config.holdout_share) if config.holdout_share > 0 else 0
     if config.holdout_share > 0:
         held = max(held, 1)
     if count - held < 1:
@@ -57,12 +57,14 @@ def split_frames(count: int, config: AdaptConfig) -> tuple[list[int], list[int]]
 
 def adapt_sequence(sequence, poses: np.ndarray, window_poses: np.ndarray, out: str | Path,
                    config: AdaptConfig | None = None, integrator: IntegratorConfig | None = None,
-                   progress: bool = True, labels: PseudoLabels | None = None) -> Adaptation:
+                   progress: bool = True, labels: PseudoLabels | None = None,
+                   work_dir: str | Path | None = None) -> Adaptation:
     """Adapt ``config.init`` to ``sequence`` and write the weights to ``out`` (+ the card).
 
     ``poses`` place the scans in the map (pseudo-labels); ``window_poses`` put each network
     window in its current frame (the build's MOS poses: odometry). ``labels``: pseudo-labels
-    already made for this drive (benchmarks score them), else they are made here."""
+    already made for this drive (benchmarks score them), else they are made here, with the
+    map's per-scan files in a temporary folder inside ``work_dir`` (default: the system's)."""
     import torch
 
     from mambamos.adapt import FineTuneSettings, TargetWindows, fine_tune, target_score
@@ -78,7 +80,7 @@ def adapt_sequence(sequence, poses: np.ndarray, window_poses: np.ndarray, out: s
     torch.set_num_threads(config.threads)
     started = time.monotonic()
     if labels is None:
-        labels = pseudo_labels(sequence, poses, integrator, config.pseudo, progress)
+        labels = pseudo_labels(sequence, poses, integrator, config.pseudo, progress, work_dir)
     elif len(labels.targets) != len(sequence):
         raise DataError(path, f"{len(labels.targets)} pseudo-labelled scans for {len(sequence)} scans")
     labelled_at = time.monotonic()
