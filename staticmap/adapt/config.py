@@ -48,9 +48,11 @@ class AdaptConfig(BaseModel):
         12, ge=1, description="held-out frames scored before and after (evenly spread): each "
         "costs two network passes")
     min_gain: float = Field(
-        0.0, description="keep the adapted weights only when the held-out pseudo-label score "
-        "(moving IoU against the pseudo-labels) rises by at least this many points; otherwise "
-        "the starting weights are written unchanged")
+        1.0, description="keep the adapted weights only when the held-out pseudo-label score "
+        "(mean IoU of moving and static against the pseudo-labels) rises by at least this many "
+        "points; otherwise the starting weights are written unchanged. Not 0: the check scores "
+        "only the easy, pseudo-labelled points of a few frames, and on simulated eval_900 a gain "
+        "of +0.89 came with -0.14 moving IoU against ground truth (docs/benchmarks.md)")
     min_moving: int = Field(
         200, ge=0, description="pseudo-labelled moving points a drive needs in its training part "
         "to adapt at all: fewer teach only 'everything is static'")
