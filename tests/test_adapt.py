@@ -157,3 +157,15 @@ def test_build_adapt_needs_the_mambamos_labeler(sim, tmp_path):
                                          "adapt": {"enabled": True}})
     with pytest.raises(DataError, match="adapts MambaMOS"):
         build_static_map(open_sequence(sim), config, tmp_path / "map", progress=False)
+
+
+def test_staticmap_build_adapt_flag_names_the_weights(sim, tiny_weights, tmp_path):
+    from staticmap.cli import app
+
+    (tmp_path / "c.yaml").write_text("labeler: {window: 3}\noutput: {picture: false, labels: false}\n"
+                                     "adapt: {steps: 1, check_frames: 1, min_moving: 0}\n")
+    result = CliRunner().invoke(app, ["build", str(sim), "--out", str(tmp_path / "map"), "--adapt", "--weights",
+                                      str(tiny_weights), "--poses", "ground-truth", "-c", str(tmp_path / "c.yaml")])
+    assert result.exit_code == 0, result.output
+    assert "adapted_weights.pt" in result.output
+    assert json.loads((tmp_path / "map" / "report.json").read_text())["adapted_weights"] == "adapted_weights.pt"
