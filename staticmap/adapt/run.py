@@ -67,8 +67,12 @@ def adapt_sequence(sequence, poses: np.ndarray, window_poses: np.ndarray, out: s
     map's per-scan files in a temporary folder inside ``work_dir`` (default: the system's)."""
     import torch
 
-    from mambamos.adapt import FineTuneSettings, TargetWindows, fine_tune, target_score
-    from mambamos.checkpoint import load_model, save_checkpoint
+    from staticmap.labelers.mambamos import (
+        fine_tune_network,
+        load_network,
+        save_network,
+        score_network,
+    )
 
     config = config or AdaptConfig()
     path = getattr(sequence, "path", None)
@@ -85,7 +89,7 @@ def adapt_sequence(sequence, poses: np.ndarray, window_poses: np.ndarray, out: s
         raise DataError(path, f"{len(labels.targets)} pseudo-labelled scans for {len(sequence)} scans")
     labelled_at = time.monotonic()
     train_frames, check_frames = split_frames(len(sequence), config)
-    model = load_model(config.init)
+    model = load_network(config.init)
     initial = copy.deepcopy(model.state_dict())
     train_counts = labels.count(train_frames)
     summary = {"source_sequence": str(path), "scans": len(sequence), "init": str(config.init),
@@ -93,19 +97,15 @@ def adapt_sequence(sequence, poses: np.ndarray, window_poses: np.ndarray, out: s
                "training_frames": len(train_frames), "held_out_frames": check_frames,
                "pseudo_label_seconds": round(labelled_at - started, 1), "steps": 0,
                "lr": config.lr, "machine": f"{platform.machine()} {platform.processor()}".strip()}
-    check = (lambda: target_score(model, sequence, window_poses, labels.targets, check_frames)
+    check = (lambda: score_network(model, sequence, window_poses, labels.targets, check_frames)
              ) if check_frames else None
     if train_counts["moving"] < config.min_moving:
         adopted, reason = False, (f"{train_counts['moving']} pseudo-labelled moving points in the "
                                   f"training part, under min_moving = {config.min_moving}")
     else:
         summary["check_before"] = check() if check else None
-        windows = TargetWindows(sequence, window_poses, labels.targets, train_frames,
-                                model.config.num_scans, model.config.grid_size,
-                                config.max_voxels, seed=config.seed)
-        tuned = fine_tune(model, windows, FineTuneSettings(
-            steps=config.steps, max_seconds=config.max_seconds, lr=config.lr,
-            max_voxels=config.max_voxels, seed=config.seed), progress)
+        tuned = fine_tune_network(model, sequence, window_poses, labels.targets, train_frames,
+                                  config, progress)
         summary.update(steps=tuned.steps, fine_tune_seconds=round(tuned.seconds, 1),
                        loss_first=round(tuned.loss_first, 4), loss_last=round(tuned.loss_last, 4))
         summary["check_after"] = check() if check else None
@@ -115,7 +115,7 @@ def adapt_sequence(sequence, poses: np.ndarray, window_poses: np.ndarray, out: s
         model.load_state_dict(initial)
         logger.warning("self-adaptation: keeping the starting weights %s (%s)", config.init, reason)
     summary.update(adopted=adopted, reason=reason, seconds=round(time.monotonic() - started, 1))
-    save_checkpoint(model, out, extra={"adaptation": summary})
+    save_network(model, out, extra={"adaptation": summary})
     write_text(card_path(out), card_text(out.name, summary))
     return Adaptation(weights=out, card=card_path(out), adopted=adopted, summary=summary,
                       tuned_state=tuned_state)

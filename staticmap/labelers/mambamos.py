@@ -48,3 +48,39 @@ class MambaMOSLabeler:
         # mambamos windows run newest first (scan 0 is the current one).
         probabilities = predict_window(self.model, list(window)[::-1], list(poses[::-1]))
         return [moving_probability(p).astype(np.float32) for p in probabilities[::-1]]
+
+
+# Self-adaptation's calls into the network (staticmap.adapt.run): this module is staticmap's
+# one bridge into mambamos.
+
+
+def load_network(weights):
+    """MambaMOS weights (file or shipped name) as a model on the CPU."""
+    from mambamos.checkpoint import load_model
+
+    return load_model(weights)
+
+
+def save_network(model, path, extra: dict | None = None) -> None:
+    from mambamos.checkpoint import save_checkpoint
+
+    save_checkpoint(model, path, extra=extra)
+
+
+def fine_tune_network(model, sequence, poses, targets, frames, config, progress: bool = True):
+    """Fine-tune ``model`` in place on the windows ending at ``frames`` with per-point
+    ``targets`` (MOS classes, 0 ignored); ``config`` is a ``staticmap.adapt.AdaptConfig``."""
+    from mambamos.adapt import FineTuneSettings, TargetWindows, fine_tune
+
+    windows = TargetWindows(sequence, poses, targets, frames, model.config.num_scans,
+                            model.config.grid_size, config.max_voxels, seed=config.seed)
+    return fine_tune(model, windows, FineTuneSettings(
+        steps=config.steps, max_seconds=config.max_seconds, lr=config.lr,
+        max_voxels=config.max_voxels, seed=config.seed), progress)
+
+
+def score_network(model, sequence, poses, targets, frames) -> dict:
+    """The model's agreement with per-point targets on ``frames`` (``mambamos.adapt.target_score``)."""
+    from mambamos.adapt import target_score
+
+    return target_score(model, sequence, poses, targets, frames)
