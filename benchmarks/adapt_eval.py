@@ -126,6 +126,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("sequences", nargs="*")
     parser.add_argument("--steps", type=int, default=None, help="fine-tune steps (default: AdaptConfig's)")
+    parser.add_argument("--lr", type=float, default=None, help="peak learning rate (default: AdaptConfig's)")
     parser.add_argument("--stride", type=int, default=2)
     parser.add_argument("--drive", type=Path, default=DEFAULT_DRIVE, help="real drive (velodyne/*.bin)")
     parser.add_argument("--poses-cache", type=Path, default=Path("/tmp/kitti360_drive_odometry.npy"))
@@ -133,7 +134,8 @@ def main() -> None:
     logging.basicConfig(level=logging.WARNING)
     from staticmap.adapt import AdaptConfig
 
-    config = AdaptConfig() if args.steps is None else AdaptConfig(steps=args.steps)
+    chosen = {"steps": args.steps, "lr": args.lr}
+    config = AdaptConfig(**{key: value for key, value in chosen.items() if value is not None})
     print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, load "
           f"{os.getloadavg()[0]:.1f}; steps {config.steps}, lr {config.lr:g}, stride {args.stride}", flush=True)
     with tempfile.TemporaryDirectory(prefix="adapt-eval-") as folder:
