@@ -5,13 +5,13 @@ from __future__ import annotations
 import signal
 import sys
 
-from staticmap.cli.app import app
 # Each import registers the commands of one module.
 import staticmap.cli.build  # noqa: F401
 import staticmap.cli.demo  # noqa: F401
 import staticmap.cli.info  # noqa: F401
 import staticmap.cli.poses  # noqa: F401
 import staticmap.cli.simulate  # noqa: F401
+from staticmap.cli.app import app
 from staticmap.errors import StaticMapError
 
 
