@@ -96,3 +96,52 @@ def test_mambamos_labeler_runs_weights_over_sliding_windows(tmp_path):
     assert [scan.index for scan, _ in out] == [0, 1, 2]
     for (scan, log_odds), k in zip(out, range(3)):
         assert log_odds.shape == (150 + 10 * k,) and np.isfinite(log_odds).all()
+
+
+def _window_calls(count, window, stride):
+    """(scan indices of every predicted window, fused output) of sliding_window_labels."""
+    windows = []
+
+    def predict(window_scans, poses):
+        windows.append([scan.index for scan in window_scans])
+        # A prediction that depends on the scan and on the window's end, as a network's would.
+        return [np.full(len(s), 0.2 + 0.05 * (s.index % 7) + 0.01 * len(window_scans))
+                for s in window_scans]
+
+    out = list(sliding_window_labels(scans(count), window=window, predict=predict, stride=stride))
+    return windows, out
+
+
+def test_stride_one_predicts_every_window_as_before():
+    windows, out = _window_calls(7, 3, 1)
+    assert [w[-1] for w in windows] == list(range(7))
+    reference = {}
+    for k in range(7):  # today's rule: the window ending at every scan, fused by sums
+        members = list(range(max(0, k - 2), k + 1))
+        for m in members:
+            p = 0.2 + 0.05 * (m % 7) + 0.01 * len(members)
+            reference[m] = reference.get(m, 0.0) + float(logit(np.array([p]))[0])
+    assert [scan.index for scan, _ in out] == list(range(7))
+    for scan, log_odds in out:
+        np.testing.assert_allclose(log_odds, reference[scan.index], rtol=1e-5)
+
+
+@pytest.mark.parametrize("count,window,stride", [(10, 4, 2), (11, 4, 3), (9, 8, 4), (5, 8, 4),
+                                                 (8, 4, 4), (3, 2, 2)])
+def test_stride_predicts_every_kth_window_and_the_last_and_covers_every_scan(count, window,
+                                                                            stride):
+    windows, out = _window_calls(count, window, stride)
+    ends = [w[-1] for w in windows]
+    expected = sorted({t for t in range(count) if (t + 1) % stride == 0} | {count - 1})
+    assert ends == expected
+    assert [scan.index for scan, _ in out] == list(range(count))
+    seen = {k: sum(k in w for w in windows) for k in range(count)}
+    assert min(seen.values()) >= 1
+    # Away from the ends a scan is in F/k windows (rounded either way).
+    for k in range(window, count - window):
+        assert window // stride <= seen[k] <= -(-window // stride)
+
+
+def test_stride_larger_than_the_window_is_refused():
+    with pytest.raises(ValueError, match="stride 5"):
+        list(sliding_window_labels(scans(3), window=4, predict=lambda s, p: [], stride=5))

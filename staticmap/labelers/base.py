@@ -17,6 +17,11 @@ class LabelerConfig(BaseModel):
     )
     weights: Path | None = Field(None, description="MambaMOS weights; None = the default weights")
     window: int = Field(8, ge=1, description="F: scans per MambaMOS window")
+    stride: int = Field(
+        1, ge=1, description="k: predict every k-th window only (and the last); each scan is "
+        "still fused from about F/k windows, at 1/k of the network's cost. At most the window "
+        "(a larger stride leaves scans in no window); see docs/benchmarks.md (issue 12) for AA "
+        "against k")
     threads: int = Field(
         1, ge=1, description="torch CPU threads for MambaMOS: 1 by default, as more threads were "
         "10-20x slower on a busy 2-core machine; raise it on an idle machine with many cores")

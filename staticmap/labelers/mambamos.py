@@ -21,7 +21,8 @@ logger = logging.getLogger(__name__)
 
 
 class MambaMOSLabeler:
-    """Moving beliefs from MambaMOS weights over windows of ``config.window`` scans."""
+    """Moving beliefs from MambaMOS weights over windows of ``config.window`` scans, every
+    ``config.stride``-th window predicted."""
 
     name = "mambamos"
     needs_labels = False
@@ -37,9 +38,13 @@ class MambaMOSLabeler:
         if self.window < config.window:
             logger.warning("window %d > the %d scans the weights were trained on; using %d",
                            config.window, self.model.config.num_scans, self.window)
+        self.stride = min(config.stride, self.window)
+        if self.stride < config.stride:
+            logger.warning("stride %d > the window %d; using %d", config.stride, self.window,
+                           self.stride)
 
     def label(self, scans: Iterable[tuple[Scan, np.ndarray]]) -> Iterator[tuple[Scan, np.ndarray]]:
-        return sliding_window_labels(scans, self.window, self.predict)
+        return sliding_window_labels(scans, self.window, self.predict, self.stride)
 
     def predict(self, window: Sequence[Scan], poses: np.ndarray) -> list[np.ndarray]:
         """Moving probabilities of every point of every scan of a window (oldest first)."""
