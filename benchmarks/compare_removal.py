@@ -1,7 +1,7 @@
 """Dynamic-point removal side by side: raw accumulation, DUFOMap, dynamic-object-removal, staticmap.
 
 Run: python benchmarks/compare_removal.py [--frames 60] [--columns 1024] [--out compare_out]
-     [--methods raw dufomap ...] [--sequences seed31 ...] [--weights PATH]
+     [--methods raw dufomap ...] [--sequences seed31 ...] [--weights PATH] [--mos-stride K]
      [--picture docs/images/removal_aa_vs_speed.png] [--merge | --replot]
 
 Every sequence is simulated once and written to disk; every method reads the same scans with
@@ -177,7 +177,8 @@ def run_staticmap(folder: Path, options: dict) -> Output:
     _, labeler, integrator = STATICMAP[options["method"]]
     sequence, _ = load(folder)
     config = BuildConfig.model_validate({
-        "labeler": {"name": labeler, "weights": options.get("weights")},
+        "labeler": {"name": labeler, "weights": options.get("weights"),
+                    "stride": options.get("stride", 1)},
         "poses": {"source": "ground-truth"}, "integrator": integrator,
         "output": {"picture": False, "labels": False}})
     with tempfile.TemporaryDirectory(prefix="compare-removal-") as out:
@@ -210,12 +211,14 @@ def peak_memory_mb() -> float:
     return rss / (1024 * 1024) if sys.platform == "darwin" else rss / 1024
 
 
-def evaluate(method: str, folder: str | Path, weights: str | None = None) -> dict:
-    """Run one method on the sequence at ``folder`` and score its map: one table row."""
+def evaluate(method: str, folder: str | Path, weights: str | None = None,
+             stride: int = 1) -> dict:
+    """Run one method on the sequence at ``folder`` and score its map: one table row
+    (``stride``: the MambaMOS window stride of the staticmap rows)."""
     from staticmap.metrics import ground_truth_chunks, score_map
 
     folder = Path(folder)
-    options = {"method": method, "weights": weights,
+    options = {"method": method, "weights": weights, "stride": stride,
                "mode": "fusion" if method == "dor-fusion" else "range_scan_ratio"}
     output = RUNNERS[method](folder, options)
     peak = peak_memory_mb()  # before the scoring's k-d tree, which every method would share
@@ -349,7 +352,8 @@ def run_all(args, methods: list[str], rows: list[dict]) -> list[dict]:
         folder = ensure_sequence(args.out / name, drive(args.frames, columns=args.columns,
                                                         **settings))
         for method in methods:
-            row = {"sequence": title, **isolated(evaluate, method, str(folder), args.weights)}
+            row = {"sequence": title, **isolated(evaluate, method, str(folder), args.weights,
+                                                 args.mos_stride)}
             rows = [r for r in rows if (r["sequence"], r["method"]) != (title, method)] + [row]
             print(f"  {title}: {TITLES[method]} done, AA {row['AA']:.2f}, "
                   f"{row['seconds_per_scan']:.3f} s/scan", file=sys.stderr, flush=True)
@@ -364,6 +368,8 @@ def main() -> None:
     parser.add_argument("--sequences", nargs="+", choices=list(SEQUENCES), default=list(SEQUENCES))
     parser.add_argument("--methods", nargs="+", choices=METHODS, default=METHODS)
     parser.add_argument("--weights", help="MambaMOS checkpoint (default: the shipped weights)")
+    parser.add_argument("--mos-stride", type=int, default=1,
+                        help="MambaMOS window stride of the staticmap rows (labeler.stride)")
     parser.add_argument("--out", type=Path, default=Path("compare_out"))
     parser.add_argument("--picture", type=Path, default=Path("docs/images/removal_aa_vs_speed.png"))
     parser.add_argument("--merge", action="store_true",
@@ -380,6 +386,8 @@ def main() -> None:
     print("command: python " + " ".join(sys.argv))
     for note in notes:
         print(f"note: {note}")
+    if args.mos_stride != 1:
+        print(f"note: MambaMOS window stride {args.mos_stride} (labeler.stride)")
     if methods:
         print(f"note: process baseline (imports only) {isolated(baseline_memory_mb):.0f} MB of peak")
     started = time.perf_counter()
