@@ -11,7 +11,7 @@ import logging
 import os
 import time
 import uuid
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +26,7 @@ from staticmap.integrator import export
 from staticmap.kept_points import KeptPoints
 from staticmap.local_frame import check_in_grid, local_origin, origin_comments, shifted
 from staticmap.labelers import logit, make_labeler
+from staticmap.labelers.process import LabelerProcess, LabelsLater
 from staticmap.labels import is_moving
 from staticmap.metrics import score_map
 from staticmap.output_folder import output_folder
@@ -38,16 +39,22 @@ PAUSE_ENV = "STATICMAP_PAUSE_AT"  # "STAGE:MARKER": crash tests kill the build a
 
 
 class StageTimer(dict):
-    """Seconds per stage; pauses at the stage named in $STATICMAP_PAUSE_AT (crash tests)."""
+    """Seconds per stage (wall; ``cpu``: this process's CPU seconds); pauses at the stage
+    named in $STATICMAP_PAUSE_AT (crash tests)."""
+
+    def __init__(self):
+        super().__init__()
+        self.cpu: dict[str, float] = {}
 
     @contextmanager
     def __call__(self, stage: str):
         _pause_if_asked(stage)
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         try:
             yield
         finally:
             self[stage] = self.get(stage, 0.0) + time.perf_counter() - start
+            self.cpu[stage] = self.cpu.get(stage, 0.0) + time.process_time() - cpu
 
 
 def _pause_if_asked(stage: str) -> None:
@@ -90,12 +97,28 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
     """Run every stage, writing the outputs into the (work) folder ``out``."""
     run_id = uuid.uuid4().hex
     view = FrameRange(sequence, parse_frames(frames, len(sequence)))
-    labeler = make_labeler(config.labeler)
+    with ExitStack() as stack:  # stops a labeler process however the build ends
+        process = None
+        if config.pipeline.labeler_process and config.labeler.name == "mambamos":
+            # Its files go with the integrator's, removed before the folder is moved.
+            process = stack.enter_context(LabelerProcess(view, config.labeler,
+                                                         out / ".scans" / "labels"))
+        return _build_stages(view, config, out, progress, run_id, process)
+
+
+def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: str,
+                  process: LabelerProcess | None) -> dict:
+    """The stages of ``_build``; with ``process`` the MOS labels come from that process."""
+    labeler = make_labeler(config.labeler) if process is None else LabelsLater(config.labeler)
     if labeler.needs_labels and not view.has_labels:
         raise DataError(view.path, f"the {labeler.name} labeler needs ground-truth labels")
     times = StageTimer()
     with times("poses"):
-        poses, mos_poses, pose_source = resolve_poses(view, config.poses, progress)
+        poses, mos_poses, pose_source = resolve_poses(view, config.poses, progress,
+                                                      process.put if process else None)
+    if process is not None:
+        process.close()
+        process.check()
     if len(poses) != len(view):
         raise DataError(view.path, f"{len(poses)} poses for {len(view)} frames")
     # Everything downstream works in the local frame (small float32 coordinates).
@@ -112,9 +135,13 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
         timestamps, labelled = _integrate(view, poses, mos_poses, labeler, integrator, times,
                                           progress, kept)
         if config.integrator.use_free_space:
+            if process is not None:
+                process.check()
             with times("free space"), tqdm(total=len(view), desc="free space", unit="scan",
                                           disable=not progress) as bar:
                 integrator.integrate_free_space(bar)
+        if process is not None:
+            _collect_labels(process, integrator, times)
         result = integrator.result()
         scores = None
         if labelled:  # labels on some frames only: score the labelled ones
@@ -136,6 +163,8 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
                 plot_report(out, result, poses, config.output.picture_points)
             write_config(config, out / "config.yaml")
     report = make_report(result, len(view), scores, dict(times), labeler=labeler.name,
+                         cpu_seconds={k: round(v, 3) for k, v in times.cpu.items()},
+                         labeler_process=process is not None,
                          pose_source=pose_source, free_space_pose_error=integrator_config.pose_error,
                          held_out_every=integrator_config.holdout_every,
                          guard=integrator_config.guard.enabled,
@@ -157,6 +186,16 @@ def _scan_store(out: Path):
         yield work
     finally:
         shutil.rmtree(work, ignore_errors=True)
+
+
+def _collect_labels(process: LabelerProcess, integrator: VoxelMapIntegrator,
+                    times: StageTimer) -> None:
+    """The labeler process's log-odds into the integrator; its own seconds into ``times``."""
+    with times("label wait"):  # the part of the labelling that nothing else overlapped
+        for position, log_odds in process.results(len(integrator.scans)):
+            integrator.set_log_odds(integrator.scans[position], log_odds)
+    seconds = process.finish()
+    times["label"], times.cpu["label"] = seconds["label"], seconds["label cpu"]
 
 
 def _integrate(view, poses, mos_poses, labeler, integrator, times, progress, kept: KeptPoints

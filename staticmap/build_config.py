@@ -32,8 +32,17 @@ class OutputConfig(BaseModel):
     picture_points: int = Field(200_000, ge=1000, description="points drawn per view at most")
 
 
+class PipelineConfig(BaseModel):
+    labeler_process: bool = Field(
+        True, description="run the MambaMOS labeler in a process of its own, beside odometry, "
+        "integration and the free-space pass (on 2 cores the build's wall time is then about "
+        "the longer of the two, not their sum); false: everything in one process, one stage "
+        "after the other. The oracle and none labelers always run in the build's process")
+
+
 class BuildConfig(BaseModel):
     labeler: LabelerConfig = LabelerConfig()
     integrator: IntegratorConfig = IntegratorConfig()
     poses: PosesConfig = PosesConfig()
     output: OutputConfig = OutputConfig()
+    pipeline: PipelineConfig = PipelineConfig()

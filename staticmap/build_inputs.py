@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import tempfile
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterator
 
 import numpy as np
 
@@ -57,12 +57,14 @@ class FrameRange:
         return bool(self.sequence.has_labels)
 
 
-def resolve_poses(sequence, config: PosesConfig, progress: bool = True
+def resolve_poses(sequence, config: PosesConfig, progress: bool = True,
+                  on_pose: Callable[[int, np.ndarray], None] | None = None,
                   ) -> tuple[np.ndarray, np.ndarray, str]:
     """The (N, 4, 4) poses of the map, those of the MOS windows, and the name of their source.
 
     The MOS windows use the odometry poses (locally consistent, as the network was trained);
-    the map uses ``config.source``.
+    the map uses ``config.source``. ``on_pose(position, MOS pose)`` sees every MOS pose as
+    soon as it is known.
     """
     if config.source == "ground-truth":
         if sequence.poses is None:
@@ -71,10 +73,12 @@ def resolve_poses(sequence, config: PosesConfig, progress: bool = True
         # Whatever the reader: a NaN or non-rotation pose stops here, not in poses.txt.
         ground_truth = check_poses(sequence.path, sequence.poses,
                                    getattr(getattr(sequence, "frames", None), "start", 0))
+        for position, pose in enumerate(ground_truth if on_pose is not None else ()):
+            on_pose(position, pose)
         return ground_truth, ground_truth, "ground-truth"
     from staticmap.poses_pipeline import estimate_poses
 
-    result = estimate_poses(sequence, config.chain, progress=progress)
+    result = estimate_poses(sequence, config.chain, progress=progress, on_pose=on_pose)
     odometry = np.asarray(result.odometry.poses, np.float64)
     poses = np.asarray(result.poses, np.float64) if config.source == "smoothed" else odometry
     return poses, odometry, config.source

@@ -123,9 +123,13 @@ def run_odometry(
 
 
 def estimate_poses(
-    sequence: Sequence, config: PosesConfig | None = None, progress: bool = True
+    sequence: Sequence, config: PosesConfig | None = None, progress: bool = True,
+    on_pose: Callable[[int, np.ndarray], None] | None = None,
 ) -> PosesResult:
-    """Odometry, loop closures and pose-graph smoothing of a sequence, evaluated on its GT."""
+    """Odometry, loop closures and pose-graph smoothing of a sequence, evaluated on its GT.
+
+    ``on_pose(position, odometry pose)`` sees each scan's odometry pose as soon as it is
+    registered (a labeler in another process starts on it at once)."""
     config = resolve_config(config, sequence)
     detector = LoopDetector(config.loops, config.odometry.max_range) if config.detect_loops else None
     loop_seconds = [0.0]
@@ -136,6 +140,8 @@ def estimate_poses(
             start = time.perf_counter()
             detector.add(position[0], frame.points, frame.pose)
             loop_seconds[0] += time.perf_counter() - start
+        if on_pose is not None:
+            on_pose(position[0], frame.pose)
         position[0] += 1
 
     odometry = run_odometry(sequence, config.odometry, feed, progress)

@@ -50,9 +50,13 @@ class VoxelMapIntegrator:
         self.mos_threshold = mos_threshold  # log-odds above which a point is moving
         self.index = VoxelIndex()
         self.point_count = np.zeros(0, np.int32)  # points stored per voxel
-        self.mos_sum = np.zeros(0, np.float32)  # moving log-odds summed per voxel
         self.store = PointStore()
         self.scans: list[int] = []
+        # Scans added before their labels (a labeler in another process): their store rows and
+        # whether the log-odds have come (``set_log_odds``).
+        self._late: dict[int, tuple[int, int]] = {}
+        self._late_done: set[int] = set()
+        self._late_filled = True
         self.void: np.ndarray | None = None
         self.guard = PersistenceGuard(config.guard)
         self.guarded: np.ndarray | None = None  # per voxel id, set by ``decide_guard``
@@ -60,32 +64,58 @@ class VoxelMapIntegrator:
         self.held_out_count = 0
 
     def add_scan(self, index: int, world_points: np.ndarray, origin: np.ndarray,
-                 log_odds: np.ndarray, intensity: np.ndarray | None = None,
+                 log_odds: np.ndarray | None, intensity: np.ndarray | None = None,
                  moving_gt: np.ndarray | None = None, timestamp: float | None = None) -> None:
-        """Insert one scan; ``timestamp`` (seconds) defaults to ``index`` scans at 10 Hz."""
+        """Insert one scan; ``timestamp`` (seconds) defaults to ``index`` scans at 10 Hz.
+
+        ``log_odds`` None: the labels come later (``set_log_odds``, before ``result``); the
+        geometry (voxels, guard hits, free space) does not need them."""
         n = len(world_points)
+        late = log_odds is None
+        if late:
+            log_odds = np.zeros(n, np.float32)
+            self._late[index] = (self.store.size, -1)
         timestamp = index * DEFAULT_SCAN_PERIOD_S if timestamp is None else timestamp
         ids = self.index.insert(voxel_keys(world_points, self.config.voxel_size))
         self.guard.add_scan(world_points, origin, timestamp)
         self.guarded = None
         self._grow(len(self.index))
         kept = self._under_cap(ids)
-        np.add.at(self.mos_sum, ids, np.clip(log_odds, -20, 20))
         intensity = np.zeros(n, np.float32) if intensity is None else intensity
         moving_gt = np.zeros(n, bool) if moving_gt is None else moving_gt
         self.store.append(xyz=world_points[kept], intensity=intensity[kept], voxel=ids[kept],
                           log_odds=log_odds[kept], scan=np.full(kept.sum(), index),
                           point=np.flatnonzero(kept), moving_gt=moving_gt[kept])
+        if late:
+            self._late[index] = (self._late[index][0], self.store.size)
         np.savez(self._scan_file(index), points=world_points.astype(np.float32), voxel=ids,
                  origin=np.asarray(origin, np.float64), log_odds=log_odds.astype(np.float32),
                  moving_gt=moving_gt)
         self.scans.append(index)
 
+    def set_log_odds(self, index: int, log_odds: np.ndarray) -> None:
+        """The moving log-odds of a scan added without them (``add_scan(log_odds=None)``)."""
+        if index not in self._late:
+            raise ValueError(f"scan {index} was not added without log-odds")
+        np.save(self._log_odds_file(index), np.asarray(log_odds, np.float32))
+        self._late_done.add(index)
+        self._late_filled = False
+
+    def _check_labelled(self) -> None:
+        """Every late scan has its log-odds; they fill the store's column (once)."""
+        missing = len(self._late) - len(self._late_done)
+        if missing:
+            raise RuntimeError(f"{missing} scans still wait for their log-odds (set_log_odds)")
+        if self._late and not self._late_filled:
+            column, points = self.store.column("log_odds"), self.store.column("point")
+            for index, (start, stop) in self._late.items():
+                column[start:stop] = np.load(self._log_odds_file(index))[points[start:stop]]
+            self._late_filled = True
+
     def _grow(self, size: int) -> None:
         extra = size - len(self.point_count)
         if extra > 0:
             self.point_count = np.concatenate([self.point_count, np.zeros(extra, np.int32)])
-            self.mos_sum = np.concatenate([self.mos_sum, np.zeros(extra, np.float32)])
 
     def _under_cap(self, ids: np.ndarray) -> np.ndarray:
         """Which points fit under the per-voxel cap (first come, first kept), and count them."""
@@ -105,11 +135,17 @@ class VoxelMapIntegrator:
     def _scan_file(self, index: int) -> Path:
         return self.work_dir / f"scan_{index:06d}.npz"
 
+    def _log_odds_file(self, index: int) -> Path:
+        return self.work_dir / f"log_odds_{index:06d}.npy"
+
     def scan_data(self) -> Iterator[tuple[int, dict]]:
         """Per-scan data saved by ``add_scan``: points, voxel, origin, log_odds, moving_gt."""
         for index in self.scans:
             with np.load(self._scan_file(index)) as data:
-                yield index, {name: data[name] for name in data.files}
+                scan = {name: data[name] for name in data.files}
+            if index in self._late_done:
+                scan["log_odds"] = np.load(self._log_odds_file(index))
+            yield index, scan
 
     def held_out(self, position: int) -> bool:
         """Whether the scan at this position of the sequence is held out of the removal."""
@@ -171,6 +207,7 @@ class VoxelMapIntegrator:
         return moving
 
     def result(self) -> MapResult:
+        self._check_labelled()
         voxel, log_odds = self.store.column("voxel"), self.store.column("log_odds")
         used = self.config.use_free_space and self.void is not None
         void = self.void[voxel] if used else np.zeros(len(voxel), bool)
@@ -186,5 +223,6 @@ class VoxelMapIntegrator:
 
     def scan_labels(self) -> Iterator[tuple[int, np.ndarray]]:
         """(scan index, moving flag of every point of the scan), for the per-scan .label files."""
+        self._check_labelled()
         for index, data in self.scan_data():
             yield index, self.moving_points(data["log_odds"], data["voxel"])

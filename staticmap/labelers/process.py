@@ -1,0 +1,173 @@
+"""A labeler in a process of its own, so that it labels while the build does everything else.
+
+On two cores the MOS network (one torch thread) runs beside odometry, integration and the
+free-space pass instead of after them. The build sends the MOS pose of each scan as soon as
+odometry has it (a few bytes: the worker reads the scans itself); the worker writes each
+scan's fused log-odds into ``folder`` and reports its position, in order. Nothing but poses
+and positions crosses the queues, so memory does not grow however far the worker lags.
+
+Errors in the worker come back as the same error (a ``DataError`` still names the file and
+the frame); leaving the ``with`` block for any reason, Ctrl-C included, stops the worker.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import queue
+import signal
+import time
+import traceback
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+
+from staticmap.errors import DataError
+from staticmap.labelers.base import LabelerConfig
+
+logger = logging.getLogger(__name__)
+
+POLL_S = 0.5  # how often a wait checks that the worker is still alive
+
+
+class LabelsLater:
+    """The labeler the build's own process sees while a ``LabelerProcess`` labels: no
+    log-odds yet (the integrator takes them later)."""
+
+    needs_labels = False
+
+    def __init__(self, config: LabelerConfig):
+        self.name = config.name
+
+    def label(self, scans):
+        for scan, _pose in scans:
+            yield scan, None
+
+
+class LabelerProcess:
+    """``put(position, pose)`` for every scan, ``close()``, then ``results()`` in order."""
+
+    def __init__(self, sequence, config: LabelerConfig, folder: str | Path):
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        context = multiprocessing.get_context("spawn")  # no forked torch or open readers
+        self._poses = context.Queue()
+        self._events = context.Queue()
+        self._ready: set[int] = set()
+        self.seconds = {"label": 0.0, "label cpu": 0.0}  # the worker's own, when finished
+        self._finished = False
+        self._process = context.Process(target=_work, name="staticmap-labeler", daemon=True,
+                                        args=(sequence, config, self.folder, self._poses,
+                                              self._events))
+        self._process.start()
+
+    def __enter__(self) -> "LabelerProcess":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    def put(self, position: int, pose: np.ndarray) -> None:
+        """The MOS pose of the scan at ``position`` of the sequence (in order)."""
+        self._poses.put((position, np.asarray(pose, np.float64)))
+
+    def close(self) -> None:
+        """No more poses: the worker finishes the last windows."""
+        self._poses.put(None)
+
+    def check(self) -> None:
+        """Raise the worker's error now, if it had one (does not wait)."""
+        self._drain(block=False)
+
+    def results(self, count: int) -> Iterator[tuple[int, np.ndarray]]:
+        """``(position, log-odds)`` of positions 0..count-1, each once its labels are ready."""
+        for position in range(count):
+            while position not in self._ready:
+                self._drain(block=True)
+            path = self._file(position)
+            log_odds = np.load(path)
+            path.unlink()
+            yield position, log_odds
+
+    def finish(self) -> dict[str, float]:
+        """Wait for the worker to end (after ``results``); its own seconds."""
+        while not self._finished:
+            self._drain(block=True)
+        self._process.join(timeout=10)
+        return self.seconds
+
+    def stop(self) -> None:
+        """Stop the worker (at once if it is still labelling) and free the queues."""
+        if self._process.is_alive():
+            self._process.terminate()
+        self._process.join(timeout=10)
+        for channel in (self._poses, self._events):
+            channel.cancel_join_thread()  # a worker killed mid-message must not hang us
+            channel.close()
+
+    def _file(self, position: int) -> Path:
+        return self.folder / f"mos_{position:06d}.npy"
+
+    def _drain(self, block: bool) -> None:
+        while True:
+            try:
+                event = self._events.get(timeout=POLL_S) if block else self._events.get_nowait()
+            except queue.Empty:
+                if block and not self._process.is_alive() and self._events.empty():
+                    raise RuntimeError(f"the labeler process died (exit code "
+                                       f"{self._process.exitcode}) before labelling every scan")
+                if block:
+                    continue
+                return
+            kind, payload = event
+            if kind == "ready":
+                self._ready.add(payload)
+            elif kind == "finished":
+                self.seconds, self._finished = payload, True
+            else:
+                _raise(payload)
+            if block:
+                return
+
+
+def _raise(payload: dict) -> None:
+    logger.debug("labeler process traceback:\n%s", payload["traceback"])
+    if payload["type"] == "DataError":
+        raise DataError(payload["path"], payload["problem"], payload["frame"])
+    raise RuntimeError(f"labeler process: {payload['type']}: {payload['message']}")
+
+
+def _work(sequence, config: LabelerConfig, folder: Path, poses, events) -> None:
+    """The worker: label the scans whose poses arrive, in order, into ``folder``."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the build's to handle
+    try:
+        from staticmap.labelers import make_labeler
+
+        start, cpu = time.perf_counter(), time.process_time()
+        labeler = make_labeler(config)
+
+        waited = [0.0]  # seconds idle for poses: not the labeler's time
+
+        def posed():
+            while True:
+                asked = time.perf_counter()
+                item = poses.get()
+                waited[0] += time.perf_counter() - asked
+                if item is None:
+                    return
+                position, pose = item
+                yield sequence[position], pose
+
+        for position, (_scan, log_odds) in enumerate(labeler.label(posed())):
+            # Read only after the "ready" event, so no temporary name is needed.
+            np.save(folder / f"mos_{position:06d}.npy", np.asarray(log_odds, np.float32))
+            events.put(("ready", position))
+        events.put(("finished", {"label": time.perf_counter() - start - waited[0],
+                                 "label cpu": time.process_time() - cpu}))
+    except Exception as error:  # every failure goes back to the build, which raises it
+        events.put(("error", {"type": type(error).__name__, "message": str(error),
+                              "traceback": traceback.format_exc(),
+                              "path": getattr(error, "path", None),
+                              "problem": getattr(error, "problem", str(error)),
+                              "frame": getattr(error, "frame", None)}))
