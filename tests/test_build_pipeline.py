@@ -1,0 +1,86 @@
+"""The labeler in its own process: same labels and map as the one-process build, errors and
+Ctrl-C stop the worker."""
+
+import multiprocessing
+
+import numpy as np
+import pytest
+
+from mambamos_tiny import write_tiny_sequence
+from staticmap.build import build_static_map
+from staticmap.build_config import BuildConfig
+from staticmap.datasets import open_sequence
+from staticmap.errors import DataError
+from staticmap.integrator import VoxelMapIntegrator
+from staticmap.io.ply import read_ply
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    import torch
+
+    from mambamos.checkpoint import save_checkpoint
+    from mambamos.model import MambaMOS
+    from mambamos.presets import preset
+
+    folder = tmp_path_factory.mktemp("pipeline")
+    torch.manual_seed(0)
+    save_checkpoint(MambaMOS(preset("cpu", num_scans=3)).eval(), folder / "w.pt")
+    return write_tiny_sequence(folder / "seq", frames=7), folder / "w.pt"
+
+
+def _config(weights, process: bool, stride: int = 2) -> BuildConfig:
+    return BuildConfig.model_validate({
+        "labeler": {"weights": str(weights), "window": 3, "stride": stride},
+        "poses": {"source": "ground-truth"}, "output": {"picture": False},
+        "pipeline": {"labeler_process": process}})
+
+
+def _outputs(out):
+    static = read_ply(out / "static_map.ply")
+    labels = {p.name: p.read_bytes() for p in sorted((out / "labels").iterdir())}
+    return static, labels
+
+
+def test_labeler_process_gives_the_labels_and_map_of_the_one_process_build(tiny, tmp_path):
+    sequence, weights = tiny
+    serial = build_static_map(open_sequence(sequence), _config(weights, False), tmp_path / "a",
+                              progress=False)
+    piped = build_static_map(open_sequence(sequence), _config(weights, True), tmp_path / "b",
+                             progress=False)
+    assert piped["labeler_process"] and not serial["labeler_process"]
+    (static_a, labels_a), (static_b, labels_b) = _outputs(tmp_path / "a"), _outputs(tmp_path / "b")
+    assert len(labels_a) == 7 and labels_a == labels_b
+    assert static_a.keys() == static_b.keys()
+    for name in static_a:
+        np.testing.assert_array_equal(static_a[name], static_b[name])
+    for key in ("raw_points", "static_points", "removed_points", "removed_by_mos_only"):
+        assert serial[key] == piped[key]
+    assert piped["seconds"]["label"] > 0 and "label wait" in piped["seconds"]
+    assert not (tmp_path / "b" / ".scans").exists()  # the worker's files went with the rest
+    assert not multiprocessing.active_children()
+
+
+def test_an_error_in_the_labeler_process_is_raised_by_the_build(tiny, tmp_path):
+    sequence, _ = tiny
+    broken = tmp_path / "broken.pt"
+    broken.write_bytes(b"not a checkpoint")
+    with pytest.raises(DataError, match="broken.pt"):
+        build_static_map(open_sequence(sequence), _config(broken, True), tmp_path / "out",
+                         progress=False)
+    assert not (tmp_path / "out").exists()
+    assert not multiprocessing.active_children()
+
+
+def test_ctrl_c_in_a_stage_stops_the_labeler_process(tiny, tmp_path, monkeypatch):
+    sequence, weights = tiny
+
+    def interrupted(self, progress=None):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(VoxelMapIntegrator, "integrate_free_space", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        build_static_map(open_sequence(sequence), _config(weights, True), tmp_path / "out",
+                         progress=False)
+    assert not (tmp_path / "out").exists()
+    assert not multiprocessing.active_children()
