@@ -67,7 +67,7 @@ def reference_keys(origin, points, config):
 
 
 class ReferenceFreeSpace(FreeSpace):
-    """FreeSpace with the former dilation and add_scan (void() is shared: it did not change)."""
+    """FreeSpace with the former dilation, add_scan and void (every offset counted)."""
 
     def __init__(self, occupied_keys, config):
         self.config = config
@@ -86,6 +86,19 @@ class ReferenceFreeSpace(FreeSpace):
         hits = reference_dilate(hit_keys, self.config.pose_error)
         seen = seen[lookup_sorted(hits, self.tracked[seen]) < 0]
         self.free_scans[seen] += 1
+
+    def void(self):
+        own = self.free_scans[lookup_sorted(self.tracked, self.occupied)]
+        void = own >= self.config.min_free_scans
+        if self.config.pose_error:
+            candidates = np.flatnonzero(void)
+            offsets = neighbour_offsets(self.config.pose_error, include_centre=False)
+            seen = np.zeros(len(candidates), np.int32)
+            for offset in offsets:
+                around = lookup_sorted(self.tracked, self.occupied[candidates] + offset)
+                seen += self.free_scans[around] > 0
+            void[candidates] = seen >= self.config.free_neighbours * len(offsets)
+        return void
 
 
 def compare(scans: dict, config: IntegratorConfig, limit: int | None) -> bool:
@@ -121,7 +134,8 @@ def main() -> None:
     scans = load_scans(args.cache, args.frames, args.beams, args.columns, args.seed)
     variants = [{"pose_error": 0}, {"pose_error": 2}, {"sensor_noise": 0.0},
                 {"ray_step": 0.5}, {"ray_step": 0.7, "ray_stride": 3}, {"chunk_samples": 10_000},
-                {"voxel_size": 0.2, "free_space_range": 30.0}]
+                {"voxel_size": 0.2, "free_space_range": 30.0},
+                {"free_neighbours": 0.8}, {"pose_error": 2, "free_neighbours": 0.9}]
     print("| settings | scans | voxels seen free | void voxels | reference s | new s "
           "| counts and void |")
     print("|---|---|---|---|---|---|---|")

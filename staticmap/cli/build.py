@@ -21,6 +21,8 @@ def build(
                                    "(the previous run is removed once the new one is complete)."),
     labeler: Optional[str] = typer.Option(None, help="mambamos (default), oracle (ground truth) or none."),
     weights: Optional[Path] = typer.Option(None, help="MambaMOS weights (default: the shipped ones)."),
+    mos_stride: Optional[int] = typer.Option(None, "--mos-stride", min=1, help="Predict every "
+                                             "k-th MambaMOS window (labeler.stride; 1 = every window)."),
     config: Optional[Path] = typer.Option(None, "--config", "-c", help="YAML with BuildConfig sections."),
     frames: Optional[str] = typer.Option(None, help="Frame range A:B (Python slice, B excluded)."),
     poses: Optional[str] = typer.Option(None, help="Pose source: smoothed, odometry or ground-truth."),
@@ -44,7 +46,8 @@ def build(
 
     check_output(out, overwrite)  # before any work (the build takes the lock when it starts)
 
-    overrides = {"labeler": {"name": labeler, "weights": str(weights) if weights else None},
+    overrides = {"labeler": {"name": labeler, "weights": str(weights) if weights else None,
+                             "stride": mos_stride},
                  "poses": {"source": poses}, "output": {"format": format}}
     overrides = {k: {kk: vv for kk, vv in v.items() if vv is not None}
                  for k, v in overrides.items()}
