@@ -139,7 +139,7 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
                 process.check()
             with times("free space"), tqdm(total=len(view), desc="free space", unit="scan",
                                           disable=not progress) as bar:
-                integrator.integrate_free_space(bar)
+                integrator.integrate_free_space(bar, helper=process)
         if process is not None:
             _collect_labels(process, integrator, times)
         result = integrator.result()
@@ -194,8 +194,13 @@ def _collect_labels(process: LabelerProcess, integrator: VoxelMapIntegrator,
     with times("label wait"):  # the part of the labelling that nothing else overlapped
         for position, log_odds in process.results(len(integrator.scans)):
             integrator.set_log_odds(integrator.scans[position], log_odds)
+    if "free space" in times:  # the free-space pass waited for the labeler to end its share
+        times["free space"] -= process.waited
+        times["label wait"] += process.waited
     seconds = process.finish()
-    times["label"], times.cpu["label"] = seconds["label"], seconds["label cpu"]
+    for stage in ("label", "free space, labeler process"):
+        if stage in seconds:
+            times[stage], times.cpu[stage] = seconds[stage], seconds[f"{stage} cpu"]
 
 
 def _integrate(view, poses, mos_poses, labeler, integrator, times, progress, kept: KeptPoints

@@ -75,7 +75,7 @@ def test_an_error_in_the_labeler_process_is_raised_by_the_build(tiny, tmp_path):
 def test_ctrl_c_in_a_stage_stops_the_labeler_process(tiny, tmp_path, monkeypatch):
     sequence, weights = tiny
 
-    def interrupted(self, progress=None):
+    def interrupted(self, *args, **kwargs):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(VoxelMapIntegrator, "integrate_free_space", interrupted)

@@ -11,7 +11,7 @@ import numpy as np
 
 from staticmap.datasets.base import DEFAULT_SCAN_PERIOD_S
 from staticmap.integrator.config import IntegratorConfig
-from staticmap.integrator.freespace import FreeSpace
+from staticmap.integrator.casting import FreeSpaceCaster, LocalClaims
 from staticmap.integrator.guard import PersistenceGuard
 from staticmap.integrator.keys import voxel_keys
 from staticmap.integrator.store import PointStore
@@ -152,24 +152,31 @@ class VoxelMapIntegrator:
         every = self.config.holdout_every
         return every > 0 and position % every == every - 1
 
-    def integrate_free_space(self, progress=None) -> np.ndarray:
+    def integrate_free_space(self, progress=None, helper=None) -> np.ndarray:
         """Cast every scan's rays; returns (and keeps) the per-voxel 'seen free' flags.
 
         Held-out scans' rays go to a tally of their own (``held_out_void``), never to ``void``.
+        ``helper`` (a ``LabelerProcess``) casts a share of the scans in its own process, once
+        it has labelled every scan; the result is the same.
         """
         keys = self.index.keys_by_id()
-        space = FreeSpace(keys, self.config)
-        self.held_out_count = 0
-        self.guard.clear_free()
-        for position, (_index, data) in enumerate(self.scan_data()):
-            held_out = self.held_out(position)
-            self.held_out_count += held_out
-            seen = space.add_scan(data["origin"], data["points"], keys[data["voxel"]], held_out)
-            if not held_out:  # occupied voxels seen free: where something was and is not now
-                seen = seen[self.index.lookup(seen) >= 0]
-                self.guard.add_free(data["points"], seen, self.config.voxel_size)
-            if progress is not None:
-                progress.update(1)
+        held_out = [self.held_out(position) for position in range(len(self.scans))]
+        self.held_out_count = int(sum(held_out))
+        files = [self._scan_file(index) for index in self.scans]
+        claims = LocalClaims()
+        if helper is not None:  # the task first: the helper builds its caster meanwhile
+            setup = FreeSpaceCaster.save_setup(self.work_dir / "free_space_setup.pkl",
+                                               self.config, keys, self.index, self.guard)
+            claims = helper.cast(setup, files, held_out)
+        caster = FreeSpaceCaster(self.config, keys, self.index, self.guard)
+        caster.cast(files, held_out, claims, progress)
+        if helper is not None:
+            tallies = helper.cast_result()
+            if tallies is not None:
+                caster.add(tallies)
+                if progress is not None:
+                    progress.update(int(tallies["scans"]))
+        space = caster.space
         self.void = space.void()
         self.held_out_void = space.void(held_out=True) if self.held_out_count else None
         self.decide_guard()

@@ -52,14 +52,17 @@ class LabelerProcess:
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
         context = multiprocessing.get_context("spawn")  # no forked torch or open readers
-        self._poses = context.Queue()
+        self._poses = context.Queue()  # poses, then None, then free-space tasks, then None
         self._events = context.Queue()
+        self._claims = context.Value("i", 0)  # the free-space chunks claimed so far
         self._ready: set[int] = set()
-        self.seconds = {"label": 0.0, "label cpu": 0.0}  # the worker's own, when finished
-        self._finished = False
+        self.seconds: dict[str, float] = {}  # the worker's own, once it has labelled
+        self._labelled = False
+        self._cast: str | None = None  # the file of the worker's free-space tallies
+        self.waited = 0.0  # seconds the build waited for the worker's free-space tallies
         self._process = context.Process(target=_work, name="staticmap-labeler", daemon=True,
                                         args=(sequence, config, self.folder, self._poses,
-                                              self._events))
+                                              self._events, self._claims))
         self._process.start()
 
     def __enter__(self) -> "LabelerProcess":
@@ -90,9 +93,28 @@ class LabelerProcess:
             path.unlink()
             yield position, log_odds
 
+    def cast(self, setup: Path, files: list[Path], held_out: list[bool]):
+        """Ask the worker to cast free-space chunks once it has labelled every scan; the
+        claims the build's process shares with it (``FreeSpaceCaster.cast``)."""
+        from staticmap.integrator.casting import SharedClaims
+
+        self._poses.put(("cast", str(setup), [str(f) for f in files], list(held_out)))
+        return SharedClaims(self._claims)
+
+    def cast_result(self) -> dict[str, np.ndarray] | None:
+        """The worker's free-space tallies (None: it cast no scan)."""
+        start = time.perf_counter()
+        while self._cast is None:
+            self._drain(block=True)
+        self.waited += time.perf_counter() - start  # mostly: the worker still labelling
+        with np.load(self._cast) as data:
+            tallies = {name: data[name] for name in data.files}
+        return tallies or None
+
     def finish(self) -> dict[str, float]:
-        """Wait for the worker to end (after ``results``); its own seconds."""
-        while not self._finished:
+        """Let the worker end (after ``results``); its own seconds per stage."""
+        self._poses.put(None)  # no more tasks
+        while not self._labelled:
             self._drain(block=True)
         self._process.join(timeout=10)
         return self.seconds
@@ -123,8 +145,12 @@ class LabelerProcess:
             kind, payload = event
             if kind == "ready":
                 self._ready.add(payload)
-            elif kind == "finished":
-                self.seconds, self._finished = payload, True
+            elif kind == "labelled":
+                self.seconds.update(payload)
+                self._labelled = True
+            elif kind == "cast":
+                self.seconds.update(payload["seconds"])
+                self._cast = payload["path"]
             else:
                 _raise(payload)
             if block:
@@ -138,8 +164,9 @@ def _raise(payload: dict) -> None:
     raise RuntimeError(f"labeler process: {payload['type']}: {payload['message']}")
 
 
-def _work(sequence, config: LabelerConfig, folder: Path, poses, events) -> None:
-    """The worker: label the scans whose poses arrive, in order, into ``folder``."""
+def _work(sequence, config: LabelerConfig, folder: Path, poses, events, claims) -> None:
+    """The worker: label the scans whose poses arrive, in order, into ``folder``; then cast
+    the free-space chunks the build has not claimed yet."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the build's to handle
     try:
         from staticmap.labelers import make_labeler
@@ -163,11 +190,31 @@ def _work(sequence, config: LabelerConfig, folder: Path, poses, events) -> None:
             # Read only after the "ready" event, so no temporary name is needed.
             np.save(folder / f"mos_{position:06d}.npy", np.asarray(log_odds, np.float32))
             events.put(("ready", position))
-        events.put(("finished", {"label": time.perf_counter() - start - waited[0],
+        events.put(("labelled", {"label": time.perf_counter() - start - waited[0],
                                  "label cpu": time.process_time() - cpu}))
+        while (task := poses.get()) is not None:
+            events.put(("cast", _cast(folder, claims, *task[1:])))
     except Exception as error:  # every failure goes back to the build, which raises it
         events.put(("error", {"type": type(error).__name__, "message": str(error),
                               "traceback": traceback.format_exc(),
                               "path": getattr(error, "path", None),
                               "problem": getattr(error, "problem", str(error)),
                               "frame": getattr(error, "frame", None)}))
+
+
+def _cast(folder: Path, counter, setup: str, files: list[str], held_out: list[bool]) -> dict:
+    """The worker's share of the free-space pass: its tallies, saved in ``folder``."""
+    from staticmap.integrator.casting import CHUNK_SCANS, FreeSpaceCaster, SharedClaims
+
+    start, cpu = time.perf_counter(), time.process_time()
+    claims, tallies = SharedClaims(counter), {}
+    if not claims.exhausted(-(-len(files) // CHUNK_SCANS)):  # else the build cast them all
+        caster = FreeSpaceCaster.from_setup(Path(setup))
+        cast = caster.cast([Path(f) for f in files], held_out, claims)
+        if cast:
+            tallies = {**caster.tallies(), "scans": np.array(cast)}
+    path = folder / "free_space_tallies.npz"
+    np.savez(path, **tallies)
+    return {"path": str(path), "seconds": {"free space, labeler process": time.perf_counter() - start,
+                                           "free space, labeler process cpu":
+                                           time.process_time() - cpu}}
