@@ -148,7 +148,8 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
             with times("metrics"):
                 chunks = ((d["points"], d["moving_gt"]) for index, d in integrator.scan_data()
                           if index in labelled)
-                scores = score_map(result.points[result.static], chunks)
+                # Every core: the labeler process has ended by now.
+                scores = score_map(result.points[result.static], chunks, workers=-1)
         with times("write"):
             export.write_maps(out, result, [f"run_id {run_id}", *origin_comments(origin)])
             export.write_poses(out, poses, timestamps)

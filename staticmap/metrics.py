@@ -55,8 +55,9 @@ class GhostScores:
 
 
 def score_map(output_points: np.ndarray, gt_chunks: Iterable[tuple[np.ndarray, np.ndarray]],
-              tolerance: float = TOLERANCE) -> GhostScores:
-    """Score an output map against ground truth given as chunks of (points, dynamic flags)."""
+              tolerance: float = TOLERANCE, workers: int = 1) -> GhostScores:
+    """Score an output map against ground truth given as chunks of (points, dynamic flags);
+    ``workers`` threads query the k-d tree (-1: every core; the result does not change)."""
     from scipy.spatial import cKDTree
 
     tree = cKDTree(np.asarray(output_points, np.float64)) if len(output_points) else None
@@ -67,7 +68,7 @@ def score_map(output_points: np.ndarray, gt_chunks: Iterable[tuple[np.ndarray, n
             removed = np.ones(len(points), bool)
         else:
             distance, _ = tree.query(np.asarray(points, np.float64), k=1,
-                                     distance_upper_bound=tolerance * 1.5)
+                                     distance_upper_bound=tolerance * 1.5, workers=workers)
             removed = distance > tolerance
         counts += [(~dynamic).sum(), dynamic.sum(), (~dynamic & ~removed).sum(),
                    (dynamic & removed).sum()]
