@@ -178,7 +178,7 @@ def run_staticmap(folder: Path, options: dict) -> Output:
     sequence, _ = load(folder)
     config = BuildConfig.model_validate({
         "labeler": {"name": labeler, "weights": options.get("weights"),
-                    "stride": options.get("stride", 1)},
+                    **({} if options.get("stride") is None else {"stride": options["stride"]})},
         "poses": {"source": "ground-truth"}, "integrator": integrator,
         "output": {"picture": False, "labels": False}})
     with tempfile.TemporaryDirectory(prefix="compare-removal-") as out:
@@ -212,9 +212,9 @@ def peak_memory_mb() -> float:
 
 
 def evaluate(method: str, folder: str | Path, weights: str | None = None,
-             stride: int = 1) -> dict:
+             stride: int | None = None) -> dict:
     """Run one method on the sequence at ``folder`` and score its map: one table row
-    (``stride``: the MambaMOS window stride of the staticmap rows)."""
+    (``stride``: the MambaMOS window stride of the staticmap rows; None: the default)."""
     from staticmap.metrics import ground_truth_chunks, score_map
 
     folder = Path(folder)
@@ -368,8 +368,9 @@ def main() -> None:
     parser.add_argument("--sequences", nargs="+", choices=list(SEQUENCES), default=list(SEQUENCES))
     parser.add_argument("--methods", nargs="+", choices=METHODS, default=METHODS)
     parser.add_argument("--weights", help="MambaMOS checkpoint (default: the shipped weights)")
-    parser.add_argument("--mos-stride", type=int, default=1,
-                        help="MambaMOS window stride of the staticmap rows (labeler.stride)")
+    parser.add_argument("--mos-stride", type=int, default=None,
+                        help="MambaMOS window stride of the staticmap rows (labeler.stride; "
+                        "default: the build's)")
     parser.add_argument("--out", type=Path, default=Path("compare_out"))
     parser.add_argument("--picture", type=Path, default=Path("docs/images/removal_aa_vs_speed.png"))
     parser.add_argument("--merge", action="store_true",
@@ -386,7 +387,7 @@ def main() -> None:
     print("command: python " + " ".join(sys.argv))
     for note in notes:
         print(f"note: {note}")
-    if args.mos_stride != 1:
+    if args.mos_stride is not None:
         print(f"note: MambaMOS window stride {args.mos_stride} (labeler.stride)")
     if methods:
         print(f"note: process baseline (imports only) {isolated(baseline_memory_mb):.0f} MB of peak")

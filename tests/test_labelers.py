@@ -80,7 +80,8 @@ def test_mambamos_labeler_runs_weights_over_sliding_windows(tmp_path):
 
     torch.manual_seed(0)
     save_checkpoint(MambaMOS(preset("cpu", num_scans=2)).eval(), tmp_path / "w.pt")
-    labeler = make_labeler(LabelerConfig(name="mambamos", weights=tmp_path / "w.pt", window=2))
+    labeler = make_labeler(LabelerConfig(name="mambamos", weights=tmp_path / "w.pt", window=2,
+                                         stride=1))
     rng = np.random.default_rng(0)
     posed = []
     for k in range(3):
