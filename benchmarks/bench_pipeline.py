@@ -9,8 +9,9 @@ included) in a fresh process, so its memory and its CPU seconds are its own. Row
 
 * ``today``: the code in ``--baseline`` (a checkout of the code before, e.g.
   ``git archive d7677f1 | tar -x -C /tmp/before``), run with PYTHONPATH on that folder;
-* this code in one process with every window (``pipeline.labeler_process false``, stride 1);
-* this code with the labeler in its own process, stride 1 and stride ``--stride``;
+* this code in one process (``pipeline.labeler_process false``) with every window (stride 1)
+  and with ``labeler.stride`` = ``--stride``;
+* this code with the labeler in its own process (the default), stride ``--stride``;
 * references: KISS-ICP alone (the build's odometry, no loops or graph) and DUFOMap
   (free space only, 1 thread, on the KISS-ICP poses for a sequence without poses).
 
@@ -135,15 +136,18 @@ def rows_for(args, sequence: str) -> list[tuple[str, Path | None, dict]]:
     """(title, code folder, job) of every row of one sequence."""
     here = Path(__file__).resolve().parent.parent
     build = {"kind": "build", "sequence": sequence, "frames": args.frames}
+    every, strided = {"labeler": {"stride": 1}}, {"labeler": {"stride": args.stride}}
     serial = {"pipeline": {"labeler_process": False}}
     rows = []
     if args.baseline is not None:
         rows.append(("today (baseline code, one process, every window)", args.baseline, build))
     rows += [
-        ("new code, one process, every window", here, {**build, "overrides": serial}),
-        ("new code, labeler process, every window", here, build),
+        ("new code, one process, every window", here,
+         {**build, "overrides": {**serial, **every}}),
+        (f"new code, one process, stride {args.stride}", here,
+         {**build, "overrides": {**serial, **strided}}),
         (f"new code, labeler process, stride {args.stride}", here,
-         {**build, "overrides": {"labeler": {"stride": args.stride}}}),
+         {**build, "overrides": strided}),
         ("reference: KISS-ICP alone", here, {"kind": "odometry", "sequence": sequence,
                                               "frames": args.frames}),
         ("reference: DUFOMap (free space only, 1 thread)", here,
@@ -164,10 +168,14 @@ def _cell(row: dict, keys: tuple[str, ...]) -> str:
     return text
 
 
+def _count(value) -> str:
+    return "-" if value is None else f"{value:,}"
+
+
 def table(results: list[dict]) -> str:
     lines = ["| sequence | row | scans | wall s | scans/s | CPU s/scan | "
-             + " | ".join(STAGES) + " | peak MB (labeler) | load |",
-             "|---|---|---|---|---|---|" + "---|" * len(STAGES) + "---|---|"]
+             + " | ".join(STAGES) + " | removed points | peak MB (labeler) | load |",
+             "|---|---|---|---|---|---|" + "---|" * len(STAGES) + "---|---|---|"]
     for r in results:
         peak = f"{r['peak_mb']:.0f}"
         if r.get("child_peak_mb"):
@@ -175,7 +183,7 @@ def table(results: list[dict]) -> str:
         stages = " | ".join(_cell(r, keys) for keys in STAGES.values())
         lines.append(f"| {r['sequence']} | {r['title']} | {r['frames']} | {r['wall']:.1f} "
                      f"| {r['frames'] / r['wall']:.2f} | {r['cpu'] / r['frames']:.3f} | {stages} "
-                     f"| {peak} | {r['load']} |")
+                     f"| {_count(r.get('removed_points'))} | {peak} | {r['load']} |")
     return "\n".join(lines)
 
 

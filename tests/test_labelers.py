@@ -146,3 +146,19 @@ def test_stride_predicts_every_kth_window_and_the_last_and_covers_every_scan(cou
 def test_stride_larger_than_the_window_is_refused():
     with pytest.raises(ValueError, match="stride 5"):
         list(sliding_window_labels(scans(3), window=4, predict=lambda s, p: [], stride=5))
+
+
+def test_mambamos_on_a_device_torch_does_not_have_names_the_setting(tmp_path):
+    import torch
+
+    from mambamos.checkpoint import save_checkpoint
+    from mambamos.model import MambaMOS
+    from mambamos.presets import preset
+
+    if torch.cuda.is_available():
+        pytest.skip("this machine has CUDA: the error path needs a machine without it")
+    save_checkpoint(MambaMOS(preset("cpu", num_scans=2)).eval(), tmp_path / "w.pt")
+    with pytest.raises(DataError, match="labeler.device 'cuda'"):
+        make_labeler(LabelerConfig(name="mambamos", weights=tmp_path / "w.pt", device="cuda"))
+    auto = make_labeler(LabelerConfig(name="mambamos", weights=tmp_path / "w.pt", device="auto"))
+    assert next(auto.model.parameters()).device.type == "cpu"

@@ -23,6 +23,8 @@ def build(
     weights: Optional[Path] = typer.Option(None, help="MambaMOS weights (default: the shipped ones)."),
     mos_stride: Optional[int] = typer.Option(None, "--mos-stride", min=1, help="Predict every "
                                              "k-th MambaMOS window (labeler.stride; 1 = every window)."),
+    device: Optional[str] = typer.Option(None, help="torch device of MambaMOS: cpu (default), "
+                                         "cuda, cuda:N or auto (labeler.device)."),
     config: Optional[Path] = typer.Option(None, "--config", "-c", help="YAML with BuildConfig sections."),
     frames: Optional[str] = typer.Option(None, help="Frame range A:B (Python slice, B excluded)."),
     poses: Optional[str] = typer.Option(None, help="Pose source: smoothed, odometry or ground-truth."),
@@ -47,7 +49,7 @@ def build(
     check_output(out, overwrite)  # before any work (the build takes the lock when it starts)
 
     overrides = {"labeler": {"name": labeler, "weights": str(weights) if weights else None,
-                             "stride": mos_stride},
+                             "stride": mos_stride, "device": device},
                  "poses": {"source": poses}, "output": {"format": format}}
     overrides = {k: {kk: vv for kk, vv in v.items() if vv is not None}
                  for k, v in overrides.items()}

@@ -26,6 +26,10 @@ class LabelerConfig(BaseModel):
     threads: int = Field(
         1, ge=1, description="torch CPU threads for MambaMOS: 1 by default, as more threads were "
         "10-20x slower on a busy 2-core machine; raise it on an idle machine with many cores")
+    device: str = Field(
+        "cpu", description="torch device of the network: cpu, cuda, cuda:1, or auto (cuda when "
+        "torch sees a GPU); on CUDA the selective scan uses the mamba_ssm kernel when it "
+        "imports (model.scan_backend auto)")
     threshold: float = Field(
         0.5, gt=0.0, lt=1.0, description="a point with fused moving probability above this is moving"
     )

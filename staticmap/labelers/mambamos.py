@@ -13,6 +13,7 @@ from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
+from staticmap.errors import DataError
 from staticmap.labelers.base import LabelerConfig
 from staticmap.labelers.window import sliding_window_labels
 from staticmap.scan import Scan
@@ -33,7 +34,13 @@ class MambaMOSLabeler:
         from mambamos.checkpoint import load_model
 
         torch.set_num_threads(config.threads)
-        self.model = load_model(config.weights or "default")
+        device = config.device
+        if device == "auto":
+            device = "cuda" if torch.cuda.is_available() else "cpu"
+        try:
+            self.model = load_model(config.weights or "default").to(torch.device(device))
+        except (RuntimeError, AssertionError) as error:  # no CUDA build, no such GPU
+            raise DataError(None, f"labeler.device {config.device!r}: {error}") from None
         self.window = min(config.window, self.model.config.num_scans)
         if self.window < config.window:
             logger.warning("window %d > the %d scans the weights were trained on; using %d",
