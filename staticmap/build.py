@@ -26,7 +26,7 @@ from staticmap.integrator import export
 from staticmap.kept_points import KeptPoints
 from staticmap.local_frame import check_in_grid, local_origin, origin_comments, shifted
 from staticmap.labelers import logit, make_labeler
-from staticmap.labelers.process import LabelerProcess, LabelsLater
+from staticmap.labelers.process import LabelerProcess, LabelsLater, start_labeler_process
 from staticmap.labels import is_moving
 from staticmap.metrics import score_map
 from staticmap.output_folder import output_folder
@@ -101,8 +101,9 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
         process = None
         if config.pipeline.labeler_process and config.labeler.name == "mambamos":
             # Its files go with the integrator's, removed before the folder is moved.
-            process = stack.enter_context(LabelerProcess(view, config.labeler,
-                                                         out / ".scans" / "labels"))
+            process = start_labeler_process(view, config.labeler, out / ".scans" / "labels")
+            if process is not None:
+                stack.enter_context(process)
         return _build_stages(view, config, out, progress, run_id, process)
 
 

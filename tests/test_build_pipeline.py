@@ -84,3 +84,28 @@ def test_ctrl_c_in_a_stage_stops_the_labeler_process(tiny, tmp_path, monkeypatch
                          progress=False)
     assert not (tmp_path / "out").exists()
     assert not multiprocessing.active_children()
+
+
+class _Unpicklable:
+    """A sequence whose reader cannot go to another process (like an open ROS bag)."""
+
+    def __init__(self, sequence):
+        import threading
+
+        self._sequence, self._lock = sequence, threading.Lock()
+        self.format, self.path, self.poses = sequence.format, sequence.path, sequence.poses
+        self.has_labels = sequence.has_labels
+
+    def __len__(self):
+        return len(self._sequence)
+
+    def __getitem__(self, index):
+        return self._sequence[index]
+
+
+def test_a_reader_that_cannot_go_to_another_process_labels_in_the_build(tiny, tmp_path, caplog):
+    sequence, weights = tiny
+    report = build_static_map(_Unpicklable(open_sequence(sequence)), _config(weights, True),
+                              tmp_path / "out", progress=False)
+    assert report["labeler_process"] is False and report["frames"] == 7
+    assert "the labeler runs in the build's process" in caplog.text

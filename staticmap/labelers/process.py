@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
+import pickle
 import queue
 import signal
 import time
@@ -29,6 +30,22 @@ from staticmap.labelers.base import LabelerConfig
 logger = logging.getLogger(__name__)
 
 POLL_S = 0.5  # how often a wait checks that the worker is still alive
+
+
+class NotPicklable(RuntimeError):
+    """The sequence cannot go to another process (a reader holding an open bag, say)."""
+
+
+def start_labeler_process(sequence, config: LabelerConfig, folder: str | Path
+                          ) -> "LabelerProcess | None":
+    """A ``LabelerProcess``, or None (with a warning) where the sequence cannot be sent to one:
+    the build then labels in its own process, as with ``pipeline.labeler_process`` false."""
+    try:
+        return LabelerProcess(sequence, config, folder)
+    except NotPicklable as error:
+        logger.warning("%s: the labeler runs in the build's process (the reader cannot be sent "
+                       "to another one: %s)", getattr(sequence, "path", "sequence"), error)
+        return None
 
 
 class LabelsLater:
@@ -63,7 +80,11 @@ class LabelerProcess:
         self._process = context.Process(target=_work, name="staticmap-labeler", daemon=True,
                                         args=(sequence, config, self.folder, self._poses,
                                               self._events, self._claims))
-        self._process.start()
+        try:  # spawn pickles the sequence here, before any process exists
+            self._process.start()
+        except (TypeError, AttributeError, pickle.PicklingError) as error:
+            self._close_queues()
+            raise NotPicklable(f"{error}") from error
 
     def __enter__(self) -> "LabelerProcess":
         return self
@@ -124,6 +145,9 @@ class LabelerProcess:
         if self._process.is_alive():
             self._process.terminate()
         self._process.join(timeout=10)
+        self._close_queues()
+
+    def _close_queues(self) -> None:
         for channel in (self._poses, self._events):
             channel.cancel_join_thread()  # a worker killed mid-message must not hang us
             channel.close()
