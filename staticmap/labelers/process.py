@@ -16,9 +16,7 @@ import logging
 import multiprocessing
 import pickle
 import queue
-import signal
 import time
-import traceback
 from pathlib import Path
 from typing import Iterator
 
@@ -26,6 +24,7 @@ import numpy as np
 
 from staticmap.errors import DataError
 from staticmap.labelers.base import LabelerConfig
+from staticmap.labelers.process_worker import work
 
 logger = logging.getLogger(__name__)
 
@@ -77,7 +76,7 @@ class LabelerProcess:
         self._labelled = False
         self._cast: str | None = None  # the file of the worker's free-space tallies
         self.waited = 0.0  # seconds the build waited for the worker's free-space tallies
-        self._process = context.Process(target=_work, name="staticmap-labeler", daemon=True,
+        self._process = context.Process(target=work, name="staticmap-labeler", daemon=True,
                                         args=(sequence, config, self.folder, self._poses,
                                               self._events, self._claims))
         try:  # spawn pickles the sequence here, before any process exists
@@ -186,59 +185,3 @@ def _raise(payload: dict) -> None:
     if payload["type"] == "DataError":
         raise DataError(payload["path"], payload["problem"], payload["frame"])
     raise RuntimeError(f"labeler process: {payload['type']}: {payload['message']}")
-
-
-def _work(sequence, config: LabelerConfig, folder: Path, poses, events, claims) -> None:
-    """The worker: label the scans whose poses arrive, in order, into ``folder``; then cast
-    the free-space chunks the build has not claimed yet."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the build's to handle
-    try:
-        from staticmap.labelers import make_labeler
-
-        start, cpu = time.perf_counter(), time.process_time()
-        labeler = make_labeler(config)
-
-        waited = [0.0]  # seconds idle for poses: not the labeler's time
-
-        def posed():
-            while True:
-                asked = time.perf_counter()
-                item = poses.get()
-                waited[0] += time.perf_counter() - asked
-                if item is None:
-                    return
-                position, pose = item
-                yield sequence[position], pose
-
-        for position, (_scan, log_odds) in enumerate(labeler.label(posed())):
-            # Read only after the "ready" event, so no temporary name is needed.
-            np.save(folder / f"mos_{position:06d}.npy", np.asarray(log_odds, np.float32))
-            events.put(("ready", position))
-        events.put(("labelled", {"label": time.perf_counter() - start - waited[0],
-                                 "label cpu": time.process_time() - cpu}))
-        while (task := poses.get()) is not None:
-            events.put(("cast", _cast(folder, claims, *task[1:])))
-    except Exception as error:  # every failure goes back to the build, which raises it
-        events.put(("error", {"type": type(error).__name__, "message": str(error),
-                              "traceback": traceback.format_exc(),
-                              "path": getattr(error, "path", None),
-                              "problem": getattr(error, "problem", str(error)),
-                              "frame": getattr(error, "frame", None)}))
-
-
-def _cast(folder: Path, counter, setup: str, files: list[str], held_out: list[bool]) -> dict:
-    """The worker's share of the free-space pass: its tallies, saved in ``folder``."""
-    from staticmap.integrator.casting import CHUNK_SCANS, FreeSpaceCaster, SharedClaims
-
-    start, cpu = time.perf_counter(), time.process_time()
-    claims, tallies = SharedClaims(counter), {}
-    if not claims.exhausted(-(-len(files) // CHUNK_SCANS)):  # else the build cast them all
-        caster = FreeSpaceCaster.from_setup(Path(setup))
-        cast = caster.cast([Path(f) for f in files], held_out, claims)
-        if cast:
-            tallies = {**caster.tallies(), "scans": np.array(cast)}
-    path = folder / "free_space_tallies.npz"
-    np.savez(path, **tallies)
-    return {"path": str(path), "seconds": {"free space, labeler process": time.perf_counter() - start,
-                                           "free space, labeler process cpu":
-                                           time.process_time() - cpu}}
