@@ -2,6 +2,12 @@
 Ctrl-C stop the worker."""
 
 import multiprocessing
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -109,3 +115,43 @@ def test_a_reader_that_cannot_go_to_another_process_labels_in_the_build(tiny, tm
                               tmp_path / "out", progress=False)
     assert report["labeler_process"] is False and report["frames"] == 7
     assert "the labeler runs in the build's process" in caplog.text
+
+
+def _gone(pid: int) -> bool:
+    try:
+        state = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0]
+    except FileNotFoundError:
+        return True
+    return state in ("Z", "X")  # a zombie has ended: only its parent's wait is missing
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="needs Linux /proc")
+def test_a_killed_build_leaves_no_labeler_process_behind(tiny, tmp_path):
+    from staticmap.build import PAUSE_ENV
+
+    sequence, weights = tiny
+    (tmp_path / "config.yaml").write_text("labeler:\n  window: 3\n")
+    marker = tmp_path / "paused"
+    root = Path(__file__).resolve().parents[1]
+    build = subprocess.Popen(
+        [sys.executable, "-c", "from staticmap.cli import main; main()", "build", str(sequence),
+         "--out", str(tmp_path / "out"), "--weights", str(weights), "--poses", "ground-truth",
+         "--config", str(tmp_path / "config.yaml")], cwd=root,
+        env={**os.environ, "PYTHONPATH": str(root), PAUSE_ENV: f"free space:{marker}"},
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        while not marker.exists():
+            assert build.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+        children = [int(pid) for pid in
+                    Path(f"/proc/{build.pid}/task/{build.pid}/children").read_text().split()]
+        assert children  # the labeler process (and multiprocessing's resource tracker)
+        os.kill(build.pid, signal.SIGKILL)
+        build.wait(30)
+        deadline = time.monotonic() + 30
+        while not all(_gone(pid) for pid in children):
+            assert time.monotonic() < deadline, "the labeler process outlived the killed build"
+            time.sleep(0.2)
+    finally:
+        build.kill()

@@ -8,6 +8,8 @@ details) when anything fails.
 from __future__ import annotations
 
 import gc
+import multiprocessing
+import queue
 import signal
 import time
 import traceback
@@ -16,6 +18,21 @@ from pathlib import Path
 import numpy as np
 
 from staticmap.labelers.base import LabelerConfig
+
+
+PARENT_CHECK_S = 1.0  # how often a waiting worker checks that the build is still there
+
+
+def next_message(channel):
+    """The next message from the build; exits when the build has gone (killed: it cannot
+    stop us then, and this process holds the queue's other end, so no EOF would come)."""
+    parent = multiprocessing.parent_process()
+    while True:
+        try:
+            return channel.get(timeout=PARENT_CHECK_S)
+        except queue.Empty:
+            if parent is not None and not parent.is_alive():
+                raise SystemExit(0) from None
 
 
 def work(sequence, config: LabelerConfig, folder: Path, poses, events, claims) -> None:
@@ -27,7 +44,7 @@ def work(sequence, config: LabelerConfig, folder: Path, poses, events, claims) -
         # The network's memory went back with _label's locals, before the free-space share
         # needs its own: the process peaks at the larger of the two, not at their sum.
         gc.collect()
-        while (task := poses.get()) is not None:
+        while (task := next_message(poses)) is not None:
             events.put(("cast", _cast(folder, claims, *task[1:])))
     except Exception as error:  # every failure goes back to the build, which raises it
         events.put(("error", {"type": type(error).__name__, "message": str(error),
@@ -48,7 +65,7 @@ def _label(sequence, config: LabelerConfig, folder: Path, poses, events) -> dict
     def posed():
         while True:
             asked = time.perf_counter()
-            item = poses.get()
+            item = next_message(poses)
             waited[0] += time.perf_counter() - asked
             if item is None:
                 return
