@@ -31,8 +31,8 @@ def dilate(keys: np.ndarray, radius: int) -> np.ndarray:
     """
     keys = np.unique(keys)
     for step in AXIS_STEPS if radius else ():
-        merged = np.sort(np.concatenate([keys + d * step for d in range(-radius, radius + 1)]),
-                         kind="stable")
+        merged = np.concatenate([keys + d * step for d in range(-radius, radius + 1)])
+        merged.sort(kind="stable")  # in place: one copy of the 2r+1 copies, not two
         keys = merged[np.r_[True, merged[1:] != merged[:-1]]]
     return keys
 
