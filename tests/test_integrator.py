@@ -1,6 +1,7 @@
 """Voxel map integrator: keys, the hashed index, the per-voxel cap and free-space evidence."""
 
 import numpy as np
+import pytest
 
 from staticmap.integrator import IntegratorConfig, VoxelIndex, VoxelMapIntegrator
 from staticmap.integrator.keys import neighbour_offsets, pack, unpack, voxel_keys
@@ -113,10 +114,12 @@ def test_compare_counts_free_space_conflicts_without_labels(tmp_path):
     assert reports["raw"]["ghost_source"].startswith("free-space")
 
 
-def test_block_set_answers_membership_like_a_search_of_the_sorted_keys():
+@pytest.mark.parametrize("chunk_keys", [1 << 20, 7])  # keys built in one part and in many
+def test_block_set_answers_membership_like_a_search_of_the_sorted_keys(chunk_keys, monkeypatch):
     from staticmap.integrator.blocks import BlockSet
     from staticmap.integrator.voxels import lookup_sorted
 
+    monkeypatch.setattr(BlockSet, "CHUNK_KEYS", chunk_keys)
     rng = np.random.default_rng(3)
     keys = np.unique(pack(rng.integers(-40, 40, (3000, 3))))
     queries = rng.integers(-60, 60, (20000, 3)).astype(np.int32)  # many outside the box

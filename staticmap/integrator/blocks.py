@@ -21,34 +21,44 @@ from staticmap.integrator.voxels import lookup_sorted
 
 
 class BlockSet:
+    CHUNK_KEYS = 1 << 20  # keys unpacked at once: the temporaries of 4 M keys were 380 MB
+
     def __init__(self, keys: np.ndarray, bits: int = 3, max_cells: int = 1 << 27):
         self.bits = bits
         self.size = 1 << bits  # block edge in voxels
-        coords = unpack_axes(keys)
-        blocks = [c >> bits for c in coords]  # arithmetic shift: floor division, also below zero
+        keys = np.asarray(keys, np.int64)
+        parts = [keys[i:i + self.CHUNK_KEYS] for i in range(0, len(keys), self.CHUNK_KEYS)]
         if len(keys):
-            self.low = [int(b.min()) for b in blocks]
-            self.shape = [int(b.max()) + 1 - low for b, low in zip(blocks, self.low)]
+            ranges = [[(int(b.min()), int(b.max())) for b in self._blocks(part)] for part in parts]
+            self.low = [min(r[a][0] for r in ranges) for a in range(3)]
+            self.shape = [max(r[a][1] for r in ranges) + 1 - self.low[a] for a in range(3)]
         else:
             self.low, self.shape = [0, 0, 0], [0, 0, 0]
         # One empty cell of padding around the box: blocks outside are clamped onto it.
         self.padded = [n + 2 for n in self.shape]
         self.dense = int(np.prod(self.padded)) <= max_cells
         if self.dense:  # number the used cells in grid order: no sort of the keys
-            cells = self._cells(*blocks)
             used = np.zeros(int(np.prod(self.padded)), bool)
-            used[cells] = True
+            for part in parts:
+                used[self._cells(*self._blocks(part))] = True
             self.count = int(used.sum())  # non-empty blocks; number ``count`` is the empty one
             numbers = np.cumsum(used, dtype=np.int32) - 1
             self.grid = np.where(used, numbers, self.count).astype(np.int32)
-            number = self.grid[cells]
             self.masks = self._grid_corner_masks()
         else:
-            self.block_keys, number = np.unique(pack_axes(*blocks), return_inverse=True)
+            self.block_keys = np.unique(np.concatenate(
+                [np.unique(pack_axes(*self._blocks(part))) for part in parts] or
+                [np.empty(0, np.int64)]))
             self.count = len(self.block_keys)
         self.table = np.zeros((self.count + 1) * self.size ** 3, bool)
-        slots = number.reshape(-1).astype(np.int64) * self.size ** 3 + self._local(*coords)
-        self.table[slots] = True
+        for part in parts:
+            coords = unpack_axes(part)
+            number = self.block_numbers(*(c >> bits for c in coords)).astype(np.int64)
+            self.table[number * self.size ** 3 + self._local(*coords)] = True
+
+    def _blocks(self, keys: np.ndarray) -> list[np.ndarray]:
+        """Block coordinates of ``keys`` per axis (arithmetic shift: floor, also below zero)."""
+        return [c >> self.bits for c in unpack_axes(keys)]
 
     def _cells(self, bi: np.ndarray, bj: np.ndarray, bk: np.ndarray) -> np.ndarray:
         """Grid cell of each block (int32 in, int32 out); a padding cell for blocks outside."""
