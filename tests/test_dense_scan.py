@@ -1,7 +1,8 @@
-"""A dense scan's free-space pass merges what it has seen as it goes: same result (issue 15).
+"""A dense scan's free-space pass: its chunks of samples do not change the result (issue 15).
 
-Memory of the pass is measured by benchmarks/bench_big_scan.py; this checks that merging the
-seen voxels every few chunks (small ``chunk_samples`` forces many merges) changes nothing.
+Memory of the pass is measured by benchmarks/bench_big_scan.py; the seen voxels are marked in
+a fixed table as the chunks go (issue 12), so small ``chunk_samples`` (many chunks) and one
+chunk must count the same.
 """
 
 import sys

@@ -128,6 +128,8 @@ def test_block_set_answers_membership_like_a_search_of_the_sorted_keys(chunk_key
         blocks = BlockSet(keys, max_cells=max_cells)
         assert blocks.dense == (max_cells > 1)
         assert (blocks.contains(*queries.T) == expected).all()
+        inside = queries[expected]  # slots and back: the keys
+        assert (blocks.slot_keys(blocks.slots(*inside.T)) == pack(inside)).all()
     assert not BlockSet(np.empty(0, np.int64)).contains(*queries.T).any()
 
 

@@ -26,6 +26,7 @@ class BlockSet:
     def __init__(self, keys: np.ndarray, bits: int = 3, max_cells: int = 1 << 27):
         self.bits = bits
         self.size = 1 << bits  # block edge in voxels
+        self._coordinates: list[np.ndarray] | None = None  # per block number, on first use
         keys = np.asarray(keys, np.int64)
         parts = [keys[i:i + self.CHUNK_KEYS] for i in range(0, len(keys), self.CHUNK_KEYS)]
         if len(keys):
@@ -90,9 +91,33 @@ class BlockSet:
 
     def contains(self, i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
         """Whether each voxel (given by int32 or int64 voxel coordinates) is in the key set."""
+        return self.table[self.slots(i, j, k)]
+
+    def slots(self, i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
+        """The ``table`` slot of each voxel: its block's number and its place in the block
+        (voxels of blocks without keys share the last, empty block's slots)."""
         b = self.bits
         numbers = self.block_numbers(i >> b, j >> b, k >> b).astype(np.int64)
-        return self.table[numbers * self.size ** 3 + self._local(i, j, k)]
+        return numbers * self.size ** 3 + self._local(i, j, k)
+
+    def slot_keys(self, slots: np.ndarray) -> np.ndarray:
+        """Keys of the voxels at ``slots`` (slots of non-empty blocks), the inverse of ``slots``."""
+        b, mask = self.bits, self.size - 1
+        numbers, local = slots >> (3 * b), slots & (self.size ** 3 - 1)
+        block = [c[numbers] for c in self._block_coordinates()]
+        return pack_axes((block[0] << b) | (local >> (2 * b)), (block[1] << b) | ((local >> b) & mask),
+                         (block[2] << b) | (local & mask))
+
+    def _block_coordinates(self) -> list[np.ndarray]:
+        """Block coordinates (int64, per axis) of every block number, computed once."""
+        if self._coordinates is None:
+            if self.dense:  # numbers follow the used cells in grid order
+                cells = np.unravel_index(np.flatnonzero(self.grid < self.count), self.padded)
+                self._coordinates = [c.astype(np.int64) + (low - 1)
+                                     for c, low in zip(cells, self.low)]
+            else:
+                self._coordinates = list(unpack_axes(self.block_keys))
+        return self._coordinates
 
     def _grid_corner_masks(self) -> np.ndarray:
         """The corner mask (see ``corner_masks``) of every grid cell, from the dense grid."""

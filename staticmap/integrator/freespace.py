@@ -16,7 +16,7 @@ import numpy as np
 
 from staticmap.integrator.blocks import BlockSet
 from staticmap.integrator.config import IntegratorConfig
-from staticmap.integrator.keys import AXIS_STEPS, neighbour_offsets, pack_axes
+from staticmap.integrator.keys import AXIS_STEPS, neighbour_offsets
 from staticmap.integrator.rays import free_space_voxels
 from staticmap.integrator.voxels import lookup_sorted
 
@@ -45,24 +45,22 @@ class FreeSpace:
         self.free_scans = np.zeros(len(self.tracked), np.int32)
         self.held_out_scans = np.zeros(len(self.tracked), np.int32)
         self.blocks = BlockSet(self.tracked)  # tells tracked samples apart without a search
+        # One flag per block-table slot: a scan's tracked samples, deduplicated by marking
+        # instead of sorting every chunk's samples (all False between scans).
+        self._marks = np.zeros(len(self.blocks.table), bool)
 
     def add_scan(self, origin: np.ndarray, points: np.ndarray, hit_keys: np.ndarray,
                  held_out: bool = False) -> np.ndarray:
         """Count the tracked voxels this scan's rays see free (not near its own hits), in the
         held-out tally when ``held_out``; returns their keys."""
-        seen, held, merged = [], 0, 0
         for axes in free_space_voxels(origin, points, self.config, self.blocks):
-            tracked = self.blocks.contains(*axes)
-            seen.append(np.unique(pack_axes(*(a[tracked].astype(np.int64) for a in axes))))
-            held += len(seen[-1])
-            # A dense scan: merge as it goes, so memory follows the voxels it sees, not its
-            # samples; merging only once the parts double the merged set keeps it O(n log n).
-            if held > 2 * max(self.config.chunk_samples, merged):
-                seen = [np.unique(np.concatenate(seen))]
-                held = merged = len(seen[0])
-        if not seen:
-            return np.empty(0, np.int64)
-        seen = np.unique(np.concatenate(seen))  # keys of the tracked voxels seen free
+            slots = self.blocks.slots(*axes)
+            self._marks[slots[self.blocks.table[slots]]] = True
+        slots = np.flatnonzero(self._marks)
+        self._marks[slots] = False
+        # Keys of the tracked voxels seen free, sorted: memory follows the voxels the scan
+        # sees, not its samples (a dense scan of millions of returns included).
+        seen = np.sort(self.blocks.slot_keys(slots))
         seen = seen[lookup_sorted(dilate(hit_keys, self.config.pose_error), seen) < 0]
         # Every key is tracked: one search per voxel, in key order (cache-friendly).
         tally = self.held_out_scans if held_out else self.free_scans
