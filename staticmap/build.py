@@ -140,7 +140,8 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
                 process.check()
             with times("free space"), tqdm(total=len(view), desc="free space", unit="scan",
                                           disable=not progress) as bar:
-                integrator.integrate_free_space(bar, helper=process)
+                helper = process if config.pipeline.share_free_space else None
+                integrator.integrate_free_space(bar, helper=helper)
         if process is not None:
             _collect_labels(process, integrator, times)
         result = integrator.result()

@@ -38,6 +38,11 @@ class PipelineConfig(BaseModel):
         "integration and the free-space pass (on 2 cores the build's wall time is then about "
         "the longer of the two, not their sum); false: everything in one process, one stage "
         "after the other. The oracle and none labelers always run in the build's process")
+    share_free_space: bool = Field(
+        True, description="the labeler process casts part of the free-space pass once it has "
+        "labelled (both cores on the pass's end); it builds its own copy of the pass's tracked "
+        "voxels, so false saves that memory (on 60 simulated 64-beam scans the labeler process "
+        "peaked at 0.8 GB with its share, 0.4 GB labelling alone)")
 
 
 class BuildConfig(BaseModel):
