@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from staticmap.poses.graph import optimize_pose_graph
+from staticmap.poses.loops.closure import LocalMap
 from staticmap.poses.loops.detector import LoopClosureConfig, LoopDetector
 from staticmap.poses.loops.passes import close_loops, moved_enough, placed_maps
 from staticmap.poses.loops.revisits import score_revisits, true_revisits
-from staticmap.poses.loops.closure import LocalMap
-from staticmap.poses.graph import optimize_pose_graph
 from staticmap.poses.trajectory import trajectory_error
 from tests.test_loop_proximity import INV, _detect
 from tests.test_odometry_synthetic import loop_trajectory, street_scene

@@ -6,7 +6,6 @@ import json
 
 import numpy as np
 import pytest
-import torch
 from mambamos_tiny import TINY_MODEL, write_tiny_sequence
 from typer.testing import CliRunner
 

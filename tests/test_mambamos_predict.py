@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 from mambamos_tiny import TINY_MODEL, tiny_scans, write_tiny_sequence
 from typer.testing import CliRunner
 

@@ -5,7 +5,6 @@ same pose (the ego waits at the start: ``standstill``).
 """
 
 import numpy as np
-import pytest
 from scipy.spatial import cKDTree
 
 from staticmap.labels import semantic

@@ -11,7 +11,7 @@ import logging
 import os
 import time
 import uuid
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +26,7 @@ from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
 from staticmap.kept_points import KeptPoints
 from staticmap.labelers import logit, make_labeler
+from staticmap.labelers.process import LabelerProcess, LabelsLater, start_labeler_process
 from staticmap.labels import is_moving
 from staticmap.local_frame import check_in_grid, local_origin, origin_comments, shifted
 from staticmap.metrics import score_map
@@ -38,16 +39,22 @@ PAUSE_ENV = "STATICMAP_PAUSE_AT"  # "STAGE:MARKER": crash tests kill the build a
 
 
 class StageTimer(dict):
-    """Seconds per stage; pauses at the stage named in $STATICMAP_PAUSE_AT (crash tests)."""
+    """Seconds per stage (wall; ``cpu``: this process's CPU seconds); pauses at the stage
+    named in $STATICMAP_PAUSE_AT (crash tests)."""
+
+    def __init__(self):
+        super().__init__()
+        self.cpu: dict[str, float] = {}
 
     @contextmanager
     def __call__(self, stage: str):
         _pause_if_asked(stage)
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         try:
             yield
         finally:
             self[stage] = self.get(stage, 0.0) + time.perf_counter() - start
+            self.cpu[stage] = self.cpu.get(stage, 0.0) + time.process_time() - cpu
 
 
 def _pause_if_asked(stage: str) -> None:
@@ -90,12 +97,31 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
     """Run every stage, writing the outputs into the (work) folder ``out``."""
     run_id = uuid.uuid4().hex
     view = FrameRange(sequence, parse_frames(frames, len(sequence)))
-    labeler = make_labeler(config.labeler)
+    with ExitStack() as stack:  # stops a labeler process however the build ends
+        process = None
+        # Self-adaptation needs the poses before any label, so it labels in this process.
+        if config.pipeline.labeler_process and config.labeler.name == "mambamos" \
+                and not config.adapt.enabled:
+            # Its files go with the integrator's, removed before the folder is moved.
+            process = start_labeler_process(view, config.labeler, out / ".scans" / "labels")
+            if process is not None:
+                stack.enter_context(process)
+        return _build_stages(view, config, out, progress, run_id, process)
+
+
+def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: str,
+                  process: LabelerProcess | None) -> dict:
+    """The stages of ``_build``; with ``process`` the MOS labels come from that process."""
+    labeler = make_labeler(config.labeler) if process is None else LabelsLater(config.labeler)
     if labeler.needs_labels and not view.has_labels:
         raise DataError(view.path, f"the {labeler.name} labeler needs ground-truth labels")
     times = StageTimer()
     with times("poses"):
-        poses, mos_poses, pose_source = resolve_poses(view, config.poses, progress)
+        poses, mos_poses, pose_source = resolve_poses(view, config.poses, progress,
+                                                      process.put if process else None)
+    if process is not None:
+        process.close()
+        process.check()
     if len(poses) != len(view):
         raise DataError(view.path, f"{len(poses)} poses for {len(view)} frames")
     # Everything downstream works in the local frame (small float32 coordinates).
@@ -117,16 +143,22 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
         timestamps, labelled = _integrate(view, poses, mos_poses, labeler, integrator, times,
                                           progress, kept)
         if config.integrator.use_free_space:
+            if process is not None:
+                process.check()
             with times("free space"), tqdm(total=len(view), desc="free space", unit="scan",
                                           disable=not progress) as bar:
-                integrator.integrate_free_space(bar)
+                helper = process if config.pipeline.share_free_space else None
+                integrator.integrate_free_space(bar, helper=helper)
+        if process is not None:
+            _collect_labels(process, integrator, times)
         result = integrator.result()
         scores = None
         if labelled:  # labels on some frames only: score the labelled ones
             with times("metrics"):
                 chunks = ((d["points"], d["moving_gt"]) for index, d in integrator.scan_data()
                           if index in labelled)
-                scores = score_map(result.points[result.static], chunks)
+                # Every core: the labeler process has ended by now.
+                scores = score_map(result.points[result.static], chunks, workers=-1)
         with times("write"):
             outputs.write_maps(out, result, [f"run_id {run_id}", *origin_comments(origin)])
             outputs.write_poses(out, poses, timestamps)
@@ -141,6 +173,8 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
                 plot_report(out, result, poses, config.output.picture_points)
             write_config(config, out / "config.yaml")
     report = make_report(result, len(view), scores, dict(times), labeler=labeler.name,
+                         cpu_seconds={k: round(v, 3) for k, v in times.cpu.items()},
+                         labeler_process=process is not None,
                          pose_source=pose_source, free_space_pose_error=integrator_config.pose_error,
                          held_out_every=integrator_config.holdout_every,
                          guard=integrator_config.guard.enabled,
@@ -181,6 +215,21 @@ def _scan_store(out: Path):
         yield work
     finally:
         shutil.rmtree(work, ignore_errors=True)
+
+
+def _collect_labels(process: LabelerProcess, integrator: VoxelMapIntegrator,
+                    times: StageTimer) -> None:
+    """The labeler process's log-odds into the integrator; its own seconds into ``times``."""
+    with times("label wait"):  # the part of the labelling that nothing else overlapped
+        for position, log_odds in process.results(len(integrator.scans)):
+            integrator.set_log_odds(integrator.scans[position], log_odds)
+    if "free space" in times:  # the free-space pass waited for the labeler to end its share
+        times["free space"] -= process.waited
+        times["label wait"] += process.waited
+    seconds = process.finish()
+    for stage in ("label", "free space, labeler process"):
+        if stage in seconds:
+            times[stage], times.cpu[stage] = seconds[stage], seconds[f"{stage} cpu"]
 
 
 def _integrate(view, poses, mos_poses, labeler, integrator, times, progress, kept: KeptPoints

@@ -13,6 +13,7 @@ from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
+from staticmap.errors import DataError
 from staticmap.labelers.config import LabelerConfig
 from staticmap.labelers.window import sliding_window_labels
 from staticmap.scan import Scan
@@ -21,7 +22,8 @@ logger = logging.getLogger(__name__)
 
 
 class MambaMOSLabeler:
-    """Moving beliefs from MambaMOS weights over windows of ``config.window`` scans."""
+    """Moving beliefs from MambaMOS weights over windows of ``config.window`` scans, every
+    ``config.stride``-th window predicted."""
 
     name = "mambamos"
     needs_labels = False
@@ -33,14 +35,24 @@ class MambaMOSLabeler:
         from mambamos.weights import DEFAULT_WEIGHTS
 
         torch.set_num_threads(config.threads)
-        self.model = load_model(config.weights or DEFAULT_WEIGHTS)
+        device = config.device
+        if device == "auto":
+            device = "cuda" if torch.cuda.is_available() else "cpu"
+        try:
+            self.model = load_model(config.weights or DEFAULT_WEIGHTS).to(torch.device(device))
+        except (RuntimeError, AssertionError) as error:  # no CUDA build, no such GPU
+            raise DataError(None, f"labeler.device {config.device!r}: {error}") from None
         self.window = min(config.window, self.model.config.num_scans)
         if self.window < config.window:
             logger.warning("window %d > the %d scans the weights were trained on; using %d",
                            config.window, self.model.config.num_scans, self.window)
+        self.stride = min(config.stride, self.window)
+        if self.stride < config.stride:
+            logger.warning("stride %d > the window %d; using %d", config.stride, self.window,
+                           self.stride)
 
     def label(self, scans: Iterable[tuple[Scan, np.ndarray]]) -> Iterator[tuple[Scan, np.ndarray]]:
-        return sliding_window_labels(scans, self.window, self.predict)
+        return sliding_window_labels(scans, self.window, self.predict, self.stride)
 
     def predict(self, window: Sequence[Scan], poses: np.ndarray) -> list[np.ndarray]:
         """Moving probabilities of every point of every scan of a window (newest first)."""

@@ -12,8 +12,16 @@ import logging
 import numpy as np
 
 from staticmap.simulation import road as cross
-from staticmap.simulation.agents import _DT, MOVING_CAR, MOVING_OTHER, MOVING_PERSON, STATIC_CLASS
-from staticmap.simulation.agents import Agent, speed_profile, track
+from staticmap.simulation.agents import (
+    _DT,
+    MOVING_CAR,
+    MOVING_OTHER,
+    MOVING_PERSON,
+    STATIC_CLASS,
+    Agent,
+    speed_profile,
+    track,
+)
 from staticmap.simulation.config import TrafficConfig
 from staticmap.simulation.ego import EgoMotion
 from staticmap.simulation.generic import LANES, generic_parts

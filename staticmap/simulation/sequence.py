@@ -11,7 +11,17 @@ import numpy as np
 
 from staticmap.scan import Scan
 from staticmap.simulation import agents as traffic
-from staticmap.simulation import agents_extra, clutter, ego_body, generic, lidar, returns, scene, shapes, sweep
+from staticmap.simulation import (
+    agents_extra,
+    clutter,
+    ego_body,
+    generic,
+    lidar,
+    returns,
+    scene,
+    shapes,
+    sweep,
+)
 from staticmap.simulation.config import SimulationConfig
 from staticmap.simulation.ego import EgoMotion
 from staticmap.simulation.terrain import Terrain

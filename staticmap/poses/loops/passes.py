@@ -20,10 +20,10 @@ from dataclasses import replace
 
 import numpy as np
 
+from staticmap.poses.graph import PoseGraphConfig, PoseGraphResult, optimize_pose_graph
 from staticmap.poses.loops.closure import Closure
 from staticmap.poses.loops.detector import LoopDetector
 from staticmap.poses.loops.proximity import proximity_candidates
-from staticmap.poses.graph import PoseGraphConfig, PoseGraphResult, optimize_pose_graph
 
 log = logging.getLogger(__name__)
 

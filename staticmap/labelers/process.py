@@ -1,0 +1,187 @@
+"""A labeler in a process of its own, so that it labels while the build does everything else.
+
+On two cores the MOS network (one torch thread) runs beside odometry, integration and the
+free-space pass instead of after them. The build sends the MOS pose of each scan as soon as
+odometry has it (a few bytes: the worker reads the scans itself); the worker writes each
+scan's fused log-odds into ``folder`` and reports its position, in order. Nothing but poses
+and positions crosses the queues, so memory does not grow however far the worker lags.
+
+Errors in the worker come back as the same error (a ``DataError`` still names the file and
+the frame); leaving the ``with`` block for any reason, Ctrl-C included, stops the worker.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import pickle
+import queue
+import time
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+
+from staticmap.errors import DataError
+from staticmap.labelers.config import LabelerConfig
+from staticmap.labelers.process_worker import work
+
+logger = logging.getLogger(__name__)
+
+POLL_S = 0.5  # how often a wait checks that the worker is still alive
+
+
+class NotPicklable(RuntimeError):
+    """The sequence cannot go to another process (a reader holding an open bag, say)."""
+
+
+def start_labeler_process(sequence, config: LabelerConfig, folder: str | Path
+                          ) -> "LabelerProcess | None":
+    """A ``LabelerProcess``, or None (with a warning) where the sequence cannot be sent to one:
+    the build then labels in its own process, as with ``pipeline.labeler_process`` false."""
+    try:
+        return LabelerProcess(sequence, config, folder)
+    except NotPicklable as error:
+        logger.warning("%s: the labeler runs in the build's process (the reader cannot be sent "
+                       "to another one: %s)", getattr(sequence, "path", "sequence"), error)
+        return None
+
+
+class LabelsLater:
+    """The labeler the build's own process sees while a ``LabelerProcess`` labels: no
+    log-odds yet (the integrator takes them later)."""
+
+    needs_labels = False
+
+    def __init__(self, config: LabelerConfig):
+        self.name = config.name
+
+    def label(self, scans):
+        for scan, _pose in scans:
+            yield scan, None
+
+
+class LabelerProcess:
+    """``put(position, pose)`` for every scan, ``close()``, then ``results()`` in order."""
+
+    def __init__(self, sequence, config: LabelerConfig, folder: str | Path):
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        context = multiprocessing.get_context("spawn")  # no forked torch or open readers
+        self._poses = context.Queue()  # poses, then None, then free-space tasks, then None
+        self._events = context.Queue()
+        self._claims = context.Value("i", 0)  # the free-space chunks claimed so far
+        self._ready: set[int] = set()
+        self.seconds: dict[str, float] = {}  # the worker's own, once it has labelled
+        self._labelled = False
+        self._cast: str | None = None  # the file of the worker's free-space tallies
+        self.waited = 0.0  # seconds the build waited for the worker's free-space tallies
+        self._process = context.Process(target=work, name="staticmap-labeler", daemon=True,
+                                        args=(sequence, config, self.folder, self._poses,
+                                              self._events, self._claims))
+        try:  # spawn pickles the sequence here, before any process exists
+            self._process.start()
+        except (TypeError, AttributeError, pickle.PicklingError) as error:
+            self._close_queues()
+            raise NotPicklable(f"{error}") from error
+
+    def __enter__(self) -> "LabelerProcess":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    def put(self, position: int, pose: np.ndarray) -> None:
+        """The MOS pose of the scan at ``position`` of the sequence (in order)."""
+        self._poses.put((position, np.asarray(pose, np.float64)))
+
+    def close(self) -> None:
+        """No more poses: the worker finishes the last windows."""
+        self._poses.put(None)
+
+    def check(self) -> None:
+        """Raise the worker's error now, if it had one (does not wait)."""
+        self._drain(block=False)
+
+    def results(self, count: int) -> Iterator[tuple[int, np.ndarray]]:
+        """``(position, log-odds)`` of positions 0..count-1, each once its labels are ready."""
+        for position in range(count):
+            while position not in self._ready:
+                self._drain(block=True)
+            path = self._file(position)
+            log_odds = np.load(path)
+            path.unlink()
+            yield position, log_odds
+
+    def cast(self, setup: Path, files: list[Path], held_out: list[bool]):
+        """Ask the worker to cast free-space chunks once it has labelled every scan; the
+        claims the build's process shares with it (``FreeSpaceCaster.cast``)."""
+        from staticmap.integrator.casting import SharedClaims
+
+        self._poses.put(("cast", str(setup), [str(f) for f in files], list(held_out)))
+        return SharedClaims(self._claims)
+
+    def cast_result(self) -> dict[str, np.ndarray] | None:
+        """The worker's free-space tallies (None: it cast no scan)."""
+        start = time.perf_counter()
+        while self._cast is None:
+            self._drain(block=True)
+        self.waited += time.perf_counter() - start  # mostly: the worker still labelling
+        with np.load(self._cast) as data:
+            tallies = {name: data[name] for name in data.files}
+        return tallies or None
+
+    def finish(self) -> dict[str, float]:
+        """Let the worker end (after ``results``); its own seconds per stage."""
+        self._poses.put(None)  # no more tasks
+        while not self._labelled:
+            self._drain(block=True)
+        self._process.join(timeout=10)
+        return self.seconds
+
+    def stop(self) -> None:
+        """Stop the worker (at once if it is still labelling) and free the queues."""
+        if self._process.is_alive():
+            self._process.terminate()
+        self._process.join(timeout=10)
+        self._close_queues()
+
+    def _close_queues(self) -> None:
+        for channel in (self._poses, self._events):
+            channel.cancel_join_thread()  # a worker killed mid-message must not hang us
+            channel.close()
+
+    def _file(self, position: int) -> Path:
+        return self.folder / f"mos_{position:06d}.npy"
+
+    def _drain(self, block: bool) -> None:
+        while True:
+            try:
+                event = self._events.get(timeout=POLL_S) if block else self._events.get_nowait()
+            except queue.Empty:
+                if block and not self._process.is_alive() and self._events.empty():
+                    raise RuntimeError(f"the labeler process died (exit code "
+                                       f"{self._process.exitcode}) before labelling every scan")
+                if block:
+                    continue
+                return
+            kind, payload = event
+            if kind == "ready":
+                self._ready.add(payload)
+            elif kind == "labelled":
+                self.seconds.update(payload)
+                self._labelled = True
+            elif kind == "cast":
+                self.seconds.update(payload["seconds"])
+                self._cast = payload["path"]
+            else:
+                _raise(payload)
+            if block:
+                return
+
+
+def _raise(payload: dict) -> None:
+    logger.debug("labeler process traceback:\n%s", payload["traceback"])
+    if payload["type"] == "DataError":
+        raise DataError(payload["path"], payload["problem"], payload["frame"])
+    raise RuntimeError(f"labeler process: {payload['type']}: {payload['message']}")

@@ -1,0 +1,157 @@
+"""The labeler in its own process: same labels and map as the one-process build, errors and
+Ctrl-C stop the worker."""
+
+import multiprocessing
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mambamos_tiny import write_tiny_sequence
+
+from staticmap.build.config import BuildConfig
+from staticmap.build.pipeline import build_static_map
+from staticmap.datasets import open_sequence
+from staticmap.errors import DataError
+from staticmap.integrator import VoxelMapIntegrator
+from staticmap.io.ply import read_ply
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    import torch
+
+    from mambamos.checkpoint import save_checkpoint
+    from mambamos.model import MambaMOS
+    from mambamos.presets import preset
+
+    folder = tmp_path_factory.mktemp("pipeline")
+    torch.manual_seed(0)
+    save_checkpoint(MambaMOS(preset("cpu", num_scans=3)).eval(), folder / "w.pt")
+    return write_tiny_sequence(folder / "seq", frames=7), folder / "w.pt"
+
+
+def _config(weights, process: bool, stride: int = 2) -> BuildConfig:
+    return BuildConfig.model_validate({
+        "labeler": {"weights": str(weights), "window": 3, "stride": stride},
+        "poses": {"source": "ground-truth"}, "output": {"picture": False},
+        "pipeline": {"labeler_process": process}})
+
+
+def _outputs(out):
+    static = read_ply(out / "static_map.ply")
+    labels = {p.name: p.read_bytes() for p in sorted((out / "labels").iterdir())}
+    return static, labels
+
+
+def test_labeler_process_gives_the_labels_and_map_of_the_one_process_build(tiny, tmp_path):
+    sequence, weights = tiny
+    serial = build_static_map(open_sequence(sequence), _config(weights, False), tmp_path / "a",
+                              progress=False)
+    piped = build_static_map(open_sequence(sequence), _config(weights, True), tmp_path / "b",
+                             progress=False)
+    assert piped["labeler_process"] and not serial["labeler_process"]
+    (static_a, labels_a), (static_b, labels_b) = _outputs(tmp_path / "a"), _outputs(tmp_path / "b")
+    assert len(labels_a) == 7 and labels_a == labels_b
+    assert static_a.keys() == static_b.keys()
+    for name in static_a:
+        np.testing.assert_array_equal(static_a[name], static_b[name])
+    for key in ("raw_points", "static_points", "removed_points", "removed_by_mos_only"):
+        assert serial[key] == piped[key]
+    assert piped["seconds"]["label"] > 0 and "label wait" in piped["seconds"]
+    assert not (tmp_path / "b" / ".scans").exists()  # the worker's files went with the rest
+    assert not multiprocessing.active_children()
+
+
+def test_an_error_in_the_labeler_process_is_raised_by_the_build(tiny, tmp_path):
+    sequence, _ = tiny
+    broken = tmp_path / "broken.pt"
+    broken.write_bytes(b"not a checkpoint")
+    with pytest.raises(DataError, match="broken.pt"):
+        build_static_map(open_sequence(sequence), _config(broken, True), tmp_path / "out",
+                         progress=False)
+    assert not (tmp_path / "out").exists()
+    assert not multiprocessing.active_children()
+
+
+def test_ctrl_c_in_a_stage_stops_the_labeler_process(tiny, tmp_path, monkeypatch):
+    sequence, weights = tiny
+
+    def interrupted(self, *args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(VoxelMapIntegrator, "integrate_free_space", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        build_static_map(open_sequence(sequence), _config(weights, True), tmp_path / "out",
+                         progress=False)
+    assert not (tmp_path / "out").exists()
+    assert not multiprocessing.active_children()
+
+
+class _Unpicklable:
+    """A sequence whose reader cannot go to another process (like an open ROS bag)."""
+
+    def __init__(self, sequence):
+        import threading
+
+        self._sequence, self._lock = sequence, threading.Lock()
+        self.format, self.path, self.poses = sequence.format, sequence.path, sequence.poses
+        self.has_labels = sequence.has_labels
+
+    def __len__(self):
+        return len(self._sequence)
+
+    def __getitem__(self, index):
+        return self._sequence[index]
+
+
+def test_a_reader_that_cannot_go_to_another_process_labels_in_the_build(tiny, tmp_path, caplog):
+    sequence, weights = tiny
+    report = build_static_map(_Unpicklable(open_sequence(sequence)), _config(weights, True),
+                              tmp_path / "out", progress=False)
+    assert report["labeler_process"] is False and report["frames"] == 7
+    assert "the labeler runs in the build's process" in caplog.text
+
+
+def _gone(pid: int) -> bool:
+    try:
+        state = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0]
+    except FileNotFoundError:
+        return True
+    return state in ("Z", "X")  # a zombie has ended: only its parent's wait is missing
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="needs Linux /proc")
+def test_a_killed_build_leaves_no_labeler_process_behind(tiny, tmp_path):
+    from staticmap.build.pipeline import PAUSE_ENV
+
+    sequence, weights = tiny
+    (tmp_path / "config.yaml").write_text("labeler:\n  window: 3\n")
+    marker = tmp_path / "paused"
+    root = Path(__file__).resolve().parents[1]
+    build = subprocess.Popen(
+        [sys.executable, "-c", "from staticmap.cli import main; main()", "build", str(sequence),
+         "--out", str(tmp_path / "out"), "--weights", str(weights), "--poses", "ground-truth",
+         "--config", str(tmp_path / "config.yaml")], cwd=root,
+        env={**os.environ, "PYTHONPATH": str(root), PAUSE_ENV: f"free space:{marker}"},
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        while not marker.exists():
+            assert build.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+        children = [int(pid) for pid in
+                    Path(f"/proc/{build.pid}/task/{build.pid}/children").read_text().split()]
+        assert children  # the labeler process (and multiprocessing's resource tracker)
+        os.kill(build.pid, signal.SIGKILL)
+        build.wait(30)
+        deadline = time.monotonic() + 30
+        while not all(_gone(pid) for pid in children):
+            assert time.monotonic() < deadline, "the labeler process outlived the killed build"
+            time.sleep(0.2)
+    finally:
+        build.kill()
