@@ -112,7 +112,7 @@ def _window_calls(count, window, stride):
     windows = []
 
     def predict(window_scans, poses):
-        windows.append([scan.index for scan in window_scans])
+        windows.append([scan.index for scan in window_scans][::-1])  # oldest first, as the buffer
         # A prediction that depends on the scan and on the window's end, as a network's would.
         return [np.full(len(s), 0.2 + 0.05 * (s.index % 7) + 0.01 * len(window_scans))
                 for s in window_scans]
