@@ -19,12 +19,13 @@ import torch
 from tqdm import tqdm
 
 from mambamos.data import scans_to_current_frame, window_frames
+from mambamos.inference.evaluate import Counts
 from mambamos.inference.predict import predict_window
 from mambamos.model import MambaMOS
 from mambamos.training.dataset import Sample, build_sample, collate_samples
 from mambamos.training.train import TrainSettings, make_optimizer, train_step
 from staticmap.errors import DataError
-from staticmap.labels import MOS_MOVING, MOS_STATIC
+from staticmap.labels import MOS_IGNORED, MOS_MOVING, MOS_STATIC
 
 log = logging.getLogger(__name__)
 
@@ -122,21 +123,19 @@ def target_score(model: MambaMOS, sequence, poses: np.ndarray, targets: Seq[np.n
 
     ``score`` is the mean IoU of the moving and static classes over the targeted points (the
     classes present); ``flagged`` is the share of all points predicted moving."""
-    counts = np.zeros((2, 3))  # per class (moving, static): tp, fp, fn
+    moving, static = Counts(), Counts()  # the evaluator's tallies, one per class
     flagged = points = 0
     for frame in tqdm(frames, desc="checking", unit="scan", disable=not progress):
         window = window_frames(frame, model.config.num_scans)
         probs = predict_window(model, [sequence[k] for k in window], [poses[k] for k in window])[0]
-        predicted = np.argmax(probs, axis=1)
+        predicted_moving = np.argmax(probs, axis=1) == MOS_MOVING
         target = np.asarray(targets[frame])
-        flagged += int((predicted == MOS_MOVING).sum())
-        points += len(predicted)
-        labelled = target != 0
-        for row, cls in enumerate((MOS_MOVING, MOS_STATIC)):
-            truth = target[labelled] == cls
-            guess = (predicted[labelled] == MOS_MOVING) == (cls == MOS_MOVING)
-            counts[row] += [(truth & guess).sum(), (~truth & guess).sum(), (truth & ~guess).sum()]
-    ious = [tp / (tp + fp + fn) for tp, fp, fn in counts if tp + fn > 0]
+        flagged += int(predicted_moving.sum())
+        points += len(predicted_moving)
+        labelled = target != MOS_IGNORED
+        moving.add(predicted_moving[labelled], target[labelled] == MOS_MOVING)
+        static.add(~predicted_moving[labelled], target[labelled] == MOS_STATIC)
+    ious = [counts.scores()["iou"] for counts in (moving, static) if counts.tp + counts.fn > 0]
     return {"score": 100.0 * float(np.mean(ious)) if ious else float("nan"),
-            "moving_iou": 100.0 * counts[0, 0] / max(counts[0].sum(), 1),
+            "moving_iou": 100.0 * (moving.scores()["iou"] or 0.0),
             "flagged": 100.0 * flagged / max(points, 1), "frames": len(frames)}
