@@ -10,13 +10,10 @@ from staticmap.poses.graph import optimize_pose_graph
 from staticmap.poses.loops.closure import LocalMap
 from staticmap.poses.loops.detector import LoopClosureConfig, LoopDetector
 from staticmap.poses.loops.verify import ground_height, verify_candidate, voxel_overlap
+from staticmap.poses.trajectory import rotation_angle_deg
 from tests.test_odometry_synthetic import loop_trajectory, render_scan, street_scene
 
 INV = np.linalg.inv
-
-
-def _rotation_deg(rotation: np.ndarray) -> float:
-    return float(np.degrees(np.arccos(np.clip((np.trace(rotation) - 1) / 2, -1, 1))))
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +44,7 @@ def test_the_detector_finds_verified_revisits_with_accurate_poses(world):
     for closure in closures:
         truth = INV(poses[closure.target]) @ poses[closure.source]
         error = INV(truth) @ closure.relative_pose
-        assert np.linalg.norm(error[:3, 3]) < 0.3 and _rotation_deg(error[:3, :3]) < 1.0
+        assert np.linalg.norm(error[:3, 3]) < 0.3 and rotation_angle_deg(error[:3, :3]) < 1.0
         assert closure.overlap >= 0.4 and closure.origins
         if "map_closures" in closure.origins:
             assert closure.inliers >= 5

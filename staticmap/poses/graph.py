@@ -34,6 +34,7 @@ from pydantic import BaseModel, Field
 
 from staticmap.poses.graph_gtsam import closure_residual, solve_graph
 from staticmap.poses.loops.closure import Closure
+from staticmap.poses.trajectory import rotation_angle_deg
 
 log = logging.getLogger(__name__)
 
@@ -117,7 +118,7 @@ def _gate(closure: Closure, poses: np.ndarray, config: PoseGraphConfig) -> str:
     predicted = np.linalg.inv(poses[closure.target]) @ poses[closure.source]
     error = np.linalg.inv(predicted) @ closure.relative_pose
     translation = float(np.linalg.norm(error[:3, 3]))
-    rotation = _rotation_deg(error[:3, :3])
+    rotation = float(rotation_angle_deg(error[:3, :3]))
     max_t = config.gate_translation_m + config.gate_translation_fraction * travel
     max_r = config.gate_rotation_deg + config.gate_rotation_deg_per_m * travel
     if translation > max_t or rotation > max_r:
@@ -126,8 +127,3 @@ def _gate(closure: Closure, poses: np.ndarray, config: PoseGraphConfig) -> str:
             f" of travel (drift gate {max_t:.1f} m / {max_r:.1f} deg)"
         )
     return ""
-
-
-def _rotation_deg(rotation: np.ndarray) -> float:
-    cos = np.clip((np.trace(rotation) - 1.0) / 2.0, -1.0, 1.0)
-    return float(np.degrees(np.arccos(cos)))

@@ -73,8 +73,13 @@ def relative_pose_errors(
     est_rel = inv(estimate[:-delta]) @ estimate[delta:]
     error = inv(ref_rel) @ est_rel
     translation = np.linalg.norm(error[:, :3, 3], axis=1)
-    cos = np.clip((np.trace(error[:, :3, :3], axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
-    return translation, np.degrees(np.arccos(cos))
+    return translation, rotation_angle_deg(error[:, :3, :3])
+
+
+def rotation_angle_deg(rotation: np.ndarray) -> np.ndarray:
+    """Rotation angle (deg) of rotation matrices of shape (..., 3, 3)."""
+    cos = np.clip((np.trace(rotation, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
+    return np.degrees(np.arccos(cos))
 
 
 def trajectory_error(estimate: np.ndarray, reference: np.ndarray, delta: int = 1) -> TrajectoryError:

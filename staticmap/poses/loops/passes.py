@@ -24,6 +24,7 @@ from staticmap.poses.graph import PoseGraphConfig, PoseGraphResult, optimize_pos
 from staticmap.poses.loops.closure import Closure
 from staticmap.poses.loops.detector import LoopDetector
 from staticmap.poses.loops.proximity import proximity_candidates
+from staticmap.poses.trajectory import rotation_angle_deg
 
 log = logging.getLogger(__name__)
 
@@ -39,7 +40,7 @@ def moved_enough(guess: np.ndarray, tried: list[np.ndarray], shift: float, turn_
     """Whether ``guess`` differs from every earlier guess by more than shift m or turn_deg."""
     for seen in tried:
         delta = np.linalg.inv(seen) @ guess
-        angle = np.degrees(np.arccos(np.clip((np.trace(delta[:3, :3]) - 1) / 2, -1.0, 1.0)))
+        angle = rotation_angle_deg(delta[:3, :3])
         if np.linalg.norm(delta[:3, 3]) <= shift and angle <= turn_deg:
             return False
     return True
