@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from staticmap.integrator.keys import pack_axes, unpack_axes
+from staticmap.integrator.keys import Axes, pack_axes, unpack_axes
 from staticmap.integrator.voxels import lookup_sorted
 
 
@@ -150,7 +150,6 @@ class BlockSet:
         return ((self.corner_masks(*low) & _REACHED[reach]) != 0) | wide
 
 
-Axes = tuple[np.ndarray, np.ndarray, np.ndarray]
 # Block offsets of the 2 x 2 x 2 blocks from a box's lowest block; bit a of c: +1 along axis a.
 _CORNERS = [(c & 1, c >> 1 & 1, c >> 2 & 1) for c in range(8)]
 # _REACHED[r]: the corner bits inside a box reaching one block further along each axis a set in r.

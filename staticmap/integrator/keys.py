@@ -16,6 +16,10 @@ COORDINATE_LIMIT = _LIMIT  # the largest |voxel coordinate| a key holds
 AXIS_STEPS = (1 << (2 * _BITS), 1 << _BITS, 1)  # key change of one voxel along x, y, z
 
 
+# Voxel coordinates as three integer arrays (i, j, k), one entry per voxel.
+Axes = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
 def voxel_coordinates(points: np.ndarray, voxel_size: float) -> np.ndarray:
     """(N, 3) int64 voxel coordinates floor(point / voxel_size)."""
     return np.floor(np.asarray(points, dtype=np.float64) / voxel_size).astype(np.int64)
@@ -42,7 +46,7 @@ def unpack(keys: np.ndarray) -> np.ndarray:
     return c - _OFFSET
 
 
-def unpack_axes(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def unpack_axes(keys: np.ndarray) -> Axes:
     """Voxel coordinates of ``keys`` per axis (contiguous int64 arrays: fast to reduce)."""
     keys = np.asarray(keys, dtype=np.int64)
     mask = (1 << _BITS) - 1

@@ -20,8 +20,7 @@ import numpy as np
 
 from staticmap.integrator.blocks import BlockSet
 from staticmap.integrator.config import IntegratorConfig
-
-Axes = tuple[np.ndarray, np.ndarray, np.ndarray]
+from staticmap.integrator.keys import Axes
 
 
 def _voxels(origin: np.ndarray, directions: list[np.ndarray], ray: np.ndarray,
