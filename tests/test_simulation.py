@@ -71,5 +71,5 @@ def test_loop_is_closed():
 
 
 def test_index_out_of_range(small_sequence):
-    with pytest.raises(IndexError, match="frame 80 out of range"):
+    with pytest.raises(IndexError, match="scan 80 out of range"):
         small_sequence[80]

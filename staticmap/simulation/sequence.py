@@ -5,10 +5,10 @@ from __future__ import annotations
 import logging
 from functools import cached_property
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 
+from staticmap.datasets.base import ScanSequence
 from staticmap.scan import Scan
 from staticmap.simulation import agents as traffic
 from staticmap.simulation import (
@@ -36,8 +36,9 @@ _HEDGES, _GLASS, _WIRES, _CLUTTER, _STATIC_MOVABLES, _GENERIC, _PULLING, _CROSSI
 _SCAN_EFFECTS = 1
 
 
-class SimulatedSequence:
-    """A closed-loop drive through a seeded town. Frame ``i`` is ray-cast on access."""
+class SimulatedSequence(ScanSequence):
+    """A closed-loop drive through a seeded town. Frame ``i`` is ray-cast on access (indexing,
+    iteration and their checks are the readers' own, ``ScanSequence``)."""
 
     format = "simulated"
 
@@ -96,10 +97,6 @@ class SimulatedSequence:
     def __len__(self) -> int:
         return self.config.frames
 
-    def __iter__(self) -> Iterator[Scan]:
-        for index in range(len(self)):
-            yield self[index]
-
     def _agents(self, t: float, centre: np.ndarray) -> tuple:
         return traffic.agents_mesh(self.agents, self.loop, self.terrain, t, centre,
                                    self.config.sensor.max_range + 10.0,
@@ -118,10 +115,7 @@ class SimulatedSequence:
         hit = self._caster.cast(origins, directions, groups, resolve)
         return hit, origins, directions, np.repeat(times, sensor.beams)
 
-    def __getitem__(self, index: int) -> Scan:
-        if not -len(self) <= index < len(self):
-            raise IndexError(f"frame {index} out of range for {len(self)} frames")
-        index = index % len(self)
+    def _read(self, index: int) -> Scan:
         sensor, t, pose = self.config.sensor, float(self.timestamps[index]), self.poses[index]
         extra = self.config.returns
         rng = np.random.default_rng([self.config.seed, index])
