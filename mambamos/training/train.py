@@ -19,14 +19,13 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from mambamos.checkpoint import FORMAT
+from mambamos.checkpoint import save_checkpoint
 from mambamos.model import MambaMOS
 from mambamos.presets import ModelConfig, preset
 from mambamos.training.dataset import MultiScanDataset, collate_samples
 from mambamos.training.distributed import epoch_indices, setup_distributed
 from mambamos.training.losses import mos_loss
 from mambamos.training.window_augment import WindowAugmentConfig
-from staticmap.atomic import atomic_path
 
 log = logging.getLogger(__name__)
 
@@ -115,11 +114,9 @@ def train_step(net: torch.nn.Module, point, target: torch.Tensor, optimizer, sch
 
 def save_training_state(path: Path, model: MambaMOS, optimizer, scheduler, scaler, step: int,
                         settings: TrainSettings) -> None:
-    payload = {"format": FORMAT, "version": 1, "config": model.config.to_dict(), "state_dict": model.state_dict(),
-               "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
-               "scaler": scaler.state_dict(), "step": step, "settings": asdict(settings)}
-    with atomic_path(path) as tmp:
-        torch.save(payload, tmp)
+    # The weights file itself, with what resuming needs beside it: one writer of the format.
+    save_checkpoint(model, path, extra={"optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
+                                        "scaler": scaler.state_dict(), "step": step, "settings": asdict(settings)})
 
 
 def train(settings: TrainSettings) -> Path:
