@@ -178,9 +178,7 @@ def adapt(
     from staticmap.integrator import IntegratorConfig
     from staticmap.io.kitti import read_kitti_poses
 
-    overrides = {key: value for key, value in {"init": init, "steps": steps, "max_seconds": seconds}.items()
-                 if value is not None}
-    settings = load_config(AdaptConfig, config, **overrides)
+    settings = load_config(AdaptConfig, config, init=init, steps=steps, max_seconds=seconds)
     data = open_sequence(sequence, topic=topic)
     given = None if poses is None else check_count(Path(poses), read_kitti_poses(poses), len(data), "poses")
     posed = window_poses(data, given)

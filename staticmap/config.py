@@ -16,7 +16,10 @@ ConfigT = TypeVar("ConfigT", bound=BaseModel)
 
 
 def load_config(model: type[ConfigT], path: str | Path | None = None, **overrides) -> ConfigT:
-    """Defaults of ``model``, updated by a YAML file (nested sections merge), then by ``overrides``."""
+    """Defaults of ``model``, updated by a YAML file (nested sections merge), then by ``overrides``.
+
+    ``None`` in ``overrides``, at any depth, means "not given" (a CLI option left out) and keeps
+    what the file or the defaults say; in the file, ``null`` is a value like any other."""
     values: dict = {}
     if path is not None:
         path = Path(path)
@@ -30,7 +33,7 @@ def load_config(model: type[ConfigT], path: str | Path | None = None, **override
         if not isinstance(loaded, dict):
             raise DataError(path, "a config file must hold a mapping of sections")
         values = loaded
-    values = _merge(values, {k: v for k, v in overrides.items() if v is not None})
+    values = _merge(values, given_values(overrides))
     _check_keys(model, values, path, "")
     try:
         return model.model_validate(values)
@@ -72,6 +75,20 @@ def _model_of(annotation) -> type[BaseModel] | None:
         if isinstance(candidate, type) and issubclass(candidate, BaseModel):
             return candidate
     return None
+
+
+def given_values(overrides: dict) -> dict:
+    """``overrides`` without the entries that are ``None`` at any depth, and without sections
+    left empty by that."""
+    given = {}
+    for key, value in overrides.items():
+        if isinstance(value, dict):
+            value = given_values(value)
+            if not value:
+                continue
+        if value is not None:
+            given[key] = value
+    return given
 
 
 def _merge(base: dict, update: dict) -> dict:

@@ -55,8 +55,6 @@ def build(
                              "stride": mos_stride, "device": device},
                  "poses": {"source": poses}, "output": {"format": format},
                  "adapt": {"enabled": True if adapt else None}}
-    overrides = {k: {kk: vv for kk, vv in v.items() if vv is not None}
-                 for k, v in overrides.items()}
     settings = load_config(BuildConfig, config, **overrides)
     if weights is not None and settings.labeler.name != "mambamos":
         raise DataError(weights, f"--weights is for the mambamos labeler, not "

@@ -34,7 +34,7 @@ def simulate(
 
     Example: [bold]staticmap simulate data/sim --frames 100 --seed 0[/bold]
     """
-    from staticmap.config import load_config, write_config
+    from staticmap.config import given_values, load_config, write_config
     from staticmap.datasets import write_semantic_kitti
     from staticmap.errors import DataError
     from staticmap.labels import is_moving
@@ -51,12 +51,10 @@ def simulate(
         "sensor": {"beams": beams, "model": model, "sweep": sweep, "columns": columns, "max_range": max_range},
         "traffic": {"moving_cars": moving_cars, "pedestrians": pedestrians, "cyclists": cyclists},
     }
-    overrides = {k: ({kk: vv for kk, vv in v.items() if vv is not None} if isinstance(v, dict) else v)
-                 for k, v in overrides.items()}
     if randomize and config is not None:
         raise typer.BadParameter("--randomize draws the whole config: give it without --config")
     if randomize:
-        overrides = {k: v for k, v in overrides.items() if k not in ("frames", "seed") and v not in (None, {})}
+        overrides = {k: v for k, v in given_values(overrides).items() if k not in ("frames", "seed")}
         try:
             settings = randomized_config(seed, frames, **overrides)
         except ValueError as error:  # pydantic's ValidationError is a ValueError
