@@ -1,4 +1,5 @@
-"""What the benchmark scripts share: the machine line every printed table starts with."""
+"""What the benchmark scripts share: the machine line every printed table starts with, and the
+resident memory now (the peak is the library's ``staticmap.build.report.peak_memory_mb``)."""
 
 from __future__ import annotations
 
@@ -18,3 +19,9 @@ def machine() -> str:
         model = names[0] if names else model
     load = f", load {os.getloadavg()[0]:.1f}" if hasattr(os, "getloadavg") else ""
     return f"{model}, {os.cpu_count()} cores{load}, Python {platform.python_version()}"
+
+
+def resident_mb() -> float:
+    """This process's resident memory now, in MB (Linux)."""
+    with open("/proc/self/statm") as handle:
+        return int(handle.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20

@@ -28,15 +28,11 @@ from __future__ import annotations
 import argparse
 import logging
 import math
-import os
 import sys
 import time
 
 import numpy as np
-
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-from benchmarks._common import machine
+from _common import machine
 
 # name: (what differs, SimulationConfig fields)
 TOWNS = {

@@ -17,19 +17,13 @@ import argparse
 import json
 import os
 import platform
-import resource
 import subprocess
 import sys
 import time
 
+from _common import resident_mb
 
-def rss_mib() -> float:
-    with open("/proc/self/statm") as handle:
-        return int(handle.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
-
-
-def peak_mib() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+from staticmap.build.report import peak_memory_mb
 
 
 def naive_full_state_scan(u, delta, A, B, C):
@@ -66,12 +60,12 @@ def run_scan_case(kind: str, length: int, dim: int, state: int) -> dict:
                  "naive-full-state": lambda: naive_full_state_scan(u, delta, A, B, C),
                  "chunked fwd+bwd": lambda: backward(selective_scan_chunked),
                  "sequential fwd+bwd": lambda: backward(selective_scan_sequential)}
-    before = rss_mib()
+    before = resident_mb()
     start, cpu = time.perf_counter(), time.process_time()
     with torch.set_grad_enabled(kind.endswith("bwd")):
         functions[kind]()
     return {"seconds": time.perf_counter() - start, "cpu_seconds": time.process_time() - cpu,
-            "peak_mib": peak_mib() - before}
+            "peak_mib": peak_memory_mb() - before}
 
 
 def simulated_window(beams: int, columns: int, scans: int = 8):
@@ -96,7 +90,7 @@ def run_model_case(preset_name: str, beams: int, columns: int) -> dict:
     torch.manual_seed(0)
     model = MambaMOS(config).train(training)
     point, _ = window_to_point(clouds, intensity, grid_size=config.grid_size)
-    before = rss_mib()
+    before = resident_mb()
     times, cpus = [], []
     with torch.set_grad_enabled(training):
         for _ in range(2 if config.enc_channels[-1] >= 512 else 3):
@@ -108,7 +102,7 @@ def run_model_case(preset_name: str, beams: int, columns: int) -> dict:
             cpus.append(time.process_time() - cpu)
     return {"raw_points": int(sum(len(c) for c in clouds)), "voxels": len(point), "grid": config.grid_size,
             "parameters": sum(p.numel() for p in model.parameters()), "seconds": min(times),
-            "cpu_seconds": min(cpus), "peak_mib": peak_mib() - before}
+            "cpu_seconds": min(cpus), "peak_mib": peak_memory_mb() - before}
 
 
 def child(args: argparse.Namespace) -> None:

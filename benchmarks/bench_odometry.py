@@ -15,15 +15,13 @@ Prints a markdown table with the machine and the command.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 
 import numpy as np
 
 # Benchmark the checkout this script lives in, not whichever staticmap is installed.
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from benchmarks._common import machine  # noqa: E402
+from _common import machine  # noqa: E402
 
 
 def _simulate(frames: int):

@@ -15,8 +15,6 @@ Prints a markdown table with the machine and the command.
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -24,8 +22,7 @@ from pathlib import Path
 import numpy as np
 
 # Benchmark the checkout this script lives in, not whichever staticmap is installed.
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from benchmarks._common import machine  # noqa: E402
+from _common import machine  # noqa: E402
 
 REAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "kitti360_drive" / "velodyne"
 

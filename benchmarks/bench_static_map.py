@@ -19,12 +19,11 @@ import sys
 import time
 from pathlib import Path
 
+from _sequences import drive, ensure_sequence  # noqa: E402
+
 from staticmap.build.config import BuildConfig
 from staticmap.build.pipeline import build_static_map
 from staticmap.datasets import open_sequence
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))  # the shared _sequences module
-from _sequences import drive, ensure_sequence  # noqa: E402
 
 OFF, FREE, MOS, BOTH = ({"use_mos": m, "use_free_space": f}
                         for m, f in ((False, False), (False, True), (True, False), (True, True)))

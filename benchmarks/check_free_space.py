@@ -18,14 +18,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+from bench_free_space import add_scan_arguments, filled_integrator, load_scans  # noqa: E402
 
 from staticmap.integrator import IntegratorConfig
 from staticmap.integrator.freespace import FreeSpace
 from staticmap.integrator.keys import neighbour_offsets, pack_axes
 from staticmap.integrator.voxels import lookup_sorted
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_free_space import add_scan_arguments, filled_integrator, load_scans  # noqa: E402
 
 
 def reference_dilate(keys, radius, block=200_000):

@@ -26,7 +26,6 @@ import dataclasses
 import json
 import logging
 import os
-import resource
 import sys
 import tempfile
 import time
@@ -36,10 +35,10 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
+from _common import machine
+from _sequences import drive, ensure_sequence
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))  # the shared _sequences module
-from _common import machine  # noqa: E402
-from _sequences import drive, ensure_sequence  # noqa: E402
+from staticmap.build.report import peak_memory_mb
 
 logger = logging.getLogger(__name__)
 
@@ -194,21 +193,6 @@ RUNNERS: dict[str, Callable[[Path, dict], Output]] = {
     "raw": run_raw, "dufomap": run_dufomap, "dor-fusion": run_dor,
     "dor-range-scan-ratio": run_dor, **{name: run_staticmap for name in STATICMAP},
 }
-
-
-def peak_memory_mb() -> float:
-    """This process's peak resident memory.
-
-    On Linux ru_maxrss survives fork and exec, so a spawned child would report at least its
-    parent's peak (here: the simulation's); VmHWM belongs to the process's own address space.
-    """
-    status = Path("/proc/self/status")
-    if status.exists():
-        for line in status.read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    return rss / (1024 * 1024) if sys.platform == "darwin" else rss / 1024
 
 
 def evaluate(method: str, folder: str | Path, weights: str | None = None,

@@ -1,10 +1,9 @@
 """benchmarks/compare_removal.py on a tiny drive: each method's row is sane, the table and the
 picture are written, and a method run in a spawned process scores like one run in-process."""
 
+import compare_removal as cr
 import pytest
-
-from benchmarks import compare_removal as cr
-from benchmarks._sequences import drive, ensure_sequence
+from _sequences import drive, ensure_sequence
 
 SCORES = ("SA", "DA", "AA", "HA")
 

@@ -10,8 +10,7 @@ map of a revisit is proposed from a prior 7-10 m and 7-12 deg off).
 from __future__ import annotations
 
 import pytest
-
-from benchmarks.bench_loops import TOWNS, run_town
+from bench_loops import TOWNS, run_town
 
 pytestmark = pytest.mark.slow
 

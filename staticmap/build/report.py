@@ -33,6 +33,16 @@ ROWS = [("frames", "frames"), ("raw_points", "raw map points"),
 
 
 def peak_memory_mb() -> float:
+    """This process's peak resident memory in MB.
+
+    On Linux ru_maxrss survives exec, so a spawned process (the labeler's, a benchmark's fresh
+    process) would report at least its parent's peak; VmHWM belongs to its own address space.
+    """
+    status = Path("/proc/self/status")
+    if status.exists():
+        for line in status.read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return rss / (1024 * 1024) if sys.platform == "darwin" else rss / 1024
 
