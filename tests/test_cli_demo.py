@@ -21,3 +21,14 @@ def test_demo_builds_a_clean_map_with_the_default_weights(tmp_path):
     assert report["ghosts_after"] < report["ghosts_before"]
     for name in ("static_map.ply", "raw_map.ply", "report.png", "config.yaml", "poses.txt"):
         assert (tmp_path / "demo" / "map" / name).is_file()
+
+
+def test_demo_onto_a_file_stops_before_any_work(tmp_path):
+    from staticmap.errors import DataError
+
+    target = tmp_path / "not_a_folder"
+    target.write_text("x")
+    result = CliRunner().invoke(app, ["demo", "--out", str(target), "--frames", "10"])
+    assert isinstance(result.exception, DataError), result.output
+    assert "not a folder" in str(result.exception)
+    assert "simulating" not in result.output  # refused before the simulation

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import tempfile
-from pathlib import Path
 from typing import Callable, Iterator
 
 import numpy as np
@@ -78,15 +76,3 @@ def resolve_poses(sequence, config: PosesConfig, progress: bool = True,
     odometry = np.asarray(result.odometry.poses, np.float64)
     poses = np.asarray(result.poses, np.float64) if config.source == "smoothed" else odometry
     return poses, odometry, config.source
-
-
-def check_output_folder(out: Path) -> Path:
-    """Create ``out`` and prove it writable before any work; DataError otherwise."""
-    out = Path(out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=out, prefix=".write-test-"):
-            pass
-    except OSError as error:
-        raise DataError(out, f"the output folder is not writable ({error.strerror})") from None
-    return out

@@ -27,15 +27,15 @@ def demo(
     report.json, report.png, ...).
     """
     from staticmap.build.config import BuildConfig
-    from staticmap.build.inputs import check_output_folder
     from staticmap.build.pipeline import build_static_map
     from staticmap.build.report import format_table
     from staticmap.config import write_config
     from staticmap.datasets import open_sequence, write_semantic_kitti
+    from staticmap.output_folder import check_output
     from staticmap.simulation import SimulationConfig, simulate
 
-    check_output_folder(out)  # before any work
     sequence_dir, map_dir = out / "sequence", out / "map"
+    check_output(map_dir, overwrite=True)  # before any work: OUT must be writable (the build's own check)
     settings = SimulationConfig(frames=frames, seed=seed)
     if not (sequence_dir / "simulation.yaml").is_file():
         typer.echo(f"simulating {frames} scans (seed {seed}) into {sequence_dir}")
