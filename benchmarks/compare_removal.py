@@ -99,8 +99,10 @@ def load(folder: Path):
 
 def world_scans(sequence, poses: np.ndarray):
     """(world points float64, sensor origin) of every scan, read from disk one at a time."""
-    for k in range(len(sequence)):
-        yield sequence[k].world_points(poses[k]).astype(np.float64), poses[k][:3, 3].copy()
+    from staticmap.scan import world_scans
+
+    for k, (_, world) in enumerate(world_scans(sequence, poses)):
+        yield world.astype(np.float64), poses[k][:3, 3].copy()
 
 
 def run_raw(folder: Path, options: dict) -> Output:

@@ -80,8 +80,8 @@ def ground_truth_chunks(sequence, poses: np.ndarray):
 
     Scans without labels (labels on some frames only) are left out of the scoring."""
     from staticmap.labels import is_moving
+    from staticmap.scan import world_scans
 
-    for k in range(len(sequence)):
-        scan = sequence[k]
+    for scan, world in world_scans(sequence, poses):
         if scan.labels is not None:
-            yield scan.world_points(poses[k]), is_moving(scan.labels)
+            yield world, is_moving(scan.labels)

@@ -123,6 +123,15 @@ class Sequence(Protocol):
     def has_labels(self) -> bool: ...
 
 
+def world_scans(sequence: Sequence, poses: np.ndarray | None = None,
+                step: int = 1) -> Iterator[tuple[Scan, np.ndarray]]:
+    """(scan, its world points float32) of every ``step``-th scan, read one at a time, with
+    ``poses`` (default: each scan's ground-truth pose)."""
+    for index in range(0, len(sequence), step):
+        scan = sequence[index]
+        yield scan, scan.world_points(None if poses is None else poses[index])
+
+
 # Scan rate assumed when a sequence has no timestamps (KITTI's Velodyne HDL-64 turns at 10 Hz).
 DEFAULT_SCAN_PERIOD_S = 0.1
 

@@ -12,13 +12,12 @@ from staticmap.atomic import atomic_path
 def accumulate(sequence, step: int = 1, every_nth_point: int = 1, poses: np.ndarray | None = None):
     """World points and moving flags of every ``step``-th scan (ground-truth poses by default)."""
     from staticmap.labels import is_moving
+    from staticmap.scan import world_scans
 
     points, moving = [], []
-    for index in range(0, len(sequence), step):
-        scan = sequence[index]
-        pose = scan.pose if poses is None else poses[index]
-        keep = slice(None, None, every_nth_point)
-        points.append(scan.world_points(pose)[keep])
+    keep = slice(None, None, every_nth_point)
+    for scan, world in world_scans(sequence, poses, step):
+        points.append(world[keep])
         flags = np.zeros(len(scan), bool) if scan.labels is None else is_moving(scan.labels)
         moving.append(flags[keep])
     return np.concatenate(points), np.concatenate(moving)
