@@ -9,6 +9,7 @@ from typing import Iterator
 import numpy as np
 
 from staticmap.errors import DataError
+from staticmap.io import kitti
 from staticmap.scan import DEFAULT_SCAN_PERIOD_S, Scan
 
 log = logging.getLogger(__name__)
@@ -68,6 +69,14 @@ def scan_files(folder: Path, suffix: str) -> list[Path]:
 
 def default_timestamps(count: int) -> np.ndarray:
     return np.arange(count, dtype=np.float64) * DEFAULT_SCAN_PERIOD_S
+
+
+def read_optional_times(folder: Path, scans: int) -> np.ndarray:
+    """``folder/times.txt`` (one time per scan, checked), else the default scan period."""
+    times_path = folder / "times.txt"
+    if not times_path.exists():
+        return default_timestamps(scans)
+    return check_count(times_path, kitti.read_times(times_path), scans, "timestamps")
 
 
 def check_count(path: Path, values: np.ndarray, scans: int, what: str) -> np.ndarray:

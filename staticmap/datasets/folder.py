@@ -16,8 +16,8 @@ import numpy as np
 from staticmap.datasets.base import (
     ScanSequence,
     check_count,
-    default_timestamps,
     drop_non_finite,
+    read_optional_times,
     scan_files,
 )
 from staticmap.errors import DataError
@@ -69,15 +69,11 @@ class ScanFolder(ScanSequence):
         if not self.files:
             raise DataError(self.path, f"no scans found (expected *{suffix} files)")
         n = len(self.files)
-        poses_path, times_path = self.path / "poses.txt", self.path / "times.txt"
+        poses_path = self.path / "poses.txt"
         self.poses = None
         if poses_path.exists():
             self.poses = check_count(poses_path, kitti.read_kitti_poses(poses_path), n, "poses")
-        self.timestamps = default_timestamps(n)
-        if times_path.exists():
-            self.timestamps = check_count(
-                times_path, kitti.read_times(times_path), n, "timestamps"
-            )
+        self.timestamps = read_optional_times(self.path, n)
         self._has_labels: bool | None = None
 
     def __len__(self) -> int:

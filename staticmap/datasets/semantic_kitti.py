@@ -15,8 +15,8 @@ import numpy as np
 from staticmap.datasets.base import (
     ScanSequence,
     check_count,
-    default_timestamps,
     drop_non_finite,
+    read_optional_times,
     scan_files,
 )
 from staticmap.errors import DataError
@@ -49,13 +49,7 @@ class SemanticKittiSequence(ScanSequence):
         self.label_files = self._find_labels(n)
         self.calib_tr = self._read_tr()
         self.poses = self._read_poses(n)
-        times_path = self.path / "times.txt"
-        if times_path.exists():
-            self.timestamps = check_count(
-                times_path, kitti.read_times(times_path), n, "timestamps"
-            )
-        else:
-            self.timestamps = default_timestamps(n)
+        self.timestamps = read_optional_times(self.path, n)
 
     def _find_labels(self, n: int) -> list[Path | None] | None:
         """Label file of every scan, None where a scan has none (labels on some frames only
