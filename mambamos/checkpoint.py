@@ -24,6 +24,7 @@ from staticmap.errors import DataError
 log = logging.getLogger(__name__)
 FORMAT = "mambamos"
 WINDOW_CONTEXT_KEY = "backbone.embedding.window_context.weight"  # absent from official files
+HEAD_CONTEXT_KEY = "head_window_context.weight"  # absent from official files
 
 
 def save_checkpoint(model: MambaMOS, path: str | Path, extra: dict | None = None) -> None:
@@ -83,6 +84,7 @@ def infer_config(state: dict[str, torch.Tensor], base: ModelConfig | None = None
     return ModelConfig(**{
         **base.to_dict(),
         "window_context": context is not None,
+        "head_context": HEAD_CONTEXT_KEY in state,
         "num_scans": base.num_scans if context is None else context.shape[1],
         "in_channels": state["backbone.embedding.stem.0.weight"].shape[1] + 1,
         "num_classes": state["seg_head.weight"].shape[0],
@@ -113,10 +115,11 @@ def load_model(path: str | Path, config: ModelConfig | None = None) -> MambaMOS:
         except (KeyError, ValueError) as error:
             raise DataError(path, f"not a MambaMOS checkpoint ({error})") from error
     model = MambaMOS(config)
-    if config.window_context and WINDOW_CONTEXT_KEY not in state:
-        # Weights trained without the window context: it starts at zero and outputs stay identical.
-        log.info("%s: no window context in the weights; adding it zero-initialised", path)
-        state = {**state, WINDOW_CONTEXT_KEY: model.state_dict()[WINDOW_CONTEXT_KEY]}
+    for wanted, key in ((config.window_context, WINDOW_CONTEXT_KEY), (config.head_context, HEAD_CONTEXT_KEY)):
+        if wanted and key not in state:
+            # Weights trained without this context: it starts at zero and outputs stay identical.
+            log.info("%s: no %s in the weights; adding it zero-initialised", path, key)
+            state = {**state, key: model.state_dict()[key]}
     try:
         model.load_state_dict(state, strict=True)
     except RuntimeError as error:

@@ -12,6 +12,7 @@ from torch import nn
 
 from mambamos.blocks.block import Block
 from mambamos.blocks.tcbe import TCBE
+from mambamos.blocks.window_context import WindowContext
 from mambamos.ops.pooling import SerializedPooling, SerializedUnpooling
 from mambamos.point import Point
 from mambamos.presets import ModelConfig
@@ -83,9 +84,16 @@ class MambaMOS(nn.Module):
         self.config = config or ModelConfig()
         self.seg_head = nn.Linear(self.config.dec_channels[0], self.config.num_classes)
         self.backbone = MambaMOSBackbone(self.config)
+        if self.config.head_context:  # not in the official layout; zero until trained
+            self.head_window_context = WindowContext(self.config.num_scans, self.config.num_classes)
 
     def forward(self, point: Point) -> torch.Tensor:
         generator = None
         if not self.training:  # the pooling order shuffles are seeded: eval outputs are repeatable
             generator = torch.Generator().manual_seed(self.config.order_seed)
-        return self.seg_head(self.backbone(point.fresh(), generator).feat)
+        point = point.fresh()
+        tn, batch = point.tn, point.batch  # the input voxels: the logits come back in their order
+        logits = self.seg_head(self.backbone(point, generator).feat)
+        if hasattr(self, "head_window_context"):
+            logits = logits + self.head_window_context(tn, batch)
+        return logits

@@ -28,6 +28,10 @@ class ModelConfig:
     # Adds each sample's scan presence to the TCBE features (mambamos.blocks.window_context): without it
     # a lone scan is flagged as a mover. Off in the official layout; zero-initialised when on.
     window_context: bool = False
+    # The same presence, mapped straight to an offset of the class logits (zero-initialised): a window
+    # with no older scan carries no motion evidence whatever it looks like, and the head can learn
+    # that prior without the features having to carry it through every BatchNorm and stage.
+    head_context: bool = False
 
     def __post_init__(self) -> None:
         stages = len(self.enc_depths)
@@ -52,7 +56,7 @@ PRESETS: dict[str, ModelConfig] = {
     "cpu": ModelConfig(
         enc_depths=(1, 1, 1, 1, 1), enc_channels=(16, 32, 48, 64, 96),
         dec_depths=(1, 1, 1, 1), dec_channels=(16, 32, 48, 64),
-        d_state=8, expand=1, mlp_ratio=2.0, drop_path=0.1, grid_size=0.25, window_context=True,
+        d_state=8, expand=1, mlp_ratio=2.0, drop_path=0.1, grid_size=0.25, window_context=True, head_context=True,
     ),
 }
 

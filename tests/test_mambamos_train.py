@@ -123,7 +123,8 @@ def test_block_parameters_get_a_tenth_of_the_learning_rate():
     assert other["weight_decay"] == block["weight_decay"] == 0.005
     names = {id(p): n for n, p in model.named_parameters()}
     assert all("block" in names[id(p)] for p in block["params"])
-    assert [names[id(p)] for p in context["params"]] == ["backbone.embedding.window_context.weight"]
+    assert sorted(names[id(p)] for p in context["params"]) == ["backbone.embedding.window_context.weight",
+                                                               "head_window_context.weight"]
     assert not any("block" in names[id(p)] or "window_context" in names[id(p)] for p in other["params"])
     for _ in range(5):
         optimizer.step()
