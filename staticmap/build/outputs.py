@@ -6,32 +6,38 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.integrator.map import MapResult
+from staticmap.integrator.result import MapResult, StreamedMap, map_chunks, map_sizes, static_points
 from staticmap.io.kitti import write_kitti_poses, write_label
-from staticmap.io.ply import write_ply
+from staticmap.io.ply import PlyWriter
 from staticmap.io.tum import write_tum_poses
 from staticmap.labels import MOVING_ID, STATIC_ID
 
 
-def write_maps(out: Path, result: MapResult, comments: list[str] = ()) -> None:
-    """static_map.ply (the kept points) and raw_map.ply (everything), x y z intensity.
+def write_maps(out: Path, result: MapResult | StreamedMap, comments: list[str] = ()) -> None:
+    """static_map.ply (the kept points) and raw_map.ply (everything), x y z intensity, written
+    chunk by chunk (a streamed map: scan by scan) in one pass.
 
     ``comments`` go into both headers (the build's run id and the map's origin)."""
-    def columns(mask):
-        xyz = result.points[mask]
+    def columns(chunk, mask):
+        xyz = chunk.points[mask]
         return {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2],
-                "intensity": result.intensity[mask]}
+                "intensity": chunk.intensity[mask]}
 
-    write_ply(out / "raw_map.ply", columns(slice(None)), comments)
-    write_ply(out / "static_map.ply", columns(result.static), comments)
+    raw, static = map_sizes(result)
+    dtypes = dict.fromkeys(("x", "y", "z", "intensity"), np.float32)
+    with PlyWriter(out / "raw_map.ply", dtypes, raw, comments) as raw_ply, \
+            PlyWriter(out / "static_map.ply", dtypes, static, comments) as static_ply:
+        for chunk in map_chunks(result):
+            raw_ply.write(columns(chunk, slice(None)))
+            static_ply.write(columns(chunk, chunk.static))
 
 
-def write_dynamicmap_output(out: Path, result: MapResult, method: str) -> Path:
+def write_dynamicmap_output(out: Path, result: MapResult | StreamedMap, method: str) -> Path:
     """The clean map as the DynamicMap benchmark expects a method's output: x y z PCD."""
     from staticmap.io.pcd import write_pcd
 
     path = out / f"{method}_output.pcd"
-    xyz = result.points[result.static]
+    xyz = static_points(result)
     write_pcd(path, {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2]})
     return path
 

@@ -24,6 +24,7 @@ from staticmap.build.report import make_report, plot_report, write_report
 from staticmap.config import write_config
 from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
+from staticmap.integrator.result import static_points
 from staticmap.kept_points import KeptPoints
 from staticmap.labelers import logit, make_labeler
 from staticmap.labelers.process import LabelerProcess, LabelsLater, start_labeler_process
@@ -151,14 +152,14 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
                 integrator.integrate_free_space(bar, helper=helper)
         if process is not None:
             _collect_labels(process, integrator, times)
-        result = integrator.result()
+        result = integrator.streamed()  # read back scan by scan by every consumer below
         scores = None
         if labelled:  # labels on some frames only: score the labelled ones
             with times("metrics"):
                 chunks = ((d["points"], d["moving_gt"]) for index, d in integrator.scan_data()
                           if index in labelled)
                 # Every core: the labeler process has ended by now.
-                scores = score_map(result.points[result.static], chunks, workers=-1)
+                scores = score_map(static_points(result), chunks, workers=-1)
         with times("write"):
             outputs.write_maps(out, result, [f"run_id {run_id}", *origin_comments(origin)])
             outputs.write_poses(out, poses, timestamps)

@@ -15,7 +15,17 @@ from pathlib import Path
 import numpy as np
 
 from staticmap.atomic import write_json
-from staticmap.integrator.map import MapResult
+from staticmap.integrator.result import (  # noqa: F401
+    EVIDENCE_ROWS,
+    HELD_OUT_SOURCE,
+    MapResult,
+    StreamedMap,
+    held_out_estimate,
+    map_chunks,
+    map_counts,
+    map_sizes,
+    removal_evidence,
+)
 from staticmap.metrics import GhostScores
 
 ROWS = [("frames", "frames"), ("raw_points", "raw map points"),
@@ -37,15 +47,12 @@ def peak_memory_mb() -> float:
     return rss / (1024 * 1024) if sys.platform == "darwin" else rss / 1024
 
 
-def make_report(result: MapResult, frames: int, scores: GhostScores | None,
+def make_report(result: MapResult | StreamedMap, frames: int, scores: GhostScores | None,
                 times: dict[str, float], **facts) -> dict:
     """The report dict. Ghosts by ground truth where labels exist, else estimated by the rays of
-    the held-out scans (None where no scan was held out)."""
-    report = {"frames": frames, "raw_points": int(len(result.points)),
-              "static_points": int(result.static.sum()),
-              "removed_points": int(result.moving.sum()),
-              **removal_evidence(result), **held_out_estimate(result),
-              "free_space_conflicts_before": int(result.void.sum())}
+    the held-out scans (None where no scan was held out). A streamed map is counted scan by
+    scan, in one pass."""
+    report = {"frames": frames, **map_counts(result)}
     if scores is not None:
         report.update(ghosts_before=scores.ghosts_before, ghosts_after=scores.ghosts_after,
                       ghost_source="ground-truth labels",
@@ -54,39 +61,13 @@ def make_report(result: MapResult, frames: int, scores: GhostScores | None,
     else:
         report.update(ghosts_before=report["held_out_ghosts_before"],
                       ghosts_after=report["held_out_ghosts_after"],
-                      ghost_source=HELD_OUT_SOURCE if result.held_out_void is not None
+                      ghost_source=HELD_OUT_SOURCE
+                      if report["held_out_ghosts_before"] is not None
                       else "none (no labels, no held-out scans: integrator.holdout_every)")
     report.update(voxels=result.voxels, **facts,
                   seconds={k: round(v, 3) for k, v in times.items()},
                   peak_memory_mb=round(peak_memory_mb(), 1))
     return report
-
-
-EVIDENCE_ROWS = ("removed_by_mos_only", "removed_by_free_space_only", "removed_by_both",
-                 "guard_kept_against_mos")
-HELD_OUT_SOURCE = "held-out scans' rays (no labels; rays the removal did not use)"
-
-
-def removal_evidence(result: MapResult) -> dict[str, int]:
-    """Removed points by the evidence that removed them, and the points the guard kept."""
-    n = len(result.points)
-    mos = np.zeros(n, bool) if result.mos is None else result.mos
-    guarded = np.zeros(n, bool) if result.guarded is None else result.guarded
-    by_mos = mos & ~guarded & result.moving  # MOS evidence the guard let through
-    return {"removed_by_mos_only": int((by_mos & ~result.void).sum()),
-            "removed_by_free_space_only": int((result.void & ~by_mos).sum()),
-            "removed_by_both": int((by_mos & result.void).sum()),
-            "guard_kept_against_mos": int((mos & guarded & result.static).sum())}
-
-
-def held_out_estimate(result: MapResult) -> dict:
-    """Raw and kept points whose voxels the held-out scans see through (None: none held out)."""
-    if result.held_out_void is None:
-        return {"held_out_scans": result.held_out_scans, "held_out_ghosts_before": None,
-                "held_out_ghosts_after": None}
-    return {"held_out_scans": result.held_out_scans,
-            "held_out_ghosts_before": int(result.held_out_void.sum()),
-            "held_out_ghosts_after": int((result.held_out_void & result.static).sum())}
 
 
 def write_report(out: Path, report: dict) -> None:
@@ -126,26 +107,40 @@ def plot_report(out: Path, result: MapResult, trajectory: np.ndarray, max_points
     from staticmap.topdown import plot_panels
 
     rng = np.random.default_rng(0)
-    pick = np.arange(len(result.points))
+    pick = np.arange(map_sizes(result)[0])
     if len(pick) > max_points:
         pick = np.sort(rng.choice(pick, max_points, replace=False))
-    points, moving = result.points[pick], result.moving[pick]
-    evidence = removal_evidence(result)
-    estimate = held_out_estimate(result)
-    after, before = estimate["held_out_ghosts_after"], estimate["held_out_ghosts_before"]
+    points, moving = sample_points(result, pick)
+    counts = map_counts(result)
+    after, before = counts["held_out_ghosts_after"], counts["held_out_ghosts_before"]
     seen = ("no scan held out" if after is None else
-            f"held-out rays ({estimate['held_out_scans']} scans) see through {after:,} kept "
+            f"held-out rays ({counts['held_out_scans']} scans) see through {after:,} kept "
             f"of {before:,} raw")
+    evidence, raw, static = counts, counts["raw_points"], counts["static_points"]
+    removed = counts["removed_points"]
     panels = [
         {"points": points, "moving": moving, "trajectory": trajectory[:, :3, 3],
-         "title": f"raw map ({len(result.points):,} points)",
+         "title": f"raw map ({raw:,} points)",
          # the legend counts drawn points; name the total so a thinned picture does not mislead
-         "moving_name": f"removed points, {int(result.moving.sum()):,} in all; drawn"},
+         "moving_name": f"removed points, {removed:,} in all; drawn"},
         {"points": points[~moving], "moving": None, "trajectory": trajectory[:, :3, 3],
-         "title": f"static map ({int(result.static.sum()):,} points)\n"
+         "title": f"static map ({static:,} points)\n"
                   f"removed by MOS only {evidence['removed_by_mos_only']:,}, free space only "
                   f"{evidence['removed_by_free_space_only']:,}, "
                   f"both {evidence['removed_by_both']:,}\n"
                   f"kept by the guard against MOS {evidence['guard_kept_against_mos']:,}\n{seen}"},
     ]
     return plot_panels(panels, out / "report.png")
+
+
+def sample_points(result: MapResult | StreamedMap, pick: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Points and moving flags at the sorted map positions ``pick``, gathered chunk by chunk."""
+    points, moving, start = [np.empty((0, 3), np.float32)], [np.empty(0, bool)], 0
+    for chunk in map_chunks(result):
+        stop = start + len(chunk.points)
+        inside = pick[(pick >= start) & (pick < stop)] - start
+        points.append(chunk.points[inside])
+        moving.append(chunk.moving[inside])
+        start = stop
+    return np.concatenate(points), np.concatenate(moving)

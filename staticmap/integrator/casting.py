@@ -18,6 +18,7 @@ import numpy as np
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.freespace import FreeSpace
 from staticmap.integrator.guard import PersistenceGuard
+from staticmap.integrator.store import read_points
 from staticmap.integrator.voxels import VoxelIndex
 
 CHUNK_SCANS = 2  # scans per claim: small, so the two processes end close together
@@ -55,24 +56,27 @@ class SharedClaims(LocalClaims):
 
 
 class FreeSpaceCaster:
-    """Casts the rays of saved scans into the tallies of one process."""
+    """Casts the rays of saved scans (``ScanStore`` files, ``origins`` in the same order) into
+    the tallies of one process."""
 
     def __init__(self, config: IntegratorConfig, keys: np.ndarray, index: VoxelIndex,
-                 guard: PersistenceGuard):
+                 guard: PersistenceGuard, origins: np.ndarray):
         self.config, self.keys, self.index, self.guard = config, keys, index, guard
+        self.origins = np.asarray(origins, np.float64).reshape(-1, 3)
         self.guard.clear_free()
         self.space = FreeSpace(keys, config)
 
     @staticmethod
     def save_setup(path: Path, config: IntegratorConfig, keys: np.ndarray, index: VoxelIndex,
-                   guard: PersistenceGuard) -> Path:
+                   guard: PersistenceGuard, origins: np.ndarray) -> Path:
         """What another process needs to build the same caster (``from_setup``)."""
         with open(path, "wb") as handle:
-            pickle.dump((config, keys, index, guard), handle, protocol=pickle.HIGHEST_PROTOCOL)
+            pickle.dump((config, keys, index, guard, origins), handle,
+                        protocol=pickle.HIGHEST_PROTOCOL)
         return path
 
     @classmethod
-    def from_setup(cls, path: Path) -> "FreeSpaceCaster":
+    def from_setup(cls, path: Path) -> FreeSpaceCaster:
         with open(path, "rb") as handle:
             return cls(*pickle.load(handle))
 
@@ -83,8 +87,8 @@ class FreeSpaceCaster:
         cast = 0
         while (chunk := claims.claim(chunks)) is not None:
             for position in range(chunk * CHUNK_SCANS, min(len(files), (chunk + 1) * CHUNK_SCANS)):
-                with np.load(files[position]) as data:
-                    points, voxel, origin = data["points"], data["voxel"], data["origin"]
+                points, voxel = read_points(files[position])  # one scan, memory-mapped
+                origin = self.origins[position]
                 seen = self.space.add_scan(origin, points, self.keys[voxel], held_out[position])
                 if not held_out[position]:  # occupied voxels seen free: something was, is not
                     seen = seen[self.index.lookup(seen) >= 0]

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 
@@ -13,35 +12,20 @@ from staticmap.integrator.casting import FreeSpaceCaster, LocalClaims
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.guard import PersistenceGuard
 from staticmap.integrator.keys import voxel_keys
-from staticmap.integrator.store import PointStore
+from staticmap.integrator.result import MapResult, StreamedMap
+from staticmap.integrator.store import ScanStore
 from staticmap.integrator.voxels import VoxelIndex
 from staticmap.scan import DEFAULT_SCAN_PERIOD_S
 
 logger = logging.getLogger(__name__)
 
 
-@dataclass
-class MapResult:
-    """The raw map (every kept point) and which of its points are judged moving."""
-
-    points: np.ndarray  # (M, 3) float32 world
-    intensity: np.ndarray  # (M,) float32
-    moving: np.ndarray  # (M,) bool: left out of the static map
-    moving_gt: np.ndarray  # (M,) bool ground truth (all False without labels)
-    void: np.ndarray  # (M,) bool: the point's voxel is seen free (a free-space conflict)
-    voxels: int
-    mos: np.ndarray | None = None  # (M,) bool: the labeler judged it moving (before the guard)
-    guarded: np.ndarray | None = None  # (M,) bool: in a voxel the persistence guard protects
-    held_out_void: np.ndarray | None = None  # (M,) bool: held-out scans see its voxel through
-    held_out_scans: int = 0  # scans whose rays only counted, never removed
-
-    @property
-    def static(self) -> np.ndarray:
-        return ~self.moving
+__all__ = ["MapResult", "StreamedMap", "VoxelMapIntegrator"]
 
 
 class VoxelMapIntegrator:
-    """Accumulate scans in the world frame; per-scan data needed later goes to ``work_dir``."""
+    """Accumulate scans in the world frame; per-scan data (the map's points included) goes to
+    ``work_dir``, so memory follows the voxels (the mapped area), not the scans."""
 
     def __init__(self, config: IntegratorConfig, work_dir: str | Path, mos_threshold: float = 0.0):
         self.config = config
@@ -50,13 +34,12 @@ class VoxelMapIntegrator:
         self.mos_threshold = mos_threshold  # log-odds above which a point is moving
         self.index = VoxelIndex()
         self.point_count = np.zeros(0, np.int32)  # points stored per voxel
-        self.store = PointStore()
+        self.store = ScanStore(self.work_dir)
+        self.stored_points = 0  # the raw map's points (under the cap), over all scans
         self.scans: list[int] = []
-        # Scans added before their labels (a labeler in another process): their store rows and
-        # whether the log-odds have come (``set_log_odds``).
-        self._late: dict[int, tuple[int, int]] = {}
-        self._late_done: set[int] = set()
-        self._late_filled = True
+        # Scans added before their labels (a labeler in another process) whose log-odds have
+        # not come yet (``set_log_odds``).
+        self._late: set[int] = set()
         self.void: np.ndarray | None = None
         self.guard = PersistenceGuard(config.guard)
         self.guarded: np.ndarray | None = None  # per voxel id, set by ``decide_guard``
@@ -71,10 +54,6 @@ class VoxelMapIntegrator:
         ``log_odds`` None: the labels come later (``set_log_odds``, before ``result``); the
         geometry (voxels, guard hits, free space) does not need them."""
         n = len(world_points)
-        late = log_odds is None
-        if late:
-            log_odds = np.zeros(n, np.float32)
-            self._late[index] = (self.store.size, -1)
         timestamp = index * DEFAULT_SCAN_PERIOD_S if timestamp is None else timestamp
         ids = self.index.insert(voxel_keys(world_points, self.config.voxel_size))
         self.guard.add_scan(world_points, origin, timestamp)
@@ -83,34 +62,27 @@ class VoxelMapIntegrator:
         kept = self._under_cap(ids)
         intensity = np.zeros(n, np.float32) if intensity is None else intensity
         moving_gt = np.zeros(n, bool) if moving_gt is None else moving_gt
-        self.store.append(xyz=world_points[kept], intensity=intensity[kept], voxel=ids[kept],
-                          log_odds=log_odds[kept], scan=np.full(kept.sum(), index),
-                          point=np.flatnonzero(kept), moving_gt=moving_gt[kept])
-        if late:
-            self._late[index] = (self._late[index][0], self.store.size)
-        np.savez(self._scan_file(index), points=world_points.astype(np.float32), voxel=ids,
-                 origin=np.asarray(origin, np.float64), log_odds=log_odds.astype(np.float32),
-                 moving_gt=moving_gt)
+        self.store.write(index, np.asarray(world_points, np.float32), ids, origin, moving_gt,
+                         kept, intensity)
+        self.stored_points += int(kept.sum())
+        if log_odds is None:
+            self._late.add(index)
+        else:
+            self.store.write_log_odds(index, log_odds)
         self.scans.append(index)
 
     def set_log_odds(self, index: int, log_odds: np.ndarray) -> None:
         """The moving log-odds of a scan added without them (``add_scan(log_odds=None)``)."""
         if index not in self._late:
             raise ValueError(f"scan {index} was not added without log-odds")
-        np.save(self._log_odds_file(index), np.asarray(log_odds, np.float32))
-        self._late_done.add(index)
-        self._late_filled = False
+        self.store.write_log_odds(index, log_odds)
+        self._late.discard(index)
 
     def _check_labelled(self) -> None:
-        """Every late scan has its log-odds; they fill the store's column (once)."""
-        missing = len(self._late) - len(self._late_done)
-        if missing:
-            raise RuntimeError(f"{missing} scans still wait for their log-odds (set_log_odds)")
-        if self._late and not self._late_filled:
-            column, points = self.store.column("log_odds"), self.store.column("point")
-            for index, (start, stop) in self._late.items():
-                column[start:stop] = np.load(self._log_odds_file(index))[points[start:stop]]
-            self._late_filled = True
+        """Every late scan has its log-odds."""
+        if self._late:
+            raise RuntimeError(f"{len(self._late)} scans still wait for their log-odds "
+                               "(set_log_odds)")
 
     def _grow(self, size: int) -> None:
         extra = size - len(self.point_count)
@@ -132,20 +104,11 @@ class VoxelMapIntegrator:
         np.add.at(self.point_count, ids[kept], 1)
         return kept
 
-    def _scan_file(self, index: int) -> Path:
-        return self.work_dir / f"scan_{index:06d}.npz"
-
-    def _log_odds_file(self, index: int) -> Path:
-        return self.work_dir / f"log_odds_{index:06d}.npy"
-
     def scan_data(self) -> Iterator[tuple[int, dict]]:
-        """Per-scan data saved by ``add_scan``: points, voxel, origin, log_odds, moving_gt."""
+        """Per-scan data saved by ``add_scan``, one scan at a time: points, voxel, origin,
+        log_odds, moving_gt, kept (indices of the raw map's points) and their intensity."""
         for index in self.scans:
-            with np.load(self._scan_file(index)) as data:
-                scan = {name: data[name] for name in data.files}
-            if index in self._late_done:
-                scan["log_odds"] = np.load(self._log_odds_file(index))
-            yield index, scan
+            yield index, self.store.read(index)
 
     def held_out(self, position: int) -> bool:
         """Whether the scan at this position of the sequence is held out of the removal."""
@@ -162,13 +125,15 @@ class VoxelMapIntegrator:
         keys = self.index.keys_by_id()
         held_out = [self.held_out(position) for position in range(len(self.scans))]
         self.held_out_count = int(sum(held_out))
-        files = [self._scan_file(index) for index in self.scans]
+        files = [self.store.scan_file(index) for index in self.scans]
+        origins = np.array([self.store.origins[index] for index in self.scans]).reshape(-1, 3)
         claims = LocalClaims()
         if helper is not None:  # the task first: the helper builds its caster meanwhile
             setup = FreeSpaceCaster.save_setup(self.work_dir / "free_space_setup.pkl",
-                                               self.config, keys, self.index, self.guard)
+                                               self.config, keys, self.index, self.guard,
+                                               origins)
             claims = helper.cast(setup, files, held_out)
-        caster = FreeSpaceCaster(self.config, keys, self.index, self.guard)
+        caster = FreeSpaceCaster(self.config, keys, self.index, self.guard, origins)
         caster.cast(files, held_out, claims, progress)
         if helper is not None:
             tallies = helper.cast_result()
@@ -214,19 +179,31 @@ class VoxelMapIntegrator:
         return moving
 
     def result(self) -> MapResult:
+        """The whole map in memory (small maps, tests); the build streams ``streamed()``."""
+        return self.streamed().materialize()
+
+    def streamed(self) -> StreamedMap:
+        """The map's decision, read back from the store one scan at a time on each pass."""
         self._check_labelled()
-        voxel, log_odds = self.store.column("voxel"), self.store.column("log_odds")
+        self._guarded()  # decided once, before any chunk
+        return StreamedMap(self._map_chunks, len(self.index), self.held_out_count)
+
+    def _map_chunks(self) -> Iterator[MapResult]:
+        """Per scan: the raw map's points of that scan (under the cap) and their decision."""
         used = self.config.use_free_space and self.void is not None
-        void = self.void[voxel] if used else np.zeros(len(voxel), bool)
-        moving = self.moving_points(log_odds, voxel)  # decides the guard when still undecided
-        held_out = None if self.held_out_void is None else self.held_out_void[voxel]
-        return MapResult(points=self.store.column("xyz"), intensity=self.store.column("intensity"),
-                         moving=moving, moving_gt=self.store.column("moving_gt"), void=void,
-                         voxels=len(self.index),
-                         mos=(log_odds > self.mos_threshold) if self.config.use_mos
-                         else np.zeros(len(voxel), bool),
-                         guarded=self._guarded()[voxel], held_out_void=held_out,
-                         held_out_scans=self.held_out_count)
+        for _index, data in self.scan_data():
+            kept = data["kept"]
+            voxel, log_odds = data["voxel"][kept], data["log_odds"][kept]
+            held_out = None if self.held_out_void is None else self.held_out_void[voxel]
+            yield MapResult(points=data["points"][kept], intensity=data["intensity"],
+                            moving=self.moving_points(log_odds, voxel),
+                            moving_gt=data["moving_gt"][kept],
+                            void=self.void[voxel] if used else np.zeros(len(voxel), bool),
+                            voxels=len(self.index),
+                            mos=(log_odds > self.mos_threshold) if self.config.use_mos
+                            else np.zeros(len(voxel), bool),
+                            guarded=self._guarded()[voxel], held_out_void=held_out,
+                            held_out_scans=self.held_out_count)
 
     def scan_labels(self) -> Iterator[tuple[int, np.ndarray]]:
         """(scan index, moving flag of every point of the scan), for the per-scan .label files."""

@@ -1,33 +1,89 @@
-"""Growing columns of the map's points (append per scan, concatenate once)."""
+"""The per-scan store on disk: what the free-space pass, the decision and the outputs read back.
+
+Nothing of it stays in memory: every scan is written once by ``add_scan`` and read back one
+scan at a time, memory-mapped (``np.load(mmap_mode="r")``), by this process or by the labeler
+process (the files are plain ``.npy``). Per scan, in the integrator's work folder:
+
+* ``scan_NNNNNN.npy``: every point, 17 bytes each: float32 xyz (exact: the ray end points and
+  the map's output points are the input points), int32 voxel id (2**31 voxels is far beyond any
+  map) and a flag byte (bit 0: moving by ground truth);
+* ``kept_NNNNNN.npy``: the points under the per-voxel cap (the raw map's points of this scan),
+  8 bytes each: int32 index into the scan and float32 intensity (only the map keeps intensity);
+* ``log_odds_NNNNNN.npy``: float32 moving log-odds of every point, written with the scan or
+  later (``set_log_odds``, labels from another process).
+
+The sensor origin of every scan stays in memory (24 bytes a scan).
+"""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
+POINT = np.dtype([("xyz", "<f4", (3,)), ("voxel", "<i4"), ("flags", "u1")])
+KEPT = np.dtype([("point", "<i4"), ("intensity", "<f4")])
+MOVING_GT = 1  # flag bit: moving by ground truth
 
-class PointStore:
-    """Column lists of the points the map keeps: xyz, intensity, voxel id, log-odds, origin."""
 
-    COLUMNS = {"xyz": np.float32, "intensity": np.float32, "voxel": np.int64,
-               "log_odds": np.float32, "scan": np.int32, "point": np.int32, "moving_gt": bool}
+def mapped(path: Path) -> np.ndarray:
+    """A store file memory-mapped read-only (an empty one, which cannot be mapped, read)."""
+    try:
+        return np.load(path, mmap_mode="r")
+    except ValueError:  # "cannot mmap an empty file"
+        return np.load(path)
 
-    def __init__(self) -> None:
-        self._parts: dict[str, list[np.ndarray]] = {name: [] for name in self.COLUMNS}
-        self._frozen: dict[str, np.ndarray] | None = None
-        self.size = 0
 
-    def append(self, **columns: np.ndarray) -> None:
-        self._frozen = None
-        for name, dtype in self.COLUMNS.items():
-            self._parts[name].append(np.asarray(columns[name], dtype=dtype))
-        self.size += len(columns["xyz"])
+def read_points(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """(float32 xyz, int64 voxel ids) of one scan file, memory-mapped then copied (contiguous)."""
+    records = mapped(path)
+    return np.ascontiguousarray(records["xyz"]), records["voxel"].astype(np.int64)
 
-    def column(self, name: str) -> np.ndarray:
-        if self._frozen is None:
-            self._frozen = {}
-            for name_, dtype in self.COLUMNS.items():
-                parts = self._parts[name_]
-                empty = np.empty((0, 3) if name_ == "xyz" else 0, dtype)
-                self._frozen[name_] = np.concatenate(parts) if parts else empty
-                self._parts[name_] = [self._frozen[name_]]
-        return self._frozen[name]
+
+class ScanStore:
+    """Per-scan files under ``folder``: write once, read one scan at a time."""
+
+    def __init__(self, folder: Path):
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.origins: dict[int, np.ndarray] = {}
+
+    def scan_file(self, index: int) -> Path:
+        return self.folder / f"scan_{index:06d}.npy"
+
+    def _kept_file(self, index: int) -> Path:
+        return self.folder / f"kept_{index:06d}.npy"
+
+    def _log_odds_file(self, index: int) -> Path:
+        return self.folder / f"log_odds_{index:06d}.npy"
+
+    def write(self, index: int, xyz: np.ndarray, voxel: np.ndarray, origin: np.ndarray,
+              moving_gt: np.ndarray, kept: np.ndarray, intensity: np.ndarray) -> None:
+        """One scan: every point, and which of them the map keeps (``kept``, a bool mask)."""
+        if len(voxel) and int(voxel.max()) >= 2**31:
+            raise OverflowError(f"voxel id {int(voxel.max())} does not fit the store's int32")
+        records = np.empty(len(xyz), POINT)
+        records["xyz"], records["voxel"] = xyz, voxel
+        records["flags"] = np.asarray(moving_gt, bool) * MOVING_GT
+        np.save(self.scan_file(index), records)
+        chosen = np.flatnonzero(kept)
+        map_part = np.empty(len(chosen), KEPT)
+        map_part["point"], map_part["intensity"] = chosen, np.asarray(intensity)[chosen]
+        np.save(self._kept_file(index), map_part)
+        self.origins[index] = np.asarray(origin, np.float64).reshape(3)
+
+    def write_log_odds(self, index: int, log_odds: np.ndarray) -> None:
+        np.save(self._log_odds_file(index), np.asarray(log_odds, np.float32))
+
+    def read(self, index: int) -> dict[str, np.ndarray]:
+        """One scan: points, voxel (int64), origin, log_odds, moving_gt, kept (indices) and
+        intensity (of the kept points). Copies of memory-mapped rows: the map is released."""
+        records, map_part = mapped(self.scan_file(index)), mapped(self._kept_file(index))
+        return {"points": np.ascontiguousarray(records["xyz"]),
+                "voxel": records["voxel"].astype(np.int64),
+                "origin": self.origins[index],
+                "log_odds": np.load(self._log_odds_file(index)),
+                "moving_gt": (records["flags"] & MOVING_GT).astype(bool),
+                "kept": map_part["point"].astype(np.int64),
+                "intensity": np.ascontiguousarray(map_part["intensity"])}
+

@@ -114,30 +114,69 @@ def write_ply(path: str | Path, columns: dict[str, np.ndarray],
     """Write (N,) columns as the vertex element of a binary little-endian PLY, atomically.
 
     ``comments`` become header ``comment`` lines (one line each)."""
-    arrays = {name: np.asarray(column).reshape(-1) for name, column in columns.items()}
+    arrays = _columns(columns)
     n = len(next(iter(arrays.values()))) if arrays else 0
-    if any(len(a) != n for a in arrays.values()):
+    with PlyWriter(path, {name: a.dtype for name, a in arrays.items()}, n, comments) as writer:
+        writer.write(arrays)
+
+
+def _columns(columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    arrays = {name: np.asarray(column).reshape(-1) for name, column in columns.items()}
+    lengths = {len(a) for a in arrays.values()}
+    if len(lengths) > 1:
         raise ValueError(
             f"PLY columns differ in length: { {k: len(a) for k, a in arrays.items()} }"
         )
-    kinds = {name: a.dtype.str[1:] if a.dtype != bool else "u1" for name, a in arrays.items()}
-    unknown = [name for name, k in kinds.items() if k not in _NAMES]
-    if unknown:
-        raise TypeError(
-            f"PLY cannot store columns {unknown} of dtypes "
-            f"{[str(arrays[u].dtype) for u in unknown]}"
-        )
-    table = np.empty(n, dtype=[(name, "<" + kind) for name, kind in kinds.items()])
-    for name, column in arrays.items():
-        table[name] = column
-    header = [
-        "ply",
-        "format binary_little_endian 1.0",
-        "comment written by staticmap",
-        *(f"comment {' '.join(str(c).split())}" for c in comments),
-        f"element vertex {n}",
-    ]
-    header += [f"property {_NAMES[kind]} {name}" for name, kind in kinds.items()]
-    header.append("end_header\n")
-    with atomic_open(path, "wb") as handle:
-        handle.write("\n".join(header).encode("ascii") + table.tobytes())
+    return arrays
+
+
+class PlyWriter:
+    """A binary little-endian PLY of ``count`` vertices written in chunks, atomically: the
+    header first (the count is known), then each ``write``; renamed into place only when all
+    ``count`` vertices came (a short or long file is an error and leaves nothing)."""
+
+    def __init__(self, path: str | Path, dtypes: dict[str, np.dtype], count: int,
+                 comments: list[str] = ()):
+        kinds = {name: np.dtype(d).str[1:] if np.dtype(d) != bool else "u1"
+                 for name, d in dtypes.items()}
+        unknown = [name for name, k in kinds.items() if k not in _NAMES]
+        if unknown:
+            raise TypeError(f"PLY cannot store columns {unknown} of dtypes "
+                            f"{[str(np.dtype(dtypes[u])) for u in unknown]}")
+        self.path, self.count, self.written = Path(path), int(count), 0
+        self.table = np.dtype([(name, "<" + kind) for name, kind in kinds.items()])
+        header = [
+            "ply",
+            "format binary_little_endian 1.0",
+            "comment written by staticmap",
+            *(f"comment {' '.join(str(c).split())}" for c in comments),
+            f"element vertex {self.count}",
+        ]
+        header += [f"property {_NAMES[kind]} {name}" for name, kind in kinds.items()]
+        header.append("end_header\n")
+        self._header = "\n".join(header).encode("ascii")
+        self._opened = None
+
+    def __enter__(self) -> PlyWriter:
+        self._opened = atomic_open(self.path, "wb")
+        self._handle = self._opened.__enter__()
+        self._handle.write(self._header)
+        return self
+
+    def write(self, columns: dict[str, np.ndarray]) -> None:
+        """Append vertices: one array per property, all of one length."""
+        arrays = _columns(columns)
+        n = len(next(iter(arrays.values()))) if arrays else 0
+        table = np.empty(n, self.table)
+        for name in self.table.names:
+            table[name] = arrays[name]
+        self._handle.write(table.tobytes())
+        self.written += n
+
+    def __exit__(self, kind, error, traceback) -> bool:
+        if kind is None and self.written != self.count:
+            mismatch = ValueError(f"{self.path}: {self.written} vertices written, the header "
+                                  f"says {self.count}")
+            self._opened.__exit__(ValueError, mismatch, None)  # removes the temporary file
+            raise mismatch
+        return self._opened.__exit__(kind, error, traceback)  # renames only without an error
