@@ -1,0 +1,82 @@
+"""The per-scan store on disk and the map streamed from it (issue 15: memory bounded by the area)."""
+
+import numpy as np
+
+from staticmap.build.outputs import write_maps
+from staticmap.build.report import map_counts, removal_evidence
+from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator
+from staticmap.integrator.freespace import FreeSpace
+from staticmap.integrator.keys import voxel_keys
+from staticmap.integrator.store import ScanStore
+from staticmap.io.ply import read_ply, write_ply
+from tests.test_integrator import wall_scene
+
+
+def test_store_round_trips_points_ids_and_flags_exactly(tmp_path):
+    rng = np.random.default_rng(3)
+    store = ScanStore(tmp_path)
+    xyz = rng.normal(0, 50, (1000, 3)).astype(np.float32)
+    voxel = rng.integers(0, 2**31 - 1, 1000)
+    moving = rng.random(1000) < 0.3
+    kept = rng.random(1000) < 0.5
+    intensity = rng.random(1000).astype(np.float32)
+    store.write(7, xyz, voxel, np.array([1.0, 2.0, 3.0]), moving, kept, intensity)
+    store.write_log_odds(7, rng.normal(size=1000))
+    scan = store.read(7)
+    assert scan["points"].dtype == np.float32 and (scan["points"] == xyz).all()
+    assert (scan["voxel"] == voxel).all() and (scan["moving_gt"] == moving).all()
+    assert (scan["kept"] == np.flatnonzero(kept)).all()
+    assert (scan["intensity"] == intensity[kept]).all()
+    assert (scan["origin"] == [1.0, 2.0, 3.0]).all()
+    # 17 bytes a point and 8 a kept point, plus the .npy headers
+    assert store.scan_file(7).stat().st_size <= 17 * 1000 + 256
+
+
+def filled(config, folder):
+    integrator = VoxelMapIntegrator(config, folder)
+    for k, (origin, points, moving) in enumerate(wall_scene()):
+        log_odds = np.where(moving, 5.0, -5.0).astype(np.float32)
+        integrator.add_scan(k, points, origin, log_odds, moving_gt=moving,
+                            intensity=np.arange(len(points), dtype=np.float32))
+    return integrator
+
+
+def test_cap_keeps_at_most_n_points_a_voxel_and_the_same_voxels(tmp_path):
+    capped = filled(IntegratorConfig(max_points_per_voxel=3, use_free_space=False), tmp_path / "a")
+    whole = filled(IntegratorConfig(max_points_per_voxel=0, use_free_space=False), tmp_path / "b")
+    small, big = capped.result(), whole.result()
+    size = capped.config.voxel_size
+    keys, counts = np.unique(voxel_keys(small.points, size), return_counts=True)
+    assert counts.max() <= 3
+    assert (keys == np.unique(voxel_keys(big.points, size))).all()  # no voxel lost
+    assert len(small.points) == capped.stored_points < len(big.points)
+
+
+def test_free_space_from_the_store_equals_casting_the_scans_directly(tmp_path):
+    config = IntegratorConfig(holdout_every=0)
+    integrator = filled(config, tmp_path)
+    void = integrator.integrate_free_space()
+    keys = integrator.index.keys_by_id()
+    direct = FreeSpace(keys, config)
+    for origin, points, _ in wall_scene():
+        direct.add_scan(origin, points, voxel_keys(points, config.voxel_size))
+    assert (direct.void() == void).all() and void.any()
+
+
+def test_streamed_map_writes_the_bytes_and_counts_of_the_whole_map(tmp_path):
+    integrator = filled(IntegratorConfig(max_points_per_voxel=4), tmp_path / "work")
+    integrator.integrate_free_space()
+    streamed, whole = integrator.streamed(), integrator.result()
+    (tmp_path / "streamed").mkdir()
+    write_maps(tmp_path / "streamed", streamed, ["run_id x"])
+    for name, mask in (("raw_map", slice(None)), ("static_map", whole.static)):  # today's writer
+        xyz = whole.points[mask]
+        write_ply(tmp_path / f"{name}.ply", {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2],
+                                             "intensity": whole.intensity[mask]}, ["run_id x"])
+        assert (tmp_path / "streamed" / f"{name}.ply").read_bytes() == \
+            (tmp_path / f"{name}.ply").read_bytes()
+    counts = map_counts(streamed)
+    assert counts["raw_points"] == len(whole.points) == len(read_ply(tmp_path / "raw_map.ply")["x"])
+    assert counts["static_points"] == int(whole.static.sum()) > 0
+    assert counts["removed_points"] == int(whole.moving.sum()) > 0
+    assert {k: counts[k] for k in removal_evidence(whole)} == removal_evidence(whole)
