@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from staticmap.integrator.cap import VoxelCap
 from staticmap.integrator.casting import FreeSpaceCaster, LocalClaims
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.guard import PersistenceGuard
@@ -33,7 +34,7 @@ class VoxelMapIntegrator:
         self.work_dir.mkdir(parents=True, exist_ok=True)
         self.mos_threshold = mos_threshold  # log-odds above which a point is moving
         self.index = VoxelIndex()
-        self.point_count = np.zeros(0, np.int32)  # points stored per voxel
+        self.cap = VoxelCap(config)  # which points the raw map keeps
         self.store = ScanStore(self.work_dir)
         self.stored_points = 0  # the raw map's points (under the cap), over all scans
         self.scans: list[int] = []
@@ -58,8 +59,7 @@ class VoxelMapIntegrator:
         ids = self.index.insert(voxel_keys(world_points, self.config.voxel_size))
         self.guard.add_scan(world_points, origin, timestamp)
         self.guarded = None
-        self._grow(len(self.index))
-        kept = self._under_cap(ids)
+        kept = self.cap.keep(ids, world_points, len(self.index))
         intensity = np.zeros(n, np.float32) if intensity is None else intensity
         moving_gt = np.zeros(n, bool) if moving_gt is None else moving_gt
         self.store.write(index, np.asarray(world_points, np.float32), ids, origin, moving_gt,
@@ -83,26 +83,6 @@ class VoxelMapIntegrator:
         if self._late:
             raise RuntimeError(f"{len(self._late)} scans still wait for their log-odds "
                                "(set_log_odds)")
-
-    def _grow(self, size: int) -> None:
-        extra = size - len(self.point_count)
-        if extra > 0:
-            self.point_count = np.concatenate([self.point_count, np.zeros(extra, np.int32)])
-
-    def _under_cap(self, ids: np.ndarray) -> np.ndarray:
-        """Which points fit under the per-voxel cap (first come, first kept), and count them."""
-        cap = self.config.max_points_per_voxel
-        if cap == 0:
-            np.add.at(self.point_count, ids, 1)
-            return np.ones(len(ids), bool)
-        order = np.argsort(ids, kind="stable")
-        sorted_ids = ids[order]
-        group_start = np.r_[0, np.flatnonzero(np.diff(sorted_ids)) + 1]
-        rank = np.arange(len(ids)) - np.repeat(group_start, np.diff(np.r_[group_start, len(ids)]))
-        kept = np.empty(len(ids), bool)
-        kept[order] = self.point_count[sorted_ids] + rank < cap
-        np.add.at(self.point_count, ids[kept], 1)
-        return kept
 
     def scan_data(self) -> Iterator[tuple[int, dict]]:
         """Per-scan data saved by ``add_scan``, one scan at a time: points, voxel, origin,

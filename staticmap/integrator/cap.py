@@ -1,0 +1,65 @@
+"""The per-voxel cap of the raw map: which points of a scan the map keeps.
+
+A long drive puts thousands of points into the voxels near the road; the map keeps a few per
+voxel, spread over it: at most one point per sub-cell (``cap_cells`` per axis, so 8 sub-cells
+of 5 cm in a 0.1 m voxel at 2) and at most ``max_points_per_voxel`` in all, first come first
+kept. Spread matters because the map is scored, and used, by the distance from any input point
+to its nearest map point: 8 points of one scan line cover a voxel worse than 8 in different
+sub-cells. Memory: one count and one bit mask per voxel.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from staticmap.integrator.config import IntegratorConfig
+
+_MASKS = {1: np.uint8, 2: np.uint8, 3: np.uint32, 4: np.uint64}  # cap_cells -> bits per voxel
+
+
+class VoxelCap:
+    def __init__(self, config: IntegratorConfig):
+        self.cap = config.max_points_per_voxel
+        self.cells = config.cap_cells
+        self.voxel_size = config.voxel_size
+        self.point_count = np.zeros(0, np.int32)  # points kept per voxel
+        self.used = np.zeros(0, _MASKS.get(self.cells, np.uint8))  # sub-cells holding one
+
+    def _grow(self, size: int) -> None:
+        extra = size - len(self.point_count)
+        if extra > 0:
+            self.point_count = np.concatenate([self.point_count, np.zeros(extra, np.int32)])
+            self.used = np.concatenate([self.used, np.zeros(extra, self.used.dtype)])
+
+    def keep(self, ids: np.ndarray, points: np.ndarray, voxels: int) -> np.ndarray:
+        """Which points (voxel ``ids``) the map keeps; counts them. ``voxels``: the index size."""
+        self._grow(voxels)
+        kept = np.ones(len(ids), bool)
+        if self.cells:
+            scaled = np.asarray(points, np.float64) / self.voxel_size
+            sub = np.minimum(((scaled - np.floor(scaled)) * self.cells).astype(np.int64),
+                             self.cells - 1)
+            cell = (sub[:, 0] * self.cells + sub[:, 1]) * self.cells + sub[:, 2]
+            _, first = np.unique(ids * self.cells ** 3 + cell, return_index=True)
+            kept[:] = False
+            kept[first] = True  # the first point of each sub-cell in this scan
+            bit = np.left_shift(np.ones(len(ids), self.used.dtype), cell.astype(self.used.dtype))
+            kept &= (self.used[ids] & bit) == 0
+        if self.cap:
+            kept &= self._under_count(ids, kept)
+        np.add.at(self.point_count, ids[kept], 1)
+        if self.cells:
+            np.bitwise_or.at(self.used, ids[kept], bit[kept])
+        return kept
+
+    def _under_count(self, ids: np.ndarray, candidate: np.ndarray) -> np.ndarray:
+        """Candidates that fit under ``cap`` (first come, first kept)."""
+        chosen = np.flatnonzero(candidate)
+        order = chosen[np.argsort(ids[chosen], kind="stable")]
+        sorted_ids = ids[order]
+        group_start = np.r_[0, np.flatnonzero(np.diff(sorted_ids)) + 1]
+        rank = np.arange(len(order)) - np.repeat(group_start,
+                                                 np.diff(np.r_[group_start, len(order)]))
+        fits = np.zeros(len(ids), bool)
+        fits[order] = self.point_count[sorted_ids] + rank < self.cap
+        return fits
