@@ -150,7 +150,7 @@ def main() -> None:
         out = Path(folder) / "map"
         drive = Sampled(simulate(config), out, args.every, VoxelGrowth())
         drive.after(VoxelMapIntegrator, "integrate_free_space", "end of free space")
-        drive.after(pipeline, "score_map", "end of metrics")
+        drive.after(pipeline, "score_streamed", "end of metrics")
         report = build_static_map(drive, settings, out, progress=False)
         drive.sample("end of build")
         output_mb = sum(p.stat().st_size for p in out.rglob("*") if p.is_file()) / 2**20

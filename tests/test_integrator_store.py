@@ -80,3 +80,21 @@ def test_streamed_map_writes_the_bytes_and_counts_of_the_whole_map(tmp_path):
     assert counts["static_points"] == int(whole.static.sum()) > 0
     assert counts["removed_points"] == int(whole.moving.sum()) > 0
     assert {k: counts[k] for k in removal_evidence(whole)} == removal_evidence(whole)
+
+
+def test_scoring_by_voxels_equals_the_k_d_tree(tmp_path):
+    from staticmap.integrator.result import static_points
+    from staticmap.integrator.scoring import score_streamed
+    from staticmap.metrics import score_map
+
+    integrator = filled(IntegratorConfig(max_points_per_voxel=2, cap_cells=0), tmp_path)
+    integrator.integrate_free_space()
+    streamed = integrator.streamed()
+
+    def truth():
+        return ((d["points"], d["moving_gt"]) for _, d in integrator.scan_data())
+
+    for tolerance in (0.01, 0.03, 0.05, 0.08):  # 0.08 > half a voxel: the k-d tree itself
+        tree = score_map(static_points(streamed), truth(), tolerance)
+        assert score_streamed(streamed, integrator.index, 0.1, truth(), tolerance) == tree
+    assert 0 < tree.static_kept < tree.static_points  # two points a voxel lose some

@@ -24,13 +24,12 @@ from staticmap.build.report import make_report, plot_report, write_report
 from staticmap.config import write_config
 from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
-from staticmap.integrator.result import static_points
+from staticmap.integrator.scoring import score_streamed
 from staticmap.kept_points import KeptPoints
 from staticmap.labelers import logit, make_labeler
 from staticmap.labelers.process import LabelerProcess, LabelsLater, start_labeler_process
 from staticmap.labels import is_moving
 from staticmap.local_frame import check_in_grid, local_origin, origin_comments, shifted
-from staticmap.metrics import score_map
 from staticmap.output_folder import output_folder
 
 logger = logging.getLogger(__name__)
@@ -158,8 +157,9 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
             with times("metrics"):
                 chunks = ((d["points"], d["moving_gt"]) for index, d in integrator.scan_data()
                           if index in labelled)
-                # Every core: the labeler process has ended by now.
-                scores = score_map(static_points(result), chunks, workers=-1)
+                # The static map by voxels, not in a k-d tree: memory follows the area.
+                scores = score_streamed(result, integrator.index, integrator_config.voxel_size,
+                                        chunks)
         with times("write"):
             outputs.write_maps(out, result, [f"run_id {run_id}", *origin_comments(origin)])
             outputs.write_poses(out, poses, timestamps)

@@ -183,7 +183,7 @@ class VoxelMapIntegrator:
                             mos=(log_odds > self.mos_threshold) if self.config.use_mos
                             else np.zeros(len(voxel), bool),
                             guarded=self._guarded()[voxel], held_out_void=held_out,
-                            held_out_scans=self.held_out_count)
+                            held_out_scans=self.held_out_count, voxel=voxel)
 
     def scan_labels(self) -> Iterator[tuple[int, np.ndarray]]:
         """(scan index, moving flag of every point of the scan), for the per-scan .label files."""

@@ -28,6 +28,7 @@ class MapResult:
     guarded: np.ndarray | None = None  # (M,) bool: in a voxel the persistence guard protects
     held_out_void: np.ndarray | None = None  # (M,) bool: held-out scans see its voxel through
     held_out_scans: int = 0  # scans whose rays only counted, never removed
+    voxel: np.ndarray | None = None  # (M,) int64 voxel id of each point (streamed chunks)
 
     @property
     def static(self) -> np.ndarray:
@@ -131,4 +132,4 @@ def concatenate(chunks: list[MapResult], voxels: int, held_out_scans: int) -> Ma
                      moving_gt=join("moving_gt"), void=join("void"), voxels=voxels,
                      mos=join("mos"), guarded=join("guarded"),
                      held_out_void=join("held_out_void") if held_out_scans else None,
-                     held_out_scans=held_out_scans)
+                     held_out_scans=held_out_scans, voxel=join("voxel", dtype=np.int64))
