@@ -46,16 +46,16 @@ class IntegratorConfig(BaseModel):
     voxel_size: float = Field(0.1, gt=0.0, description="voxel edge in metres")
     max_points_per_voxel: int = Field(
         12, ge=0, description="points the raw map keeps per voxel (0: no cap), first come first "
-        "kept: bounds the map by the mapped area, not the drive's length. A surface crosses 9 to "
-        "15 of a voxel's 27 sub-cells (cap_cells 3); 12 kept the AA of compare_removal's "
+        "kept: bounds the map by the mapped area, not the drive's length. A plane crosses 9 or "
+        "more of a voxel's 27 sub-cells (cap_cells 3); 12 kept the AA of compare_removal's "
         "sequences (seed 31, free space only: 69.33 as with 60 points) with half the points")
     cap_cells: int = Field(
         3, ge=0, le=4, description="sub-cells per voxel axis, each holding at most one kept "
         "point (0: no such rule): the kept points spread over the voxel, so every input point "
         "keeps a map point near it (3: 3.3 cm sub-cells, within the 5 cm that the DynamicMap "
-        "scoring and the ghost count use). First-come points of one scan line covered a voxel "
-        "worse: 8 per voxel lost SA 99.88 instead of 99.92 with 2 sub-cells a side and 1.5 "
-        "times the points")
+        "scoring and the ghost count use). First-come points, often of one scan line, cover a "
+        "voxel worse: on seed 31, 8 of them a voxel kept 1.5 times the points of 2 sub-cells a "
+        "side and lost more (SA 99.88 against 99.92)")
     use_mos: bool = Field(True, description="drop points the labeler judges moving")
     use_free_space: bool = Field(True, description="drop points in voxels that rays see through")
     guard: PersistenceGuardConfig = Field(

@@ -91,8 +91,17 @@ class PersistenceGuard:
         centres = (unpack(voxel_keys_) + 0.5) * voxel_size
         return self.cells.lookup(self._cell_keys(centres))
 
+    CHUNK_VOXELS = 1 << 18  # voxels decided at once: the temporaries cost ~170 bytes a voxel
+
     def persistent(self, voxel_keys_: np.ndarray, voxel_size: float) -> np.ndarray:
-        """Per voxel: persistently hit in place (see the module docstring)."""
+        """Per voxel: persistently hit in place (see the module docstring), in chunks."""
+        result = np.zeros(len(voxel_keys_), bool)
+        for start in range(0, len(voxel_keys_), self.CHUNK_VOXELS):
+            part = slice(start, start + self.CHUNK_VOXELS)
+            result[part] = self._persistent(voxel_keys_[part], voxel_size)
+        return result
+
+    def _persistent(self, voxel_keys_: np.ndarray, voxel_size: float) -> np.ndarray:
         config = self.config
         cell = self.cell_of_voxels(voxel_keys_, voxel_size)
         known = cell >= 0
