@@ -52,6 +52,17 @@ def test_cap_keeps_at_most_n_points_a_voxel_and_the_same_voxels(tmp_path):
     assert len(small.points) == capped.stored_points < len(big.points)
 
 
+def test_sub_cells_hold_one_kept_point_each_over_all_scans(tmp_path):
+    integrator = filled(IntegratorConfig(max_points_per_voxel=0, cap_cells=2,
+                                         use_free_space=False), tmp_path)
+    points = integrator.result().points
+    size = integrator.config.voxel_size
+    half_voxel_keys = voxel_keys(points, size / 2)  # a sub-cell of 2 a side is half a voxel
+    assert len(np.unique(half_voxel_keys)) == len(points)  # one point per sub-cell
+    _, per_voxel = np.unique(voxel_keys(points, size), return_counts=True)
+    assert per_voxel.max() <= 8 and per_voxel.mean() > 1.5  # spread, more than one a voxel
+
+
 def test_free_space_from_the_store_equals_casting_the_scans_directly(tmp_path):
     config = IntegratorConfig(holdout_every=0)
     integrator = filled(config, tmp_path)

@@ -36,10 +36,7 @@ class VoxelCap:
         self._grow(voxels)
         kept = np.ones(len(ids), bool)
         if self.cells:
-            scaled = np.asarray(points, np.float64) / self.voxel_size
-            sub = np.minimum(((scaled - np.floor(scaled)) * self.cells).astype(np.int64),
-                             self.cells - 1)
-            cell = (sub[:, 0] * self.cells + sub[:, 1]) * self.cells + sub[:, 2]
+            cell = self._sub_cells(np.asarray(points))
             _, first = np.unique(ids * self.cells ** 3 + cell, return_index=True)
             kept[:] = False
             kept[first] = True  # the first point of each sub-cell in this scan
@@ -51,6 +48,18 @@ class VoxelCap:
         if self.cells:
             np.bitwise_or.at(self.used, ids[kept], bit[kept])
         return kept
+
+    def _sub_cells(self, points: np.ndarray) -> np.ndarray:
+        """Sub-cell of each point in its voxel (0 to cells**3 - 1), one axis at a time (a dense
+        scan of millions of points: 1-D temporaries), floor as ``voxel_coordinates`` does."""
+        cell = np.zeros(len(points), np.int64)
+        for axis in range(3):
+            scaled = points[:, axis].astype(np.float64) / self.voxel_size
+            scaled -= np.floor(scaled)
+            scaled *= self.cells
+            cell *= self.cells
+            cell += np.minimum(scaled.astype(np.int64), self.cells - 1)
+        return cell
 
     def _under_count(self, ids: np.ndarray, candidate: np.ndarray) -> np.ndarray:
         """Candidates that fit under ``cap`` (first come, first kept)."""
