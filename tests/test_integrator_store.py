@@ -95,7 +95,7 @@ def test_streamed_map_writes_the_bytes_and_counts_of_the_whole_map(tmp_path):
 
 def test_scoring_by_voxels_equals_the_k_d_tree(tmp_path):
     from staticmap.integrator.result import static_points
-    from staticmap.integrator.scoring import score_streamed
+    from staticmap.build.scoring import score_streamed
     from staticmap.metrics import score_map
 
     integrator = filled(IntegratorConfig(max_points_per_voxel=2, cap_cells=0), tmp_path)

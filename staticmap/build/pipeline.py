@@ -24,7 +24,7 @@ from staticmap.build.report import make_report, plot_report, write_report
 from staticmap.config import write_config
 from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
-from staticmap.integrator.scoring import score_streamed
+from staticmap.build.scoring import score_streamed
 from staticmap.kept_points import KeptPoints
 from staticmap.labelers import logit, make_labeler
 from staticmap.labelers.process import LabelerProcess, LabelsLater, start_labeler_process

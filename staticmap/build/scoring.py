@@ -3,7 +3,7 @@
 ``staticmap.metrics.score_map`` asks, for every ground-truth point, whether an output point lies
 within the tolerance (0.05 m), with a k-d tree over the output map: about 45 bytes a map point
 (a float64 copy, the tree's index and nodes). Here the static map's points are grouped by the
-map's own voxels (12 bytes a point plus 20 a voxel, no sort): when the tolerance is at most half
+map's own voxels (12 bytes a point plus 24 a voxel, no sort): when the tolerance is at most half
 a voxel, every point within it lies in the query's voxel or in the next one along each axis on
 the side of the voxel the query lies in, so 8 voxels hold every candidate. The distances are
 the tree's (float64, the same sums), so the scores are ``score_map``'s exactly.
