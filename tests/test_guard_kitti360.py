@@ -19,8 +19,12 @@ def test_the_guard_keeps_the_static_street_of_real_scans(tmp_path):
                               progress=False)
     kept = report["static_points"] / report["raw_points"]
     assert report["guard"] is True
-    # v1 flags about a third of this static street: the guard keeps most of that
-    assert report["guard_kept_against_mos"] > 3 * report["removed_by_mos_only"]
-    # Measured 2026-12-16: 91.69 % on scans 0-11 (a short clip leaves more cells seen from one
-    # side only), 95.69 % on all 30 scans, 59.56 % without the guard (docs/benchmarks.md).
-    assert kept >= 0.91
+    # v1 flags about a third of this static street: the guard keeps most of that. The counts are
+    # points of the raw map, which the per-voxel cap thins where the street is dense (near the
+    # sensor, hit in place: what the guard keeps) and not where it is sparse; the decisions per
+    # voxel do not depend on the cap. Measured 2026-12-17 on scans 0-11: cap 12 with 3 sub-cells
+    # a side (the default) 169,671 kept against MOS, 94,424 removed by MOS only, 88.68 % kept;
+    # with the former cap of 60 points a voxel 359,916, 107,011 and 92.04 % (91.69 % on
+    # 2026-12-16; 95.69 % on all 30 scans, 59.56 % without the guard: docs/benchmarks.md).
+    assert report["guard_kept_against_mos"] > 1.5 * report["removed_by_mos_only"]
+    assert kept >= 0.87

@@ -111,7 +111,7 @@ def test_a_full_disk_is_a_one_line_error_and_leaves_nothing(sim, tmp_path, monke
     def full(*args, **kwargs):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(tmp_path / "x.ply"))
 
-    monkeypatch.setattr(outputs, "write_ply", full)
+    monkeypatch.setattr(outputs, "PlyWriter", full)
     out = tmp_path / "map"
     monkeypatch.setattr(sys, "argv", ["staticmap", "build", str(sim), "--out", str(out),
                                       "--labeler", "none", "--poses", "ground-truth"])

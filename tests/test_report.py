@@ -65,7 +65,9 @@ def ghost_scene():
 
 def integrate(tmp_path, holdout_every):
     origin, scans = ghost_scene()
-    config = IntegratorConfig(holdout_every=holdout_every, use_mos=False)
+    # No cap: the raw map is every point, so the box is points 20000 to 22000 of it.
+    config = IntegratorConfig(holdout_every=holdout_every, use_mos=False, max_points_per_voxel=0,
+                              cap_cells=0)
     integrator = VoxelMapIntegrator(config, tmp_path)
     for k, points in enumerate(scans):
         integrator.add_scan(k, points, origin, np.full(len(points), -5.0, np.float32))
