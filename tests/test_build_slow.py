@@ -43,6 +43,8 @@ def test_mambamos_build_on_an_unseen_seed_removes_95_percent_of_the_ghosts(tmp_p
                              tmp_path / "clean", progress=False)
     print(f"\nraw ghosts {raw['ghosts_after']:,}, mambamos ghosts {clean['ghosts_after']:,}; "
           f"SA {clean['SA']:.2f} DA {clean['DA']:.2f} AA {clean['AA']:.2f}")
-    assert raw["ghosts_after"] == clean["ghosts_before"] > 1000
+    # The raw map is capped (12 points a voxel, one per 3.3 cm sub-cell), so a few dynamic points
+    # have no raw-map point within 0.05 m: 24 of 122,520 on seed 42 (2026-12-17).
+    assert clean["ghosts_before"] >= raw["ghosts_after"] >= 0.999 * clean["ghosts_before"] > 1000
     assert clean["DA"] >= 95 and clean["SA"] >= 99
     assert clean["ghosts_after"] <= 0.05 * raw["ghosts_after"]
