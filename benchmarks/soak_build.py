@@ -27,19 +27,15 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _common import resident_mb
 
-from staticmap.build.config import BuildConfig
 from staticmap.build import pipeline
+from staticmap.build.config import BuildConfig
 from staticmap.build.pipeline import build_static_map
 from staticmap.build.report import peak_memory_mb
 from staticmap.integrator import VoxelMapIntegrator
 from staticmap.integrator.keys import neighbour_offsets, voxel_keys
 from staticmap.simulation import SimulationConfig, simulate
-
-
-def resident_mb() -> float:
-    with open("/proc/self/statm") as handle:
-        return int(handle.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 
 def folder_mb(out: Path) -> float:
