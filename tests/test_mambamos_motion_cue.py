@@ -47,10 +47,12 @@ def test_a_frozen_window_has_nothing_moving(model, unseen_drive, frame):
     assert moving_share(model, [scan] * model.config.num_scans) <= 0.001
 
 
-@pytest.mark.xfail(strict=True, reason="issue 10: the default weights flag 25-38 % of a lone scan "
-                   "(no older scan, so no motion evidence): training-mode BatchNorm hid it; stage 4 "
-                   "(frozen BatchNorm) reached 0.4-2.5 % but lost IoU (model card)")
-@pytest.mark.parametrize("frame", [12, 23])
+LONE_SCAN_OPEN = pytest.mark.xfail(strict=True, reason="issue 10: the default weights (v3) flag 3.9 % of "
+                                   "frame 12's lone scan (v2: 34.6 %); the head window context reached 1.9 % "
+                                   "but lost 1-3 IoU points (model card)")
+
+
+@pytest.mark.parametrize("frame", [pytest.param(12, marks=LONE_SCAN_OPEN), 23])
 def test_a_single_scan_has_almost_nothing_moving(model, unseen_drive, frame):
     assert moving_share(model, [unseen_drive[frame]]) <= 0.01
 
@@ -122,9 +124,6 @@ def test_anything_can_move(new_shape_counts):
     assert counts["moving_found"] / counts["moving"] >= 0.80, counts
 
 
-@pytest.mark.xfail(strict=True, reason="issue 10: the default weights flag 1.5 % of the standing "
-                   "copies of movable shapes (target 1 %); a third stage that reached 0.34 % lost "
-                   "9 IoU points on simulated drives")
 def test_anything_can_stand(new_shape_counts):
     counts = new_shape_counts
     assert counts["standing"] > 2000
