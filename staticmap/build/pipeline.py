@@ -21,6 +21,7 @@ from staticmap.build import outputs
 from staticmap.build.config import BuildConfig
 from staticmap.build.inputs import FrameRange, parse_frames, resolve_poses
 from staticmap.build.report import make_report, plot_report, write_report
+from staticmap.build.scoring import score_build_map
 from staticmap.config import write_config
 from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
@@ -29,7 +30,6 @@ from staticmap.labelers import logit, make_labeler
 from staticmap.labelers.process import LabelerProcess, LabelsLater, start_labeler_process
 from staticmap.labels import is_moving
 from staticmap.local_frame import check_in_grid, local_origin, origin_comments, shifted
-from staticmap.metrics import score_map
 from staticmap.output_folder import output_folder
 
 logger = logging.getLogger(__name__)
@@ -155,10 +155,7 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
         scores = None
         if labelled:  # labels on some frames only: score the labelled ones
             with times("metrics"):
-                chunks = ((d["points"], d["moving_gt"]) for index, d in integrator.scan_data()
-                          if index in labelled)
-                # Every core: the labeler process has ended by now.
-                scores = score_map(result.points[result.static], chunks, workers=-1)
+                scores = score_build_map(integrator, result, labelled)
         with times("write"):
             outputs.write_maps(out, result, [f"run_id {run_id}", *origin_comments(origin)])
             outputs.write_poses(out, poses, timestamps)

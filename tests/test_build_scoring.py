@@ -1,0 +1,43 @@
+"""The build's scores query only the points outside the static map: the same counts as
+score_map over every point."""
+
+import numpy as np
+import pytest
+
+from staticmap.build.scoring import score_build_map
+from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator
+from staticmap.metrics import score_map
+
+
+def crowded_scans(frames=5, seed=0):
+    """Points on a 3 cm lattice (many pairs near the 5 cm tolerance), random moving flags."""
+    rng = np.random.default_rng(seed)
+    for _ in range(frames):
+        points = (rng.integers(0, 40, (4000, 3)) * 0.03 + rng.normal(0, 0.004, (4000, 3)))
+        yield points.astype(np.float32), rng.random(4000) < 0.2, rng.normal(0, 2, 4000)
+
+
+@pytest.mark.parametrize("voxel_size,cap", [(0.1, 3), (0.02, 2), (0.1, 0)])
+def test_build_scores_equal_score_map_over_every_point(tmp_path, voxel_size, cap):
+    config = IntegratorConfig(voxel_size=voxel_size, max_points_per_voxel=cap,
+                              use_free_space=False)
+    integrator = VoxelMapIntegrator(config, tmp_path)
+    for k, (points, moving, log_odds) in enumerate(crowded_scans()):
+        integrator.add_scan(k, points, np.zeros(3), log_odds.astype(np.float32), moving_gt=moving)
+    result = integrator.result()
+    assert 0 < result.moving.sum() < len(result.moving)
+    labelled = {0, 2, 3}  # labels on some frames only
+    chunks = [(d["points"], d["moving_gt"]) for i, d in integrator.scan_data() if i in labelled]
+    expected = score_map(result.points[result.static], chunks)
+    assert score_build_map(integrator, result, labelled) == expected
+    assert expected.static_kept < expected.static_points  # some static points were lost
+    assert expected.dynamic_removed > 0
+
+
+def test_a_map_with_nothing_static_scores_every_point_removed(tmp_path):
+    integrator = VoxelMapIntegrator(IntegratorConfig(use_free_space=False), tmp_path)
+    points, moving, _ = next(crowded_scans())
+    integrator.add_scan(0, points, np.zeros(3), np.full(len(points), 9.0, np.float32),
+                        moving_gt=moving)
+    scores = score_build_map(integrator, integrator.result(), {0})
+    assert scores.static_kept == 0 and scores.dynamic_removed == moving.sum()
