@@ -155,3 +155,37 @@ def test_a_killed_build_leaves_no_labeler_process_behind(tiny, tmp_path):
             time.sleep(0.2)
     finally:
         build.kill()
+
+
+def test_the_labeler_process_draws_the_picture_of_the_one_process_build(tiny, tmp_path):
+    sequence, weights = tiny
+    reports = {}
+    for name, process in (("a", False), ("b", True)):
+        config = _config(weights, process).model_copy(deep=True)
+        config.output.picture = True
+        reports[name] = build_static_map(open_sequence(sequence), config, tmp_path / name,
+                                         progress=False)
+    assert "picture, labeler process" in reports["b"]["seconds"]
+    assert "picture, labeler process" not in reports["a"]["seconds"]
+    assert (tmp_path / "a" / "report.png").read_bytes() == (tmp_path / "b" / "report.png").read_bytes()
+    assert not [p for p in (tmp_path / "b").rglob(".*")]  # no temporary file left
+    assert not multiprocessing.active_children()
+
+
+def test_an_error_drawing_in_the_labeler_process_is_raised(tiny, tmp_path):
+    from staticmap.build.inputs import FrameRange
+    from staticmap.labelers.process import LabelerProcess
+
+    sequence, weights = tiny
+    view = FrameRange(open_sequence(sequence), range(7))
+    config = _config(weights, True).labeler
+    with LabelerProcess(view, config, tmp_path / "labels") as process:
+        for position in range(len(view)):
+            process.put(position, view.poses[position])
+        process.close()
+        assert len(list(process.results(len(view)))) == 7
+        process.draw([{"no points": None}], tmp_path / "report.png")
+        with pytest.raises(RuntimeError, match="labeler process: TypeError"):
+            process.finish()
+    assert not (tmp_path / "report.png").exists()
+    assert not multiprocessing.active_children()

@@ -20,7 +20,7 @@ from tqdm import tqdm
 from staticmap.build import outputs
 from staticmap.build.config import BuildConfig
 from staticmap.build.inputs import FrameRange, parse_frames, resolve_poses
-from staticmap.build.report import make_report, plot_report, write_report
+from staticmap.build.report import make_report, report_panels, write_report
 from staticmap.build.scoring import score_build_map
 from staticmap.config import write_config
 from staticmap.errors import DataError
@@ -152,6 +152,9 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
         if process is not None:
             _collect_labels(process, integrator, times)
         result = integrator.result()
+        if config.output.picture:  # first: the labeler process draws it while we write
+            with times("picture"):
+                _picture(out, result, poses, config.output.picture_points, process)
         scores = None
         if labelled:  # labels on some frames only: score the labelled ones
             with times("metrics"):
@@ -166,9 +169,9 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
                     outputs.write_scan_labels(out, index, kept.per_input_point(index, labels))
             if config.output.format == "dynamicmap":
                 outputs.write_dynamicmap_output(out, result, config.output.method_name)
-            if config.output.picture:
-                plot_report(out, result, poses, config.output.picture_points)
             write_config(config, out / "config.yaml")
+        if process is not None:
+            _finish_labeler(process, times)
     report = make_report(result, len(view), scores, dict(times), labeler=labeler.name,
                          cpu_seconds={k: round(v, 3) for k, v in times.cpu.items()},
                          labeler_process=process is not None,
@@ -223,8 +226,27 @@ def _collect_labels(process: LabelerProcess, integrator: VoxelMapIntegrator,
     if "free space" in times:  # the free-space pass waited for the labeler to end its share
         times["free space"] -= process.waited
         times["label wait"] += process.waited
-    seconds = process.finish()
-    for stage in ("label", "free space, labeler process"):
+
+
+def _picture(out: Path, result, poses: np.ndarray, max_points: int,
+             process: LabelerProcess | None) -> None:
+    """report.png: drawn by the labeler process when there is one (it has nothing else left
+    to do), else here."""
+    from staticmap.topdown import plot_panels
+
+    panels = report_panels(result, poses, max_points)
+    if process is None:
+        plot_panels(panels, out / "report.png")
+    else:
+        process.draw(panels, out / "report.png")
+
+
+def _finish_labeler(process: LabelerProcess, times: StageTimer) -> None:
+    """Wait for the labeler process's last task (the picture) and end it; its own seconds
+    into ``times``."""
+    with times("picture wait"):  # the part of the drawing that the writes did not overlap
+        seconds = process.finish()
+    for stage in ("label", "free space, labeler process", "picture, labeler process"):
         if stage in seconds:
             times[stage], times.cpu[stage] = seconds[stage], seconds[f"{stage} cpu"]
 

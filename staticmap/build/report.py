@@ -125,6 +125,11 @@ def plot_report(out: Path, result: MapResult, trajectory: np.ndarray, max_points
     """report.png: the raw map with removed points in red, and the clean map."""
     from staticmap.topdown import plot_panels
 
+    return plot_panels(report_panels(result, trajectory, max_points), out / "report.png")
+
+
+def report_panels(result: MapResult, trajectory: np.ndarray, max_points: int) -> list[dict]:
+    """What report.png draws (``plot_panels`` arguments): small, so another process can draw it."""
     rng = np.random.default_rng(0)
     pick = np.arange(len(result.points))
     if len(pick) > max_points:
@@ -148,4 +153,4 @@ def plot_report(out: Path, result: MapResult, trajectory: np.ndarray, max_points
                   f"both {evidence['removed_by_both']:,}\n"
                   f"kept by the guard against MOS {evidence['guard_kept_against_mos']:,}\n{seen}"},
     ]
-    return plot_panels(panels, out / "report.png")
+    return panels

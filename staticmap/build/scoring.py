@@ -22,7 +22,7 @@ from staticmap.metrics import TOLERANCE, GhostScores, score_map
 
 
 def score_build_map(integrator: VoxelMapIntegrator, result: MapResult, labelled: set[int],
-                    tolerance: float = TOLERANCE, workers: int = -1) -> GhostScores:
+                    tolerance: float = TOLERANCE, workers: int = 1) -> GhostScores:
     """The scores of ``score_map(static points, labelled scans' points)`` for this build."""
     counts = np.zeros(4, np.int64)  # N_s, N_d, static kept, dynamic removed
     rest_points, rest_voxels, rest_dynamic = [], [], []

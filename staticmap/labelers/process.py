@@ -68,13 +68,14 @@ class LabelerProcess:
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
         context = multiprocessing.get_context("spawn")  # no forked torch or open readers
-        self._poses = context.Queue()  # poses, then None, then free-space tasks, then None
+        self._poses = context.Queue()  # poses, None, tasks (free space, picture), None
         self._events = context.Queue()
         self._claims = context.Value("i", 0)  # the free-space chunks claimed so far
         self._ready: set[int] = set()
         self.seconds: dict[str, float] = {}  # the worker's own, once it has labelled
         self._labelled = False
         self._cast: str | None = None  # the file of the worker's free-space tallies
+        self._drawing = 0  # pictures asked for and not yet written
         self.waited = 0.0  # seconds the build waited for the worker's free-space tallies
         self._process = context.Process(target=work, name="staticmap-labeler", daemon=True,
                                         args=(sequence, config, self.folder, self._poses,
@@ -131,10 +132,17 @@ class LabelerProcess:
             tallies = {name: data[name] for name in data.files}
         return tallies or None
 
+    def draw(self, panels: list[dict], path: Path) -> None:
+        """Ask the worker to write the picture ``path`` (``plot_panels(panels)``); ``finish``
+        waits for it. The worker takes tasks in order: after its free-space share."""
+        self._poses.put(("picture", panels, str(path)))
+        self._drawing += 1
+
     def finish(self) -> dict[str, float]:
-        """Let the worker end (after ``results``); its own seconds per stage."""
+        """Let the worker end (after ``results``) once its pictures are written; its own
+        seconds per stage."""
         self._poses.put(None)  # no more tasks
-        while not self._labelled:
+        while not self._labelled or self._drawing:
             self._drain(block=True)
         self._process.join(timeout=10)
         return self.seconds
@@ -174,6 +182,9 @@ class LabelerProcess:
             elif kind == "cast":
                 self.seconds.update(payload["seconds"])
                 self._cast = payload["path"]
+            elif kind == "picture":
+                self.seconds.update(payload["seconds"])
+                self._drawing -= 1
             else:
                 _raise(payload)
             if block:

@@ -1,8 +1,9 @@
-"""The labeler process's side of ``LabelerProcess``: label, then share the free-space pass.
+"""The labeler process's side of ``LabelerProcess``: label, then share the free-space pass
+and draw report.png while the build writes the other outputs.
 
 Messages to the build, on ``events``: ("ready", position) per labelled scan, ("labelled",
-seconds) once every scan is, ("cast", {"path", "seconds"}) per free-space task, ("error",
-details) when anything fails.
+seconds) once every scan is, ("cast", {"path", "seconds"}) per free-space task, ("picture",
+{"seconds"}) once report.png is written, ("error", details) when anything fails.
 """
 
 from __future__ import annotations
@@ -44,7 +45,9 @@ def work(sequence, config: LabelerConfig, folder: Path, poses, events, claims) -
         # needs its own: the process peaks at the larger of the two, not at their sum.
         gc.collect()
         while (task := next_message(poses)) is not None:
-            events.put(("cast", _cast(folder, claims, *task[1:])))
+            kind, *arguments = task
+            done = _cast(folder, claims, *arguments) if kind == "cast" else _draw(*arguments)
+            events.put((kind, done))
     except Exception as error:  # every failure goes back to the build, which raises it
         events.put(("error", {"type": type(error).__name__, "message": str(error),
                               "traceback": traceback.format_exc(),
@@ -95,3 +98,13 @@ def _cast(folder: Path, counter, setup: str, files: list[str], held_out: list[bo
     return {"path": str(path), "seconds": {"free space, labeler process": time.perf_counter() - start,
                                            "free space, labeler process cpu":
                                            time.process_time() - cpu}}
+
+
+def _draw(panels: list[dict], path: str) -> dict:
+    """report.png (``plot_panels``, atomically); the seconds it took."""
+    from staticmap.topdown import plot_panels
+
+    start, cpu = time.perf_counter(), time.process_time()
+    plot_panels(panels, Path(path))
+    return {"seconds": {"picture, labeler process": time.perf_counter() - start,
+                        "picture, labeler process cpu": time.process_time() - cpu}}
