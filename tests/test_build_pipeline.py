@@ -189,3 +189,17 @@ def test_an_error_drawing_in_the_labeler_process_is_raised(tiny, tmp_path):
             process.finish()
     assert not (tmp_path / "report.png").exists()
     assert not multiprocessing.active_children()
+
+
+def test_kiss_icp_leaves_the_labeler_process_its_core():
+    from staticmap.build.config import PosesConfig
+    from staticmap.build.pipeline import _poses_beside
+
+    cores = len(os.sched_getaffinity(0))
+    beside = _poses_beside(PosesConfig(), process=object())
+    assert beside.chain.odometry.max_num_threads == max(1, cores - 1)
+    assert PosesConfig().chain.odometry.max_num_threads == 0  # the default is left as it was
+    alone = _poses_beside(PosesConfig(), process=None)
+    assert alone.chain.odometry.max_num_threads == 0  # one process: every core
+    chosen = PosesConfig.model_validate({"chain": {"odometry": {"max_num_threads": 3}}})
+    assert _poses_beside(chosen, process=object()).chain.odometry.max_num_threads == 3

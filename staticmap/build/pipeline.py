@@ -117,8 +117,8 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
         raise DataError(view.path, f"the {labeler.name} labeler needs ground-truth labels")
     times = StageTimer()
     with times("poses"):
-        poses, mos_poses, pose_source = resolve_poses(view, config.poses, progress,
-                                                      process.put if process else None)
+        poses, mos_poses, pose_source = resolve_poses(view, _poses_beside(config.poses, process),
+                                                      progress, process.put if process else None)
     if process is not None:
         process.close()
         process.check()
@@ -188,6 +188,21 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
                           "adopted", "reason", "steps", "seconds", "pseudo_labels")})
     write_report(out, report)
     return report
+
+
+def _poses_beside(config, process: LabelerProcess | None):
+    """The poses settings with KISS-ICP's threads on the cores the labeler process leaves free
+    (when they are left to KISS-ICP: 0). A second thread on a core that labels costs more CPU
+    than it gives: on 2 cores KISS-ICP on one thread took 0.14 CPU s a scan, on two 0.17,
+    and both 0.2-0.3 s of wall (a loaded machine); the labeler then has its core."""
+    odometry = config.chain.odometry
+    if process is None or odometry.max_num_threads != 0:
+        return config
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    threads = max(1, (cores or 1) - 1)
+    chain = config.chain.model_copy(update={
+        "odometry": odometry.model_copy(update={"max_num_threads": threads})})
+    return config.model_copy(update={"chain": chain})
 
 
 def _adapt(view, poses, mos_poses, config: BuildConfig, integrator_config, out: Path, progress: bool):
