@@ -103,7 +103,8 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
         if config.pipeline.labeler_process and config.labeler.name == "mambamos" \
                 and not config.adapt.enabled:
             # Its files go with the integrator's, removed before the folder is moved.
-            process = start_labeler_process(view, config.labeler, out / ".scans" / "labels")
+            process = start_labeler_process(view, config.labeler, out / ".scans" / "labels",
+                                            draws=config.output.picture)
             if process is not None:
                 stack.enter_context(process)
         return _build_stages(view, config, out, progress, run_id, process)

@@ -35,12 +35,12 @@ class NotPicklable(RuntimeError):
     """The sequence cannot go to another process (a reader holding an open bag, say)."""
 
 
-def start_labeler_process(sequence, config: LabelerConfig, folder: str | Path
-                          ) -> "LabelerProcess | None":
+def start_labeler_process(sequence, config: LabelerConfig, folder: str | Path,
+                          draws: bool = False) -> "LabelerProcess | None":
     """A ``LabelerProcess``, or None (with a warning) where the sequence cannot be sent to one:
     the build then labels in its own process, as with ``pipeline.labeler_process`` false."""
     try:
-        return LabelerProcess(sequence, config, folder)
+        return LabelerProcess(sequence, config, folder, draws)
     except NotPicklable as error:
         logger.warning("%s: the labeler runs in the build's process (the reader cannot be sent "
                        "to another one: %s)", getattr(sequence, "path", "sequence"), error)
@@ -64,7 +64,10 @@ class LabelsLater:
 class LabelerProcess:
     """``put(position, pose)`` for every scan, ``close()``, then ``results()`` in order."""
 
-    def __init__(self, sequence, config: LabelerConfig, folder: str | Path):
+    def __init__(self, sequence, config: LabelerConfig, folder: str | Path,
+                 draws: bool = False):
+        """``draws``: a picture will be asked for (``draw``), so the worker readies matplotlib
+        while it would otherwise wait for it."""
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
         context = multiprocessing.get_context("spawn")  # no forked torch or open readers
@@ -74,12 +77,13 @@ class LabelerProcess:
         self._ready: set[int] = set()
         self.seconds: dict[str, float] = {}  # the worker's own, once it has labelled
         self._labelled = False
+        self._finished = False  # every task done: the worker ends by itself
         self._cast: str | None = None  # the file of the worker's free-space tallies
         self._drawing = 0  # pictures asked for and not yet written
         self.waited = 0.0  # seconds the build waited for the worker's free-space tallies
         self._process = context.Process(target=work, name="staticmap-labeler", daemon=True,
                                         args=(sequence, config, self.folder, self._poses,
-                                              self._events, self._claims))
+                                              self._events, self._claims, draws))
         try:  # spawn pickles the sequence here, before any process exists
             self._process.start()
         except (TypeError, AttributeError, pickle.PicklingError) as error:
@@ -140,18 +144,23 @@ class LabelerProcess:
 
     def finish(self) -> dict[str, float]:
         """Let the worker end (after ``results``) once its pictures are written; its own
-        seconds per stage."""
+        seconds per stage. Its exit (torch's teardown: 0.3-0.7 s) is not waited for here
+        but in ``stop``, when the build has written its report."""
         self._poses.put(None)  # no more tasks
         while not self._labelled or self._drawing:
             self._drain(block=True)
-        self._process.join(timeout=10)
+        self._finished = True
         return self.seconds
 
     def stop(self) -> None:
-        """Stop the worker (at once if it is still labelling) and free the queues."""
-        if self._process.is_alive():
+        """Stop the worker (at once if it is still labelling or drawing, else once it has
+        ended by itself) and free the queues."""
+        if self._process.is_alive() and not self._finished:
             self._process.terminate()
         self._process.join(timeout=10)
+        if self._process.is_alive():  # a finished worker that hangs in its teardown
+            self._process.terminate()
+            self._process.join(timeout=10)
         self._close_queues()
 
     def _close_queues(self) -> None:

@@ -35,9 +35,11 @@ def next_message(channel):
                 raise SystemExit(0) from None
 
 
-def work(sequence, config: LabelerConfig, folder: Path, poses, events, claims) -> None:
+def work(sequence, config: LabelerConfig, folder: Path, poses, events, claims,
+         draws: bool = False) -> None:
     """The worker: label the scans whose poses arrive, in order, into ``folder``; then cast
-    the free-space chunks the build has not claimed yet."""
+    the free-space chunks the build has not claimed yet, and draw (``draws``: the build will
+    ask for a picture)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the build's to handle
     try:
         events.put(("labelled", _label(sequence, config, folder, poses, events)))
@@ -48,6 +50,8 @@ def work(sequence, config: LabelerConfig, folder: Path, poses, events, claims) -
             kind, *arguments = task
             done = _cast(folder, claims, *arguments) if kind == "cast" else _draw(*arguments)
             events.put((kind, done))
+            if draws and kind == "cast":  # the build makes the map now: we would only wait
+                _load_drawing()
     except Exception as error:  # every failure goes back to the build, which raises it
         events.put(("error", {"type": type(error).__name__, "message": str(error),
                               "traceback": traceback.format_exc(),
@@ -98,6 +102,14 @@ def _cast(folder: Path, counter, setup: str, files: list[str], held_out: list[bo
     return {"path": str(path), "seconds": {"free space, labeler process": time.perf_counter() - start,
                                            "free space, labeler process cpu":
                                            time.process_time() - cpu}}
+
+
+def _load_drawing() -> None:
+    """Import matplotlib (half a second) before the picture is asked for."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot  # noqa: F401
 
 
 def _draw(panels: list[dict], path: str) -> dict:
