@@ -1,19 +1,24 @@
 """The whole `staticmap build`: scans per second and seconds per stage, before and after.
 
-Run: python benchmarks/bench_pipeline.py [--baseline DIR] [--frames 60] [--stride 4]
-     [--sequences seed31 kitti360] [--kitti360 PATH] [--out bench_pipeline_out]
+Run: python benchmarks/bench_pipeline.py [--baseline DIR [--baseline-title TEXT]] [--frames 60]
+     [--stride 4] [--sequences seed31 kitti360] [--kitti360 PATH] [--out bench_pipeline_out]
+     [--rows all|default] [--repeat 1]
 
 Every row is one full build (smoothed poses: KISS-ICP, loop closures, the pose graph; MambaMOS
 with the shipped weights; integration; the free-space pass; every output, labels and picture
 included) in a fresh process, so its memory and its CPU seconds are its own. Rows:
 
 * ``today``: the code in ``--baseline`` (a checkout of the code before, e.g.
-  ``git archive d7677f1 | tar -x -C /tmp/before``), run with PYTHONPATH on that folder;
+  ``git archive d7677f1 | tar -x -C /tmp/before``) with its own defaults, run with PYTHONPATH
+  on that folder (``--baseline-title`` names it in the table);
 * this code in one process (``pipeline.labeler_process false``) with every window (stride 1)
-  and with ``labeler.stride`` = ``--stride``;
+  and with ``labeler.stride`` = ``--stride`` (left out with ``--rows default``);
 * this code with the labeler in its own process (the default), stride ``--stride``;
 * references: KISS-ICP alone (the build's odometry, no loops or graph) and DUFOMap
   (free space only, 1 thread, on the KISS-ICP poses for a sequence without poses).
+
+``--repeat N`` runs every build row N times, the rows of one round after the other (so a load
+that changes in between touches every row alike), one table line per run.
 
 Per stage: wall seconds per scan, and in brackets this process's CPU seconds per scan (the
 labeler process's for "MOS" when it runs apart). "wall s" is the whole build as the user
@@ -139,22 +144,26 @@ def rows_for(args, sequence: str) -> list[tuple[str, Path | None, dict]]:
     build = {"kind": "build", "sequence": sequence, "frames": args.frames}
     every, strided = {"labeler": {"stride": 1}}, {"labeler": {"stride": args.stride}}
     serial = {"pipeline": {"labeler_process": False}}
-    rows = []
+    builds = []
     if args.baseline is not None:
-        rows.append(("today (baseline code, one process, every window)", args.baseline, build))
-    rows += [
-        ("new code, one process, every window", here,
-         {**build, "overrides": {**serial, **every}}),
-        (f"new code, one process, stride {args.stride}", here,
-         {**build, "overrides": {**serial, **strided}}),
-        (f"new code, labeler process, stride {args.stride}", here,
-         {**build, "overrides": strided}),
+        builds.append((args.baseline_title, args.baseline, build))
+    if args.rows == "all":
+        builds += [("new code, one process, every window", here,
+                    {**build, "overrides": {**serial, **every}}),
+                   (f"new code, one process, stride {args.stride}", here,
+                    {**build, "overrides": {**serial, **strided}})]
+    builds.append((f"new code, labeler process, stride {args.stride}", here,
+                   {**build, "overrides": strided}))
+    rows = []
+    for run in range(args.repeat):
+        rows += [(title if args.repeat == 1 else f"{title} (run {run + 1})", tree, job)
+                 for title, tree, job in builds]
+    return rows + [
         ("reference: KISS-ICP alone", here, {"kind": "odometry", "sequence": sequence,
                                               "frames": args.frames}),
         ("reference: DUFOMap (free space only, 1 thread)", here,
          {"kind": "dufomap", "sequence": sequence, "frames": args.frames}),
     ]
-    return rows
 
 
 def _cell(row: dict, keys: tuple[str, ...]) -> str:
@@ -207,6 +216,11 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=60)
     parser.add_argument("--stride", type=int, default=4)
     parser.add_argument("--baseline", type=Path, help="folder with the code before (today)")
+    parser.add_argument("--baseline-title", default="today (baseline code, its defaults)",
+                        help="the baseline row's name in the table")
+    parser.add_argument("--rows", choices=["all", "default"], default="all",
+                        help="default: of this code only the default build (labeler process)")
+    parser.add_argument("--repeat", type=int, default=1, help="runs of every build row")
     parser.add_argument("--sequences", nargs="+", default=["seed31", "kitti360"],
                         choices=["seed31", "kitti360"])
     parser.add_argument("--kitti360", type=Path,

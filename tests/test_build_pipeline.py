@@ -203,3 +203,35 @@ def test_kiss_icp_leaves_the_labeler_process_its_core():
     assert alone.chain.odometry.max_num_threads == 0  # one process: every core
     chosen = PosesConfig.model_validate({"chain": {"odometry": {"max_num_threads": 3}}})
     assert _poses_beside(chosen, process=object()).chain.odometry.max_num_threads == 3
+
+
+def test_ctrl_c_while_the_labeler_process_draws_stops_it(tiny, tmp_path, monkeypatch):
+    from staticmap.build import outputs
+
+    sequence, weights = tiny
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(outputs, "write_maps", interrupted)  # after the picture was asked for
+    config = _config(weights, True).model_copy(deep=True)
+    config.output.picture = True
+    with pytest.raises(KeyboardInterrupt):
+        build_static_map(open_sequence(sequence), config, tmp_path / "out", progress=False)
+    assert not (tmp_path / "out").exists()
+    assert not multiprocessing.active_children()
+
+
+def test_kiss_icp_on_one_thread_gives_the_poses_of_every_thread(tiny):
+    from staticmap.build.inputs import FrameRange
+    from staticmap.poses.pipeline import PosesConfig, resolve_config, run_odometry
+
+    sequence, _ = tiny
+    view = FrameRange(open_sequence(sequence), range(7))
+    poses = []
+    for threads in (0, 1):
+        config = resolve_config(PosesConfig(detect_loops=False), view)
+        config.odometry.max_num_threads = threads
+        poses.append(run_odometry(view, config.odometry, progress=False).poses)
+    # Only the order of kiss-icp's sums differs (as between two runs on every thread).
+    np.testing.assert_allclose(poses[0], poses[1], rtol=0, atol=1e-9)
