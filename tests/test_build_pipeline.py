@@ -174,6 +174,7 @@ def test_the_labeler_process_draws_the_picture_of_the_one_process_build(tiny, tm
 
 def test_an_error_drawing_in_the_labeler_process_is_raised(tiny, tmp_path):
     from staticmap.build.inputs import FrameRange
+    from staticmap.build.picture import plot_raster_panels
     from staticmap.labelers.process import LabelerProcess
 
     sequence, weights = tiny
@@ -184,8 +185,8 @@ def test_an_error_drawing_in_the_labeler_process_is_raised(tiny, tmp_path):
             process.put(position, view.poses[position])
         process.close()
         assert len(list(process.results(len(view)))) == 7
-        process.draw([{"no points": None}], tmp_path / "report.png")
-        with pytest.raises(RuntimeError, match="labeler process: TypeError"):
+        process.draw(plot_raster_panels, [{"no points": None}], tmp_path / "report.png")
+        with pytest.raises(RuntimeError, match="labeler process: KeyError"):
             process.finish()
     assert not (tmp_path / "report.png").exists()
     assert not multiprocessing.active_children()

@@ -248,13 +248,13 @@ def _picture(out: Path, result, poses: np.ndarray, max_points: int,
              process: LabelerProcess | None) -> None:
     """report.png: drawn by the labeler process when there is one (it has nothing else left
     to do), else here."""
-    from staticmap.topdown import plot_panels
+    from staticmap.build.picture import plot_raster_panels
 
     panels = report_panels(result, poses, max_points)
     if process is None:
-        plot_panels(panels, out / "report.png")
+        plot_raster_panels(panels, out / "report.png")
     else:
-        process.draw(panels, out / "report.png")
+        process.draw(plot_raster_panels, panels, out / "report.png")
 
 
 def _finish_labeler(process: LabelerProcess, times: StageTimer) -> None:

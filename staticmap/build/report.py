@@ -123,13 +123,14 @@ def _cell(value) -> str:
 
 def plot_report(out: Path, result: MapResult, trajectory: np.ndarray, max_points: int) -> Path:
     """report.png: the raw map with removed points in red, and the clean map."""
-    from staticmap.topdown import plot_panels
+    from staticmap.build.picture import plot_raster_panels
 
-    return plot_panels(report_panels(result, trajectory, max_points), out / "report.png")
+    return plot_raster_panels(report_panels(result, trajectory, max_points), out / "report.png")
 
 
 def report_panels(result: MapResult, trajectory: np.ndarray, max_points: int) -> list[dict]:
-    """What report.png draws (``plot_panels`` arguments): small, so another process can draw it."""
+    """What report.png draws (``plot_raster_panels`` arguments): small, so another process
+    can draw it."""
     rng = np.random.default_rng(0)
     pick = np.arange(len(result.points))
     if len(pick) > max_points:

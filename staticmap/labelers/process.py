@@ -18,7 +18,7 @@ import pickle
 import queue
 import time
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterator
 
 import numpy as np
 
@@ -136,10 +136,12 @@ class LabelerProcess:
             tallies = {name: data[name] for name in data.files}
         return tallies or None
 
-    def draw(self, panels: list[dict], path: Path) -> None:
-        """Ask the worker to write the picture ``path`` (``plot_panels(panels)``); ``finish``
-        waits for it. The worker takes tasks in order: after its free-space share."""
-        self._poses.put(("picture", panels, str(path)))
+    def draw(self, draw: Callable[[list[dict], Path], Path], panels: list[dict],
+             path: Path) -> None:
+        """Ask the worker to write the picture ``path`` with ``draw(panels, path)`` (a
+        module-level function: it goes by name); ``finish`` waits for it. The worker takes
+        tasks in order: after its free-space share."""
+        self._poses.put(("picture", draw, panels, str(path)))
         self._drawing += 1
 
     def finish(self) -> dict[str, float]:

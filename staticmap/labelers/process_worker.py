@@ -112,11 +112,10 @@ def _load_drawing() -> None:
     import matplotlib.pyplot  # noqa: F401
 
 
-def _draw(panels: list[dict], path: str) -> dict:
-    """report.png (``plot_panels``, atomically); the seconds it took."""
-    from staticmap.topdown import plot_panels
-
+def _draw(draw, panels: list[dict], path: str) -> dict:
+    """``draw(panels, path)`` (the build's picture writer, sent by reference: this layer does
+    not import the build's modules); the seconds it took."""
     start, cpu = time.perf_counter(), time.process_time()
-    plot_panels(panels, Path(path))
+    draw(panels, Path(path))
     return {"seconds": {"picture, labeler process": time.perf_counter() - start,
                         "picture, labeler process cpu": time.process_time() - cpu}}

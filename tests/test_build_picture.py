@@ -1,0 +1,50 @@
+"""report.png as rasters: points where they are, dense and high points dark, moving red."""
+
+import numpy as np
+
+from staticmap.build.picture import plot_raster_panels, raster_image
+
+
+def street(seed=0):
+    """Ground (z 0, sparse) over 40 x 40 m, a dense wall at x = 30 m (z 0-5), a car at 10, 10."""
+    rng = np.random.default_rng(seed)
+    ground = np.c_[rng.uniform(0, 40, (20000, 2)), np.zeros(20000)]
+    wall = np.c_[np.full(20000, 30.05), rng.uniform(0, 40, 20000), rng.uniform(0, 5, 20000)]
+    car = np.c_[rng.uniform(9, 11, (3000, 2)), rng.uniform(0, 1.5, 3000)]
+    points = np.concatenate([ground, wall, car]).astype(np.float32)
+    return points, np.r_[np.zeros(40000, bool), np.ones(3000, bool)]
+
+
+def test_the_raster_puts_dark_walls_pale_ground_and_red_movers_where_they_are():
+    points, moving = street()
+    image = raster_image(points, moving, ((0, 40), (0, 40)), (400, 400))  # 0.1 m pixels
+    assert image.shape == (400, 400, 3) and image.min() >= 0 and image.max() <= 1
+    brightness = image.mean(axis=2)
+    wall = brightness[:, 300]
+    assert wall.mean() < 0.6  # 50 points a pixel: dark
+    ground = np.delete(brightness, [299, 300, 301], axis=1)[200:, :]  # no car up there
+    assert 0.9 < ground.mean() < 1.0 and ground.min() < 0.99  # pale dots on white
+    car = image[90:110, 90:110]
+    assert (car[..., 0] > car[..., 1] + 0.3).mean() > 0.9  # red where the car is
+    red = image[..., 0] > image[..., 1] + 0.3
+    assert not red[150:, :].any() and not red[:, 150:].any()  # and nowhere else
+    static = raster_image(points[~moving], None, ((0, 40), (0, 40)), (400, 400))
+    assert (static[90:110, 90:110] > 0.9).all()  # the clean map: ground only under the car
+
+
+def test_more_points_in_a_pixel_cover_it_more():
+    points = np.repeat(np.array([[0.5, 0.5, 0.0], [1.5, 0.5, 0.0]], np.float32), [1, 10], 0)
+    points[:, 2] = [1.0] * 11  # all at one height: one colour
+    image = raster_image(points, None, ((0, 2), (0, 1)), (2, 1)).mean(axis=2)[0]
+    assert 1.0 > image[0] > image[1]
+
+
+def test_the_picture_is_written_for_panels_with_and_without_points(tmp_path):
+    points, moving = street()
+    trajectory = np.c_[np.linspace(0, 40, 20), np.full(20, 20.0), np.zeros(20)]
+    empty = np.zeros((0, 3), np.float32)
+    path = plot_raster_panels([{"points": points, "moving": moving, "trajectory": trajectory,
+                                "title": "raw", "moving_name": "removed"},
+                               {"points": empty, "moving": None, "title": "empty"}],
+                              tmp_path / "report.png")
+    assert path.stat().st_size > 10_000 and not list(tmp_path.glob(".*"))
