@@ -46,7 +46,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # the shared _sequence
 STAGES = {"read": ("read",), "poses": ("poses",), "MOS": ("label",),
           "MOS wait": ("label wait",), "integrate": ("integrate",),
           "free space": ("free space",),
-          "outputs": ("metrics", "write", "picture", "picture wait")}
+          "outputs": ("write poses", "metrics", "write", "picture", "picture wait")}
 DUFOMAP_PARAMS = (0.1, 0.2, 1)  # as compare_removal.py: the paper's parameters
 
 

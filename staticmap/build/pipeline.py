@@ -143,6 +143,8 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
         kept = KeptPoints(work / "kept")
         timestamps, labelled = _integrate(view, poses, mos_poses, labeler, integrator, times,
                                           progress, kept)
+        with times("write poses"):  # now, while the labeler process labels beside us
+            outputs.write_poses(out, poses, timestamps)
         if config.integrator.use_free_space:
             if process is not None:
                 process.check()
@@ -162,7 +164,6 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
                 scores = score_build_map(integrator, result, labelled)
         with times("write"):
             outputs.write_maps(out, result, [f"run_id {run_id}", *origin_comments(origin)])
-            outputs.write_poses(out, poses, timestamps)
             if config.output.labels:
                 for index, moving in integrator.scan_labels():
                     # One entry per input point: dropped (NaN) points get label 0, unlabeled.
