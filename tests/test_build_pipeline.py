@@ -155,3 +155,84 @@ def test_a_killed_build_leaves_no_labeler_process_behind(tiny, tmp_path):
             time.sleep(0.2)
     finally:
         build.kill()
+
+
+def test_the_labeler_process_draws_the_picture_of_the_one_process_build(tiny, tmp_path):
+    sequence, weights = tiny
+    reports = {}
+    for name, process in (("a", False), ("b", True)):
+        config = _config(weights, process).model_copy(deep=True)
+        config.output.picture = True
+        reports[name] = build_static_map(open_sequence(sequence), config, tmp_path / name,
+                                         progress=False)
+    assert "picture, labeler process" in reports["b"]["seconds"]
+    assert "picture, labeler process" not in reports["a"]["seconds"]
+    assert (tmp_path / "a" / "report.png").read_bytes() == (tmp_path / "b" / "report.png").read_bytes()
+    assert not [p for p in (tmp_path / "b").rglob(".*")]  # no temporary file left
+    assert not multiprocessing.active_children()
+
+
+def test_an_error_drawing_in_the_labeler_process_is_raised(tiny, tmp_path):
+    from staticmap.build.inputs import FrameRange
+    from staticmap.build.picture import plot_raster_panels
+    from staticmap.labelers.process import LabelerProcess
+
+    sequence, weights = tiny
+    view = FrameRange(open_sequence(sequence), range(7))
+    config = _config(weights, True).labeler
+    with LabelerProcess(view, config, tmp_path / "labels") as process:
+        for position in range(len(view)):
+            process.put(position, view.poses[position])
+        process.close()
+        assert len(list(process.results(len(view)))) == 7
+        process.draw(plot_raster_panels, [{"no points": None}], tmp_path / "report.png")
+        with pytest.raises(RuntimeError, match="labeler process: KeyError"):
+            process.finish()
+    assert not (tmp_path / "report.png").exists()
+    assert not multiprocessing.active_children()
+
+
+def test_kiss_icp_leaves_the_labeler_process_its_core():
+    from staticmap.build.config import PosesConfig
+    from staticmap.build.pipeline import _poses_beside
+
+    cores = len(os.sched_getaffinity(0))
+    beside = _poses_beside(PosesConfig(), process=object())
+    assert beside.chain.odometry.max_num_threads == max(1, cores - 1)
+    assert PosesConfig().chain.odometry.max_num_threads == 0  # the default is left as it was
+    alone = _poses_beside(PosesConfig(), process=None)
+    assert alone.chain.odometry.max_num_threads == 0  # one process: every core
+    chosen = PosesConfig.model_validate({"chain": {"odometry": {"max_num_threads": 3}}})
+    assert _poses_beside(chosen, process=object()).chain.odometry.max_num_threads == 3
+
+
+def test_ctrl_c_while_the_labeler_process_draws_stops_it(tiny, tmp_path, monkeypatch):
+    from staticmap.build import outputs
+
+    sequence, weights = tiny
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(outputs, "write_maps", interrupted)  # after the picture was asked for
+    config = _config(weights, True).model_copy(deep=True)
+    config.output.picture = True
+    with pytest.raises(KeyboardInterrupt):
+        build_static_map(open_sequence(sequence), config, tmp_path / "out", progress=False)
+    assert not (tmp_path / "out").exists()
+    assert not multiprocessing.active_children()
+
+
+def test_kiss_icp_on_one_thread_gives_the_poses_of_every_thread(tiny):
+    from staticmap.build.inputs import FrameRange
+    from staticmap.poses.pipeline import PosesConfig, resolve_config, run_odometry
+
+    sequence, _ = tiny
+    view = FrameRange(open_sequence(sequence), range(7))
+    poses = []
+    for threads in (0, 1):
+        config = resolve_config(PosesConfig(detect_loops=False), view)
+        config.odometry.max_num_threads = threads
+        poses.append(run_odometry(view, config.odometry, progress=False).poses)
+    # Only the order of kiss-icp's sums differs (as between two runs on every thread).
+    np.testing.assert_allclose(poses[0], poses[1], rtol=0, atol=1e-9)

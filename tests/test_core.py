@@ -3,7 +3,6 @@ import pytest
 
 from staticmap import DataError, Scan
 from staticmap.atomic import atomic_open
-from staticmap.errors import DataError
 from staticmap.labels import is_moving, semantic
 from staticmap.output_folder import output_folder
 

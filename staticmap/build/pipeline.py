@@ -20,11 +20,11 @@ from tqdm import tqdm
 from staticmap.build import outputs
 from staticmap.build.config import BuildConfig
 from staticmap.build.inputs import FrameRange, parse_frames, resolve_poses
-from staticmap.build.report import make_report, plot_report, write_report
+from staticmap.build.report import make_report, report_panels, write_report
+from staticmap.build.scoring import score_streamed
 from staticmap.config import write_config
 from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
-from staticmap.build.scoring import score_streamed
 from staticmap.kept_points import KeptPoints
 from staticmap.labelers import logit, make_labeler
 from staticmap.labelers.process import LabelerProcess, LabelsLater, start_labeler_process
@@ -103,7 +103,8 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
         if config.pipeline.labeler_process and config.labeler.name == "mambamos" \
                 and not config.adapt.enabled:
             # Its files go with the integrator's, removed before the folder is moved.
-            process = start_labeler_process(view, config.labeler, out / ".scans" / "labels")
+            process = start_labeler_process(view, config.labeler, out / ".scans" / "labels",
+                                            draws=config.output.picture)
             if process is not None:
                 stack.enter_context(process)
         return _build_stages(view, config, out, progress, run_id, process)
@@ -117,8 +118,8 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
         raise DataError(view.path, f"the {labeler.name} labeler needs ground-truth labels")
     times = StageTimer()
     with times("poses"):
-        poses, mos_poses, pose_source = resolve_poses(view, config.poses, progress,
-                                                      process.put if process else None)
+        poses, mos_poses, pose_source = resolve_poses(view, _poses_beside(config.poses, process),
+                                                      progress, process.put if process else None)
     if process is not None:
         process.close()
         process.check()
@@ -142,6 +143,8 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
         kept = KeptPoints(work / "kept")
         timestamps, labelled = _integrate(view, poses, mos_poses, labeler, integrator, times,
                                           progress, kept)
+        with times("write poses"):  # now, while the labeler process labels beside us
+            outputs.write_poses(out, poses, timestamps)
         if config.integrator.use_free_space:
             if process is not None:
                 process.check()
@@ -152,6 +155,9 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
         if process is not None:
             _collect_labels(process, integrator, times)
         result = integrator.streamed()  # read back scan by scan by every consumer below
+        if config.output.picture:  # first: the labeler process draws it while we write
+            with times("picture"):
+                _picture(out, result, poses, config.output.picture_points, process)
         scores = None
         if labelled:  # labels on some frames only: score the labelled ones
             with times("metrics"):
@@ -162,7 +168,6 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
                                         chunks)
         with times("write"):
             outputs.write_maps(out, result, [f"run_id {run_id}", *origin_comments(origin)])
-            outputs.write_poses(out, poses, timestamps)
             if config.output.labels:
                 for index, moving in integrator.scan_labels():
                     # One entry per input point: dropped (NaN) points get label 0, unlabeled.
@@ -170,9 +175,9 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
                     outputs.write_scan_labels(out, index, kept.per_input_point(index, labels))
             if config.output.format == "dynamicmap":
                 outputs.write_dynamicmap_output(out, result, config.output.method_name)
-            if config.output.picture:
-                plot_report(out, result, poses, config.output.picture_points)
             write_config(config, out / "config.yaml")
+        if process is not None:
+            _finish_labeler(process, times)
     report = make_report(result, len(view), scores, dict(times), labeler=labeler.name,
                          cpu_seconds={k: round(v, 3) for k, v in times.cpu.items()},
                          labeler_process=process is not None,
@@ -189,6 +194,21 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
                           "adopted", "reason", "steps", "seconds", "pseudo_labels")})
     write_report(out, report)
     return report
+
+
+def _poses_beside(config, process: LabelerProcess | None):
+    """The poses settings with KISS-ICP's threads on the cores the labeler process leaves free
+    (when they are left to KISS-ICP: 0). A second thread on a core that labels costs more CPU
+    than it gives: on 2 cores KISS-ICP on one thread took 0.14 CPU s a scan, on two 0.17,
+    and both 0.2-0.3 s of wall (a loaded machine); the labeler then has its core."""
+    odometry = config.chain.odometry
+    if process is None or odometry.max_num_threads != 0:
+        return config
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    threads = max(1, (cores or 1) - 1)
+    chain = config.chain.model_copy(update={
+        "odometry": odometry.model_copy(update={"max_num_threads": threads})})
+    return config.model_copy(update={"chain": chain})
 
 
 def _adapt(view, poses, mos_poses, config: BuildConfig, integrator_config, out: Path, progress: bool):
@@ -227,8 +247,27 @@ def _collect_labels(process: LabelerProcess, integrator: VoxelMapIntegrator,
     if "free space" in times:  # the free-space pass waited for the labeler to end its share
         times["free space"] -= process.waited
         times["label wait"] += process.waited
-    seconds = process.finish()
-    for stage in ("label", "free space, labeler process"):
+
+
+def _picture(out: Path, result, poses: np.ndarray, max_points: int,
+             process: LabelerProcess | None) -> None:
+    """report.png: drawn by the labeler process when there is one (it has nothing else left
+    to do), else here."""
+    from staticmap.build.picture import plot_raster_panels
+
+    panels = report_panels(result, poses, max_points)
+    if process is None:
+        plot_raster_panels(panels, out / "report.png")
+    else:
+        process.draw(plot_raster_panels, panels, out / "report.png")
+
+
+def _finish_labeler(process: LabelerProcess, times: StageTimer) -> None:
+    """Wait for the labeler process's last task (the picture) and end it; its own seconds
+    into ``times``."""
+    with times("picture wait"):  # the part of the drawing that the writes did not overlap
+        seconds = process.finish()
+    for stage in ("label", "free space, labeler process", "picture, labeler process"):
         if stage in seconds:
             times[stage], times.cpu[stage] = seconds[stage], seconds[f"{stage} cpu"]
 
