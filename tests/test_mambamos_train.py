@@ -170,6 +170,22 @@ def test_training_can_start_from_given_weights(sequence, tmp_path):
     assert torch.load(tmp_path / "b" / "last.pt", weights_only=True)["step"] == 0
 
 
+def test_train_only_changes_the_named_parameters_alone(sequence, tmp_path):
+    first = TrainSettings(data=[str(sequence)], out=str(tmp_path / "a"), model_overrides=TINY_MODEL,
+                          epochs=1, max_steps=1, lr=1e-3)
+    start, before = run_training(first)
+    only = TrainSettings(data=[str(sequence)], out=str(tmp_path / "b"), model_overrides=TINY_MODEL,
+                         epochs=1, max_steps=3, lr=1e-2, init=str(start), train_only="head_window_context",
+                         window_augment={"single": 0.5})
+    _, after = run_training(only)
+    changed = [key for key, value in after.state_dict().items()
+               if not torch.equal(value, before.state_dict()[key])]
+    assert changed == ["head_window_context.weight"]
+    with pytest.raises(ValueError, match="names no parameter"):
+        run_training(TrainSettings(data=[str(sequence)], out=str(tmp_path / "c"), model_overrides=TINY_MODEL,
+                                   epochs=1, max_steps=1, train_only="no_such_parameter"))
+
+
 def test_frozen_batch_norm_trains_with_the_running_statistics(sequence, tmp_path):
     settings = TrainSettings(data=[str(sequence)], out=str(tmp_path / "run"), model_overrides=TINY_MODEL,
                              epochs=1, max_steps=2, lr=1e-3, freeze_batch_norm=True)

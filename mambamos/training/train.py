@@ -61,6 +61,10 @@ class TrainSettings:
     # flagged 0.7-8 % of a lone scan with per-window statistics and 25-38 % with the running ones
     # (issue 10). The affine BatchNorm parameters still train.
     freeze_batch_norm: bool = False
+    # Train only the parameters whose names contain this string (None: all), e.g.
+    # "head_window_context": the lone-scan prior alone, with every feature of the init weights kept
+    # (the BatchNorm running statistics are frozen as well).
+    train_only: str | None = None
     # Window transforms that remove appearance shortcuts (mambamos.training.window_augment): None (the
     # official augmentations only), or WindowAugmentConfig fields ({} for its defaults).
     window_augment: dict | None = None
@@ -141,6 +145,13 @@ def run_training(settings: TrainSettings) -> tuple[Path, MambaMOS]:
     batches_per_epoch = -(-(-(-len(dataset) // dist.world)) // settings.batch_size)
     total_steps = int(np.ceil(batches_per_epoch * settings.epochs))
     model = MambaMOS(config).to(dist.device)
+    if settings.train_only is not None:
+        trained = [name for name, p in model.named_parameters() if settings.train_only in name]
+        if not trained:
+            raise ValueError(f"train_only={settings.train_only!r} names no parameter of the model")
+        for name, parameter in model.named_parameters():
+            parameter.requires_grad_(settings.train_only in name)
+        log.info("training only %s", ", ".join(trained))
     optimizer, scheduler = make_optimizer(model, base_lr(settings, dist.world), settings, total_steps)
     use_amp = settings.amp and dist.device.type == "cuda"
     scaler = torch.amp.GradScaler("cuda", enabled=use_amp)
@@ -167,7 +178,7 @@ def run_training(settings: TrainSettings) -> tuple[Path, MambaMOS]:
         (out / "settings.json").write_text(json.dumps(asdict(settings), indent=2))
     stop = total_steps if settings.max_steps is None else min(total_steps, settings.max_steps)
     net.train()
-    if settings.freeze_batch_norm:
+    if settings.freeze_batch_norm or settings.train_only is not None:  # train_only keeps every statistic too
         freeze_batch_norm(model)
     saved_at = time.monotonic()
     progress = tqdm(total=stop, initial=step, desc="training", unit="step", disable=not dist.main)
