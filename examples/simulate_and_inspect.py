@@ -18,6 +18,8 @@ from staticmap.labels import is_moving
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.topdown import accumulate, plot_topdown
 
+if len(sys.argv) > 1 and sys.argv[1].startswith("-"):  # --help, -h: not an output folder
+    sys.exit(__doc__)
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "data/example_sim")
 config = SimulationConfig(frames=50, seed=0)
 config.sensor.beams = 32  # an HDL-32E-like sensor
