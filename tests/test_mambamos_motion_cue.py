@@ -47,12 +47,7 @@ def test_a_frozen_window_has_nothing_moving(model, unseen_drive, frame):
     assert moving_share(model, [scan] * model.config.num_scans) <= 0.001
 
 
-LONE_SCAN_OPEN = pytest.mark.xfail(strict=True, reason="issue 10: the default weights (v3) flag 3.9 % of "
-                                   "frame 12's lone scan (v2: 34.6 %); the head window context reached 1.9 % "
-                                   "but lost 1-3 IoU points (model card)")
-
-
-@pytest.mark.parametrize("frame", [pytest.param(12, marks=LONE_SCAN_OPEN), 23])
+@pytest.mark.parametrize("frame", [12, 23])
 def test_a_single_scan_has_almost_nothing_moving(model, unseen_drive, frame):
     assert moving_share(model, [unseen_drive[frame]]) <= 0.01
 
