@@ -59,7 +59,9 @@ def build_killed_at(sim: Path, out: Path, stage: str, sig: int, *extra: str) -> 
             assert time.monotonic() < deadline, f"never reached the {stage!r} stage"
             time.sleep(0.05)
         os.kill(process.pid, sig)
-        return process.wait(60)
+        # Unwinding takes well under a second alone; 60 s once ran out on the 2-core machine at
+        # load 6-8 (CI's own run beside a training and benchmarks).
+        return process.wait(180)
     finally:
         process.kill()
         marker.unlink(missing_ok=True)
