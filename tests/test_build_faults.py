@@ -50,8 +50,11 @@ def build_killed_at(sim: Path, out: Path, stage: str, sig: int, *extra: str) -> 
     """Start a build, wait until it pauses at ``stage``, send ``sig``; its exit status."""
     marker = out.parent / f"paused-{stage.replace(' ', '-')}"
     env = {**os.environ, "PYTHONPATH": str(ROOT), PAUSE_ENV: f"{stage}:{marker}"}
+    # As in a terminal: a job started in the background of a non-interactive shell (CI run with
+    # `&`) inherits SIGINT ignored, and Python keeps it ignored, so Ctrl-C would never arrive.
     process = subprocess.Popen(build_command(sim, out, *extra), cwd=ROOT, env=env,
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.monotonic() + 240
         while not marker.exists():
@@ -59,9 +62,7 @@ def build_killed_at(sim: Path, out: Path, stage: str, sig: int, *extra: str) -> 
             assert time.monotonic() < deadline, f"never reached the {stage!r} stage"
             time.sleep(0.05)
         os.kill(process.pid, sig)
-        # Unwinding takes well under a second alone; 60 s once ran out on the 2-core machine at
-        # load 6-8 (CI's own run beside a training and benchmarks).
-        return process.wait(180)
+        return process.wait(60)
     finally:
         process.kill()
         marker.unlink(missing_ok=True)
