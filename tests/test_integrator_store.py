@@ -3,10 +3,10 @@
 import numpy as np
 
 from staticmap.build.outputs import write_maps
-from staticmap.build.report import map_counts, removal_evidence
 from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator
 from staticmap.integrator.freespace import FreeSpace
 from staticmap.integrator.keys import voxel_keys
+from staticmap.integrator.result import map_counts, removal_evidence
 from staticmap.integrator.store import ScanStore
 from staticmap.io.ply import read_ply, write_ply
 from tests.test_integrator import wall_scene

@@ -6,10 +6,11 @@ import json
 import numpy as np
 from typer.testing import CliRunner
 
-from staticmap.build.report import format_table, make_report, removal_evidence
+from staticmap.build.report import format_table, make_report
 from staticmap.compare import compare_maps, held_out_positions
 from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator
 from staticmap.integrator.map import MapResult
+from staticmap.integrator.result import removal_evidence
 
 
 def result_with(mos, guarded, void, held_out_void=None):

@@ -15,16 +15,13 @@ from pathlib import Path
 import numpy as np
 
 from staticmap.atomic import write_json
-from staticmap.integrator.result import (  # noqa: F401
-    EVIDENCE_ROWS,
+from staticmap.integrator.result import (
     HELD_OUT_SOURCE,
     MapResult,
     StreamedMap,
-    held_out_estimate,
     map_chunks,
     map_counts,
     map_sizes,
-    removal_evidence,
 )
 from staticmap.metrics import GhostScores
 

@@ -88,11 +88,12 @@ def compare(
     Example: [bold]staticmap compare map/raw_map.ply map/static_map.ply --gt data/sim[/bold]
     """
     from staticmap.build.inputs import FrameRange, parse_frames
-    from staticmap.build.report import EVIDENCE_ROWS, format_table
+    from staticmap.build.report import format_table
     from staticmap.compare import compare_maps
     from staticmap.datasets import open_sequence
     from staticmap.errors import DataError
     from staticmap.integrator import IntegratorConfig
+    from staticmap.integrator.result import EVIDENCE_ROWS
     from staticmap.io.kitti import read_kitti_poses
 
     _check_same_run(raw, clean)
