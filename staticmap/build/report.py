@@ -109,16 +109,9 @@ def _cell(value) -> str:
     return f"{value:,}" if isinstance(value, (int, np.integer)) else str(value)
 
 
-def plot_report(out: Path, result: MapResult, trajectory: np.ndarray, max_points: int) -> Path:
-    """report.png: the raw map with removed points in red, and the clean map."""
-    from staticmap.build.picture import plot_raster_panels
-
-    return plot_raster_panels(report_panels(result, trajectory, max_points), out / "report.png")
-
-
 def report_panels(result: MapResult, trajectory: np.ndarray, max_points: int) -> list[dict]:
-    """What report.png draws (``plot_raster_panels`` arguments): small, so another process
-    can draw it."""
+    """What report.png draws (``build.picture.plot_raster_panels`` arguments: the raw map with
+    removed points in red, and the clean map): small, so another process can draw it."""
     rng = np.random.default_rng(0)
     pick = np.arange(map_sizes(result)[0])
     if len(pick) > max_points:
@@ -129,8 +122,7 @@ def report_panels(result: MapResult, trajectory: np.ndarray, max_points: int) ->
     seen = ("no scan held out" if after is None else
             f"held-out rays ({counts['held_out_scans']} scans) see through {after:,} kept "
             f"of {before:,} raw")
-    evidence, raw, static = counts, counts["raw_points"], counts["static_points"]
-    removed = counts["removed_points"]
+    raw, static, removed = counts["raw_points"], counts["static_points"], counts["removed_points"]
     panels = [
         {"points": points, "moving": moving, "trajectory": trajectory[:, :3, 3],
          "title": f"raw map ({raw:,} points)",
@@ -138,10 +130,10 @@ def report_panels(result: MapResult, trajectory: np.ndarray, max_points: int) ->
          "moving_name": f"removed points, {removed:,} in all; drawn"},
         {"points": points[~moving], "moving": None, "trajectory": trajectory[:, :3, 3],
          "title": f"static map ({static:,} points)\n"
-                  f"removed by MOS only {evidence['removed_by_mos_only']:,}, free space only "
-                  f"{evidence['removed_by_free_space_only']:,}, "
-                  f"both {evidence['removed_by_both']:,}\n"
-                  f"kept by the guard against MOS {evidence['guard_kept_against_mos']:,}\n{seen}"},
+                  f"removed by MOS only {counts['removed_by_mos_only']:,}, free space only "
+                  f"{counts['removed_by_free_space_only']:,}, "
+                  f"both {counts['removed_by_both']:,}\n"
+                  f"kept by the guard against MOS {counts['guard_kept_against_mos']:,}\n{seen}"},
     ]
     return panels
 
