@@ -186,6 +186,22 @@ def test_train_only_changes_the_named_parameters_alone(sequence, tmp_path):
                                    epochs=1, max_steps=1, train_only="no_such_parameter"))
 
 
+def test_keep_fixed_leaves_the_named_parameters_as_the_init_has_them(sequence, tmp_path):
+    first = TrainSettings(data=[str(sequence)], out=str(tmp_path / "a"), model_overrides=TINY_MODEL,
+                          epochs=1, max_steps=1, lr=1e-3, window_augment={"single": 0.5})
+    start, before = run_training(first)
+    body = TrainSettings(data=[str(sequence)], out=str(tmp_path / "b"), model_overrides=TINY_MODEL,
+                         epochs=1, max_steps=2, lr=1e-2, init=str(start), keep_fixed="head_window_context",
+                         window_augment={"single": 0.5})
+    _, after = run_training(body)
+    changed = {key for key, value in after.state_dict().items() if not torch.equal(value, before.state_dict()[key])}
+    assert "head_window_context.weight" not in changed
+    assert len(changed) > 10  # the body trained
+    with pytest.raises(ValueError, match="names no parameter"):
+        run_training(TrainSettings(data=[str(sequence)], out=str(tmp_path / "c"), model_overrides=TINY_MODEL,
+                                   epochs=1, max_steps=1, keep_fixed="no_such_parameter"))
+
+
 def test_frozen_batch_norm_trains_with_the_running_statistics(sequence, tmp_path):
     settings = TrainSettings(data=[str(sequence)], out=str(tmp_path / "run"), model_overrides=TINY_MODEL,
                              epochs=1, max_steps=2, lr=1e-3, freeze_batch_norm=True)

@@ -65,6 +65,9 @@ class TrainSettings:
     # "head_window_context": the lone-scan prior alone, with every feature of the init weights kept
     # (the BatchNorm running statistics are frozen as well).
     train_only: str | None = None
+    # The complement: parameters whose names contain this string keep the init weights' values,
+    # e.g. "head_window_context" to train the body while the lone-scan prior stays as it was.
+    keep_fixed: str | None = None
     # Window transforms that remove appearance shortcuts (mambamos.training.window_augment): None (the
     # official augmentations only), or WindowAugmentConfig fields ({} for its defaults).
     window_augment: dict | None = None
@@ -152,6 +155,13 @@ def run_training(settings: TrainSettings) -> tuple[Path, MambaMOS]:
         for name, parameter in model.named_parameters():
             parameter.requires_grad_(settings.train_only in name)
         log.info("training only %s", ", ".join(trained))
+    if settings.keep_fixed is not None:
+        fixed = [name for name, p in model.named_parameters() if settings.keep_fixed in name]
+        if not fixed:
+            raise ValueError(f"keep_fixed={settings.keep_fixed!r} names no parameter of the model")
+        for name in fixed:
+            model.get_parameter(name).requires_grad_(False)
+        log.info("keeping fixed %s", ", ".join(fixed))
     optimizer, scheduler = make_optimizer(model, base_lr(settings, dist.world), settings, total_steps)
     use_amp = settings.amp and dist.device.type == "cuda"
     scaler = torch.amp.GradScaler("cuda", enabled=use_amp)
