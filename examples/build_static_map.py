@@ -33,7 +33,7 @@ sequence = staticmap.open_sequence(sequence_folder)
 settings = BuildConfig.model_validate({
     "labeler": {"name": labeler},
     "poses": {"source": "ground-truth" if sequence.poses is not None else "smoothed"},
-    "integrator": {"voxel_size": 0.1, "max_points_per_voxel": 60},
+    "integrator": {"voxel_size": 0.1},  # any section of `staticmap build --config` YAML, as a dict
 })
 report = build_static_map(sequence, settings, out)
 print(format_table({f"{labeler} labeler": report}))
