@@ -98,6 +98,13 @@ def infer_config(state: dict[str, torch.Tensor], base: ModelConfig | None = None
     })
 
 
+def flip_head_context(state: dict) -> dict:
+    """The same function with the head context read the other way: W p = W 1 - W (1 - p), so the
+    head's bias takes W 1 and the context -W (and back: the map is its own inverse)."""
+    weight = state[HEAD_CONTEXT_KEY]
+    return {**state, HEAD_CONTEXT_KEY: -weight, "seg_head.bias": state["seg_head.bias"] + weight.sum(dim=1)}
+
+
 def load_model(path: str | Path, config: ModelConfig | None = None) -> MambaMOS:
     """A model from our checkpoint or from an official one (``model_best.pth``), on the CPU.
     A bare name such as ``default`` names weights shipped in ``mambamos/weights/``."""
@@ -105,7 +112,9 @@ def load_model(path: str | Path, config: ModelConfig | None = None) -> MambaMOS:
 
     path = resolve_weights(path)
     raw = _read(path)
+    saved_absence = False  # the head context's form in the file (official files have none)
     if isinstance(raw, dict) and raw.get("format") == FORMAT:
+        saved_absence = bool(raw["config"].get("head_context_absence", False))
         config = config or ModelConfig.from_dict(raw["config"])
         state = raw["state_dict"]
     else:
@@ -120,6 +129,10 @@ def load_model(path: str | Path, config: ModelConfig | None = None) -> MambaMOS:
             # Weights trained without this context: it starts at zero and outputs stay identical.
             log.info("%s: no %s in the weights; adding it zero-initialised", path, key)
             state = {**state, key: model.state_dict()[key]}
+    if config.head_context and HEAD_CONTEXT_KEY in state and saved_absence != config.head_context_absence:
+        state = flip_head_context(state)
+        log.info("%s: %s converted from scan %s to scan %s (same outputs)", path, HEAD_CONTEXT_KEY,
+                 *(("absence", "presence") if saved_absence else ("presence", "absence")))
     try:
         model.load_state_dict(state, strict=True)
     except RuntimeError as error:

@@ -85,7 +85,8 @@ class MambaMOS(nn.Module):
         self.seg_head = nn.Linear(self.config.dec_channels[0], self.config.num_classes)
         self.backbone = MambaMOSBackbone(self.config)
         if self.config.head_context:  # not in the official layout; zero until trained
-            self.head_window_context = WindowContext(self.config.num_scans, self.config.num_classes)
+            self.head_window_context = WindowContext(self.config.num_scans, self.config.num_classes,
+                                                     absence=self.config.head_context_absence)
 
     def forward(self, point: Point) -> torch.Tensor:
         generator = None

@@ -32,6 +32,10 @@ class ModelConfig:
     # with no older scan carries no motion evidence whatever it looks like, and the head can learn
     # that prior without the features having to carry it through every BatchNorm and stage.
     head_context: bool = False
+    # The head context reads which scans are *missing* (1 - presence) instead of which are there: a
+    # full window then gets no offset at all, so the lone-scan prior cannot shift full windows. With
+    # presence, stage 8 of issue 10 also moved full windows towards static (-0.23 IoU on 64 beams).
+    head_context_absence: bool = False
 
     def __post_init__(self) -> None:
         stages = len(self.enc_depths)

@@ -106,3 +106,37 @@ def test_the_head_context_offsets_the_logits_of_a_lone_scan_only_once_learned():
     # A lone window (only scan 0 present) gets -5 on the moving logit; a full one -5 + 2 x 2.5 = 0.
     assert torch.allclose(after_lone - before_lone, torch.tensor([0.0, 0.0, 0.0, -5.0]).expand_as(before_lone))
     assert torch.allclose(after_full, before_full, atol=1e-5)
+
+
+def test_an_absence_head_context_leaves_full_windows_exactly_as_they_are():
+    torch.manual_seed(0)
+    model = MambaMOS(preset("cpu", **TINY_MODEL, head_context_absence=True)).eval()
+    clouds = window()
+    lone = window_to_point(clouds[:1], grid_size=0.5, num_scans=3)[0]
+    full = window_to_point(clouds, grid_size=0.5, num_scans=3)[0]
+    with torch.no_grad():
+        before_lone, before_full = model(lone), model(full)
+        model.head_window_context.weight.copy_(torch.randn_like(model.head_window_context.weight))
+        after_lone, after_full = model(lone), model(full)
+    assert torch.equal(after_full, before_full)  # no scan missing: exact zeros, whatever the weight
+    missing = model.head_window_context.weight[:, 1:].sum(dim=1)  # scans 1 and 2 absent
+    assert torch.allclose(after_lone - before_lone, missing.expand_as(before_lone), atol=1e-5)
+
+
+def test_a_head_context_of_the_other_form_is_converted_exactly(tmp_path):
+    torch.manual_seed(0)
+    presence = MambaMOS(preset("cpu", **TINY_MODEL)).eval()
+    with torch.no_grad():
+        presence.head_window_context.weight.copy_(torch.randn_like(presence.head_window_context.weight))
+    save_checkpoint(presence, tmp_path / "presence.pt")
+    absence = load_model(tmp_path / "presence.pt", preset("cpu", **TINY_MODEL, head_context_absence=True))
+    assert absence.head_window_context.absence
+    save_checkpoint(absence, tmp_path / "absence.pt")
+    back = load_model(tmp_path / "absence.pt", preset("cpu", **TINY_MODEL))
+    clouds = window()
+    for sample in (clouds, clouds[:1], clouds[:2]):  # full, lone and short windows: the same logits
+        point = window_to_point(sample, grid_size=0.5, num_scans=3)[0]
+        with torch.no_grad():
+            assert torch.allclose(absence(point), presence(point), atol=1e-5)
+            assert torch.allclose(back(point), presence(point), atol=1e-5)
+    assert torch.allclose(back.head_window_context.weight, presence.head_window_context.weight)

@@ -26,14 +26,17 @@ def scan_presence(tn: torch.Tensor, batch: torch.Tensor, num_scans: int) -> torc
 
 
 class WindowContext(nn.Module):
-    """``weight`` (C, F): presence of the F scans -> a C-channel offset for every point."""
+    """``weight`` (C, F): presence of the F scans -> a C-channel offset for every point; with
+    ``absence``, the scans missing from the window instead (a full window gets exact zeros)."""
 
-    def __init__(self, num_scans: int, channels: int):
+    def __init__(self, num_scans: int, channels: int, absence: bool = False):
         super().__init__()
         self.num_scans = num_scans
+        self.absence = absence
         # Zero-initialised: checkpoints that lack it load with it and predict exactly as before.
         self.weight = nn.Parameter(torch.zeros(channels, num_scans))
 
     def forward(self, tn: torch.Tensor, batch: torch.Tensor) -> torch.Tensor:
         presence = scan_presence(tn, batch, self.num_scans).to(self.weight.dtype)
-        return (presence @ self.weight.T)[batch]
+        slots = 1.0 - presence if self.absence else presence
+        return (slots @ self.weight.T)[batch]
