@@ -1,0 +1,124 @@
+"""Soak: memory of the integrator along a long 64-beam drive through new area.
+
+Run: python benchmarks/soak_new_area.py [--replays 30] [--every 30] [--shift 400]
+     [--drive PATH] [--poses-cache /tmp/kitti360_drive_odometry.npy] [--tile-voxels N]
+The 30 real KITTI-360 scans (HDL-64E, about 120k points a scan) are replayed ``--replays``
+times, replay r shifted by r x ``--shift`` metres in x (more than twice the sensor's range, so
+every replay maps new ground and no ray of one replay reaches another's voxels), with their
+KISS-ICP poses (computed once and cached). The integrator is driven as the build drives it
+with labeler none (log-odds 0, d_p = estimated_pose_error): add_scan for every scan, then the
+free-space pass, then the streamed decision read back scan by scan (what the metrics, the
+labels and the PLY write do). Every ``--every`` scans and at the end of each stage the table
+gets the resident memory, the peak of the process (VmHWM) and the voxels; the peak is reset
+(``/proc/self/clear_refs``) at the start of each stage after integration, so each stage row
+shows its own peak. Prints a Markdown table with the machine, the command and the growth per
+scan and bytes per voxel.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from _common import machine, resident_mb
+from real_mos_check import odometry_poses
+
+from staticmap.build.report import peak_memory_mb
+from staticmap.datasets import open_sequence
+from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator
+
+DEFAULT_DRIVE = Path(__file__).resolve().parents[2] / "shared/data/kitti360_drive"
+
+
+def reset_peak() -> bool:
+    """Start a new VmHWM at the current RSS (Linux); False where the kernel does not allow it."""
+    try:
+        Path("/proc/self/clear_refs").write_text("5")
+        return True
+    except OSError:
+        return False
+
+
+class Rows:
+    def __init__(self):
+        self.rows: list[tuple] = []
+        self.start = time.perf_counter()
+
+    def sample(self, label, voxels: int) -> None:
+        self.rows.append((label, resident_mb(), peak_memory_mb(), voxels,
+                          time.perf_counter() - self.start))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--replays", type=int, default=30)
+    parser.add_argument("--every", type=int, default=30)
+    parser.add_argument("--shift", type=float, default=400.0, help="metres in x per replay")
+    parser.add_argument("--drive", type=Path, default=DEFAULT_DRIVE)
+    parser.add_argument("--poses-cache", type=Path,
+                        default=Path("/tmp/kitti360_drive_odometry.npy"))
+    parser.add_argument("--tile-voxels", type=int, default=None,
+                        help="integrator.free_space_tile_voxels (default: the config's)")
+    args = parser.parse_args()
+    if not (args.drive / "velodyne").is_dir():
+        sys.exit(f"{args.drive / 'velodyne'} not found: the benchmark needs the real KITTI-360 scans")
+    sequence = open_sequence(args.drive / "velodyne")
+    poses = odometry_poses(sequence, args.poses_cache)
+    scans = [sequence[k] for k in range(len(sequence))]
+    local = [scan.world_points(pose) for scan, pose in zip(scans, poses)]
+    config = IntegratorConfig()
+    update = {"pose_error": config.estimated_pose_error}
+    if args.tile_voxels is not None and "free_space_tile_voxels" in IntegratorConfig.model_fields:
+        update["free_space_tile_voxels"] = args.tile_voxels
+    config = config.model_copy(update=update)
+    rows = Rows()
+    with tempfile.TemporaryDirectory() as folder:
+        integrator = VoxelMapIntegrator(config, folder)
+        count = 0
+        for replay in range(args.replays):
+            shift = np.array([replay * args.shift, 0.0, 0.0])
+            for scan, pose, world in zip(scans, poses, local):
+                integrator.add_scan(count, world + shift, pose[:3, 3] + shift,
+                                    np.zeros(len(world), np.float32), scan.intensity,
+                                    timestamp=count * 0.1)
+                count += 1
+                if count % args.every == 0:
+                    rows.sample(count, len(integrator.index))
+        integrated = len(rows.rows)
+        reset = reset_peak()
+        integrator.integrate_free_space()
+        rows.sample("end of free space", len(integrator.index))
+        reset_peak()
+        moving = kept = labelled = 0
+        for chunk in integrator.streamed().chunks():
+            moving += int(chunk.moving.sum())
+            kept += len(chunk.moving)
+        for _index, labels in integrator.scan_labels():
+            labelled += int(labels.sum())
+        rows.sample("end of decision (metrics, labels, write)", len(integrator.index))
+    print(f"machine: {machine()}")
+    print("command: python " + " ".join(sys.argv))
+    print(f"scans {count:,}, voxels {len(integrator.index):,}, raw map points {kept:,} "
+          f"({moving:,} removed), points labelled moving {labelled:,}, d_p {config.pose_error}, peak reset per stage: {reset}")
+    print()
+    print("| scans read | RSS now [MB] | peak [MB] | voxels | elapsed [s] |")
+    print("|---|---:|---:|---:|---:|")
+    for label, now, peak, voxels, elapsed in rows.rows:
+        print(f"| {label} | {now:,.0f} | {peak:,.0f} | {voxels:,} | {elapsed:,.0f} |")
+    body = rows.rows[:integrated]
+    if len(body) >= 4:
+        (k0, r0, _, v0, _), (k1, r1, _, v1, _) = body[len(body) // 2], body[-1]
+        print(f"\nsecond half of integration: {(v1 - v0) / (k1 - k0):,.0f} voxels/scan, "
+              f"RSS {(r1 - r0) / (k1 - k0):+.3f} MB/scan, "
+              f"{(r1 - r0) * 2**20 / max(v1 - v0, 1):.0f} bytes per new voxel")
+        free = rows.rows[integrated]
+        print(f"free-space peak: {free[2] * 2**20 / free[3]:.0f} bytes per voxel "
+              f"(the whole process over its voxels)")
+
+
+if __name__ == "__main__":
+    main()
