@@ -5,11 +5,13 @@ held-out scans, and the guard's cells it saw into without a hit. All three are s
 scans, so the scans can be cast in any order and by any process: the build and the labeler
 process (once it has labelled every scan) claim small chunks of scans from one shared
 counter until none is left, and the tallies are added up. The result is the one-process
-result, exactly.
+result, exactly. The chunks go group by group (``tiles.FreeSpacePlan``): each process holds
+the tracked voxels of one group of tiles at a time.
 """
 
 from __future__ import annotations
 
+import os
 import pickle
 from pathlib import Path
 
@@ -19,7 +21,8 @@ from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.freespace import FreeSpace
 from staticmap.integrator.guard import PersistenceGuard
 from staticmap.integrator.store import read_points
-from staticmap.integrator.voxels import VoxelIndex
+from staticmap.integrator.tiles import FreeSpacePlan
+from staticmap.integrator.voxels import VoxelIndex, lookup_sorted
 
 CHUNK_SCANS = 2  # scans per claim: small, so the two processes end close together
 
@@ -57,21 +60,27 @@ class SharedClaims(LocalClaims):
 
 class FreeSpaceCaster:
     """Casts the rays of saved scans (``ScanStore`` files, ``origins`` in the same order) into
-    the tallies of one process."""
+    the tallies of one process, one group of tiles (``FreeSpacePlan``) at a time: a group's
+    tallies go to a file of the plan's folder when the caster moves on to the next group,
+    and ``finish`` (in the build's process) adds every process's files up."""
 
-    def __init__(self, config: IntegratorConfig, keys: np.ndarray, index: VoxelIndex,
-                 guard: PersistenceGuard, origins: np.ndarray):
-        self.config, self.keys, self.index, self.guard = config, keys, index, guard
+    def __init__(self, config: IntegratorConfig, index: VoxelIndex, guard: PersistenceGuard,
+                 origins: np.ndarray, plan: FreeSpacePlan):
+        self.config, self.index, self.guard, self.plan = config, index, guard, plan
         self.origins = np.asarray(origins, np.float64).reshape(-1, 3)
         self.guard.clear_free()
-        self.space = FreeSpace(keys, config)
+        self.group: int | None = None  # the group whose FreeSpace this caster holds
+        self.space: FreeSpace | None = None
+        self._members: tuple[np.ndarray, np.ndarray] | None = None  # (sorted keys, ids)
+        self._tag = f"{os.getpid()}-{id(self):x}"  # tells this caster's files apart
+        self._keys: np.ndarray | None = None
 
     @staticmethod
-    def save_setup(path: Path, config: IntegratorConfig, keys: np.ndarray, index: VoxelIndex,
-                   guard: PersistenceGuard, origins: np.ndarray) -> Path:
+    def save_setup(path: Path, config: IntegratorConfig, index: VoxelIndex,
+                   guard: PersistenceGuard, origins: np.ndarray, plan: FreeSpacePlan) -> Path:
         """What another process needs to build the same caster (``from_setup``)."""
         with open(path, "wb") as handle:
-            pickle.dump((config, keys, index, guard, origins), handle,
+            pickle.dump((config, index, guard, origins, plan), handle,
                         protocol=pickle.HIGHEST_PROTOCOL)
         return path
 
@@ -80,18 +89,41 @@ class FreeSpaceCaster:
         with open(path, "rb") as handle:
             return cls(*pickle.load(handle))
 
+    def _enter(self, group: int) -> None:
+        """Hold the FreeSpace of ``group`` (the former group's tallies saved first)."""
+        if group == self.group:
+            return
+        self._spill()
+        self._members = self.plan.members(self.index, group)
+        self.space, self.group = FreeSpace(self._members[0], self.config), group
+
+    def _spill(self) -> None:
+        if self.space is not None:
+            np.savez(self._file(self.group, self._tag), free=self.space.free_scans,
+                     held_out=self.space.held_out_scans)
+        self.space = self.group = self._members = None
+
+    def _file(self, group: int, tag: str) -> Path:
+        return self.plan.folder / f"free_space_group{group:05d}_{tag}.npz"
+
     def cast(self, files: list[Path], held_out: list[bool], claims: LocalClaims,
              progress=None) -> int:
         """Cast the scans of every chunk this process claims; returns the scans cast."""
-        chunks = -(-len(files) // CHUNK_SCANS)
         cast = 0
-        while (chunk := claims.claim(chunks)) is not None:
-            for position in range(chunk * CHUNK_SCANS, min(len(files), (chunk + 1) * CHUNK_SCANS)):
+        if self._keys is None:
+            self._keys = self.index.keys_by_id()  # the scans' hits, by voxel id
+        while (chunk := claims.claim(len(self.plan.chunks))) is not None:
+            group, positions = self.plan.chunk(chunk)
+            self._enter(group)
+            occupied = self._members[0]
+            for position in positions.tolist():
                 points, voxel = read_points(files[position])  # one scan, memory-mapped
                 origin = self.origins[position]
-                seen = self.space.add_scan(origin, points, self.keys[voxel], held_out[position])
+                seen = self.space.add_scan(origin, points, self._keys[voxel],
+                                           held_out[position])
                 if not held_out[position]:  # occupied voxels seen free: something was, is not
-                    seen = seen[self.index.lookup(seen) >= 0]
+                    # (this group's only: each guard cell is counted in one group)
+                    seen = seen[lookup_sorted(occupied, seen) >= 0]
                     self.guard.add_free(points, seen, self.config.voxel_size)
                 cast += 1
                 if progress is not None:
@@ -99,11 +131,33 @@ class FreeSpaceCaster:
         return cast
 
     def tallies(self) -> dict[str, np.ndarray]:
-        return {"free": self.space.free_scans, "held_out": self.space.held_out_scans,
-                "guard": self.guard.free_scans}
+        """This process's guard tally (its groups' tallies are in the plan's folder)."""
+        self._spill()
+        return {"guard": self.guard.free_scans}
 
     def add(self, tallies: dict[str, np.ndarray]) -> None:
         """Add another process's tallies (same setup) to this one's."""
-        self.space.free_scans += tallies["free"]
-        self.space.held_out_scans += tallies["held_out"]
         self.guard.free_scans += tallies["guard"]
+
+    def finish(self, held_out: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """Per voxel id: void, and void by the held-out scans (when ``held_out``), from every
+        process's tallies of every group."""
+        void = np.zeros(len(self.index), bool)
+        held_out_void = np.zeros(len(self.index), bool) if held_out else None
+        for group in range(self.plan.count):
+            if group == self.group:
+                space, ids = self.space, self._members[1]
+            else:
+                keys, ids = self.plan.members(self.index, group)
+                space = FreeSpace(keys, self.config, cast=False)
+            for path in sorted(self.plan.folder.glob(self._file(group, "*").name)):
+                with np.load(path) as other:
+                    space.free_scans += other["free"]
+                    space.held_out_scans += other["held_out"]
+                path.unlink()
+            void[ids] = space.void()
+            if held_out:
+                held_out_void[ids] = space.void(held_out=True)
+            del space
+        self.space = self.group = self._members = self._keys = None
+        return void, held_out_void

@@ -89,6 +89,13 @@ class IntegratorConfig(BaseModel):
     free_space_range: float = Field(60.0, gt=0.0, description="free space is marked up to this range")
     ray_step: float = Field(1.0, gt=0.0, le=1.0, description="ray sample spacing, in voxel sizes")
     ray_stride: int = Field(1, ge=1, description="cast every n-th ray of a scan")
+    free_space_tile_voxels: int = Field(
+        4_000_000, ge=1, description="occupied voxels whose free space is tracked at once: the "
+        "pass runs over groups of 19.2 m tiles of at most this many voxels, each cast by the "
+        "scans within free_space_range of it (a few hundred bytes a voxel at d_p = 2, so about "
+        "1.5 GB at the peak). A drive around a few blocks (2.8 M voxels after 2,000 scans of "
+        "soak_build) stays one group, cast once; a drive through new streets is cut into "
+        "groups, and a scan near a group border is cast for each group it reaches")
     chunk_samples: int = Field(
         500_000, ge=10_000,
         description="ray samples processed at once (bounds memory; smaller chunks stay in cache)",

@@ -38,16 +38,19 @@ def dilate(keys: np.ndarray, radius: int) -> np.ndarray:
 
 
 class FreeSpace:
-    def __init__(self, occupied_keys: np.ndarray, config: IntegratorConfig):
+    def __init__(self, occupied_keys: np.ndarray, config: IntegratorConfig, cast: bool = True):
+        """``cast`` False: only the tracked voxels and their tallies (to decide ``void`` from
+        tallies cast elsewhere), no block table."""
         self.config = config
         self.occupied = occupied_keys  # key per voxel id
         self.tracked = dilate(occupied_keys, config.pose_error)  # sorted
         self.free_scans = np.zeros(len(self.tracked), np.int32)
         self.held_out_scans = np.zeros(len(self.tracked), np.int32)
-        self.blocks = BlockSet(self.tracked)  # tells tracked samples apart without a search
-        # One flag per block-table slot: a scan's tracked samples, deduplicated by marking
-        # instead of sorting every chunk's samples (all False between scans).
-        self._marks = np.zeros(len(self.blocks.table), bool)
+        if cast:
+            self.blocks = BlockSet(self.tracked)  # tells tracked samples apart without a search
+            # One flag per block-table slot: a scan's tracked samples, deduplicated by marking
+            # instead of sorting every chunk's samples (all False between scans).
+            self._marks = np.zeros(len(self.blocks.table), bool)
 
     def add_scan(self, origin: np.ndarray, points: np.ndarray, hit_keys: np.ndarray,
                  held_out: bool = False) -> np.ndarray:

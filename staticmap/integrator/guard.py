@@ -50,7 +50,7 @@ class PersistenceGuard:
         if self._origin is not None:
             self.odometer += float(np.linalg.norm(origin - self._origin))
         self._origin = origin
-        cells = np.unique(self.cells.insert(self._cell_keys(world_points)))
+        cells = np.unique(self.cells.insert(self.cell_keys(world_points)))
         new = len(self.cells) - len(self.hit_scans)
         if new > 0:
             self.hit_scans = np.concatenate([self.hit_scans, np.zeros(new, np.int32)])
@@ -71,11 +71,12 @@ class PersistenceGuard:
         if len(self.free_scans) < len(self.hit_scans):
             self.free_scans = np.zeros(len(self.hit_scans), np.int32)
         seen = self.cell_of_voxels(seen_keys, voxel_size)
-        hit = self.cells.lookup(self._cell_keys(world_points))
+        hit = self.cells.lookup(self.cell_keys(world_points))
         seen = np.setdiff1d(seen[seen >= 0], hit)  # unique; a hit cell counts as hit
         self.free_scans[seen] += 1
 
-    def _cell_keys(self, points: np.ndarray) -> np.ndarray:
+    def cell_keys(self, points: np.ndarray) -> np.ndarray:
+        """Key of the guard cell of each point (world frame, metres)."""
         return voxel_keys(np.asarray(points, np.float64) / self._edges, 1.0)
 
     def viewpoint_change(self, cell: np.ndarray) -> np.ndarray:
@@ -89,7 +90,7 @@ class PersistenceGuard:
     def cell_of_voxels(self, voxel_keys_: np.ndarray, voxel_size: float) -> np.ndarray:
         """Cell id of each map voxel (by its centre); -1 where no scan hit the cell."""
         centres = (unpack(voxel_keys_) + 0.5) * voxel_size
-        return self.cells.lookup(self._cell_keys(centres))
+        return self.cells.lookup(self.cell_keys(centres))
 
     CHUNK_VOXELS = 1 << 18  # voxels decided at once: the temporaries cost ~170 bytes a voxel
 

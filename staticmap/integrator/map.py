@@ -9,12 +9,13 @@ from pathlib import Path
 import numpy as np
 
 from staticmap.integrator.cap import VoxelCap
-from staticmap.integrator.casting import FreeSpaceCaster, LocalClaims
+from staticmap.integrator.casting import CHUNK_SCANS, FreeSpaceCaster, LocalClaims
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.guard import PersistenceGuard
 from staticmap.integrator.keys import voxel_keys
 from staticmap.integrator.result import MapResult, StreamedMap
 from staticmap.integrator.store import ScanStore
+from staticmap.integrator.tiles import FreeSpacePlan
 from staticmap.integrator.voxels import VoxelIndex
 from staticmap.scan import DEFAULT_SCAN_PERIOD_S
 
@@ -102,18 +103,22 @@ class VoxelMapIntegrator:
         ``helper`` (a ``LabelerProcess``) casts a share of the scans in its own process, once
         it has labelled every scan; the result is the same.
         """
-        keys = self.index.keys_by_id()
         held_out = [self.held_out(position) for position in range(len(self.scans))]
         self.held_out_count = int(sum(held_out))
         files = [self.store.scan_file(index) for index in self.scans]
         origins = np.array([self.store.origins[index] for index in self.scans]).reshape(-1, 3)
+        plan = FreeSpacePlan(self.config, self.index, self.guard, origins, self.work_dir,
+                             CHUNK_SCANS)
+        if plan.count > 1:
+            logger.info("free space: %d groups of tiles, %d scan casts for %d scans",
+                        plan.count, sum(len(s) for s in plan.scans), len(self.scans))
         claims = LocalClaims()
         if helper is not None:  # the task first: the helper builds its caster meanwhile
             setup = FreeSpaceCaster.save_setup(self.work_dir / "free_space_setup.pkl",
-                                               self.config, keys, self.index, self.guard,
-                                               origins)
+                                               self.config, self.index, self.guard, origins,
+                                               plan)
             claims = helper.cast(setup, files, held_out)
-        caster = FreeSpaceCaster(self.config, keys, self.index, self.guard, origins)
+        caster = FreeSpaceCaster(self.config, self.index, self.guard, origins, plan)
         caster.cast(files, held_out, claims, progress)
         if helper is not None:
             tallies = helper.cast_result()
@@ -121,9 +126,7 @@ class VoxelMapIntegrator:
                 caster.add(tallies)
                 if progress is not None:
                     progress.update(int(tallies["scans"]))
-        space = caster.space
-        self.void = space.void()
-        self.held_out_void = space.void(held_out=True) if self.held_out_count else None
+        self.void, self.held_out_void = caster.finish(held_out=self.held_out_count > 0)
         self.decide_guard()
         logger.info("free space: %d of %d voxels seen through", int(self.void.sum()), len(self.void))
         return self.void
@@ -134,8 +137,9 @@ class VoxelMapIntegrator:
         if not self.config.guard.enabled or self.void is None:
             self.guarded = np.zeros(len(self.index), bool)
         else:
-            keys = self.index.keys_by_id()
-            self.guarded = self.guard.persistent(keys, self.config.voxel_size)
+            keys, ids = self.index.sorted_keys()  # no second copy of the keys, by id
+            self.guarded = np.zeros(len(self.index), bool)
+            self.guarded[ids] = self.guard.persistent(keys, self.config.voxel_size)
             logger.info("persistence guard: %d of %d voxels persistent",
                         int(self.guarded.sum()), len(self.guarded))
         return self.guarded
