@@ -103,7 +103,13 @@ def main() -> None:
     print(f"machine: {machine()}")
     print("command: python " + " ".join(sys.argv))
     print(f"scans {count:,}, voxels {len(integrator.index):,}, raw map points {kept:,} "
-          f"({moving:,} removed), points labelled moving {labelled:,}, d_p {config.pose_error}, peak reset per stage: {reset}")
+          f"({moving:,} removed), points labelled moving {labelled:,}, d_p {config.pose_error}, "
+          f"peak reset per stage: {reset}")
+    held_out = integrator.held_out_void
+    print(f"check: void voxels {int(integrator.void.sum()):,}, held-out void "
+          f"{0 if held_out is None else int(held_out.sum()):,}, guarded {int(integrator.guarded.sum()):,}, "
+          f"guard seen-free tally {int(integrator.guard.free_scans.sum()):,}, "
+          f"free_space_tile_voxels {getattr(config, 'free_space_tile_voxels', None)}")
     print()
     print("| scans read | RSS now [MB] | peak [MB] | voxels | elapsed [s] |")
     print("|---|---:|---:|---:|---:|")

@@ -48,6 +48,8 @@ def test_delta_index_gives_the_plain_index_ids(monkeypatch, seed):
             by_id = np.empty(len(plain.keys), np.int64)
             by_id[plain.ids] = plain.keys
             np.testing.assert_array_equal(index.keys_by_id(), by_id)
+            some = rng.integers(0, len(by_id), 50) if len(by_id) else np.zeros(0, int)
+            np.testing.assert_array_equal(index.keys_of(some), by_id[some])
         if step == 150:  # a pickled copy (the free-space setup) goes on the same
             index = pickle.loads(pickle.dumps(index))
     keys, ids = index.sorted_keys()
@@ -56,3 +58,19 @@ def test_delta_index_gives_the_plain_index_ids(monkeypatch, seed):
     more = np.arange(10**6, 10**6 + 300)  # a view from sorted_keys is alive: grows by a copy
     np.testing.assert_array_equal(index.insert(more), plain.insert(more))
     np.testing.assert_array_equal(keys, plain.keys[:len(keys)])
+
+
+@pytest.mark.parametrize("radius", [1, 2])
+def test_dilate_in_slabs_gives_the_whole_dilation(monkeypatch, radius):
+    from staticmap.integrator import freespace
+    from staticmap.integrator.keys import pack
+
+    rng = np.random.default_rng(radius)
+    # clusters of voxels along x (some x planes with many keys, gaps wider than 2r between)
+    coordinates = np.concatenate([rng.integers(-40, 40, (3000, 3)),
+                                  np.c_[np.full(500, 7), rng.integers(-30, 30, (500, 2))],
+                                  rng.integers(200, 260, (800, 3))])
+    keys = pack(coordinates)
+    whole = freespace._dilate(np.unique(keys), radius)
+    monkeypatch.setattr(freespace, "DILATE_CHUNK", 97)
+    np.testing.assert_array_equal(freespace.dilate(keys, radius), whole)

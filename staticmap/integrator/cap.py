@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from staticmap.integrator.config import IntegratorConfig
+from staticmap.integrator.voxels import grown
 
 _MASKS = {1: np.uint8, 2: np.uint8, 3: np.uint32, 4: np.uint64}  # cap_cells -> bits per voxel
 
@@ -26,10 +27,10 @@ class VoxelCap:
         self.used = np.zeros(0, _MASKS.get(self.cells, np.uint8))  # sub-cells holding one
 
     def _grow(self, size: int) -> None:
-        extra = size - len(self.point_count)
-        if extra > 0:
-            self.point_count = np.concatenate([self.point_count, np.zeros(extra, np.int32)])
-            self.used = np.concatenate([self.used, np.zeros(extra, self.used.dtype)])
+        if size > len(self.point_count):  # spare capacity, grown in place: no copy per scan
+            capacity = max(size, len(self.point_count) * 3 // 2)
+            self.point_count = grown(self.point_count, capacity)
+            self.used = grown(self.used, capacity)
 
     def keep(self, ids: np.ndarray, points: np.ndarray, voxels: int) -> np.ndarray:
         """Which points (voxel ``ids``) the map keeps; counts them. ``voxels``: the index size."""

@@ -73,7 +73,6 @@ class FreeSpaceCaster:
         self.space: FreeSpace | None = None
         self._members: tuple[np.ndarray, np.ndarray] | None = None  # (sorted keys, ids)
         self._tag = f"{os.getpid()}-{id(self):x}"  # tells this caster's files apart
-        self._keys: np.ndarray | None = None
 
     @staticmethod
     def save_setup(path: Path, config: IntegratorConfig, index: VoxelIndex,
@@ -110,8 +109,6 @@ class FreeSpaceCaster:
              progress=None) -> int:
         """Cast the scans of every chunk this process claims; returns the scans cast."""
         cast = 0
-        if self._keys is None:
-            self._keys = self.index.keys_by_id()  # the scans' hits, by voxel id
         while (chunk := claims.claim(len(self.plan.chunks))) is not None:
             group, positions = self.plan.chunk(chunk)
             self._enter(group)
@@ -119,7 +116,7 @@ class FreeSpaceCaster:
             for position in positions.tolist():
                 points, voxel = read_points(files[position])  # one scan, memory-mapped
                 origin = self.origins[position]
-                seen = self.space.add_scan(origin, points, self._keys[voxel],
+                seen = self.space.add_scan(origin, points, self.index.keys_of(voxel),
                                            held_out[position])
                 if not held_out[position]:  # occupied voxels seen free: something was, is not
                     # (this group's only: each guard cell is counted in one group)
@@ -159,5 +156,5 @@ class FreeSpaceCaster:
             if held_out:
                 held_out_void[ids] = space.void(held_out=True)
             del space
-        self.space = self.group = self._members = self._keys = None
+        self.space = self.group = self._members = None
         return void, held_out_void

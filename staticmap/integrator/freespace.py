@@ -16,20 +16,52 @@ import numpy as np
 
 from staticmap.integrator.blocks import BlockSet
 from staticmap.integrator.config import IntegratorConfig
-from staticmap.integrator.keys import AXIS_STEPS, neighbour_offsets
+from staticmap.integrator.keys import AXIS_STEPS, X_SHIFT, neighbour_offsets
 from staticmap.integrator.rays import free_space_voxels
-from staticmap.integrator.voxels import lookup_sorted
+from staticmap.integrator.voxels import grown, lookup_sorted
+
+
+DILATE_CHUNK = 1 << 18  # input keys dilated at once: the copies of a whole map cost ~390 B a key
 
 
 def dilate(keys: np.ndarray, radius: int) -> np.ndarray:
     """Sorted unique keys of the (2r+1)^3 neighbourhoods of ``keys``.
+
+    In slabs of x (the keys' most significant field): the output keys of the slab [low, high)
+    come from the input keys with x in [low - r, high + r), a contiguous run of the sorted
+    input, so each slab is dilated alone and the slabs' outputs, disjoint and in order, are
+    appended to one array grown in place: the temporaries follow the slab, not the map.
+    """
+    keys = np.unique(keys)
+    if not radius or len(keys) <= DILATE_CHUNK:
+        return _dilate(keys, radius)
+    x = keys >> X_SHIFT  # monotone in the key (the packed coordinates are non-negative)
+    out, size = np.empty(0, np.int64), 0
+    low, position = int(x[0]) - radius, 0
+    while position < len(keys):
+        stop = min(position + DILATE_CHUNK, len(keys))
+        high = int(x[stop]) if stop < len(keys) else int(x[-1]) + radius + 1
+        high = max(high, int(x[position]) + 1)  # a slab holds at least one x
+        stop = int(np.searchsorted(x, high))
+        first, last = np.searchsorted(x, [low - radius, high + radius])
+        part = _dilate(keys[first:last], radius)
+        part = part[np.searchsorted(part, low << X_SHIFT):np.searchsorted(part, high << X_SHIFT)]
+        if size + len(part) > len(out):
+            out = grown(out, max(size + len(part), len(out) * 3 // 2))
+        out[size:size + len(part)] = part
+        size += len(part)
+        low, position = high, stop
+    return grown(out, size)  # the spare capacity back (realloc)
+
+
+def _dilate(keys: np.ndarray, radius: int) -> np.ndarray:
+    """``dilate`` of sorted unique keys, all at once.
 
     One axis at a time (the cube is a product of three segments): each step merges 2r+1
     shifted copies of its sorted input. The copies are sorted runs, which a stable sort
     (timsort) merges in O(n log(2r+1)) instead of sorting from scratch: 2-3x faster than
     ``np.unique`` at d_p = 2, the setting of every build with estimated poses.
     """
-    keys = np.unique(keys)
     for step in AXIS_STEPS if radius else ():
         merged = np.concatenate([keys + d * step for d in range(-radius, radius + 1)])
         merged.sort(kind="stable")  # in place: one copy of the 2r+1 copies, not two

@@ -27,7 +27,7 @@ import numpy as np
 
 from staticmap.integrator.config import PersistenceGuardConfig
 from staticmap.integrator.keys import unpack, voxel_keys
-from staticmap.integrator.voxels import VoxelIndex
+from staticmap.integrator.voxels import VoxelIndex, grown
 
 
 class PersistenceGuard:
@@ -35,13 +35,32 @@ class PersistenceGuard:
         self.config = config
         self._edges = np.array([config.cell_size, config.cell_size, config.cell_height])
         self.cells = VoxelIndex()
-        self.hit_scans = np.zeros(0, np.int32)
+        # Per cell (with spare capacity past len(self.cells), grown in place): scans that hit
+        # it, and the scan numbers of its first and last hit (8 bytes instead of the 80 of the
+        # state itself: the state is kept once per scan, in ``_states``).
+        self._hit_scans = np.zeros(0, np.int32)
+        self._first_scan = np.zeros(0, np.int32)
+        self._last_scan = np.zeros(0, np.int32)
         self.free_scans = np.zeros(0, np.int32)  # scans that saw into a cell and did not hit it
-        # time (s), odometer (m) and sensor origin (x, y, z) at each cell's first and last hit
-        self.first = np.zeros((0, 5))
-        self.last = np.zeros((0, 5))
+        # time (s), odometer (m) and sensor origin (x, y, z) of each scan added
+        self._states = np.zeros((0, 5))
+        self.scans = 0
         self.odometer = 0.0
         self._origin: np.ndarray | None = None
+
+    @property
+    def hit_scans(self) -> np.ndarray:
+        return self._hit_scans[:len(self.cells)]
+
+    @property
+    def first(self) -> np.ndarray:
+        """(time, odometer, origin x, y, z) at each cell's first hit."""
+        return self._states[self._first_scan[:len(self.cells)]]
+
+    @property
+    def last(self) -> np.ndarray:
+        """The same at each cell's last hit."""
+        return self._states[self._last_scan[:len(self.cells)]]
 
     def add_scan(self, world_points: np.ndarray, origin: np.ndarray, timestamp: float) -> None:
         """Record which cells this scan hits (once per cell), at this time, sensor travel and
@@ -50,26 +69,28 @@ class PersistenceGuard:
         if self._origin is not None:
             self.odometer += float(np.linalg.norm(origin - self._origin))
         self._origin = origin
+        before = len(self.cells)
         cells = np.unique(self.cells.insert(self.cell_keys(world_points)))
-        new = len(self.cells) - len(self.hit_scans)
-        if new > 0:
-            self.hit_scans = np.concatenate([self.hit_scans, np.zeros(new, np.int32)])
-            self.first = np.concatenate([self.first, np.full((new, 5), np.nan)])
-            self.last = np.concatenate([self.last, np.zeros((new, 5))])
-        now = (float(timestamp), self.odometer, *origin)
-        unseen = self.hit_scans[cells] == 0
-        self.first[cells[unseen]] = now
-        self.last[cells] = now
-        self.hit_scans[cells] += 1
+        if len(self.cells) > len(self._hit_scans):
+            capacity = max(len(self.cells), len(self._hit_scans) * 3 // 2)
+            self._hit_scans, self._first_scan, self._last_scan = (
+                grown(a, capacity) for a in (self._hit_scans, self._first_scan, self._last_scan))
+        if self.scans >= len(self._states):
+            self._states = np.resize(self._states, (max(16, 2 * len(self._states)), 5))
+        self._states[self.scans] = (float(timestamp), self.odometer, *origin)
+        self._first_scan[cells[cells >= before]] = self.scans  # new cells: first hit now
+        self._last_scan[cells] = self.scans
+        self._hit_scans[cells] += 1
+        self.scans += 1
 
     def clear_free(self) -> None:
         """Forget the seen-free counts (before a free-space pass)."""
-        self.free_scans = np.zeros(len(self.hit_scans), np.int32)
+        self.free_scans = np.zeros(len(self.cells), np.int32)
 
     def add_free(self, world_points: np.ndarray, seen_keys: np.ndarray, voxel_size: float) -> None:
         """Count the cells a scan saw into (voxels of them seen free) without hitting them."""
-        if len(self.free_scans) < len(self.hit_scans):
-            self.free_scans = np.zeros(len(self.hit_scans), np.int32)
+        if len(self.free_scans) < len(self.cells):
+            self.free_scans = np.zeros(len(self.cells), np.int32)
         seen = self.cell_of_voxels(seen_keys, voxel_size)
         hit = self.cells.lookup(self.cell_keys(world_points))
         seen = np.setdiff1d(seen[seen >= 0], hit)  # unique; a hit cell counts as hit
@@ -79,10 +100,16 @@ class PersistenceGuard:
         """Key of the guard cell of each point (world frame, metres)."""
         return voxel_keys(np.asarray(points, np.float64) / self._edges, 1.0)
 
-    def viewpoint_change(self, cell: np.ndarray) -> np.ndarray:
-        """Degrees between the directions the cell was seen from at its first and last hit."""
-        centre = (unpack(self.cells.keys_by_id()[cell]) + 0.5) * self._edges
-        a, b = centre - self.first[cell, 2:], centre - self.last[cell, 2:]
+    def viewpoint_change(self, cell: np.ndarray, cell_keys: np.ndarray | None = None
+                         ) -> np.ndarray:
+        """Degrees between the directions the cell was seen from at its first and last hit
+        (``cell_keys``: the keys of ``cell``, when the caller has them)."""
+        if cell_keys is None:
+            cell_keys = self.cells.keys_by_id()[cell]
+        centre = (unpack(cell_keys) + 0.5) * self._edges
+        first = self._states[self._first_scan[cell]]
+        last = self._states[self._last_scan[cell]]
+        a, b = centre - first[:, 2:], centre - last[:, 2:]
         cos = (a * b).sum(1) / np.maximum(np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1),
                                           1e-9)
         return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
@@ -104,15 +131,17 @@ class PersistenceGuard:
 
     def _persistent(self, voxel_keys_: np.ndarray, voxel_size: float) -> np.ndarray:
         config = self.config
-        cell = self.cell_of_voxels(voxel_keys_, voxel_size)
+        cell_keys = self.cell_keys((unpack(voxel_keys_) + 0.5) * voxel_size)  # by centre
+        cell = self.cells.lookup(cell_keys)
         known = cell >= 0
         result = np.zeros(len(cell), bool)
-        cell = cell[known]
-        hits = self.hit_scans[cell]
+        cell, cell_keys = cell[known], cell_keys[known]
+        hits = self._hit_scans[cell]
         free = self.free_scans[cell] if len(self.free_scans) else np.zeros(len(cell))
-        span = self.last[cell] - self.first[cell]  # (time, travel)
+        span = (self._states[self._last_scan[cell], :2]
+                - self._states[self._first_scan[cell], :2])  # (time, travel)
         result[known] = ((hits >= config.min_hit_scans)
                          & (hits >= config.min_hit_ratio * (hits + free))
                          & (span[:, 0] >= config.min_span) & (span[:, 1] >= config.min_travel))
-        result[known] &= self.viewpoint_change(cell) >= config.min_viewpoint_change
+        result[known] &= self.viewpoint_change(cell, cell_keys) >= config.min_viewpoint_change
         return result

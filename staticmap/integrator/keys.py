@@ -14,6 +14,7 @@ _OFFSET = 1 << (_BITS - 1)
 _LIMIT = _OFFSET - 1
 COORDINATE_LIMIT = _LIMIT  # the largest |voxel coordinate| a key holds
 AXIS_STEPS = (1 << (2 * _BITS), 1 << _BITS, 1)  # key change of one voxel along x, y, z
+X_SHIFT = 2 * _BITS  # key >> X_SHIFT: the packed x field (x + offset), monotone in the key
 
 
 # Voxel coordinates as three integer arrays (i, j, k), one entry per voxel.

@@ -25,6 +25,7 @@ class VoxelIndex:
         self._size = 0
         self._delta_keys = np.empty(0, np.int64)  # sorted, not in the main array
         self._delta_ids = np.empty(0, np.int32)
+        self._positions: np.ndarray | None = None  # per id: its sorted position (keys_of)
 
     def __len__(self) -> int:
         return self._size + len(self._delta_keys)
@@ -33,6 +34,7 @@ class VoxelIndex:
         """Pickled without the spare capacity."""
         state = dict(self.__dict__)
         state["_keys"], state["_ids"] = self._keys[:self._size], self._ids[:self._size]
+        state["_positions"] = None
         return state
 
     def __setstate__(self, state: dict) -> None:
@@ -49,6 +51,7 @@ class VoxelIndex:
             raise OverflowError(f"more than {MAX_VOXELS} voxels: the index's ids are int32")
         ids[new] = np.arange(len(self), len(self) + count)
         if count:
+            self._positions = None
             positions = np.searchsorted(self._delta_keys, unique[new])
             self._delta_keys = np.insert(self._delta_keys, positions, unique[new])
             self._delta_ids = np.insert(self._delta_ids, positions, ids[new].astype(np.int32))
@@ -63,7 +66,7 @@ class VoxelIndex:
         size, total = self._size, self._size + len(keys)
         if total > len(self._keys):
             capacity = max(total, len(self._keys) * 3 // 2, 1024)
-            self._keys, self._ids = _grown(self._keys, capacity), _grown(self._ids, capacity)
+            self._keys, self._ids = grown(self._keys, capacity), grown(self._ids, capacity)
         delta_positions = np.searchsorted(self._keys[:size], keys) + np.arange(len(keys))
         for stop in range(size, 0, -self.MERGE_CHUNK):
             start = max(0, stop - self.MERGE_CHUNK)
@@ -90,6 +93,18 @@ class VoxelIndex:
             self._merge()
         return self._keys[:self._size], self._ids[:self._size]
 
+    def keys_of(self, ids: np.ndarray) -> np.ndarray:
+        """The keys of voxel ``ids``, by the position of each id in the sorted keys (int32, 4
+        bytes a voxel, kept until the next insert; half of ``keys_by_id``)."""
+        keys, sorted_ids = self.sorted_keys()
+        if self._positions is None or len(self._positions) != len(keys):
+            self._positions = np.empty(len(keys), np.int32)
+            for start in range(0, len(keys), self.MERGE_CHUNK):
+                part = slice(start, start + self.MERGE_CHUNK)
+                self._positions[sorted_ids[part]] = np.arange(start, start + len(keys[part]),
+                                                              dtype=np.int32)
+        return keys[self._positions[ids]]
+
     def keys_by_id(self) -> np.ndarray:
         """The key of every voxel, indexed by voxel id."""
         keys = np.empty(len(self), np.int64)
@@ -98,17 +113,18 @@ class VoxelIndex:
         return keys
 
 
-def _grown(array: np.ndarray, capacity: int) -> np.ndarray:
-    """``array`` with room for ``capacity`` entries: resized in place (realloc) when nothing
-    else refers to it (numpy checks), else copied."""
+def grown(array: np.ndarray, capacity: int) -> np.ndarray:
+    """``array`` resized to ``capacity`` entries (1-D; kept entries first, new ones zero): in
+    place (realloc) when nothing else refers to it (numpy checks), else copied."""
     try:
         array.resize(capacity)
         return array
     except ValueError:  # a view of it is alive (sorted_keys' caller), or it does not own its data
         pass
-    grown = np.empty(capacity, array.dtype)
-    grown[:len(array)] = array
-    return grown
+    copy = np.zeros(capacity, array.dtype)
+    kept = min(capacity, len(array))
+    copy[:kept] = array[:kept]
+    return copy
 
 
 def lookup_sorted(sorted_keys: np.ndarray, keys: np.ndarray, values: np.ndarray | None = None
