@@ -141,9 +141,11 @@ class FreeSpaceCaster:
         process's tallies of every group."""
         void = np.zeros(len(self.index), bool)
         held_out_void = np.zeros(len(self.index), bool) if held_out else None
-        for group in range(self.plan.count):
+        held = [] if self.group is None else [self.group]  # first: then its memory goes back
+        for group in held + [g for g in range(self.plan.count) if g not in held]:
             if group == self.group:
                 space, ids = self.space, self._members[1]
+                self.space = self.group = self._members = None
             else:
                 keys, ids = self.plan.members(self.index, group)
                 space = FreeSpace(keys, self.config, cast=False)
@@ -156,5 +158,4 @@ class FreeSpaceCaster:
             if held_out:
                 held_out_void[ids] = space.void(held_out=True)
             del space
-        self.space = self.group = self._members = None
         return void, held_out_void
