@@ -27,6 +27,8 @@ from staticmap.integrator.voxels import VoxelIndex
 
 TILE_CELL_BITS = 6  # tiles of 64 x 64 guard cells: 19.2 m with 0.3 m cells
 CHUNK_VOXELS = 1 << 20  # voxels given a tile at once (bounds the temporaries)
+SPREAD = 4  # a group's box of tiles may hold this many times its tiles ...
+MIN_BOX_TILES = 64  # ... or 8 x 8 tiles (154 m: wider than the sensor's reach, few border casts)
 
 
 class FreeSpacePlan:
@@ -94,19 +96,27 @@ def _tile_axes(tiles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _group(tiles: np.ndarray, counts: np.ndarray, budget: int) -> np.ndarray:
-    """Group number of each tile: tiles in z-order, a new group when the budget is full
-    (a tile over the budget is a group of its own)."""
+    """Group number of each tile: tiles in z-order, a new group when the budget is full or
+    when the next tile would spread the group's box over more than ``SPREAD`` times its tiles
+    (at least ``MIN_BOX_TILES``): the block table's grid covers the group's box, 5 bytes a
+    0.8 m block, so a group of distant tiles (z-order jumps across a gap) would pay for the
+    empty space between them. A tile over the budget is a group of its own."""
     if not len(tiles):
         return np.zeros(0, np.int64)
     i, j = _tile_axes(tiles)
     order = np.argsort(_morton(i - i.min(), j - j.min()), kind="stable")
     groups = np.empty(len(tiles), np.int64)
-    group, filled = 0, 0
+    group, filled, members, box = 0, 0, 0, None
     for tile, count in zip(order.tolist(), counts[order].tolist()):
-        if filled and filled + count > budget:
-            group, filled = group + 1, 0
+        ti, tj = int(i[tile]), int(j[tile])
+        grown_box = (ti, ti, tj, tj) if box is None else (
+            min(box[0], ti), max(box[1], ti), min(box[2], tj), max(box[3], tj))
+        area = (grown_box[1] - grown_box[0] + 1) * (grown_box[3] - grown_box[2] + 1)
+        if filled and (filled + count > budget
+                       or area > max(MIN_BOX_TILES, SPREAD * (members + 1))):
+            group, filled, members, grown_box = group + 1, 0, 0, (ti, ti, tj, tj)
         groups[tile] = group
-        filled += count
+        filled, members, box = filled + count, members + 1, grown_box
     return groups
 
 
