@@ -18,6 +18,7 @@ scan and bytes per voxel.
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 import tempfile
 import time
@@ -64,6 +65,8 @@ def main() -> None:
     parser.add_argument("--tile-voxels", type=int, default=None,
                         help="integrator.free_space_tile_voxels (default: the config's)")
     args = parser.parse_args()
+    logging.basicConfig(level=logging.WARNING)
+    logging.getLogger("staticmap.integrator.map").setLevel(logging.INFO)  # the groups of tiles
     if not (args.drive / "velodyne").is_dir():
         sys.exit(f"{args.drive / 'velodyne'} not found: the benchmark needs the real KITTI-360 scans")
     sequence = open_sequence(args.drive / "velodyne")
