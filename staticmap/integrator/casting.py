@@ -139,6 +139,7 @@ class FreeSpaceCaster:
     def finish(self, held_out: bool) -> tuple[np.ndarray, np.ndarray | None]:
         """Per voxel id: void, and void by the held-out scans (when ``held_out``), from every
         process's tallies of every group."""
+        self.index.forget_positions()  # the casting is over
         void = np.zeros(len(self.index), bool)
         held_out_void = np.zeros(len(self.index), bool) if held_out else None
         held = [] if self.group is None else [self.group]  # first: then its memory goes back

@@ -90,12 +90,13 @@ class IntegratorConfig(BaseModel):
     ray_step: float = Field(1.0, gt=0.0, le=1.0, description="ray sample spacing, in voxel sizes")
     ray_stride: int = Field(1, ge=1, description="cast every n-th ray of a scan")
     free_space_tile_voxels: int = Field(
-        4_000_000, ge=1, description="occupied voxels whose free space is tracked at once: the "
+        3_000_000, ge=1, description="occupied voxels whose free space is tracked at once: the "
         "pass runs over groups of 19.2 m tiles of at most this many voxels, each cast by the "
-        "scans within free_space_range of it (a few hundred bytes a voxel at d_p = 2, so about "
-        "1.5 GB at the peak). A drive around a few blocks (2.8 M voxels after 2,000 scans of "
-        "soak_build) stays one group, cast once; a drive through new streets is cut into "
-        "groups, and a scan near a group border is cast for each group it reaches")
+        "scans within free_space_range of it. A group costs about 210 bytes a voxel at d_p = 2 "
+        "(0.63 GB at 3 M, on top of the map's 32 bytes a voxel: under 2 GB for 36 M voxels, a "
+        "4,541-scan drive through new streets); a drive around a few blocks (2.6-2.8 M voxels "
+        "in soak_build's 600 and 2,000 scans) stays one group, cast once, while a smaller budget "
+        "would cast most of its scans once per group")
     chunk_samples: int = Field(
         500_000, ge=10_000,
         description="ray samples processed at once (bounds memory; smaller chunks stay in cache)",

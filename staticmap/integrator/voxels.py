@@ -105,6 +105,10 @@ class VoxelIndex:
                                                               dtype=np.int32)
         return keys[self._positions[ids]]
 
+    def forget_positions(self) -> None:
+        """Free the inverse permutation of ``keys_of`` (4 bytes a voxel) until it is asked again."""
+        self._positions = None
+
     def keys_by_id(self) -> np.ndarray:
         """The key of every voxel, indexed by voxel id."""
         keys = np.empty(len(self), np.int64)
