@@ -92,7 +92,7 @@ class IntegratorConfig(BaseModel):
     free_space_tile_voxels: int = Field(
         3_000_000, ge=1, description="occupied voxels whose free space is tracked at once: the "
         "pass runs over groups of 19.2 m tiles of at most this many voxels, each cast by the "
-        "scans within free_space_range of it. A group costs about 210 bytes a voxel at d_p = 2 "
+        "scans within free_space_range of it. A group costs about 220 bytes a voxel at d_p = 2 "
         "(0.63 GB at 3 M, on top of the map's 32 bytes a voxel: under 2 GB for 36 M voxels, a "
         "4,541-scan drive through new streets); a drive around a few blocks (2.6-2.8 M voxels "
         "in soak_build's 600 and 2,000 scans) stays one group, cast once, while a smaller budget "
