@@ -3,7 +3,8 @@
 The tracked voxels of the whole map (the occupied ones dilated by d_p), their tallies and the
 block table cost a few hundred bytes per map voxel: a drive through new streets would need
 them all at once at its end. Instead the occupied voxels are grouped by xy tile, tiles into
-groups of at most ``free_space_tile_voxels`` voxels (in z-order, so a group stays compact), and
+groups of at most ``free_space_tile_voxels`` voxels (in z-order, cut where a group would
+spread over empty space: ``_group``), and
 each group gets a ``FreeSpace`` of its own voxels (dilated within the group: neighbours across
 its border are tracked in both groups) and the rays of the scans whose origin lies within
 ``free_space_range`` of it (no other ray reaches its tracked voxels).
