@@ -89,6 +89,14 @@ class IntegratorConfig(BaseModel):
     free_space_range: float = Field(60.0, gt=0.0, description="free space is marked up to this range")
     ray_step: float = Field(1.0, gt=0.0, le=1.0, description="ray sample spacing, in voxel sizes")
     ray_stride: int = Field(1, ge=1, description="cast every n-th ray of a scan")
+    free_space_tile_voxels: int = Field(
+        3_000_000, ge=1, description="occupied voxels whose free space is tracked at once: the "
+        "pass runs over groups of 19.2 m tiles of at most this many voxels, each cast by the "
+        "scans within free_space_range of it. A group costs about 220 bytes a voxel at d_p = 2 "
+        "(0.63 GB at 3 M, on top of the map's 32 bytes a voxel: under 2 GB for 36 M voxels, a "
+        "4,541-scan drive through new streets); a drive around a few blocks (2.6-2.8 M voxels "
+        "in soak_build's 600 and 2,000 scans) stays one group, cast once, while a smaller budget "
+        "would cast most of its scans once per group")
     chunk_samples: int = Field(
         500_000, ge=10_000,
         description="ray samples processed at once (bounds memory; smaller chunks stay in cache)",
