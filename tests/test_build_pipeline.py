@@ -236,3 +236,23 @@ def test_kiss_icp_on_one_thread_gives_the_poses_of_every_thread(tiny):
         poses.append(run_odometry(view, config.odometry, progress=False).poses)
     # Only the order of kiss-icp's sums differs (as between two runs on every thread).
     np.testing.assert_allclose(poses[0], poses[1], rtol=0, atol=1e-9)
+
+
+def test_the_labeler_process_ends_by_itself_once_its_last_message_is_sent(tiny, tmp_path):
+    """The worker leaves without the interpreter's teardown (os._exit) only after its
+    messages are flushed: every label and its seconds arrive, and it exits with 0."""
+    from staticmap.build.inputs import FrameRange
+    from staticmap.labelers.process import LabelerProcess
+
+    sequence, weights = tiny
+    view = FrameRange(open_sequence(sequence), range(7))
+    with LabelerProcess(view, _config(weights, True).labeler, tmp_path / "labels") as process:
+        for position in range(len(view)):
+            process.put(position, view.poses[position])
+        process.close()
+        assert [position for position, _ in process.results(len(view))] == list(range(7))
+        seconds = process.finish()
+        assert seconds["label"] > 0 and "label cpu" in seconds
+        process._process.join(timeout=30)  # not stopped: it ends by itself
+        assert process._process.exitcode == 0
+    assert not multiprocessing.active_children()

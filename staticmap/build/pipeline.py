@@ -21,7 +21,7 @@ from staticmap.build import outputs
 from staticmap.build.config import BuildConfig
 from staticmap.build.inputs import FrameRange, parse_frames, resolve_poses
 from staticmap.build.report import make_report, report_panels, write_report
-from staticmap.build.scoring import score_streamed
+from staticmap.build.scoring import scan_truth, score_streamed
 from staticmap.config import write_config
 from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
@@ -161,11 +161,9 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
         scores = None
         if labelled:  # labels on some frames only: score the labelled ones
             with times("metrics"):
-                chunks = ((d["points"], d["moving_gt"]) for index, d in integrator.scan_data()
-                          if index in labelled)
                 # The static map by voxels, not in a k-d tree: memory follows the area.
                 scores = score_streamed(result, integrator.index, integrator_config.voxel_size,
-                                        chunks)
+                                        scan_truth(integrator, labelled))
         with times("write"):
             outputs.write_maps(out, result, [f"run_id {run_id}", *origin_comments(origin)])
             if config.output.labels:

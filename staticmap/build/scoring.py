@@ -7,12 +7,16 @@ map's own voxels (12 bytes a point plus 24 a voxel, no sort): when the tolerance
 a voxel, every point within it lies in the query's voxel or in the next one along each axis on
 the side of the voxel the query lies in, so 8 voxels hold every candidate. The distances are
 the tree's (float64, the same sums), so the scores are ``score_map``'s exactly.
+
+In the build the ground truth is the scans' own points, and the static map is made of them: a
+point the map kept static is 0 m from itself, so only the others (moving, over the voxel cap:
+5 % of a simulated drive's points) are looked up (``scan_truth``).
 """
 
 from __future__ import annotations
 
 import itertools
-from typing import Iterable
+from typing import Iterable, Iterator
 
 import numpy as np
 
@@ -52,11 +56,13 @@ class StaticBuckets:
         side = np.where(scaled - voxel < 0.5, -1, 1)  # the neighbour voxel the tolerance reaches
         found = np.zeros(len(queries), bool)
         for steps in itertools.product((0, 1), repeat=3):
-            shifted = [voxel[:, a] + steps[a] * side[:, a] for a in range(3)]
+            pending = np.flatnonzero(~found)  # most queries are found in their own voxel
+            shifted = [voxel[pending, a] + steps[a] * side[pending, a] for a in range(3)]
             ids = self.index.lookup(pack_axes(*shifted))
-            inside = np.flatnonzero((ids >= 0) & ~found)
-            start = self.offsets[ids[inside]]
-            size = self.offsets[ids[inside] + 1] - start
+            inside = pending[ids >= 0]
+            ids = ids[ids >= 0]
+            start = self.offsets[ids]
+            size = self.offsets[ids + 1] - start
             query = np.repeat(inside, size)
             first = np.repeat(np.cumsum(size) - size, size)
             rows = np.repeat(start, size) + np.arange(len(query)) - first
@@ -66,17 +72,36 @@ class StaticBuckets:
         return found
 
 
+def scan_truth(integrator, labelled: set[int]) -> Iterator[tuple[np.ndarray, ...]]:
+    """(points, moving ground truth, in the static map) of every labelled scan of a build's
+    ``integrator`` (a ``VoxelMapIntegrator``): the third flag marks the points the static map
+    holds themselves (kept under the cap and judged static), as ``streamed()`` decides them."""
+    for index, data in integrator.scan_data():
+        if index not in labelled:
+            continue
+        kept = data["kept"]
+        in_map = np.zeros(len(data["points"]), bool)
+        in_map[kept] = ~integrator.moving_points(data["log_odds"][kept], data["voxel"][kept])
+        yield data["points"], data["moving_gt"], in_map
+
+
 def score_streamed(result: StreamedMap, index: VoxelIndex, voxel_size: float,
-                   gt_chunks: Iterable[tuple[np.ndarray, np.ndarray]],
+                   gt_chunks: Iterable[tuple[np.ndarray, ...]],
                    tolerance: float = TOLERANCE) -> GhostScores:
-    """``score_map`` of the static map of ``result`` against ground truth, chunk by chunk."""
+    """``score_map`` of the static map of ``result`` against ground truth, chunk by chunk.
+
+    A chunk is (points, dynamic flags) or (points, dynamic flags, in the static map): points
+    flagged as themselves in the static map are within the tolerance without a look-up."""
     if tolerance > voxel_size / 2:  # candidates beyond the 8 voxels: the k-d tree
-        return score_map(static_points(result), gt_chunks, tolerance, workers=-1)
+        return score_map(static_points(result), (chunk[:2] for chunk in gt_chunks), tolerance,
+                         workers=-1)
     buckets = StaticBuckets(result, index, voxel_size)
     counts = np.zeros(4, np.int64)  # N_s, N_d, static kept, dynamic removed
-    for points, dynamic in gt_chunks:
+    for points, dynamic, *in_map in gt_chunks:
         dynamic = np.asarray(dynamic, bool)
-        removed = ~buckets.near(points, tolerance)
+        ask = ~in_map[0] if in_map else np.ones(len(points), bool)
+        removed = np.zeros(len(points), bool)
+        removed[ask] = ~buckets.near(np.asarray(points)[ask], tolerance)
         counts += [(~dynamic).sum(), dynamic.sum(), (~dynamic & ~removed).sum(),
                    (dynamic & removed).sum()]
     return GhostScores(*(int(c) for c in counts))

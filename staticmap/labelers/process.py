@@ -146,8 +146,8 @@ class LabelerProcess:
 
     def finish(self) -> dict[str, float]:
         """Let the worker end (after ``results``) once its pictures are written; its own
-        seconds per stage. Its exit (torch's teardown: 0.3-0.7 s) is not waited for here
-        but in ``stop``, when the build has written its report."""
+        seconds per stage. It then leaves without the interpreter's teardown (torch's: 0.3-1
+        s), so ``stop``, after the build's report, finds it ended or ending."""
         self._poses.put(None)  # no more tasks
         while not self._labelled or self._drawing:
             self._drain(block=True)

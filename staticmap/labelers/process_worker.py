@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import gc
 import multiprocessing
+import os
 import queue
 import signal
+import sys
 import time
 import traceback
 from pathlib import Path
@@ -58,6 +60,17 @@ def work(sequence, config: LabelerConfig, folder: Path, poses, events, claims,
                               "path": getattr(error, "path", None),
                               "problem": getattr(error, "problem", str(error)),
                               "frame": getattr(error, "frame", None)}))
+    _leave(events)
+
+
+def _leave(events) -> None:
+    """End the process now that its last message is sent: the interpreter's teardown (torch's
+    and the network's, 0.3-1 s) would only keep the build waiting in ``stop``."""
+    events.close()
+    events.join_thread()  # every message is in the pipe
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 def _label(sequence, config: LabelerConfig, folder: Path, poses, events) -> dict[str, float]:
