@@ -48,3 +48,21 @@ def test_the_picture_is_written_for_panels_with_and_without_points(tmp_path):
                                {"points": empty, "moving": None, "title": "empty"}],
                               tmp_path / "report.png")
     assert path.stat().st_size > 10_000 and not list(tmp_path.glob(".*"))
+
+
+def test_cover_changes_only_touched_pixels_as_the_whole_image_formula():
+    """Covering only the pixels with markers gives the formula over every pixel exactly."""
+    from staticmap.build.picture import _cover
+
+    rng = np.random.default_rng(3)
+    image = rng.random((5000, 3))
+    pixel = rng.integers(0, 5000, 800) ** 2 % 5000  # a few pixels, some many times
+    colour = rng.random((800, 3))
+    count = np.bincount(pixel, minlength=5000)
+    mean = np.stack([np.bincount(pixel, weights=colour[:, c], minlength=5000)
+                     for c in range(3)], axis=1) / np.maximum(count, 1)[:, None]
+    alpha = (1.0 - (1.0 - 0.17) ** count)[:, None]
+    expected = image * (1.0 - alpha) + mean * alpha
+    covered = _cover(image.copy(), pixel, colour, 0.17)
+    np.testing.assert_array_equal(covered, expected)
+    assert (covered != image).any(axis=1).sum() == len(np.unique(pixel))

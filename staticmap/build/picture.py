@@ -5,7 +5,8 @@ moving points red), and matplotlib draws 200,000 markers a panel one by one: 2.2
 the two panels of a 64-beam build. Here each panel is one image at the axes' own pixel size:
 a pixel that n points fall in is covered as n antialiased markers would cover it
 (1 - (1 - c)^n, c the marker's share of a pixel) in their mean colour, then drawn with
-``imshow``: 0.7 CPU s for the same picture.
+``imshow``: 0.7 CPU s for the same picture (0.55 once savefig no longer draws it twice and
+only the pixels with markers are covered: same bytes).
 """
 
 from __future__ import annotations
@@ -34,6 +35,9 @@ def plot_raster_panels(panels: list[dict], path: str | Path, dpi: int = 150) -> 
     for axis, panel in zip(axes[0], panels):
         _frame(axis, panel)
     figure.tight_layout()
+    # tight_layout leaves a placeholder layout engine, for which savefig draws the whole
+    # figure once more before drawing it for real (0.3 CPU s); the layout is done.
+    figure.set_layout_engine(None)
     for axis, panel in zip(axes[0], panels):
         axis.apply_aspect()  # the final box, so the image has one pixel per screen pixel
         _draw_raster(axis, panel["points"], panel.get("moving"))
@@ -113,10 +117,13 @@ def raster_image(points: np.ndarray, moving: np.ndarray | None,
 
 def _cover(image: np.ndarray, pixel: np.ndarray, colour: np.ndarray, cover: float) -> np.ndarray:
     """``image`` (pixels x 3) under markers of ``colour`` at ``pixel``, each covering
-    ``cover`` of its pixel: n of them cover 1 - (1 - cover)^n, in their mean colour."""
-    size = len(image)
-    count = np.bincount(pixel, minlength=size)
-    mean = np.stack([np.bincount(pixel, weights=colour[:, c], minlength=size)
-                     for c in range(3)], axis=1) / np.maximum(count, 1)[:, None]
+    ``cover`` of its pixel: n of them cover 1 - (1 - cover)^n, in their mean colour. Only
+    the pixels with a marker change (most of a panel is empty)."""
+    count = np.bincount(pixel, minlength=len(image))
+    touched = np.flatnonzero(count)
+    count = count[touched]
+    mean = np.stack([np.bincount(pixel, weights=colour[:, c], minlength=len(image))[touched]
+                     for c in range(3)], axis=1) / count[:, None]
     alpha = (1.0 - (1.0 - cover) ** count)[:, None]
-    return image * (1.0 - alpha) + mean * alpha
+    image[touched] = image[touched] * (1.0 - alpha) + mean * alpha
+    return image
