@@ -25,6 +25,13 @@ labeler process's for "MOS" when it runs apart). "wall s" is the whole build as 
 waits for it (model loading, process start and the move of the output folder included).
 Prints Markdown tables with the machine, the command, the load (`uptime`) before each row
 and torch's threads.
+
+``--check-outputs`` (with ``--baseline``) builds each sequence once with the baseline code and
+once with this code into ``--out`` (the simulated drive with its ground-truth poses, as
+compare_removal.py runs it, and KITTI-360 with smoothed poses) and compares what they wrote:
+every label file byte for byte, every column of both PLY maps, report.png, the poses, and the
+report's counts and scores (SA / DA / AA). Identical outputs mean the AA of compare_removal's
+sequences is unchanged without rerunning it.
 """
 
 from __future__ import annotations
@@ -62,8 +69,9 @@ def _cpu() -> float:
     return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
 
-def run_build(sequence: str, overrides: dict, frames: int) -> dict:
-    """One build (in this process); its report's seconds, wall, CPU and memory."""
+def run_build(sequence: str, overrides: dict, frames: int, keep: str | None = None) -> dict:
+    """One build (in this process); its report's seconds, wall, CPU and memory. ``keep``: the
+    folder to build into (replaced), kept for ``--check-outputs``."""
     from staticmap.build.config import BuildConfig
     from staticmap.build.pipeline import build_static_map
     from staticmap.datasets import open_sequence
@@ -71,8 +79,9 @@ def run_build(sequence: str, overrides: dict, frames: int) -> dict:
     config = BuildConfig.model_validate(overrides)
     with tempfile.TemporaryDirectory(prefix="bench-pipeline-") as out:
         start, cpu = time.perf_counter(), _cpu()
-        report = build_static_map(open_sequence(sequence), config, Path(out) / "map",
-                                  frames=f"0:{frames}", progress=False)
+        report = build_static_map(open_sequence(sequence), config,
+                                  Path(keep) if keep else Path(out) / "map",
+                                  frames=f"0:{frames}", progress=False, overwrite=bool(keep))
         wall, cpu = time.perf_counter() - start, _cpu() - cpu
     main, child = _peaks()
     return {"frames": report["frames"], "wall": wall, "cpu": cpu, "seconds": report["seconds"],
@@ -193,6 +202,74 @@ def table(results: list[dict]) -> str:
     return "\n".join(lines)
 
 
+REPORT_SAME = ("raw_points", "static_points", "removed_points", "removed_by_mos_only",
+               "removed_by_free_space_only", "removed_by_both", "guard_kept_against_mos",
+               "held_out_ghosts_before", "held_out_ghosts_after", "voxels", "SA", "DA", "AA",
+               "ground_truth")
+
+
+def compare_outputs(a: Path, b: Path) -> list[tuple[str, str]]:
+    """(what, "same" or how it differs) for the outputs of two builds."""
+    import numpy as np
+
+    from staticmap.io.ply import read_ply
+
+    rows = []
+    labels_a, labels_b = sorted((a / "labels").iterdir()), sorted((b / "labels").iterdir())
+    differ = [x.name for x, y in zip(labels_a, labels_b) if x.read_bytes() != y.read_bytes()]
+    same_names = [x.name for x in labels_a] == [y.name for y in labels_b]
+    rows.append((f"labels/*.label ({len(labels_a)} files)", "same bytes" if same_names and not
+                 differ else f"DIFFER: {len(differ)} files, names same: {same_names}"))
+    for name in ("static_map.ply", "raw_map.ply"):
+        ply_a, ply_b = read_ply(a / name), read_ply(b / name)
+        bad = [c for c in ply_a if c not in ply_b or not np.array_equal(ply_a[c], ply_b[c])]
+        rows.append((f"{name} ({len(next(iter(ply_a.values()))):,} points, columns "
+                     f"{' '.join(ply_a)})", "same columns" if not bad and ply_a.keys() ==
+                     ply_b.keys() else f"DIFFER: {bad}"))
+    for name in ("report.png", "poses.txt", "poses_tum.txt"):
+        same = (a / name).read_bytes() == (b / name).read_bytes()
+        if not same and name != "report.png":  # KISS-ICP's sums differ in the 15th digit
+            poses_a, poses_b = (np.loadtxt(folder / name) for folder in (a, b))
+            rows.append((name, f"max difference {np.abs(poses_a - poses_b).max():.1e}"))
+        else:
+            rows.append((name, "same bytes" if same else "DIFFER"))
+    report_a, report_b = (json.loads((f / "report.json").read_text()) for f in (a, b))
+    bad = [k for k in REPORT_SAME if report_a.get(k) != report_b.get(k)]
+    shown = ", ".join(f"{k} {report_a[k]}" for k in ("SA", "DA", "AA") if k in report_a)
+    rows.append(("report.json counts and scores" + (f" ({shown})" if shown else ""),
+                 "same" if not bad else f"DIFFER: {bad}"))
+    return rows
+
+
+def check_outputs(args) -> None:
+    """Build each sequence with the baseline code and this code, keep both, compare."""
+    from _sequences import drive, ensure_sequence
+
+    here = Path(__file__).resolve().parent.parent
+    print(f"machine: {machine()}")
+    print("command: python " + " ".join(sys.argv))
+    print()
+    print("| sequence | output | baseline against this code |")
+    print("|---|---|---|")
+    for name in args.sequences:
+        if name == "kitti360":
+            sequence, title, frames = str(args.kitti360), "KITTI-360 (smoothed poses)", 30
+            overrides = {}
+        else:
+            sequence = str(ensure_sequence(args.out / name, drive(args.frames, seed=31)))
+            title, frames = "simulated seed 31 (ground-truth poses)", args.frames
+            overrides = {"poses": {"source": "ground-truth"}}
+        folders = []
+        for tag, tree in (("baseline", args.baseline), ("new", here)):
+            folder = (args.out / "check_outputs" / f"{name}_{tag}").resolve()
+            in_fresh_process(tree, {"kind": "build", "sequence": sequence, "frames": frames,
+                                    "overrides": overrides, "keep": str(folder)})
+            folders.append(folder)
+        for what, verdict in compare_outputs(*folders):
+            print(f"| {title} | {what} | {verdict} |")
+    print(f"\nuptime at the end: {uptime()}")
+
+
 def machine() -> str:
     names = [line.split(":", 1)[1].strip() for line in
              Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("model name")]
@@ -222,17 +299,25 @@ def main() -> None:
     parser.add_argument("--kitti360", type=Path,
                         default=Path(__file__).resolve().parents[2] / "shared/data/kitti360_drive")
     parser.add_argument("--out", type=Path, default=Path("bench_pipeline_out"))
+    parser.add_argument("--check-outputs", action="store_true",
+                        help="compare the outputs of the baseline code and this code (no timing)")
     parser.add_argument("--job", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.job:  # one row, in this fresh process
         job = json.loads(args.job)
         if job["kind"] == "build":
-            result = run_build(job["sequence"], job.get("overrides", {}), job["frames"])
+            result = run_build(job["sequence"], job.get("overrides", {}), job["frames"],
+                               job.get("keep"))
         elif job["kind"] == "odometry":
             result = run_odometry_alone(job["sequence"], job["frames"])
         else:
             result = run_dufomap(job["sequence"], job["frames"], job.get("poses_file"))
         print(json.dumps(result))
+        return
+    if args.check_outputs:
+        if args.baseline is None:
+            parser.error("--check-outputs compares with --baseline")
+        check_outputs(args)
         return
     from _sequences import drive, ensure_sequence
 

@@ -54,3 +54,20 @@ def test_scan_truth_skips_the_map_own_points_with_the_same_scores(tmp_path, cap)
     expected = score_map(static_points(result), [chunk[:2] for chunk in truth])
     assert score_streamed(result, integrator.index, 0.1, truth) == expected
     assert expected.dynamic_removed > 0 and expected.static_kept < expected.static_points
+
+
+def test_chunks_scored_on_threads_come_back_in_order_with_few_in_flight():
+    from staticmap.build.scoring import _in_threads
+
+    pulled = []
+
+    def items():
+        for k in range(20):
+            pulled.append(k)
+            yield k
+
+    results = []
+    for value in _in_threads(lambda k: k * k, items(), threads=2):
+        results.append(value)
+        assert len(pulled) - len(results) <= 4  # at most twice the threads ahead
+    assert results == [k * k for k in range(20)]

@@ -16,7 +16,10 @@ point the map kept static is 0 m from itself, so only the others (moving, over t
 from __future__ import annotations
 
 import itertools
-from typing import Iterable, Iterator
+import os
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
+from typing import Callable, Iterable, Iterator
 
 import numpy as np
 
@@ -24,6 +27,10 @@ from staticmap.integrator.keys import pack_axes
 from staticmap.integrator.result import StreamedMap, map_chunks, static_points
 from staticmap.integrator.voxels import VoxelIndex
 from staticmap.metrics import TOLERANCE, GhostScores, score_map
+
+# The scoring runs last, when the labeler process has drawn the picture and left its core.
+SCORING_THREADS = min(2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+                      else os.cpu_count() or 1)
 
 
 class StaticBuckets:
@@ -96,12 +103,29 @@ def score_streamed(result: StreamedMap, index: VoxelIndex, voxel_size: float,
         return score_map(static_points(result), (chunk[:2] for chunk in gt_chunks), tolerance,
                          workers=-1)
     buckets = StaticBuckets(result, index, voxel_size)
-    counts = np.zeros(4, np.int64)  # N_s, N_d, static kept, dynamic removed
-    for points, dynamic, *in_map in gt_chunks:
+
+    def count(chunk) -> np.ndarray:  # N_s, N_d, static kept, dynamic removed
+        points, dynamic, *in_map = chunk
         dynamic = np.asarray(dynamic, bool)
         ask = ~in_map[0] if in_map else np.ones(len(points), bool)
         removed = np.zeros(len(points), bool)
         removed[ask] = ~buckets.near(np.asarray(points)[ask], tolerance)
-        counts += [(~dynamic).sum(), dynamic.sum(), (~dynamic & ~removed).sum(),
-                   (dynamic & removed).sum()]
+        return np.array([(~dynamic).sum(), dynamic.sum(), (~dynamic & ~removed).sum(),
+                         (dynamic & removed).sum()], np.int64)
+
+    counts = sum(_in_threads(count, gt_chunks), np.zeros(4, np.int64))
     return GhostScores(*(int(c) for c in counts))
+
+
+def _in_threads(function: Callable, items: Iterable, threads: int | None = None) -> Iterator:
+    """``function`` of every item on ``threads`` threads (numpy's loops release the GIL), at
+    most twice as many items in flight as threads: memory stays a few chunks'."""
+    threads = threads or SCORING_THREADS
+    with ThreadPoolExecutor(threads) as pool:
+        pending: deque = deque()
+        for item in items:
+            pending.append(pool.submit(function, item))
+            if len(pending) >= 2 * threads:
+                yield pending.popleft().result()
+        while pending:
+            yield pending.popleft().result()
