@@ -24,7 +24,8 @@ Per stage: wall seconds per scan, and in brackets this process's CPU seconds per
 labeler process's for "MOS" when it runs apart). "wall s" is the whole build as the user
 waits for it (model loading, process start and the move of the output folder included).
 Prints Markdown tables with the machine, the command, the load (`uptime`) before each row
-and torch's threads.
+and torch's threads, and the timeline of the last default build of each sequence (when each
+stage of both processes started and ended: whether a core idles).
 
 ``--check-outputs`` (with ``--baseline``) builds each sequence once with the baseline code and
 once with this code into ``--out`` (the simulated drive with its ground-truth poses, as
@@ -86,7 +87,8 @@ def run_build(sequence: str, overrides: dict, frames: int, keep: str | None = No
     main, child = _peaks()
     return {"frames": report["frames"], "wall": wall, "cpu": cpu, "seconds": report["seconds"],
             "cpu_seconds": report.get("cpu_seconds", {}), "peak_mb": main, "child_peak_mb": child,
-            "AA": report.get("AA"), "removed_points": report["removed_points"]}
+            "AA": report.get("AA"), "removed_points": report["removed_points"],
+            "timeline": report.get("timeline", {})}
 
 
 def run_odometry_alone(sequence: str, frames: int) -> dict:
@@ -223,9 +225,9 @@ def compare_outputs(a: Path, b: Path) -> list[tuple[str, str]]:
     for name in ("static_map.ply", "raw_map.ply"):
         ply_a, ply_b = read_ply(a / name), read_ply(b / name)
         bad = [c for c in ply_a if c not in ply_b or not np.array_equal(ply_a[c], ply_b[c])]
-        rows.append((f"{name} ({len(next(iter(ply_a.values()))):,} points, columns "
-                     f"{' '.join(ply_a)})", "same columns" if not bad and ply_a.keys() ==
-                     ply_b.keys() else f"DIFFER: {bad}"))
+        what = f"{name} ({len(next(iter(ply_a.values()))):,} points, columns {' '.join(ply_a)})"
+        same = not bad and ply_a.keys() == ply_b.keys()
+        rows.append((what, "same columns" if same else f"DIFFER: {bad}"))
     for name in ("report.png", "poses.txt", "poses_tum.txt"):
         same = (a / name).read_bytes() == (b / name).read_bytes()
         if not same and name != "report.png":  # KISS-ICP's sums differ in the 15th digit
@@ -268,6 +270,17 @@ def check_outputs(args) -> None:
         for what, verdict in compare_outputs(*folders):
             print(f"| {title} | {what} | {verdict} |")
     print(f"\nuptime at the end: {uptime()}")
+
+
+def timeline_table(row: dict) -> str:
+    """When each stage of one build ran, in seconds since it began (both processes)."""
+    lines = [f"Timeline of {row['sequence']}, {row['title']} (wall {row['wall']:.1f} s):", "",
+             "| stage | process | start s | end s |", "|---|---|---|---|"]
+    for stage, (start, end) in row["timeline"].items():
+        process = "labeler" if stage.endswith("labeler process") else "build"
+        name = stage.removesuffix(", labeler process")
+        lines.append(f"| {name} | {process} | {start:.2f} | {end:.2f} |")
+    return "\n".join(lines)
 
 
 def machine() -> str:
@@ -350,6 +363,11 @@ def main() -> None:
                   f"(load {load})", file=sys.stderr, flush=True)
     print()
     print(table(results))
+    for sequence in dict.fromkeys(r["sequence"] for r in results):  # the last run of this code
+        runs = [r for r in results if r["sequence"] == sequence and r.get("timeline")
+                and r["title"].startswith("new code, labeler process")]
+        if runs:
+            print("\n" + timeline_table(runs[-1]))
     print(f"\nuptime at the end: {uptime()}")
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "bench_pipeline.json").write_text(json.dumps(results, indent=2) + "\n")

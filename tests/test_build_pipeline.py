@@ -63,6 +63,13 @@ def test_labeler_process_gives_the_labels_and_map_of_the_one_process_build(tiny,
     for key in ("raw_points", "static_points", "removed_points", "removed_by_mos_only"):
         assert serial[key] == piped[key]
     assert piped["seconds"]["label"] > 0 and "label wait" in piped["seconds"]
+    # The timeline: both processes' stages, by start, each within the build.
+    timeline = piped["timeline"]
+    assert {"poses", "integrate", "free space", "write", "label, labeler process"} <= set(timeline)
+    assert "label, labeler process" not in serial["timeline"] and "label" in serial["timeline"]
+    starts = [first for first, _ in timeline.values()]
+    assert starts == sorted(starts) and all(0 <= a <= b for a, b in timeline.values())
+    assert timeline["label, labeler process"][1] <= timeline["write"][1]
     assert not (tmp_path / "b" / ".scans").exists()  # the worker's files went with the rest
     assert not multiprocessing.active_children()
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import logging
 import os
-import time
 import uuid
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
@@ -22,6 +21,7 @@ from staticmap.build.config import BuildConfig
 from staticmap.build.inputs import FrameRange, parse_frames, resolve_poses
 from staticmap.build.report import make_report, report_panels, write_report
 from staticmap.build.scoring import scan_truth, score_streamed
+from staticmap.build.stages import PAUSE_ENV, StageTimer  # noqa: F401 (the crash tests)
 from staticmap.config import write_config
 from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
@@ -33,36 +33,6 @@ from staticmap.local_frame import check_in_grid, local_origin, origin_comments, 
 from staticmap.output_folder import output_folder
 
 logger = logging.getLogger(__name__)
-
-
-PAUSE_ENV = "STATICMAP_PAUSE_AT"  # "STAGE:MARKER": crash tests kill the build at a stage
-
-
-class StageTimer(dict):
-    """Seconds per stage (wall; ``cpu``: this process's CPU seconds); pauses at the stage
-    named in $STATICMAP_PAUSE_AT (crash tests)."""
-
-    def __init__(self):
-        super().__init__()
-        self.cpu: dict[str, float] = {}
-
-    @contextmanager
-    def __call__(self, stage: str):
-        _pause_if_asked(stage)
-        start, cpu = time.perf_counter(), time.process_time()
-        try:
-            yield
-        finally:
-            self[stage] = self.get(stage, 0.0) + time.perf_counter() - start
-            self.cpu[stage] = self.cpu.get(stage, 0.0) + time.process_time() - cpu
-
-
-def _pause_if_asked(stage: str) -> None:
-    asked, _, marker = os.environ.get(PAUSE_ENV, "").partition(":")
-    if asked == stage:
-        logger.warning("pausing at stage %r ($%s)", stage, PAUSE_ENV)
-        Path(marker).touch()
-        time.sleep(120)
 
 
 def build_static_map(sequence, config: BuildConfig | None, out: str | Path,
@@ -97,6 +67,7 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
     """Run every stage, writing the outputs into the (work) folder ``out``."""
     run_id = uuid.uuid4().hex
     view = FrameRange(sequence, parse_frames(frames, len(sequence)))
+    times = StageTimer()  # before the labeler process: the timeline starts with the build
     with ExitStack() as stack:  # stops a labeler process however the build ends
         process = None
         # Self-adaptation needs the poses before any label, so it labels in this process.
@@ -107,16 +78,15 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
                                             draws=config.output.picture)
             if process is not None:
                 stack.enter_context(process)
-        return _build_stages(view, config, out, progress, run_id, process)
+        return _build_stages(view, config, out, progress, run_id, process, times)
 
 
 def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: str,
-                  process: LabelerProcess | None) -> dict:
+                  process: LabelerProcess | None, times: StageTimer) -> dict:
     """The stages of ``_build``; with ``process`` the MOS labels come from that process."""
     labeler = make_labeler(config.labeler) if process is None else LabelsLater(config.labeler)
     if labeler.needs_labels and not view.has_labels:
         raise DataError(view.path, f"the {labeler.name} labeler needs ground-truth labels")
-    times = StageTimer()
     with times("poses"):
         poses, mos_poses, pose_source = resolve_poses(view, _poses_beside(config.poses, process),
                                                       progress, process.put if process else None)
@@ -178,6 +148,7 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
             _finish_labeler(process, times)
     report = make_report(result, len(view), scores, dict(times), labeler=labeler.name,
                          cpu_seconds={k: round(v, 3) for k, v in times.cpu.items()},
+                         timeline=times.timeline(),
                          labeler_process=process is not None,
                          pose_source=pose_source, free_space_pose_error=integrator_config.pose_error,
                          held_out_every=integrator_config.holdout_every,
@@ -265,9 +236,12 @@ def _finish_labeler(process: LabelerProcess, times: StageTimer) -> None:
     into ``times``."""
     with times("picture wait"):  # the part of the drawing that the writes did not overlap
         seconds = process.finish()
+    times.spans.pop("label", None)  # the build's own: pulling scans past LabelsLater
     for stage in ("label", "free space, labeler process", "picture, labeler process"):
         if stage in seconds:
             times[stage], times.cpu[stage] = seconds[stage], seconds[f"{stage} cpu"]
+            name = stage if stage.endswith("labeler process") else f"{stage}, labeler process"
+            times.span(name, *seconds[f"{stage} span"])
 
 
 def _integrate(view, poses, mos_poses, labeler, integrator, times, progress, kept: KeptPoints

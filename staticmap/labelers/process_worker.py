@@ -77,7 +77,7 @@ def _label(sequence, config: LabelerConfig, folder: Path, poses, events) -> dict
     """Label the scans whose poses arrive, in order; the labeler's own seconds."""
     from staticmap.labelers import make_labeler
 
-    start, cpu = time.perf_counter(), time.process_time()
+    start, cpu, clock = time.perf_counter(), time.process_time(), time.time()
     labeler = make_labeler(config)
     waited = [0.0]  # seconds idle for poses: not the labeler's time
 
@@ -96,14 +96,14 @@ def _label(sequence, config: LabelerConfig, folder: Path, poses, events) -> dict
         np.save(folder / f"mos_{position:06d}.npy", np.asarray(log_odds, np.float32))
         events.put(("ready", position))
     return {"label": time.perf_counter() - start - waited[0],
-            "label cpu": time.process_time() - cpu}
+            "label cpu": time.process_time() - cpu, "label span": (clock, time.time())}
 
 
 def _cast(folder: Path, counter, setup: str, files: list[str], held_out: list[bool]) -> dict:
     """The worker's share of the free-space pass: its tallies, saved in ``folder``."""
     from staticmap.integrator.casting import CHUNK_SCANS, FreeSpaceCaster, SharedClaims
 
-    start, cpu = time.perf_counter(), time.process_time()
+    start, cpu, clock = time.perf_counter(), time.process_time(), time.time()
     claims, tallies = SharedClaims(counter), {}
     if not claims.exhausted(-(-len(files) // CHUNK_SCANS)):  # else the build cast them all
         caster = FreeSpaceCaster.from_setup(Path(setup))
@@ -112,9 +112,10 @@ def _cast(folder: Path, counter, setup: str, files: list[str], held_out: list[bo
             tallies = {**caster.tallies(), "scans": np.array(cast)}
     path = folder / "free_space_tallies.npz"
     np.savez(path, **tallies)
-    return {"path": str(path), "seconds": {"free space, labeler process": time.perf_counter() - start,
-                                           "free space, labeler process cpu":
-                                           time.process_time() - cpu}}
+    stage = "free space, labeler process"
+    return {"path": str(path), "seconds": {stage: time.perf_counter() - start,
+                                           f"{stage} cpu": time.process_time() - cpu,
+                                           f"{stage} span": (clock, time.time())}}
 
 
 def _load_drawing() -> None:
@@ -128,7 +129,9 @@ def _load_drawing() -> None:
 def _draw(draw, panels: list[dict], path: str) -> dict:
     """``draw(panels, path)`` (the build's picture writer, sent by reference: this layer does
     not import the build's modules); the seconds it took."""
-    start, cpu = time.perf_counter(), time.process_time()
+    start, cpu, clock = time.perf_counter(), time.process_time(), time.time()
     draw(panels, Path(path))
-    return {"seconds": {"picture, labeler process": time.perf_counter() - start,
-                        "picture, labeler process cpu": time.process_time() - cpu}}
+    stage = "picture, labeler process"
+    return {"seconds": {stage: time.perf_counter() - start,
+                        f"{stage} cpu": time.process_time() - cpu,
+                        f"{stage} span": (clock, time.time())}}

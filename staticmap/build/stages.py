@@ -1,0 +1,61 @@
+"""Seconds per stage of a build, and when each stage ran (the timeline of both processes).
+
+The timeline shows whether the two cores are busy: each stage's first start and last end in
+seconds since the build started, the labeler process's stages beside the build's (they are
+sent as wall-clock times, so both processes share one clock).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+logger = logging.getLogger(__name__)
+
+PAUSE_ENV = "STATICMAP_PAUSE_AT"  # "STAGE:MARKER": crash tests kill the build at a stage
+
+
+class StageTimer(dict):
+    """Seconds per stage (wall; ``cpu``: this process's CPU seconds; ``spans``: first start
+    and last end since the timer was made); pauses at the stage named in $STATICMAP_PAUSE_AT
+    (crash tests)."""
+
+    def __init__(self):
+        super().__init__()
+        self.cpu: dict[str, float] = {}
+        self.spans: dict[str, list[float]] = {}
+        self.started = time.time()  # wall clock: comparable with the labeler process's
+
+    @contextmanager
+    def __call__(self, stage: str):
+        _pause_if_asked(stage)
+        start, cpu, clock = time.perf_counter(), time.process_time(), time.time()
+        try:
+            yield
+        finally:
+            self[stage] = self.get(stage, 0.0) + time.perf_counter() - start
+            self.cpu[stage] = self.cpu.get(stage, 0.0) + time.process_time() - cpu
+            self.span(stage, clock, time.time())
+
+    def span(self, stage: str, start: float, end: float) -> None:
+        """Widen ``stage``'s span to the wall-clock times ``start``..``end``."""
+        first, last = start - self.started, end - self.started
+        if stage in self.spans:
+            first, last = min(first, self.spans[stage][0]), max(last, self.spans[stage][1])
+        self.spans[stage] = [first, last]
+
+    def timeline(self) -> dict[str, list[float]]:
+        """Stage -> [first start, last end] in seconds since the build began, by start."""
+        ordered = sorted(self.spans.items(), key=lambda item: item[1][0])
+        return {stage: [round(first, 2), round(last, 2)] for stage, (first, last) in ordered}
+
+
+def _pause_if_asked(stage: str) -> None:
+    asked, _, marker = os.environ.get(PAUSE_ENV, "").partition(":")
+    if asked == stage:
+        logger.warning("pausing at stage %r ($%s)", stage, PAUSE_ENV)
+        Path(marker).touch()
+        time.sleep(120)
