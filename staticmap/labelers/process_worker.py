@@ -119,11 +119,25 @@ def _cast(folder: Path, counter, setup: str, files: list[str], held_out: list[bo
 
 
 def _load_drawing() -> None:
-    """Import matplotlib (half a second) before the picture is asked for."""
+    """Import matplotlib (half a second) and draw a small figure once (fonts, the PNG writer:
+    0.1 s off the first real drawing) before the picture is asked for: the build is still
+    ending its free-space pass then, and this process would only wait."""
+    import io
+
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot  # noqa: F401
+    import matplotlib.pyplot as plt
+
+    figure, axis = plt.subplots(figsize=(2, 2), dpi=50)
+    axis.imshow(np.ones((4, 4, 3)), origin="lower", interpolation="nearest")
+    axis.plot([0, 1], [0, 1], label="path")
+    axis.set_title("warm-up")
+    axis.set_xlabel("x [m]")
+    axis.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(io.BytesIO(), format="png")
+    plt.close(figure)
 
 
 def _draw(draw, panels: list[dict], path: str) -> dict:
