@@ -63,6 +63,13 @@ def test_labeler_process_gives_the_labels_and_map_of_the_one_process_build(tiny,
     for key in ("raw_points", "static_points", "removed_points", "removed_by_mos_only"):
         assert serial[key] == piped[key]
     assert piped["seconds"]["label"] > 0 and "label wait" in piped["seconds"]
+    # The timeline: both processes' stages, by start, each within the build.
+    timeline = piped["timeline"]
+    assert {"poses", "integrate", "free space", "write", "label, labeler process"} <= set(timeline)
+    assert "label, labeler process" not in serial["timeline"] and "label" in serial["timeline"]
+    starts = [first for first, _ in timeline.values()]
+    assert starts == sorted(starts) and all(0 <= a <= b for a, b in timeline.values())
+    assert timeline["label, labeler process"][1] <= timeline["write"][1]
     assert not (tmp_path / "b" / ".scans").exists()  # the worker's files went with the rest
     assert not multiprocessing.active_children()
 
@@ -236,3 +243,23 @@ def test_kiss_icp_on_one_thread_gives_the_poses_of_every_thread(tiny):
         poses.append(run_odometry(view, config.odometry, progress=False).poses)
     # Only the order of kiss-icp's sums differs (as between two runs on every thread).
     np.testing.assert_allclose(poses[0], poses[1], rtol=0, atol=1e-9)
+
+
+def test_the_labeler_process_ends_by_itself_once_its_last_message_is_sent(tiny, tmp_path):
+    """The worker leaves without the interpreter's teardown (os._exit) only after its
+    messages are flushed: every label and its seconds arrive, and it exits with 0."""
+    from staticmap.build.inputs import FrameRange
+    from staticmap.labelers.process import LabelerProcess
+
+    sequence, weights = tiny
+    view = FrameRange(open_sequence(sequence), range(7))
+    with LabelerProcess(view, _config(weights, True).labeler, tmp_path / "labels") as process:
+        for position in range(len(view)):
+            process.put(position, view.poses[position])
+        process.close()
+        assert [position for position, _ in process.results(len(view))] == list(range(7))
+        seconds = process.finish()
+        assert seconds["label"] > 0 and "label cpu" in seconds
+        process._process.join(timeout=30)  # not stopped: it ends by itself
+        assert process._process.exitcode == 0
+    assert not multiprocessing.active_children()

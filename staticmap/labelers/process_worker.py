@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import gc
 import multiprocessing
+import os
 import queue
 import signal
+import sys
 import time
 import traceback
 from pathlib import Path
@@ -58,13 +60,24 @@ def work(sequence, config: LabelerConfig, folder: Path, poses, events, claims,
                               "path": getattr(error, "path", None),
                               "problem": getattr(error, "problem", str(error)),
                               "frame": getattr(error, "frame", None)}))
+    _leave(events)
+
+
+def _leave(events) -> None:
+    """End the process now that its last message is sent: the interpreter's teardown (torch's
+    and the network's, 0.3-1 s) would only keep the build waiting in ``stop``."""
+    events.close()
+    events.join_thread()  # every message is in the pipe
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 def _label(sequence, config: LabelerConfig, folder: Path, poses, events) -> dict[str, float]:
     """Label the scans whose poses arrive, in order; the labeler's own seconds."""
     from staticmap.labelers import make_labeler
 
-    start, cpu = time.perf_counter(), time.process_time()
+    start, cpu, clock = time.perf_counter(), time.process_time(), time.time()
     labeler = make_labeler(config)
     waited = [0.0]  # seconds idle for poses: not the labeler's time
 
@@ -83,14 +96,14 @@ def _label(sequence, config: LabelerConfig, folder: Path, poses, events) -> dict
         np.save(folder / f"mos_{position:06d}.npy", np.asarray(log_odds, np.float32))
         events.put(("ready", position))
     return {"label": time.perf_counter() - start - waited[0],
-            "label cpu": time.process_time() - cpu}
+            "label cpu": time.process_time() - cpu, "label span": (clock, time.time())}
 
 
 def _cast(folder: Path, counter, setup: str, files: list[str], held_out: list[bool]) -> dict:
     """The worker's share of the free-space pass: its tallies, saved in ``folder``."""
     from staticmap.integrator.casting import CHUNK_SCANS, FreeSpaceCaster, SharedClaims
 
-    start, cpu = time.perf_counter(), time.process_time()
+    start, cpu, clock = time.perf_counter(), time.process_time(), time.time()
     claims, tallies = SharedClaims(counter), {}
     if not claims.exhausted(-(-len(files) // CHUNK_SCANS)):  # else the build cast them all
         caster = FreeSpaceCaster.from_setup(Path(setup))
@@ -99,23 +112,40 @@ def _cast(folder: Path, counter, setup: str, files: list[str], held_out: list[bo
             tallies = {**caster.tallies(), "scans": np.array(cast)}
     path = folder / "free_space_tallies.npz"
     np.savez(path, **tallies)
-    return {"path": str(path), "seconds": {"free space, labeler process": time.perf_counter() - start,
-                                           "free space, labeler process cpu":
-                                           time.process_time() - cpu}}
+    stage = "free space, labeler process"
+    return {"path": str(path), "seconds": {stage: time.perf_counter() - start,
+                                           f"{stage} cpu": time.process_time() - cpu,
+                                           f"{stage} span": (clock, time.time())}}
 
 
 def _load_drawing() -> None:
-    """Import matplotlib (half a second) before the picture is asked for."""
+    """Import matplotlib (half a second) and draw a small figure once (fonts, the PNG writer:
+    0.1 s off the first real drawing) before the picture is asked for: the build is still
+    ending its free-space pass then, and this process would only wait."""
+    import io
+
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot  # noqa: F401
+    import matplotlib.pyplot as plt
+
+    figure, axis = plt.subplots(figsize=(2, 2), dpi=50)
+    axis.imshow(np.ones((4, 4, 3)), origin="lower", interpolation="nearest")
+    axis.plot([0, 1], [0, 1], label="path")
+    axis.set_title("warm-up")
+    axis.set_xlabel("x [m]")
+    axis.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(io.BytesIO(), format="png")
+    plt.close(figure)
 
 
 def _draw(draw, panels: list[dict], path: str) -> dict:
     """``draw(panels, path)`` (the build's picture writer, sent by reference: this layer does
     not import the build's modules); the seconds it took."""
-    start, cpu = time.perf_counter(), time.process_time()
+    start, cpu, clock = time.perf_counter(), time.process_time(), time.time()
     draw(panels, Path(path))
-    return {"seconds": {"picture, labeler process": time.perf_counter() - start,
-                        "picture, labeler process cpu": time.process_time() - cpu}}
+    stage = "picture, labeler process"
+    return {"seconds": {stage: time.perf_counter() - start,
+                        f"{stage} cpu": time.process_time() - cpu,
+                        f"{stage} span": (clock, time.time())}}
