@@ -54,8 +54,8 @@ class _Alternating:
         return self.claims.claim(total)
 
 
-def _integrated(tmp_path, helper=None):
-    config = IntegratorConfig(holdout_every=3)
+def _integrated(tmp_path, helper=None, config=None):
+    config = config or IntegratorConfig(holdout_every=3)
     integrator = VoxelMapIntegrator(config, tmp_path)
     for k, (origin, points, moving) in enumerate(wall_scene(frames=9)):
         integrator.add_scan(k, points, origin, np.full(len(points), -5.0, np.float32),

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 from test_free_space_casting import _Helper
-from test_integrator import wall_scene
+from test_free_space_casting import _integrated as integrated_wall
 
 from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator, tiles
 from staticmap.integrator.tiles import FreeSpacePlan
@@ -13,12 +13,7 @@ def _integrated(tmp_path, budget, helper=None):
     # d_p 2 as in a build with estimated poses; a range that leaves some groups out of reach
     config = IntegratorConfig(holdout_every=3, pose_error=2, free_space_range=9.0,
                               free_space_tile_voxels=budget)
-    integrator = VoxelMapIntegrator(config, tmp_path)
-    for k, (origin, points, moving) in enumerate(wall_scene(frames=9)):
-        integrator.add_scan(k, points, origin, np.full(len(points), -5.0, np.float32),
-                            moving_gt=moving, timestamp=0.1 * k)
-    integrator.integrate_free_space(helper=helper)
-    return integrator
+    return integrated_wall(tmp_path, helper, config)
 
 
 @pytest.mark.parametrize("two_casters", [False, True])

@@ -20,7 +20,6 @@ from staticmap.integrator.keys import AXIS_STEPS, X_SHIFT, neighbour_offsets
 from staticmap.integrator.rays import free_space_voxels
 from staticmap.integrator.voxels import grown, lookup_sorted
 
-
 DILATE_CHUNK = 1 << 18  # input keys dilated at once: the copies of a whole map cost ~390 B a key
 
 
