@@ -97,6 +97,14 @@ def make_optimizer(model: torch.nn.Module, lr: float, settings: TrainSettings, t
     return optimizer, scheduler
 
 
+def parameters_named(model: torch.nn.Module, part: str, setting: str) -> list[str]:
+    """Names of the parameters that contain ``part``; a clear error (naming ``setting``) if none."""
+    names = [name for name, _ in model.named_parameters() if part in name]
+    if not names:
+        raise ValueError(f"{setting}={part!r} names no parameter of the model")
+    return names
+
+
 def freeze_batch_norm(model: torch.nn.Module) -> int:
     """Put every BatchNorm layer in eval mode (running statistics used, not updated); the count."""
     layers = [m for m in model.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
@@ -149,16 +157,12 @@ def run_training(settings: TrainSettings) -> tuple[Path, MambaMOS]:
     total_steps = int(np.ceil(batches_per_epoch * settings.epochs))
     model = MambaMOS(config).to(dist.device)
     if settings.train_only is not None:
-        trained = [name for name, p in model.named_parameters() if settings.train_only in name]
-        if not trained:
-            raise ValueError(f"train_only={settings.train_only!r} names no parameter of the model")
+        trained = parameters_named(model, settings.train_only, "train_only")
         for name, parameter in model.named_parameters():
-            parameter.requires_grad_(settings.train_only in name)
+            parameter.requires_grad_(name in trained)
         log.info("training only %s", ", ".join(trained))
     if settings.keep_fixed is not None:
-        fixed = [name for name, p in model.named_parameters() if settings.keep_fixed in name]
-        if not fixed:
-            raise ValueError(f"keep_fixed={settings.keep_fixed!r} names no parameter of the model")
+        fixed = parameters_named(model, settings.keep_fixed, "keep_fixed")
         for name in fixed:
             model.get_parameter(name).requires_grad_(False)
         log.info("keeping fixed %s", ", ".join(fixed))
