@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from staticmap.integrator.config import IntegratorConfig
-from staticmap.integrator.voxels import grown
+from staticmap.integrator.voxels import with_room
 
 _MASKS = {1: np.uint8, 2: np.uint8, 3: np.uint32, 4: np.uint64}  # cap_cells -> bits per voxel
 
@@ -27,10 +27,8 @@ class VoxelCap:
         self.used = np.zeros(0, _MASKS.get(self.cells, np.uint8))  # sub-cells holding one
 
     def _grow(self, size: int) -> None:
-        if size > len(self.point_count):  # spare capacity, grown in place: no copy per scan
-            capacity = max(size, len(self.point_count) * 3 // 2)
-            self.point_count = grown(self.point_count, capacity)
-            self.used = grown(self.used, capacity)
+        # spare capacity, grown in place: no copy per scan
+        self.point_count, self.used = with_room(self.point_count, size), with_room(self.used, size)
 
     def keep(self, ids: np.ndarray, points: np.ndarray, voxels: int) -> np.ndarray:
         """Which points (voxel ``ids``) the map keeps; counts them. ``voxels``: the index size."""

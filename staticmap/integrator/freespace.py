@@ -18,7 +18,7 @@ from staticmap.integrator.blocks import BlockSet
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.keys import AXIS_STEPS, X_SHIFT, neighbour_offsets
 from staticmap.integrator.rays import free_space_voxels
-from staticmap.integrator.voxels import grown, lookup_sorted
+from staticmap.integrator.voxels import grown, lookup_sorted, with_room
 
 DILATE_CHUNK = 1 << 18  # input keys dilated at once: the copies of a whole map cost ~390 B a key
 
@@ -45,8 +45,7 @@ def dilate(keys: np.ndarray, radius: int) -> np.ndarray:
         first, last = np.searchsorted(x, [low - radius, high + radius])
         part = _dilate(keys[first:last], radius)
         part = part[np.searchsorted(part, low << X_SHIFT):np.searchsorted(part, high << X_SHIFT)]
-        if size + len(part) > len(out):
-            out = grown(out, max(size + len(part), len(out) * 3 // 2))
+        out = with_room(out, size + len(part))
         out[size:size + len(part)] = part
         size += len(part)
         low, position = high, stop

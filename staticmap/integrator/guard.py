@@ -27,7 +27,7 @@ import numpy as np
 
 from staticmap.integrator.config import PersistenceGuardConfig
 from staticmap.integrator.keys import unpack, voxel_keys
-from staticmap.integrator.voxels import VoxelIndex, grown
+from staticmap.integrator.voxels import VoxelIndex, with_room
 
 
 class PersistenceGuard:
@@ -71,10 +71,8 @@ class PersistenceGuard:
         self._origin = origin
         before = len(self.cells)
         cells = np.unique(self.cells.insert(self.cell_keys(world_points)))
-        if len(self.cells) > len(self._hit_scans):
-            capacity = max(len(self.cells), len(self._hit_scans) * 3 // 2)
-            self._hit_scans, self._first_scan, self._last_scan = (
-                grown(a, capacity) for a in (self._hit_scans, self._first_scan, self._last_scan))
+        self._hit_scans, self._first_scan, self._last_scan = (
+            with_room(a, len(self.cells)) for a in (self._hit_scans, self._first_scan, self._last_scan))
         if self.scans >= len(self._states):
             self._states = np.resize(self._states, (max(16, 2 * len(self._states)), 5))
         self._states[self.scans] = (float(timestamp), self.odometer, *origin)

@@ -64,9 +64,7 @@ class VoxelIndex:
         of delta keys below them, from the top down, so no entry is overwritten before it moved."""
         keys, ids = self._delta_keys, self._delta_ids
         size, total = self._size, self._size + len(keys)
-        if total > len(self._keys):
-            capacity = max(total, len(self._keys) * 3 // 2, 1024)
-            self._keys, self._ids = grown(self._keys, capacity), grown(self._ids, capacity)
+        self._keys, self._ids = with_room(self._keys, total, 1024), with_room(self._ids, total, 1024)
         delta_positions = np.searchsorted(self._keys[:size], keys) + np.arange(len(keys))
         for stop in range(size, 0, -self.MERGE_CHUNK):
             start = max(0, stop - self.MERGE_CHUNK)
@@ -129,6 +127,14 @@ def grown(array: np.ndarray, capacity: int) -> np.ndarray:
     kept = min(capacity, len(array))
     copy[:kept] = array[:kept]
     return copy
+
+
+def with_room(array: np.ndarray, needed: int, minimum: int = 0) -> np.ndarray:
+    """``array`` with at least ``needed`` entries: as it is when it has them, else ``grown`` by
+    half its size at least (so appending costs amortised O(1) an entry, not a copy a call)."""
+    if needed <= len(array):
+        return array
+    return grown(array, max(needed, len(array) * 3 // 2, minimum))
 
 
 def lookup_sorted(sorted_keys: np.ndarray, keys: np.ndarray, values: np.ndarray | None = None
