@@ -73,11 +73,24 @@ def _leave(events) -> None:
     os._exit(0)
 
 
+def _clocks() -> tuple[float, float, float]:
+    """Wall (perf counter), this process's CPU and wall-clock seconds now: a stage's start."""
+    return time.perf_counter(), time.process_time(), time.time()
+
+
+def _seconds(stage: str, started: tuple[float, float, float], idle: float = 0.0) -> dict:
+    """A stage's seconds since ``started`` (``_clocks``) as the build reads them: wall less
+    ``idle``, CPU, and its wall-clock span (both processes share that clock)."""
+    start, cpu, clock = started
+    return {stage: time.perf_counter() - start - idle, f"{stage} cpu": time.process_time() - cpu,
+            f"{stage} span": (clock, time.time())}
+
+
 def _label(sequence, config: LabelerConfig, folder: Path, poses, events) -> dict[str, float]:
     """Label the scans whose poses arrive, in order; the labeler's own seconds."""
     from staticmap.labelers import make_labeler
 
-    start, cpu, clock = time.perf_counter(), time.process_time(), time.time()
+    started = _clocks()
     labeler = make_labeler(config)
     waited = [0.0]  # seconds idle for poses: not the labeler's time
 
@@ -95,15 +108,14 @@ def _label(sequence, config: LabelerConfig, folder: Path, poses, events) -> dict
         # Read only after the "ready" event, so no temporary name is needed.
         np.save(folder / f"mos_{position:06d}.npy", np.asarray(log_odds, np.float32))
         events.put(("ready", position))
-    return {"label": time.perf_counter() - start - waited[0],
-            "label cpu": time.process_time() - cpu, "label span": (clock, time.time())}
+    return _seconds("label", started, idle=waited[0])
 
 
 def _cast(folder: Path, counter, setup: str, files: list[str], held_out: list[bool]) -> dict:
     """The worker's share of the free-space pass: its tallies, saved in ``folder``."""
     from staticmap.integrator.casting import CHUNK_SCANS, FreeSpaceCaster, SharedClaims
 
-    start, cpu, clock = time.perf_counter(), time.process_time(), time.time()
+    started = _clocks()
     claims, tallies = SharedClaims(counter), {}
     if not claims.exhausted(-(-len(files) // CHUNK_SCANS)):  # else the build cast them all
         caster = FreeSpaceCaster.from_setup(Path(setup))
@@ -112,10 +124,7 @@ def _cast(folder: Path, counter, setup: str, files: list[str], held_out: list[bo
             tallies = {**caster.tallies(), "scans": np.array(cast)}
     path = folder / "free_space_tallies.npz"
     np.savez(path, **tallies)
-    stage = "free space, labeler process"
-    return {"path": str(path), "seconds": {stage: time.perf_counter() - start,
-                                           f"{stage} cpu": time.process_time() - cpu,
-                                           f"{stage} span": (clock, time.time())}}
+    return {"path": str(path), "seconds": _seconds("free space, labeler process", started)}
 
 
 def _load_drawing() -> None:
@@ -143,9 +152,6 @@ def _load_drawing() -> None:
 def _draw(draw, panels: list[dict], path: str) -> dict:
     """``draw(panels, path)`` (the build's picture writer, sent by reference: this layer does
     not import the build's modules); the seconds it took."""
-    start, cpu, clock = time.perf_counter(), time.process_time(), time.time()
+    started = _clocks()
     draw(panels, Path(path))
-    stage = "picture, labeler process"
-    return {"seconds": {stage: time.perf_counter() - start,
-                        f"{stage} cpu": time.process_time() - cpu,
-                        f"{stage} span": (clock, time.time())}}
+    return {"seconds": _seconds("picture, labeler process", started)}
