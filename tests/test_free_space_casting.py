@@ -17,7 +17,7 @@ class _Helper:
         self.counter = multiprocessing.get_context("spawn").Value("i", 0)
         self.cast_scans = 0
 
-    def cast(self, setup, files, held_out):
+    def cast(self, setup, files, held_out, chunks):
         self.caster = FreeSpaceCaster.from_setup(setup)
         self.files, self.held_out = files, held_out
         return _Alternating(SharedClaims(self.counter), self)

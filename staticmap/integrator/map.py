@@ -117,7 +117,7 @@ class VoxelMapIntegrator:
             setup = FreeSpaceCaster.save_setup(self.work_dir / "free_space_setup.pkl",
                                                self.config, self.index, self.guard, origins,
                                                plan)
-            claims = helper.cast(setup, files, held_out)
+            claims = helper.cast(setup, files, held_out, len(plan.chunks))
         caster = FreeSpaceCaster(self.config, self.index, self.guard, origins, plan)
         caster.cast(files, held_out, claims, progress)
         if helper is not None:

@@ -118,12 +118,13 @@ class LabelerProcess:
             path.unlink()
             yield position, log_odds
 
-    def cast(self, setup: Path, files: list[Path], held_out: list[bool]):
-        """Ask the worker to cast free-space chunks once it has labelled every scan; the
-        claims the build's process shares with it (``FreeSpaceCaster.cast``)."""
+    def cast(self, setup: Path, files: list[Path], held_out: list[bool], chunks: int):
+        """Ask the worker to cast free-space chunks (``chunks`` of them in the plan) once it
+        has labelled every scan; the claims the build's process shares with it
+        (``FreeSpaceCaster.cast``)."""
         from staticmap.integrator.casting import SharedClaims
 
-        self._poses.put(("cast", str(setup), [str(f) for f in files], list(held_out)))
+        self._poses.put(("cast", str(setup), [str(f) for f in files], list(held_out), int(chunks)))
         return SharedClaims(self._claims)
 
     def cast_result(self) -> dict[str, np.ndarray] | None:

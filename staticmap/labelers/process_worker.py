@@ -111,13 +111,16 @@ def _label(sequence, config: LabelerConfig, folder: Path, poses, events) -> dict
     return _seconds("label", started, idle=waited[0])
 
 
-def _cast(folder: Path, counter, setup: str, files: list[str], held_out: list[bool]) -> dict:
+def _cast(folder: Path, counter, setup: str, files: list[str], held_out: list[bool],
+          chunks: int) -> dict:
     """The worker's share of the free-space pass: its tallies, saved in ``folder``."""
-    from staticmap.integrator.casting import CHUNK_SCANS, FreeSpaceCaster, SharedClaims
+    from staticmap.integrator.casting import FreeSpaceCaster, SharedClaims
 
     started = _clocks()
     claims, tallies = SharedClaims(counter), {}
-    if not claims.exhausted(-(-len(files) // CHUNK_SCANS)):  # else the build cast them all
+    # Every chunk of the plan claimed already (its count: the scans of every group of tiles,
+    # two a chunk): the build cast them all, and the setup need not be read.
+    if not claims.exhausted(chunks):
         caster = FreeSpaceCaster.from_setup(Path(setup))
         cast = caster.cast([Path(f) for f in files], held_out, claims)
         if cast:
