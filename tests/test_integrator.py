@@ -133,52 +133,56 @@ def test_block_set_answers_membership_like_a_search_of_the_sorted_keys(chunk_key
     assert not BlockSet(np.empty(0, np.int64)).contains(*queries.T).any()
 
 
-def test_block_set_reports_every_box_that_holds_a_key():
-    from staticmap.integrator.blocks import BlockSet
-    from staticmap.integrator.voxels import lookup_sorted
+def every_sample_key(origin, points, config):
+    """Keys of every free-space sample of a scan, in numpy (float32 as the kernel rounds)."""
+    from staticmap.integrator.rays import rays_of
 
-    rng = np.random.default_rng(4)
-    keys = np.unique(pack(rng.integers(-30, 30, (400, 3))))
-    first = rng.integers(-45, 45, (3000, 3)).astype(np.int32)
-    last = first + rng.integers(-7, 8, (3000, 3)).astype(np.int32)  # segments of < 8 voxels
-    low, high = np.minimum(first, last), np.maximum(first, last)
-
-    def box(lo, hi):  # every voxel of a box
-        axes = np.meshgrid(*[np.arange(a, b + 1) for a, b in zip(lo, hi)], indexing="ij")
-        return np.stack(axes, -1).reshape(-1, 3)
-
-    holds = np.array([(lookup_sorted(keys, pack(box(lo, hi))) >= 0).any()
-                      for lo, hi in zip(low, high)])
-    answers = []
-    for max_cells in (1 << 27, 1):  # the dense grid (corner masks) and the sorted block keys
-        blocks = BlockSet(keys, max_cells=max_cells)
-        touches = blocks.touches(tuple(first.T), tuple(last.T))
-        assert touches[holds].all()  # never drops a box with a key
-        answers.append(touches)
-    # Both answer the same where the dense grid does not clamp (boxes off the grid may be kept).
-    on_grid = ((low >> 3 >= blocks.low) & (low >> 3 < np.add(blocks.low, blocks.shape))).all(1)
-    assert on_grid.sum() > 1000 and (answers[0] == answers[1])[on_grid].all()
-    assert holds.sum() < answers[1].sum() < len(holds)  # and it does drop empty boxes
+    origin_voxels, unit, counts = rays_of(origin, points, config)
+    ray = np.repeat(np.arange(len(counts)), counts)
+    sample = np.arange(len(ray)) - np.repeat(np.cumsum(counts) - counts, counts)
+    t = (sample.astype(np.float32) + np.float32(0.5)) * np.float32(config.ray_step)
+    axes = [np.floor(origin_voxels[a] + unit[ray, a] * t).astype(np.int64) for a in range(3)]
+    return pack(np.stack(axes, axis=1))
 
 
-def test_ray_segments_left_out_hold_no_tracked_voxel():
-    """The block filter drops only samples that the full lookup would not find."""
+@pytest.mark.parametrize("max_cells", [1 << 27, 1])  # the dense grid and the sorted block keys
+def test_ray_kernel_marks_exactly_the_tracked_voxels_of_every_sample(max_cells):
+    """The compiled loop marks what looking every sample up in the sorted keys finds."""
     from staticmap.integrator.blocks import BlockSet
     from staticmap.integrator.freespace import dilate
-    from staticmap.integrator.rays import free_space_voxels
+    from staticmap.integrator.rays import SEEN, TRACKED, mark_free_space
 
     scenes = wall_scene(frames=3)
-    for config in (IntegratorConfig(), IntegratorConfig(ray_step=0.6, chunk_samples=10_000)):
+    for config in (IntegratorConfig(), IntegratorConfig(ray_step=0.6, sensor_noise=0.0)):
         hits = [voxel_keys(points, config.voxel_size) for _, points, _ in scenes]
         tracked = dilate(np.concatenate(hits), 1)
-        blocks = BlockSet(tracked)
+        blocks = BlockSet(tracked, max_cells=max_cells)
+        assert blocks.dense == (max_cells > 1)
+        state = blocks.table.view(np.uint8) * np.uint8(TRACKED)
         for origin, points, _ in scenes:
-            def found(filter_blocks):
-                keys = [pack(np.stack(axes, axis=1))
-                        for axes in free_space_voxels(origin, points, config, filter_blocks)]
-                keys = np.concatenate(keys)
-                return np.unique(keys[np.isin(keys, tracked)]), len(keys)
-            every, samples = found(None)
-            kept, fewer = found(blocks)
-            assert len(every) > 100 and (kept == every).all()
-            assert fewer < samples  # the filter does drop samples in empty air
+            expected = np.unique(every_sample_key(origin, points, config))
+            expected = expected[np.isin(expected, tracked)]
+            slots = mark_free_space(origin, points, config, blocks, state)
+            assert len(expected) > 100
+            np.testing.assert_array_equal(np.sort(blocks.slot_keys(slots)), expected)
+            assert (state[slots] == SEEN).all() and (state == SEEN).sum() == len(slots)
+            state[slots] = TRACKED
+        assert (state == blocks.table.view(np.uint8)).all()  # untracked slots never written
+
+
+def test_ray_kernel_floors_below_zero_and_across_blocks():
+    """Rays through negative coordinates and many blocks: floor, not truncation."""
+    from staticmap.integrator.blocks import BlockSet
+    from staticmap.integrator.rays import TRACKED, mark_free_space
+
+    config = IntegratorConfig(sensor_noise=0.0)
+    rng = np.random.default_rng(5)
+    origin = np.array([-0.35, -0.05, 0.25])
+    points = origin + rng.normal(size=(300, 3)) * 3.0
+    every = np.unique(every_sample_key(origin, points, config))
+    tracked = every[::3]  # a third of the sampled voxels, spread over many blocks
+    blocks = BlockSet(tracked)
+    state = blocks.table.view(np.uint8) * np.uint8(TRACKED)
+    slots = mark_free_space(origin, points, config, blocks, state)
+    np.testing.assert_array_equal(np.sort(blocks.slot_keys(slots)), tracked)
+    assert (unpack(tracked) < 0).any()

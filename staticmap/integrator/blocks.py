@@ -5,18 +5,18 @@ A binary search of the sorted keys costs ~21 cache-missing probes per sample; he
 gathers. Level 1: a grid over the keys' bounding box of blocks (``2**bits`` voxels a side)
 holding a block number. Level 2: a boolean table of the voxels of each block that holds a key.
 An all-False last block answers for empty blocks, and a ring of empty cells around the box for
-blocks outside it (coordinates are clamped onto the ring), so lookups need no masking. Per
-cell, a mask of which of the 2 x 2 x 2 blocks from it hold keys tests a ray segment's box in
-one lookup (``touches``). Memory: 5 bytes per block of the box plus ``8**bits`` bytes per
-non-empty block; when the box would exceed ``max_cells`` blocks (a long, straight drive), the
+blocks outside it (coordinates are clamped onto the ring), so lookups need no masking.
+``block_number`` is the compiled lookup of one block the ray kernel (``rays``) runs per block
+a ray enters. Memory: 4 bytes per block of the box plus ``8**bits`` bytes per non-empty block; when the box would exceed ``max_cells`` blocks (a long, straight drive), the
 block numbers come from a sorted array of block keys instead (slower, bounded by the map).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-from staticmap.integrator.keys import Axes, pack_axes, unpack_axes
+from staticmap.integrator.keys import _BITS, _OFFSET, pack_axes, unpack_axes
 from staticmap.integrator.voxels import lookup_sorted
 
 
@@ -45,7 +45,6 @@ class BlockSet:
             self.count = int(used.sum())  # non-empty blocks; number ``count`` is the empty one
             numbers = np.cumsum(used, dtype=np.int32) - 1
             self.grid = np.where(used, numbers, self.count).astype(np.int32)
-            self.masks = self._grid_corner_masks()
         else:
             self.block_keys = np.unique(np.concatenate(
                 [np.unique(pack_axes(*self._blocks(part))) for part in parts] or
@@ -119,38 +118,26 @@ class BlockSet:
                 self._coordinates = list(unpack_axes(self.block_keys))
         return self._coordinates
 
-    def _grid_corner_masks(self) -> np.ndarray:
-        """The corner mask (see ``corner_masks``) of every grid cell, from the dense grid."""
-        occupied = (self.grid < self.count).reshape(self.padded)
-        masks = np.zeros(self.padded, np.uint8)
-        n = self.padded
-        for c, (di, dj, dk) in enumerate(_CORNERS):
-            bit = occupied[di:, dj:, dk:].astype(np.uint8) << c
-            masks[:n[0] - di, :n[1] - dj, :n[2] - dk] |= bit  # cells past the grid: empty
-        return masks.ravel()
-
-    def corner_masks(self, bi: np.ndarray, bj: np.ndarray, bk: np.ndarray) -> np.ndarray:
-        """uint8 per block: bit c set where the block at offset ``_CORNERS[c]`` holds a key."""
-        if self.dense:
-            return self.masks[self._cells(bi, bj, bk)]
-        masks = np.zeros(len(bi), np.uint8)
-        for c, (di, dj, dk) in enumerate(_CORNERS):
-            masks |= self.occupied(bi + di, bj + dj, bk + dk).astype(np.uint8) << c
-        return masks
-
-    def touches(self, first: Axes, last: Axes) -> np.ndarray:
-        """Whether the voxel box spanned by ``first`` and ``last`` (per-axis voxel coordinates,
-        one box per entry) may hold a key: one of its blocks holds one, or it spans more than
-        two blocks along an axis (not checked; kept, to stay exact). One lookup per box: the
-        corner mask of its lowest block, against the corners the box reaches."""
-        low = [np.minimum(f, l) >> self.bits for f, l in zip(first, last)]
-        span = [(np.maximum(f, l) >> self.bits) - b for f, l, b in zip(first, last, low)]
-        wide = (span[0] | span[1] | span[2]) > 1
-        reach = (span[0] | (span[1] << 1) | (span[2] << 2)) & 7
-        return ((self.corner_masks(*low) & _REACHED[reach]) != 0) | wide
+    def lookup(self) -> tuple:
+        """What the compiled ``block_number`` takes after the block coordinates: (dense, low,
+        padded, grid, block keys, count), the unused form's array empty."""
+        grid = self.grid if self.dense else np.empty(0, np.int32)
+        block_keys = np.empty(0, np.int64) if self.dense else self.block_keys
+        return (self.dense, np.asarray(self.low, np.int64), np.asarray(self.padded, np.int64),
+                grid, block_keys, self.count)
 
 
-# Block offsets of the 2 x 2 x 2 blocks from a box's lowest block; bit a of c: +1 along axis a.
-_CORNERS = [(c & 1, c >> 1 & 1, c >> 2 & 1) for c in range(8)]
-# _REACHED[r]: the corner bits inside a box reaching one block further along each axis a set in r.
-_REACHED = np.array([sum(1 << c for c in range(8) if c & ~r == 0) for r in range(8)], np.uint8)
+@njit(cache=True, nogil=True)
+def block_number(bi, bj, bk, dense, low, padded, grid, block_keys, count):
+    """``BlockSet.block_numbers`` of one block: the grid's cell (clamped onto its padding
+    ring) or a binary search of the sorted block keys; ``count`` where it holds no key."""
+    if dense:
+        ci = min(max(bi - low[0] + 1, 0), padded[0] - 1)
+        cj = min(max(bj - low[1] + 1, 0), padded[1] - 1)
+        ck = min(max(bk - low[2] + 1, 0), padded[2] - 1)
+        return grid[(ci * padded[1] + cj) * padded[2] + ck]
+    key = ((bi + _OFFSET) << (2 * _BITS)) | ((bj + _OFFSET) << _BITS) | (bk + _OFFSET)
+    at = np.searchsorted(block_keys, key)
+    if at < len(block_keys) and block_keys[at] == key:
+        return at
+    return count

@@ -17,7 +17,7 @@ import numpy as np
 from staticmap.integrator.blocks import BlockSet
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.keys import AXIS_STEPS, X_SHIFT, neighbour_offsets
-from staticmap.integrator.rays import free_space_voxels
+from staticmap.integrator.rays import TRACKED, mark_free_space
 from staticmap.integrator.voxels import grown, lookup_sorted, with_room
 
 DILATE_CHUNK = 1 << 18  # input keys dilated at once: the copies of a whole map cost ~390 B a key
@@ -78,19 +78,17 @@ class FreeSpace:
         self.held_out_scans = np.zeros(len(self.tracked), np.int32)
         if cast:
             self.blocks = BlockSet(self.tracked)  # tells tracked samples apart without a search
-            # One flag per block-table slot: a scan's tracked samples, deduplicated by marking
-            # instead of sorting every chunk's samples (all False between scans).
-            self._marks = np.zeros(len(self.blocks.table), bool)
+            # A state per block-table slot (rays.TRACKED where it holds a tracked voxel): a
+            # scan's tracked samples are deduplicated by marking them SEEN, not by sorting
+            # (all TRACKED or 0 between scans).
+            self._state = self.blocks.table.view(np.uint8) * np.uint8(TRACKED)
 
     def add_scan(self, origin: np.ndarray, points: np.ndarray, hit_keys: np.ndarray,
                  held_out: bool = False) -> np.ndarray:
         """Count the tracked voxels this scan's rays see free (not near its own hits), in the
         held-out tally when ``held_out``; returns their keys."""
-        for axes in free_space_voxels(origin, points, self.config, self.blocks):
-            slots = self.blocks.slots(*axes)
-            self._marks[slots[self.blocks.table[slots]]] = True
-        slots = np.flatnonzero(self._marks)
-        self._marks[slots] = False
+        slots = mark_free_space(origin, points, self.config, self.blocks, self._state)
+        self._state[slots] = TRACKED
         # Keys of the tracked voxels seen free, sorted: memory follows the voxels the scan
         # sees, not its samples (a dense scan of millions of returns included).
         seen = np.sort(self.blocks.slot_keys(slots))

@@ -1,76 +1,82 @@
-"""Free-space samples along the rays of one scan, as DUFOMap marks misses.
+"""Free-space samples along the rays of one scan, as DUFOMap marks misses, in one compiled loop.
 
 A ray runs from the sensor origin to its hit. Its last ``sensor_noise`` metres are left out
 (range noise must not free the surface the ray hit) and it is cut at ``free_space_range``.
-Samples are spaced ``ray_step`` voxels apart. Work is in voxel units, float32, per axis.
+Samples are spaced ``ray_step`` voxels apart. Work is in voxel units, float32, per axis: a
+sample's voxel is floor(origin + direction * t) with t = (s + 0.5) * step, each operation
+rounded to float32 as numpy rounds it (numba fuses no multiply-add by default), so the voxels
+are those of the former numpy chunks bit for bit (``benchmarks/check_free_space.py`` keeps
+that form as its reference).
 
-Most samples lie in empty air, far from any tracked voxel. Given a ``BlockSet`` of the tracked
-voxels, a ray is cut into segments of samples spanning less than a block, and only segments
-whose bounding box touches a block holding a tracked voxel are sampled. This drops no sample
-that could be tracked: a sample's coordinate, rounded in float32, is monotone along the ray
-(every rounding step is monotone), so the voxels of a segment's samples lie in the box of its
-first and last sample, which are computed exactly as the samples are.
+Each sample looks up its block's number (``BlockSet``; once per block the ray enters, as
+consecutive samples mostly share it) and turns its slot's state from ``TRACKED`` to ``SEEN``;
+untracked slots (state 0, the empty block's included) stay 0. The update has no branch: on
+real scans a sample's tracked-or-not is unpredictable, and a mispredicted branch per sample
+cost more than the lookup (a block filter of ray segments, the numpy form's, did too: it
+kept 72 % of a KITTI-360 scan's 11.8 M samples). Compiled with numba (``cache=True``: once per
+install, about 5 CPU s, then loaded from ``__pycache__`` in about 0.5 s a process).
 """
 
 from __future__ import annotations
 
-from typing import Iterator
-
 import numpy as np
+from numba import njit
 
-from staticmap.integrator.blocks import BlockSet
+from staticmap.integrator.blocks import BlockSet, block_number
 from staticmap.integrator.config import IntegratorConfig
-from staticmap.integrator.keys import Axes
+
+TRACKED, SEEN = 1, 3  # slot states (one byte a slot: one read per sample)
 
 
-def _voxels(origin: np.ndarray, directions: list[np.ndarray], ray: np.ndarray,
-            sample: np.ndarray, step: float) -> Axes:
-    """int32 voxel coordinates of sample ``sample`` (index along its ray) of ray ``ray``."""
-    t = (sample.astype(np.float32) + np.float32(0.5)) * np.float32(step)
-    return tuple(np.floor(origin[a] + directions[a][ray] * t).astype(np.int32) for a in range(3))
-
-
-def _within(lengths: np.ndarray) -> np.ndarray:
-    """0, 1, ..., n - 1 for each n of ``lengths``, concatenated."""
-    total = int(lengths.sum())
-    return np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(lengths) - lengths, lengths)
-
-
-def free_space_voxels(origin: np.ndarray, points: np.ndarray, config: IntegratorConfig,
-                      blocks: BlockSet | None = None) -> Iterator[Axes]:
-    """Per-axis int32 voxel coordinates of a scan's free-space samples, in chunks (voxels
-    repeat); with ``blocks``, only the samples of segments that touch its non-empty blocks."""
+def rays_of(origin: np.ndarray, points: np.ndarray,
+            config: IntegratorConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(origin in voxels float32 (3,), unit directions float32 (n, 3), samples per ray int64)
+    of the rays with at least one sample."""
     voxel = config.voxel_size
     origin = np.asarray(origin, dtype=np.float64).reshape(3)
     rays = (np.asarray(points, dtype=np.float64)[:: config.ray_stride] - origin) / voxel
     ranges = np.linalg.norm(rays, axis=1)
     lengths = np.minimum(ranges - config.sensor_noise / voxel, config.free_space_range / voxel)
-    step = config.ray_step
-    usable = lengths > step
+    usable = lengths > config.ray_step
     unit = (rays[usable] / ranges[usable, None]).astype(np.float32)
-    directions = [np.ascontiguousarray(unit[:, a]) for a in range(3)]  # 1-D gathers are faster
-    counts = np.floor(lengths[usable] / step).astype(np.int64)
-    ends = np.cumsum(counts)
-    origin_voxels = (origin / voxel).astype(np.float32)
-    # Samples per segment: the first and last lie (S - 1) * step < one block apart.
-    segment = 1 if blocks is None else int((blocks.size - 1) // step) + 1
-    start = 0
-    while start < len(counts):
-        # Rays [start, stop) hold at most chunk_samples samples (at least one ray).
-        base = ends[start - 1] if start else 0
-        stop = max(start + 1, int(np.searchsorted(ends, base + config.chunk_samples, "right")))
-        rays_here = np.arange(start, stop)
-        if blocks is None:
-            ray = np.repeat(rays_here, counts[start:stop])
-            yield _voxels(origin_voxels, directions, ray, _within(counts[start:stop]), step)
-        else:
-            per_ray = -(-counts[start:stop] // segment)
-            ray = np.repeat(rays_here, per_ray)
-            first = _within(per_ray) * segment
-            size = np.minimum(segment, counts[ray] - first)
-            keep = blocks.touches(_voxels(origin_voxels, directions, ray, first, step),
-                                  _voxels(origin_voxels, directions, ray, first + size - 1, step))
-            ray, first, size = ray[keep], first[keep], size[keep]
-            yield _voxels(origin_voxels, directions, np.repeat(ray, size),
-                          np.repeat(first, size) + _within(size), step)
-        start = stop
+    counts = np.floor(lengths[usable] / config.ray_step).astype(np.int64)
+    return (origin / voxel).astype(np.float32), unit, counts
+
+
+def mark_free_space(origin: np.ndarray, points: np.ndarray, config: IntegratorConfig,
+                    blocks: BlockSet, state: np.ndarray) -> np.ndarray:
+    """Set ``state[slot]`` (uint8 per ``blocks.table`` slot: ``TRACKED`` where the table holds
+    a voxel, else 0, no slot ``SEEN``) to ``SEEN`` for every tracked voxel a free-space sample
+    of this scan falls in; returns those slots, sorted (the caller sets them back)."""
+    origin_voxels, unit, counts = rays_of(origin, points, config)
+    _mark(origin_voxels, unit, counts, np.float32(config.ray_step), state, blocks.bits,
+          *blocks.lookup())
+    return np.flatnonzero(state == SEEN)  # one pass over 1 byte a slot: cheaper than a list
+
+
+@njit(cache=True, nogil=True)
+def _floor(x):
+    """floor of a float32 as int64 (exact below 2**24: voxel coordinates are below 2**20),
+    without libm's floorf call: truncate, then step down below zero."""
+    i = np.int64(x)
+    return i - 1 if x < np.float32(i) else i
+
+
+@njit(cache=True, nogil=True)
+def _mark(origin, unit, counts, step, state, bits, dense, low, padded, grid, block_keys, count):
+    block_voxels = 1 << (3 * bits)
+    local = (1 << bits) - 1
+    ox, oy, oz = origin[0], origin[1], origin[2]
+    half = np.float32(0.5)
+    for ray in range(len(counts)):
+        dx, dy, dz = unit[ray, 0], unit[ray, 1], unit[ray, 2]
+        bi, bj, bk, number = 0, 0, 0, -1  # no block yet
+        for sample in range(counts[ray]):
+            t = (np.float32(sample) + half) * step
+            i, j, k = _floor(ox + dx * t), _floor(oy + dy * t), _floor(oz + dz * t)
+            if number < 0 or (i >> bits) != bi or (j >> bits) != bj or (k >> bits) != bk:
+                bi, bj, bk = i >> bits, j >> bits, k >> bits
+                number = block_number(bi, bj, bk, dense, low, padded, grid, block_keys, count)
+            slot = number * block_voxels + (((i & local) << (2 * bits)) | ((j & local) << bits)
+                                            | (k & local))
+            state[slot] |= (state[slot] & TRACKED) << 1  # TRACKED (1) -> SEEN (3); 0 stays 0
