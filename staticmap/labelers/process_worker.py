@@ -23,6 +23,11 @@ import numpy as np
 from staticmap.labelers.config import LabelerConfig
 
 PARENT_CHECK_S = 1.0  # how often a waiting worker checks that the build is still there
+# Unclaimed free-space chunks the worker needs to find to join the pass: its setup (reading
+# the caster, the tracked voxels and block table, the compiled ray kernel: about 1 CPU s on
+# KITTI-360) costs as much as casting 6 scans (3 chunks); with fewer left, the build ends
+# them sooner alone than it would wait for the worker's last chunk.
+MIN_SHARED_CHUNKS = 4
 
 
 def next_message(channel):
@@ -48,12 +53,12 @@ def work(sequence, config: LabelerConfig, folder: Path, poses, events, claims,
         # The network's memory went back with _label's locals, before the free-space share
         # needs its own: the process peaks at the larger of the two, not at their sum.
         gc.collect()
+        if draws:
+            _load_drawing()
         while (task := next_message(poses)) is not None:
             kind, *arguments = task
             done = _cast(folder, claims, *arguments) if kind == "cast" else _draw(*arguments)
             events.put((kind, done))
-            if draws and kind == "cast":  # the build makes the map now: we would only wait
-                _load_drawing()
     except Exception as error:  # every failure goes back to the build, which raises it
         events.put(("error", {"type": type(error).__name__, "message": str(error),
                               "traceback": traceback.format_exc(),
@@ -118,9 +123,9 @@ def _cast(folder: Path, counter, setup: str, files: list[str], held_out: list[bo
 
     started = _clocks()
     claims, tallies = SharedClaims(counter), {}
-    # Every chunk of the plan claimed already (its count: the scans of every group of tiles,
-    # two a chunk): the build cast them all, and the setup need not be read.
-    if not claims.exhausted(chunks):
+    # Joins while MIN_SHARED_CHUNKS of the plan's ``chunks`` (the scans of every group of
+    # tiles, two a chunk) are unclaimed: chunk number chunks - MIN_SHARED_CHUNKS is not yet.
+    if not claims.exhausted(chunks - MIN_SHARED_CHUNKS + 1):
         caster = FreeSpaceCaster.from_setup(Path(setup))
         cast = caster.cast([Path(f) for f in files], held_out, claims)
         if cast:
@@ -132,8 +137,10 @@ def _cast(folder: Path, counter, setup: str, files: list[str], held_out: list[bo
 
 def _load_drawing() -> None:
     """Import matplotlib (half a second) and draw a small figure once (fonts, the PNG writer:
-    0.1 s off the first real drawing) before the picture is asked for: the build is still
-    ending its free-space pass then, and this process would only wait."""
+    0.1 s off the first real drawing) before the picture is asked for. Done before this
+    process's free-space share, not after it: the build casts the chunks this process does
+    not claim meanwhile, so the second spends itself on both cores; after the share, the
+    build's core idled for it at the end (0.8 s on KITTI-360)."""
     import io
 
     import matplotlib
