@@ -14,7 +14,8 @@ untracked slots (state 0, the empty block's included) stay 0. The update has no 
 real scans a sample's tracked-or-not is unpredictable, and a mispredicted branch per sample
 cost more than the lookup (a block filter of ray segments, the numpy form's, did too: it
 kept 72 % of a KITTI-360 scan's 11.8 M samples). Compiled with numba (``cache=True``: once per
-install, about 5 CPU s, then loaded from ``__pycache__`` in about 0.5 s a process).
+install, about 1.5 CPU s, then loaded from ``__pycache__``: about 0.25 CPU s to import numba
+and 0.45 s for the first call, most of it numba's BLAS check importing scipy.linalg).
 """
 
 from __future__ import annotations

@@ -23,11 +23,12 @@ import numpy as np
 from staticmap.labelers.config import LabelerConfig
 
 PARENT_CHECK_S = 1.0  # how often a waiting worker checks that the build is still there
-# Unclaimed free-space chunks the worker needs to find to join the pass: its setup (reading
-# the caster, the tracked voxels and block table, the compiled ray kernel: about 1 CPU s on
-# KITTI-360) costs as much as casting 6 scans (3 chunks); with fewer left, the build ends
-# them sooner alone than it would wait for the worker's last chunk.
-MIN_SHARED_CHUNKS = 4
+# Unclaimed free-space chunks the worker needs to find to join the pass. Its setup (the
+# caster, the tracked voxels and block table, numba and its cached ray kernel: 1.1-1.5 CPU s
+# on KITTI-360) is the casting of 8 scans (4 chunks of 0.3 s); with R chunks left the build
+# ends at (2R scans + setup) / 2 with the worker, at 2R scans alone, so joining pays from
+# R = 5 on (the build may still wait for the worker's last chunk).
+MIN_SHARED_CHUNKS = 5
 
 
 def next_message(channel):
