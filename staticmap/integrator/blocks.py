@@ -17,22 +17,20 @@ import numpy as np
 from numba import njit
 
 from staticmap.integrator.keys import _BITS, _OFFSET, pack_axes, unpack_axes
-from staticmap.integrator.voxels import lookup_sorted
 
 
 class BlockSet:
-    CHUNK_KEYS = 1 << 20  # keys unpacked at once: the temporaries of 4 M keys were 380 MB
+    CHUNK_KEYS = 1 << 20  # keys packed into block keys at once (the sorted form's temporaries)
 
     def __init__(self, keys: np.ndarray, bits: int = 3, max_cells: int = 1 << 27):
         self.bits = bits
         self.size = 1 << bits  # block edge in voxels
         self._coordinates: list[np.ndarray] | None = None  # per block number, on first use
-        keys = np.asarray(keys, np.int64)
-        parts = [keys[i:i + self.CHUNK_KEYS] for i in range(0, len(keys), self.CHUNK_KEYS)]
-        if len(keys):
-            ranges = [[(int(b.min()), int(b.max())) for b in self._blocks(part)] for part in parts]
-            self.low = [min(r[a][0] for r in ranges) for a in range(3)]
-            self.shape = [max(r[a][1] for r in ranges) + 1 - self.low[a] for a in range(3)]
+        keys = np.ascontiguousarray(keys, np.int64)
+        if len(keys):  # one compiled pass per step below: no per-key temporaries
+            low, high = _block_box(keys, bits)
+            self.low = [int(v) for v in low]
+            self.shape = [int(h) + 1 - int(v) for v, h in zip(low, high)]
         else:
             self.low, self.shape = [0, 0, 0], [0, 0, 0]
         # One empty cell of padding around the box: blocks outside are clamped onto it.
@@ -40,53 +38,23 @@ class BlockSet:
         self.dense = int(np.prod(self.padded)) <= max_cells
         if self.dense:  # number the used cells in grid order: no sort of the keys
             used = np.zeros(int(np.prod(self.padded)), bool)
-            for part in parts:
-                used[self._cells(*self._blocks(part))] = True
+            _mark_cells(keys, bits, np.asarray(self.low, np.int64),
+                        np.asarray(self.padded, np.int64), used)
             self.count = int(used.sum())  # non-empty blocks; number ``count`` is the empty one
             numbers = np.cumsum(used, dtype=np.int32) - 1
             self.grid = np.where(used, numbers, self.count).astype(np.int32)
         else:
+            parts = [keys[i:i + self.CHUNK_KEYS] for i in range(0, len(keys), self.CHUNK_KEYS)]
             self.block_keys = np.unique(np.concatenate(
                 [np.unique(pack_axes(*self._blocks(part))) for part in parts] or
                 [np.empty(0, np.int64)]))
             self.count = len(self.block_keys)
         self.table = np.zeros((self.count + 1) * self.size ** 3, bool)
-        for part in parts:
-            coords = unpack_axes(part)
-            number = self.block_numbers(*(c >> bits for c in coords)).astype(np.int64)
-            self.table[number * self.size ** 3 + self._local(*coords)] = True
+        _fill_table(keys, self.table, bits, *self.lookup())
 
     def _blocks(self, keys: np.ndarray) -> list[np.ndarray]:
         """Block coordinates of ``keys`` per axis (arithmetic shift: floor, also below zero)."""
         return [c >> self.bits for c in unpack_axes(keys)]
-
-    def _cells(self, bi: np.ndarray, bj: np.ndarray, bk: np.ndarray) -> np.ndarray:
-        """Grid cell of each block (int32 in, int32 out); a padding cell for blocks outside."""
-        # Clamping costs one pass per axis; a bounds mask and np.where took twice as long.
-        c = [np.asarray(b) - (low - 1) for b, low in zip((bi, bj, bk), self.low)]
-        for a in range(3):
-            np.clip(c[a], 0, self.padded[a] - 1, out=c[a])
-        cells = c[0] * self.padded[1]
-        cells += c[1]
-        cells *= self.padded[2]
-        cells += c[2]
-        return cells
-
-    def _local(self, i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
-        mask, b = self.size - 1, self.bits
-        return ((i & mask) << (2 * b)) | ((j & mask) << b) | (k & mask)
-
-    def block_numbers(self, bi: np.ndarray, bj: np.ndarray, bk: np.ndarray) -> np.ndarray:
-        """Number of each block (given by block coordinates); ``count`` where it holds no key."""
-        if self.dense:
-            return self.grid[self._cells(bi, bj, bk)]
-        block_keys = pack_axes(*(np.asarray(b, np.int64) for b in (bi, bj, bk)))
-        numbers = lookup_sorted(self.block_keys, block_keys)
-        return np.where(numbers < 0, self.count, numbers)
-
-    def occupied(self, bi: np.ndarray, bj: np.ndarray, bk: np.ndarray) -> np.ndarray:
-        """Whether each block (given by block coordinates) holds a key."""
-        return self.block_numbers(bi, bj, bk) < self.count
 
     def contains(self, i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
         """Whether each voxel (given by int32 or int64 voxel coordinates) is in the key set."""
@@ -95,9 +63,8 @@ class BlockSet:
     def slots(self, i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
         """The ``table`` slot of each voxel: its block's number and its place in the block
         (voxels of blocks without keys share the last, empty block's slots)."""
-        b = self.bits
-        numbers = self.block_numbers(i >> b, j >> b, k >> b).astype(np.int64)
-        return numbers * self.size ** 3 + self._local(i, j, k)
+        axes = [np.ascontiguousarray(c, np.int64) for c in (i, j, k)]
+        return _slots(*axes, self.bits, *self.lookup())
 
     def slot_keys(self, slots: np.ndarray) -> np.ndarray:
         """Keys of the voxels at ``slots`` (slots of non-empty blocks), the inverse of ``slots``."""
@@ -141,3 +108,57 @@ def block_number(bi, bj, bk, dense, low, padded, grid, block_keys, count):
     if at < len(block_keys) and block_keys[at] == key:
         return at
     return count
+
+
+@njit(cache=True, nogil=True)
+def _slot(i, j, k, bits, dense, low, padded, grid, block_keys, count):
+    """``BlockSet.slots`` of one voxel."""
+    local = (1 << bits) - 1
+    number = block_number(i >> bits, j >> bits, k >> bits, dense, low, padded, grid, block_keys,
+                          count)
+    return (number << (3 * bits)) + (((i & local) << (2 * bits)) | ((j & local) << bits)
+                                     | (k & local))
+
+
+@njit(cache=True, nogil=True)
+def _unpacked(key):
+    """Voxel coordinates (i, j, k) of one key (``keys.unpack_axes``)."""
+    mask = (1 << _BITS) - 1
+    return (((key >> (2 * _BITS)) & mask) - _OFFSET, ((key >> _BITS) & mask) - _OFFSET,
+            (key & mask) - _OFFSET)
+
+
+@njit(cache=True, nogil=True)
+def _block_box(keys, bits):
+    """Lowest and highest block coordinates of the keys, per axis."""
+    low = np.full(3, np.iinfo(np.int64).max, np.int64)
+    high = np.full(3, np.iinfo(np.int64).min, np.int64)
+    for key in keys:
+        voxel = _unpacked(key)
+        for a in range(3):
+            low[a] = min(low[a], voxel[a] >> bits)
+            high[a] = max(high[a], voxel[a] >> bits)
+    return low, high
+
+
+@njit(cache=True, nogil=True)
+def _mark_cells(keys, bits, low, padded, used):
+    for key in keys:
+        i, j, k = _unpacked(key)
+        cell = (((i >> bits) - low[0] + 1) * padded[1] + (j >> bits) - low[1] + 1) * padded[2]
+        used[cell + (k >> bits) - low[2] + 1] = True
+
+
+@njit(cache=True, nogil=True)
+def _fill_table(keys, table, bits, dense, low, padded, grid, block_keys, count):
+    for key in keys:
+        i, j, k = _unpacked(key)
+        table[_slot(i, j, k, bits, dense, low, padded, grid, block_keys, count)] = True
+
+
+@njit(cache=True, nogil=True)
+def _slots(i, j, k, bits, dense, low, padded, grid, block_keys, count):
+    out = np.empty(len(i), np.int64)
+    for n in range(len(i)):
+        out[n] = _slot(i[n], j[n], k[n], bits, dense, low, padded, grid, block_keys, count)
+    return out
