@@ -1,8 +1,8 @@
-"""A dense scan's free-space pass: its chunks of samples do not change the result (issue 15).
+"""A dense scan's free-space pass: ``chunk_samples`` does not change the result (issue 15).
 
-Memory of the pass is measured by benchmarks/bench_big_scan.py; the seen voxels are marked in
-a fixed table as the chunks go (issue 12), so small ``chunk_samples`` (many chunks) and one
-chunk must count the same.
+Memory of the pass is measured by benchmarks/bench_big_scan.py. The seen voxels are marked in
+a fixed table (issue 12); since the compiled ray loop (issue 12, round 4) holds no samples at
+all, ``chunk_samples`` changes nothing, and small and huge values must count the same.
 """
 
 import sys
