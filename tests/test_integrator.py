@@ -83,7 +83,7 @@ def test_memory_follows_the_mapped_area_not_the_scan_count(tmp_path):
         integrator.add_scan(k, points, np.zeros(3), np.zeros(len(points), np.float32))
     voxels = len(integrator.index)
     assert voxels == len(np.unique(voxel_keys(points, 0.1)))
-    assert integrator.cap.point_count.max() <= 5
+    assert integrator.cap.point_count.to_array().max() <= 5
     assert integrator.stored_points <= 5 * voxels < 6 * len(points)
     integrator.add_scan(6, points, np.zeros(3), np.zeros(len(points), np.float32))
     assert len(integrator.index) == voxels

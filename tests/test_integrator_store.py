@@ -66,7 +66,8 @@ def test_sub_cells_hold_one_kept_point_each_over_all_scans(tmp_path):
 def test_free_space_from_the_store_equals_casting_the_scans_directly(tmp_path):
     config = IntegratorConfig(holdout_every=0)
     integrator = filled(config, tmp_path)
-    void = integrator.integrate_free_space()
+    integrator.integrate_free_space()
+    void = integrator.void
     keys = integrator.index.keys_by_id()
     direct = FreeSpace(keys, config)
     for origin, points, _ in wall_scene():

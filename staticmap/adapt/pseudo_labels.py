@@ -64,7 +64,8 @@ def pseudo_labels(sequence, poses: np.ndarray, integrator: IntegratorConfig | No
                                np.zeros(len(scan.points), np.float32), timestamp=scan.timestamp)
         with tqdm(total=len(sequence), desc="pseudo-labels: rays", unit="scan",
                   disable=not progress) as bar:
-            void = voxel_map.integrate_free_space(bar)
+            voxel_map.integrate_free_space(bar)
+        void = voxel_map.void  # whole, per voxel id (the integrator keeps them in pages)
         persistent = voxel_map.guarded & ~void  # decided by the free-space pass
         targets = [np.zeros(0, np.int64)] * len(sequence)
         for k, data in voxel_map.scan_data():

@@ -5,34 +5,39 @@ voxel, spread over it: at most one point per sub-cell (``cap_cells`` per axis, s
 of 5 cm in a 0.1 m voxel at 2) and at most ``max_points_per_voxel`` in all, first come first
 kept. Spread matters because the map is scored, and used, by the distance from any input point
 to its nearest map point: 8 points of one scan line cover a voxel worse than 8 in different
-sub-cells. Memory: one count and one bit mask per voxel.
+sub-cells. Memory: one count and one bit mask per voxel, in pages (``PagedArray``): the pages
+of voxels the drive has left go to the work folder.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from staticmap.integrator.config import IntegratorConfig
-from staticmap.integrator.voxels import with_room
+from staticmap.integrator.pages import PagedArray
 
 _MASKS = {1: np.uint8, 2: np.uint8, 3: np.uint32, 4: np.uint64}  # cap_cells -> bits per voxel
 
 
 class VoxelCap:
-    def __init__(self, config: IntegratorConfig):
+    def __init__(self, config: IntegratorConfig, folder: Path):
         self.cap = config.max_points_per_voxel
         self.cells = config.cap_cells
         self.voxel_size = config.voxel_size
-        self.point_count = np.zeros(0, np.int32)  # points kept per voxel
-        self.used = np.zeros(0, _MASKS.get(self.cells, np.uint8))  # sub-cells holding one
+        self.point_count = PagedArray(np.int32, folder, "cap_count")  # points kept per voxel
+        self.used = PagedArray(_MASKS.get(self.cells, np.uint8), folder, "cap_used")  # sub-cells
 
-    def _grow(self, size: int) -> None:
-        # spare capacity, grown in place: no copy per scan
-        self.point_count, self.used = with_room(self.point_count, size), with_room(self.used, size)
+    def advance(self) -> None:
+        """A scan is done: the pages it and its predecessors left idle go to disk."""
+        self.point_count.advance()
+        self.used.advance()
 
     def keep(self, ids: np.ndarray, points: np.ndarray, voxels: int) -> np.ndarray:
         """Which points (voxel ``ids``) the map keeps; counts them. ``voxels``: the index size."""
-        self._grow(voxels)
+        self.point_count.resize(voxels)
+        self.used.resize(voxels)
         kept = np.ones(len(ids), bool)
         if self.cells:
             cell = self._sub_cells(np.asarray(points))
@@ -40,12 +45,12 @@ class VoxelCap:
             kept[:] = False
             kept[first] = True  # the first point of each sub-cell in this scan
             bit = np.left_shift(np.ones(len(ids), self.used.dtype), cell.astype(self.used.dtype))
-            kept &= (self.used[ids] & bit) == 0
+            kept &= (self.used.gather(ids) & bit) == 0
         if self.cap:
             kept &= self._under_count(ids, kept)
-        np.add.at(self.point_count, ids[kept], 1)
+        self.point_count.add_at(ids[kept], 1)
         if self.cells:
-            np.bitwise_or.at(self.used, ids[kept], bit[kept])
+            self.used.or_at(ids[kept], bit[kept])
         return kept
 
     def _sub_cells(self, points: np.ndarray) -> np.ndarray:
@@ -69,5 +74,5 @@ class VoxelCap:
         rank = np.arange(len(order)) - np.repeat(group_start,
                                                  np.diff(np.r_[group_start, len(order)]))
         fits = np.zeros(len(ids), bool)
-        fits[order] = self.point_count[sorted_ids] + rank < self.cap
+        fits[order] = self.point_count.gather(sorted_ids) + rank < self.cap
         return fits

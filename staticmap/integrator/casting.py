@@ -20,6 +20,7 @@ import numpy as np
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.freespace import FreeSpace
 from staticmap.integrator.guard import PersistenceGuard
+from staticmap.integrator.pages import PagedArray
 from staticmap.integrator.store import read_points
 from staticmap.integrator.tiles import FreeSpacePlan
 from staticmap.integrator.voxels import VoxelIndex, lookup_sorted
@@ -65,8 +66,9 @@ class FreeSpaceCaster:
     and ``finish`` (in the build's process) adds every process's files up."""
 
     def __init__(self, config: IntegratorConfig, index: VoxelIndex, guard: PersistenceGuard,
-                 origins: np.ndarray, plan: FreeSpacePlan):
+                 origins: np.ndarray, plan: FreeSpacePlan, voxel_keys: PagedArray):
         self.config, self.index, self.guard, self.plan = config, index, guard, plan
+        self.voxel_keys = voxel_keys  # per voxel id: its key, in pages (a scan's few resident)
         self.origins = np.asarray(origins, np.float64).reshape(-1, 3)
         self.guard.clear_free()
         self.group: int | None = None  # the group whose FreeSpace this caster holds
@@ -76,10 +78,12 @@ class FreeSpaceCaster:
 
     @staticmethod
     def save_setup(path: Path, config: IntegratorConfig, index: VoxelIndex,
-                   guard: PersistenceGuard, origins: np.ndarray, plan: FreeSpacePlan) -> Path:
-        """What another process needs to build the same caster (``from_setup``)."""
+                   guard: PersistenceGuard, origins: np.ndarray, plan: FreeSpacePlan,
+                   voxel_keys: PagedArray) -> Path:
+        """What another process needs to build the same caster (``from_setup``); the keys'
+        pages are read from their folder (``voxel_keys.flush()`` first)."""
         with open(path, "wb") as handle:
-            pickle.dump((config, index, guard, origins, plan), handle,
+            pickle.dump((config, index, guard, origins, plan, voxel_keys), handle,
                         protocol=pickle.HIGHEST_PROTOCOL)
         return path
 
@@ -116,7 +120,7 @@ class FreeSpaceCaster:
             for position in positions.tolist():
                 points, voxel = read_points(files[position])  # one scan, memory-mapped
                 origin = self.origins[position]
-                seen = self.space.add_scan(origin, points, self.index.keys_of(voxel),
+                seen = self.space.add_scan(origin, points, self.voxel_keys.gather(voxel),
                                            held_out[position])
                 if not held_out[position]:  # occupied voxels seen free: something was, is not
                     # (this group's only: each guard cell is counted in one group)
@@ -136,12 +140,9 @@ class FreeSpaceCaster:
         """Add another process's tallies (same setup) to this one's."""
         self.guard.free_scans += tallies["guard"]
 
-    def finish(self, held_out: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        """Per voxel id: void, and void by the held-out scans (when ``held_out``), from every
-        process's tallies of every group."""
-        self.index.forget_positions()  # the casting is over
-        void = np.zeros(len(self.index), bool)
-        held_out_void = np.zeros(len(self.index), bool) if held_out else None
+    def finish(self, void: PagedArray, held_out_void: PagedArray | None) -> None:
+        """Per voxel id, into pages: void, and void by the held-out scans (when they are
+        asked), from every process's tallies of every group."""
         held = [] if self.group is None else [self.group]  # first: then its memory goes back
         for group in held + [g for g in range(self.plan.count) if g not in held]:
             if group == self.group:
@@ -155,8 +156,7 @@ class FreeSpaceCaster:
                     space.free_scans += other["free"]
                     space.held_out_scans += other["held_out"]
                 path.unlink()
-            void[ids] = space.void()
-            if held_out:
-                held_out_void[ids] = space.void(held_out=True)
+            void.scatter(ids, space.void())
+            if held_out_void is not None:
+                held_out_void.scatter(ids, space.void(held_out=True))
             del space
-        return void, held_out_void

@@ -13,6 +13,7 @@ from staticmap.integrator.casting import CHUNK_SCANS, FreeSpaceCaster, LocalClai
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.guard import PersistenceGuard
 from staticmap.integrator.keys import voxel_keys
+from staticmap.integrator.pages import PagedArray
 from staticmap.integrator.result import MapResult, StreamedMap
 from staticmap.integrator.store import ScanStore
 from staticmap.integrator.tiles import FreeSpacePlan
@@ -35,18 +36,44 @@ class VoxelMapIntegrator:
         self.work_dir.mkdir(parents=True, exist_ok=True)
         self.mos_threshold = mos_threshold  # log-odds above which a point is moving
         self.index = VoxelIndex()
-        self.cap = VoxelCap(config)  # which points the raw map keeps
+        self.pages = self.work_dir / "pages"  # per-id state the drive has left (``PagedArray``)
+        self.cap = VoxelCap(config, self.pages)  # which points the raw map keeps
+        self.voxel_keys = PagedArray(np.int64, self.pages, "voxel_keys")  # per id: its key
         self.store = ScanStore(self.work_dir)
         self.stored_points = 0  # the raw map's points (under the cap), over all scans
         self.scans: list[int] = []
         # Scans added before their labels (a labeler in another process) whose log-odds have
         # not come yet (``set_log_odds``).
         self._late: set[int] = set()
-        self.void: np.ndarray | None = None
         self.guard = PersistenceGuard(config.guard)
-        self.guarded: np.ndarray | None = None  # per voxel id, set by ``decide_guard``
-        self.held_out_void: np.ndarray | None = None
+        # Per voxel id, in pages: "void" and "held_out_void" (the free-space pass), "guarded"
+        # (``decide_guard``); the properties of the same names give them whole.
+        self.flags: dict[str, PagedArray] = {}
         self.held_out_count = 0
+
+    def _whole(self, name: str) -> np.ndarray | None:
+        return self.flags[name].to_array() if name in self.flags else None
+
+    @property
+    def void(self) -> np.ndarray | None:
+        """Per voxel id: seen free by the removal's scans (the whole array: small maps)."""
+        return self._whole("void")
+
+    @property
+    def held_out_void(self) -> np.ndarray | None:
+        return self._whole("held_out_void")
+
+    @property
+    def guarded(self) -> np.ndarray | None:
+        return self._whole("guarded")
+
+    def _flag_pages(self, name: str) -> PagedArray:
+        """New, all False, pages for flag ``name``."""
+        for old in self.pages.glob(f"{name}_*.npy"):
+            old.unlink()
+        self.flags[name] = PagedArray(bool, self.pages, name)
+        self.flags[name].resize(len(self.index))
+        return self.flags[name]
 
     def add_scan(self, index: int, world_points: np.ndarray, origin: np.ndarray,
                  log_odds: np.ndarray | None, intensity: np.ndarray | None = None,
@@ -57,10 +84,17 @@ class VoxelMapIntegrator:
         geometry (voxels, guard hits, free space) does not need them."""
         n = len(world_points)
         timestamp = index * DEFAULT_SCAN_PERIOD_S if timestamp is None else timestamp
-        ids = self.index.insert(voxel_keys(world_points, self.config.voxel_size))
+        keys = voxel_keys(world_points, self.config.voxel_size)
+        before = len(self.index)
+        ids = self.index.insert(keys)
+        new = ids >= before  # ids are given in order: the voxels this scan created
+        self.voxel_keys.resize(len(self.index))
+        self.voxel_keys.scatter(ids[new], keys[new])
         self.guard.add_scan(world_points, origin, timestamp)
-        self.guarded = None
+        self.flags.pop("guarded", None)
         kept = self.cap.keep(ids, world_points, len(self.index))
+        self.cap.advance()
+        self.voxel_keys.advance()
         intensity = np.zeros(n, np.float32) if intensity is None else intensity
         moving_gt = np.zeros(n, bool) if moving_gt is None else moving_gt
         self.store.write(index, np.asarray(world_points, np.float32), ids, origin, moving_gt,
@@ -96,8 +130,8 @@ class VoxelMapIntegrator:
         every = self.config.holdout_every
         return every > 0 and position % every == every - 1
 
-    def integrate_free_space(self, progress=None, helper=None) -> np.ndarray:
-        """Cast every scan's rays; returns (and keeps) the per-voxel 'seen free' flags.
+    def integrate_free_space(self, progress=None, helper=None) -> None:
+        """Cast every scan's rays: the per-voxel 'seen free' flags (``flags``, ``void``).
 
         Held-out scans' rays go to a tally of their own (``held_out_void``), never to ``void``.
         ``helper`` (a ``LabelerProcess``) casts a share of the scans in its own process, once
@@ -114,11 +148,13 @@ class VoxelMapIntegrator:
                         plan.count, sum(len(s) for s in plan.scans), len(self.scans))
         claims = LocalClaims()
         if helper is not None:  # the task first: the helper builds its caster meanwhile
+            self.voxel_keys.flush()  # the helper reads the keys' pages from disk
             setup = FreeSpaceCaster.save_setup(self.work_dir / "free_space_setup.pkl",
                                                self.config, self.index, self.guard, origins,
-                                               plan)
+                                               plan, self.voxel_keys)
             claims = helper.cast(setup, files, held_out, len(plan.chunks))
-        caster = FreeSpaceCaster(self.config, self.index, self.guard, origins, plan)
+        caster = FreeSpaceCaster(self.config, self.index, self.guard, origins, plan,
+                                 self.voxel_keys)
         caster.cast(files, held_out, claims, progress)
         if helper is not None:
             tallies = helper.cast_result()
@@ -126,41 +162,47 @@ class VoxelMapIntegrator:
                 caster.add(tallies)
                 if progress is not None:
                     progress.update(int(tallies["scans"]))
-        self.void, self.held_out_void = caster.finish(held_out=self.held_out_count > 0)
+        self.flags.pop("held_out_void", None)
+        held_out_void = self._flag_pages("held_out_void") if self.held_out_count else None
+        caster.finish(self._flag_pages("void"), held_out_void)
         self.decide_guard()
-        logger.info("free space: %d of %d voxels seen through", int(self.void.sum()), len(self.void))
-        return self.void
+        logger.info("free space: %d of %d voxels seen through", self.flags["void"].sum(),
+                    len(self.index))
 
-    def decide_guard(self) -> np.ndarray:
+    def decide_guard(self) -> PagedArray:
         """Per voxel id: protected from MOS evidence by the persistence guard. Without a
         free-space pass nothing says which scans saw a cell empty, so nothing is protected."""
-        if not self.config.guard.enabled or self.void is None:
-            self.guarded = np.zeros(len(self.index), bool)
-        else:
+        guarded = self._flag_pages("guarded")
+        if self.config.guard.enabled and "void" in self.flags:
             keys, ids = self.index.sorted_keys()  # no second copy of the keys, by id
-            self.guarded = np.zeros(len(self.index), bool)
-            self.guarded[ids] = self.guard.persistent(keys, self.config.voxel_size)
-            logger.info("persistence guard: %d of %d voxels persistent",
-                        int(self.guarded.sum()), len(self.guarded))
-        return self.guarded
+            for start in range(0, len(keys), self.guard.CHUNK_VOXELS):
+                part = slice(start, start + self.guard.CHUNK_VOXELS)
+                guarded.scatter(ids[part], self.guard.persistent(keys[part],
+                                                                  self.config.voxel_size))
+            logger.info("persistence guard: %d of %d voxels persistent", guarded.sum(),
+                        len(self.index))
+        return guarded
 
-    def _guarded(self) -> np.ndarray:
-        if self.guarded is None:
+    def _guarded(self, voxel: np.ndarray) -> np.ndarray:
+        if "guarded" not in self.flags:
             self.decide_guard()  # no free-space pass: the guard protects nothing
-        return self.guarded
+        return self.flags["guarded"].gather(voxel)
+
+    def _void(self, voxel: np.ndarray) -> np.ndarray:
+        """The void flag of these voxels where the removal uses free space, else False."""
+        if self.config.use_free_space and "void" in self.flags:
+            return self.flags["void"].gather(voxel)
+        return np.zeros(len(voxel), bool)
 
     def _mos(self, log_odds: np.ndarray, voxel: np.ndarray) -> np.ndarray:
         """MOS evidence after the guard: moving by the labeler and not persistently hit."""
         if not self.config.use_mos:
             return np.zeros(len(voxel), bool)
-        return (log_odds > self.mos_threshold) & ~self._guarded()[voxel]
+        return (log_odds > self.mos_threshold) & ~self._guarded(voxel)
 
     def moving_points(self, log_odds: np.ndarray, voxel: np.ndarray) -> np.ndarray:
         """The decision for points with these log-odds in these voxels."""
-        moving = self._mos(log_odds, voxel)
-        if self.config.use_free_space and self.void is not None:
-            moving |= self.void[voxel]
-        return moving
+        return self._mos(log_odds, voxel) | self._void(voxel)
 
     def result(self) -> MapResult:
         """The whole map in memory (small maps, tests); the build streams ``streamed()``."""
@@ -169,24 +211,24 @@ class VoxelMapIntegrator:
     def streamed(self) -> StreamedMap:
         """The map's decision, read back from the store one scan at a time on each pass."""
         self._check_labelled()
-        self._guarded()  # decided once, before any chunk
+        if "guarded" not in self.flags:
+            self.decide_guard()  # decided once, before any chunk
         return StreamedMap(self._map_chunks, len(self.index), self.held_out_count)
 
     def _map_chunks(self) -> Iterator[MapResult]:
         """Per scan: the raw map's points of that scan (under the cap) and their decision."""
-        used = self.config.use_free_space and self.void is not None
+        held_out_void = self.flags.get("held_out_void")
         for _index, data in self.scan_data():
             kept = data["kept"]
             voxel, log_odds = data["voxel"][kept], data["log_odds"][kept]
-            held_out = None if self.held_out_void is None else self.held_out_void[voxel]
+            held_out = None if held_out_void is None else held_out_void.gather(voxel)
             yield MapResult(points=data["points"][kept], intensity=data["intensity"],
                             moving=self.moving_points(log_odds, voxel),
-                            moving_gt=data["moving_gt"][kept],
-                            void=self.void[voxel] if used else np.zeros(len(voxel), bool),
+                            moving_gt=data["moving_gt"][kept], void=self._void(voxel),
                             voxels=len(self.index),
                             mos=(log_odds > self.mos_threshold) if self.config.use_mos
                             else np.zeros(len(voxel), bool),
-                            guarded=self._guarded()[voxel], held_out_void=held_out,
+                            guarded=self._guarded(voxel), held_out_void=held_out,
                             held_out_scans=self.held_out_count, voxel=voxel)
 
     def scan_labels(self) -> Iterator[tuple[int, np.ndarray]]:
