@@ -55,3 +55,33 @@ def test_a_pickled_copy_reads_the_flushed_pages_and_never_writes(tmp_path):
         copy.scatter(np.array([1]), 3)
     with pytest.raises(IndexError, match="keys"):
         paged.gather(np.array([50]))
+
+
+def test_area_index_gives_one_index_ids_through_spills_and_revisits(tmp_path):
+    from staticmap.integrator.areas import AreaIndex
+    from staticmap.integrator.keys import pack
+    from staticmap.integrator.voxels import VoxelIndex
+
+    rng = np.random.default_rng(5)
+    areas = AreaIndex(tmp_path, "voxels", area_bits=3, idle_ticks=2, resident_areas=4)
+    one = VoxelIndex()
+    for step in range(200):
+        # a drive along x (new areas) with now and then a look back (old areas)
+        centre = step if step % 9 else int(rng.integers(0, step + 1))
+        coordinates = rng.integers(-6, 7, (int(rng.integers(0, 60)), 3)) + [centre, 0, 0]
+        keys = pack(coordinates)
+        np.testing.assert_array_equal(areas.insert(keys), one.insert(keys))
+        probe = pack(rng.integers(-10, step + 10, (40, 3)))
+        np.testing.assert_array_equal(areas.lookup(probe), one.lookup(probe))
+        areas.advance()
+        if step == 120:  # a flushed, pickled copy reads the same from the folder
+            areas.flush()
+            copy = pickle.loads(pickle.dumps(areas))
+            np.testing.assert_array_equal(copy.lookup(probe), one.lookup(probe))
+            with pytest.raises(RuntimeError, match="read-only"):
+                copy.insert(probe)
+    assert areas.spilled > 0 and areas.loaded > 0 and len(areas._areas) <= 4
+    assert len(areas) == len(one)
+    for mine, theirs in zip(areas.sorted_keys(), one.sorted_keys()):
+        np.testing.assert_array_equal(mine, theirs)
+    np.testing.assert_array_equal(areas.keys_by_id(), one.keys_by_id())

@@ -17,13 +17,14 @@ from pathlib import Path
 
 import numpy as np
 
+from staticmap.integrator.areas import AreaIndex
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.freespace import FreeSpace
 from staticmap.integrator.guard import PersistenceGuard
 from staticmap.integrator.pages import PagedArray
 from staticmap.integrator.store import read_points
 from staticmap.integrator.tiles import FreeSpacePlan
-from staticmap.integrator.voxels import VoxelIndex, lookup_sorted
+from staticmap.integrator.voxels import lookup_sorted
 
 CHUNK_SCANS = 2  # scans per claim: small, so the two processes end close together
 
@@ -65,7 +66,7 @@ class FreeSpaceCaster:
     tallies go to a file of the plan's folder when the caster moves on to the next group,
     and ``finish`` (in the build's process) adds every process's files up."""
 
-    def __init__(self, config: IntegratorConfig, index: VoxelIndex, guard: PersistenceGuard,
+    def __init__(self, config: IntegratorConfig, index: AreaIndex, guard: PersistenceGuard,
                  origins: np.ndarray, plan: FreeSpacePlan, voxel_keys: PagedArray):
         self.config, self.index, self.guard, self.plan = config, index, guard, plan
         self.voxel_keys = voxel_keys  # per voxel id: its key, in pages (a scan's few resident)
@@ -77,7 +78,7 @@ class FreeSpaceCaster:
         self._tag = f"{os.getpid()}-{id(self):x}"  # tells this caster's files apart
 
     @staticmethod
-    def save_setup(path: Path, config: IntegratorConfig, index: VoxelIndex,
+    def save_setup(path: Path, config: IntegratorConfig, index: AreaIndex,
                    guard: PersistenceGuard, origins: np.ndarray, plan: FreeSpacePlan,
                    voxel_keys: PagedArray) -> Path:
         """What another process needs to build the same caster (``from_setup``); the keys'
@@ -98,6 +99,7 @@ class FreeSpaceCaster:
             return
         self._spill()
         self._members = self.plan.members(self.index, group)
+        self.index.release()  # the group's keys are out: the areas' memory goes to the group
         self.space, self.group = FreeSpace(self._members[0], self.config), group
 
     def _spill(self) -> None:

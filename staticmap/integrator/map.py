@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from staticmap.integrator.areas import AreaIndex
 from staticmap.integrator.cap import VoxelCap
 from staticmap.integrator.casting import CHUNK_SCANS, FreeSpaceCaster, LocalClaims
 from staticmap.integrator.config import IntegratorConfig
@@ -17,7 +18,6 @@ from staticmap.integrator.pages import PagedArray
 from staticmap.integrator.result import MapResult, StreamedMap
 from staticmap.integrator.store import ScanStore
 from staticmap.integrator.tiles import FreeSpacePlan
-from staticmap.integrator.voxels import VoxelIndex
 from staticmap.scan import DEFAULT_SCAN_PERIOD_S
 
 logger = logging.getLogger(__name__)
@@ -35,8 +35,10 @@ class VoxelMapIntegrator:
         self.work_dir = Path(work_dir)
         self.work_dir.mkdir(parents=True, exist_ok=True)
         self.mos_threshold = mos_threshold  # log-odds above which a point is moving
-        self.index = VoxelIndex()
-        self.pages = self.work_dir / "pages"  # per-id state the drive has left (``PagedArray``)
+        # key -> voxel id by xy area, and per-id state in pages: what the drive has left
+        # goes to the work folder (``AreaIndex``, ``PagedArray``)
+        self.index = AreaIndex(self.work_dir / "areas", "voxels")
+        self.pages = self.work_dir / "pages"
         self.cap = VoxelCap(config, self.pages)  # which points the raw map keeps
         self.voxel_keys = PagedArray(np.int64, self.pages, "voxel_keys")  # per id: its key
         self.store = ScanStore(self.work_dir)
@@ -93,8 +95,8 @@ class VoxelMapIntegrator:
         self.guard.add_scan(world_points, origin, timestamp)
         self.flags.pop("guarded", None)
         kept = self.cap.keep(ids, world_points, len(self.index))
-        self.cap.advance()
-        self.voxel_keys.advance()
+        for paged in (self.index, self.cap, self.voxel_keys):
+            paged.advance()
         intensity = np.zeros(n, np.float32) if intensity is None else intensity
         moving_gt = np.zeros(n, bool) if moving_gt is None else moving_gt
         self.store.write(index, np.asarray(world_points, np.float32), ids, origin, moving_gt,
@@ -147,8 +149,9 @@ class VoxelMapIntegrator:
             logger.info("free space: %d groups of tiles, %d scan casts for %d scans",
                         plan.count, sum(len(s) for s in plan.scans), len(self.scans))
         claims = LocalClaims()
+        self.index.flush()  # on disk: a group reads its areas, the helper everything
+        self.voxel_keys.flush()
         if helper is not None:  # the task first: the helper builds its caster meanwhile
-            self.voxel_keys.flush()  # the helper reads the keys' pages from disk
             setup = FreeSpaceCaster.save_setup(self.work_dir / "free_space_setup.pkl",
                                                self.config, self.index, self.guard, origins,
                                                plan, self.voxel_keys)
@@ -174,11 +177,9 @@ class VoxelMapIntegrator:
         free-space pass nothing says which scans saw a cell empty, so nothing is protected."""
         guarded = self._flag_pages("guarded")
         if self.config.guard.enabled and "void" in self.flags:
-            keys, ids = self.index.sorted_keys()  # no second copy of the keys, by id
-            for start in range(0, len(keys), self.guard.CHUNK_VOXELS):
-                part = slice(start, start + self.guard.CHUNK_VOXELS)
-                guarded.scatter(ids[part], self.guard.persistent(keys[part],
-                                                                  self.config.voxel_size))
+            for area in self.index.codes():  # an area at a time
+                keys, ids = self.index.area_keys(area)
+                guarded.scatter(ids, self.guard.persistent(keys, self.config.voxel_size))
             logger.info("persistence guard: %d of %d voxels persistent", guarded.sum(),
                         len(self.index))
         return guarded

@@ -26,11 +26,14 @@ RESIDENT_PAGES = 256  # at most this many pages (16.8 M ids) resident, least rec
 
 
 class PagedArray:
-    def __init__(self, dtype, folder: Path | str, name: str, idle_ticks: int = IDLE_TICKS,
-                 resident_pages: int = RESIDENT_PAGES, page_bits: int = PAGE_BITS):
+    def __init__(self, dtype, folder: Path | str, name: str, idle_ticks: int | None = None,
+                 resident_pages: int | None = None, page_bits: int | None = None):
+        # the module's settings where not given (read now: tests shrink them)
         self.dtype, self.folder, self.name = np.dtype(dtype), Path(folder), name
-        self.idle_ticks, self.resident_pages = idle_ticks, max(1, resident_pages)
-        self.bits, self.page = page_bits, 1 << page_bits
+        self.idle_ticks = IDLE_TICKS if idle_ticks is None else idle_ticks
+        self.resident_pages = max(1, RESIDENT_PAGES if resident_pages is None else resident_pages)
+        self.bits = PAGE_BITS if page_bits is None else page_bits
+        self.page = 1 << self.bits
         self.size = 0
         self._slot = np.zeros(0, np.int64)  # per page: its slot in the buffer, -1 when out
         self._tick_used = np.zeros(0, np.int64)  # per page: the tick of its last use

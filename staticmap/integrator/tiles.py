@@ -21,10 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
+from staticmap.integrator.areas import AreaIndex
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.guard import PersistenceGuard
 from staticmap.integrator.keys import unpack_axes
-from staticmap.integrator.voxels import VoxelIndex
 
 TILE_CELL_BITS = 6  # tiles of 64 x 64 guard cells: 19.2 m with 0.3 m cells
 CHUNK_VOXELS = 1 << 20  # voxels given a tile at once (bounds the temporaries)
@@ -35,19 +35,15 @@ MIN_BOX_TILES = 64  # ... or 8 x 8 tiles (154 m: wider than the sensor's reach, 
 class FreeSpacePlan:
     """Which voxels and which scans each group holds, and the chunks of scans to claim."""
 
-    def __init__(self, config: IntegratorConfig, index: VoxelIndex, guard: PersistenceGuard,
+    def __init__(self, config: IntegratorConfig, index: AreaIndex, guard: PersistenceGuard,
                  origins: np.ndarray, folder: Path, chunk_scans: int):
         self.folder = Path(folder)  # where each process leaves the tallies of its groups
-        keys, _ids = index.sorted_keys()
-        tiles, counts = self._count_tiles(keys, config, guard)
+        self.config, self.guard = config, guard
+        tiles, counts, self.area_tiles = self._count_tiles(index, config, guard)
         groups_of_tiles = _group(tiles, counts, config.free_space_tile_voxels)
         self.count = int(groups_of_tiles.max()) + 1 if len(tiles) else 1
-        # Per sorted position of the index: its voxel's group (the setup's one per-voxel array).
-        self.voxel_group = np.zeros(len(keys), np.min_scalar_type(self.count))
-        for start in range(0, len(keys), CHUNK_VOXELS):
-            part = slice(start, start + CHUNK_VOXELS)
-            where = np.searchsorted(tiles, _tiles(keys[part], config, guard))
-            self.voxel_group[part] = groups_of_tiles[where]
+        # The group of each tile (no per-voxel array: a group's voxels come from its areas).
+        self.tiles, self.tile_group = tiles, groups_of_tiles
         self.scans = [_reaching(tiles[groups_of_tiles == g], origins, config, guard)
                       for g in range(self.count)]
         # Chunk c: (group, first, stop) positions into that group's scans; group-major.
@@ -56,24 +52,37 @@ class FreeSpacePlan:
                        for start in range(0, len(scans), chunk_scans)]
 
     @staticmethod
-    def _count_tiles(keys, config, guard) -> tuple[np.ndarray, np.ndarray]:
-        """Sorted tile codes of the map and the occupied voxels in each."""
+    def _count_tiles(index: AreaIndex, config, guard) -> tuple[np.ndarray, np.ndarray, dict]:
+        """Sorted tile codes of the map, the occupied voxels in each, and the tiles of each
+        area of the index (read an area at a time)."""
         found: dict[int, int] = {}
-        for start in range(0, len(keys), CHUNK_VOXELS):
-            codes, counts = np.unique(_tiles(keys[start:start + CHUNK_VOXELS], config, guard),
-                                      return_counts=True)
+        area_tiles: dict[int, np.ndarray] = {}
+        for area in index.codes():
+            keys, _ids = index.area_keys(area)
+            codes, counts = np.unique(_tiles(keys, config, guard), return_counts=True)
+            area_tiles[area] = codes
             for code, count in zip(codes.tolist(), counts.tolist()):
                 found[code] = found.get(code, 0) + count
         tiles = np.array(sorted(found), np.int64)
-        return tiles, np.array([found[t] for t in tiles.tolist()], np.int64)
+        return tiles, np.array([found[t] for t in tiles.tolist()], np.int64), area_tiles
 
-    def members(self, index: VoxelIndex, group: int) -> tuple[np.ndarray, np.ndarray]:
-        """(sorted keys, voxel ids) of the group's occupied voxels."""
-        keys, ids = index.sorted_keys()
+    def members(self, index: AreaIndex, group: int) -> tuple[np.ndarray, np.ndarray]:
+        """(sorted keys, voxel ids) of the group's occupied voxels, from the areas that hold
+        its tiles."""
         if self.count == 1:
-            return keys, ids
-        mask = self.voxel_group == group
-        return keys[mask], ids[mask]
+            return index.sorted_keys()
+        tiles = self.tiles[self.tile_group == group]
+        keys, ids = [], []
+        for area, area_tiles in self.area_tiles.items():
+            if np.isin(area_tiles, tiles).any():
+                area_keys, area_ids = index.area_keys(area)
+                inside = np.isin(_tiles(area_keys, self.config, self.guard), tiles)
+                keys.append(area_keys[inside])
+                ids.append(area_ids[inside])
+        keys = np.concatenate(keys) if keys else np.empty(0, np.int64)
+        ids = np.concatenate(ids) if ids else np.empty(0, np.int32)
+        order = np.argsort(keys, kind="stable")
+        return keys[order], ids[order]
 
     def chunk(self, number: int) -> tuple[int, np.ndarray]:
         """(group, scan positions) of chunk ``number``."""
@@ -85,6 +94,16 @@ _TILE_OFFSET = 1 << 30  # (i + offset) << 32 fits int64
 
 
 def _tiles(keys: np.ndarray, config: IntegratorConfig, guard: PersistenceGuard) -> np.ndarray:
+    """Tile code of each voxel, ``CHUNK_VOXELS`` at a time (the temporaries)."""
+    codes = np.empty(len(keys), np.int64)
+    for start in range(0, len(keys), CHUNK_VOXELS):
+        codes[start:start + CHUNK_VOXELS] = _tile_codes(keys[start:start + CHUNK_VOXELS],
+                                                         config, guard)
+    return codes
+
+
+def _tile_codes(keys: np.ndarray, config: IntegratorConfig, guard: PersistenceGuard
+                ) -> np.ndarray:
     """Tile code of each voxel: its guard cell's (i, j) over 2**TILE_CELL_BITS, packed."""
     centres = [(c + 0.5) * config.voxel_size for c in unpack_axes(keys)]
     cells = unpack_axes(guard.cell_keys(np.stack(centres, axis=1)))

@@ -50,14 +50,20 @@ class VoxelIndex:
         if len(self) + count > MAX_VOXELS:
             raise OverflowError(f"more than {MAX_VOXELS} voxels: the index's ids are int32")
         ids[new] = np.arange(len(self), len(self) + count)
-        if count:
-            self._positions = None
-            positions = np.searchsorted(self._delta_keys, unique[new])
-            self._delta_keys = np.insert(self._delta_keys, positions, unique[new])
-            self._delta_ids = np.insert(self._delta_ids, positions, ids[new].astype(np.int32))
-            if len(self._delta_keys) > max(self.MIN_DELTA, self.MERGE_SHARE * self._size):
-                self._merge()
+        self.add(unique[new], ids[new])
         return ids[inverse.reshape(-1)]
+
+    def add(self, keys: np.ndarray, ids: np.ndarray) -> None:
+        """Add sorted unique ``keys``, none of them in the index yet, with these voxel ids
+        (an ``AreaIndex`` gives the ids of the whole map)."""
+        if not len(keys):
+            return
+        self._positions = None
+        positions = np.searchsorted(self._delta_keys, keys)
+        self._delta_keys = np.insert(self._delta_keys, positions, keys)
+        self._delta_ids = np.insert(self._delta_ids, positions, np.asarray(ids, np.int32))
+        if len(self._delta_keys) > max(self.MIN_DELTA, self.MERGE_SHARE * self._size):
+            self._merge()
 
     def _merge(self) -> None:
         """Move the delta into the main arrays, in place: main entries move up by the number

@@ -1,0 +1,174 @@
+"""The voxel index sharded by xy area, the areas the drive has left on disk.
+
+One ``VoxelIndex`` (sorted keys -> the map's int32 voxel ids) per square area of
+``2**area_bits`` voxels in x and y (51.2 m with 0.1 m voxels: a 64-beam scan touches about 9 to
+16 of them). The ids are the whole map's, given in the order a single ``VoxelIndex`` gives them
+(the new keys of a call in ascending key order), so the ids, and everything keyed by them, are
+those of one index. An area untouched for ``idle_ticks`` ticks (scans, ``advance``) or beyond
+``resident_areas`` is pickled to the folder (atomically, when changed since it was read) and
+dropped; a lookup that reaches it reads it back. A scan's keys are grouped by area with one
+stable argsort; each area is then searched as one index is.
+"""
+
+from __future__ import annotations
+
+import pickle
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+
+from staticmap.atomic import atomic_open
+from staticmap.integrator.keys import X_SHIFT
+from staticmap.integrator.voxels import MAX_VOXELS, VoxelIndex
+
+AREA_BITS = 9  # 512 voxels: 51.2 m at 0.1 m, 154 m for the guard's 0.3 m cells
+IDLE_TICKS = 300  # scans an area stays without use (a 64-beam scan reaches ~100 m)
+RESIDENT_AREAS = 64  # at most this many areas resident, least recently used out
+_FIELD = (1 << X_SHIFT // 2) - 1  # one packed coordinate (21 bits)
+
+
+class AreaIndex:
+    def __init__(self, folder: Path | str, name: str, area_bits: int | None = None,
+                 idle_ticks: int | None = None, resident_areas: int | None = None):
+        # the module's settings where not given (read now: tests shrink them)
+        self.folder, self.name = Path(folder), name
+        self.bits = AREA_BITS if area_bits is None else area_bits
+        self.idle_ticks = IDLE_TICKS if idle_ticks is None else idle_ticks
+        self.resident_areas = max(1, RESIDENT_AREAS if resident_areas is None else resident_areas)
+        self._areas: dict[int, VoxelIndex] = {}  # resident, by area code
+        self._on_disk: set[int] = set()
+        self._dirty: set[int] = set()
+        self._tick_used: dict[int, int] = {}
+        self._order_used: dict[int, int] = {}
+        self._count = 0
+        self.tick = self._operation = 0
+        self.spilled = self.loaded = 0  # areas written out / read back (the soak's counts)
+        self.read_only = False
+
+    def __len__(self) -> int:
+        return self._count
+
+    def __getstate__(self) -> dict:
+        """Pickled without its resident areas: ``flush`` first, the copy reads them from disk."""
+        if self._dirty:
+            raise RuntimeError(f"{self.name}: areas changed since the last flush")
+        return {**self.__dict__, "_areas": {}, "read_only": True}
+
+    def area_codes(self, keys: np.ndarray) -> np.ndarray:
+        """The area of each key: its x and y fields over ``2**area_bits``, packed."""
+        keys = np.asarray(keys, np.int64)
+        x = keys >> (X_SHIFT + self.bits)
+        y = ((keys >> (X_SHIFT // 2)) & _FIELD) >> self.bits
+        return (x << 32) | y
+
+    def _by_area(self, keys: np.ndarray) -> Iterator[tuple[int, np.ndarray]]:
+        """(area code, positions of its keys in ``keys``, in their order)."""
+        codes = self.area_codes(keys)
+        order = np.argsort(codes, kind="stable")
+        codes = codes[order]
+        starts = np.r_[0, np.flatnonzero(codes[1:] != codes[:-1]) + 1, len(codes)]
+        for start, stop in zip(starts[:-1].tolist(), starts[1:].tolist()):
+            if start < stop:
+                yield int(codes[start]), order[start:stop]
+
+    def _file(self, code: int) -> Path:
+        return self.folder / f"{self.name}_{code:016x}.pkl"
+
+    def _area(self, code: int, create: bool = False) -> VoxelIndex | None:
+        """The area's index, read back when it is on disk; None where it has no voxel."""
+        if code not in self._areas and code not in self._on_disk and not create:
+            return None
+        self._tick_used[code], self._order_used[code] = self.tick, self._operation
+        if code in self._areas:
+            return self._areas[code]
+        over = len(self._areas) + 1 - self.resident_areas
+        if over > 0:  # the least recently used, none of the running operation
+            others = [c for c in self._areas if self._order_used[c] < self._operation]
+            self._drop(sorted(others, key=self._order_used.get)[:over])
+        if code in self._on_disk:
+            with open(self._file(code), "rb") as handle:
+                self._areas[code] = pickle.load(handle)
+            self.loaded += 1
+        else:
+            self._areas[code] = VoxelIndex()
+        return self._areas[code]
+
+    def _drop(self, codes) -> None:
+        for code in list(codes):
+            if code in self._dirty:
+                self._write(code)
+            del self._areas[code]
+
+    def _write(self, code: int) -> None:
+        self.folder.mkdir(parents=True, exist_ok=True)
+        with atomic_open(self._file(code), "wb") as handle:
+            pickle.dump(self._areas[code], handle, protocol=pickle.HIGHEST_PROTOCOL)
+        self._on_disk.add(code)
+        self._dirty.discard(code)
+        self.spilled += 1
+
+    def lookup(self, keys: np.ndarray) -> np.ndarray:
+        """Voxel ids of ``keys``; -1 where a key has no voxel."""
+        keys = np.asarray(keys, np.int64)
+        self._operation += 1
+        ids = np.full(len(keys), -1, np.int64)
+        for code, part in self._by_area(keys):
+            area = self._area(code)
+            if area is not None:
+                ids[part] = area.lookup(keys[part])
+        return ids
+
+    def insert(self, keys: np.ndarray) -> np.ndarray:
+        """Voxel ids of ``keys``, new voxels (ids in ascending key order) for unseen keys."""
+        if self.read_only:
+            raise RuntimeError(f"{self.name}: a read-only copy")
+        unique, inverse = np.unique(np.asarray(keys, np.int64), return_inverse=True)
+        ids = self.lookup(unique)
+        new = np.flatnonzero(ids < 0)
+        if self._count + len(new) > MAX_VOXELS:
+            raise OverflowError(f"more than {MAX_VOXELS} voxels: the index's ids are int32")
+        ids[new] = np.arange(self._count, self._count + len(new))
+        self._count += len(new)
+        for code, part in self._by_area(unique[new]):
+            self._area(code, create=True).add(unique[new[part]], ids[new[part]])
+            self._dirty.add(code)
+        return ids[inverse.reshape(-1)]
+
+    def advance(self) -> None:
+        """One tick (a scan): the areas idle for ``idle_ticks`` ticks go to disk."""
+        self.tick += 1
+        self._drop([c for c in self._areas if self._tick_used[c] < self.tick - self.idle_ticks])
+
+    def flush(self) -> None:
+        """Write every changed area (another process reads them: ``__getstate__``)."""
+        for code in sorted(self._dirty):
+            self._write(code)
+
+    def release(self) -> None:
+        """Every area to disk and out of memory (a free-space group needs the room)."""
+        self._drop(list(self._areas))
+
+    def codes(self) -> list[int]:
+        """Every area holding a voxel."""
+        return sorted(self._on_disk | set(self._areas))
+
+    def area_keys(self, code: int) -> tuple[np.ndarray, np.ndarray]:
+        """(sorted keys, voxel ids) of one area."""
+        self._operation += 1
+        return self._area(code).sorted_keys()
+
+    def sorted_keys(self) -> tuple[np.ndarray, np.ndarray]:
+        """(keys in ascending order, the voxel id of each) of the whole map (small maps)."""
+        parts = [self.area_keys(code) for code in self.codes()]
+        keys = np.concatenate([k for k, _ in parts]) if parts else np.empty(0, np.int64)
+        ids = np.concatenate([i for _, i in parts]) if parts else np.empty(0, np.int32)
+        order = np.argsort(keys, kind="stable")
+        return keys[order], ids[order]
+
+    def keys_by_id(self) -> np.ndarray:
+        """The key of every voxel, indexed by voxel id (small maps, benchmarks' checks)."""
+        keys, ids = self.sorted_keys()
+        by_id = np.empty(len(self), np.int64)
+        by_id[ids] = keys
+        return by_id
