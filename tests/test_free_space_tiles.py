@@ -41,9 +41,10 @@ def test_many_groups_give_the_one_pass_result(tmp_path, monkeypatch, two_casters
 def _shrink_memory(monkeypatch):
     """Tiny areas, pages and budgets: the index and the per-id state go to disk and come
     back all through the build."""
-    from staticmap.integrator import areas, pages
+    from staticmap.integrator import areas, guard, pages
 
     monkeypatch.setattr(areas, "AREA_BITS", 3)  # 0.8 m areas
+    monkeypatch.setattr(guard, "CELL_AREA_BITS", 2)  # 1.2 m areas of guard cells
     monkeypatch.setattr(areas, "IDLE_TICKS", 1)
     monkeypatch.setattr(areas, "RESIDENT_AREAS", 8)
     monkeypatch.setattr(pages, "PAGE_BITS", 8)
@@ -89,6 +90,8 @@ def test_spilled_areas_and_pages_give_the_in_memory_map(tmp_path, monkeypatch, t
     assert spilled.index.spilled > 0 and spilled.index.loaded > 0
     assert spilled.cap.point_count.spilled > 0 and spilled.cap.point_count.loaded > 0
     assert spilled.flags["void"].spilled > 0  # the flags were paged too
+    assert spilled.guard.cells.spilled > 0 and spilled.guard.cells.loaded > 0
+    assert spilled.guard._hit_scans.spilled > 0 and spilled.guard._last_scan.loaded > 0
     assert alone.void.any() and alone.held_out_void.any() and alone.guarded.any()
     np.testing.assert_array_equal(alone.void, spilled.void)
     np.testing.assert_array_equal(alone.held_out_void, spilled.held_out_void)

@@ -23,44 +23,46 @@ person walking past a parked sensor is never guarded.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
+from staticmap.integrator.areas import AreaIndex
 from staticmap.integrator.config import PersistenceGuardConfig
 from staticmap.integrator.keys import unpack, voxel_keys
-from staticmap.integrator.voxels import VoxelIndex, with_room
+from staticmap.integrator.pages import PagedArray
+
+CELL_AREA_BITS = 8  # areas of 256 cells: 76.8 m with 0.3 m cells
 
 
 class PersistenceGuard:
-    def __init__(self, config: PersistenceGuardConfig):
+    def __init__(self, config: PersistenceGuardConfig, folder: Path | str):
         self.config = config
         self._edges = np.array([config.cell_size, config.cell_size, config.cell_height])
-        self.cells = VoxelIndex()
-        # Per cell (with spare capacity past len(self.cells), grown in place): scans that hit
-        # it, and the scan numbers of its first and last hit (8 bytes instead of the 80 of the
-        # state itself: the state is kept once per scan, in ``_states``).
-        self._hit_scans = np.zeros(0, np.int32)
-        self._first_scan = np.zeros(0, np.int32)
-        self._last_scan = np.zeros(0, np.int32)
-        self.free_scans = np.zeros(0, np.int32)  # scans that saw into a cell and did not hit it
+        folder = Path(folder)  # where the cells the drive has left go (areas, pages)
+        self.cells = AreaIndex(folder / "areas", "cells", area_bits=CELL_AREA_BITS)
+        # Per cell, in pages: scans that hit it, and the scan numbers of its first and last
+        # hit (8 bytes instead of the 80 of the state itself: the state is kept once per scan,
+        # in ``_states``).
+        self._hit_scans = PagedArray(np.int32, folder / "pages", "guard_hits")
+        self._first_scan = PagedArray(np.int32, folder / "pages", "guard_first")
+        self._last_scan = PagedArray(np.int32, folder / "pages", "guard_last")
+        # Scans that saw into a cell and did not hit it: the free-space pass's tally, whole
+        # (4 bytes a cell: each process casting adds its own, then they are summed).
+        self.free_scans = np.zeros(0, np.int32)
         # time (s), odometer (m) and sensor origin (x, y, z) of each scan added
         self._states = np.zeros((0, 5))
         self.scans = 0
         self.odometer = 0.0
         self._origin: np.ndarray | None = None
 
-    @property
-    def hit_scans(self) -> np.ndarray:
-        return self._hit_scans[:len(self.cells)]
+    def _paged(self) -> tuple:
+        return self.cells, self._hit_scans, self._first_scan, self._last_scan
 
-    @property
-    def first(self) -> np.ndarray:
-        """(time, odometer, origin x, y, z) at each cell's first hit."""
-        return self._states[self._first_scan[:len(self.cells)]]
-
-    @property
-    def last(self) -> np.ndarray:
-        """The same at each cell's last hit."""
-        return self._states[self._last_scan[:len(self.cells)]]
+    def flush(self) -> None:
+        """Every changed area and page on disk (another process reads them)."""
+        for paged in self._paged():
+            paged.flush()
 
     def add_scan(self, world_points: np.ndarray, origin: np.ndarray, timestamp: float) -> None:
         """Record which cells this scan hits (once per cell), at this time, sensor travel and
@@ -71,15 +73,17 @@ class PersistenceGuard:
         self._origin = origin
         before = len(self.cells)
         cells = np.unique(self.cells.insert(self.cell_keys(world_points)))
-        self._hit_scans, self._first_scan, self._last_scan = (
-            with_room(a, len(self.cells)) for a in (self._hit_scans, self._first_scan, self._last_scan))
+        for paged in self._paged()[1:]:
+            paged.resize(len(self.cells))
         if self.scans >= len(self._states):
             self._states = np.resize(self._states, (max(16, 2 * len(self._states)), 5))
         self._states[self.scans] = (float(timestamp), self.odometer, *origin)
-        self._first_scan[cells[cells >= before]] = self.scans  # new cells: first hit now
-        self._last_scan[cells] = self.scans
-        self._hit_scans[cells] += 1
+        self._first_scan.scatter(cells[cells >= before], self.scans)  # new cells: first hit now
+        self._last_scan.scatter(cells, self.scans)
+        self._hit_scans.add_at(cells, 1)
         self.scans += 1
+        for paged in self._paged():
+            paged.advance()
 
     def clear_free(self) -> None:
         """Forget the seen-free counts (before a free-space pass)."""
@@ -105,8 +109,8 @@ class PersistenceGuard:
         if cell_keys is None:
             cell_keys = self.cells.keys_by_id()[cell]
         centre = (unpack(cell_keys) + 0.5) * self._edges
-        first = self._states[self._first_scan[cell]]
-        last = self._states[self._last_scan[cell]]
+        first = self._states[self._first_scan.gather(cell)]
+        last = self._states[self._last_scan.gather(cell)]
         a, b = centre - first[:, 2:], centre - last[:, 2:]
         cos = (a * b).sum(1) / np.maximum(np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1),
                                           1e-9)
@@ -134,10 +138,10 @@ class PersistenceGuard:
         known = cell >= 0
         result = np.zeros(len(cell), bool)
         cell, cell_keys = cell[known], cell_keys[known]
-        hits = self._hit_scans[cell]
+        hits = self._hit_scans.gather(cell)
         free = self.free_scans[cell] if len(self.free_scans) else np.zeros(len(cell))
-        span = (self._states[self._last_scan[cell], :2]
-                - self._states[self._first_scan[cell], :2])  # (time, travel)
+        span = (self._states[self._last_scan.gather(cell), :2]
+                - self._states[self._first_scan.gather(cell), :2])  # (time, travel)
         result[known] = ((hits >= config.min_hit_scans)
                          & (hits >= config.min_hit_ratio * (hits + free))
                          & (span[:, 0] >= config.min_span) & (span[:, 1] >= config.min_travel))

@@ -47,7 +47,7 @@ class VoxelMapIntegrator:
         # Scans added before their labels (a labeler in another process) whose log-odds have
         # not come yet (``set_log_odds``).
         self._late: set[int] = set()
-        self.guard = PersistenceGuard(config.guard)
+        self.guard = PersistenceGuard(config.guard, self.work_dir)
         # Per voxel id, in pages: "void" and "held_out_void" (the free-space pass), "guarded"
         # (``decide_guard``); the properties of the same names give them whole.
         self.flags: dict[str, PagedArray] = {}
@@ -149,8 +149,8 @@ class VoxelMapIntegrator:
             logger.info("free space: %d groups of tiles, %d scan casts for %d scans",
                         plan.count, sum(len(s) for s in plan.scans), len(self.scans))
         claims = LocalClaims()
-        self.index.flush()  # on disk: a group reads its areas, the helper everything
-        self.voxel_keys.flush()
+        for paged in (self.index, self.voxel_keys, self.guard):  # on disk: a group reads its
+            paged.flush()  # areas, the helper everything
         if helper is not None:  # the task first: the helper builds its caster meanwhile
             setup = FreeSpaceCaster.save_setup(self.work_dir / "free_space_setup.pkl",
                                                self.config, self.index, self.guard, origins,
