@@ -67,7 +67,8 @@ class VoxelGrowth:
         self.voxels = len(integrator.index)
         if self.voxels == before or before == 0:
             return
-        new = integrator.index.keys_by_id()[before:]  # ids in insertion order: the new ones
+        # ids in insertion order: the new ones are before..voxels (keys by id, in pages)
+        new = integrator.voxel_keys.gather(np.arange(before, self.voxels))
         around = integrator.index.lookup((new[:, None] + self._offsets).ravel())
         existed = ((around >= 0) & (around < before)).reshape(len(new), -1)
         self.new += len(new)

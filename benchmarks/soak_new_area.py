@@ -11,8 +11,11 @@ free-space pass, then the streamed decision read back scan by scan (what the met
 labels and the PLY write do). Every ``--every`` scans and at the end of each stage the table
 gets the resident memory, the peak of the process (VmHWM) and the voxels; the peak is reset
 (``/proc/self/clear_refs``) at the start of each stage after integration, so each stage row
-shows its own peak. Prints a Markdown table with the machine, the command and the growth per
-scan and bytes per voxel.
+shows its own peak. The rows also give what the integrator holds in memory and what it has
+written to the work folder: the areas of the voxel index and of the guard's cells resident
+and written out (``AreaIndex``), the pages of per-id state resident and written out
+(``PagedArray``), and the work folder's size on disk. Prints a Markdown table with the
+machine, the command and the growth per scan and bytes per voxel.
 """
 
 from __future__ import annotations
@@ -44,14 +47,30 @@ def reset_peak() -> bool:
         return False
 
 
+def paged_state(integrator: VoxelMapIntegrator) -> dict[str, int]:
+    """Areas and pages resident now, and written out so far, over the whole integrator."""
+    areas = [integrator.index, integrator.guard.cells]
+    pages = [integrator.voxel_keys, integrator.cap.point_count, integrator.cap.used,
+             integrator.guard._hit_scans, integrator.guard._first_scan,
+             integrator.guard._last_scan, *integrator.flags.values()]
+    return {"areas": sum(len(a._areas) for a in areas), "areas out": sum(a.spilled for a in areas),
+            "pages": sum(p.resident for p in pages), "pages out": sum(p.spilled for p in pages)}
+
+
+def folder_mb(folder: Path) -> float:
+    return sum(f.stat().st_size for f in folder.rglob("*") if f.is_file()) / 2**20
+
+
 class Rows:
-    def __init__(self):
+    def __init__(self, folder: Path):
         self.rows: list[tuple] = []
+        self.folder = folder
         self.start = time.perf_counter()
 
-    def sample(self, label, voxels: int) -> None:
-        self.rows.append((label, resident_mb(), peak_memory_mb(), voxels,
-                          time.perf_counter() - self.start))
+    def sample(self, label, integrator: VoxelMapIntegrator) -> None:
+        self.rows.append((label, resident_mb(), peak_memory_mb(), len(integrator.index),
+                          time.perf_counter() - self.start, paged_state(integrator),
+                          folder_mb(self.folder)))
 
 
 def main() -> None:
@@ -78,8 +97,8 @@ def main() -> None:
     if args.tile_voxels is not None and "free_space_tile_voxels" in IntegratorConfig.model_fields:
         update["free_space_tile_voxels"] = args.tile_voxels
     config = config.model_copy(update=update)
-    rows = Rows()
     with tempfile.TemporaryDirectory() as folder:
+        rows = Rows(Path(folder))
         integrator = VoxelMapIntegrator(config, folder)
         count = 0
         for replay in range(args.replays):
@@ -90,11 +109,11 @@ def main() -> None:
                                     timestamp=count * 0.1)
                 count += 1
                 if count % args.every == 0:
-                    rows.sample(count, len(integrator.index))
+                    rows.sample(count, integrator)
         integrated = len(rows.rows)
         reset = reset_peak()
         integrator.integrate_free_space()
-        rows.sample("end of free space", len(integrator.index))
+        rows.sample("end of free space", integrator)
         reset_peak()
         moving = kept = labelled = 0
         for chunk in integrator.streamed().chunks():
@@ -102,25 +121,28 @@ def main() -> None:
             kept += len(chunk.moving)
         for _index, labels in integrator.scan_labels():
             labelled += int(labels.sum())
-        rows.sample("end of decision (metrics, labels, write)", len(integrator.index))
+        rows.sample("end of decision (metrics, labels, write)", integrator)
+        flags = {name: paged.sum() for name, paged in integrator.flags.items()}  # page by page
     print(f"machine: {machine()}")
     print("command: python " + " ".join(sys.argv))
     print(f"scans {count:,}, voxels {len(integrator.index):,}, raw map points {kept:,} "
           f"({moving:,} removed), points labelled moving {labelled:,}, d_p {config.pose_error}, "
           f"peak reset per stage: {reset}")
-    held_out = integrator.held_out_void
-    print(f"check: void voxels {int(integrator.void.sum()):,}, held-out void "
-          f"{0 if held_out is None else int(held_out.sum()):,}, guarded {int(integrator.guarded.sum()):,}, "
+    print(f"check: void voxels {flags['void']:,}, held-out void "
+          f"{flags.get('held_out_void', 0):,}, guarded {flags['guarded']:,}, "
           f"guard seen-free tally {int(integrator.guard.free_scans.sum()):,}, "
           f"free_space_tile_voxels {getattr(config, 'free_space_tile_voxels', None)}")
     print()
-    print("| scans read | RSS now [MB] | peak [MB] | voxels | elapsed [s] |")
-    print("|---|---:|---:|---:|---:|")
-    for label, now, peak, voxels, elapsed in rows.rows:
-        print(f"| {label} | {now:,.0f} | {peak:,.0f} | {voxels:,} | {elapsed:,.0f} |")
+    print("| scans read | RSS now [MB] | peak [MB] | voxels | elapsed [s] | areas resident "
+          "/ written | pages resident / written | work folder [MB] |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    for label, now, peak, voxels, elapsed, paged, disk in rows.rows:
+        print(f"| {label} | {now:,.0f} | {peak:,.0f} | {voxels:,} | {elapsed:,.0f} | "
+              f"{paged['areas']} / {paged['areas out']:,} | {paged['pages']} / "
+              f"{paged['pages out']:,} | {disk:,.0f} |")
     body = rows.rows[:integrated]
     if len(body) >= 4:
-        (k0, r0, _, v0, _), (k1, r1, _, v1, _) = body[len(body) // 2], body[-1]
+        (k0, r0, _, v0, *_), (k1, r1, _, v1, *_) = body[len(body) // 2], body[-1]
         print(f"\nsecond half of integration: {(v1 - v0) / (k1 - k0):,.0f} voxels/scan, "
               f"RSS {(r1 - r0) / (k1 - k0):+.3f} MB/scan, "
               f"{(r1 - r0) * 2**20 / max(v1 - v0, 1):.0f} bytes per new voxel")

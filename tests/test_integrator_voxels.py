@@ -48,8 +48,6 @@ def test_delta_index_gives_the_plain_index_ids(monkeypatch, seed):
             by_id = np.empty(len(plain.keys), np.int64)
             by_id[plain.ids] = plain.keys
             np.testing.assert_array_equal(index.keys_by_id(), by_id)
-            some = rng.integers(0, len(by_id), 50) if len(by_id) else np.zeros(0, int)
-            np.testing.assert_array_equal(index.keys_of(some), by_id[some])
         if step == 150:  # a pickled copy (the free-space setup) goes on the same
             index = pickle.loads(pickle.dumps(index))
     keys, ids = index.sorted_keys()

@@ -25,7 +25,6 @@ class VoxelIndex:
         self._size = 0
         self._delta_keys = np.empty(0, np.int64)  # sorted, not in the main array
         self._delta_ids = np.empty(0, np.int32)
-        self._positions: np.ndarray | None = None  # per id: its sorted position (keys_of)
 
     def __len__(self) -> int:
         return self._size + len(self._delta_keys)
@@ -34,7 +33,6 @@ class VoxelIndex:
         """Pickled without the spare capacity."""
         state = dict(self.__dict__)
         state["_keys"], state["_ids"] = self._keys[:self._size], self._ids[:self._size]
-        state["_positions"] = None
         return state
 
     def __setstate__(self, state: dict) -> None:
@@ -58,7 +56,6 @@ class VoxelIndex:
         (an ``AreaIndex`` gives the ids of the whole map)."""
         if not len(keys):
             return
-        self._positions = None
         positions = np.searchsorted(self._delta_keys, keys)
         self._delta_keys = np.insert(self._delta_keys, positions, keys)
         self._delta_ids = np.insert(self._delta_ids, positions, np.asarray(ids, np.int32))
@@ -96,22 +93,6 @@ class VoxelIndex:
         if len(self._delta_keys):
             self._merge()
         return self._keys[:self._size], self._ids[:self._size]
-
-    def keys_of(self, ids: np.ndarray) -> np.ndarray:
-        """The keys of voxel ``ids``, by the position of each id in the sorted keys (int32, 4
-        bytes a voxel, kept until the next insert; half of ``keys_by_id``)."""
-        keys, sorted_ids = self.sorted_keys()
-        if self._positions is None or len(self._positions) != len(keys):
-            self._positions = np.empty(len(keys), np.int32)
-            for start in range(0, len(keys), self.MERGE_CHUNK):
-                part = slice(start, start + self.MERGE_CHUNK)
-                self._positions[sorted_ids[part]] = np.arange(start, start + len(keys[part]),
-                                                              dtype=np.int32)
-        return keys[self._positions[ids]]
-
-    def forget_positions(self) -> None:
-        """Free the inverse permutation of ``keys_of`` (4 bytes a voxel) until it is asked again."""
-        self._positions = None
 
     def keys_by_id(self) -> np.ndarray:
         """The key of every voxel, indexed by voxel id."""
