@@ -52,7 +52,7 @@ def paged_state(integrator: VoxelMapIntegrator) -> dict[str, int]:
     areas = [integrator.index, integrator.guard.cells]
     pages = [integrator.voxel_keys, integrator.cap.point_count, integrator.cap.used,
              integrator.guard._hit_scans, integrator.guard._first_scan,
-             integrator.guard._last_scan, *integrator.flags.values()]
+             integrator.guard._last_scan, *integrator.flags.all_pages()]
     return {"areas": sum(len(a._areas) for a in areas), "areas out": sum(a.spilled for a in areas),
             "pages": sum(p.resident for p in pages), "pages out": sum(p.spilled for p in pages)}
 
@@ -122,7 +122,10 @@ def main() -> None:
         for _index, labels in integrator.scan_labels():
             labelled += int(labels.sum())
         rows.sample("end of decision (metrics, labels, write)", integrator)
-        flags = {name: paged.sum() for name, paged in integrator.flags.items()}  # page by page
+        # the guard decided for every voxel (the build asks it about MOS-flagged voxels only,
+        # none here): the counts to compare with a former run; after the table's rows
+        integrator.decide_guard(everywhere=True)
+        flags = {name: paged.sum() for name, paged in integrator.flags.pages.items()}
     print(f"machine: {machine()}")
     print("command: python " + " ".join(sys.argv))
     print(f"scans {count:,}, voxels {len(integrator.index):,}, raw map points {kept:,} "

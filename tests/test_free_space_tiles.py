@@ -89,7 +89,7 @@ def test_spilled_areas_and_pages_give_the_in_memory_map(tmp_path, monkeypatch, t
     spilled = _driven(tmp_path / "spilled", budget=2000, helper=helper)
     assert spilled.index.spilled > 0 and spilled.index.loaded > 0
     assert spilled.cap.point_count.spilled > 0 and spilled.cap.point_count.loaded > 0
-    assert spilled.flags["void"].spilled > 0  # the flags were paged too
+    assert spilled.flags.pages["void"].spilled > 0  # the flags were paged too
     assert spilled.guard.cells.spilled > 0 and spilled.guard.cells.loaded > 0
     assert spilled.guard._hit_scans.spilled > 0 and spilled.guard._last_scan.loaded > 0
     assert alone.void.any() and alone.held_out_void.any() and alone.guarded.any()

@@ -107,3 +107,22 @@ def test_the_guard_needs_travel_and_time(tmp_path):
     assert object_kept(build(parked, tmp_path / "c", min_hit_scans=31)) == 0.0
     # passed from the side, its direction turns by about 110 degrees
     assert object_kept(build(parked, tmp_path / "d", min_viewpoint_change=150.0)) == 0.0
+
+
+def test_the_guard_decided_for_mos_flagged_voxels_gives_the_full_decisions_map(tmp_path):
+    from test_free_space_tiles import _driven
+
+    from staticmap.integrator.result import map_counts
+
+    integrator = _driven(tmp_path, budget=10**9)
+    restricted = integrator.result()  # the build's: the guard asked about MOS-flagged voxels
+    asked = integrator.flags.mos.to_array()
+    assert 0 < asked.sum() < len(integrator.index) and not integrator.flags.guard_everywhere
+    everywhere = integrator.guarded  # every voxel decided
+    assert integrator.flags.guard_everywhere and everywhere[~asked].any()
+    full = integrator.result()
+    assert restricted.guarded.sum() < full.guarded.sum()
+    np.testing.assert_array_equal(restricted.moving, full.moving)
+    np.testing.assert_array_equal(restricted.guarded & restricted.mos, full.guarded & full.mos)
+    assert map_counts(restricted) == map_counts(full)
+    assert map_counts(full)["guard_kept_against_mos"] > 0

@@ -12,6 +12,7 @@ from staticmap.integrator.areas import AreaIndex
 from staticmap.integrator.cap import VoxelCap
 from staticmap.integrator.casting import CHUNK_SCANS, FreeSpaceCaster, LocalClaims
 from staticmap.integrator.config import IntegratorConfig
+from staticmap.integrator.flags import VoxelFlags
 from staticmap.integrator.guard import PersistenceGuard
 from staticmap.integrator.keys import voxel_keys
 from staticmap.integrator.pages import PagedArray
@@ -48,34 +49,27 @@ class VoxelMapIntegrator:
         # not come yet (``set_log_odds``).
         self._late: set[int] = set()
         self.guard = PersistenceGuard(config.guard, self.work_dir)
-        # Per voxel id, in pages: "void" and "held_out_void" (the free-space pass), "guarded"
-        # (``decide_guard``); the properties of the same names give them whole.
-        self.flags: dict[str, PagedArray] = {}
+        # Per voxel id, in pages: void, held-out void, guarded, MOS-flagged (``flags.py``);
+        # the properties below give them whole.
+        self.flags = VoxelFlags(self.pages)
         self.held_out_count = 0
-
-    def _whole(self, name: str) -> np.ndarray | None:
-        return self.flags[name].to_array() if name in self.flags else None
 
     @property
     def void(self) -> np.ndarray | None:
         """Per voxel id: seen free by the removal's scans (the whole array: small maps)."""
-        return self._whole("void")
+        return self.flags.whole("void")
 
     @property
     def held_out_void(self) -> np.ndarray | None:
-        return self._whole("held_out_void")
+        return self.flags.whole("held_out_void")
 
     @property
-    def guarded(self) -> np.ndarray | None:
-        return self._whole("guarded")
-
-    def _flag_pages(self, name: str) -> PagedArray:
-        """New, all False, pages for flag ``name``."""
-        for old in self.pages.glob(f"{name}_*.npy"):
-            old.unlink()
-        self.flags[name] = PagedArray(bool, self.pages, name)
-        self.flags[name].resize(len(self.index))
-        return self.flags[name]
+    def guarded(self) -> np.ndarray:
+        """Per voxel id: persistent, decided for every voxel (the build decides it only for
+        the voxels MOS flags: ``decide_guard``)."""
+        if "guarded" not in self.flags or not self.flags.guard_everywhere:
+            self.decide_guard(everywhere=True)
+        return self.flags.whole("guarded")
 
     def add_scan(self, index: int, world_points: np.ndarray, origin: np.ndarray,
                  log_odds: np.ndarray | None, intensity: np.ndarray | None = None,
@@ -93,9 +87,11 @@ class VoxelMapIntegrator:
         self.voxel_keys.resize(len(self.index))
         self.voxel_keys.scatter(ids[new], keys[new])
         self.guard.add_scan(world_points, origin, timestamp)
-        self.flags.pop("guarded", None)
+        self.flags.drop("guarded")
         kept = self.cap.keep(ids, world_points, len(self.index))
-        for paged in (self.index, self.cap, self.voxel_keys):
+        if log_odds is not None:
+            self._mark_mos(ids, log_odds)
+        for paged in (self.index, self.cap, self.voxel_keys, self.flags):
             paged.advance()
         intensity = np.zeros(n, np.float32) if intensity is None else intensity
         moving_gt = np.zeros(n, bool) if moving_gt is None else moving_gt
@@ -114,6 +110,14 @@ class VoxelMapIntegrator:
             raise ValueError(f"scan {index} was not added without log-odds")
         self.store.write_log_odds(index, log_odds)
         self._late.discard(index)
+        self._mark_mos(self.store.voxel(index), log_odds)
+        self.flags.drop("guarded")  # decided again, with this scan's flags
+
+    def _mark_mos(self, voxel: np.ndarray, log_odds: np.ndarray) -> None:
+        """Which voxels hold a point the labeler flags (the ones the guard is asked about)."""
+        if self.config.use_mos:
+            self.flags.mark_mos(voxel, np.asarray(log_odds) > self.mos_threshold,
+                                len(self.index))
 
     def _check_labelled(self) -> None:
         """Every late scan has its log-odds."""
@@ -165,35 +169,45 @@ class VoxelMapIntegrator:
                 caster.add(tallies)
                 if progress is not None:
                     progress.update(int(tallies["scans"]))
-        self.flags.pop("held_out_void", None)
-        held_out_void = self._flag_pages("held_out_void") if self.held_out_count else None
-        caster.finish(self._flag_pages("void"), held_out_void)
-        self.decide_guard()
-        logger.info("free space: %d of %d voxels seen through", self.flags["void"].sum(),
-                    len(self.index))
+        self.flags.drop("held_out_void")
+        held_out_void = (self.flags.new("held_out_void", len(self.index))
+                         if self.held_out_count else None)
+        void = self.flags.new("void", len(self.index))
+        caster.finish(void, held_out_void)
+        self.flags.drop("guarded")  # decided when every scan's log-odds are in (``streamed``)
+        logger.info("free space: %d of %d voxels seen through", void.sum(), len(self.index))
 
-    def decide_guard(self) -> PagedArray:
-        """Per voxel id: protected from MOS evidence by the persistence guard. Without a
-        free-space pass nothing says which scans saw a cell empty, so nothing is protected."""
-        guarded = self._flag_pages("guarded")
+    def decide_guard(self, everywhere: bool = False) -> PagedArray:
+        """Per voxel id: protected from MOS evidence by the persistence guard, an area at a
+        time. Only for the voxels holding a point MOS flags (the only ones the map and the
+        report ask about) unless ``everywhere``. Without a free-space pass nothing says which
+        scans saw a cell empty, so nothing is protected."""
+        guarded = self.flags.new("guarded", len(self.index))
+        self.flags.guard_everywhere = everywhere
         if self.config.guard.enabled and "void" in self.flags:
-            for area in self.index.codes():  # an area at a time
+            asked = 0
+            self.flags.mos.resize(len(self.index))
+            for area in self.index.codes():
                 keys, ids = self.index.area_keys(area)
-                guarded.scatter(ids, self.guard.persistent(keys, self.config.voxel_size))
-            logger.info("persistence guard: %d of %d voxels persistent", guarded.sum(),
-                        len(self.index))
+                if not everywhere:
+                    flagged = self.flags.mos.gather(ids)
+                    keys, ids = keys[flagged], ids[flagged]
+                asked += len(ids)
+                if len(ids):
+                    guarded.scatter(ids, self.guard.persistent(keys, self.config.voxel_size))
+            logger.info("persistence guard: %d of %d voxels persistent (%d asked)",
+                        guarded.sum(), len(self.index), asked)
         return guarded
 
     def _guarded(self, voxel: np.ndarray) -> np.ndarray:
         if "guarded" not in self.flags:
             self.decide_guard()  # no free-space pass: the guard protects nothing
-        return self.flags["guarded"].gather(voxel)
+        return self.flags.of("guarded", voxel)
 
     def _void(self, voxel: np.ndarray) -> np.ndarray:
         """The void flag of these voxels where the removal uses free space, else False."""
-        if self.config.use_free_space and "void" in self.flags:
-            return self.flags["void"].gather(voxel)
-        return np.zeros(len(voxel), bool)
+        return self.flags.of("void", voxel) if self.config.use_free_space else np.zeros(
+            len(voxel), bool)
 
     def _mos(self, log_odds: np.ndarray, voxel: np.ndarray) -> np.ndarray:
         """MOS evidence after the guard: moving by the labeler and not persistently hit."""
@@ -218,18 +232,18 @@ class VoxelMapIntegrator:
 
     def _map_chunks(self) -> Iterator[MapResult]:
         """Per scan: the raw map's points of that scan (under the cap) and their decision."""
-        held_out_void = self.flags.get("held_out_void")
+        held_out = "held_out_void" in self.flags
         for _index, data in self.scan_data():
             kept = data["kept"]
             voxel, log_odds = data["voxel"][kept], data["log_odds"][kept]
-            held_out = None if held_out_void is None else held_out_void.gather(voxel)
+            held_out_void = self.flags.of("held_out_void", voxel) if held_out else None
             yield MapResult(points=data["points"][kept], intensity=data["intensity"],
                             moving=self.moving_points(log_odds, voxel),
                             moving_gt=data["moving_gt"][kept], void=self._void(voxel),
                             voxels=len(self.index),
                             mos=(log_odds > self.mos_threshold) if self.config.use_mos
                             else np.zeros(len(voxel), bool),
-                            guarded=self._guarded(voxel), held_out_void=held_out,
+                            guarded=self._guarded(voxel), held_out_void=held_out_void,
                             held_out_scans=self.held_out_count, voxel=voxel)
 
     def scan_labels(self) -> Iterator[tuple[int, np.ndarray]]:

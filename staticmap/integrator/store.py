@@ -75,6 +75,10 @@ class ScanStore:
     def write_log_odds(self, index: int, log_odds: np.ndarray) -> None:
         np.save(self._log_odds_file(index), np.asarray(log_odds, np.float32))
 
+    def voxel(self, index: int) -> np.ndarray:
+        """The int64 voxel id of every point of one scan."""
+        return mapped(self.scan_file(index))["voxel"].astype(np.int64)
+
     def read(self, index: int) -> dict[str, np.ndarray]:
         """One scan: points, voxel (int64), origin, log_odds, moving_gt, kept (indices) and
         intensity (of the kept points). Copies of memory-mapped rows: the map is released."""

@@ -1,0 +1,65 @@
+"""The per-voxel flags of the decision, in pages: what the free-space pass, the guard and MOS say.
+
+* ``void``, ``held_out_void``: seen free by the removal's scans, by the held-out scans (the
+  free-space pass, ``FreeSpaceCaster.finish``);
+* ``guarded``: persistently hit in place (``PersistenceGuard.persistent``), decided per area;
+* ``mos``: some point of the voxel is flagged moving by the labeler, set as the log-odds
+  arrive. The map only asks the guard about such points (moving = mos & ~guarded | void; the
+  report counts mos & guarded), so the build decides the guard for those voxels alone;
+  ``everywhere`` decides it for every voxel (the pseudo-labels use it without MOS).
+
+Each is a ``PagedArray`` of bools over voxel ids, its idle pages in the work folder.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from staticmap.integrator.pages import PagedArray
+
+
+class VoxelFlags:
+    def __init__(self, folder: Path):
+        self.folder = Path(folder)
+        self.pages: dict[str, PagedArray] = {}
+        self.mos = PagedArray(bool, self.folder, "mos_voxels")
+        self.guard_everywhere = False  # whether ``guarded`` was decided for every voxel
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.pages
+
+    def new(self, name: str, voxels: int) -> PagedArray:
+        """New pages, all False, for flag ``name`` (its former pages removed)."""
+        for old in self.folder.glob(f"{name}_*.npy"):
+            old.unlink()
+        self.pages[name] = PagedArray(bool, self.folder, name)
+        self.pages[name].resize(voxels)
+        return self.pages[name]
+
+    def drop(self, name: str) -> None:
+        self.pages.pop(name, None)
+
+    def whole(self, name: str) -> np.ndarray | None:
+        """Flag ``name`` for every voxel id (small maps, tests, the pseudo-labels)."""
+        return self.pages[name].to_array() if name in self.pages else None
+
+    def of(self, name: str, voxel: np.ndarray) -> np.ndarray:
+        """Flag ``name`` of these voxels (False where it was never set)."""
+        if name not in self.pages:
+            return np.zeros(len(voxel), bool)
+        return self.pages[name].gather(voxel)
+
+    def mark_mos(self, voxel: np.ndarray, flagged: np.ndarray, voxels: int) -> None:
+        """The voxels of the points MOS flags (``flagged``, per point) hold a flagged point."""
+        self.mos.resize(voxels)
+        chosen = np.asarray(voxel)[np.asarray(flagged, bool)]
+        if len(chosen):
+            self.mos.scatter(chosen, True)
+
+    def advance(self) -> None:
+        self.mos.advance()
+
+    def all_pages(self) -> list[PagedArray]:
+        return [self.mos, *self.pages.values()]
