@@ -13,11 +13,17 @@ Each is a ``PagedArray`` of bools over voxel ids, its idle pages in the work fol
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
 
+from staticmap.integrator.areas import AreaIndex
+from staticmap.integrator.config import IntegratorConfig
+from staticmap.integrator.guard import PersistenceGuard
 from staticmap.integrator.pages import PagedArray
+
+logger = logging.getLogger(__name__)
 
 
 class VoxelFlags:
@@ -63,3 +69,26 @@ class VoxelFlags:
 
     def all_pages(self) -> list[PagedArray]:
         return [self.mos, *self.pages.values()]
+
+    def decide_guard(self, index: AreaIndex, guard: PersistenceGuard, config: IntegratorConfig,
+                     everywhere: bool = False) -> PagedArray:
+        """``guarded``, an area of the index at a time: for the voxels holding a point MOS
+        flags (the only ones the map and the report ask about), or for every voxel when
+        ``everywhere``; nothing is guarded before a free-space pass (``void``)."""
+        guarded = self.new("guarded", len(index))
+        self.guard_everywhere = everywhere
+        if not config.guard.enabled or "void" not in self:
+            return guarded
+        asked = 0
+        self.mos.resize(len(index))
+        for area in index.codes():
+            keys, ids = index.area_keys(area)
+            if not everywhere:
+                flagged = self.mos.gather(ids)
+                keys, ids = keys[flagged], ids[flagged]
+            asked += len(ids)
+            if len(ids):
+                guarded.scatter(ids, guard.persistent(keys, config.voxel_size))
+        logger.info("persistence guard: %d of %d voxels persistent (%d asked)", guarded.sum(),
+                    len(index), asked)
+        return guarded

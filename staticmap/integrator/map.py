@@ -178,26 +178,10 @@ class VoxelMapIntegrator:
         logger.info("free space: %d of %d voxels seen through", void.sum(), len(self.index))
 
     def decide_guard(self, everywhere: bool = False) -> PagedArray:
-        """Per voxel id: protected from MOS evidence by the persistence guard, an area at a
-        time. Only for the voxels holding a point MOS flags (the only ones the map and the
-        report ask about) unless ``everywhere``. Without a free-space pass nothing says which
-        scans saw a cell empty, so nothing is protected."""
-        guarded = self.flags.new("guarded", len(self.index))
-        self.flags.guard_everywhere = everywhere
-        if self.config.guard.enabled and "void" in self.flags:
-            asked = 0
-            self.flags.mos.resize(len(self.index))
-            for area in self.index.codes():
-                keys, ids = self.index.area_keys(area)
-                if not everywhere:
-                    flagged = self.flags.mos.gather(ids)
-                    keys, ids = keys[flagged], ids[flagged]
-                asked += len(ids)
-                if len(ids):
-                    guarded.scatter(ids, self.guard.persistent(keys, self.config.voxel_size))
-            logger.info("persistence guard: %d of %d voxels persistent (%d asked)",
-                        guarded.sum(), len(self.index), asked)
-        return guarded
+        """Per voxel id: protected from MOS evidence by the persistence guard, only for the
+        voxels holding a point MOS flags unless ``everywhere`` (``VoxelFlags.decide_guard``).
+        Without a free-space pass nothing says which scans saw a cell empty: nothing is."""
+        return self.flags.decide_guard(self.index, self.guard, self.config, everywhere)
 
     def _guarded(self, voxel: np.ndarray) -> np.ndarray:
         if "guarded" not in self.flags:
