@@ -23,8 +23,10 @@ from staticmap.integrator.keys import X_SHIFT
 from staticmap.integrator.voxels import MAX_VOXELS, VoxelIndex
 
 AREA_BITS = 9  # 512 voxels: 51.2 m at 0.1 m, 154 m for the guard's 0.3 m cells
-IDLE_TICKS = 300  # scans an area stays without use (a 64-beam scan reaches ~100 m)
-RESIDENT_AREAS = 64  # at most this many areas resident, least recently used out
+IDLE_TICKS = 100  # scans an area stays without use: 100 m of road at 10 m/s, the sensor's reach
+# At most this many areas resident, least recently used out (a street's area holds ~0.1 to
+# 0.5 M voxels, 1.2 to 6 MB; a scan touches 9 to 16)
+RESIDENT_AREAS = 32
 _FIELD = (1 << X_SHIFT // 2) - 1  # one packed coordinate (21 bits)
 
 

@@ -20,9 +20,13 @@ from staticmap.atomic import atomic_path
 
 logger = logging.getLogger(__name__)
 
-PAGE_BITS = 16  # 65,536 ids a page: 8 KB to 512 KB, about 8 KITTI-360 scans of new voxels
-IDLE_TICKS = 300  # scans a page stays without use: a 64-beam scan reaches ~100 m, passed in ~200
-RESIDENT_PAGES = 256  # at most this many pages (16.8 M ids) resident, least recently used out
+PAGE_BITS = 16  # 65,536 ids a page: 64 KB (flags) to 512 KB (keys), ~8 KITTI-360 scans' new voxels
+IDLE_TICKS = 100  # scans a page stays without use: 100 m of road at 10 m/s, the sensor's reach
+# At most this many pages resident (4.2 M ids: 32 MB of keys, 4 MB of a flag), the least
+# recently used out: the bound of the free-space pass and the decision, which read the pages
+# scan after scan; a bounded area of more voxels than that (the fixed-area soak has 2.6 M)
+# reads pages back as it goes.
+RESIDENT_PAGES = 64
 
 
 class PagedArray:
