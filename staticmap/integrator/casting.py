@@ -6,7 +6,10 @@ scans, so the scans can be cast in any order and by any process: the build and t
 process (once it has labelled every scan) claim small chunks of scans from one shared
 counter until none is left, and the tallies are added up. The result is the one-process
 result, exactly. The chunks go group by group (``tiles.FreeSpacePlan``): each process holds
-the tracked voxels of one group of tiles at a time.
+the tracked voxels of one group of tiles at a time, its keys read from the areas of the index
+that hold its tiles. The setup another process reads (``save_setup``) is small: the index, the
+guard and the keys by id without their resident areas and pages (it reads them from the work
+folder as its groups and scans need them), the origins and the plan.
 """
 
 from __future__ import annotations
