@@ -81,6 +81,8 @@ def test_area_index_gives_one_index_ids_through_spills_and_revisits(tmp_path):
             with pytest.raises(RuntimeError, match="read-only"):
                 copy.insert(probe)
     assert areas.spilled > 0 and areas.loaded > 0 and len(areas._areas) <= 4
+    wide = pack(np.c_[rng.integers(-10**5, 10**5, (300, 2)), np.zeros(300, int)])  # int64 sort
+    np.testing.assert_array_equal(areas.insert(wide), one.insert(wide))
     assert len(areas) == len(one)
     for mine, theirs in zip(areas.sorted_keys(), one.sorted_keys()):
         np.testing.assert_array_equal(mine, theirs)

@@ -67,7 +67,17 @@ class AreaIndex:
     def _by_area(self, keys: np.ndarray) -> Iterator[tuple[int, np.ndarray]]:
         """(area code, positions of its keys in ``keys``, in their order)."""
         codes = self.area_codes(keys)
-        order = np.argsort(codes, kind="stable")
+        if not len(codes):
+            return
+        # A scan's areas lie in a small box: numbered within it, they sort as int16, which
+        # numpy's stable sort does by radix (a third of the int64 sort's time)
+        x, y = codes >> 32, codes & 0xFFFFFFFF
+        x0, y0 = int(x.min()), int(y.min())
+        width = int(y.max()) - y0 + 1
+        if (int(x.max()) - x0 + 1) * width < 2**15:
+            order = np.argsort(((x - x0) * width + (y - y0)).astype(np.int16), kind="stable")
+        else:
+            order = np.argsort(codes, kind="stable")
         codes = codes[order]
         starts = np.r_[0, np.flatnonzero(codes[1:] != codes[:-1]) + 1, len(codes)]
         for start, stop in zip(starts[:-1].tolist(), starts[1:].tolist()):
