@@ -170,13 +170,31 @@ class AreaIndex:
         self._operation += 1
         return self._area(code).sorted_keys()
 
-    def sorted_keys(self) -> tuple[np.ndarray, np.ndarray]:
-        """(keys in ascending order, the voxel id of each) of the whole map (small maps)."""
-        parts = [self.area_keys(code) for code in self.codes()]
-        keys = np.concatenate([k for k, _ in parts]) if parts else np.empty(0, np.int64)
-        ids = np.concatenate([i for _, i in parts]) if parts else np.empty(0, np.int32)
-        order = np.argsort(keys, kind="stable")
-        return keys[order], ids[order]
+    def sorted_keys(self, release: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """(keys in ascending order, the voxel id of each) of the whole map (one group of
+        tiles, small maps). Sorted a strip of areas at a time: x is the key's most significant
+        field, so the strips of one x range follow each other in key order; ``release`` drops
+        each strip's areas once copied (they must be on disk: ``flush``), so the copy takes
+        the areas' place instead of adding to them."""
+        if release and self._dirty:
+            raise RuntimeError(f"{self.name}: areas changed since the last flush")
+        keys, ids = np.empty(len(self), np.int64), np.empty(len(self), np.int32)
+        codes = np.array(self.codes(), np.int64)
+        starts = np.r_[0, np.flatnonzero(np.diff(codes >> 32)) + 1, len(codes)]
+        filled = 0
+        for start, stop in zip(starts[:-1].tolist(), starts[1:].tolist()):
+            strip = [int(code) for code in codes[start:stop]]
+            parts = [self.area_keys(code) for code in strip]
+            strip_keys = np.concatenate([k for k, _ in parts])
+            strip_ids = np.concatenate([i for _, i in parts])
+            del parts
+            if release:
+                self._drop([code for code in strip if code in self._areas])
+            order = np.argsort(strip_keys, kind="stable")
+            keys[filled:filled + len(order)] = strip_keys[order]
+            ids[filled:filled + len(order)] = strip_ids[order]
+            filled += len(order)
+        return keys, ids
 
     def keys_by_id(self) -> np.ndarray:
         """The key of every voxel, indexed by voxel id (small maps, benchmarks' checks)."""

@@ -111,8 +111,10 @@ class PagedArray:
             if not self._free:
                 rows = max(8, len(self._buffer) // 2)
                 self._free = list(range(len(self._buffer) + rows - 1, len(self._buffer) - 1, -1))
-                self._buffer = np.concatenate([self._buffer, np.zeros((rows, self.page),
-                                                                      self.dtype)])
+                # zeros (calloc): the spare rows take no memory until a page is brought there
+                grown = np.zeros((len(self._buffer) + rows, self.page), self.dtype)
+                grown[:len(self._buffer)] = self._buffer
+                self._buffer = grown
             slot = self._free.pop()
             if self._on_disk[page]:
                 self._buffer[slot] = np.load(self._file(page))

@@ -69,8 +69,8 @@ class FreeSpacePlan:
     def members(self, index: AreaIndex, group: int) -> tuple[np.ndarray, np.ndarray]:
         """(sorted keys, voxel ids) of the group's occupied voxels, from the areas that hold
         its tiles."""
-        if self.count == 1:
-            return index.sorted_keys()
+        if self.count == 1:  # the areas make room for their copy (the caster drops them)
+            return index.sorted_keys(release=True)
         tiles = self.tiles[self.tile_group == group]
         keys, ids = [], []
         for area, area_tiles in self.area_tiles.items():
