@@ -6,7 +6,10 @@ scans, so the scans can be cast in any order and by any process: the build and t
 process (once it has labelled every scan) claim small chunks of scans from one shared
 counter until none is left, and the tallies are added up. The result is the one-process
 result, exactly. The chunks go group by group (``tiles.FreeSpacePlan``): each process holds
-the tracked voxels of one group of tiles at a time.
+the tracked voxels of one group of tiles at a time, its keys read from the areas of the index
+that hold its tiles. The setup another process reads (``save_setup``) is small: the index, the
+guard and the keys by id without their resident areas and pages (it reads them from the work
+folder as its groups and scans need them), the origins and the plan.
 """
 
 from __future__ import annotations
@@ -17,12 +20,14 @@ from pathlib import Path
 
 import numpy as np
 
+from staticmap.integrator.areas import AreaIndex
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.freespace import FreeSpace
 from staticmap.integrator.guard import PersistenceGuard
+from staticmap.integrator.pages import PagedArray
 from staticmap.integrator.store import read_points
 from staticmap.integrator.tiles import FreeSpacePlan
-from staticmap.integrator.voxels import VoxelIndex, lookup_sorted
+from staticmap.integrator.voxels import lookup_sorted
 
 CHUNK_SCANS = 2  # scans per claim: small, so the two processes end close together
 
@@ -64,9 +69,10 @@ class FreeSpaceCaster:
     tallies go to a file of the plan's folder when the caster moves on to the next group,
     and ``finish`` (in the build's process) adds every process's files up."""
 
-    def __init__(self, config: IntegratorConfig, index: VoxelIndex, guard: PersistenceGuard,
-                 origins: np.ndarray, plan: FreeSpacePlan):
+    def __init__(self, config: IntegratorConfig, index: AreaIndex, guard: PersistenceGuard,
+                 origins: np.ndarray, plan: FreeSpacePlan, voxel_keys: PagedArray):
         self.config, self.index, self.guard, self.plan = config, index, guard, plan
+        self.voxel_keys = voxel_keys  # per voxel id: its key, in pages (a scan's few resident)
         self.origins = np.asarray(origins, np.float64).reshape(-1, 3)
         self.guard.clear_free()
         self.group: int | None = None  # the group whose FreeSpace this caster holds
@@ -75,11 +81,13 @@ class FreeSpaceCaster:
         self._tag = f"{os.getpid()}-{id(self):x}"  # tells this caster's files apart
 
     @staticmethod
-    def save_setup(path: Path, config: IntegratorConfig, index: VoxelIndex,
-                   guard: PersistenceGuard, origins: np.ndarray, plan: FreeSpacePlan) -> Path:
-        """What another process needs to build the same caster (``from_setup``)."""
+    def save_setup(path: Path, config: IntegratorConfig, index: AreaIndex,
+                   guard: PersistenceGuard, origins: np.ndarray, plan: FreeSpacePlan,
+                   voxel_keys: PagedArray) -> Path:
+        """What another process needs to build the same caster (``from_setup``); the keys'
+        pages are read from their folder (``voxel_keys.flush()`` first)."""
         with open(path, "wb") as handle:
-            pickle.dump((config, index, guard, origins, plan), handle,
+            pickle.dump((config, index, guard, origins, plan, voxel_keys), handle,
                         protocol=pickle.HIGHEST_PROTOCOL)
         return path
 
@@ -94,6 +102,7 @@ class FreeSpaceCaster:
             return
         self._spill()
         self._members = self.plan.members(self.index, group)
+        self.index.release()  # the group's keys are out: the areas' memory goes to the group
         self.space, self.group = FreeSpace(self._members[0], self.config), group
 
     def _spill(self) -> None:
@@ -116,7 +125,7 @@ class FreeSpaceCaster:
             for position in positions.tolist():
                 points, voxel = read_points(files[position])  # one scan, memory-mapped
                 origin = self.origins[position]
-                seen = self.space.add_scan(origin, points, self.index.keys_of(voxel),
+                seen = self.space.add_scan(origin, points, self.voxel_keys.gather(voxel),
                                            held_out[position])
                 if not held_out[position]:  # occupied voxels seen free: something was, is not
                     # (this group's only: each guard cell is counted in one group)
@@ -136,12 +145,9 @@ class FreeSpaceCaster:
         """Add another process's tallies (same setup) to this one's."""
         self.guard.free_scans += tallies["guard"]
 
-    def finish(self, held_out: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        """Per voxel id: void, and void by the held-out scans (when ``held_out``), from every
-        process's tallies of every group."""
-        self.index.forget_positions()  # the casting is over
-        void = np.zeros(len(self.index), bool)
-        held_out_void = np.zeros(len(self.index), bool) if held_out else None
+    def finish(self, void: PagedArray, held_out_void: PagedArray | None) -> None:
+        """Per voxel id, into pages: void, and void by the held-out scans (when they are
+        asked), from every process's tallies of every group."""
         held = [] if self.group is None else [self.group]  # first: then its memory goes back
         for group in held + [g for g in range(self.plan.count) if g not in held]:
             if group == self.group:
@@ -155,8 +161,7 @@ class FreeSpaceCaster:
                     space.free_scans += other["free"]
                     space.held_out_scans += other["held_out"]
                 path.unlink()
-            void[ids] = space.void()
-            if held_out:
-                held_out_void[ids] = space.void(held_out=True)
+            void.scatter(ids, space.void())
+            if held_out_void is not None:
+                held_out_void.scatter(ids, space.void(held_out=True))
             del space
-        return void, held_out_void

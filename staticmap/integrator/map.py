@@ -8,15 +8,17 @@ from pathlib import Path
 
 import numpy as np
 
+from staticmap.integrator.areas import AreaIndex
 from staticmap.integrator.cap import VoxelCap
 from staticmap.integrator.casting import CHUNK_SCANS, FreeSpaceCaster, LocalClaims
 from staticmap.integrator.config import IntegratorConfig
+from staticmap.integrator.flags import VoxelFlags
 from staticmap.integrator.guard import PersistenceGuard
 from staticmap.integrator.keys import voxel_keys
+from staticmap.integrator.pages import PagedArray
 from staticmap.integrator.result import MapResult, StreamedMap
 from staticmap.integrator.store import ScanStore
 from staticmap.integrator.tiles import FreeSpacePlan
-from staticmap.integrator.voxels import VoxelIndex
 from staticmap.scan import DEFAULT_SCAN_PERIOD_S
 
 logger = logging.getLogger(__name__)
@@ -34,19 +36,40 @@ class VoxelMapIntegrator:
         self.work_dir = Path(work_dir)
         self.work_dir.mkdir(parents=True, exist_ok=True)
         self.mos_threshold = mos_threshold  # log-odds above which a point is moving
-        self.index = VoxelIndex()
-        self.cap = VoxelCap(config)  # which points the raw map keeps
+        # key -> voxel id by xy area, and per-id state in pages: what the drive has left
+        # goes to the work folder (``AreaIndex``, ``PagedArray``)
+        self.index = AreaIndex(self.work_dir / "areas", "voxels")
+        self.pages = self.work_dir / "pages"
+        self.cap = VoxelCap(config, self.pages)  # which points the raw map keeps
+        self.voxel_keys = PagedArray(np.int64, self.pages, "voxel_keys")  # per id: its key
         self.store = ScanStore(self.work_dir)
         self.stored_points = 0  # the raw map's points (under the cap), over all scans
         self.scans: list[int] = []
         # Scans added before their labels (a labeler in another process) whose log-odds have
         # not come yet (``set_log_odds``).
         self._late: set[int] = set()
-        self.void: np.ndarray | None = None
-        self.guard = PersistenceGuard(config.guard)
-        self.guarded: np.ndarray | None = None  # per voxel id, set by ``decide_guard``
-        self.held_out_void: np.ndarray | None = None
+        self.guard = PersistenceGuard(config.guard, self.work_dir)
+        # Per voxel id, in pages: void, held-out void, guarded, MOS-flagged (``flags.py``);
+        # the properties below give them whole.
+        self.flags = VoxelFlags(self.pages)
         self.held_out_count = 0
+
+    @property
+    def void(self) -> np.ndarray | None:
+        """Per voxel id: seen free by the removal's scans (the whole array: small maps)."""
+        return self.flags.whole("void")
+
+    @property
+    def held_out_void(self) -> np.ndarray | None:
+        return self.flags.whole("held_out_void")
+
+    @property
+    def guarded(self) -> np.ndarray:
+        """Per voxel id: persistent, decided for every voxel (the build decides it only for
+        the voxels MOS flags: ``decide_guard``)."""
+        if "guarded" not in self.flags or not self.flags.guard_everywhere:
+            self.decide_guard(everywhere=True)
+        return self.flags.whole("guarded")
 
     def add_scan(self, index: int, world_points: np.ndarray, origin: np.ndarray,
                  log_odds: np.ndarray | None, intensity: np.ndarray | None = None,
@@ -57,10 +80,19 @@ class VoxelMapIntegrator:
         geometry (voxels, guard hits, free space) does not need them."""
         n = len(world_points)
         timestamp = index * DEFAULT_SCAN_PERIOD_S if timestamp is None else timestamp
-        ids = self.index.insert(voxel_keys(world_points, self.config.voxel_size))
+        keys = voxel_keys(world_points, self.config.voxel_size)
+        before = len(self.index)
+        ids = self.index.insert(keys)
+        new = ids >= before  # ids are given in order: the voxels this scan created
+        self.voxel_keys.resize(len(self.index))
+        self.voxel_keys.scatter(ids[new], keys[new])
         self.guard.add_scan(world_points, origin, timestamp)
-        self.guarded = None
+        self.flags.drop("guarded")
         kept = self.cap.keep(ids, world_points, len(self.index))
+        if log_odds is not None:
+            self._mark_mos(ids, log_odds)
+        for paged in (self.index, self.cap, self.voxel_keys, self.flags):
+            paged.advance()
         intensity = np.zeros(n, np.float32) if intensity is None else intensity
         moving_gt = np.zeros(n, bool) if moving_gt is None else moving_gt
         self.store.write(index, np.asarray(world_points, np.float32), ids, origin, moving_gt,
@@ -78,6 +110,14 @@ class VoxelMapIntegrator:
             raise ValueError(f"scan {index} was not added without log-odds")
         self.store.write_log_odds(index, log_odds)
         self._late.discard(index)
+        self._mark_mos(self.store.voxel(index), log_odds)
+        self.flags.drop("guarded")  # decided again, with this scan's flags
+
+    def _mark_mos(self, voxel: np.ndarray, log_odds: np.ndarray) -> None:
+        """Which voxels hold a point the labeler flags (the ones the guard is asked about)."""
+        if self.config.use_mos:
+            self.flags.mark_mos(voxel, np.asarray(log_odds) > self.mos_threshold,
+                                len(self.index))
 
     def _check_labelled(self) -> None:
         """Every late scan has its log-odds."""
@@ -96,8 +136,8 @@ class VoxelMapIntegrator:
         every = self.config.holdout_every
         return every > 0 and position % every == every - 1
 
-    def integrate_free_space(self, progress=None, helper=None) -> np.ndarray:
-        """Cast every scan's rays; returns (and keeps) the per-voxel 'seen free' flags.
+    def integrate_free_space(self, progress=None, helper=None) -> None:
+        """Cast every scan's rays: the per-voxel 'seen free' flags (``flags``, ``void``).
 
         Held-out scans' rays go to a tally of their own (``held_out_void``), never to ``void``.
         ``helper`` (a ``LabelerProcess``) casts a share of the scans in its own process, once
@@ -113,12 +153,15 @@ class VoxelMapIntegrator:
             logger.info("free space: %d groups of tiles, %d scan casts for %d scans",
                         plan.count, sum(len(s) for s in plan.scans), len(self.scans))
         claims = LocalClaims()
+        for paged in (self.index, self.voxel_keys, self.guard):  # on disk: a group reads its
+            paged.flush()  # areas, the helper everything
         if helper is not None:  # the task first: the helper builds its caster meanwhile
             setup = FreeSpaceCaster.save_setup(self.work_dir / "free_space_setup.pkl",
                                                self.config, self.index, self.guard, origins,
-                                               plan)
+                                               plan, self.voxel_keys)
             claims = helper.cast(setup, files, held_out, len(plan.chunks))
-        caster = FreeSpaceCaster(self.config, self.index, self.guard, origins, plan)
+        caster = FreeSpaceCaster(self.config, self.index, self.guard, origins, plan,
+                                 self.voxel_keys)
         caster.cast(files, held_out, claims, progress)
         if helper is not None:
             tallies = helper.cast_result()
@@ -126,41 +169,39 @@ class VoxelMapIntegrator:
                 caster.add(tallies)
                 if progress is not None:
                     progress.update(int(tallies["scans"]))
-        self.void, self.held_out_void = caster.finish(held_out=self.held_out_count > 0)
-        self.decide_guard()
-        logger.info("free space: %d of %d voxels seen through", int(self.void.sum()), len(self.void))
-        return self.void
+        self.flags.drop("held_out_void")
+        held_out_void = (self.flags.new("held_out_void", len(self.index))
+                         if self.held_out_count else None)
+        void = self.flags.new("void", len(self.index))
+        caster.finish(void, held_out_void)
+        self.flags.drop("guarded")  # decided when every scan's log-odds are in (``streamed``)
+        logger.info("free space: %d of %d voxels seen through", void.sum(), len(self.index))
 
-    def decide_guard(self) -> np.ndarray:
-        """Per voxel id: protected from MOS evidence by the persistence guard. Without a
-        free-space pass nothing says which scans saw a cell empty, so nothing is protected."""
-        if not self.config.guard.enabled or self.void is None:
-            self.guarded = np.zeros(len(self.index), bool)
-        else:
-            keys, ids = self.index.sorted_keys()  # no second copy of the keys, by id
-            self.guarded = np.zeros(len(self.index), bool)
-            self.guarded[ids] = self.guard.persistent(keys, self.config.voxel_size)
-            logger.info("persistence guard: %d of %d voxels persistent",
-                        int(self.guarded.sum()), len(self.guarded))
-        return self.guarded
+    def decide_guard(self, everywhere: bool = False) -> PagedArray:
+        """Per voxel id: protected from MOS evidence by the persistence guard, only for the
+        voxels holding a point MOS flags unless ``everywhere`` (``VoxelFlags.decide_guard``).
+        Without a free-space pass nothing says which scans saw a cell empty: nothing is."""
+        return self.flags.decide_guard(self.index, self.guard, self.config, everywhere)
 
-    def _guarded(self) -> np.ndarray:
-        if self.guarded is None:
+    def _guarded(self, voxel: np.ndarray) -> np.ndarray:
+        if "guarded" not in self.flags:
             self.decide_guard()  # no free-space pass: the guard protects nothing
-        return self.guarded
+        return self.flags.of("guarded", voxel)
+
+    def _void(self, voxel: np.ndarray) -> np.ndarray:
+        """The void flag of these voxels where the removal uses free space, else False."""
+        return self.flags.of("void", voxel) if self.config.use_free_space else np.zeros(
+            len(voxel), bool)
 
     def _mos(self, log_odds: np.ndarray, voxel: np.ndarray) -> np.ndarray:
         """MOS evidence after the guard: moving by the labeler and not persistently hit."""
         if not self.config.use_mos:
             return np.zeros(len(voxel), bool)
-        return (log_odds > self.mos_threshold) & ~self._guarded()[voxel]
+        return (log_odds > self.mos_threshold) & ~self._guarded(voxel)
 
     def moving_points(self, log_odds: np.ndarray, voxel: np.ndarray) -> np.ndarray:
         """The decision for points with these log-odds in these voxels."""
-        moving = self._mos(log_odds, voxel)
-        if self.config.use_free_space and self.void is not None:
-            moving |= self.void[voxel]
-        return moving
+        return self._mos(log_odds, voxel) | self._void(voxel)
 
     def result(self) -> MapResult:
         """The whole map in memory (small maps, tests); the build streams ``streamed()``."""
@@ -169,24 +210,24 @@ class VoxelMapIntegrator:
     def streamed(self) -> StreamedMap:
         """The map's decision, read back from the store one scan at a time on each pass."""
         self._check_labelled()
-        self._guarded()  # decided once, before any chunk
+        if "guarded" not in self.flags:
+            self.decide_guard()  # decided once, before any chunk
         return StreamedMap(self._map_chunks, len(self.index), self.held_out_count)
 
     def _map_chunks(self) -> Iterator[MapResult]:
         """Per scan: the raw map's points of that scan (under the cap) and their decision."""
-        used = self.config.use_free_space and self.void is not None
+        held_out = "held_out_void" in self.flags
         for _index, data in self.scan_data():
             kept = data["kept"]
             voxel, log_odds = data["voxel"][kept], data["log_odds"][kept]
-            held_out = None if self.held_out_void is None else self.held_out_void[voxel]
+            held_out_void = self.flags.of("held_out_void", voxel) if held_out else None
             yield MapResult(points=data["points"][kept], intensity=data["intensity"],
                             moving=self.moving_points(log_odds, voxel),
-                            moving_gt=data["moving_gt"][kept],
-                            void=self.void[voxel] if used else np.zeros(len(voxel), bool),
+                            moving_gt=data["moving_gt"][kept], void=self._void(voxel),
                             voxels=len(self.index),
                             mos=(log_odds > self.mos_threshold) if self.config.use_mos
                             else np.zeros(len(voxel), bool),
-                            guarded=self._guarded()[voxel], held_out_void=held_out,
+                            guarded=self._guarded(voxel), held_out_void=held_out_void,
                             held_out_scans=self.held_out_count, voxel=voxel)
 
     def scan_labels(self) -> Iterator[tuple[int, np.ndarray]]:
