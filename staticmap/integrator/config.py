@@ -93,11 +93,13 @@ class IntegratorConfig(BaseModel):
         3_000_000, ge=1, description="occupied voxels whose free space is tracked at once: the "
         "pass runs over groups of 19.2 m tiles of at most this many voxels, each cast by the "
         "scans within free_space_range of it. A group costs about 220 bytes a voxel at d_p = 2 "
-        "(0.63 GB at 3 M, on top of the map's 32 bytes a voxel: under 2 GB for 36 M voxels, a "
-        "4,541-scan drive through new streets); a drive around a few blocks (2.6-2.8 M voxels "
+        "(0.63 GB at 3 M, on top of the resident areas and pages of the map's state, which "
+        "follow the sensor's surroundings, not the map: the whole pass peaked at 440 MB through "
+        "15.7 M voxels of new street); a drive around a few blocks (2.6-2.8 M voxels "
         "in soak_build's 600 and 2,000 scans) stays one group, cast once, while a smaller budget "
         "would cast most of its scans once per group")
     chunk_samples: int = Field(
         500_000, ge=10_000,
-        description="ray samples processed at once (bounds memory; smaller chunks stay in cache)",
+        description="ray samples at once in benchmarks/check_free_space.py's numpy reference "
+        "only; the build's compiled ray loop holds no samples, so it does not change a build",
     )
