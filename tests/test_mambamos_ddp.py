@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from mambamos.training.distributed import Distributed, epoch_indices
 
@@ -26,6 +27,7 @@ def test_epoch_shards_are_disjoint_and_cover_the_epoch():
     assert epoch_indices(11, 3, 7, Distributed()) != epoch_indices(11, 4, 7, Distributed())
 
 
+@pytest.mark.slow  # two torchrun processes training (about 11 s of the default run)
 def test_two_gloo_processes_train_identical_replicas(tmp_path):
     from mambamos_tiny import write_tiny_sequence
 

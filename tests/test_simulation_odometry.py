@@ -1,12 +1,14 @@
 """The simulated scans must be realistic enough for LiDAR odometry (issue 2)."""
 
 import numpy as np
+import pytest
 from kiss_icp.config import load_config
 from kiss_icp.kiss_icp import KissICP
 
 from staticmap.simulation import simulate
 
 
+@pytest.mark.slow  # a 120-scan drive (about 30 s); tests/test_odometry*.py check KISS-ICP fast
 def test_kiss_icp_ends_within_one_percent_of_the_path_length():
     sequence = simulate(frames=120, seed=1)
     config = load_config(None)
