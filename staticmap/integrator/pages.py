@@ -126,15 +126,18 @@ class PagedArray:
     def _drop(self, pages: np.ndarray) -> None:
         """Write the changed ones of ``pages`` to disk and give their slots back."""
         for page in pages.tolist():
-            slot = int(self._slot[page])
             if self._dirty[page]:
-                self.folder.mkdir(parents=True, exist_ok=True)
-                with atomic_path(self._file(page)) as tmp:
-                    np.save(tmp, self._buffer[slot])
-                self._on_disk[page], self._dirty[page] = True, False
+                self._write(page)
                 self.spilled += 1
+            self._free.append(int(self._slot[page]))
             self._slot[page] = -1
-            self._free.append(slot)
+
+    def _write(self, page: int) -> None:
+        """A resident page to its file, atomically; it is then clean."""
+        self.folder.mkdir(parents=True, exist_ok=True)
+        with atomic_path(self._file(page)) as tmp:
+            np.save(tmp, self._buffer[int(self._slot[page])])
+        self._on_disk[page], self._dirty[page] = True, False
 
     def advance(self) -> None:
         """One tick (a scan): pages idle for ``idle_ticks`` ticks go to disk."""
@@ -144,12 +147,8 @@ class PagedArray:
 
     def flush(self) -> None:
         """Write every changed page (another process reads them: ``__getstate__``)."""
-        resident = np.flatnonzero((self._slot >= 0) & self._dirty)
-        for page in resident.tolist():
-            self.folder.mkdir(parents=True, exist_ok=True)
-            with atomic_path(self._file(page)) as tmp:
-                np.save(tmp, self._buffer[int(self._slot[page])])
-            self._on_disk[page], self._dirty[page] = True, False
+        for page in np.flatnonzero((self._slot >= 0) & self._dirty).tolist():
+            self._write(page)
 
     @property
     def resident(self) -> int:
