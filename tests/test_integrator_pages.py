@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from staticmap.integrator.pages import PagedArray
+from staticmap.integrator.residency import Residency
 
 
 def test_paged_array_matches_a_plain_array_through_spills_and_revisits(tmp_path):
@@ -87,3 +88,60 @@ def test_area_index_gives_one_index_ids_through_spills_and_revisits(tmp_path):
     for mine, theirs in zip(areas.sorted_keys(), one.sorted_keys()):
         np.testing.assert_array_equal(mine, theirs)
     np.testing.assert_array_equal(areas.keys_by_id(), one.keys_by_id())
+
+
+class _Boxes(Residency):
+    """The smallest user of the policy: one int a unit, saved to a text file."""
+
+    def __init__(self, folder, limit):
+        self._init_residency(folder, "boxes", idle_ticks=2, limit=limit)
+        self.held: dict[int, int] = {}
+
+    def use(self, units, value=None):
+        self._begin(units)
+        if value is not None:
+            self._changed(units)
+        for unit in units:
+            if unit not in self.held:
+                self._make_room(1)
+                path = self.folder / f"{unit}.txt"
+                self.held[unit] = int(path.read_text()) if unit in self._on_disk else 0
+            if value is not None:
+                self.held[unit] = value
+        return [self.held[u] for u in units]
+
+    def _resident_units(self):
+        return list(self.held)
+
+    def _save(self, unit):
+        (self.folder / f"{unit}.txt").write_text(str(self.held[unit]))
+
+    def _evict(self, unit):
+        del self.held[unit]
+
+    def _without_units(self, state):
+        state["held"] = {}
+
+
+def test_residency_drops_the_least_recent_spares_the_running_operation_and_writes_only_changes(tmp_path):
+    boxes = _Boxes(tmp_path, limit=2)
+    boxes.use([1, 2], value=7)
+    boxes.use([3, 4], value=9)  # one operation of two units: both stay although 1 and 2 go
+    assert sorted(boxes.held) == [3, 4] and boxes.spilled == 2
+    assert boxes.use([1]) == [7]  # read back; 3, the least recent, written to make room
+    assert sorted(boxes.held) == [1, 4] and boxes.spilled == 3
+    boxes.advance(), boxes.advance(), boxes.advance()  # idle: 4 is written, 1 was not changed
+    assert boxes.held == {} and boxes.spilled == 4
+    assert boxes.use([3, 4]) == [9, 9]
+
+
+def test_a_pickled_residency_reads_from_disk_and_refuses_to_write(tmp_path):
+    boxes = _Boxes(tmp_path, limit=4)
+    boxes.use([1], value=5)
+    with pytest.raises(RuntimeError, match="changed since the last flush"):
+        pickle.dumps(boxes)
+    boxes.flush()
+    copy = pickle.loads(pickle.dumps(boxes))
+    assert copy.held == {} and copy.use([1]) == [5]
+    with pytest.raises(RuntimeError, match="read-only"):
+        copy.use([1], value=6)

@@ -6,7 +6,7 @@ One ``VoxelIndex`` (sorted keys -> the map's int32 voxel ids) per square area of
 (the new keys of a call in ascending key order), so the ids, and everything keyed by them, are
 those of one index. An area untouched for ``idle_ticks`` ticks (scans, ``advance``) or beyond
 ``resident_areas`` is pickled to the folder (atomically, when changed since it was read) and
-dropped; a lookup that reaches it reads it back. A scan's keys are grouped by area with one
+dropped; a lookup that reaches it reads it back (the policy is ``Residency``'s). A scan's keys are grouped by area with one
 stable argsort; each area is then searched as one index is.
 """
 
@@ -20,6 +20,7 @@ import numpy as np
 
 from staticmap.atomic import atomic_open
 from staticmap.integrator.keys import X_SHIFT
+from staticmap.integrator.residency import Residency
 from staticmap.integrator.voxels import MAX_VOXELS, VoxelIndex
 
 AREA_BITS = 9  # 512 voxels: 51.2 m at 0.1 m, 154 m for the guard's 0.3 m cells
@@ -30,32 +31,18 @@ RESIDENT_AREAS = 32
 _FIELD = (1 << X_SHIFT // 2) - 1  # one packed coordinate (21 bits)
 
 
-class AreaIndex:
+class AreaIndex(Residency):
     def __init__(self, folder: Path | str, name: str, area_bits: int | None = None,
                  idle_ticks: int | None = None, resident_areas: int | None = None):
         # the module's settings where not given (read now: tests shrink them)
-        self.folder, self.name = Path(folder), name
+        self._init_residency(folder, name, IDLE_TICKS if idle_ticks is None else idle_ticks,
+                             RESIDENT_AREAS if resident_areas is None else resident_areas)
         self.bits = AREA_BITS if area_bits is None else area_bits
-        self.idle_ticks = IDLE_TICKS if idle_ticks is None else idle_ticks
-        self.resident_areas = max(1, RESIDENT_AREAS if resident_areas is None else resident_areas)
         self._areas: dict[int, VoxelIndex] = {}  # resident, by area code
-        self._on_disk: set[int] = set()
-        self._dirty: set[int] = set()
-        self._tick_used: dict[int, int] = {}
-        self._order_used: dict[int, int] = {}
         self._count = 0
-        self.tick = self._operation = 0
-        self.spilled = self.loaded = 0  # areas written out / read back (the soak's counts)
-        self.read_only = False
 
     def __len__(self) -> int:
         return self._count
-
-    def __getstate__(self) -> dict:
-        """Pickled without its resident areas: ``flush`` first, the copy reads them from disk."""
-        if self._dirty:
-            raise RuntimeError(f"{self.name}: areas changed since the last flush")
-        return {**self.__dict__, "_areas": {}, "read_only": True}
 
     def area_codes(self, keys: np.ndarray) -> np.ndarray:
         """The area of each key: its x and y fields over ``2**area_bits``, packed."""
@@ -91,13 +78,10 @@ class AreaIndex:
         """The area's index, read back when it is on disk; None where it has no voxel."""
         if code not in self._areas and code not in self._on_disk and not create:
             return None
-        self._tick_used[code], self._order_used[code] = self.tick, self._operation
+        self._touch((code,))
         if code in self._areas:
             return self._areas[code]
-        over = len(self._areas) + 1 - self.resident_areas
-        if over > 0:  # the least recently used, none of the running operation
-            others = [c for c in self._areas if self._order_used[c] < self._operation]
-            self._drop(sorted(others, key=self._order_used.get)[:over])
+        self._make_room(1)
         if code in self._on_disk:
             with open(self._file(code), "rb") as handle:
                 self._areas[code] = pickle.load(handle)
@@ -106,24 +90,24 @@ class AreaIndex:
             self._areas[code] = VoxelIndex()
         return self._areas[code]
 
-    def _drop(self, codes) -> None:
-        for code in list(codes):
-            if code in self._dirty:
-                self._write(code)
-            del self._areas[code]
+    # ``Residency``'s units are the areas
+    def _resident_units(self) -> list[int]:
+        return list(self._areas)
 
-    def _write(self, code: int) -> None:
-        self.folder.mkdir(parents=True, exist_ok=True)
+    def _save(self, code: int) -> None:
         with atomic_open(self._file(code), "wb") as handle:
             pickle.dump(self._areas[code], handle, protocol=pickle.HIGHEST_PROTOCOL)
-        self._on_disk.add(code)
-        self._dirty.discard(code)
-        self.spilled += 1
+
+    def _evict(self, code: int) -> None:
+        del self._areas[code]
+
+    def _without_units(self, state: dict) -> None:
+        state["_areas"] = {}
 
     def lookup(self, keys: np.ndarray) -> np.ndarray:
         """Voxel ids of ``keys``; -1 where a key has no voxel."""
         keys = np.asarray(keys, np.int64)
-        self._operation += 1
+        self._begin(())  # the areas it reaches are kept through it
         ids = np.full(len(keys), -1, np.int64)
         for code, part in self._by_area(keys):
             area = self._area(code)
@@ -133,8 +117,7 @@ class AreaIndex:
 
     def insert(self, keys: np.ndarray) -> np.ndarray:
         """Voxel ids of ``keys``, new voxels (ids in ascending key order) for unseen keys."""
-        if self.read_only:
-            raise RuntimeError(f"{self.name}: a read-only copy")
+        self._changed(())  # a read-only copy cannot
         unique, inverse = np.unique(np.asarray(keys, np.int64), return_inverse=True)
         ids = self.lookup(unique)
         new = np.flatnonzero(ids < 0)
@@ -144,22 +127,8 @@ class AreaIndex:
         self._count += len(new)
         for code, part in self._by_area(unique[new]):
             self._area(code, create=True).add(unique[new[part]], ids[new[part]])
-            self._dirty.add(code)
+            self._changed((code,))
         return ids[inverse.reshape(-1)]
-
-    def advance(self) -> None:
-        """One tick (a scan): the areas idle for ``idle_ticks`` ticks go to disk."""
-        self.tick += 1
-        self._drop([c for c in self._areas if self._tick_used[c] < self.tick - self.idle_ticks])
-
-    def flush(self) -> None:
-        """Write every changed area (another process reads them: ``__getstate__``)."""
-        for code in sorted(self._dirty):
-            self._write(code)
-
-    def release(self) -> None:
-        """Every area to disk and out of memory (a free-space group needs the room)."""
-        self._drop(list(self._areas))
 
     def codes(self) -> list[int]:
         """Every area holding a voxel."""
@@ -167,7 +136,7 @@ class AreaIndex:
 
     def area_keys(self, code: int) -> tuple[np.ndarray, np.ndarray]:
         """(sorted keys, voxel ids) of one area."""
-        self._operation += 1
+        self._begin(())
         return self._area(code).sorted_keys()
 
     def sorted_keys(self, release: bool = False) -> tuple[np.ndarray, np.ndarray]:
