@@ -18,6 +18,7 @@ from staticmap.datasets.base import ScanSequence, default_timestamps, drop_non_f
 from staticmap.errors import DataError
 from staticmap.io.pcd import read_pcd
 from staticmap.io.pcd_header import parse_header
+from staticmap.io.quaternions import matrix_to_quaternion, quaternion_to_matrix
 from staticmap.scan import Scan
 
 GT_CLOUD = "gt_cloud.pcd"
@@ -26,20 +27,16 @@ HEADER_BYTES = 4096
 
 def viewpoint_to_pose(viewpoint: np.ndarray) -> np.ndarray:
     """A PCD VIEWPOINT ``tx ty tz qw qx qy qz`` as a 4x4 sensor-to-world pose."""
-    from scipy.spatial.transform import Rotation
-
     tx, ty, tz, qw, qx, qy, qz = np.asarray(viewpoint, dtype=np.float64).reshape(7)
     pose = np.eye(4)
-    pose[:3, :3] = Rotation.from_quat([qx, qy, qz, qw]).as_matrix()
+    pose[:3, :3] = quaternion_to_matrix(np.array([qx, qy, qz, qw]))
     pose[:3, 3] = [tx, ty, tz]
     return pose
 
 
 def pose_to_viewpoint(pose: np.ndarray) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
-
     pose = np.asarray(pose, dtype=np.float64).reshape(4, 4)
-    qx, qy, qz, qw = Rotation.from_matrix(pose[:3, :3]).as_quat()
+    qx, qy, qz, qw = matrix_to_quaternion(pose[:3, :3])
     return np.array([*pose[:3, 3], qw, qx, qy, qz])
 
 

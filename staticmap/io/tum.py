@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from staticmap.atomic import write_text
+from staticmap.io.quaternions import matrix_to_quaternion, quaternion_to_matrix
 
 log = logging.getLogger(__name__)
 
@@ -27,13 +28,11 @@ def tum_timestamps(timestamps: np.ndarray, rate_hz: float = 10.0) -> np.ndarray:
 
 def write_tum_poses(path: str | Path, timestamps: np.ndarray, poses: np.ndarray) -> None:
     """Write (N,4,4) poses with their (N,) timestamps in the TUM trajectory format."""
-    from scipy.spatial.transform import Rotation
-
     poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
     stamps = tum_timestamps(timestamps)
     if len(stamps) != len(poses):
         raise ValueError(f"{len(stamps)} timestamps for {len(poses)} poses")
-    quaternions = Rotation.from_matrix(poses[:, :3, :3]).as_quat()  # x, y, z, w
+    quaternions = matrix_to_quaternion(poses[:, :3, :3])  # x, y, z, w
     lines = [
         " ".join(f"{v:.9f}" for v in (t, *pose[:3, 3], *q))
         for t, pose, q in zip(stamps, poses, quaternions)
@@ -43,11 +42,9 @@ def write_tum_poses(path: str | Path, timestamps: np.ndarray, poses: np.ndarray)
 
 def read_tum_poses(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """Timestamps (N,) and poses (N,4,4) of a TUM trajectory file."""
-    from scipy.spatial.transform import Rotation
-
     rows = np.loadtxt(path, ndmin=2)
     poses = np.tile(np.eye(4), (len(rows), 1, 1))
-    poses[:, :3, :3] = Rotation.from_quat(rows[:, 4:8]).as_matrix()
+    poses[:, :3, :3] = quaternion_to_matrix(rows[:, 4:8])
     poses[:, :3, 3] = rows[:, 1:4]
     return rows[:, 0], poses
 
