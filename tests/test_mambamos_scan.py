@@ -91,7 +91,11 @@ def test_last_state_and_default_chunks_agree():
 
 def test_dispatch_uses_plain_pytorch_on_cpu():
     u = torch.zeros(1, 2, 3)
-    assert scan_backend(u) == "chunked"
+    assert scan_backend(u) == "compiled"  # inference on the CPU
+    assert scan_backend(u.requires_grad_()) == "chunked"  # the compiled scan has no backward
+    with torch.no_grad():
+        assert scan_backend(u) == "compiled"
+    u = u.detach()
     assert scan_backend(u, "sequential") == "sequential"
     with pytest.raises(ValueError):
         scan_backend(u, "bogus")
@@ -112,3 +116,34 @@ def test_inference_path_matches_sequential(dtype, delta_scale):
         got = selective_scan_chunked(*args, **extra, chunk=32, block=256)
     assert torch.isfinite(got).all()
     assert relative_error(ref, got) < TOL[dtype]
+
+
+@pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
+@pytest.mark.parametrize("grouped", [False, True])
+@pytest.mark.parametrize("delta_scale", [0.5, 30.0])
+def test_compiled_inference_scan_matches_sequential(dtype, grouped, delta_scale):
+    # The compiled loop sums one step at a time as the reference does; only exp and the
+    # float accumulation round differently. Lengths over one block check the carried state.
+    from mambamos.ops.selective_scan.compiled import selective_scan_compiled
+
+    x = make_inputs(700, dtype, grouped=grouped, delta_scale=delta_scale)
+    args = [x[k].detach() for k in ("u", "delta", "A", "B", "C")]
+    extra = dict(D=x["D"].detach(), z=x["z"].detach(), delta_bias=x["delta_bias"].detach(), delta_softplus=True)
+    ref = selective_scan_sequential(*args, **extra)
+    with torch.inference_mode():
+        got = selective_scan_compiled(*args, **extra, block=256)
+        auto = selective_scan(*args, **extra)
+    assert got.dtype == dtype
+    tol = 1e-10 if dtype == torch.float64 else 1e-5
+    assert relative_error(ref, got) < tol
+    assert relative_error(ref, auto) < tol
+    args[1] = args[1].abs()  # no softplus: delta >= 0 keeps the state finite
+    bare = selective_scan_compiled(*args)  # no D, z, bias or softplus
+    assert relative_error(selective_scan_sequential(*args), bare) < tol
+
+
+def test_compiled_backend_refuses_gradients():
+    x = make_inputs(10, torch.float32)
+    args = [x[k] for k in ("u", "delta", "A", "B", "C")]
+    with pytest.raises(RuntimeError, match="no backward"):
+        selective_scan(*args, backend="compiled")

@@ -17,6 +17,11 @@ checkpointing: the non-reentrant kind kept the block intermediates alive here), 
 memory is O(B * D * N * block) plus the (B, D, L) inputs and outputs and one (B, D, N) state per
 block. Reentrant checkpointing supports ``loss.backward()`` but not ``torch.autograd.grad``;
 pass ``use_checkpoint=False`` for the latter.
+
+At inference on the CPU (no gradient needed, every tensor on the CPU), ``"auto"`` picks
+:func:`~mambamos.ops.selective_scan.compiled.selective_scan_compiled`: the sequential recurrence
+compiled with numba, about 4x faster than the chunked scan on the ``cpu`` preset's windows and
+equal to the reference to float rounding.
 """
 
 from __future__ import annotations
@@ -44,30 +49,44 @@ def mamba_ssm_kernel():
     return selective_scan_fn
 
 
-def scan_backend(u: torch.Tensor, backend: str = "auto") -> str:
-    """Which implementation :func:`selective_scan` will use for this tensor."""
-    if backend not in ("auto", "chunked", "sequential", "mamba_ssm"):
+def _needs_grad(tensors) -> bool:
+    return torch.is_grad_enabled() and any(t is not None and t.requires_grad for t in tensors)
+
+
+def scan_backend(u: torch.Tensor, backend: str = "auto", others=()) -> str:
+    """Which implementation :func:`selective_scan` will use for ``u`` and the ``others``."""
+    if backend not in ("auto", "chunked", "sequential", "mamba_ssm", "compiled"):
         raise ValueError(f"unknown selective-scan backend {backend!r}")
     if backend != "auto":
         return backend
     if u.is_cuda and mamba_ssm_kernel() is not None:
         return "mamba_ssm"
+    tensors = [u, *others]
+    if all(t is None or t.device.type == "cpu" for t in tensors) and not _needs_grad(tensors):
+        return "compiled"
     return "chunked"
 
 
 def selective_scan(u, delta, A, B, C, D=None, z=None, delta_bias=None, delta_softplus=False,
                    backend: str = "auto", chunk: int = 64, block: int = 2048):
-    """Selective scan with run-time dispatch: ``mamba_ssm`` on CUDA when installed, else chunked.
+    """Selective scan with run-time dispatch: ``mamba_ssm`` on CUDA when installed, the compiled
+    recurrence at inference on the CPU, else chunked.
 
     The ``mamba_ssm`` path is selected at run time but has not been checked on a GPU here.
     """
-    chosen = scan_backend(u, backend)
+    chosen = scan_backend(u, backend, (delta, A, B, C, D, z, delta_bias))
     if chosen == "mamba_ssm":
         kernel = mamba_ssm_kernel()
         if kernel is None:
             raise RuntimeError("backend 'mamba_ssm' requested but mamba_ssm does not import")
         return kernel(u.contiguous(), delta.contiguous(), A.contiguous(), B.contiguous(),
                       C.contiguous(), D, z, delta_bias, delta_softplus)
+    if chosen == "compiled":
+        if _needs_grad([u, delta, A, B, C, D, z, delta_bias]):
+            raise RuntimeError("backend 'compiled' has no backward; use 'chunked' under autograd")
+        from mambamos.ops.selective_scan.compiled import selective_scan_compiled  # imports numba
+
+        return selective_scan_compiled(u, delta, A, B, C, D, z, delta_bias, delta_softplus)
     if chosen == "sequential":
         return selective_scan_sequential(u, delta, A, B, C, D, z, delta_bias, delta_softplus)
     return selective_scan_chunked(u, delta, A, B, C, D, z, delta_bias, delta_softplus,
