@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 
 
@@ -47,11 +48,36 @@ def voxel_key(grid_coord: torch.Tensor, batch: torch.Tensor | None = None) -> to
 def grid_sample(coord: torch.Tensor, grid_size: float, batch: torch.Tensor | None = None,
                 mode: str = "random", generator: torch.Generator | None = None) -> GridSampled:
     """Keep one point per voxel: a random member (``mode="random"``, the training rule) or the
-    first one in input order (``mode="first"``)."""
+    first one in input order (``mode="first"``). CPU tensors take the compiled loops of
+    :mod:`mambamos.ops.voxelize` (a radix sort instead of ``torch.unique``'s comparison sort,
+    the same outputs bit for bit), others :func:`grid_sample_torch`."""
     if coord.dim() != 2 or coord.shape[1] != 3:
         raise ValueError(f"coord must be (N, 3), got {tuple(coord.shape)}")
     if batch is not None and batch.numel() and int(batch.max()) >= 8:
         raise ValueError("grid_sample hashes at most 8 batch samples at once")
+    if mode not in ("random", "first"):
+        raise ValueError(f"unknown grid-sample mode {mode!r}")
+    if coord.device.type != "cpu" or coord.dtype != torch.float32 or coord.shape[0] == 0:
+        return grid_sample_torch(coord, grid_size, batch, mode, generator)
+    from mambamos.ops.voxelize import grid_cells, sample_voxels  # imports numba
+
+    n = coord.shape[0]
+    samples = 0 if batch is None or batch.numel() == 0 else int(batch.max()) + 1
+    batch_array = np.zeros(0, np.int64) if samples == 0 else batch.long().contiguous().numpy()
+    cells = grid_cells(coord.contiguous().numpy(), np.float32(grid_size), batch_array, samples)
+    if int(cells.max()) >= 1 << 20:
+        raise ValueError("grid coordinates must lie in [0, 2^20) to be hashed")
+    # The same random stream as the torch path: one randperm of all points.
+    perm = torch.randperm(n, generator=generator) if mode == "random" else torch.arange(n)
+    index, inverse, counts = sample_voxels(cells, batch_array, samples, perm.numpy())
+    grid_coord = torch.from_numpy(cells[index])
+    return GridSampled(index=torch.from_numpy(index), inverse=torch.from_numpy(inverse),
+                       grid_coord=grid_coord, counts=torch.from_numpy(counts))
+
+
+def grid_sample_torch(coord: torch.Tensor, grid_size: float, batch: torch.Tensor | None = None,
+                      mode: str = "random", generator: torch.Generator | None = None) -> GridSampled:
+    """:func:`grid_sample` in torch operations (any device; the reference of the compiled path)."""
     grid_coord = grid_coordinates(coord, grid_size, batch)
     key = voxel_key(grid_coord, batch)
     if mode == "random":
