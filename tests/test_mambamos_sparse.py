@@ -104,3 +104,27 @@ def test_pooling_then_unpooling_restores_the_fine_level():
     assert torch.equal(fine.serialized_order, fine_order)
     # fine = proj_skip(fine features) + proj(coarse)[inverse]; the CPE input is the skip part only
     assert torch.allclose(fine.feat - fine.cpe_input, unpool.proj(coarse.feat)[inverse], atol=1e-6)
+
+
+@pytest.mark.parametrize("bias", [True, False])
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_compiled_inference_conv_equals_the_torch_form(bias, dtype):
+    # Under grad the torch form runs (it has a backward); without, the compiled loop. They sum
+    # in different orders: equal to float rounding.
+    grid, batch = random_voxels(seed=5)
+    torch.manual_seed(2)
+    conv = SubMConv3d(6, 7, bias=bias).to(dtype)
+    feat = torch.randn(grid.shape[0], 6, dtype=dtype)
+    pairs = neighbour_pairs(grid, batch)
+    reference = conv(feat, list(pairs))  # a plain list: always the torch form
+    with torch.no_grad():
+        compiled = conv(feat, pairs)
+    assert compiled.dtype == dtype
+    assert torch.allclose(compiled, reference, atol=1e-5 if dtype == torch.float32 else 1e-12)
+    # the table holds exactly the pairs
+    table = pairs.table
+    for k, pair in enumerate(pairs):
+        if pair is not None:
+            assert torch.equal(table[pair[0], k], pair[1])
+            assert int((table[:, k] >= 0).sum()) == pair[0].numel()
+    assert torch.equal(table[:, 13], torch.arange(grid.shape[0]))

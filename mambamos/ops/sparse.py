@@ -36,14 +36,36 @@ def _lookup(grid_coord: torch.Tensor, batch: torch.Tensor, offsets: torch.Tensor
     return torch.where(found, sort_index[pos], torch.full_like(pos, n)).view(n, k)
 
 
-def neighbour_pairs(grid_coord: torch.Tensor, batch: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor] | None]:
+class Neighbours(list):
+    """The 27 per-offset pairs of :func:`neighbour_pairs` (a list, indexed by offset k), and
+    their (N, 27) ``table``: the input row at offset k of every output voxel, -1 where none
+    (the compiled inference convolution walks it; built on first use)."""
+
+    def __init__(self, pairs: list, voxels: int, device: torch.device):
+        super().__init__(pairs)
+        self.voxels, self.device = voxels, device
+        self._table: torch.Tensor | None = None
+
+    @property
+    def table(self) -> torch.Tensor:
+        if self._table is None:
+            table = torch.full((self.voxels, 27), -1, dtype=torch.long, device=self.device)
+            table[:, 13] = torch.arange(self.voxels, device=self.device)
+            for k, pair in enumerate(self):
+                if pair is not None:
+                    table[pair[0], k] = pair[1]
+            self._table = table
+        return self._table
+
+
+def neighbour_pairs(grid_coord: torch.Tensor, batch: torch.Tensor) -> Neighbours:
     """Per kernel offset k, (output rows, input rows) of the voxel pairs at that offset; None
     for the centre (k = 13, every voxel itself). Only the 13 offsets before the centre are
     looked up: offset 26 - k is offset k with the roles of the two voxels exchanged."""
     n = grid_coord.shape[0]
     empty = torch.zeros(0, dtype=torch.long, device=grid_coord.device)
     if n == 0:
-        return [None if k == 13 else (empty, empty) for k in range(27)]
+        return Neighbours([None if k == 13 else (empty, empty) for k in range(27)], 0, grid_coord.device)
     table = _lookup(grid_coord, batch, OFFSETS[:13].to(grid_coord.device))
     pairs: list = [None] * 27
     for k in range(13):
@@ -51,7 +73,18 @@ def neighbour_pairs(grid_coord: torch.Tensor, batch: torch.Tensor) -> list[tuple
         sources = table[rows, k]
         pairs[k] = (rows, sources)
         pairs[26 - k] = (sources, rows)
-    return pairs
+    return Neighbours(pairs, n, grid_coord.device)
+
+
+def _compiled(feat: torch.Tensor, pairs: list, *params: torch.Tensor | None) -> bool:
+    """Whether the compiled inference loop applies: CPU float tensors, no gradient needed, and
+    the pairs as :func:`neighbour_pairs` returns them (with their table)."""
+    tensors = [feat, *(p for p in params if p is not None)]
+    if not isinstance(pairs, Neighbours) or feat.dtype not in (torch.float32, torch.float64):
+        return False
+    if any(t.device.type != "cpu" for t in tensors):
+        return False
+    return not (torch.is_grad_enabled() and any(t.requires_grad for t in tensors))
 
 
 class SubMConv3d(nn.Module):
@@ -77,6 +110,10 @@ class SubMConv3d(nn.Module):
 
     def forward(self, feat: torch.Tensor, pairs: list) -> torch.Tensor:
         """``feat`` (N, in) and the level's :func:`neighbour_pairs` -> (N, out)."""
+        if _compiled(feat, pairs, self.weight, self.bias):
+            from mambamos.ops.submconv_compiled import submconv_compiled  # imports numba
+
+            return submconv_compiled(feat, pairs.table, self.weight, self.bias)
         kernels = self.weight.reshape(self.out_channels, 27, self.in_channels)
         out = feat @ kernels[:, 13].t()
         if self.bias is not None:
