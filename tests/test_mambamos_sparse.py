@@ -108,13 +108,14 @@ def test_pooling_then_unpooling_restores_the_fine_level():
 
 @pytest.mark.parametrize("bias", [True, False])
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
-def test_compiled_inference_conv_equals_the_torch_form(bias, dtype):
-    # Under grad the torch form runs (it has a backward); without, the compiled loop. They sum
-    # in different orders: equal to float rounding.
+@pytest.mark.parametrize("channels", [(6, 7), (40, 40)])
+def test_inference_conv_equals_the_training_form(bias, dtype, channels):
+    # Under grad the torch form runs (it has a backward); without, the compiled loop (6 x 7) or
+    # the in-place index_select form (40 x 40). They sum in different orders: equal to float rounding.
     grid, batch = random_voxels(seed=5)
     torch.manual_seed(2)
-    conv = SubMConv3d(6, 7, bias=bias).to(dtype)
-    feat = torch.randn(grid.shape[0], 6, dtype=dtype)
+    conv = SubMConv3d(*channels, bias=bias).to(dtype)
+    feat = torch.randn(grid.shape[0], channels[0], dtype=dtype)
     pairs = neighbour_pairs(grid, batch)
     reference = conv(feat, list(pairs))  # a plain list: always the torch form
     with torch.no_grad():

@@ -76,15 +76,16 @@ def neighbour_pairs(grid_coord: torch.Tensor, batch: torch.Tensor) -> Neighbours
     return Neighbours(pairs, n, grid_coord.device)
 
 
-def _compiled(feat: torch.Tensor, pairs: list, *params: torch.Tensor | None) -> bool:
-    """Whether the compiled inference loop applies: CPU float tensors, no gradient needed, and
-    the pairs as :func:`neighbour_pairs` returns them (with their table)."""
+def _inference(feat: torch.Tensor, *params: torch.Tensor | None) -> bool:
+    """No gradient is needed for ``feat`` or the parameters."""
     tensors = [feat, *(p for p in params if p is not None)]
-    if not isinstance(pairs, Neighbours) or feat.dtype not in (torch.float32, torch.float64):
-        return False
-    if any(t.device.type != "cpu" for t in tensors):
-        return False
     return not (torch.is_grad_enabled() and any(t.requires_grad for t in tensors))
+
+
+# The compiled loop beat the per-offset matmuls up to 32 x 32 channels (the two finest levels of
+# the cpu preset, 70k and 22k voxels of a KITTI-360 window: 0.09 s against 0.10 s and 0.056
+# against 0.062); from 48 x 48 on, BLAS's matmuls do (0.016 against 0.036 s).
+COMPILED_MAX_WEIGHTS = 32 * 32
 
 
 class SubMConv3d(nn.Module):
@@ -110,11 +111,22 @@ class SubMConv3d(nn.Module):
 
     def forward(self, feat: torch.Tensor, pairs: list) -> torch.Tensor:
         """``feat`` (N, in) and the level's :func:`neighbour_pairs` -> (N, out)."""
-        if _compiled(feat, pairs, self.weight, self.bias):
-            from mambamos.ops.submconv_compiled import submconv_compiled  # imports numba
-
-            return submconv_compiled(feat, pairs.table, self.weight, self.bias)
         kernels = self.weight.reshape(self.out_channels, 27, self.in_channels)
+        if _inference(feat, self.weight, self.bias):
+            if (isinstance(pairs, Neighbours) and feat.device.type == "cpu"
+                    and self.in_channels * self.out_channels <= COMPILED_MAX_WEIGHTS
+                    and feat.dtype in (torch.float32, torch.float64)):
+                from mambamos.ops.submconv_compiled import submconv_compiled  # imports numba
+
+                return submconv_compiled(feat, pairs.table, self.weight, self.bias)
+            # In place, and index_select (a row copy) instead of advanced indexing (per element).
+            out = feat @ kernels[:, 13].t()
+            if self.bias is not None:
+                out += self.bias
+            for k, pair in enumerate(pairs):
+                if pair is not None and pair[0].numel():
+                    out.index_add_(0, pair[0], feat.index_select(0, pair[1]) @ kernels[:, k].t())
+            return out
         out = feat @ kernels[:, 13].t()
         if self.bias is not None:
             out = out + self.bias
