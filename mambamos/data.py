@@ -49,7 +49,7 @@ def window_to_point(points: Seq[np.ndarray], intensities: Seq[np.ndarray | None]
     num_scans = len(points) if num_scans is None else num_scans
     if not points:
         raise ValueError("a window needs at least one scan")
-    coords, feats = [], []
+    coords, intens, scan_index = [], [], []
     for i, xyz in enumerate(points):
         xyz = np.asarray(xyz, dtype=np.float32).reshape(-1, 3)
         inten = None if intensities is None else intensities[i]
@@ -57,13 +57,18 @@ def window_to_point(points: Seq[np.ndarray], intensities: Seq[np.ndarray | None]
         if len(inten) != len(xyz):
             raise ValueError(f"scan {i}: {len(inten)} intensities for {len(xyz)} points")
         coords.append(xyz)
-        feats.append(np.column_stack([xyz, inten, np.full(len(xyz), i, np.float32)]))
+        intens.append(inten)
+        scan_index.append(np.full(len(xyz), i, np.int64))
     coord = torch.from_numpy(np.concatenate(coords))
-    feat = torch.from_numpy(np.concatenate(feats))
     sampled = grid_sample(coord, grid_size, mode=mode, generator=generator)
     index = sampled.index
-    point = Point(coord=coord[index], grid_coord=sampled.grid_coord, batch=torch.zeros(len(index), dtype=torch.long),
-                  tn=feat[index, 4].long(), feat=feat[index], num_scans=num_scans)
+    # Features of the kept points only (a window keeps ~7 % of its ~970k points).
+    kept = coord.index_select(0, index)
+    tn = torch.from_numpy(np.concatenate(scan_index)).index_select(0, index)
+    inten = torch.from_numpy(np.concatenate(intens)).index_select(0, index)
+    feat = torch.cat([kept, inten[:, None], tn[:, None].float()], dim=1)
+    point = Point(coord=kept, grid_coord=sampled.grid_coord, batch=torch.zeros(len(index), dtype=torch.long),
+                  tn=tn, feat=feat, num_scans=num_scans)
     return point, sampled.inverse
 
 

@@ -91,5 +91,6 @@ class MotionAwareStateSpaceModelBlock(nn.Module):
         multi = packing(point.batch[order])
         _, group = torch.unique(point.bt[order], return_inverse=True)
         single = packing(group)
-        out = self.mamba(feat[order], multi, single)
-        return out[point.serialized_inverse[order_index]]
+        # index_select copies rows (advanced indexing goes element by element): the same values
+        out = self.mamba(feat.index_select(0, order), multi, single)
+        return out.index_select(0, point.serialized_inverse[order_index])

@@ -40,13 +40,13 @@ class TCBE(nn.Module):
         """Per-point embedding (N, C) of ``point.feat`` = [spatial..., tn], along order 0."""
         order = point.serialized_order[0]
         pack = packing(point.batch[order])
-        feat = point.feat[order]
+        feat = point.feat.index_select(0, order)
         spatial = pack.pad(feat[:, :-1]).transpose(1, 2)
         time = pack.pad(feat[:, -1:] + 1).transpose(1, 2)
         s = self.stem(spatial)
         fused = s + self.tn_stem2(time) + s * self.tn_stem1(time)
         out = self.dropout(self.stem_final(fused))
-        out = pack.unpad(out.transpose(1, 2))[point.serialized_inverse[0]]
+        out = pack.unpad(out.transpose(1, 2)).index_select(0, point.serialized_inverse[0])
         if hasattr(self, "window_context"):
             out = out + self.window_context(point.tn, point.batch)
         return out

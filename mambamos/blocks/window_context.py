@@ -39,4 +39,4 @@ class WindowContext(nn.Module):
     def forward(self, tn: torch.Tensor, batch: torch.Tensor) -> torch.Tensor:
         presence = scan_presence(tn, batch, self.num_scans).to(self.weight.dtype)
         slots = 1.0 - presence if self.absence else presence
-        return (slots @ self.weight.T)[batch]
+        return (slots @ self.weight.T).index_select(0, batch)

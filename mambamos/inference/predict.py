@@ -50,7 +50,7 @@ def predict_window(model: MambaMOS, scans: Seq, poses: Seq[np.ndarray] | None = 
                                      num_scans=model.config.num_scans, generator=generator,
                                      mode="random")
     logits = model(point.to(_device(model)))
-    probs = torch.softmax(logits.float(), dim=1).cpu()[inverse].numpy()
+    probs = torch.softmax(logits.float(), dim=1).cpu().index_select(0, inverse).numpy()
     sizes = np.cumsum([0] + [len(p) for p in points])
     return [probs[sizes[i]:sizes[i + 1]] for i in range(len(points))]
 

@@ -26,13 +26,19 @@ class Packing:
             out = values.new_zeros(shape)
         else:
             out = fill.to(values.dtype).expand(shape).clone()
-        return out.index_put((self.group, self.position), values)
+        # Rows of the flat (groups * length, C) view: index_copy moves whole rows at once.
+        return out.view(-1, shape[2]).index_copy(0, self.flat, values).view(shape)
 
     def unpad(self, padded: torch.Tensor) -> torch.Tensor:
         """(groups, length, C) -> (N, C) in the original item order."""
         if self.groups == 1 and self.identity:
             return padded[0, : self.length]
-        return padded[self.group, self.position]
+        return padded.reshape(-1, padded.shape[2]).index_select(0, self.flat)
+
+    @property
+    def flat(self) -> torch.Tensor:
+        """(N,) row of each item in the flattened (groups * length) layout."""
+        return self.group * self.length + self.position
 
 
 def packing(group_of_item: torch.Tensor, groups: int | None = None) -> Packing:

@@ -71,6 +71,6 @@ class SerializedUnpooling(nn.Module):
             raise ValueError("unpooling needs a Point made by SerializedPooling")
         coarse = self.proj(point.feat)
         skip = self.proj_skip(parent.feat)
-        parent.feat = skip + coarse[inverse]
+        parent.feat = skip + coarse.index_select(0, inverse)
         parent.cpe_input = skip  # the official CPE of the next block sees only the skip branch
         return parent
