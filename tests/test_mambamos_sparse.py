@@ -108,24 +108,17 @@ def test_pooling_then_unpooling_restores_the_fine_level():
 
 @pytest.mark.parametrize("bias", [True, False])
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
-@pytest.mark.parametrize("channels", [(6, 7), (40, 40)])
-def test_inference_conv_equals_the_training_form(bias, dtype, channels):
-    # Under grad the torch form runs (it has a backward); without, the compiled loop (6 x 7) or
-    # the in-place index_select form (40 x 40). They sum in different orders: equal to float rounding.
+def test_inference_conv_equals_the_training_form_exactly(bias, dtype):
+    # Under grad the out-of-place form runs (autograd); without, the in-place index_select
+    # form: the same products summed in the same order, so the same bits.
     grid, batch = random_voxels(seed=5)
     torch.manual_seed(2)
-    conv = SubMConv3d(*channels, bias=bias).to(dtype)
-    feat = torch.randn(grid.shape[0], channels[0], dtype=dtype)
+    conv = SubMConv3d(6, 7, bias=bias).to(dtype)
+    feat = torch.randn(grid.shape[0], 6, dtype=dtype)
     pairs = neighbour_pairs(grid, batch)
-    reference = conv(feat, list(pairs))  # a plain list: always the torch form
+    reference = conv(feat, pairs)
+    assert reference.requires_grad
     with torch.no_grad():
-        compiled = conv(feat, pairs)
-    assert compiled.dtype == dtype
-    assert torch.allclose(compiled, reference, atol=1e-5 if dtype == torch.float32 else 1e-12)
-    # the table holds exactly the pairs
-    table = pairs.table
-    for k, pair in enumerate(pairs):
-        if pair is not None:
-            assert torch.equal(table[pair[0], k], pair[1])
-            assert int((table[:, k] >= 0).sum()) == pair[0].numel()
-    assert torch.equal(table[:, 13], torch.arange(grid.shape[0]))
+        inference = conv(feat, pairs)
+    assert inference.dtype == dtype
+    assert torch.equal(inference, reference.detach())

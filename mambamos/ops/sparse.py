@@ -36,36 +36,14 @@ def _lookup(grid_coord: torch.Tensor, batch: torch.Tensor, offsets: torch.Tensor
     return torch.where(found, sort_index[pos], torch.full_like(pos, n)).view(n, k)
 
 
-class Neighbours(list):
-    """The 27 per-offset pairs of :func:`neighbour_pairs` (a list, indexed by offset k), and
-    their (N, 27) ``table``: the input row at offset k of every output voxel, -1 where none
-    (the compiled inference convolution walks it; built on first use)."""
-
-    def __init__(self, pairs: list, voxels: int, device: torch.device):
-        super().__init__(pairs)
-        self.voxels, self.device = voxels, device
-        self._table: torch.Tensor | None = None
-
-    @property
-    def table(self) -> torch.Tensor:
-        if self._table is None:
-            table = torch.full((self.voxels, 27), -1, dtype=torch.long, device=self.device)
-            table[:, 13] = torch.arange(self.voxels, device=self.device)
-            for k, pair in enumerate(self):
-                if pair is not None:
-                    table[pair[0], k] = pair[1]
-            self._table = table
-        return self._table
-
-
-def neighbour_pairs(grid_coord: torch.Tensor, batch: torch.Tensor) -> Neighbours:
+def neighbour_pairs(grid_coord: torch.Tensor, batch: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor] | None]:
     """Per kernel offset k, (output rows, input rows) of the voxel pairs at that offset; None
     for the centre (k = 13, every voxel itself). Only the 13 offsets before the centre are
     looked up: offset 26 - k is offset k with the roles of the two voxels exchanged."""
     n = grid_coord.shape[0]
     empty = torch.zeros(0, dtype=torch.long, device=grid_coord.device)
     if n == 0:
-        return Neighbours([None if k == 13 else (empty, empty) for k in range(27)], 0, grid_coord.device)
+        return [None if k == 13 else (empty, empty) for k in range(27)]
     table = _lookup(grid_coord, batch, OFFSETS[:13].to(grid_coord.device))
     pairs: list = [None] * 27
     for k in range(13):
@@ -73,19 +51,13 @@ def neighbour_pairs(grid_coord: torch.Tensor, batch: torch.Tensor) -> Neighbours
         sources = table[rows, k]
         pairs[k] = (rows, sources)
         pairs[26 - k] = (sources, rows)
-    return Neighbours(pairs, n, grid_coord.device)
+    return pairs
 
 
 def _inference(feat: torch.Tensor, *params: torch.Tensor | None) -> bool:
     """No gradient is needed for ``feat`` or the parameters."""
     tensors = [feat, *(p for p in params if p is not None)]
     return not (torch.is_grad_enabled() and any(t.requires_grad for t in tensors))
-
-
-# The compiled loop beat the per-offset matmuls up to 32 x 32 channels (the two finest levels of
-# the cpu preset, 70k and 22k voxels of a KITTI-360 window: 0.09 s against 0.10 s and 0.056
-# against 0.062); from 48 x 48 on, BLAS's matmuls do (0.016 against 0.036 s).
-COMPILED_MAX_WEIGHTS = 32 * 32
 
 
 class SubMConv3d(nn.Module):
@@ -113,13 +85,10 @@ class SubMConv3d(nn.Module):
         """``feat`` (N, in) and the level's :func:`neighbour_pairs` -> (N, out)."""
         kernels = self.weight.reshape(self.out_channels, 27, self.in_channels)
         if _inference(feat, self.weight, self.bias):
-            if (isinstance(pairs, Neighbours) and feat.device.type == "cpu"
-                    and self.in_channels * self.out_channels <= COMPILED_MAX_WEIGHTS
-                    and feat.dtype in (torch.float32, torch.float64)):
-                from mambamos.ops.submconv_compiled import submconv_compiled  # imports numba
-
-                return submconv_compiled(feat, pairs.table, self.weight, self.bias)
-            # In place, and index_select (a row copy) instead of advanced indexing (per element).
+            # In place, and index_select (a row copy) instead of advanced indexing (element by
+            # element): 0.12 -> 0.08 CPU s on a KITTI-360 window's finest level (70k voxels,
+            # 16 channels). A numba loop over an (N, 27) neighbour table was no faster there
+            # and twice as slow at 32 channels; BLAS's small matmuls do well.
             out = feat @ kernels[:, 13].t()
             if self.bias is not None:
                 out += self.bias
