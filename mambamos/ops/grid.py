@@ -59,20 +59,21 @@ def grid_sample(coord: torch.Tensor, grid_size: float, batch: torch.Tensor | Non
         raise ValueError(f"unknown grid-sample mode {mode!r}")
     if coord.device.type != "cpu" or coord.dtype != torch.float32 or coord.shape[0] == 0:
         return grid_sample_torch(coord, grid_size, batch, mode, generator)
-    from mambamos.ops.voxelize import grid_cells, sample_voxels  # imports numba
+    from mambamos.ops.voxelize import cell_bounds, sample_voxels  # imports numba
 
     n = coord.shape[0]
     samples = 0 if batch is None or batch.numel() == 0 else int(batch.max()) + 1
     batch_array = np.zeros(0, np.int64) if samples == 0 else batch.long().contiguous().numpy()
-    cells = grid_cells(coord.contiguous().numpy(), np.float32(grid_size), batch_array, samples)
-    if int(cells.max()) >= 1 << 20:
+    coord_array, size = coord.contiguous().numpy(), np.float32(grid_size)
+    mins, maxs = cell_bounds(coord_array, size, batch_array, samples)
+    if int((maxs - mins).max()) >= 1 << 20:
         raise ValueError("grid coordinates must lie in [0, 2^20) to be hashed")
     # The same random stream as the torch path: one randperm of all points.
     perm = torch.randperm(n, generator=generator) if mode == "random" else torch.arange(n)
-    index, inverse, counts = sample_voxels(cells, batch_array, samples, perm.numpy())
-    grid_coord = torch.from_numpy(cells[index])
+    index, inverse, counts, grid_coord = sample_voxels(coord_array, size, batch_array, samples, mins,
+                                                       perm.numpy())
     return GridSampled(index=torch.from_numpy(index), inverse=torch.from_numpy(inverse),
-                       grid_coord=grid_coord, counts=torch.from_numpy(counts))
+                       grid_coord=torch.from_numpy(grid_coord), counts=torch.from_numpy(counts))
 
 
 def grid_sample_torch(coord: torch.Tensor, grid_size: float, batch: torch.Tensor | None = None,

@@ -1,11 +1,16 @@
-"""The CPU grid sample in compiled loops: what ``grid.grid_sample``'s torch code computes, bit for bit.
+"""The CPU grid sample in compiled loops: what ``grid.grid_sample_torch`` computes, bit for bit.
 
 A labelling window holds ~970k points in ~70k voxels at 0.25 m; ``torch.unique`` sorted all
 970k 64-bit voxel keys. Here the keys (those of ``grid.voxel_key``) go into an open-addressing
-hash table of about 2n slots, which numbers the distinct voxels as they first appear; only
-those few are sorted, and every point's voxel number is then mapped to its rank in key order.
-The kept point of a voxel is its member that comes first in ``perm``, as in the torch code.
-(An LSD radix sort of all keys cost more than torch.unique: its scatter passes miss the cache.)
+hash table that numbers the distinct voxels as they first appear (it grows with the voxels, so
+it stays in the cache: 2^18 int32 slots for a window; a point in the voxel of the point before
+it, as most LiDAR neighbours are, skips the lookup). Only the distinct keys are sorted; every
+point's voxel number is then mapped to its rank in key order. The kept point of a voxel is its
+member that comes first in ``perm``, as in the torch code. A cell is ``floor(coord / size)``
+in float32, as torch divides a float32 tensor by a Python float; the per-sample minimum cell
+is ``floor(min coord / size)`` (division and floor are monotonic), so no (N, 3) cell array is
+made. (An LSD radix sort of all keys cost more than ``torch.unique``: its scatters miss the
+cache.)
 """
 
 from __future__ import annotations
@@ -17,56 +22,86 @@ HASH = np.uint64(0x9E3779B97F4A7C15)  # Fibonacci hashing: odd, spreads neighbou
 
 
 @njit(cache=True, nogil=True)
-def grid_cells(coord, size, batch, samples):
-    """``floor(coord / size)`` (float32 division, as torch divides a float32 tensor by a scalar)
-    minus each batch sample's minimum; (N, 3) int64."""
-    n = coord.shape[0]
-    cells = np.empty((n, 3), dtype=np.int64)
-    mins = np.full((max(samples, 1), 3), np.iinfo(np.int64).max, dtype=np.int64)
-    for i in range(n):
+def cell_bounds(coord, size, batch, samples):
+    """(min cell, max cell) per batch sample, (S, 3) int64 each (S = 1 when ``samples`` is 0)."""
+    rows = max(samples, 1)
+    low = np.full((rows, 3), np.inf, dtype=np.float32)
+    high = np.full((rows, 3), -np.inf, dtype=np.float32)
+    for i in range(coord.shape[0]):
         b = batch[i] if samples else 0
         for a in range(3):
-            c = np.int64(np.floor(coord[i, a] / size))
-            cells[i, a] = c
-            if c < mins[b, a]:
-                mins[b, a] = c
-    for i in range(n):
-        b = batch[i] if samples else 0
+            c = coord[i, a]
+            if c < low[b, a]:
+                low[b, a] = c
+            if c > high[b, a]:
+                high[b, a] = c
+    mins = np.zeros((rows, 3), dtype=np.int64)
+    maxs = np.zeros((rows, 3), dtype=np.int64)
+    for b in range(rows):
         for a in range(3):
-            cells[i, a] -= mins[b, a]
-    return cells
+            if low[b, a] <= high[b, a]:  # a sample with points
+                mins[b, a] = np.int64(np.floor(low[b, a] / size))
+                maxs[b, a] = np.int64(np.floor(high[b, a] / size))
+    return mins, maxs
 
 
 @njit(cache=True, nogil=True)
-def sample_voxels(cells, batch, samples, perm):
-    """(index, inverse, counts) of ``grid_sample``: voxels in (batch, x, y, z) order, ``inverse``
-    the voxel of every point, ``index[v]`` the member of v that comes first in ``perm``.
-    ``cells`` must lie in [0, 2**20) (the caller checks)."""
-    n = cells.shape[0]
-    bits = 4
-    while (1 << bits) < 2 * n:
+def _cell(coord, i, a, size, low):
+    return np.int64(np.floor(coord[i, a] / size)) - low
+
+
+@njit(cache=True, nogil=True)
+def _grow(table, unique, voxels):
+    """The table with twice the slots, every voxel re-inserted."""
+    bits = 1
+    while (1 << bits) < 2 * table.shape[0]:
         bits += 1
+    grown = np.full(1 << bits, -1, dtype=np.int32)
     mask = (1 << bits) - 1
-    table = np.full(1 << bits, -1, dtype=np.int64)  # slot -> voxel number (first-seen order)
+    for v in range(voxels):
+        slot = np.int64((np.uint64(unique[v]) * HASH) >> np.uint64(64 - bits))
+        while grown[slot] >= 0:
+            slot = (slot + 1) & mask
+        grown[slot] = v
+    return grown, bits
+
+
+@njit(cache=True, nogil=True)
+def sample_voxels(coord, size, batch, samples, mins, perm):
+    """(index, inverse, counts, grid_coord of the kept points) of ``grid_sample``: voxels in
+    (batch, x, y, z) key order, ``inverse`` the voxel of every point, ``index[v]`` the member
+    of v that comes first in ``perm``. Cells must lie in [0, 2**20) (the caller checks)."""
+    n = coord.shape[0]
+    bits = 12
+    table = np.full(1 << bits, -1, dtype=np.int32)  # slot -> voxel number (first-seen order)
     unique = np.empty(n, dtype=np.int64)
     first_seen = np.empty(n, dtype=np.int64)
     voxels = 0
+    previous, previous_voxel = -1, -1
     for i in range(n):
         b = batch[i] if samples else 0
-        key = (cells[i, 0] << 40) | (cells[i, 1] << 20) | cells[i, 2] | (b << 60)
+        key = ((_cell(coord, i, 0, size, mins[b, 0]) << 40) | (_cell(coord, i, 1, size, mins[b, 1]) << 20)
+               | _cell(coord, i, 2, size, mins[b, 2]) | (np.int64(b) << 60))
+        if key == previous:
+            first_seen[i] = previous_voxel
+            continue
+        if 2 * voxels >= table.shape[0]:  # at most half full: short probe runs
+            table, bits = _grow(table, unique, voxels)
+        mask = (1 << bits) - 1
         slot = np.int64((np.uint64(key) * HASH) >> np.uint64(64 - bits))
         while True:
             v = table[slot]
             if v < 0:
-                table[slot] = voxels
-                unique[voxels] = key
-                first_seen[i] = voxels
+                v = voxels
+                table[slot] = v
+                unique[v] = key
                 voxels += 1
                 break
             if unique[v] == key:
-                first_seen[i] = v
                 break
             slot = (slot + 1) & mask
+        first_seen[i] = v
+        previous, previous_voxel = key, v
     rank = np.empty(voxels, dtype=np.int64)
     rank[np.argsort(unique[:voxels])] = np.arange(voxels)  # keys are distinct: any sort is stable
     inverse = np.empty(n, dtype=np.int64)
@@ -81,4 +116,10 @@ def sample_voxels(cells, batch, samples, perm):
         v = inverse[p]
         if index[v] < 0:
             index[v] = p
-    return index, inverse, counts
+    grid_coord = np.empty((voxels, 3), dtype=np.int64)
+    for v in range(voxels):
+        p = index[v]
+        b = batch[p] if samples else 0
+        for a in range(3):
+            grid_coord[v, a] = _cell(coord, p, a, size, mins[b, a])
+    return index, inverse, counts, grid_coord
