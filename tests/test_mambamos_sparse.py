@@ -122,3 +122,18 @@ def test_inference_conv_equals_the_training_form_exactly(bias, dtype):
         inference = conv(feat, pairs)
     assert inference.dtype == dtype
     assert torch.equal(inference, reference.detach())
+
+
+@pytest.mark.parametrize("seed,side,count,batches", [(0, 7, 120, 2), (1, 40, 3000, 3), (2, 3, 30, 1)])
+def test_hashed_neighbour_pairs_are_the_searchsorted_ones_exactly(seed, side, count, batches):
+    from mambamos.ops.sparse import neighbour_pairs_torch
+
+    grid, batch = random_voxels(seed=seed, side=side, count=count, batches=batches)
+    order = torch.randperm(grid.shape[0], generator=torch.Generator().manual_seed(seed))
+    grid, batch = grid[order], batch[order]  # voxels in no particular order, as after pooling
+    got, ref = neighbour_pairs(grid, batch), neighbour_pairs_torch(grid, batch)
+    for k in range(27):
+        if k == 13:
+            assert got[k] is None and ref[k] is None
+            continue
+        assert torch.equal(got[k][0], ref[k][0]) and torch.equal(got[k][1], ref[k][1]), k

@@ -36,16 +36,44 @@ def _lookup(grid_coord: torch.Tensor, batch: torch.Tensor, offsets: torch.Tensor
     return torch.where(found, sort_index[pos], torch.full_like(pos, n)).view(n, k)
 
 
+def _hashable(grid_coord: torch.Tensor, batch: torch.Tensor) -> bool:
+    """Whether the compiled hash lookup applies: CPU tensors whose keys fit its 20 bits per axis
+    (coordinates + 1 in [0, 2^20)) and 3 batch bits."""
+    if grid_coord.device.type != "cpu" or batch.device.type != "cpu":
+        return False
+    return bool(grid_coord.min() >= 0 and grid_coord.max() < (1 << 20) - 2
+                and batch.min() >= 0 and batch.max() < 8)
+
+
 def neighbour_pairs(grid_coord: torch.Tensor, batch: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor] | None]:
     """Per kernel offset k, (output rows, input rows) of the voxel pairs at that offset; None
     for the centre (k = 13, every voxel itself). Only the 13 offsets before the centre are
-    looked up: offset 26 - k is offset k with the roles of the two voxels exchanged."""
+    looked up: offset 26 - k is offset k with the roles of the two voxels exchanged. On the CPU
+    a compiled hash lookup (:mod:`mambamos.ops.neighbour_hash`) finds the same pairs."""
     n = grid_coord.shape[0]
     empty = torch.zeros(0, dtype=torch.long, device=grid_coord.device)
     if n == 0:
         return [None if k == 13 else (empty, empty) for k in range(27)]
-    table = _lookup(grid_coord, batch, OFFSETS[:13].to(grid_coord.device))
     pairs: list = [None] * 27
+    if _hashable(grid_coord, batch):
+        from mambamos.ops.neighbour_hash import lower_neighbours  # imports numba
+
+        found = lower_neighbours(grid_coord.long().contiguous().numpy(), batch.long().contiguous().numpy(),
+                                 OFFSETS[:13].numpy())
+        rows, sources = torch.from_numpy(found[0]), torch.from_numpy(found[1])
+        starts = found[2].tolist()
+        for k in range(13):
+            pair = (rows[starts[k]:starts[k + 1]], sources[starts[k]:starts[k + 1]])
+            pairs[k], pairs[26 - k] = pair, pair[::-1]
+        return pairs
+    return neighbour_pairs_torch(grid_coord, batch)
+
+
+def neighbour_pairs_torch(grid_coord: torch.Tensor, batch: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor] | None]:
+    """:func:`neighbour_pairs` by ``searchsorted`` over sorted keys (any device)."""
+    n = grid_coord.shape[0]
+    pairs: list = [None] * 27
+    table = _lookup(grid_coord, batch, OFFSETS[:13].to(grid_coord.device))
     for k in range(13):
         rows = torch.nonzero(table[:, k] < n).squeeze(1)
         sources = table[rows, k]
