@@ -88,3 +88,18 @@ def test_grid_sample_keeps_one_point_per_voxel():
     lowest = torch.full((first.index.numel(),), coord.shape[0]).scatter_reduce(
         0, first.inverse, torch.arange(coord.shape[0]), reduce="amin")
     assert torch.equal(first.index, lowest)
+
+
+@pytest.mark.parametrize("depth", [1, 3, 9, 16])
+def test_compiled_keys_are_the_torch_keys_exactly(depth):
+    from mambamos.ops.serialization_compiled import hilbert_keys, z_order_keys
+
+    grid = torch.randint(0, 1 << depth, (5000, 3), generator=torch.Generator().manual_seed(depth))
+    for ix, iy, coords in ((0, 1, grid), (1, 0, grid[:, [1, 0, 2]])):
+        assert torch.equal(torch.from_numpy(z_order_keys(grid.numpy(), depth, ix, iy)), z_order_key(coords, depth))
+        assert torch.equal(torch.from_numpy(hilbert_keys(grid.numpy(), depth, ix, iy)), hilbert_key(coords, depth))
+    batch = torch.randint(0, 3, (5000,), generator=torch.Generator().manual_seed(1))
+    for order in ORDERS:  # encode takes the compiled keys on the CPU
+        coords = grid[:, [1, 0, 2]] if order.endswith("-trans") else grid
+        key = z_order_key(coords, depth) if order.startswith("z") else hilbert_key(coords, depth)
+        assert torch.equal(encode(grid, batch, depth, order), (batch << (3 * depth)) | key)

@@ -64,13 +64,21 @@ def hilbert_key(grid_coord: torch.Tensor, depth: int) -> torch.Tensor:
 
 
 def encode(grid_coord: torch.Tensor, batch: torch.Tensor | None, depth: int, order: str) -> torch.Tensor:
-    """Code of every voxel for one order, with the batch index above the 3*depth key bits."""
+    """Code of every voxel for one order, with the batch index above the 3*depth key bits
+    (on the CPU from :mod:`mambamos.ops.serialization_compiled`, the same bits)."""
     if depth > MAX_DEPTH:
         raise ValueError(f"grid too large to serialize: depth {depth} > {MAX_DEPTH}")
     if order not in ORDERS:
         raise ValueError(f"unknown order {order!r}; expected one of {ORDERS}")
-    coords = grid_coord[:, [1, 0, 2]] if order.endswith("-trans") else grid_coord
-    key = z_order_key(coords, depth) if order.startswith("z") else hilbert_key(coords, depth)
+    if grid_coord.device.type == "cpu" and grid_coord.shape[0]:
+        from mambamos.ops import serialization_compiled as compiled  # imports numba
+
+        ix, iy = (1, 0) if order.endswith("-trans") else (0, 1)
+        keys = compiled.z_order_keys if order.startswith("z") else compiled.hilbert_keys
+        key = torch.from_numpy(keys(grid_coord.long().contiguous().numpy(), depth, ix, iy))
+    else:
+        coords = grid_coord[:, [1, 0, 2]] if order.endswith("-trans") else grid_coord
+        key = z_order_key(coords, depth) if order.startswith("z") else hilbert_key(coords, depth)
     if batch is not None:
         if int(batch.max()).bit_length() + 3 * depth > 63 if batch.numel() else False:
             raise ValueError("batch index and depth do not fit in 63 bits")
