@@ -17,7 +17,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from mambamos.ops.packing import Packing, packing
-from mambamos.ops.selective_scan import selective_scan
+from mambamos.ops.selective_scan import scan_backend, selective_scan
 from mambamos.point import Point
 
 
@@ -69,14 +69,26 @@ class MotionAwareStateSpaceModel(nn.Module):
 
         x_dbl = self.x_proj(u.transpose(1, 2))  # (B, L, rank + 2N)
         rank, n = self.dt_rank, self.d_state
+        a = -torch.exp(self.A_log.float())
+        if scan_backend(u, self.scan_backend, (x_dbl, a, z)) == "compiled":  # CPU inference
+            return multi.unpad(self.out_proj(self._scan_tokens(u, x_dbl, a, z)))
         delta = (x_dbl[..., :rank] @ self.dt_proj.weight.t()).transpose(1, 2)
         b = x_dbl[..., rank:rank + n].transpose(1, 2).contiguous()
         c = x_dbl[..., rank + n:].transpose(1, 2).contiguous()
-        a = -torch.exp(self.A_log.float())
         y = selective_scan(u.contiguous(), delta.contiguous(), a, b, c, self.D.float(), z.contiguous(),
                            delta_bias=self.dt_proj.bias.float(), delta_softplus=True,
                            backend=self.scan_backend, chunk=self.scan_chunk)
         return multi.unpad(self.out_proj(y.transpose(1, 2)))
+
+    def _scan_tokens(self, u: torch.Tensor, x_dbl: torch.Tensor, a: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        """The same scan in (B, L, D) token-major layout (:func:`selective_scan_tokens`): no
+        operand is transposed into (B, D, L) and back. ``u`` and ``z`` are (B, D, L) views."""
+        from mambamos.ops.selective_scan.compiled import selective_scan_tokens  # imports numba
+
+        rank, n = self.dt_rank, self.d_state
+        delta = F.softplus(x_dbl[..., :rank] @ self.dt_proj.weight.t() + self.dt_proj.bias.float())
+        return selective_scan_tokens(u.transpose(1, 2), delta, a, x_dbl[..., rank:rank + n],
+                                     x_dbl[..., rank + n:], self.D.float(), F.silu(z.transpose(1, 2)))
 
 
 class MotionAwareStateSpaceModelBlock(nn.Module):
