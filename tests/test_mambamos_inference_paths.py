@@ -48,3 +48,21 @@ def test_inference_logits_equal_the_training_paths_logits():
         fast = model(point)
     assert torch.allclose(fast, reference.detach(), atol=1e-4, rtol=1e-4)
     assert (fast.argmax(1) == reference.argmax(1)).float().mean() > 0.999
+
+
+def test_compiled_packing_positions_and_scan_groups_are_the_sorted_ones():
+    from mambamos.ops.packing import packing
+
+    group = torch.randint(0, 9, (5000,), generator=torch.Generator().manual_seed(0))
+    group[group == 4] = 5  # an empty group in the middle
+    pack = packing(group)
+    # the torch form: stable argsort, position = rank - group start
+    counts = torch.bincount(group, minlength=9)
+    order = torch.argsort(group, stable=True)
+    position = torch.empty_like(group)
+    position[order] = torch.arange(group.numel()) - (torch.cumsum(counts, 0) - counts)[group[order]]
+    assert torch.equal(pack.position, position) and pack.length == int(counts.max()) and pack.groups == 9
+    # MSSM's per-scan group ids: unique's inverse
+    bt = group * 3 + 2
+    _, inverse = torch.unique(bt, return_inverse=True)
+    assert torch.equal((torch.cumsum(torch.bincount(bt) > 0, 0) - 1).index_select(0, bt), inverse)

@@ -101,7 +101,9 @@ class MotionAwareStateSpaceModelBlock(nn.Module):
     def forward(self, feat: torch.Tensor, point: Point, order_index: int) -> torch.Tensor:
         order = point.serialized_order[order_index]
         multi = packing(point.batch[order])
-        _, group = torch.unique(point.bt[order], return_inverse=True)
+        bt = point.bt[order]
+        # unique(bt, return_inverse=True)'s inverse without sorting: ids are small and dense
+        group = (torch.cumsum(torch.bincount(bt) > 0, 0) - 1).index_select(0, bt)
         single = packing(group)
         # index_select copies rows (advanced indexing goes element by element): the same values
         out = self.mamba(feat.index_select(0, order), multi, single)

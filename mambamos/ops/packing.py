@@ -47,6 +47,11 @@ def packing(group_of_item: torch.Tensor, groups: int | None = None) -> Packing:
     if group_of_item.numel() == 0:
         return Packing(group_of_item, group_of_item, groups or 0, 0)
     groups = int(group_of_item.max()) + 1 if groups is None else groups
+    if group_of_item.device.type == "cpu":
+        from mambamos.ops.packing_compiled import group_positions  # imports numba
+
+        position, counts = (torch.from_numpy(a) for a in group_positions(group_of_item.long().numpy(), groups))
+        return Packing(group_of_item, position, groups, int(counts.max()), groups == 1)
     counts = torch.bincount(group_of_item, minlength=groups)
     starts = torch.cumsum(counts, 0) - counts
     order = torch.argsort(group_of_item, stable=True)
