@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 import torch
+from test_mambamos_model import random_window
 
 from mambamos.data import window_to_point
 from mambamos.model import MambaMOS
 from mambamos.ops.grid import grid_sample
 from mambamos.presets import preset
-from test_mambamos_model import random_window
 
 
 def old_window_features(points, intensities, grid_size, generator):

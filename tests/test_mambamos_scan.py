@@ -128,7 +128,8 @@ def test_compiled_inference_scan_matches_sequential(dtype, grouped, delta_scale)
 
     x = make_inputs(700, dtype, grouped=grouped, delta_scale=delta_scale)
     args = [x[k].detach() for k in ("u", "delta", "A", "B", "C")]
-    extra = dict(D=x["D"].detach(), z=x["z"].detach(), delta_bias=x["delta_bias"].detach(), delta_softplus=True)
+    extra = {"D": x["D"].detach(), "z": x["z"].detach(), "delta_bias": x["delta_bias"].detach(),
+             "delta_softplus": True}
     ref = selective_scan_sequential(*args, **extra)
     with torch.inference_mode():
         got = selective_scan_compiled(*args, **extra, block=256)

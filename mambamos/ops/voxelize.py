@@ -31,10 +31,8 @@ def cell_bounds(coord, size, batch, samples):
         b = batch[i] if samples else 0
         for a in range(3):
             c = coord[i, a]
-            if c < low[b, a]:
-                low[b, a] = c
-            if c > high[b, a]:
-                high[b, a] = c
+            low[b, a] = min(low[b, a], c)
+            high[b, a] = max(high[b, a], c)
     mins = np.zeros((rows, 3), dtype=np.int64)
     maxs = np.zeros((rows, 3), dtype=np.int64)
     for b in range(rows):

@@ -20,8 +20,8 @@ pass ``use_checkpoint=False`` for the latter.
 
 At inference on the CPU (no gradient needed, every tensor on the CPU), ``"auto"`` picks
 :func:`~mambamos.ops.selective_scan.compiled.selective_scan_compiled`: the sequential recurrence
-compiled with numba, about 4x faster than the chunked scan on the ``cpu`` preset's windows and
-equal to the reference to float rounding.
+compiled with numba, about 2.5x faster than the chunked scan on the ``cpu`` preset's KITTI-360
+windows and equal to the reference to float rounding.
 """
 
 from __future__ import annotations

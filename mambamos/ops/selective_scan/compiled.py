@@ -15,7 +15,6 @@ the CPU. Compiled with numba (``cache=True``: once per install).
 
 from __future__ import annotations
 
-import numpy as np
 import torch
 import torch.nn.functional as F
 from numba import njit
