@@ -49,8 +49,9 @@ def grid_sample(coord: torch.Tensor, grid_size: float, batch: torch.Tensor | Non
                 mode: str = "random", generator: torch.Generator | None = None) -> GridSampled:
     """Keep one point per voxel: a random member (``mode="random"``, the training rule) or the
     first one in input order (``mode="first"``). CPU tensors take the compiled loops of
-    :mod:`mambamos.ops.voxelize` (a radix sort instead of ``torch.unique``'s comparison sort,
-    the same outputs bit for bit), others :func:`grid_sample_torch`."""
+    :mod:`mambamos.ops.voxelize` (a hash of the voxel keys and a sort of the distinct voxels
+    only, instead of ``torch.unique`` over every point: the same outputs bit for bit), others
+    :func:`grid_sample_torch`."""
     if coord.dim() != 2 or coord.shape[1] != 3:
         raise ValueError(f"coord must be (N, 3), got {tuple(coord.shape)}")
     if batch is not None and batch.numel() and int(batch.max()) >= 8:
