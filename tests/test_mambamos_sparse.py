@@ -104,3 +104,36 @@ def test_pooling_then_unpooling_restores_the_fine_level():
     assert torch.equal(fine.serialized_order, fine_order)
     # fine = proj_skip(fine features) + proj(coarse)[inverse]; the CPE input is the skip part only
     assert torch.allclose(fine.feat - fine.cpe_input, unpool.proj(coarse.feat)[inverse], atol=1e-6)
+
+
+@pytest.mark.parametrize("bias", [True, False])
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_inference_conv_equals_the_training_form_exactly(bias, dtype):
+    # Under grad the out-of-place form runs (autograd); without, the in-place index_select
+    # form: the same products summed in the same order, so the same bits.
+    grid, batch = random_voxels(seed=5)
+    torch.manual_seed(2)
+    conv = SubMConv3d(6, 7, bias=bias).to(dtype)
+    feat = torch.randn(grid.shape[0], 6, dtype=dtype)
+    pairs = neighbour_pairs(grid, batch)
+    reference = conv(feat, pairs)
+    assert reference.requires_grad
+    with torch.no_grad():
+        inference = conv(feat, pairs)
+    assert inference.dtype == dtype
+    assert torch.equal(inference, reference.detach())
+
+
+@pytest.mark.parametrize("seed,side,count,batches", [(0, 7, 120, 2), (1, 40, 3000, 3), (2, 3, 30, 1)])
+def test_hashed_neighbour_pairs_are_the_searchsorted_ones_exactly(seed, side, count, batches):
+    from mambamos.ops.sparse import neighbour_pairs_torch
+
+    grid, batch = random_voxels(seed=seed, side=side, count=count, batches=batches)
+    order = torch.randperm(grid.shape[0], generator=torch.Generator().manual_seed(seed))
+    grid, batch = grid[order], batch[order]  # voxels in no particular order, as after pooling
+    got, ref = neighbour_pairs(grid, batch), neighbour_pairs_torch(grid, batch)
+    for k in range(27):
+        if k == 13:
+            assert got[k] is None and ref[k] is None
+            continue
+        assert torch.equal(got[k][0], ref[k][0]) and torch.equal(got[k][1], ref[k][1]), k
