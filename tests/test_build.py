@@ -14,6 +14,7 @@ from staticmap.cli import app
 from staticmap.datasets import open_sequence, write_semantic_kitti
 from staticmap.errors import DataError
 from staticmap.io.kitti import read_kitti_poses, read_label
+from staticmap.io.pcd import write_pcd
 from staticmap.io.ply import read_ply
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.simulation.config import SensorConfig, TrafficConfig
@@ -168,7 +169,12 @@ def test_cli_build_then_compare(sim, tmp_path):
     assert result.exit_code == 0, result.output
     assert "ghost points after" in result.output and "SA" in result.output
     assert yaml.safe_load((out / "config.yaml").read_text())["integrator"]["voxel_size"] == 0.15
-    assert (out / "staticmap_output.pcd").is_file()
+    # the PCD written scan by scan holds the static map's points, with write_pcd's bytes
+    static = read_ply(out / "static_map.ply")
+    whole = tmp_path / "whole.pcd"
+    write_pcd(whole, {axis: static[axis] for axis in "xyz"})
+    assert (out / "staticmap_output.pcd").read_bytes() == whole.read_bytes()
+    assert len(static["x"]) > 0
     assert sorted(p.name for p in (out / "labels").iterdir())[0] == "000002.label"
     report = json.loads((out / "report.json").read_text())
     result = CliRunner().invoke(app, ["compare", str(out / "raw_map.ply"),

@@ -71,3 +71,54 @@ def test_chunks_scored_on_threads_come_back_in_order_with_few_in_flight():
         results.append(value)
         assert len(pulled) - len(results) <= 4  # at most twice the threads ahead
     assert results == [k * k for k in range(20)]
+
+
+def border_scans(frames=4, seed=2, area_voxels=4, voxel_size=0.1):
+    """Points crowded around the borders of areas ``area_voxels`` voxels wide (within a few
+    cm of them, on both sides), on a 3 cm lattice plus noise: many pairs across a border."""
+    rng = np.random.default_rng(seed)
+    width = area_voxels * voxel_size
+    for _ in range(frames):
+        borders = rng.integers(-3, 4, (3000, 2)) * width
+        xy = borders + rng.normal(0, 0.04, (3000, 2))
+        z = rng.integers(0, 10, 3000) * 0.03 + rng.normal(0, 0.004, 3000)
+        points = np.column_stack([xy, z]).astype(np.float32)
+        yield points, rng.random(3000) < 0.2, rng.normal(0, 2, 3000)
+
+
+@pytest.mark.parametrize("area_bits,cap", [(1, 3), (2, 0), (2, 12), (9, 3)])
+def test_scores_by_area_equal_score_map_across_area_borders(tmp_path, area_bits, cap):
+    """Areas of 2 and 4 voxels (many spill files, most points near a border, neighbours in
+    the next area): the counts are score_map's, over every point and with the map's own
+    points flagged; the spill folder is gone afterwards."""
+    config = IntegratorConfig(voxel_size=0.1, max_points_per_voxel=cap, use_free_space=False)
+    integrator = VoxelMapIntegrator(config, tmp_path / "map")
+    for k, (points, moving, log_odds) in enumerate(border_scans(area_voxels=2**area_bits)):
+        integrator.add_scan(k, points, np.zeros(3), log_odds.astype(np.float32), moving_gt=moving)
+    result = integrator.streamed()
+    labelled = {0, 1, 3}
+    every = [(d["points"], d["moving_gt"]) for i, d in integrator.scan_data() if i in labelled]
+    expected = score_map(static_points(result), every)
+    work = tmp_path / "work"
+    assert score_streamed(result, integrator.index, 0.1, every, work_dir=work,
+                          area_bits=area_bits) == expected
+    truth = list(scan_truth(integrator, labelled))
+    assert score_streamed(result, integrator.index, 0.1, truth, work_dir=work,
+                          area_bits=area_bits) == expected
+    assert expected.dynamic_removed > 0 and 0 < expected.static_kept < expected.static_points
+    assert list(work.iterdir()) == []  # the spill files went with their folder
+
+
+def test_area_codes_give_the_halo_areas_of_points_near_a_border():
+    from staticmap.build.area_spill import area_codes
+
+    # areas of 4 voxels (0.4 m); points inside (0.2), 1 voxel from the low x border (0.41),
+    # at a corner (0.39, 0.39: 4 areas)
+    points = np.array([[0.2, 0.2, 0], [0.41, 0.2, 0], [0.39, 0.39, 0]], np.float32)
+    codes, rows = area_codes(points, 0.1, 2, margin=1)
+    assert np.bincount(rows).tolist() == [1, 2, 4]
+    assert len(set(codes[rows == 2].tolist())) == 4
+    own, own_rows = area_codes(points, 0.1, 2)
+    assert own_rows.tolist() == [0, 1, 2] and own[0] == own[2] != own[1]
+    with pytest.raises(ValueError, match="margin"):
+        area_codes(points, 0.1, 1, margin=3)

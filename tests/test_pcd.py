@@ -136,3 +136,27 @@ def test_ply_ascii_and_open3d_file(tmp_path):
     got = read_ply(tmp_path / "o.ply")
     np.testing.assert_array_equal(np.stack([got[a] for a in "xyz"], 1), xyz)
     np.testing.assert_array_equal(got["intensity"], points["intensity"])
+
+
+@pytest.mark.parametrize("data", ["binary", "ascii"])
+def test_pcd_written_in_chunks_has_write_pcd_bytes(tmp_path, data):
+    from staticmap.io.pcd_writer import PcdWriter
+
+    cols = columns(n=50)
+    cols["pair"] = np.arange(100, dtype=np.int16).reshape(50, 2)
+    viewpoint = np.array([1.5, -2.25, 0.125, 0.5, 0.5, -0.5, 0.5])
+    write_pcd(tmp_path / "whole.pcd", cols, viewpoint=viewpoint, data=data)
+    specs = {name: (c.dtype, 1 if c.ndim == 1 else c.shape[1]) for name, c in cols.items()}
+    with PcdWriter(tmp_path / "chunks.pcd", specs, 50, viewpoint, data) as writer:
+        for start, stop in [(0, 7), (7, 7), (7, 50)]:  # an empty chunk among them
+            writer.write({name: c[start:stop] for name, c in cols.items()})
+    assert (tmp_path / "chunks.pcd").read_bytes() == (tmp_path / "whole.pcd").read_bytes()
+
+
+def test_pcd_writer_short_of_its_count_leaves_no_file(tmp_path):
+    from staticmap.io.pcd_writer import PcdWriter
+
+    with pytest.raises(ValueError, match="2 points written, the header says 3"):
+        with PcdWriter(tmp_path / "short.pcd", {"x": (np.float32, 1)}, 3) as writer:
+            writer.write({"x": np.zeros(2, np.float32)})
+    assert list(tmp_path.iterdir()) == []

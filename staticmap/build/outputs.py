@@ -6,8 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.integrator.result import MapResult, StreamedMap, map_chunks, map_sizes, static_points
+from staticmap.integrator.result import MapResult, StreamedMap, map_chunks, map_sizes
 from staticmap.io.kitti import write_kitti_poses, write_label
+from staticmap.io.pcd_writer import PcdWriter
 from staticmap.io.ply import PlyWriter
 from staticmap.io.tum import write_tum_poses
 from staticmap.labels import MOVING_ID, STATIC_ID
@@ -33,12 +34,15 @@ def write_maps(out: Path, result: MapResult | StreamedMap, comments: list[str] =
 
 
 def write_dynamicmap_output(out: Path, result: MapResult | StreamedMap, method: str) -> Path:
-    """The clean map as the DynamicMap benchmark expects a method's output: x y z PCD."""
-    from staticmap.io.pcd import write_pcd
-
+    """The clean map as the DynamicMap benchmark expects a method's output: x y z PCD, written
+    chunk by chunk (the static points' count is the report's, known before the first)."""
     path = out / f"{method}_output.pcd"
-    xyz = static_points(result)
-    write_pcd(path, {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2]})
+    _, static = map_sizes(result)
+    specs = dict.fromkeys(("x", "y", "z"), (np.float32, 1))
+    with PcdWriter(path, specs, static) as pcd:
+        for chunk in map_chunks(result):
+            xyz = chunk.points[chunk.static]
+            pcd.write({"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2]})
     return path
 
 

@@ -131,9 +131,11 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
         scores = None
         if labelled:  # labels on some frames only: score the labelled ones
             with times("metrics"):
-                # The static map by voxels, not in a k-d tree: memory follows the area.
+                # The static map by voxels, not in a k-d tree, area by area (spilled to
+                # the work folder): memory follows one area.
                 scores = score_streamed(result, integrator.index, integrator_config.voxel_size,
-                                        scan_truth(integrator, labelled))
+                                        scan_truth(integrator, labelled),
+                                        work_dir=integrator.work_dir)
         with times("write"):
             outputs.write_maps(out, result, [f"run_id {run_id}", *origin_comments(origin)])
             if config.output.labels:

@@ -3,10 +3,16 @@
 ``staticmap.metrics.score_map`` asks, for every ground-truth point, whether an output point lies
 within the tolerance (0.05 m), with a k-d tree over the output map: about 45 bytes a map point
 (a float64 copy, the tree's index and nodes). Here the static map's points are grouped by the
-map's own voxels (12 bytes a point plus 24 a voxel, no sort): when the tolerance is at most half
-a voxel, every point within it lies in the query's voxel or in the next one along each axis on
-the side of the voxel the query lies in, so 8 voxels hold every candidate. The distances are
-the tree's (float64, the same sums), so the scores are ``score_map``'s exactly.
+map's own voxels: when the tolerance is at most half a voxel, every point within it lies in the
+query's voxel or in the next one along each axis on the side of the voxel the query lies in, so
+8 voxels hold every candidate. The distances are the tree's (float64, the same sums), so the
+scores are ``score_map``'s exactly.
+
+Memory follows one xy area of the voxel index (51.2 m), not the map: one pass over the map
+appends each static point (with its voxel id) to the file of its area and of the neighbour
+areas within two voxels (the candidates of a query lie within one voxel of its area; a float32
+point within one more of its voxel), one pass over the ground truth appends each query to its
+voxel's area; then each area is scored with its own points and queries.
 
 In the build the ground truth is the scans' own points, and the static map is made of them: a
 point the map kept static is 0 m from itself, so only the others (moving, over the voxel cap:
@@ -16,17 +22,24 @@ point the map kept static is 0 m from itself, so only the others (moving, over t
 from __future__ import annotations
 
 import itertools
+import logging
 import os
+import tempfile
+import threading
 from collections import deque
+from pathlib import Path
 from concurrent.futures import ThreadPoolExecutor
 from typing import Callable, Iterable, Iterator
 
 import numpy as np
 
+from staticmap.build.area_spill import AreaSpill, area_codes
+from staticmap.integrator.areas import AREA_BITS
 from staticmap.integrator.keys import pack_axes
 from staticmap.integrator.result import StreamedMap, map_chunks, static_points
-from staticmap.integrator.voxels import VoxelIndex
 from staticmap.metrics import TOLERANCE, GhostScores, score_map
+
+logger = logging.getLogger(__name__)
 
 # The scoring runs last, when the labeler process has drawn the picture and left its core.
 SCORING_THREADS = min(2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
@@ -34,42 +47,42 @@ SCORING_THREADS = min(2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_geta
 
 
 class StaticBuckets:
-    """The static map's points in voxel-id order, with each voxel's range (CSR)."""
+    """Static map points in voxel-id order, with each voxel's range (CSR), and the look-up of
+    the points within the tolerance of queries (the map's ``index`` finds the voxels)."""
 
-    def __init__(self, result: StreamedMap, index: VoxelIndex, voxel_size: float):
+    def __init__(self, index, voxel_size: float, points: np.ndarray, voxel: np.ndarray,
+                 lock: threading.Lock | None = None):
         self.index, self.voxel_size = index, voxel_size
-        count = np.zeros(len(index), np.int64)
-        for chunk in map_chunks(result):
-            np.add.at(count, chunk.voxel[chunk.static], 1)
-        self.offsets = np.zeros(len(index) + 1, np.int64)
-        np.cumsum(count, out=self.offsets[1:])
-        del count
-        self.points = np.empty((int(self.offsets[-1]), 3), np.float32)
-        fill = self.offsets[:-1].copy()  # next free row of each voxel
-        for chunk in map_chunks(result):
-            voxel, points = chunk.voxel[chunk.static], chunk.points[chunk.static]
-            order = np.argsort(voxel, kind="stable")
-            voxel = voxel[order]
-            starts = np.r_[0, np.flatnonzero(np.diff(voxel)) + 1]
-            rank = np.arange(len(voxel)) - np.repeat(starts, np.diff(np.r_[starts, len(voxel)]))
-            self.points[fill[voxel] + rank] = points[order]
-            np.add.at(fill, voxel, 1)
+        self.lock = lock or threading.Lock()  # the index reads areas back: one look-up at a time
+        order = np.argsort(voxel, kind="stable")
+        self.points = np.asarray(points, np.float32)[order]
+        self.voxels, starts = np.unique(np.asarray(voxel)[order], return_index=True)
+        self.offsets = np.r_[starts, len(order)].astype(np.int64)
+
+    def _slots(self, keys: np.ndarray) -> np.ndarray:
+        """Per key: its voxel's slot among the buckets; -1 where no static point lies in it."""
+        with self.lock:
+            ids = self.index.lookup(keys)
+        slot = np.minimum(np.searchsorted(self.voxels, ids), len(self.voxels) - 1)
+        return np.where((ids >= 0) & (self.voxels[slot] == ids), slot, -1)
 
     def near(self, queries: np.ndarray, tolerance: float) -> np.ndarray:
         """Per query point: a static map point lies within ``tolerance`` (<= half a voxel)."""
         queries = np.asarray(queries, np.float64)
+        found = np.zeros(len(queries), bool)
+        if not len(self.voxels):
+            return found
         scaled = queries / self.voxel_size
         voxel = np.floor(scaled).astype(np.int64)
         side = np.where(scaled - voxel < 0.5, -1, 1)  # the neighbour voxel the tolerance reaches
-        found = np.zeros(len(queries), bool)
         for steps in itertools.product((0, 1), repeat=3):
             pending = np.flatnonzero(~found)  # most queries are found in their own voxel
             shifted = [voxel[pending, a] + steps[a] * side[pending, a] for a in range(3)]
-            ids = self.index.lookup(pack_axes(*shifted))
-            inside = pending[ids >= 0]
-            ids = ids[ids >= 0]
-            start = self.offsets[ids]
-            size = self.offsets[ids + 1] - start
+            slots = self._slots(pack_axes(*shifted))
+            inside = pending[slots >= 0]
+            slots = slots[slots >= 0]
+            start = self.offsets[slots]
+            size = self.offsets[slots + 1] - start
             query = np.repeat(inside, size)
             first = np.repeat(np.cumsum(size) - size, size)
             rows = np.repeat(start, size) + np.arange(len(query)) - first
@@ -92,29 +105,70 @@ def scan_truth(integrator, labelled: set[int]) -> Iterator[tuple[np.ndarray, ...
         yield data["points"], data["moving_gt"], in_map
 
 
-def score_streamed(result: StreamedMap, index: VoxelIndex, voxel_size: float,
-                   gt_chunks: Iterable[tuple[np.ndarray, ...]],
-                   tolerance: float = TOLERANCE) -> GhostScores:
-    """``score_map`` of the static map of ``result`` against ground truth, chunk by chunk.
+MAP_RECORD = np.dtype([("point", "<f4", (3,)), ("voxel", "<i4")])  # 16 bytes on disk
+QUERY_RECORD = np.dtype([("point", "<f8", (3,)), ("dynamic", "u1")])
+# A static point is spilled to the areas within this many voxels of its own: a query's
+# candidates lie within one voxel of the query's area, and the float32 point's voxel within
+# one of the voxel the map gave it (from the float64 point)
+HALO_VOXELS = 2
+
+
+def score_streamed(result: StreamedMap, index, voxel_size: float,
+                   gt_chunks: Iterable[tuple[np.ndarray, ...]], tolerance: float = TOLERANCE,
+                   work_dir: str | Path | None = None, area_bits: int | None = None
+                   ) -> GhostScores:
+    """``score_map`` of the static map of ``result`` against ground truth, area by area.
 
     A chunk is (points, dynamic flags) or (points, dynamic flags, in the static map): points
-    flagged as themselves in the static map are within the tolerance without a look-up."""
+    flagged as themselves in the static map are within the tolerance without a look-up.
+    ``index`` maps voxel keys to the map's ids (an ``AreaIndex``: its ``bits`` give the areas'
+    size, else ``area_bits``, else 51.2 m at 0.1 m voxels). The spill files go to a temporary
+    folder in ``work_dir`` (the build's work folder; default the system's)."""
     if tolerance > voxel_size / 2:  # candidates beyond the 8 voxels: the k-d tree
         return score_map(static_points(result), (chunk[:2] for chunk in gt_chunks), tolerance,
                          workers=-1)
-    buckets = StaticBuckets(result, index, voxel_size)
+    bits = area_bits if area_bits is not None else getattr(index, "bits", AREA_BITS)
+    if work_dir is not None:
+        Path(work_dir).mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="scoring-", dir=work_dir) as folder:
+        static = AreaSpill(Path(folder) / "map", MAP_RECORD)
+        for chunk in map_chunks(result):
+            points, voxel = chunk.points[chunk.static], chunk.voxel[chunk.static]
+            codes, rows = area_codes(points, voxel_size, bits, HALO_VOXELS)
+            static.append(codes, _records(MAP_RECORD, point=points[rows], voxel=voxel[rows]))
+        queries = AreaSpill(Path(folder) / "queries", QUERY_RECORD)
+        counts = np.zeros(4, np.int64)  # N_s, N_d, static kept, dynamic removed
+        for points, dynamic, *in_map in gt_chunks:
+            dynamic = np.asarray(dynamic, bool)
+            ask = ~in_map[0] if in_map else np.ones(len(points), bool)
+            # the points not asked are in the map: kept (a dynamic one is not removed)
+            counts += [(~dynamic).sum(), dynamic.sum(), (~dynamic & ~ask).sum(), 0]
+            asked = np.asarray(points)[ask]
+            codes, rows = area_codes(asked, voxel_size, bits)
+            queries.append(codes, _records(QUERY_RECORD, point=asked[rows],
+                                           dynamic=dynamic[ask][rows]))
+        lock = threading.Lock()
+        logger.info("scoring %d queries in %d areas (%d static map records)",
+                    queries.records, len(queries.codes()), static.records)
 
-    def count(chunk) -> np.ndarray:  # N_s, N_d, static kept, dynamic removed
-        points, dynamic, *in_map = chunk
-        dynamic = np.asarray(dynamic, bool)
-        ask = ~in_map[0] if in_map else np.ones(len(points), bool)
-        removed = np.zeros(len(points), bool)
-        removed[ask] = ~buckets.near(np.asarray(points)[ask], tolerance)
-        return np.array([(~dynamic).sum(), dynamic.sum(), (~dynamic & ~removed).sum(),
-                         (dynamic & removed).sum()], np.int64)
+        def count(code: int) -> np.ndarray:
+            asked, spilled = queries.read(code), static.read(code)
+            buckets = StaticBuckets(index, voxel_size, spilled["point"], spilled["voxel"], lock)
+            del spilled
+            removed = ~buckets.near(asked["point"], tolerance)
+            dynamic = asked["dynamic"].astype(bool)
+            return np.array([0, 0, (~dynamic & ~removed).sum(), (dynamic & removed).sum()],
+                            np.int64)
 
-    counts = sum(_in_threads(count, gt_chunks), np.zeros(4, np.int64))
+        counts = sum(_in_threads(count, queries.codes()), counts)
     return GhostScores(*(int(c) for c in counts))
+
+
+def _records(dtype: np.dtype, **columns: np.ndarray) -> np.ndarray:
+    records = np.empty(len(next(iter(columns.values()))), dtype)
+    for name, column in columns.items():
+        records[name] = column
+    return records
 
 
 def _in_threads(function: Callable, items: Iterable, threads: int | None = None) -> Iterator:

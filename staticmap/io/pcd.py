@@ -1,5 +1,6 @@
 """PCD v0.7 files in numpy: header (FIELDS/SIZE/TYPE/COUNT, VIEWPOINT), DATA ascii, binary
-and binary_compressed (LZF) on reading; ascii and binary on writing.
+and binary_compressed (LZF) on reading; ascii and binary on writing (``PcdWriter``:
+chunk by chunk).
 
 ``read_pcd`` returns the columns by field name (shape (N,) for COUNT 1, (N, COUNT) otherwise)
 and the VIEWPOINT ``tx ty tz qw qx qy qz``. Problems raise ``DataError`` naming the file.
@@ -7,15 +8,14 @@ and the VIEWPOINT ``tx ty tz qw qx qy qz``. Problems raise ``DataError`` naming 
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import numpy as np
 
-from staticmap.atomic import atomic_open
 from staticmap.errors import DataError
 from staticmap.io.lzf import lzf_decompress
-from staticmap.io.pcd_header import IDENTITY_VIEWPOINT, PcdHeader, parse_header
+from staticmap.io.pcd_header import PcdHeader, parse_header
+from staticmap.io.pcd_writer import PcdWriter
 from staticmap.io.reading import read_bytes
 
 
@@ -104,13 +104,6 @@ def read_pcd(
     return columns, header.viewpoint
 
 
-def _type_of(name: str, column: np.ndarray) -> tuple[str, int, int]:
-    kind = {"f": "F", "i": "I", "u": "U", "b": "U"}.get(column.dtype.kind)
-    if kind is None:
-        raise TypeError(f"PCD field {name!r}: cannot store dtype {column.dtype}")
-    return kind, column.dtype.itemsize, 1 if column.ndim == 1 else column.shape[1]
-
-
 def write_pcd(
     path: str | Path,
     columns: dict[str, np.ndarray],
@@ -122,44 +115,10 @@ def write_pcd(
     ``viewpoint`` is ``tx ty tz qw qx qy qz`` (identity by default); ``data`` is binary or ascii.
     """
     arrays = {name: np.asarray(c) for name, c in columns.items()}
-    arrays = {name: a.astype(np.uint8) if a.dtype == bool else a for name, a in arrays.items()}
     n = len(next(iter(arrays.values()))) if arrays else 0
     if any(len(a) != n for a in arrays.values()):
         lengths = {name: len(a) for name, a in arrays.items()}
         raise ValueError(f"PCD columns differ in length: {lengths}")
-    specs = [_type_of(name, a) for name, a in arrays.items()]
-    kinds, sizes, counts = ([spec[k] for spec in specs] for k in range(3))
-    viewpoint = IDENTITY_VIEWPOINT if viewpoint is None else np.asarray(viewpoint, np.float64)
-    header = PcdHeader(list(arrays), sizes, kinds, counts, n, viewpoint.reshape(7), data)
-    table = np.empty(n, dtype=header.dtype())
-    for (name, column), count in zip(arrays.items(), counts):
-        table[name] = column.reshape(n, count)
-    text = (
-        "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\n"
-        f"FIELDS {' '.join(header.fields)}\nSIZE {' '.join(map(str, sizes))}\n"
-        f"TYPE {' '.join(kinds)}\nCOUNT {' '.join(map(str, counts))}\n"
-        f"WIDTH {n}\nHEIGHT 1\nVIEWPOINT {' '.join(f'{v:.15g}' for v in header.viewpoint)}\n"
-        f"POINTS {n}\nDATA {data}\n"
-    )
-    if data == "binary":
-        body = table.tobytes()
-    elif data == "ascii":
-        body = _ascii_body(table, header).encode("ascii")
-    else:
-        raise NotImplementedError(
-            f"writing PCD DATA {data!r} is not supported (use binary or ascii)"
-        )
-    with atomic_open(path, "wb") as handle:
-        handle.write(text.encode("ascii") + body)
-
-
-def _ascii_body(table: np.ndarray, header: PcdHeader) -> str:
-    """Rows of text with enough digits to read every value back exactly."""
-    formats = []
-    for kind, size, count in zip(header.types, header.sizes, header.counts):
-        formats += [("%.9g" if size == 4 else "%.17g") if kind == "F" else "%d"] * count
-    buffer = io.StringIO()
-    if len(table):
-        flat = [table[name].reshape(len(table), -1).astype(np.float64) for name in header.fields]
-        np.savetxt(buffer, np.hstack(flat), fmt=formats)
-    return buffer.getvalue()
+    specs = {name: (a.dtype, 1 if a.ndim == 1 else a.shape[1]) for name, a in arrays.items()}
+    with PcdWriter(path, specs, n, viewpoint, data) as writer:
+        writer.write(arrays)
