@@ -2,6 +2,7 @@
 
 Run: python benchmarks/soak_new_area.py [--replays 30] [--every 30] [--shift 400]
      [--drive PATH] [--poses-cache /tmp/kitti360_drive_odometry.npy] [--tile-voxels N]
+     [--labelled]
 The 30 real KITTI-360 scans (HDL-64E, about 120k points a scan) are replayed ``--replays``
 times, replay r shifted by r x ``--shift`` metres in x (more than twice the sensor's range, so
 every replay maps new ground and no ray of one replay reaches another's voxels), with their
@@ -16,6 +17,14 @@ written to the work folder: the areas of the voxel index and of the guard's cell
 and written out (``AreaIndex``), the pages of per-id state resident and written out
 (``PagedArray``), and the work folder's size on disk. Prints a Markdown table with the
 machine, the command and the growth per scan and bytes per voxel.
+
+``--labelled``: every scan gets ground truth (a synthetic moving flag on a seeded random 5 %
+of its points: the scan has no labels; the scores mean nothing, their cost is a labelled
+drive's) and the build's stages after the decision run as the build runs them, each with its
+own peak row: the metrics (``score_streamed`` of every scan's ``scan_truth``, its spill files in
+the work folder), the PLY maps (``write_maps``) and the ``dynamicmap`` PCD, then the labels.
+Also runs on an older tree (``PYTHONPATH=/work/main``): a ``score_streamed`` without
+``work_dir`` is called without it.
 """
 
 from __future__ import annotations
@@ -31,7 +40,11 @@ import numpy as np
 from _common import machine, resident_mb
 from real_mos_check import odometry_poses
 
+import inspect
+
+from staticmap.build import outputs
 from staticmap.build.report import peak_memory_mb
+from staticmap.build.scoring import scan_truth, score_streamed
 from staticmap.datasets import open_sequence
 from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator
 
@@ -73,6 +86,26 @@ class Rows:
                           folder_mb(self.folder)))
 
 
+def labelled_stages(integrator: VoxelMapIntegrator, folder: Path, rows: Rows):
+    """The build's metrics and outputs stages, each with its own peak row: the scores."""
+    result = integrator.streamed()
+    reset_peak()
+    work = {"work_dir": folder} if "work_dir" in inspect.signature(score_streamed).parameters \
+        else {}
+    scores = score_streamed(result, integrator.index, integrator.config.voxel_size,
+                            scan_truth(integrator, set(integrator.scans)), **work)
+    rows.sample("end of metrics", integrator)
+    out = folder / "out"
+    out.mkdir()
+    reset_peak()
+    outputs.write_maps(out, result)
+    rows.sample("end of the PLY maps", integrator)
+    reset_peak()
+    outputs.write_dynamicmap_output(out, result, "staticmap")
+    rows.sample("end of the dynamicmap PCD", integrator)
+    return scores
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--replays", type=int, default=30)
@@ -83,6 +116,8 @@ def main() -> None:
                         default=Path("/tmp/kitti360_drive_odometry.npy"))
     parser.add_argument("--tile-voxels", type=int, default=None,
                         help="integrator.free_space_tile_voxels (default: the config's)")
+    parser.add_argument("--labelled", action="store_true",
+                        help="synthetic ground truth on every scan; metrics and outputs stages")
     args = parser.parse_args()
     logging.basicConfig(level=logging.WARNING)
     logging.getLogger("staticmap.integrator.map").setLevel(logging.INFO)  # the groups of tiles
@@ -101,12 +136,14 @@ def main() -> None:
         rows = Rows(Path(folder))
         integrator = VoxelMapIntegrator(config, folder)
         count = 0
+        truth = np.random.default_rng(0)
         for replay in range(args.replays):
             shift = np.array([replay * args.shift, 0.0, 0.0])
             for scan, pose, world in zip(scans, poses, local):
+                moving_gt = truth.random(len(world)) < 0.05 if args.labelled else None
                 integrator.add_scan(count, world + shift, pose[:3, 3] + shift,
                                     np.zeros(len(world), np.float32), scan.intensity,
-                                    timestamp=count * 0.1)
+                                    moving_gt=moving_gt, timestamp=count * 0.1)
                 count += 1
                 if count % args.every == 0:
                     rows.sample(count, integrator)
@@ -114,6 +151,7 @@ def main() -> None:
         reset = reset_peak()
         integrator.integrate_free_space()
         rows.sample("end of free space", integrator)
+        scores = labelled_stages(integrator, Path(folder), rows) if args.labelled else None
         reset_peak()
         moving = kept = labelled = 0
         for chunk in integrator.streamed().chunks():
@@ -131,6 +169,8 @@ def main() -> None:
     print(f"scans {count:,}, voxels {len(integrator.index):,}, raw map points {kept:,} "
           f"({moving:,} removed), points labelled moving {labelled:,}, d_p {config.pose_error}, "
           f"peak reset per stage: {reset}")
+    if scores is not None:
+        print(f"scores (synthetic labels): {scores}")
     print(f"check: void voxels {flags['void']:,}, held-out void "
           f"{flags.get('held_out_void', 0):,}, guarded {flags['guarded']:,}, "
           f"guard seen-free tally {int(integrator.guard.free_scans.sum()):,}, "

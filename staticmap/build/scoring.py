@@ -111,6 +111,10 @@ QUERY_RECORD = np.dtype([("point", "<f8", (3,)), ("dynamic", "u1")])
 # candidates lie within one voxel of the query's area, and the float32 point's voxel within
 # one of the voxel the map gave it (from the float64 point)
 HALO_VOXELS = 2
+# Queries looked up at once: a query pairs with every static point of up to 8 voxels (tens at
+# the default cap), and each pair costs about 80 bytes of temporaries; an area holds millions
+# of queries. 65,536 at a time (a scan's share, as before the areas): about 100 MB at most
+QUERY_BATCH = 65_536
 
 
 def score_streamed(result: StreamedMap, index, voxel_size: float,
@@ -155,10 +159,14 @@ def score_streamed(result: StreamedMap, index, voxel_size: float,
             asked, spilled = queries.read(code), static.read(code)
             buckets = StaticBuckets(index, voxel_size, spilled["point"], spilled["voxel"], lock)
             del spilled
-            removed = ~buckets.near(asked["point"], tolerance)
-            dynamic = asked["dynamic"].astype(bool)
-            return np.array([0, 0, (~dynamic & ~removed).sum(), (dynamic & removed).sum()],
-                            np.int64)
+            kept = removed = 0
+            for start in range(0, len(asked), QUERY_BATCH):
+                batch = asked[start:start + QUERY_BATCH]
+                lost = ~buckets.near(batch["point"], tolerance)
+                dynamic = batch["dynamic"].astype(bool)
+                kept += int((~dynamic & ~lost).sum())
+                removed += int((dynamic & lost).sum())
+            return np.array([0, 0, kept, removed], np.int64)
 
         counts = sum(_in_threads(count, queries.codes()), counts)
     return GhostScores(*(int(c) for c in counts))
