@@ -30,6 +30,7 @@ Also runs on an older tree (``PYTHONPATH=/work/main``): a ``score_streamed`` wit
 from __future__ import annotations
 
 import argparse
+import inspect
 import logging
 import sys
 import tempfile
@@ -39,8 +40,6 @@ from pathlib import Path
 import numpy as np
 from _common import machine, resident_mb
 from real_mos_check import odometry_poses
-
-import inspect
 
 from staticmap.build import outputs
 from staticmap.build.report import peak_memory_mb
