@@ -120,6 +120,7 @@ def main() -> None:
     args = parser.parse_args()
     logging.basicConfig(level=logging.WARNING)
     logging.getLogger("staticmap.integrator.map").setLevel(logging.INFO)  # the groups of tiles
+    logging.getLogger("staticmap.build.scoring").setLevel(logging.INFO)  # the spilled records
     if not (args.drive / "velodyne").is_dir():
         sys.exit(f"{args.drive / 'velodyne'} not found: the benchmark needs the real KITTI-360 scans")
     sequence = open_sequence(args.drive / "velodyne")

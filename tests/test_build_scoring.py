@@ -87,10 +87,12 @@ def border_scans(frames=4, seed=2, area_voxels=4, voxel_size=0.1):
 
 
 @pytest.mark.parametrize("area_bits,cap", [(1, 3), (2, 0), (2, 12), (9, 3)])
-def test_scores_by_area_equal_score_map_across_area_borders(tmp_path, area_bits, cap):
+def test_scores_by_area_equal_score_map_across_area_borders(tmp_path, monkeypatch, area_bits,
+                                                            cap):
     """Areas of 2 and 4 voxels (many spill files, most points near a border, neighbours in
-    the next area): the counts are score_map's, over every point and with the map's own
-    points flagged; the spill folder is gone afterwards."""
+    the next area), queries read in batches of 97: the counts are score_map's, over every
+    point and with the map's own points flagged; the spill folder is gone afterwards."""
+    monkeypatch.setattr("staticmap.build.scoring.QUERY_BATCH", 97)
     config = IntegratorConfig(voxel_size=0.1, max_points_per_voxel=cap, use_free_space=False)
     integrator = VoxelMapIntegrator(config, tmp_path / "map")
     for k, (points, moving, log_odds) in enumerate(border_scans(area_voxels=2**area_bits)):
@@ -122,3 +124,18 @@ def test_area_codes_give_the_halo_areas_of_points_near_a_border():
     assert own_rows.tolist() == [0, 1, 2] and own[0] == own[2] != own[1]
     with pytest.raises(ValueError, match="margin"):
         area_codes(points, 0.1, 1, margin=3)
+
+
+def test_area_spill_reads_an_area_back_in_parts(tmp_path):
+    from staticmap.build.area_spill import AreaSpill
+
+    spill = AreaSpill(tmp_path / "spill", np.dtype([("value", "<i4")]))
+    values = np.arange(10, dtype=np.int32)
+    records = np.empty(10, spill.dtype)
+    records["value"] = values
+    spill.append(np.array([5, 3] * 5), records)
+    spill.append(np.array([3]), records[:1])
+    assert spill.codes() == [3, 5] and spill.count(3) == 6 and spill.count(9) == 0
+    assert spill.read(5)["value"].tolist() == [0, 2, 4, 6, 8]  # in their order
+    assert spill.read(3, 2, 3)["value"].tolist() == [5, 7, 9]
+    assert spill.read(3, 5, 10)["value"].tolist() == [0] and len(spill.read(3, 6)) == 0

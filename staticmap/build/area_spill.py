@@ -50,7 +50,7 @@ class AreaSpill:
     def __init__(self, folder: Path | str, dtype: np.dtype):
         self.folder, self.dtype = Path(folder), np.dtype(dtype)
         self.folder.mkdir(parents=True, exist_ok=True)
-        self._codes: set[int] = set()
+        self._counts: dict[int, int] = {}  # records per area
         self.records = 0  # written so far, over every area
 
     def _file(self, code: int) -> Path:
@@ -67,15 +67,22 @@ class AreaSpill:
             code = int(codes[start])
             with open(self._file(code), "ab") as handle:
                 handle.write(np.ascontiguousarray(records[order[start:stop]]).tobytes())
-            self._codes.add(code)
+            self._counts[code] = self._counts.get(code, 0) + stop - start
         self.records += len(codes)
 
     def codes(self) -> list[int]:
         """Every area holding a record, in ascending order (x area, then y area)."""
-        return sorted(self._codes)
+        return sorted(self._counts)
 
-    def read(self, code: int) -> np.ndarray:
-        """The records of one area (none where it has none)."""
-        if code not in self._codes:
+    def count(self, code: int) -> int:
+        return self._counts.get(code, 0)
+
+    def read(self, code: int, start: int = 0, count: int | None = None) -> np.ndarray:
+        """Records ``start`` to ``start + count`` (default: all) of one area (none where it
+        has none)."""
+        size = self.count(code)
+        count = size - start if count is None else min(count, size - start)
+        if count <= 0:
             return np.empty(0, self.dtype)
-        return np.fromfile(self._file(code), dtype=self.dtype)
+        return np.fromfile(self._file(code), dtype=self.dtype, count=count,
+                           offset=start * self.dtype.itemsize)

@@ -66,7 +66,8 @@ QUERY_RECORD = np.dtype([("point", "<f8", (3,)), ("dynamic", "u1")])
 HALO_VOXELS = 2
 # Queries looked up at once: a query pairs with every static point of up to 8 voxels (tens at
 # the default cap), and each pair costs about 80 bytes of temporaries; an area holds millions
-# of queries. 65,536 at a time (a scan's share, as before the areas): about 100 MB at most
+# of queries (a stop: every scan's). 65,536 at a time, read from the area's file as they go
+# (a scan's share, as before the areas): tens of MB
 QUERY_BATCH = 65_536
 
 
@@ -109,12 +110,12 @@ def score_streamed(result: StreamedMap, index, voxel_size: float,
                     queries.records, len(queries.codes()), static.records)
 
         def count(code: int) -> np.ndarray:
-            asked, spilled = queries.read(code), static.read(code)
+            spilled = static.read(code)
             buckets = StaticBuckets(index, voxel_size, spilled["point"], spilled["voxel"], lock)
             del spilled
             kept = removed = 0
-            for start in range(0, len(asked), QUERY_BATCH):
-                batch = asked[start:start + QUERY_BATCH]
+            for start in range(0, queries.count(code), QUERY_BATCH):  # read batch by batch
+                batch = queries.read(code, start, QUERY_BATCH)
                 lost = ~buckets.near(batch["point"], tolerance)
                 dynamic = batch["dynamic"].astype(bool)
                 kept += int((~dynamic & ~lost).sum())
