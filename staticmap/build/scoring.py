@@ -79,9 +79,10 @@ def score_streamed(result: StreamedMap, index, voxel_size: float,
 
     A chunk is (points, dynamic flags) or (points, dynamic flags, in the static map): points
     flagged as themselves in the static map are within the tolerance without a look-up.
-    ``index`` maps voxel keys to the map's ids (an ``AreaIndex``: its ``bits`` give the areas'
-    size, else ``area_bits``, else 51.2 m at 0.1 m voxels). The spill files go to a temporary
-    folder in ``work_dir`` (the build's work folder; default the system's)."""
+    ``index`` maps voxel keys to the map's ids; the areas are ``2**area_bits`` voxels wide
+    (default: the index's ``bits``, an ``AreaIndex``'s, else 51.2 m at 0.1 m voxels). The spill
+    files go to a temporary folder in ``work_dir`` (the build's work folder; default the
+    system's). The k-d tree fallback (tolerance over half a voxel) holds the whole map."""
     if tolerance > voxel_size / 2:  # candidates beyond the 8 voxels: the k-d tree
         return score_map(static_points(result), (chunk[:2] for chunk in gt_chunks), tolerance,
                          workers=-1)
