@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.atomic import atomic_open
+from staticmap.io.counted_writer import CountedWriter
 from staticmap.io.pcd_header import IDENTITY_VIEWPOINT, PcdHeader
 
 
@@ -25,11 +25,13 @@ def field_spec(name: str, dtype, count: int = 1) -> tuple[str, int, int]:
     return kind, dtype.itemsize, int(count)
 
 
-class PcdWriter:
+class PcdWriter(CountedWriter):
     """``count`` points of the fields ``specs`` ({name: (dtype, COUNT)}) written in chunks.
 
     ``viewpoint`` is ``tx ty tz qw qx qy qz`` (identity by default); ``data`` binary or ascii.
     A short or long file is an error and leaves nothing behind."""
+
+    rows_are = "points"
 
     def __init__(self, path: str | Path, specs: dict[str, tuple], count: int,
                  viewpoint: np.ndarray | None = None, data: str = "binary"):
@@ -41,22 +43,15 @@ class PcdWriter:
         viewpoint = IDENTITY_VIEWPOINT if viewpoint is None else np.asarray(viewpoint, np.float64)
         self.header = PcdHeader(list(fields), sizes, kinds, counts, int(count),
                                 viewpoint.reshape(7), data)
-        self.path, self.count, self.written = Path(path), int(count), 0
-        n = self.count
-        self._text = (
+        n = int(count)
+        text = (
             "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\n"
             f"FIELDS {' '.join(self.header.fields)}\nSIZE {' '.join(map(str, sizes))}\n"
             f"TYPE {' '.join(kinds)}\nCOUNT {' '.join(map(str, counts))}\n"
             f"WIDTH {n}\nHEIGHT 1\nVIEWPOINT {' '.join(f'{v:.15g}' for v in self.header.viewpoint)}\n"
             f"POINTS {n}\nDATA {data}\n"
         )
-        self._opened = None
-
-    def __enter__(self) -> PcdWriter:
-        self._opened = atomic_open(self.path, "wb")
-        self._handle = self._opened.__enter__()
-        self._handle.write(self._text.encode("ascii"))
-        return self
+        self._begin(path, n, text.encode("ascii"))
 
     def write(self, columns: dict[str, np.ndarray]) -> None:
         """Append points: one array per field ((N,) or (N, COUNT)), all of one length."""
@@ -69,18 +64,9 @@ class PcdWriter:
         for (name, column), count in zip(arrays.items(), self.header.counts):
             table[name] = column.reshape(n, count)
         if self.header.data == "binary":
-            self._handle.write(table.tobytes())
+            self._append(table.tobytes(), n)
         else:
-            self._handle.write(_ascii_body(table, self.header).encode("ascii"))
-        self.written += n
-
-    def __exit__(self, kind, error, traceback) -> bool:
-        if kind is None and self.written != self.count:
-            mismatch = ValueError(f"{self.path}: {self.written} points written, the header "
-                                  f"says {self.count}")
-            self._opened.__exit__(ValueError, mismatch, None)  # removes the temporary file
-            raise mismatch
-        return self._opened.__exit__(kind, error, traceback)  # renames only without an error
+            self._append(_ascii_body(table, self.header).encode("ascii"), n)
 
 
 def _ascii_body(table: np.ndarray, header: PcdHeader) -> str:

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.atomic import atomic_open
 from staticmap.errors import DataError
+from staticmap.io.counted_writer import CountedWriter
 from staticmap.io.reading import read_bytes
 
 # PLY scalar type names (both spellings) and the numpy codes they stand for.
@@ -130,10 +130,12 @@ def _columns(columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     return arrays
 
 
-class PlyWriter:
+class PlyWriter(CountedWriter):
     """A binary little-endian PLY of ``count`` vertices written in chunks, atomically: the
     header first (the count is known), then each ``write``; renamed into place only when all
     ``count`` vertices came (a short or long file is an error and leaves nothing)."""
+
+    rows_are = "vertices"
 
     def __init__(self, path: str | Path, dtypes: dict[str, np.dtype], count: int,
                  comments: list[str] = ()):
@@ -143,25 +145,17 @@ class PlyWriter:
         if unknown:
             raise TypeError(f"PLY cannot store columns {unknown} of dtypes "
                             f"{[str(np.dtype(dtypes[u])) for u in unknown]}")
-        self.path, self.count, self.written = Path(path), int(count), 0
         self.table = np.dtype([(name, "<" + kind) for name, kind in kinds.items()])
         header = [
             "ply",
             "format binary_little_endian 1.0",
             "comment written by staticmap",
             *(f"comment {' '.join(str(c).split())}" for c in comments),
-            f"element vertex {self.count}",
+            f"element vertex {int(count)}",
         ]
         header += [f"property {_NAMES[kind]} {name}" for name, kind in kinds.items()]
         header.append("end_header\n")
-        self._header = "\n".join(header).encode("ascii")
-        self._opened = None
-
-    def __enter__(self) -> PlyWriter:
-        self._opened = atomic_open(self.path, "wb")
-        self._handle = self._opened.__enter__()
-        self._handle.write(self._header)
-        return self
+        self._begin(path, count, "\n".join(header).encode("ascii"))
 
     def write(self, columns: dict[str, np.ndarray]) -> None:
         """Append vertices: one array per property, all of one length."""
@@ -170,13 +164,4 @@ class PlyWriter:
         table = np.empty(n, self.table)
         for name in self.table.names:
             table[name] = arrays[name]
-        self._handle.write(table.tobytes())
-        self.written += n
-
-    def __exit__(self, kind, error, traceback) -> bool:
-        if kind is None and self.written != self.count:
-            mismatch = ValueError(f"{self.path}: {self.written} vertices written, the header "
-                                  f"says {self.count}")
-            self._opened.__exit__(ValueError, mismatch, None)  # removes the temporary file
-            raise mismatch
-        return self._opened.__exit__(kind, error, traceback)  # renames only without an error
+        self._append(table.tobytes(), n)
