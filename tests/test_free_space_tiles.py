@@ -80,7 +80,8 @@ def _driven(folder, budget, helper=None):
     return integrator
 
 
-@pytest.mark.parametrize("two_casters", [False, True])
+# two casters by default (the labeler process's share); one alone with -m slow (7 s each)
+@pytest.mark.parametrize("two_casters", [pytest.param(False, marks=pytest.mark.slow), True])
 def test_spilled_areas_and_pages_give_the_in_memory_map(tmp_path, monkeypatch, two_casters):
     alone = _driven(tmp_path / "one", budget=10**9)
     _shrink_memory(monkeypatch)

@@ -68,6 +68,7 @@ def test_eval_is_deterministic_and_batches_run():
     assert batched.shape[0] > first.shape[0] and torch.isfinite(batched).all()
 
 
+@pytest.mark.slow  # 14 s; learning is shown by default in test_adapt's tiny fine-tune
 def test_overfits_one_sample():
     clouds, labels = random_window(seed=2, points=300)
     point, inverse = window_to_point(clouds, grid_size=0.25)

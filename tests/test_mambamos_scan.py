@@ -62,8 +62,12 @@ def test_chunked_matches_sequential(length, dtype, use_z, use_d):
     compare(length, dtype, use_z, use_d)
 
 
-@pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
-@pytest.mark.parametrize("use_z,use_d", [(True, True), (False, False)])
+# One combination by default (6 s each on 2 cores); the other three with -m slow.
+@pytest.mark.parametrize("dtype,use_z,use_d", [
+    (torch.float32, True, True),
+    pytest.param(torch.float64, True, True, marks=pytest.mark.slow),
+    pytest.param(torch.float32, False, False, marks=pytest.mark.slow),
+    pytest.param(torch.float64, False, False, marks=pytest.mark.slow)])
 def test_chunked_matches_sequential_length_10000(dtype, use_z, use_d):
     compare(10_000, dtype, use_z, use_d, batch=1, dim=2, state=2)
 

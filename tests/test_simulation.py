@@ -15,7 +15,7 @@ def small_sequence():
 
 def test_deterministic_for_a_seed(small_sequence):
     again = simulate(small_sequence.config)
-    for index in (0, 17):
+    for index in (0, 6):
         a, b = small_sequence[index], again[index]
         assert np.array_equal(a.points, b.points) and np.array_equal(a.labels, b.labels)
         assert np.array_equal(a.intensity, b.intensity)
