@@ -14,6 +14,8 @@ import math
 import torch
 from torch import nn
 
+from mambamos.ops.gradients import needs_grad
+
 OFFSETS = torch.tensor([[dx, dy, dz] for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)])
 
 
@@ -82,12 +84,6 @@ def neighbour_pairs_torch(grid_coord: torch.Tensor, batch: torch.Tensor) -> list
     return pairs
 
 
-def _inference(feat: torch.Tensor, *params: torch.Tensor | None) -> bool:
-    """No gradient is needed for ``feat`` or the parameters."""
-    tensors = [feat, *(p for p in params if p is not None)]
-    return not (torch.is_grad_enabled() and any(t.requires_grad for t in tensors))
-
-
 class SubMConv3d(nn.Module):
     """Submanifold 3x3x3 sparse convolution with spconv's parameter names and weight layout."""
 
@@ -112,7 +108,7 @@ class SubMConv3d(nn.Module):
     def forward(self, feat: torch.Tensor, pairs: list) -> torch.Tensor:
         """``feat`` (N, in) and the level's :func:`neighbour_pairs` -> (N, out)."""
         kernels = self.weight.reshape(self.out_channels, 27, self.in_channels)
-        if _inference(feat, self.weight, self.bias):
+        if not needs_grad(feat, self.weight, self.bias):
             # In place, and index_select (a row copy) instead of advanced indexing (element by
             # element): 0.12 -> 0.08 CPU s on a KITTI-360 window's finest level (70k voxels,
             # 16 channels). A numba loop over an (N, 27) neighbour table was no faster there

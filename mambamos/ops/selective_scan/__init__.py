@@ -30,6 +30,7 @@ import logging
 
 import torch
 
+from mambamos.ops.gradients import needs_grad
 from mambamos.ops.selective_scan.chunked import selective_scan_chunked
 from mambamos.ops.selective_scan.reference import selective_scan_sequential
 
@@ -49,10 +50,6 @@ def mamba_ssm_kernel():
     return selective_scan_fn
 
 
-def _needs_grad(tensors) -> bool:
-    return torch.is_grad_enabled() and any(t is not None and t.requires_grad for t in tensors)
-
-
 def scan_backend(u: torch.Tensor, backend: str = "auto", others=()) -> str:
     """Which implementation :func:`selective_scan` will use for ``u`` and the ``others``."""
     if backend not in ("auto", "chunked", "sequential", "mamba_ssm", "compiled"):
@@ -62,7 +59,7 @@ def scan_backend(u: torch.Tensor, backend: str = "auto", others=()) -> str:
     if u.is_cuda and mamba_ssm_kernel() is not None:
         return "mamba_ssm"
     tensors = [u, *others]
-    if all(t is None or t.device.type == "cpu" for t in tensors) and not _needs_grad(tensors):
+    if all(t is None or t.device.type == "cpu" for t in tensors) and not needs_grad(*tensors):
         return "compiled"
     return "chunked"
 
@@ -82,7 +79,7 @@ def selective_scan(u, delta, A, B, C, D=None, z=None, delta_bias=None, delta_sof
         return kernel(u.contiguous(), delta.contiguous(), A.contiguous(), B.contiguous(),
                       C.contiguous(), D, z, delta_bias, delta_softplus)
     if chosen == "compiled":
-        if _needs_grad([u, delta, A, B, C, D, z, delta_bias]):
+        if needs_grad(u, delta, A, B, C, D, z, delta_bias):
             raise RuntimeError("backend 'compiled' has no backward; use 'chunked' under autograd")
         from mambamos.ops.selective_scan.compiled import selective_scan_compiled  # imports numba
 

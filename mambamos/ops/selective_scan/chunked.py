@@ -9,6 +9,7 @@ import torch
 import torch.nn.functional as F
 from torch.utils.checkpoint import checkpoint
 
+from mambamos.ops.gradients import needs_grad
 from mambamos.ops.selective_scan.reference import finish, prepare
 
 # Largest |cumulative delta*A| inside a chunk for which exp(+-S) stays far from overflow.
@@ -54,7 +55,7 @@ def _block_step(u, delta, A, B, C, x0, chunk: int):
     C = C.view(batch, C.shape[1], C.shape[2], chunks, size).permute(0, 1, 3, 4, 2)
     S = torch.cumsum(delta, dim=3).unsqueeze(-1) * A[:, None, None, :]  # (B, D, K, T, N)
     dBu = (delta * u).unsqueeze(-1) * B
-    grad = torch.is_grad_enabled() and any(t.requires_grad for t in (u, delta, A, B, C, x0))
+    grad = needs_grad(u, delta, A, B, C, x0)
     # h: the state from a zero start at the chunk's beginning (one step: dBu, no e^{-S}).
     if grad:
         eS = torch.exp(S)
@@ -91,7 +92,7 @@ def selective_scan_chunked(u, delta, A, B, C, D=None, z=None, delta_bias=None,
     u, delta, A, B, C = prepare(u, delta, A, B, C, delta_bias, delta_softplus)
     batch, dim, length = u.shape
     x = u.new_zeros(batch, dim, A.shape[1])
-    grad = torch.is_grad_enabled() and any(t.requires_grad for t in (u, delta, A, B, C))
+    grad = needs_grad(u, delta, A, B, C)
     use_checkpoint = grad if use_checkpoint is None else use_checkpoint
     ys = []
     y = None if grad else u.new_empty(batch, dim, length)  # inference: write in place, no concat

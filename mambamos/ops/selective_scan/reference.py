@@ -6,6 +6,8 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
+from mambamos.ops.gradients import needs_grad
+
 
 def prepare(u, delta, A, B, C, delta_bias, delta_softplus):
     """Common preprocessing: float32/64 compute, bias + softplus, B and C as (B, G, N, L)."""
@@ -29,7 +31,7 @@ def prepare(u, delta, A, B, C, delta_bias, delta_softplus):
 
 
 def finish(y, u, D, z, out_dtype):
-    if not (torch.is_grad_enabled() and any(t is not None and t.requires_grad for t in (y, u, D, z))):
+    if not needs_grad(y, u, D, z):
         if D is not None:  # inference: in place, no (B, D, L) temporaries
             y.addcmul_(u, D.to(y.dtype)[None, :, None])
         if z is not None:
