@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-HASH = np.uint64(0x9E3779B97F4A7C15)  # Fibonacci hashing, as in voxelize.py
+from mambamos.ops.voxelize import hash_slot
 
 
 @njit(cache=True, nogil=True)
@@ -32,13 +32,12 @@ def lower_neighbours(grid, batch, offsets):
     while (1 << bits) < 2 * n:
         bits += 1
     mask = (1 << bits) - 1
-    shift = np.uint64(64 - bits)
     table = np.full(1 << bits, -1, dtype=np.int32)
     keys = np.empty(n, dtype=np.int64)
     for i in range(n):
         key = _key(grid[i, 0], grid[i, 1], grid[i, 2], batch[i])
         keys[i] = key
-        slot = np.int64((np.uint64(key) * HASH) >> shift)
+        slot = hash_slot(key, bits)
         while table[slot] >= 0 and keys[table[slot]] != key:
             slot = (slot + 1) & mask
         if table[slot] < 0:  # a repeated voxel keeps its first row
@@ -50,7 +49,7 @@ def lower_neighbours(grid, batch, offsets):
         for k in range(count):
             key = _key(grid[i, 0] + offsets[k, 0], grid[i, 1] + offsets[k, 1], grid[i, 2] + offsets[k, 2],
                        batch[i])
-            slot = np.int64((np.uint64(key) * HASH) >> shift)
+            slot = hash_slot(key, bits)
             while True:
                 j = table[slot]
                 if j < 0:

@@ -22,6 +22,13 @@ HASH = np.uint64(0x9E3779B97F4A7C15)  # Fibonacci hashing: odd, spreads neighbou
 
 
 @njit(cache=True, nogil=True)
+def hash_slot(key, bits):
+    """The home slot of an int64 ``key`` in a table of ``2**bits`` slots (the top bits of
+    key * HASH); collisions probe the next slots."""
+    return np.int64((np.uint64(key) * HASH) >> np.uint64(64 - bits))
+
+
+@njit(cache=True, nogil=True)
 def cell_bounds(coord, size, batch, samples):
     """(min cell, max cell) per batch sample, (S, 3) int64 each (S = 1 when ``samples`` is 0)."""
     rows = max(samples, 1)
@@ -57,7 +64,7 @@ def _grow(table, unique, voxels):
     grown = np.full(1 << bits, -1, dtype=np.int32)
     mask = (1 << bits) - 1
     for v in range(voxels):
-        slot = np.int64((np.uint64(unique[v]) * HASH) >> np.uint64(64 - bits))
+        slot = hash_slot(unique[v], bits)
         while grown[slot] >= 0:
             slot = (slot + 1) & mask
         grown[slot] = v
@@ -86,7 +93,7 @@ def sample_voxels(coord, size, batch, samples, mins, perm):
         if 2 * voxels >= table.shape[0]:  # at most half full: short probe runs
             table, bits = _grow(table, unique, voxels)
         mask = (1 << bits) - 1
-        slot = np.int64((np.uint64(key) * HASH) >> np.uint64(64 - bits))
+        slot = hash_slot(key, bits)
         while True:
             v = table[slot]
             if v < 0:
