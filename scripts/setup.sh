@@ -23,3 +23,6 @@ PYTHON="${PYTHON:-python3}"
 .venv/bin/python -m pip install -q ${STATICMAP_TORCH:-torch==2.13.0}
 .venv/bin/python -m pip install -q -e ".[test]"
 .venv/bin/staticmap --version
+# The numba kernels ahead of time for this CPU (a build then skips numba's import and set-up);
+# without a C compiler this fails and numba's JIT is used instead, with the same results.
+.venv/bin/staticmap compile-kernels || echo "setup: compile-kernels failed: numba's JIT will be used" >&2

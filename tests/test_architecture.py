@@ -14,7 +14,7 @@ PACKAGES = ("staticmap", "mambamos")
 FLOORS: list[tuple[str, tuple[str, ...]]] = [
     ("ground", ("staticmap.errors", "staticmap.atomic", "staticmap.output_folder", "staticmap.logs",
                 "staticmap.config", "staticmap.scan", "staticmap.labels", "staticmap.io",
-                "staticmap.datasets")),
+                "staticmap.datasets", "staticmap.kernels")),
     ("stages", ("staticmap.poses", "staticmap.integrator", "staticmap.simulation",
                 "staticmap.metrics", "staticmap.topdown", "staticmap.info", "staticmap.kept_points",
                 "staticmap.local_frame", "staticmap.compare")),

@@ -12,17 +12,17 @@ them, so the result is the torch form's exactly (for distinct voxels, as every l
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from mambamos.ops.voxelize import hash_slot
+from staticmap.kernels import kernel
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _key(x, y, z, b):
     return (b << 60) | ((x + 1) << 40) | ((y + 1) << 20) | (z + 1)
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def lower_neighbours(grid, batch, offsets):
     """(rows, sources, starts): for offset k (of ``offsets``, (K, 3)) the pairs are
     ``rows[starts[k]:starts[k + 1]]`` (ascending) and the matching ``sources``, the voxel at

@@ -7,10 +7,11 @@ KITTI-360 window, 22k-70k items each)."""
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from staticmap.kernels import kernel
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def group_positions(group, groups):
     """(position of every item in its group, items per group)."""
     counts = np.zeros(groups, dtype=np.int64)

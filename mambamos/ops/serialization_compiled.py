@@ -5,10 +5,11 @@ whole-array torch operations per bit level (0.03 CPU s a KITTI-360 window in tor
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from staticmap.kernels import kernel
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _interleave(x, y, z, depth):
     key = np.int64(0)
     for i in range(depth):
@@ -18,7 +19,7 @@ def _interleave(x, y, z, depth):
     return key
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def z_order_keys(grid, depth, ix, iy):
     """Morton keys of (N, 3) int64 ``grid`` with columns (ix, iy, 2) as (x, y, z)."""
     keys = np.empty(grid.shape[0], dtype=np.int64)
@@ -27,7 +28,7 @@ def z_order_keys(grid, depth, ix, iy):
     return keys
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def hilbert_keys(grid, depth, ix, iy):
     """Hilbert keys (``serialization.hilbert_key``) of columns (ix, iy, 2) as (x, y, z)."""
     keys = np.empty(grid.shape[0], dtype=np.int64)

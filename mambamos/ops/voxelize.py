@@ -16,19 +16,20 @@ cache.)
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from staticmap.kernels import kernel
 
 HASH = np.uint64(0x9E3779B97F4A7C15)  # Fibonacci hashing: odd, spreads neighbouring keys
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def hash_slot(key, bits):
     """The home slot of an int64 ``key`` in a table of ``2**bits`` slots (the top bits of
     key * HASH); collisions probe the next slots."""
     return np.int64((np.uint64(key) * HASH) >> np.uint64(64 - bits))
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def cell_bounds(coord, size, batch, samples):
     """(min cell, max cell) per batch sample, (S, 3) int64 each (S = 1 when ``samples`` is 0)."""
     rows = max(samples, 1)
@@ -50,12 +51,12 @@ def cell_bounds(coord, size, batch, samples):
     return mins, maxs
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _cell(coord, i, a, size, low):
     return np.int64(np.floor(coord[i, a] / size)) - low
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _grow(table, unique, voxels):
     """The table with twice the slots, every voxel re-inserted."""
     bits = 1
@@ -71,7 +72,7 @@ def _grow(table, unique, voxels):
     return grown, bits
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def sample_voxels(coord, size, batch, samples, mins, perm):
     """(index, inverse, counts, grid_coord of the kept points) of ``grid_sample``: voxels in
     (batch, x, y, z) key order, ``inverse`` the voxel of every point, ``index[v]`` the member

@@ -9,6 +9,7 @@ import sys
 import staticmap.cli.build  # noqa: F401
 import staticmap.cli.demo  # noqa: F401
 import staticmap.cli.info  # noqa: F401
+import staticmap.cli.kernels  # noqa: F401
 import staticmap.cli.poses  # noqa: F401
 import staticmap.cli.simulate  # noqa: F401
 from staticmap.cli.app import app

@@ -14,9 +14,9 @@ block numbers come from a sorted array of block keys instead (slower, bounded by
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from staticmap.integrator.keys import _BITS, _OFFSET, pack_axes, unpack_axes
+from staticmap.kernels import kernel
 
 
 class BlockSet:
@@ -94,7 +94,7 @@ class BlockSet:
                 grid, block_keys, self.count)
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def block_number(bi, bj, bk, dense, low, padded, grid, block_keys, count):
     """``BlockSet.block_numbers`` of one block: the grid's cell (clamped onto its padding
     ring) or a binary search of the sorted block keys; ``count`` where it holds no key."""
@@ -110,7 +110,7 @@ def block_number(bi, bj, bk, dense, low, padded, grid, block_keys, count):
     return count
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _slot(i, j, k, bits, dense, low, padded, grid, block_keys, count):
     """``BlockSet.slots`` of one voxel."""
     local = (1 << bits) - 1
@@ -120,7 +120,7 @@ def _slot(i, j, k, bits, dense, low, padded, grid, block_keys, count):
                                      | (k & local))
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _unpacked(key):
     """Voxel coordinates (i, j, k) of one key (``keys.unpack_axes``)."""
     mask = (1 << _BITS) - 1
@@ -128,7 +128,7 @@ def _unpacked(key):
             (key & mask) - _OFFSET)
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _block_box(keys, bits):
     """Lowest and highest block coordinates of the keys, per axis."""
     low = np.full(3, np.iinfo(np.int64).max, np.int64)
@@ -141,7 +141,7 @@ def _block_box(keys, bits):
     return low, high
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _mark_cells(keys, bits, low, padded, used):
     for key in keys:
         i, j, k = _unpacked(key)
@@ -149,14 +149,14 @@ def _mark_cells(keys, bits, low, padded, used):
         used[cell + (k >> bits) - low[2] + 1] = True
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _fill_table(keys, table, bits, dense, low, padded, grid, block_keys, count):
     for key in keys:
         i, j, k = _unpacked(key)
         table[_slot(i, j, k, bits, dense, low, padded, grid, block_keys, count)] = True
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _slots(i, j, k, bits, dense, low, padded, grid, block_keys, count):
     out = np.empty(len(i), np.int64)
     for n in range(len(i)):

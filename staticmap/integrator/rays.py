@@ -21,10 +21,10 @@ and 0.45 s for the first call, most of it numba's BLAS check importing scipy.lin
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from staticmap.integrator.blocks import BlockSet, block_number
 from staticmap.integrator.config import IntegratorConfig
+from staticmap.kernels import kernel
 
 TRACKED, SEEN = 1, 3  # slot states (one byte a slot: one read per sample)
 
@@ -55,7 +55,7 @@ def mark_free_space(origin: np.ndarray, points: np.ndarray, config: IntegratorCo
     return np.flatnonzero(state == SEEN)  # one pass over 1 byte a slot: cheaper than a list
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _floor(x):
     """floor of a float32 as int64 (exact below 2**24: voxel coordinates are below 2**20),
     without libm's floorf call: truncate, then step down below zero."""
@@ -63,7 +63,7 @@ def _floor(x):
     return i - 1 if x < np.float32(i) else i
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _mark(origin, unit, counts, step, state, bits, dense, low, padded, grid, block_keys, count):
     block_voxels = 1 << (3 * bits)
     local = (1 << bits) - 1

@@ -17,12 +17,12 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
-from numba import njit
 
 from mambamos.ops.selective_scan.reference import prepare
+from staticmap.kernels import kernel
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _scan_block(decay, delta, u, B, C, D, gate, start, state, y):
     """Tokens ``start .. start + T``: decay (Bt, T, Dm, N); delta, u, gate, y (Bt, L, Dm)
     (gate with L = 0: no gate); B, C (Bt, L, G, N), G in {1, Dm}; D (Dm,); state (Bt, Dm, N)."""

@@ -1,0 +1,129 @@
+"""Compiled loops: numba's JIT, or the same functions compiled ahead of time.
+
+A kernel is written once, for numba, with ``@kernel`` (numba's ``njit(cache=True, nogil=True)``).
+A process that runs JIT kernels pays numba's fixed costs before its first one: importing numba
+(0.4-0.6 CPU s), its typing and lowering registries with the BLAS check that imports
+scipy.linalg (0.6-1.1 s), loading each cached kernel; a build pays them twice, in the build's
+process and in the labeler's. ``staticmap compile-kernels`` (``staticmap.kernels.compile``)
+compiles a package's kernels ahead of time (numba.pycc) into one extension module beside the
+package; a process that finds it fresh (the same kernel sources, Python, machine and CPU)
+calls those functions and never imports numba.
+
+A call with argument types that were not compiled ahead of time (another dtype: training, a
+test) switches the package to the JIT for the rest of the process: the same results, numba's
+costs. ``STATICMAP_KERNELS=jit`` always uses the JIT (while editing a kernel, say).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Callable
+
+from staticmap.kernels.extension import Extension, find_extension
+from staticmap.kernels.types import call_key
+
+logger = logging.getLogger(__name__)
+
+__all__ = ["kernel", "Kernel", "mode"]
+
+
+class Kernel:
+    """A kernel of a package whose extension is loaded: its compiled functions by argument
+    types, and numba's dispatcher once the package has switched to the JIT."""
+
+    def __init__(self, function: Callable, package: _Package, compiled: dict):
+        self.py_func = function
+        self.name = f"{function.__module__}.{function.__name__}"
+        self._package = package
+        self._compiled = compiled  # call_key -> the extension's function
+        self.jit = None  # numba's dispatcher, once the package uses the JIT
+        self.__doc__, self.__name__ = function.__doc__, function.__name__
+
+    def __call__(self, *args):
+        if self.jit is None:
+            compiled = self._compiled.get(call_key(args))
+            if compiled is not None:
+                return compiled(*args)
+            logger.debug("kernels: %s%s was not compiled ahead of time; %s uses numba's JIT "
+                         "from now on", self.name, call_key(args), self._package.name)
+            self._package.use_jit()
+        return self.jit(*args)
+
+
+class _Package:
+    """The kernels of one top-level package (``mambamos``, ``staticmap``) and how they run."""
+
+    def __init__(self, name: str):
+        self.name = name
+        self.kernels: list[Kernel] = []  # those the extension holds, while it is used
+        self.defined: dict[str, object] = {}  # every kernel: name -> what ``kernel`` returned
+        self.extension: Extension | None = None
+        self.jit = os.environ.get("STATICMAP_KERNELS", "").lower() == "jit"
+        if not self.jit:
+            self.extension = find_extension(name)
+            self.jit = self.extension is None
+
+    def wrap(self, function: Callable):
+        name = f"{function.__module__}.{function.__name__}"
+        self.defined[name] = wrapped = self._wrap(function)
+        return wrapped
+
+    def _wrap(self, function: Callable):
+        if not self.jit:
+            compiled = self.extension.functions(f"{function.__module__}.{function.__name__}")
+            if compiled is not None:
+                wrapped = Kernel(function, self, compiled)
+                self.kernels.append(wrapped)
+                return wrapped
+            logger.debug("kernels: %s.%s is not in %s's extension (compiled before it was "
+                         "written?); numba's JIT", function.__module__, function.__name__,
+                         self.name)
+            self.use_jit()
+        return _njit(function)
+
+    def use_jit(self) -> None:
+        """numba's dispatchers for every kernel, in the modules' globals too: a JIT kernel
+        calls the others through its module's globals, which must be numba's then."""
+        import sys
+
+        self.jit = True
+        for wrapped in self.kernels:
+            wrapped.jit = _njit(wrapped.py_func)
+        by_module = {wrapped.py_func.__module__ for wrapped in self.kernels}
+        for module in filter(None, (sys.modules.get(name) for name in by_module)):
+            for attribute, value in list(vars(module).items()):
+                if isinstance(value, Kernel):
+                    setattr(module, attribute, value.jit)
+
+
+def _njit(function: Callable):
+    from numba import njit
+
+    return njit(cache=True, nogil=True)(function)
+
+
+_PACKAGES: dict[str, _Package] = {}
+
+
+def _package(module: str) -> _Package:
+    name = module.partition(".")[0]
+    if name not in _PACKAGES:
+        _PACKAGES[name] = _Package(name)
+    return _PACKAGES[name]
+
+
+def kernel(function: Callable):
+    """``numba.njit(cache=True, nogil=True)``, or the function compiled ahead of time."""
+    return _package(function.__module__).wrap(function)
+
+
+def mode(package: str) -> str:
+    """How ``package``'s kernels run in this process: "aot" or "jit"."""
+    return "jit" if _package(package).jit else "aot"
+
+
+def defined(package: str) -> dict[str, object]:
+    """Every kernel of ``package`` imported so far: its name, and ``Kernel`` or numba's
+    dispatcher."""
+    return dict(_package(package).defined)
