@@ -12,12 +12,13 @@ import numpy as np
 import pytest
 
 from staticmap.kernels import extension, mode
-from staticmap.kernels.types import call_key, numba_key, value_key
+from staticmap.kernels.types import any_layout_key, call_key, numba_key, value_key
 
 ROOT = Path(__file__).resolve().parents[1]
 KITTI360 = ROOT.parent / "shared" / "data" / "kitti360_drive"
 
 VALUES = [np.zeros(3, np.float32), np.zeros((2, 3), np.int64), np.zeros((2, 3), np.float32).T,
+          np.zeros((4, 3))[::2], np.zeros(5)[::2], np.zeros((1, 3), np.float32),
           np.zeros(4, bool), np.zeros(2, np.uint8), np.zeros((1, 2, 3, 4), np.int32),
           np.float32(0.5), np.int64(3), np.uint64(7), 3, 0.25, True, np.bool_(False)]
 
@@ -29,7 +30,8 @@ def test_argument_keys_match_numba_types():
 
     for value in VALUES:
         assert value_key(value) == numba_key(numba.typeof(value)), value
-    assert call_key((np.zeros(3), None)) == ("f8[1]", None)  # nothing compiled takes None
+    assert call_key((np.zeros(3), None)) == ("f8[1C]", None)  # nothing compiled takes None
+    assert any_layout_key(("f4[2F]", "i8", "u1[1C]")) == ("f4[2A]", "i8", "u1[1A]")
 
 
 def test_a_changed_kernel_source_makes_the_extension_stale(tmp_path, monkeypatch):

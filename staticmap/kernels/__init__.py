@@ -21,7 +21,7 @@ import os
 from collections.abc import Callable
 
 from staticmap.kernels.extension import Extension, find_extension
-from staticmap.kernels.types import call_key
+from staticmap.kernels.types import any_layout_key, call_key
 
 logger = logging.getLogger(__name__)
 
@@ -42,7 +42,8 @@ class Kernel:
 
     def __call__(self, *args):
         if self.jit is None:
-            compiled = self._compiled.get(call_key(args))
+            key = call_key(args)
+            compiled = self._compiled.get(key) or self._compiled.get(any_layout_key(key))
             if compiled is not None:
                 return compiled(*args)
             logger.debug("kernels: %s%s was not compiled ahead of time; %s uses numba's JIT "

@@ -17,27 +17,26 @@ from pathlib import Path
 
 from staticmap.kernels import defined
 from staticmap.kernels.extension import RECORD, folders, machine, source_hashes
-from staticmap.kernels.types import any_layout, numba_key
+from staticmap.kernels.types import any_layout_key, compiled_type, numba_key
 
 logger = logging.getLogger(__name__)
 
 
 def compiled_versions(package: str) -> dict[str, list[tuple[tuple, object]]]:
-    """Per kernel of ``package`` that has run: (argument key, numba signature) of each version."""
+    """Per kernel of ``package`` that has run: (argument key, numba signature) of each version
+    to compile: each that ran, in its layouts and in any layout."""
     versions = {}
     for name, dispatcher in defined(package).items():
         dispatcher = getattr(dispatcher, "jit", None) or dispatcher
-        seen, kept = set(), []
+        kept: dict[tuple, object] = {}
         for arguments in getattr(dispatcher, "signatures", []):
-            key = tuple(numba_key(argument) for argument in arguments)
-            if key in seen:  # two layouts of one array type: one 'A' version serves both
-                continue
-            seen.add(key)
             result = dispatcher.overloads[arguments].signature.return_type
-            signature = result(*map(any_layout, arguments))
-            kept.append((key, signature))
+            key = tuple(numba_key(argument) for argument in arguments)
+            for layouts_key, any_layout in ((key, False), (any_layout_key(key), True)):
+                kept.setdefault(layouts_key, result(*(compiled_type(argument, any_layout)
+                                                      for argument in arguments)))
         if kept:
-            versions[name] = kept
+            versions[name] = list(kept.items())
     return versions
 
 
