@@ -122,11 +122,20 @@ def test_a_call_with_types_not_compiled_switches_to_the_jit():
 
 KERNEL_MODULE = '''
 import numpy as np
-from staticmap.kernels import kernel
+from staticmap.kernels import intrinsic, kernel
+
+@intrinsic
+def fma(typingctx, a, b, c):
+    from numba import types
+
+    def codegen(context, builder, signature, args):
+        return builder.fma(*args)
+
+    return types.float32(types.float32, types.float32, types.float32), codegen
 
 @kernel
 def _half(x):
-    return x * np.float32(0.5)
+    return fma(x, np.float32(0.5), np.float32(0.0))
 
 @kernel
 def halves(values, out):
@@ -140,8 +149,9 @@ import sys, numpy as np
 from staticmap.kernels import mode
 from kdemo.loops import halves
 values = np.arange(5, dtype=np.float32)
-total = halves(values, np.empty(5, np.float32))
-if len(sys.argv) > 1:
+out_type = np.float64 if "float64" in sys.argv else np.float32  # float64: not compiled
+total = halves(values, np.empty(5, out_type))
+if "compile" in sys.argv:
     from staticmap.kernels.compile import compile_package
     compile_package("kdemo")
 print(mode("kdemo"), "numba" in sys.modules, float(total))
@@ -151,7 +161,8 @@ print(mode("kdemo"), "numba" in sys.modules, float(total))
 @pytest.mark.slow
 def test_compile_a_package_ahead_of_time(tmp_path):
     """The versions that ran with the JIT become the extension; a new process uses it without
-    numba, with the same result; an edit of the kernel's module makes it stale."""
+    numba, with the same result; a call with other types switches to the JIT (an intrinsic
+    included); an edit of the kernel's module makes the extension stale."""
     package = tmp_path / "kdemo"
     package.mkdir()
     (package / "__init__.py").write_text("")
@@ -168,5 +179,6 @@ def test_compile_a_package_ahead_of_time(tmp_path):
     assert run("compile", jit=True) == ["jit", "True", "5.0"]
     assert (package / "_compiled" / extension.RECORD).is_file()
     assert run() == ["aot", "False", "5.0"]
+    assert run("float64") == ["jit", "True", "5.0"]  # the kernels and the intrinsic by numba
     (package / "loops.py").write_text(KERNEL_MODULE + "\n# edited\n")
     assert run() == ["jit", "True", "5.0"]

@@ -25,7 +25,7 @@ from staticmap.kernels.types import any_layout_key, call_key
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["kernel", "Kernel", "mode"]
+__all__ = ["intrinsic", "kernel", "Kernel", "mode"]
 
 
 class Kernel:
@@ -52,6 +52,20 @@ class Kernel:
         return self.jit(*args)
 
 
+class Intrinsic:
+    """A helper of kernels written in LLVM IR (``numba.extending.intrinsic``). While the
+    extension is used it is a placeholder: only kernels call it, and the extension holds them
+    compiled; numba's intrinsic is made when the package switches to the JIT."""
+
+    def __init__(self, function: Callable):
+        self.py_func = function
+        self.numba = None
+        self.__doc__, self.__name__ = function.__doc__, function.__name__
+
+    def __call__(self, *args):
+        raise TypeError(f"{self.__name__} is an intrinsic: only kernels call it")
+
+
 class _Package:
     """The kernels of one top-level package (``mambamos``, ``staticmap``) and how they run."""
 
@@ -59,6 +73,8 @@ class _Package:
         self.name = name
         self.kernels: list[Kernel] = []  # those the extension holds, while it is used
         self.defined: dict[str, object] = {}  # every kernel: name -> what ``kernel`` returned
+        self.intrinsics: list[Intrinsic] = []  # placeholders, while the extension is used
+        self.intrinsic_modules: set[str] = set()
         self.extension: Extension | None = None
         self.jit = os.environ.get("STATICMAP_KERNELS", "").lower() == "jit"
         if not self.jit:
@@ -84,18 +100,24 @@ class _Package:
         return _njit(function)
 
     def use_jit(self) -> None:
-        """numba's dispatchers for every kernel, in the modules' globals too: a JIT kernel
-        calls the others through its module's globals, which must be numba's then."""
+        """numba's dispatchers for every kernel (and numba's intrinsics), in the modules'
+        globals too: a JIT kernel calls the others through its module's globals."""
         import sys
+
+        from numba.extending import intrinsic as numba_intrinsic
 
         self.jit = True
         for wrapped in self.kernels:
             wrapped.jit = _njit(wrapped.py_func)
-        by_module = {wrapped.py_func.__module__ for wrapped in self.kernels}
-        for module in filter(None, (sys.modules.get(name) for name in by_module)):
+        for placeholder in self.intrinsics:
+            placeholder.numba = numba_intrinsic(placeholder.py_func)
+        modules = {wrapped.py_func.__module__ for wrapped in self.kernels} | self.intrinsic_modules
+        for module in filter(None, (sys.modules.get(name) for name in modules)):
             for attribute, value in list(vars(module).items()):
                 if isinstance(value, Kernel):
                     setattr(module, attribute, value.jit)
+                elif isinstance(value, Intrinsic):
+                    setattr(module, attribute, value.numba)
 
 
 def _njit(function: Callable):
@@ -119,9 +141,29 @@ def kernel(function: Callable):
     return _package(function.__module__).wrap(function)
 
 
+def intrinsic(function: Callable):
+    """``numba.extending.intrinsic``, or its placeholder while the extension is used. A kernel
+    module that calls one imports it from its module as a global (``from m import fma``)."""
+    package = _package(function.__module__)
+    package.intrinsic_modules.add(function.__module__)
+    if package.jit:
+        from numba.extending import intrinsic as numba_intrinsic
+
+        return numba_intrinsic(function)
+    placeholder = Intrinsic(function)
+    package.intrinsics.append(placeholder)
+    return placeholder
+
+
 def mode(package: str) -> str:
     """How ``package``'s kernels run in this process: "aot" or "jit"."""
     return "jit" if _package(package).jit else "aot"
+
+
+def source_modules(package: str) -> list[str]:
+    """The modules whose source the compiled kernels of ``package`` come from."""
+    found = _package(package)
+    return sorted({name.rpartition(".")[0] for name in found.defined} | found.intrinsic_modules)
 
 
 def defined(package: str) -> dict[str, object]:

@@ -15,7 +15,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from staticmap.kernels import defined
+from staticmap.kernels import defined, source_modules
 from staticmap.kernels.extension import RECORD, folders, machine, source_hashes
 from staticmap.kernels.types import any_layout_key, compiled_type, numba_key
 
@@ -71,8 +71,7 @@ def compile_package(package: str, folder: Path | None = None) -> Path:
         target = _writable([folder] if folder else folders(package))
         record = {"package": package, "module": name, "file": built.name,
                   "machine": machine(),
-                  "sources": source_hashes(package, sorted({k.rpartition(".")[0]
-                                                            for k in defined(package)})),
+                  "sources": source_hashes(package, source_modules(package)),
                   "exports": exports}
         (target / RECORD).unlink(missing_ok=True)  # no record: the old file is never read
         shutil.move(str(built), target / f".{built.name}.partial")
