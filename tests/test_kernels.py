@@ -182,3 +182,14 @@ def test_compile_a_package_ahead_of_time(tmp_path):
     assert run("float64") == ["jit", "True", "5.0"]  # the kernels and the intrinsic by numba
     (package / "loops.py").write_text(KERNEL_MODULE + "\n# edited\n")
     assert run() == ["jit", "True", "5.0"]
+
+
+@pytest.mark.skipif(not _compiled(), reason="no fresh compiled kernels here "
+                    "(staticmap compile-kernels)")
+def test_keyword_arguments_reach_the_compiled_function():
+    from mambamos.ops.voxelize import cell_bounds
+
+    coord = np.random.default_rng(0).random((50, 3), dtype=np.float32)
+    batch = np.zeros(50, np.int64)
+    assert np.array_equal(cell_bounds(coord, np.float32(0.25), batch, 1),
+                          cell_bounds(coord, np.float32(0.25), batch=batch, samples=1))

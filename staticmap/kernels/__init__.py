@@ -40,7 +40,11 @@ class Kernel:
         self.jit = None  # numba's dispatcher, once the package uses the JIT
         self.__doc__, self.__name__ = function.__doc__, function.__name__
 
-    def __call__(self, *args):
+    def __call__(self, *args, **keywords):
+        if keywords:  # the extension's functions take positions only
+            import inspect
+
+            args = inspect.signature(self.py_func).bind(*args, **keywords).args
         if self.jit is None:
             key = call_key(args)
             compiled = self._compiled.get(key) or self._compiled.get(any_layout_key(key))
