@@ -22,7 +22,15 @@ from staticmap.integrator.keys import _BITS, _OFFSET, pack_axes, unpack_axes
 class BlockSet:
     CHUNK_KEYS = 1 << 20  # keys packed into block keys at once (the sorted form's temporaries)
 
-    def __init__(self, keys: np.ndarray, bits: int = 3, max_cells: int = 1 << 27):
+    def __init__(self, keys: np.ndarray, bits: int = 3, max_cells: int = 1 << 27,
+                 word_starts: bool = False):
+        """``word_starts``: also ``self.word_starts``, per 8-slot word of the table the index in
+        ``keys`` (sorted and unique then) of the word's first key (0 where it holds none): the
+        keys of one aligned word (one block, x and y, 8 consecutive z) are consecutive in the
+        sorted keys, so a slot's key index is its word's start plus the slots of keys before
+        it in the word (int32, 0.5 byte a slot)."""
+        if word_starts and bits < 3:  # a word would span rows (other x or y)
+            raise ValueError("word_starts needs blocks of 8 voxels a side or more")
         self.bits = bits
         self.size = 1 << bits  # block edge in voxels
         self._coordinates: list[np.ndarray] | None = None  # per block number, on first use
@@ -50,7 +58,16 @@ class BlockSet:
                 [np.empty(0, np.int64)]))
             self.count = len(self.block_keys)
         self.table = np.zeros((self.count + 1) * self.size ** 3, bool)
-        _fill_table(keys, self.table, bits, *self.lookup())
+        starts = np.zeros(len(self.table) // 8 if word_starts else 0, np.int32)
+        _fill_table(keys, self.table, starts, bits, *self.lookup())
+        self.word_starts = starts if word_starts else None
+
+    def take_table(self) -> np.ndarray:
+        """The table as uint8 (1 where it holds a key, else 0), handed over in place: the
+        caller may write other values (per-slot states) into it, so the set answers no
+        ``contains`` from now on (its lookups, slots and word starts stay)."""
+        table, self.table = self.table.view(np.uint8), None
+        return table
 
     def _blocks(self, keys: np.ndarray) -> list[np.ndarray]:
         """Block coordinates of ``keys`` per axis (arithmetic shift: floor, also below zero)."""
@@ -150,10 +167,15 @@ def _mark_cells(keys, bits, low, padded, used):
 
 
 @njit(cache=True, nogil=True)
-def _fill_table(keys, table, bits, dense, low, padded, grid, block_keys, count):
-    for key in keys:
-        i, j, k = _unpacked(key)
-        table[_slot(i, j, k, bits, dense, low, padded, grid, block_keys, count)] = True
+def _fill_table(keys, table, starts, bits, dense, low, padded, grid, block_keys, count):
+    previous = -1  # the word of the key before
+    for n in range(len(keys)):
+        i, j, k = _unpacked(keys[n])
+        slot = _slot(i, j, k, bits, dense, low, padded, grid, block_keys, count)
+        table[slot] = True
+        if len(starts) and slot >> 3 != previous:  # sorted keys: a word's come together
+            starts[slot >> 3] = n
+            previous = slot >> 3
 
 
 @njit(cache=True, nogil=True)

@@ -27,7 +27,6 @@ from staticmap.integrator.guard import PersistenceGuard
 from staticmap.integrator.pages import PagedArray
 from staticmap.integrator.store import read_points
 from staticmap.integrator.tiles import FreeSpacePlan
-from staticmap.integrator.voxels import lookup_sorted
 
 CHUNK_SCANS = 2  # scans per claim: small, so the two processes end close together
 
@@ -121,15 +120,14 @@ class FreeSpaceCaster:
         while (chunk := claims.claim(len(self.plan.chunks))) is not None:
             group, positions = self.plan.chunk(chunk)
             self._enter(group)
-            occupied = self._members[0]
             for position in positions.tolist():
                 points, voxel = read_points(files[position])  # one scan, memory-mapped
                 origin = self.origins[position]
+                # The group's occupied voxels seen free: something was there, is not (this
+                # group's only: each guard cell is counted in one group).
                 seen = self.space.add_scan(origin, points, self.voxel_keys.gather(voxel),
                                            held_out[position])
-                if not held_out[position]:  # occupied voxels seen free: something was, is not
-                    # (this group's only: each guard cell is counted in one group)
-                    seen = seen[lookup_sorted(occupied, seen) >= 0]
+                if not held_out[position]:
                     self.guard.add_free(points, seen, self.config.voxel_size)
                 cast += 1
                 if progress is not None:

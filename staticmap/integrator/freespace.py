@@ -17,7 +17,8 @@ import numpy as np
 from staticmap.integrator.blocks import BlockSet
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.keys import AXIS_STEPS, X_SHIFT, neighbour_offsets
-from staticmap.integrator.rays import TRACKED, mark_free_space
+from staticmap.integrator.rays import cast_rays
+from staticmap.integrator.seen import OCCUPIED, clear_near, collect_seen, set_bit
 from staticmap.integrator.voxels import grown, lookup_sorted, with_room
 
 DILATE_CHUNK = 1 << 18  # input keys dilated at once: the copies of a whole map cost ~390 B a key
@@ -68,35 +69,37 @@ def _dilate(keys: np.ndarray, radius: int) -> np.ndarray:
 
 
 class FreeSpace:
-    def __init__(self, occupied_keys: np.ndarray, config: IntegratorConfig, cast: bool = True):
+    def __init__(self, occupied_keys: np.ndarray, config: IntegratorConfig, cast: bool = True,
+                 tracked: np.ndarray | None = None):
         """``cast`` False: only the tracked voxels and their tallies (to decide ``void`` from
-        tallies cast elsewhere), no block table."""
+        tallies cast elsewhere), no block table. ``tracked``: ``dilate(occupied_keys,
+        config.pose_error)`` when the caller has it (another process computed it)."""
         self.config = config
         self.occupied = occupied_keys  # key per voxel id
-        self.tracked = dilate(occupied_keys, config.pose_error)  # sorted
+        self.tracked = dilate(occupied_keys, config.pose_error) if tracked is None else tracked
         self.free_scans = np.zeros(len(self.tracked), np.int32)
         self.held_out_scans = np.zeros(len(self.tracked), np.int32)
         if cast:
-            self.blocks = BlockSet(self.tracked)  # tells tracked samples apart without a search
-            # A state per block-table slot (rays.TRACKED where it holds a tracked voxel): a
-            # scan's tracked samples are deduplicated by marking them SEEN, not by sorting
-            # (all TRACKED or 0 between scans).
-            self._state = self.blocks.table.view(np.uint8) * np.uint8(TRACKED)
+            # Tells tracked samples apart without a search; its word starts: slot -> tally.
+            self.blocks = BlockSet(self.tracked, word_starts=True)
+            # A state per block-table slot (rays.TRACKED where it holds a tracked voxel, plus
+            # seen.OCCUPIED where an occupied one): a scan's tracked samples are deduplicated
+            # by marking them SEEN, not by sorting (no slot SEEN between scans). In the table's
+            # own bytes (rays.TRACKED is 1, a True byte): no second byte a slot.
+            self._state = self.blocks.take_table()
+            set_bit(occupied_keys, self.blocks, self._state, OCCUPIED)
+            self._found = np.empty(len(occupied_keys), np.int32)  # a scan's seen occupied
 
     def add_scan(self, origin: np.ndarray, points: np.ndarray, hit_keys: np.ndarray,
                  held_out: bool = False) -> np.ndarray:
-        """Count the tracked voxels this scan's rays see free (not near its own hits), in the
-        held-out tally when ``held_out``; returns their keys."""
-        slots = mark_free_space(origin, points, self.config, self.blocks, self._state)
-        self._state[slots] = TRACKED
-        # Keys of the tracked voxels seen free, sorted: memory follows the voxels the scan
-        # sees, not its samples (a dense scan of millions of returns included).
-        seen = np.sort(self.blocks.slot_keys(slots))
-        seen = seen[lookup_sorted(dilate(hit_keys, self.config.pose_error), seen) < 0]
-        # Every key is tracked: one search per voxel, in key order (cache-friendly).
+        """Count the tracked voxels this scan's rays see free (not within d_p of its own
+        hits, ``hit_keys``), in the held-out tally when ``held_out``; returns the keys of the
+        occupied voxels among them (in no particular order: the guard's)."""
+        cast_rays(origin, points, self.config, self.blocks, self._state)
+        clear_near(hit_keys, self.config.pose_error, self.blocks, self._state)
         tally = self.held_out_scans if held_out else self.free_scans
-        tally[np.searchsorted(self.tracked, seen)] += 1
-        return seen
+        found = collect_seen(self._state, self.blocks.word_starts, tally, self._found)
+        return self.tracked[found]
 
     def void(self, held_out: bool = False) -> np.ndarray:
         """Per occupied voxel id: seen through by enough scans, with a seen-free neighbourhood

@@ -26,10 +26,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from staticmap.integrator.areas import AreaIndex
 from staticmap.integrator.config import PersistenceGuardConfig
-from staticmap.integrator.keys import unpack, voxel_keys
+from staticmap.integrator.keys import _BITS, _OFFSET, unpack, voxel_keys
 from staticmap.integrator.pages import PagedArray
 
 CELL_AREA_BITS = 8  # areas of 256 cells: 76.8 m with 0.3 m cells
@@ -93,10 +94,12 @@ class PersistenceGuard:
         """Count the cells a scan saw into (voxels of them seen free) without hitting them."""
         if len(self.free_scans) < len(self.cells):
             self.free_scans = np.zeros(len(self.cells), np.int32)
-        seen = self.cell_of_voxels(seen_keys, voxel_size)
-        hit = self.cells.lookup(self.cell_keys(world_points))
-        seen = np.setdiff1d(seen[seen >= 0], hit)  # unique; a hit cell counts as hit
-        self.free_scans[seen] += 1
+        # In cell keys (the few seen cells, sorted and unique), then ids: the scan's points
+        # are only tested against them, not looked up in the index (a hit cell counts as hit).
+        seen = np.unique(self.cell_keys((unpack(seen_keys) + 0.5) * voxel_size))
+        seen = seen[~_hit(np.asarray(world_points), self._edges, seen)]
+        seen = self.cells.lookup(seen)
+        self.free_scans[seen[seen >= 0]] += 1
 
     def cell_keys(self, points: np.ndarray) -> np.ndarray:
         """Key of the guard cell of each point (world frame, metres)."""
@@ -147,3 +150,19 @@ class PersistenceGuard:
                          & (span[:, 0] >= config.min_span) & (span[:, 1] >= config.min_travel))
         result[known] &= self.viewpoint_change(cell, cell_keys) >= config.min_viewpoint_change
         return result
+
+
+@njit(cache=True, nogil=True)
+def _hit(points, edges, cells):
+    """Whether a point falls in each of ``cells`` (sorted cell keys): ``cell_keys`` of every
+    point in float64 as numpy computes it, then a binary search of the cells."""
+    hit = np.zeros(len(cells), np.bool_)
+    for n in range(len(points) if len(cells) else 0):
+        i = np.int64(np.floor(np.float64(points[n, 0]) / edges[0]))
+        j = np.int64(np.floor(np.float64(points[n, 1]) / edges[1]))
+        k = np.int64(np.floor(np.float64(points[n, 2]) / edges[2]))
+        key = ((i + _OFFSET) << (2 * _BITS)) | ((j + _OFFSET) << _BITS) | (k + _OFFSET)
+        at = np.searchsorted(cells, key)
+        if at < len(cells) and cells[at] == key:
+            hit[at] = True
+    return hit

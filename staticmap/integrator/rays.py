@@ -44,14 +44,21 @@ def rays_of(origin: np.ndarray, points: np.ndarray,
     return (origin / voxel).astype(np.float32), unit, counts
 
 
-def mark_free_space(origin: np.ndarray, points: np.ndarray, config: IntegratorConfig,
-                    blocks: BlockSet, state: np.ndarray) -> np.ndarray:
-    """Set ``state[slot]`` (uint8 per ``blocks.table`` slot: ``TRACKED`` where the table holds
-    a voxel, else 0, no slot ``SEEN``) to ``SEEN`` for every tracked voxel a free-space sample
-    of this scan falls in; returns those slots, sorted (the caller sets them back)."""
+def cast_rays(origin: np.ndarray, points: np.ndarray, config: IntegratorConfig,
+              blocks: BlockSet, state: np.ndarray) -> None:
+    """Set the ``SEEN`` bit of ``state[slot]`` (uint8 per ``blocks.table`` slot: with the
+    ``TRACKED`` bit where the table holds a voxel, else 0; other bits are left as they are)
+    for every tracked voxel a free-space sample of this scan falls in."""
     origin_voxels, unit, counts = rays_of(origin, points, config)
     _mark(origin_voxels, unit, counts, np.float32(config.ray_step), state, blocks.bits,
           *blocks.lookup())
+
+
+def mark_free_space(origin: np.ndarray, points: np.ndarray, config: IntegratorConfig,
+                    blocks: BlockSet, state: np.ndarray) -> np.ndarray:
+    """``cast_rays`` on states that are ``TRACKED`` or 0; returns the slots it turned ``SEEN``,
+    sorted (the caller sets them back)."""
+    cast_rays(origin, points, config, blocks, state)
     return np.flatnonzero(state == SEEN)  # one pass over 1 byte a slot: cheaper than a list
 
 
