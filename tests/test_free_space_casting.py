@@ -74,3 +74,19 @@ def test_two_casters_sharing_the_chunks_give_the_one_caster_result(tmp_path):
     np.testing.assert_array_equal(alone.guard.free_scans, shared.guard.free_scans)
     np.testing.assert_array_equal(alone.guarded, shared.guarded)
     assert alone.void.any() and alone.held_out_count == shared.held_out_count == 3
+
+
+def test_the_second_caster_reads_the_group_table_the_first_built(tmp_path, monkeypatch):
+    from staticmap.integrator.freespace import FreeSpace
+
+    loaded, with_table = [], FreeSpace.with_table
+    monkeypatch.setattr(FreeSpace, "with_table",
+                        classmethod(lambda cls, *args: loaded.append(args[0]) or with_table(*args)))
+    alone = _integrated(tmp_path / "a")
+    assert not loaded  # one process: no table is written
+    shared = _integrated(tmp_path / "b", _Helper())
+    assert len(loaded) == 1  # one group, built by one caster, read by the other
+    np.testing.assert_array_equal(alone.void, shared.void)
+    np.testing.assert_array_equal(alone.held_out_void, shared.held_out_void)
+    np.testing.assert_array_equal(alone.guard.free_scans, shared.guard.free_scans)
+    assert not list((tmp_path / "b").rglob("*table*"))  # removed by ``finish``

@@ -85,6 +85,7 @@ class FreeSpaceCaster:
                    voxel_keys: PagedArray) -> Path:
         """What another process needs to build the same caster (``from_setup``); the keys'
         pages are read from their folder (``voxel_keys.flush()`` first)."""
+        plan.shared = True  # both processes' casters leave each group's table to the other
         with open(path, "wb") as handle:
             pickle.dump((config, index, guard, origins, plan, voxel_keys), handle,
                         protocol=pickle.HIGHEST_PROTOCOL)
@@ -102,7 +103,20 @@ class FreeSpaceCaster:
         self._spill()
         self._members = self.plan.members(self.index, group)
         self.index.release()  # the group's keys are out: the areas' memory goes to the group
-        self.space, self.group = FreeSpace(self._members[0], self.config), group
+        self.space, self.group = self._free_space(group, self._members[0]), group
+
+    def _free_space(self, group: int, keys: np.ndarray) -> FreeSpace:
+        """The group's FreeSpace; with two processes casting, its table goes to the plan's
+        folder once, and the process that comes second reads it instead of building it (the
+        labeler process, joining after its labels: 0.5 CPU s of set-up at 2.9 M tracked
+        voxels, a build's first group)."""
+        path = self._file(group, "table", "pkl")
+        if self.plan.shared and path.exists():  # written whole (atomic_open) or not at all
+            return FreeSpace.with_table(path, keys, self.config)
+        space = FreeSpace(keys, self.config)
+        if self.plan.shared:
+            space.save_table(path)
+        return space
 
     def _spill(self) -> None:
         if self.space is not None:
@@ -110,8 +124,10 @@ class FreeSpaceCaster:
                      held_out=self.space.held_out_scans)
         self.space = self.group = self._members = None
 
-    def _file(self, group: int, tag: str) -> Path:
-        return self.plan.folder / f"free_space_group{group:05d}_{tag}.npz"
+    def _file(self, group: int, tag: str, suffix: str = "npz") -> Path:
+        """A file of the group's in the plan's folder: a caster's tallies (``tag``: the
+        caster's), or the group's table (``tag`` "table")."""
+        return self.plan.folder / f"free_space_group{group:05d}_{tag}.{suffix}"
 
     def cast(self, files: list[Path], held_out: list[bool], claims: LocalClaims,
              progress=None) -> int:
@@ -159,6 +175,7 @@ class FreeSpaceCaster:
                     space.free_scans += other["free"]
                     space.held_out_scans += other["held_out"]
                 path.unlink()
+            self._file(group, "table", "pkl").unlink(missing_ok=True)
             void.scatter(ids, space.void())
             if held_out_void is not None:
                 held_out_void.scatter(ids, space.void(held_out=True))

@@ -12,8 +12,12 @@ their rays give a label-free ghost estimate of the map the other scans' rays cle
 
 from __future__ import annotations
 
+import pickle
+from pathlib import Path
+
 import numpy as np
 
+from staticmap.atomic import atomic_open
 from staticmap.integrator.blocks import BlockSet
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.keys import AXIS_STEPS, X_SHIFT, neighbour_offsets
@@ -89,6 +93,25 @@ class FreeSpace:
             self._state = self.blocks.take_table()
             set_bit(occupied_keys, self.blocks, self._state, OCCUPIED)
             self._found = np.empty(len(occupied_keys), np.int32)  # a scan's seen occupied
+
+    def save_table(self, path: Path) -> None:
+        """The tracked keys and the block table with its states (no scan cast yet), for
+        another process's FreeSpace of the same voxels (``with_table``)."""
+        with atomic_open(path, "wb") as handle:
+            pickle.dump((self.tracked, self.blocks, self._state), handle,
+                        protocol=pickle.HIGHEST_PROTOCOL)
+
+    @classmethod
+    def with_table(cls, path: Path, occupied_keys: np.ndarray, config: IntegratorConfig
+                   ) -> FreeSpace:
+        """The FreeSpace of ``occupied_keys`` from ``save_table``'s file: no dilation, no
+        table to build (about 0.02 against 0.5 CPU s for 2.9 M tracked voxels)."""
+        with open(path, "rb") as handle:
+            tracked, blocks, state = pickle.load(handle)
+        space = cls(occupied_keys, config, cast=False, tracked=tracked)
+        space.blocks, space._state = blocks, state
+        space._found = np.empty(len(occupied_keys), np.int32)
+        return space
 
     def add_scan(self, origin: np.ndarray, points: np.ndarray, hit_keys: np.ndarray,
                  held_out: bool = False) -> np.ndarray:

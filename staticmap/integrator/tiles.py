@@ -38,6 +38,7 @@ class FreeSpacePlan:
     def __init__(self, config: IntegratorConfig, index: AreaIndex, guard: PersistenceGuard,
                  origins: np.ndarray, folder: Path, chunk_scans: int):
         self.folder = Path(folder)  # where each process leaves the tallies of its groups
+        self.shared = False  # another process casts too (``FreeSpaceCaster.save_setup``)
         self.config, self.guard = config, guard
         tiles, counts, self.area_tiles = self._count_tiles(index, config, guard)
         groups_of_tiles = _group(tiles, counts, config.free_space_tile_voxels)
