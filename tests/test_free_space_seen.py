@@ -91,3 +91,22 @@ def test_scans_count_as_the_former_path_counted_on_real_scans(tmp_path):
     np.testing.assert_array_equal(old.held_out_scans, new.held_out_scans)
     assert guards[0].free_scans.sum() > 100
     np.testing.assert_array_equal(guards[0].free_scans, guards[1].free_scans)
+
+
+def test_compiled_rays_equal_numpys_bit_for_bit():
+    from staticmap.datasets import open_sequence
+    from staticmap.integrator.rays import compiled_rays, rays_of
+
+    rng = np.random.default_rng(4)
+    points = [sequence_points.astype(np.float32) for sequence_points in
+              (open_sequence(require_kitti360())[k].points for k in (0, 17))]
+    points.append(rng.normal(size=(5000, 3)).astype(np.float32) * 40)
+    points[-1][:10] = np.nan  # unusable rays, as numpy drops them
+    for config in (IntegratorConfig(), IntegratorConfig(ray_stride=3, ray_step=0.6,
+                                                        sensor_noise=0.0, voxel_size=0.2)):
+        for scan in points:
+            origin = np.array([1.3, -0.7, 1.9])
+            expected, got = rays_of(origin, scan, config), compiled_rays(origin, scan, config)
+            for a, b in zip(expected, got):
+                assert a.dtype == b.dtype
+                np.testing.assert_array_equal(a, b)

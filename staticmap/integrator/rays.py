@@ -6,7 +6,8 @@ Samples are spaced ``ray_step`` voxels apart. Work is in voxel units, float32, p
 sample's voxel is floor(origin + direction * t) with t = (s + 0.5) * step, each operation
 rounded to float32 as numpy rounds it (numba fuses no multiply-add by default), so the voxels
 are those of the former numpy chunks bit for bit (``benchmarks/check_free_space.py`` keeps
-that form as its reference).
+that form as its reference). The rays themselves (unit directions, samples per ray) are
+computed in a compiled pass too (``compiled_rays``), bit for bit numpy's ``rays_of``.
 
 Each sample looks up its block's number (``BlockSet``; once per block the ray enters, as
 consecutive samples mostly share it) and turns its slot's state from ``TRACKED`` to ``SEEN``;
@@ -44,22 +45,59 @@ def rays_of(origin: np.ndarray, points: np.ndarray,
     return (origin / voxel).astype(np.float32), unit, counts
 
 
+def compiled_rays(origin: np.ndarray, points: np.ndarray,
+                  config: IntegratorConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``rays_of`` in one compiled pass, bit for bit (the same float64 operations in the same
+    order, the norm's sum as numpy's reduction adds: (x² + y²) + z²), without its five
+    temporaries of the scan's size."""
+    voxel = config.voxel_size
+    origin = np.asarray(origin, dtype=np.float64).reshape(3)
+    unit, counts = _rays(np.ascontiguousarray(points), config.ray_stride, origin, voxel,
+                         config.sensor_noise / voxel, config.free_space_range / voxel,
+                         config.ray_step)
+    return (origin / voxel).astype(np.float32), unit, counts
+
+
 def cast_rays(origin: np.ndarray, points: np.ndarray, config: IntegratorConfig,
               blocks: BlockSet, state: np.ndarray) -> None:
     """Set the ``SEEN`` bit of ``state[slot]`` (uint8 per ``blocks.table`` slot: with the
     ``TRACKED`` bit where the table holds a voxel, else 0; other bits are left as they are)
     for every tracked voxel a free-space sample of this scan falls in."""
-    origin_voxels, unit, counts = rays_of(origin, points, config)
+    origin_voxels, unit, counts = compiled_rays(origin, points, config)
     _mark(origin_voxels, unit, counts, np.float32(config.ray_step), state, blocks.bits,
           *blocks.lookup())
 
 
 def mark_free_space(origin: np.ndarray, points: np.ndarray, config: IntegratorConfig,
                     blocks: BlockSet, state: np.ndarray) -> np.ndarray:
-    """``cast_rays`` on states that are ``TRACKED`` or 0; returns the slots it turned ``SEEN``,
-    sorted (the caller sets them back)."""
-    cast_rays(origin, points, config, blocks, state)
+    """``cast_rays`` (with the rays of numpy's ``rays_of``: the reference form) on states that
+    are ``TRACKED`` or 0; returns the slots it turned ``SEEN``, sorted (the caller sets them
+    back)."""
+    origin_voxels, unit, counts = rays_of(origin, points, config)
+    _mark(origin_voxels, unit, counts, np.float32(config.ray_step), state, blocks.bits,
+          *blocks.lookup())
     return np.flatnonzero(state == SEEN)  # one pass over 1 byte a slot: cheaper than a list
+
+
+@njit(cache=True, nogil=True)
+def _rays(points, stride, origin, voxel, noise, reach, step):
+    unit = np.empty(((len(points) + stride - 1) // stride, 3), np.float32)
+    counts = np.empty(len(unit), np.int64)
+    used = 0
+    for p in range(0, len(points), stride):
+        x = (np.float64(points[p, 0]) - origin[0]) / voxel
+        y = (np.float64(points[p, 1]) - origin[1]) / voxel
+        z = (np.float64(points[p, 2]) - origin[2]) / voxel
+        norm = np.sqrt((x * x + y * y) + z * z)
+        length = norm - noise
+        if reach < length:  # np.minimum; a NaN length stays NaN (not usable)
+            length = reach
+        if length > step:
+            unit[used, 0], unit[used, 1] = np.float32(x / norm), np.float32(y / norm)
+            unit[used, 2] = np.float32(z / norm)
+            counts[used] = np.int64(np.floor(length / step))
+            used += 1
+    return unit[:used], counts[:used]
 
 
 @njit(cache=True, nogil=True)
