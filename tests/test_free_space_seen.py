@@ -26,11 +26,12 @@ from bench_free_space_cast import (  # noqa: E402
 )
 
 
-@pytest.mark.parametrize("max_cells", [1 << 27, 1])  # the dense grid and the sorted block keys
-def test_clearing_near_hits_equals_the_dilated_hit_filter(max_cells):
+# the dense grid and the sorted block keys; rows of two words (blocks of 16 voxels a side)
+@pytest.mark.parametrize("max_cells,bits", [(1 << 27, 3), (1, 3), (1 << 27, 4)])
+def test_clearing_near_hits_equals_the_dilated_hit_filter(max_cells, bits):
     rng = np.random.default_rng(7)
     tracked = np.unique(pack(rng.integers(-30, 30, (20000, 3))))  # across zero and many blocks
-    blocks = BlockSet(tracked, max_cells=max_cells)
+    blocks = BlockSet(tracked, bits=bits, max_cells=max_cells)
     for radius in (0, 1, 2):
         state = blocks.table.view(np.uint8) * np.uint8(TRACKED)
         seen = tracked[rng.random(len(tracked)) < 0.5]
@@ -43,6 +44,8 @@ def test_clearing_near_hits_equals_the_dilated_hit_filter(max_cells):
         assert 0 < len(expected) < len(seen)
         np.testing.assert_array_equal(left, expected)
         assert ((state == SEEN) | (state == blocks.table)).all()  # nothing else changed
+    with pytest.raises(ValueError):
+        clear_near(hits, 1, BlockSet(tracked, bits=2), state)
 
 
 def test_word_starts_give_each_slot_its_key_index():

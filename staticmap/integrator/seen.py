@@ -4,10 +4,11 @@ After the ray kernel (``rays.cast_rays``) the slots of the tracked voxels the sc
 in are ``SEEN``. Two compiled passes finish the scan:
 
 * ``clear_near``: the (2 d_p + 1)^3 neighbourhood of each of the scan's hit voxels goes back
-  from ``SEEN`` to ``TRACKED`` (a scan does not free voxels within d_p of its own hits), slot
-  by slot through the same block lookup as the rays, a row of the cube (along z, at most two
-  blocks) at a time; untracked slots (state 0) stay 0. This is the former "seen keys not in
-  dilate(hits)" filter exactly, without the dilation's 125 shifted copies and their merge.
+  from ``SEEN`` to ``TRACKED`` (a scan does not free voxels within d_p of its own hits): the
+  hits sorted, a z run of them as one box, one block lookup per block the box meets and one
+  masked uint64 per row of 8 slots; untracked slots (state 0) stay 0. This is the former
+  "seen keys not in dilate(hits)" filter exactly, without the dilation's 125 shifted copies
+  and their merge.
 * ``collect_seen``: one pass over the states, 8 slots (a uint64) at a time, skips the words with
   no seen slot; in the others each seen slot adds 1 to its tracked voxel's tally and turns back
   to ``TRACKED``. The tally index comes from ``BlockSet.word_starts`` (built with the table):
@@ -39,9 +40,11 @@ def set_bit(keys: np.ndarray, blocks: BlockSet, state: np.ndarray, bit: int) -> 
 
 def clear_near(hit_keys: np.ndarray, radius: int, blocks: BlockSet, state: np.ndarray) -> None:
     """Tracked voxels within ``radius`` (per axis) of any of ``hit_keys`` back to TRACKED."""
+    if blocks.bits < 3:  # rows of 8 slots or more: a row's part of a block is in one word
+        raise ValueError("clear_near needs blocks of 8 voxels a side or more")
     # Sorted: neighbouring hits come together (cache), duplicates and z runs are merged.
-    _clear_near(np.sort(np.asarray(hit_keys, np.int64)), radius, state, blocks.bits,
-                *blocks.lookup())
+    _clear_near(np.sort(np.asarray(hit_keys, np.int64)), radius, state.view(np.uint64),
+                blocks.bits, *blocks.lookup())
 
 
 def collect_seen(state: np.ndarray, starts: np.ndarray, tally: np.ndarray,
@@ -60,9 +63,44 @@ def _set_bit(keys, state, bit, bits, dense, low, padded, grid, block_keys, count
 
 
 @njit(cache=True, nogil=True)
-def _clear_near(hit_keys, radius, state, bits, dense, low, padded, grid, block_keys, count):
+def _seen_bytes(first, last):
+    """The seen bits of bytes ``first`` to ``last`` (0 to 7) of a uint64."""
+    ones = np.uint64(0xFFFFFFFFFFFFFFFF)
+    return ((ones >> np.uint64(8 * (7 - last))) & (ones << np.uint64(8 * first))) & _SEEN_WORD
+
+
+@njit(cache=True, nogil=True)
+def _clear_box(a0, a1, b0, b1, c0, c1, words, bits, dense, low, padded, grid, block_keys, count):
+    """The seen bit off on the voxels of the box [a0, a1] x [b0, b1] x [c0, c1] (``words``:
+    the states as uint64, 8 slots of a z row each): one block lookup per block the box meets
+    (2 x 2 x 2 at most for a cube narrower than a block), one word per row and block."""
     local = (1 << bits) - 1
-    keep = np.uint8(0xFF ^ _SEEN_BIT)
+    a = a0
+    while a <= a1:  # the box's part in one block along x, then the next block
+        a_stop = min(a1, a | local)
+        b = b0
+        while b <= b1:
+            b_stop = min(b1, b | local)
+            c = c0
+            while c <= c1:
+                c_stop = min(c1, c | local)
+                number = block_number(a >> bits, b >> bits, c >> bits, dense, low, padded, grid,
+                                      block_keys, count)
+                z0, z1 = c & local, c_stop & local
+                for x in range(a, a_stop + 1):
+                    for y in range(b, b_stop + 1):
+                        row = ((number << (3 * bits)) | ((x & local) << (2 * bits))
+                               | ((y & local) << bits)) >> 3  # its first word
+                        for w in range(z0 >> 3, (z1 >> 3) + 1):  # one word at bits = 3
+                            words[row + w] &= ~_seen_bytes(max(z0 - 8 * w, 0),
+                                                           min(z1 - 8 * w, 7))
+                c = c_stop + 1
+            b = b_stop + 1
+        a = a_stop + 1
+
+
+@njit(cache=True, nogil=True)
+def _clear_near(hit_keys, radius, words, bits, dense, low, padded, grid, block_keys, count):
     n = 0
     while n < len(hit_keys):
         # Sorted keys: a run of hits in one z column whose neighbourhoods touch along z is
@@ -76,18 +114,8 @@ def _clear_near(hit_keys, radius, state, bits, dense, low, padded, grid, block_k
                 break
             last = k
             n += 1
-        for a in range(i - radius, i + radius + 1):
-            for b in range(j - radius, j + radius + 1):
-                row = ((a & local) << (2 * bits)) | ((b & local) << bits)
-                c = first - radius
-                while c <= last + radius:  # the row's part in one block, then the next block
-                    stop = min(last + radius, c | local)
-                    number = block_number(a >> bits, b >> bits, c >> bits, dense, low, padded,
-                                          grid, block_keys, count)
-                    base = (number << (3 * bits)) | row
-                    for z in range(c, stop + 1):
-                        state[base | (z & local)] &= keep
-                    c = stop + 1
+        _clear_box(i - radius, i + radius, j - radius, j + radius, first - radius, last + radius,
+                   words, bits, dense, low, padded, grid, block_keys, count)
 
 
 @njit(cache=True, nogil=True)
