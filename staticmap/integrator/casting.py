@@ -169,7 +169,9 @@ class FreeSpaceCaster:
                 self.space = self.group = self._members = None
             else:
                 keys, ids = self.plan.members(self.index, group)
-                space = FreeSpace(keys, self.config, cast=False)
+                table = self._file(group, "table", "pkl")  # its tracked keys, when written
+                space = FreeSpace(keys, self.config, cast=False, tracked=(
+                    FreeSpace.saved_tracked(table) if table.exists() else None))
             for path in sorted(self.plan.folder.glob(self._file(group, "*").name)):
                 with np.load(path) as other:
                     space.free_scans += other["free"]

@@ -97,9 +97,15 @@ class FreeSpace:
     def save_table(self, path: Path) -> None:
         """The tracked keys and the block table with its states (no scan cast yet), for
         another process's FreeSpace of the same voxels (``with_table``)."""
-        with atomic_open(path, "wb") as handle:
-            pickle.dump((self.tracked, self.blocks, self._state), handle,
-                        protocol=pickle.HIGHEST_PROTOCOL)
+        with atomic_open(path, "wb") as handle:  # the keys first: ``saved_tracked`` stops there
+            pickle.dump(self.tracked, handle, protocol=pickle.HIGHEST_PROTOCOL)
+            pickle.dump((self.blocks, self._state), handle, protocol=pickle.HIGHEST_PROTOCOL)
+
+    @staticmethod
+    def saved_tracked(path: Path) -> np.ndarray:
+        """The tracked keys of ``save_table``'s file (for a FreeSpace that only decides)."""
+        with open(path, "rb") as handle:
+            return pickle.load(handle)
 
     @classmethod
     def with_table(cls, path: Path, occupied_keys: np.ndarray, config: IntegratorConfig
@@ -107,7 +113,8 @@ class FreeSpace:
         """The FreeSpace of ``occupied_keys`` from ``save_table``'s file: no dilation, no
         table to build (about 0.02 against 0.5 CPU s for 2.9 M tracked voxels)."""
         with open(path, "rb") as handle:
-            tracked, blocks, state = pickle.load(handle)
+            tracked = pickle.load(handle)
+            blocks, state = pickle.load(handle)
         space = cls(occupied_keys, config, cast=False, tracked=tracked)
         space.blocks, space._state = blocks, state
         space._found = np.empty(len(occupied_keys), np.int32)
