@@ -9,7 +9,9 @@ times per form, alternately: the former form (``reference_add_scan`` below: seen
 the scan's hits dilated and looked up, the tally by binary search, the guard's seen cells from
 the keys) and today's ``FreeSpaceCaster.cast``. Per form: the min over the repeats of the CPU
 seconds (``time.process_time``) of ``FreeSpace.__init__`` (per group) and of the casts (per
-scan), and whether both forms gave the same tallies (voxel and guard). The build stops there.
+scan), and whether both forms gave the same tallies (voxel and guard); then the set-up of the
+process that casts second (it reads the first one's table: ``FreeSpace.save_table`` and
+``with_table``). The build stops there.
 """
 
 from __future__ import annotations
@@ -150,6 +152,7 @@ def measure(integrator, repeat: int, command: str) -> None:
             best[name] = [min(best[name][0], setup), min(best[name][1], cast)]
             results[name] = (tallies, caster.guard.free_scans.copy())
             caster.space = caster.group = caster._members = None
+    shared = table_times(integrator, plan, repeat)
     (old_t, old_g), (new_t, new_g) = results.values()
     same = (len(old_t) == len(new_t) and all((a == b).all() for a, b in zip(old_t, new_t))
             and (old_g == new_g).all())
@@ -164,6 +167,27 @@ def measure(integrator, repeat: int, command: str) -> None:
     print("|---|---|---|")
     for name, (setup, cast) in best.items():
         print(f"| {name} | {setup / plan.count:.3f} | {cast / casts:.4f} |")
+    print(f"| today, the second process (``FreeSpace.with_table``; the first's "
+          f"``save_table`` {shared[0]:.3f}) | {shared[1]:.3f} | - |")
+
+
+def table_times(integrator, plan, repeat: int) -> tuple[float, float]:
+    """CPU s (min of ``repeat``) of writing group 0's table and of reading it back as the
+    second process does."""
+    keys, _ids = plan.members(integrator.index, 0)
+    integrator.index.release()
+    space = FreeSpace(keys, integrator.config)
+    path = integrator.work_dir / "bench_table.pkl"
+    save = load = np.inf
+    for _ in range(repeat):
+        start = time.process_time()
+        space.save_table(path)
+        save = min(save, time.process_time() - start)
+        start = time.process_time()
+        FreeSpace.with_table(path, keys, integrator.config)
+        load = min(load, time.process_time() - start)
+    path.unlink()
+    return save, load
 
 
 def main() -> None:
