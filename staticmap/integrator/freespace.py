@@ -111,7 +111,7 @@ class FreeSpace:
     def with_table(cls, path: Path, occupied_keys: np.ndarray, config: IntegratorConfig
                    ) -> FreeSpace:
         """The FreeSpace of ``occupied_keys`` from ``save_table``'s file: no dilation, no
-        table to build (about 0.02 against 0.5 CPU s for 2.9 M tracked voxels)."""
+        table to build (about 0.01 against 0.3-0.5 CPU s for 2.9 M tracked voxels)."""
         with open(path, "rb") as handle:
             tracked = pickle.load(handle)
             blocks, state = pickle.load(handle)
