@@ -23,12 +23,12 @@ import numpy as np
 from staticmap.labelers.config import LabelerConfig
 
 PARENT_CHECK_S = 1.0  # how often a waiting worker checks that the build is still there
-# Unclaimed free-space chunks the worker needs to find to join the pass. Its setup (the
-# caster, the tracked voxels and block table, numba and its cached ray kernel: 1.1-1.5 CPU s
-# on KITTI-360) is the casting of 8 scans (4 chunks of 0.3 s); with R chunks left the build
-# ends at (2R scans + setup) / 2 with the worker, at 2R scans alone, so joining pays from
-# R = 5 on (the build may still wait for the worker's last chunk).
-MIN_SHARED_CHUNKS = 5
+# Unclaimed free-space chunks the worker needs to find to join the pass. Its setup was 1.1-1.5
+# CPU s on KITTI-360 (numba and its cached ray kernel, the tracked voxels and block table):
+# 5 chunks. With the kernels compiled ahead of time and the table read from the build's file
+# (0.012 s) it is well under one chunk (2 scans, about 0.28 s): with R chunks left the build
+# ends at about (R chunks + setup) / 2 with the worker, at R alone, so it pays from R = 2.
+MIN_SHARED_CHUNKS = 2
 
 
 def next_message(channel):
