@@ -21,6 +21,7 @@ import numpy as np
 from staticmap.atomic import atomic_open
 from staticmap.integrator.keys import X_SHIFT
 from staticmap.integrator.residency import Residency
+from staticmap.integrator.unique import unique_inverse
 from staticmap.integrator.voxels import MAX_VOXELS, VoxelIndex
 
 AREA_BITS = 9  # 512 voxels: 51.2 m at 0.1 m, 154 m for the guard's 0.3 m cells
@@ -117,8 +118,13 @@ class AreaIndex(Residency):
 
     def insert(self, keys: np.ndarray) -> np.ndarray:
         """Voxel ids of ``keys``, new voxels (ids in ascending key order) for unseen keys."""
+        unique, inverse = unique_inverse(keys)
+        return self.insert_sorted(unique)[inverse]
+
+    def insert_sorted(self, unique: np.ndarray) -> np.ndarray:
+        """``insert`` of sorted distinct keys (``unique.distinct_keys``): the id of each."""
         self._changed(())  # a read-only copy cannot
-        unique, inverse = np.unique(np.asarray(keys, np.int64), return_inverse=True)
+        unique = np.asarray(unique, np.int64)
         ids = self.lookup(unique)
         new = np.flatnonzero(ids < 0)
         if self._count + len(new) > MAX_VOXELS:
@@ -128,7 +134,7 @@ class AreaIndex(Residency):
         for code, part in self._by_area(unique[new]):
             self._area(code, create=True).add(unique[new[part]], ids[new[part]])
             self._changed((code,))
-        return ids[inverse.reshape(-1)]
+        return ids
 
     def codes(self) -> list[int]:
         """Every area holding a voxel."""

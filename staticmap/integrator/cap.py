@@ -7,6 +7,13 @@ kept. Spread matters because the map is scored, and used, by the distance from a
 to its nearest map point: 8 points of one scan line cover a voxel worse than 8 in different
 sub-cells. Memory: one count and one bit mask per voxel, in pages (``PagedArray``): the pages
 of voxels the drive has left go to the work folder.
+
+``keep`` is one compiled pass over the scan's points in order (``_keep``), which keeps what the
+former sort-based form (``keep_sorted``, kept as the tests' reference) keeps: a point is the
+first of its sub-cell in the scan (a scratch mask per voxel says which sub-cells this scan has
+seen), its sub-cell is not used yet, and its voxel holds fewer than ``cap`` points; the counts
+and masks are updated in place (the unique, argsort and ``ufunc.at`` calls cost ~40 ms a
+64-beam scan, a third of ``add_scan``).
 """
 
 from __future__ import annotations
@@ -14,6 +21,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.pages import PagedArray
@@ -28,6 +36,8 @@ class VoxelCap:
         self.voxel_size = config.voxel_size
         self.point_count = PagedArray(np.int32, folder, "cap_count")  # points kept per voxel
         self.used = PagedArray(_MASKS.get(self.cells, np.uint8), folder, "cap_used")  # sub-cells
+        # per position of ``used``'s buffer: the sub-cells this scan has seen (zero between scans)
+        self._seen = np.zeros(0, np.uint64)
 
     def advance(self) -> None:
         """A scan is done: the pages it and its predecessors left idle go to disk."""
@@ -36,6 +46,20 @@ class VoxelCap:
 
     def keep(self, ids: np.ndarray, points: np.ndarray, voxels: int) -> np.ndarray:
         """Which points (voxel ``ids``) the map keeps; counts them. ``voxels``: the index size."""
+        self.point_count.resize(voxels)
+        self.used.resize(voxels)
+        # Positions of the ids in the resident buffers (pages brought in, marked changed: a
+        # superset of the pages the kept points change); the buffers after both calls.
+        count_at = self.point_count.positions(ids, write=True)
+        used_at = self.used.positions(ids, write=True) if self.cells else count_at[:0]
+        used = self.used.flat() if self.cells else np.zeros(0, np.uint64)
+        if len(self._seen) < len(used):
+            self._seen = np.zeros(len(used), np.uint64)
+        return _keep(np.asarray(points), float(self.voxel_size), int(self.cells), int(self.cap),
+                     self.point_count.flat(), count_at, used, used_at, self._seen)
+
+    def keep_sorted(self, ids: np.ndarray, points: np.ndarray, voxels: int) -> np.ndarray:
+        """``keep`` by sorting (the former form: the tests' reference)."""
         self.point_count.resize(voxels)
         self.used.resize(voxels)
         kept = np.ones(len(ids), bool)
@@ -76,3 +100,37 @@ class VoxelCap:
         fits = np.zeros(len(ids), bool)
         fits[order] = self.point_count.gather(sorted_ids) + rank < self.cap
         return fits
+
+
+@njit(cache=True, nogil=True)
+def _keep(points, voxel_size, cells, cap, count, count_at, used, used_at, seen):
+    """``VoxelCap.keep`` over the points in order: ``count[count_at[i]]`` and
+    ``used[used_at[i]]`` are point i's voxel's count and sub-cell mask (updated in place);
+    ``seen`` is zero before and after. The sub-cell as ``_sub_cells`` computes it."""
+    n = count_at.shape[0]
+    kept = np.zeros(n, np.bool_)
+    for i in range(n):
+        bit = np.uint64(0)
+        if cells:
+            cell = 0
+            for a in range(3):
+                scaled = np.float64(points[i, a]) / voxel_size
+                scaled = (scaled - np.floor(scaled)) * cells
+                cell = cell * cells + min(np.int64(scaled), cells - 1)
+            bit = np.uint64(1) << np.uint64(cell)
+            at = used_at[i]
+            if seen[at] & bit:  # not the first point of its sub-cell in this scan
+                continue
+            seen[at] |= bit
+            if np.uint64(used[at]) & bit:  # an earlier scan kept a point there
+                continue
+        if cap and count[count_at[i]] >= cap:
+            continue
+        kept[i] = True
+        count[count_at[i]] += 1
+        if cells:
+            used[used_at[i]] |= bit
+    if cells:
+        for i in range(n):
+            seen[used_at[i]] = 0
+    return kept

@@ -29,8 +29,10 @@ import numpy as np
 
 from staticmap.integrator.areas import AreaIndex
 from staticmap.integrator.config import PersistenceGuardConfig
-from staticmap.integrator.keys import unpack, voxel_keys
+from staticmap.integrator.keys import cell_keys as keys_of_cells
+from staticmap.integrator.keys import unpack
 from staticmap.integrator.pages import PagedArray
+from staticmap.integrator.unique import distinct_keys
 
 CELL_AREA_BITS = 8  # areas of 256 cells: 76.8 m with 0.3 m cells
 
@@ -72,7 +74,8 @@ class PersistenceGuard:
             self.odometer += float(np.linalg.norm(origin - self._origin))
         self._origin = origin
         before = len(self.cells)
-        cells = np.unique(self.cells.insert(self.cell_keys(world_points)))
+        # the ids of the distinct cells hit (not those of every point: no sort of them)
+        cells = self.cells.insert_sorted(distinct_keys(self.cell_keys(world_points)))
         for paged in self._paged()[1:]:
             paged.resize(len(self.cells))
         if self.scans >= len(self._states):
@@ -100,7 +103,7 @@ class PersistenceGuard:
 
     def cell_keys(self, points: np.ndarray) -> np.ndarray:
         """Key of the guard cell of each point (world frame, metres)."""
-        return voxel_keys(np.asarray(points, np.float64) / self._edges, 1.0)
+        return keys_of_cells(points, self._edges)  # floor(float64 point / edge), one loop
 
     def viewpoint_change(self, cell: np.ndarray, cell_keys: np.ndarray | None = None
                          ) -> np.ndarray:

@@ -1,6 +1,8 @@
 """Voxel keys: three signed 21-bit voxel coordinates packed into one int64.
 
 Packing is linear per axis, so the key of a neighbour is the key plus a constant offset.
+A scan's keys come from one compiled loop (``voxel_keys``: no (N, 3) float64 and int64
+temporaries), the same keys as ``pack(voxel_coordinates(...))`` bit for bit.
 """
 
 from __future__ import annotations
@@ -8,6 +10,7 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
+from numba import njit
 
 _BITS = 21
 _OFFSET = 1 << (_BITS - 1)
@@ -55,7 +58,36 @@ def unpack_axes(keys: np.ndarray) -> Axes:
 
 
 def voxel_keys(points: np.ndarray, voxel_size: float) -> np.ndarray:
-    return pack(voxel_coordinates(points, voxel_size))
+    """Keys of floor(point / voxel_size): ``pack(voxel_coordinates(points, voxel_size))``."""
+    return cell_keys(points, np.full(3, voxel_size, np.float64))
+
+
+def cell_keys(points: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Keys of floor(point / edge) per axis (``edges``: 3 cell sizes), each point's coordinates
+    in float64 as ``voxel_coordinates`` takes them; ValueError as ``pack`` raises it."""
+    points = np.asarray(points)
+    if points.dtype not in (np.float32, np.float64):
+        points = points.astype(np.float64)
+    keys, inside = _cell_keys(points.reshape(-1, 3), np.asarray(edges, np.float64))
+    if not inside:
+        raise ValueError(f"voxel coordinates beyond +-{_LIMIT} (the map is too large for the grid)")
+    return keys
+
+
+@njit(cache=True, nogil=True)
+def _cell_keys(points, edges):
+    """(keys, whether every coordinate fits 21 bits): float64 division, floor, pack."""
+    keys = np.empty(points.shape[0], np.int64)
+    inside = True
+    for i in range(points.shape[0]):
+        key = 0
+        for a in range(3):
+            c = np.int64(np.floor(np.float64(points[i, a]) / edges[a]))
+            if abs(c) > _LIMIT:
+                inside = False
+            key = (key << _BITS) | (c + _OFFSET)
+        keys[i] = key
+    return keys, inside
 
 
 def neighbour_offsets(radius: int, include_centre: bool = True) -> np.ndarray:

@@ -111,6 +111,16 @@ class PagedArray(Residency):
         state["_buffer"], state["_free"] = np.zeros((0, self.page), self.dtype), []
 
     # ``_flat`` first, the buffer after: bringing pages in may replace the buffer
+    def positions(self, ids: np.ndarray, write: bool = False) -> np.ndarray:
+        """Positions of ``ids`` in ``flat()`` (their pages resident; with ``write``, marked
+        changed), for a compiled loop that reads or updates them in place. Valid until the
+        next call that may bring pages in (any other of this array's calls)."""
+        return self._flat(ids, write)
+
+    def flat(self) -> np.ndarray:
+        """The resident buffer, flat (a view: what ``positions`` index)."""
+        return self._buffer.reshape(-1)
+
     def gather(self, ids: np.ndarray) -> np.ndarray:
         flat = self._flat(ids, write=False)
         return self._buffer.reshape(-1)[flat]

@@ -1,0 +1,144 @@
+"""CPU seconds of the build's own core in integration (``add_scan``) and in the tail after the
+free-space pass (the picture's panels, the maps and labels written), on the real KITTI-360 scans.
+
+Each code tree runs in its own subprocess (``PYTHONPATH=<tree>``), alternately, on the same scans
+and poses (``poses.txt`` of a build of that drive, ``--poses``), so a baseline archive and the
+working tree are measured in the same run. Per tree and round: every scan's ``add_scan`` timed
+with ``time.process_time`` (and its parts: the cap, the index, the guard, the store), then, after
+one free-space pass, the tail as the build runs it with a labeler process (which draws the
+picture): ``report_panels``, ``write_maps``, the label files. Min over the rounds. Run from the
+repository root:
+
+    python benchmarks/bench_integrate.py --poses <build>/poses.txt [--baseline /tmp/base] [--rounds 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from _common import machine
+
+DATA = Path("/work/shared/data/kitti360_drive")
+PARTS = {"cap.keep": ("cap", "keep"), "index.insert": ("index", "insert"),
+         "guard.add_scan": ("guard", "add_scan"), "store.write": ("store", "write")}
+
+
+def _timed(owner, name: str, totals: dict, label: str) -> None:
+    """Wrap ``owner.name`` (a bound method) so that its CPU seconds add up in ``totals``."""
+    method = getattr(owner, name)
+
+    def wrapper(*args, **kwargs):
+        start = time.process_time()
+        try:
+            return method(*args, **kwargs)
+        finally:
+            totals[label] = totals.get(label, 0.0) + time.process_time() - start
+
+    setattr(owner, name, wrapper)
+
+
+def child(args: argparse.Namespace) -> None:
+    """Time integration and the tail in this process (the tree is whatever imports here)."""
+    import numpy as np
+
+    import staticmap
+    from staticmap.build import outputs
+    from staticmap.build.config import BuildConfig
+    from staticmap.build.report import report_panels
+    from staticmap.datasets import open_sequence
+    from staticmap.integrator import VoxelMapIntegrator
+    from staticmap.io.kitti import read_kitti_poses
+
+    sequence = open_sequence(str(args.data))
+    poses = read_kitti_poses(args.poses)
+    config = BuildConfig().integrator
+    config = config.model_copy(update={"pose_error": config.estimated_pose_error})
+    scans = [sequence[k] for k in range(len(sequence))]
+    world = [scan.world_points(pose) for scan, pose in zip(scans, poses)]
+    zeros = [np.zeros(len(w), np.float32) for w in world]
+    result: dict = {"tree": str(Path(staticmap.__file__).parents[1]), "rounds": []}
+    for round_ in range(args.rounds):
+        with tempfile.TemporaryDirectory(dir=args.work) as work:
+            integrator = VoxelMapIntegrator(config, Path(work) / "scans", mos_threshold=0.0)
+            parts: dict = {}
+            for label, (owner, name) in PARTS.items():
+                _timed(getattr(integrator, owner), name, parts, label)
+            start = time.process_time()
+            for scan, points, log_odds in zip(scans, world, zeros):
+                integrator.add_scan(scan.index, points, poses[scan.index][:3, 3], log_odds,
+                                    scan.intensity, None, scan.timestamp)
+            parts["add_scan"] = time.process_time() - start
+            if round_ == args.rounds - 1 or args.tail_every_round:
+                integrator.integrate_free_space()
+                out = Path(work) / "out"
+                (out / "labels").mkdir(parents=True)
+                start = time.process_time()
+                streamed = integrator.streamed()
+                panels = report_panels(streamed, poses, 200_000)
+                parts["tail: picture panels"] = time.process_time() - start
+                start = time.process_time()
+                outputs.write_maps(out, streamed, ["run_id x"])
+                parts["tail: maps"] = time.process_time() - start
+                start = time.process_time()
+                for index, moving in integrator.scan_labels():
+                    outputs.write_scan_labels(out, index, outputs.scan_label_ids(moving))
+                parts["tail: labels"] = time.process_time() - start
+                parts["tail"] = sum(v for k, v in parts.items() if k.startswith("tail:"))
+                del panels
+            result["rounds"].append(parts)
+    print(json.dumps(result))
+
+
+def run_tree(tree: Path, args: argparse.Namespace) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", GLOG_minloglevel="2")
+    command = [sys.executable, __file__, "--child", "--rounds", str(args.rounds), "--data",
+               str(args.data), "--poses", str(args.poses), "--work", str(args.work)]
+    if args.tail_every_round:
+        command.append("--tail-every-round")
+    done = subprocess.run(command, env=env, capture_output=True, text=True, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--baseline", type=Path, help="another source tree to time alongside")
+    parser.add_argument("--baseline-title", default="baseline")
+    parser.add_argument("--poses", type=Path, required=True, help="poses.txt of a build")
+    parser.add_argument("--data", type=Path, default=DATA)
+    parser.add_argument("--rounds", type=int, default=3, help="rounds per process")
+    parser.add_argument("--processes", type=int, default=2, help="processes per tree")
+    parser.add_argument("--tail-every-round", action="store_true")
+    parser.add_argument("--work", type=Path, default=Path(tempfile.gettempdir()))
+    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.child:
+        child(args)
+        return
+    trees = ([(args.baseline_title, args.baseline)] if args.baseline else []) + [
+        ("this code", Path(__file__).resolve().parents[1])]
+    best: dict[str, dict[str, float]] = {title: {} for title, _ in trees}
+    for _ in range(args.processes):
+        for title, tree in trees:
+            for parts in run_tree(tree, args)["rounds"]:
+                for key, value in parts.items():
+                    best[title][key] = min(best[title].get(key, float("inf")), value)
+    print(f"machine: {machine()}")
+    print(f"command: python benchmarks/bench_integrate.py {' '.join(sys.argv[1:])}")
+    keys = [k for k in best[trees[-1][0]]]
+    print("| CPU s (min) | " + " | ".join(title for title, _ in trees) + " |")
+    print("|---|" + "---:|" * len(trees))
+    for key in keys:
+        print(f"| {key} | " + " | ".join(f"{best[t].get(key, float('nan')):.3f}"
+                                         for t, _ in trees) + " |")
+
+
+if __name__ == "__main__":
+    main()
