@@ -6,7 +6,8 @@ and poses (``poses.txt`` of a build of that drive, ``--poses``), so a baseline a
 working tree are measured in the same run. Per tree and round: every scan's ``add_scan`` timed
 with ``time.process_time`` (and its parts: the cap, the index, the guard, the store), then, after
 one free-space pass, the tail as the build runs it with a labeler process (which draws the
-picture): ``report_panels``, ``write_maps``, the label files. Min over the rounds. Run from the
+picture): ``report_panels``, then ``write_maps`` and the label files (one pass in this code,
+two in the former). The outputs of both trees are compared byte for byte. Min over the rounds. Run from the
 repository root:
 
     python benchmarks/bench_integrate.py --poses <build>/poses.txt [--baseline /tmp/base] [--rounds 3]
@@ -17,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -62,7 +64,9 @@ def child(args: argparse.Namespace) -> None:
     config = config.model_copy(update={"pose_error": config.estimated_pose_error})
     scans = [sequence[k] for k in range(len(sequence))]
     world = [scan.world_points(pose) for scan, pose in zip(scans, poses)]
-    zeros = [np.zeros(len(w), np.float32) for w in world]
+    # log-odds drawn once (seeded): about 7 % of the points flagged, so MOS and the guard work
+    rng = np.random.default_rng(0)
+    zeros = [rng.normal(-3.0, 2.0, len(w)).astype(np.float32) for w in world]
     result: dict = {"tree": str(Path(staticmap.__file__).parents[1]), "rounds": []}
     for round_ in range(args.rounds):
         with tempfile.TemporaryDirectory(dir=args.work) as work:
@@ -84,22 +88,32 @@ def child(args: argparse.Namespace) -> None:
                 panels = report_panels(streamed, poses, 200_000)
                 parts["tail: picture panels"] = time.process_time() - start
                 start = time.process_time()
-                outputs.write_maps(out, streamed, ["run_id x"])
-                parts["tail: maps"] = time.process_time() - start
-                start = time.process_time()
-                for index, moving in integrator.scan_labels():
-                    outputs.write_scan_labels(out, index, outputs.scan_label_ids(moving))
-                parts["tail: labels"] = time.process_time() - start
+                if hasattr(integrator, "labelled_chunks"):  # the maps and labels in one pass
+                    def chunks():
+                        for index, chunk, moving in integrator.labelled_chunks():
+                            outputs.write_scan_labels(out, index, outputs.scan_label_ids(moving))
+                            yield chunk
+
+                    outputs.write_maps(out, streamed, ["run_id x"], chunks())
+                else:  # the former stage: the maps, then the labels in a second pass
+                    outputs.write_maps(out, streamed, ["run_id x"])
+                    for index, moving in integrator.scan_labels():
+                        outputs.write_scan_labels(out, index, outputs.scan_label_ids(moving))
+                parts["tail: write (maps, labels)"] = time.process_time() - start
                 parts["tail"] = sum(v for k, v in parts.items() if k.startswith("tail:"))
                 del panels
+                if args.keep is not None:  # what the tail wrote, for the parent's comparison
+                    shutil.copytree(out, args.keep, dirs_exist_ok=True)
             result["rounds"].append(parts)
     print(json.dumps(result))
 
 
-def run_tree(tree: Path, args: argparse.Namespace) -> dict:
+def run_tree(tree: Path, args: argparse.Namespace, keep: Path | None) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", GLOG_minloglevel="2")
     command = [sys.executable, __file__, "--child", "--rounds", str(args.rounds), "--data",
                str(args.data), "--poses", str(args.poses), "--work", str(args.work)]
+    if keep is not None:
+        command += ["--keep", str(keep)]
     if args.tail_every_round:
         command.append("--tail-every-round")
     done = subprocess.run(command, env=env, capture_output=True, text=True, check=True)
@@ -118,6 +132,7 @@ def main() -> None:
     parser.add_argument("--tail-every-round", action="store_true")
     parser.add_argument("--work", type=Path, default=Path(tempfile.gettempdir()))
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--keep", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
         child(args)
@@ -125,9 +140,11 @@ def main() -> None:
     trees = ([(args.baseline_title, args.baseline)] if args.baseline else []) + [
         ("this code", Path(__file__).resolve().parents[1])]
     best: dict[str, dict[str, float]] = {title: {} for title, _ in trees}
-    for _ in range(args.processes):
-        for title, tree in trees:
-            for parts in run_tree(tree, args)["rounds"]:
+    kept = Path(tempfile.mkdtemp(dir=args.work))
+    for process in range(args.processes):
+        for number, (title, tree) in enumerate(trees):
+            keep = kept / str(number) if process == 0 else None
+            for parts in run_tree(tree, args, keep)["rounds"]:
                 for key, value in parts.items():
                     best[title][key] = min(best[title].get(key, float("inf")), value)
     print(f"machine: {machine()}")
@@ -138,6 +155,14 @@ def main() -> None:
     for key in keys:
         print(f"| {key} | " + " | ".join(f"{best[t].get(key, float('nan')):.3f}"
                                          for t, _ in trees) + " |")
+    if len(trees) == 2:  # the tail's files of both trees, byte for byte
+        files = sorted(p.relative_to(kept / "0") for p in (kept / "0").rglob("*") if p.is_file())
+        differ = [str(f) for f in files if (kept / "0" / f).read_bytes()
+                  != (kept / "1" / f).read_bytes()]
+        same = len(files) == sum(1 for p in (kept / "1").rglob("*") if p.is_file())
+        print(f"tail outputs ({len(files)} files: maps, labels): "
+              + ("identical" if same and not differ else f"DIFFER: {differ or 'file lists'}"))
+    shutil.rmtree(kept, ignore_errors=True)
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -14,11 +15,13 @@ from staticmap.io.tum import write_tum_poses
 from staticmap.labels import MOVING_ID, STATIC_ID
 
 
-def write_maps(out: Path, result: MapResult | StreamedMap, comments: list[str] = ()) -> None:
+def write_maps(out: Path, result: MapResult | StreamedMap, comments: list[str] = (),
+               chunks: Iterable[MapResult] | None = None) -> None:
     """static_map.ply (the kept points) and raw_map.ply (everything), x y z intensity, written
     chunk by chunk (a streamed map: scan by scan) in one pass.
 
-    ``comments`` go into both headers (the build's run id and the map's origin)."""
+    ``comments`` go into both headers (the build's run id and the map's origin); ``chunks``:
+    the map's chunks where the caller reads them itself (the labels written on the way)."""
     def columns(chunk, mask):
         xyz = chunk.points[mask]
         return {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2],
@@ -28,7 +31,7 @@ def write_maps(out: Path, result: MapResult | StreamedMap, comments: list[str] =
     dtypes = dict.fromkeys(("x", "y", "z", "intensity"), np.float32)
     with PlyWriter(out / "raw_map.ply", dtypes, raw, comments) as raw_ply, \
             PlyWriter(out / "static_map.ply", dtypes, static, comments) as static_ply:
-        for chunk in map_chunks(result):
+        for chunk in map_chunks(result) if chunks is None else chunks:
             raw_ply.write(columns(chunk, slice(None)))
             static_ply.write(columns(chunk, chunk.static))
 

@@ -137,12 +137,9 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
                                         scan_truth(integrator, labelled),
                                         work_dir=integrator.work_dir)
         with times("write"):
-            outputs.write_maps(out, result, [f"run_id {run_id}", *origin_comments(origin)])
-            if config.output.labels:
-                for index, moving in integrator.scan_labels():
-                    # One entry per input point: dropped (NaN) points get label 0, unlabeled.
-                    labels = outputs.scan_label_ids(moving)
-                    outputs.write_scan_labels(out, index, kept.per_input_point(index, labels))
+            chunks = _labelled(out, integrator, kept) if config.output.labels else None
+            outputs.write_maps(out, result, [f"run_id {run_id}", *origin_comments(origin)],
+                               chunks)
             if config.output.format == "dynamicmap":
                 outputs.write_dynamicmap_output(out, result, config.output.method_name)
             write_config(config, out / "config.yaml")
@@ -231,6 +228,16 @@ def _picture(out: Path, result, poses: np.ndarray, max_points: int,
         plot_raster_panels(panels, out / "report.png")
     else:
         process.draw(plot_raster_panels, panels, out / "report.png")
+
+
+def _labelled(out: Path, integrator: VoxelMapIntegrator, kept: KeptPoints):
+    """The map's chunks, each scan's .label file written on the way (one read of the store
+    and one decision a scan for both)."""
+    for index, chunk, moving in integrator.labelled_chunks():
+        # One entry per input point: dropped (NaN) points get label 0, unlabeled.
+        labels = outputs.scan_label_ids(moving)
+        outputs.write_scan_labels(out, index, kept.per_input_point(index, labels))
+        yield chunk
 
 
 def _finish_labeler(process: LabelerProcess, times: StageTimer) -> None:

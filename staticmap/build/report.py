@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import resource
 import sys
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +20,7 @@ from staticmap.integrator.result import (
     HELD_OUT_SOURCE,
     MapResult,
     StreamedMap,
+    counted_chunks,
     map_chunks,
     map_counts,
     map_sizes,
@@ -113,10 +115,12 @@ def report_panels(result: MapResult, trajectory: np.ndarray, max_points: int) ->
     """What report.png draws (``build.picture.plot_raster_panels`` arguments: the raw map with
     removed points in red, and the clean map): small, so another process can draw it."""
     rng = np.random.default_rng(0)
-    pick = np.arange(map_sizes(result)[0])
+    # A streamed map knows its size before a pass: then one pass samples and counts
+    known = isinstance(result, StreamedMap) and result.raw_points is not None
+    pick = np.arange(result.raw_points if known else map_sizes(result)[0])
     if len(pick) > max_points:
         pick = np.sort(rng.choice(pick, max_points, replace=False))
-    points, moving = sample_points(result, pick)
+    points, moving = sample_points(result, pick, counted_chunks(result))
     counts = map_counts(result)
     after, before = counts["held_out_ghosts_after"], counts["held_out_ghosts_before"]
     seen = ("no scan held out" if after is None else
@@ -138,11 +142,12 @@ def report_panels(result: MapResult, trajectory: np.ndarray, max_points: int) ->
     return panels
 
 
-def sample_points(result: MapResult | StreamedMap, pick: np.ndarray
-                  ) -> tuple[np.ndarray, np.ndarray]:
-    """Points and moving flags at the sorted map positions ``pick``, gathered chunk by chunk."""
+def sample_points(result: MapResult | StreamedMap, pick: np.ndarray,
+                  chunks: Iterable[MapResult] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Points and moving flags at the sorted map positions ``pick``, gathered chunk by chunk
+    (``chunks``: the map's, as a consumer passes them, e.g. ``counted_chunks``)."""
     points, moving, start = [np.empty((0, 3), np.float32)], [np.empty(0, bool)], 0
-    for chunk in map_chunks(result):
+    for chunk in map_chunks(result) if chunks is None else chunks:
         stop = start + len(chunk.points)
         inside = pick[(pick >= start) & (pick < stop)] - start
         points.append(chunk.points[inside])

@@ -212,23 +212,47 @@ class VoxelMapIntegrator:
         self._check_labelled()
         if "guarded" not in self.flags:
             self.decide_guard()  # decided once, before any chunk
-        return StreamedMap(self._map_chunks, len(self.index), self.held_out_count)
+        return StreamedMap(self._map_chunks, len(self.index), self.held_out_count,
+                           raw_points=self.stored_points)
 
     def _map_chunks(self) -> Iterator[MapResult]:
         """Per scan: the raw map's points of that scan (under the cap) and their decision."""
+        for _index, chunk, _moving in self._decided(every_point=False):
+            yield chunk
+
+    def labelled_chunks(self) -> Iterator[tuple[int, MapResult, np.ndarray]]:
+        """Per scan: (index, the ``streamed()`` chunk, the moving flag of every point of the
+        scan): the map and the .label files from one read of the store and one decision."""
+        self._check_labelled()
+        if "guarded" not in self.flags:
+            self.decide_guard()
+        yield from self._decided(every_point=True)
+
+    def _decided(self, every_point: bool) -> Iterator[tuple[int, MapResult, np.ndarray | None]]:
+        """Per scan: its map chunk and, with ``every_point``, every point's moving flag. Each
+        flag is gathered once per scan (for the kept points, or for every point and then
+        indexed: the same values, elementwise)."""
         held_out = "held_out_void" in self.flags
-        for _index, data in self.scan_data():
+        for index, data in self.scan_data():
             kept = data["kept"]
-            voxel, log_odds = data["voxel"][kept], data["log_odds"][kept]
+            voxel, log_odds = data["voxel"], data["log_odds"]
+            if not every_point:
+                voxel, log_odds = voxel[kept], log_odds[kept]
+            void, guarded = self._void(voxel), self._guarded(voxel)
+            mos = (log_odds > self.mos_threshold) if self.config.use_mos else np.zeros(
+                len(voxel), bool)
+            moving = (mos & ~guarded) | void  # ``moving_points``
             held_out_void = self.flags.of("held_out_void", voxel) if held_out else None
-            yield MapResult(points=data["points"][kept], intensity=data["intensity"],
-                            moving=self.moving_points(log_odds, voxel),
-                            moving_gt=data["moving_gt"][kept], void=self._void(voxel),
-                            voxels=len(self.index),
-                            mos=(log_odds > self.mos_threshold) if self.config.use_mos
-                            else np.zeros(len(voxel), bool),
-                            guarded=self._guarded(voxel), held_out_void=held_out_void,
-                            held_out_scans=self.held_out_count, voxel=voxel)
+            every = moving if every_point else None
+            if every_point:
+                moving, void, guarded, mos, voxel = (a[kept] for a in (moving, void, guarded,
+                                                                       mos, voxel))
+                held_out_void = None if held_out_void is None else held_out_void[kept]
+            yield index, MapResult(points=data["points"][kept], intensity=data["intensity"],
+                                   moving=moving, moving_gt=data["moving_gt"][kept], void=void,
+                                   voxels=len(self.index), mos=mos, guarded=guarded,
+                                   held_out_void=held_out_void,
+                                   held_out_scans=self.held_out_count, voxel=voxel), every
 
     def scan_labels(self) -> Iterator[tuple[int, np.ndarray]]:
         """(scan index, moving flag of every point of the scan), for the per-scan .label files."""

@@ -39,10 +39,11 @@ class StreamedMap:
     """The map as per-scan ``MapResult`` chunks read back from disk on each ``chunks()``."""
 
     def __init__(self, chunks: Callable[[], Iterator[MapResult]], voxels: int,
-                 held_out_scans: int):
+                 held_out_scans: int, raw_points: int | None = None):
         self._chunks = chunks
         self.voxels = voxels
         self.held_out_scans = held_out_scans
+        self.raw_points = raw_points  # the points of every chunk, where known before a pass
         self.counts: dict | None = None  # ``map_counts``, once counted
 
     def chunks(self) -> Iterator[MapResult]:
@@ -76,11 +77,33 @@ def map_counts(result: MapResult | StreamedMap) -> dict:
         return dict(result.counts)
     totals: dict = {}
     for chunk in map_chunks(result):
-        counts = {"raw_points": len(chunk.points), "static_points": int(chunk.static.sum()),
-                  "removed_points": int(chunk.moving.sum()), **removal_evidence(chunk),
-                  **held_out_estimate(chunk), "free_space_conflicts_before": int(chunk.void.sum())}
-        for key, value in counts.items():  # None: no scan held out, in every chunk
-            totals[key] = None if value is None else totals.get(key, 0) + value
+        _add_counts(totals, chunk)
+    return _counted(result, totals)
+
+
+def counted_chunks(result: MapResult | StreamedMap) -> Iterable[MapResult]:
+    """``map_chunks``, counted on the way when the counts are not known yet: a consumer's pass
+    that also does ``map_counts``'s (which then reads nothing)."""
+    if not isinstance(result, StreamedMap) or result.counts is not None:
+        yield from map_chunks(result)
+        return
+    totals: dict = {}
+    for chunk in result.chunks():
+        _add_counts(totals, chunk)
+        yield chunk
+    _counted(result, totals)
+
+
+def _add_counts(totals: dict, chunk: MapResult) -> None:
+    counts = {"raw_points": len(chunk.points), "static_points": int(chunk.static.sum()),
+              "removed_points": int(chunk.moving.sum()), **removal_evidence(chunk),
+              **held_out_estimate(chunk), "free_space_conflicts_before": int(chunk.void.sum())}
+    for key, value in counts.items():  # None: no scan held out, in every chunk
+        totals[key] = None if value is None else totals.get(key, 0) + value
+
+
+def _counted(result: MapResult | StreamedMap, totals: dict) -> dict:
+    """The summed counts completed (kept on a streamed map)."""
     totals["held_out_scans"] = result.held_out_scans
     for key in ("held_out_ghosts_before", "held_out_ghosts_after"):
         totals.setdefault(key, None)
