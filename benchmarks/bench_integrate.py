@@ -28,8 +28,9 @@ from pathlib import Path
 from _common import machine
 
 DATA = Path("/work/shared/data/kitti360_drive")
-PARTS = {"cap.keep": ("cap", "keep"), "index.insert": ("index", "insert"),
-         "guard.add_scan": ("guard", "add_scan"), "store.write": ("store", "write")}
+# the parts of ``add_scan`` timed: label -> (attribute, method names, the first one it has)
+PARTS = {"cap.keep": ("cap", ("keep",)), "index.insert": ("index", ("insert_numbered", "insert")),
+         "guard.add_scan": ("guard", ("add_scan",)), "store.write": ("store", ("write",))}
 
 
 def _timed(owner, name: str, totals: dict, label: str) -> None:
@@ -72,8 +73,10 @@ def child(args: argparse.Namespace) -> None:
         with tempfile.TemporaryDirectory(dir=args.work) as work:
             integrator = VoxelMapIntegrator(config, Path(work) / "scans", mos_threshold=0.0)
             parts: dict = {}
-            for label, (owner, name) in PARTS.items():
-                _timed(getattr(integrator, owner), name, parts, label)
+            for label, (owner, names) in PARTS.items():
+                owner = getattr(integrator, owner)
+                name = next(name for name in names if hasattr(owner, name))
+                _timed(owner, name, parts, label)
             start = time.process_time()
             for scan, points, log_odds in zip(scans, world, zeros):
                 integrator.add_scan(scan.index, points, poses[scan.index][:3, 3], log_odds,
@@ -144,9 +147,13 @@ def main() -> None:
     for process in range(args.processes):
         for number, (title, tree) in enumerate(trees):
             keep = kept / str(number) if process == 0 else None
-            for parts in run_tree(tree, args, keep)["rounds"]:
+            rounds = run_tree(tree, args, keep)["rounds"]
+            for parts in rounds:
                 for key, value in parts.items():
                     best[title][key] = min(best[title].get(key, float("inf")), value)
+            # a process's first round loads the compiled kernels (numba) and warms the caches
+            first = "add_scan, a process's first round"
+            best[title][first] = min(best[title].get(first, float("inf")), rounds[0]["add_scan"])
     print(f"machine: {machine()}")
     print(f"command: python benchmarks/bench_integrate.py {' '.join(sys.argv[1:])}")
     keys = [k for k in best[trees[-1][0]]]

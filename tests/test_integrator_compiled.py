@@ -59,8 +59,9 @@ def test_cap_keep_equals_the_sort_based_form_scan_after_scan(tmp_path, cap, cell
     for _ in range(6):  # scans that revisit the same voxels
         points = street(rng, n=10_000, spread=3.0)
         ids = index.insert(voxel_keys(points, config.voxel_size))
-        kept = compiled.keep(ids, points, len(index))
+        # numbered by the caller or by ``keep`` itself (another numbering: the same points)
+        numbered = np.unique(ids, return_inverse=True) if cells % 2 else None
+        kept = compiled.keep(ids, points, len(index), numbered)
         assert (kept == reference.keep_sorted(ids, points, len(index))).all()
     assert (compiled.point_count.to_array() == reference.point_count.to_array()).all()
     assert (compiled.used.to_array() == reference.used.to_array()).all()
-    assert not compiled._seen.any()  # the scratch mask is clear between scans

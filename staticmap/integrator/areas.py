@@ -118,8 +118,14 @@ class AreaIndex(Residency):
 
     def insert(self, keys: np.ndarray) -> np.ndarray:
         """Voxel ids of ``keys``, new voxels (ids in ascending key order) for unseen keys."""
+        _, ids, inverse = self.insert_numbered(keys)
+        return ids[inverse]
+
+    def insert_numbered(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``insert``, as (the sorted distinct keys, their ids, each key's position among
+        them): the ids of ``keys`` are ``ids[inverse]``."""
         unique, inverse = unique_inverse(keys)
-        return self.insert_sorted(unique)[inverse]
+        return unique, self.insert_sorted(unique), inverse
 
     def insert_sorted(self, unique: np.ndarray) -> np.ndarray:
         """``insert`` of sorted distinct keys (``unique.distinct_keys``): the id of each."""

@@ -10,8 +10,8 @@ of voxels the drive has left go to the work folder.
 
 ``keep`` is one compiled pass over the scan's points in order (``_keep``), which keeps what the
 former sort-based form (``keep_sorted``, kept as the tests' reference) keeps: a point is the
-first of its sub-cell in the scan (a scratch mask per voxel says which sub-cells this scan has
-seen), its sub-cell is not used yet, and its voxel holds fewer than ``cap`` points; the counts
+first of its sub-cell in the scan (a mask per distinct voxel of the scan says which sub-cells
+it has seen), its sub-cell is not used yet, and its voxel holds fewer than ``cap`` points; the counts
 and masks are updated in place (the unique, argsort and ``ufunc.at`` calls cost ~40 ms a
 64-beam scan, a third of ``add_scan``).
 """
@@ -25,6 +25,7 @@ from numba import njit
 
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.pages import PagedArray
+from staticmap.integrator.unique import unique_inverse
 
 _MASKS = {1: np.uint8, 2: np.uint8, 3: np.uint32, 4: np.uint64}  # cap_cells -> bits per voxel
 
@@ -36,27 +37,28 @@ class VoxelCap:
         self.voxel_size = config.voxel_size
         self.point_count = PagedArray(np.int32, folder, "cap_count")  # points kept per voxel
         self.used = PagedArray(_MASKS.get(self.cells, np.uint8), folder, "cap_used")  # sub-cells
-        # per position of ``used``'s buffer: the sub-cells this scan has seen (zero between scans)
-        self._seen = np.zeros(0, np.uint64)
 
     def advance(self) -> None:
         """A scan is done: the pages it and its predecessors left idle go to disk."""
         self.point_count.advance()
         self.used.advance()
 
-    def keep(self, ids: np.ndarray, points: np.ndarray, voxels: int) -> np.ndarray:
-        """Which points (voxel ``ids``) the map keeps; counts them. ``voxels``: the index size."""
+    def keep(self, ids: np.ndarray, points: np.ndarray, voxels: int,
+             numbered: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+        """Which points (voxel ``ids``) the map keeps; counts them. ``voxels``: the index size;
+        ``numbered``: (the scan's distinct ids, each point's position among them), where the
+        caller has them (``AreaIndex.insert_numbered``)."""
         self.point_count.resize(voxels)
         self.used.resize(voxels)
-        # Positions of the ids in the resident buffers (pages brought in, marked changed: a
-        # superset of the pages the kept points change); the buffers after both calls.
-        count_at = self.point_count.positions(ids, write=True)
-        used_at = self.used.positions(ids, write=True) if self.cells else count_at[:0]
-        used = self.used.flat() if self.cells else np.zeros(0, np.uint64)
-        if len(self._seen) < len(used):
-            self._seen = np.zeros(len(used), np.uint64)
+        distinct, inverse = unique_inverse(ids) if numbered is None else numbered
+        # Positions of the distinct ids in the resident buffers (pages brought in and marked
+        # changed: a superset of the pages the kept points change); the buffers after both.
+        count_at = self.point_count.positions(distinct, write=True)
+        used_at = self.used.positions(distinct, write=True) if self.cells else count_at[:0]
+        used = self.used.flat() if self.cells else np.zeros(0, np.uint8)
         return _keep(np.asarray(points), float(self.voxel_size), int(self.cells), int(self.cap),
-                     self.point_count.flat(), count_at, used, used_at, self._seen)
+                     self.point_count.flat(), count_at, used, used_at,
+                     np.ascontiguousarray(inverse, np.int64))
 
     def keep_sorted(self, ids: np.ndarray, points: np.ndarray, voxels: int) -> np.ndarray:
         """``keep`` by sorting (the former form: the tests' reference)."""
@@ -103,13 +105,15 @@ class VoxelCap:
 
 
 @njit(cache=True, nogil=True)
-def _keep(points, voxel_size, cells, cap, count, count_at, used, used_at, seen):
-    """``VoxelCap.keep`` over the points in order: ``count[count_at[i]]`` and
-    ``used[used_at[i]]`` are point i's voxel's count and sub-cell mask (updated in place);
-    ``seen`` is zero before and after. The sub-cell as ``_sub_cells`` computes it."""
-    n = count_at.shape[0]
+def _keep(points, voxel_size, cells, cap, count, count_at, used, used_at, inverse):
+    """``VoxelCap.keep`` over the points in order: point i's voxel is the scan's distinct
+    voxel ``v = inverse[i]``, whose count and sub-cell mask are ``count[count_at[v]]`` and
+    ``used[used_at[v]]`` (updated in place). The sub-cell as ``_sub_cells`` computes it."""
+    n = inverse.shape[0]
     kept = np.zeros(n, np.bool_)
+    seen = np.zeros(count_at.shape[0] if cells else 0, np.uint64)  # sub-cells this scan saw
     for i in range(n):
+        v = inverse[i]
         bit = np.uint64(0)
         if cells:
             cell = 0
@@ -118,19 +122,15 @@ def _keep(points, voxel_size, cells, cap, count, count_at, used, used_at, seen):
                 scaled = (scaled - np.floor(scaled)) * cells
                 cell = cell * cells + min(np.int64(scaled), cells - 1)
             bit = np.uint64(1) << np.uint64(cell)
-            at = used_at[i]
-            if seen[at] & bit:  # not the first point of its sub-cell in this scan
+            if seen[v] & bit:  # not the first point of its sub-cell in this scan
                 continue
-            seen[at] |= bit
-            if np.uint64(used[at]) & bit:  # an earlier scan kept a point there
+            seen[v] |= bit
+            if np.uint64(used[used_at[v]]) & bit:  # an earlier scan kept a point there
                 continue
-        if cap and count[count_at[i]] >= cap:
+        if cap and count[count_at[v]] >= cap:
             continue
         kept[i] = True
-        count[count_at[i]] += 1
+        count[count_at[v]] += 1
         if cells:
-            used[used_at[i]] |= bit
-    if cells:
-        for i in range(n):
-            seen[used_at[i]] = 0
+            used[used_at[v]] |= bit
     return kept

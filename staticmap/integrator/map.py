@@ -82,13 +82,14 @@ class VoxelMapIntegrator:
         timestamp = index * DEFAULT_SCAN_PERIOD_S if timestamp is None else timestamp
         keys = voxel_keys(world_points, self.config.voxel_size)
         before = len(self.index)
-        ids = self.index.insert(keys)
-        new = ids >= before  # ids are given in order: the voxels this scan created
+        unique, distinct, inverse = self.index.insert_numbered(keys)
+        ids = distinct[inverse]
+        new = distinct >= before  # ids are given in order: the voxels this scan created
         self.voxel_keys.resize(len(self.index))
-        self.voxel_keys.scatter(ids[new], keys[new])
+        self.voxel_keys.scatter(distinct[new], unique[new])
         self.guard.add_scan(world_points, origin, timestamp)
         self.flags.drop("guarded")
-        kept = self.cap.keep(ids, world_points, len(self.index))
+        kept = self.cap.keep(ids, world_points, len(self.index), (distinct, inverse))
         if log_odds is not None:
             self._mark_mos(ids, log_odds)
         for paged in (self.index, self.cap, self.voxel_keys, self.flags):
