@@ -15,6 +15,7 @@ import logging
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from staticmap.atomic import atomic_path
 from staticmap.integrator.residency import Residency
@@ -61,19 +62,18 @@ class PagedArray(Residency):
 
     def _flat(self, ids: np.ndarray, write: bool) -> np.ndarray:
         """Positions of ``ids`` in the flat buffer, their pages made resident first."""
-        ids = np.asarray(ids, np.int64)
-        if len(ids) and (int(ids.min()) < 0 or int(ids.max()) >= self.size):
+        ids = np.ascontiguousarray(ids, np.int64).reshape(-1)
+        # the pages used, in one compiled pass over the ids (few pages: no sort)
+        used = _pages_used(ids, self.bits, len(self._slot), self.size)
+        if len(used) and used[0] < 0:
             raise IndexError(f"{self.name}: ids outside 0 to {self.size - 1}")
-        pages = ids >> self.bits
-        # the pages used, in one pass over the ids (few pages: no sort)
-        used = np.flatnonzero(np.bincount(pages)) if len(pages) else pages
         self._begin(used.tolist())  # first: ``_make_room`` keeps these resident
         missing = used[self._slot[used] < 0]
         if len(missing):
             self._bring(missing)
         if write:
             self._changed(used.tolist())
-        return self._slot[pages] * self.page + (ids & (self.page - 1))
+        return _positions(ids, self._slot, self.bits)
 
     def _bring(self, pages: np.ndarray) -> None:
         """Make ``pages`` resident: room made by the least recently used others."""
@@ -151,3 +151,24 @@ class PagedArray(Residency):
         """The sum over every id, page by page (the counts of a flag)."""
         return sum(int(self.gather(np.arange(start, min(start + self.page, self.size))).sum())
                    for start in range(0, self.size, self.page))
+
+
+@njit(cache=True, nogil=True)
+def _pages_used(ids, bits, pages, size):
+    """The pages (ascending) that ``ids`` fall in; [-1] when an id lies outside 0 to size - 1."""
+    mark = np.zeros(pages, np.bool_)
+    for i in range(ids.shape[0]):
+        if ids[i] < 0 or ids[i] >= size:
+            return np.full(1, -1, np.int64)
+        mark[ids[i] >> bits] = True
+    return np.flatnonzero(mark)
+
+
+@njit(cache=True, nogil=True)
+def _positions(ids, slot, bits):
+    """Each id's position in the flat buffer: its page's slot, then its place in the page."""
+    out = np.empty(ids.shape[0], np.int64)
+    low = (1 << bits) - 1
+    for i in range(ids.shape[0]):
+        out[i] = (slot[ids[i] >> bits] << bits) + (ids[i] & low)
+    return out
