@@ -32,6 +32,21 @@ def test_store_round_trips_points_ids_and_flags_exactly(tmp_path):
     assert store.scan_file(7).stat().st_size <= 17 * 1000 + 256
 
 
+def test_read_kept_gives_the_kept_rows_of_read(tmp_path):
+    rng = np.random.default_rng(4)
+    store = ScanStore(tmp_path)
+    for index, n in ((0, 1000), (1, 0)):  # an empty scan too
+        kept = rng.random(n) < 0.4
+        store.write(index, rng.normal(0, 9, (n, 3)).astype(np.float32), rng.integers(0, 99, n),
+                    np.zeros(3), rng.random(n) < 0.5, kept, rng.random(n).astype(np.float32))
+        store.write_log_odds(index, rng.normal(size=n))
+        whole, part = store.read(index), store.read_kept(index)
+        for name in ("points", "voxel", "log_odds", "moving_gt"):
+            assert part[name].dtype == whole[name].dtype
+            assert np.array_equal(part[name], whole[name][whole["kept"]])
+        assert np.array_equal(part["intensity"], whole["intensity"])
+
+
 def filled(config, folder):
     integrator = VoxelMapIntegrator(config, folder)
     for k, (origin, points, moving) in enumerate(wall_scene()):

@@ -234,11 +234,14 @@ class VoxelMapIntegrator:
         flag is gathered once per scan (for the kept points, or for every point and then
         indexed: the same values, elementwise)."""
         held_out = "held_out_void" in self.flags
-        for index, data in self.scan_data():
-            kept = data["kept"]
+        for index in self.scans:
+            if every_point:
+                data = self.store.read(index)
+                kept = data["kept"]
+            else:  # the kept rows alone
+                data = self.store.read_kept(index)
+                kept = slice(None)
             voxel, log_odds = data["voxel"], data["log_odds"]
-            if not every_point:
-                voxel, log_odds = voxel[kept], log_odds[kept]
             void, guarded = self._void(voxel), self._guarded(voxel)
             mos = (log_odds > self.mos_threshold) if self.config.use_mos else np.zeros(
                 len(voxel), bool)

@@ -91,3 +91,15 @@ class ScanStore:
                 "kept": map_part["point"].astype(np.int64),
                 "intensity": np.ascontiguousarray(map_part["intensity"])}
 
+    def read_kept(self, index: int) -> dict[str, np.ndarray]:
+        """``read``'s points, voxel, log_odds and moving_gt of the kept points only (the map's
+        points of the scan: the rows of the others are not copied), and their intensity."""
+        records, map_part = mapped(self.scan_file(index)), mapped(self._kept_file(index))
+        kept = map_part["point"].astype(np.int64)
+        rows = records[kept]  # the kept records, copied once
+        return {"points": np.ascontiguousarray(rows["xyz"]),
+                "voxel": rows["voxel"].astype(np.int64),
+                "origin": self.origins[index],
+                "log_odds": np.load(self._log_odds_file(index))[kept],
+                "moving_gt": (rows["flags"] & MOVING_GT).astype(bool),
+                "intensity": np.ascontiguousarray(map_part["intensity"])}
