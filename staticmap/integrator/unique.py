@@ -7,7 +7,8 @@ keys as they first appear (grown as it fills, so it stays in the cache; a key eq
 before it, as neighbouring LiDAR points mostly are, skips the lookup); only the distinct keys
 are sorted, and every key's number is mapped to its rank. Same arrays as ``np.unique``, bit for
 bit (the keys are distinct, so any sort gives the same order). The hash is the network's
-voxel hash (``mambamos.ops.voxelize.hash_slot``: no torch import).
+voxel hash (``mambamos.ops.voxelize.hash_slot``), written here again because the integrator
+may not import the network's package (docs/architecture.md's floors).
 """
 
 from __future__ import annotations
@@ -15,7 +16,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from mambamos.ops.voxelize import hash_slot
+HASH = np.uint64(0x9E3779B97F4A7C15)  # Fibonacci hashing: odd, spreads neighbouring keys
+
+
+@njit(cache=True, nogil=True)
+def hash_slot(key, bits):
+    """The home slot of an int64 ``key`` in a table of ``2**bits`` slots (the top bits of
+    key * HASH); collisions probe the next slots."""
+    return np.int64((np.uint64(key) * HASH) >> np.uint64(64 - bits))
 
 
 def unique_inverse(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
