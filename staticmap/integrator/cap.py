@@ -21,11 +21,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.pages import PagedArray
 from staticmap.integrator.unique import unique_inverse
+from staticmap.kernels import kernel
 
 _MASKS = {1: np.uint8, 2: np.uint8, 3: np.uint32, 4: np.uint64}  # cap_cells -> bits per voxel
 
@@ -104,7 +104,7 @@ class VoxelCap:
         return fits
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _keep(points, voxel_size, cells, cap, count, count_at, used, used_at, inverse):
     """``VoxelCap.keep`` over the points in order: point i's voxel is the scan's distinct
     voxel ``v = inverse[i]``, whose count and sub-cell mask are ``count[count_at[v]]`` and

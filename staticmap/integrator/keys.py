@@ -10,7 +10,8 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
-from numba import njit
+
+from staticmap.kernels import kernel
 
 _BITS = 21
 _OFFSET = 1 << (_BITS - 1)
@@ -74,7 +75,7 @@ def cell_keys(points: np.ndarray, edges: np.ndarray) -> np.ndarray:
     return keys
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _cell_keys(points, edges):
     """(keys, whether every coordinate fits 21 bits): float64 division, floor, pack."""
     keys = np.empty(points.shape[0], np.int64)

@@ -15,10 +15,10 @@ import logging
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
 from staticmap.atomic import atomic_path
 from staticmap.integrator.residency import Residency
+from staticmap.kernels import kernel
 
 logger = logging.getLogger(__name__)
 
@@ -153,7 +153,7 @@ class PagedArray(Residency):
                    for start in range(0, self.size, self.page))
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _pages_used(ids, bits, pages, size):
     """The pages (ascending) that ``ids`` fall in; [-1] when an id lies outside 0 to size - 1."""
     mark = np.zeros(pages, np.bool_)
@@ -164,7 +164,7 @@ def _pages_used(ids, bits, pages, size):
     return np.flatnonzero(mark)
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _positions(ids, slot, bits):
     """Each id's position in the flat buffer: its page's slot, then its place in the page."""
     out = np.empty(ids.shape[0], np.int64)

@@ -14,12 +14,13 @@ may not import the network's package (docs/architecture.md's floors).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from staticmap.kernels import kernel
 
 HASH = np.uint64(0x9E3779B97F4A7C15)  # Fibonacci hashing: odd, spreads neighbouring keys
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def hash_slot(key, bits):
     """The home slot of an int64 ``key`` in a table of ``2**bits`` slots (the top bits of
     key * HASH); collisions probe the next slots."""
@@ -41,7 +42,7 @@ def distinct_keys(keys: np.ndarray) -> np.ndarray:
     return np.sort(_number(np.ascontiguousarray(keys, np.int64).reshape(-1))[0])
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _rehash(table, distinct, count):
     """A table of twice the slots with the ``count`` numbered keys in it."""
     bits = 1
@@ -57,7 +58,7 @@ def _rehash(table, distinct, count):
     return grown, bits
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _number(keys):
     """(distinct keys in first-seen order, the number of each key's distinct key)."""
     bits = 12
