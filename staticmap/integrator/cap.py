@@ -7,6 +7,13 @@ kept. Spread matters because the map is scored, and used, by the distance from a
 to its nearest map point: 8 points of one scan line cover a voxel worse than 8 in different
 sub-cells. Memory: one count and one bit mask per voxel, in pages (``PagedArray``): the pages
 of voxels the drive has left go to the work folder.
+
+``keep`` is one compiled pass over the scan's points in order (``_keep``), which keeps what the
+former sort-based form (``keep_sorted``, kept as the tests' reference) keeps: a point is the
+first of its sub-cell in the scan (a mask per distinct voxel of the scan says which sub-cells
+it has seen), its sub-cell is not used yet, and its voxel holds fewer than ``cap`` points; the counts
+and masks are updated in place (the unique, argsort and ``ufunc.at`` calls cost ~40 ms a
+64-beam scan, a third of ``add_scan``).
 """
 
 from __future__ import annotations
@@ -17,6 +24,8 @@ import numpy as np
 
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.pages import PagedArray
+from staticmap.integrator.unique import unique_inverse
+from staticmap.kernels import kernel
 
 _MASKS = {1: np.uint8, 2: np.uint8, 3: np.uint32, 4: np.uint64}  # cap_cells -> bits per voxel
 
@@ -34,8 +43,25 @@ class VoxelCap:
         self.point_count.advance()
         self.used.advance()
 
-    def keep(self, ids: np.ndarray, points: np.ndarray, voxels: int) -> np.ndarray:
-        """Which points (voxel ``ids``) the map keeps; counts them. ``voxels``: the index size."""
+    def keep(self, ids: np.ndarray, points: np.ndarray, voxels: int,
+             numbered: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+        """Which points (voxel ``ids``) the map keeps; counts them. ``voxels``: the index size;
+        ``numbered``: (the scan's distinct ids, each point's position among them), where the
+        caller has them (``AreaIndex.insert_numbered``)."""
+        self.point_count.resize(voxels)
+        self.used.resize(voxels)
+        distinct, inverse = unique_inverse(ids) if numbered is None else numbered
+        # Positions of the distinct ids in the resident buffers (pages brought in and marked
+        # changed: a superset of the pages the kept points change); the buffers after both.
+        count_at = self.point_count.positions(distinct, write=True)
+        used_at = self.used.positions(distinct, write=True) if self.cells else count_at[:0]
+        used = self.used.flat() if self.cells else np.zeros(0, np.uint8)
+        return _keep(np.asarray(points), float(self.voxel_size), int(self.cells), int(self.cap),
+                     self.point_count.flat(), count_at, used, used_at,
+                     np.ascontiguousarray(inverse, np.int64))
+
+    def keep_sorted(self, ids: np.ndarray, points: np.ndarray, voxels: int) -> np.ndarray:
+        """``keep`` by sorting (the former form: the tests' reference)."""
         self.point_count.resize(voxels)
         self.used.resize(voxels)
         kept = np.ones(len(ids), bool)
@@ -76,3 +102,35 @@ class VoxelCap:
         fits = np.zeros(len(ids), bool)
         fits[order] = self.point_count.gather(sorted_ids) + rank < self.cap
         return fits
+
+
+@kernel
+def _keep(points, voxel_size, cells, cap, count, count_at, used, used_at, inverse):
+    """``VoxelCap.keep`` over the points in order: point i's voxel is the scan's distinct
+    voxel ``v = inverse[i]``, whose count and sub-cell mask are ``count[count_at[v]]`` and
+    ``used[used_at[v]]`` (updated in place). The sub-cell as ``_sub_cells`` computes it."""
+    n = inverse.shape[0]
+    kept = np.zeros(n, np.bool_)
+    seen = np.zeros(count_at.shape[0] if cells else 0, np.uint64)  # sub-cells this scan saw
+    for i in range(n):
+        v = inverse[i]
+        bit = np.uint64(0)
+        if cells:
+            cell = 0
+            for a in range(3):
+                scaled = np.float64(points[i, a]) / voxel_size
+                scaled = (scaled - np.floor(scaled)) * cells
+                cell = cell * cells + min(np.int64(scaled), cells - 1)
+            bit = np.uint64(1) << np.uint64(cell)
+            if seen[v] & bit:  # not the first point of its sub-cell in this scan
+                continue
+            seen[v] |= bit
+            if np.uint64(used[used_at[v]]) & bit:  # an earlier scan kept a point there
+                continue
+        if cap and count[count_at[v]] >= cap:
+            continue
+        kept[i] = True
+        count[count_at[v]] += 1
+        if cells:
+            used[used_at[v]] |= bit
+    return kept
