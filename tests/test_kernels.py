@@ -41,7 +41,7 @@ def test_a_changed_kernel_source_makes_the_extension_stale(tmp_path, monkeypatch
     modules = ["staticmap.integrator.rays"]
     record = {"module": "missing_module", "file": "missing.so", "exports": {},
               "machine": extension.machine(),
-              "sources": extension.source_hashes("staticmap", modules)}
+              "sources": extension.source_hashes(modules)}
     monkeypatch.setattr(extension, "folders", lambda package: [tmp_path])
     for change in ({"sources": {modules[0]: "0" * 64}},
                    {"machine": {**record["machine"], "cpu": "another"}}):

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mambamos.ops.voxelize import hash_slot
 from staticmap.kernels import kernel
+from staticmap.kernels.hashing import hash_slot
 
 
 @kernel

@@ -7,8 +7,7 @@ keys as they first appear (grown as it fills, so it stays in the cache; a key eq
 before it, as neighbouring LiDAR points mostly are, skips the lookup); only the distinct keys
 are sorted, and every key's number is mapped to its rank. Same arrays as ``np.unique``, bit for
 bit (the keys are distinct, so any sort gives the same order). The hash is the network's
-voxel hash (``mambamos.ops.voxelize.hash_slot``), written here again because the integrator
-may not import the network's package (docs/architecture.md's floors).
+voxel hash (``staticmap.kernels.hashing``).
 """
 
 from __future__ import annotations
@@ -16,15 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from staticmap.kernels import kernel
-
-HASH = np.uint64(0x9E3779B97F4A7C15)  # Fibonacci hashing: odd, spreads neighbouring keys
-
-
-@kernel
-def hash_slot(key, bits):
-    """The home slot of an int64 ``key`` in a table of ``2**bits`` slots (the top bits of
-    key * HASH); collisions probe the next slots."""
-    return np.int64((np.uint64(key) * HASH) >> np.uint64(64 - bits))
+from staticmap.kernels.hashing import hash_slot
 
 
 def unique_inverse(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

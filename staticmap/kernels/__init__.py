@@ -50,9 +50,9 @@ class Kernel:
             compiled = self._compiled.get(key) or self._compiled.get(any_layout_key(key))
             if compiled is not None:
                 return compiled(*args)
-            logger.debug("kernels: %s%s was not compiled ahead of time; %s uses numba's JIT "
-                         "from now on", self.name, call_key(args), self._package.name)
-            self._package.use_jit()
+            logger.debug("kernels: %s%s was not compiled ahead of time; numba's JIT from now "
+                         "on", self.name, call_key(args))
+            use_jit_everywhere()
         return self.jit(*args)
 
 
@@ -80,10 +80,12 @@ class _Package:
         self.intrinsics: list[Intrinsic] = []  # placeholders, while the extension is used
         self.intrinsic_modules: set[str] = set()
         self.extension: Extension | None = None
-        self.jit = os.environ.get("STATICMAP_KERNELS", "").lower() == "jit"
+        self.jit = _JIT_EVERYWHERE or os.environ.get("STATICMAP_KERNELS", "").lower() == "jit"
         if not self.jit:
             self.extension = find_extension(name)
-            self.jit = self.extension is None
+            if self.extension is None:  # the JIT here: then everywhere (kernels call across)
+                use_jit_everywhere()
+                self.jit = True
 
     def wrap(self, function: Callable):
         name = f"{function.__module__}.{function.__name__}"
@@ -100,28 +102,8 @@ class _Package:
             logger.debug("kernels: %s.%s is not in %s's extension (compiled before it was "
                          "written?); numba's JIT", function.__module__, function.__name__,
                          self.name)
-            self.use_jit()
+            use_jit_everywhere()
         return _njit(function)
-
-    def use_jit(self) -> None:
-        """numba's dispatchers for every kernel (and numba's intrinsics), in the modules'
-        globals too: a JIT kernel calls the others through its module's globals."""
-        import sys
-
-        from numba.extending import intrinsic as numba_intrinsic
-
-        self.jit = True
-        for wrapped in self.kernels:
-            wrapped.jit = _njit(wrapped.py_func)
-        for placeholder in self.intrinsics:
-            placeholder.numba = numba_intrinsic(placeholder.py_func)
-        modules = {wrapped.py_func.__module__ for wrapped in self.kernels} | self.intrinsic_modules
-        for module in filter(None, (sys.modules.get(name) for name in modules)):
-            for attribute, value in list(vars(module).items()):
-                if isinstance(value, Kernel):
-                    setattr(module, attribute, value.jit)
-                elif isinstance(value, Intrinsic):
-                    setattr(module, attribute, value.numba)
 
 
 def _njit(function: Callable):
@@ -131,6 +113,37 @@ def _njit(function: Callable):
 
 
 _PACKAGES: dict[str, _Package] = {}
+_JIT_EVERYWHERE = False
+
+
+def use_jit_everywhere() -> None:
+    """numba's JIT for every kernel of every package from now on (and numba's intrinsics),
+    in the modules' globals too: a JIT kernel calls the others through its module's globals,
+    the other package's among them (the voxel hash), which must all be numba's then."""
+    import sys
+
+    from numba.extending import intrinsic as numba_intrinsic
+
+    global _JIT_EVERYWHERE
+    _JIT_EVERYWHERE = True
+    for package in _PACKAGES.values():
+        package.jit = True
+        for wrapped in package.kernels:
+            if wrapped.jit is None:
+                wrapped.jit = _njit(wrapped.py_func)
+        for placeholder in package.intrinsics:
+            if placeholder.numba is None:
+                placeholder.numba = numba_intrinsic(placeholder.py_func)
+    # Every module of the packages, those being imported included (one that imported a
+    # kernel of the other package before defining its own): a few hundred dicts, once.
+    modules = [module for name, module in list(sys.modules.items())
+               if name.partition(".")[0] in _PACKAGES and module is not None]
+    for module in modules:
+        for attribute, value in list(vars(module).items()):
+            if isinstance(value, Kernel):
+                setattr(module, attribute, value.jit)
+            elif isinstance(value, Intrinsic):
+                setattr(module, attribute, value.numba)
 
 
 def _package(module: str) -> _Package:
@@ -164,10 +177,13 @@ def mode(package: str) -> str:
     return "jit" if _package(package).jit else "aot"
 
 
-def source_modules(package: str) -> list[str]:
-    """The modules whose source the compiled kernels of ``package`` come from."""
-    found = _package(package)
-    return sorted({name.rpartition(".")[0] for name in found.defined} | found.intrinsic_modules)
+def source_modules() -> list[str]:
+    """The modules of every kernel and intrinsic imported so far, of both packages: what the
+    compiled kernels come from (a kernel may call another package's)."""
+    names = set()
+    for package in _PACKAGES.values():
+        names |= {name.rpartition(".")[0] for name in package.defined} | package.intrinsic_modules
+    return sorted(names)
 
 
 def defined(package: str) -> dict[str, object]:

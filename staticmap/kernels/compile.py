@@ -71,7 +71,7 @@ def compile_package(package: str, folder: Path | None = None) -> Path:
         target = _writable([folder] if folder else folders(package))
         record = {"package": package, "module": name, "file": built.name,
                   "machine": machine(),
-                  "sources": source_hashes(package, source_modules(package)),
+                  "sources": source_hashes(source_modules()),
                   "exports": exports}
         (target / RECORD).unlink(missing_ok=True)  # no record: the old file is never read
         shutil.move(str(built), target / f".{built.name}.partial")

@@ -49,12 +49,13 @@ def machine() -> dict[str, str]:
             "cpu": hashlib.sha256(flags.encode()).hexdigest()[:16]}
 
 
-def source_hashes(package: str, modules: list[str]) -> dict[str, str]:
-    """sha256 of the source file of each module (dotted names under ``package``)."""
-    root = package_folder(package).parent
+def source_hashes(modules: list[str]) -> dict[str, str]:
+    """sha256 of the source file of each module (dotted names; a kernel may call kernels of
+    the other package, so both packages' kernel modules are in each record)."""
     hashes = {}
     for module in modules:
-        path = root / Path(*module.split(".")).with_suffix(".py")
+        top, _, rest = module.partition(".")
+        path = package_folder(top) / Path(*rest.split(".")).with_suffix(".py")
         try:
             hashes[module] = hashlib.sha256(path.read_bytes()).hexdigest()
         except OSError:
@@ -97,7 +98,7 @@ def find_extension(package: str) -> Extension | None:
 def _stale(package: str, record: dict) -> str | None:
     if record.get("machine") != machine():
         return "compiled for another machine or Python"
-    if record.get("sources") != source_hashes(package, list(record.get("sources", {}))):
+    if record.get("sources") != source_hashes(list(record.get("sources", {}))):
         return "a kernel module changed since"
     return None
 
