@@ -23,7 +23,11 @@ def read_window(sequence, frame: int, num_scans: int) -> list:
 
 def scans_to_current_frame(scans: Seq, poses: Seq[np.ndarray] | None = None) -> list[np.ndarray]:
     """Points of ``scans`` (``scans[0]`` the current one, then its predecessors) in the current
-    scan's sensor frame, using ``poses`` (sensor to world, 4x4) or each scan's own ``pose``."""
+    scan's sensor frame, using ``poses`` (sensor to world, 4x4) or each scan's own ``pose``.
+    Each is ``(points @ R.T + t).astype(float32)`` of its relative transform, computed in one
+    compiled pass (:mod:`mambamos.ops.transform`: the same bits, no BLAS threads)."""
+    from mambamos.ops.transform import transform_points  # imports numba
+
     poses = [scan.pose for scan in scans] if poses is None else list(poses)
     if any(pose is None for pose in poses):
         raise ValueError("every scan of a window needs a pose")
@@ -31,7 +35,7 @@ def scans_to_current_frame(scans: Seq, poses: Seq[np.ndarray] | None = None) -> 
     out = []
     for scan, pose in zip(scans, poses):
         transform = to_current @ np.asarray(pose, dtype=np.float64)
-        out.append((scan.points @ transform[:3, :3].T + transform[:3, 3]).astype(np.float32))
+        out.append(transform_points(scan.points, transform))
     return out
 
 
