@@ -16,6 +16,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from mambamos.ops.gradients import needs_grad
 from mambamos.ops.packing import Packing, packing
 from mambamos.ops.selective_scan import scan_backend, selective_scan
 from mambamos.point import Point
@@ -57,6 +58,9 @@ class MotionAwareStateSpaceModel(nn.Module):
         inner = self.d_inner
         xz = self.in_proj(self.norm(x))
         pad = self.in_proj(self.norm.bias)  # LN of a zero padding token is its bias
+        a = -torch.exp(self.A_log.float())
+        if scan_backend(xz, self.scan_backend, (a,)) == "compiled" and not needs_grad(xz):  # CPU inference
+            return self._forward_tokens(xz, pad, a, multi, single)
         x_multi = multi.pad(xz[:, :inner], pad[:inner]).transpose(1, 2)
         z = multi.pad(xz[:, inner:], pad[inner:]).transpose(1, 2)
         x_single = single.pad(xz[:, :inner], pad[:inner]).transpose(1, 2)
@@ -69,9 +73,6 @@ class MotionAwareStateSpaceModel(nn.Module):
 
         x_dbl = self.x_proj(u.transpose(1, 2))  # (B, L, rank + 2N)
         rank, n = self.dt_rank, self.d_state
-        a = -torch.exp(self.A_log.float())
-        if scan_backend(u, self.scan_backend, (x_dbl, a, z)) == "compiled":  # CPU inference
-            return multi.unpad(self.out_proj(self._scan_tokens(u, x_dbl, a, z)))
         delta = (x_dbl[..., :rank] @ self.dt_proj.weight.t()).transpose(1, 2)
         b = x_dbl[..., rank:rank + n].transpose(1, 2).contiguous()
         c = x_dbl[..., rank + n:].transpose(1, 2).contiguous()
@@ -79,6 +80,22 @@ class MotionAwareStateSpaceModel(nn.Module):
                            delta_bias=self.dt_proj.bias.float(), delta_softplus=True,
                            backend=self.scan_backend, chunk=self.scan_chunk)
         return multi.unpad(self.out_proj(y.transpose(1, 2)))
+
+    def _forward_tokens(self, xz: torch.Tensor, pad: torch.Tensor, a: torch.Tensor, multi: Packing,
+                        single: Packing) -> torch.Tensor:
+        """``forward`` at CPU inference, every tensor token-major (B, L, D): the depthwise
+        convolutions read the padded tokens as they are (:mod:`mambamos.ops.depthwise`, oneDNN's
+        sums), so nothing is transposed into (B, D, L) and back; the same values as ``forward``."""
+        from mambamos.ops.depthwise import depthwise_conv_tokens  # imports numba
+
+        inner = self.d_inner
+        x_multi = multi.pad(xz[:, :inner], pad[:inner])
+        z = multi.pad(xz[:, inner:], pad[inner:])
+        m = depthwise_conv_tokens(x_multi, self.conv1d)
+        s = F.silu(depthwise_conv_tokens(single.pad(xz[:, :inner], pad[:inner]), self.conv1d_single))
+        u = F.silu(torch.sigmoid(m) * multi.pad(single.unpad(s)) + m)
+        x_dbl = self.x_proj(u)
+        return multi.unpad(self.out_proj(self._scan_tokens(u.transpose(1, 2), x_dbl, a, z.transpose(1, 2))))
 
     def _scan_tokens(self, u: torch.Tensor, x_dbl: torch.Tensor, a: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
         """The same scan in (B, L, D) token-major layout (:func:`selective_scan_tokens`): no

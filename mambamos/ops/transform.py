@@ -18,19 +18,9 @@ BLAS takes a kernel without FMA the two could differ in the last float64 bit.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, types
-from numba.extending import intrinsic
+from numba import njit
 
-
-@intrinsic
-def _fma(typingctx, a, b, c):
-    """``a * b + c`` rounded once (LLVM's ``llvm.fma.f64``), as BLAS's FMA kernels compute it."""
-    signature = types.float64(types.float64, types.float64, types.float64)
-
-    def codegen(context, builder, sig, args):
-        return builder.fma(*args)
-
-    return signature, codegen
+from mambamos.ops.fma import fma
 
 
 @njit(cache=True, nogil=True)
@@ -41,7 +31,7 @@ def _transform_into(points, rotation, shift, out):
         y = np.float64(points[i, 1])
         z = np.float64(points[i, 2])
         for a in range(3):
-            acc = _fma(z, rotation[a, 2], _fma(y, rotation[a, 1], _fma(x, rotation[a, 0], 0.0)))
+            acc = fma(z, rotation[a, 2], fma(y, rotation[a, 1], fma(x, rotation[a, 0], 0.0)))
             out[i, a] = acc + shift[a]
 
 
