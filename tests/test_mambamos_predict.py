@@ -10,7 +10,8 @@ from typer.testing import CliRunner
 
 from mambamos.checkpoint import load_model, save_checkpoint
 from mambamos.cli import app
-from mambamos.inference.predict import moving_probability, predict_window, to_semantic_kitti
+from mambamos.inference.predict import (moving_probability, predict_window, predict_window_moving,
+                                        to_semantic_kitti)
 from mambamos.model import MambaMOS
 from mambamos.presets import preset
 from mambamos.weights import WEIGHTS_DIR, resolve_weights
@@ -31,6 +32,14 @@ def test_window_prediction_covers_every_point_of_every_scan(model):
     again = predict_window(model, scans, poses=[s.pose for s in scans])
     assert all(np.array_equal(a, b) for a, b in zip(probs, again))  # repeatable in eval mode
     assert moving_probability(probs[0]).shape == (len(scans[0].points),)
+
+
+def test_moving_column_alone_is_the_full_predictions_column(model):
+    scans = tiny_scans(3)[::-1]
+    moving = predict_window_moving(model, scans)
+    for full, column in zip(predict_window(model, scans), moving):
+        assert column.dtype == np.float32
+        assert np.array_equal(column, moving_probability(full).astype(np.float32))
 
 
 def test_semantic_kitti_ids():

@@ -35,7 +35,26 @@ def _device(model: MambaMOS) -> torch.device:
 def predict_window(model: MambaMOS, scans: Seq, poses: Seq[np.ndarray] | None = None,
                    seed: int = 0) -> list[np.ndarray]:
     """Class probabilities (n_i, 4) of every point of every scan of the window."""
+    probs, inverse, sizes = _voxel_probabilities(model, scans, poses, seed)
+    per_point = probs.index_select(0, inverse).numpy()
+    return [per_point[sizes[i]:sizes[i + 1]] for i in range(len(sizes) - 1)]
 
+
+@torch.inference_mode()
+def predict_window_moving(model: MambaMOS, scans: Seq, poses: Seq[np.ndarray] | None = None,
+                          seed: int = 0) -> list[np.ndarray]:
+    """``moving_probability`` of ``predict_window``'s probabilities, float32 (n_i,) per scan, the
+    same values: only the moving column is gathered for the ~1 M points of a window (the
+    labeler's case; a (N, 4) gather cost 6-12 ms of CPU a KITTI-360 window)."""
+    probs, inverse, sizes = _voxel_probabilities(model, scans, poses, seed)
+    per_point = probs[:, MOS_MOVING].contiguous().index_select(0, inverse).numpy()
+    return [per_point[sizes[i]:sizes[i + 1]] for i in range(len(sizes) - 1)]
+
+
+def _voxel_probabilities(model: MambaMOS, scans: Seq, poses: Seq[np.ndarray] | None,
+                         seed: int) -> tuple[torch.Tensor, torch.Tensor, np.ndarray]:
+    """(V, 4) class probabilities of the window's voxels on the CPU, every point's voxel
+    (sum of scan sizes,) and the scans' offsets into it."""
     if not scans:
         raise ValueError("a window needs at least one scan")
     model.eval()
@@ -50,9 +69,8 @@ def predict_window(model: MambaMOS, scans: Seq, poses: Seq[np.ndarray] | None = 
                                      num_scans=model.config.num_scans, generator=generator,
                                      mode="random")
     logits = model(point.to(_device(model)))
-    probs = torch.softmax(logits.float(), dim=1).cpu().index_select(0, inverse).numpy()
-    sizes = np.cumsum([0] + [len(p) for p in points])
-    return [probs[sizes[i]:sizes[i + 1]] for i in range(len(points))]
+    probs = torch.softmax(logits.float(), dim=1).cpu()
+    return probs, inverse, np.cumsum([0] + [len(p) for p in points])
 
 
 def moving_probability(probs: np.ndarray) -> np.ndarray:

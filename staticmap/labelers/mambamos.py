@@ -56,10 +56,9 @@ class MambaMOSLabeler:
 
     def predict(self, window: Sequence[Scan], poses: np.ndarray) -> list[np.ndarray]:
         """Moving probabilities of every point of every scan of a window (newest first)."""
-        from mambamos.inference.predict import moving_probability, predict_window
+        from mambamos.inference.predict import predict_window_moving
 
-        probabilities = predict_window(self.model, list(window), list(poses))
-        return [moving_probability(p).astype(np.float32) for p in probabilities]
+        return predict_window_moving(self.model, list(window), list(poses))
 
 
 # Self-adaptation's calls into the network (staticmap.adapt.run): this module is staticmap's
