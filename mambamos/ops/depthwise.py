@@ -17,12 +17,12 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-from numba import njit
 
 from mambamos.ops.fma import fma
+from staticmap.kernels import kernel
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _depthwise_tokens(x, weight, bias, padding, out):
     """out[b, t, d] = bias[d] + sum_k weight[k, d] * x[b, t + k - padding, d] (fma, in k order)."""
     batch, length, dim = x.shape

@@ -18,12 +18,12 @@ BLAS takes a kernel without FMA the two could differ in the last float64 bit.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from mambamos.ops.fma import fma
+from staticmap.kernels import kernel
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _transform_into(points, rotation, shift, out):
     """out[i] = R @ points[i] + t in out's dtype: per row, fma over the 3 products from zero, + t."""
     for i in range(points.shape[0]):
