@@ -25,3 +25,15 @@ def resident_mb() -> float:
     """This process's resident memory now, in MB (Linux)."""
     with open("/proc/self/statm") as handle:
         return int(handle.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def tree_environment(tree: Path, threads: int) -> dict[str, str]:
+    """This environment with ``PYTHONPATH`` on a source ``tree`` and ``OMP_NUM_THREADS`` set to
+    ``threads`` (OpenBLAS reads it too); 0 leaves the thread variables unset, as a plain
+    ``staticmap build`` runs, where OpenBLAS starts one thread a core."""
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        env.pop(name, None)
+    if threads:
+        env["OMP_NUM_THREADS"] = str(threads)
+    return env

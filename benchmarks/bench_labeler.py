@@ -17,14 +17,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from _common import machine
+from _common import machine, tree_environment
 
 DATA = Path("/work/shared/data/kitti360_drive")
 ROOT = Path(__file__).resolve().parents[1]
@@ -60,11 +59,7 @@ def child(args: argparse.Namespace) -> None:
 
 
 def run_tree(tree: Path, args: argparse.Namespace, threads: int) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(tree))
-    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        env.pop(name, None)
-    if threads:
-        env["OMP_NUM_THREADS"] = str(threads)
+    env = tree_environment(tree, threads)
     command = [sys.executable, __file__, "--child", "--data", str(args.data), "--poses", str(args.poses)]
     done = subprocess.run(command, env=env, capture_output=True, text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])

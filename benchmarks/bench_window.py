@@ -19,13 +19,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-from _common import machine
+from _common import machine, tree_environment
 
 DATA = Path("/work/shared/data/kitti360_drive")
 ROOT = Path(__file__).resolve().parents[1]
@@ -95,11 +94,7 @@ def window_parts(model, scans, poses) -> dict[str, float]:
 
 
 def run_tree(tree: Path, args: argparse.Namespace) -> dict | None:
-    env = dict(os.environ, PYTHONPATH=str(tree))
-    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        env.pop(name, None)
-    if args.blas_threads:
-        env["OMP_NUM_THREADS"] = str(args.blas_threads)
+    env = tree_environment(tree, args.blas_threads)
     command = [sys.executable, __file__, "--child", "--repeat", str(args.repeat), "--data", str(args.data),
                "--windows", *map(str, args.windows)] + (["--profile"] if args.profile else [])
     done = subprocess.run(command, env=env, capture_output=True, text=True, check=True)
