@@ -25,3 +25,19 @@ def test_the_worker_joins_while_enough_chunks_are_left(tmp_path):
     counter.value = 9 - process_worker.MIN_SHARED_CHUNKS  # exactly enough left: it joins
     with pytest.raises(FileNotFoundError, match="no_setup.pkl"):  # it went to read the setup
         process_worker._cast(tmp_path, counter, str(tmp_path / "no_setup.pkl"), [], [], 9)
+
+
+def test_the_worker_starts_with_one_blas_thread(monkeypatch):
+    """The spawned worker sees the BLAS variables at 1 unless the user set them; the build's
+    own environment is as it was."""
+    import os
+
+    from staticmap.labelers.process import BLAS_THREADS, _one_blas_thread
+
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    monkeypatch.delenv("MKL_NUM_THREADS", raising=False)
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")
+    with _one_blas_thread():
+        seen = {name: os.environ.get(name) for name in BLAS_THREADS}
+    assert seen == {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "3", "MKL_NUM_THREADS": "1"}
+    assert "OPENBLAS_NUM_THREADS" not in os.environ and os.environ["OMP_NUM_THREADS"] == "3"

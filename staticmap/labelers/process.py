@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
+import os
 import pickle
 import queue
 import time
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable, Iterator
 
@@ -61,6 +63,23 @@ class LabelsLater:
             yield scan, None
 
 
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextmanager
+def _one_blas_thread():
+    """The worker's numpy on one BLAS thread, unless the user set the variables (the child
+    reads them when it imports numpy): it has one core, and OpenBLAS's second thread spun on
+    the build's core after each product (0.10-0.25 CPU s a window in the old transforms)."""
+    names = [name for name in BLAS_THREADS if name not in os.environ]
+    os.environ.update(dict.fromkeys(names, "1"))
+    try:
+        yield
+    finally:
+        for name in names:
+            os.environ.pop(name, None)
+
+
 class LabelerProcess:
     """``put(position, pose)`` for every scan, ``close()``, then ``results()`` in order."""
 
@@ -85,7 +104,8 @@ class LabelerProcess:
                                         args=(sequence, config, self.folder, self._poses,
                                               self._events, self._claims, draws))
         try:  # spawn pickles the sequence here, before any process exists
-            self._process.start()
+            with _one_blas_thread():
+                self._process.start()
         except (TypeError, AttributeError, pickle.PicklingError) as error:
             self._close_queues()
             raise NotPicklable(f"{error}") from error
