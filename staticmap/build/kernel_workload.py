@@ -17,6 +17,17 @@ FRAMES = 10  # a MambaMOS window (8 scans) and a second one at the default strid
 
 
 def run_workload(frames: int = FRAMES) -> None:
+    logger.info("kernels: two %d-scan simulated builds with numba's JIT", frames)
+    quiet = logging.getLogger("staticmap")  # the small build's own messages say nothing here
+    level = quiet.level
+    quiet.setLevel(logging.ERROR)
+    try:
+        _build_twice(frames)
+    finally:
+        quiet.setLevel(level)
+
+
+def _build_twice(frames: int) -> None:
     from staticmap.build.config import BuildConfig
     from staticmap.build.pipeline import build_static_map
     from staticmap.datasets import open_sequence, write_semantic_kitti
@@ -30,6 +41,5 @@ def run_workload(frames: int = FRAMES) -> None:
             config = BuildConfig.model_validate({
                 "pipeline": {"labeler_process": False},
                 "output": {"format": output_format, "labels": True}})
-            logger.info("kernels: a %d-scan build with numba's JIT (%s)", frames, output_format)
             build_static_map(open_sequence(sequence_dir), config, Path(scratch) / output_format,
                              progress=False)
