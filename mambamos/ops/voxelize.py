@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from staticmap.kernels import kernel
-from staticmap.kernels.hashing import hash_slot
+from staticmap.kernels.hashing import grown_table, number_key
 
 
 @kernel
@@ -49,22 +49,6 @@ def _cell(coord, i, a, size, low):
 
 
 @kernel
-def _grow(table, unique, voxels):
-    """The table with twice the slots, every voxel re-inserted."""
-    bits = 1
-    while (1 << bits) < 2 * table.shape[0]:
-        bits += 1
-    grown = np.full(1 << bits, -1, dtype=np.int32)
-    mask = (1 << bits) - 1
-    for v in range(voxels):
-        slot = hash_slot(unique[v], bits)
-        while grown[slot] >= 0:
-            slot = (slot + 1) & mask
-        grown[slot] = v
-    return grown, bits
-
-
-@kernel
 def sample_voxels(coord, size, batch, samples, mins, perm):
     """(index, inverse, counts, grid_coord of the kept points) of ``grid_sample``: voxels in
     (batch, x, y, z) key order, ``inverse`` the voxel of every point, ``index[v]`` the member
@@ -84,20 +68,8 @@ def sample_voxels(coord, size, batch, samples, mins, perm):
             first_seen[i] = previous_voxel
             continue
         if 2 * voxels >= table.shape[0]:  # at most half full: short probe runs
-            table, bits = _grow(table, unique, voxels)
-        mask = (1 << bits) - 1
-        slot = hash_slot(key, bits)
-        while True:
-            v = table[slot]
-            if v < 0:
-                v = voxels
-                table[slot] = v
-                unique[v] = key
-                voxels += 1
-                break
-            if unique[v] == key:
-                break
-            slot = (slot + 1) & mask
+            table, bits = grown_table(table, unique, voxels)
+        v, voxels = number_key(table, bits, unique, voxels, key)
         first_seen[i] = v
         previous, previous_voxel = key, v
     rank = np.empty(voxels, dtype=np.int64)

@@ -36,7 +36,7 @@ def _build_twice(frames: int) -> None:
     with tempfile.TemporaryDirectory(prefix="staticmap-kernels-") as scratch:
         sequence_dir = Path(scratch) / "sequence"
         write_semantic_kitti(sequence_dir, simulate(SimulationConfig(frames=frames, seed=1)),
-                             overwrite=True)
+                             overwrite=True, progress=False)
         for output_format in ("ply", "dynamicmap"):
             config = BuildConfig.model_validate({
                 "pipeline": {"labeler_process": False},

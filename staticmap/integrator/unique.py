@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from staticmap.kernels import kernel
-from staticmap.kernels.hashing import hash_slot
+from staticmap.kernels.hashing import grown_table, number_key
 
 
 def unique_inverse(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -34,22 +34,6 @@ def distinct_keys(keys: np.ndarray) -> np.ndarray:
 
 
 @kernel
-def _rehash(table, distinct, count):
-    """A table of twice the slots with the ``count`` numbered keys in it."""
-    bits = 1
-    while (1 << bits) < 2 * table.shape[0]:
-        bits += 1
-    grown = np.full(1 << bits, -1, np.int32)
-    mask = (1 << bits) - 1
-    for v in range(count):
-        slot = hash_slot(distinct[v], bits)
-        while grown[slot] >= 0:
-            slot = (slot + 1) & mask
-        grown[slot] = v
-    return grown, bits
-
-
-@kernel
 def _number(keys):
     """(distinct keys in first-seen order, the number of each key's distinct key)."""
     bits = 12
@@ -64,20 +48,8 @@ def _number(keys):
             first_seen[i] = previous_number
             continue
         if 2 * count >= table.shape[0]:  # at most half full: short probe runs
-            table, bits = _rehash(table, distinct, count)
-        mask = (1 << bits) - 1
-        slot = hash_slot(key, bits)
-        while True:
-            v = table[slot]
-            if v < 0:
-                v = count
-                table[slot] = v
-                distinct[v] = key
-                count += 1
-                break
-            if distinct[v] == key:
-                break
-            slot = (slot + 1) & mask
+            table, bits = grown_table(table, distinct, count)
+        v, count = number_key(table, bits, distinct, count, key)
         first_seen[i] = v
         previous, previous_number = key, v
     return distinct[:count].copy(), first_seen
