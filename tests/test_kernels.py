@@ -193,3 +193,21 @@ def test_keyword_arguments_reach_the_compiled_function():
     batch = np.zeros(50, np.int64)
     assert np.array_equal(cell_bounds(coord, np.float32(0.25), batch, 1),
                           cell_bounds(coord, np.float32(0.25), batch=batch, samples=1))
+
+
+def test_without_a_c_compiler_compiling_says_so(tmp_path):
+    """No C compiler: one StaticMapError that says what is missing, no extension written."""
+    package = tmp_path / "kdemo"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    (package / "loops.py").write_text(KERNEL_MODULE)
+    script = RUN.replace('compile_package("kdemo")', """try:
+        compile_package("kdemo")
+    except Exception as error:
+        print(type(error).__name__, "C compiler" in str(error))""")
+    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{ROOT}",
+           "STATICMAP_KERNELS": "jit", "CC": str(tmp_path / "no-such-cc")}
+    words = subprocess.run([sys.executable, "-c", script, "compile"], capture_output=True,
+                           text=True, env=env, cwd=tmp_path, check=True).stdout.split()
+    assert words[:2] == ["StaticMapError", "True"]
+    assert not (package / "_compiled" / extension.RECORD).exists()

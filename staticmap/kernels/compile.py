@@ -15,6 +15,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from staticmap.errors import StaticMapError
 from staticmap.kernels import defined, source_modules
 from staticmap.kernels.extension import RECORD, folders, machine, source_hashes
 from staticmap.kernels.types import any_layout_key, compiled_type, numba_key
@@ -54,7 +55,7 @@ def compile_package(package: str, folder: Path | None = None) -> Path:
         raise RuntimeError(f"no kernel of {package} has run in this process")
     name = f"{package}_kernels"
     with tempfile.TemporaryDirectory(prefix=f"{name}-") as scratch:
-        cc = CC(name, source_module=__name__)
+        cc = _compiling(package, lambda: CC(name, source_module=__name__))  # checks for gcc
         cc.output_dir, cc.target_cpu, cc.verbose = scratch, "host", False
         exports = {kernel: [] for kernel in defined(package)}  # called by kernels only: []
         for kernel, kept in sorted(versions.items()):
@@ -66,7 +67,7 @@ def compile_package(package: str, folder: Path | None = None) -> Path:
                 exports[kernel].append([list(key), symbol])
         logger.info("kernels: compiling %d versions of %d %s kernels ahead of time",
                     sum(map(len, versions.values())), len(versions), package)
-        cc.compile()
+        _compiling(package, cc.compile)
         built = Path(scratch) / cc.output_file
         target = _writable([folder] if folder else folders(package))
         record = {"package": package, "module": name, "file": built.name,
@@ -80,6 +81,17 @@ def compile_package(package: str, folder: Path | None = None) -> Path:
         partial.write_text(json.dumps(record, indent=1))
         partial.replace(target / RECORD)
     return target
+
+
+def _compiling(package: str, step):
+    """``step()``; a missing or failing C compiler as one clear error (numba.pycc raises a
+    RuntimeError without one, setuptools' error classes, which vary by version, with one)."""
+    try:
+        return step()
+    except Exception as error:  # noqa: BLE001 (see above: no common base class to name)
+        raise StaticMapError(f"compiling {package}'s kernels ahead of time failed "
+                             f"({type(error).__name__}: {error}); is a C compiler installed? "
+                             "Builds keep numba's JIT") from error
 
 
 def _writable(candidates: list[Path]) -> Path:
