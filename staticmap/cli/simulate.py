@@ -29,6 +29,17 @@ def simulate(
                                    "(staticmap.simulation.randomized_config); the options above override the draw."),
     preview: bool = typer.Option(False, help="Also write preview.png, a top-down view of the sequence."),
     overwrite: bool = typer.Option(False, help="Replace OUT if it exists."),
+    background: Optional[Path] = typer.Option(
+        None, help="Composition: a real sequence to ray-cast moving objects into (every scan, up to "
+        "--frames) instead of simulating a town; its poses.txt, or --background-poses."),
+    background_poses: Optional[Path] = typer.Option(
+        None, help="KITTI poses of --background (e.g. staticmap poses' poses.txt)."),
+    movers: int = typer.Option(8, min=0, help="Composition: moving objects inserted."),
+    standing: int = typer.Option(4, min=0, help="Composition: standing objects, the same in every scan (static)."),
+    kinds: Optional[str] = typer.Option(None, help="Composition: object kinds, comma-separated "
+                                        "(car, van, bus, trailer, person, cyclist, fence, generic; default all)."),
+    ignore_beyond: Optional[float] = typer.Option(
+        None, help="Composition, background without labels: label its points beyond this range 0 (ignored)."),
 ) -> None:
     """Simulate a closed-loop urban drive and write it in the SemanticKITTI layout.
 
@@ -43,6 +54,12 @@ def simulate(
     from staticmap.simulation import simulate as make_sequence
 
     check_output(out, overwrite)  # before any work
+    if background is not None:
+        from staticmap.cli.composite import write_composite
+
+        write_composite(out, background, background_poses, frames, seed, movers, standing, kinds,
+                        ignore_beyond, overwrite)
+        return
 
     overrides = {
         "frames": frames,
