@@ -10,7 +10,7 @@ augmented, grid sampled (one random point per voxel) and sphere cropped.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Sequence as Seq
 
@@ -95,6 +95,9 @@ class MultiScanDataset(torch.utils.data.Dataset):
         self.crop_rate, self.max_voxels, self.seed, self.epoch = crop_rate, max_voxels, seed, 0
         self.cache: dict[tuple[int, int], object] | None = {} if cache_scans else None
         self.window_augment = window_augment if augment else None
+        # Keyframe sequences (nuScenes' 2 Hz) already are what strides imitate: their windows are
+        # taken at their own rate, never strided further.
+        self.keyframes = [keyframe_sequence(sequence) for sequence in self.sequences]
         log.info("%d samples from %d sequences", len(self.items), len(self.sequences))
 
     def set_epoch(self, epoch: int) -> None:
@@ -116,7 +119,8 @@ class MultiScanDataset(torch.utils.data.Dataset):
         if self.window_augment is None:
             frames = window_frames(frame, self.num_scans)
         else:
-            frames = [max(frame - offset, 0) for offset in window_offsets(rng, self.num_scans, self.window_augment)]
+            config = replace(self.window_augment, stride=0.0) if self.keyframes[s] else self.window_augment
+            frames = [max(frame - offset, 0) for offset in window_offsets(rng, self.num_scans, config)]
         scans = [self._scan(s, k) for k in frames]
         for offset, scan in zip(frames, scans):
             if scan.labels is None:
@@ -133,6 +137,15 @@ class MultiScanDataset(torch.utils.data.Dataset):
             classes = [mos_classes(scan.labels) for scan in scans]
         return build_sample(points, intensities, classes, self.grid_size, self.num_scans, rng, self.augment,
                             self.crop_rate, self.max_voxels)
+
+
+KEYFRAME_PERIOD_S = 0.25  # scans further apart than this are keyframes (2 Hz), not sweeps (10 Hz)
+
+
+def keyframe_sequence(sequence) -> bool:
+    """Whether the sequence's scans are keyframes: a median time step of at least 0.25 s."""
+    times = np.asarray(getattr(sequence, "timestamps", []), dtype=np.float64)
+    return len(times) > 1 and float(np.median(np.diff(times))) >= KEYFRAME_PERIOD_S
 
 
 def scan_window(scans: Seq) -> Window:

@@ -42,6 +42,7 @@ class CompositeConfig(BaseModel):
     range_noise: float = Field(0.02, ge=0)
     dropout: float = Field(0.03, ge=0, le=1)
     beams: int | None = None  # of the background's sensor (for rays without return); None: guessed
+    columns: int | None = None  # azimuth steps of a revolution; None: guessed from the point count
     ignore_beyond: float | None = None  # unlabelled backgrounds: label 0 beyond this range
     ego_clearance: float = Field(2.0, ge=0)  # metres between an object and the sensor, at least
 
@@ -81,7 +82,7 @@ class CompositedSequence(ScanSequence):
         self.grid = BackgroundGrid(np.concatenate(world))
         median = float(np.median(counts))
         self.beams = self.config.beams or (64 if median > 60000 else 32 if median > 20000 else 16)
-        self.columns = int(round(median / self.beams / 0.9))
+        self.columns = self.config.columns or int(round(median / self.beams / 0.9))
         self.movers = self._draw()
         log.info("%s: %d movers, %d standing objects", self.path, sum(m.distance[-1] > 0 for m in self.movers),
                  sum(m.distance[-1] == 0 for m in self.movers))

@@ -1,0 +1,135 @@
+"""Issue 26's figures for MambaMOS weights side by side: the network alone, every window.
+
+- nuScenes scenes (real moving labels, 2 Hz): moving IoU and recall against the scans' labels
+  (252 moving, 9 static, 0 ignored), SA (static points not flagged) and the share of road,
+  sidewalk and terrain points (lidarseg classes 24, 26, 27) flagged;
+- a composited KITTI-360 sequence (``staticmap simulate --background``, a seed and object kinds
+  never trained): IoU, SA;
+- the raw KITTI-360 frames: flagged per scan, mean and max (KISS-ICP poses given);
+- simulated sequences: IoU.
+
+    python benchmarks/composite_mos_check.py --weights v4 default --nuscenes ../shared/data/nuscenes_0001 ...
+        --composite runs/k360_eval901 --kitti360 ../shared/data/kitti360_drive --kitti360-poses POSES
+        --sim data/sim/eval_900 data/sim/eval_901 [--stride 1] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from _common import machine
+
+ROAD_CLASSES = (24, 26, 27)
+
+
+def score_sequence(model, sequence, stride: int = 1, poses: np.ndarray | None = None,
+                   lidarseg: Path | None = None) -> dict:
+    """Counts over every ``stride``-th window of a sequence: moving TP/FP/FN, static and road points."""
+    from mambamos.data import window_frames
+    from mambamos.inference.predict import predict_window, window_poses
+    from staticmap.labels import MOS_MOVING, mos_classes
+
+    poses = window_poses(sequence, poses, progress=False)
+    counts = dict(tp=0, fp=0, fn=0, static=0, static_flagged=0, road=0, road_flagged=0)
+    flagged: list[float] = []
+    for frame in range(0, len(sequence), stride):
+        frames = window_frames(frame, model.config.num_scans)
+        scan = sequence[frame]
+        probs = predict_window(model, [sequence[i] for i in frames], [poses[i] for i in frames])[0]
+        predicted = np.argmax(probs, axis=1) == MOS_MOVING
+        flagged.append(float(predicted.mean()) if len(predicted) else 0.0)
+        if scan.labels is None:
+            continue
+        classes = mos_classes(scan.labels)
+        moving, static = classes == MOS_MOVING, (classes != MOS_MOVING) & (classes != 0)
+        counts["tp"] += int((predicted & moving).sum())
+        counts["fp"] += int((predicted & static).sum())
+        counts["fn"] += int((~predicted & moving).sum())
+        counts["static"] += int(static.sum())
+        counts["static_flagged"] += int((predicted & static).sum())
+        if lidarseg is not None:
+            path = lidarseg / f"{frame:06d}.lidarseg"
+            seg = np.fromfile(path, dtype=np.uint8)
+            if len(seg) != len(predicted):
+                raise ValueError(f"{path}: {len(seg)} classes for {len(predicted)} points")
+            road = np.isin(seg, ROAD_CLASSES)
+            counts["road"] += int(road.sum())
+            counts["road_flagged"] += int((predicted & road).sum())
+    result: dict = {"windows": len(flagged), "flagged_mean": 100 * float(np.mean(flagged)),
+                    "flagged_max": 100 * float(np.max(flagged))}
+    if counts["tp"] + counts["fn"] + counts["fp"]:
+        result["iou"] = 100 * counts["tp"] / (counts["tp"] + counts["fp"] + counts["fn"])
+        result["recall"] = 100 * counts["tp"] / max(counts["tp"] + counts["fn"], 1)
+    if counts["static"]:
+        result["sa"] = 100 * (1 - counts["static_flagged"] / counts["static"])
+    if counts["road"]:
+        result["road_flagged"] = 100 * counts["road_flagged"] / counts["road"]
+    return result
+
+
+def cell(result: dict, key: str) -> str:
+    value = result.get(key)
+    return "" if value is None else f"{value:.2f}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--weights", nargs="+", default=["default"])
+    parser.add_argument("--nuscenes", nargs="*", type=Path, default=[])
+    parser.add_argument("--composite", nargs="*", type=Path, default=[])
+    parser.add_argument("--kitti360", type=Path)
+    parser.add_argument("--kitti360-poses", type=Path, help="KITTI poses of --kitti360 (staticmap poses)")
+    parser.add_argument("--sim", nargs="*", type=Path, default=[])
+    parser.add_argument("--stride", type=int, default=1, help="every n-th window (1: every window)")
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--json", type=Path, help="also write every figure here")
+    args = parser.parse_args()
+    logging.basicConfig(level=logging.WARNING)
+
+    import torch
+
+    from mambamos.checkpoint import load_model
+    from staticmap.datasets import open_sequence
+    from staticmap.io.kitti import read_kitti_poses
+
+    torch.set_num_threads(args.threads)
+    jobs: list[tuple[str, Path, dict]] = []
+    jobs += [(f"nuScenes {p.name[-4:]}", p, {"lidarseg": p / "lidarseg"}) for p in args.nuscenes]
+    jobs += [(f"composite {p.name}", p, {}) for p in args.composite]
+    if args.kitti360 is not None:
+        poses = None if args.kitti360_poses is None else read_kitti_poses(args.kitti360_poses)
+        jobs.append(("KITTI-360 raw", args.kitti360, {"poses": poses}))
+    jobs += [(f"sim {p.name}", p, {}) for p in args.sim]
+    results: dict = {}
+    started = time.time()
+    for weights in args.weights:
+        model = load_model(weights)
+        for name, path, extra in jobs:
+            results.setdefault(name, {})[weights] = score_sequence(model, open_sequence(path), args.stride, **extra)
+            logging.getLogger(__name__).warning("%s %s: %s", weights, name, results[name][weights])
+    print(f"machine: {machine()}; {time.time() - started:.0f} s")
+    print("command: python " + " ".join(sys.argv))
+    header = " | ".join(f"{w} IoU / recall / SA / road / flagged mean, max" for w in args.weights)
+    print(f"| sequence | {header} |")
+    print("|---|" + "---|" * len(args.weights))
+    for name, by_weights in results.items():
+        cells = [" / ".join(cell(by_weights[w], k) for k in ("iou", "recall", "sa", "road_flagged"))
+                 + f" / {cell(by_weights[w], 'flagged_mean')}, {cell(by_weights[w], 'flagged_max')}"
+                 for w in args.weights]
+        print(f"| {name} | " + " | ".join(cells) + " |")
+    if args.json is not None:
+        from staticmap.atomic import write_json
+
+        write_json(args.json, {"machine": machine(), "command": sys.argv, "stride": args.stride,
+                               "results": results})
+
+
+if __name__ == "__main__":
+    main()
