@@ -138,3 +138,52 @@ def test_simulate_background_writes_a_labelled_sequence(tmp_path):
     labels = np.concatenate([out[i].labels for i in range(4)])
     assert np.any(labels >> 16 >= 1000)  # objects were inserted
     assert (tmp_path / "out" / "composite.json").exists()
+
+
+def test_uncovered_points_are_those_an_earlier_object_position_hid():
+    from staticmap.simulation.composite_shadow import uncovered_mask
+
+    sequence = composited([box_mover(1004, (0.0, 6.0), (15.0, 0.0))])
+    real = sequence.background[0]
+    scan = sequence[9]
+    uncovered = uncovered_mask(sequence, scan.points, scan.labels, 9)
+    rows = np.arange(len(real.points))
+    # The box at 0.2 s (the window's oldest scan, 2) stood at x = 3: what it hid then is uncovered.
+    hidden_at_2 = blocked_by_box(real.points, 3.0, 5.0, 1.98, 1.48)[0]
+    assert hidden_at_2.sum() > 50
+    assert np.all(uncovered[rows][hidden_at_2])
+    assert not np.any(uncovered[rows][blocked_by_box(real.points, -20.0, 5.0, 2.0, 1.5)[0]])
+    assert not np.any(uncovered[len(real.points):])  # points on the object itself are not background
+
+
+@pytest.mark.slow
+def test_background_a_mover_uncovers_is_not_flagged():
+    """The issue's disocclusion check, on the real KITTI-360 frames with one car passing: at most 1 % of
+    the background points it uncovered are flagged by the shipped weights (every window)."""
+    from real_data import require_kitti360
+
+    from mambamos.checkpoint import load_model
+    from mambamos.inference.predict import predict_window
+    from staticmap.datasets import open_sequence
+    from staticmap.labels import MOS_MOVING
+    from staticmap.poses.pipeline import PosesConfig, estimate_poses
+    from staticmap.simulation.composite_shadow import uncovered_mask
+
+    background = open_sequence(require_kitti360().parent)
+    poses = estimate_poses(background, PosesConfig(detect_loops=False)).odometry.poses
+    config = CompositeConfig(seed=11, movers=1, standing=0, kinds=["car"], crossing=0.0, stop_and_go=0.0,
+                             ignore_beyond=50.0)
+    sequence = CompositedSequence(background, poses, config)
+    model = load_model("default")
+    scans = [sequence[i] for i in range(len(sequence))]
+    flagged = uncovered = 0
+    for k in range(1, len(scans)):
+        mask = uncovered_mask(sequence, scans[k].points, scans[k].labels, k, model.config.num_scans)
+        if not mask.any():
+            continue
+        frames = [max(k - i, 0) for i in range(model.config.num_scans)]
+        probs = predict_window(model, [scans[i] for i in frames], [poses[i] for i in frames])[0]
+        flagged += int((np.argmax(probs[mask], axis=1) == MOS_MOVING).sum())
+        uncovered += int(mask.sum())
+    assert uncovered > 500, "the car should uncover background in several scans"
+    assert flagged / uncovered <= 0.01, f"{flagged} of {uncovered} uncovered background points flagged"
