@@ -39,6 +39,24 @@ def scans_to_current_frame(scans: Seq, poses: Seq[np.ndarray] | None = None) -> 
     return out
 
 
+def unit_intensity(values: np.ndarray | None, count: int) -> np.ndarray:
+    """A scan's intensities as the network reads them: remission in [0, 1] (zeros when there are none).
+
+    Scans promise [0, 1] (``staticmap.scan.Scan``), but files do not: nuScenes, converted to the KITTI
+    layout, stores 0-255, and the network then saw features 255 times their trained range (v4 recalled
+    37 % of nuscenes_0004's moving points with them, 78 % scaled; issue 26). A scan whose largest value
+    exceeds 1 is taken as 8-bit (up to 255) or 16-bit (up to 65535) and scaled down; larger values by
+    the scan's own maximum.
+    """
+    if values is None:
+        return np.zeros(count, np.float32)
+    values = np.asarray(values, np.float32).reshape(-1)
+    top = float(values.max()) if len(values) else 0.0
+    if top <= 1.0:
+        return values
+    return values / (255.0 if top <= 255.0 else 65535.0 if top <= 65535.0 else top)
+
+
 def window_to_point(points: Seq[np.ndarray], intensities: Seq[np.ndarray | None] | None = None,
                     grid_size: float = 0.09, num_scans: int | None = None,
                     generator: torch.Generator | None = None, mode: str = "first",
@@ -57,7 +75,7 @@ def window_to_point(points: Seq[np.ndarray], intensities: Seq[np.ndarray | None]
     for i, xyz in enumerate(points):
         xyz = np.asarray(xyz, dtype=np.float32).reshape(-1, 3)
         inten = None if intensities is None else intensities[i]
-        inten = np.zeros(len(xyz), np.float32) if inten is None else np.asarray(inten, np.float32).reshape(-1)
+        inten = unit_intensity(inten, len(xyz))
         if len(inten) != len(xyz):
             raise ValueError(f"scan {i}: {len(inten)} intensities for {len(xyz)} points")
         coords.append(xyz)

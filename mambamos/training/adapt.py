@@ -18,7 +18,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from mambamos.data import scans_to_current_frame, window_frames
+from mambamos.data import scans_to_current_frame, unit_intensity, window_frames
 from mambamos.inference.evaluate import Counts
 from mambamos.inference.predict import predict_window
 from mambamos.model import MambaMOS
@@ -65,8 +65,7 @@ class TargetWindows(torch.utils.data.Dataset):
                                 f"targets for {len(scan.points)} points", frame=k)
         rng = np.random.default_rng([self.seed, self.epoch, index])
         points = scans_to_current_frame(scans, [self.poses[k] for k in frames])
-        intensities = [np.zeros(len(s.points), np.float32) if s.intensity is None else s.intensity
-                       for s in scans]
+        intensities = [unit_intensity(s.intensity, len(s.points)) for s in scans]
         return build_sample(points, intensities, [self.targets[k] for k in frames], self.grid_size,
                             self.num_scans, rng, augment=True, crop_rate=self.crop_rate,
                             max_voxels=self.max_voxels)

@@ -17,7 +17,7 @@ from typing import Sequence as Seq
 import numpy as np
 import torch
 
-from mambamos.data import collate, scans_to_current_frame, window_frames
+from mambamos.data import collate, scans_to_current_frame, unit_intensity, window_frames
 from mambamos.ops.grid import grid_sample
 from mambamos.point import Point
 from mambamos.training.augment import augment_points, sphere_crop
@@ -132,8 +132,7 @@ class MultiScanDataset(torch.utils.data.Dataset):
                 classes = [at_rest(classes[0])]
         else:
             points = scans_to_current_frame(scans)
-            intensities = [np.zeros(len(scan.points), np.float32) if scan.intensity is None else scan.intensity
-                           for scan in scans]
+            intensities = [unit_intensity(scan.intensity, len(scan.points)) for scan in scans]
             classes = [mos_classes(scan.labels) for scan in scans]
         return build_sample(points, intensities, classes, self.grid_size, self.num_scans, rng, self.augment,
                             self.crop_rate, self.max_voxels)
@@ -158,8 +157,7 @@ def scan_window(scans: Seq) -> Window:
         seconds = 0.1 * np.array([scans[0].index - scan.index for scan in scans], dtype=np.float64)
     labels = [np.asarray(scan.labels, dtype=np.int64) for scan in scans]
     return Window(points=points,
-                  intensity=[np.zeros(len(scan.points), np.float32) if scan.intensity is None
-                             else np.asarray(scan.intensity, np.float32) for scan in scans],
+                  intensity=[unit_intensity(scan.intensity, len(scan.points)) for scan in scans],
                   classes=[mos_classes(label) for label in labels],
                   semantic=[label & 0xFFFF for label in labels],
                   instance=[label >> 16 for label in labels],
