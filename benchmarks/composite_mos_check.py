@@ -16,14 +16,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
-
 from _common import machine
 
 ROAD_CLASSES = (24, 26, 27)
@@ -37,7 +35,7 @@ def score_sequence(model, sequence, stride: int = 1, poses: np.ndarray | None = 
     from staticmap.labels import MOS_MOVING, mos_classes
 
     poses = window_poses(sequence, poses, progress=False)
-    counts = dict(tp=0, fp=0, fn=0, static=0, static_flagged=0, road=0, road_flagged=0)
+    counts = {"tp": 0, "fp": 0, "fn": 0, "static": 0, "static_flagged": 0, "road": 0, "road_flagged": 0}
     flagged: list[float] = []
     for frame in range(0, len(sequence), stride):
         frames = window_frames(frame, model.config.num_scans)

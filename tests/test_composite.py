@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from composite_scene import COLUMNS, HEIGHT, StaticBackground, box_mover
+
 from staticmap.errors import DataError
 from staticmap.simulation.composite import CompositeConfig, CompositedSequence
-from staticmap.simulation.composite_rays import ON_OBJECT, missing_rays
+from staticmap.simulation.composite_rays import missing_rays
 
-EXACT = dict(range_noise=0.0, dropout=0.0, movers=0, standing=0, beams=16, columns=COLUMNS)
+EXACT = {"range_noise": 0.0, "dropout": 0.0, "movers": 0, "standing": 0, "beams": 16, "columns": COLUMNS}
 
 
 def composited(movers, frames: int = 10) -> CompositedSequence:

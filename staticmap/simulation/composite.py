@@ -22,7 +22,13 @@ from staticmap.errors import DataError
 from staticmap.scan import Scan
 from staticmap.simulation import agents, shapes
 from staticmap.simulation.composite_ground import BackgroundGrid
-from staticmap.simulation.composite_objects import KINDS, Mover, Track, footprint_radius, object_parts
+from staticmap.simulation.composite_objects import (
+    KINDS,
+    Mover,
+    Track,
+    footprint_radius,
+    object_parts,
+)
 from staticmap.simulation.composite_rays import composite_scan, missing_rays
 
 log = logging.getLogger(__name__)
@@ -82,7 +88,7 @@ class CompositedSequence(ScanSequence):
         self.grid = BackgroundGrid(np.concatenate(world))
         median = float(np.median(counts))
         self.beams = self.config.beams or (64 if median > 60000 else 32 if median > 20000 else 16)
-        self.columns = self.config.columns or int(round(median / self.beams / 0.9))
+        self.columns = self.config.columns or round(median / self.beams / 0.9)
         self.movers = self._draw()
         log.info("%s: %d movers, %d standing objects", self.path, sum(m.distance[-1] > 0 for m in self.movers),
                  sum(m.distance[-1] == 0 for m in self.movers))
@@ -134,8 +140,8 @@ class CompositedSequence(ScanSequence):
         s = track.origin + rng.uniform(-config.reach, span + config.reach)
         offset = rng.choice([-1, 1]) * (2.5 + rng.exponential(config.offset_scale))
         steps = int(duration / agents._DT) + 2
-        common = dict(kind=kind, parts=parts, moving_semantic=moving, static_semantic=static,
-                      instance=instance, reflectivity=float(rng.uniform(dim, bright)))
+        common = {"kind": kind, "parts": parts, "moving_semantic": moving, "static_semantic": static,
+                  "instance": instance, "reflectivity": float(rng.uniform(dim, bright))}
         if standing:
             xy, tangent = track.frame(s, offset)
             yaw = float(np.arctan2(tangent[0, 1], tangent[0, 0])) + rng.normal(0, 0.3) + rng.choice([0, np.pi])
