@@ -72,6 +72,31 @@ def score_sequence(model, sequence, stride: int = 1, poses: np.ndarray | None = 
     return result
 
 
+def disocclusion(model, background, poses: np.ndarray, seed: int = 11) -> dict:
+    """One car composited into ``background`` (along its trajectory, no stops): how many of the real
+    points it uncovered (``composite_shadow.uncovered_mask``) every window flags."""
+    from mambamos.inference.predict import predict_window
+    from staticmap.labels import MOS_MOVING
+    from staticmap.simulation.composite import CompositeConfig, CompositedSequence
+    from staticmap.simulation.composite_shadow import uncovered_mask
+
+    config = CompositeConfig(seed=seed, movers=1, standing=0, kinds=["car"], crossing=0.0, stop_and_go=0.0,
+                             ignore_beyond=50.0)
+    sequence = CompositedSequence(background, poses, config)
+    scans = [sequence[i] for i in range(len(sequence))]
+    num_scans = model.config.num_scans
+    flagged = uncovered = 0
+    for k in range(1, len(scans)):
+        mask = uncovered_mask(sequence, scans[k].points, scans[k].labels, k, num_scans)
+        if not mask.any():
+            continue
+        frames = [max(k - i, 0) for i in range(num_scans)]
+        probs = predict_window(model, [scans[i] for i in frames], [poses[i] for i in frames])[0]
+        flagged += int((np.argmax(probs[mask], axis=1) == MOS_MOVING).sum())
+        uncovered += int(mask.sum())
+    return {"uncovered": uncovered, "flagged": flagged, "share": 100 * flagged / max(uncovered, 1)}
+
+
 def cell(result: dict, key: str) -> str:
     value = result.get(key)
     return "" if value is None else f"{value:.2f}"
@@ -85,6 +110,8 @@ def main() -> None:
     parser.add_argument("--kitti360", type=Path)
     parser.add_argument("--kitti360-poses", type=Path, help="KITTI poses of --kitti360 (staticmap poses)")
     parser.add_argument("--sim", nargs="*", type=Path, default=[])
+    parser.add_argument("--disocclusion", action="store_true",
+                        help="also the disocclusion check on --kitti360 (one car passing, needs --kitti360-poses)")
     parser.add_argument("--stride", type=int, default=1, help="every n-th window (1: every window)")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--json", type=Path, help="also write every figure here")
@@ -112,12 +139,21 @@ def main() -> None:
         for name, path, extra in jobs:
             results.setdefault(name, {})[weights] = score_sequence(model, open_sequence(path), args.stride, **extra)
             logging.getLogger(__name__).warning("%s %s: %s", weights, name, results[name][weights])
+        if args.disocclusion:
+            share = disocclusion(model, open_sequence(args.kitti360), read_kitti_poses(args.kitti360_poses))
+            results.setdefault("disocclusion", {})[weights] = share
+            logging.getLogger(__name__).warning("%s disocclusion: %s", weights, share)
     print(f"machine: {machine()}; {time.time() - started:.0f} s")
     print("command: python " + " ".join(sys.argv))
     header = " | ".join(f"{w} IoU / recall / SA / road / flagged mean, max" for w in args.weights)
     print(f"| sequence | {header} |")
     print("|---|" + "---|" * len(args.weights))
     for name, by_weights in results.items():
+        if name == "disocclusion":
+            print("| uncovered background flagged (one car, KITTI-360) | "
+                  + " | ".join(f"{by_weights[w]['share']:.2f} % of {by_weights[w]['uncovered']}"
+                               for w in args.weights) + " |")
+            continue
         cells = [" / ".join(cell(by_weights[w], k) for k in ("iou", "recall", "sa", "road_flagged"))
                  + f" / {cell(by_weights[w], 'flagged_mean')}, {cell(by_weights[w], 'flagged_max')}"
                  for w in args.weights]

@@ -160,30 +160,15 @@ def test_uncovered_points_are_those_an_earlier_object_position_hid():
 def test_background_a_mover_uncovers_is_not_flagged():
     """The issue's disocclusion check, on the real KITTI-360 frames with one car passing: at most 1 % of
     the background points it uncovered are flagged by the shipped weights (every window)."""
+    from composite_mos_check import disocclusion
     from real_data import require_kitti360
 
     from mambamos.checkpoint import load_model
-    from mambamos.inference.predict import predict_window
     from staticmap.datasets import open_sequence
-    from staticmap.labels import MOS_MOVING
     from staticmap.poses.pipeline import PosesConfig, estimate_poses
-    from staticmap.simulation.composite_shadow import uncovered_mask
 
     background = open_sequence(require_kitti360().parent)
     poses = estimate_poses(background, PosesConfig(detect_loops=False)).odometry.poses
-    config = CompositeConfig(seed=11, movers=1, standing=0, kinds=["car"], crossing=0.0, stop_and_go=0.0,
-                             ignore_beyond=50.0)
-    sequence = CompositedSequence(background, poses, config)
-    model = load_model("default")
-    scans = [sequence[i] for i in range(len(sequence))]
-    flagged = uncovered = 0
-    for k in range(1, len(scans)):
-        mask = uncovered_mask(sequence, scans[k].points, scans[k].labels, k, model.config.num_scans)
-        if not mask.any():
-            continue
-        frames = [max(k - i, 0) for i in range(model.config.num_scans)]
-        probs = predict_window(model, [scans[i] for i in frames], [poses[i] for i in frames])[0]
-        flagged += int((np.argmax(probs[mask], axis=1) == MOS_MOVING).sum())
-        uncovered += int(mask.sum())
-    assert uncovered > 500, "the car should uncover background in several scans"
-    assert flagged / uncovered <= 0.01, f"{flagged} of {uncovered} uncovered background points flagged"
+    result = disocclusion(load_model("default"), background, poses)
+    assert result["uncovered"] > 500, "the car should uncover background in several scans"
+    assert result["share"] <= 1.0, f"{result['flagged']} of {result['uncovered']} uncovered points flagged"
