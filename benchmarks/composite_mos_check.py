@@ -72,7 +72,7 @@ def score_sequence(model, sequence, stride: int = 1, poses: np.ndarray | None = 
     return result
 
 
-def disocclusion(model, background, poses: np.ndarray, seed: int = 11) -> dict:
+def disocclusion(model, background, poses: np.ndarray, seed: int = 13) -> dict:
     """One car composited into ``background`` (along its trajectory, no stops): how many of the real
     points it uncovered (``composite_shadow.uncovered_mask``) every window flags."""
     from mambamos.inference.predict import predict_window

@@ -34,6 +34,7 @@ from staticmap.simulation.composite_rays import composite_scan, missing_rays
 log = logging.getLogger(__name__)
 FIRST_INSTANCE = 1000  # inserted instances start here, above a background's own
 STATIC_LABEL = 9
+SEEN_RANGE = 40.0  # metres within which an object must stand on ground the background saw
 
 
 class CompositeConfig(BaseModel):
@@ -106,7 +107,11 @@ class CompositedSequence(ScanSequence):
             xy, _, _ = _place(mover, float(t), self.grid)
             if np.hypot(*(xy - pose[:2, 3])) < radius + self.config.ego_clearance:
                 return False
-            if np.hypot(*(xy - pose[:2, 3])) < 80 and not self.grid.is_clear(xy, radius * 0.8):
+            distance = np.hypot(*(xy - pose[:2, 3]))
+            # Near the sensor its ground must have been seen (not the blind space behind a facade).
+            if distance < SEEN_RANGE and not self.grid.is_clear(xy, radius * 0.8):
+                return False
+            if distance < 80 and not self.grid.is_clear(xy, radius * 0.8, seen=False):
                 return False
         return True
 

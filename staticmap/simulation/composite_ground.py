@@ -2,8 +2,9 @@
 
 Both come from every scan's points in the world frame, binned on an x/y grid: the ground height of
 a cell is a low percentile of its points' z, and a cell is taken (a wall, a hedge, a parked car) when
-enough of its points stand between 0.3 and 2.5 m above the ground. Inserted objects stand on the
-ground and keep clear of taken cells, so that nothing drives through a real wall.
+enough of its points stand between 0.3 and 2.5 m above the ground, and seen when the sensor saw its
+ground. Inserted objects stand on seen ground and keep clear of taken cells, so that nothing drives
+through a real wall or hides behind one (the unseen space behind a facade has no points at all).
 """
 
 from __future__ import annotations
@@ -37,16 +38,20 @@ class BackgroundGrid:
         standing = (above > 0.3) & (above < 2.5)
         taken = np.bincount(inverse[standing], minlength=len(unique)) >= min_count
         self._taken = {tuple(k) for k in unique[taken]}
+        on_ground = np.bincount(inverse[np.abs(above) < 0.3], minlength=len(unique)) >= 1
+        self._seen = {tuple(k) for k in unique[on_ground]}
 
     def ground(self, xy: np.ndarray) -> np.ndarray:
         """Ground height at x/y points (the nearest cell with points)."""
         _, nearest = self._tree.query(np.atleast_2d(xy))
         return self._ground[nearest]
 
-    def is_clear(self, xy: np.ndarray, radius: float) -> bool:
-        """No taken cell within ``radius`` of the point ``xy``."""
+    def is_clear(self, xy: np.ndarray, radius: float, seen: bool = True) -> bool:
+        """No taken cell lies within ``radius`` of ``xy``, and (``seen``) the ground at ``xy`` was seen."""
         reach = int(np.ceil(radius / self.cell))
         centre = np.floor(np.asarray(xy) / self.cell).astype(np.int64)
+        if seen and (int(centre[0]), int(centre[1])) not in self._seen:
+            return False
         for dx in range(-reach, reach + 1):
             for dy in range(-reach, reach + 1):
                 if (centre[0] + dx, centre[1] + dy) in self._taken:
