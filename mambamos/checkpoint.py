@@ -18,6 +18,7 @@ import torch
 from mambamos.model import MambaMOS
 from mambamos.presets import ModelConfig, preset
 from mambamos.unpickle import tolerant_pickle
+from mambamos.weights.contents import check_ours
 from staticmap.atomic import atomic_path
 from staticmap.errors import DataError
 
@@ -46,6 +47,14 @@ def _read(path: Path) -> object:
         return torch.load(path, map_location="cpu", weights_only=False, pickle_module=tolerant_pickle)
     except Exception as error:  # noqa: BLE001
         raise DataError(path, f"cannot read checkpoint: {error}") from error
+
+
+def _checked_contents(raw: dict, path: Path) -> tuple[dict, dict]:
+    """The ``config`` and ``state_dict`` of one of our checkpoints, type-checked."""
+    problem = check_ours(raw, torch.is_tensor)
+    if problem is not None:
+        raise DataError(path, problem)
+    return raw["config"], raw["state_dict"]
 
 
 def official_state_dict(raw: object, path: Path) -> dict[str, torch.Tensor]:
@@ -108,15 +117,19 @@ def flip_head_context(state: dict) -> dict:
 def load_model(path: str | Path, config: ModelConfig | None = None) -> MambaMOS:
     """A model from our checkpoint or from an official one (``model_best.pth``), on the CPU.
     A bare name such as ``default`` names weights shipped in ``mambamos/weights/``."""
-    from mambamos.weights import resolve_weights
+    from mambamos.weights import check_weights
 
-    path = resolve_weights(path)
+    path = check_weights(path)  # a regular file that starts as a checkpoint does
     raw = _read(path)
     saved_absence = False  # the head context's form in the file (official files have none)
     if isinstance(raw, dict) and raw.get("format") == FORMAT:
-        saved_absence = bool(raw["config"].get("head_context_absence", False))
-        config = config or ModelConfig.from_dict(raw["config"])
-        state = raw["state_dict"]
+        saved_config, state = _checked_contents(raw, path)
+        saved_absence = bool(saved_config.get("head_context_absence", False))
+        try:
+            config = config or ModelConfig.from_dict(saved_config)
+        except (TypeError, ValueError, KeyError) as error:
+            raise DataError(path, f"checkpoint's config does not describe a MambaMOS model "
+                            f"({type(error).__name__}: {error})") from None
     else:
         state = official_state_dict(raw, path)
         try:

@@ -33,6 +33,10 @@ def main() -> None:
     except StaticMapError as error:
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)
+    except OSError as error:  # full disk, permissions: the system's words and the file
+        where = f"{error.filename}: " if error.filename else ""
+        print(f"error: {where}{error.strerror or error}", file=sys.stderr)
+        sys.exit(2)
 
 
 @app.command()
@@ -88,6 +92,7 @@ def train(
     if preset_name not in PRESETS:
         raise typer.BadParameter(f"unknown preset {preset_name!r}; choose one of {sorted(PRESETS)}")
     paths = [part for item in data for part in item.split(",") if part]
+    _check_run_folder(out, [*paths, init])
     last = run_training(TrainSettings(data=paths, out=out, preset=preset_name, epochs=epochs, batch_size=batch_size,
                                       lr=lr, max_voxels=max_voxels, max_steps=max_steps, threads=threads,
                                       cache_scans=cache_scans, resume=resume, init=init,
@@ -132,19 +137,40 @@ def predict(
     poses: str = typer.Option(None, "--poses", help="KITTI poses file (sensor to world, one row per scan); "
                               "default: the sequence's poses, else estimated with KISS-ICP as staticmap build does."),
     topic: str = typer.Option(None, "--topic", "-t", help="PointCloud2 topic of a ROS bag (when it has several)."),
+    overwrite: bool = typer.Option(False, help="Replace OUT when it holds an earlier run."),
 ) -> None:
     """Per-scan moving predictions: .label files (9 static, 251 moving) and moving probabilities."""
-    from mambamos.checkpoint import load_model
-    from mambamos.inference.predict import write_predictions
+    from mambamos.weights import check_weights
     from staticmap.datasets import open_sequence
     from staticmap.datasets.base import check_count
     from staticmap.io.kitti import read_kitti_poses
+    from staticmap.output_folder import check_output
 
+    inputs = [sequence, poses, check_weights(weights)]  # the weights checked before any work
+    check_output(out, overwrite, inputs=inputs)
     _set_threads(threads)
     data = open_sequence(sequence, topic=topic)
     given = None if poses is None else check_count(Path(poses), read_kitti_poses(poses), len(data), "poses")
-    folder = write_predictions(load_model(weights), data, out, poses=given)
-    typer.echo(f"wrote {folder}")
+    _write_predictions(weights, data, out, given, overwrite, inputs)
+    typer.echo(f"wrote {out}")
+
+
+def _write_predictions(weights, data, out: str, poses, overwrite: bool, inputs: list) -> None:
+    """``write_predictions`` into a work folder that becomes OUT when complete (the output
+    policy of staticmap.output_folder: never an input, --overwrite only over an earlier run)."""
+    from mambamos.checkpoint import load_model
+    from mambamos.inference.predict import write_predictions
+    from staticmap.output_folder import output_folder
+
+    model = load_model(weights)
+    with output_folder(out, overwrite=overwrite, inputs=inputs, command="predict") as work:
+        write_predictions(model, data, work, poses=poses)
+
+
+def _check_run_folder(out: str, inputs: list) -> None:
+    from staticmap.output_policy import check_run_folder
+
+    check_run_folder(out, inputs, ("last.pt", "settings.json", "log.jsonl"))
 
 
 @app.command()
@@ -179,6 +205,10 @@ def adapt(
     from staticmap.io.kitti import read_kitti_poses
 
     settings = load_config(AdaptConfig, config, init=init, steps=steps, max_seconds=seconds)
+    if labels:
+        from staticmap.output_folder import check_output
+
+        check_output(labels, False, inputs=[sequence, poses, config])
     data = open_sequence(sequence, topic=topic)
     given = None if poses is None else check_count(Path(poses), read_kitti_poses(poses), len(data), "poses")
     posed = window_poses(data, given)
@@ -189,10 +219,8 @@ def adapt(
     kept = "adapted" if result.adopted else f"starting weights kept ({result.summary['reason']})"
     typer.echo(f"wrote {result.weights} ({kept}) and {result.card}")
     if labels:
-        from mambamos.checkpoint import load_model
-        from mambamos.inference.predict import write_predictions
-
-        typer.echo(f"wrote {write_predictions(load_model(result.weights), data, labels, poses=posed)}")
+        _write_predictions(result.weights, data, labels, posed, False, [sequence, poses])
+        typer.echo(f"wrote {labels}")
 
 
 def _set_threads(threads: int | None) -> None:

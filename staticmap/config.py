@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import difflib
+import math
 import typing
 from pathlib import Path
 from typing import TypeVar
@@ -10,6 +11,7 @@ from typing import TypeVar
 import yaml
 from pydantic import BaseModel, ValidationError
 
+from staticmap.config_yaml import load_yaml
 from staticmap.errors import DataError
 
 ConfigT = TypeVar("ConfigT", bound=BaseModel)
@@ -23,13 +25,7 @@ def load_config(model: type[ConfigT], path: str | Path | None = None, **override
     values: dict = {}
     if path is not None:
         path = Path(path)
-        try:
-            loaded = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
-        except UnicodeDecodeError:
-            raise DataError(path, "cannot read the config: not UTF-8 text (a binary file?)") \
-                from None
-        except (OSError, yaml.YAMLError) as error:
-            raise DataError(path, f"cannot read the config: {error}") from None
+        loaded = load_yaml(path) or {}
         if not isinstance(loaded, dict):
             raise DataError(path, "a config file must hold a mapping of sections")
         values = loaded
@@ -38,7 +34,18 @@ def load_config(model: type[ConfigT], path: str | Path | None = None, **override
     try:
         return model.model_validate(values)
     except ValidationError as error:
-        raise DataError(path, f"invalid config: {error}") from None
+        raise DataError(path, f"invalid config: {validation_message(error)}") from None
+
+
+def validation_message(error: ValidationError) -> str:
+    """pydantic's errors on one line, each as ``key: message (got value)``, without its links."""
+    parts = []
+    for item in error.errors():
+        where = ".".join(str(part) for part in item["loc"]) or "config"
+        got = item.get("input")
+        shown = "" if isinstance(got, (dict, list)) else f" (got {got!r})"
+        parts.append(f"{where}: {item['msg']}{shown}")
+    return "; ".join(parts)
 
 
 def dump_config(config: BaseModel) -> str:
@@ -66,6 +73,38 @@ def _check_keys(model: type[BaseModel], values: dict, path: Path | None, where: 
         section = _model_of(fields[key].annotation)
         if section is not None and isinstance(value, dict):
             _check_keys(section, value, path, f"{name}.")
+        else:
+            _check_number(fields[key].annotation, value, path, name)
+
+
+def _check_number(annotation, value, path: Path | None, name: str) -> None:
+    """Numbers are numbers: ``true`` is not 1.0 (pydantic would take it), and a float setting
+    must be finite (``.inf`` as a voxel size built a one-point map)."""
+    kinds = _leaf_types(annotation)
+    if isinstance(value, (list, tuple)):
+        for item in value:
+            _check_number(_item_annotation(annotation), item, path, name)
+        return
+    if isinstance(value, bool) and bool not in kinds and kinds & {int, float}:
+        raise DataError(path, f"config key {name!r} must be a number, not {value!r}")
+    if isinstance(value, float) and float in kinds and not math.isfinite(value):
+        raise DataError(path, f"config key {name!r} must be a finite number, not {value!r}")
+
+
+def _leaf_types(annotation) -> set:
+    """The plain types an annotation admits (``float | None`` -> {float, NoneType})."""
+    if isinstance(annotation, type):
+        return {annotation}
+    return {kind for arg in typing.get_args(annotation) for kind in _leaf_types(arg)}
+
+
+def _item_annotation(annotation):
+    """The element type of a ``tuple[float, ...]`` / ``list[int]`` annotation (else itself)."""
+    for candidate in (annotation, *typing.get_args(annotation)):
+        if typing.get_origin(candidate) in (list, tuple):
+            args = [arg for arg in typing.get_args(candidate) if arg is not Ellipsis]
+            return typing.Union[tuple(args)] if args else object
+    return annotation
 
 
 def _model_of(annotation) -> type[BaseModel] | None:

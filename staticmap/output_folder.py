@@ -1,53 +1,72 @@
 """A run's output folder, all or nothing: written in a work folder, moved into place at the end.
 
-``output_folder(out)`` checks ``out`` before any work (refuses a non-empty folder unless
-``overwrite``, a file, an unwritable parent), takes a lock beside it (two runs into one folder
-would interleave their files), removes what killed runs left beside it, and yields a work
-folder on the same file system. Only when the block ends without an exception is the work
-folder renamed to ``out`` (the previous run, with ``overwrite``, is moved aside first and then
-deleted), so a crash at any moment leaves the previous complete result or nothing.
+``output_folder(out, inputs=...)`` checks ``out`` before any work (the policy of
+:mod:`staticmap.output_policy`: never an input, ``--overwrite`` only over an earlier run), takes
+a lock (two runs into one folder would interleave their files), removes what killed runs left,
+and yields a work folder on the same file system. Only when the block ends without an
+exception is the work folder renamed to ``out`` (the previous run, with ``overwrite``, is moved
+aside first and then deleted), so a crash at any moment leaves the previous complete result or
+nothing. A mount point cannot be renamed: there the work folder and the lock live inside it and
+the finished files are moved in one by one (:mod:`staticmap.output_mount`).
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import logging
 import os
 import shutil
 import tempfile
+import uuid
 from pathlib import Path
-from typing import Iterator
+from typing import Iterable, Iterator
 
 from staticmap.atomic import _umask
 from staticmap.errors import DataError
+from staticmap.output_mount import Layout, layout_of, swap_contents
+from staticmap.output_policy import check_not_input, check_replaceable, write_marker
 
 logger = logging.getLogger(__name__)
 
+# Failures of the disk, not of the run: a full disk, a quota, a read-only or vanished mount.
+_WRITE_ERRORS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.EIO,
+                 errno.EFBIG}
 
 # What a build writes into OUT (atomic writes used ``.<stem>.XXXX.tmp<suffix>`` beside them).
 _OUTPUT_STEMS = ("raw_map", "static_map", "report", "config", "poses", "poses_tum")
 
 
-def _names(out: Path) -> tuple[str, str, str]:
-    """Prefixes of the work folder, the moved-aside previous run, and the lock file of ``out``."""
-    return f".{out.name}.work-", f".{out.name}.old-", f".{out.name}.lock"
-
-
 @contextlib.contextmanager
-def output_folder(out: str | Path, overwrite: bool = False) -> Iterator[Path]:
-    """Yield a work folder whose contents become ``out`` when the block succeeds."""
+def output_folder(out: str | Path, overwrite: bool = False,
+                  inputs: Iterable[str | Path | None] = (), command: str = "run",
+                  run_id: str | None = None) -> Iterator[Path]:
+    """Yield a work folder whose contents become ``out`` when the block succeeds.
+
+    ``inputs`` are the paths the run reads (sequence, config, weights): ``out`` may not be,
+    hold or lie inside any of them. The folder gets the marker of a complete run
+    (``command``, ``run_id``) just before it is moved into place."""
     out = Path(os.path.abspath(out))  # normalised: ".." or "." would make odd sibling names
-    work_prefix, old_prefix, _lock = _names(out)
+    check_not_input(out, inputs)
     created = _make_parent(out)
     try:
-        with _locked(out):
-            _clean_leftovers(out)
-            _check_target(out, overwrite)
-            work = Path(tempfile.mkdtemp(prefix=work_prefix, dir=out.parent))
+        layout = layout_of(out)
+        with _locked(out, layout.lock):
+            _clean_leftovers(out, layout)
+            check_replaceable(out, overwrite)
+            work = Path(tempfile.mkdtemp(prefix=layout.work_prefix, dir=layout.work_dir))
             try:
                 yield work
-                _move_into_place(work, out, out.parent / f"{old_prefix}{os.getpid()}")
+                write_marker(work, command, run_id or uuid.uuid4().hex)
+                _move_into_place(work, out, layout)
+            except OSError as error:
+                reason = _disk_problem(error, layout.work_dir)
+                if reason is None:
+                    raise
+                where = f" writing {Path(error.filename).name}" if error.filename else ""
+                raise DataError(out, f"cannot write the output ({reason}{where}); the "
+                                "previous contents are unchanged") from error
             finally:
                 shutil.rmtree(work, ignore_errors=True)
     except BaseException:
@@ -56,19 +75,37 @@ def output_folder(out: str | Path, overwrite: bool = False) -> Iterator[Path]:
         raise
 
 
-def check_output(out: str | Path, overwrite: bool = False) -> Path:
+def check_output(out: str | Path, overwrite: bool = False,
+                 inputs: Iterable[str | Path | None] = ()) -> Path:
     """The checks of :func:`output_folder` that change nothing: run them before long work."""
     out = Path(os.path.abspath(out))
+    check_not_input(out, inputs)
     folder = out.parent
     while not folder.exists():
         folder = folder.parent
     if not folder.is_dir():
         raise DataError(folder, f"is a file, not a folder: {out} cannot be made (not writable)")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise DataError(folder, f"the folder is not writable: the run is written beside "
+    writable = out if out.is_dir() and os.path.ismount(out) else folder
+    if not os.access(writable, os.W_OK | os.X_OK):
+        raise DataError(writable, f"the folder is not writable: the run is written beside "
                         f"{out.name} and moved into place")
-    _check_target(out, overwrite)
+    check_replaceable(out, overwrite)
     return out
+
+
+def _disk_problem(error: OSError, folder: Path) -> str | None:
+    """Why the disk refused a write (None when ``error`` is not the disk's): its errno, or a
+    full disk behind a short write (numpy's ``tofile`` raises without an errno)."""
+    if error.errno in _WRITE_ERRORS:
+        return error.strerror
+    if error.errno is None:
+        try:
+            status = os.statvfs(folder)
+        except OSError:
+            return None
+        if status.f_bavail * status.f_frsize < (1 << 20):
+            return os.strerror(errno.ENOSPC)
+    return None
 
 
 def _make_parent(out: Path) -> Path | None:
@@ -77,29 +114,29 @@ def _make_parent(out: Path) -> Path | None:
     folder = out.parent
     while not folder.exists():
         created, folder = folder, folder.parent
+    probe = out if out.is_dir() and os.path.ismount(out) else out.parent
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=out.parent, prefix=".write-test-"):
+        with tempfile.NamedTemporaryFile(dir=probe, prefix=".write-test-"):
             pass
     except OSError as error:
         if created is not None:
             shutil.rmtree(created, ignore_errors=True)
-        raise DataError(out.parent, f"the folder is not writable ({error.strerror}): the run "
+        raise DataError(probe, f"the folder is not writable ({error.strerror}): the run "
                         f"is written beside {out.name} and moved into place") from None
     return created
 
 
 @contextlib.contextmanager
-def _locked(out: Path) -> Iterator[None]:
-    """An exclusive flock on ``.<name>.lock`` (released by the kernel if the process dies)."""
-    path = out.parent / _names(out)[2]
+def _locked(out: Path, path: Path) -> Iterator[None]:
+    """An exclusive flock on ``path`` (released by the kernel if the process dies)."""
     while True:
         handle = open(path, "a+")
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             handle.seek(0)
-            holder = handle.read().strip() or "?"
+            holder = handle.read(64).strip() or "?"
             handle.close()
             raise DataError(out, f"another run (pid {holder}) is writing this output folder; "
                             "wait for it or choose another --out") from None
@@ -118,10 +155,13 @@ def _locked(out: Path) -> Iterator[None]:
         handle.close()
 
 
-def _clean_leftovers(out: Path) -> None:
+def _clean_leftovers(out: Path, layout: Layout) -> None:
     """Remove the work folders of killed runs; restore a previous run a crash left moved aside."""
-    work_prefix, old_prefix, _lock = _names(out)
-    for entry in sorted(out.parent.glob(f"{old_prefix}*")):
+    if layout.inside:
+        from staticmap.output_mount import recover_swap
+
+        recover_swap(out)
+    for entry in sorted(out.parent.glob(f"{layout.old_prefix}*")) if not layout.inside else []:
         if out.exists():
             logger.info("removing %s, a previous run left by a killed run", entry)
             shutil.rmtree(entry, ignore_errors=True)
@@ -129,7 +169,7 @@ def _clean_leftovers(out: Path) -> None:
             logger.warning("restoring %s from %s (a run was killed while replacing it)",
                            out, entry.name)
             os.replace(entry, out)
-    for entry in sorted(out.parent.glob(f"{work_prefix}*")):
+    for entry in sorted(layout.work_dir.glob(f"{layout.work_prefix}*")):
         logger.info("removing %s, the work folder of a killed run", entry)
         shutil.rmtree(entry, ignore_errors=True)
     if out.is_dir():  # temporary files of runs before the work folder existed
@@ -143,17 +183,13 @@ def _clean_leftovers(out: Path) -> None:
                 entry.unlink(missing_ok=True)
 
 
-def _check_target(out: Path, overwrite: bool) -> None:
-    if out.exists() and not out.is_dir():
-        raise DataError(out, "the output exists and is not a folder")
-    if out.is_dir() and not overwrite and any(out.iterdir()):
-        raise DataError(out, "the output folder is not empty (pass --overwrite to replace "
-                        "its contents, or choose another --out)")
-
-
-def _move_into_place(work: Path, out: Path, old: Path) -> None:
+def _move_into_place(work: Path, out: Path, layout: Layout) -> None:
     """Rename ``work`` to ``out``; a previous ``out`` is moved aside first, deleted after."""
     os.chmod(work, 0o777 & ~_umask())  # mkdtemp makes it 0700
+    if layout.inside:
+        swap_contents(work, out)
+        return
+    old = out.parent / f"{layout.old_prefix}{os.getpid()}"
     if out.exists():
         os.replace(out, old)
     os.replace(work, out)

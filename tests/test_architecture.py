@@ -13,6 +13,7 @@ PACKAGES = ("staticmap", "mambamos")
 # Floors, lowest first; a module sits on the floor of its longest listed prefix.
 FLOORS: list[tuple[str, tuple[str, ...]]] = [
     ("ground", ("staticmap.errors", "staticmap.atomic", "staticmap.output_folder", "staticmap.logs",
+                "staticmap.output_policy", "staticmap.output_mount", "staticmap.config_yaml",
                 "staticmap.config", "staticmap.scan", "staticmap.labels", "staticmap.io",
                 "staticmap.datasets", "staticmap.kernels")),
     ("stages", ("staticmap.poses", "staticmap.integrator", "staticmap.simulation",

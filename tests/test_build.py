@@ -12,6 +12,7 @@ from staticmap.build.config import BuildConfig
 from staticmap.build.pipeline import build_static_map
 from staticmap.cli import app
 from staticmap.datasets import open_sequence, write_semantic_kitti
+from staticmap.output_policy import MARKER
 from staticmap.errors import DataError
 from staticmap.io.kitti import read_kitti_poses, read_label
 from staticmap.io.pcd import write_pcd
@@ -70,7 +71,8 @@ def test_outputs_are_complete_and_consistent(oracle_run, sim):
     assert (out / "report.png").stat().st_size > 10_000
     assert report["pose_source"] == "ground-truth"
     assert {"integrate", "free space", "metrics", "write"} <= set(report["seconds"])
-    assert not [p for p in out.iterdir() if p.name.startswith(".")]
+    # Nothing hidden but the marker of a complete run (docs/output_folders.md).
+    assert [p.name for p in out.iterdir() if p.name.startswith(".")] == [MARKER]
 
 
 def test_free_space_alone_keeps_static_and_clears_every_conflict(sim, tmp_path):
@@ -127,8 +129,10 @@ def test_unwritable_output_folder_fails_before_any_work(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
 
+    (tmp_path / "seq").mkdir()
+
     class Untouchable:
-        format, path, poses, has_labels = "x", tmp_path, None, False
+        format, path, poses, has_labels = "x", tmp_path / "seq", None, False
 
         def __len__(self):
             return 3
@@ -138,7 +142,8 @@ def test_unwritable_output_folder_fails_before_any_work(tmp_path):
 
     with pytest.raises(DataError, match="not writable"):
         build_static_map(Untouchable(), BuildConfig(), blocker / "out")
-    result = CliRunner().invoke(app, ["build", str(tmp_path), "--out", str(blocker / "out")])
+    result = CliRunner().invoke(app, ["build", str(tmp_path / "seq"), "--out",
+                                      str(blocker / "out")])
     assert result.exit_code != 0 and "not writable" in str(result.exception)
 
 

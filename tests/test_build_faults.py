@@ -16,6 +16,7 @@ import pytest
 
 from staticmap.build.pipeline import PAUSE_ENV
 from staticmap.datasets import write_semantic_kitti
+from staticmap.output_policy import MARKER, read_marker
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.simulation.config import SensorConfig
 
@@ -98,7 +99,8 @@ def test_sigkill_at_any_stage_leaves_the_previous_run_whole(sim, previous, tmp_p
     assert sorted(p.name for p in tmp_path.iterdir()) == ["map"]
     assert sorted(p.name for p in (out / "labels").iterdir()) == [
         "000000.label", "000001.label", "000002.label"]  # no stale labels of frames 3-5
-    assert run_id(out) != before_id and not [p for p in out.rglob(".*")]
+    assert run_id(out) != before_id and [p.name for p in out.rglob(".*")] == [MARKER]
+    assert read_marker(out)["run_id"] == run_id(out)  # the marker names the build it closes
 
 
 @pytest.mark.parametrize("stage,sig", [("integrate", signal.SIGKILL), ("write", signal.SIGTERM),

@@ -54,7 +54,7 @@ def test_unknown_config_keys_suggest_the_right_name(tmp_path):
 def test_a_binary_config_is_a_one_line_error(tmp_path):
     config = tmp_path / "c.yaml"
     config.write_bytes(b"integrator:\n  \xff\xfe\x00\x81 voxel\n")
-    done = cli("build", str(tmp_path), "--out", str(tmp_path / "o"), "-c", str(config))
+    done = cli("build", str(tmp_path / "seq"), "--out", str(tmp_path / "o"), "-c", str(config))
     assert done.returncode == 2
     assert done.stderr.strip() == f"error: {config}: cannot read the config: not UTF-8 text " \
                                   "(a binary file?)"
@@ -119,7 +119,8 @@ def test_a_full_disk_is_a_one_line_error_and_leaves_nothing(sim, tmp_path, monke
         main()
     assert exit.value.code == 2
     assert capsys.readouterr().err.strip().splitlines()[-1] == \
-        f"error: {tmp_path / 'x.ply'}: No space left on device"
+        f"error: {out}: cannot write the output (No space left on device writing x.ply); " \
+        "the previous contents are unchanged"
     assert sorted(p.name for p in tmp_path.iterdir()) == []  # no raw_map.ply, no work folder
 
 

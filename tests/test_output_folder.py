@@ -7,6 +7,12 @@ import pytest
 
 from staticmap.errors import DataError
 from staticmap.output_folder import output_folder
+from staticmap.output_policy import MARKER
+
+
+def names(folder) -> list[str]:
+    """The entries of a run's folder without its marker."""
+    return sorted(p.name for p in folder.iterdir() if p.name != MARKER)
 
 
 def test_a_non_empty_folder_is_refused_unless_overwrite_which_replaces_it_whole(tmp_path):
@@ -19,9 +25,9 @@ def test_a_non_empty_folder_is_refused_unless_overwrite_which_replaces_it_whole(
             raise AssertionError("entered a non-empty folder")
     with output_folder(out, overwrite=True) as work:
         (work / "0.label").write_text("new")
-        assert sorted(p.name for p in out.iterdir()) == [f"{k}.label" for k in range(5)]
+        assert names(out) == [f"{k}.label" for k in range(5)]
     # No stale files of the earlier run, and nothing beside it (no work folder, no lock).
-    assert [p.name for p in out.iterdir()] == ["0.label"]
+    assert names(out) == ["0.label"]
     assert (out / "0.label").read_text() == "new"
     assert [p.name for p in tmp_path.iterdir()] == ["map"]
 
@@ -34,7 +40,7 @@ def test_a_failed_run_leaves_the_previous_result_and_no_created_parents(tmp_path
         with output_folder(out, overwrite=True) as work:
             (work / "b").write_text("half")
             raise KeyboardInterrupt
-    assert [p.name for p in out.iterdir()] == ["a"] and len(list(tmp_path.iterdir())) == 1
+    assert names(out) == ["a"] and len(list(tmp_path.iterdir())) == 1
     with pytest.raises(RuntimeError):
         with output_folder(tmp_path / "deep" / "er" / "map"):
             raise RuntimeError
@@ -76,7 +82,7 @@ def test_leftovers_of_killed_runs_are_removed_or_restored(tmp_path):
         with output_folder(out):
             pass
     # Restored, the old-style temporaries removed, a user's file that looks alike kept.
-    assert sorted(p.name for p in out.iterdir()) == [".mine.tmp.txt", "a"]
+    assert names(out) == [".mine.tmp.txt", "a"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["map"]
 
 

@@ -25,3 +25,38 @@ def resolve_weights(name_or_path: str | Path) -> Path:
 
     raise DataError(path, f"no such checkpoint file or shipped weights (shipped: {shipped_names() or 'none'})")
 
+
+
+# A checkpoint is a zip archive (torch.save since torch 1.6) or a bare pickle (older files).
+_CHECKPOINT_MAGIC = (b"PK\x03\x04", b"\x80")
+
+
+def check_weights(name_or_path: str | Path) -> Path:
+    """The weights' path, checked without loading them (no torch import): a regular, readable
+    file that starts as a checkpoint does; else a DataError naming it. A build calls this
+    before any work, so a wrong ``--weights`` fails at once, not after the odometry."""
+    from staticmap.errors import DataError
+    from staticmap.io.reading import LIMITS, open_regular
+
+    path = resolve_weights(name_or_path)
+    if not path.exists():
+        raise DataError(path, "no such checkpoint file")
+    with open_regular(path, "checkpoint", limit=LIMITS["checkpoint"]) as (handle, _size):
+        try:
+            head = handle.read(4)
+        except OSError as error:
+            raise DataError(path, f"cannot read checkpoint ({error.strerror})") from None
+    if not head.startswith(_CHECKPOINT_MAGIC):
+        raise DataError(path, "not a checkpoint (neither a torch zip archive nor a pickle): "
+                        "give a file written by mambamos train, or an official model_best.pth")
+    from mambamos.weights.contents import TensorMark, check_ours, peek
+
+    try:
+        raw = peek(path)
+    except Exception as error:  # noqa: BLE001 - a damaged pickle or archive raises many types
+        raise DataError(path, f"cannot read checkpoint: {error}") from None
+    if isinstance(raw, dict) and raw.get("format") == "mambamos":
+        problem = check_ours(raw, lambda value: isinstance(value, TensorMark))
+        if problem is not None:
+            raise DataError(path, problem)
+    return path

@@ -27,6 +27,7 @@ from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
 from staticmap.kept_points import KeptPoints
 from staticmap.labelers import logit, make_labeler
+from staticmap.labelers.preflight import check_labeler
 from staticmap.labelers.process import LabelerProcess, LabelsLater, start_labeler_process
 from staticmap.labels import is_moving
 from staticmap.local_frame import check_in_grid, local_origin, origin_comments, shifted
@@ -45,27 +46,20 @@ def build_static_map(sequence, config: BuildConfig | None, out: str | Path,
     is refused unless ``overwrite`` (which replaces the whole folder)."""
     config = config or BuildConfig()
     out = Path(out)
-    if _inside(Path(sequence.path), out):
-        raise DataError(out, f"the output folder holds the input {sequence.path}")
-    with output_folder(out, overwrite=overwrite) as work:
-        report = _build(sequence, config, work, frames, progress)
+    run_id = uuid.uuid4().hex
+    check_labeler(config.labeler)  # a wrong weights file or device fails now, not after the poses
+    inputs = [sequence.path, config.labeler.weights if config.labeler.name == "mambamos" else None]
+    with output_folder(out, overwrite=overwrite, inputs=inputs, command="build",
+                       run_id=run_id) as work:
+        report = _build(sequence, config, work, frames, progress, run_id)
         with StageTimer()("move"):
             pass  # the stage marker of the crash tests: complete, not yet in place
     return report
 
 
-def _inside(path: Path, folder: Path) -> bool:
-    """Whether the input ``path`` lies in ``folder`` (which --overwrite would replace)."""
-    if not path.exists():  # an in-memory sequence's name
-        return False
-    path, folder = path.resolve(), folder.resolve()
-    return path == folder or folder in path.parents
-
-
 def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
-           progress: bool) -> dict:
+           progress: bool, run_id: str) -> dict:
     """Run every stage, writing the outputs into the (work) folder ``out``."""
-    run_id = uuid.uuid4().hex
     view = FrameRange(sequence, parse_frames(frames, len(sequence)))
     times = StageTimer()  # before the labeler process: the timeline starts with the build
     with ExitStack() as stack:  # stops a labeler process however the build ends

@@ -17,8 +17,8 @@ def build(
                                  "folder, DynamicMap), ROS bag, MCAP or Ouster capture."),
     out: Path = typer.Option(..., "--out", "-o", help="Output folder (created; must be empty, "
                              "or pass --overwrite)."),
-    overwrite: bool = typer.Option(False, help="Replace the contents of a non-empty --out "
-                                   "(the previous run is removed once the new one is complete)."),
+    overwrite: bool = typer.Option(False, help="Replace an earlier run in --out (only a "
+                                   "folder this tool wrote; removed once the new run is complete)."),
     labeler: Optional[str] = typer.Option(None, help="mambamos (default), oracle (ground truth) or none."),
     weights: Optional[Path] = typer.Option(None, help="MambaMOS weights (default: the shipped ones)."),
     mos_stride: Optional[int] = typer.Option(None, "--mos-stride", min=1, help="Predict every "
@@ -47,10 +47,11 @@ def build(
     from staticmap.config import load_config
     from staticmap.datasets import open_sequence
     from staticmap.errors import DataError
+    from staticmap.labelers.preflight import check_labeler
     from staticmap.output_folder import check_output
 
-    check_output(out, overwrite)  # before any work (the build takes the lock when it starts)
-
+    # Before any work (the build takes the lock when it starts): output, config, weights, device.
+    check_output(out, overwrite, inputs=[sequence, config, weights])
     overrides = {"labeler": {"name": labeler, "weights": str(weights) if weights else None,
                              "stride": mos_stride, "device": device},
                  "poses": {"source": poses}, "output": {"format": format},
@@ -59,6 +60,7 @@ def build(
     if weights is not None and settings.labeler.name != "mambamos":
         raise DataError(weights, f"--weights is for the mambamos labeler, not "
                         f"{settings.labeler.name!r}")
+    check_labeler(settings.labeler)
     data = open_sequence(sequence, dataset_sequence, topic=topic)
     # The run is written beside OUT and moved into place when complete.
     report = build_static_map(data, settings, out, frames=frames, overwrite=overwrite)
@@ -99,7 +101,7 @@ def compare(
     _check_same_run(raw, clean)
     maps = {"raw": _read_points(raw), "clean": _read_points(clean)}
     report_file = clean.parent / "report.json"
-    built = json.loads(report_file.read_text()) if report_file.exists() else {}
+    built = _read_report(report_file) if report_file.exists() else {}
     sequence = poses = None
     if gt is not None:
         data = open_sequence(gt)
@@ -142,7 +144,7 @@ def _check_same_run(raw: Path, clean: Path) -> None:
     report_file = clean.parent / "report.json"
     if report_file.exists() and ids[clean] is not None:
         try:
-            ids[report_file] = json.loads(report_file.read_text()).get("run_id")
+            ids[report_file] = _read_report(report_file).get("run_id")
         except (OSError, ValueError):
             ids[report_file] = None
     known = {path: run for path, run in ids.items() if run is not None}
@@ -193,3 +195,19 @@ def _read_points(path: Path):
     if not {"x", "y", "z"} <= set(columns):
         raise DataError(path, "the map has no x, y, z columns")
     return np.stack([columns["x"], columns["y"], columns["z"]], axis=1).astype(np.float32)
+
+
+def _read_report(path: Path) -> dict:
+    """A report.json beside a map, read within bounds; a damaged one is a one-line error."""
+    from staticmap.errors import DataError
+    from staticmap.io.reading import read_text
+
+    try:
+        report = json.loads(read_text(path, "report"))
+    except ValueError as error:
+        if isinstance(error, DataError):
+            raise
+        raise DataError(path, f"not a report.json ({error})") from None
+    if not isinstance(report, dict):
+        raise DataError(path, "not a report.json (not a JSON object)")
+    return report

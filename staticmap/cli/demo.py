@@ -29,7 +29,7 @@ def demo(
     from staticmap.build.config import BuildConfig
     from staticmap.build.pipeline import build_static_map
     from staticmap.build.report import format_table
-    from staticmap.config import write_config
+    from staticmap.config import dump_config
     from staticmap.datasets import open_sequence, write_semantic_kitti
     from staticmap.output_folder import check_output
     from staticmap.simulation import SimulationConfig, simulate
@@ -39,8 +39,8 @@ def demo(
     settings = SimulationConfig(frames=frames, seed=seed)
     if not (sequence_dir / "simulation.yaml").is_file():
         typer.echo(f"simulating {frames} scans (seed {seed}) into {sequence_dir}")
-        write_semantic_kitti(sequence_dir, simulate(settings), overwrite=True)
-        write_config(settings, sequence_dir / "simulation.yaml")
+        write_semantic_kitti(sequence_dir, simulate(settings), overwrite=True,
+                             extra_text={"simulation.yaml": dump_config(settings)})
     # A rerun of the demo replaces its own map.
     report = build_static_map(open_sequence(sequence_dir), BuildConfig(), map_dir, overwrite=True)
     typer.echo(format_table({"mambamos labeler": report}))

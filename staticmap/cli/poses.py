@@ -28,7 +28,7 @@ def poses(
              "prior) or both [default: both, or the config file's loops.sources]."),
     config: Optional[Path] = typer.Option(None, "--config", "-c", help="YAML with PosesConfig sections."),
     sequence_id: Optional[str] = typer.Option(None, "--sequence", "-s", help="Sequence id under a dataset root."),
-    overwrite: bool = typer.Option(False, help="Replace OUT if it exists."),
+    overwrite: bool = typer.Option(False, help="Replace an earlier run in OUT (only a folder this tool wrote)."),
     topic: Optional[str] = typer.Option(None, "--topic", "-t",
                                         help="PointCloud2 topic of a ROS bag (when it has several)."),
 ) -> None:
@@ -44,12 +44,14 @@ def poses(
     from staticmap.poses.output import write_outputs
     from staticmap.poses.pipeline import PosesConfig, estimate_poses
 
-    check_output(out, overwrite)  # before the odometry, not after it
+    inputs = [sequence, config]
+    check_output(out, overwrite, inputs=inputs)  # before the odometry, not after it
     settings = load_config(PosesConfig, config, detect_loops=False if no_loops else None,
                            loops={"sources": loops.value} if loops else None)
     data = open_sequence(sequence, sequence=sequence_id, topic=topic)
-    result = estimate_poses(data, settings)
-    with output_folder(out, overwrite=overwrite) as folder:
+    # The lock is held from before the odometry: a build into OUT meanwhile is refused.
+    with output_folder(out, overwrite=overwrite, inputs=inputs, command="poses") as folder:
+        result = estimate_poses(data, settings)
         summary = write_outputs(result, folder, data.poses, sequence)
         write_config(result.config, folder / "config.yaml")
     line = f"{summary['scans']} scans, {len(summary['closures'])} loop closures"

@@ -28,13 +28,13 @@ def simulate(
     randomize: bool = typer.Option(False, help="Draw sensor, town, traffic and sensor effects from the seed "
                                    "(staticmap.simulation.randomized_config); the options above override the draw."),
     preview: bool = typer.Option(False, help="Also write preview.png, a top-down view of the sequence."),
-    overwrite: bool = typer.Option(False, help="Replace OUT if it exists."),
+    overwrite: bool = typer.Option(False, help="Replace an earlier run in OUT (only a folder this tool wrote)."),
 ) -> None:
     """Simulate a closed-loop urban drive and write it in the SemanticKITTI layout.
 
     Example: [bold]staticmap simulate data/sim --frames 100 --seed 0[/bold]
     """
-    from staticmap.config import given_values, load_config, write_config
+    from staticmap.config import dump_config, given_values, load_config
     from staticmap.datasets import write_semantic_kitti
     from staticmap.errors import DataError
     from staticmap.labels import is_moving
@@ -42,7 +42,7 @@ def simulate(
     from staticmap.simulation import SimulationConfig, randomized_config
     from staticmap.simulation import simulate as make_sequence
 
-    check_output(out, overwrite)  # before any work
+    check_output(out, overwrite, inputs=[config])  # before any work
 
     overrides = {
         "frames": frames,
@@ -73,8 +73,8 @@ def simulate(
                 preview_points.append((scan.world_points()[keep], is_moving(scan.labels)[keep]))
             yield scan
 
-    write_semantic_kitti(out, scans(), overwrite=overwrite)
-    write_config(settings, out / "simulation.yaml")
+    write_semantic_kitti(out, scans(), overwrite=overwrite, inputs=[config],
+                         extra_text={"simulation.yaml": dump_config(settings)})
     if preview:
         import numpy as np
 

@@ -19,6 +19,7 @@ from staticmap.errors import DataError
 from staticmap.io.pcd import read_pcd
 from staticmap.io.pcd_header import parse_header
 from staticmap.io.quaternions import matrix_to_quaternion, quaternion_to_matrix
+from staticmap.io.reading import open_regular
 from staticmap.scan import Scan
 
 GT_CLOUD = "gt_cloud.pcd"
@@ -52,13 +53,13 @@ class DynamicMapSequence(ScanSequence):
         self.timestamps = default_timestamps(len(self.files))
 
     def _header_pose(self, index: int, path: Path) -> np.ndarray:
-        try:
-            with open(path, "rb") as handle:
+        with open_regular(path, "PCD", index) as (handle, _size):
+            try:
                 head = handle.read(HEADER_BYTES)
                 if b"DATA" not in head:  # an unusually long header: read on
                     head += handle.read()
-        except OSError as error:
-            raise DataError(path, f"cannot read PCD ({error.strerror})", index) from error
+            except OSError as error:
+                raise DataError(path, f"cannot read PCD ({error.strerror})", index) from error
         header, _ = parse_header(path, head, index)
         if not np.isfinite(header.viewpoint).all():
             values = " ".join(f"{v:g}" for v in header.viewpoint)

@@ -18,6 +18,7 @@ import numpy as np
 
 from staticmap.datasets.kitti_raw import VelodyneDrive
 from staticmap.errors import DataError
+from staticmap.io.reading import read_text
 
 log = logging.getLogger(__name__)
 
@@ -37,7 +38,7 @@ def _matrix(path: Path, numbers: list[str], frame: int | None = None) -> np.ndar
 def read_frame_poses(path: Path) -> dict[int, np.ndarray]:
     """``frame 12 numbers`` rows as {frame: 4x4}."""
     poses = {}
-    for line in path.read_text().splitlines():
+    for line in read_text(path, "poses").splitlines():
         parts = line.split()
         if not parts:
             continue
@@ -55,11 +56,11 @@ def read_lidar_to_pose(calibration: Path) -> np.ndarray:
         log.warning("%s: no calib_cam_to_pose.txt / calib_cam_to_velo.txt; taking the IMU poses "
                     "as LiDAR poses", calibration)
         return np.eye(4)
-    rows = dict(line.split(":", 1) for line in cam_to_pose.read_text().splitlines() if ":" in line)
+    rows = dict(line.split(":", 1) for line in read_text(cam_to_pose, "calibration").splitlines() if ":" in line)
     if "image_00" not in rows:
         raise DataError(cam_to_pose, "no image_00 row")
     pose_cam0 = _matrix(cam_to_pose, rows["image_00"].split())
-    velo_cam0 = _matrix(cam_to_velo, cam_to_velo.read_text().split())
+    velo_cam0 = _matrix(cam_to_velo, read_text(cam_to_velo, "calibration").split())
     return pose_cam0 @ np.linalg.inv(velo_cam0)
 
 

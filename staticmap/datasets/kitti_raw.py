@@ -23,6 +23,7 @@ from staticmap.datasets.base import (
 )
 from staticmap.errors import DataError
 from staticmap.io import kitti
+from staticmap.io.reading import read_text
 from staticmap.scan import Scan
 
 log = logging.getLogger(__name__)
@@ -32,7 +33,7 @@ EARTH_RADIUS_M = 6378137.0  # the devkit's convertOxtsToPose
 def read_kitti_timestamps(path: Path) -> np.ndarray:
     """``YYYY-MM-DD HH:MM:SS.fffffffff`` lines as seconds since the epoch, (N,) float64."""
     stamps = []
-    for line_number, line in enumerate(path.read_text().splitlines()):
+    for line_number, line in enumerate(read_text(path, "timestamps").splitlines()):
         if not line.strip():
             continue
         try:
@@ -62,7 +63,7 @@ def oxts_to_poses(oxts: np.ndarray) -> np.ndarray:
 def read_rigid(path: Path) -> np.ndarray:
     """A KITTI calib file with ``R:`` (9 numbers) and ``T:`` (3) rows as a 4x4 transform."""
     values = {}
-    for line in path.read_text().splitlines():
+    for line in read_text(path, "calibration").splitlines():
         key, _, rest = line.partition(":")
         values[key.strip()] = rest.split()
     try:
@@ -117,7 +118,7 @@ class KittiRawDrive(VelodyneDrive):
         rows = []
         for frame, path in enumerate(files[: len(self.files)]):
             try:
-                rows.append(np.asarray(path.read_text().split()[:6], dtype=np.float64))
+                rows.append(np.asarray(read_text(path, "poses", frame).split()[:6], dtype=np.float64))
             except ValueError:
                 raise DataError(path, "expected OXTS numbers (lat lon alt roll pitch yaw ...)",
                                 frame) from None

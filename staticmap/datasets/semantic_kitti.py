@@ -8,6 +8,8 @@ and optional ``times.txt``.
 from __future__ import annotations
 
 import logging
+import os
+import stat
 from pathlib import Path
 
 import numpy as np
@@ -59,6 +61,9 @@ class SemanticKittiSequence(ScanSequence):
             return None
         files = [folder / f"{scan.stem}.label" for scan in self.files]
         found: list[Path | None] = [f if f.exists() else None for f in files]
+        for frame, label_file in enumerate(found):
+            if label_file is not None:
+                _check_label_size(label_file, self.files[frame], frame)
         labelled = sum(f is not None for f in found)
         if labelled == 0:
             return None
@@ -116,3 +121,20 @@ class SemanticKittiSequence(ScanSequence):
             source=path,
         )
         return drop_non_finite(scan)
+
+
+def _check_label_size(label_file: Path, scan_file: Path, frame: int) -> None:
+    """A label file must be a regular file of 4 bytes per point of its scan: checked when the
+    sequence opens, so a device or a wrong file fails before any work, not mid-build."""
+    status = os.stat(label_file)
+    if not stat.S_ISREG(status.st_mode):
+        kind = "a folder" if stat.S_ISDIR(status.st_mode) else "a FIFO, socket or device"
+        raise DataError(label_file, f"not a regular file ({kind}): cannot read labels from it",
+                        frame)
+    scan_bytes = os.stat(scan_file).st_size
+    if scan_bytes % kitti.BIN_RECORD_BYTES:
+        return  # a damaged scan: its own read says so, naming it
+    points = scan_bytes // kitti.BIN_RECORD_BYTES
+    if status.st_size != 4 * points:
+        raise DataError(label_file, f"{status.st_size / 4:g} labels for a scan of {points} "
+                        f"points ({status.st_size:,} bytes, not {4 * points:,})", frame)

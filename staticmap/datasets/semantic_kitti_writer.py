@@ -22,6 +22,8 @@ def write_semantic_kitti(
     calib_tr: np.ndarray | None = None,
     overwrite: bool = False,
     progress: bool = True,
+    inputs: Iterable[str | Path | None] = (),
+    extra_text: dict[str, str] | None = None,
 ) -> Path:
     """Write ``scans`` as one SemanticKITTI sequence folder and return its path.
 
@@ -31,11 +33,14 @@ def write_semantic_kitti(
     (Tr @ T_lidar @ inv(Tr); equal to the LiDAR poses with the default identity ``calib_tr``),
     calib.txt (P0-P3 identity, Tr), and times.txt (``timestamps``, else each scan's timestamp).
     The folder is built under a temporary name and appears only when complete; an existing
-    non-empty ``out_dir`` raises DataError unless ``overwrite``.
+    non-empty ``out_dir`` raises DataError unless ``overwrite`` (and then only over an earlier
+    run, never over one of ``inputs``: see :mod:`staticmap.output_policy`). ``extra_text``
+    ({name: text}) is written into the folder before it appears (``simulation.yaml``).
     """
     tr = np.eye(4) if calib_tr is None else np.asarray(calib_tr, dtype=np.float64).reshape(4, 4)
     given_times = None if timestamps is None else np.asarray(list(timestamps), dtype=np.float64)
-    with output_folder(out_dir, overwrite=overwrite) as partial:
+    with output_folder(out_dir, overwrite=overwrite, inputs=inputs,
+                       command="sequence") as partial:
         (partial / "velodyne").mkdir()
         poses = OptionalColumn("poses")
         times = []
@@ -57,4 +62,6 @@ def write_semantic_kitti(
             kitti.write_kitti_poses(partial / "poses.txt", camera)
         kitti.write_calib(partial / "calib.txt", tr)
         kitti.write_times(partial / "times.txt", np.asarray(times, dtype=np.float64))
+        for name, text in (extra_text or {}).items():
+            (partial / name).write_text(text, encoding="utf-8")
     return Path(out_dir)

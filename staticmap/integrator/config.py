@@ -43,7 +43,7 @@ class PersistenceGuardConfig(BaseModel):
 
 
 class IntegratorConfig(BaseModel):
-    voxel_size: float = Field(0.1, gt=0.0, description="voxel edge in metres")
+    voxel_size: float = Field(0.1, gt=0.0, le=10.0, description="voxel edge in metres")
     max_points_per_voxel: int = Field(
         12, ge=0, description="points the raw map keeps per voxel (0: no cap), first come first "
         "kept: bounds the map by the mapped area, not the drive's length. A plane crosses 9 or "

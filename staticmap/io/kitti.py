@@ -12,7 +12,7 @@ import numpy as np
 
 from staticmap.atomic import atomic_open, write_text
 from staticmap.errors import DataError
-from staticmap.io.reading import read_bytes
+from staticmap.io.reading import open_regular, read_bytes, read_text
 from staticmap.scan import check_poses
 
 BIN_RECORD_BYTES = 16  # float32 x, y, z, remission
@@ -52,7 +52,12 @@ def read_label(
     ``expected`` is the point count of the matching scan; a different count raises.
     """
     path = Path(path)
-    raw = read_bytes(path, "labels", frame)
+    if expected is not None:  # the size against the scan's point count, before reading
+        with open_regular(path, "labels", frame) as (_handle, size):
+            if size != 4 * expected:
+                raise DataError(path, f"{size / 4:g} labels for a scan of {expected} points "
+                                f"({size:,} bytes, not {4 * expected:,})", frame)
+    raw = read_bytes(path, "labels", frame, limit=None if expected is None else 4 * expected)
     if len(raw) % 4:
         raise DataError(
             path, f"size {len(raw)} bytes is not a multiple of 4 (uint32 labels)", frame
@@ -70,10 +75,7 @@ def write_label(path: str | Path, labels: np.ndarray) -> None:
 
 def _read_rows(path: Path, width: int, what: str) -> np.ndarray:
     """Rows of ``width`` numbers, one per non-empty line; a bad row names its frame."""
-    try:
-        lines = path.read_text().splitlines()
-    except (OSError, UnicodeDecodeError) as error:
-        raise DataError(path, f"cannot read {what} ({error})") from error
+    lines = read_text(path, what).splitlines()
     rows = []
     for line_number, line in enumerate(lines, start=1):
         if not line.strip():
@@ -111,10 +113,7 @@ def write_kitti_poses(path: str | Path, poses: np.ndarray) -> None:
 def read_calib(path: str | Path) -> dict[str, np.ndarray]:
     """Read calib.txt lines ``NAME: 12 numbers`` as (3, 4) matrices keyed by name (P0..P3, Tr)."""
     path = Path(path)
-    try:
-        lines = path.read_text().splitlines()
-    except (OSError, UnicodeDecodeError) as error:
-        raise DataError(path, f"cannot read calibration ({error})") from error
+    lines = read_text(path, "calibration").splitlines()
     calib = {}
     for line_number, line in enumerate(lines, start=1):
         if not line.strip():

@@ -14,7 +14,7 @@ import numpy as np
 
 from staticmap.errors import DataError
 from staticmap.io.counted_writer import CountedWriter
-from staticmap.io.reading import read_bytes
+from staticmap.io.reading import open_regular, read_bytes
 
 # PLY scalar type names (both spellings) and the numpy codes they stand for.
 _ALIASES = {
@@ -100,11 +100,11 @@ def read_ply(path: str | Path, frame: int | None = None) -> dict[str, np.ndarray
 def read_ply_comments(path: str | Path) -> list[str]:
     """The ``comment`` lines of a PLY header, without the keyword."""
     path = Path(path)
-    try:
-        with open(path, "rb") as handle:
+    with open_regular(path, "PLY") as (handle, _size):
+        try:
             head = handle.read(65536)
-    except OSError as error:
-        raise DataError(path, f"cannot read PLY ({error.strerror})") from error
+        except OSError as error:
+            raise DataError(path, f"cannot read PLY ({error.strerror})") from error
     lines = head.split(b"end_header")[0].decode("ascii", "replace").splitlines()
     return [line[len("comment "):].strip() for line in lines if line.startswith("comment ")]
 

@@ -5,13 +5,16 @@ KITTI pose files are read and written by ``staticmap.io.kitti``.
 
 from __future__ import annotations
 
+import io
 import logging
 from pathlib import Path
 
 import numpy as np
 
 from staticmap.atomic import write_text
+from staticmap.errors import DataError
 from staticmap.io.quaternions import matrix_to_quaternion, quaternion_to_matrix
+from staticmap.io.reading import read_text
 
 log = logging.getLogger(__name__)
 
@@ -42,7 +45,14 @@ def write_tum_poses(path: str | Path, timestamps: np.ndarray, poses: np.ndarray)
 
 def read_tum_poses(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """Timestamps (N,) and poses (N,4,4) of a TUM trajectory file."""
-    rows = np.loadtxt(path, ndmin=2)
+    text = read_text(path, "poses")
+    try:
+        rows = np.loadtxt(io.StringIO(text), ndmin=2)
+    except ValueError as error:
+        raise DataError(path, f"not a TUM trajectory (t x y z qx qy qz qw rows): {error}") \
+            from None
+    if rows.size and (rows.shape[1] != 8 or not np.isfinite(rows).all()):
+        raise DataError(path, f"expected 8 finite numbers a row, got {rows.shape[1]}")
     poses = np.tile(np.eye(4), (len(rows), 1, 1))
     poses[:, :3, :3] = quaternion_to_matrix(rows[:, 4:8])
     poses[:, :3, 3] = rows[:, 1:4]

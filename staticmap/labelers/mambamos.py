@@ -65,6 +65,14 @@ class MambaMOSLabeler:
 # one bridge into mambamos.
 
 
+def check_weights_file(weights) -> None:
+    """DataError unless ``weights`` (file or shipped name; None: the default) is a readable
+    checkpoint whose entries have the right types, checked without torch (a few ms)."""
+    from mambamos.weights import DEFAULT_WEIGHTS, check_weights
+
+    check_weights(weights or DEFAULT_WEIGHTS)
+
+
 def load_network(weights):
     """MambaMOS weights (file or shipped name) as a model on the CPU."""
     from mambamos.checkpoint import load_model
