@@ -85,14 +85,15 @@ def train(
 
     Example: [bold]mambamos train --data data/sim/train_100 --data data/sim/train_101 --preset cpu --out runs/sim[/bold]
     """
+    paths = [part for item in data for part in item.split(",") if part]
+    _check_run_folder(out, [*paths, init])  # before torch loads
+
     from mambamos.presets import PRESETS
     from mambamos.training.train import TrainSettings
     from mambamos.training.train import train as run_training
 
     if preset_name not in PRESETS:
         raise typer.BadParameter(f"unknown preset {preset_name!r}; choose one of {sorted(PRESETS)}")
-    paths = [part for item in data for part in item.split(",") if part]
-    _check_run_folder(out, [*paths, init])
     last = run_training(TrainSettings(data=paths, out=out, preset=preset_name, epochs=epochs, batch_size=batch_size,
                                       lr=lr, max_voxels=max_voxels, max_steps=max_steps, threads=threads,
                                       cache_scans=cache_scans, resume=resume, init=init,

@@ -34,15 +34,16 @@ def simulate(
 
     Example: [bold]staticmap simulate data/sim --frames 100 --seed 0[/bold]
     """
+    from staticmap.output_folder import check_output
+
+    check_output(out, overwrite, inputs=[config])  # before any work, and before open3d loads
+
     from staticmap.config import dump_config, given_values, load_config
     from staticmap.datasets import write_semantic_kitti
     from staticmap.errors import DataError
     from staticmap.labels import is_moving
-    from staticmap.output_folder import check_output
     from staticmap.simulation import SimulationConfig, randomized_config
     from staticmap.simulation import simulate as make_sequence
-
-    check_output(out, overwrite, inputs=[config])  # before any work
 
     overrides = {
         "frames": frames,
