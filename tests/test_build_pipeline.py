@@ -175,7 +175,8 @@ def test_the_labeler_process_draws_the_picture_of_the_one_process_build(tiny, tm
     assert "picture, labeler process" in reports["b"]["seconds"]
     assert "picture, labeler process" not in reports["a"]["seconds"]
     assert (tmp_path / "a" / "report.png").read_bytes() == (tmp_path / "b" / "report.png").read_bytes()
-    assert not [p for p in (tmp_path / "b").rglob(".*")]  # no temporary file left
+    # No temporary file left: the only hidden file is the marker of a complete run.
+    assert [p.name for p in (tmp_path / "b").rglob(".*")] == [".staticmap-run.json"]
     assert not multiprocessing.active_children()
 
 

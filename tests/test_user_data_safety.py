@@ -153,3 +153,18 @@ def test_an_interrupted_swap_into_a_mount_point_is_undone_or_finished(tmp_path, 
     with output_folder(out, overwrite=True) as work:
         (work / "c.txt").write_text("new run")
     assert sorted(p.name for p in out.iterdir()) == [MARKER, "c.txt"]
+
+
+def test_a_read_only_disk_is_one_line_before_any_work(space, tmp_path):
+    seq = space.copy("read_only")
+    disk = tmp_path / "ro"
+    disk.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=1m", "tmpfs", str(disk)],
+                      capture_output=True).returncode != 0:
+        pytest.skip("mounting a tmpfs needs root and mount rights here")
+    try:
+        for tool, command in (("mambamos", "predict"), ("staticmap", "build")):
+            assert_refused(Probe([command, str(seq), "--out", str(disk / "out")], [seq],
+                                 "not writable", tool=tool))
+    finally:
+        subprocess.run(["umount", str(disk)], check=True)
