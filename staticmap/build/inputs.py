@@ -53,12 +53,13 @@ class FrameRange:
 
 def resolve_poses(sequence, config: PosesConfig, progress: bool = True,
                   on_pose: Callable[[int, np.ndarray], None] | None = None,
-                  ) -> tuple[np.ndarray, np.ndarray, str]:
+                  registration: dict | None = None) -> tuple[np.ndarray, np.ndarray, str]:
     """The (N, 4, 4) poses of the map, those of the MOS windows, and the name of their source.
 
     The MOS windows use the odometry poses (locally consistent, as the network was trained);
     the map uses ``config.source``. ``on_pose(position, MOS pose)`` sees every MOS pose as
-    soon as it is known.
+    soon as it is known. ``registration``, when given, is filled with how the odometry's
+    registration went (``OdometryRun.registration``: fits, poor and reseeded scans).
     """
     if config.source == "ground-truth":
         if sequence.poses is None:
@@ -73,6 +74,8 @@ def resolve_poses(sequence, config: PosesConfig, progress: bool = True,
     from staticmap.poses.pipeline import estimate_poses
 
     result = estimate_poses(sequence, config.chain, progress=progress, on_pose=on_pose)
+    if registration is not None:
+        registration.update(result.odometry.registration())
     odometry = np.asarray(result.odometry.poses, np.float64)
     poses = np.asarray(result.poses, np.float64) if config.source == "smoothed" else odometry
     return poses, odometry, config.source

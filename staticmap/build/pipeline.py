@@ -81,9 +81,11 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
     labeler = make_labeler(config.labeler) if process is None else LabelsLater(config.labeler)
     if labeler.needs_labels and not view.has_labels:
         raise DataError(view.path, f"the {labeler.name} labeler needs ground-truth labels")
+    registration: dict = {}
     with times("poses"):
         poses, mos_poses, pose_source = resolve_poses(view, _poses_beside(config.poses, process),
-                                                      progress, process.put if process else None)
+                                                      progress, process.put if process else None,
+                                                      registration)
     if process is not None:
         process.close()
         process.check()
@@ -150,6 +152,8 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
                          frame_range=[view.frames.start, view.frames.stop], run_id=run_id,
                          dropped_points=kept.dropped, map_origin=origin.tolist(),
                          map_frame="local: the input frame minus map_origin (maps, poses.txt)")
+    if registration:
+        report["registration"] = registration
     if adaptation is not None:
         report.update(adapted_weights=adaptation.weights.name, adapted_card=adaptation.card.name,
                       adaptation={key: adaptation.summary.get(key) for key in (

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from staticmap.poses.odometry_config import OdometryConfig, kiss_config
+from staticmap.poses.seeds import SEED_MARGIN, FitScorer, seed_offsets
 from staticmap.scan import Scan
 
 log = logging.getLogger(__name__)
@@ -77,6 +78,8 @@ class OdometryFrame:
     mask: np.ndarray
     points: np.ndarray
     status: str = "ok"
+    fit: float = float("nan")  # share of its points near the previous scan's (staticmap.poses.seeds)
+    reseeded: bool = False  # registered from a seed, not from the constant-velocity prediction
 
 
 class Odometry:
@@ -94,6 +97,8 @@ class Odometry:
         self._warned_times = False
         self._frames = 0
         self._stamps: list[float] = []
+        self._scorer = FitScorer(radius=0.5 * float(config.voxel_size))
+        self._fits: list[float] = []
 
     def register(self, scan: Scan) -> OdometryFrame:
         """Register one scan; returns its pose (sensor to odometry world) and kept points."""
@@ -130,20 +135,62 @@ class Odometry:
             self.kiss.last_delta = np.linalg.matrix_power(self.kiss.last_delta, steps)
         previous = self.kiss.last_pose.copy()
         prediction = previous @ self.kiss.last_delta
-        frame, _ = self.kiss.register_frame(points, np.array([]))
-        if len(frame) != len(points):
-            raise RuntimeError("kiss-icp changed the number of points despite cropping disabled")
-        pose = self.kiss.last_pose.copy()
+        pose, fit, reseeded = self._register_checked(points)
         step = float(np.linalg.norm((np.linalg.inv(previous) @ pose)[:3, 3]))
         deviation = float(np.linalg.norm((np.linalg.inv(prediction) @ pose)[:3, 3]))
         status = "jump" if gap > 1.0 else "ok"
-        if not first and (step > cfg.max_step or deviation > cfg.max_deviation):
+        where = scan.source or "sequence"
+        if reseeded:
+            log.info("%s frame %d: registered from a seed (%.0f %% of its points fit the "
+                     "previous scan; step %.1f m)", where, scan.index, 100 * fit, step)
+        if not first and (step > cfg.max_step or deviation > cfg.max_deviation) and not reseeded:
             status = "jump"
-            log.warning(
-                "%s frame %d: sudden jump (step %.1f m, %.1f m off the prediction)",
-                scan.source or "sequence", scan.index, step, deviation,
-            )
-        return OdometryFrame(scan.index, pose, mask, frame.astype(np.float32), status)
+            log.warning("%s frame %d: sudden jump (step %.1f m, %.1f m off the prediction)",
+                        where, scan.index, step, deviation)
+        if not first and fit < cfg.min_fit:
+            status = "poor"
+            log.warning("%s frame %d: registration fits poorly (%.0f %% of its points near the "
+                        "previous scan's): its pose may be wrong", where, scan.index, 100 * fit)
+        return OdometryFrame(scan.index, pose, mask, points.astype(np.float32), status, fit,
+                             reseeded)
+
+    def _register_checked(self, points: np.ndarray) -> tuple[np.ndarray, float, bool]:
+        """kiss-icp's ``register_frame`` step by step, with the result scored by its fit to the
+        previous scan and registered again from seeds where the prediction cannot hold (the
+        first step; a fit far below the drive's usual one). Identical to kiss-icp otherwise."""
+        kiss = self.kiss
+        source, frame_downsample = kiss.voxelize(points)
+        sigma = kiss.adaptive_threshold.get_threshold()
+        prediction = kiss.last_pose @ kiss.last_delta
+        pose = self._align(source, prediction, sigma)
+        fit = self._scorer.fit(source, pose)
+        reseeded = False
+        if self._scorer.ready and self._needs_seeds(fit):
+            for offset in seed_offsets():
+                candidate = self._align(source, prediction @ offset, sigma)
+                candidate_fit = self._scorer.fit(source, candidate)
+                if candidate_fit > fit + SEED_MARGIN:
+                    pose, fit, reseeded = candidate, candidate_fit, True
+        kiss.adaptive_threshold.update_model_deviation(np.linalg.inv(prediction) @ pose)
+        kiss.local_map.update(frame_downsample, pose)
+        kiss.last_delta = np.linalg.inv(kiss.last_pose) @ pose
+        kiss.last_pose = pose
+        self._scorer.remember(frame_downsample, pose)
+        if np.isfinite(fit):
+            self._fits.append(fit)
+        return pose.copy(), fit, reseeded
+
+    def _align(self, source: np.ndarray, guess: np.ndarray, sigma: float) -> np.ndarray:
+        return self.kiss.registration.align_points_to_map(
+            points=source, voxel_map=self.kiss.local_map, initial_guess=guess,
+            max_correspondance_distance=3 * sigma, kernel=sigma)
+
+    def _needs_seeds(self, fit: float) -> bool:
+        """The first step (no velocity to predict with), or a fit under half the usual one."""
+        if len(self._fits) == 0:
+            return True
+        usual = float(np.median(self._fits[-20:]))
+        return fit < 0.5 * usual
 
     def _time_gap(self, scan: Scan) -> float:
         """Scan periods since the previous scan when more than ``max_gap``, else 0."""

@@ -33,6 +33,7 @@ def summary(result: PosesResult, sequence_path: str | Path | None = None) -> dic
         "rejected_closures": [dict(c.as_dict(), reason=why) for c, why in result.rejected],
         "degenerate_scans": np.flatnonzero(status == "degenerate").tolist(),
         "jump_scans": np.flatnonzero(status == "jump").tolist(),
+        "registration": result.odometry.registration(),
         "error": result.errors,
         "seconds": {k: round(v, 3) for k, v in result.seconds.items()},
         "config": result.config.model_dump(mode="json"),

@@ -64,6 +64,22 @@ class OdometryRun:
     status: list[str]
     timestamps: np.ndarray
     seconds: float = 0.0
+    fits: list[float] = field(default_factory=list)  # share of each scan's points near the last
+    reseeded: list[bool] = field(default_factory=list)
+
+    def registration(self) -> dict:
+        """How the registration went, scan by scan (trajectory.json and report.json)."""
+        status = np.asarray(self.status)
+        fits = np.asarray(self.fits, dtype=np.float64)
+        finite = fits[np.isfinite(fits)]
+        return {
+            "fit_median": round(float(np.median(finite)), 4) if len(finite) else None,
+            "fit_min": round(float(np.min(finite)), 4) if len(finite) else None,
+            "poor_scans": np.flatnonzero(status == "poor").tolist(),
+            "reseeded_scans": np.flatnonzero(np.asarray(self.reseeded, bool)).tolist(),
+            "jump_scans": np.flatnonzero(status == "jump").tolist(),
+            "degenerate_scans": np.flatnonzero(status == "degenerate").tolist(),
+        }
 
 
 @dataclass
@@ -106,7 +122,7 @@ def run_odometry(
     from tqdm.auto import tqdm
 
     odometry = Odometry(config)
-    poses, status, stamps = [], [], []
+    poses, status, stamps, fits, reseeded = [], [], [], [], []
     busy = 0.0
     for scan in tqdm(sequence, total=len(sequence), unit=" scans", desc="odometry",
                      disable=not progress):
@@ -115,6 +131,8 @@ def run_odometry(
         busy += time.perf_counter() - start
         poses.append(frame.pose)
         status.append(frame.status)
+        fits.append(frame.fit)
+        reseeded.append(frame.reseeded)
         stamps.append(scan.timestamp)
         if on_frame is not None:
             on_frame(frame)
@@ -123,7 +141,7 @@ def run_odometry(
         repeats = int(np.sum(np.diff(stamps) <= 0))
         log.warning("%s: %d scan timestamps do not increase (duplicates or out of order)",
                     sequence.path, repeats)
-    return OdometryRun(np.stack(poses), status, stamps, busy)
+    return OdometryRun(np.stack(poses), status, stamps, busy, fits, reseeded)
 
 
 def estimate_poses(
