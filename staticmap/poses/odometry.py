@@ -99,6 +99,7 @@ class Odometry:
         self._stamps: list[float] = []
         self._scorer = FitScorer(radius=0.5 * float(config.voxel_size))
         self._fits: list[float] = []
+        self._steps: list[float] = []
 
     def register(self, scan: Scan) -> OdometryFrame:
         """Register one scan; returns its pose (sensor to odometry world) and kept points."""
@@ -143,7 +144,12 @@ class Odometry:
         if reseeded:
             log.info("%s frame %d: registered from a seed (%.0f %% of its points fit the "
                      "previous scan; step %.1f m)", where, scan.index, 100 * fit, step)
-        if not first and (step > cfg.max_step or deviation > cfg.max_deviation) and not reseeded:
+        # A step is a jump against the drive's own pace: keyframes a second apart at speed
+        # move 10 m every scan.
+        usual_step = float(np.median(self._steps[-20:])) if self._steps else 0.0
+        self._steps.append(step)
+        limit = max(cfg.max_step, 2.5 * usual_step)
+        if not first and (step > limit or deviation > cfg.max_deviation) and not reseeded:
             status = "jump"
             log.warning("%s frame %d: sudden jump (step %.1f m, %.1f m off the prediction)",
                         where, scan.index, step, deviation)
