@@ -66,3 +66,73 @@ def test_cover_changes_only_touched_pixels_as_the_whole_image_formula():
     covered = _cover(image.copy(), pixel, colour, 0.17)
     np.testing.assert_array_equal(covered, expected)
     assert (covered != image).any(axis=1).sum() == len(np.unique(pixel))
+
+
+def _outside(figure) -> list[str]:
+    """The drawn texts (titles, axis labels, tick labels, legends) that reach past the figure."""
+    figure.canvas.draw()
+    renderer = figure.canvas.get_renderer()
+    width, height = figure.bbox.width, figure.bbox.height
+    outside = []
+    for axis in figure.axes:
+        (x0, x1), (y0, y1) = sorted(axis.get_xlim()), sorted(axis.get_ylim())
+        ticks = [t.label1 for t in axis.xaxis.get_major_ticks() if x0 <= t.get_loc() <= x1]
+        ticks += [t.label1 for t in axis.yaxis.get_major_ticks() if y0 <= t.get_loc() <= y1]
+        texts = [axis.title, axis.xaxis.label, axis.yaxis.label, *ticks]
+        boxes = [(text.get_text(), text.get_window_extent(renderer)) for text in texts
+                 if text.get_visible() and text.get_text()]
+        boxes.append(("axes and everything drawn with it", axis.get_tightbbox(renderer)))
+        for name, box in boxes:
+            if box.x0 < -0.5 or box.y0 < -0.5 or box.x1 > width + 0.5 or box.y1 > height + 0.5:
+                outside.append(f"{name!r} at {box.bounds}")
+    return outside
+
+
+def _shaped(points, trajectory, scale):
+    return points * np.float32([*scale, 1]), trajectory * np.array([*scale, 1])
+
+
+def test_every_text_of_the_report_picture_is_inside_it_whatever_the_map_shape():
+    """The demo's map (wider than tall, a four-line title on the right) used to lose the
+    right title's first line and both x labels: the layout came before the equal aspect."""
+    import matplotlib.pyplot as plt
+
+    from staticmap.build.picture import raster_figure
+
+    points, moving = street()
+    points, moving = points[::8], moving[::8]  # the layout is the test, not the raster
+    trajectory = np.c_[np.linspace(0, 40, 20), np.full(20, 20.0), np.zeros(20)]
+    demo_title = ("static map (1,576,090 points)\nremoved by MOS only 6,613, free space only "
+                  "8,745, both 75,350\nkept by the guard against MOS 158\nheld-out rays "
+                  "(6 scans) see through 1 kept of 68,387 raw")
+    shapes = {"demo": (4.8, 3.6), "square": (1, 1), "tall": (0.1, 5), "wide": (20, 0.05),
+              "tiny": (0.001, 0.001), "kilometres": (100, 60)}
+    for name, scale in shapes.items():
+        shaped, path = _shaped(points, trajectory, scale)
+        figure = raster_figure([
+            {"points": shaped, "moving": moving, "trajectory": path,
+             "title": "raw map (1,666,798 points)", "moving_name": "removed points, drawn"},
+            {"points": shaped[~moving], "moving": None, "trajectory": path,
+             "title": demo_title}])
+        try:
+            assert _outside(figure) == [], name
+            for axis in figure.axes:  # one metre per metre across the whole box
+                box = axis.get_window_extent()
+                (x0, x1), (y0, y1) = axis.get_xlim(), axis.get_ylim()
+                assert np.isclose((x1 - x0) / box.width, (y1 - y0) / box.height, rtol=0.02)
+        finally:
+            plt.close(figure)
+
+
+def test_the_picture_keeps_the_points_inside_their_panel():
+    import matplotlib.pyplot as plt
+
+    from staticmap.build.picture import raster_figure
+
+    points, moving = street()
+    points, _ = _shaped(points, np.zeros((1, 3)), (0.2, 3))
+    figure = raster_figure([{"points": points, "moving": moving, "title": "tall"}])
+    (x0, x1), (y0, y1) = figure.axes[0].get_xlim(), figure.axes[0].get_ylim()
+    plt.close(figure)
+    assert x0 <= points[:, 0].min() and points[:, 0].max() <= x1
+    assert y0 <= points[:, 1].min() and points[:, 1].max() <= y1

@@ -25,27 +25,52 @@ MARGIN = 0.05  # of the extent on each side, as matplotlib's autoscale leaves
 
 def plot_raster_panels(panels: list[dict], path: str | Path, dpi: int = 150) -> Path:
     """Write a PNG of side-by-side top-down views; panels hold ``draw_topdown``'s arguments."""
+    import matplotlib.pyplot as plt
+
+    figure = raster_figure(panels, dpi)
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        figure.savefig(tmp, dpi=dpi, format="png")
+    plt.close(figure)
+    return path
+
+
+def raster_figure(panels: list[dict], dpi: int = 150):
+    """The figure of ``plot_raster_panels``: laid out, then each panel's limits widened to
+    fill its box at one metre per metre, so titles, labels and ticks stay inside the figure
+    whatever the map's shape."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     figure, axes = plt.subplots(1, len(panels), figsize=(9 * len(panels), 7), squeeze=False,
-                                dpi=dpi)
+                                dpi=dpi, layout="constrained")
     for axis, panel in zip(axes[0], panels):
         _frame(axis, panel)
-    figure.tight_layout()
-    # tight_layout leaves a placeholder layout engine, for which savefig draws the whole
-    # figure once more before drawing it for real (0.3 CPU s); the layout is done.
+    for _ in range(2):  # the limits change the tick labels, which change the layout: twice
+        figure.draw_without_rendering()
+        for axis in axes[0]:
+            fill_box(axis)
+    # The layout is done: savefig would otherwise lay the figure out (and draw it) again.
     figure.set_layout_engine(None)
     for axis, panel in zip(axes[0], panels):
-        axis.apply_aspect()  # the final box, so the image has one pixel per screen pixel
         _draw_raster(axis, panel["points"], panel.get("moving"))
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        figure.savefig(tmp, dpi=dpi, format="png")
-    plt.close(figure)
-    return path
+    return figure
+
+
+def fill_box(axis) -> None:
+    """Widen the shorter of the axis's limits so that equal scales fill its whole box."""
+    box = axis.get_position(original=True)
+    width, height = box.width * axis.figure.get_figwidth(), box.height * axis.figure.get_figheight()
+    (x0, x1), (y0, y1) = axis.get_xlim(), axis.get_ylim()
+    need = (x1 - x0) * height / max(width, 1e-9)  # the y span that fills the box
+    if need > y1 - y0:
+        middle = (y0 + y1) / 2
+        axis.set_ylim(middle - need / 2, middle + need / 2)
+    else:
+        middle, span = (x0 + x1) / 2, (y1 - y0) * width / max(height, 1e-9)
+        axis.set_xlim(middle - span / 2, middle + span / 2)
 
 
 def _frame(axis, panel: dict) -> None:
@@ -56,7 +81,8 @@ def _frame(axis, panel: dict) -> None:
         pad = np.maximum(high - low, 1e-3) * MARGIN
         axis.set_xlim(low[0] - pad[0], high[0] + pad[0])
         axis.set_ylim(low[1] - pad[1], high[1] + pad[1])
-    axis.set_aspect("equal")
+    # equal scales come from the limits (``fill_box``): a fixed aspect would shrink the box
+    # after the layout and leave titles and labels where the layout had put them
     axis.set_xlabel("x [m]")
     axis.set_ylabel("y [m]")
     axis.set_title(panel.get("title", ""))
@@ -79,7 +105,7 @@ def _draw_raster(axis, points: np.ndarray, moving: np.ndarray | None) -> None:
     limits = axis.get_xlim(), axis.get_ylim()
     image = raster_image(points, moving, limits, size)
     axis.imshow(image, origin="lower", extent=(*limits[0], *limits[1]),
-                interpolation="nearest", aspect="equal")
+                interpolation="nearest", aspect="auto")  # equal: fill_box
     axis.set_xlim(*limits[0])
     axis.set_ylim(*limits[1])
 
