@@ -58,3 +58,19 @@ def test_python_api_runs_the_same_stages(simulated):
     assert result.poses.shape == (len(sequence), 4, 4)
     assert np.array_equal(result.poses, result.odometry.poses)
     assert result.errors["odometry"]["frames"] == len(sequence)
+
+
+def test_a_drive_without_a_revisit_says_so_at_info_not_as_a_warning(simulated, caplog):
+    """A drive that never comes back has no loop to close: normal, one INFO line."""
+    import logging
+
+    from staticmap.datasets import open_sequence
+    from staticmap.poses.pipeline import estimate_poses
+
+    with caplog.at_level(logging.DEBUG):
+        result = estimate_poses(open_sequence(simulated), progress=False)
+    assert result.closures == []
+    assert [r for r in caplog.records if r.levelno >= logging.WARNING] == []
+    said = [r.getMessage() for r in caplog.records if r.levelno == logging.INFO
+            and "loop closure" in r.getMessage()]
+    assert len(said) == 1 and "normal for a drive that does not come back" in said[0]

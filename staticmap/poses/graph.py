@@ -105,7 +105,7 @@ def optimize_pose_graph(
         result.rejected.append((closure, reason))
         log.info("closure %d->%d rejected: %s", closure.source, closure.target, reason)
     if not result.accepted:
-        log.info("no accepted loop closure: the smoothed trajectory is the odometry")
+        log.debug("no accepted loop closure: the smoothed trajectory is the odometry")
     return result
 
 
