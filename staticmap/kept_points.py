@@ -21,9 +21,11 @@ class KeptPoints:
     def __init__(self, folder: Path):
         self.folder = Path(folder)
         self.dropped = 0  # points dropped over all scans (reported)
+        self.points = 0  # input points read, over all scans (reported, beside the map's)
         self._sizes: dict[int, int] = {}  # scan index -> input points, for scans with drops
 
     def add(self, scan: Scan) -> None:
+        self.points += len(scan.points)
         if scan.kept is None:
             return
         self.folder.mkdir(parents=True, exist_ok=True)

@@ -5,6 +5,11 @@ from __future__ import annotations
 
 import logging
 
+# Loggers whose INFO lines are the stages' inner workings (voxels seen through, areas scored,
+# closures rejected): shown with ``-v`` only, so that a build's output is its result.
+DETAIL_LOGGERS = ("staticmap.integrator", "staticmap.build.scoring", "staticmap.poses.loops",
+                  "staticmap.poses.graph")
+
 
 def setup_logging(level: int = logging.INFO) -> None:
     """Rich log lines on stderr for the command lines (``staticmap`` and ``mambamos``)."""
@@ -20,3 +25,11 @@ def setup_logging(level: int = logging.INFO) -> None:
                               rich_tracebacks=False)],
         force=True,
     )
+    for name in DETAIL_LOGGERS:
+        logging.getLogger(name).setLevel(logging.NOTSET if level <= logging.DEBUG
+                                         else max(level, logging.WARNING))
+
+
+def verbose() -> bool:
+    """Whether the command line was asked for details (``-v``: debug logging)."""
+    return logging.getLogger().isEnabledFor(logging.DEBUG)

@@ -148,7 +148,8 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
                          guard=integrator_config.guard.enabled,
                          sequence=str(view.path), labelled_frames=len(labelled),
                          frame_range=[view.frames.start, view.frames.stop], run_id=run_id,
-                         dropped_points=kept.dropped, map_origin=origin.tolist(),
+                         dropped_points=kept.dropped, input_points=kept.points,
+                         map_origin=origin.tolist(),
                          map_frame="local: the input frame minus map_origin (maps, poses.txt)")
     if adaptation is not None:
         report.update(adapted_weights=adaptation.weights.name, adapted_card=adaptation.card.name,
