@@ -11,39 +11,46 @@ import typer
 from staticmap.cli.app import app
 
 
-@app.command()
+BUILD_HELP = (
+    "Build a clean static map of a LiDAR sequence: poses (KISS-ICP, the pose graph), moving "
+    "points (MambaMOS), the voxel map without them, and the ghost figures.\n\n"
+    "Writes static_map.ply, raw_map.ply, report.png, report.json, poses.txt and labels/ into "
+    "--out (default: SEQUENCE_staticmap beside the sequence); look at the result with "
+    "[bold]staticmap view OUT[/bold]. Try it on the demo's scans: "
+    "[bold]staticmap build staticmap_demo/sequence[/bold]."
+)
+
+
+@app.command(help=BUILD_HELP)
 def build(
     sequence: Path = typer.Argument(..., help="Sequence folder (SemanticKITTI, KITTI raw, scan "
-                                 "folder, DynamicMap), ROS bag, MCAP or Ouster capture."),
-    out: Path = typer.Option(..., "--out", "-o", help="Output folder (created; must be empty, "
-                             "or pass --overwrite)."),
-    overwrite: bool = typer.Option(False, help="Replace an earlier run in --out (only a "
-                                   "folder this tool wrote; removed once the new run is complete)."),
-    labeler: Optional[str] = typer.Option(None, help="mambamos (default), oracle (ground truth) or none."),
-    weights: Optional[Path] = typer.Option(None, help="MambaMOS weights (default: the shipped ones)."),
+                                    "folder, DynamicMap), ROS bag, MCAP or Ouster capture."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output folder, created "
+                                       "(default: SEQUENCE_staticmap beside the sequence)."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an earlier run in "
+                                   "--out (only a folder this tool wrote)."),
+    labeler: Optional[str] = typer.Option(None, help="mambamos (default), oracle (ground "
+                                          "truth) or none."),
+    weights: Optional[Path] = typer.Option(None, help="MambaMOS weights (default: shipped)."),
     mos_stride: Optional[int] = typer.Option(None, "--mos-stride", min=1, help="Predict every "
-                                             "k-th MambaMOS window (labeler.stride; 1 = every window)."),
-    device: Optional[str] = typer.Option(None, help="torch device of MambaMOS: cpu (default), "
-                                         "cuda, cuda:N or auto (labeler.device)."),
-    config: Optional[Path] = typer.Option(None, "--config", "-c", help="YAML with BuildConfig sections."),
-    frames: Optional[str] = typer.Option(None, help="Frame range A:B (Python slice, B excluded)."),
-    poses: Optional[str] = typer.Option(None, help="Pose source: smoothed, odometry or ground-truth."),
+                                             "k-th MambaMOS window (1: every one)."),
+    device: Optional[str] = typer.Option(None, help="MambaMOS's torch device: cpu (default), "
+                                         "cuda, cuda:N or auto."),
+    config: Optional[Path] = typer.Option(None, "--config", "-c", help="YAML with BuildConfig "
+                                          "sections."),
+    frames: Optional[str] = typer.Option(None, help="Frame range A:B (B excluded)."),
+    poses: Optional[str] = typer.Option(None, help="smoothed (default), odometry or "
+                                        "ground-truth."),
     format: Optional[str] = typer.Option(None, "--format", help="ply (default) or dynamicmap."),
     dataset_sequence: Optional[str] = typer.Option(None, "--sequence", "-s",
-                                                   help="Sequence id under a dataset root, e.g. 08."),
+                                                   help="Sequence id under a dataset root."),
     topic: Optional[str] = typer.Option(None, "--topic", "-t",
-                                        help="PointCloud2 topic of a ROS bag (when it has several)."),
-    adapt: bool = typer.Option(False, "--adapt", help="Adapt the MambaMOS weights to this drive "
-                               "first (pseudo-labels from the drive itself, a CPU fine-tune; "
-                               "several minutes): they label the map and are written beside it."),
+                                        help="Point-cloud topic of a ROS bag with several."),
+    adapt: bool = typer.Option(False, "--adapt", help="Fine-tune MambaMOS on this drive first "
+                               "(minutes; see mambamos adapt)."),
 ) -> None:
-    """Build a clean static map and a ghost report from a LiDAR sequence.
-
-    Example: [bold]staticmap build data/sim --out map --labeler oracle[/bold]
-    """
     from staticmap.build.config import BuildConfig
     from staticmap.build.pipeline import build_static_map
-    from staticmap.build.report import format_table
     from staticmap.config import load_config
     from staticmap.datasets import open_sequence
     from staticmap.errors import DataError
@@ -51,6 +58,7 @@ def build(
     from staticmap.output_folder import check_output
 
     # Before any work (the build takes the lock when it starts): output, config, weights, device.
+    out = out if out is not None else default_out(sequence)
     check_output(out, overwrite, inputs=[sequence, config, weights])
     overrides = {"labeler": {"name": labeler, "weights": str(weights) if weights else None,
                              "stride": mos_stride, "device": device},
@@ -64,14 +72,30 @@ def build(
     data = open_sequence(sequence, dataset_sequence, topic=topic)
     # The run is written beside OUT and moved into place when complete.
     report = build_static_map(data, settings, out, frames=frames, overwrite=overwrite)
-    typer.echo(format_table({f"{report['labeler']} labeler": report}))
-    if 0 < report.get("labelled_frames", 0) < report["frames"]:
-        typer.echo(f"ghosts scored on the {report['labelled_frames']} of {report['frames']} "
-                   "frames that have labels")
-    typer.echo(f"wrote {out}/static_map.ply, raw_map.ply, report.json, report.png")
+    echo_summary(report, out)
     if "adapted_weights" in report:
         kept = "adapted" if report["adaptation"]["adopted"] else "the starting weights, kept"
         typer.echo(f"wrote {out}/{report['adapted_weights']} ({kept}) and {report['adapted_card']}")
+
+
+def default_out(sequence: Path) -> Path:
+    """``SEQUENCE_staticmap`` beside the sequence (a folder, or a bag or capture file)."""
+    sequence = Path(sequence).expanduser()
+    whole = sequence.resolve() if sequence.name in ("", ".", "..") else sequence
+    name = whole.stem if whole.is_file() else whole.name
+    return whole.with_name(f"{name}_staticmap")
+
+
+def echo_summary(report: dict, out: Path) -> None:
+    """A build's closing lines; with ``-v`` first the whole table with the stage timings."""
+    from staticmap.build.report import format_table
+    from staticmap.build.summary import build_summary
+    from staticmap.logs import verbose
+
+    if verbose():
+        typer.echo(format_table({f"{report['labeler']} labeler": report}))
+    for line in build_summary(report, out):
+        typer.echo(line)
 
 
 @app.command()

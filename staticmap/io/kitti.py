@@ -16,6 +16,9 @@ from staticmap.io.reading import open_regular, read_bytes, read_text
 from staticmap.scan import check_poses
 
 BIN_RECORD_BYTES = 16  # float32 x, y, z, remission
+# No LiDAR return lies this far from its sensor (even a world-frame scan at UTM scale is
+# within 1e7 m): a scan with such a coordinate is another file under a .bin name.
+MAX_BIN_COORDINATE = 1e8
 
 
 def read_bin(path: str | Path, frame: int | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -30,7 +33,19 @@ def read_bin(path: str | Path, frame: int | None = None) -> tuple[np.ndarray, np
             frame,
         )
     data = np.frombuffer(raw, dtype="<f4").reshape(-1, 4)
+    _check_plausible(data[:, :3], path, frame)
     return np.ascontiguousarray(data[:, :3]), np.ascontiguousarray(data[:, 3])
+
+
+def _check_plausible(points: np.ndarray, path: Path, frame: int | None) -> None:
+    """DataError when the coordinates cannot be a LiDAR scan's (text or other bytes)."""
+    with np.errstate(invalid="ignore"):
+        far = np.abs(points[np.isfinite(points).all(axis=1)])
+    largest = float(far.max()) if far.size else 0.0
+    if largest > MAX_BIN_COORDINATE:
+        raise DataError(path, f"not a LiDAR scan: a coordinate of {largest:.2g} m (a .bin scan "
+                        "holds float32 x, y, z, remission in metres); is this file a scan?",
+                        frame)
 
 
 def write_bin(path: str | Path, points: np.ndarray, intensity: np.ndarray | None = None) -> None:
