@@ -33,6 +33,16 @@ def trajectory_length(poses: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1).sum())
 
 
+def assumed_timestamps(seq: Sequence, timestamps: np.ndarray) -> bool:
+    """Whether the reader found no scan times and assumed its default scan period (the
+    readers with an optional ``times.txt``; bags and captures carry stamps)."""
+    from staticmap.datasets.base import default_timestamps
+
+    folder = Path(seq.path)
+    return (folder.is_dir() and not (folder / "times.txt").exists()
+            and np.array_equal(timestamps, default_timestamps(len(timestamps))))
+
+
 def sequence_info(
     source: Sequence | str | Path, sequence: str | None = None, progress: bool = True,
     topic: str | None = None,
@@ -93,6 +103,7 @@ def sequence_info(
     timestamps = getattr(seq, "timestamps", None)
     if timestamps is not None and len(timestamps):
         info["duration_s"] = float(timestamps[-1] - timestamps[0])
+        info["timestamps_assumed"] = assumed_timestamps(seq, timestamps)
     if getattr(seq, "has_ground_truth", False):
         points, dynamic = seq.ground_truth_map()
         info["ground_truth_map"] = {

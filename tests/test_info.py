@@ -78,3 +78,21 @@ def test_info_command_table_and_json(tmp_path):
     assert isinstance(result.exception, DataError) and "choose a sequence id" in str(
         result.exception
     )
+
+
+def test_info_says_when_it_assumed_the_scan_times_and_what_the_format_is(tmp_path):
+    """Scans without times.txt: the duration is a guess at 10 Hz, and info says so."""
+    import numpy as np
+
+    from staticmap.cli.info import FORMATS
+    from staticmap.info import sequence_info
+    from staticmap.io.kitti import write_bin, write_times
+
+    scans = tmp_path / "seq" / "velodyne"
+    scans.mkdir(parents=True)
+    for k in range(3):
+        write_bin(scans / f"{k:06d}.bin", np.random.default_rng(k).normal(size=(50, 3)) * 10)
+    info = sequence_info(tmp_path / "seq", progress=False)
+    assert info["timestamps_assumed"] and info["format"] in FORMATS
+    write_times(tmp_path / "seq" / "times.txt", np.array([0.0, 0.1, 0.2]))
+    assert not sequence_info(tmp_path / "seq", progress=False)["timestamps_assumed"]

@@ -11,6 +11,17 @@ import typer
 from staticmap.cli.app import app
 
 
+# What each reader's format name means to someone who did not write the reader.
+FORMATS = {
+    "semantic-kitti": "KITTI odometry / SemanticKITTI layout (velodyne/*.bin, optional "
+                      "labels/, poses.txt, calib.txt, times.txt)",
+    "kitti-360": "KITTI-360 drive (velodyne_points/data/*.bin)",
+    "kitti-raw": "KITTI raw drive (velodyne_points/data/*.bin, oxts/)",
+    "dynamicmap": "DynamicMap benchmark (pcd/*.pcd in the world frame)",
+    "bin-folder": "a folder of .bin scans (KITTI float32 x, y, z, intensity)",
+}
+
+
 def _yes_no(value: bool) -> str:
     return "yes" if value else "no"
 
@@ -31,7 +42,7 @@ def print_info(info: dict) -> None:
     if info["has_labels"] and info.get("labelled_frames", info["scans"]) < info["scans"]:
         labels += f" ({info['labelled_frames']} of {info['scans']} scans)"
     rows += [
-        ("format", info["format"]),
+        ("format", FORMATS.get(info["format"], info["format"])),
         ("scans", str(info["scans"])),
         (
             "points per scan",
@@ -49,7 +60,10 @@ def print_info(info: dict) -> None:
     if info.get("fields"):
         rows.append(("fields", ", ".join(f"{f['name']} {f['type']}" for f in info["fields"])))
     if info.get("duration_s") is not None:
-        rows.append(("duration", f"{info['duration_s']:.2f} s"))
+        duration = f"{info['duration_s']:.2f} s"
+        if info.get("timestamps_assumed"):
+            duration = f"unknown: no times.txt, {duration} if the scans are 10 Hz"
+        rows.append(("duration", duration))
     if info["trajectory_length_m"] is not None:
         rows.append(("trajectory length", f"{info['trajectory_length_m']:.1f} m"))
     if info["moving_fraction"] is not None:
