@@ -42,7 +42,8 @@ def print_info(info: dict) -> None:
     if info["has_labels"] and info.get("labelled_frames", info["scans"]) < info["scans"]:
         labels += f" ({info['labelled_frames']} of {info['scans']} scans)"
     rows += [
-        ("format", FORMATS.get(info["format"], info["format"])),
+        ("format", f"{info['format']}: {FORMATS[info['format']]}" if info["format"] in FORMATS
+         else info["format"]),
         ("scans", str(info["scans"])),
         (
             "points per scan",
