@@ -34,8 +34,8 @@ def test_the_summary_names_map_points_and_input_points_apart():
 def test_without_labels_the_held_out_check_is_not_called_a_ghost_count():
     report = {k: v for k, v in LABELLED.items() if k not in ("ground_truth", "SA", "DA", "AA")}
     text = "\n".join(build_summary(report, Path("m")))
-    assert "6 held-out scans" in text and "68,387 raw map points and 1 kept" in text
-    assert "lower bound on ghosts, not a count" in text and "ghost points" not in text
+    assert "6 held-out scans" in text and "68,387 raw map points and 1 of the kept" in text
+    assert "lower bound on the ghosts left, not a count" in text and "ghost points" not in text
     report.update(held_out_ghosts_before=None, held_out_ghosts_after=None)
     assert "no ghost estimate" in "\n".join(build_summary(report, Path("m")))
 

@@ -43,9 +43,10 @@ def _ghost_lines(report: dict) -> list[str]:
     before, after = report.get("held_out_ghosts_before"), report.get("held_out_ghosts_after")
     if before is None:
         return ["no labels and no held-out scan: no ghost estimate (integrator.holdout_every)"]
-    return [f"no labels; check by {report['held_out_scans']:,} held-out scans (their rays never "
-            f"removed anything): they see through {before:,} raw map points and {after:,} kept "
-            "ones (a lower bound on ghosts, not a count)"]
+    return [f"no labels: checked by {report['held_out_scans']:,} held-out scans, whose rays "
+            "removed nothing:",
+            f"  they see through {before:,} raw map points and {after:,} of the kept ones "
+            "(a lower bound on the ghosts left, not a count)"]
 
 
 def _output_lines(report: dict, out: Path) -> list[str]:
