@@ -172,7 +172,8 @@ def test_cli_build_then_compare(sim, tmp_path):
                                       "--frames", "2:10", "--config", str(settings),
                                       "--format", "dynamicmap"])
     assert result.exit_code == 0, result.output
-    assert "ghost points after" in result.output and "SA" in result.output
+    assert "of them left in the static map" in result.output and "SA" in result.output
+    assert f"staticmap view {out}" in result.output and "time:" not in result.output
     assert yaml.safe_load((out / "config.yaml").read_text())["integrator"]["voxel_size"] == 0.15
     # the PCD written scan by scan holds the static map's points, with write_pcd's bytes
     static = read_ply(out / "static_map.ply")
@@ -189,3 +190,4 @@ def test_cli_build_then_compare(sim, tmp_path):
     after = rows["ghost points after"]
     assert int(after[-1].replace(",", "")) == report["ghosts_after"]
     assert int(after[-2].replace(",", "")) == report["ghosts_before"]
+    assert "raw: nothing removed, so its DA" in result.output  # the raw column's zero, said

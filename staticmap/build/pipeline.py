@@ -32,6 +32,7 @@ from staticmap.labelers.process import LabelerProcess, LabelsLater, start_labele
 from staticmap.labels import is_moving
 from staticmap.local_frame import check_in_grid, local_origin, origin_comments, shifted
 from staticmap.output_folder import output_folder
+from staticmap.progress import working
 
 logger = logging.getLogger(__name__)
 
@@ -117,14 +118,14 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
                 helper = process if config.pipeline.share_free_space else None
                 integrator.integrate_free_space(bar, helper=helper)
         if process is not None:
-            _collect_labels(process, integrator, times)
+            _collect_labels(process, integrator, times, progress)
         result = integrator.streamed()  # read back scan by scan by every consumer below
         if config.output.picture:  # first: the labeler process draws it while we write
             with times("picture"):
                 _picture(out, result, poses, config.output.picture_points, process)
         scores = None
         if labelled:  # labels on some frames only: score the labelled ones
-            with times("metrics"):
+            with times("metrics"), working("scoring the map by the labels", progress):
                 # The static map by voxels, not in a k-d tree, area by area (spilled to
                 # the work folder): memory follows one area.
                 scores = score_streamed(result, integrator.index, integrator_config.voxel_size,
@@ -202,11 +203,13 @@ def _scan_store(out: Path):
 
 
 def _collect_labels(process: LabelerProcess, integrator: VoxelMapIntegrator,
-                    times: StageTimer) -> None:
+                    times: StageTimer, progress: bool = True) -> None:
     """The labeler process's log-odds into the integrator; its own seconds into ``times``."""
-    with times("label wait"):  # the part of the labelling that nothing else overlapped
+    bar = tqdm(total=len(integrator.scans), desc="MOS labels", unit="scan", disable=not progress)
+    with times("label wait"), bar:  # the part of the labelling that nothing else overlapped
         for position, log_odds in process.results(len(integrator.scans)):
             integrator.set_log_odds(integrator.scans[position], log_odds)
+            bar.update(1)
     if "free space" in times:  # the free-space pass waited for the labeler to end its share
         times["free space"] -= process.waited
         times["label wait"] += process.waited

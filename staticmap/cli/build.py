@@ -121,6 +121,7 @@ def compare(
     from staticmap.integrator import IntegratorConfig
     from staticmap.integrator.result import EVIDENCE_ROWS
     from staticmap.io.kitti import read_kitti_poses
+    from staticmap.progress import working
 
     _check_same_run(raw, clean)
     maps = {"raw": _read_points(raw), "clean": _read_points(clean)}
@@ -142,8 +143,9 @@ def compare(
             poses = _in_map_frame(poses, clean)
     # The build's own free-space settings, and its held-out scans (not circular).
     integrator = IntegratorConfig(pose_error=built.get("free_space_pose_error", 1))
-    reports = compare_maps(maps, sequence, poses, integrator, progress=True,
-                           held_out_every=built.get("held_out_every", 0))
+    with working("scoring the maps by the labels", sequence is not None and sequence.has_labels):
+        reports = compare_maps(maps, sequence, poses, integrator, progress=True,
+                               held_out_every=built.get("held_out_every", 0))
     for key in EVIDENCE_ROWS:  # what removed the clean map's points, from its build report
         if key in built:
             reports["clean"][key] = built[key]
@@ -154,6 +156,9 @@ def compare(
         if "ghosts" in report:
             report["ghosts_after"] = report["ghosts"]
     typer.echo(format_table(reports))
+    if "DA" in reports["raw"]:
+        typer.echo("raw: nothing removed, so its DA (moving points removed) is near 0 and its "
+                   "AA = sqrt(SA x DA) with it: the scale's zero, for the clean column to beat")
     if gt is None:
         typer.echo("ghost points: pass --gt SEQ (labels give SA/DA; without labels its rays "
                    "give free-space conflicts)")

@@ -165,6 +165,8 @@ class VoxelMapIntegrator:
                                  self.voxel_keys)
         caster.cast(files, held_out, claims, progress)
         if helper is not None:
+            if progress is not None:  # the rest is the labeler process's: it ends its labels first
+                progress.set_postfix_str("the rest: the labeler process", refresh=True)
             tallies = helper.cast_result()
             if tallies is not None:
                 caster.add(tallies)
