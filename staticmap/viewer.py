@@ -45,14 +45,22 @@ def find_build(out: str | Path) -> Path:
 
 def load_map_view(out: str | Path) -> MapView:
     """The raw map, the removed flags and the sensor path of the build in folder ``out``."""
-    from staticmap.cli.build import _read_points
     from staticmap.io.kitti import read_kitti_poses
 
     out = find_build(out)
-    raw, static = _read_points(out / "raw_map.ply"), _read_points(out / "static_map.ply")
+    raw, static = _read_xyz(out / "raw_map.ply"), _read_xyz(out / "static_map.ply")
     poses_file = out / "poses.txt"
     path = read_kitti_poses(poses_file)[:, :3, 3] if poses_file.is_file() else np.zeros((0, 3))
     return MapView(raw, removed_points(raw, static), path)
+
+
+def _read_xyz(path: Path) -> np.ndarray:
+    from staticmap.io.ply import read_ply
+
+    columns = read_ply(path)
+    if not {"x", "y", "z"} <= set(columns):
+        raise DataError(path, "the map has no x, y, z columns")
+    return np.stack([columns["x"], columns["y"], columns["z"]], axis=1).astype(np.float32)
 
 
 def removed_points(raw: np.ndarray, static: np.ndarray) -> np.ndarray:

@@ -178,8 +178,9 @@ def estimate_poses(
         per_source = ", ".join(f"{n} from {source}" for source, n in
                                ((s, c["candidates"]) for s, c in result.sources.items()))
         # A drive that never returns to a place has none to find: normal, not a warning.
-        log.info("no loop closure among the candidates (%s): normal for a drive that does "
-                 "not come back; the poses are the odometry's", per_source)
+        log.info("no loop closure: normal for a drive that does not come back")
+        log.debug("no closure among the candidates (%s): the smoothed poses are the "
+                  "odometry's", per_source)
     result.errors = evaluate(result, sequence.poses)
     return result
 
