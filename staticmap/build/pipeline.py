@@ -27,10 +27,12 @@ from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
 from staticmap.kept_points import KeptPoints
 from staticmap.labelers import logit, make_labeler
+from staticmap.labelers.preflight import check_labeler
 from staticmap.labelers.process import LabelerProcess, LabelsLater, start_labeler_process
 from staticmap.labels import is_moving
 from staticmap.local_frame import check_in_grid, local_origin, origin_comments, shifted
 from staticmap.output_folder import output_folder
+from staticmap.progress import working
 
 logger = logging.getLogger(__name__)
 
@@ -45,27 +47,20 @@ def build_static_map(sequence, config: BuildConfig | None, out: str | Path,
     is refused unless ``overwrite`` (which replaces the whole folder)."""
     config = config or BuildConfig()
     out = Path(out)
-    if _inside(Path(sequence.path), out):
-        raise DataError(out, f"the output folder holds the input {sequence.path}")
-    with output_folder(out, overwrite=overwrite) as work:
-        report = _build(sequence, config, work, frames, progress)
+    run_id = uuid.uuid4().hex
+    check_labeler(config.labeler)  # a wrong weights file or device fails now, not after the poses
+    inputs = [sequence.path, config.labeler.weights if config.labeler.name == "mambamos" else None]
+    with output_folder(out, overwrite=overwrite, inputs=inputs, command="build",
+                       run_id=run_id) as work:
+        report = _build(sequence, config, work, frames, progress, run_id)
         with StageTimer()("move"):
             pass  # the stage marker of the crash tests: complete, not yet in place
     return report
 
 
-def _inside(path: Path, folder: Path) -> bool:
-    """Whether the input ``path`` lies in ``folder`` (which --overwrite would replace)."""
-    if not path.exists():  # an in-memory sequence's name
-        return False
-    path, folder = path.resolve(), folder.resolve()
-    return path == folder or folder in path.parents
-
-
 def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
-           progress: bool) -> dict:
+           progress: bool, run_id: str) -> dict:
     """Run every stage, writing the outputs into the (work) folder ``out``."""
-    run_id = uuid.uuid4().hex
     view = FrameRange(sequence, parse_frames(frames, len(sequence)))
     times = StageTimer()  # before the labeler process: the timeline starts with the build
     with ExitStack() as stack:  # stops a labeler process however the build ends
@@ -87,9 +82,11 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
     labeler = make_labeler(config.labeler) if process is None else LabelsLater(config.labeler)
     if labeler.needs_labels and not view.has_labels:
         raise DataError(view.path, f"the {labeler.name} labeler needs ground-truth labels")
+    registration: dict = {}
     with times("poses"):
         poses, mos_poses, pose_source = resolve_poses(view, _poses_beside(config.poses, process),
-                                                      progress, process.put if process else None)
+                                                      progress, process.put if process else None,
+                                                      registration)
     if process is not None:
         process.close()
         process.check()
@@ -123,14 +120,14 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
                 helper = process if config.pipeline.share_free_space else None
                 integrator.integrate_free_space(bar, helper=helper)
         if process is not None:
-            _collect_labels(process, integrator, times)
+            _collect_labels(process, integrator, times, progress)
         result = integrator.streamed()  # read back scan by scan by every consumer below
         if config.output.picture:  # first: the labeler process draws it while we write
             with times("picture"):
                 _picture(out, result, poses, config.output.picture_points, process)
         scores = None
         if labelled:  # labels on some frames only: score the labelled ones
-            with times("metrics"):
+            with times("metrics"), working("scoring the map by the labels", progress):
                 # The static map by voxels, not in a k-d tree, area by area (spilled to
                 # the work folder): memory follows one area.
                 scores = score_streamed(result, integrator.index, integrator_config.voxel_size,
@@ -154,8 +151,11 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
                          guard=integrator_config.guard.enabled,
                          sequence=str(view.path), labelled_frames=len(labelled),
                          frame_range=[view.frames.start, view.frames.stop], run_id=run_id,
-                         dropped_points=kept.dropped, map_origin=origin.tolist(),
+                         dropped_points=kept.dropped, input_points=kept.points,
+                         map_origin=origin.tolist(),
                          map_frame="local: the input frame minus map_origin (maps, poses.txt)")
+    if registration:
+        report["registration"] = registration
     if adaptation is not None:
         report.update(adapted_weights=adaptation.weights.name, adapted_card=adaptation.card.name,
                       adaptation={key: adaptation.summary.get(key) for key in (
@@ -207,11 +207,13 @@ def _scan_store(out: Path):
 
 
 def _collect_labels(process: LabelerProcess, integrator: VoxelMapIntegrator,
-                    times: StageTimer) -> None:
+                    times: StageTimer, progress: bool = True) -> None:
     """The labeler process's log-odds into the integrator; its own seconds into ``times``."""
-    with times("label wait"):  # the part of the labelling that nothing else overlapped
+    bar = tqdm(total=len(integrator.scans), desc="MOS labels", unit="scan", disable=not progress)
+    with times("label wait"), bar:  # the part of the labelling that nothing else overlapped
         for position, log_odds in process.results(len(integrator.scans)):
             integrator.set_log_odds(integrator.scans[position], log_odds)
+            bar.update(1)
     if "free space" in times:  # the free-space pass waited for the labeler to end its share
         times["free space"] -= process.waited
         times["label wait"] += process.waited

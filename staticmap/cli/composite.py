@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import typer
@@ -11,7 +12,6 @@ def write_composite(out: Path, background: Path, poses_path: Path | None, frames
                     movers: int, standing: int, kinds: str | None, ignore_beyond: float | None,
                     overwrite: bool) -> None:
     """Compose ``background`` (its first ``frames`` scans) and write it in the SemanticKITTI layout."""
-    from staticmap.atomic import write_json
     from staticmap.datasets import open_sequence, write_semantic_kitti
     from staticmap.errors import DataError
     from staticmap.io.kitti import read_kitti_poses
@@ -30,7 +30,9 @@ def write_composite(out: Path, background: Path, poses_path: Path | None, frames
             raise
         raise DataError(background, f"invalid composition: {error}") from None
     count = min(frames, len(sequence))
-    write_semantic_kitti(out, (sequence[i] for i in range(count)), overwrite=overwrite)
-    write_json(out / "composite.json", {"background": str(background), "poses": None if poses_path is None
-                                        else str(poses_path), "frames": count, **config.model_dump()})
+    record = {"background": str(background), "poses": None if poses_path is None else str(poses_path),
+              "frames": count, **config.model_dump()}
+    write_semantic_kitti(out, (sequence[i] for i in range(count)), overwrite=overwrite,
+                         inputs=[background, poses_path],
+                         extra_text={"composite.json": json.dumps(record, indent=2) + "\n"})
     typer.echo(f"wrote {count} composited scans of {background} to {out}")

@@ -12,10 +12,13 @@ import numpy as np
 
 from staticmap.atomic import atomic_open, write_text
 from staticmap.errors import DataError
-from staticmap.io.reading import read_bytes
+from staticmap.io.reading import open_regular, read_bytes, read_text
 from staticmap.scan import check_poses
 
 BIN_RECORD_BYTES = 16  # float32 x, y, z, remission
+# No LiDAR return lies this far from its sensor (even a world-frame scan at UTM scale is
+# within 1e7 m): a scan with such a coordinate is another file under a .bin name.
+MAX_BIN_COORDINATE = 1e8
 
 
 def read_bin(path: str | Path, frame: int | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -30,7 +33,19 @@ def read_bin(path: str | Path, frame: int | None = None) -> tuple[np.ndarray, np
             frame,
         )
     data = np.frombuffer(raw, dtype="<f4").reshape(-1, 4)
+    _check_plausible(data[:, :3], path, frame)
     return np.ascontiguousarray(data[:, :3]), np.ascontiguousarray(data[:, 3])
+
+
+def _check_plausible(points: np.ndarray, path: Path, frame: int | None) -> None:
+    """DataError when the coordinates cannot be a LiDAR scan's (text or other bytes)."""
+    with np.errstate(invalid="ignore"):
+        far = np.abs(points[np.isfinite(points).all(axis=1)])
+    largest = float(far.max()) if far.size else 0.0
+    if largest > MAX_BIN_COORDINATE:
+        raise DataError(path, f"not a LiDAR scan: a coordinate of {largest:.2g} m (a .bin scan "
+                        "holds float32 x, y, z, remission in metres); is this file a scan?",
+                        frame)
 
 
 def write_bin(path: str | Path, points: np.ndarray, intensity: np.ndarray | None = None) -> None:
@@ -52,7 +67,12 @@ def read_label(
     ``expected`` is the point count of the matching scan; a different count raises.
     """
     path = Path(path)
-    raw = read_bytes(path, "labels", frame)
+    if expected is not None:  # the size against the scan's point count, before reading
+        with open_regular(path, "labels", frame) as (_handle, size):
+            if size != 4 * expected:
+                raise DataError(path, f"{size / 4:g} labels for a scan of {expected} points "
+                                f"({size:,} bytes, not {4 * expected:,})", frame)
+    raw = read_bytes(path, "labels", frame, limit=None if expected is None else 4 * expected)
     if len(raw) % 4:
         raise DataError(
             path, f"size {len(raw)} bytes is not a multiple of 4 (uint32 labels)", frame
@@ -70,10 +90,7 @@ def write_label(path: str | Path, labels: np.ndarray) -> None:
 
 def _read_rows(path: Path, width: int, what: str) -> np.ndarray:
     """Rows of ``width`` numbers, one per non-empty line; a bad row names its frame."""
-    try:
-        lines = path.read_text().splitlines()
-    except (OSError, UnicodeDecodeError) as error:
-        raise DataError(path, f"cannot read {what} ({error})") from error
+    lines = read_text(path, what).splitlines()
     rows = []
     for line_number, line in enumerate(lines, start=1):
         if not line.strip():
@@ -111,10 +128,7 @@ def write_kitti_poses(path: str | Path, poses: np.ndarray) -> None:
 def read_calib(path: str | Path) -> dict[str, np.ndarray]:
     """Read calib.txt lines ``NAME: 12 numbers`` as (3, 4) matrices keyed by name (P0..P3, Tr)."""
     path = Path(path)
-    try:
-        lines = path.read_text().splitlines()
-    except (OSError, UnicodeDecodeError) as error:
-        raise DataError(path, f"cannot read calibration ({error})") from error
+    lines = read_text(path, "calibration").splitlines()
     calib = {}
     for line_number, line in enumerate(lines, start=1):
         if not line.strip():
