@@ -29,6 +29,17 @@ def simulate(
                                    "(staticmap.simulation.randomized_config); the options above override the draw."),
     preview: bool = typer.Option(False, help="Also write preview.png, a top-down view of the sequence."),
     overwrite: bool = typer.Option(False, help="Replace an earlier run in OUT (only a folder this tool wrote)."),
+    background: Optional[Path] = typer.Option(
+        None, help="Composition: a real sequence to ray-cast moving objects into (every scan, up to "
+        "--frames) instead of simulating a town; its poses.txt, or --background-poses."),
+    background_poses: Optional[Path] = typer.Option(
+        None, help="KITTI poses of --background (e.g. staticmap poses' poses.txt)."),
+    movers: int = typer.Option(8, min=0, help="Composition: moving objects inserted."),
+    standing: int = typer.Option(4, min=0, help="Composition: standing objects, the same in every scan (static)."),
+    kinds: Optional[str] = typer.Option(None, help="Composition: object kinds, comma-separated "
+                                        "(car, van, bus, trailer, person, cyclist, fence, generic; default all)."),
+    ignore_beyond: Optional[float] = typer.Option(
+        None, help="Composition, background without labels: label its points beyond this range 0 (ignored)."),
 ) -> None:
     """Simulate a closed-loop urban drive and write it in the SemanticKITTI layout.
 
@@ -36,7 +47,8 @@ def simulate(
     """
     from staticmap.output_folder import check_output
 
-    check_output(out, overwrite, inputs=[config])  # before any work, and before open3d loads
+    # Before any work, and before open3d loads.
+    check_output(out, overwrite, inputs=[config, background, background_poses])
 
     from staticmap.config import dump_config, given_values, load_config
     from staticmap.datasets import write_semantic_kitti
@@ -44,6 +56,13 @@ def simulate(
     from staticmap.labels import is_moving
     from staticmap.simulation import SimulationConfig, randomized_config
     from staticmap.simulation import simulate as make_sequence
+
+    if background is not None:
+        from staticmap.cli.composite import write_composite
+
+        write_composite(out, background, background_poses, frames, seed, movers, standing, kinds,
+                        ignore_beyond, overwrite)
+        return
 
     overrides = {
         "frames": frames,
