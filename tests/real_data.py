@@ -17,3 +17,15 @@ def require_kitti360() -> Path:
     if not KITTI360_DRIVE.is_dir() or not any(KITTI360_DRIVE.glob("*.bin")):
         pytest.skip(f"real KITTI-360 scans not found at {KITTI360_DRIVE} (set STATICMAP_SHARED_DATA)")
     return KITTI360_DRIVE
+
+
+NUSCENES_SCENES = ("nuscenes_0001", "nuscenes_0002", "nuscenes_0004")
+
+
+def require_nuscenes(scene: str = "nuscenes_0001") -> Path:
+    """A shared nuScenes scene (SemanticKITTI layout with lidarseg/), or a skip that says where
+    it was looked for."""
+    folder = SHARED_DATA / scene
+    if not (folder / "velodyne").is_dir() or not (folder / "lidarseg").is_dir():
+        pytest.skip(f"nuScenes scene not found at {folder} (set STATICMAP_SHARED_DATA)")
+    return folder

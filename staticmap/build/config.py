@@ -7,6 +7,7 @@ from typing import Literal
 from pydantic import BaseModel, Field
 
 from staticmap.adapt.config import BuildAdaptConfig
+from staticmap.build.crop import CropConfig
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.labelers.config import LabelerConfig
 from staticmap.poses.pipeline import PosesConfig as PosesChainConfig
@@ -47,6 +48,9 @@ class PipelineConfig(BaseModel):
 
 
 class BuildConfig(BaseModel):
+    crop: CropConfig = Field(
+        default_factory=CropConfig, description="the sensor-frame crop before every stage: "
+        "too-near returns and the ego vehicle's own (build.crop)")
     labeler: LabelerConfig = LabelerConfig()
     integrator: IntegratorConfig = IntegratorConfig()
     poses: PosesConfig = PosesConfig()

@@ -18,6 +18,7 @@ from tqdm import tqdm
 
 from staticmap.build import outputs
 from staticmap.build.config import BuildConfig
+from staticmap.build.ego import cropped_view
 from staticmap.build.inputs import FrameRange, parse_frames, resolve_poses
 from staticmap.build.report import make_report, report_panels, write_report
 from staticmap.build.scoring import scan_truth, score_streamed
@@ -66,8 +67,10 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
            progress: bool) -> dict:
     """Run every stage, writing the outputs into the (work) folder ``out``."""
     run_id = uuid.uuid4().hex
-    view = FrameRange(sequence, parse_frames(frames, len(sequence)))
     times = StageTimer()  # before the labeler process: the timeline starts with the build
+    with times("crop"):  # odometry, MOS and the map all read the cropped scans
+        view = cropped_view(FrameRange(sequence, parse_frames(frames, len(sequence))),
+                            config.crop)
     with ExitStack() as stack:  # stops a labeler process however the build ends
         process = None
         # Self-adaptation needs the poses before any label, so it labels in this process.
@@ -154,7 +157,9 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
                          guard=integrator_config.guard.enabled,
                          sequence=str(view.path), labelled_frames=len(labelled),
                          frame_range=[view.frames.start, view.frames.stop], run_id=run_id,
-                         dropped_points=kept.dropped, map_origin=origin.tolist(),
+                         dropped_points=kept.dropped - view.total_cropped,
+                         ego_returns_cropped=view.total_cropped,
+                         ego_crop=view.summary(), map_origin=origin.tolist(),
                          map_frame="local: the input frame minus map_origin (maps, poses.txt)")
     if adaptation is not None:
         report.update(adapted_weights=adaptation.weights.name, adapted_card=adaptation.card.name,

@@ -33,6 +33,9 @@ def build(
                                                    help="Sequence id under a dataset root, e.g. 08."),
     topic: Optional[str] = typer.Option(None, "--topic", "-t",
                                         help="PointCloud2 topic of a ROS bag (when it has several)."),
+    ego: Optional[str] = typer.Option(None, "--ego", help="The ego vehicle's own returns: auto "
+                                      "(default: the roof box and the returns that stay in "
+                                      "place in the sensor frame), box or off (crop.ego)."),
     adapt: bool = typer.Option(False, "--adapt", help="Adapt the MambaMOS weights to this drive "
                                "first (pseudo-labels from the drive itself, a CPU fine-tune; "
                                "several minutes): they label the map and are written beside it."),
@@ -54,6 +57,7 @@ def build(
     overrides = {"labeler": {"name": labeler, "weights": str(weights) if weights else None,
                              "stride": mos_stride, "device": device},
                  "poses": {"source": poses}, "output": {"format": format},
+                 "crop": {"ego": ego},
                  "adapt": {"enabled": True if adapt else None}}
     settings = load_config(BuildConfig, config, **overrides)
     if weights is not None and settings.labeler.name != "mambamos":
