@@ -137,7 +137,7 @@ def every_sample_key(origin, points, config):
     """Keys of every free-space sample of a scan, in numpy (float32 as the kernel rounds)."""
     from staticmap.integrator.rays import rays_of
 
-    origin_voxels, unit, counts = rays_of(origin, points, config)
+    origin_voxels, unit, counts, _ends = rays_of(origin, points, config)
     ray = np.repeat(np.arange(len(counts)), counts)
     sample = np.arange(len(ray)) - np.repeat(np.cumsum(counts) - counts, counts)
     t = (sample.astype(np.float32) + np.float32(0.5)) * np.float32(config.ray_step)

@@ -8,6 +8,7 @@ from pydantic import BaseModel, Field
 
 from staticmap.adapt.config import BuildAdaptConfig
 from staticmap.build.crop import CropConfig
+from staticmap.build.ground import GroundConfig
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.labelers.config import LabelerConfig
 from staticmap.poses.pipeline import PosesConfig as PosesChainConfig
@@ -51,6 +52,9 @@ class BuildConfig(BaseModel):
     crop: CropConfig = Field(
         default_factory=CropConfig, description="the sensor-frame crop before every stage: "
         "too-near returns and the ego vehicle's own (build.crop)")
+    ground: GroundConfig = Field(
+        default_factory=GroundConfig, description="ground points per scan (Patchwork++), which "
+        "free space and MOS treat with care (integrator.ground)")
     labeler: LabelerConfig = LabelerConfig()
     integrator: IntegratorConfig = IntegratorConfig()
     poses: PosesConfig = PosesConfig()

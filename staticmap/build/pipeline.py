@@ -19,6 +19,7 @@ from tqdm import tqdm
 from staticmap.build import outputs
 from staticmap.build.config import BuildConfig
 from staticmap.build.ego import cropped_view
+from staticmap.build.ground import GroundSegmenter, derived_ground
 from staticmap.build.inputs import FrameRange, parse_frames, resolve_poses
 from staticmap.build.report import make_report, report_panels, write_report
 from staticmap.build.scoring import scan_truth, score_streamed
@@ -71,6 +72,8 @@ def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
     with times("crop"):  # odometry, MOS and the map all read the cropped scans
         view = cropped_view(FrameRange(sequence, parse_frames(frames, len(sequence))),
                             config.crop)
+        # Settings from the data, once: they go into the effective config.yaml.
+        config = config.model_copy(update={"ground": derived_ground(config.ground, view)})
     with ExitStack() as stack:  # stops a labeler process however the build ends
         process = None
         # Self-adaptation needs the poses before any label, so it labels in this process.
@@ -114,8 +117,9 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
     with _scan_store(out) as work:
         integrator = VoxelMapIntegrator(integrator_config, work, mos_threshold=threshold)
         kept = KeptPoints(work / "kept")
+        ground = GroundSegmenter(config.ground) if config.ground.enabled else None
         timestamps, labelled = _integrate(view, poses, mos_poses, labeler, integrator, times,
-                                          progress, kept)
+                                          progress, kept, ground)
         with times("write poses"):  # now, while the labeler process labels beside us
             outputs.write_poses(out, poses, timestamps)
         if config.integrator.use_free_space:
@@ -258,9 +262,10 @@ def _finish_labeler(process: LabelerProcess, times: StageTimer) -> None:
             times.span(name, *seconds[f"{stage} span"])
 
 
-def _integrate(view, poses, mos_poses, labeler, integrator, times, progress, kept: KeptPoints
-               ) -> tuple[np.ndarray, set[int]]:
-    """Read, label (windows posed with ``mos_poses``) and insert every scan (with ``poses``).
+def _integrate(view, poses, mos_poses, labeler, integrator, times, progress, kept: KeptPoints,
+               ground: GroundSegmenter | None = None) -> tuple[np.ndarray, set[int]]:
+    """Read, label (windows posed with ``mos_poses``) and insert every scan (with ``poses``;
+    its ground points found by ``ground``).
 
     Returns the timestamps and the indices of the scans that had ground-truth labels."""
     timestamps = np.zeros(len(view))
@@ -288,8 +293,9 @@ def _integrate(view, poses, mos_poses, labeler, integrator, times, progress, kep
                 world = scan.world_points(pose)
                 check_in_grid(world, integrator.config.voxel_size, scan.source or view.path,
                               scan.index)
+                on_ground = None if ground is None else ground(scan.points)
                 integrator.add_scan(scan.index, world, pose[:3, 3], log_odds, scan.intensity,
-                                    moving_gt, scan.timestamp)
+                                    moving_gt, scan.timestamp, on_ground)
             bar.update(1)
     times["label"] -= times.get("read", 0.0)  # reading happens inside the labeler's pull
     return timestamps, with_labels

@@ -25,7 +25,8 @@ from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.freespace import FreeSpace
 from staticmap.integrator.guard import PersistenceGuard
 from staticmap.integrator.pages import PagedArray
-from staticmap.integrator.store import read_points
+from staticmap.integrator.store import read_rays
+from staticmap.integrator.tolerance import end_tolerance
 from staticmap.integrator.tiles import FreeSpacePlan
 
 CHUNK_SCANS = 2  # scans per claim: small, so the two processes end close together
@@ -69,9 +70,11 @@ class FreeSpaceCaster:
     and ``finish`` (in the build's process) adds every process's files up."""
 
     def __init__(self, config: IntegratorConfig, index: AreaIndex, guard: PersistenceGuard,
-                 origins: np.ndarray, plan: FreeSpacePlan, voxel_keys: PagedArray):
+                 origins: np.ndarray, plan: FreeSpacePlan, voxel_keys: PagedArray,
+                 ground: PagedArray | None = None):
         self.config, self.index, self.guard, self.plan = config, index, guard, plan
         self.voxel_keys = voxel_keys  # per voxel id: its key, in pages (a scan's few resident)
+        self.ground = ground  # per voxel id: holds a ground point (None: no ground known)
         self.origins = np.asarray(origins, np.float64).reshape(-1, 3)
         self.guard.clear_free()
         self.group: int | None = None  # the group whose FreeSpace this caster holds
@@ -82,12 +85,12 @@ class FreeSpaceCaster:
     @staticmethod
     def save_setup(path: Path, config: IntegratorConfig, index: AreaIndex,
                    guard: PersistenceGuard, origins: np.ndarray, plan: FreeSpacePlan,
-                   voxel_keys: PagedArray) -> Path:
+                   voxel_keys: PagedArray, ground: PagedArray | None = None) -> Path:
         """What another process needs to build the same caster (``from_setup``); the keys'
         pages are read from their folder (``voxel_keys.flush()`` first)."""
         plan.shared = True  # both processes' casters leave each group's table to the other
         with open(path, "wb") as handle:
-            pickle.dump((config, index, guard, origins, plan, voxel_keys), handle,
+            pickle.dump((config, index, guard, origins, plan, voxel_keys, ground), handle,
                         protocol=pickle.HIGHEST_PROTOCOL)
         return path
 
@@ -103,9 +106,9 @@ class FreeSpaceCaster:
         self._spill()
         self._members = self.plan.members(self.index, group)
         self.index.release()  # the group's keys are out: the areas' memory goes to the group
-        self.space, self.group = self._free_space(group, self._members[0]), group
+        self.space, self.group = self._free_space(group, *self._members), group
 
-    def _free_space(self, group: int, keys: np.ndarray) -> FreeSpace:
+    def _free_space(self, group: int, keys: np.ndarray, ids: np.ndarray) -> FreeSpace:
         """The group's FreeSpace; with two processes casting, its table goes to the plan's
         folder once, and the process that comes second reads it instead of building it (the
         labeler process, joining after its labels: 0.5 CPU s of set-up at 2.9 M tracked
@@ -113,10 +116,16 @@ class FreeSpaceCaster:
         path = self._file(group, "table", "pkl")
         if self.plan.shared and path.exists():  # written whole (atomic_open) or not at all
             return FreeSpace.with_table(path, keys, self.config)
-        space = FreeSpace(keys, self.config)
+        space = FreeSpace(keys, self.config, ground_keys=self._ground_keys(keys, ids))
         if self.plan.shared:
             space.save_table(path)
         return space
+
+    def _ground_keys(self, keys: np.ndarray, ids: np.ndarray) -> np.ndarray | None:
+        """The keys (of a group's ``keys``, voxel ``ids``) of the voxels that hold ground."""
+        if self.ground is None or not len(ids):
+            return None
+        return keys[self.ground.gather(ids)]
 
     def _spill(self) -> None:
         if self.space is not None:
@@ -137,12 +146,13 @@ class FreeSpaceCaster:
             group, positions = self.plan.chunk(chunk)
             self._enter(group)
             for position in positions.tolist():
-                points, voxel = read_points(files[position])  # one scan, memory-mapped
+                points, voxel, ground = read_rays(files[position])  # memory-mapped
                 origin = self.origins[position]
                 # The group's occupied voxels seen free: something was there, is not (this
                 # group's only: each guard cell is counted in one group).
                 seen = self.space.add_scan(origin, points, self.voxel_keys.gather(voxel),
-                                           held_out[position])
+                                           held_out[position],
+                                           end_tolerance(points, origin, ground, self.config))
                 if not held_out[position]:
                     self.guard.add_free(points, seen, self.config.voxel_size)
                 cast += 1
@@ -171,7 +181,8 @@ class FreeSpaceCaster:
                 keys, ids = self.plan.members(self.index, group)
                 table = self._file(group, "table", "pkl")  # its tracked keys, when written
                 space = FreeSpace(keys, self.config, cast=False, tracked=(
-                    FreeSpace.saved_tracked(table) if table.exists() else None))
+                    FreeSpace.saved_tracked(table) if table.exists() else None),
+                    ground_keys=self._ground_keys(keys, ids))
             for path in sorted(self.plan.folder.glob(self._file(group, "*").name)):
                 with np.load(path) as other:
                     space.free_scans += other["free"]

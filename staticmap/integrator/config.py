@@ -42,6 +42,44 @@ class PersistenceGuardConfig(BaseModel):
         "the same line of sight (at 15 deg instead of 20, 10x more moving points were kept)")
 
 
+class GroundFreeSpaceConfig(BaseModel):
+    """How free space and MOS treat the ground (points a segmenter marks per scan: the build's
+    ``ground`` section). Rays graze the ground they fly over; on sparse, low-rate scans a
+    little pose or terrain error lets them cut into it."""
+
+    margin: float = Field(
+        0.5, ge=0.0, description="metres: a ground voxel is seen free only by rays that end at "
+        "least this far below it (they passed under the ground as it was seen: a car's "
+        "underside marked ground, say); every other ray that reaches it grazes it")
+    band: float = Field(
+        0.1, ge=0.0, description="metres above the ground: a ray that ends on the ground marks "
+        "nothing free while it is this close above a flat ground, band / sin(depression) "
+        "before its end (1.1 m at 20 m range from 1.8 m up): the voxels there hold ground "
+        "returns the segmenter missed and curbs. Void needs the d_p neighbourhood seen free, "
+        "so the band keeps the lowest band + d_p voxels of objects: on nuScenes 0002 (ground "
+        "truth poses, free space only) 0.3 m gave DA 58.0, 0.1 m 68.9, 0 71.0 with 0.24, 0.11 "
+        "and 0.14 % of the ground removed")
+    known_surface: bool = Field(
+        False, description="the ground voxels under a voxel count as seen in its d_p test "
+        "(known surface, not the unknown space the dilation is for), so the lowest voxels of "
+        "an object that stood on the road can be void. On nuScenes 0002 (ground-truth poses, "
+        "free space only) DA 69.6 instead of 68.9, but 0.26 instead of 0.11 % of the ground "
+        "removed (0.52 % counting the ground beside a voxel too)")
+    max_share: float = Field(
+        0.5, gt=0.0, le=1.0, description="the ground end tolerance is at most this share of "
+        "the ray's range")
+    range_growth: float = Field(
+        0.0, ge=0.0, description="metres of end tolerance per metre of range, every ray: the "
+        "spacing of the beams (radians; at range r the surface between two beams is r x this "
+        "from either); 0 = none. The build derives it from the scans (build.derived)")
+    mos_margin: float = Field(
+        8.0, ge=0.0, description="log-odds added to the MOS threshold for ground points (marked "
+        "in their scan or in a voxel that holds ground): MOS must be much surer to remove the "
+        "road. On nuScenes 0002 MambaMOS flags 8,043 road points at the threshold, 826 at +4, "
+        "71 at +6 and none at +8, while its flags on moving points marked ground (89 of "
+        "18,346) hardly add to DA")
+
+
 class IntegratorConfig(BaseModel):
     voxel_size: float = Field(0.1, gt=0.0, description="voxel edge in metres")
     max_points_per_voxel: int = Field(
@@ -58,6 +96,10 @@ class IntegratorConfig(BaseModel):
         "side and lost more (SA 99.88 against 99.92)")
     use_mos: bool = Field(True, description="drop points the labeler judges moving")
     use_free_space: bool = Field(True, description="drop points in voxels that rays see through")
+    ground: GroundFreeSpaceConfig = Field(
+        default_factory=GroundFreeSpaceConfig,
+        description="ground-safe free space and MOS: ground voxels cleared only from below, an "
+        "end tolerance that grows with range and grazing incidence")
     guard: PersistenceGuardConfig = Field(
         default_factory=PersistenceGuardConfig,
         description="persistence guard: what the map keeps seeing in place is static, whatever "

@@ -3,6 +3,8 @@
 * ``void``, ``held_out_void``: seen free by the removal's scans, by the held-out scans (the
   free-space pass, ``FreeSpaceCaster.finish``);
 * ``guarded``: persistently hit in place (``PersistenceGuard.persistent``), decided per area;
+* ``ground``: some point of the voxel is a ground point (the build's segmenter), set as the
+  scans come: the free-space pass clears such voxels only from below (``rays.GROUND``);
 * ``mos``: some point of the voxel is flagged moving by the labeler, set as the log-odds
   arrive. The map only asks the guard about such points (moving = mos & ~guarded | void; the
   report counts mos & guarded), so the build decides the guard for those voxels alone;
@@ -31,6 +33,7 @@ class VoxelFlags:
         self.folder = Path(folder)
         self.pages: dict[str, PagedArray] = {}
         self.mos = PagedArray(bool, self.folder, "mos_voxels")
+        self.ground = PagedArray(bool, self.folder, "ground_voxels")
         self.guard_everywhere = False  # whether ``guarded`` was decided for every voxel
 
     def __contains__(self, name: str) -> bool:
@@ -64,11 +67,28 @@ class VoxelFlags:
         if len(chosen):
             self.mos.scatter(chosen, True)
 
+    def mark_ground(self, voxel: np.ndarray, ground: np.ndarray, voxels: int) -> None:
+        """The voxels of the ground points (``ground``, per point) hold ground."""
+        self.ground.resize(voxels)
+        chosen = np.asarray(voxel)[np.asarray(ground, bool)]
+        if len(chosen):
+            self.ground.scatter(chosen, True)
+
+    def of_ground(self, voxel: np.ndarray) -> np.ndarray:
+        """Whether these voxels hold ground (False beyond the voxels marked so far)."""
+        voxel = np.asarray(voxel, np.int64)
+        found = np.zeros(len(voxel), bool)
+        inside = voxel < len(self.ground)
+        if inside.any():
+            found[inside] = self.ground.gather(voxel[inside])
+        return found
+
     def advance(self) -> None:
         self.mos.advance()
+        self.ground.advance()
 
     def all_pages(self) -> list[PagedArray]:
-        return [self.mos, *self.pages.values()]
+        return [self.mos, self.ground, *self.pages.values()]
 
     def decide_guard(self, index: AreaIndex, guard: PersistenceGuard, config: IntegratorConfig,
                      everywhere: bool = False) -> PagedArray:

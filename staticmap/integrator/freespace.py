@@ -20,8 +20,9 @@ import numpy as np
 from staticmap.atomic import atomic_open
 from staticmap.integrator.blocks import BlockSet
 from staticmap.integrator.config import IntegratorConfig
-from staticmap.integrator.keys import AXIS_STEPS, X_SHIFT, neighbour_offsets
-from staticmap.integrator.rays import cast_rays
+from staticmap.integrator.keys import (AXIS_STEPS, X_SHIFT, neighbour_offsets,
+                                       neighbour_steps, unpack_axes)
+from staticmap.integrator.rays import GROUND, cast_rays
 from staticmap.integrator.seen import OCCUPIED, clear_near, collect_seen, set_bit
 from staticmap.integrator.voxels import grown, lookup_sorted, with_room
 
@@ -74,15 +75,21 @@ def _dilate(keys: np.ndarray, radius: int) -> np.ndarray:
 
 class FreeSpace:
     def __init__(self, occupied_keys: np.ndarray, config: IntegratorConfig, cast: bool = True,
-                 tracked: np.ndarray | None = None):
+                 tracked: np.ndarray | None = None, ground_keys: np.ndarray | None = None):
         """``cast`` False: only the tracked voxels and their tallies (to decide ``void`` from
         tallies cast elsewhere), no block table. ``tracked``: ``dilate(occupied_keys,
-        config.pose_error)`` when the caller has it (another process computed it)."""
+        config.pose_error)`` when the caller has it (another process computed it).
+        ``ground_keys``: the occupied voxels that hold ground (cleared only from below)."""
         self.config = config
         self.occupied = occupied_keys  # key per voxel id
         self.tracked = dilate(occupied_keys, config.pose_error) if tracked is None else tracked
         self.free_scans = np.zeros(len(self.tracked), np.int32)
         self.held_out_scans = np.zeros(len(self.tracked), np.int32)
+        # Per tracked voxel: holds ground. Known surface, not unknown space: it counts as seen
+        # in its neighbours' d_p test (``ground.known_surface``).
+        self.ground = np.zeros(len(self.tracked), bool)
+        if ground_keys is not None and len(ground_keys):
+            self.ground[lookup_sorted(self.tracked, np.asarray(ground_keys, np.int64))] = True
         if cast:
             # Tells tracked samples apart without a search; its word starts: slot -> tally.
             self.blocks = BlockSet(self.tracked, word_starts=True)
@@ -92,6 +99,8 @@ class FreeSpace:
             # own bytes (rays.TRACKED is 1, a True byte): no second byte a slot.
             self._state = self.blocks.take_table()
             set_bit(occupied_keys, self.blocks, self._state, OCCUPIED)
+            if ground_keys is not None and len(ground_keys):
+                set_bit(ground_keys, self.blocks, self._state, GROUND)
             self._found = np.empty(len(occupied_keys), np.int32)  # a scan's seen occupied
 
     def save_table(self, path: Path) -> None:
@@ -117,15 +126,22 @@ class FreeSpace:
             blocks, state = pickle.load(handle)
         space = cls(occupied_keys, config, cast=False, tracked=tracked)
         space.blocks, space._state = blocks, state
+        space.ground = space._ground_of_state()
         space._found = np.empty(len(occupied_keys), np.int32)
         return space
 
+    def _ground_of_state(self) -> np.ndarray:
+        """Per tracked voxel: its slot carries the GROUND bit (a table read from a file)."""
+        slots = self.blocks.slots(*unpack_axes(self.tracked))
+        return (self._state[slots] & GROUND) > 0
+
     def add_scan(self, origin: np.ndarray, points: np.ndarray, hit_keys: np.ndarray,
-                 held_out: bool = False) -> np.ndarray:
+                 held_out: bool = False, extra: np.ndarray | None = None) -> np.ndarray:
         """Count the tracked voxels this scan's rays see free (not within d_p of its own
         hits, ``hit_keys``), in the held-out tally when ``held_out``; returns the keys of the
-        occupied voxels among them (in no particular order: the guard's)."""
-        cast_rays(origin, points, self.config, self.blocks, self._state)
+        occupied voxels among them (in no particular order: the guard's). ``extra``: each
+        ray's end tolerance in metres (``tolerance.end_tolerance``)."""
+        cast_rays(origin, points, self.config, self.blocks, self._state, extra)
         clear_near(hit_keys, self.config.pose_error, self.blocks, self._state)
         tally = self.held_out_scans if held_out else self.free_scans
         found = collect_seen(self._state, self.blocks.word_starts, tally, self._found)
@@ -138,14 +154,18 @@ class FreeSpace:
         own = tally[lookup_sorted(self.tracked, self.occupied)]
         void = own >= self.config.min_free_scans
         radius = self.config.pose_error
+        # The ground under a voxel is known surface (``ground.known_surface``): it counts
+        # as seen in the voxel's test, the ground beside or above it does not.
+        below = neighbour_steps(radius, include_centre=False)[:, 2] < 0
+        below &= self.config.ground.known_surface
         if radius:
             candidates = np.flatnonzero(void)
             offsets = neighbour_offsets(radius, include_centre=False)
             need = self.config.free_neighbours * len(offsets)
             seen = np.zeros(len(candidates), np.int32)
-            for done, offset in enumerate(offsets, start=1):
+            for done, (offset, under) in enumerate(zip(offsets, below), start=1):
                 around = lookup_sorted(self.tracked, self.occupied[candidates] + offset)
-                seen += tally[around] > 0
+                seen += (tally[around] > 0) | (self.ground[around] & under)
                 # Drop candidates that can no longer reach ``need`` with the offsets left:
                 # most fail early (unknown space under the ground), so the 124 lookups of
                 # d_p = 2 shrink to a few on most candidates. Same result as counting all.

@@ -91,9 +91,15 @@ def _cell_keys(points, edges):
     return keys, inside
 
 
-def neighbour_offsets(radius: int, include_centre: bool = True) -> np.ndarray:
-    """Key offsets of the (2r+1)^3 cube of voxels around a voxel."""
+def neighbour_steps(radius: int, include_centre: bool = True) -> np.ndarray:
+    """(n, 3) voxel steps of the (2r+1)^3 cube around a voxel, in ``neighbour_offsets``'
+    order."""
     steps = range(-radius, radius + 1)
     cube = [d for d in itertools.product(steps, steps, steps) if include_centre or any(d)]
-    d = np.asarray(cube, dtype=np.int64).reshape(-1, 3)
+    return np.asarray(cube, dtype=np.int64).reshape(-1, 3)
+
+
+def neighbour_offsets(radius: int, include_centre: bool = True) -> np.ndarray:
+    """Key offsets of the (2r+1)^3 cube of voxels around a voxel."""
+    d = neighbour_steps(radius, include_centre)
     return (d[:, 0] << (2 * _BITS)) + (d[:, 1] << _BITS) + d[:, 2]

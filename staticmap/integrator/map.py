@@ -73,8 +73,10 @@ class VoxelMapIntegrator:
 
     def add_scan(self, index: int, world_points: np.ndarray, origin: np.ndarray,
                  log_odds: np.ndarray | None, intensity: np.ndarray | None = None,
-                 moving_gt: np.ndarray | None = None, timestamp: float | None = None) -> None:
-        """Insert one scan; ``timestamp`` (seconds) defaults to ``index`` scans at 10 Hz.
+                 moving_gt: np.ndarray | None = None, timestamp: float | None = None,
+                 ground: np.ndarray | None = None) -> None:
+        """Insert one scan; ``timestamp`` (seconds) defaults to ``index`` scans at 10 Hz;
+        ``ground``: which points are ground (the segmenter's; None: none).
 
         ``log_odds`` None: the labels come later (``set_log_odds``, before ``result``); the
         geometry (voxels, guard hits, free space) does not need them."""
@@ -91,13 +93,15 @@ class VoxelMapIntegrator:
         self.flags.drop("guarded")
         kept = self.cap.keep(ids, world_points, len(self.index), (distinct, inverse))
         if log_odds is not None:
-            self._mark_mos(ids, log_odds)
+            self._mark_mos(ids, log_odds, ground)
+        if ground is not None:
+            self.flags.mark_ground(ids, ground, len(self.index))
         for paged in (self.index, self.cap, self.voxel_keys, self.flags):
             paged.advance()
         intensity = np.zeros(n, np.float32) if intensity is None else intensity
         moving_gt = np.zeros(n, bool) if moving_gt is None else moving_gt
         self.store.write(index, np.asarray(world_points, np.float32), ids, origin, moving_gt,
-                         kept, intensity)
+                         kept, intensity, ground)
         self.stored_points += int(kept.sum())
         if log_odds is None:
             self._late.add(index)
@@ -111,14 +115,23 @@ class VoxelMapIntegrator:
             raise ValueError(f"scan {index} was not added without log-odds")
         self.store.write_log_odds(index, log_odds)
         self._late.discard(index)
-        self._mark_mos(self.store.voxel(index), log_odds)
+        data = self.store.read(index)
+        self._mark_mos(data["voxel"], log_odds, data["ground"])
         self.flags.drop("guarded")  # decided again, with this scan's flags
 
-    def _mark_mos(self, voxel: np.ndarray, log_odds: np.ndarray) -> None:
+    def _mark_mos(self, voxel: np.ndarray, log_odds: np.ndarray,
+                  ground: np.ndarray | None = None) -> None:
         """Which voxels hold a point the labeler flags (the ones the guard is asked about)."""
         if self.config.use_mos:
-            self.flags.mark_mos(voxel, np.asarray(log_odds) > self.mos_threshold,
-                                len(self.index))
+            self.flags.mark_mos(voxel, self._flagged(log_odds, ground), len(self.index))
+
+    def _flagged(self, log_odds: np.ndarray, ground: np.ndarray | None) -> np.ndarray:
+        """MOS flags: log-odds above the threshold, by ``ground.mos_margin`` more on ground
+        points."""
+        threshold = self.mos_threshold
+        if ground is not None and self.config.ground.mos_margin:
+            threshold = threshold + self.config.ground.mos_margin * np.asarray(ground, bool)
+        return np.asarray(log_odds) > threshold
 
     def _check_labelled(self) -> None:
         """Every late scan has its log-odds."""
@@ -154,15 +167,16 @@ class VoxelMapIntegrator:
             logger.info("free space: %d groups of tiles, %d scan casts for %d scans",
                         plan.count, sum(len(s) for s in plan.scans), len(self.scans))
         claims = LocalClaims()
-        for paged in (self.index, self.voxel_keys, self.guard):  # on disk: a group reads its
-            paged.flush()  # areas, the helper everything
+        self.flags.ground.resize(len(self.index))  # every voxel, ground or not
+        for paged in (self.index, self.voxel_keys, self.guard, self.flags.ground):
+            paged.flush()  # on disk: a group reads its areas, the helper everything
         if helper is not None:  # the task first: the helper builds its caster meanwhile
             setup = FreeSpaceCaster.save_setup(self.work_dir / "free_space_setup.pkl",
                                                self.config, self.index, self.guard, origins,
-                                               plan, self.voxel_keys)
+                                               plan, self.voxel_keys, self.flags.ground)
             claims = helper.cast(setup, files, held_out, len(plan.chunks))
         caster = FreeSpaceCaster(self.config, self.index, self.guard, origins, plan,
-                                 self.voxel_keys)
+                                 self.voxel_keys, self.flags.ground)
         caster.cast(files, held_out, claims, progress)
         if helper is not None:
             tallies = helper.cast_result()
@@ -194,15 +208,26 @@ class VoxelMapIntegrator:
         return self.flags.of("void", voxel) if self.config.use_free_space else np.zeros(
             len(voxel), bool)
 
-    def _mos(self, log_odds: np.ndarray, voxel: np.ndarray) -> np.ndarray:
+    def _mos(self, log_odds: np.ndarray, voxel: np.ndarray,
+             ground: np.ndarray | None = None) -> np.ndarray:
         """MOS evidence after the guard: moving by the labeler and not persistently hit."""
         if not self.config.use_mos:
             return np.zeros(len(voxel), bool)
-        return (log_odds > self.mos_threshold) & ~self._guarded(voxel)
+        return self._flagged(log_odds, self._on_ground(ground, voxel)) & ~self._guarded(voxel)
 
-    def moving_points(self, log_odds: np.ndarray, voxel: np.ndarray) -> np.ndarray:
-        """The decision for points with these log-odds in these voxels."""
-        return self._mos(log_odds, voxel) | self._void(voxel)
+    def _on_ground(self, ground: np.ndarray | None, voxel: np.ndarray) -> np.ndarray | None:
+        """Ground points for MOS: marked ground in their scan, or in a voxel that some scan's
+        ground point fell in (the segmenter misses a road point here and there)."""
+        if ground is None and len(self.flags.ground) == 0:
+            return None
+        in_ground = self.flags.of_ground(voxel)
+        return in_ground if ground is None else np.asarray(ground, bool) | in_ground
+
+    def moving_points(self, log_odds: np.ndarray, voxel: np.ndarray,
+                      ground: np.ndarray | None = None) -> np.ndarray:
+        """The decision for points with these log-odds in these voxels (``ground``: which are
+        ground points)."""
+        return self._mos(log_odds, voxel, ground) | self._void(voxel)
 
     def result(self) -> MapResult:
         """The whole map in memory (small maps, tests); the build streams ``streamed()``."""
@@ -243,8 +268,8 @@ class VoxelMapIntegrator:
                 kept = slice(None)
             voxel, log_odds = data["voxel"], data["log_odds"]
             void, guarded = self._void(voxel), self._guarded(voxel)
-            mos = (log_odds > self.mos_threshold) if self.config.use_mos else np.zeros(
-                len(voxel), bool)
+            mos = (self._flagged(log_odds, self._on_ground(data["ground"], voxel))
+                   if self.config.use_mos else np.zeros(len(voxel), bool))
             moving = (mos & ~guarded) | void  # ``moving_points``
             held_out_void = self.flags.of("held_out_void", voxel) if held_out else None
             every = moving if every_point else None
@@ -262,4 +287,4 @@ class VoxelMapIntegrator:
         """(scan index, moving flag of every point of the scan), for the per-scan .label files."""
         self._check_labelled()
         for index, data in self.scan_data():
-            yield index, self.moving_points(data["log_odds"], data["voxel"])
+            yield index, self.moving_points(data["log_odds"], data["voxel"], data["ground"])

@@ -6,7 +6,7 @@ process (the files are plain ``.npy``). Per scan, in the integrator's work folde
 
 * ``scan_NNNNNN.npy``: every point, 17 bytes each: float32 xyz (exact: the ray end points and
   the map's output points are the input points), int32 voxel id (2**31 voxels is far beyond any
-  map) and a flag byte (bit 0: moving by ground truth);
+  map) and a flag byte (bit 0: moving by ground truth, bit 1: ground by the segmenter);
 * ``kept_NNNNNN.npy``: the points under the per-voxel cap (the raw map's points of this scan),
   8 bytes each: int32 index into the scan and float32 intensity (only the map keeps intensity);
 * ``log_odds_NNNNNN.npy``: float32 moving log-odds of every point, written with the scan or
@@ -24,6 +24,7 @@ import numpy as np
 POINT = np.dtype([("xyz", "<f4", (3,)), ("voxel", "<i4"), ("flags", "u1")])
 KEPT = np.dtype([("point", "<i4"), ("intensity", "<f4")])
 MOVING_GT = 1  # flag bit: moving by ground truth
+GROUND = 2  # flag bit: a ground point (the build's segmenter)
 
 
 def mapped(path: Path) -> np.ndarray:
@@ -38,6 +39,13 @@ def read_points(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """(float32 xyz, int64 voxel ids) of one scan file, memory-mapped then copied (contiguous)."""
     records = mapped(path)
     return np.ascontiguousarray(records["xyz"]), records["voxel"].astype(np.int64)
+
+
+def read_rays(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``read_points`` and each point's ground flag."""
+    records = mapped(path)
+    return (np.ascontiguousarray(records["xyz"]), records["voxel"].astype(np.int64),
+            (records["flags"] & GROUND).astype(bool))
 
 
 class ScanStore:
@@ -58,13 +66,17 @@ class ScanStore:
         return self.folder / f"log_odds_{index:06d}.npy"
 
     def write(self, index: int, xyz: np.ndarray, voxel: np.ndarray, origin: np.ndarray,
-              moving_gt: np.ndarray, kept: np.ndarray, intensity: np.ndarray) -> None:
-        """One scan: every point, and which of them the map keeps (``kept``, a bool mask)."""
+              moving_gt: np.ndarray, kept: np.ndarray, intensity: np.ndarray,
+              ground: np.ndarray | None = None) -> None:
+        """One scan: every point, and which of them the map keeps (``kept``, a bool mask);
+        ``ground``: which are ground points (None: none)."""
         if len(voxel) and int(voxel.max()) >= 2**31:
             raise OverflowError(f"voxel id {int(voxel.max())} does not fit the store's int32")
         records = np.empty(len(xyz), POINT)
         records["xyz"], records["voxel"] = xyz, voxel
         records["flags"] = np.asarray(moving_gt, bool) * MOVING_GT
+        if ground is not None:
+            records["flags"] |= np.asarray(ground, bool) * np.uint8(GROUND)
         np.save(self.scan_file(index), records)
         chosen = np.flatnonzero(kept)
         map_part = np.empty(len(chosen), KEPT)
@@ -88,6 +100,7 @@ class ScanStore:
                 "origin": self.origins[index],
                 "log_odds": np.load(self._log_odds_file(index)),
                 "moving_gt": (records["flags"] & MOVING_GT).astype(bool),
+                "ground": (records["flags"] & GROUND).astype(bool),
                 "kept": map_part["point"].astype(np.int64),
                 "intensity": np.ascontiguousarray(map_part["intensity"])}
 
@@ -102,4 +115,5 @@ class ScanStore:
                 "origin": self.origins[index],
                 "log_odds": np.load(self._log_odds_file(index))[kept],
                 "moving_gt": (rows["flags"] & MOVING_GT).astype(bool),
+                "ground": (rows["flags"] & GROUND).astype(bool),
                 "intensity": np.ascontiguousarray(map_part["intensity"])}
