@@ -65,7 +65,9 @@ def build(tree: Path, scene: Path, out: Path, extra: list[str]) -> None:
     command = [sys.executable, "-c", "from staticmap.cli import main; main()", "build", str(scene), "--out", str(out),
                "--overwrite", *extra]
     log.info("%s", " ".join(command))
-    done = subprocess.run(command, env=tree_environment(tree, 0), capture_output=True, text=True)
+    # In the tree's folder: ``python -c`` puts the working folder first on the path.
+    done = subprocess.run(command, env=tree_environment(tree, 0), capture_output=True, text=True,
+                          cwd=tree)
     if done.returncode:
         raise RuntimeError(f"build failed ({done.returncode}): {done.stderr[-2000:]}")
 
