@@ -125,3 +125,12 @@ def test_ground_under_an_object_is_not_ground():
                        [3.0, 0.0, -1.8], [3.05, 0.0, -1.79]], np.float32)
     ground = np.array([True, False, True, True])
     assert under_objects(points, ground, 0.3).tolist() == [True, False, False, False]
+
+
+def test_points_just_above_the_ground_count_as_ground_for_mos():
+    from staticmap.build.ground import near_ground
+
+    points = np.array([[0.2, 0.2, -1.8], [0.5, 0.5, -1.7], [0.6, 0.6, -1.2],
+                       [5.5, 5.5, -1.75]], np.float32)
+    ground = np.array([True, False, False, False])
+    assert near_ground(points, ground, 0.15).tolist() == [False, True, False, False]

@@ -8,6 +8,7 @@ from pydantic import BaseModel, Field
 
 from staticmap.adapt.config import BuildAdaptConfig
 from staticmap.build.crop import CropConfig
+from staticmap.build.derived import DerivedConfig
 from staticmap.build.ground import GroundConfig
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.labelers.config import LabelerConfig
@@ -55,6 +56,9 @@ class BuildConfig(BaseModel):
     ground: GroundConfig = Field(
         default_factory=GroundConfig, description="ground points per scan (Patchwork++), which "
         "free space and MOS treat with care (integrator.ground)")
+    derived: DerivedConfig = Field(
+        default_factory=DerivedConfig, description="free-space and guard settings derived "
+        "from the drive (beam spacing, travel between scans), written into config.yaml")
     labeler: LabelerConfig = LabelerConfig()
     integrator: IntegratorConfig = IntegratorConfig()
     poses: PosesConfig = PosesConfig()

@@ -31,6 +31,11 @@ class GroundConfig(BaseModel):
         "writes the value it found)")
     min_range: float = Field(1.0, ge=0.0, description="metres: Patchwork++'s own minimum range")
     max_range: float = Field(80.0, gt=0.0, description="metres: Patchwork++'s maximum range")
+    near_lift: float = Field(
+        0.15, ge=0.0, description="metres: points at most this far above the ground of their "
+        "1 m cell (its highest ground point) count as ground for MOS (integrator.ground."
+        "mos_margin): the segmenter misses road points beside cars, where MOS bleeds onto the "
+        "road")
     under_objects: float = Field(
         0.0, ge=0.0, description="metres: ground points with a non-ground point this near "
         "horizontally and 0.15-2 m above them are not ground (the lowest points of a car or a "
@@ -57,7 +62,8 @@ def _quiet_stdout():
 
 
 class GroundSegmenter:
-    """``ground(points)``: (N,) True for the ground points of one sensor-frame scan."""
+    """``ground(points)``: (N,) True for the ground points of one sensor-frame scan;
+    ``near_ground(points, ground)``: the other points just above the ground."""
 
     def __init__(self, config: GroundConfig):
         if config.sensor_height is None:
@@ -70,7 +76,7 @@ class GroundSegmenter:
         params.verbose = False
         with _quiet_stdout():
             self._patchwork = pypatchworkpp.patchworkpp(params)
-        self.under_objects = config.under_objects
+        self.under_objects, self.near_lift = config.under_objects, config.near_lift
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
         points = np.asarray(points, np.float64)
@@ -85,13 +91,34 @@ class GroundSegmenter:
         return ground
 
 
+    def near_ground(self, points: np.ndarray, ground: np.ndarray) -> np.ndarray:
+        return near_ground(points, ground, self.near_lift)
+
+
+def _columns(points: np.ndarray, cell: float) -> tuple[np.ndarray, int]:
+    """Each point's column (``cell``-metre xy cells) as an index, and the number of columns."""
+    columns = np.floor(np.asarray(points)[:, :2] / cell).astype(np.int64)
+    unique, inverse = np.unique(columns[:, 0] * 1_000_003 + columns[:, 1], return_inverse=True)
+    return inverse.reshape(-1), len(unique)
+
+
+def near_ground(points: np.ndarray, ground: np.ndarray, lift: float, cell: float = 1.0
+                ) -> np.ndarray:
+    """(N,) True for the non-ground points at most ``lift`` above the highest ground point of
+    their column."""
+    if lift <= 0 or not np.any(ground):
+        return np.zeros(len(points), bool)
+    inverse, count = _columns(points, cell)
+    top = np.full(count, -np.inf)
+    np.maximum.at(top, inverse[ground], np.asarray(points)[ground, 2])
+    return ~ground & (np.asarray(points)[:, 2] <= top[inverse] + lift)
+
+
 def under_objects(points: np.ndarray, ground: np.ndarray, cell: float) -> np.ndarray:
     """(N,) True for the ground points with a non-ground point 0.15-2 m above them in their
     ``cell``-metre column."""
-    columns = np.floor(points[:, :2] / cell).astype(np.int64)
-    keys = columns[:, 0] * 1_000_003 + columns[:, 1]
-    unique, inverse = np.unique(keys, return_inverse=True)
-    lowest = np.full(len(unique), np.inf)
+    inverse, count = _columns(points, cell)
+    lowest = np.full(count, np.inf)
     others = ~ground
     np.minimum.at(lowest, inverse[others], points[others, 2])
     # an object's lowest point in the column, above this ground point

@@ -18,6 +18,7 @@ from tqdm import tqdm
 
 from staticmap.build import outputs
 from staticmap.build.config import BuildConfig
+from staticmap.build.derived import derived_integrator, drive_facts, given_fields
 from staticmap.build.ego import cropped_view
 from staticmap.build.ground import GroundSegmenter, derived_ground
 from staticmap.build.inputs import FrameRange, parse_frames, resolve_poses
@@ -102,6 +103,9 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
     if len(poses) != len(view):
         raise DataError(view.path, f"{len(poses)} poses for {len(view)} frames")
     # Everything downstream works in the local frame (small float32 coordinates).
+    facts = drive_facts(view, poses, config.derived.samples)
+    config = config.model_copy(update={"integrator": derived_integrator(
+        config.integrator, facts, config.derived, given_fields(config.integrator))})
     origin = local_origin(poses)
     poses, mos_poses = shifted(poses, origin), shifted(mos_poses, origin)
     threshold = float(logit(np.array([config.labeler.threshold]))[0])
@@ -163,7 +167,7 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
                          frame_range=[view.frames.start, view.frames.stop], run_id=run_id,
                          dropped_points=kept.dropped - view.total_cropped,
                          ego_returns_cropped=view.total_cropped,
-                         ego_crop=view.summary(), map_origin=origin.tolist(),
+                         ego_crop=view.summary(), drive=facts, map_origin=origin.tolist(),
                          map_frame="local: the input frame minus map_origin (maps, poses.txt)")
     if adaptation is not None:
         report.update(adapted_weights=adaptation.weights.name, adapted_card=adaptation.card.name,
@@ -293,9 +297,12 @@ def _integrate(view, poses, mos_poses, labeler, integrator, times, progress, kep
                 world = scan.world_points(pose)
                 check_in_grid(world, integrator.config.voxel_size, scan.source or view.path,
                               scan.index)
-                on_ground = None if ground is None else ground(scan.points)
+                on_ground = near = None
+                if ground is not None:
+                    on_ground = ground(scan.points)
+                    near = ground.near_ground(scan.points, on_ground)
                 integrator.add_scan(scan.index, world, pose[:3, 3], log_odds, scan.intensity,
-                                    moving_gt, scan.timestamp, on_ground)
+                                    moving_gt, scan.timestamp, on_ground, near)
             bar.update(1)
     times["label"] -= times.get("read", 0.0)  # reading happens inside the labeler's pull
     return timestamps, with_labels

@@ -55,7 +55,7 @@ def scan_truth(integrator, labelled: set[int]) -> Iterator[tuple[np.ndarray, ...
         kept = data["kept"]
         in_map = np.zeros(len(data["points"]), bool)
         in_map[kept] = ~integrator.moving_points(data["log_odds"][kept], data["voxel"][kept],
-                                                 data["ground"][kept])
+                                                 data["mos_ground"][kept])
         yield data["points"], data["moving_gt"], in_map
 
 

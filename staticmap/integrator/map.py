@@ -27,6 +27,12 @@ logger = logging.getLogger(__name__)
 __all__ = ["MapResult", "StreamedMap", "VoxelMapIntegrator"]
 
 
+def _either(a: np.ndarray | None, b: np.ndarray | None) -> np.ndarray | None:
+    if a is None or b is None:
+        return b if a is None else a
+    return np.asarray(a, bool) | np.asarray(b, bool)
+
+
 class VoxelMapIntegrator:
     """Accumulate scans in the world frame; per-scan data (the map's points included) goes to
     ``work_dir``, so memory follows the voxels (the mapped area), not the scans."""
@@ -74,9 +80,11 @@ class VoxelMapIntegrator:
     def add_scan(self, index: int, world_points: np.ndarray, origin: np.ndarray,
                  log_odds: np.ndarray | None, intensity: np.ndarray | None = None,
                  moving_gt: np.ndarray | None = None, timestamp: float | None = None,
-                 ground: np.ndarray | None = None) -> None:
+                 ground: np.ndarray | None = None, near_ground: np.ndarray | None = None
+                 ) -> None:
         """Insert one scan; ``timestamp`` (seconds) defaults to ``index`` scans at 10 Hz;
-        ``ground``: which points are ground (the segmenter's; None: none).
+        ``ground``: which points are ground (the segmenter's; None: none), ``near_ground``:
+        which are just above it (ground for MOS only).
 
         ``log_odds`` None: the labels come later (``set_log_odds``, before ``result``); the
         geometry (voxels, guard hits, free space) does not need them."""
@@ -93,7 +101,7 @@ class VoxelMapIntegrator:
         self.flags.drop("guarded")
         kept = self.cap.keep(ids, world_points, len(self.index), (distinct, inverse))
         if log_odds is not None:
-            self._mark_mos(ids, log_odds, ground)
+            self._mark_mos(ids, log_odds, _either(ground, near_ground))
         if ground is not None:
             self.flags.mark_ground(ids, ground, len(self.index))
         for paged in (self.index, self.cap, self.voxel_keys, self.flags):
@@ -101,7 +109,7 @@ class VoxelMapIntegrator:
         intensity = np.zeros(n, np.float32) if intensity is None else intensity
         moving_gt = np.zeros(n, bool) if moving_gt is None else moving_gt
         self.store.write(index, np.asarray(world_points, np.float32), ids, origin, moving_gt,
-                         kept, intensity, ground)
+                         kept, intensity, ground, near_ground)
         self.stored_points += int(kept.sum())
         if log_odds is None:
             self._late.add(index)
@@ -116,7 +124,7 @@ class VoxelMapIntegrator:
         self.store.write_log_odds(index, log_odds)
         self._late.discard(index)
         data = self.store.read(index)
-        self._mark_mos(data["voxel"], log_odds, data["ground"])
+        self._mark_mos(data["voxel"], log_odds, data["mos_ground"])
         self.flags.drop("guarded")  # decided again, with this scan's flags
 
     def _mark_mos(self, voxel: np.ndarray, log_odds: np.ndarray,
@@ -268,7 +276,7 @@ class VoxelMapIntegrator:
                 kept = slice(None)
             voxel, log_odds = data["voxel"], data["log_odds"]
             void, guarded = self._void(voxel), self._guarded(voxel)
-            mos = (self._flagged(log_odds, self._on_ground(data["ground"], voxel))
+            mos = (self._flagged(log_odds, self._on_ground(data["mos_ground"], voxel))
                    if self.config.use_mos else np.zeros(len(voxel), bool))
             moving = (mos & ~guarded) | void  # ``moving_points``
             held_out_void = self.flags.of("held_out_void", voxel) if held_out else None
@@ -287,4 +295,4 @@ class VoxelMapIntegrator:
         """(scan index, moving flag of every point of the scan), for the per-scan .label files."""
         self._check_labelled()
         for index, data in self.scan_data():
-            yield index, self.moving_points(data["log_odds"], data["voxel"], data["ground"])
+            yield index, self.moving_points(data["log_odds"], data["voxel"], data["mos_ground"])

@@ -6,7 +6,7 @@ process (the files are plain ``.npy``). Per scan, in the integrator's work folde
 
 * ``scan_NNNNNN.npy``: every point, 17 bytes each: float32 xyz (exact: the ray end points and
   the map's output points are the input points), int32 voxel id (2**31 voxels is far beyond any
-  map) and a flag byte (bit 0: moving by ground truth, bit 1: ground by the segmenter);
+  map) and a flag byte (bit 0: moving by ground truth, bit 1: ground by the segmenter, bit 2: just above it);
 * ``kept_NNNNNN.npy``: the points under the per-voxel cap (the raw map's points of this scan),
   8 bytes each: int32 index into the scan and float32 intensity (only the map keeps intensity);
 * ``log_odds_NNNNNN.npy``: float32 moving log-odds of every point, written with the scan or
@@ -25,6 +25,7 @@ POINT = np.dtype([("xyz", "<f4", (3,)), ("voxel", "<i4"), ("flags", "u1")])
 KEPT = np.dtype([("point", "<i4"), ("intensity", "<f4")])
 MOVING_GT = 1  # flag bit: moving by ground truth
 GROUND = 2  # flag bit: a ground point (the build's segmenter)
+NEAR_GROUND = 4  # flag bit: just above the ground (ground for MOS, not for free space)
 
 
 def mapped(path: Path) -> np.ndarray:
@@ -67,16 +68,18 @@ class ScanStore:
 
     def write(self, index: int, xyz: np.ndarray, voxel: np.ndarray, origin: np.ndarray,
               moving_gt: np.ndarray, kept: np.ndarray, intensity: np.ndarray,
-              ground: np.ndarray | None = None) -> None:
+              ground: np.ndarray | None = None, near_ground: np.ndarray | None = None
+              ) -> None:
         """One scan: every point, and which of them the map keeps (``kept``, a bool mask);
-        ``ground``: which are ground points (None: none)."""
+        ``ground``, ``near_ground``: which are ground points, and just above it (None: none)."""
         if len(voxel) and int(voxel.max()) >= 2**31:
             raise OverflowError(f"voxel id {int(voxel.max())} does not fit the store's int32")
         records = np.empty(len(xyz), POINT)
         records["xyz"], records["voxel"] = xyz, voxel
         records["flags"] = np.asarray(moving_gt, bool) * MOVING_GT
-        if ground is not None:
-            records["flags"] |= np.asarray(ground, bool) * np.uint8(GROUND)
+        for flag, bit in ((ground, GROUND), (near_ground, NEAR_GROUND)):
+            if flag is not None:
+                records["flags"] |= np.asarray(flag, bool) * np.uint8(bit)
         np.save(self.scan_file(index), records)
         chosen = np.flatnonzero(kept)
         map_part = np.empty(len(chosen), KEPT)
@@ -101,6 +104,7 @@ class ScanStore:
                 "log_odds": np.load(self._log_odds_file(index)),
                 "moving_gt": (records["flags"] & MOVING_GT).astype(bool),
                 "ground": (records["flags"] & GROUND).astype(bool),
+                "mos_ground": (records["flags"] & (GROUND | NEAR_GROUND)).astype(bool),
                 "kept": map_part["point"].astype(np.int64),
                 "intensity": np.ascontiguousarray(map_part["intensity"])}
 
@@ -116,4 +120,5 @@ class ScanStore:
                 "log_odds": np.load(self._log_odds_file(index))[kept],
                 "moving_gt": (rows["flags"] & MOVING_GT).astype(bool),
                 "ground": (rows["flags"] & GROUND).astype(bool),
+                "mos_ground": (rows["flags"] & (GROUND | NEAR_GROUND)).astype(bool),
                 "intensity": np.ascontiguousarray(map_part["intensity"])}

@@ -1,0 +1,109 @@
+"""Free-space and guard settings that follow the sensor and the drive, derived once per build.
+
+The integrator's defaults were tuned on 64-beam scans at 10 Hz (0.4 deg between beams, about 1 m
+of travel between scans). A sparse or low-rate drive differs in two measured quantities:
+
+* the beam spacing: the median elevation step between neighbouring returns in one azimuth
+  column (HDL-64 0.4 deg, HDL-32 1.33, VLP-16 2.0). The surface between two beams is unseen, so
+  each ray's end tolerance grows by ``range_share`` x the spacing (radians) per metre of range
+  (``integrator.ground.range_growth``);
+* the travel between scans (median step of the poses) and the scan period (the timestamps):
+  the guard's window, ``min_hit_scans`` hits over ``min_span`` seconds, is the number of scans
+  the sensor takes to travel ``guard_travel`` metres (4 scans at 10 Hz and 10 m/s, as the
+  defaults), at least 3, at most the default; ``min_span`` follows as that many scan periods.
+
+The values go into the effective config (config.yaml); a value the user set in the config is
+kept (``DerivedConfig.enabled`` false keeps them all).
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+from pydantic import BaseModel, Field
+
+from staticmap.integrator.config import IntegratorConfig
+
+logger = logging.getLogger(__name__)
+
+AZIMUTH_BIN_DEG = 0.2  # a column of returns: one firing of every beam at 0.1-0.4 deg resolution
+MIN_STEP_DEG = 0.08  # elevation steps below this are one beam's jitter, not two beams
+
+
+class DerivedConfig(BaseModel):
+    enabled: bool = Field(True, description="derive the settings below from the drive")
+    range_share: float = Field(
+        0.0, ge=0.0, description="share of the beam spacing (radians) added to each ray's end "
+        "tolerance per metre of range (0: the spacing is measured and reported, the "
+        "tolerance left alone)")
+    guard_travel: float = Field(
+        4.0, gt=0.0, description="metres of sensor travel the guard's hits must span: the "
+        "defaults' 5 hits at 10 Hz and 10 m/s")
+    samples: int = Field(5, ge=1, description="scans whose beam spacing is measured")
+
+
+def beam_spacing(points: np.ndarray) -> float | None:
+    """The median elevation step (degrees) between neighbouring returns of one azimuth column,
+    or None where there are too few (a non-repetitive pattern has no columns)."""
+    points = np.asarray(points, np.float64)
+    ranges = np.linalg.norm(points, axis=1)
+    points = points[np.isfinite(ranges) & (ranges > 3.0)]
+    if len(points) < 100:
+        return None
+    elevation = np.degrees(np.arctan2(points[:, 2], np.hypot(points[:, 0], points[:, 1])))
+    column = np.floor(np.degrees(np.arctan2(points[:, 1], points[:, 0])) / AZIMUTH_BIN_DEG)
+    order = np.lexsort((elevation, column))
+    elevation, column = elevation[order], column[order]
+    steps = np.diff(elevation)
+    steps = steps[(column[1:] == column[:-1]) & (steps > MIN_STEP_DEG)]
+    return float(np.median(steps)) if len(steps) >= 50 else None
+
+
+def drive_facts(sequence, poses: np.ndarray, samples: int) -> dict:
+    """Beam spacing (deg), scan period (s) and travel between scans (m) of the drive."""
+    picks = np.unique(np.linspace(0, len(sequence) - 1, min(len(sequence), samples)).astype(int))
+    spacings = [beam_spacing(sequence[int(k)].points) for k in picks]
+    spacings = [s for s in spacings if s is not None]
+    steps = np.linalg.norm(np.diff(np.asarray(poses)[:, :3, 3], axis=0), axis=1)
+    times = [sequence[int(k)].timestamp for k in (0, len(sequence) - 1)]
+    period = (times[1] - times[0]) / max(len(sequence) - 1, 1)
+    return {"beam_spacing_deg": round(float(np.median(spacings)), 3) if spacings else None,
+            "scan_period_s": round(period, 4) if period > 0 else None,
+            "travel_per_scan_m": round(float(np.median(steps)), 3) if len(steps) else None}
+
+
+def derived_integrator(config: IntegratorConfig, facts: dict, derived: DerivedConfig,
+                       given: set[str]) -> IntegratorConfig:
+    """``config`` with the settings the drive's ``facts`` decide; ``given``: dotted names the
+    user set (kept as they are)."""
+    if not derived.enabled:
+        return config
+    ground, guard = config.ground, config.guard
+    spacing = facts.get("beam_spacing_deg")
+    if spacing and derived.range_share and "ground.range_growth" not in given:
+        ground = ground.model_copy(update={
+            "range_growth": round(derived.range_share * np.radians(spacing), 5)})
+    travel, period = facts.get("travel_per_scan_m"), facts.get("scan_period_s")
+    if travel and travel > 0 and "guard.min_hit_scans" not in given:
+        default = type(guard)().min_hit_scans
+        scans = int(np.clip(np.ceil(derived.guard_travel / travel) + 1, 3, default))
+        update = {"min_hit_scans": scans}
+        if period and "guard.min_span" not in given:
+            update["min_span"] = round(min(guard.min_span, (scans - 1) * period), 3)
+        guard = guard.model_copy(update=update)
+    result = config.model_copy(update={"ground": ground, "guard": guard})
+    logger.info("derived: %s -> guard %d hits over %.2f s, range growth %.4f", facts,
+                result.guard.min_hit_scans, result.guard.min_span, result.ground.range_growth)
+    return result
+
+
+def given_fields(model: BaseModel, prefix: str = "") -> set[str]:
+    """Dotted names of the fields set explicitly in ``model`` and its sections."""
+    names = set()
+    for name in model.model_fields_set:
+        value = getattr(model, name)
+        names.add(prefix + name)
+        if isinstance(value, BaseModel):
+            names |= given_fields(value, f"{prefix}{name}.")
+    return names

@@ -1,0 +1,47 @@
+"""Settings derived from the drive: beam spacing, travel between scans (build.derived)."""
+
+import numpy as np
+import pytest
+
+from staticmap.build.derived import (DerivedConfig, beam_spacing, derived_integrator,
+                                     drive_facts, given_fields)
+from staticmap.integrator import IntegratorConfig
+
+
+@pytest.mark.parametrize("beams, spacing", [(16, 2.0), (32, 1.33)])
+def test_beam_spacing_of_simulated_sensors(simulated_scans, beams, spacing):
+    scan = simulated_scans(2, beams, 512)[0]
+    assert beam_spacing(scan.points) == pytest.approx(spacing, abs=0.05)
+
+
+def test_too_few_points_have_no_spacing():
+    assert beam_spacing(np.random.default_rng(0).normal(size=(50, 3)) * 10) is None
+
+
+def test_the_guard_window_follows_the_travel_between_scans(simulated_scans):
+    scans = simulated_scans(2, 32, 512)
+    poses = np.repeat(np.eye(4)[None], 5, axis=0)
+    poses[:, 0, 3] = np.arange(5) * 2.8  # 2.8 m a scan: nuScenes' keyframes
+    facts = drive_facts(scans, poses[: len(scans)], 2)
+    assert facts["travel_per_scan_m"] == pytest.approx(2.8)
+    low_rate = derived_integrator(IntegratorConfig(), {"travel_per_scan_m": 2.8,
+                                                       "scan_period_s": 0.5,
+                                                       "beam_spacing_deg": 1.33},
+                                  DerivedConfig(range_share=0.5), set())
+    assert low_rate.guard.min_hit_scans == 3 and low_rate.guard.min_span == 0.4
+    assert low_rate.ground.range_growth == pytest.approx(0.5 * np.radians(1.33), abs=1e-5)
+    fast = derived_integrator(IntegratorConfig(), {"travel_per_scan_m": 1.0,
+                                                   "scan_period_s": 0.1}, DerivedConfig(), set())
+    assert fast.guard == IntegratorConfig().guard  # 10 Hz at 10 m/s: the defaults
+
+
+def test_settings_the_user_gave_are_kept():
+    config = IntegratorConfig.model_validate({"guard": {"min_hit_scans": 4}})
+    given = given_fields(config)
+    assert "guard.min_hit_scans" in given
+    kept = derived_integrator(config, {"travel_per_scan_m": 3.0, "scan_period_s": 0.5},
+                              DerivedConfig(), given)
+    assert kept.guard.min_hit_scans == 4
+    off = derived_integrator(IntegratorConfig(), {"travel_per_scan_m": 3.0},
+                             DerivedConfig(enabled=False), set())
+    assert off == IntegratorConfig()
