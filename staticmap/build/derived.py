@@ -36,7 +36,8 @@ class DerivedConfig(BaseModel):
     range_share: float = Field(
         0.0, ge=0.0, description="share of the beam spacing (radians) added to each ray's end "
         "tolerance per metre of range (0: the spacing is measured and reported, the "
-        "tolerance left alone)")
+        "tolerance left alone: on nuScenes 0002, ground-truth poses, free space only, 0.5 gave "
+        "SA 99.76 instead of 99.74 and DA 67.8 instead of 68.9)")
     guard_travel: float = Field(
         4.0, gt=0.0, description="metres of sensor travel the guard's hits must span: the "
         "defaults' 5 hits at 10 Hz and 10 m/s")
