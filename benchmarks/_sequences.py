@@ -18,12 +18,18 @@ SETTINGS_FILE = "simulation.json"
 
 
 def drive(frames: int, seed: int, beams: int = 64, columns: int = 1024,
-          speed: float | None = None, **traffic) -> SimulationConfig:
-    """A drive that starts moving at once (no standstill), with traffic fields overridden."""
+          speed: float | None = None, rate_hz: float | None = None,
+          relief: float | None = None, **traffic) -> SimulationConfig:
+    """A drive that starts moving at once (no standstill), with traffic fields overridden
+    (``rate_hz``: the scan rate; ``relief``: the scale of the ground's slopes and bumps)."""
     config = SimulationConfig(frames=frames, seed=seed, standstill=0.0)
     config.sensor.beams, config.sensor.columns = beams, columns
     if speed is not None:
         config.speed = speed
+    if rate_hz is not None:
+        config.rate_hz = rate_hz
+    if relief is not None:
+        config.world.relief = relief
     for name, value in traffic.items():
         if not hasattr(config.traffic, name):
             raise ValueError(f"unknown traffic setting {name!r}")

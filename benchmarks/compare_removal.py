@@ -54,7 +54,18 @@ SEQUENCES: dict[str, tuple[str, dict]] = {
                {"seed": 33, "speed": 4.0, "moving_cars": 3, "pedestrians": 32, "cyclists": 2,
                 "stop_and_go": 0.8}),
     "seed34": ("seed 34, default traffic, 32 beams", {"seed": 34, "beams": 32}),
+    # Sparse sensors on hilly streets, at 10 Hz and at 2 Hz (nuScenes' keyframe rate: 4 m
+    # between scans); not in the default run.
+    "vlp16-hilly-10hz": ("seed 35, VLP-16, hilly, 10 Hz",
+                         {"seed": 35, "beams": 16, "relief": 3.0, "rate_hz": 10.0}),
+    "vlp16-hilly-2hz": ("seed 35, VLP-16, hilly, 2 Hz",
+                        {"seed": 35, "beams": 16, "relief": 3.0, "rate_hz": 2.0}),
+    "hdl32-hilly-10hz": ("seed 36, HDL-32, hilly, 10 Hz",
+                         {"seed": 36, "beams": 32, "relief": 3.0, "rate_hz": 10.0}),
+    "hdl32-hilly-2hz": ("seed 36, HDL-32, hilly, 2 Hz",
+                        {"seed": 36, "beams": 32, "relief": 3.0, "rate_hz": 2.0}),
 }
+DEFAULT_SEQUENCES = ["seed31", "seed32", "seed33", "seed34"]
 
 # method name -> (row title, staticmap labeler, integrator settings); None for other tools.
 # No scan is held out (holdout_every 0): the benchmark scores by labels, and every method here
@@ -338,7 +349,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=60)
     parser.add_argument("--columns", type=int, default=1024)
-    parser.add_argument("--sequences", nargs="+", choices=list(SEQUENCES), default=list(SEQUENCES))
+    parser.add_argument("--sequences", nargs="+", choices=list(SEQUENCES),
+                        default=DEFAULT_SEQUENCES)
     parser.add_argument("--methods", nargs="+", choices=METHODS, default=METHODS)
     parser.add_argument("--weights", help="MambaMOS checkpoint (default: the shipped weights)")
     parser.add_argument("--mos-stride", type=int, default=None,
