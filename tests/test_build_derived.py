@@ -45,3 +45,12 @@ def test_settings_the_user_gave_are_kept():
     off = derived_integrator(IntegratorConfig(), {"travel_per_scan_m": 3.0},
                              DerivedConfig(enabled=False), set())
     assert off == IntegratorConfig()
+
+
+def test_scans_that_agree_on_the_ground_turn_its_protection_off():
+    facts = {"ground_spread_m": 0.005}
+    off = derived_integrator(IntegratorConfig(), facts, DerivedConfig(), set())
+    assert off.ground.margin == 0.0 and off.ground.band == 0.0
+    rough = derived_integrator(IntegratorConfig(), {"ground_spread_m": 0.03}, DerivedConfig(),
+                               set())
+    assert rough.ground == IntegratorConfig().ground

@@ -134,3 +134,19 @@ def test_points_just_above_the_ground_count_as_ground_for_mos():
                        [5.5, 5.5, -1.75]], np.float32)
     ground = np.array([True, False, False, False])
     assert near_ground(points, ground, 0.15).tolist() == [False, True, False, False]
+
+
+def test_mos_margin_needs_ground_from_two_scans_where_the_road_is_seen_again(tmp_path):
+    config = IntegratorConfig(use_free_space=False)
+    integrator = VoxelMapIntegrator(config, tmp_path, mos_threshold=0.0)
+    road = np.array([[5.0, float(y), 0.0] for y in range(6)], np.float32)
+    for scan in range(3):  # the road found in three scans, a foot in one
+        points = np.concatenate([road, [[9.0, 0.0, 0.0]]]).astype(np.float32)
+        foot = scan == 0
+        ground = np.r_[np.ones(6, bool), [foot]]
+        log_odds = np.r_[np.full(6, 3.0), [3.0 if foot else -5.0]].astype(np.float32)
+        integrator.add_scan(scan, points if foot else points[:6], np.zeros(3),
+                            log_odds if foot else log_odds[:6], ground=ground if foot
+                            else ground[:6])
+    moving = next(integrator.labelled_chunks())[2]
+    assert not moving[:6].any() and moving[6]  # the road kept, the walker's foot removed

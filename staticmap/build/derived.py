@@ -12,6 +12,15 @@ of travel between scans). A sparse or low-rate drive differs in two measured qua
   the sensor takes to travel ``guard_travel`` metres (4 scans at 10 Hz and 10 m/s, as the
   defaults), at least 3, at most the default; ``min_span`` follows as that many scan periods.
 
+* how well consecutive scans agree on the ground's height: the robust spread (1.4826 x MAD)
+  of the differences between two scans' mean ground heights in shared 0.5 m cells, over a few
+  pairs of scans. Pose error in z and pitch and a rough real ground make it 2.3-3.7 cm on the
+  nuScenes scenes with their ground-truth poses; the simulator's exact poses and smooth mesh
+  0.5-0.6 cm. Below ``min_ground_spread`` the scans agree on the ground to a fraction of a
+  voxel, the rays that graze it do not cut into it, and the ground protection
+  (``integrator.ground.margin`` and ``band``) only keeps the lowest parts of moving objects:
+  both are set to 0 (on simulated seed 31, free space only: DA 45.4 instead of 41.7).
+
 The values go into the effective config (config.yaml); a value the user set in the config is
 kept (``DerivedConfig.enabled`` false keeps them all).
 """
@@ -42,6 +51,11 @@ class DerivedConfig(BaseModel):
         4.0, gt=0.0, description="metres of sensor travel the guard's hits must span: the "
         "defaults' 5 hits at 10 Hz and 10 m/s")
     samples: int = Field(5, ge=1, description="scans whose beam spacing is measured")
+    min_ground_spread: float = Field(
+        0.015, ge=0.0, description="metres: below this spread of the ground's height between "
+        "consecutive scans the ground protection is off (margin and band 0); 0 keeps it on")
+    ground_pairs: int = Field(8, ge=1, description="pairs of consecutive scans whose ground "
+                              "heights are compared")
 
 
 def beam_spacing(points: np.ndarray) -> float | None:
@@ -61,17 +75,55 @@ def beam_spacing(points: np.ndarray) -> float | None:
     return float(np.median(steps)) if len(steps) >= 50 else None
 
 
-def drive_facts(sequence, poses: np.ndarray, samples: int) -> dict:
-    """Beam spacing (deg), scan period (s) and travel between scans (m) of the drive."""
+CELL = 0.5  # metres: the cells whose mean ground height two scans compare
+SPREAD_RANGE = (3.0, 25.0)  # metres from the sensor: ground points compared (dense, reliable)
+
+
+def _cell_heights(world: np.ndarray) -> dict[int, float]:
+    cells = np.floor(world[:, :2] / CELL).astype(np.int64)
+    keys, inverse = np.unique(cells[:, 0] * 1_000_003 + cells[:, 1], return_inverse=True)
+    sums, counts = np.zeros(len(keys)), np.zeros(len(keys))
+    np.add.at(sums, inverse, world[:, 2])
+    np.add.at(counts, inverse, 1)
+    return dict(zip(keys.tolist(), (sums / counts).tolist()))
+
+
+def ground_spread(sequence, poses: np.ndarray, ground, pairs: int) -> float | None:
+    """The robust spread (m) of the height differences between consecutive scans' ground in
+    shared cells (``ground``: a ``GroundSegmenter``); None with too few."""
+    if len(sequence) < 2:
+        return None
+    differences = []
+    for k in np.unique(np.linspace(0, len(sequence) - 2, pairs).astype(int)):
+        heights = []
+        for j in (int(k), int(k) + 1):
+            scan = sequence[j]
+            on = ground(scan.points)
+            ranges = np.linalg.norm(scan.points, axis=1)
+            on &= (ranges > SPREAD_RANGE[0]) & (ranges < SPREAD_RANGE[1])
+            heights.append(_cell_heights(scan.world_points(poses[j])[on].astype(np.float64)))
+        differences += [heights[0][c] - heights[1][c] for c in heights[0].keys() & heights[1]]
+    if len(differences) < 100:
+        return None
+    differences = np.asarray(differences)
+    return float(1.4826 * np.median(np.abs(differences - np.median(differences))))
+
+
+def drive_facts(sequence, poses: np.ndarray, samples: int, ground=None, pairs: int = 8
+                ) -> dict:
+    """Beam spacing (deg), scan period (s), travel between scans (m) and, with a ground
+    segmenter, the ground's spread between scans (m) of the drive."""
     picks = np.unique(np.linspace(0, len(sequence) - 1, min(len(sequence), samples)).astype(int))
     spacings = [beam_spacing(sequence[int(k)].points) for k in picks]
     spacings = [s for s in spacings if s is not None]
     steps = np.linalg.norm(np.diff(np.asarray(poses)[:, :3, 3], axis=0), axis=1)
     times = [sequence[int(k)].timestamp for k in (0, len(sequence) - 1)]
     period = (times[1] - times[0]) / max(len(sequence) - 1, 1)
+    spread = None if ground is None else ground_spread(sequence, poses, ground, pairs)
     return {"beam_spacing_deg": round(float(np.median(spacings)), 3) if spacings else None,
             "scan_period_s": round(period, 4) if period > 0 else None,
-            "travel_per_scan_m": round(float(np.median(steps)), 3) if len(steps) else None}
+            "travel_per_scan_m": round(float(np.median(steps)), 3) if len(steps) else None,
+            "ground_spread_m": None if spread is None else round(spread, 4)}
 
 
 def derived_integrator(config: IntegratorConfig, facts: dict, derived: DerivedConfig,
@@ -85,6 +137,11 @@ def derived_integrator(config: IntegratorConfig, facts: dict, derived: DerivedCo
     if spacing and derived.range_share and "ground.range_growth" not in given:
         ground = ground.model_copy(update={
             "range_growth": round(derived.range_share * np.radians(spacing), 5)})
+    spread = facts.get("ground_spread_m")
+    if spread is not None and spread < derived.min_ground_spread:
+        for name in ("margin", "band"):
+            if f"ground.{name}" not in given:
+                ground = ground.model_copy(update={name: 0.0})
     travel, period = facts.get("travel_per_scan_m"), facts.get("scan_period_s")
     if travel and travel > 0 and "guard.min_hit_scans" not in given:
         default = type(guard)().min_hit_scans
@@ -94,8 +151,9 @@ def derived_integrator(config: IntegratorConfig, facts: dict, derived: DerivedCo
             update["min_span"] = round(min(guard.min_span, (scans - 1) * period), 3)
         guard = guard.model_copy(update=update)
     result = config.model_copy(update={"ground": ground, "guard": guard})
-    logger.info("derived: %s -> guard %d hits over %.2f s, range growth %.4f", facts,
-                result.guard.min_hit_scans, result.guard.min_span, result.ground.range_growth)
+    logger.info("derived: %s -> guard %d hits over %.2f s, ground margin %.2f m, band %.2f m, "
+                "range growth %.4f", facts, result.guard.min_hit_scans, result.guard.min_span,
+                result.ground.margin, result.ground.band, result.ground.range_growth)
     return result
 
 

@@ -103,9 +103,12 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
     if len(poses) != len(view):
         raise DataError(view.path, f"{len(poses)} poses for {len(view)} frames")
     # Everything downstream works in the local frame (small float32 coordinates).
-    facts = drive_facts(view, poses, config.derived.samples)
-    config = config.model_copy(update={"integrator": derived_integrator(
-        config.integrator, facts, config.derived, given_fields(config.integrator))})
+    with times("derive"):  # settings from the drive, into config.yaml
+        ground = GroundSegmenter(config.ground) if config.ground.enabled else None
+        facts = drive_facts(view, poses, config.derived.samples, ground,
+                            config.derived.ground_pairs)
+        config = config.model_copy(update={"integrator": derived_integrator(
+            config.integrator, facts, config.derived, given_fields(config.integrator))})
     origin = local_origin(poses)
     poses, mos_poses = shifted(poses, origin), shifted(mos_poses, origin)
     threshold = float(logit(np.array([config.labeler.threshold]))[0])
@@ -121,7 +124,6 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
     with _scan_store(out) as work:
         integrator = VoxelMapIntegrator(integrator_config, work, mos_threshold=threshold)
         kept = KeptPoints(work / "kept")
-        ground = GroundSegmenter(config.ground) if config.ground.enabled else None
         timestamps, labelled = _integrate(view, poses, mos_poses, labeler, integrator, times,
                                           progress, kept, ground)
         with times("write poses"):  # now, while the labeler process labels beside us

@@ -125,7 +125,7 @@ class FreeSpaceCaster:
         """The keys (of a group's ``keys``, voxel ``ids``) of the voxels that hold ground."""
         if self.ground is None or not len(ids):
             return None
-        return keys[self.ground.gather(ids)]
+        return keys[self.ground.gather(ids) > 0]
 
     def _spill(self) -> None:
         if self.space is not None:

@@ -73,11 +73,17 @@ class GroundFreeSpaceConfig(BaseModel):
         "spacing of the beams (radians; at range r the surface between two beams is r x this "
         "from either); 0 = none. The build derives it from the scans (build.derived)")
     mos_margin: float = Field(
-        8.0, ge=0.0, description="log-odds added to the MOS threshold for ground points (marked "
-        "in their scan or in a voxel that holds ground): MOS must be much surer to remove the "
-        "road. On nuScenes 0002 MambaMOS flags 8,043 road points at the threshold, 826 at +4, "
-        "71 at +6 and none at +8, while its flags on moving points marked ground (89 of "
-        "18,346) hardly add to DA")
+        8.0, ge=0.0, description="log-odds added to the MOS threshold for ground points (in a "
+        "voxel with ground from mos_scans scans): MOS must be much surer to remove the road. "
+        "On nuScenes 0002 MambaMOS flags 8,043 road points at the threshold, 826 at +4, 71 at "
+        "+6 and none at +8")
+    mos_scans: int | None = Field(
+        None, ge=1, description="scans that must have found ground in a voxel before MOS needs "
+        "mos_margin more there: the road comes back scan after scan, the feet and wheels the "
+        "segmenter takes for ground move on. None: 2 where the map's ground voxels are found "
+        "by 2 scans or more (median), else 1 (nuScenes' 2 Hz keyframes: 1; with 2 there, 1.26 "
+        "instead of 0.17 % of the road removed on 0002; with 1 on simulated seed 31 at 10 Hz, "
+        "DA 69.2 instead of 71.5)")
 
 
 class IntegratorConfig(BaseModel):

@@ -3,8 +3,10 @@
 * ``void``, ``held_out_void``: seen free by the removal's scans, by the held-out scans (the
   free-space pass, ``FreeSpaceCaster.finish``);
 * ``guarded``: persistently hit in place (``PersistenceGuard.persistent``), decided per area;
-* ``ground``: some point of the voxel is a ground point (the build's segmenter), set as the
-  scans come: the free-space pass clears such voxels only from below (``rays.GROUND``);
+* ``ground``: how many scans had a ground point (the build's segmenter) in the voxel, counted
+  as the scans come (at most 255): the free-space pass clears voxels with one or more only
+  from below (``rays.GROUND``), and MOS needs more evidence in voxels with
+  ``ground.mos_scans`` or more;
 * ``mos``: some point of the voxel is flagged moving by the labeler, set as the log-odds
   arrive. The map only asks the guard about such points (moving = mos & ~guarded | void; the
   report counts mos & guarded), so the build decides the guard for those voxels alone;
@@ -33,7 +35,7 @@ class VoxelFlags:
         self.folder = Path(folder)
         self.pages: dict[str, PagedArray] = {}
         self.mos = PagedArray(bool, self.folder, "mos_voxels")
-        self.ground = PagedArray(bool, self.folder, "ground_voxels")
+        self.ground = PagedArray(np.uint8, self.folder, "ground_voxels")
         self.guard_everywhere = False  # whether ``guarded`` was decided for every voxel
 
     def __contains__(self, name: str) -> bool:
@@ -68,16 +70,18 @@ class VoxelFlags:
             self.mos.scatter(chosen, True)
 
     def mark_ground(self, voxel: np.ndarray, ground: np.ndarray, voxels: int) -> None:
-        """The voxels of the ground points (``ground``, per point) hold ground."""
+        """One scan more with ground in the voxels of its ground points (``ground``, per
+        point)."""
         self.ground.resize(voxels)
-        chosen = np.asarray(voxel)[np.asarray(ground, bool)]
+        chosen = np.unique(np.asarray(voxel)[np.asarray(ground, bool)])
         if len(chosen):
-            self.ground.scatter(chosen, True)
+            counts = self.ground.gather(chosen)
+            self.ground.scatter(chosen, np.minimum(counts.astype(np.int64) + 1, 255))
 
-    def of_ground(self, voxel: np.ndarray) -> np.ndarray:
-        """Whether these voxels hold ground (False beyond the voxels marked so far)."""
+    def ground_scans(self, voxel: np.ndarray) -> np.ndarray:
+        """Scans with ground in these voxels (0 beyond the voxels marked so far)."""
         voxel = np.asarray(voxel, np.int64)
-        found = np.zeros(len(voxel), bool)
+        found = np.zeros(len(voxel), np.uint8)
         inside = voxel < len(self.ground)
         if inside.any():
             found[inside] = self.ground.gather(voxel[inside])

@@ -27,10 +27,7 @@ logger = logging.getLogger(__name__)
 __all__ = ["MapResult", "StreamedMap", "VoxelMapIntegrator"]
 
 
-def _either(a: np.ndarray | None, b: np.ndarray | None) -> np.ndarray | None:
-    if a is None or b is None:
-        return b if a is None else a
-    return np.asarray(a, bool) | np.asarray(b, bool)
+
 
 
 class VoxelMapIntegrator:
@@ -59,6 +56,7 @@ class VoxelMapIntegrator:
         # the properties below give them whole.
         self.flags = VoxelFlags(self.pages)
         self.held_out_count = 0
+        self._ground_scans: int | None = None  # ``_mos_scans``, once decided
 
     @property
     def void(self) -> np.ndarray | None:
@@ -101,7 +99,7 @@ class VoxelMapIntegrator:
         self.flags.drop("guarded")
         kept = self.cap.keep(ids, world_points, len(self.index), (distinct, inverse))
         if log_odds is not None:
-            self._mark_mos(ids, log_odds, _either(ground, near_ground))
+            self._mark_mos(ids, log_odds)  # at the plain threshold: every voxel asked
         if ground is not None:
             self.flags.mark_ground(ids, ground, len(self.index))
         for paged in (self.index, self.cap, self.voxel_keys, self.flags):
@@ -124,7 +122,7 @@ class VoxelMapIntegrator:
         self.store.write_log_odds(index, log_odds)
         self._late.discard(index)
         data = self.store.read(index)
-        self._mark_mos(data["voxel"], log_odds, data["mos_ground"])
+        self._mark_mos(data["voxel"], log_odds)
         self.flags.drop("guarded")  # decided again, with this scan's flags
 
     def _mark_mos(self, voxel: np.ndarray, log_odds: np.ndarray,
@@ -224,12 +222,31 @@ class VoxelMapIntegrator:
         return self._flagged(log_odds, self._on_ground(ground, voxel)) & ~self._guarded(voxel)
 
     def _on_ground(self, ground: np.ndarray | None, voxel: np.ndarray) -> np.ndarray | None:
-        """Ground points for MOS: marked ground in their scan, or in a voxel that some scan's
-        ground point fell in (the segmenter misses a road point here and there)."""
-        if ground is None and len(self.flags.ground) == 0:
-            return None
-        in_ground = self.flags.of_ground(voxel)
-        return in_ground if ground is None else np.asarray(ground, bool) | in_ground
+        """Ground points for MOS: in a voxel where ``ground.mos_scans`` or more scans had a
+        ground point. The road is found again scan after scan; the feet of a walker or the
+        wheels of a car the segmenter took for ground are there for one scan. Where one scan
+        is enough (low-rate drives), ``ground``, the points' own flags (ground or just above
+        it), count too."""
+        if len(self.flags.ground) == 0:
+            return ground
+        scans = self._mos_scans()
+        on = self.flags.ground_scans(voxel) >= scans
+        if scans == 1 and ground is not None:  # and the points just above the ground
+            on |= np.asarray(ground, bool)
+        return on
+
+    def _mos_scans(self) -> int:
+        """``ground.mos_scans``, or from the map: 2 where the median ground voxel was found
+        by 2 scans or more, else 1 (decided once, when every scan is in)."""
+        if self.config.ground.mos_scans is not None:
+            return self.config.ground.mos_scans
+        if self._ground_scans is None:
+            counts = self.flags.ground.to_array()
+            counts = counts[counts > 0]
+            self._ground_scans = 2 if len(counts) and np.median(counts) >= 2 else 1
+            logger.info("MOS ground margin: voxels with ground from %d scan(s) or more",
+                        self._ground_scans)
+        return self._ground_scans
 
     def moving_points(self, log_odds: np.ndarray, voxel: np.ndarray,
                       ground: np.ndarray | None = None) -> np.ndarray:
