@@ -107,12 +107,17 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
         ground = GroundSegmenter(config.ground) if config.ground.enabled else None
         facts = drive_facts(view, poses, config.derived.samples, ground,
                             config.derived.ground_pairs)
+        given = given_fields(config.integrator)  # what the user set, before derivation
         config = config.model_copy(update={"integrator": derived_integrator(
-            config.integrator, facts, config.derived, given_fields(config.integrator))})
+            config.integrator, facts, config.derived, given)})
     origin = local_origin(poses)
     poses, mos_poses = shifted(poses, origin), shifted(mos_poses, origin)
     threshold = float(logit(np.array([config.labeler.threshold]))[0])
     integrator_config = config.integrator
+    if config.labeler.name != "mambamos" and "ground.mos_margin" not in given:
+        # The margin is for a network's doubt; the oracle's labels are the truth.
+        integrator_config = integrator_config.model_copy(update={
+            "ground": integrator_config.ground.model_copy(update={"mos_margin": 0.0})})
     if pose_source != "ground-truth":
         integrator_config = integrator_config.model_copy(
             update={"pose_error": integrator_config.estimated_pose_error})
