@@ -50,6 +50,13 @@ class PipelineConfig(BaseModel):
 
 
 class BuildConfig(BaseModel):
+    labeler: LabelerConfig = LabelerConfig()
+    integrator: IntegratorConfig = IntegratorConfig()
+    poses: PosesConfig = PosesConfig()
+    output: OutputConfig = OutputConfig()
+    adapt: BuildAdaptConfig = Field(default_factory=BuildAdaptConfig,
+                                    description="self-adaptation of the MambaMOS weights to the drive")
+    pipeline: PipelineConfig = PipelineConfig()
     crop: CropConfig = Field(
         default_factory=CropConfig, description="the sensor-frame crop before every stage: "
         "too-near returns and the ego vehicle's own (build.crop)")
@@ -59,10 +66,3 @@ class BuildConfig(BaseModel):
     derived: DerivedConfig = Field(
         default_factory=DerivedConfig, description="free-space and guard settings derived "
         "from the drive (beam spacing, travel between scans), written into config.yaml")
-    labeler: LabelerConfig = LabelerConfig()
-    integrator: IntegratorConfig = IntegratorConfig()
-    poses: PosesConfig = PosesConfig()
-    output: OutputConfig = OutputConfig()
-    adapt: BuildAdaptConfig = Field(default_factory=BuildAdaptConfig,
-                                    description="self-adaptation of the MambaMOS weights to the drive")
-    pipeline: PipelineConfig = PipelineConfig()
