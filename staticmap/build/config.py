@@ -7,6 +7,9 @@ from typing import Literal
 from pydantic import BaseModel, Field
 
 from staticmap.adapt.config import BuildAdaptConfig
+from staticmap.build.crop import CropConfig
+from staticmap.build.derived import DerivedConfig
+from staticmap.build.ground import GroundConfig
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.labelers.config import LabelerConfig
 from staticmap.poses.pipeline import PosesConfig as PosesChainConfig
@@ -54,3 +57,12 @@ class BuildConfig(BaseModel):
     adapt: BuildAdaptConfig = Field(default_factory=BuildAdaptConfig,
                                     description="self-adaptation of the MambaMOS weights to the drive")
     pipeline: PipelineConfig = PipelineConfig()
+    crop: CropConfig = Field(
+        default_factory=CropConfig, description="the sensor-frame crop before every stage: "
+        "too-near returns and the ego vehicle's own (build.crop)")
+    ground: GroundConfig = Field(
+        default_factory=GroundConfig, description="ground points per scan (Patchwork++), which "
+        "free space and MOS treat with care (integrator.ground)")
+    derived: DerivedConfig = Field(
+        default_factory=DerivedConfig, description="free-space and guard settings derived "
+        "from the drive (beam spacing, travel between scans), written into config.yaml")

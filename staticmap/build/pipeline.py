@@ -18,6 +18,9 @@ from tqdm import tqdm
 
 from staticmap.build import outputs
 from staticmap.build.config import BuildConfig
+from staticmap.build.derived import derived_integrator, drive_facts, given_fields
+from staticmap.build.ego import cropped_view
+from staticmap.build.ground import GroundSegmenter, derived_ground
 from staticmap.build.inputs import FrameRange, parse_frames, resolve_poses
 from staticmap.build.report import make_report, report_panels, write_report
 from staticmap.build.scoring import scan_truth, score_streamed
@@ -61,8 +64,12 @@ def build_static_map(sequence, config: BuildConfig | None, out: str | Path,
 def _build(sequence, config: BuildConfig, out: Path, frames: str | None,
            progress: bool, run_id: str) -> dict:
     """Run every stage, writing the outputs into the (work) folder ``out``."""
-    view = FrameRange(sequence, parse_frames(frames, len(sequence)))
     times = StageTimer()  # before the labeler process: the timeline starts with the build
+    with times("crop"):  # odometry, MOS and the map all read the cropped scans
+        view = cropped_view(FrameRange(sequence, parse_frames(frames, len(sequence))),
+                            config.crop)
+        # Settings from the data, once: they go into the effective config.yaml.
+        config = config.model_copy(update={"ground": derived_ground(config.ground, view)})
     with ExitStack() as stack:  # stops a labeler process however the build ends
         process = None
         # Self-adaptation needs the poses before any label, so it labels in this process.
@@ -93,10 +100,21 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
     if len(poses) != len(view):
         raise DataError(view.path, f"{len(poses)} poses for {len(view)} frames")
     # Everything downstream works in the local frame (small float32 coordinates).
+    with times("derive"):  # settings from the drive, into config.yaml
+        ground = GroundSegmenter(config.ground) if config.ground.enabled else None
+        facts = drive_facts(view, poses, config.derived.samples, ground,
+                            config.derived.ground_pairs)
+        given = given_fields(config.integrator)  # what the user set, before derivation
+        config = config.model_copy(update={"integrator": derived_integrator(
+            config.integrator, facts, config.derived, given)})
     origin = local_origin(poses)
     poses, mos_poses = shifted(poses, origin), shifted(mos_poses, origin)
     threshold = float(logit(np.array([config.labeler.threshold]))[0])
     integrator_config = config.integrator
+    if config.labeler.name != "mambamos" and "ground.mos_margin" not in given:
+        # The margin is for a network's doubt; the oracle's labels are the truth.
+        integrator_config = integrator_config.model_copy(update={
+            "ground": integrator_config.ground.model_copy(update={"mos_margin": 0.0})})
     if pose_source != "ground-truth":
         integrator_config = integrator_config.model_copy(
             update={"pose_error": integrator_config.estimated_pose_error})
@@ -109,7 +127,7 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
         integrator = VoxelMapIntegrator(integrator_config, work, mos_threshold=threshold)
         kept = KeptPoints(work / "kept")
         timestamps, labelled = _integrate(view, poses, mos_poses, labeler, integrator, times,
-                                          progress, kept)
+                                          progress, kept, ground)
         with times("write poses"):  # now, while the labeler process labels beside us
             outputs.write_poses(out, poses, timestamps)
         if config.integrator.use_free_space:
@@ -151,7 +169,9 @@ def _build_stages(view, config: BuildConfig, out: Path, progress: bool, run_id: 
                          guard=integrator_config.guard.enabled,
                          sequence=str(view.path), labelled_frames=len(labelled),
                          frame_range=[view.frames.start, view.frames.stop], run_id=run_id,
-                         dropped_points=kept.dropped, input_points=kept.points,
+                         dropped_points=kept.dropped - view.total_cropped,
+                         ego_returns_cropped=view.total_cropped,
+                         ego_crop=view.summary(), drive=facts, input_points=kept.points,
                          map_origin=origin.tolist(),
                          map_frame="local: the input frame minus map_origin (maps, poses.txt)")
     if registration:
@@ -255,9 +275,10 @@ def _finish_labeler(process: LabelerProcess, times: StageTimer) -> None:
             times.span(name, *seconds[f"{stage} span"])
 
 
-def _integrate(view, poses, mos_poses, labeler, integrator, times, progress, kept: KeptPoints
-               ) -> tuple[np.ndarray, set[int]]:
-    """Read, label (windows posed with ``mos_poses``) and insert every scan (with ``poses``).
+def _integrate(view, poses, mos_poses, labeler, integrator, times, progress, kept: KeptPoints,
+               ground: GroundSegmenter | None = None) -> tuple[np.ndarray, set[int]]:
+    """Read, label (windows posed with ``mos_poses``) and insert every scan (with ``poses``;
+    its ground points found by ``ground``).
 
     Returns the timestamps and the indices of the scans that had ground-truth labels."""
     timestamps = np.zeros(len(view))
@@ -285,8 +306,12 @@ def _integrate(view, poses, mos_poses, labeler, integrator, times, progress, kep
                 world = scan.world_points(pose)
                 check_in_grid(world, integrator.config.voxel_size, scan.source or view.path,
                               scan.index)
+                on_ground = near = None
+                if ground is not None:
+                    on_ground = ground(scan.points)
+                    near = ground.near_ground(scan.points, on_ground)
                 integrator.add_scan(scan.index, world, pose[:3, 3], log_odds, scan.intensity,
-                                    moving_gt, scan.timestamp)
+                                    moving_gt, scan.timestamp, on_ground, near)
             bar.update(1)
     times["label"] -= times.get("read", 0.0)  # reading happens inside the labeler's pull
     return timestamps, with_labels

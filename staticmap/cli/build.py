@@ -46,6 +46,9 @@ def build(
                                                    help="Sequence id under a dataset root."),
     topic: Optional[str] = typer.Option(None, "--topic", "-t",
                                         help="Point-cloud topic of a ROS bag with several."),
+    ego: Optional[str] = typer.Option(None, "--ego", help="The ego vehicle's own returns: auto "
+                                      "(default: the roof box and the returns that stay in "
+                                      "place in the sensor frame), box or off (crop.ego)."),
     adapt: bool = typer.Option(False, "--adapt", help="Fine-tune MambaMOS on this drive first "
                                "(minutes; see mambamos adapt)."),
 ) -> None:
@@ -63,6 +66,7 @@ def build(
     overrides = {"labeler": {"name": labeler, "weights": str(weights) if weights else None,
                              "stride": mos_stride, "device": device},
                  "poses": {"source": poses}, "output": {"format": format},
+                 "crop": {"ego": ego},
                  "adapt": {"enabled": True if adapt else None}}
     settings = load_config(BuildConfig, config, **overrides)
     if weights is not None and settings.labeler.name != "mambamos":

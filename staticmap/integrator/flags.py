@@ -3,6 +3,10 @@
 * ``void``, ``held_out_void``: seen free by the removal's scans, by the held-out scans (the
   free-space pass, ``FreeSpaceCaster.finish``);
 * ``guarded``: persistently hit in place (``PersistenceGuard.persistent``), decided per area;
+* ``ground``: how many scans had a ground point (the build's segmenter) in the voxel, counted
+  as the scans come (at most 255): the free-space pass clears voxels with one or more only
+  from below (``rays.GROUND``), and MOS needs more evidence in voxels with
+  ``ground.mos_scans`` or more;
 * ``mos``: some point of the voxel is flagged moving by the labeler, set as the log-odds
   arrive. The map only asks the guard about such points (moving = mos & ~guarded | void; the
   report counts mos & guarded), so the build decides the guard for those voxels alone;
@@ -31,6 +35,7 @@ class VoxelFlags:
         self.folder = Path(folder)
         self.pages: dict[str, PagedArray] = {}
         self.mos = PagedArray(bool, self.folder, "mos_voxels")
+        self.ground = PagedArray(np.uint8, self.folder, "ground_voxels")
         self.guard_everywhere = False  # whether ``guarded`` was decided for every voxel
 
     def __contains__(self, name: str) -> bool:
@@ -64,11 +69,30 @@ class VoxelFlags:
         if len(chosen):
             self.mos.scatter(chosen, True)
 
+    def mark_ground(self, voxel: np.ndarray, ground: np.ndarray, voxels: int) -> None:
+        """One scan more with ground in the voxels of its ground points (``ground``, per
+        point)."""
+        self.ground.resize(voxels)
+        chosen = np.unique(np.asarray(voxel)[np.asarray(ground, bool)])
+        if len(chosen):
+            counts = self.ground.gather(chosen)
+            self.ground.scatter(chosen, np.minimum(counts.astype(np.int64) + 1, 255))
+
+    def ground_scans(self, voxel: np.ndarray) -> np.ndarray:
+        """Scans with ground in these voxels (0 beyond the voxels marked so far)."""
+        voxel = np.asarray(voxel, np.int64)
+        found = np.zeros(len(voxel), np.uint8)
+        inside = voxel < len(self.ground)
+        if inside.any():
+            found[inside] = self.ground.gather(voxel[inside])
+        return found
+
     def advance(self) -> None:
         self.mos.advance()
+        self.ground.advance()
 
     def all_pages(self) -> list[PagedArray]:
-        return [self.mos, *self.pages.values()]
+        return [self.mos, self.ground, *self.pages.values()]
 
     def decide_guard(self, index: AreaIndex, guard: PersistenceGuard, config: IntegratorConfig,
                      everywhere: bool = False) -> PagedArray:
