@@ -1,5 +1,6 @@
 """The sensor-frame crop: too-near returns, the ego box and ``ego: auto`` (build.crop, build.ego)."""
 
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -96,6 +97,7 @@ def test_auto_leaves_a_wall_beside_the_whole_drive_alone():
 
 
 def test_auto_crops_nothing_beyond_the_box_for_a_standing_sensor(caplog):
+    caplog.set_level(logging.INFO, logger="staticmap.build.ego")
     rng = np.random.default_rng(2)
     clouds = [np.concatenate([street(rng, 0.0), hood(rng)]) for k in range(20)]
     assert detect_ego_cells(Scans(clouds), CropConfig()) is None

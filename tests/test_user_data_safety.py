@@ -10,6 +10,7 @@ loosely, to catch a hang or a runaway read.
 from __future__ import annotations
 
 import subprocess
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -30,7 +31,10 @@ def space(tmp_path_factory) -> Workspace:
 
 
 def assert_refused(probe: Probe, timeout: float = 60) -> None:
-    outcome = run_probe(probe, timeout=timeout)
+    check_refused(probe, run_probe(probe, timeout=timeout))
+
+
+def check_refused(probe: Probe, outcome) -> None:
     lines = outcome.stderr.strip().splitlines()
     assert outcome.returncode == 2, outcome.stderr[-3000:]
     assert len(lines) == 1 and lines[0].startswith("error: "), outcome.stderr[-3000:]
@@ -41,9 +45,19 @@ def assert_refused(probe: Probe, timeout: float = 60) -> None:
     assert outcome.peak_mb < 400, f"{outcome.peak_mb:.0f} MB"
 
 
-@pytest.mark.parametrize("name", list(CASES))
-def test_each_hostile_case_is_one_early_line_and_the_input_is_untouched(space, name):
-    assert_refused(CASES[name](space))
+def test_each_hostile_case_is_one_early_line_and_the_input_is_untouched(space):
+    # Four at a time: each case is a fresh process that mostly waits on its imports.
+    probes = {name: make(space) for name, make in CASES.items()}
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        outcomes = dict(zip(probes, pool.map(lambda probe: run_probe(probe, 120),
+                                             probes.values())))
+    failures = []
+    for name, probe in probes.items():
+        try:
+            check_refused(probe, outcomes[name])
+        except AssertionError as error:
+            failures.append(f"{name}: {error}")
+    assert not failures, "\n".join(failures)
 
 
 def test_through_a_bind_mount_the_input_is_still_recognised(space, tmp_path):

@@ -9,7 +9,7 @@ with the beam's azimuth) and cropped from every scan (``build.crop``).
 
 A sensor that hardly moves keeps everything in place, its surroundings too. Such a drive is
 told by cells far from the sensor (6-30 m, above the ground) that persist as the car's cells
-do; then nothing is cropped beyond the box, with a warning.
+do; then nothing is cropped beyond the box (said at INFO: the box is still cropped).
 """
 
 from __future__ import annotations
@@ -119,7 +119,7 @@ def detect_ego_cells(sequence, config: CropConfig) -> EgoCells | None:
     if not np.isfinite(ground):
         ground = -np.inf  # no road seen: no cell is ruled out as ground
     if _standing(scans, ground if np.isfinite(ground) else -3.0, config):
-        logger.warning("%s: ego auto: the sensor hardly moves (its far surroundings stay in "
+        logger.info("%s: ego auto: the sensor hardly moves (its far surroundings stay in "
                        "place), so only the ego box is cropped", sequence.path)
         return None
     reach = 2.0 * config.auto_range  # the search reaches twice as far: see _compact
