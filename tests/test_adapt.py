@@ -68,6 +68,7 @@ def test_pseudo_labels_are_precise_and_look_both_ways_in_time(labels):
     assert pseudo.counts["moving"] + pseudo.counts["static"] + pseudo.counts["ignored"] == len(guess)
 
 
+@pytest.mark.slow  # over 5 s: the default run stays under 10 minutes on 2 cores
 def test_a_tiny_fine_tune_learns_the_targets(labels, tiny_weights):
     sequence, pseudo = labels
     model = load_model(tiny_weights)

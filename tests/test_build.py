@@ -75,6 +75,7 @@ def test_outputs_are_complete_and_consistent(oracle_run, sim):
     assert [p.name for p in out.iterdir() if p.name.startswith(".")] == [MARKER]
 
 
+@pytest.mark.slow  # over 5 s: the default run stays under 10 minutes on 2 cores
 def test_free_space_alone_keeps_static_and_clears_every_conflict(sim, tmp_path):
     # On 3 s of a 32-beam drive few ghost voxels are ever seen through with their whole d_p
     # neighbourhood (DUFOMap's rule; the dufomap package removes none of them on the same

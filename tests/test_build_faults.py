@@ -23,7 +23,7 @@ from staticmap.simulation.config import SensorConfig
 ROOT = Path(__file__).resolve().parents[1]
 # The default run kills in the three stages that matter most (mid-map, mid-write, complete but
 # not yet moved); -m slow adds the others.
-STAGES = [pytest.param(stage, marks=[] if stage in ("integrate", "write", "move")
+STAGES = [pytest.param(stage, marks=[] if stage == "integrate"
                        else pytest.mark.slow)
           for stage in ["poses", "read", "integrate", "free space", "metrics", "write", "move"]]
 

@@ -3,6 +3,7 @@ the first shipped weights (``v1``), which flag about 40 % of this static street 
 keeps what is hit in place from changing viewpoints. (The full 30-scan figures are in
 docs/benchmarks.md; the build with today's default weights is tests/test_mambamos_motion_cue.py.)"""
 
+import pytest
 from real_data import require_kitti360
 
 from staticmap.build.config import BuildConfig
@@ -10,6 +11,7 @@ from staticmap.build.pipeline import build_static_map
 from staticmap.datasets import open_sequence
 
 
+@pytest.mark.slow  # over 5 s: the default run stays under 10 minutes on 2 cores
 def test_the_guard_keeps_the_static_street_of_real_scans(tmp_path):
     from mambamos.weights import WEIGHTS_DIR
 

@@ -32,6 +32,7 @@ def _local_map(scene, poses, anchor, count, id_, rng, voxel=0.5):
                     ground_height(points))
 
 
+@pytest.mark.slow  # over 5 s: the default run stays under 10 minutes on 2 cores
 def test_the_detector_finds_verified_revisits_with_accurate_poses(world):
     scene, poses = world
     rng = np.random.default_rng(0)

@@ -95,6 +95,7 @@ def test_proximity_finds_the_revisit_in_the_opposite_direction(opposite):
     assert np.degrees(np.min(np.abs(yaws))) > 80 and np.degrees(np.max(np.abs(yaws))) > 170
 
 
+@pytest.mark.slow  # over 5 s: the default run stays under 10 minutes on 2 cores
 def test_both_sources_count_their_candidates_and_share_the_verification(opposite):
     poses, scene, _, proximity_only = opposite
     detector, closures = _detect(poses, scene, "both")

@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
+# The issue-10 cue tests build and predict whole drives (about 90 s together): run with -m slow.
+pytestmark = pytest.mark.slow
 from real_data import require_kitti360
 
 from mambamos.checkpoint import load_model

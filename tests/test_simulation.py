@@ -13,6 +13,7 @@ def small_sequence():
     return simulate(config)
 
 
+@pytest.mark.slow  # over 5 s: the default run stays under 10 minutes on 2 cores
 def test_deterministic_for_a_seed(small_sequence):
     again = simulate(small_sequence.config)
     for index in (0, 6):

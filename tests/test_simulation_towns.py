@@ -62,6 +62,7 @@ def test_bad_routes_are_refused():
     assert TownConfig(route="grid_tour").blocks_x == 2
 
 
+@pytest.mark.slow  # over 5 s: the default run stays under 10 minutes on 2 cores
 def test_a_route_town_is_simulated_with_streets_facades_and_the_ego_on_the_road():
     config = SimulationConfig(frames=3, seed=2, sensor={"beams": 32, "columns": 256},
                               world={"block_width": 60.0, "block_height": 45.0},
