@@ -23,6 +23,7 @@ from staticmap.datasets.base import (
 )
 from staticmap.errors import DataError
 from staticmap.io import kitti
+from staticmap.io.reading import file_kind
 from staticmap.scan import Scan
 
 log = logging.getLogger(__name__)
@@ -128,9 +129,8 @@ def _check_label_size(label_file: Path, scan_file: Path, frame: int) -> None:
     sequence opens, so a device or a wrong file fails before any work, not mid-build."""
     status = os.stat(label_file)
     if not stat.S_ISREG(status.st_mode):
-        kind = "a folder" if stat.S_ISDIR(status.st_mode) else "a FIFO, socket or device"
-        raise DataError(label_file, f"not a regular file ({kind}): cannot read labels from it",
-                        frame)
+        raise DataError(label_file, f"not a regular file ({file_kind(status.st_mode)}): cannot "
+                        "read labels from it", frame)
     scan_bytes = os.stat(scan_file).st_size
     if scan_bytes % kitti.BIN_RECORD_BYTES:
         return  # a damaged scan: its own read says so, naming it

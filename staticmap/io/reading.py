@@ -31,7 +31,8 @@ LIMITS: dict[str, int | None] = {
 }
 
 
-def _kind(mode: int) -> str:
+def file_kind(mode: int) -> str:
+    """What a non-regular file is, for an error message (``st_mode`` of its stat)."""
     if stat.S_ISDIR(mode):
         return "a folder"
     if stat.S_ISFIFO(mode):
@@ -52,7 +53,7 @@ def open_regular(path: str | Path, what: str, frame: int | None = None,
     try:
         status = os.fstat(fd)
         if not stat.S_ISREG(status.st_mode):
-            raise DataError(path, f"not a regular file ({_kind(status.st_mode)}): cannot read "
+            raise DataError(path, f"not a regular file ({file_kind(status.st_mode)}): cannot read "
                             f"{what} from it", frame)
         if limit is not None and status.st_size > limit:
             raise DataError(path, f"{status.st_size:,} bytes is too large for {what} (at most "
