@@ -1,5 +1,5 @@
 """What the benchmark scripts share: the machine line every printed table starts with, and the
-resident memory now (the peak is the library's ``staticmap.build.report.peak_memory_mb``)."""
+resident memory now (the peak is the library's ``staticmap.pipeline.report.peak_memory_mb``)."""
 
 from __future__ import annotations
 

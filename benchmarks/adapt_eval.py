@@ -26,7 +26,7 @@ from real_mos_check import DEFAULT_DRIVE, flagged_shares, odometry_poses
 
 def pseudo_label_scores(sequence, labels) -> dict:
     """Precision and recall (%) of the moving and static pseudo-labels against ground truth."""
-    from staticmap.labels import mos_classes
+    from mambamos.labels import mos_classes
 
     truth = np.concatenate([mos_classes(sequence[k].labels) for k in range(len(sequence))])
     guess = np.concatenate(labels.targets)
@@ -97,8 +97,8 @@ def _score(check: dict) -> str:
 def real_rows(drive: Path, config, work: Path, poses_cache: Path) -> list[str]:
     from mambamos.checkpoint import load_model
     from staticmap.adapt.run import adapt_sequence
-    from staticmap.build.config import BuildConfig
-    from staticmap.build.pipeline import build_static_map
+    from staticmap.pipeline.config import BuildConfig
+    from staticmap.pipeline.build import build_static_map
     from staticmap.datasets import open_sequence
     from staticmap.integrator import IntegratorConfig
 

@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.build.config import BuildConfig
-from staticmap.build.pipeline import build_static_map
-from staticmap.build.report import peak_memory_mb
+from staticmap.pipeline.config import BuildConfig
+from staticmap.pipeline.build import build_static_map
+from staticmap.pipeline.report import peak_memory_mb
 from staticmap.scan import Scan
 
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator
-from staticmap.labels import is_moving
+from mambamos.labels import is_moving
 from staticmap.simulation import SimulationConfig, simulate
 
 

@@ -52,9 +52,9 @@ def child(args: argparse.Namespace) -> None:
     import numpy as np
 
     import staticmap
-    from staticmap.build import outputs
-    from staticmap.build.config import BuildConfig
-    from staticmap.build.report import report_panels
+    from staticmap.pipeline import outputs
+    from staticmap.pipeline.config import BuildConfig
+    from staticmap.pipeline.report import report_panels
     from staticmap.datasets import open_sequence
     from staticmap.integrator import VoxelMapIntegrator
     from staticmap.io.kitti import read_kitti_poses

@@ -10,7 +10,7 @@ both candidate sources (map_closures and proximity):
    travelled (a revisit after a long drive with drift).
 
 Each detector's closures go through the pose graph, and the proximity source proposes again
-from the graph's solution (``staticmap.poses.loops.passes``: a second round). A revisit is a local
+from the graph's solution (``staticmap.poses.loop_passes``: a second round). A revisit is a local
 map whose true path comes within 10 m of an earlier map's, at least ``proximity.min_travel`` m
 of path back, and that, placed by the ground-truth poses, shares at least ``min_overlap`` of its voxels with it
 (``staticmap.poses.loops.revisits``); it is found when
@@ -86,7 +86,7 @@ def drifted_step(step: np.ndarray, degrees_per_m: float) -> np.ndarray:
 
 
 def evaluate(detector, poses, truth, graph_config, seconds: float) -> dict:
-    from staticmap.poses.loops.passes import close_loops
+    from staticmap.poses.loop_passes import close_loops
     from staticmap.poses.loops.revisits import score_revisits, true_revisits
     from staticmap.poses.trajectory import trajectory_error
 

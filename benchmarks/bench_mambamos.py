@@ -23,7 +23,7 @@ import time
 
 from _common import resident_mb
 
-from staticmap.build.report import peak_memory_mb
+from staticmap.pipeline.report import peak_memory_mb
 
 
 def naive_full_state_scan(u, delta, A, B, C):

@@ -58,7 +58,7 @@ DUFOMAP_PARAMS = (0.1, 0.2, 1)  # as compare_removal.py: the paper's parameters
 
 def _peaks() -> tuple[float, float]:
     """(this process's VmHWM, the largest reaped child's ru_maxrss) in MB."""
-    from staticmap.build.report import peak_memory_mb
+    from staticmap.pipeline.report import peak_memory_mb
 
     return peak_memory_mb(), resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
 
@@ -73,8 +73,8 @@ def _cpu() -> float:
 def run_build(sequence: str, overrides: dict, frames: int, keep: str | None = None) -> dict:
     """One build (in this process); its report's seconds, wall, CPU and memory. ``keep``: the
     folder to build into (replaced), kept for ``--check-outputs``."""
-    from staticmap.build.config import BuildConfig
-    from staticmap.build.pipeline import build_static_map
+    from staticmap.pipeline.config import BuildConfig
+    from staticmap.pipeline.build import build_static_map
     from staticmap.datasets import open_sequence
 
     config = BuildConfig.model_validate(overrides)
@@ -95,7 +95,7 @@ def run_odometry_alone(sequence: str, frames: int) -> dict:
     """KISS-ICP over the scans as the build runs it (data-derived settings, no loops)."""
     import numpy as np
 
-    from staticmap.build.inputs import FrameRange
+    from staticmap.pipeline.inputs import FrameRange
     from staticmap.datasets import open_sequence
     from staticmap.poses.pipeline import PosesConfig, resolve_config, run_odometry
 

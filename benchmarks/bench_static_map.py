@@ -21,8 +21,8 @@ from pathlib import Path
 
 from _sequences import drive, ensure_sequence  # noqa: E402
 
-from staticmap.build.config import BuildConfig
-from staticmap.build.pipeline import build_static_map
+from staticmap.pipeline.config import BuildConfig
+from staticmap.pipeline.build import build_static_map
 from staticmap.datasets import open_sequence
 
 OFF, FREE, MOS, BOTH = ({"use_mos": m, "use_free_space": f}

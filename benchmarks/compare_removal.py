@@ -38,7 +38,7 @@ import numpy as np
 from _common import machine
 from _sequences import drive, ensure_sequence
 
-from staticmap.build.report import peak_memory_mb
+from staticmap.pipeline.report import peak_memory_mb
 
 logger = logging.getLogger(__name__)
 
@@ -182,8 +182,8 @@ class _WithoutLabels:
 
 
 def run_staticmap(folder: Path, options: dict) -> Output:
-    from staticmap.build.config import BuildConfig
-    from staticmap.build.pipeline import build_static_map
+    from staticmap.pipeline.config import BuildConfig
+    from staticmap.pipeline.build import build_static_map
     from staticmap.io.ply import read_ply
 
     _, labeler, integrator = STATICMAP[options["method"]]

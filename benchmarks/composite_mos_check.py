@@ -31,8 +31,9 @@ def score_sequence(model, sequence, stride: int = 1, poses: np.ndarray | None = 
                    lidarseg: Path | None = None) -> dict:
     """Counts over every ``stride``-th window of a sequence: moving TP/FP/FN, static and road points."""
     from mambamos.data import window_frames
-    from mambamos.inference.predict import predict_window, window_poses
-    from staticmap.labels import MOS_MOVING, mos_classes
+    from mambamos.frontend import window_poses
+    from mambamos.inference.predict import predict_window
+    from mambamos.labels import MOS_MOVING, mos_classes
 
     poses = window_poses(sequence, poses, progress=False)
     counts = {"tp": 0, "fp": 0, "fn": 0, "static": 0, "static_flagged": 0, "road": 0, "road_flagged": 0}
@@ -76,7 +77,7 @@ def disocclusion(model, background, poses: np.ndarray, seed: int = 13) -> dict:
     """One car composited into ``background`` (along its trajectory, no stops): how many of the real
     points it uncovered (``composite_shadow.uncovered_mask``) every window flags."""
     from mambamos.inference.predict import predict_window
-    from staticmap.labels import MOS_MOVING
+    from mambamos.labels import MOS_MOVING
     from staticmap.simulation.composite import CompositeConfig, CompositedSequence
     from staticmap.simulation.composite_shadow import uncovered_mask
 
@@ -159,7 +160,7 @@ def main() -> None:
                  for w in args.weights]
         print(f"| {name} | " + " | ".join(cells) + " |")
     if args.json is not None:
-        from staticmap.atomic import write_json
+        from mambamos.files.atomic import write_json
 
         write_json(args.json, {"machine": machine(), "command": sys.argv, "stride": args.stride,
                                "results": results})

@@ -17,7 +17,7 @@ def moving_share(model, scans, window_statistics: bool) -> float:
     import torch
 
     from mambamos.inference.predict import predict_window
-    from staticmap.labels import MOS_MOVING
+    from mambamos.labels import MOS_MOVING
 
     norms = [m for m in model.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
     momenta = [m.momentum for m in norms]

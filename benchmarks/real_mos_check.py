@@ -37,7 +37,7 @@ def odometry_poses(sequence, cache: Path | None) -> np.ndarray:
 def flagged_shares(model, scans: list, poses: np.ndarray, frames: list[int]) -> dict[str, list[float]]:
     """Moving share of the current scan in the posed, frozen and single-scan windows."""
     from mambamos.inference.predict import predict_window
-    from staticmap.labels import MOS_MOVING
+    from mambamos.labels import MOS_MOVING
 
     num_scans = model.config.num_scans
     shares: dict[str, list[float]] = {"window": [], "frozen": [], "single": []}

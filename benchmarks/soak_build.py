@@ -29,10 +29,10 @@ from pathlib import Path
 import numpy as np
 from _common import resident_mb
 
-from staticmap.build import pipeline
-from staticmap.build.config import BuildConfig
-from staticmap.build.pipeline import build_static_map
-from staticmap.build.report import peak_memory_mb
+from staticmap.pipeline import pipeline
+from staticmap.pipeline.config import BuildConfig
+from staticmap.pipeline.build import build_static_map
+from staticmap.pipeline.report import peak_memory_mb
 from staticmap.integrator import VoxelMapIntegrator
 from staticmap.integrator.keys import neighbour_offsets, voxel_keys
 from staticmap.simulation import SimulationConfig, simulate

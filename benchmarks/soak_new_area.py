@@ -41,9 +41,9 @@ import numpy as np
 from _common import machine, resident_mb
 from real_mos_check import odometry_poses
 
-from staticmap.build import outputs
-from staticmap.build.report import peak_memory_mb
-from staticmap.build.scoring import scan_truth, score_streamed
+from staticmap.pipeline import outputs
+from staticmap.pipeline.report import peak_memory_mb
+from staticmap.pipeline.scoring import scan_truth, score_streamed
 from staticmap.datasets import open_sequence
 from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator
 
@@ -120,7 +120,7 @@ def main() -> None:
     args = parser.parse_args()
     logging.basicConfig(level=logging.WARNING)
     logging.getLogger("staticmap.integrator.map").setLevel(logging.INFO)  # the groups of tiles
-    logging.getLogger("staticmap.build.scoring").setLevel(logging.INFO)  # the spilled records
+    logging.getLogger("staticmap.pipeline.scoring").setLevel(logging.INFO)  # the spilled records
     if not (args.drive / "velodyne").is_dir():
         sys.exit(f"{args.drive / 'velodyne'} not found: the benchmark needs the real KITTI-360 scans")
     sequence = open_sequence(args.drive / "velodyne")

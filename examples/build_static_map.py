@@ -12,9 +12,9 @@ import sys
 from pathlib import Path
 
 import staticmap
-from staticmap.build.config import BuildConfig
-from staticmap.build.pipeline import build_static_map
-from staticmap.build.report import format_table
+from staticmap.pipeline.config import BuildConfig
+from staticmap.pipeline.build import build_static_map
+from staticmap.pipeline.report import format_table
 
 sequence_folder = Path(sys.argv[1]) if len(sys.argv) > 1 else None
 out = Path(sys.argv[2] if len(sys.argv) > 2 else "data/example_map")

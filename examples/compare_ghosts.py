@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 
 import staticmap
-from staticmap.build.config import BuildConfig
-from staticmap.build.pipeline import build_static_map
-from staticmap.build.report import format_table
+from staticmap.pipeline.config import BuildConfig
+from staticmap.pipeline.build import build_static_map
+from staticmap.pipeline.report import format_table
 from staticmap.compare import compare_maps
 from staticmap.io.ply import read_ply
 

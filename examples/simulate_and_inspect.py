@@ -14,7 +14,7 @@ import numpy as np
 import staticmap
 from staticmap.datasets import write_semantic_kitti
 from staticmap.info import sequence_info
-from staticmap.labels import is_moving
+from mambamos.labels import is_moving
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.topdown import accumulate, plot_topdown
 

@@ -17,7 +17,7 @@ __all__ = ["__version__", "load_model", "predict_window", "predict_sequence", "p
 
 # name -> module, imported on first access (PEP 562) so ``import mambamos`` stays torch-free
 _LAZY = {"load_model": "mambamos.checkpoint", "predict_window": "mambamos.inference.predict",
-         "predict_sequence": "mambamos.inference.predict", "preset": "mambamos.presets"}
+         "predict_sequence": "mambamos.frontend", "preset": "mambamos.presets"}
 
 
 def __getattr__(name: str):

@@ -19,8 +19,8 @@ from mambamos.model import MambaMOS
 from mambamos.presets import ModelConfig, preset
 from mambamos.unpickle import tolerant_pickle
 from mambamos.weights.contents import check_ours
-from staticmap.atomic import atomic_path
-from staticmap.errors import DataError
+from mambamos.files.atomic import atomic_path
+from mambamos.errors import DataError
 
 log = logging.getLogger(__name__)
 FORMAT = "mambamos"

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import sys
 from pathlib import Path
 
 import typer
@@ -26,17 +25,10 @@ def main_callback(verbose: bool = typer.Option(False, "--verbose", "-v", help="D
 
 
 def main() -> None:
-    from staticmap.errors import StaticMapError
+    """Entry point: user-facing errors print one line, not a traceback."""
+    from staticmap.errors import run_command_line
 
-    try:
-        app()
-    except StaticMapError as error:
-        print(f"error: {error}", file=sys.stderr)
-        sys.exit(2)
-    except OSError as error:  # full disk, permissions: the system's words and the file
-        where = f"{error.filename}: " if error.filename else ""
-        print(f"error: {where}{error.strerror or error}", file=sys.stderr)
-        sys.exit(2)
+    run_command_line(app)
 
 
 @app.command()
@@ -115,7 +107,8 @@ def evaluate(
     from mambamos.checkpoint import load_model
 
     _set_threads(threads)
-    from mambamos.inference.evaluate import evaluate_sequence, format_result
+    from mambamos.frontend import evaluate_sequence
+    from mambamos.inference.evaluate import format_result
     from staticmap.datasets import open_sequence
 
     model = load_model(weights)
@@ -160,7 +153,7 @@ def _write_predictions(weights, data, out: str, poses, overwrite: bool, inputs: 
     """``write_predictions`` into a work folder that becomes OUT when complete (the output
     policy of staticmap.output_folder: never an input, --overwrite only over an earlier run)."""
     from mambamos.checkpoint import load_model
-    from mambamos.inference.predict import write_predictions
+    from mambamos.frontend import write_predictions
     from staticmap.output_folder import output_folder
 
     model = load_model(weights)
@@ -196,7 +189,7 @@ def adapt(
     The adapted weights are kept only when a held-out part of the drive agrees better with its
     pseudo-labels; otherwise OUT holds the starting weights unchanged (the card says which).
     """
-    from mambamos.inference.predict import window_poses
+    from mambamos.frontend import window_poses
     from staticmap.adapt import AdaptConfig
     from staticmap.adapt.run import adapt_sequence
     from staticmap.config import load_config

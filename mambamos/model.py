@@ -13,7 +13,7 @@ from torch import nn
 from mambamos.blocks.block import Block
 from mambamos.blocks.tcbe import TCBE
 from mambamos.blocks.window_context import WindowContext
-from mambamos.ops.pooling import SerializedPooling, SerializedUnpooling
+from mambamos.blocks.pooling import SerializedPooling, SerializedUnpooling
 from mambamos.point import Point
 from mambamos.presets import ModelConfig
 

@@ -15,7 +15,7 @@ __all__ = ["BuildConfig", "DataError", "PosesConfig", "Scan", "Sequence", "Stati
            "__version__", "build_static_map", "estimate_poses", "open_sequence"]
 
 # name -> module, imported on first access (PEP 562)
-_LAZY = {"build_static_map": "staticmap.build.pipeline", "BuildConfig": "staticmap.build.config",
+_LAZY = {"build_static_map": "staticmap.pipeline.build", "BuildConfig": "staticmap.pipeline.config",
          "estimate_poses": "staticmap.poses.pipeline", "PosesConfig": "staticmap.poses.pipeline"}
 
 

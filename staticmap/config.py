@@ -54,7 +54,7 @@ def dump_config(config: BaseModel) -> str:
 
 def write_config(config: BaseModel, path: str | Path) -> None:
     """Save the effective config (atomically) next to a run's outputs."""
-    from staticmap.atomic import write_text
+    from mambamos.files.atomic import write_text
 
     write_text(path, dump_config(config))
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import yaml
 
 from staticmap.errors import DataError
-from staticmap.io.reading import read_bytes
+from mambamos.files.reading import read_bytes
 
 MAX_DEPTH = 32
 MAX_ALIASES = 100

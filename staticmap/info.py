@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from staticmap.labels import is_moving, name, semantic
+from mambamos.labels import is_moving, name, semantic
 from staticmap.scan import Sequence
 
 

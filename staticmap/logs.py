@@ -7,9 +7,9 @@ import logging
 
 # Loggers whose INFO lines are the stages' inner workings (voxels seen through, areas scored,
 # closures rejected): shown with ``-v`` only, so that a build's output is its result.
-DETAIL_LOGGERS = ("staticmap.integrator", "staticmap.build.scoring", "staticmap.poses.loops",
-                  "staticmap.poses.graph", "staticmap.build.ego", "staticmap.build.crop",
-                  "staticmap.build.ground", "staticmap.build.derived")
+DETAIL_LOGGERS = ("staticmap.integrator", "staticmap.pipeline.scoring", "staticmap.poses.loops",
+                  "staticmap.poses.graph", "staticmap.pipeline.ego", "staticmap.pipeline.crop",
+                  "staticmap.pipeline.ground", "staticmap.pipeline.derived")
 
 
 def setup_logging(level: int = logging.INFO) -> None:

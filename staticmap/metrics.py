@@ -79,7 +79,7 @@ def ground_truth_chunks(sequence, poses: np.ndarray):
     """(world points, dynamic flags) of every labelled scan of a sequence, with ``poses``.
 
     Scans without labels (labels on some frames only) are left out of the scoring."""
-    from staticmap.labels import is_moving
+    from mambamos.labels import is_moving
     from staticmap.scan import world_scans
 
     for scan, world in world_scans(sequence, poses):

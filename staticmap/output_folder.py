@@ -23,7 +23,7 @@ import uuid
 from pathlib import Path
 from typing import Iterable, Iterator
 
-from staticmap.atomic import _umask
+from mambamos.files.atomic import _umask
 from staticmap.errors import DataError
 from staticmap.output_mount import Layout, layout_of, swap_contents
 from staticmap.output_policy import check_not_input, check_replaceable, write_marker

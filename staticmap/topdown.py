@@ -6,12 +6,12 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.atomic import atomic_path
+from mambamos.files.atomic import atomic_path
 
 
 def accumulate(sequence, step: int = 1, every_nth_point: int = 1, poses: np.ndarray | None = None):
     """World points and moving flags of every ``step``-th scan (ground-truth poses by default)."""
-    from staticmap.labels import is_moving
+    from mambamos.labels import is_moving
     from staticmap.scan import world_scans
 
     points, moving = [], []

@@ -19,7 +19,7 @@ MAX_POINTS = 400_000  # drawn; the legend gives the totals
 def save_view(view: MapView, path: str | Path, show: str = "raw", dpi: int = 150) -> Path:
     """Write the top-down picture of ``view`` to ``path``; ``show``: raw (kept and removed),
     static (kept only) or removed (removed only)."""
-    from staticmap.build.picture import plot_raster_panels
+    from staticmap.pipeline.picture import plot_raster_panels
 
     points, removed = _shown(view, show)
     if len(points) > MAX_POINTS:

@@ -14,11 +14,11 @@ from mambamos.presets import preset
 from mambamos.training.adapt import FineTuneSettings, TargetWindows, fine_tune, target_score
 from staticmap.adapt import AdaptConfig, pseudo_labels
 from staticmap.adapt.run import adapt_sequence, split_frames
-from staticmap.build.config import BuildConfig
-from staticmap.build.pipeline import build_static_map
+from staticmap.pipeline.config import BuildConfig
+from staticmap.pipeline.build import build_static_map
 from staticmap.datasets import open_sequence, write_semantic_kitti
 from staticmap.errors import DataError
-from staticmap.labels import mos_classes
+from mambamos.labels import mos_classes
 from tests.adapt_scene import street_scans
 from tests.mambamos_tiny import TINY_MODEL
 

@@ -5,29 +5,45 @@ floor, and no two modules import each other, directly or round a longer circle."
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("staticmap", "mambamos")
 
-# Floors, lowest first; a module sits on the floor of its longest listed prefix.
+# Floors, lowest first; a module sits on the floor of its longest listed prefix. The two
+# package roots (``staticmap``, ``mambamos``: their ``__init__``) match only themselves, so
+# there is no catch-all: a module no prefix names fails ``test_every_module_sits_on_a_floor``.
 FLOORS: list[tuple[str, tuple[str, ...]]] = [
-    ("ground", ("staticmap.errors", "staticmap.atomic", "staticmap.output_folder", "staticmap.logs",
+    # What both packages share, in the lower one: errors, labels, files, compiled kernels.
+    ("shared", ("mambamos.errors", "mambamos.labels", "mambamos.files", "mambamos.kernels")),
+    ("network", ("mambamos", "mambamos.point", "mambamos.ops", "mambamos.blocks",
+                 "mambamos.model", "mambamos.presets", "mambamos.data", "mambamos.summary",
+                 "mambamos.unpickle", "mambamos.checkpoint", "mambamos.weights",
+                 "mambamos.inference")),
+    ("ground", ("staticmap.errors", "staticmap.output_folder", "staticmap.logs",
                 "staticmap.output_policy", "staticmap.output_mount", "staticmap.config_yaml",
-                "staticmap.config", "staticmap.scan", "staticmap.labels", "staticmap.io",
-                "staticmap.datasets", "staticmap.kernels")),
+                "staticmap.config", "staticmap.scan", "staticmap.io", "staticmap.datasets",
+                "staticmap.progress")),
     ("stages", ("staticmap.poses", "staticmap.integrator", "staticmap.simulation",
                 "staticmap.metrics", "staticmap.topdown", "staticmap.info", "staticmap.kept_points",
                 "staticmap.local_frame", "staticmap.compare")),
-    ("mambamos", ("mambamos",)),
-    ("labelers", ("staticmap.labelers",)),
-    ("build", ("staticmap.build", "staticmap")),
+    # The network's front ends: they read sequences through staticmap, lazily.
+    ("network front ends", ("mambamos.frontend", "mambamos.training")),
+    ("labelers", ("staticmap.labelers", "staticmap.adapt")),
+    ("build", ("staticmap.pipeline", "staticmap.pipeline", "staticmap", "staticmap.viewer",
+               "staticmap.viewer_window", "staticmap.viewer_picture")),
     ("cli", ("staticmap.cli", "mambamos.cli")),
 ]
-# The one bridge from staticmap into the network.
-MAMBAMOS_BRIDGE = "staticmap.labelers.mambamos"
+ROOTS = ("staticmap", "mambamos")
+NETWORK_FLOORS = ("shared", "network")
+# The bridges from staticmap into the network (the shared floor is open to every module).
+MAMBAMOS_BRIDGES = ("staticmap.labelers.mambamos", "staticmap.adapt.network")
 
 
+@functools.cache
 def modules() -> dict[str, Path]:
     found = {}
     for package in PACKAGES:
@@ -70,7 +86,8 @@ def floor(module: str) -> int:
     best, level = -1, None
     for index, (_, prefixes) in enumerate(FLOORS):
         for prefix in prefixes:
-            if (module == prefix or module.startswith(prefix + ".")) and len(prefix) > best:
+            inside = module == prefix or (prefix not in ROOTS and module.startswith(prefix + "."))
+            if inside and len(prefix) > best:
                 best, level = len(prefix), index
     assert level is not None, f"{module} sits on no floor: add it to FLOORS and docs/architecture.md"
     return level
@@ -113,7 +130,7 @@ def circles(graph: dict[str, dict[str, int]]) -> list[list[str]]:
 
 def test_the_parser_sees_module_level_and_lazy_imports():
     graph = import_graph()
-    assert "staticmap.poses.pipeline" in graph["staticmap.build.inputs"]  # lazy, inside a function
+    assert "staticmap.poses.pipeline" in graph["staticmap.pipeline.inputs"]  # lazy, inside a function
     assert "staticmap.scan" in graph["staticmap.io.kitti"]  # module level
     assert "mambamos.training.window_motion" in graph["mambamos.training.window_augment"]  # from pkg import mod
 
@@ -136,19 +153,71 @@ def test_no_import_goes_up_a_floor():
     assert not upward, "imports against the layer rule:\n" + "\n".join(upward)
 
 
-def test_only_the_labeler_bridge_imports_mambamos():
+def test_every_module_sits_on_a_floor():
+    unlisted = []
+    for module in modules():
+        try:
+            floor(module)
+        except AssertionError:
+            unlisted.append(module)
+    assert not unlisted, f"modules on no floor (add them to FLOORS): {unlisted}"
+
+
+def test_an_unlisted_module_fails_the_floor_rule():
+    """The test of the test: no prefix catches a new module of either package."""
+    for module in ("staticmap.brand_new", "mambamos.brand_new", "staticmap.build_new.x"):
+        with pytest.raises(AssertionError, match="sits on no floor"):
+            floor(module)
+    assert FLOORS[floor("mambamos")][0] == "network"
+
+
+def test_the_network_imports_nothing_of_staticmap():
+    known = modules()
+    found = sorted(
+        f"{known[module].relative_to(ROOT)}:{line}: imports {target}"
+        for module, edges in import_graph().items()
+        if module.startswith("mambamos") and FLOORS[floor(module)][0] in NETWORK_FLOORS
+        for target, line in edges.items() if target.startswith("staticmap")
+    )
+    assert not found, "the network must not import staticmap:\n" + "\n".join(found)
+
+
+def test_only_the_bridges_import_the_network():
     known = modules()
     callers = sorted(
         f"{known[module].relative_to(ROOT)}:{line}"
         for module, edges in import_graph().items()
-        if module.startswith("staticmap") and module != MAMBAMOS_BRIDGE
-        for target, line in edges.items() if target.startswith("mambamos")
+        if module.startswith("staticmap") and module not in MAMBAMOS_BRIDGES
+        for target, line in edges.items()
+        if target.startswith("mambamos") and FLOORS[floor(target)][0] != "shared"
     )
-    assert not callers, f"only {MAMBAMOS_BRIDGE} may import mambamos: {callers}"
+    assert not callers, f"only {MAMBAMOS_BRIDGES} may import the network: {callers}"
+
+
+def test_no_folder_circles():
+    """Folders (packages) do not import each other round a circle either."""
+    folders: dict[str, dict[str, int]] = {}
+    for module, edges in import_graph().items():
+        source = _folder(module)
+        for target in edges:
+            if _folder(target) != source:
+                folders.setdefault(source, {})[_folder(target)] = 1
+    found = circles(folders)
+    assert not found, "folders that import each other: " + "; ".join(
+        " <-> ".join(component) for component in found)
+
+
+def _folder(module: str) -> str:
+    """The package a module lies in (a package's ``__init__`` lies in the package itself); a
+    module at a package's root is a unit of its own (``mambamos.point``, ``staticmap.config``)."""
+    parent = module.rpartition(".")[0]
+    if modules()[module].name == "__init__.py" or parent in ROOTS:
+        return module
+    return parent
 
 
 def test_the_integrator_imports_only_itself_and_the_ground_floor():
-    ground = FLOORS[0][1]
+    ground = FLOORS[0][1] + FLOORS[2][1]
     outside = sorted(
         (module, target) for module, edges in import_graph().items()
         if module.startswith("staticmap.integrator")

@@ -8,8 +8,8 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from staticmap.build.config import BuildConfig
-from staticmap.build.pipeline import build_static_map
+from staticmap.pipeline.config import BuildConfig
+from staticmap.pipeline.build import build_static_map
 from staticmap.cli import app
 from staticmap.datasets import open_sequence, write_semantic_kitti
 from staticmap.output_policy import MARKER

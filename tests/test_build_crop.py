@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from real_data import NUSCENES_SCENES, require_kitti360, require_nuscenes
 
-from staticmap.build.crop import CropConfig, CroppedView, crop_mask
-from staticmap.build.ego import cropped_view, detect_ego_cells, ground_height
+from staticmap.pipeline.crop import CropConfig, CroppedView, crop_mask
+from staticmap.pipeline.ego import cropped_view, detect_ego_cells, ground_height
 from staticmap.scan import Scan
 
 
@@ -97,7 +97,7 @@ def test_auto_leaves_a_wall_beside_the_whole_drive_alone():
 
 
 def test_auto_crops_nothing_beyond_the_box_for_a_standing_sensor(caplog):
-    caplog.set_level(logging.INFO, logger="staticmap.build.ego")
+    caplog.set_level(logging.INFO, logger="staticmap.pipeline.ego")
     rng = np.random.default_rng(2)
     clouds = [np.concatenate([street(rng, 0.0), hood(rng)]) for k in range(20)]
     assert detect_ego_cells(Scans(clouds), CropConfig()) is None
@@ -105,8 +105,8 @@ def test_auto_crops_nothing_beyond_the_box_for_a_standing_sensor(caplog):
 
 
 def test_simulated_self_returns_are_cropped_and_labelled_0(tmp_path):
-    from staticmap.build.config import BuildConfig
-    from staticmap.build.pipeline import build_static_map
+    from staticmap.pipeline.config import BuildConfig
+    from staticmap.pipeline.build import build_static_map
     from staticmap.datasets import open_sequence, write_semantic_kitti
     from staticmap.io.kitti import read_label
     from staticmap.simulation import SimulationConfig, simulate

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from staticmap.build.derived import (DerivedConfig, beam_spacing, derived_integrator,
+from staticmap.pipeline.derived import (DerivedConfig, beam_spacing, derived_integrator,
                                      drive_facts, given_fields)
 from staticmap.integrator import IntegratorConfig
 

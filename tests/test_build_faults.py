@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from staticmap.build.pipeline import PAUSE_ENV
+from staticmap.pipeline.build import PAUSE_ENV
 from staticmap.datasets import write_semantic_kitti
 from staticmap.output_policy import MARKER, read_marker
 from staticmap.simulation import SimulationConfig, simulate

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from staticmap.build.picture import plot_raster_panels, raster_image
+from staticmap.pipeline.picture import plot_raster_panels, raster_image
 
 
 def street(seed=0):
@@ -52,7 +52,7 @@ def test_the_picture_is_written_for_panels_with_and_without_points(tmp_path):
 
 def test_cover_changes_only_touched_pixels_as_the_whole_image_formula():
     """Covering only the pixels with markers gives the formula over every pixel exactly."""
-    from staticmap.build.picture import _cover
+    from staticmap.pipeline.picture import _cover
 
     rng = np.random.default_rng(3)
     image = rng.random((5000, 3))
@@ -97,7 +97,7 @@ def test_every_text_of_the_report_picture_is_inside_it_whatever_the_map_shape():
     right title's first line and both x labels: the layout came before the equal aspect."""
     import matplotlib.pyplot as plt
 
-    from staticmap.build.picture import raster_figure
+    from staticmap.pipeline.picture import raster_figure
 
     points, moving = street()
     points, moving = points[::8], moving[::8]  # the layout is the test, not the raster
@@ -127,7 +127,7 @@ def test_every_text_of_the_report_picture_is_inside_it_whatever_the_map_shape():
 def test_the_picture_keeps_the_points_inside_their_panel():
     import matplotlib.pyplot as plt
 
-    from staticmap.build.picture import raster_figure
+    from staticmap.pipeline.picture import raster_figure
 
     points, moving = street()
     points, _ = _shaped(points, np.zeros((1, 3)), (0.2, 3))

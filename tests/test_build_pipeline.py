@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from mambamos_tiny import write_tiny_sequence
 
-from staticmap.build.config import BuildConfig
-from staticmap.build.pipeline import build_static_map
+from staticmap.pipeline.config import BuildConfig
+from staticmap.pipeline.build import build_static_map
 from staticmap.datasets import open_sequence
 from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
@@ -134,7 +134,7 @@ def _gone(pid: int) -> bool:
 
 @pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="needs Linux /proc")
 def test_a_killed_build_leaves_no_labeler_process_behind(tiny, tmp_path):
-    from staticmap.build.pipeline import PAUSE_ENV
+    from staticmap.pipeline.build import PAUSE_ENV
 
     sequence, weights = tiny
     (tmp_path / "config.yaml").write_text("labeler:\n  window: 3\n")
@@ -181,8 +181,8 @@ def test_the_labeler_process_draws_the_picture_of_the_one_process_build(tiny, tm
 
 
 def test_an_error_drawing_in_the_labeler_process_is_raised(tiny, tmp_path):
-    from staticmap.build.inputs import FrameRange
-    from staticmap.build.picture import plot_raster_panels
+    from staticmap.pipeline.inputs import FrameRange
+    from staticmap.pipeline.picture import plot_raster_panels
     from staticmap.labelers.process import LabelerProcess
 
     sequence, weights = tiny
@@ -201,8 +201,8 @@ def test_an_error_drawing_in_the_labeler_process_is_raised(tiny, tmp_path):
 
 
 def test_kiss_icp_leaves_the_labeler_process_its_core():
-    from staticmap.build.config import PosesConfig
-    from staticmap.build.pipeline import _poses_beside
+    from staticmap.pipeline.config import PosesConfig
+    from staticmap.pipeline.build import _poses_beside
 
     cores = len(os.sched_getaffinity(0))
     beside = _poses_beside(PosesConfig(), process=object())
@@ -215,7 +215,7 @@ def test_kiss_icp_leaves_the_labeler_process_its_core():
 
 
 def test_ctrl_c_while_the_labeler_process_draws_stops_it(tiny, tmp_path, monkeypatch):
-    from staticmap.build import outputs
+    from staticmap.pipeline import outputs
 
     sequence, weights = tiny
 
@@ -232,7 +232,7 @@ def test_ctrl_c_while_the_labeler_process_draws_stops_it(tiny, tmp_path, monkeyp
 
 
 def test_kiss_icp_on_one_thread_gives_the_poses_of_every_thread(tiny):
-    from staticmap.build.inputs import FrameRange
+    from staticmap.pipeline.inputs import FrameRange
     from staticmap.poses.pipeline import PosesConfig, resolve_config, run_odometry
 
     sequence, _ = tiny
@@ -249,7 +249,7 @@ def test_kiss_icp_on_one_thread_gives_the_poses_of_every_thread(tiny):
 def test_the_labeler_process_ends_by_itself_once_its_last_message_is_sent(tiny, tmp_path):
     """The worker leaves without the interpreter's teardown (os._exit) only after its
     messages are flushed: every label and its seconds arrive, and it exits with 0."""
-    from staticmap.build.inputs import FrameRange
+    from staticmap.pipeline.inputs import FrameRange
     from staticmap.labelers.process import LabelerProcess
 
     sequence, weights = tiny

@@ -4,7 +4,7 @@ every point, also where many pairs lie near the tolerance."""
 import numpy as np
 import pytest
 
-from staticmap.build.scoring import scan_truth, score_streamed
+from staticmap.pipeline.scoring import scan_truth, score_streamed
 from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator
 from staticmap.integrator.result import map_sizes, static_points
 from staticmap.metrics import score_map
@@ -57,7 +57,7 @@ def test_scan_truth_skips_the_map_own_points_with_the_same_scores(tmp_path, cap)
 
 
 def test_chunks_scored_on_threads_come_back_in_order_with_few_in_flight():
-    from staticmap.build.scoring import _in_threads
+    from staticmap.pipeline.scoring import _in_threads
 
     pulled = []
 
@@ -92,7 +92,7 @@ def test_scores_by_area_equal_score_map_across_area_borders(tmp_path, monkeypatc
     """Areas of 2 and 4 voxels (many spill files, most points near a border, neighbours in
     the next area), queries read in batches of 97: the counts are score_map's, over every
     point and with the map's own points flagged; the spill folder is gone afterwards."""
-    monkeypatch.setattr("staticmap.build.scoring.QUERY_BATCH", 97)
+    monkeypatch.setattr("staticmap.pipeline.scoring.QUERY_BATCH", 97)
     config = IntegratorConfig(voxel_size=0.1, max_points_per_voxel=cap, use_free_space=False)
     integrator = VoxelMapIntegrator(config, tmp_path / "map")
     for k, (points, moving, log_odds) in enumerate(border_scans(area_voxels=2**area_bits)):
@@ -112,7 +112,7 @@ def test_scores_by_area_equal_score_map_across_area_borders(tmp_path, monkeypatc
 
 
 def test_area_codes_give_the_halo_areas_of_points_near_a_border():
-    from staticmap.build.area_spill import area_codes
+    from staticmap.pipeline.area_spill import area_codes
 
     # areas of 4 voxels (0.4 m); points inside (0.2), 1 voxel from the low x border (0.41),
     # at a corner (0.39, 0.39: 4 areas)
@@ -127,7 +127,7 @@ def test_area_codes_give_the_halo_areas_of_points_near_a_border():
 
 
 def test_area_spill_reads_an_area_back_in_parts(tmp_path):
-    from staticmap.build.area_spill import AreaSpill
+    from staticmap.pipeline.area_spill import AreaSpill
 
     spill = AreaSpill(tmp_path / "spill", np.dtype([("value", "<i4")]))
     values = np.arange(10, dtype=np.int32)

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 
-from staticmap.build.summary import build_summary
+from staticmap.pipeline.summary import build_summary
 from staticmap.cli.build import default_out
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -4,8 +4,8 @@ counts from one pass."""
 
 import numpy as np
 
-from staticmap.build.outputs import write_maps
-from staticmap.build.report import report_panels
+from staticmap.pipeline.outputs import write_maps
+from staticmap.pipeline.report import report_panels
 from staticmap.integrator.result import MapResult, counted_chunks, map_counts
 from tests.test_free_space_tiles import _driven
 

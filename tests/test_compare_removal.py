@@ -74,8 +74,8 @@ def test_mambamos_rows_skip_without_weights(tmp_path):
 
 def test_staticmap_scored_like_its_own_report(folder, tmp_path):
     """Hiding the labels from the build changes nothing but who scores the map."""
-    from staticmap.build.config import BuildConfig
-    from staticmap.build.pipeline import build_static_map
+    from staticmap.pipeline.config import BuildConfig
+    from staticmap.pipeline.build import build_static_map
 
     _, labeler, integrator = cr.STATICMAP["staticmap-free-space"]
     config = BuildConfig.model_validate({

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from staticmap.build.config import BuildConfig
+from staticmap.pipeline.config import BuildConfig
 from staticmap.config import given_values, load_config
 
 

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from staticmap import DataError, Scan
-from staticmap.atomic import atomic_open
-from staticmap.labels import is_moving, semantic
+from mambamos.files.atomic import atomic_open
+from mambamos.labels import is_moving, semantic
 from staticmap.output_folder import output_folder
 
 
@@ -57,7 +57,7 @@ def test_output_folder_is_all_or_nothing(tmp_path):
 def test_atomic_writes_get_the_usual_file_mode(tmp_path):
     import os
 
-    from staticmap.atomic import write_text
+    from mambamos.files.atomic import write_text
 
     write_text(tmp_path / "a.txt", "x")
     mask = os.umask(0)

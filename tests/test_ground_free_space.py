@@ -83,8 +83,8 @@ def test_mos_needs_more_evidence_on_ground_points(tmp_path):
 
 
 def test_patchwork_marks_the_simulated_road(simulated_scans):
-    from staticmap.build.ground import GroundConfig, GroundSegmenter, derived_ground
-    from staticmap.labels import semantic
+    from staticmap.pipeline.ground import GroundConfig, GroundSegmenter, derived_ground
+    from mambamos.labels import semantic
 
     scans = simulated_scans(3, 32, 1024)
     config = derived_ground(GroundConfig(), scans)
@@ -99,8 +99,8 @@ def test_patchwork_marks_the_simulated_road(simulated_scans):
 
 def test_nuscenes_free_space_keeps_the_road(tmp_path):
     folder = require_nuscenes("nuscenes_0002")
-    from staticmap.build.config import BuildConfig
-    from staticmap.build.pipeline import build_static_map
+    from staticmap.pipeline.config import BuildConfig
+    from staticmap.pipeline.build import build_static_map
     from staticmap.datasets import open_sequence
     from staticmap.io.kitti import read_label
 
@@ -119,7 +119,7 @@ def test_nuscenes_free_space_keeps_the_road(tmp_path):
 
 
 def test_ground_under_an_object_is_not_ground():
-    from staticmap.build.ground import under_objects
+    from staticmap.pipeline.ground import under_objects
 
     points = np.array([[0.0, 0.0, -1.8], [0.05, 0.05, -1.2],  # a bumper above the first
                        [3.0, 0.0, -1.8], [3.05, 0.0, -1.79]], np.float32)
@@ -128,7 +128,7 @@ def test_ground_under_an_object_is_not_ground():
 
 
 def test_points_just_above_the_ground_count_as_ground_for_mos():
-    from staticmap.build.ground import near_ground
+    from staticmap.pipeline.ground import near_ground
 
     points = np.array([[0.2, 0.2, -1.8], [0.5, 0.5, -1.7], [0.6, 0.6, -1.2],
                        [5.5, 5.5, -1.75]], np.float32)

@@ -6,8 +6,8 @@ docs/benchmarks.md; the build with today's default weights is tests/test_mambamo
 import pytest
 from real_data import require_kitti360
 
-from staticmap.build.config import BuildConfig
-from staticmap.build.pipeline import build_static_map
+from staticmap.pipeline.config import BuildConfig
+from staticmap.pipeline.build import build_static_map
 from staticmap.datasets import open_sequence
 
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from staticmap.build.config import BuildConfig
+from staticmap.pipeline.config import BuildConfig
 from staticmap.cli import app
 from staticmap.config import load_config
 from staticmap.datasets import open_sequence, write_semantic_kitti
@@ -105,7 +105,7 @@ def test_poses_and_simulate_check_their_output_before_the_work(sim, tmp_path):
 
 def test_a_full_disk_is_a_one_line_error_and_leaves_nothing(sim, tmp_path, monkeypatch,
                                                             capsys):
-    import staticmap.build.outputs as outputs
+    import staticmap.pipeline.outputs as outputs
     from staticmap.cli import main
 
     def full(*args, **kwargs):
@@ -125,7 +125,7 @@ def test_a_full_disk_is_a_one_line_error_and_leaves_nothing(sim, tmp_path, monke
 
 
 def test_overwrite_never_replaces_a_folder_that_holds_the_input(sim):
-    from staticmap.build.pipeline import build_static_map
+    from staticmap.pipeline.build import build_static_map
 
     with pytest.raises(DataError, match="the output folder holds the input"):
         build_static_map(open_sequence(sim), BuildConfig(), sim.parent, overwrite=True,

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from staticmap.build.outputs import write_maps
+from staticmap.pipeline.outputs import write_maps
 from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator
 from staticmap.integrator.freespace import FreeSpace
 from staticmap.integrator.keys import voxel_keys
@@ -110,7 +110,7 @@ def test_streamed_map_writes_the_bytes_and_counts_of_the_whole_map(tmp_path):
 
 
 def test_scoring_by_voxels_equals_the_k_d_tree(tmp_path):
-    from staticmap.build.scoring import score_streamed
+    from staticmap.pipeline.scoring import score_streamed
     from staticmap.integrator.result import static_points
     from staticmap.metrics import score_map
 

@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from staticmap.kernels import extension, mode
-from staticmap.kernels.types import any_layout_key, call_key, numba_key, value_key
+from mambamos.kernels import extension, mode
+from mambamos.kernels.types import any_layout_key, call_key, numba_key, value_key
 
 ROOT = Path(__file__).resolve().parents[1]
 KITTI360 = ROOT.parent / "shared" / "data" / "kitti360_drive"
@@ -60,7 +60,7 @@ from staticmap.integrator.blocks import BlockSet
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.rays import TRACKED, mark_free_space
 from mambamos.ops.voxelize import cell_bounds, sample_voxels
-from staticmap.kernels import mode
+from mambamos.kernels import mode
 rng = np.random.default_rng(0)
 keys = np.unique(rng.integers(0, 1 << 40, 20000))
 blocks = BlockSet(keys)
@@ -102,7 +102,7 @@ def test_compiled_kernels_skip_numba_and_equal_the_jit():
 FALLBACK = """
 import sys, numpy as np
 from mambamos.ops.voxelize import cell_bounds
-from staticmap.kernels import mode
+from mambamos.kernels import mode
 coord = np.random.default_rng(0).random((100, 3))  # float64: not a type a build passes
 before = mode("mambamos")
 low = cell_bounds(coord, 0.25, np.zeros(100, np.int64), 1)
@@ -122,7 +122,7 @@ def test_a_call_with_types_not_compiled_switches_to_the_jit():
 
 KERNEL_MODULE = '''
 import numpy as np
-from staticmap.kernels import intrinsic, kernel
+from mambamos.kernels import intrinsic, kernel
 
 @intrinsic
 def fma(typingctx, a, b, c):
@@ -146,13 +146,13 @@ def halves(values, out):
 
 RUN = """
 import sys, numpy as np
-from staticmap.kernels import mode
+from mambamos.kernels import mode
 from kdemo.loops import halves
 values = np.arange(5, dtype=np.float32)
 out_type = np.float64 if "float64" in sys.argv else np.float32  # float64: not compiled
 total = halves(values, np.empty(5, out_type))
 if "compile" in sys.argv:
-    from staticmap.kernels.compile import compile_package
+    from mambamos.kernels.compile import compile_package
     compile_package("kdemo")
 print(mode("kdemo"), "numba" in sys.modules, float(total))
 """
@@ -196,7 +196,7 @@ def test_keyword_arguments_reach_the_compiled_function():
 
 
 def test_without_a_c_compiler_compiling_says_so(tmp_path):
-    """No C compiler: one StaticMapError that says what is missing, no extension written."""
+    """No C compiler: one MambaMOSError that says what is missing, no extension written."""
     package = tmp_path / "kdemo"
     package.mkdir()
     (package / "__init__.py").write_text("")
@@ -209,5 +209,5 @@ def test_without_a_c_compiler_compiling_says_so(tmp_path):
            "STATICMAP_KERNELS": "jit", "CC": str(tmp_path / "no-such-cc")}
     words = subprocess.run([sys.executable, "-c", script, "compile"], capture_output=True,
                            text=True, env=env, cwd=tmp_path, check=True).stdout.split()
-    assert words[:2] == ["StaticMapError", "True"]
+    assert words[:2] == ["MambaMOSError", "True"]
     assert not (package / "_compiled" / extension.RECORD).exists()

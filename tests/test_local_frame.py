@@ -7,8 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from staticmap.build.config import BuildConfig
-from staticmap.build.pipeline import build_static_map
+from staticmap.pipeline.config import BuildConfig
+from staticmap.pipeline.build import build_static_map
 from staticmap.datasets import open_sequence, write_dynamicmap, write_semantic_kitti
 from staticmap.errors import DataError
 from staticmap.io.kitti import read_kitti_poses

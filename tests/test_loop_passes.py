@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 from staticmap.poses.graph import optimize_pose_graph
 from staticmap.poses.loops.closure import LocalMap
 from staticmap.poses.loops.detector import LoopClosureConfig, LoopDetector
-from staticmap.poses.loops.passes import close_loops, moved_enough, placed_maps
+from staticmap.poses.loop_passes import close_loops, moved_enough, placed_maps
 from staticmap.poses.loops.revisits import score_revisits, true_revisits
 from staticmap.poses.trajectory import trajectory_error
 from tests.test_loop_proximity import INV, _detect

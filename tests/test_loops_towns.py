@@ -3,7 +3,7 @@
 
 Every town: at least 95 % of the revisits found, no false closure used, smoothing no worse than
 the odometry; with injected yaw drift the same, and the ATE cut by at least 80 % (with drift,
-grid-2x2-tour and big-block-fast need the second round of ``staticmap.poses.loops.passes``: the first
+grid-2x2-tour and big-block-fast need the second round of ``staticmap.poses.loop_passes``: the first
 map of a revisit is proposed from a prior 7-10 m and 7-12 deg off).
 """
 

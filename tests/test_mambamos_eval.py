@@ -11,7 +11,8 @@ from typer.testing import CliRunner
 
 from mambamos.checkpoint import save_checkpoint
 from mambamos.cli import app
-from mambamos.inference.evaluate import MOSEvaluator, evaluate_sequence, format_result
+from mambamos.frontend import evaluate_sequence
+from mambamos.inference.evaluate import MOSEvaluator, format_result
 from mambamos.model import MambaMOS
 from mambamos.presets import preset
 

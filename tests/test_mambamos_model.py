@@ -9,7 +9,7 @@ import torch
 from mambamos.data import collate, scans_to_current_frame, window_to_point
 from mambamos.model import MambaMOS
 from mambamos.presets import preset
-from staticmap.labels import mos_classes
+from mambamos.labels import mos_classes
 
 TINY = dict(enc_depths=(1, 1, 1, 1, 1), enc_channels=(8, 8, 16, 16, 16), dec_depths=(1, 1, 1, 1),
             dec_channels=(8, 8, 16, 16), d_state=4, mlp_ratio=2.0, drop_path=0.0, tcbe_dropout=0.0)

@@ -12,7 +12,7 @@ from real_data import require_kitti360
 
 from mambamos.checkpoint import load_model
 from mambamos.inference.predict import predict_window
-from staticmap.labels import MOS_MOVING
+from mambamos.labels import MOS_MOVING
 
 
 def moving_share(model, scans, poses=None) -> float:
@@ -96,7 +96,7 @@ def new_shapes():
 
 
 def _new_shape_counts(model, sequence) -> dict[str, int]:
-    from staticmap.labels import MOVABLE_IDS, mos_classes, semantic
+    from mambamos.labels import MOVABLE_IDS, mos_classes, semantic
 
     counts = dict(moving_found=0, moving=0, standing_flagged=0, standing=0)
     for frame in range(24, len(sequence), 4):

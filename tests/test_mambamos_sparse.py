@@ -6,7 +6,7 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from mambamos.ops.pooling import SerializedPooling, SerializedUnpooling
+from mambamos.blocks.pooling import SerializedPooling, SerializedUnpooling
 from mambamos.ops.sparse import SubMConv3d, neighbour_pairs
 from mambamos.point import Point
 

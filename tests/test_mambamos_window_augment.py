@@ -24,7 +24,7 @@ from mambamos.training.window_motion import (
     pose_noise,
     sweep_distortion,
 )
-from staticmap.labels import MOS_MOVABLE, MOS_MOVING
+from mambamos.labels import MOS_MOVABLE, MOS_MOVING
 from staticmap.scan import Scan
 
 

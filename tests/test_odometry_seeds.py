@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from real_data import SHARED_DATA
-from staticmap.build.inputs import FrameRange
+from staticmap.pipeline.inputs import FrameRange
 from staticmap.datasets import open_sequence
 from staticmap.poses.pipeline import PosesConfig, estimate_poses
 from staticmap.poses.seeds import FitScorer, seed_offsets

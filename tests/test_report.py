@@ -6,7 +6,7 @@ import json
 import numpy as np
 from typer.testing import CliRunner
 
-from staticmap.build.report import format_table, make_report
+from staticmap.pipeline.report import format_table, make_report
 from staticmap.compare import compare_maps, held_out_positions
 from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator
 from staticmap.integrator.map import MapResult

@@ -156,7 +156,7 @@ def test_failed_build_and_predict_leave_nothing_behind(partly_labelled, tmp_path
 
 def test_failed_predict_midway_removes_its_folders(partly_labelled, tmp_path, tiny_weights):
     from mambamos.checkpoint import load_model
-    from mambamos.inference.predict import write_predictions
+    from mambamos.frontend import write_predictions
 
     class Breaks:
         """A sequence whose fourth scan cannot be read."""

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from staticmap.labels import is_moving, semantic
+from mambamos.labels import is_moving, semantic
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.simulation.road import RoadLoop
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from staticmap.labels import is_moving
+from mambamos.labels import is_moving
 from staticmap.simulation import SensorConfig, randomized_config, simulate
 from staticmap.simulation.lidar import ray_directions
 from staticmap.simulation.sensors import MODEL_BEAMS, beam_elevations

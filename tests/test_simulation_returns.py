@@ -7,7 +7,7 @@ same pose (the ego waits at the start: ``standstill``).
 import numpy as np
 from scipy.spatial import cKDTree
 
-from staticmap.labels import semantic
+from mambamos.labels import semantic
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.simulation.returns import mix_edges
 

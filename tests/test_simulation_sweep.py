@@ -6,7 +6,7 @@ import open3d as o3d
 import pytest
 from kiss_icp.preprocess import Preprocessor
 
-from staticmap.labels import is_moving, semantic
+from mambamos.labels import is_moving, semantic
 from staticmap.simulation import SimulationConfig, simulate
 
 

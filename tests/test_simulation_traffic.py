@@ -4,7 +4,7 @@ crossings, cars pulling out, stopped agents labelled static; nothing moves throu
 import numpy as np
 import pytest
 
-from staticmap.labels import is_moving, semantic
+from mambamos.labels import is_moving, semantic
 from staticmap.simulation import SimulationConfig, randomized_config, simulate
 from staticmap.simulation import road as cross
 from staticmap.simulation.agents_extra import _clear_of_ego

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from staticmap.labels import is_moving, semantic
+from mambamos.labels import is_moving, semantic
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.simulation import road as cross
 

@@ -92,7 +92,7 @@ def test_tum_round_trip_and_duplicate_timestamps(tmp_path, caplog):
 def test_build_and_poses_stage_write_the_same_tum_file(tmp_path):
     # staticmap build and staticmap poses both write poses_tum.txt: one writer, so one format
     # and the same strictly-increasing timestamps evo needs, even from duplicated stamps.
-    from staticmap.build.outputs import write_poses
+    from staticmap.pipeline.outputs import write_poses
 
     poses = _random_trajectory(10)
     stamps = np.arange(10) * 0.1 + 5.0

@@ -14,7 +14,7 @@ from torch import nn
 
 from mambamos.blocks.window_context import WindowContext
 from mambamos.ops.packing import packing
-from mambamos.ops.pooling import batch_norm
+from mambamos.blocks.pooling import batch_norm
 from mambamos.point import Point
 
 

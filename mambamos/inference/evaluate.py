@@ -10,14 +10,12 @@ Distance bins use the range of each point from the sensor: < 20 m, 20-50 m, >= 5
 
 from __future__ import annotations
 
-import logging
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from staticmap.labels import MOS_MOVING, mos_classes
+from mambamos.labels import MOS_MOVING, mos_classes
 
-log = logging.getLogger(__name__)
 DISTANCE_BINS = (("< 20 m", 0.0, 20.0), ("20-50 m", 20.0, 50.0), (">= 50 m", 50.0, np.inf))
 
 
@@ -75,31 +73,6 @@ class MOSEvaluator:
     def result(self) -> dict:
         return {"frames": self.frames, "moving": self.total.scores(),
                 "by_distance": {name: counts.scores() for name, counts in self.by_distance.items()}}
-
-
-def evaluate_sequence(model, sequence, progress: bool = True, max_frames: int | None = None) -> dict:
-    """The official protocol over one labelled sequence (every frame, or the first ``max_frames``)."""
-    from mambamos.inference.predict import predict_sequence
-    from staticmap.errors import DataError
-
-    if not sequence.has_labels:
-        raise DataError(getattr(sequence, "path", "?"), "sequence has no labels to evaluate against")
-    evaluator = MOSEvaluator()
-    unlabelled = 0
-    for frame, probs in predict_sequence(model, sequence, progress=progress):
-        if max_frames is not None and frame >= max_frames:
-            break
-        scan = sequence[frame]
-        if scan.labels is None:  # labels on some frames only: score the labelled ones
-            unlabelled += 1
-            continue
-        evaluator.add_labels(np.argmax(probs, axis=1), scan.labels, scan.points)
-    result = evaluator.result()
-    result["unlabelled_frames"] = unlabelled
-    if unlabelled:
-        log.info("%s: scored %d labelled frames; %d frames have no labels",
-                 getattr(sequence, "path", "?"), evaluator.frames, unlabelled)
-    return result
 
 
 def _percent(value: float | None, width: int) -> str:

@@ -5,14 +5,12 @@
 returns for **every scan of the window** the per-point class probabilities (n_i, 4) over
 (unlabeled, static, movable, moving); ``moving_probability`` is column 3. The window is voxelized
 at the model's grid size (first point of each voxel) and every raw point takes the prediction of
-its voxel. ``predict_sequence`` runs the official protocol: each frame is the current scan of the
+its voxel. ``predict_frames`` runs the official protocol: each frame is the current scan of the
 window of itself and its F-1 predecessors (clamped at the start of the sequence).
 """
 
 from __future__ import annotations
 
-import logging
-from pathlib import Path
 from typing import Iterator
 from typing import Sequence as Seq
 
@@ -22,10 +20,7 @@ from tqdm import tqdm
 
 from mambamos.data import scans_to_current_frame, window_to_point
 from mambamos.model import MambaMOS
-from staticmap.labels import MOS_MOVING, MOVING_ID, STATIC_ID
-
-log = logging.getLogger(__name__)
-
+from mambamos.labels import MOS_MOVING, MOVING_ID, STATIC_ID
 
 def _device(model: MambaMOS) -> torch.device:
     return next(model.parameters()).device
@@ -83,100 +78,15 @@ def to_semantic_kitti(probs: np.ndarray) -> np.ndarray:
     return np.where(moving, MOVING_ID, STATIC_ID).astype(np.uint32)
 
 
-def window_poses(sequence, poses: np.ndarray | None = None, progress: bool = True) -> np.ndarray:
-    """Poses (N, 4, 4) that put each window in its current frame: ``poses`` when given, else the
-    sequence's own, else KISS-ICP odometry estimated as ``staticmap build`` does for its MOS
-    windows (locally consistent, no loop closures: the windows only span F scans)."""
-    from staticmap.errors import DataError
-
-    path = getattr(sequence, "path", None)
-    if poses is None:
-        poses = getattr(sequence, "poses", None)
-    if poses is None:
-        from staticmap.poses.pipeline import PosesConfig, estimate_poses
-
-        log.info("%s: no poses; estimating them with KISS-ICP odometry", path)
-        result = estimate_poses(sequence, PosesConfig(detect_loops=False), progress=progress)
-        poses = result.odometry.poses
-    poses = np.asarray(poses, dtype=np.float64)
-    if poses.shape != (len(sequence), 4, 4):
-        raise DataError(path, f"{len(poses)} poses for {len(sequence)} scans")
-    return poses
-
-
-def predict_sequence(model: MambaMOS, sequence, num_scans: int | None = None,
-                     progress: bool = True, poses: np.ndarray | None = None
-                     ) -> Iterator[tuple[int, np.ndarray]]:
-    """``(frame, probs of the current scan)`` for every frame of ``sequence``.
-
-    ``poses`` (N, 4, 4) default to the sequence's, else they are estimated (``window_poses``).
-    """
+def predict_frames(model: MambaMOS, sequence, poses: np.ndarray, num_scans: int | None = None,
+                   progress: bool = True) -> Iterator[tuple[int, np.ndarray]]:
+    """``(frame, probs of the current scan)`` for every frame of ``sequence``, with ``poses``
+    (N, 4, 4) placing each window in its current frame (``mambamos.frontend.predict_sequence``
+    estimates them for a sequence that has none)."""
     from mambamos.data import window_frames
 
     num_scans = num_scans or model.config.num_scans
-    poses = window_poses(sequence, poses, progress)
     for frame in tqdm(range(len(sequence)), desc="predicting", unit="scan", disable=not progress):
         frames = window_frames(frame, num_scans)
         scans = [sequence[i] for i in frames]
         yield frame, predict_window(model, scans, [poses[i] for i in frames])[0]
-
-
-def write_predictions(model: MambaMOS, sequence, out: str | Path, progress: bool = True,
-                      poses: np.ndarray | None = None) -> Path:
-    """``out/predictions/NNNNNN.label`` (9 static, 251 moving) and ``out/probabilities/NNNNNN.npy``
-    (float32 moving probability per point) for every scan; each file is written atomically.
-    Both have one entry per point of the input scan: points the reader dropped (NaN/inf) get
-    label 0 (unlabeled) and probability NaN. A run that fails leaves ``out`` as it found it
-    (removed if the run created it)."""
-    from staticmap.atomic import atomic_path, removed_on_failure
-    from staticmap.io.kitti import write_label
-    from staticmap.scan import per_input_point
-
-    out = Path(out)
-    recorded = _RecordsKept(sequence)
-    with removed_on_failure(out):
-        for frame, probs in predict_sequence(model, recorded, progress=progress, poses=poses):
-            if frame == 0:  # folders appear with the first prediction, not before the poses
-                (out / "predictions").mkdir(parents=True, exist_ok=True)
-                (out / "probabilities").mkdir(parents=True, exist_ok=True)
-            kept = recorded.kept.get(frame)
-            labels = per_input_point(to_semantic_kitti(probs), kept, 0)
-            moving = per_input_point(moving_probability(probs).astype(np.float32), kept, np.nan)
-            write_label(out / "predictions" / f"{frame:06d}.label", labels)
-            with atomic_path(out / "probabilities" / f"{frame:06d}.npy") as tmp:
-                with open(tmp, "wb") as handle:
-                    np.save(handle, moving)
-    log.info("wrote %d predictions to %s", len(sequence), out)
-    return out
-
-
-class _RecordsKept:
-    """The sequence, recording the ``kept`` mask of the last scans read (by position).
-
-    Only the last ``KEEP`` reads are remembered: a window is far shorter, and a pass over the
-    whole sequence (pose estimation) must not hold every scan's mask."""
-
-    KEEP = 64
-
-    def __init__(self, sequence):
-        self._sequence = sequence
-        self.kept: dict[int, np.ndarray | None] = {}
-
-    def __getattr__(self, name):
-        return getattr(self._sequence, name)
-
-    def __len__(self) -> int:
-        return len(self._sequence)
-
-    def __getitem__(self, index: int):
-        scan = self._sequence[index]
-        position = int(index) % len(self._sequence)
-        self.kept.pop(position, None)  # re-inserted as the newest
-        self.kept[position] = scan.kept
-        if len(self.kept) > self.KEEP:
-            del self.kept[next(iter(self.kept))]
-        return scan
-
-    def __iter__(self):
-        for index in range(len(self)):
-            yield self[index]

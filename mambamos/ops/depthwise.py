@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from mambamos.ops.fma import fma
-from staticmap.kernels import kernel
+from mambamos.kernels import kernel
 
 
 @kernel

@@ -3,13 +3,13 @@
 BLAS's ``dgemm`` and oneDNN's depthwise convolution accumulate with FMA instructions on CPUs
 that have them; a compiled loop that repeats their sums exactly (``ops/transform.py``,
 ``ops/depthwise.py``) needs the same single rounding, which plain ``a * b + c`` does not give
-(numba does not contract it without fastmath). ``staticmap.kernels.intrinsic``: a placeholder
+(numba does not contract it without fastmath). ``mambamos.kernels.intrinsic``: a placeholder
 where the kernels come compiled ahead of time.
 """
 
 from __future__ import annotations
 
-from staticmap.kernels import intrinsic
+from mambamos.kernels import intrinsic
 
 
 @intrinsic

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from staticmap.kernels import kernel
-from staticmap.kernels.hashing import hash_slot
+from mambamos.kernels import kernel
+from mambamos.kernels.hashing import hash_slot
 
 
 @kernel

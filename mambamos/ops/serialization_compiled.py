@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from staticmap.kernels import kernel
+from mambamos.kernels import kernel
 
 
 @kernel

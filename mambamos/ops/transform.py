@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from mambamos.ops.fma import fma
-from staticmap.kernels import kernel
+from mambamos.kernels import kernel
 
 
 @kernel

@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from staticmap.kernels import kernel
-from staticmap.kernels.hashing import grown_table, number_key
+from mambamos.kernels import kernel
+from mambamos.kernels.hashing import grown_table, number_key
 
 
 @kernel

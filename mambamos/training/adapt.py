@@ -24,8 +24,8 @@ from mambamos.inference.predict import predict_window
 from mambamos.model import MambaMOS
 from mambamos.training.dataset import Sample, build_sample, collate_samples
 from mambamos.training.train import TrainSettings, make_optimizer, train_step
-from staticmap.errors import DataError
-from staticmap.labels import MOS_IGNORED, MOS_MOVING, MOS_STATIC
+from mambamos.errors import DataError
+from mambamos.labels import MOS_IGNORED, MOS_MOVING, MOS_STATIC
 
 log = logging.getLogger(__name__)
 

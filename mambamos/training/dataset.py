@@ -28,8 +28,8 @@ from mambamos.training.window_augment import (
     augment_window,
     window_offsets,
 )
-from staticmap.errors import DataError
-from staticmap.labels import mos_classes
+from mambamos.errors import DataError
+from mambamos.labels import mos_classes
 
 log = logging.getLogger(__name__)
 

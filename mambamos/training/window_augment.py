@@ -28,7 +28,7 @@ import numpy as np
 
 from mambamos.training import window_motion as motion
 from mambamos.training.window import Window
-from staticmap.labels import MOS_MOVABLE, MOS_MOVING
+from mambamos.labels import MOS_MOVABLE, MOS_MOVING
 
 
 @dataclass

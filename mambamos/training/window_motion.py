@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from mambamos.training.window import GROUND_SEMANTICS, Window
-from staticmap.labels import MOS_MOVABLE, MOS_MOVING, MOS_STATIC
+from mambamos.labels import MOS_MOVABLE, MOS_MOVING, MOS_STATIC
 
 
 def _structure(arrays, max_range: float, origin: np.ndarray) -> np.ndarray:

@@ -21,7 +21,7 @@ def resolve_weights(name_or_path: str | Path) -> Path:
     shipped = WEIGHTS_DIR / f"{name_or_path}.pt"
     if shipped.exists():
         return shipped
-    from staticmap.errors import DataError
+    from mambamos.errors import DataError
 
     raise DataError(path, f"no such checkpoint file or shipped weights (shipped: {shipped_names() or 'none'})")
 
@@ -35,8 +35,8 @@ def check_weights(name_or_path: str | Path) -> Path:
     """The weights' path, checked without loading them (no torch import): a regular, readable
     file that starts as a checkpoint does; else a DataError naming it. A build calls this
     before any work, so a wrong ``--weights`` fails at once, not after the odometry."""
-    from staticmap.errors import DataError
-    from staticmap.io.reading import LIMITS, open_regular
+    from mambamos.errors import DataError
+    from mambamos.files.reading import LIMITS, open_regular
 
     path = resolve_weights(name_or_path)
     if not path.exists():

@@ -21,7 +21,7 @@ from tqdm import tqdm
 from staticmap.adapt.config import PseudoLabelConfig
 from staticmap.errors import DataError
 from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator
-from staticmap.labels import MOS_IGNORED, MOS_MOVING, MOS_STATIC
+from mambamos.labels import MOS_IGNORED, MOS_MOVING, MOS_STATIC
 
 logger = logging.getLogger(__name__)
 

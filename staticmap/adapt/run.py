@@ -20,7 +20,7 @@ import numpy as np
 from staticmap.adapt.card import card_text
 from staticmap.adapt.config import AdaptConfig
 from staticmap.adapt.pseudo_labels import PseudoLabels, pseudo_labels
-from staticmap.atomic import write_text
+from mambamos.files.atomic import write_text
 from staticmap.errors import DataError
 from staticmap.integrator import IntegratorConfig
 

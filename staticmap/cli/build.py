@@ -52,8 +52,8 @@ def build(
     adapt: bool = typer.Option(False, "--adapt", help="Fine-tune MambaMOS on this drive first "
                                "(minutes; see mambamos adapt)."),
 ) -> None:
-    from staticmap.build.config import BuildConfig
-    from staticmap.build.pipeline import build_static_map
+    from staticmap.pipeline.config import BuildConfig
+    from staticmap.pipeline.build import build_static_map
     from staticmap.config import load_config
     from staticmap.datasets import open_sequence
     from staticmap.errors import DataError
@@ -92,8 +92,8 @@ def default_out(sequence: Path) -> Path:
 
 def echo_summary(report: dict, out: Path) -> None:
     """A build's closing lines; with ``-v`` first the whole table with the stage timings."""
-    from staticmap.build.report import format_table
-    from staticmap.build.summary import build_summary
+    from staticmap.pipeline.report import format_table
+    from staticmap.pipeline.summary import build_summary
     from staticmap.logs import verbose
 
     if verbose():
@@ -117,8 +117,8 @@ def compare(
 
     Example: [bold]staticmap compare map/raw_map.ply map/static_map.ply --gt data/sim[/bold]
     """
-    from staticmap.build.inputs import FrameRange, parse_frames
-    from staticmap.build.report import format_table
+    from staticmap.pipeline.inputs import FrameRange, parse_frames
+    from staticmap.pipeline.report import format_table
     from staticmap.compare import compare_maps
     from staticmap.datasets import open_sequence
     from staticmap.errors import DataError
@@ -233,7 +233,7 @@ def _read_points(path: Path):
 def _read_report(path: Path) -> dict:
     """A report.json beside a map, read within bounds; a damaged one is a one-line error."""
     from staticmap.errors import DataError
-    from staticmap.io.reading import read_text
+    from mambamos.files.reading import read_text
 
     try:
         report = json.loads(read_text(path, "report"))

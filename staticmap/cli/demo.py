@@ -32,8 +32,8 @@ def demo(
     seed: int = typer.Option(DEMO_SEED, "--seed", "-s", help="Seed of the simulated town and "
                              "traffic."),
 ) -> None:
-    from staticmap.build.config import BuildConfig
-    from staticmap.build.pipeline import build_static_map
+    from staticmap.pipeline.config import BuildConfig
+    from staticmap.pipeline.build import build_static_map
     from staticmap.cli.build import echo_summary
     from staticmap.config import dump_config
     from staticmap.datasets import open_sequence, write_semantic_kitti

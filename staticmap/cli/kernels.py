@@ -25,11 +25,11 @@ def compile_kernels(
 
     Example: [bold]staticmap compile-kernels[/bold]
     """
-    if "staticmap.kernels" in __import__("sys").modules:
+    if "mambamos.kernels" in __import__("sys").modules:
         raise typer.BadParameter("kernels were imported before compile-kernels could set the JIT")
     os.environ["STATICMAP_KERNELS"] = "jit"  # before any kernel module is imported
-    from staticmap.build.kernel_workload import run_workload
-    from staticmap.kernels.compile import compile_package
+    from staticmap.pipeline.kernel_workload import run_workload
+    from mambamos.kernels.compile import compile_package
 
     run_workload()
     for package in ("mambamos", "staticmap"):

@@ -53,7 +53,7 @@ def simulate(
     from staticmap.config import dump_config, given_values, load_config
     from staticmap.datasets import write_semantic_kitti
     from staticmap.errors import DataError
-    from staticmap.labels import is_moving
+    from mambamos.labels import is_moving
     from staticmap.simulation import SimulationConfig, randomized_config
     from staticmap.simulation import simulate as make_sequence
 

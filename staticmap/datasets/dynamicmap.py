@@ -19,7 +19,7 @@ from staticmap.errors import DataError
 from staticmap.io.pcd import read_pcd
 from staticmap.io.pcd_header import parse_header
 from staticmap.io.quaternions import matrix_to_quaternion, quaternion_to_matrix
-from staticmap.io.reading import open_regular
+from mambamos.files.reading import open_regular
 from staticmap.scan import Scan
 
 GT_CLOUD = "gt_cloud.pcd"

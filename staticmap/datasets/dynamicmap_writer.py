@@ -19,7 +19,7 @@ from tqdm import tqdm
 from staticmap.datasets.dynamicmap import GT_CLOUD, pose_to_viewpoint
 from staticmap.datasets.writing import OptionalColumn, scan_name
 from staticmap.io.pcd import write_pcd
-from staticmap.labels import is_moving
+from mambamos.labels import is_moving
 from staticmap.output_folder import output_folder
 from staticmap.scan import Scan
 

@@ -8,7 +8,7 @@ from typing import Iterable
 import numpy as np
 from tqdm import tqdm
 
-from staticmap.atomic import atomic_open
+from mambamos.files.atomic import atomic_open
 from staticmap.datasets.writing import OptionalColumn, scan_name
 from staticmap.io import kitti
 from staticmap.io.pcd import write_pcd

@@ -18,7 +18,7 @@ import numpy as np
 
 from staticmap.datasets.kitti_raw import VelodyneDrive
 from staticmap.errors import DataError
-from staticmap.io.reading import read_text
+from mambamos.files.reading import read_text
 
 log = logging.getLogger(__name__)
 

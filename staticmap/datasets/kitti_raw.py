@@ -23,7 +23,7 @@ from staticmap.datasets.base import (
 )
 from staticmap.errors import DataError
 from staticmap.io import kitti
-from staticmap.io.reading import read_text
+from mambamos.files.reading import read_text
 from staticmap.scan import Scan
 
 log = logging.getLogger(__name__)

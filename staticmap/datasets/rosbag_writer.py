@@ -15,7 +15,7 @@ from typing import Iterable, Literal
 
 import numpy as np
 
-from staticmap.atomic import atomic_path
+from mambamos.files.atomic import atomic_path
 from staticmap.scan import Scan
 
 BagKind = Literal["ros1", "sqlite3", "mcap"]

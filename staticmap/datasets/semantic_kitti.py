@@ -23,7 +23,7 @@ from staticmap.datasets.base import (
 )
 from staticmap.errors import DataError
 from staticmap.io import kitti
-from staticmap.io.reading import file_kind
+from mambamos.files.reading import file_kind
 from staticmap.scan import Scan
 
 log = logging.getLogger(__name__)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.atomic import atomic_open
+from mambamos.files.atomic import atomic_open
 from staticmap.integrator.keys import X_SHIFT
 from staticmap.integrator.residency import Residency
 from staticmap.integrator.unique import unique_inverse

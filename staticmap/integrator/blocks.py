@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from staticmap.integrator.keys import _BITS, _OFFSET, pack_axes, unpack_axes
-from staticmap.kernels import kernel
+from mambamos.kernels import kernel
 
 
 class BlockSet:

@@ -25,7 +25,7 @@ import numpy as np
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.pages import PagedArray
 from staticmap.integrator.unique import unique_inverse
-from staticmap.kernels import kernel
+from mambamos.kernels import kernel
 
 _MASKS = {1: np.uint8, 2: np.uint8, 3: np.uint32, 4: np.uint64}  # cap_cells -> bits per voxel
 

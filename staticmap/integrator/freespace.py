@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.atomic import atomic_open
+from mambamos.files.atomic import atomic_open
 from staticmap.integrator.blocks import BlockSet
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.keys import (AXIS_STEPS, X_SHIFT, neighbour_offsets,

@@ -33,7 +33,7 @@ from staticmap.integrator.keys import _BITS, _OFFSET, unpack
 from staticmap.integrator.keys import cell_keys as keys_of_cells
 from staticmap.integrator.pages import PagedArray
 from staticmap.integrator.unique import distinct_keys
-from staticmap.kernels import kernel
+from mambamos.kernels import kernel
 
 CELL_AREA_BITS = 8  # areas of 256 cells: 76.8 m with 0.3 m cells
 

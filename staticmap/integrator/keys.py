@@ -11,7 +11,7 @@ import itertools
 
 import numpy as np
 
-from staticmap.kernels import kernel
+from mambamos.kernels import kernel
 
 _BITS = 21
 _OFFSET = 1 << (_BITS - 1)

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.atomic import atomic_path
+from mambamos.files.atomic import atomic_path
 from staticmap.integrator.residency import Residency
-from staticmap.kernels import kernel
+from mambamos.kernels import kernel
 
 logger = logging.getLogger(__name__)
 

@@ -18,7 +18,7 @@ consecutive samples mostly share it) and turns its slot's state from ``TRACKED``
 untracked slots (state 0, the empty block's included) stay 0. The update has no branch: on
 real scans a sample's tracked-or-not is unpredictable, and a mispredicted branch per sample
 cost more than the lookup (a block filter of ray segments, the numpy form's, did too: it
-kept 72 % of a KITTI-360 scan's 11.8 M samples). A ``staticmap.kernels`` kernel: compiled
+kept 72 % of a KITTI-360 scan's 11.8 M samples). A ``mambamos.kernels`` kernel: compiled
 ahead of time by ``staticmap compile-kernels`` (no numba in the process), else by numba's JIT
 (about 0.4 CPU s to import numba and 0.5 s for the first call, most of it numba's BLAS check
 importing scipy.linalg).
@@ -30,7 +30,7 @@ import numpy as np
 
 from staticmap.integrator.blocks import BlockSet, block_number
 from staticmap.integrator.config import IntegratorConfig
-from staticmap.kernels import kernel
+from mambamos.kernels import kernel
 
 TRACKED, SEEN = 1, 3  # slot states (one byte a slot: one read per sample)
 GROUND = 8  # state bit of ground voxels (beside seen.OCCUPIED = 4)

@@ -22,7 +22,7 @@ import numpy as np
 
 from staticmap.integrator.blocks import BlockSet, _slot, _unpacked, block_number
 from staticmap.integrator.keys import AXIS_STEPS
-from staticmap.kernels import kernel
+from mambamos.kernels import kernel
 
 _Z_BITS = AXIS_STEPS[1].bit_length() - 1  # key >> _Z_BITS: the key's (x, y) column
 

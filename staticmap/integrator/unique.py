@@ -7,15 +7,15 @@ keys as they first appear (grown as it fills, so it stays in the cache; a key eq
 before it, as neighbouring LiDAR points mostly are, skips the lookup); only the distinct keys
 are sorted, and every key's number is mapped to its rank. Same arrays as ``np.unique``, bit for
 bit (the keys are distinct, so any sort gives the same order). The hash is the network's
-voxel hash (``staticmap.kernels.hashing``).
+voxel hash (``mambamos.kernels.hashing``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from staticmap.kernels import kernel
-from staticmap.kernels.hashing import grown_table, number_key
+from mambamos.kernels import kernel
+from mambamos.kernels.hashing import grown_table, number_key
 
 
 def unique_inverse(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

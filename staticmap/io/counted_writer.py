@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from staticmap.atomic import atomic_open
+from mambamos.files.atomic import atomic_open
 
 
 class CountedWriter:

@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.atomic import atomic_open, write_text
+from mambamos.files.atomic import atomic_open, write_text
 from staticmap.errors import DataError
-from staticmap.io.reading import open_regular, read_bytes, read_text
+from mambamos.files.reading import open_regular, read_bytes, read_text
 from staticmap.scan import check_poses
 
 BIN_RECORD_BYTES = 16  # float32 x, y, z, remission

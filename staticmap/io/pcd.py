@@ -16,7 +16,7 @@ from staticmap.errors import DataError
 from staticmap.io.lzf import lzf_decompress
 from staticmap.io.pcd_header import PcdHeader, parse_header
 from staticmap.io.pcd_writer import PcdWriter
-from staticmap.io.reading import read_bytes
+from mambamos.files.reading import read_bytes
 
 
 def _decode(path: Path, header: PcdHeader, body: bytes, frame: int | None) -> np.ndarray:

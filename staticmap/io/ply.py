@@ -14,7 +14,7 @@ import numpy as np
 
 from staticmap.errors import DataError
 from staticmap.io.counted_writer import CountedWriter
-from staticmap.io.reading import open_regular, read_bytes
+from mambamos.files.reading import open_regular, read_bytes
 
 # PLY scalar type names (both spellings) and the numpy codes they stand for.
 _ALIASES = {

@@ -11,10 +11,10 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.atomic import write_text
+from mambamos.files.atomic import write_text
 from staticmap.errors import DataError
 from staticmap.io.quaternions import matrix_to_quaternion, quaternion_to_matrix
-from staticmap.io.reading import read_text
+from mambamos.files.reading import read_text
 
 log = logging.getLogger(__name__)
 

@@ -8,7 +8,7 @@ import numpy as np
 
 from staticmap.errors import DataError
 from staticmap.labelers.fusion import logit
-from staticmap.labels import is_moving
+from mambamos.labels import is_moving
 from staticmap.scan import Scan
 
 

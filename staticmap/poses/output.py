@@ -44,7 +44,7 @@ def summary(result: PosesResult, sequence_path: str | Path | None = None) -> dic
 def write_outputs(result: PosesResult, out: str | Path, reference: np.ndarray | None = None,
                   sequence_path: str | Path | None = None) -> dict:
     """Write every output file into the folder ``out``; returns the summary written."""
-    from staticmap.atomic import write_json
+    from mambamos.files.atomic import write_json
     from staticmap.io.kitti import write_kitti_poses
     from staticmap.io.tum import write_tum_poses
     from staticmap.poses.plot import plot_trajectories

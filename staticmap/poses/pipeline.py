@@ -37,7 +37,7 @@ from pydantic import BaseModel
 from staticmap.poses.graph import PoseGraphConfig, optimize_pose_graph
 from staticmap.poses.loops.closure import Closure
 from staticmap.poses.loops.detector import LoopClosureConfig, LoopDetector
-from staticmap.poses.loops.passes import close_loops
+from staticmap.poses.loop_passes import close_loops
 from staticmap.poses.odometry import Odometry, OdometryFrame
 from staticmap.poses.odometry_config import OdometryConfig, derive_config
 from staticmap.poses.trajectory import trajectory_error

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.atomic import atomic_path
+from mambamos.files.atomic import atomic_path
 
 
 def plot_trajectories(

@@ -19,7 +19,7 @@ import torch
 import torch.nn.functional as F
 
 from mambamos.ops.selective_scan.reference import prepare
-from staticmap.kernels import kernel
+from mambamos.kernels import kernel
 
 
 @kernel

@@ -53,7 +53,7 @@ class LoopClosureConfig(BaseModel):
     sources: Literal["map_closures", "proximity", "both"] = Field(
         "both", description="candidate sources: place recognition, the odometry prior, or both")
     passes: int = Field(
-        2, ge=1, description="rounds of proximity candidates (``poses.loops.passes``): after the pose "
+        2, ge=1, description="rounds of proximity candidates (``poses.loop_passes``): after the pose "
         "graph has used the first round's closures the drift around them is corrected, so the "
         "maps just before a revisit's first closure, whose prior was 7-10 m and 7-12 deg off with "
         "0.03 deg/m of yaw drift (too far for the ICP), are proposed again from the smoothed poses")

@@ -16,7 +16,7 @@ import stat
 from pathlib import Path
 from typing import BinaryIO, Iterator
 
-from staticmap.errors import DataError
+from mambamos.errors import DataError
 
 _MiB = 1 << 20
 # Bytes a file of each kind may hold (None: no limit; scans are bounded by the point checks).

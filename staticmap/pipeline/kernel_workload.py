@@ -28,8 +28,8 @@ def run_workload(frames: int = FRAMES) -> None:
 
 
 def _build_twice(frames: int) -> None:
-    from staticmap.build.config import BuildConfig
-    from staticmap.build.pipeline import build_static_map
+    from staticmap.pipeline.config import BuildConfig
+    from staticmap.pipeline.build import build_static_map
     from staticmap.datasets import open_sequence, write_semantic_kitti
     from staticmap.simulation import SimulationConfig, simulate
 

@@ -7,9 +7,9 @@ from typing import Literal
 from pydantic import BaseModel, Field
 
 from staticmap.adapt.config import BuildAdaptConfig
-from staticmap.build.crop import CropConfig
-from staticmap.build.derived import DerivedConfig
-from staticmap.build.ground import GroundConfig
+from staticmap.pipeline.crop import CropConfig
+from staticmap.pipeline.derived import DerivedConfig
+from staticmap.pipeline.ground import GroundConfig
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.labelers.config import LabelerConfig
 from staticmap.poses.pipeline import PosesConfig as PosesChainConfig

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.atomic import atomic_path
+from mambamos.files.atomic import atomic_path
 
 STATIC_COVER = 0.17  # share of a pixel one static marker (s = 0.05 pt^2) covers at 150 dpi
 MOVING_COVER = 0.5  # the moving markers are 3x larger (s = 0.15)

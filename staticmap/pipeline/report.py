@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.atomic import write_json
+from mambamos.files.atomic import write_json
 from staticmap.integrator.result import (
     HELD_OUT_SOURCE,
     MapResult,

@@ -6,7 +6,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from staticmap.build.config import PosesConfig
+from staticmap.pipeline.config import PosesConfig
 from staticmap.errors import DataError
 from staticmap.scan import Scan, check_poses
 

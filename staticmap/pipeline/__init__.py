@@ -1,5 +1,5 @@
 """The build: sequence -> poses -> labeler -> voxel-map integrator -> outputs.
 
-``pipeline.build_static_map`` runs it; ``config.BuildConfig`` is its settings file;
+``build.build_static_map`` runs it; ``config.BuildConfig`` is its settings file;
 ``inputs`` resolves the frames and the pose source; ``outputs`` and ``report`` write its files.
 """

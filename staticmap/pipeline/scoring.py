@@ -32,8 +32,8 @@ from typing import Callable, Iterable, Iterator
 
 import numpy as np
 
-from staticmap.build.area_spill import AreaSpill, area_codes
-from staticmap.build.buckets import StaticBuckets
+from staticmap.pipeline.area_spill import AreaSpill, area_codes
+from staticmap.pipeline.buckets import StaticBuckets
 from staticmap.integrator.areas import AREA_BITS
 from staticmap.integrator.result import StreamedMap, map_chunks, static_points
 from staticmap.metrics import TOLERANCE, GhostScores, score_map

@@ -4,7 +4,7 @@ A kernel is written once, for numba, with ``@kernel`` (numba's ``njit(cache=True
 A process that runs JIT kernels pays numba's fixed costs before its first one: importing numba
 (0.4-0.6 CPU s), its typing and lowering registries with the BLAS check that imports
 scipy.linalg (0.6-1.1 s), loading each cached kernel; a build pays them twice, in the build's
-process and in the labeler's. ``staticmap compile-kernels`` (``staticmap.kernels.compile``)
+process and in the labeler's. ``staticmap compile-kernels`` (``mambamos.kernels.compile``)
 compiles a package's kernels ahead of time (numba.pycc) into one extension module beside the
 package; a process that finds it fresh (the same kernel sources, Python, machine and CPU)
 calls those functions and never imports numba.
@@ -20,8 +20,8 @@ import logging
 import os
 from collections.abc import Callable
 
-from staticmap.kernels.extension import Extension, find_extension
-from staticmap.kernels.types import any_layout_key, call_key
+from mambamos.kernels.extension import Extension, find_extension
+from mambamos.kernels.types import any_layout_key, call_key
 
 logger = logging.getLogger(__name__)
 

@@ -18,7 +18,7 @@ import logging
 
 import numpy as np
 
-from staticmap.build.crop import CropConfig, CroppedView, EgoCells
+from staticmap.pipeline.crop import CropConfig, CroppedView, EgoCells
 
 logger = logging.getLogger(__name__)
 

@@ -12,7 +12,7 @@ from staticmap.io.kitti import write_kitti_poses, write_label
 from staticmap.io.pcd_writer import PcdWriter
 from staticmap.io.ply import PlyWriter
 from staticmap.io.tum import write_tum_poses
-from staticmap.labels import MOVING_ID, STATIC_ID
+from mambamos.labels import MOVING_ID, STATIC_ID
 
 
 def write_maps(out: Path, result: MapResult | StreamedMap, comments: list[str] = (),

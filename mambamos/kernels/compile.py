@@ -15,10 +15,10 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from staticmap.errors import StaticMapError
-from staticmap.kernels import defined, source_modules
-from staticmap.kernels.extension import RECORD, folders, machine, source_hashes
-from staticmap.kernels.types import any_layout_key, compiled_type, numba_key
+from mambamos.errors import MambaMOSError
+from mambamos.kernels import defined, source_modules
+from mambamos.kernels.extension import RECORD, folders, machine, source_hashes
+from mambamos.kernels.types import any_layout_key, compiled_type, numba_key
 
 logger = logging.getLogger(__name__)
 
@@ -89,7 +89,7 @@ def _compiling(package: str, step):
     try:
         return step()
     except Exception as error:  # noqa: BLE001 (see above: no common base class to name)
-        raise StaticMapError(f"compiling {package}'s kernels ahead of time failed "
+        raise MambaMOSError(f"compiling {package}'s kernels ahead of time failed "
                              f"({type(error).__name__}: {error}); is a C compiler installed? "
                              "Builds keep numba's JIT") from error
 

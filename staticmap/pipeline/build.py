@@ -16,15 +16,15 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from staticmap.build import outputs
-from staticmap.build.config import BuildConfig
-from staticmap.build.derived import derived_integrator, drive_facts, given_fields
-from staticmap.build.ego import cropped_view
-from staticmap.build.ground import GroundSegmenter, derived_ground
-from staticmap.build.inputs import FrameRange, parse_frames, resolve_poses
-from staticmap.build.report import make_report, report_panels, write_report
-from staticmap.build.scoring import scan_truth, score_streamed
-from staticmap.build.stages import PAUSE_ENV, StageTimer  # noqa: F401 (the crash tests)
+from staticmap.pipeline import outputs
+from staticmap.pipeline.config import BuildConfig
+from staticmap.pipeline.derived import derived_integrator, drive_facts, given_fields
+from staticmap.pipeline.ego import cropped_view
+from staticmap.pipeline.ground import GroundSegmenter, derived_ground
+from staticmap.pipeline.inputs import FrameRange, parse_frames, resolve_poses
+from staticmap.pipeline.report import make_report, report_panels, write_report
+from staticmap.pipeline.scoring import scan_truth, score_streamed
+from staticmap.pipeline.stages import PAUSE_ENV, StageTimer  # noqa: F401 (the crash tests)
 from staticmap.config import write_config
 from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
@@ -32,7 +32,7 @@ from staticmap.kept_points import KeptPoints
 from staticmap.labelers import logit, make_labeler
 from staticmap.labelers.preflight import check_labeler
 from staticmap.labelers.process import LabelerProcess, LabelsLater, start_labeler_process
-from staticmap.labels import is_moving
+from mambamos.labels import is_moving
 from staticmap.local_frame import check_in_grid, local_origin, origin_comments, shifted
 from staticmap.output_folder import output_folder
 from staticmap.progress import working
@@ -243,7 +243,7 @@ def _picture(out: Path, result, poses: np.ndarray, max_points: int,
              process: LabelerProcess | None) -> None:
     """report.png: drawn by the labeler process when there is one (it has nothing else left
     to do), else here."""
-    from staticmap.build.picture import plot_raster_panels
+    from staticmap.pipeline.picture import plot_raster_panels
 
     panels = report_panels(result, poses, max_points)
     if process is None:

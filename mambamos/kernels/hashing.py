@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from staticmap.kernels import kernel
+from mambamos.kernels import kernel
 
 HASH = np.uint64(0x9E3779B97F4A7C15)  # Fibonacci hashing: odd, spreads neighbouring keys
 

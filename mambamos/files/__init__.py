@@ -1,0 +1,1 @@
+"""Files both packages write and read: atomic writes, bounded reads of regular files."""
