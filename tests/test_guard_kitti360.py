@@ -3,6 +3,8 @@ the first shipped weights (``v1``), which flag about 40 % of this static street 
 keeps what is hit in place from changing viewpoints. (The full 30-scan figures are in
 docs/benchmarks.md; the build with today's default weights is tests/test_mambamos_motion_cue.py.)"""
 
+from pathlib import Path
+
 import pytest
 from real_data import require_kitti360
 
@@ -13,10 +15,9 @@ from staticmap.datasets import open_sequence
 
 @pytest.mark.slow  # over 5 s: the default run stays under 10 minutes on 2 cores
 def test_the_guard_keeps_the_static_street_of_real_scans(tmp_path):
-    from mambamos.weights import WEIGHTS_DIR
-
+    v1 = Path(__file__).resolve().parents[1] / "weights" / "v1.pt"  # not package data
     config = BuildConfig.model_validate({"output": {"picture": False, "labels": False},
-                                         "labeler": {"weights": str(WEIGHTS_DIR / "v1.pt")}})
+                                         "labeler": {"weights": str(v1)}})
     report = build_static_map(open_sequence(require_kitti360()), config, tmp_path / "map", frames="0:12",
                               progress=False)
     kept = report["static_points"] / report["raw_points"]

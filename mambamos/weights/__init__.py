@@ -13,16 +13,27 @@ def shipped_names() -> list[str]:
     return sorted(path.stem for path in WEIGHTS_DIR.glob("*.pt"))
 
 
+# Older weights (v1, v2, v3: docs/model_card.md) are not package data: they live in the
+# repository's top-level weights/ folder, found by name from a source checkout only.
+REPOSITORY_WEIGHTS_DIR = WEIGHTS_DIR.parents[1] / "weights"
+FORMER_NAMES = ("v1", "v2", "v3")
+
+
 def resolve_weights(name_or_path: str | Path) -> Path:
-    """A path as given if it exists (or looks like a path), else the shipped file of that name."""
+    """A path as given if it exists (or looks like a path), else the shipped file of that name,
+    else (a source checkout) the file of that name in the repository's weights/ folder."""
     path = Path(name_or_path)
     if path.exists() or path.suffix or len(path.parts) > 1:
         return path
-    shipped = WEIGHTS_DIR / f"{name_or_path}.pt"
-    if shipped.exists():
-        return shipped
+    for folder in (WEIGHTS_DIR, REPOSITORY_WEIGHTS_DIR):
+        candidate = folder / f"{name_or_path}.pt"
+        if candidate.exists():
+            return candidate
     from staticmap.errors import DataError
 
+    if str(name_or_path) in FORMER_NAMES:
+        raise DataError(path, f"the {name_or_path} weights are not shipped in the package: they are "
+                        f"weights/{name_or_path}.pt in the staticmap repository; pass that file's path")
     raise DataError(path, f"no such checkpoint file or shipped weights (shipped: {shipped_names() or 'none'})")
 
 
