@@ -1,7 +1,8 @@
 """The persistence guard on real scans: 12 of the 30 KITTI-360 scans in shared/data, built with
 the first shipped weights (``v1``), which flag about 40 % of this static street as moving. The map
 keeps what is hit in place from changing viewpoints. (The full 30-scan figures are in
-docs/benchmarks.md; the build with today's default weights is tests/test_mambamos_motion_cue.py.)"""
+docs/history/benchmarks_2026-12.md; the build with today's default weights is
+tests/test_mambamos_motion_cue.py.)"""
 
 from pathlib import Path
 
@@ -28,6 +29,7 @@ def test_the_guard_keeps_the_static_street_of_real_scans(tmp_path):
     # voxel do not depend on the cap. Measured 2026-12-17 on scans 0-11: cap 12 with 3 sub-cells
     # a side (the default) 169,671 kept against MOS, 94,424 removed by MOS only, 88.68 % kept;
     # with the former cap of 60 points a voxel 359,916, 107,011 and 92.04 % (91.69 % on
-    # 2026-12-16; 95.69 % on all 30 scans, 59.56 % without the guard: docs/benchmarks.md).
+    # 2026-12-16; 95.69 % on all 30 scans, 59.56 % without the guard:
+    # docs/history/benchmarks_2026-12.md).
     assert report["guard_kept_against_mos"] > 1.5 * report["removed_by_mos_only"]
     assert kept >= 0.87
