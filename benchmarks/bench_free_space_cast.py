@@ -2,7 +2,7 @@
 against today's, on the same caster state.
 
 Run: python benchmarks/bench_free_space_cast.py [DRIVE] [--repeat 3] [--out DIR]
-     (DRIVE: default /work/shared/data/kitti360_drive; any `staticmap build` input)
+     (DRIVE: default ../shared/data/kitti360_drive from the repository root; any `staticmap build` input)
 Builds DRIVE with ``--labeler none`` up to the free-space pass (KISS-ICP poses, as the build
 runs at d_p = 2), then casts every scan of every group in this one process, ``--repeat``
 times per form, alternately: the former form (``reference_add_scan`` below: seen keys sorted,
@@ -192,7 +192,9 @@ def table_times(integrator, plan, repeat: int) -> tuple[float, float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("drive", nargs="?", default="/work/shared/data/kitti360_drive")
+    parser.add_argument("drive", nargs="?",
+                        default=str(Path(__file__).resolve().parents[1].parent / "shared" / "data"
+                                    / "kitti360_drive"))
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--out", type=Path,
                         default=Path(tempfile.gettempdir()) / "bench_free_space_cast_out")

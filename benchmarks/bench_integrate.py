@@ -27,7 +27,7 @@ from pathlib import Path
 
 from _common import machine
 
-DATA = Path("/work/shared/data/kitti360_drive")
+DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "kitti360_drive"
 # the parts of ``add_scan`` timed: label -> (attribute, method names, the first one it has)
 PARTS = {"cap.keep": ("cap", ("keep",)), "index.insert": ("index", ("insert_numbered", "insert")),
          "guard.add_scan": ("guard", ("add_scan",)), "store.write": ("store", ("write",))}

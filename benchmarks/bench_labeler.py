@@ -25,7 +25,7 @@ from pathlib import Path
 
 from _common import machine, tree_environment
 
-DATA = Path("/work/shared/data/kitti360_drive")
+DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "kitti360_drive"
 ROOT = Path(__file__).resolve().parents[1]
 
 

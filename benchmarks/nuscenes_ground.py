@@ -9,7 +9,7 @@ or dropped) against the per-point nuScenes classes in ``lidarseg/``:
 - moving DA: moving classes (32-39) not kept, in % (the report's own DA beside it);
 - ego kept: ego-vehicle returns (31) kept in the static map.
 
-Usage: ``python benchmarks/nuscenes_ground.py --tree /work/main --out /tmp/before``; the table
+Usage: ``python benchmarks/nuscenes_ground.py --tree <checkout> --out /tmp/before``; the table
 goes to stdout (machine line first), each row also to ``OUT/rows.jsonl``.
 """
 
@@ -75,7 +75,8 @@ def build(tree: Path, scene: Path, out: Path, extra: list[str]) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tree", type=Path, default=Path(__file__).resolve().parents[1])
-    parser.add_argument("--data", type=Path, default=Path("/work/shared/data"))
+    parser.add_argument("--data", type=Path,
+                        default=Path(__file__).resolve().parents[1].parent / "shared" / "data")
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--scenes", nargs="+", default=list(SCENES))
     parser.add_argument("--modes", nargs="+", default=list(MODES), choices=list(MODES))

@@ -23,7 +23,7 @@ of its points: the scan has no labels; the scores mean nothing, their cost is a 
 drive's) and the build's stages after the decision run as the build runs them, each with its
 own peak row: the metrics (``score_streamed`` of every scan's ``scan_truth``, its spill files in
 the work folder), the PLY maps (``write_maps``) and the ``dynamicmap`` PCD, then the labels.
-Also runs on an older tree (``PYTHONPATH=/work/main``): a ``score_streamed`` without
+Also runs on an older tree (``PYTHONPATH=<older checkout>``): a ``score_streamed`` without
 ``work_dir`` is called without it.
 """
 

@@ -1,11 +1,13 @@
 import sys, time, logging
-sys.path.insert(0, "/work/wt26/examples")
+from pathlib import Path
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "examples"))
 import train_simulated as ts
 from staticmap.config import write_config
 from staticmap.datasets import write_semantic_kitti
 from staticmap.simulation import SimulationConfig, simulate, randomized_config
-from pathlib import Path
-root = Path("/work/runs26/sim")
+# Usage: python experiments/issue26/make_sim.py [OUT] (default: ../runs26/sim beside the repository)
+root = Path(sys.argv[1]) if len(sys.argv) > 1 else REPO.parent / "runs26" / "sim"
 specs = {n: (s, o) for n, s, o in ts.TRAIN_SEQUENCES + ts.EVAL_SEQUENCES}
 todo = [("eval_900", SimulationConfig(frames=100, seed=900, **specs["eval_900"][1])),
         ("eval_901", SimulationConfig(frames=100, seed=901, **specs["eval_901"][1])),
