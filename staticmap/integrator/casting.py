@@ -17,6 +17,7 @@ from __future__ import annotations
 import os
 import pickle
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
@@ -26,8 +27,8 @@ from staticmap.integrator.freespace import FreeSpace
 from staticmap.integrator.guard import PersistenceGuard
 from staticmap.integrator.pages import PagedArray
 from staticmap.integrator.store import read_rays
-from staticmap.integrator.tolerance import end_tolerance
 from staticmap.integrator.tiles import FreeSpacePlan
+from staticmap.integrator.tolerance import end_tolerance
 
 CHUNK_SCANS = 2  # scans per claim: small, so the two processes end close together
 
@@ -63,15 +64,36 @@ class SharedClaims(LocalClaims):
         return self._counter.value >= total
 
 
+class FreeSpaceHelper(Protocol):
+    """Another process that casts a share of the free-space chunks (the build's worker,
+    ``staticmap.pipeline.worker``): told the setup and the scans first, asked for its tallies
+    after this process has cast the chunks it claimed."""
+
+    def cast(
+        self, setup: Path, files: list[Path], held_out: list[bool], chunks: int
+    ) -> SharedClaims:
+        """Start casting; the claims this process shares with the helper."""
+
+    def cast_result(self) -> dict[str, np.ndarray] | None:
+        """The helper's tallies (None: it cast no chunk)."""
+
+
 class FreeSpaceCaster:
     """Casts the rays of saved scans (``ScanStore`` files, ``origins`` in the same order) into
     the tallies of one process, one group of tiles (``FreeSpacePlan``) at a time: a group's
     tallies go to a file of the plan's folder when the caster moves on to the next group,
     and ``finish`` (in the build's process) adds every process's files up."""
 
-    def __init__(self, config: IntegratorConfig, index: AreaIndex, guard: PersistenceGuard,
-                 origins: np.ndarray, plan: FreeSpacePlan, voxel_keys: PagedArray,
-                 ground: PagedArray | None = None):
+    def __init__(
+        self,
+        config: IntegratorConfig,
+        index: AreaIndex,
+        guard: PersistenceGuard,
+        origins: np.ndarray,
+        plan: FreeSpacePlan,
+        voxel_keys: PagedArray,
+        ground: PagedArray | None = None,
+    ):
         self.config, self.index, self.guard, self.plan = config, index, guard, plan
         self.voxel_keys = voxel_keys  # per voxel id: its key, in pages (a scan's few resident)
         self.ground = ground  # per voxel id: holds a ground point (None: no ground known)
@@ -83,15 +105,25 @@ class FreeSpaceCaster:
         self._tag = f"{os.getpid()}-{id(self):x}"  # tells this caster's files apart
 
     @staticmethod
-    def save_setup(path: Path, config: IntegratorConfig, index: AreaIndex,
-                   guard: PersistenceGuard, origins: np.ndarray, plan: FreeSpacePlan,
-                   voxel_keys: PagedArray, ground: PagedArray | None = None) -> Path:
+    def save_setup(
+        path: Path,
+        config: IntegratorConfig,
+        index: AreaIndex,
+        guard: PersistenceGuard,
+        origins: np.ndarray,
+        plan: FreeSpacePlan,
+        voxel_keys: PagedArray,
+        ground: PagedArray | None = None,
+    ) -> Path:
         """What another process needs to build the same caster (``from_setup``); the keys'
         pages are read from their folder (``voxel_keys.flush()`` first)."""
         plan.shared = True  # both processes' casters leave each group's table to the other
         with open(path, "wb") as handle:
-            pickle.dump((config, index, guard, origins, plan, voxel_keys, ground), handle,
-                        protocol=pickle.HIGHEST_PROTOCOL)
+            pickle.dump(
+                (config, index, guard, origins, plan, voxel_keys, ground),
+                handle,
+                protocol=pickle.HIGHEST_PROTOCOL,
+            )
         return path
 
     @classmethod
@@ -129,8 +161,11 @@ class FreeSpaceCaster:
 
     def _spill(self) -> None:
         if self.space is not None:
-            np.savez(self._file(self.group, self._tag), free=self.space.free_scans,
-                     held_out=self.space.held_out_scans)
+            np.savez(
+                self._file(self.group, self._tag),
+                free=self.space.free_scans,
+                held_out=self.space.held_out_scans,
+            )
         self.space = self.group = self._members = None
 
     def _file(self, group: int, tag: str, suffix: str = "npz") -> Path:
@@ -138,8 +173,9 @@ class FreeSpaceCaster:
         caster's), or the group's table (``tag`` "table")."""
         return self.plan.folder / f"free_space_group{group:05d}_{tag}.{suffix}"
 
-    def cast(self, files: list[Path], held_out: list[bool], claims: LocalClaims,
-             progress=None) -> int:
+    def cast(
+        self, files: list[Path], held_out: list[bool], claims: LocalClaims, progress=None
+    ) -> int:
         """Cast the scans of every chunk this process claims; returns the scans cast."""
         cast = 0
         while (chunk := claims.claim(len(self.plan.chunks))) is not None:
@@ -150,9 +186,13 @@ class FreeSpaceCaster:
                 origin = self.origins[position]
                 # The group's occupied voxels seen free: something was there, is not (this
                 # group's only: each guard cell is counted in one group).
-                seen = self.space.add_scan(origin, points, self.voxel_keys.gather(voxel),
-                                           held_out[position],
-                                           end_tolerance(points, origin, ground, self.config))
+                seen = self.space.add_scan(
+                    origin,
+                    points,
+                    self.voxel_keys.gather(voxel),
+                    held_out[position],
+                    end_tolerance(points, origin, ground, self.config),
+                )
                 if not held_out[position]:
                     self.guard.add_free(points, seen, self.config.voxel_size)
                 cast += 1
@@ -180,9 +220,13 @@ class FreeSpaceCaster:
             else:
                 keys, ids = self.plan.members(self.index, group)
                 table = self._file(group, "table", "pkl")  # its tracked keys, when written
-                space = FreeSpace(keys, self.config, cast=False, tracked=(
-                    FreeSpace.saved_tracked(table) if table.exists() else None),
-                    ground_keys=self._ground_keys(keys, ids))
+                space = FreeSpace(
+                    keys,
+                    self.config,
+                    cast=False,
+                    tracked=(FreeSpace.saved_tracked(table) if table.exists() else None),
+                    ground_keys=self._ground_keys(keys, ids),
+                )
             for path in sorted(self.plan.folder.glob(self._file(group, "*").name)):
                 with np.load(path) as other:
                     space.free_scans += other["free"]

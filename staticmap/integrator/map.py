@@ -10,7 +10,7 @@ import numpy as np
 
 from staticmap.integrator.areas import AreaIndex
 from staticmap.integrator.cap import VoxelCap
-from staticmap.integrator.casting import CHUNK_SCANS, FreeSpaceCaster, LocalClaims
+from staticmap.integrator.casting import CHUNK_SCANS, FreeSpaceCaster, FreeSpaceHelper, LocalClaims
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.flags import VoxelFlags
 from staticmap.integrator.guard import PersistenceGuard
@@ -25,9 +25,6 @@ logger = logging.getLogger(__name__)
 
 
 __all__ = ["MapResult", "StreamedMap", "VoxelMapIntegrator"]
-
-
-
 
 
 class VoxelMapIntegrator:
@@ -75,11 +72,18 @@ class VoxelMapIntegrator:
             self.decide_guard(everywhere=True)
         return self.flags.whole("guarded")
 
-    def add_scan(self, index: int, world_points: np.ndarray, origin: np.ndarray,
-                 log_odds: np.ndarray | None, intensity: np.ndarray | None = None,
-                 moving_gt: np.ndarray | None = None, timestamp: float | None = None,
-                 ground: np.ndarray | None = None, near_ground: np.ndarray | None = None
-                 ) -> None:
+    def add_scan(
+        self,
+        index: int,
+        world_points: np.ndarray,
+        origin: np.ndarray,
+        log_odds: np.ndarray | None,
+        intensity: np.ndarray | None = None,
+        moving_gt: np.ndarray | None = None,
+        timestamp: float | None = None,
+        ground: np.ndarray | None = None,
+        near_ground: np.ndarray | None = None,
+    ) -> None:
         """Insert one scan; ``timestamp`` (seconds) defaults to ``index`` scans at 10 Hz;
         ``ground``: which points are ground (the segmenter's; None: none), ``near_ground``:
         which are just above it (ground for MOS only).
@@ -106,8 +110,17 @@ class VoxelMapIntegrator:
             paged.advance()
         intensity = np.zeros(n, np.float32) if intensity is None else intensity
         moving_gt = np.zeros(n, bool) if moving_gt is None else moving_gt
-        self.store.write(index, np.asarray(world_points, np.float32), ids, origin, moving_gt,
-                         kept, intensity, ground, near_ground)
+        self.store.write(
+            index,
+            np.asarray(world_points, np.float32),
+            ids,
+            origin,
+            moving_gt,
+            kept,
+            intensity,
+            ground,
+            near_ground,
+        )
         self.stored_points += int(kept.sum())
         if log_odds is None:
             self._late.add(index)
@@ -125,8 +138,9 @@ class VoxelMapIntegrator:
         self._mark_mos(data["voxel"], log_odds)
         self.flags.drop("guarded")  # decided again, with this scan's flags
 
-    def _mark_mos(self, voxel: np.ndarray, log_odds: np.ndarray,
-                  ground: np.ndarray | None = None) -> None:
+    def _mark_mos(
+        self, voxel: np.ndarray, log_odds: np.ndarray, ground: np.ndarray | None = None
+    ) -> None:
         """Which voxels hold a point the labeler flags (the ones the guard is asked about)."""
         if self.config.use_mos:
             self.flags.mark_mos(voxel, self._flagged(log_odds, ground), len(self.index))
@@ -142,8 +156,9 @@ class VoxelMapIntegrator:
     def _check_labelled(self) -> None:
         """Every late scan has its log-odds."""
         if self._late:
-            raise RuntimeError(f"{len(self._late)} scans still wait for their log-odds "
-                               "(set_log_odds)")
+            raise RuntimeError(
+                f"{len(self._late)} scans still wait for their log-odds (set_log_odds)"
+            )
 
     def scan_data(self) -> Iterator[tuple[int, dict]]:
         """Per-scan data saved by ``add_scan``, one scan at a time: points, voxel, origin,
@@ -156,45 +171,59 @@ class VoxelMapIntegrator:
         every = self.config.holdout_every
         return every > 0 and position % every == every - 1
 
-    def integrate_free_space(self, progress=None, helper=None) -> None:
+    def integrate_free_space(self, progress=None, helper: FreeSpaceHelper | None = None) -> None:
         """Cast every scan's rays: the per-voxel 'seen free' flags (``flags``, ``void``).
 
         Held-out scans' rays go to a tally of their own (``held_out_void``), never to ``void``.
-        ``helper`` (a ``LabelerProcess``) casts a share of the scans in its own process, once
-        it has labelled every scan; the result is the same.
+        ``helper`` (another process, the build's worker) casts a share of the scans; the
+        result is the same.
         """
         held_out = [self.held_out(position) for position in range(len(self.scans))]
         self.held_out_count = int(sum(held_out))
         files = [self.store.scan_file(index) for index in self.scans]
         origins = np.array([self.store.origins[index] for index in self.scans]).reshape(-1, 3)
-        plan = FreeSpacePlan(self.config, self.index, self.guard, origins, self.work_dir,
-                             CHUNK_SCANS)
+        plan = FreeSpacePlan(
+            self.config, self.index, self.guard, origins, self.work_dir, CHUNK_SCANS
+        )
         if plan.count > 1:
-            logger.info("free space: %d groups of tiles, %d scan casts for %d scans",
-                        plan.count, sum(len(s) for s in plan.scans), len(self.scans))
+            logger.info(
+                "free space: %d groups of tiles, %d scan casts for %d scans",
+                plan.count,
+                sum(len(s) for s in plan.scans),
+                len(self.scans),
+            )
         claims = LocalClaims()
         self.flags.ground.resize(len(self.index))  # every voxel, ground or not
         for paged in (self.index, self.voxel_keys, self.guard, self.flags.ground):
             paged.flush()  # on disk: a group reads its areas, the helper everything
         if helper is not None:  # the task first: the helper builds its caster meanwhile
-            setup = FreeSpaceCaster.save_setup(self.work_dir / "free_space_setup.pkl",
-                                               self.config, self.index, self.guard, origins,
-                                               plan, self.voxel_keys, self.flags.ground)
+            setup = FreeSpaceCaster.save_setup(
+                self.work_dir / "free_space_setup.pkl",
+                self.config,
+                self.index,
+                self.guard,
+                origins,
+                plan,
+                self.voxel_keys,
+                self.flags.ground,
+            )
             claims = helper.cast(setup, files, held_out, len(plan.chunks))
-        caster = FreeSpaceCaster(self.config, self.index, self.guard, origins, plan,
-                                 self.voxel_keys, self.flags.ground)
+        caster = FreeSpaceCaster(
+            self.config, self.index, self.guard, origins, plan, self.voxel_keys, self.flags.ground
+        )
         caster.cast(files, held_out, claims, progress)
         if helper is not None:
-            if progress is not None:  # the rest is the labeler process's: it ends its labels first
-                progress.set_postfix_str("the rest: the labeler process", refresh=True)
+            if progress is not None:  # the rest is the helper's (the worker ends its labels first)
+                progress.set_postfix_str("the rest: the worker process", refresh=True)
             tallies = helper.cast_result()
             if tallies is not None:
                 caster.add(tallies)
                 if progress is not None:
                     progress.update(int(tallies["scans"]))
         self.flags.drop("held_out_void")
-        held_out_void = (self.flags.new("held_out_void", len(self.index))
-                         if self.held_out_count else None)
+        held_out_void = (
+            self.flags.new("held_out_void", len(self.index)) if self.held_out_count else None
+        )
         void = self.flags.new("void", len(self.index))
         caster.finish(void, held_out_void)
         self.flags.drop("guarded")  # decided when every scan's log-odds are in (``streamed``)
@@ -213,11 +242,15 @@ class VoxelMapIntegrator:
 
     def _void(self, voxel: np.ndarray) -> np.ndarray:
         """The void flag of these voxels where the removal uses free space, else False."""
-        return self.flags.of("void", voxel) if self.config.use_free_space else np.zeros(
-            len(voxel), bool)
+        return (
+            self.flags.of("void", voxel)
+            if self.config.use_free_space
+            else np.zeros(len(voxel), bool)
+        )
 
-    def _mos(self, log_odds: np.ndarray, voxel: np.ndarray,
-             ground: np.ndarray | None = None) -> np.ndarray:
+    def _mos(
+        self, log_odds: np.ndarray, voxel: np.ndarray, ground: np.ndarray | None = None
+    ) -> np.ndarray:
         """MOS evidence after the guard: moving by the labeler and not persistently hit."""
         if not self.config.use_mos:
             return np.zeros(len(voxel), bool)
@@ -246,12 +279,14 @@ class VoxelMapIntegrator:
             counts = self.flags.ground.to_array()
             counts = counts[counts > 0]
             self._ground_scans = 2 if len(counts) and np.median(counts) >= 2 else 1
-            logger.info("MOS ground margin: voxels with ground from %d scan(s) or more",
-                        self._ground_scans)
+            logger.info(
+                "MOS ground margin: voxels with ground from %d scan(s) or more", self._ground_scans
+            )
         return self._ground_scans
 
-    def moving_points(self, log_odds: np.ndarray, voxel: np.ndarray,
-                      ground: np.ndarray | None = None) -> np.ndarray:
+    def moving_points(
+        self, log_odds: np.ndarray, voxel: np.ndarray, ground: np.ndarray | None = None
+    ) -> np.ndarray:
         """The decision for points with these log-odds in these voxels (``ground``: which are
         ground points)."""
         return self._mos(log_odds, voxel, ground) | self._void(voxel)
@@ -265,8 +300,9 @@ class VoxelMapIntegrator:
         self._check_labelled()
         if "guarded" not in self.flags:
             self.decide_guard()  # decided once, before any chunk
-        return StreamedMap(self._map_chunks, len(self.index), self.held_out_count,
-                           raw_points=self.stored_points)
+        return StreamedMap(
+            self._map_chunks, len(self.index), self.held_out_count, raw_points=self.stored_points
+        )
 
     def _map_chunks(self) -> Iterator[MapResult]:
         """Per scan: the raw map's points of that scan (under the cap) and their decision."""
@@ -295,20 +331,36 @@ class VoxelMapIntegrator:
                 kept = slice(None)
             voxel, log_odds = data["voxel"], data["log_odds"]
             void, guarded = self._void(voxel), self._guarded(voxel)
-            mos = (self._flagged(log_odds, self._on_ground(data["mos_ground"], voxel))
-                   if self.config.use_mos else np.zeros(len(voxel), bool))
+            mos = (
+                self._flagged(log_odds, self._on_ground(data["mos_ground"], voxel))
+                if self.config.use_mos
+                else np.zeros(len(voxel), bool)
+            )
             moving = (mos & ~guarded) | void  # ``moving_points``
             held_out_void = self.flags.of("held_out_void", voxel) if held_out else None
             every = moving if every_point else None
             if every_point:
-                moving, void, guarded, mos, voxel = (a[kept] for a in (moving, void, guarded,
-                                                                       mos, voxel))
+                moving, void, guarded, mos, voxel = (
+                    a[kept] for a in (moving, void, guarded, mos, voxel)
+                )
                 held_out_void = None if held_out_void is None else held_out_void[kept]
-            yield index, MapResult(points=data["points"][kept], intensity=data["intensity"],
-                                   moving=moving, moving_gt=data["moving_gt"][kept], void=void,
-                                   voxels=len(self.index), mos=mos, guarded=guarded,
-                                   held_out_void=held_out_void,
-                                   held_out_scans=self.held_out_count, voxel=voxel), every
+            yield (
+                index,
+                MapResult(
+                    points=data["points"][kept],
+                    intensity=data["intensity"],
+                    moving=moving,
+                    moving_gt=data["moving_gt"][kept],
+                    void=void,
+                    voxels=len(self.index),
+                    mos=mos,
+                    guarded=guarded,
+                    held_out_void=held_out_void,
+                    held_out_scans=self.held_out_count,
+                    voxel=voxel,
+                ),
+                every,
+            )
 
     def scan_labels(self) -> Iterator[tuple[int, np.ndarray]]:
         """(scan index, moving flag of every point of the scan), for the per-scan .label files."""

@@ -1,4 +1,4 @@
-"""The labeler process's side of ``LabelerProcess``: label, then share the free-space pass
+"""The labeler process's side of ``BuildWorker``: label, then share the free-space pass
 and draw report.png while the build writes the other outputs.
 
 Messages to the build, on ``events``: ("ready", position) per labelled scan, ("labelled",
@@ -43,8 +43,9 @@ def next_message(channel):
                 raise SystemExit(0) from None
 
 
-def work(sequence, config: LabelerConfig, folder: Path, poses, events, claims,
-         draws: bool = False) -> None:
+def work(
+    sequence, config: LabelerConfig, folder: Path, poses, events, claims, draws: bool = False
+) -> None:
     """The worker: label the scans whose poses arrive, in order, into ``folder``; then cast
     the free-space chunks the build has not claimed yet, and draw (``draws``: the build will
     ask for a picture)."""
@@ -61,11 +62,19 @@ def work(sequence, config: LabelerConfig, folder: Path, poses, events, claims,
             done = _cast(folder, claims, *arguments) if kind == "cast" else _draw(*arguments)
             events.put((kind, done))
     except Exception as error:  # every failure goes back to the build, which raises it
-        events.put(("error", {"type": type(error).__name__, "message": str(error),
-                              "traceback": traceback.format_exc(),
-                              "path": getattr(error, "path", None),
-                              "problem": getattr(error, "problem", str(error)),
-                              "frame": getattr(error, "frame", None)}))
+        events.put(
+            (
+                "error",
+                {
+                    "type": type(error).__name__,
+                    "message": str(error),
+                    "traceback": traceback.format_exc(),
+                    "path": getattr(error, "path", None),
+                    "problem": getattr(error, "problem", str(error)),
+                    "frame": getattr(error, "frame", None),
+                },
+            )
+        )
     _leave(events)
 
 
@@ -88,8 +97,11 @@ def _seconds(stage: str, started: tuple[float, float, float], idle: float = 0.0)
     """A stage's seconds since ``started`` (``_clocks``) as the build reads them: wall less
     ``idle``, CPU, and its wall-clock span (both processes share that clock)."""
     start, cpu, clock = started
-    return {stage: time.perf_counter() - start - idle, f"{stage} cpu": time.process_time() - cpu,
-            f"{stage} span": (clock, time.time())}
+    return {
+        stage: time.perf_counter() - start - idle,
+        f"{stage} cpu": time.process_time() - cpu,
+        f"{stage} span": (clock, time.time()),
+    }
 
 
 def _label(sequence, config: LabelerConfig, folder: Path, poses, events) -> dict[str, float]:
@@ -117,8 +129,9 @@ def _label(sequence, config: LabelerConfig, folder: Path, poses, events) -> dict
     return _seconds("label", started, idle=waited[0])
 
 
-def _cast(folder: Path, counter, setup: str, files: list[str], held_out: list[bool],
-          chunks: int) -> dict:
+def _cast(
+    folder: Path, counter, setup: str, files: list[str], held_out: list[bool], chunks: int
+) -> dict:
     """The worker's share of the free-space pass: its tallies, saved in ``folder``."""
     from staticmap.integrator.casting import FreeSpaceCaster, SharedClaims
 

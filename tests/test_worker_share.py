@@ -5,26 +5,26 @@ import multiprocessing
 import numpy as np
 import pytest
 
-from staticmap.labelers import process_worker
+from staticmap.pipeline import worker_tasks
 
 
 def test_the_worker_skips_the_pass_when_too_few_chunks_are_left(tmp_path):
     chunks = 9
     counter = multiprocessing.get_context("spawn").Value("i", 0)
-    counter.value = chunks - process_worker.MIN_SHARED_CHUNKS + 1  # one chunk too few left
+    counter.value = chunks - worker_tasks.MIN_SHARED_CHUNKS + 1  # one chunk too few left
     # A missing setup: reading it (joining) would raise.
-    done = process_worker._cast(tmp_path, counter, str(tmp_path / "no_setup.pkl"), [], [], chunks)
+    done = worker_tasks._cast(tmp_path, counter, str(tmp_path / "no_setup.pkl"), [], [], chunks)
     with np.load(done["path"]) as tallies:
         assert not tallies.files  # no share: the build adds nothing
-    assert counter.value == chunks - process_worker.MIN_SHARED_CHUNKS + 1  # nothing claimed
+    assert counter.value == chunks - worker_tasks.MIN_SHARED_CHUNKS + 1  # nothing claimed
     assert done["seconds"]["free space, labeler process"] >= 0
 
 
 def test_the_worker_joins_while_enough_chunks_are_left(tmp_path):
     counter = multiprocessing.get_context("spawn").Value("i", 0)
-    counter.value = 9 - process_worker.MIN_SHARED_CHUNKS  # exactly enough left: it joins
+    counter.value = 9 - worker_tasks.MIN_SHARED_CHUNKS  # exactly enough left: it joins
     with pytest.raises(FileNotFoundError, match="no_setup.pkl"):  # it went to read the setup
-        process_worker._cast(tmp_path, counter, str(tmp_path / "no_setup.pkl"), [], [], 9)
+        worker_tasks._cast(tmp_path, counter, str(tmp_path / "no_setup.pkl"), [], [], 9)
 
 
 def test_the_worker_starts_with_one_blas_thread(monkeypatch):
@@ -32,7 +32,7 @@ def test_the_worker_starts_with_one_blas_thread(monkeypatch):
     own environment is as it was."""
     import os
 
-    from staticmap.labelers.process import BLAS_THREADS, _one_blas_thread
+    from staticmap.pipeline.worker import BLAS_THREADS, _one_blas_thread
 
     monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
     monkeypatch.delenv("MKL_NUM_THREADS", raising=False)

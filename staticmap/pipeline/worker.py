@@ -1,4 +1,5 @@
-"""A labeler in a process of its own, so that it labels while the build does everything else.
+"""The build's worker: a process of its own that labels while the build does everything else,
+then casts a share of the free space and draws report.png (``worker_tasks``: its side).
 
 On two cores the MOS network (one torch thread) runs beside odometry, integration and the
 free-space pass instead of after them. The build sends the MOS pose of each scan as soon as
@@ -26,7 +27,7 @@ import numpy as np
 
 from staticmap.errors import DataError
 from staticmap.labelers.config import LabelerConfig
-from staticmap.labelers.process_worker import work
+from staticmap.pipeline.worker_tasks import work
 
 logger = logging.getLogger(__name__)
 
@@ -37,20 +38,25 @@ class NotPicklable(RuntimeError):
     """The sequence cannot go to another process (a reader holding an open bag, say)."""
 
 
-def start_labeler_process(sequence, config: LabelerConfig, folder: str | Path,
-                          draws: bool = False) -> "LabelerProcess | None":
-    """A ``LabelerProcess``, or None (with a warning) where the sequence cannot be sent to one:
+def start_worker(
+    sequence, config: LabelerConfig, folder: str | Path, draws: bool = False
+) -> "BuildWorker | None":
+    """A ``BuildWorker``, or None (with a warning) where the sequence cannot be sent to one:
     the build then labels in its own process, as with ``pipeline.labeler_process`` false."""
     try:
-        return LabelerProcess(sequence, config, folder, draws)
+        return BuildWorker(sequence, config, folder, draws)
     except NotPicklable as error:
-        logger.warning("%s: the labeler runs in the build's process (the reader cannot be sent "
-                       "to another one: %s)", getattr(sequence, "path", "sequence"), error)
+        logger.warning(
+            "%s: the labeler runs in the build's process (the reader cannot be sent "
+            "to another one: %s)",
+            getattr(sequence, "path", "sequence"),
+            error,
+        )
         return None
 
 
 class LabelsLater:
-    """The labeler the build's own process sees while a ``LabelerProcess`` labels: no
+    """The labeler the build's own process sees while a ``BuildWorker`` labels: no
     log-odds yet (the integrator takes them later)."""
 
     needs_labels = False
@@ -80,11 +86,10 @@ def _one_blas_thread():
             os.environ.pop(name, None)
 
 
-class LabelerProcess:
+class BuildWorker:
     """``put(position, pose)`` for every scan, ``close()``, then ``results()`` in order."""
 
-    def __init__(self, sequence, config: LabelerConfig, folder: str | Path,
-                 draws: bool = False):
+    def __init__(self, sequence, config: LabelerConfig, folder: str | Path, draws: bool = False):
         """``draws``: a picture will be asked for (``draw``), so the worker readies matplotlib
         while it would otherwise wait for it."""
         self.folder = Path(folder)
@@ -100,9 +105,12 @@ class LabelerProcess:
         self._cast: str | None = None  # the file of the worker's free-space tallies
         self._drawing = 0  # pictures asked for and not yet written
         self.waited = 0.0  # seconds the build waited for the worker's free-space tallies
-        self._process = context.Process(target=work, name="staticmap-labeler", daemon=True,
-                                        args=(sequence, config, self.folder, self._poses,
-                                              self._events, self._claims, draws))
+        self._process = context.Process(
+            target=work,
+            name="staticmap-labeler",
+            daemon=True,
+            args=(sequence, config, self.folder, self._poses, self._events, self._claims, draws),
+        )
         try:  # spawn pickles the sequence here, before any process exists
             with _one_blas_thread():
                 self._process.start()
@@ -110,7 +118,7 @@ class LabelerProcess:
             self._close_queues()
             raise NotPicklable(f"{error}") from error
 
-    def __enter__(self) -> "LabelerProcess":
+    def __enter__(self) -> "BuildWorker":
         return self
 
     def __exit__(self, *exc) -> None:
@@ -157,8 +165,9 @@ class LabelerProcess:
             tallies = {name: data[name] for name in data.files}
         return tallies or None
 
-    def draw(self, draw: Callable[[list[dict], Path], Path], panels: list[dict],
-             path: Path) -> None:
+    def draw(
+        self, draw: Callable[[list[dict], Path], Path], panels: list[dict], path: Path
+    ) -> None:
         """Ask the worker to write the picture ``path`` with ``draw(panels, path)`` (a
         module-level function: it goes by name); ``finish`` waits for it. The worker takes
         tasks in order: after its free-space share."""
@@ -200,8 +209,10 @@ class LabelerProcess:
                 event = self._events.get(timeout=POLL_S) if block else self._events.get_nowait()
             except queue.Empty:
                 if block and not self._process.is_alive() and self._events.empty():
-                    raise RuntimeError(f"the labeler process died (exit code "
-                                       f"{self._process.exitcode}) before labelling every scan")
+                    raise RuntimeError(
+                        f"the labeler process died (exit code "
+                        f"{self._process.exitcode}) before labelling every scan"
+                    ) from None
                 if block:
                     continue
                 return
