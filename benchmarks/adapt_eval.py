@@ -31,10 +31,15 @@ def pseudo_label_scores(sequence, labels) -> dict:
     truth = np.concatenate([mos_classes(sequence[k].labels) for k in range(len(sequence))])
     guess = np.concatenate(labels.targets)
     out = {}
-    for name, guessed, true in (("moving", guess == 3, truth == 3),
-                                ("static", guess == 1, (truth == 1) | (truth == 2))):
+    for name, guessed, true in (
+        ("moving", guess == 3, truth == 3),
+        ("static", guess == 1, (truth == 1) | (truth == 2)),
+    ):
         hit = int((guessed & true).sum())
-        out[name] = (100.0 * hit / max(int(guessed.sum()), 1), 100.0 * hit / max(int(true.sum()), 1))
+        out[name] = (
+            100.0 * hit / max(int(guessed.sum()), 1),
+            100.0 * hit / max(int(true.sum()), 1),
+        )
     return out
 
 
@@ -63,19 +68,28 @@ def simulated_row(path: str, config, stride: int, work: Path) -> str:
     labels = pseudo_labels(sequence, sequence.poses, config=config.pseudo, progress=False)
     label_seconds = time.monotonic() - started
     scores = pseudo_label_scores(sequence, labels)
-    result = adapt_sequence(sequence, sequence.poses, sequence.poses, work / f"{Path(path).name}.pt",
-                            config, progress=False, labels=labels)
+    result = adapt_sequence(
+        sequence,
+        sequence.poses,
+        sequence.poses,
+        work / f"{Path(path).name}.pt",
+        config,
+        progress=False,
+        labels=labels,
+    )
     seconds = label_seconds + result.summary["seconds"]
     before = strided_iou(config.init, sequence, stride)
     after = strided_iou(result.weights, sequence, stride) if result.adopted else before
     tuned = _tuned_iou(result, sequence, stride, work) if not result.adopted else after
     check = result.summary.get("check_before") or {}, result.summary.get("check_after") or {}
-    return (f"| {Path(path).name} | {scores['moving'][0]:.2f} / {scores['moving'][1]:.2f} | "
-            f"{scores['static'][0]:.2f} / {scores['static'][1]:.2f} | "
-            f"{labels.counts['moving']:,} / {labels.counts['static']:,} / {labels.counts['ignored']:,} | "
-            f"{before:.2f} | {tuned:.2f} | {_score(check[0])} -> {_score(check[1])} | "
-            f"{'adapted' if result.adopted else 'default kept'} | {after:.2f} | "
-            f"{result.summary['steps']} | {seconds:.0f} |")
+    return (
+        f"| {Path(path).name} | {scores['moving'][0]:.2f} / {scores['moving'][1]:.2f} | "
+        f"{scores['static'][0]:.2f} / {scores['static'][1]:.2f} | "
+        f"{labels.counts['moving']:,} / {labels.counts['static']:,} / {labels.counts['ignored']:,} | "
+        f"{before:.2f} | {tuned:.2f} | {_score(check[0])} -> {_score(check[1])} | "
+        f"{'adapted' if result.adopted else 'default kept'} | {after:.2f} | "
+        f"{result.summary['steps']} | {seconds:.0f} |"
+    )
 
 
 def _tuned_iou(result, sequence, stride: int, work: Path) -> float:
@@ -97,52 +111,80 @@ def _score(check: dict) -> str:
 def real_rows(drive: Path, config, work: Path, poses_cache: Path) -> list[str]:
     from mambamos.checkpoint import load_model
     from staticmap.adapt.run import adapt_sequence
-    from staticmap.pipeline.config import BuildConfig
-    from staticmap.pipeline.build import build_static_map
     from staticmap.datasets import open_sequence
     from staticmap.integrator import IntegratorConfig
+    from staticmap.pipeline.build import build_static_map
+    from staticmap.pipeline.config import BuildConfig
 
     sequence = open_sequence(drive / "velodyne")
     poses = odometry_poses(sequence, poses_cache)
-    integrator = IntegratorConfig()
-    integrator = integrator.model_copy(update={"pose_error": integrator.estimated_pose_error})
-    result = adapt_sequence(sequence, poses, poses, work / "kitti360.pt", config, integrator, progress=False)
+    integrator = IntegratorConfig().for_pose_source("odometry")
+    result = adapt_sequence(
+        sequence, poses, poses, work / "kitti360.pt", config, integrator, progress=False
+    )
     scans = [sequence[i] for i in range(len(sequence))]
     rows = []
-    for name, weights in (("default", config.init), ("adapted" if result.adopted else "default kept",
-                                                     result.weights)):
-        shares = flagged_shares(load_model(weights), scans, poses, list(range(7, len(scans))))["window"]
-        built = BuildConfig.model_validate({"labeler": {"weights": str(weights)}, "output": {"picture": False}})
-        report = build_static_map(sequence, built, work / f"build_{name.replace(' ', '_')}", progress=False)
-        rows.append(f"| {drive.name} | {name} | {100 * np.mean(shares):.2f} | {100 * np.max(shares):.2f} | "
-                    f"{report['static_points']:,} of {report['raw_points']:,} "
-                    f"({100 * report['static_points'] / report['raw_points']:.2f} %) | "
-                    f"{result.summary['steps']} | {result.summary['seconds']:.0f} |")
-    rows.append(f"(check: {result.summary['reason']}; pseudo-labels {result.summary['pseudo_labels']})")
+    for name, weights in (
+        ("default", config.init),
+        ("adapted" if result.adopted else "default kept", result.weights),
+    ):
+        shares = flagged_shares(load_model(weights), scans, poses, list(range(7, len(scans))))[
+            "window"
+        ]
+        built = BuildConfig.model_validate(
+            {"labeler": {"weights": str(weights)}, "output": {"picture": False}}
+        )
+        report = build_static_map(
+            sequence, built, work / f"build_{name.replace(' ', '_')}", progress=False
+        )
+        rows.append(
+            f"| {drive.name} | {name} | {100 * np.mean(shares):.2f} | {100 * np.max(shares):.2f} | "
+            f"{report['static_points']:,} of {report['raw_points']:,} "
+            f"({100 * report['static_points'] / report['raw_points']:.2f} %) | "
+            f"{result.summary['steps']} | {result.summary['seconds']:.0f} |"
+        )
+    rows.append(
+        f"(check: {result.summary['reason']}; pseudo-labels {result.summary['pseudo_labels']})"
+    )
     return rows
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("sequences", nargs="*")
-    parser.add_argument("--steps", type=int, default=None, help="fine-tune steps (default: AdaptConfig's)")
-    parser.add_argument("--lr", type=float, default=None, help="peak learning rate (default: AdaptConfig's)")
+    parser.add_argument(
+        "--steps", type=int, default=None, help="fine-tune steps (default: AdaptConfig's)"
+    )
+    parser.add_argument(
+        "--lr", type=float, default=None, help="peak learning rate (default: AdaptConfig's)"
+    )
     parser.add_argument("--stride", type=int, default=2)
-    parser.add_argument("--drive", type=Path, default=DEFAULT_DRIVE, help="real drive (velodyne/*.bin)")
-    parser.add_argument("--poses-cache", type=Path, default=Path("/tmp/kitti360_drive_odometry.npy"))
+    parser.add_argument(
+        "--drive", type=Path, default=DEFAULT_DRIVE, help="real drive (velodyne/*.bin)"
+    )
+    parser.add_argument(
+        "--poses-cache", type=Path, default=Path("/tmp/kitti360_drive_odometry.npy")
+    )
     args = parser.parse_args()
     logging.basicConfig(level=logging.WARNING)
     from staticmap.adapt import AdaptConfig
 
     chosen = {"steps": args.steps, "lr": args.lr}
     config = AdaptConfig(**{key: value for key, value in chosen.items() if value is not None})
-    print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, load "
-          f"{os.getloadavg()[0]:.1f}; steps {config.steps}, lr {config.lr:g}, stride {args.stride}", flush=True)
+    print(
+        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, load "
+        f"{os.getloadavg()[0]:.1f}; steps {config.steps}, lr {config.lr:g}, stride {args.stride}",
+        flush=True,
+    )
     with tempfile.TemporaryDirectory(prefix="adapt-eval-") as folder:
         work = Path(folder)
         if args.sequences:
-            print("| sequence | moving P / R % | static P / R % | pseudo moving / static / ignored | "
-                  "IoU default | IoU tuned | held-out check | verdict | IoU after | steps | s |")
+            print(
+                "| sequence | moving P / R % | static P / R % | pseudo moving / static / ignored | "
+                "IoU default | IoU tuned | held-out check | verdict | IoU after | steps | s |"
+            )
             print("|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
         for path in args.sequences:
             print(simulated_row(path, config, args.stride, work), flush=True)

@@ -29,8 +29,12 @@ from _common import machine
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "kitti360_drive"
 # the parts of ``add_scan`` timed: label -> (attribute, method names, the first one it has)
-PARTS = {"cap.keep": ("cap", ("keep",)), "index.insert": ("index", ("insert_numbered", "insert")),
-         "guard.add_scan": ("guard", ("add_scan",)), "store.write": ("store", ("write",))}
+PARTS = {
+    "cap.keep": ("cap", ("keep",)),
+    "index.insert": ("index", ("insert_numbered", "insert")),
+    "guard.add_scan": ("guard", ("add_scan",)),
+    "store.write": ("store", ("write",)),
+}
 
 
 def _timed(owner, name: str, totals: dict, label: str) -> None:
@@ -52,17 +56,16 @@ def child(args: argparse.Namespace) -> None:
     import numpy as np
 
     import staticmap
-    from staticmap.pipeline import outputs
-    from staticmap.pipeline.config import BuildConfig
-    from staticmap.pipeline.report import report_panels
     from staticmap.datasets import open_sequence
     from staticmap.integrator import VoxelMapIntegrator
     from staticmap.io.kitti import read_kitti_poses
+    from staticmap.pipeline import outputs
+    from staticmap.pipeline.config import BuildConfig
+    from staticmap.pipeline.report import report_panels
 
     sequence = open_sequence(str(args.data))
     poses = read_kitti_poses(args.poses)
-    config = BuildConfig().integrator
-    config = config.model_copy(update={"pose_error": config.estimated_pose_error})
+    config = BuildConfig().integrator.for_pose_source("odometry")
     scans = [sequence[k] for k in range(len(sequence))]
     world = [scan.world_points(pose) for scan, pose in zip(scans, poses)]
     # log-odds drawn once (seeded): about 7 % of the points flagged, so MOS and the guard work
@@ -79,8 +82,15 @@ def child(args: argparse.Namespace) -> None:
                 _timed(owner, name, parts, label)
             start = time.process_time()
             for scan, points, log_odds in zip(scans, world, zeros):
-                integrator.add_scan(scan.index, points, poses[scan.index][:3, 3], log_odds,
-                                    scan.intensity, None, scan.timestamp)
+                integrator.add_scan(
+                    scan.index,
+                    points,
+                    poses[scan.index][:3, 3],
+                    log_odds,
+                    scan.intensity,
+                    None,
+                    scan.timestamp,
+                )
             parts["add_scan"] = time.process_time() - start
             if round_ == args.rounds - 1 or args.tail_every_round:
                 integrator.integrate_free_space()
@@ -92,7 +102,8 @@ def child(args: argparse.Namespace) -> None:
                 parts["tail: picture panels"] = time.process_time() - start
                 start = time.process_time()
                 if hasattr(integrator, "labelled_chunks"):  # the maps and labels in one pass
-                    def chunks():
+
+                    def chunks(integrator=integrator, out=out):
                         for index, chunk, moving in integrator.labelled_chunks():
                             outputs.write_scan_labels(out, index, outputs.scan_label_ids(moving))
                             yield chunk
@@ -113,8 +124,19 @@ def child(args: argparse.Namespace) -> None:
 
 def run_tree(tree: Path, args: argparse.Namespace, keep: Path | None) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", GLOG_minloglevel="2")
-    command = [sys.executable, __file__, "--child", "--rounds", str(args.rounds), "--data",
-               str(args.data), "--poses", str(args.poses), "--work", str(args.work)]
+    command = [
+        sys.executable,
+        __file__,
+        "--child",
+        "--rounds",
+        str(args.rounds),
+        "--data",
+        str(args.data),
+        "--poses",
+        str(args.poses),
+        "--work",
+        str(args.work),
+    ]
     if keep is not None:
         command += ["--keep", str(keep)]
     if args.tail_every_round:
@@ -124,8 +146,9 @@ def run_tree(tree: Path, args: argparse.Namespace, keep: Path | None) -> dict:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--baseline", type=Path, help="another source tree to time alongside")
     parser.add_argument("--baseline-title", default="baseline")
     parser.add_argument("--poses", type=Path, required=True, help="poses.txt of a build")
@@ -141,7 +164,8 @@ def main() -> None:
         child(args)
         return
     trees = ([(args.baseline_title, args.baseline)] if args.baseline else []) + [
-        ("this code", Path(__file__).resolve().parents[1])]
+        ("this code", Path(__file__).resolve().parents[1])
+    ]
     best: dict[str, dict[str, float]] = {title: {} for title, _ in trees}
     kept = Path(tempfile.mkdtemp(dir=args.work))
     for process in range(args.processes):
@@ -160,15 +184,21 @@ def main() -> None:
     print("| CPU s (min) | " + " | ".join(title for title, _ in trees) + " |")
     print("|---|" + "---:|" * len(trees))
     for key in keys:
-        print(f"| {key} | " + " | ".join(f"{best[t].get(key, float('nan')):.3f}"
-                                         for t, _ in trees) + " |")
+        print(
+            f"| {key} | "
+            + " | ".join(f"{best[t].get(key, float('nan')):.3f}" for t, _ in trees)
+            + " |"
+        )
     if len(trees) == 2:  # the tail's files of both trees, byte for byte
         files = sorted(p.relative_to(kept / "0") for p in (kept / "0").rglob("*") if p.is_file())
-        differ = [str(f) for f in files if (kept / "0" / f).read_bytes()
-                  != (kept / "1" / f).read_bytes()]
+        differ = [
+            str(f) for f in files if (kept / "0" / f).read_bytes() != (kept / "1" / f).read_bytes()
+        ]
         same = len(files) == sum(1 for p in (kept / "1").rglob("*") if p.is_file())
-        print(f"tail outputs ({len(files)} files: maps, labels): "
-              + ("identical" if same and not differ else f"DIFFER: {differ or 'file lists'}"))
+        print(
+            f"tail outputs ({len(files)} files: maps, labels): "
+            + ("identical" if same and not differ else f"DIFFER: {differ or 'file lists'}")
+        )
     shutil.rmtree(kept, ignore_errors=True)
 
 

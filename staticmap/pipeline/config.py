@@ -7,23 +7,27 @@ from typing import Literal
 from pydantic import BaseModel, Field
 
 from staticmap.adapt.config import BuildAdaptConfig
+from staticmap.integrator.config import IntegratorConfig
+from staticmap.labelers.config import LabelerConfig
 from staticmap.pipeline.crop import CropConfig
 from staticmap.pipeline.derived import DerivedConfig
 from staticmap.pipeline.ground import GroundConfig
-from staticmap.integrator.config import IntegratorConfig
-from staticmap.labelers.config import LabelerConfig
-from staticmap.poses.pipeline import PosesConfig as PosesChainConfig
+from staticmap.poses.pipeline import PosesConfig
 
 
-class PosesConfig(BaseModel):
+class PoseSourceConfig(BaseModel):
+    """The build's ``poses`` section: where the poses come from, and the settings of
+    ``staticmap poses`` (``PosesConfig``) when the build estimates them."""
+
     source: Literal["odometry", "smoothed", "ground-truth"] = Field(
         "smoothed",
         description="odometry (KISS-ICP), smoothed (pose graph with loop closures) or the "
         "sequence's ground-truth poses",
     )
-    chain: PosesChainConfig = Field(
-        default_factory=PosesChainConfig,
-        description="odometry, loop closure and pose graph settings (those of staticmap poses)")
+    chain: PosesConfig = Field(
+        default_factory=PosesConfig,
+        description="odometry, loop closure and pose graph settings (those of staticmap poses)",
+    )
 
 
 class OutputConfig(BaseModel):
@@ -38,31 +42,42 @@ class OutputConfig(BaseModel):
 
 class PipelineConfig(BaseModel):
     labeler_process: bool = Field(
-        True, description="run the MambaMOS labeler in a process of its own, beside odometry, "
+        True,
+        description="run the MambaMOS labeler in a process of its own, beside odometry, "
         "integration and the free-space pass (on 2 cores the build's wall time is then about "
         "the longer of the two, not their sum); false: everything in one process, one stage "
-        "after the other. The oracle and none labelers always run in the build's process")
+        "after the other. The oracle and none labelers always run in the build's process",
+    )
     share_free_space: bool = Field(
-        True, description="the labeler process casts part of the free-space pass once it has "
+        True,
+        description="the labeler process casts part of the free-space pass once it has "
         "labelled (both cores on the pass's end); it builds its own copy of the pass's tracked "
-        "voxels, so false saves that memory (on 60 simulated 64-beam scans the labeler process "
-        "peaked at 0.8 GB with its share, 0.4 GB labelling alone)")
+        "voxels, so false saves that memory (about half the worker's peak)",
+    )
 
 
 class BuildConfig(BaseModel):
     labeler: LabelerConfig = LabelerConfig()
     integrator: IntegratorConfig = IntegratorConfig()
-    poses: PosesConfig = PosesConfig()
+    poses: PoseSourceConfig = PoseSourceConfig()
     output: OutputConfig = OutputConfig()
-    adapt: BuildAdaptConfig = Field(default_factory=BuildAdaptConfig,
-                                    description="self-adaptation of the MambaMOS weights to the drive")
+    adapt: BuildAdaptConfig = Field(
+        default_factory=BuildAdaptConfig,
+        description="self-adaptation of the MambaMOS weights to the drive",
+    )
     pipeline: PipelineConfig = PipelineConfig()
     crop: CropConfig = Field(
-        default_factory=CropConfig, description="the sensor-frame crop before every stage: "
-        "too-near returns and the ego vehicle's own (build.crop)")
+        default_factory=CropConfig,
+        description="the sensor-frame crop before every stage: "
+        "too-near returns and the ego vehicle's own (build.crop)",
+    )
     ground: GroundConfig = Field(
-        default_factory=GroundConfig, description="ground points per scan (Patchwork++), which "
-        "free space and MOS treat with care (integrator.ground)")
+        default_factory=GroundConfig,
+        description="ground points per scan (Patchwork++), which "
+        "free space and MOS treat with care (integrator.ground)",
+    )
     derived: DerivedConfig = Field(
-        default_factory=DerivedConfig, description="free-space and guard settings derived "
-        "from the drive (beam spacing, travel between scans), written into config.yaml")
+        default_factory=DerivedConfig,
+        description="free-space and guard settings derived "
+        "from the drive (beam spacing, travel between scans), written into config.yaml",
+    )

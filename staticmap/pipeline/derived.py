@@ -43,19 +43,29 @@ MIN_STEP_DEG = 0.08  # elevation steps below this are one beam's jitter, not two
 class DerivedConfig(BaseModel):
     enabled: bool = Field(True, description="derive the settings below from the drive")
     range_share: float = Field(
-        0.0, ge=0.0, description="share of the beam spacing (radians) added to each ray's end "
+        0.0,
+        ge=0.0,
+        description="share of the beam spacing (radians) added to each ray's end "
         "tolerance per metre of range (0: the spacing is measured and reported, the "
-        "tolerance left alone: on nuScenes 0002, ground-truth poses, free space only, 0.5 gave "
-        "SA 99.76 instead of 99.74 and DA 67.8 instead of 68.9)")
+        "tolerance left alone: larger shares kept a little more static ground and removed "
+        "fewer ghosts on nuScenes)",
+    )
     guard_travel: float = Field(
-        4.0, gt=0.0, description="metres of sensor travel the guard's hits must span: the "
-        "defaults' 5 hits at 10 Hz and 10 m/s")
+        4.0,
+        gt=0.0,
+        description="metres of sensor travel the guard's hits must span: the "
+        "defaults' 5 hits at 10 Hz and 10 m/s",
+    )
     samples: int = Field(5, ge=1, description="scans whose beam spacing is measured")
     min_ground_spread: float = Field(
-        0.015, ge=0.0, description="metres: below this spread of the ground's height between "
-        "consecutive scans the ground protection is off (margin and band 0); 0 keeps it on")
-    ground_pairs: int = Field(8, ge=1, description="pairs of consecutive scans whose ground "
-                              "heights are compared")
+        0.015,
+        ge=0.0,
+        description="metres: below this spread of the ground's height between "
+        "consecutive scans the ground protection is off (margin and band 0); 0 keeps it on",
+    )
+    ground_pairs: int = Field(
+        8, ge=1, description="pairs of consecutive scans whose ground heights are compared"
+    )
 
 
 def beam_spacing(points: np.ndarray) -> float | None:
@@ -109,8 +119,7 @@ def ground_spread(sequence, poses: np.ndarray, ground, pairs: int) -> float | No
     return float(1.4826 * np.median(np.abs(differences - np.median(differences))))
 
 
-def drive_facts(sequence, poses: np.ndarray, samples: int, ground=None, pairs: int = 8
-                ) -> dict:
+def drive_facts(sequence, poses: np.ndarray, samples: int, ground=None, pairs: int = 8) -> dict:
     """Beam spacing (deg), scan period (s), travel between scans (m) and, with a ground
     segmenter, the ground's spread between scans (m) of the drive."""
     picks = np.unique(np.linspace(0, len(sequence) - 1, min(len(sequence), samples)).astype(int))
@@ -120,14 +129,17 @@ def drive_facts(sequence, poses: np.ndarray, samples: int, ground=None, pairs: i
     times = [sequence[int(k)].timestamp for k in (0, len(sequence) - 1)]
     period = (times[1] - times[0]) / max(len(sequence) - 1, 1)
     spread = None if ground is None else ground_spread(sequence, poses, ground, pairs)
-    return {"beam_spacing_deg": round(float(np.median(spacings)), 3) if spacings else None,
-            "scan_period_s": round(period, 4) if period > 0 else None,
-            "travel_per_scan_m": round(float(np.median(steps)), 3) if len(steps) else None,
-            "ground_spread_m": None if spread is None else round(spread, 4)}
+    return {
+        "beam_spacing_deg": round(float(np.median(spacings)), 3) if spacings else None,
+        "scan_period_s": round(period, 4) if period > 0 else None,
+        "travel_per_scan_m": round(float(np.median(steps)), 3) if len(steps) else None,
+        "ground_spread_m": None if spread is None else round(spread, 4),
+    }
 
 
-def derived_integrator(config: IntegratorConfig, facts: dict, derived: DerivedConfig,
-                       given: set[str]) -> IntegratorConfig:
+def derived_integrator(
+    config: IntegratorConfig, facts: dict, derived: DerivedConfig, given: set[str]
+) -> IntegratorConfig:
     """``config`` with the settings the drive's ``facts`` decide; ``given``: dotted names the
     user set (kept as they are)."""
     if not derived.enabled:
@@ -135,8 +147,9 @@ def derived_integrator(config: IntegratorConfig, facts: dict, derived: DerivedCo
     ground, guard = config.ground, config.guard
     spacing = facts.get("beam_spacing_deg")
     if spacing and derived.range_share and "ground.range_growth" not in given:
-        ground = ground.model_copy(update={
-            "range_growth": round(derived.range_share * np.radians(spacing), 5)})
+        ground = ground.model_copy(
+            update={"range_growth": round(derived.range_share * np.radians(spacing), 5)}
+        )
     spread = facts.get("ground_spread_m")
     if spread is not None and spread < derived.min_ground_spread:
         for name in ("margin", "band"):
@@ -151,9 +164,16 @@ def derived_integrator(config: IntegratorConfig, facts: dict, derived: DerivedCo
             update["min_span"] = round(min(guard.min_span, (scans - 1) * period), 3)
         guard = guard.model_copy(update=update)
     result = config.model_copy(update={"ground": ground, "guard": guard})
-    logger.info("derived: %s -> guard %d hits over %.2f s, ground margin %.2f m, band %.2f m, "
-                "range growth %.4f", facts, result.guard.min_hit_scans, result.guard.min_span,
-                result.ground.margin, result.ground.band, result.ground.range_growth)
+    logger.info(
+        "derived: %s -> guard %d hits over %.2f s, ground margin %.2f m, band %.2f m, "
+        "range growth %.4f",
+        facts,
+        result.guard.min_hit_scans,
+        result.guard.min_span,
+        result.ground.margin,
+        result.ground.band,
+        result.ground.range_growth,
+    )
     return result
 
 

@@ -6,8 +6,8 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from staticmap.pipeline.config import PosesConfig
 from staticmap.errors import DataError
+from staticmap.pipeline.config import PoseSourceConfig
 from staticmap.scan import Scan, check_poses
 
 
@@ -34,7 +34,9 @@ class FrameRange:
         self.sequence, self.frames = sequence, frames
         self.format, self.path = sequence.format, sequence.path
         poses = getattr(sequence, "poses", None)
-        self.poses = None if poses is None else np.asarray(poses)[frames.start:frames.stop:frames.step]
+        self.poses = (
+            None if poses is None else np.asarray(poses)[frames.start : frames.stop : frames.step]
+        )
 
     def __len__(self) -> int:
         return len(self.frames)
@@ -51,9 +53,13 @@ class FrameRange:
         return bool(self.sequence.has_labels)
 
 
-def resolve_poses(sequence, config: PosesConfig, progress: bool = True,
-                  on_pose: Callable[[int, np.ndarray], None] | None = None,
-                  registration: dict | None = None) -> tuple[np.ndarray, np.ndarray, str]:
+def resolve_poses(
+    sequence,
+    config: PoseSourceConfig,
+    progress: bool = True,
+    on_pose: Callable[[int, np.ndarray], None] | None = None,
+    registration: dict | None = None,
+) -> tuple[np.ndarray, np.ndarray, str]:
     """The (N, 4, 4) poses of the map, those of the MOS windows, and the name of their source.
 
     The MOS windows use the odometry poses (locally consistent, as the network was trained);
@@ -63,11 +69,14 @@ def resolve_poses(sequence, config: PosesConfig, progress: bool = True,
     """
     if config.source == "ground-truth":
         if sequence.poses is None:
-            raise DataError(sequence.path, "the sequence has no ground-truth poses; "
-                            "use poses.source: smoothed or odometry")
+            raise DataError(
+                sequence.path,
+                "the sequence has no ground-truth poses; use poses.source: smoothed or odometry",
+            )
         # Whatever the reader: a NaN or non-rotation pose stops here, not in poses.txt.
-        ground_truth = check_poses(sequence.path, sequence.poses,
-                                   getattr(getattr(sequence, "frames", None), "start", 0))
+        ground_truth = check_poses(
+            sequence.path, sequence.poses, getattr(getattr(sequence, "frames", None), "start", 0)
+        )
         for position, pose in enumerate(ground_truth if on_pose is not None else ()):
             on_pose(position, pose)
         return ground_truth, ground_truth, "ground-truth"
