@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from staticmap.errors import DataError
+from staticmap.pipeline.files import FILES
 
 
 @dataclass
@@ -35,9 +36,9 @@ def find_build(out: str | Path) -> Path:
     out = Path(out)
     if not out.is_dir():
         raise DataError(out, "not a folder: pass the --out folder of a build")
-    if not (out / "raw_map.ply").is_file() and (out / "map" / "raw_map.ply").is_file():
+    if not (out / FILES["raw map"]).is_file() and (out / "map" / FILES["raw map"]).is_file():
         return out / "map"
-    for name in ("raw_map.ply", "static_map.ply"):
+    for name in (FILES["raw map"], FILES["static map"]):
         if not (out / name).is_file():
             raise DataError(out, f"no {name} here: pass the --out folder of a build")
     return out
@@ -48,8 +49,8 @@ def load_map_view(out: str | Path) -> MapView:
     from staticmap.io.kitti import read_kitti_poses
 
     out = find_build(out)
-    raw, static = _read_xyz(out / "raw_map.ply"), _read_xyz(out / "static_map.ply")
-    poses_file = out / "poses.txt"
+    raw, static = _read_xyz(out / FILES["raw map"]), _read_xyz(out / FILES["static map"])
+    poses_file = out / FILES["poses"]
     path = read_kitti_poses(poses_file)[:, :3, 3] if poses_file.is_file() else np.zeros((0, 3))
     return MapView(raw, removed_points(raw, static), path)
 
@@ -79,8 +80,11 @@ def removed_points(raw: np.ndarray, static: np.ndarray) -> np.ndarray:
         distinct, counts = np.unique(static_keys, axis=0, return_counts=True)
         where = _find_rows(ordered[starts], distinct)
         if (where < 0).any():
-            raise DataError(None, f"{int((where < 0).sum()):,} static map points are not in the "
-                            "raw map: the two maps are of different builds")
+            raise DataError(
+                None,
+                f"{int((where < 0).sum()):,} static map points are not in the "
+                "raw map: the two maps are of different builds",
+            )
         kept[where] = counts
     removed = np.empty(len(raw), bool)
     removed[order] = rank >= kept[group]

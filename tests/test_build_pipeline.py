@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 from mambamos_tiny import write_tiny_sequence
 
-from staticmap.pipeline.config import BuildConfig
-from staticmap.pipeline.build import build_static_map
 from staticmap.datasets import open_sequence
 from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
 from staticmap.io.ply import read_ply
+from staticmap.pipeline.build import build_static_map
+from staticmap.pipeline.config import BuildConfig
 
 
 @pytest.fixture(scope="module")
@@ -36,10 +36,14 @@ def tiny(tmp_path_factory):
 
 
 def _config(weights, process: bool, stride: int = 2) -> BuildConfig:
-    return BuildConfig.model_validate({
-        "labeler": {"weights": str(weights), "window": 3, "stride": stride},
-        "poses": {"source": "ground-truth"}, "output": {"picture": False},
-        "pipeline": {"labeler_process": process}})
+    return BuildConfig.model_validate(
+        {
+            "labeler": {"weights": str(weights), "window": 3, "stride": stride},
+            "poses": {"source": "ground-truth"},
+            "output": {"picture": False},
+            "pipeline": {"labeler_process": process},
+        }
+    )
 
 
 def _outputs(out):
@@ -50,10 +54,12 @@ def _outputs(out):
 
 def test_labeler_process_gives_the_labels_and_map_of_the_one_process_build(tiny, tmp_path):
     sequence, weights = tiny
-    serial = build_static_map(open_sequence(sequence), _config(weights, False), tmp_path / "a",
-                              progress=False)
-    piped = build_static_map(open_sequence(sequence), _config(weights, True), tmp_path / "b",
-                             progress=False)
+    serial = build_static_map(
+        open_sequence(sequence), _config(weights, False), tmp_path / "a", progress=False
+    )
+    piped = build_static_map(
+        open_sequence(sequence), _config(weights, True), tmp_path / "b", progress=False
+    )
     assert piped["labeler_process"] and not serial["labeler_process"]
     (static_a, labels_a), (static_b, labels_b) = _outputs(tmp_path / "a"), _outputs(tmp_path / "b")
     assert len(labels_a) == 7 and labels_a == labels_b
@@ -79,8 +85,9 @@ def test_an_error_in_the_labeler_process_is_raised_by_the_build(tiny, tmp_path):
     broken = tmp_path / "broken.pt"
     broken.write_bytes(b"not a checkpoint")
     with pytest.raises(DataError, match="broken.pt"):
-        build_static_map(open_sequence(sequence), _config(broken, True), tmp_path / "out",
-                         progress=False)
+        build_static_map(
+            open_sequence(sequence), _config(broken, True), tmp_path / "out", progress=False
+        )
     assert not (tmp_path / "out").exists()
     assert not multiprocessing.active_children()
 
@@ -93,8 +100,9 @@ def test_ctrl_c_in_a_stage_stops_the_labeler_process(tiny, tmp_path, monkeypatch
 
     monkeypatch.setattr(VoxelMapIntegrator, "integrate_free_space", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        build_static_map(open_sequence(sequence), _config(weights, True), tmp_path / "out",
-                         progress=False)
+        build_static_map(
+            open_sequence(sequence), _config(weights, True), tmp_path / "out", progress=False
+        )
     assert not (tmp_path / "out").exists()
     assert not multiprocessing.active_children()
 
@@ -118,8 +126,12 @@ class _Unpicklable:
 
 def test_a_reader_that_cannot_go_to_another_process_labels_in_the_build(tiny, tmp_path, caplog):
     sequence, weights = tiny
-    report = build_static_map(_Unpicklable(open_sequence(sequence)), _config(weights, True),
-                              tmp_path / "out", progress=False)
+    report = build_static_map(
+        _Unpicklable(open_sequence(sequence)),
+        _config(weights, True),
+        tmp_path / "out",
+        progress=False,
+    )
     assert report["labeler_process"] is False and report["frames"] == 7
     assert "the labeler runs in the build's process" in caplog.text
 
@@ -141,18 +153,35 @@ def test_a_killed_build_leaves_no_labeler_process_behind(tiny, tmp_path):
     marker = tmp_path / "paused"
     root = Path(__file__).resolve().parents[1]
     build = subprocess.Popen(
-        [sys.executable, "-c", "from staticmap.cli import main; main()", "build", str(sequence),
-         "--out", str(tmp_path / "out"), "--weights", str(weights), "--poses", "ground-truth",
-         "--config", str(tmp_path / "config.yaml")], cwd=root,
+        [
+            sys.executable,
+            "-c",
+            "from staticmap.cli import main; main()",
+            "build",
+            str(sequence),
+            "--out",
+            str(tmp_path / "out"),
+            "--weights",
+            str(weights),
+            "--poses",
+            "ground-truth",
+            "--config",
+            str(tmp_path / "config.yaml"),
+        ],
+        cwd=root,
         env={**os.environ, "PYTHONPATH": str(root), PAUSE_ENV: f"free space:{marker}"},
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         deadline = time.monotonic() + 120
         while not marker.exists():
             assert build.poll() is None and time.monotonic() < deadline
             time.sleep(0.05)
-        children = [int(pid) for pid in
-                    Path(f"/proc/{build.pid}/task/{build.pid}/children").read_text().split()]
+        children = [
+            int(pid)
+            for pid in Path(f"/proc/{build.pid}/task/{build.pid}/children").read_text().split()
+        ]
         assert children  # the labeler process (and multiprocessing's resource tracker)
         os.kill(build.pid, signal.SIGKILL)
         build.wait(30)
@@ -170,11 +199,14 @@ def test_the_labeler_process_draws_the_picture_of_the_one_process_build(tiny, tm
     for name, process in (("a", False), ("b", True)):
         config = _config(weights, process).model_copy(deep=True)
         config.output.picture = True
-        reports[name] = build_static_map(open_sequence(sequence), config, tmp_path / name,
-                                         progress=False)
+        reports[name] = build_static_map(
+            open_sequence(sequence), config, tmp_path / name, progress=False
+        )
     assert "picture, labeler process" in reports["b"]["seconds"]
     assert "picture, labeler process" not in reports["a"]["seconds"]
-    assert (tmp_path / "a" / "report.png").read_bytes() == (tmp_path / "b" / "report.png").read_bytes()
+    assert (tmp_path / "a" / "report.png").read_bytes() == (
+        tmp_path / "b" / "report.png"
+    ).read_bytes()
     # No temporary file left: the only hidden file is the marker of a complete run.
     assert [p.name for p in (tmp_path / "b").rglob(".*")] == [".staticmap-run.json"]
     assert not multiprocessing.active_children()
@@ -183,12 +215,12 @@ def test_the_labeler_process_draws_the_picture_of_the_one_process_build(tiny, tm
 def test_an_error_drawing_in_the_labeler_process_is_raised(tiny, tmp_path):
     from staticmap.pipeline.inputs import FrameRange
     from staticmap.pipeline.picture import plot_raster_panels
-    from staticmap.labelers.process import LabelerProcess
+    from staticmap.pipeline.worker import BuildWorker
 
     sequence, weights = tiny
     view = FrameRange(open_sequence(sequence), range(7))
     config = _config(weights, True).labeler
-    with LabelerProcess(view, config, tmp_path / "labels") as process:
+    with BuildWorker(view, config, tmp_path / "labels") as process:
         for position in range(len(view)):
             process.put(position, view.poses[position])
         process.close()
@@ -200,18 +232,18 @@ def test_an_error_drawing_in_the_labeler_process_is_raised(tiny, tmp_path):
     assert not multiprocessing.active_children()
 
 
-def test_kiss_icp_leaves_the_labeler_process_its_core():
-    from staticmap.pipeline.config import PosesConfig
-    from staticmap.pipeline.build import _poses_beside
+def test_kiss_icp_leaves_the_worker_its_core():
+    from staticmap.pipeline.config import BuildConfig
+    from staticmap.pipeline.effective import before_poses
 
     cores = len(os.sched_getaffinity(0))
-    beside = _poses_beside(PosesConfig(), process=object())
+    beside = before_poses(BuildConfig(), with_worker=True).poses
     assert beside.chain.odometry.max_num_threads == max(1, cores - 1)
-    assert PosesConfig().chain.odometry.max_num_threads == 0  # the default is left as it was
-    alone = _poses_beside(PosesConfig(), process=None)
+    assert BuildConfig().poses.chain.odometry.max_num_threads == 0  # the default is left as it was
+    alone = before_poses(BuildConfig(), with_worker=False).poses
     assert alone.chain.odometry.max_num_threads == 0  # one process: every core
-    chosen = PosesConfig.model_validate({"chain": {"odometry": {"max_num_threads": 3}}})
-    assert _poses_beside(chosen, process=object()).chain.odometry.max_num_threads == 3
+    chosen = BuildConfig.model_validate({"poses": {"chain": {"odometry": {"max_num_threads": 3}}}})
+    assert before_poses(chosen, with_worker=True).poses.chain.odometry.max_num_threads == 3
 
 
 def test_ctrl_c_while_the_labeler_process_draws_stops_it(tiny, tmp_path, monkeypatch):
@@ -250,11 +282,11 @@ def test_the_labeler_process_ends_by_itself_once_its_last_message_is_sent(tiny, 
     """The worker leaves without the interpreter's teardown (os._exit) only after its
     messages are flushed: every label and its seconds arrive, and it exits with 0."""
     from staticmap.pipeline.inputs import FrameRange
-    from staticmap.labelers.process import LabelerProcess
+    from staticmap.pipeline.worker import BuildWorker
 
     sequence, weights = tiny
     view = FrameRange(open_sequence(sequence), range(7))
-    with LabelerProcess(view, _config(weights, True).labeler, tmp_path / "labels") as process:
+    with BuildWorker(view, _config(weights, True).labeler, tmp_path / "labels") as process:
         for position in range(len(view)):
             process.put(position, view.poses[position])
         process.close()

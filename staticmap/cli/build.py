@@ -9,7 +9,7 @@ from typing import Optional
 import typer
 
 from staticmap.cli.app import app
-
+from staticmap.pipeline.files import FILES
 
 BUILD_HELP = (
     "Build a clean static map of a LiDAR sequence: poses (KISS-ICP, the pose graph), moving "
@@ -23,55 +23,85 @@ BUILD_HELP = (
 
 @app.command(help=BUILD_HELP)
 def build(
-    sequence: Path = typer.Argument(..., help="Sequence folder (SemanticKITTI, KITTI raw, scan "
-                                    "folder, DynamicMap), ROS bag, MCAP or Ouster capture."),
-    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output folder, created "
-                                       "(default: SEQUENCE_staticmap beside the sequence)."),
-    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an earlier run in "
-                                   "--out (only a folder this tool wrote)."),
-    labeler: Optional[str] = typer.Option(None, help="mambamos (default), oracle (ground "
-                                          "truth) or none."),
+    sequence: Path = typer.Argument(
+        ...,
+        help="Sequence folder (SemanticKITTI, KITTI raw, scan "
+        "folder, DynamicMap), ROS bag, MCAP or Ouster capture.",
+    ),
+    out: Optional[Path] = typer.Option(
+        None,
+        "--out",
+        "-o",
+        help="Output folder, created (default: SEQUENCE_staticmap beside the sequence).",
+    ),
+    overwrite: bool = typer.Option(
+        False,
+        "--overwrite",
+        help="Replace an earlier run in --out (only a folder this tool wrote).",
+    ),
+    labeler: Optional[str] = typer.Option(
+        None, help="mambamos (default), oracle (ground truth) or none."
+    ),
     weights: Optional[Path] = typer.Option(None, help="MambaMOS weights (default: shipped)."),
-    mos_stride: Optional[int] = typer.Option(None, "--mos-stride", min=1, help="Predict every "
-                                             "k-th MambaMOS window (1: every one)."),
-    device: Optional[str] = typer.Option(None, help="MambaMOS's torch device: cpu (default), "
-                                         "cuda, cuda:N or auto."),
-    config: Optional[Path] = typer.Option(None, "--config", "-c", help="YAML with BuildConfig "
-                                          "sections."),
+    mos_stride: Optional[int] = typer.Option(
+        None, "--mos-stride", min=1, help="Predict every k-th MambaMOS window (1: every one)."
+    ),
+    device: Optional[str] = typer.Option(
+        None, help="MambaMOS's torch device: cpu (default), cuda, cuda:N or auto."
+    ),
+    config: Optional[Path] = typer.Option(
+        None, "--config", "-c", help="YAML with BuildConfig sections."
+    ),
     frames: Optional[str] = typer.Option(None, help="Frame range A:B (B excluded)."),
-    poses: Optional[str] = typer.Option(None, help="smoothed (default), odometry or "
-                                        "ground-truth."),
+    poses: Optional[str] = typer.Option(None, help="smoothed (default), odometry or ground-truth."),
     format: Optional[str] = typer.Option(None, "--format", help="ply (default) or dynamicmap."),
-    dataset_sequence: Optional[str] = typer.Option(None, "--sequence", "-s",
-                                                   help="Sequence id under a dataset root."),
-    topic: Optional[str] = typer.Option(None, "--topic", "-t",
-                                        help="Point-cloud topic of a ROS bag with several."),
-    ego: Optional[str] = typer.Option(None, "--ego", help="The ego vehicle's own returns: auto "
-                                      "(default: the roof box and the returns that stay in "
-                                      "place in the sensor frame), box or off (crop.ego)."),
-    adapt: bool = typer.Option(False, "--adapt", help="Fine-tune MambaMOS on this drive first "
-                               "(minutes; see mambamos adapt)."),
+    dataset_sequence: Optional[str] = typer.Option(
+        None, "--sequence", "-s", help="Sequence id under a dataset root."
+    ),
+    topic: Optional[str] = typer.Option(
+        None, "--topic", "-t", help="Point-cloud topic of a ROS bag with several."
+    ),
+    ego: Optional[str] = typer.Option(
+        None,
+        "--ego",
+        help="The ego vehicle's own returns: auto "
+        "(default: the roof box and the returns that stay in "
+        "place in the sensor frame), box or off (crop.ego).",
+    ),
+    adapt: bool = typer.Option(
+        False,
+        "--adapt",
+        help="Fine-tune MambaMOS on this drive first (minutes; see mambamos adapt).",
+    ),
 ) -> None:
-    from staticmap.pipeline.config import BuildConfig
-    from staticmap.pipeline.build import build_static_map
     from staticmap.config import load_config
     from staticmap.datasets import open_sequence
     from staticmap.errors import DataError
     from staticmap.labelers.preflight import check_labeler
     from staticmap.output_folder import check_output
+    from staticmap.pipeline.build import build_static_map
+    from staticmap.pipeline.config import BuildConfig
 
     # Before any work (the build takes the lock when it starts): output, config, weights, device.
     out = out if out is not None else default_out(sequence)
     check_output(out, overwrite, inputs=[sequence, config, weights])
-    overrides = {"labeler": {"name": labeler, "weights": str(weights) if weights else None,
-                             "stride": mos_stride, "device": device},
-                 "poses": {"source": poses}, "output": {"format": format},
-                 "crop": {"ego": ego},
-                 "adapt": {"enabled": True if adapt else None}}
+    overrides = {
+        "labeler": {
+            "name": labeler,
+            "weights": str(weights) if weights else None,
+            "stride": mos_stride,
+            "device": device,
+        },
+        "poses": {"source": poses},
+        "output": {"format": format},
+        "crop": {"ego": ego},
+        "adapt": {"enabled": True if adapt else None},
+    }
     settings = load_config(BuildConfig, config, **overrides)
     if weights is not None and settings.labeler.name != "mambamos":
-        raise DataError(weights, f"--weights is for the mambamos labeler, not "
-                        f"{settings.labeler.name!r}")
+        raise DataError(
+            weights, f"--weights is for the mambamos labeler, not {settings.labeler.name!r}"
+        )
     check_labeler(settings.labeler)
     data = open_sequence(sequence, dataset_sequence, topic=topic)
     # The run is written beside OUT and moved into place when complete.
@@ -92,9 +122,9 @@ def default_out(sequence: Path) -> Path:
 
 def echo_summary(report: dict, out: Path) -> None:
     """A build's closing lines; with ``-v`` first the whole table with the stage timings."""
+    from staticmap.logs import verbose
     from staticmap.pipeline.report import format_table
     from staticmap.pipeline.summary import build_summary
-    from staticmap.logs import verbose
 
     if verbose():
         typer.echo(format_table({f"{report['labeler']} labeler": report}))
@@ -106,30 +136,36 @@ def echo_summary(report: dict, out: Path) -> None:
 def compare(
     raw: Path = typer.Argument(..., help="The raw (uncleaned) map, PLY or PCD."),
     clean: Path = typer.Argument(..., help="The clean map, PLY or PCD."),
-    gt: Optional[Path] = typer.Option(None, "--gt", help="Sequence for ghost counts (labels or rays)."),
+    gt: Optional[Path] = typer.Option(
+        None, "--gt", help="Sequence for ghost counts (labels or rays)."
+    ),
     poses_file: Optional[Path] = typer.Option(
-        None, "--poses", help="KITTI poses of the maps' frame (default: poses.txt beside CLEAN, "
-        "else the sequence's own poses)."),
+        None,
+        "--poses",
+        help="KITTI poses of the maps' frame (default: poses.txt beside CLEAN, "
+        "else the sequence's own poses).",
+    ),
     frames: Optional[str] = typer.Option(
-        None, help="Frames of SEQ the maps hold (default: from report.json beside CLEAN)."),
+        None, help="Frames of SEQ the maps hold (default: from report.json beside CLEAN)."
+    ),
 ) -> None:
     """Print the ghost table of two maps (by ground-truth labels, or by free-space conflicts).
 
     Example: [bold]staticmap compare map/raw_map.ply map/static_map.ply --gt data/sim[/bold]
     """
-    from staticmap.pipeline.inputs import FrameRange, parse_frames
-    from staticmap.pipeline.report import format_table
     from staticmap.compare import compare_maps
     from staticmap.datasets import open_sequence
     from staticmap.errors import DataError
     from staticmap.integrator import IntegratorConfig
     from staticmap.integrator.result import EVIDENCE_ROWS
     from staticmap.io.kitti import read_kitti_poses
+    from staticmap.pipeline.inputs import FrameRange, parse_frames
+    from staticmap.pipeline.report import format_table
     from staticmap.progress import working
 
     _check_same_run(raw, clean)
     maps = {"raw": _read_points(raw), "clean": _read_points(clean)}
-    report_file = clean.parent / "report.json"
+    report_file = clean.parent / FILES["report"]
     built = _read_report(report_file) if report_file.exists() else {}
     sequence = poses = None
     if gt is not None:
@@ -138,8 +174,8 @@ def compare(
             start, stop = built["frame_range"]
             frames = f"{start}:{stop}"
         sequence = FrameRange(data, parse_frames(frames, len(data)))
-        if poses_file is None and (clean.parent / "poses.txt").exists():
-            poses_file = clean.parent / "poses.txt"
+        if poses_file is None and (clean.parent / FILES["poses"]).exists():
+            poses_file = clean.parent / FILES["poses"]
         poses = read_kitti_poses(poses_file) if poses_file else sequence.poses
         if poses is None or len(poses) != len(sequence):
             raise DataError(poses_file or gt, f"need {len(sequence)} poses for the frames compared")
@@ -148,8 +184,14 @@ def compare(
     # The build's own free-space settings, and its held-out scans (not circular).
     integrator = IntegratorConfig(pose_error=built.get("free_space_pose_error", 1))
     with working("scoring the maps by the labels", sequence is not None and sequence.has_labels):
-        reports = compare_maps(maps, sequence, poses, integrator, progress=True,
-                               held_out_every=built.get("held_out_every", 0))
+        reports = compare_maps(
+            maps,
+            sequence,
+            poses,
+            integrator,
+            progress=True,
+            held_out_every=built.get("held_out_every", 0),
+        )
     for key in EVIDENCE_ROWS:  # what removed the clean map's points, from its build report
         if key in built:
             reports["clean"][key] = built[key]
@@ -161,11 +203,15 @@ def compare(
             report["ghosts_after"] = report["ghosts"]
     typer.echo(format_table(reports))
     if "DA" in reports["raw"]:
-        typer.echo("raw: nothing removed, so its DA (moving points removed) is near 0 and its "
-                   "AA = sqrt(SA x DA) with it: the scale's zero, for the clean column to beat")
+        typer.echo(
+            "raw: nothing removed, so its DA (moving points removed) is near 0 and its "
+            "AA = sqrt(SA x DA) with it: the scale's zero, for the clean column to beat"
+        )
     if gt is None:
-        typer.echo("ghost points: pass --gt SEQ (labels give SA/DA; without labels its rays "
-                   "give free-space conflicts)")
+        typer.echo(
+            "ghost points: pass --gt SEQ (labels give SA/DA; without labels its rays "
+            "give free-space conflicts)"
+        )
 
 
 def _check_same_run(raw: Path, clean: Path) -> None:
@@ -174,7 +220,7 @@ def _check_same_run(raw: Path, clean: Path) -> None:
     from staticmap.errors import DataError
 
     ids = {path: _run_id(path) for path in (raw, clean)}
-    report_file = clean.parent / "report.json"
+    report_file = clean.parent / FILES["report"]
     if report_file.exists() and ids[clean] is not None:
         try:
             ids[report_file] = _read_report(report_file).get("run_id")
@@ -183,8 +229,11 @@ def _check_same_run(raw: Path, clean: Path) -> None:
     known = {path: run for path, run in ids.items() if run is not None}
     if len(set(known.values())) > 1:
         runs = ", ".join(f"{path.name}: {run[:8]}" for path, run in known.items())
-        raise DataError(clean, f"these files come from different builds ({runs}); compare "
-                        "the raw and static maps of one build")
+        raise DataError(
+            clean,
+            f"these files come from different builds ({runs}); compare "
+            "the raw and static maps of one build",
+        )
 
 
 def _in_map_frame(poses, clean: Path):
@@ -232,8 +281,8 @@ def _read_points(path: Path):
 
 def _read_report(path: Path) -> dict:
     """A report.json beside a map, read within bounds; a damaged one is a one-line error."""
-    from staticmap.errors import DataError
     from mambamos.files.reading import read_text
+    from staticmap.errors import DataError
 
     try:
         report = json.loads(read_text(path, "report"))

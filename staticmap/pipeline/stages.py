@@ -52,6 +52,26 @@ class StageTimer(dict):
         ordered = sorted(self.spans.items(), key=lambda item: item[1][0])
         return {stage: [round(first, 2), round(last, 2)] for stage, (first, last) in ordered}
 
+    def merge_worker(self, seconds: dict[str, float] | None, waited: float) -> None:
+        """The worker's stages into the build's, once, at the end (``seconds``: the worker's
+        own, None without a worker; ``waited``: the build's wait for its free-space tallies).
+
+        The build's "label" is reading and labelling: the reads go to "read". With a worker,
+        the free-space wait was the worker still labelling ("label wait"), and the worker's
+        own label, free-space and picture stages replace the build's pulling past it."""
+        self["label"] = self.get("label", 0.0) - self.get("read", 0.0)
+        if seconds is None:
+            return
+        if "free space" in self:
+            self["free space"] -= waited
+            self["label wait"] = self.get("label wait", 0.0) + waited
+        self.spans.pop("label", None)
+        for stage in ("label", "free space, labeler process", "picture, labeler process"):
+            if stage in seconds:
+                self[stage], self.cpu[stage] = seconds[stage], seconds[f"{stage} cpu"]
+                name = stage if stage.endswith("labeler process") else f"{stage}, labeler process"
+                self.span(name, *seconds[f"{stage} span"])
+
 
 def _pause_if_asked(stage: str) -> None:
     asked, _, marker = os.environ.get(PAUSE_ENV, "").partition(":")

@@ -11,20 +11,28 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from staticmap.pipeline.files import listed
+
 
 def build_summary(report: dict, out: str | Path) -> list[str]:
     """The closing lines of ``staticmap build`` and ``staticmap demo`` for ``report``."""
     raw, static, removed = report["raw_points"], report["static_points"], report["removed_points"]
-    lines = [f"static map: {static:,} of the raw map's {raw:,} points kept, {removed:,} removed "
-             f"({_share(removed, raw)})"]
+    lines = [
+        f"static map: {static:,} of the raw map's {raw:,} points kept, {removed:,} removed "
+        f"({_share(removed, raw)})"
+    ]
     if removed:
-        lines.append(f"  removed by MOS and free space {report.get('removed_by_both', 0):,}, "
-                     f"MOS only {report.get('removed_by_mos_only', 0):,}, free space only "
-                     f"{report.get('removed_by_free_space_only', 0):,}")
+        lines.append(
+            f"  removed by MOS and free space {report.get('removed_by_both', 0):,}, "
+            f"MOS only {report.get('removed_by_mos_only', 0):,}, free space only "
+            f"{report.get('removed_by_free_space_only', 0):,}"
+        )
     inputs = report.get("input_points")
     if inputs:
-        lines.append(f"  the raw map is the {report['frames']:,} scans' {inputs:,} points "
-                     f"thinned in the voxel map ({_share(raw, inputs)} of them)")
+        lines.append(
+            f"  the raw map is the {report['frames']:,} scans' {inputs:,} points "
+            f"thinned in the voxel map ({_share(raw, inputs)} of them)"
+        )
     lines.extend(_ghost_lines(report))
     lines.extend(_output_lines(report, Path(out)))
     return lines
@@ -35,26 +43,32 @@ def _ghost_lines(report: dict) -> list[str]:
     truth = report.get("ground_truth")
     if truth is not None:
         scored = report.get("labelled_frames") or report["frames"]
-        return [f"ghosts (the input scans' moving points, by the labels of {scored:,} scans): "
-                f"{truth['dynamic_points']:,}, {truth['ghosts_after']:,} of them left in the "
-                "static map",
-                f"  SA {report['SA']:.2f} % of the static points kept, DA {report['DA']:.2f} % "
-                f"of the moving ones removed, AA {report['AA']:.2f} %"]
+        return [
+            f"ghosts (the input scans' moving points, by the labels of {scored:,} scans): "
+            f"{truth['dynamic_points']:,}, {truth['ghosts_after']:,} of them left in the "
+            "static map",
+            f"  SA {report['SA']:.2f} % of the static points kept, DA {report['DA']:.2f} % "
+            f"of the moving ones removed, AA {report['AA']:.2f} %",
+        ]
     before, after = report.get("held_out_ghosts_before"), report.get("held_out_ghosts_after")
     if before is None:
         return ["no labels and no held-out scan: no ghost estimate (integrator.holdout_every)"]
-    return [f"no labels: checked by {report['held_out_scans']:,} held-out scans, whose rays "
-            "removed nothing:",
-            f"  they see through {before:,} raw map points and {after:,} of the kept ones "
-            "(a lower bound on the ghosts left, not a count)"]
+    return [
+        f"no labels: checked by {report['held_out_scans']:,} held-out scans, whose rays "
+        "removed nothing:",
+        f"  they see through {before:,} raw map points and {after:,} of the kept ones "
+        "(a lower bound on the ghosts left, not a count)",
+    ]
 
 
 def _output_lines(report: dict, out: Path) -> list[str]:
-    lines = [f"wrote {out}/: static_map.ply, raw_map.ply, report.png, report.json (all figures "
-             "and timings), poses.txt, labels/"]
+    files = listed("static map", "raw map", "picture", "report")
+    lines = [f"wrote {out}/: {files} (all figures and timings), {listed('poses', 'labels')}"]
     if 0 < report.get("labelled_frames", 0) < report["frames"]:
-        lines.append(f"  ghosts scored on the {report['labelled_frames']} of {report['frames']} "
-                     "frames that have labels")
+        lines.append(
+            f"  ghosts scored on the {report['labelled_frames']} of {report['frames']} "
+            "frames that have labels"
+        )
     lines.append(f"look at it: staticmap view {out}   (or --save view.png without a display)")
     return lines
 
