@@ -36,15 +36,15 @@ def child(args: argparse.Namespace) -> None:
 
     torch.set_num_threads(1)
     import mambamos
+    from mambamos.checkpoint import load_model
     from mambamos.inference.predict import predict_window
     from mambamos.weights import DEFAULT_WEIGHTS
     from staticmap.datasets import open_sequence
-    from staticmap.labelers.mambamos import load_network
     from staticmap.poses.pipeline import PosesConfig, estimate_poses
 
     sequence = open_sequence(str(args.data))
     poses = estimate_poses(sequence, PosesConfig(detect_loops=False), progress=False).odometry.poses
-    model = load_network(DEFAULT_WEIGHTS)
+    model = load_model(DEFAULT_WEIGHTS)
     windows = []
     for last in args.windows:
         frames = [max(last - i, 0) for i in range(8)]
@@ -67,8 +67,16 @@ def child(args: argparse.Namespace) -> None:
             for name, seconds in window_parts(model, scans, window_poses).items():
                 parts[name].append(seconds)
     points = sum(len(scan.points) for scan in windows[0][0])
-    print(json.dumps({"tree": str(Path(mambamos.__file__).parents[1]), "times": times,
-                      "parts": parts, "points": points}))
+    print(
+        json.dumps(
+            {
+                "tree": str(Path(mambamos.__file__).parents[1]),
+                "times": times,
+                "parts": parts,
+                "points": points,
+            }
+        )
+    )
 
 
 def window_parts(model, scans, poses) -> dict[str, float]:
@@ -82,9 +90,14 @@ def window_parts(model, scans, poses) -> dict[str, float]:
     points = scans_to_current_frame(scans, poses)
     seconds["transforms"] = time.process_time() - start
     start = time.process_time()
-    point, _ = window_to_point(points, [scan.intensity for scan in scans], grid_size=model.config.grid_size,
-                               num_scans=model.config.num_scans, generator=torch.Generator().manual_seed(0),
-                               mode="random")
+    point, _ = window_to_point(
+        points,
+        [scan.intensity for scan in scans],
+        grid_size=model.config.grid_size,
+        num_scans=model.config.num_scans,
+        generator=torch.Generator().manual_seed(0),
+        mode="random",
+    )
     seconds["window_to_point"] = time.process_time() - start
     start = time.process_time()
     with torch.inference_mode():
@@ -95,8 +108,17 @@ def window_parts(model, scans, poses) -> dict[str, float]:
 
 def run_tree(tree: Path, args: argparse.Namespace) -> dict | None:
     env = tree_environment(tree, args.blas_threads)
-    command = [sys.executable, __file__, "--child", "--repeat", str(args.repeat), "--data", str(args.data),
-               "--windows", *map(str, args.windows)] + (["--profile"] if args.profile else [])
+    command = [
+        sys.executable,
+        __file__,
+        "--child",
+        "--repeat",
+        str(args.repeat),
+        "--data",
+        str(args.data),
+        "--windows",
+        *map(str, args.windows),
+    ] + (["--profile"] if args.profile else [])
     done = subprocess.run(command, env=env, capture_output=True, text=True, check=True)
     if args.profile:
         print(done.stdout)
@@ -105,15 +127,30 @@ def run_tree(tree: Path, args: argparse.Namespace) -> dict | None:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--baseline", type=Path, help="another source tree to time alongside this one")
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--baseline", type=Path, help="another source tree to time alongside this one"
+    )
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--rounds", type=int, default=2, help="alternations of baseline and this tree")
-    parser.add_argument("--windows", type=int, nargs="+", default=[15, 23],
-                        help="last frame of each timed window (frames last-7..last)")
+    parser.add_argument(
+        "--rounds", type=int, default=2, help="alternations of baseline and this tree"
+    )
+    parser.add_argument(
+        "--windows",
+        type=int,
+        nargs="+",
+        default=[15, 23],
+        help="last frame of each timed window (frames last-7..last)",
+    )
     parser.add_argument("--data", type=Path, default=DATA)
-    parser.add_argument("--blas-threads", type=int, default=1,
-                        help="OMP_NUM_THREADS of the children (0: unset, OpenBLAS's default)")
+    parser.add_argument(
+        "--blas-threads",
+        type=int,
+        default=1,
+        help="OMP_NUM_THREADS of the children (0: unset, OpenBLAS's default)",
+    )
     parser.add_argument("--profile", action="store_true")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -139,15 +176,21 @@ def main() -> None:
     print(f"# {machine()}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     print(f"# python benchmarks/bench_window.py {' '.join(sys.argv[1:])}")
     threads = args.blas_threads or "unset"
-    print(f"# windows ending at frames {args.windows} of {args.data} ({points} points in the first), "
-          f"1 torch thread, OMP_NUM_THREADS {threads}")
-    print(f"{'tree':<12} {'part':<16} {'runs':>5} {'min CPU s':>10} {'median CPU s':>13} {'max CPU s':>10}")
+    print(
+        f"# windows ending at frames {args.windows} of {args.data} ({points} points in the first), "
+        f"1 torch thread, OMP_NUM_THREADS {threads}"
+    )
+    print(
+        f"{'tree':<12} {'part':<16} {'runs':>5} {'min CPU s':>10} {'median CPU s':>13} {'max CPU s':>10}"
+    )
     for name, times in results.items():
         rows = [("predict_window", times)] + list(parts[name].items())
         for part, values in rows:
             values = sorted(values)
-            print(f"{name:<12} {part:<16} {len(values):>5} {values[0]:>10.3f} "
-                  f"{values[len(values) // 2]:>13.3f} {values[-1]:>10.3f}")
+            print(
+                f"{name:<12} {part:<16} {len(values):>5} {values[0]:>10.3f} "
+                f"{values[len(values) // 2]:>13.3f} {values[-1]:>10.3f}"
+            )
 
 
 if __name__ == "__main__":

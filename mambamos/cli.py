@@ -18,7 +18,9 @@ app = typer.Typer(
 
 
 @app.callback()
-def main_callback(verbose: bool = typer.Option(False, "--verbose", "-v", help="Debug logging.")) -> None:
+def main_callback(
+    verbose: bool = typer.Option(False, "--verbose", "-v", help="Debug logging."),
+) -> None:
     from staticmap.logs import setup_logging
 
     setup_logging(logging.DEBUG if verbose else logging.INFO)
@@ -32,7 +34,9 @@ def main() -> None:
 
 
 @app.command()
-def summary(preset_name: str = typer.Option("paper", "--preset", help="Model preset: paper or cpu.")) -> None:
+def summary(
+    preset_name: str = typer.Option("paper", "--preset", help="Model preset: paper or cpu."),
+) -> None:
     """Print the layer table and the parameter count of a preset."""
     from mambamos.model import MambaMOS
     from mambamos.presets import PRESETS, preset
@@ -40,12 +44,16 @@ def summary(preset_name: str = typer.Option("paper", "--preset", help="Model pre
 
     if preset_name not in PRESETS:
         raise typer.BadParameter(f"unknown preset {preset_name!r}; choose one of {sorted(PRESETS)}")
-    typer.echo(summary_text(MambaMOS(preset(preset_name)), title=f"MambaMOS preset '{preset_name}'"))
+    typer.echo(
+        summary_text(MambaMOS(preset(preset_name)), title=f"MambaMOS preset '{preset_name}'")
+    )
 
 
 @app.command()
-def convert(official: str = typer.Argument(..., help="Official model_best.pth (Pointcept wrapping)."),
-            out: str = typer.Argument(..., help="Where to write the converted checkpoint.")) -> None:
+def convert(
+    official: str = typer.Argument(..., help="Official model_best.pth (Pointcept wrapping)."),
+    out: str = typer.Argument(..., help="Where to write the converted checkpoint."),
+) -> None:
     """Convert an official MambaMOS checkpoint to this package's format (CPU-loadable)."""
     from mambamos.checkpoint import convert_official
     from mambamos.summary import count_parameters
@@ -56,22 +64,38 @@ def convert(official: str = typer.Argument(..., help="Official model_best.pth (P
 
 @app.command()
 def train(
-    data: list[str] = typer.Option(..., "--data", "-d", help="SemanticKITTI-layout sequence folder (repeat for more)."),
+    data: list[str] = typer.Option(
+        ..., "--data", "-d", help="SemanticKITTI-layout sequence folder (repeat for more)."
+    ),
     preset_name: str = typer.Option("cpu", "--preset", help="Model preset: cpu or paper."),
-    out: str = typer.Option(..., "--out", "-o", help="Run folder: last.pt, log.jsonl, settings.json."),
-    epochs: float = typer.Option(50.0, help="Epochs (may be fractional); the OneCycle schedule spans them."),
+    out: str = typer.Option(
+        ..., "--out", "-o", help="Run folder: last.pt, log.jsonl, settings.json."
+    ),
+    epochs: float = typer.Option(
+        50.0, help="Epochs (may be fractional); the OneCycle schedule spans them."
+    ),
     batch_size: int = typer.Option(1, help="Windows per step and process."),
-    lr: float = typer.Option(None, help="Base learning rate (default: 8e-5 x global batch for paper, 2e-3 for cpu)."),
-    max_voxels: int = typer.Option(None, help="Sphere-crop every window to at most this many voxels."),
-    max_steps: int = typer.Option(None, help="Stop after this many steps (checkpoint kept, resumable)."),
+    lr: float = typer.Option(
+        None, help="Base learning rate (default: 8e-5 x global batch for paper, 2e-3 for cpu)."
+    ),
+    max_voxels: int = typer.Option(
+        None, help="Sphere-crop every window to at most this many voxels."
+    ),
+    max_steps: int = typer.Option(
+        None, help="Stop after this many steps (checkpoint kept, resumable)."
+    ),
     threads: int = typer.Option(None, help="torch CPU threads per process."),
     cache_scans: bool = typer.Option(False, help="Keep every scan read in memory."),
     resume: bool = typer.Option(True, help="Resume from OUT/last.pt when it exists."),
-    init: str = typer.Option(None, help="Start from these weights (file or shipped name), fresh schedule."),
+    init: str = typer.Option(
+        None, help="Start from these weights (file or shipped name), fresh schedule."
+    ),
     motion_augment: bool = typer.Option(
-        False, help="Window transforms that remove appearance shortcuts (frozen/single windows, object "
+        False,
+        help="Window transforms that remove appearance shortcuts (frozen/single windows, object "
         "freeze, motion injection, porous and occluded regions, pose noise, sweep distortion); the "
-        "default weights' recipe (docs/model_card.md)."),
+        "default weights' recipe (docs/model_card.md).",
+    ),
 ) -> None:
     """Train MambaMOS (single process, or every rank under torchrun).
 
@@ -86,20 +110,39 @@ def train(
 
     if preset_name not in PRESETS:
         raise typer.BadParameter(f"unknown preset {preset_name!r}; choose one of {sorted(PRESETS)}")
-    last = run_training(TrainSettings(data=paths, out=out, preset=preset_name, epochs=epochs, batch_size=batch_size,
-                                      lr=lr, max_voxels=max_voxels, max_steps=max_steps, threads=threads,
-                                      cache_scans=cache_scans, resume=resume, init=init,
-                                      window_augment={} if motion_augment else None))
+    last = run_training(
+        TrainSettings(
+            data=paths,
+            out=out,
+            preset=preset_name,
+            epochs=epochs,
+            batch_size=batch_size,
+            lr=lr,
+            max_voxels=max_voxels,
+            max_steps=max_steps,
+            threads=threads,
+            cache_scans=cache_scans,
+            resume=resume,
+            init=init,
+            window_augment={} if motion_augment else None,
+        )
+    )
     typer.echo(f"checkpoint: {last}")
 
 
 @app.command("eval")
 def evaluate(
-    weights: str = typer.Option(DEFAULT_WEIGHTS, "--weights", "-w", help="Checkpoint file or shipped name (default)."),
-    data: list[str] = typer.Option(..., "--data", "-d", help="Labelled sequence folder (repeat for more)."),
+    weights: str = typer.Option(
+        DEFAULT_WEIGHTS, "--weights", "-w", help="Checkpoint file or shipped name (default)."
+    ),
+    data: list[str] = typer.Option(
+        ..., "--data", "-d", help="Labelled sequence folder (repeat for more)."
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print the scores as JSON."),
     max_frames: int = typer.Option(None, help="Score only the first N frames of each sequence."),
-    threads: int = typer.Option(1, help="torch CPU threads (more were 10-20x slower on a busy 2-core machine)."),
+    threads: int = typer.Option(
+        1, help="torch CPU threads (more were 10-20x slower on a busy 2-core machine)."
+    ),
 ) -> None:
     """Moving IoU (official protocol, current scans) and the IoU/recall/precision by distance."""
     import json
@@ -114,9 +157,13 @@ def evaluate(
     model = load_model(weights)
     results = {}
     for path in data:
-        results[path] = evaluate_sequence(model, open_sequence(path), progress=not as_json, max_frames=max_frames)
+        results[path] = evaluate_sequence(
+            model, open_sequence(path), progress=not as_json, max_frames=max_frames
+        )
     if as_json:
-        typer.echo(json.dumps({"weights": weights, "sequences": results}, indent=2, allow_nan=False))
+        typer.echo(
+            json.dumps({"weights": weights, "sequences": results}, indent=2, allow_nan=False)
+        )
         return
     for path, result in results.items():
         typer.echo(format_result(result, title=f"{path} (weights {weights})"))
@@ -124,16 +171,31 @@ def evaluate(
 
 @app.command()
 def predict(
-    sequence: str = typer.Argument(..., help="Sequence folder, bag or capture (any layout staticmap reads)."),
-    out: str = typer.Option(..., "--out", "-o", help="Writes OUT/predictions/*.label and OUT/probabilities/*.npy."),
-    weights: str = typer.Option(DEFAULT_WEIGHTS, "--weights", "-w", help="Checkpoint file or shipped name (default)."),
-    threads: int = typer.Option(1, help="torch CPU threads (more were 10-20x slower on a busy 2-core machine)."),
-    poses: str = typer.Option(None, "--poses", help="KITTI poses file (sensor to world, one row per scan); "
-                              "default: the sequence's poses, else estimated with KISS-ICP as staticmap build does."),
-    topic: str = typer.Option(None, "--topic", "-t", help="PointCloud2 topic of a ROS bag (when it has several)."),
+    sequence: str = typer.Argument(
+        ..., help="Sequence folder, bag or capture (any layout staticmap reads)."
+    ),
+    out: str = typer.Option(
+        ..., "--out", "-o", help="Writes OUT/predictions/*.label and OUT/probabilities/*.npy."
+    ),
+    weights: str = typer.Option(
+        DEFAULT_WEIGHTS, "--weights", "-w", help="Checkpoint file or shipped name (default)."
+    ),
+    threads: int = typer.Option(
+        1, help="torch CPU threads (more were 10-20x slower on a busy 2-core machine)."
+    ),
+    poses: str = typer.Option(
+        None,
+        "--poses",
+        help="KITTI poses file (sensor to world, one row per scan); "
+        "default: the sequence's poses, else estimated with KISS-ICP as staticmap build does.",
+    ),
+    topic: str = typer.Option(
+        None, "--topic", "-t", help="PointCloud2 topic of a ROS bag (when it has several)."
+    ),
     overwrite: bool = typer.Option(False, help="Replace OUT when it holds an earlier run."),
 ) -> None:
     """Per-scan moving predictions: .label files (9 static, 251 moving) and moving probabilities."""
+    from mambamos.frontend import write_predictions_folder
     from mambamos.weights import check_weights
     from staticmap.datasets import open_sequence
     from staticmap.datasets.base import check_count
@@ -144,21 +206,13 @@ def predict(
     check_output(out, overwrite, inputs=inputs)
     _set_threads(threads)
     data = open_sequence(sequence, topic=topic)
-    given = None if poses is None else check_count(Path(poses), read_kitti_poses(poses), len(data), "poses")
-    _write_predictions(weights, data, out, given, overwrite, inputs)
+    given = (
+        None
+        if poses is None
+        else check_count(Path(poses), read_kitti_poses(poses), len(data), "poses")
+    )
+    write_predictions_folder(weights, data, out, given, overwrite, inputs)
     typer.echo(f"wrote {out}")
-
-
-def _write_predictions(weights, data, out: str, poses, overwrite: bool, inputs: list) -> None:
-    """``write_predictions`` into a work folder that becomes OUT when complete (the output
-    policy of staticmap.output_folder: never an input, --overwrite only over an earlier run)."""
-    from mambamos.checkpoint import load_model
-    from mambamos.frontend import write_predictions
-    from staticmap.output_folder import output_folder
-
-    model = load_model(weights)
-    with output_folder(out, overwrite=overwrite, inputs=inputs, command="predict") as work:
-        write_predictions(model, data, work, poses=poses)
 
 
 def _check_run_folder(out: str, inputs: list) -> None:
@@ -167,54 +221,16 @@ def _check_run_folder(out: str, inputs: list) -> None:
     check_run_folder(out, inputs, ("last.pt", "settings.json", "log.jsonl"))
 
 
-@app.command()
-def adapt(
-    sequence: str = typer.Argument(..., help="The drive to adapt to (any layout staticmap reads); no labels needed."),
-    out: str = typer.Option(..., "--out", "-o", help="Adapted weights (.pt); the model card is written beside "
-                            "them (.md). Load them with --weights OUT."),
-    init: str = typer.Option("default", "--weights", "-w", help="Weights to start from (file or shipped name)."),
-    steps: int = typer.Option(None, help="Fine-tune steps (default 240: the 15-minute budget of a 100-scan "
-                              "64-beam drive on 2 cores); more take longer and may learn more."),
-    seconds: float = typer.Option(None, help="Stop fine-tuning after this many seconds (default 540)."),
-    labels: str = typer.Option(None, "--labels", help="Then label the drive with the adapted weights: "
-                               "LABELS/predictions/*.label and LABELS/probabilities/*.npy."),
-    config: str = typer.Option(None, "--config", "-c", help="YAML with an AdaptConfig (staticmap.adapt)."),
-    poses: str = typer.Option(None, "--poses", help="KITTI poses file (sensor to world, one row per scan); "
-                              "default: the sequence's poses, else KISS-ICP odometry."),
-    topic: str = typer.Option(None, "--topic", "-t", help="PointCloud2 topic of a ROS bag (when it has several)."),
-) -> None:
-    """Self-adaptation: the drive labels itself (what other scans see through is moving, what many
-    viewpoints keep hitting is static) and the weights are fine-tuned on it, on the CPU.
+@app.command(
+    context_settings={"allow_extra_args": True, "ignore_unknown_options": True},
+    add_help_option=False,
+)
+def adapt(ctx: typer.Context) -> None:
+    """Alias of [bold]staticmap adapt[/bold] (self-adaptation is the mapping tool's: it labels a
+    drive by its own free space); every option is that command's."""
+    from staticmap.cli import app as staticmap_app
 
-    The adapted weights are kept only when a held-out part of the drive agrees better with its
-    pseudo-labels; otherwise OUT holds the starting weights unchanged (the card says which).
-    """
-    from mambamos.frontend import window_poses
-    from staticmap.adapt import AdaptConfig
-    from staticmap.adapt.run import adapt_sequence
-    from staticmap.config import load_config
-    from staticmap.datasets import open_sequence
-    from staticmap.datasets.base import check_count
-    from staticmap.integrator import IntegratorConfig
-    from staticmap.io.kitti import read_kitti_poses
-
-    settings = load_config(AdaptConfig, config, init=init, steps=steps, max_seconds=seconds)
-    if labels:
-        from staticmap.output_folder import check_output
-
-        check_output(labels, False, inputs=[sequence, poses, config])
-    data = open_sequence(sequence, topic=topic)
-    given = None if poses is None else check_count(Path(poses), read_kitti_poses(poses), len(data), "poses")
-    posed = window_poses(data, given)
-    integrator = IntegratorConfig()
-    if given is None and data.poses is None:  # estimated poses: the build's wider d_p
-        integrator = integrator.model_copy(update={"pose_error": integrator.estimated_pose_error})
-    result = adapt_sequence(data, posed, posed, out, settings, integrator)
-    kept = "adapted" if result.adopted else f"starting weights kept ({result.summary['reason']})"
-    typer.echo(f"wrote {result.weights} ({kept}) and {result.card}")
-    if labels:
-        _write_predictions(result.weights, data, labels, posed, False, [sequence, poses])
-        typer.echo(f"wrote {labels}")
+    staticmap_app(["adapt", *ctx.args], prog_name="mambamos")
 
 
 def _set_threads(threads: int | None) -> None:

@@ -10,13 +10,16 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
-from typing import Iterator
+from typing import TYPE_CHECKING, Iterator
 
 import numpy as np
 
 from mambamos.errors import DataError
 from mambamos.files.atomic import atomic_path, removed_on_failure
 from mambamos.inference.predict import moving_probability, predict_frames, to_semantic_kitti
+
+if TYPE_CHECKING:
+    from mambamos.model import MambaMOS
 
 log = logging.getLogger(__name__)
 
@@ -40,8 +43,13 @@ def window_poses(sequence, poses: np.ndarray | None = None, progress: bool = Tru
     return poses
 
 
-def predict_sequence(model, sequence, num_scans: int | None = None, progress: bool = True,
-                     poses: np.ndarray | None = None) -> Iterator[tuple[int, np.ndarray]]:
+def predict_sequence(
+    model,
+    sequence,
+    num_scans: int | None = None,
+    progress: bool = True,
+    poses: np.ndarray | None = None,
+) -> Iterator[tuple[int, np.ndarray]]:
     """``(frame, probs of the current scan)`` for every frame of ``sequence``, the official
     protocol; ``poses`` (N, 4, 4) default to the sequence's, else they are estimated
     (``window_poses``)."""
@@ -49,8 +57,13 @@ def predict_sequence(model, sequence, num_scans: int | None = None, progress: bo
     yield from predict_frames(model, sequence, poses, num_scans, progress)
 
 
-def write_predictions(model: MambaMOS, sequence, out: str | Path, progress: bool = True,
-                      poses: np.ndarray | None = None) -> Path:
+def write_predictions(
+    model: MambaMOS,
+    sequence,
+    out: str | Path,
+    progress: bool = True,
+    poses: np.ndarray | None = None,
+) -> Path:
     """``out/predictions/NNNNNN.label`` (9 static, 251 moving) and ``out/probabilities/NNNNNN.npy``
     (float32 moving probability per point) for every scan; each file is written atomically.
     Both have one entry per point of the input scan: points the reader dropped (NaN/inf) get
@@ -58,7 +71,6 @@ def write_predictions(model: MambaMOS, sequence, out: str | Path, progress: bool
     (removed if the run created it)."""
     from staticmap.io.kitti import write_label
     from staticmap.scan import per_input_point
-
 
     out = Path(out)
     recorded = _RecordsKept(sequence)
@@ -110,10 +122,14 @@ class _RecordsKept:
             yield self[index]
 
 
-def evaluate_sequence(model, sequence, progress: bool = True, max_frames: int | None = None) -> dict:
+def evaluate_sequence(
+    model, sequence, progress: bool = True, max_frames: int | None = None
+) -> dict:
     """The official protocol over one labelled sequence (every frame, or the first ``max_frames``)."""
     if not sequence.has_labels:
-        raise DataError(getattr(sequence, "path", "?"), "sequence has no labels to evaluate against")
+        raise DataError(
+            getattr(sequence, "path", "?"), "sequence has no labels to evaluate against"
+        )
     from mambamos.inference.evaluate import MOSEvaluator
 
     evaluator = MOSEvaluator()
@@ -129,6 +145,24 @@ def evaluate_sequence(model, sequence, progress: bool = True, max_frames: int | 
     result = evaluator.result()
     result["unlabelled_frames"] = unlabelled
     if unlabelled:
-        log.info("%s: scored %d labelled frames; %d frames have no labels",
-                 getattr(sequence, "path", "?"), evaluator.frames, unlabelled)
+        log.info(
+            "%s: scored %d labelled frames; %d frames have no labels",
+            getattr(sequence, "path", "?"),
+            evaluator.frames,
+            unlabelled,
+        )
     return result
+
+
+def write_predictions_folder(
+    weights, sequence, out: str | Path, poses, overwrite: bool, inputs: list
+) -> None:
+    """``write_predictions`` of ``weights`` into a work folder that becomes ``out`` when
+    complete (staticmap's output policy: never an input, ``overwrite`` only over an earlier
+    run)."""
+    from mambamos.checkpoint import load_model
+    from staticmap.output_folder import output_folder
+
+    model = load_model(weights)
+    with output_folder(out, overwrite=overwrite, inputs=inputs, command="predict") as work:
+        write_predictions(model, sequence, work, poses=poses)

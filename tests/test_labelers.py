@@ -88,8 +88,9 @@ def test_mambamos_labeler_runs_weights_over_sliding_windows(tmp_path):
 
     torch.manual_seed(0)
     save_checkpoint(MambaMOS(preset("cpu", num_scans=2)).eval(), tmp_path / "w.pt")
-    labeler = make_labeler(LabelerConfig(name="mambamos", weights=tmp_path / "w.pt", window=2,
-                                         stride=1))
+    labeler = make_labeler(
+        LabelerConfig(name="mambamos", weights=tmp_path / "w.pt", window=2, stride=1)
+    )
     rng = np.random.default_rng(0)
     posed = []
     for k in range(3):
@@ -103,7 +104,7 @@ def test_mambamos_labeler_runs_weights_over_sliding_windows(tmp_path):
     out = list(labeler.label(iter(posed)))
     assert calls == [1, 2, 2]
     assert [scan.index for scan, _ in out] == [0, 1, 2]
-    for (scan, log_odds), k in zip(out, range(3)):
+    for (_scan, log_odds), k in zip(out, range(3)):
         assert log_odds.shape == (150 + 10 * k,) and np.isfinite(log_odds).all()
 
 
@@ -114,8 +115,10 @@ def _window_calls(count, window, stride):
     def predict(window_scans, poses):
         windows.append([scan.index for scan in window_scans][::-1])  # oldest first, as the buffer
         # A prediction that depends on the scan and on the window's end, as a network's would.
-        return [np.full(len(s), 0.2 + 0.05 * (s.index % 7) + 0.01 * len(window_scans))
-                for s in window_scans]
+        return [
+            np.full(len(s), 0.2 + 0.05 * (s.index % 7) + 0.01 * len(window_scans))
+            for s in window_scans
+        ]
 
     out = list(sliding_window_labels(scans(count), window=window, predict=predict, stride=stride))
     return windows, out
@@ -135,10 +138,10 @@ def test_stride_one_predicts_every_window_as_before():
         np.testing.assert_allclose(log_odds, reference[scan.index], rtol=1e-5)
 
 
-@pytest.mark.parametrize("count,window,stride", [(10, 4, 2), (11, 4, 3), (9, 8, 4), (5, 8, 4),
-                                                 (8, 4, 4), (3, 2, 2)])
-def test_stride_predicts_every_kth_window_and_the_last_and_covers_every_scan(count, window,
-                                                                            stride):
+@pytest.mark.parametrize(
+    "count,window,stride", [(10, 4, 2), (11, 4, 3), (9, 8, 4), (5, 8, 4), (8, 4, 4), (3, 2, 2)]
+)
+def test_stride_predicts_every_kth_window_and_the_last_and_covers_every_scan(count, window, stride):
     windows, out = _window_calls(count, window, stride)
     ends = [w[-1] for w in windows]
     expected = sorted({t for t in range(count) if (t + 1) % stride == 0} | {count - 1})

@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
+from mambamos.files.atomic import write_text
 from staticmap.adapt.card import card_text
 from staticmap.adapt.config import AdaptConfig
 from staticmap.adapt.pseudo_labels import PseudoLabels, pseudo_labels
-from mambamos.files.atomic import write_text
 from staticmap.errors import DataError
 from staticmap.integrator import IntegratorConfig
 
@@ -50,15 +50,31 @@ def split_frames(count: int, config: AdaptConfig) -> tuple[list[int], list[int]]
     if count - held < 1:
         raise ValueError(f"{count} scans leave none to train on after holding out {held}")
     tail = np.arange(count - held, count)
-    checked = np.unique(tail[np.linspace(0, len(tail) - 1, min(config.check_frames, len(tail)))
-                             .round().astype(int)]) if held else np.zeros(0, int)
+    checked = (
+        np.unique(
+            tail[
+                np.linspace(0, len(tail) - 1, min(config.check_frames, len(tail)))
+                .round()
+                .astype(int)
+            ]
+        )
+        if held
+        else np.zeros(0, int)
+    )
     return list(range(count - held)), [int(k) for k in checked]
 
 
-def adapt_sequence(sequence, poses: np.ndarray, window_poses: np.ndarray, out: str | Path,
-                   config: AdaptConfig | None = None, integrator: IntegratorConfig | None = None,
-                   progress: bool = True, labels: PseudoLabels | None = None,
-                   work_dir: str | Path | None = None) -> Adaptation:
+def adapt_sequence(
+    sequence,
+    poses: np.ndarray,
+    window_poses: np.ndarray,
+    out: str | Path,
+    config: AdaptConfig | None = None,
+    integrator: IntegratorConfig | None = None,
+    progress: bool = True,
+    labels: PseudoLabels | None = None,
+    work_dir: str | Path | None = None,
+) -> Adaptation:
     """Adapt ``config.init`` to ``sequence`` and write the weights to ``out`` (+ the card).
 
     ``poses`` place the scans in the map (pseudo-labels); ``window_poses`` put each network
@@ -67,7 +83,7 @@ def adapt_sequence(sequence, poses: np.ndarray, window_poses: np.ndarray, out: s
     map's per-scan files in a temporary folder inside ``work_dir`` (default: the system's)."""
     import torch
 
-    from staticmap.labelers.mambamos import (
+    from staticmap.adapt.network import (
         fine_tune_network,
         load_network,
         save_network,
@@ -78,7 +94,9 @@ def adapt_sequence(sequence, poses: np.ndarray, window_poses: np.ndarray, out: s
     path = getattr(sequence, "path", None)
     out = Path(out)
     if out.suffix != ".pt":
-        raise DataError(out, "adapted weights need a .pt file name (the card goes beside it as .md)")
+        raise DataError(
+            out, "adapted weights need a .pt file name (the card goes beside it as .md)"
+        )
     if len(sequence) < 2:
         raise DataError(path, f"self-adaptation needs at least 2 scans, got {len(sequence)}")
     torch.set_num_threads(config.threads)
@@ -86,28 +104,51 @@ def adapt_sequence(sequence, poses: np.ndarray, window_poses: np.ndarray, out: s
     if labels is None:
         labels = pseudo_labels(sequence, poses, integrator, config.pseudo, progress, work_dir)
     elif len(labels.targets) != len(sequence):
-        raise DataError(path, f"{len(labels.targets)} pseudo-labelled scans for {len(sequence)} scans")
+        raise DataError(
+            path, f"{len(labels.targets)} pseudo-labelled scans for {len(sequence)} scans"
+        )
     labelled_at = time.monotonic()
     train_frames, check_frames = split_frames(len(sequence), config)
     model = load_network(config.init)
     initial = copy.deepcopy(model.state_dict())
     train_counts = labels.count(train_frames)
-    summary = {"source_sequence": str(path), "scans": len(sequence), "init": str(config.init),
-               "pseudo_labels": labels.counts, "pseudo_labels_training": train_counts,
-               "training_frames": len(train_frames), "held_out_frames": check_frames,
-               "pseudo_label_seconds": round(labelled_at - started, 1), "steps": 0,
-               "lr": config.lr, "machine": f"{platform.machine()} {platform.processor()}".strip()}
-    check = (lambda: score_network(model, sequence, window_poses, labels.targets, check_frames)
-             ) if check_frames else None
+    summary = {
+        "source_sequence": str(path),
+        "scans": len(sequence),
+        "init": str(config.init),
+        "pseudo_labels": labels.counts,
+        "pseudo_labels_training": train_counts,
+        "training_frames": len(train_frames),
+        "held_out_frames": check_frames,
+        "pseudo_label_seconds": round(labelled_at - started, 1),
+        "steps": 0,
+        "lr": config.lr,
+        "machine": f"{platform.machine()} {platform.processor()}".strip(),
+    }
+    check = (
+        (lambda: score_network(model, sequence, window_poses, labels.targets, check_frames))
+        if check_frames
+        else None
+    )
     if train_counts["moving"] < config.min_moving:
-        adopted, reason = False, (f"{train_counts['moving']} pseudo-labelled moving points in the "
-                                  f"training part, under min_moving = {config.min_moving}")
+        adopted, reason = (
+            False,
+            (
+                f"{train_counts['moving']} pseudo-labelled moving points in the "
+                f"training part, under min_moving = {config.min_moving}"
+            ),
+        )
     else:
         summary["check_before"] = check() if check else None
-        tuned = fine_tune_network(model, sequence, window_poses, labels.targets, train_frames,
-                                  config, progress)
-        summary.update(steps=tuned.steps, fine_tune_seconds=round(tuned.seconds, 1),
-                       loss_first=round(tuned.loss_first, 4), loss_last=round(tuned.loss_last, 4))
+        tuned = fine_tune_network(
+            model, sequence, window_poses, labels.targets, train_frames, config, progress
+        )
+        summary.update(
+            steps=tuned.steps,
+            fine_tune_seconds=round(tuned.seconds, 1),
+            loss_first=round(tuned.loss_first, 4),
+            loss_last=round(tuned.loss_last, 4),
+        )
         summary["check_after"] = check() if check else None
         adopted, reason = _verdict(summary.get("check_before"), summary["check_after"], config)
     tuned_state = copy.deepcopy(model.state_dict()) if summary["steps"] else None
@@ -117,8 +158,9 @@ def adapt_sequence(sequence, poses: np.ndarray, window_poses: np.ndarray, out: s
     summary.update(adopted=adopted, reason=reason, seconds=round(time.monotonic() - started, 1))
     save_network(model, out, extra={"adaptation": summary})
     write_text(card_path(out), card_text(out.name, summary))
-    return Adaptation(weights=out, card=card_path(out), adopted=adopted, summary=summary,
-                      tuned_state=tuned_state)
+    return Adaptation(
+        weights=out, card=card_path(out), adopted=adopted, summary=summary, tuned_state=tuned_state
+    )
 
 
 def _verdict(before: dict | None, after: dict | None, config: AdaptConfig) -> tuple[bool, str]:
@@ -128,6 +170,8 @@ def _verdict(before: dict | None, after: dict | None, config: AdaptConfig) -> tu
     if not np.isfinite(gain):
         return False, "the held-out frames hold no pseudo-labelled point"
     if gain < config.min_gain:
-        return False, (f"held-out pseudo-label score {before['score']:.2f} -> {after['score']:.2f}"
-                       f" (gain {gain:+.2f} < min_gain {config.min_gain:+.2f})")
+        return False, (
+            f"held-out pseudo-label score {before['score']:.2f} -> {after['score']:.2f}"
+            f" (gain {gain:+.2f} < min_gain {config.min_gain:+.2f})"
+        )
     return True, f"held-out pseudo-label score {before['score']:.2f} -> {after['score']:.2f}"

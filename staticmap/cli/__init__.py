@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 # Each import registers the commands of one module.
+import staticmap.cli.adapt  # noqa: F401
 import staticmap.cli.build  # noqa: F401
 import staticmap.cli.demo  # noqa: F401
 import staticmap.cli.info  # noqa: F401

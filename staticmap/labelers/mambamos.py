@@ -44,12 +44,17 @@ class MambaMOSLabeler:
             raise DataError(None, f"labeler.device {config.device!r}: {error}") from None
         self.window = min(config.window, self.model.config.num_scans)
         if self.window < config.window:
-            logger.warning("window %d > the %d scans the weights were trained on; using %d",
-                           config.window, self.model.config.num_scans, self.window)
+            logger.warning(
+                "window %d > the %d scans the weights were trained on; using %d",
+                config.window,
+                self.model.config.num_scans,
+                self.window,
+            )
         self.stride = min(config.stride, self.window)
         if self.stride < config.stride:
-            logger.warning("stride %d > the window %d; using %d", config.stride, self.window,
-                           self.stride)
+            logger.warning(
+                "stride %d > the window %d; using %d", config.stride, self.window, self.stride
+            )
 
     def label(self, scans: Iterable[tuple[Scan, np.ndarray]]) -> Iterator[tuple[Scan, np.ndarray]]:
         return sliding_window_labels(scans, self.window, self.predict, self.stride)
@@ -61,45 +66,9 @@ class MambaMOSLabeler:
         return predict_window_moving(self.model, list(window), list(poses))
 
 
-# Self-adaptation's calls into the network (staticmap.adapt.run): this module is staticmap's
-# one bridge into mambamos.
-
-
 def check_weights_file(weights) -> None:
     """DataError unless ``weights`` (file or shipped name; None: the default) is a readable
     checkpoint whose entries have the right types, checked without torch (a few ms)."""
     from mambamos.weights import DEFAULT_WEIGHTS, check_weights
 
     check_weights(weights or DEFAULT_WEIGHTS)
-
-
-def load_network(weights):
-    """MambaMOS weights (file or shipped name) as a model on the CPU."""
-    from mambamos.checkpoint import load_model
-
-    return load_model(weights)
-
-
-def save_network(model, path, extra: dict | None = None) -> None:
-    from mambamos.checkpoint import save_checkpoint
-
-    save_checkpoint(model, path, extra=extra)
-
-
-def fine_tune_network(model, sequence, poses, targets, frames, config, progress: bool = True):
-    """Fine-tune ``model`` in place on the windows ending at ``frames`` with per-point
-    ``targets`` (MOS classes, 0 ignored); ``config`` is a ``staticmap.adapt.AdaptConfig``."""
-    from mambamos.training.adapt import FineTuneSettings, TargetWindows, fine_tune
-
-    windows = TargetWindows(sequence, poses, targets, frames, model.config.num_scans,
-                            model.config.grid_size, config.max_voxels, seed=config.seed)
-    return fine_tune(model, windows, FineTuneSettings(
-        steps=config.steps, max_seconds=config.max_seconds, lr=config.lr,
-        max_voxels=config.max_voxels, seed=config.seed), progress)
-
-
-def score_network(model, sequence, poses, targets, frames) -> dict:
-    """The model's agreement with per-point targets on ``frames`` (``mambamos.training.adapt.target_score``)."""
-    from mambamos.training.adapt import target_score
-
-    return target_score(model, sequence, poses, targets, frames)
