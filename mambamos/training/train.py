@@ -36,7 +36,9 @@ class TrainSettings:
     out: str  # the run folder (last.pt, log.jsonl, settings.json); no default into the working folder
     preset: str = "cpu"
     model_overrides: dict = field(default_factory=dict)
-    epochs: float = 50  # may be fractional: the schedule spans ceil(epochs x batches per epoch) steps
+    epochs: float = (
+        50  # may be fractional: the schedule spans ceil(epochs x batches per epoch) steps
+    )
     batch_size: int = 1  # per process
     lr: float | None = None  # base lr; None: 8e-5 x global batch (official) for paper, 2e-3 for cpu
     block_lr_scale: float = 0.1
@@ -89,11 +91,20 @@ def make_optimizer(model: torch.nn.Module, lr: float, settings: TrainSettings, t
     groups = [(other, lr), (block, lr * settings.block_lr_scale)]
     if context:
         groups.append((context, lr * settings.context_lr_scale))
-    optimizer = torch.optim.AdamW([{"params": params, "lr": group_lr} for params, group_lr in groups],
-                                  lr=lr, weight_decay=settings.weight_decay)
+    optimizer = torch.optim.AdamW(
+        [{"params": params, "lr": group_lr} for params, group_lr in groups],
+        lr=lr,
+        weight_decay=settings.weight_decay,
+    )
     scheduler = torch.optim.lr_scheduler.OneCycleLR(
-        optimizer, max_lr=[group_lr for _, group_lr in groups], total_steps=max(total_steps, 1), pct_start=0.05,
-        anneal_strategy="cos", div_factor=10.0, final_div_factor=1000.0)
+        optimizer,
+        max_lr=[group_lr for _, group_lr in groups],
+        total_steps=max(total_steps, 1),
+        pct_start=0.05,
+        anneal_strategy="cos",
+        div_factor=10.0,
+        final_div_factor=1000.0,
+    )
     return optimizer, scheduler
 
 
@@ -113,8 +124,15 @@ def freeze_batch_norm(model: torch.nn.Module) -> int:
     return len(layers)
 
 
-def train_step(net: torch.nn.Module, point, target: torch.Tensor, optimizer, scheduler, scaler,
-               use_amp: bool = False) -> dict[str, torch.Tensor]:
+def train_step(
+    net: torch.nn.Module,
+    point,
+    target: torch.Tensor,
+    optimizer,
+    scheduler,
+    scaler,
+    use_amp: bool = False,
+) -> dict[str, torch.Tensor]:
     """One optimizer step on a batch (CE + Lovasz, class 0 ignored); returns the losses."""
     with torch.autocast(device_type=target.device.type, dtype=torch.float16, enabled=use_amp):
         logits = net(point)
@@ -127,11 +145,21 @@ def train_step(net: torch.nn.Module, point, target: torch.Tensor, optimizer, sch
     return losses
 
 
-def save_training_state(path: Path, model: MambaMOS, optimizer, scheduler, scaler, step: int,
-                        settings: TrainSettings) -> None:
+def save_training_state(
+    path: Path, model: MambaMOS, optimizer, scheduler, scaler, step: int, settings: TrainSettings
+) -> None:
     # The weights file itself, with what resuming needs beside it: one writer of the format.
-    save_checkpoint(model, path, extra={"optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
-                                        "scaler": scaler.state_dict(), "step": step, "settings": asdict(settings)})
+    save_checkpoint(
+        model,
+        path,
+        extra={
+            "optimizer": optimizer.state_dict(),
+            "scheduler": scheduler.state_dict(),
+            "scaler": scaler.state_dict(),
+            "step": step,
+            "settings": asdict(settings),
+        },
+    )
 
 
 def train(settings: TrainSettings) -> Path:
@@ -146,16 +174,62 @@ def run_training(settings: TrainSettings) -> tuple[Path, MambaMOS]:
     dist = setup_distributed()
     torch.manual_seed(settings.seed + dist.rank)
     out = Path(settings.out)
-    last = out / "last.pt"
     config: ModelConfig = preset(settings.preset, **settings.model_overrides)
-    dataset = MultiScanDataset(settings.data, num_scans=config.num_scans, grid_size=config.grid_size, augment=True,
-                               crop_rate=settings.crop_rate, max_voxels=settings.max_voxels, seed=settings.seed,
-                               cache_scans=settings.cache_scans,
-                               window_augment=None if settings.window_augment is None
-                               else WindowAugmentConfig(**settings.window_augment))
-    batches_per_epoch = -(-(-(-len(dataset) // dist.world)) // settings.batch_size)
+    dataset = _dataset(settings, config)
+    per_rank = -(-len(dataset) // dist.world)  # ceil divisions
+    batches_per_epoch = -(-per_rank // settings.batch_size)
     total_steps = int(np.ceil(batches_per_epoch * settings.epochs))
-    model = MambaMOS(config).to(dist.device)
+    model = _trainable_model(settings, config, dist.device)
+    optimizer, scheduler = make_optimizer(
+        model, base_lr(settings, dist.world), settings, total_steps
+    )
+    use_amp = settings.amp and dist.device.type == "cuda"
+    scaler = torch.amp.GradScaler("cuda", enabled=use_amp)
+    run = _Run(
+        settings,
+        dist,
+        dataset,
+        model,
+        optimizer,
+        scheduler,
+        scaler,
+        use_amp,
+        out,
+        batches_per_epoch,
+    )
+    step = _restored_step(run, config, total_steps)
+    if dist.main:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "settings.json").write_text(json.dumps(asdict(settings), indent=2))
+    stop = total_steps if settings.max_steps is None else min(total_steps, settings.max_steps)
+    _train_steps(run, step, stop)
+    if dist.world > 1:
+        torch.distributed.barrier()
+    return run.last, model
+
+
+def _dataset(settings: TrainSettings, config: ModelConfig) -> MultiScanDataset:
+    return MultiScanDataset(
+        settings.data,
+        num_scans=config.num_scans,
+        grid_size=config.grid_size,
+        augment=True,
+        crop_rate=settings.crop_rate,
+        max_voxels=settings.max_voxels,
+        seed=settings.seed,
+        cache_scans=settings.cache_scans,
+        window_augment=None
+        if settings.window_augment is None
+        else WindowAugmentConfig(**settings.window_augment),
+    )
+
+
+def _trainable_model(
+    settings: TrainSettings, config: ModelConfig, device: torch.device
+) -> MambaMOS:
+    """A fresh model with only the parameters ``train_only`` names (or all but ``keep_fixed``)
+    left to train."""
+    model = MambaMOS(config).to(device)
     if settings.train_only is not None:
         trained = parameters_named(model, settings.train_only, "train_only")
         for name, parameter in model.named_parameters():
@@ -166,70 +240,113 @@ def run_training(settings: TrainSettings) -> tuple[Path, MambaMOS]:
         for name in fixed:
             model.get_parameter(name).requires_grad_(False)
         log.info("keeping fixed %s", ", ".join(fixed))
-    optimizer, scheduler = make_optimizer(model, base_lr(settings, dist.world), settings, total_steps)
-    use_amp = settings.amp and dist.device.type == "cuda"
-    scaler = torch.amp.GradScaler("cuda", enabled=use_amp)
-    step = 0
+    return model
+
+
+@dataclass
+class _Run:
+    """What the training loop works with."""
+
+    settings: TrainSettings
+    dist: object
+    dataset: MultiScanDataset
+    model: MambaMOS
+    optimizer: torch.optim.Optimizer
+    scheduler: object
+    scaler: object
+    use_amp: bool
+    out: Path
+    batches_per_epoch: int
+
+    @property
+    def last(self) -> Path:
+        return self.out / "last.pt"
+
+    def save(self, step: int) -> None:
+        save_training_state(
+            self.last, self.model, self.optimizer, self.scheduler, self.scaler, step, self.settings
+        )
+
+
+def _restored_step(run: _Run, config: ModelConfig, total_steps: int) -> int:
+    """The step to start at: the run folder's ``last.pt`` when resuming (weights, optimizer,
+    schedule), else 0 (from ``init`` weights when given)."""
+    settings, model, last = run.settings, run.model, run.last
     if settings.init and not (settings.resume and last.exists()):
         from mambamos.checkpoint import load_model
 
         model.load_state_dict(load_model(settings.init, config).state_dict())
         log.info("initialized from %s", settings.init)
-    if settings.resume and last.exists():
-        state = torch.load(last, map_location=dist.device, weights_only=True)
-        model.load_state_dict(state["state_dict"])
-        optimizer.load_state_dict(state["optimizer"])
-        scheduler.load_state_dict(state["scheduler"])
-        scaler.load_state_dict(state["scaler"])
-        step = int(state["step"])
-        log.info("resumed %s at step %d of %d", last, step, total_steps)
+    if not (settings.resume and last.exists()):
+        return 0
+    state = torch.load(last, map_location=run.dist.device, weights_only=True)
+    model.load_state_dict(state["state_dict"])
+    run.optimizer.load_state_dict(state["optimizer"])
+    run.scheduler.load_state_dict(state["scheduler"])
+    run.scaler.load_state_dict(state["scaler"])
+    step = int(state["step"])
+    log.info("resumed %s at step %d of %d", last, step, total_steps)
+    return step
+
+
+def _train_steps(run: _Run, step: int, stop: int) -> None:
+    """Steps ``step``..``stop``, epoch by epoch, logged and checkpointed every
+    ``save_every_s`` seconds and at the end."""
+    settings, dist, model = run.settings, run.dist, run.model
     net = model
     if dist.world > 1:
         net = torch.nn.parallel.DistributedDataParallel(
-            model, device_ids=[dist.device.index] if dist.device.type == "cuda" else None)
-    if dist.main:
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "settings.json").write_text(json.dumps(asdict(settings), indent=2))
-    stop = total_steps if settings.max_steps is None else min(total_steps, settings.max_steps)
+            model, device_ids=[dist.device.index] if dist.device.type == "cuda" else None
+        )
     net.train()
-    if settings.freeze_batch_norm or settings.train_only is not None:  # train_only keeps every statistic too
+    if (
+        settings.freeze_batch_norm or settings.train_only is not None
+    ):  # train_only keeps every statistic too
         freeze_batch_norm(model)
     saved_at = time.monotonic()
     progress = tqdm(total=stop, initial=step, desc="training", unit="step", disable=not dist.main)
-    log_file = (out / "log.jsonl").open("a") if dist.main else None
+    log_file = (run.out / "log.jsonl").open("a") if dist.main else None
     try:
         while step < stop:
-            epoch, offset = divmod(step, batches_per_epoch)
-            dataset.set_epoch(epoch)
-            indices = epoch_indices(len(dataset), epoch, settings.seed, dist)
-            batches = [indices[i:i + settings.batch_size] for i in range(0, len(indices), settings.batch_size)]
+            epoch, offset = divmod(step, run.batches_per_epoch)
+            run.dataset.set_epoch(epoch)
+            indices = epoch_indices(len(run.dataset), epoch, settings.seed, dist)
+            batches = [
+                indices[i : i + settings.batch_size]
+                for i in range(0, len(indices), settings.batch_size)
+            ]
             for batch in batches[offset:]:
                 if step >= stop:
                     break
                 started = time.perf_counter()
-                point, target = collate_samples([dataset[i] for i in batch])
+                point, target = collate_samples([run.dataset[i] for i in batch])
                 point, target = point.to(dist.device), target.to(dist.device)
-                losses = train_step(net, point, target, optimizer, scheduler, scaler, use_amp)
+                losses = train_step(
+                    net, point, target, run.optimizer, run.scheduler, run.scaler, run.use_amp
+                )
                 step += 1
                 seconds = time.perf_counter() - started
                 rate = len(batch) * dist.world / seconds
-                record = {"step": step, "epoch": epoch, **{k: round(float(v.detach()), 5) for k, v in losses.items()},
-                          "lr": scheduler.get_last_lr()[0], "samples_per_s": round(rate, 4),
-                          "voxels": len(point), "time": round(time.time(), 1)}
+                record = {
+                    "step": step,
+                    "epoch": epoch,
+                    **{k: round(float(v.detach()), 5) for k, v in losses.items()},
+                    "lr": run.scheduler.get_last_lr()[0],
+                    "samples_per_s": round(rate, 4),
+                    "voxels": len(point),
+                    "time": round(time.time(), 1),
+                }
                 progress.update(1)
                 progress.set_postfix(loss=f"{record['loss']:.3f}", samples_s=f"{rate:.2f}")
                 if log_file is not None:
                     log_file.write(json.dumps(record) + "\n")
                     log_file.flush()
                     if time.monotonic() - saved_at > settings.save_every_s:
-                        save_training_state(last, model, optimizer, scheduler, scaler, step, settings)
+                        run.save(step)
                         saved_at = time.monotonic()
         if dist.main:
-            save_training_state(last, model, optimizer, scheduler, scaler, step, settings)
+            run.save(step)
     finally:
         progress.close()
         if log_file is not None:
             log_file.close()
-    if dist.world > 1:
-        torch.distributed.barrier()
-    return last, model

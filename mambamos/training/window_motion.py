@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mambamos.training.window import GROUND_SEMANTICS, Window
 from mambamos.labels import MOS_MOVABLE, MOS_MOVING, MOS_STATIC
+from mambamos.training.window import GROUND_SEMANTICS, Window
 
 
 def _structure(arrays, max_range: float, origin: np.ndarray) -> np.ndarray:
@@ -28,8 +28,11 @@ def _random_box(rng: np.random.Generator, centre: np.ndarray, horizontal: tuple,
     def inside(xyz: np.ndarray) -> np.ndarray:
         # A cheap upright bounding box first; the rotated test only on what it keeps.
         offset = xyz - centre32
-        near = np.flatnonzero((np.abs(offset[:, 0]) <= reach) & (np.abs(offset[:, 1]) <= reach)
-                              & (np.abs(offset[:, 2]) <= half[2]))
+        near = np.flatnonzero(
+            (np.abs(offset[:, 0]) <= reach)
+            & (np.abs(offset[:, 1]) <= reach)
+            & (np.abs(offset[:, 2]) <= half[2])
+        )
         mask = np.zeros(len(xyz), bool)
         local = offset[near].astype(np.float64) @ rotation
         mask[near] = np.all(np.abs(local) <= half, axis=1)
@@ -45,24 +48,29 @@ def inject_motion(window: Window, rng: np.random.Generator, speed: tuple[float, 
     car, a pole); in scan i it is displaced by -v * t_i, so the current scan still sees it where
     it stands and the older scans see it where it came from."""
     for _ in range(int(rng.integers(1, 4))):
-        candidates = np.flatnonzero(_structure(
-            window.scan(0), 45.0, window.origins[0]))
+        candidates = np.flatnonzero(_structure(window.scan(0), 45.0, window.origins[0]))
         if len(candidates) < 20:
             return window
         centre = window.points[0][rng.choice(candidates)].astype(np.float64)
         inside = _random_box(rng, centre, (0.2, 3.0), (0.2, 2.0))
         slow = rng.random() < 1 / 3
-        magnitude = rng.uniform(speed[0], min(2.0, speed[1])) if slow else rng.uniform(min(2.0, speed[1]), speed[1])
+        magnitude = (
+            rng.uniform(speed[0], min(2.0, speed[1]))
+            if slow
+            else rng.uniform(min(2.0, speed[1]), speed[1])
+        )
         heading = rng.uniform(-np.pi, np.pi)
         velocity = magnitude * np.array([np.cos(heading), np.sin(heading), 0.0])
         turn_rate = rng.normal(0.0, 0.2)  # rad/s: some chunks turn as they go
 
-        def move(i: int, arrays, inside=inside, velocity=velocity, turn_rate=turn_rate, centre=centre):
+        def move(
+            i: int, arrays, inside=inside, velocity=velocity, turn_rate=turn_rate, centre=centre
+        ):
             xyz, inten, classes, semantic, instance = arrays
             members = inside(xyz) & ~np.isin(semantic, GROUND_SEMANTICS) & (classes > 0)
             if not members.any():
                 return arrays
-            t = float(window.seconds[i])
+            t = float(window.seconds[i])  # noqa: B023 - window.map calls move at once
             angle = -turn_rate * t
             c, s = np.cos(angle), np.sin(angle)
             rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -80,15 +88,20 @@ def inject_motion(window: Window, rng: np.random.Generator, speed: tuple[float, 
 def porous_regions(window: Window, rng: np.random.Generator) -> Window:
     """2-8 regions of static points whose returns are re-drawn along their rays in every scan,
     as leaves and glass return: a share passes deeper, a share is lost, fresh in every scan."""
-    candidates = np.flatnonzero(_structure(
-        window.scan(0), 50.0, window.origins[0]))
+    candidates = np.flatnonzero(_structure(window.scan(0), 50.0, window.origins[0]))
     if len(candidates) < 20:
         return window
     regions = []
     for _ in range(int(rng.integers(2, 9))):
         centre = window.points[0][rng.choice(candidates)].astype(np.float64)
-        regions.append((_random_box(rng, centre, (0.5, 4.0), (0.4, 2.5)), rng.uniform(0.2, 0.8),
-                        rng.uniform(0.2, 1.5), rng.uniform(0.0, 0.3)))
+        regions.append(
+            (
+                _random_box(rng, centre, (0.5, 4.0), (0.4, 2.5)),
+                rng.uniform(0.2, 0.8),
+                rng.uniform(0.2, 1.5),
+                rng.uniform(0.0, 0.3),
+            )
+        )
 
     def redraw(i: int, arrays):
         xyz, inten, classes, semantic, instance = arrays
@@ -114,9 +127,19 @@ def pose_noise(window: Window, rng: np.random.Generator, sigma: tuple[float, flo
         if i == 0:
             return arrays
         roll, pitch, yaw = np.deg2rad(rng.normal(0.0, degrees, 3) * np.array([0.3, 0.3, 1.0]))
-        cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
-        rotation = (np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]]) @ np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
-                    @ np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]]))
+        cr, sr, cp, sp, cy, sy = (
+            np.cos(roll),
+            np.sin(roll),
+            np.cos(pitch),
+            np.sin(pitch),
+            np.cos(yaw),
+            np.sin(yaw),
+        )
+        rotation = (
+            np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+            @ np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+            @ np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+        )
         shift = rng.normal(0.0, metres, 3) * np.array([1.0, 1.0, 0.5])
         origin = window.origins[i]
         xyz = ((arrays[0] - origin) @ rotation.T + origin + shift).astype(np.float32)
@@ -177,15 +200,18 @@ def occlude_regions(window: Window, rng: np.random.Generator) -> Window:
     """1-4 regions of static structure seen by only some scans (occlusion, a narrow field of view):
     either the older scans lose their points there (the current scan sees it first) or the current
     scan does. Labels stay static, so novelty alone, without a displaced trail, is not motion."""
-    candidates = np.flatnonzero(_structure(
-        window.scan(0), 50.0, window.origins[0]))
+    candidates = np.flatnonzero(_structure(window.scan(0), 50.0, window.origins[0]))
     if len(candidates) < 20 or len(window) < 2:
         return window
     regions = []
     for _ in range(int(rng.integers(1, 5))):
         centre = window.points[0][rng.choice(candidates)].astype(np.float64)
         hide_current = rng.random() < 0.3
-        hidden = {0} if hide_current else set(np.flatnonzero(rng.random(len(window) - 1) < rng.uniform(0.5, 1.0)) + 1)
+        hidden = (
+            {0}
+            if hide_current
+            else set(np.flatnonzero(rng.random(len(window) - 1) < rng.uniform(0.5, 1.0)) + 1)
+        )
         regions.append((_random_box(rng, centre, (0.3, 3.0), (0.3, 2.0)), hidden))
 
     def hide(i: int, arrays):
