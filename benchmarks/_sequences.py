@@ -17,9 +17,16 @@ from staticmap.simulation import SimulationConfig, simulate
 SETTINGS_FILE = "simulation.json"
 
 
-def drive(frames: int, seed: int, beams: int = 64, columns: int = 1024,
-          speed: float | None = None, rate_hz: float | None = None,
-          relief: float | None = None, **traffic) -> SimulationConfig:
+def drive(
+    frames: int,
+    seed: int,
+    beams: int = 64,
+    columns: int = 1024,
+    speed: float | None = None,
+    rate_hz: float | None = None,
+    relief: float | None = None,
+    **traffic,
+) -> SimulationConfig:
     """A drive that starts moving at once (no standstill), with traffic fields overridden
     (``rate_hz``: the scan rate; ``relief``: the scale of the ground's slopes and bumps)."""
     config = SimulationConfig(frames=frames, seed=seed, standstill=0.0)

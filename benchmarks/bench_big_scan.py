@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.pipeline.config import BuildConfig
 from staticmap.pipeline.build import build_static_map
+from staticmap.pipeline.config import BuildConfig
 from staticmap.pipeline.report import peak_memory_mb
 from staticmap.scan import Scan
 
@@ -38,8 +38,12 @@ def dense_scan(points: int, index: int, seed: int) -> Scan:
     x = np.where(side < 2, offset, along)
     y = np.where(side < 2, along, offset)
     xyz = np.column_stack([x, y, height])
-    return Scan(points=np.concatenate([floor, xyz]).astype(np.float32), index=index,
-                timestamp=0.1 * index, intensity=np.full(points, 0.5, np.float32))
+    return Scan(
+        points=np.concatenate([floor, xyz]).astype(np.float32),
+        index=index,
+        timestamp=0.1 * index,
+        intensity=np.full(points, 0.5, np.float32),
+    )
 
 
 class DenseDrive:
@@ -68,24 +72,35 @@ def main() -> None:
     parser.add_argument("--points", type=int, default=5_000_000)
     parser.add_argument("--frames", type=int, default=3)
     args = parser.parse_args()
-    settings = BuildConfig.model_validate({"labeler": {"name": "none"},
-                                           "poses": {"source": "ground-truth"},
-                                           "output": {"picture": False}})
+    settings = BuildConfig.model_validate(
+        {
+            "labeler": {"name": "none"},
+            "poses": {"source": "ground-truth"},
+            "output": {"picture": False},
+        }
+    )
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as folder:
-        report = build_static_map(DenseDrive(args.points, args.frames), settings,
-                                  Path(folder) / "map", progress=False)
+        report = build_static_map(
+            DenseDrive(args.points, args.frames), settings, Path(folder) / "map", progress=False
+        )
     seconds = time.perf_counter() - start
-    print(f"machine: {platform.node()} {platform.machine()}, {os.cpu_count()} cores, "
-          f"load average {os.getloadavg()[0]:.1f}")
+    print(
+        f"machine: {platform.node()} {platform.machine()}, {os.cpu_count()} cores, "
+        f"load average {os.getloadavg()[0]:.1f}"
+    )
     print("command: python " + " ".join(sys.argv))
     print()
-    print("| dense scan points | frames | raw map points | free space [s] | total [s] "
-          "| peak RSS [MB] |")
+    print(
+        "| dense scan points | frames | raw map points | free space [s] | total [s] "
+        "| peak RSS [MB] |"
+    )
     print("|---:|---:|---:|---:|---:|---:|")
-    print(f"| {args.points:,} | {args.frames} | {report['raw_points']:,} | "
-          f"{report['seconds'].get('free space', 0):.1f} | {seconds:.1f} | "
-          f"{peak_memory_mb():,.0f} |")
+    print(
+        f"| {args.points:,} | {args.frames} | {report['raw_points']:,} | "
+        f"{report['seconds'].get('free space', 0):.1f} | {seconds:.1f} | "
+        f"{peak_memory_mb():,.0f} |"
+    )
 
 
 if __name__ == "__main__":

@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator
 from mambamos.labels import is_moving
+from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator
 from staticmap.simulation import SimulationConfig, simulate
 
 
@@ -42,9 +42,13 @@ def load_scans(cache: Path, frames: int, beams: int, columns: int, seed: int) ->
         points.append(scan.world_points(pose).astype(np.float32))
         moving.append(is_moving(scan.labels))
         sizes.append(len(points[-1]))
-    scans = {"settings": settings, "points": np.concatenate(points),
-             "moving": np.concatenate(moving), "sizes": np.asarray(sizes),
-             "poses": np.asarray(sequence.poses)}
+    scans = {
+        "settings": settings,
+        "points": np.concatenate(points),
+        "moving": np.concatenate(moving),
+        "sizes": np.asarray(sizes),
+        "poses": np.asarray(sequence.poses),
+    }
     cache.parent.mkdir(parents=True, exist_ok=True)
     np.savez(cache, **scans)
     return scans
@@ -53,16 +57,19 @@ def load_scans(cache: Path, frames: int, beams: int, columns: int, seed: int) ->
 def split(scans: dict) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """(world points, 4x4 pose, moving) per scan."""
     parts = np.split(np.arange(len(scans["points"])), np.cumsum(scans["sizes"])[:-1])
-    return [(scans["points"][p], scans["poses"][k], scans["moving"][p])
-            for k, p in enumerate(parts)]
+    return [
+        (scans["points"][p], scans["poses"][k], scans["moving"][p]) for k, p in enumerate(parts)
+    ]
 
 
-def filled_integrator(scans: dict, work_dir: Path, config: IntegratorConfig | None = None
-                      ) -> VoxelMapIntegrator:
+def filled_integrator(
+    scans: dict, work_dir: Path, config: IntegratorConfig | None = None
+) -> VoxelMapIntegrator:
     integrator = VoxelMapIntegrator(config or IntegratorConfig(), work_dir)
     for k, (points, pose, moving) in enumerate(split(scans)):
-        integrator.add_scan(k, points, pose[:3, 3], np.zeros(len(points), np.float32),
-                            moving_gt=moving)
+        integrator.add_scan(
+            k, points, pose[:3, 3], np.zeros(len(points), np.float32), moving_gt=moving
+        )
     return integrator
 
 
@@ -93,8 +100,9 @@ def add_scan_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--beams", type=int, default=64)
     parser.add_argument("--columns", type=int, default=1024)
     parser.add_argument("--seed", type=int, default=31)
-    parser.add_argument("--cache", type=Path,
-                        default=Path(tempfile.gettempdir()) / "staticmap_free_space_scans.npz")
+    parser.add_argument(
+        "--cache", type=Path, default=Path(tempfile.gettempdir()) / "staticmap_free_space_scans.npz"
+    )
 
 
 def main() -> None:
@@ -110,14 +118,19 @@ def main() -> None:
     theirs = float("nan") if args.skip_dufomap else time_dufomap(scans) / frames
     load_after = os.getloadavg()
 
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"python {platform.python_version()}, numpy {np.__version__}")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"python {platform.python_version()}, numpy {np.__version__}"
+    )
     print("command: python " + " ".join(sys.argv))
-    print(f"load average (1 min) before / after: {load_before[0]:.2f} / {load_after[0]:.2f} "
-          "(a shared machine: the timings move with it)")
+    print(
+        f"load average (1 min) before / after: {load_before[0]:.2f} / {load_after[0]:.2f} "
+        "(a shared machine: the timings move with it)"
+    )
     print()
-    print("| scans | points per scan | ours free-space s/scan | DUFOMap s/scan (1 thread) "
-          "| ratio |")
+    print(
+        "| scans | points per scan | ours free-space s/scan | DUFOMap s/scan (1 thread) | ratio |"
+    )
     print("|---|---|---|---|---|")
     ratio = "-" if args.skip_dufomap else f"{ours / theirs:.2f}x"
     print(f"| {frames} | {int(np.mean(scans['sizes'])):,} | {ours:.3f} | {theirs:.3f} | {ratio} |")

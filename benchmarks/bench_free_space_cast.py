@@ -87,8 +87,13 @@ def reference_cast(caster, files, held_out) -> tuple[float, float, list]:
         for position in positions.tolist():
             start = time.process_time()
             points, voxel = read_points(files[position])
-            seen = reference_add_scan(caster.space, caster.origins[position], points,
-                                      caster.voxel_keys.gather(voxel), held_out[position])
+            seen = reference_add_scan(
+                caster.space,
+                caster.origins[position],
+                points,
+                caster.voxel_keys.gather(voxel),
+                held_out[position],
+            )
             if not held_out[position]:
                 seen = seen[lookup_sorted(occupied, seen) >= 0]
                 reference_add_free(caster.guard, points, seen, caster.config.voxel_size)
@@ -123,8 +128,14 @@ def measure(integrator, repeat: int, command: str) -> None:
     held_out = [integrator.held_out(p) for p in range(len(integrator.scans))]
     files = [integrator.store.scan_file(index) for index in integrator.scans]
     origins = np.array([integrator.store.origins[i] for i in integrator.scans]).reshape(-1, 3)
-    plan = casting.FreeSpacePlan(integrator.config, integrator.index, integrator.guard, origins,
-                                 integrator.work_dir, casting.CHUNK_SCANS)
+    plan = casting.FreeSpacePlan(
+        integrator.config,
+        integrator.index,
+        integrator.guard,
+        origins,
+        integrator.work_dir,
+        casting.CHUNK_SCANS,
+    )
     for paged in (integrator.index, integrator.voxel_keys, integrator.guard):
         paged.flush()
     casts = sum(len(s) for s in plan.scans)
@@ -133,8 +144,14 @@ def measure(integrator, repeat: int, command: str) -> None:
         import cProfile
         import pstats
 
-        caster = casting.FreeSpaceCaster(integrator.config, integrator.index, integrator.guard,
-                                         origins, plan, integrator.voxel_keys)
+        caster = casting.FreeSpaceCaster(
+            integrator.config,
+            integrator.index,
+            integrator.guard,
+            origins,
+            plan,
+            integrator.voxel_keys,
+        )
         new_cast(caster, files, held_out)
         caster.space = caster.group = caster._members = None
         profile = cProfile.Profile()
@@ -145,30 +162,44 @@ def measure(integrator, repeat: int, command: str) -> None:
     results = {}
     for _ in range(repeat):
         for name, form in rows.items():
-            caster = casting.FreeSpaceCaster(integrator.config, integrator.index,
-                                             integrator.guard, origins, plan,
-                                             integrator.voxel_keys)
+            caster = casting.FreeSpaceCaster(
+                integrator.config,
+                integrator.index,
+                integrator.guard,
+                origins,
+                plan,
+                integrator.voxel_keys,
+            )
             setup, cast, tallies = form(caster, files, held_out)
             best[name] = [min(best[name][0], setup), min(best[name][1], cast)]
             results[name] = (tallies, caster.guard.free_scans.copy())
             caster.space = caster.group = caster._members = None
     shared = table_times(integrator, plan, repeat)
     (old_t, old_g), (new_t, new_g) = results.values()
-    same = (len(old_t) == len(new_t) and all((a == b).all() for a, b in zip(old_t, new_t))
-            and (old_g == new_g).all())
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"python {platform.python_version()}, numpy {np.__version__}")
+    same = (
+        len(old_t) == len(new_t)
+        and all((a == b).all() for a, b in zip(old_t, new_t))
+        and (old_g == new_g).all()
+    )
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"python {platform.python_version()}, numpy {np.__version__}"
+    )
     print(f"command: {command}")
     print(f"load average (1 min) at the end: {os.getloadavg()[0]:.2f}")
-    print(f"{len(integrator.scans)} scans, {plan.count} group(s), {casts} scan casts, "
-          f"min of {repeat}; tallies and guard counts identical: {same}")
+    print(
+        f"{len(integrator.scans)} scans, {plan.count} group(s), {casts} scan casts, "
+        f"min of {repeat}; tallies and guard counts identical: {same}"
+    )
     print()
     print("| form | FreeSpace set-up CPU s per group | cast CPU s per scan |")
     print("|---|---|---|")
     for name, (setup, cast) in best.items():
         print(f"| {name} | {setup / plan.count:.3f} | {cast / casts:.4f} |")
-    print(f"| today, the second process (``FreeSpace.with_table``; the first's "
-          f"``save_table`` {shared[0]:.3f}) | {shared[1]:.3f} | - |")
+    print(
+        f"| today, the second process (``FreeSpace.with_table``; the first's "
+        f"``save_table`` {shared[0]:.3f}) | {shared[1]:.3f} | - |"
+    )
 
 
 def table_times(integrator, plan, repeat: int) -> tuple[float, float]:
@@ -192,12 +223,17 @@ def table_times(integrator, plan, repeat: int) -> tuple[float, float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("drive", nargs="?",
-                        default=str(Path(__file__).resolve().parents[1].parent / "shared" / "data"
-                                    / "kitti360_drive"))
+    parser.add_argument(
+        "drive",
+        nargs="?",
+        default=str(
+            Path(__file__).resolve().parents[1].parent / "shared" / "data" / "kitti360_drive"
+        ),
+    )
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--out", type=Path,
-                        default=Path(tempfile.gettempdir()) / "bench_free_space_cast_out")
+    parser.add_argument(
+        "--out", type=Path, default=Path(tempfile.gettempdir()) / "bench_free_space_cast_out"
+    )
     args = parser.parse_args()
     command = "python " + " ".join(sys.argv)
 
@@ -211,8 +247,16 @@ def main() -> None:
     integrator_map.VoxelMapIntegrator.integrate_free_space = patched
     from staticmap.cli import main as cli_main
 
-    sys.argv = ["staticmap", "build", args.drive, "--labeler", "none", "--out", str(args.out),
-                "--overwrite"]
+    sys.argv = [
+        "staticmap",
+        "build",
+        args.drive,
+        "--labeler",
+        "none",
+        "--out",
+        str(args.out),
+        "--overwrite",
+    ]
     try:
         cli_main()
     except Stop:

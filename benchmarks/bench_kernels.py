@@ -74,8 +74,14 @@ def run(mode: str, part: str) -> dict:
     env.pop("STATICMAP_KERNELS", None)
     if mode == "jit":
         env["STATICMAP_KERNELS"] = "jit"
-    done = subprocess.run([sys.executable, "-c", CHILD, part], capture_output=True, text=True,
-                          env=env, cwd=ROOT, check=True)
+    done = subprocess.run(
+        [sys.executable, "-c", CHILD, part],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=ROOT,
+        check=True,
+    )
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
@@ -88,13 +94,15 @@ def main() -> None:
     print("| kernels | mode | numba imported | import s | first calls s | second calls s |")
     print("|---|---|---|---|---|---|")
     for part in ("free-space", "network"):
-        for round_ in range(args.repeat):  # alternate, so a load that changes touches both
+        for _round in range(args.repeat):  # alternate, so a load that changes touches both
             for mode in ("jit", "aot"):
                 rows.setdefault((part, mode), []).append(run(mode, part))
         for mode in ("jit", "aot"):
             runs = rows[(part, mode)]
-            cells = [f"{statistics.median(r[k] for r in runs):.3f}" for k in
-                     ("import", "first", "second")]
+            cells = [
+                f"{statistics.median(r[k] for r in runs):.3f}"
+                for k in ("import", "first", "second")
+            ]
             print(f"| {part} | {mode} | {runs[0]['numba']} | " + " | ".join(cells) + " |")
 
 

@@ -55,12 +55,24 @@ def child(args: argparse.Namespace) -> None:
     for _ in labeler.label((sequence[i], poses[i]) for i in range(len(sequence))):
         pass
     label = time.process_time() - start
-    print(json.dumps({"ready": ready, "windows": windows, "label": label, "total": time.process_time()}))
+    print(
+        json.dumps(
+            {"ready": ready, "windows": windows, "label": label, "total": time.process_time()}
+        )
+    )
 
 
 def run_tree(tree: Path, args: argparse.Namespace, threads: int) -> dict:
     env = tree_environment(tree, threads)
-    command = [sys.executable, __file__, "--child", "--data", str(args.data), "--poses", str(args.poses)]
+    command = [
+        sys.executable,
+        __file__,
+        "--child",
+        "--data",
+        str(args.data),
+        "--poses",
+        str(args.poses),
+    ]
     done = subprocess.run(command, env=env, capture_output=True, text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -77,11 +89,22 @@ def estimate(data: Path, out: Path) -> None:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--baseline", type=Path, help="another source tree to time alongside this one")
-    parser.add_argument("--rounds", type=int, default=2, help="alternations of baseline and this tree")
-    parser.add_argument("--blas-threads", type=int, nargs="+", default=[1],
-                        help="OMP_NUM_THREADS of the children, one set of rows each (0: unset)")
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--baseline", type=Path, help="another source tree to time alongside this one"
+    )
+    parser.add_argument(
+        "--rounds", type=int, default=2, help="alternations of baseline and this tree"
+    )
+    parser.add_argument(
+        "--blas-threads",
+        type=int,
+        nargs="+",
+        default=[1],
+        help="OMP_NUM_THREADS of the children, one set of rows each (0: unset)",
+    )
     parser.add_argument("--data", type=Path, default=DATA)
     parser.add_argument("--poses", type=Path, help=argparse.SUPPRESS)
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
@@ -102,17 +125,25 @@ def main() -> None:
                     results[(threads, name)].append(run_tree(tree, args, threads))
     print(f"# {machine()}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     print(f"# python benchmarks/bench_labeler.py {' '.join(sys.argv[1:])}")
-    print(f"# {args.data}: window 8, stride 4, 1 torch thread; CPU s, min (median) over {args.rounds} processes")
-    print("| OMP_NUM_THREADS | tree | windows | to the labeller | first window | later window | label loop | process |")
+    print(
+        f"# {args.data}: window 8, stride 4, 1 torch thread; CPU s, min (median) over {args.rounds} processes"
+    )
+    print(
+        "| OMP_NUM_THREADS | tree | windows | to the labeller | first window | later window | label loop | process |"
+    )
     print("|---|---|---:|---:|---:|---:|---:|---:|")
     for (threads, name), runs in results.items():
+
         def cell(values):
             values = sorted(values)
             return f"{values[0]:.3f} ({values[len(values) // 2]:.3f})"
+
         later = [w for run in runs for w in run["windows"][1:]]
-        print(f"| {threads or 'unset'} | {name} | {len(runs[0]['windows'])} | {cell([r['ready'] for r in runs])} | "
-              f"{cell([r['windows'][0] for r in runs])} | {cell(later)} | {cell([r['label'] for r in runs])} | "
-              f"{cell([r['total'] for r in runs])} |")
+        print(
+            f"| {threads or 'unset'} | {name} | {len(runs[0]['windows'])} | {cell([r['ready'] for r in runs])} | "
+            f"{cell([r['windows'][0] for r in runs])} | {cell(later)} | {cell([r['label'] for r in runs])} | "
+            f"{cell([r['total'] for r in runs])} |"
+        )
 
 
 if __name__ == "__main__":

@@ -36,30 +36,71 @@ from _common import machine
 
 # name: (what differs, SimulationConfig fields)
 TOWNS = {
-    "one-block-64": ("90x60 m block, 10 m/s, HDL-64E 512 columns, 10 Hz", {
-        "speed": 10.0, "sensor": {"model": "hdl-64e", "columns": 512}}),
-    "big-block-fast": ("140x90 m block, 14 m/s, HDL-32E, 10 Hz", {
-        "speed": 14.0, "sensor": {"model": "hdl-32e", "columns": 512},
-        "world": {"block_width": 140.0, "block_height": 90.0, "corner_radius": 20.0}}),
-    "two-blocks-wide-sparse": (("2x1 blocks 60x50 m round the outside, facades +8 m, gaps x3, "
-                                  "hedges, 10 m/s, HDL-32E, 10 Hz"), {
-        "speed": 10.0, "sensor": {"model": "hdl-32e", "columns": 512},
-        "world": {"block_width": 60.0, "block_height": 50.0, "corner_radius": 12.0, "hedges": 0.3},
-        "town": {"route": "perimeter", "blocks_x": 2, "blocks_y": 1, "facade_setback": 8.0,
-                 "building_gap": 3.0}}),
-    "three-blocks-two-way": (("3x1 blocks 60x45 m, one street driven both ways, 8 m/s, "
-                               "HDL-32E, 5 Hz"), {
-        "speed": 8.0, "rate_hz": 5.0, "sensor": {"model": "hdl-32e", "columns": 512},
-        "world": {"block_width": 60.0, "block_height": 45.0, "corner_radius": 12.0},
-        "town": {"route": "three_blocks"}}),
-    "grid-2x2-tour": ("2x2 blocks 50x40 m, 4 streets driven both ways, 10 m/s, HDL-32E, 5 Hz", {
-        "speed": 10.0, "rate_hz": 5.0, "sensor": {"model": "hdl-32e", "columns": 512},
-        "world": {"block_width": 50.0, "block_height": 40.0, "corner_radius": 10.0},
-        "town": {"route": "grid_tour"}}),
-    "small-dense-slow": ("50x40 m block, gaps x0.3, 4 m/s, HDL-32E, 5 Hz", {
-        "speed": 4.0, "rate_hz": 5.0, "sensor": {"model": "hdl-32e", "columns": 512},
-        "world": {"block_width": 50.0, "block_height": 40.0, "corner_radius": 10.0},
-        "town": {"building_gap": 0.3}}),
+    "one-block-64": (
+        "90x60 m block, 10 m/s, HDL-64E 512 columns, 10 Hz",
+        {"speed": 10.0, "sensor": {"model": "hdl-64e", "columns": 512}},
+    ),
+    "big-block-fast": (
+        "140x90 m block, 14 m/s, HDL-32E, 10 Hz",
+        {
+            "speed": 14.0,
+            "sensor": {"model": "hdl-32e", "columns": 512},
+            "world": {"block_width": 140.0, "block_height": 90.0, "corner_radius": 20.0},
+        },
+    ),
+    "two-blocks-wide-sparse": (
+        (
+            "2x1 blocks 60x50 m round the outside, facades +8 m, gaps x3, "
+            "hedges, 10 m/s, HDL-32E, 10 Hz"
+        ),
+        {
+            "speed": 10.0,
+            "sensor": {"model": "hdl-32e", "columns": 512},
+            "world": {
+                "block_width": 60.0,
+                "block_height": 50.0,
+                "corner_radius": 12.0,
+                "hedges": 0.3,
+            },
+            "town": {
+                "route": "perimeter",
+                "blocks_x": 2,
+                "blocks_y": 1,
+                "facade_setback": 8.0,
+                "building_gap": 3.0,
+            },
+        },
+    ),
+    "three-blocks-two-way": (
+        ("3x1 blocks 60x45 m, one street driven both ways, 8 m/s, HDL-32E, 5 Hz"),
+        {
+            "speed": 8.0,
+            "rate_hz": 5.0,
+            "sensor": {"model": "hdl-32e", "columns": 512},
+            "world": {"block_width": 60.0, "block_height": 45.0, "corner_radius": 12.0},
+            "town": {"route": "three_blocks"},
+        },
+    ),
+    "grid-2x2-tour": (
+        "2x2 blocks 50x40 m, 4 streets driven both ways, 10 m/s, HDL-32E, 5 Hz",
+        {
+            "speed": 10.0,
+            "rate_hz": 5.0,
+            "sensor": {"model": "hdl-32e", "columns": 512},
+            "world": {"block_width": 50.0, "block_height": 40.0, "corner_radius": 10.0},
+            "town": {"route": "grid_tour"},
+        },
+    ),
+    "small-dense-slow": (
+        "50x40 m block, gaps x0.3, 4 m/s, HDL-32E, 5 Hz",
+        {
+            "speed": 4.0,
+            "rate_hz": 5.0,
+            "sensor": {"model": "hdl-32e", "columns": 512},
+            "world": {"block_width": 50.0, "block_height": 40.0, "corner_radius": 10.0},
+            "town": {"building_gap": 0.3},
+        },
+    ),
 }
 
 
@@ -80,8 +121,9 @@ def drifted_step(step: np.ndarray, degrees_per_m: float) -> np.ndarray:
     from scipy.spatial.transform import Rotation
 
     yaw = np.eye(4)
-    yaw[:3, :3] = Rotation.from_euler("z", degrees_per_m * np.linalg.norm(step[:3, 3]),
-                                      degrees=True).as_matrix()
+    yaw[:3, :3] = Rotation.from_euler(
+        "z", degrees_per_m * np.linalg.norm(step[:3, 3]), degrees=True
+    ).as_matrix()
     return yaw @ step
 
 
@@ -94,17 +136,33 @@ def evaluate(detector, poses, truth, graph_config, seconds: float) -> dict:
     start = time.perf_counter()
     result = close_loops(poses, detector, graph_config)  # the graph, and more rounds of candidates
     seconds += time.perf_counter() - start
-    revisits = true_revisits(detector.local_maps, truth, config.min_overlap, config.voxel_size,
-                             config.proximity.min_travel)
+    revisits = true_revisits(
+        detector.local_maps,
+        truth,
+        config.min_overlap,
+        config.voxel_size,
+        config.proximity.min_travel,
+    )
     score = score_revisits(revisits, result.accepted, truth)
-    places = score_revisits(revisits, [c for c in result.accepted if "map_closures" in c.origins], truth)
+    places = score_revisits(
+        revisits, [c for c in result.accepted if "map_closures" in c.origins], truth
+    )
     used = {s: sum(s in c.origins for c in result.accepted) for s in detector.counts}
-    return {"maps": len(detector.local_maps), "revisits": len(revisits), "recall": score.recall,
-            "recall_places": places.recall, "false": len(score.false_closures),
-            "missed": score.missed, "counts": detector.counts, "used": used,
-            "accepted": len(result.accepted), "rounds": list(detector.rounds), "seconds": seconds,
-            "ate_before": trajectory_error(poses, truth).ate_rmse,
-            "ate_after": trajectory_error(result.poses, truth).ate_rmse}
+    return {
+        "maps": len(detector.local_maps),
+        "revisits": len(revisits),
+        "recall": score.recall,
+        "recall_places": places.recall,
+        "false": len(score.false_closures),
+        "missed": score.missed,
+        "counts": detector.counts,
+        "used": used,
+        "accepted": len(result.accepted),
+        "rounds": list(detector.rounds),
+        "seconds": seconds,
+        "ate_before": trajectory_error(poses, truth).ate_rmse,
+        "ate_after": trajectory_error(result.poses, truth).ate_rmse,
+    }
 
 
 def run_town(fields: dict, extra: float, drift: float, seed: int) -> dict:
@@ -140,22 +198,29 @@ def run_town(fields: dict, extra: float, drift: float, seed: int) -> dict:
         seconds[name] += time.perf_counter() - start
     truth = sequence.poses
     graph = poses_config.graph
-    return {"frames": config.frames, "route_m": length, "odometry_s": run.seconds, "wall_s": wall,
-            "clean": evaluate(clean, run.poses, truth, graph, seconds["clean"]),
-            "drift": evaluate(drifting, np.stack(drift_poses), truth, graph, seconds["drift"])}
+    return {
+        "frames": config.frames,
+        "route_m": length,
+        "odometry_s": run.seconds,
+        "wall_s": wall,
+        "clean": evaluate(clean, run.poses, truth, graph, seconds["clean"]),
+        "drift": evaluate(drifting, np.stack(drift_poses), truth, graph, seconds["drift"]),
+    }
 
 
 def _row(name: str, town: dict, case: str) -> str:
     r = town[case]
     c, u = r["counts"], r["used"]
-    return (f"| {name} | {town['frames']} / {town['route_m']:.0f} m | {r['maps']} | {r['revisits']} "
-            f"| {c['map_closures']['candidates']} / {c['proximity']['candidates']} "
-            f"| {c['map_closures']['verified']} / {c['proximity']['verified']} "
-            f"| {sum(r['rounds'][1:])} "
-            f"| {r['accepted']} ({u['map_closures']} / {u['proximity']}) "
-            f"| {100 * r['recall']:.0f} % ({100 * r['recall_places']:.0f} %) | {r['false']} "
-            f"| {r['ate_before']:.3f} -> {r['ate_after']:.3f} "
-            f"| {100 * (1 - r['ate_after'] / r['ate_before']):.0f} % | {r['seconds']:.0f} |")
+    return (
+        f"| {name} | {town['frames']} / {town['route_m']:.0f} m | {r['maps']} | {r['revisits']} "
+        f"| {c['map_closures']['candidates']} / {c['proximity']['candidates']} "
+        f"| {c['map_closures']['verified']} / {c['proximity']['verified']} "
+        f"| {sum(r['rounds'][1:])} "
+        f"| {r['accepted']} ({u['map_closures']} / {u['proximity']}) "
+        f"| {100 * r['recall']:.0f} % ({100 * r['recall_places']:.0f} %) | {r['false']} "
+        f"| {r['ate_before']:.3f} -> {r['ate_after']:.3f} "
+        f"| {100 * (1 - r['ate_after'] / r['ate_before']):.0f} % | {r['seconds']:.0f} |"
+    )
 
 
 def main() -> None:
@@ -171,20 +236,27 @@ def main() -> None:
     for name in names:
         results[name] = run_town(TOWNS[name][1], args.extra, args.drift, args.seed)
         # Each town's rows as soon as it is done: a long run that stops still leaves them.
-        print(f"# {name}: done in {results[name]['wall_s']:.0f} s; missed revisits (map ids): "
-              f"clean {results[name]['clean']['missed']}, drift {results[name]['drift']['missed']}\n"
-              f"{_row(name, results[name], 'clean')}\n{_row(name, results[name], 'drift')}",
-              file=sys.stderr, flush=True)
+        print(
+            f"# {name}: done in {results[name]['wall_s']:.0f} s; missed revisits (map ids): "
+            f"clean {results[name]['clean']['missed']}, drift {results[name]['drift']['missed']}\n"
+            f"{_row(name, results[name], 'clean')}\n{_row(name, results[name], 'drift')}",
+            file=sys.stderr,
+            flush=True,
+        )
     print(f"machine: {machine()}")
     print(f"command: python {' '.join(sys.argv)}\n")
     print("| town | what differs |\n|---|---|")
     for name in names:
         print(f"| {name} | {TOWNS[name][0]} |")
-    header = ("| town | scans / route | local maps | revisits | candidates (map_closures / proximity) "
-              "| verified (mc / prox) | of them in round 2 | closures used (mc / prox) "
-              "| recall (map_closures alone) | false used | ATE m: odometry -> smoothed | ATE cut | loop detection s |")
-    for case, title in (("clean", "KISS-ICP odometry as it is"),
-                        ("drift", f"odometry with {args.drift} deg/m of injected yaw drift")):
+    header = (
+        "| town | scans / route | local maps | revisits | candidates (map_closures / proximity) "
+        "| verified (mc / prox) | of them in round 2 | closures used (mc / prox) "
+        "| recall (map_closures alone) | false used | ATE m: odometry -> smoothed | ATE cut | loop detection s |"
+    )
+    for case, title in (
+        ("clean", "KISS-ICP odometry as it is"),
+        ("drift", f"odometry with {args.drift} deg/m of injected yaw drift"),
+    ):
         print(f"\n{title}:\n\n{header}\n|" + "---|" * 13)
         for name in names:
             print(_row(name, results[name], case))

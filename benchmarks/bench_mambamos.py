@@ -51,28 +51,38 @@ def run_scan_case(kind: str, length: int, dim: int, state: int) -> dict:
     A = -torch.exp(torch.randn(dim, state, generator=gen))
     B = torch.randn(1, state, length, generator=gen)
     C = torch.randn(1, state, length, generator=gen)
+
     def backward(scan):
         inputs = [t.requires_grad_() for t in (u, delta, B, C)]
         scan(*inputs[:2], A, *inputs[2:]).sum().backward()
 
-    functions = {"chunked": lambda: selective_scan_chunked(u, delta, A, B, C),
-                 "sequential": lambda: selective_scan_sequential(u, delta, A, B, C),
-                 "naive-full-state": lambda: naive_full_state_scan(u, delta, A, B, C),
-                 "chunked fwd+bwd": lambda: backward(selective_scan_chunked),
-                 "sequential fwd+bwd": lambda: backward(selective_scan_sequential)}
+    functions = {
+        "chunked": lambda: selective_scan_chunked(u, delta, A, B, C),
+        "sequential": lambda: selective_scan_sequential(u, delta, A, B, C),
+        "naive-full-state": lambda: naive_full_state_scan(u, delta, A, B, C),
+        "chunked fwd+bwd": lambda: backward(selective_scan_chunked),
+        "sequential fwd+bwd": lambda: backward(selective_scan_sequential),
+    }
     before = resident_mb()
     start, cpu = time.perf_counter(), time.process_time()
     with torch.set_grad_enabled(kind.endswith("bwd")):
         functions[kind]()
-    return {"seconds": time.perf_counter() - start, "cpu_seconds": time.process_time() - cpu,
-            "peak_mib": peak_memory_mb() - before}
+    return {
+        "seconds": time.perf_counter() - start,
+        "cpu_seconds": time.process_time() - cpu,
+        "peak_mib": peak_memory_mb() - before,
+    }
 
 
 def simulated_window(beams: int, columns: int, scans: int = 8):
     from mambamos.data import scans_to_current_frame
     from staticmap.simulation import SensorConfig, SimulationConfig, simulate
 
-    sequence = simulate(SimulationConfig(frames=scans + 12, seed=0, sensor=SensorConfig(beams=beams, columns=columns)))
+    sequence = simulate(
+        SimulationConfig(
+            frames=scans + 12, seed=0, sensor=SensorConfig(beams=beams, columns=columns)
+        )
+    )
     window = [sequence[i] for i in range(scans + 11, 11, -1)]  # current scan first, while driving
     return scans_to_current_frame(window), [s.intensity for s in window]
 
@@ -100,9 +110,15 @@ def run_model_case(preset_name: str, beams: int, columns: int) -> dict:
                 logits.logsumexp(dim=1).mean().backward()
             times.append(time.perf_counter() - start)
             cpus.append(time.process_time() - cpu)
-    return {"raw_points": int(sum(len(c) for c in clouds)), "voxels": len(point), "grid": config.grid_size,
-            "parameters": sum(p.numel() for p in model.parameters()), "seconds": min(times),
-            "cpu_seconds": min(cpus), "peak_mib": peak_memory_mb() - before}
+    return {
+        "raw_points": int(sum(len(c) for c in clouds)),
+        "voxels": len(point),
+        "grid": config.grid_size,
+        "parameters": sum(p.numel() for p in model.parameters()),
+        "seconds": min(times),
+        "cpu_seconds": min(cpus),
+        "peak_mib": peak_memory_mb() - before,
+    }
 
 
 def child(args: argparse.Namespace) -> None:
@@ -135,24 +151,41 @@ def machine() -> str:
     model = platform.processor() or platform.machine()
     try:
         with open("/proc/cpuinfo") as handle:
-            model = next(l.split(":", 1)[1].strip() for l in handle if l.startswith("model name"))
+            model = next(
+                line.split(":", 1)[1].strip() for line in handle if line.startswith("model name")
+            )
     except (OSError, StopIteration):
         pass
-    return (f"{model}, {os.cpu_count()} logical CPUs, load average {os.getloadavg()[0]:.1f}; "
-            f"Python {platform.python_version()}, torch {torch.__version__}")
+    return (
+        f"{model}, {os.cpu_count()} logical CPUs, load average {os.getloadavg()[0]:.1f}; "
+        f"Python {platform.python_version()}, torch {torch.__version__}"
+    )
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--threads", type=int, default=1,
-                        help="torch threads (1: on a shared machine more threads were much slower)")
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="torch threads (1: on a shared machine more threads were much slower)",
+    )
     parser.add_argument("--lengths", type=int, nargs="+", default=[10_000, 100_000, 1_000_000])
-    parser.add_argument("--dim", type=int, default=64, help="scan channels D (64 = stage 0 of paper)")
+    parser.add_argument(
+        "--dim", type=int, default=64, help="scan channels D (64 = stage 0 of paper)"
+    )
     parser.add_argument("--state", type=int, default=16, help="scan state size N")
-    parser.add_argument("--reference-max", type=int, default=100_000,
-                        help="longest L for the sequential and naive scans (they are slow)")
-    parser.add_argument("--grad-max", type=int, default=100_000,
-                        help="longest L for the forward+backward rows")
+    parser.add_argument(
+        "--reference-max",
+        type=int,
+        default=100_000,
+        help="longest L for the sequential and naive scans (they are slow)",
+    )
+    parser.add_argument(
+        "--grad-max", type=int, default=100_000, help="longest L for the forward+backward rows"
+    )
     parser.add_argument("--beams", type=int, default=64)
     parser.add_argument("--columns", type=int, default=1024)
     parser.add_argument("--skip-paper", action="store_true")
@@ -169,39 +202,74 @@ def main() -> None:
     print(f"machine: {machine()}; torch threads {args.threads}")
     print("command: python " + " ".join(sys.argv))
     print()
-    print(f"Selective scan, B=1, D={args.dim}, N={args.state}, float32 (forward without grad unless fwd+bwd)")
+    print(
+        f"Selective scan, B=1, D={args.dim}, N={args.state}, float32 (forward without grad unless fwd+bwd)"
+    )
     print("| L | implementation | wall s | CPU s | peak MiB |")
     print("|---|---|---|---|---|")
     for length in args.lengths:
-        for kind in ("chunked", "sequential", "naive-full-state", "chunked fwd+bwd", "sequential fwd+bwd"):
-            if kind.endswith("bwd") and length > (args.grad_max if kind.startswith("chunked") else args.reference_max // 10):
+        for kind in (
+            "chunked",
+            "sequential",
+            "naive-full-state",
+            "chunked fwd+bwd",
+            "sequential fwd+bwd",
+        ):
+            if kind.endswith("bwd") and length > (
+                args.grad_max if kind.startswith("chunked") else args.reference_max // 10
+            ):
                 continue
             if kind in ("sequential", "naive-full-state") and length > args.reference_max:
                 need = 3 * args.dim * args.state * length * 4 / 2**20
                 note = f"~{need:,.0f} (est.)" if kind == "naive-full-state" else "-"
                 print(f"| {length:,} | {kind} | not run | - | {note} |")
                 continue
-            extra = ["--case", "scan", "--kind", kind, "--length", str(length),
-                     "--dim", str(args.dim), "--state", str(args.state)]
+            extra = [
+                "--case",
+                "scan",
+                "--kind",
+                kind,
+                "--length",
+                str(length),
+                "--dim",
+                str(args.dim),
+                "--state",
+                str(args.state),
+            ]
             result = spawn(extra, args.threads, args.timeout)
             if result is None:
                 print(f"| {length:,} | {kind} | failed or timed out | - | - |")
             else:
-                print(f"| {length:,} | {kind} | {result['seconds']:.2f} | {result['cpu_seconds']:.2f} | {result['peak_mib']:.0f} |")
+                print(
+                    f"| {length:,} | {kind} | {result['seconds']:.2f} | {result['cpu_seconds']:.2f} | {result['peak_mib']:.0f} |"
+                )
         sys.stdout.flush()
     print()
-    print(f"Model on an 8-scan window, simulated {args.beams}-beam x {args.columns} columns "
-          "(forward in eval mode without grad; +train: forward and backward in train mode)")
+    print(
+        f"Model on an 8-scan window, simulated {args.beams}-beam x {args.columns} columns "
+        "(forward in eval mode without grad; +train: forward and backward in train mode)"
+    )
     print("| preset | parameters | raw points | grid m | voxels | wall s | CPU s | peak MiB |")
     print("|---|---|---|---|---|---|---|---|")
     for name in ("cpu", "cpu+train") if args.skip_paper else ("cpu", "cpu+train", "paper"):
-        extra = ["--case", "model", "--kind", name, "--beams", str(args.beams), "--columns", str(args.columns)]
+        extra = [
+            "--case",
+            "model",
+            "--kind",
+            name,
+            "--beams",
+            str(args.beams),
+            "--columns",
+            str(args.columns),
+        ]
         r = spawn(extra, args.threads, args.timeout)
         if r is None:
             print(f"| {name} | failed or timed out | | | | | | |")
         else:
-            print(f"| {name} | {r['parameters']:,} | {r['raw_points']:,} | {r['grid']} | {r['voxels']:,} | "
-                  f"{r['seconds']:.2f} | {r['cpu_seconds']:.2f} | {r['peak_mib']:.0f} |")
+            print(
+                f"| {name} | {r['parameters']:,} | {r['raw_points']:,} | {r['grid']} | {r['voxels']:,} | "
+                f"{r['seconds']:.2f} | {r['cpu_seconds']:.2f} | {r['peak_mib']:.0f} |"
+            )
         sys.stdout.flush()
 
 

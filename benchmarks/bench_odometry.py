@@ -43,6 +43,7 @@ def bench_odometry(scans, config, repeats: int) -> tuple[float, float]:
 
     ours, theirs = [], []
     raw = [(scan.points.astype(np.float64), scan.times) for scan in scans]
+
     def run_ours() -> None:
         odometry = Odometry(config)
         start = time.perf_counter()
@@ -81,7 +82,9 @@ def bench_loops(sequence, scans, config) -> dict:
     detector = LoopDetector(LoopClosureConfig(), config.max_range)
     start = time.perf_counter()
     for i, scan in enumerate(scans):
-        detector.add(i, scan.points[range_mask(scan.points, config.min_range, config.max_range)], poses[i])
+        detector.add(
+            i, scan.points[range_mask(scan.points, config.min_range, config.max_range)], poses[i]
+        )
     closures = detector.finish()
     loops = time.perf_counter() - start
     start = time.perf_counter()
@@ -89,9 +92,16 @@ def bench_loops(sequence, scans, config) -> dict:
     graph = time.perf_counter() - start
     before = trajectory_error(poses, gt).ate_rmse
     after = trajectory_error(result.poses, gt).ate_rmse
-    return {"scans": len(scans), "local_maps": len(detector.local_maps),
-            "candidates": detector.candidates, "closures": len(result.accepted),
-            "loops_s": loops, "graph_s": graph, "ate_before": before, "ate_after": after}
+    return {
+        "scans": len(scans),
+        "local_maps": len(detector.local_maps),
+        "candidates": detector.candidates,
+        "closures": len(result.accepted),
+        "loops_s": loops,
+        "graph_s": graph,
+        "ate_before": before,
+        "ate_after": after,
+    }
 
 
 def main() -> None:
@@ -110,22 +120,36 @@ def main() -> None:
     config = derive_config(OdometryConfig(), scans[:: max(1, len(scans) // 5)])
     ours, theirs = bench_odometry(scans, config, args.repeats)
     points = np.mean([len(s) for s in scans])
-    loop_sequence, loop_scans = (sequence, scans) if args.loop_frames == args.frames else _simulate(args.loop_frames)
+    loop_sequence, loop_scans = (
+        (sequence, scans) if args.loop_frames == args.frames else _simulate(args.loop_frames)
+    )
     loops = bench_loops(loop_sequence, loop_scans, config)
 
     print(f"machine: {machine()}")
     print(f"command: python {' '.join(sys.argv)}")
-    print(f"scans: simulated 64-beam, {points:.0f} points each, max_range {config.max_range} m, "
-          f"voxel {config.voxel_size} m\n")
+    print(
+        f"scans: simulated 64-beam, {points:.0f} points each, max_range {config.max_range} m, "
+        f"voxel {config.voxel_size} m\n"
+    )
     print("| stage | measure | value |")
     print("|---|---|---|")
-    print(f"| odometry, staticmap `Odometry.register` | frames/s ({args.frames} scans, best of {args.repeats}) | {ours:.1f} |")
-    print(f"| odometry, kiss-icp `KissICP.register_frame` | frames/s (same scans, same run) | {theirs:.1f} |")
+    print(
+        f"| odometry, staticmap `Odometry.register` | frames/s ({args.frames} scans, best of {args.repeats}) | {ours:.1f} |"
+    )
+    print(
+        f"| odometry, kiss-icp `KissICP.register_frame` | frames/s (same scans, same run) | {theirs:.1f} |"
+    )
     print(f"| odometry overhead over kiss-icp | % | {100 * (theirs / ours - 1):+.1f} |")
-    print(f"| loop detection ({loops['scans']} scans, {loops['local_maps']} local maps) | s total | {loops['loops_s']:.1f} |")
-    print(f"| loop candidates / verified closures used | count | {loops['candidates']} / {loops['closures']} |")
+    print(
+        f"| loop detection ({loops['scans']} scans, {loops['local_maps']} local maps) | s total | {loops['loops_s']:.1f} |"
+    )
+    print(
+        f"| loop candidates / verified closures used | count | {loops['candidates']} / {loops['closures']} |"
+    )
     print(f"| pose-graph solve ({loops['scans']} poses) | s | {loops['graph_s']:.2f} |")
-    print(f"| ATE with 0.05 deg/scan yaw drift: before / after | m | {loops['ate_before']:.2f} / {loops['ate_after']:.2f} |")
+    print(
+        f"| ATE with 0.05 deg/scan yaw drift: before / after | m | {loops['ate_before']:.2f} / {loops['ate_after']:.2f} |"
+    )
 
 
 if __name__ == "__main__":

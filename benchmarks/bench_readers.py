@@ -41,8 +41,15 @@ def source_scans(frames: int):
     for k in range(min(frames, len(sequence))):
         scan = sequence[k]
         azimuth = np.arctan2(scan.points[:, 1], scan.points[:, 0])
-        scans.append(Scan(points=scan.points, index=k, timestamp=0.1 * k,
-                          intensity=scan.intensity, times=(azimuth + np.pi) / (2 * np.pi) * 0.1))
+        scans.append(
+            Scan(
+                points=scan.points,
+                index=k,
+                timestamp=0.1 * k,
+                intensity=scan.intensity,
+                times=(azimuth + np.pi) / (2 * np.pi) * 0.1,
+            )
+        )
     return scans, what
 
 
@@ -66,29 +73,48 @@ def main() -> None:
     order = np.random.default_rng(0).permutation(len(scans))
     rows = []
     with tempfile.TemporaryDirectory() as work:
-        paths = {"KITTI .bin (SemanticKITTI layout)": write_semantic_kitti(
-            Path(work) / "kitti", scans, progress=False)}
+        paths = {
+            "KITTI .bin (SemanticKITTI layout)": write_semantic_kitti(
+                Path(work) / "kitti", scans, progress=False
+            )
+        }
         for kind, name in (("ros1", "drive.bag"), ("sqlite3", "sqlite3"), ("mcap", "mcap")):
-            paths[f"rosbag {kind}"] = write_rosbag(Path(work) / name, scans, kind=kind,
-                                                   time_field="t")
+            paths[f"rosbag {kind}"] = write_rosbag(
+                Path(work) / name, scans, kind=kind, time_field="t"
+            )
         for label, path in paths.items():
-            opened = best(args.repeats, lambda: open_sequence(path))
+            # Each lambda is timed at once, inside this iteration.
+            opened = best(args.repeats, lambda: open_sequence(path))  # noqa: B023
             sequence = open_sequence(path)
-            in_order = best(args.repeats, lambda: [len(s) for s in sequence])
-            shuffled = best(args.repeats, lambda: [len(sequence[int(i)]) for i in order])
-            size = sum(f.stat().st_size for f in Path(path).rglob("*")) if Path(path).is_dir() \
+            in_order = best(args.repeats, lambda: [len(s) for s in sequence])  # noqa: B023
+            shuffled = best(args.repeats, lambda: [len(sequence[int(i)]) for i in order])  # noqa: B023
+            size = (
+                sum(f.stat().st_size for f in Path(path).rglob("*"))
+                if Path(path).is_dir()
                 else Path(path).stat().st_size
-            rows.append((label, size / 1e6, opened, 1e3 * in_order / len(scans),
-                         1e3 * shuffled / len(scans)))
-    print(f"Reading {what} ({np.mean([len(s) for s in scans]):,.0f} points each), "
-          f"best of {args.repeats}.\n")
+            )
+            rows.append(
+                (
+                    label,
+                    size / 1e6,
+                    opened,
+                    1e3 * in_order / len(scans),
+                    1e3 * shuffled / len(scans),
+                )
+            )
+    print(
+        f"Reading {what} ({np.mean([len(s) for s in scans]):,.0f} points each), "
+        f"best of {args.repeats}.\n"
+    )
     print("| format | size [MB] | open [s] | in order [ms/scan] | shuffled [ms/scan] |")
     print("| --- | ---: | ---: | ---: | ---: |")
     for label, size, opened, in_order, shuffled in rows:
         print(f"| {label} | {size:.1f} | {opened:.3f} | {in_order:.1f} | {shuffled:.1f} |")
     print(f"\nMachine: {machine()}")
-    print(f"Command: python benchmarks/bench_readers.py --repeats {args.repeats} "
-          f"--frames {args.frames}")
+    print(
+        f"Command: python benchmarks/bench_readers.py --repeats {args.repeats} "
+        f"--frames {args.frames}"
+    )
 
 
 if __name__ == "__main__":

@@ -21,12 +21,14 @@ from pathlib import Path
 
 from _sequences import drive, ensure_sequence  # noqa: E402
 
-from staticmap.pipeline.config import BuildConfig
-from staticmap.pipeline.build import build_static_map
 from staticmap.datasets import open_sequence
+from staticmap.pipeline.build import build_static_map
+from staticmap.pipeline.config import BuildConfig
 
-OFF, FREE, MOS, BOTH = ({"use_mos": m, "use_free_space": f}
-                        for m, f in ((False, False), (False, True), (True, False), (True, True)))
+OFF, FREE, MOS, BOTH = (
+    {"use_mos": m, "use_free_space": f}
+    for m, f in ((False, False), (False, True), (True, False), (True, True))
+)
 # row name -> (labeler, integrator settings)
 ROWS = {
     "raw accumulation": ("none", OFF),
@@ -49,33 +51,49 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("bench_out"))
     args = parser.parse_args()
 
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"python {platform.python_version()}")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"python {platform.python_version()}"
+    )
     print("command: python " + " ".join(sys.argv))
     print()
-    print("| seed | row | frames | raw points | ghosts before | ghosts after | static lost | SA | DA "
-          "| AA | HA | free space s/scan | total s | peak MB |")
+    print(
+        "| seed | row | frames | raw points | ghosts before | ghosts after | static lost | SA | DA "
+        "| AA | HA | free space s/scan | total s | peak MB |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for seed in args.seeds:
-        folder = ensure_sequence(args.out / f"sim_seed{seed}",
-                                 drive(args.frames, seed, args.beams, args.columns))
+        folder = ensure_sequence(
+            args.out / f"sim_seed{seed}", drive(args.frames, seed, args.beams, args.columns)
+        )
         sequence = open_sequence(folder)
         for name, (labeler, integrator) in ROWS.items():
-            settings = BuildConfig.model_validate({
-                "labeler": {"name": labeler}, "poses": {"source": "ground-truth"},
-                "integrator": integrator,
-                "output": {"picture": False, "labels": False}})
+            settings = BuildConfig.model_validate(
+                {
+                    "labeler": {"name": labeler},
+                    "poses": {"source": "ground-truth"},
+                    "integrator": integrator,
+                    "output": {"picture": False, "labels": False},
+                }
+            )
             start = time.perf_counter()
-            r = build_static_map(sequence, settings, args.out / f"seed{seed}" / re.sub("[^a-z0-9]+", "-", name.lower()),
-                                 progress=False)
+            r = build_static_map(
+                sequence,
+                settings,
+                args.out / f"seed{seed}" / re.sub("[^a-z0-9]+", "-", name.lower()),
+                progress=False,
+            )
             total = time.perf_counter() - start
             per_scan = r["seconds"].get("free space", 0.0) / r["frames"]
             gt = r["ground_truth"]
             lost = gt["static_points"] - gt["static_kept"]
-            print(f"| {seed} | {name} | {r['frames']} | {r['raw_points']:,} | "
-                  f"{r['ghosts_before']:,} | {r['ghosts_after']:,} | {lost:,} | {r['SA']:.3f} | "
-                  f"{r['DA']:.2f} | {r['AA']:.2f} | {r['HA']:.2f} | {per_scan:.3f} | "
-                  f"{total:.1f} | {r['peak_memory_mb']:.0f} |", flush=True)
+            print(
+                f"| {seed} | {name} | {r['frames']} | {r['raw_points']:,} | "
+                f"{r['ghosts_before']:,} | {r['ghosts_after']:,} | {lost:,} | {r['SA']:.3f} | "
+                f"{r['DA']:.2f} | {r['AA']:.2f} | {r['HA']:.2f} | {per_scan:.3f} | "
+                f"{total:.1f} | {r['peak_memory_mb']:.0f} |",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

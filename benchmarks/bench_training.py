@@ -23,12 +23,17 @@ def simulated(root: Path, beams: int, frames: int) -> Path:
 
     out = root / f"seed7_{beams}beams"
     if not out.exists():
-        write_semantic_kitti(out, simulate(SimulationConfig(frames=frames, seed=7, sensor={"beams": beams})),
-                             progress=False)
+        write_semantic_kitti(
+            out,
+            simulate(SimulationConfig(frames=frames, seed=7, sensor={"beams": beams})),
+            progress=False,
+        )
     return out
 
 
-def train_rate(path: Path, preset_name: str, steps: int, max_voxels: int | None, device: str) -> tuple[float, int]:
+def train_rate(
+    path: Path, preset_name: str, steps: int, max_voxels: int | None, device: str
+) -> tuple[float, int]:
     import torch
 
     from mambamos.model import MambaMOS
@@ -38,9 +43,13 @@ def train_rate(path: Path, preset_name: str, steps: int, max_voxels: int | None,
     from mambamos.training.train import TrainSettings, make_optimizer
 
     config = preset(preset_name)
-    data = MultiScanDataset([path], num_scans=config.num_scans, grid_size=config.grid_size, max_voxels=max_voxels)
+    data = MultiScanDataset(
+        [path], num_scans=config.num_scans, grid_size=config.grid_size, max_voxels=max_voxels
+    )
     model = MambaMOS(config).to(device).train()
-    optimizer, scheduler = make_optimizer(model, 1e-3, TrainSettings(data=[], out=""), total_steps=steps + 1)
+    optimizer, scheduler = make_optimizer(
+        model, 1e-3, TrainSettings(data=[], out=""), total_steps=steps + 1
+    )
     amp = device == "cuda"
     scaler = torch.amp.GradScaler("cuda", enabled=amp)
     times, voxels = [], 0
@@ -86,7 +95,9 @@ def eval_rate(path: Path, preset_name: str, frames: int, device: str) -> float:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--steps", type=int, default=6)
     parser.add_argument("--frames", type=int, default=6)
@@ -107,14 +118,35 @@ def main() -> None:
                 for crop in crops:
                     rate, voxels = train_rate(path, name, args.steps, crop, device)
                     crop_text = f"<= {crop} voxels" if crop else "80% sphere crop"
-                    rows.append((f"{beams}", device, name, f"train ({crop_text})", f"{rate:.3f} samples/s", voxels))
-                rows.append((f"{beams}", device, name, "eval (8-scan window, current scan)",
-                             f"{eval_rate(path, name, args.frames, device):.3f} frames/s", "-"))
+                    rows.append(
+                        (
+                            f"{beams}",
+                            device,
+                            name,
+                            f"train ({crop_text})",
+                            f"{rate:.3f} samples/s",
+                            voxels,
+                        )
+                    )
+                rows.append(
+                    (
+                        f"{beams}",
+                        device,
+                        name,
+                        "eval (8-scan window, current scan)",
+                        f"{eval_rate(path, name, args.frames, device):.3f} frames/s",
+                        "-",
+                    )
+                )
     cpu = platform.processor() or platform.machine()
-    print(f"machine: {cpu}, {torch.get_num_threads()} torch threads, torch {torch.__version__}, "
-          f"cuda: {torch.cuda.get_device_name() if torch.cuda.is_available() else 'none'}")
-    print(f"command: python benchmarks/bench_training.py --threads {args.threads} --steps {args.steps} "
-          f"--frames {args.frames}")
+    print(
+        f"machine: {cpu}, {torch.get_num_threads()} torch threads, torch {torch.__version__}, "
+        f"cuda: {torch.cuda.get_device_name() if torch.cuda.is_available() else 'none'}"
+    )
+    print(
+        f"command: python benchmarks/bench_training.py --threads {args.threads} --steps {args.steps} "
+        f"--frames {args.frames}"
+    )
     print("| beams | device | preset | what | speed | mean voxels |")
     print("|---|---|---|---|---|---|")
     for row in rows:

@@ -32,8 +32,9 @@ def reference_dilate(keys, radius, block=200_000):
     if radius == 0:
         return keys
     offsets = neighbour_offsets(radius)
-    parts = [np.unique((keys[i:i + block, None] + offsets).ravel())
-             for i in range(0, len(keys), block)]
+    parts = [
+        np.unique((keys[i : i + block, None] + offsets).ravel()) for i in range(0, len(keys), block)
+    ]
     return np.unique(np.concatenate(parts)) if parts else keys
 
 
@@ -58,8 +59,9 @@ def reference_keys(origin, points, config):
         ray = np.repeat(np.arange(start, stop, dtype=np.int32), chunk)
         first = np.repeat((np.cumsum(chunk) - chunk).astype(np.float32), chunk)
         t = (np.arange(len(ray), dtype=np.float32) - first + np.float32(0.5)) * np.float32(step)
-        axes = [np.floor(origin_voxels[a] + directions[ray, a] * t).astype(np.int64)
-                for a in range(3)]
+        axes = [
+            np.floor(origin_voxels[a] + directions[ray, a] * t).astype(np.int64) for a in range(3)
+        ]
         yield pack_axes(*axes)
         start = stop
 
@@ -118,9 +120,12 @@ def compare(scans: dict, config: IntegratorConfig, limit: int | None) -> bool:
     old_void, new_void = old.void(), new.void()
     same = bool(same and (old_void == new_void).all())
     changed = config.model_dump(exclude_defaults=True)
-    print(f"| {changed or 'defaults'} | {scans_cast} | {int((new.free_scans > 0).sum()):,} "
-          f"| {int(new_void.sum()):,} | {seconds[0]:.1f} | {seconds[1]:.1f} | "
-          f"{'identical' if same else 'DIFFERENT'} |", flush=True)
+    print(
+        f"| {changed or 'defaults'} | {scans_cast} | {int((new.free_scans > 0).sum()):,} "
+        f"| {int(new_void.sum()):,} | {seconds[0]:.1f} | {seconds[1]:.1f} | "
+        f"{'identical' if same else 'DIFFERENT'} |",
+        flush=True,
+    )
     return same
 
 
@@ -130,12 +135,21 @@ def main() -> None:
     parser.add_argument("--variant-scans", type=int, default=12)
     args = parser.parse_args()
     scans = load_scans(args.cache, args.frames, args.beams, args.columns, args.seed)
-    variants = [{"pose_error": 0}, {"pose_error": 2}, {"sensor_noise": 0.0},
-                {"ray_step": 0.5}, {"ray_step": 0.7, "ray_stride": 3}, {"chunk_samples": 10_000},
-                {"voxel_size": 0.2, "free_space_range": 30.0},
-                {"free_neighbours": 0.8}, {"pose_error": 2, "free_neighbours": 0.9}]
-    print("| settings | scans | voxels seen free | void voxels | reference s | new s "
-          "| counts and void |")
+    variants = [
+        {"pose_error": 0},
+        {"pose_error": 2},
+        {"sensor_noise": 0.0},
+        {"ray_step": 0.5},
+        {"ray_step": 0.7, "ray_stride": 3},
+        {"chunk_samples": 10_000},
+        {"voxel_size": 0.2, "free_space_range": 30.0},
+        {"free_neighbours": 0.8},
+        {"pose_error": 2, "free_neighbours": 0.9},
+    ]
+    print(
+        "| settings | scans | voxels seen free | void voxels | reference s | new s "
+        "| counts and void |"
+    )
     print("|---|---|---|---|---|---|---|")
     ok = compare(scans, IntegratorConfig(), None)
     for variant in variants:

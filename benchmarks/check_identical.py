@@ -33,8 +33,9 @@ def file_hash(path: Path) -> str:
     data = path.read_bytes()
     if path.suffix == ".ply":
         end = data.index(b"end_header\n") + len(b"end_header\n")
-        header = b"".join(line for line in data[:end].splitlines(keepends=True)
-                          if not line.startswith(b"comment"))
+        header = b"".join(
+            line for line in data[:end].splitlines(keepends=True) if not line.startswith(b"comment")
+        )
         data = header + data[end:]
     return hashlib.sha256(data).hexdigest()
 
@@ -51,8 +52,16 @@ def output_hashes(out: Path) -> dict[str, str]:
 
 def build(sequence: Path, out: Path) -> None:
     """``staticmap build SEQUENCE --out OUT`` in a fresh process, as a user runs it."""
-    command = [sys.executable, "-c", "from staticmap.cli import main; main()", "build",
-               str(sequence), "--out", str(out), "--overwrite"]
+    command = [
+        sys.executable,
+        "-c",
+        "from staticmap.cli import main; main()",
+        "build",
+        str(sequence),
+        "--out",
+        str(out),
+        "--overwrite",
+    ]
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode:
         raise SystemExit(f"build of {sequence} failed:\n{result.stderr[-2000:]}")
@@ -81,10 +90,18 @@ def main() -> None:
     parser.add_argument("mode", choices=["record", "check"])
     parser.add_argument("hashes", type=Path, help="the JSON file of recorded hashes")
     parser.add_argument("--frames", type=int, default=60)
-    parser.add_argument("--kitti360", type=Path, default=KITTI360,
-                        help="the shared KITTI-360 frames (skipped when absent)")
-    parser.add_argument("--work", type=Path, default=None,
-                        help="folder for the sequences and builds (default: a temporary one)")
+    parser.add_argument(
+        "--kitti360",
+        type=Path,
+        default=KITTI360,
+        help="the shared KITTI-360 frames (skipped when absent)",
+    )
+    parser.add_argument(
+        "--work",
+        type=Path,
+        default=None,
+        help="folder for the sequences and builds (default: a temporary one)",
+    )
     args = parser.parse_args()
     print(f"# {machine()}\n# python benchmarks/check_identical.py {args.mode} {args.hashes}")
     with tempfile.TemporaryDirectory() as scratch:

@@ -48,22 +48,40 @@ DUFOMAP_PARAMS = (0.1, 0.2, 1)
 # The sequences: realistic traffic mixes, not tuned for any method. name -> (title, settings).
 SEQUENCES: dict[str, tuple[str, dict]] = {
     "seed31": ("seed 31, default traffic, 64 beams", {"seed": 31}),
-    "seed32": ("seed 32, dense traffic, 64 beams",
-               {"seed": 32, "moving_cars": 24, "pedestrians": 30, "cyclists": 10}),
-    "seed33": ("seed 33, slow movers, 64 beams",
-               {"seed": 33, "speed": 4.0, "moving_cars": 3, "pedestrians": 32, "cyclists": 2,
-                "stop_and_go": 0.8}),
+    "seed32": (
+        "seed 32, dense traffic, 64 beams",
+        {"seed": 32, "moving_cars": 24, "pedestrians": 30, "cyclists": 10},
+    ),
+    "seed33": (
+        "seed 33, slow movers, 64 beams",
+        {
+            "seed": 33,
+            "speed": 4.0,
+            "moving_cars": 3,
+            "pedestrians": 32,
+            "cyclists": 2,
+            "stop_and_go": 0.8,
+        },
+    ),
     "seed34": ("seed 34, default traffic, 32 beams", {"seed": 34, "beams": 32}),
     # Sparse sensors on hilly streets, at 10 Hz and at 2 Hz (nuScenes' keyframe rate: 4 m
     # between scans); not in the default run.
-    "vlp16-hilly-10hz": ("seed 35, VLP-16, hilly, 10 Hz",
-                         {"seed": 35, "beams": 16, "relief": 3.0, "rate_hz": 10.0}),
-    "vlp16-hilly-2hz": ("seed 35, VLP-16, hilly, 2 Hz",
-                        {"seed": 35, "beams": 16, "relief": 3.0, "rate_hz": 2.0}),
-    "hdl32-hilly-10hz": ("seed 36, HDL-32, hilly, 10 Hz",
-                         {"seed": 36, "beams": 32, "relief": 3.0, "rate_hz": 10.0}),
-    "hdl32-hilly-2hz": ("seed 36, HDL-32, hilly, 2 Hz",
-                        {"seed": 36, "beams": 32, "relief": 3.0, "rate_hz": 2.0}),
+    "vlp16-hilly-10hz": (
+        "seed 35, VLP-16, hilly, 10 Hz",
+        {"seed": 35, "beams": 16, "relief": 3.0, "rate_hz": 10.0},
+    ),
+    "vlp16-hilly-2hz": (
+        "seed 35, VLP-16, hilly, 2 Hz",
+        {"seed": 35, "beams": 16, "relief": 3.0, "rate_hz": 2.0},
+    ),
+    "hdl32-hilly-10hz": (
+        "seed 36, HDL-32, hilly, 10 Hz",
+        {"seed": 36, "beams": 32, "relief": 3.0, "rate_hz": 10.0},
+    ),
+    "hdl32-hilly-2hz": (
+        "seed 36, HDL-32, hilly, 2 Hz",
+        {"seed": 36, "beams": 32, "relief": 3.0, "rate_hz": 2.0},
+    ),
 }
 DEFAULT_SEQUENCES = ["seed31", "seed32", "seed33", "seed34"]
 
@@ -71,15 +89,26 @@ DEFAULT_SEQUENCES = ["seed31", "seed32", "seed33", "seed34"]
 # No scan is held out (holdout_every 0): the benchmark scores by labels, and every method here
 # uses all the rays.
 STATICMAP = {
-    "staticmap-mambamos": ("staticmap, MambaMOS only", "mambamos",
-                           {"use_mos": True, "use_free_space": False, "holdout_every": 0}),
-    "staticmap-free-space": ("staticmap, free space only", "none",
-                             {"use_mos": False, "use_free_space": True, "holdout_every": 0}),
-    "staticmap-both": ("staticmap, MambaMOS + free space", "mambamos",
-                       {"use_mos": True, "use_free_space": True, "holdout_every": 0}),
-    "staticmap-both-no-guard": ("staticmap, MambaMOS + free space, no persistence guard",
-                                "mambamos", {"use_mos": True, "use_free_space": True,
-                                             "holdout_every": 0, "guard": {"enabled": False}}),
+    "staticmap-mambamos": (
+        "staticmap, MambaMOS only",
+        "mambamos",
+        {"use_mos": True, "use_free_space": False, "holdout_every": 0},
+    ),
+    "staticmap-free-space": (
+        "staticmap, free space only",
+        "none",
+        {"use_mos": False, "use_free_space": True, "holdout_every": 0},
+    ),
+    "staticmap-both": (
+        "staticmap, MambaMOS + free space",
+        "mambamos",
+        {"use_mos": True, "use_free_space": True, "holdout_every": 0},
+    ),
+    "staticmap-both-no-guard": (
+        "staticmap, MambaMOS + free space, no persistence guard",
+        "mambamos",
+        {"use_mos": True, "use_free_space": True, "holdout_every": 0, "guard": {"enabled": False}},
+    ),
 }
 TITLES = {
     "raw": "raw accumulation",
@@ -157,8 +186,14 @@ def run_dor(folder: Path, options: dict) -> Output:
         # a 2.5 deg range image, >= 3 see-through votes, <= 5 surface hits; only points both
         # channels call dynamic are removed.
         _, keep_range = dor.clean_map_by_visibility(
-            map_points, scans, h_res_deg=2.5, v_res_deg=2.5, range_margin=dor.DEFAULT_RANGE_MARGIN,
-            min_see_through=3, max_surface_hits=5)
+            map_points,
+            scans,
+            h_res_deg=2.5,
+            v_res_deg=2.5,
+            range_margin=dor.DEFAULT_RANGE_MARGIN,
+            min_see_through=3,
+            max_surface_hits=5,
+        )
         _, keep_ratio = dor.clean_map_by_scan_ratio(map_points, scans)
         keep = keep_range | keep_ratio
     return Output(map_points[keep], time.perf_counter() - start)
@@ -182,17 +217,24 @@ class _WithoutLabels:
 
 
 def run_staticmap(folder: Path, options: dict) -> Output:
-    from staticmap.pipeline.config import BuildConfig
-    from staticmap.pipeline.build import build_static_map
     from staticmap.io.ply import read_ply
+    from staticmap.pipeline.build import build_static_map
+    from staticmap.pipeline.config import BuildConfig
 
     _, labeler, integrator = STATICMAP[options["method"]]
     sequence, _ = load(folder)
-    config = BuildConfig.model_validate({
-        "labeler": {"name": labeler, "weights": options.get("weights"),
-                    **({} if options.get("stride") is None else {"stride": options["stride"]})},
-        "poses": {"source": "ground-truth"}, "integrator": integrator,
-        "output": {"picture": False, "labels": False}})
+    config = BuildConfig.model_validate(
+        {
+            "labeler": {
+                "name": labeler,
+                "weights": options.get("weights"),
+                **({} if options.get("stride") is None else {"stride": options["stride"]}),
+            },
+            "poses": {"source": "ground-truth"},
+            "integrator": integrator,
+            "output": {"picture": False, "labels": False},
+        }
+    )
     with tempfile.TemporaryDirectory(prefix="compare-removal-") as out:
         report = build_static_map(_WithoutLabels(sequence), config, out, progress=False)
         columns = read_ply(Path(out) / "static_map.ply")
@@ -203,34 +245,49 @@ def run_staticmap(folder: Path, options: dict) -> Output:
 
 
 RUNNERS: dict[str, Callable[[Path, dict], Output]] = {
-    "raw": run_raw, "dufomap": run_dufomap, "dor-fusion": run_dor,
-    "dor-range-scan-ratio": run_dor, **{name: run_staticmap for name in STATICMAP},
+    "raw": run_raw,
+    "dufomap": run_dufomap,
+    "dor-fusion": run_dor,
+    "dor-range-scan-ratio": run_dor,
+    **{name: run_staticmap for name in STATICMAP},
 }
 
 
-def evaluate(method: str, folder: str | Path, weights: str | None = None,
-             stride: int | None = None) -> dict:
+def evaluate(
+    method: str, folder: str | Path, weights: str | None = None, stride: int | None = None
+) -> dict:
     """Run one method on the sequence at ``folder`` and score its map: one table row
     (``stride``: the MambaMOS window stride of the staticmap rows; None: the default)."""
     from staticmap.metrics import ground_truth_chunks, score_map
 
     folder = Path(folder)
-    options = {"method": method, "weights": weights, "stride": stride,
-               "mode": "fusion" if method == "dor-fusion" else "range_scan_ratio"}
+    options = {
+        "method": method,
+        "weights": weights,
+        "stride": stride,
+        "mode": "fusion" if method == "dor-fusion" else "range_scan_ratio",
+    }
     output = RUNNERS[method](folder, options)
     peak = peak_memory_mb()  # before the scoring's k-d tree, which every method would share
     sequence, poses = load(folder)
     scores = score_map(output.points, ground_truth_chunks(sequence, poses))
     frames = len(sequence)
-    return {"method": method, "frames": frames, "output_points": int(len(output.points)),
-            **{k: round(getattr(scores, k), 3) for k in ("SA", "DA", "AA", "HA")},
-            "static_points": scores.static_points, "dynamic_points": scores.dynamic_points,
-            "ghosts_before": scores.ghosts_before, "ghosts_after": scores.ghosts_after,
-            "static_lost": scores.static_points - scores.static_kept,
-            "seconds_per_scan": output.removal_seconds / frames,
-            "mos_seconds_per_scan": (None if output.mos_seconds is None
-                                     else output.mos_seconds / frames),
-            "peak_memory_mb": round(peak, 1)}
+    return {
+        "method": method,
+        "frames": frames,
+        "output_points": int(len(output.points)),
+        **{k: round(getattr(scores, k), 3) for k in ("SA", "DA", "AA", "HA")},
+        "static_points": scores.static_points,
+        "dynamic_points": scores.dynamic_points,
+        "ghosts_before": scores.ghosts_before,
+        "ghosts_after": scores.ghosts_after,
+        "static_lost": scores.static_points - scores.static_kept,
+        "seconds_per_scan": output.removal_seconds / frames,
+        "mos_seconds_per_scan": (
+            None if output.mos_seconds is None else output.mos_seconds / frames
+        ),
+        "peak_memory_mb": round(peak, 1),
+    }
 
 
 def baseline_memory_mb() -> float:
@@ -263,21 +320,31 @@ def _cell(value, spec: str) -> str:
 
 
 def table(rows: list[dict]) -> str:
-    lines = ["| sequence | method | SA | DA | AA | HA | ghosts before | ghosts after | static lost "
-             "| output points | s/scan | MOS s/scan | peak MB |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| sequence | method | SA | DA | AA | HA | ghosts before | ghosts after | static lost "
+        "| output points | s/scan | MOS s/scan | peak MB |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         lines.append(
             f"| {r['sequence']} | {TITLES[r['method']]} | {r['SA']:.2f} | {r['DA']:.2f} "
             f"| {r['AA']:.2f} | {r['HA']:.2f} | {r['ghosts_before']:,} | {r['ghosts_after']:,} "
             f"| {r['static_lost']:,} | {r['output_points']:,} | {r['seconds_per_scan']:.3f} "
-            f"| {_cell(r['mos_seconds_per_scan'], '.3f')} | {r['peak_memory_mb']:.0f} |")
+            f"| {_cell(r['mos_seconds_per_scan'], '.3f')} | {r['peak_memory_mb']:.0f} |"
+        )
     return "\n".join(lines)
 
 
-MARKERS = {"raw": "x", "dufomap": "s", "dor-fusion": "^", "dor-range-scan-ratio": "v",
-           "staticmap-mambamos": "P", "staticmap-free-space": "o", "staticmap-both": "*",
-           "staticmap-both-no-guard": "X"}
+MARKERS = {
+    "raw": "x",
+    "dufomap": "s",
+    "dor-fusion": "^",
+    "dor-range-scan-ratio": "v",
+    "staticmap-mambamos": "P",
+    "staticmap-free-space": "o",
+    "staticmap-both": "*",
+    "staticmap-both-no-guard": "X",
+}
 
 
 def plot(rows: list[dict], path: Path) -> None:
@@ -295,15 +362,21 @@ def plot(rows: list[dict], path: Path) -> None:
     for ax, name in zip(axes.ravel(), sequences):
         for r in (r for r in rows if r["sequence"] == name):
             # Raw accumulation takes ~0 s; clip so the log axis can show it.
-            ax.scatter(max(r["seconds_per_scan"], 1e-3), r["AA"], marker=MARKERS[r["method"]],
-                       s=90, color=colours[r["method"]], label=TITLES[r["method"]])
+            ax.scatter(
+                max(r["seconds_per_scan"], 1e-3),
+                r["AA"],
+                marker=MARKERS[r["method"]],
+                s=90,
+                color=colours[r["method"]],
+                label=TITLES[r["method"]],
+            )
         ax.set_xscale("log")
         ax.set_title(name, fontsize=10)
         ax.set_xlabel("seconds per scan (removal only, 1 thread)")
         ax.set_ylabel("AA %")
         ax.set_ylim(-3, 103)  # the same scale in every panel
         ax.grid(True, which="both", alpha=0.3)
-    for ax in axes.ravel()[len(sequences):]:
+    for ax in axes.ravel()[len(sequences) :]:
         ax.axis("off")
     handles = {h.get_label(): h for ax in axes.ravel() for h in ax.collections}
     fig.legend(handles.values(), handles.keys(), loc="lower center", ncol=3, fontsize=8)
@@ -333,14 +406,21 @@ def run_all(args, methods: list[str], rows: list[dict]) -> list[dict]:
     """Run ``methods`` on every sequence; a new row replaces an old one of the same pair."""
     for name in args.sequences if methods else []:
         title, settings = SEQUENCES[name]
-        folder = ensure_sequence(args.out / name, drive(args.frames, columns=args.columns,
-                                                        **settings))
+        folder = ensure_sequence(
+            args.out / name, drive(args.frames, columns=args.columns, **settings)
+        )
         for method in methods:
-            row = {"sequence": title, **isolated(evaluate, method, str(folder), args.weights,
-                                                 args.mos_stride)}
+            row = {
+                "sequence": title,
+                **isolated(evaluate, method, str(folder), args.weights, args.mos_stride),
+            }
             rows = [r for r in rows if (r["sequence"], r["method"]) != (title, method)] + [row]
-            print(f"  {title}: {TITLES[method]} done, AA {row['AA']:.2f}, "
-                  f"{row['seconds_per_scan']:.3f} s/scan", file=sys.stderr, flush=True)
+            print(
+                f"  {title}: {TITLES[method]} done, AA {row['AA']:.2f}, "
+                f"{row['seconds_per_scan']:.3f} s/scan",
+                file=sys.stderr,
+                flush=True,
+            )
     order = {title: k for k, (title, _) in enumerate(SEQUENCES.values())}
     return sorted(rows, key=lambda r: (order.get(r["sequence"], 99), METHODS.index(r["method"])))
 
@@ -349,19 +429,29 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=60)
     parser.add_argument("--columns", type=int, default=1024)
-    parser.add_argument("--sequences", nargs="+", choices=list(SEQUENCES),
-                        default=DEFAULT_SEQUENCES)
+    parser.add_argument(
+        "--sequences", nargs="+", choices=list(SEQUENCES), default=DEFAULT_SEQUENCES
+    )
     parser.add_argument("--methods", nargs="+", choices=METHODS, default=METHODS)
     parser.add_argument("--weights", help="MambaMOS checkpoint (default: the shipped weights)")
-    parser.add_argument("--mos-stride", type=int, default=None,
-                        help="MambaMOS window stride of the staticmap rows (labeler.stride; "
-                        "default: the build's)")
+    parser.add_argument(
+        "--mos-stride",
+        type=int,
+        default=None,
+        help="MambaMOS window stride of the staticmap rows (labeler.stride; default: the build's)",
+    )
     parser.add_argument("--out", type=Path, default=Path("compare_out"))
     parser.add_argument("--picture", type=Path, default=Path("docs/images/removal_aa_vs_speed.png"))
-    parser.add_argument("--merge", action="store_true",
-                        help="keep the other rows of the last run in --out (e.g. add MambaMOS rows)")
-    parser.add_argument("--replot", action="store_true",
-                        help="run nothing: print the table and draw the picture of the last run")
+    parser.add_argument(
+        "--merge",
+        action="store_true",
+        help="keep the other rows of the last run in --out (e.g. add MambaMOS rows)",
+    )
+    parser.add_argument(
+        "--replot",
+        action="store_true",
+        help="run nothing: print the table and draw the picture of the last run",
+    )
     args = parser.parse_args()
     for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[name] = "1"  # inherited by the spawned methods: one thread each, like DUFOMap's
@@ -375,7 +465,9 @@ def main() -> None:
     if args.mos_stride is not None:
         print(f"note: MambaMOS window stride {args.mos_stride} (labeler.stride)")
     if methods:
-        print(f"note: process baseline (imports only) {isolated(baseline_memory_mb):.0f} MB of peak")
+        print(
+            f"note: process baseline (imports only) {isolated(baseline_memory_mb):.0f} MB of peak"
+        )
     started = time.perf_counter()
     rows = run_all(args, methods, rows)
     print()

@@ -27,8 +27,9 @@ from _common import machine
 ROAD_CLASSES = (24, 26, 27)
 
 
-def score_sequence(model, sequence, stride: int = 1, poses: np.ndarray | None = None,
-                   lidarseg: Path | None = None) -> dict:
+def score_sequence(
+    model, sequence, stride: int = 1, poses: np.ndarray | None = None, lidarseg: Path | None = None
+) -> dict:
     """Counts over every ``stride``-th window of a sequence: moving TP/FP/FN, static and road points."""
     from mambamos.data import window_frames
     from mambamos.frontend import window_poses
@@ -36,7 +37,15 @@ def score_sequence(model, sequence, stride: int = 1, poses: np.ndarray | None = 
     from mambamos.labels import MOS_MOVING, mos_classes
 
     poses = window_poses(sequence, poses, progress=False)
-    counts = {"tp": 0, "fp": 0, "fn": 0, "static": 0, "static_flagged": 0, "road": 0, "road_flagged": 0}
+    counts = {
+        "tp": 0,
+        "fp": 0,
+        "fn": 0,
+        "static": 0,
+        "static_flagged": 0,
+        "road": 0,
+        "road_flagged": 0,
+    }
     flagged: list[float] = []
     for frame in range(0, len(sequence), stride):
         frames = window_frames(frame, model.config.num_scans)
@@ -61,8 +70,11 @@ def score_sequence(model, sequence, stride: int = 1, poses: np.ndarray | None = 
             road = np.isin(seg, ROAD_CLASSES)
             counts["road"] += int(road.sum())
             counts["road_flagged"] += int((predicted & road).sum())
-    result: dict = {"windows": len(flagged), "flagged_mean": 100 * float(np.mean(flagged)),
-                    "flagged_max": 100 * float(np.max(flagged))}
+    result: dict = {
+        "windows": len(flagged),
+        "flagged_mean": 100 * float(np.mean(flagged)),
+        "flagged_max": 100 * float(np.max(flagged)),
+    }
     if counts["tp"] + counts["fn"] + counts["fp"]:
         result["iou"] = 100 * counts["tp"] / (counts["tp"] + counts["fp"] + counts["fn"])
         result["recall"] = 100 * counts["tp"] / max(counts["tp"] + counts["fn"], 1)
@@ -81,8 +93,15 @@ def disocclusion(model, background, poses: np.ndarray, seed: int = 13) -> dict:
     from staticmap.simulation.composite import CompositeConfig, CompositedSequence
     from staticmap.simulation.composite_shadow import uncovered_mask
 
-    config = CompositeConfig(seed=seed, movers=1, standing=0, kinds=["car"], crossing=0.0, stop_and_go=0.0,
-                             ignore_beyond=50.0)
+    config = CompositeConfig(
+        seed=seed,
+        movers=1,
+        standing=0,
+        kinds=["car"],
+        crossing=0.0,
+        stop_and_go=0.0,
+        ignore_beyond=50.0,
+    )
     sequence = CompositedSequence(background, poses, config)
     scans = [sequence[i] for i in range(len(sequence))]
     num_scans = model.config.num_scans
@@ -104,15 +123,22 @@ def cell(result: dict, key: str) -> str:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--weights", nargs="+", default=["default"])
     parser.add_argument("--nuscenes", nargs="*", type=Path, default=[])
     parser.add_argument("--composite", nargs="*", type=Path, default=[])
     parser.add_argument("--kitti360", type=Path)
-    parser.add_argument("--kitti360-poses", type=Path, help="KITTI poses of --kitti360 (staticmap poses)")
+    parser.add_argument(
+        "--kitti360-poses", type=Path, help="KITTI poses of --kitti360 (staticmap poses)"
+    )
     parser.add_argument("--sim", nargs="*", type=Path, default=[])
-    parser.add_argument("--disocclusion", action="store_true",
-                        help="also the disocclusion check on --kitti360 (one car passing, needs --kitti360-poses)")
+    parser.add_argument(
+        "--disocclusion",
+        action="store_true",
+        help="also the disocclusion check on --kitti360 (one car passing, needs --kitti360-poses)",
+    )
     parser.add_argument("--stride", type=int, default=1, help="every n-th window (1: every window)")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--json", type=Path, help="also write every figure here")
@@ -138,10 +164,14 @@ def main() -> None:
     for weights in args.weights:
         model = load_model(weights)
         for name, path, extra in jobs:
-            results.setdefault(name, {})[weights] = score_sequence(model, open_sequence(path), args.stride, **extra)
+            results.setdefault(name, {})[weights] = score_sequence(
+                model, open_sequence(path), args.stride, **extra
+            )
             logging.getLogger(__name__).warning("%s %s: %s", weights, name, results[name][weights])
         if args.disocclusion:
-            share = disocclusion(model, open_sequence(args.kitti360), read_kitti_poses(args.kitti360_poses))
+            share = disocclusion(
+                model, open_sequence(args.kitti360), read_kitti_poses(args.kitti360_poses)
+            )
             results.setdefault("disocclusion", {})[weights] = share
             logging.getLogger(__name__).warning("%s disocclusion: %s", weights, share)
     print(f"machine: {machine()}; {time.time() - started:.0f} s")
@@ -151,19 +181,28 @@ def main() -> None:
     print("|---|" + "---|" * len(args.weights))
     for name, by_weights in results.items():
         if name == "disocclusion":
-            print("| uncovered background flagged (one car, KITTI-360) | "
-                  + " | ".join(f"{by_weights[w]['share']:.2f} % of {by_weights[w]['uncovered']}"
-                               for w in args.weights) + " |")
+            print(
+                "| uncovered background flagged (one car, KITTI-360) | "
+                + " | ".join(
+                    f"{by_weights[w]['share']:.2f} % of {by_weights[w]['uncovered']}"
+                    for w in args.weights
+                )
+                + " |"
+            )
             continue
-        cells = [" / ".join(cell(by_weights[w], k) for k in ("iou", "recall", "sa", "road_flagged"))
-                 + f" / {cell(by_weights[w], 'flagged_mean')}, {cell(by_weights[w], 'flagged_max')}"
-                 for w in args.weights]
+        cells = [
+            " / ".join(cell(by_weights[w], k) for k in ("iou", "recall", "sa", "road_flagged"))
+            + f" / {cell(by_weights[w], 'flagged_mean')}, {cell(by_weights[w], 'flagged_max')}"
+            for w in args.weights
+        ]
         print(f"| {name} | " + " | ".join(cells) + " |")
     if args.json is not None:
         from mambamos.files.atomic import write_json
 
-        write_json(args.json, {"machine": machine(), "command": sys.argv, "stride": args.stride,
-                               "results": results})
+        write_json(
+            args.json,
+            {"machine": machine(), "command": sys.argv, "stride": args.stride, "results": results},
+        )
 
 
 if __name__ == "__main__":

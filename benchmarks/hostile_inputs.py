@@ -28,13 +28,19 @@ def make_sequence(root: Path) -> Path:
     from staticmap.simulation.config import SensorConfig
 
     config = SimulationConfig(frames=4, seed=6, sensor=SensorConfig(beams=16, columns=256))
-    return write_semantic_kitti(root / "original" / "seq", simulate(config), progress=False,
-                                extra_text={"simulation.yaml": "frames: 4\nseed: 6\n"})
+    return write_semantic_kitti(
+        root / "original" / "seq",
+        simulate(config),
+        progress=False,
+        extra_text={"simulation.yaml": "frames: 4\nseed: 6\n"},
+    )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--keep", type=Path, help="Workspace folder to keep (default: a temporary one).")
+    parser.add_argument(
+        "--keep", type=Path, help="Workspace folder to keep (default: a temporary one)."
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as scratch:
         root = args.keep or Path(scratch)
@@ -54,8 +60,10 @@ def main() -> None:
             ok = outcome.returncode == 2 and len(lines) == 1 and probe.expect in message
             worst_seconds = max(worst_seconds, outcome.seconds)
             worst_mb = max(worst_mb, outcome.peak_mb)
-            print(f"| {name} | {outcome.returncode}{'' if ok else ' (!)'} | {outcome.seconds:.2f} "
-                  f"| {outcome.peak_mb:.0f} | {len(outcome.changed)} | `{message[:110]}` |")
+            print(
+                f"| {name} | {outcome.returncode}{'' if ok else ' (!)'} | {outcome.seconds:.2f} "
+                f"| {outcome.peak_mb:.0f} | {len(outcome.changed)} | `{message[:110]}` |"
+            )
         print(f"\nslowest {worst_seconds:.2f} s, largest peak {worst_mb:.0f} MB")
 
 

@@ -13,7 +13,9 @@ import numpy as np
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("sequences", nargs="+")
     parser.add_argument("--weights", default="default")
     parser.add_argument("--stride", type=int, default=2)
@@ -40,8 +42,12 @@ def main() -> None:
             probabilities = predict_window(model, scans)[0]
             evaluator.add_labels(np.argmax(probabilities, axis=1), scans[0].labels, scans[0].points)
         results[path] = evaluator.result()
-        print(format_result(results[path], title=f"{path} (weights {args.weights}, every {args.stride}th frame)"),
-              flush=True)
+        print(
+            format_result(
+                results[path], title=f"{path} (weights {args.weights}, every {args.stride}th frame)"
+            ),
+            flush=True,
+        )
     if args.json:
         print(json.dumps(results, default=float))
 

@@ -38,7 +38,9 @@ def moving_share(model, scans, window_statistics: bool) -> float:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--weights", nargs="+", default=["default"])
     parser.add_argument("--sequence", default="data/sim/eval_900")
     parser.add_argument("--frames", type=int, nargs="+", default=[20, 50, 80])
@@ -51,15 +53,26 @@ def main() -> None:
 
     torch.set_num_threads(1)
     sequence = open_sequence(args.sequence)
-    print(f"# {args.sequence}, frames {args.frames}; {platform.processor() or platform.machine()}, 1 thread")
-    print("| weights | frame | lone, running stats % | lone, window stats % | window, running % | window, window stats % |")
+    print(
+        f"# {args.sequence}, frames {args.frames}; {platform.processor() or platform.machine()}, 1 thread"
+    )
+    print(
+        "| weights | frame | lone, running stats % | lone, window stats % | window, running % | window, window stats % |"
+    )
     print("|---|---|---|---|---|---|")
     for weights in args.weights:
         model = load_model(weights)
         for frame in args.frames:
             scans = read_window(sequence, frame, model.config.num_scans)
-            cells = [100 * moving_share(model, window, stats) for window in (scans[:1], scans) for stats in (False, True)]
-            print(f"| {weights} | {frame} | " + " | ".join(f"{c:.2f}" for c in cells) + " |", flush=True)
+            cells = [
+                100 * moving_share(model, window, stats)
+                for window in (scans[:1], scans)
+                for stats in (False, True)
+            ]
+            print(
+                f"| {weights} | {frame} | " + " | ".join(f"{c:.2f}" for c in cells) + " |",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

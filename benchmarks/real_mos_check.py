@@ -34,7 +34,9 @@ def odometry_poses(sequence, cache: Path | None) -> np.ndarray:
     return poses
 
 
-def flagged_shares(model, scans: list, poses: np.ndarray, frames: list[int]) -> dict[str, list[float]]:
+def flagged_shares(
+    model, scans: list, poses: np.ndarray, frames: list[int]
+) -> dict[str, list[float]]:
     """Moving share of the current scan in the posed, frozen and single-scan windows."""
     from mambamos.inference.predict import predict_window
     from mambamos.labels import MOS_MOVING
@@ -55,12 +57,20 @@ def flagged_shares(model, scans: list, poses: np.ndarray, frames: list[int]) -> 
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--drive", type=Path, default=DEFAULT_DRIVE)
     parser.add_argument("--weights", nargs="+", default=["default"])
-    parser.add_argument("--stride", type=int, default=1, help="every k-th frame as the current scan")
-    parser.add_argument("--first", type=int, default=7, help="first current frame (7: full 8-scan windows)")
-    parser.add_argument("--poses-cache", type=Path, default=Path("/tmp/kitti360_drive_odometry.npy"))
+    parser.add_argument(
+        "--stride", type=int, default=1, help="every k-th frame as the current scan"
+    )
+    parser.add_argument(
+        "--first", type=int, default=7, help="first current frame (7: full 8-scan windows)"
+    )
+    parser.add_argument(
+        "--poses-cache", type=Path, default=Path("/tmp/kitti360_drive_odometry.npy")
+    )
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
     logging.basicConfig(level=logging.WARNING)
@@ -76,8 +86,10 @@ def main() -> None:
     scans = [sequence[i] for i in range(len(sequence))]
     poses = odometry_poses(sequence, args.poses_cache)
     frames = list(range(args.first, len(scans), args.stride))
-    print(f"# {args.drive.name}: {len(scans)} scans, current frames {frames[0]}..{frames[-1]} step {args.stride}; "
-          f"{platform.processor() or platform.machine()}, {args.threads} thread(s)")
+    print(
+        f"# {args.drive.name}: {len(scans)} scans, current frames {frames[0]}..{frames[-1]} step {args.stride}; "
+        f"{platform.processor() or platform.machine()}, {args.threads} thread(s)"
+    )
     print("| weights | window % (mean) | window % (max) | frozen % | single % | s/window |")
     print("|---|---|---|---|---|---|")
     for weights in args.weights:
@@ -85,9 +97,11 @@ def main() -> None:
         started = time.perf_counter()
         shares = flagged_shares(model, scans, poses, frames)
         seconds = (time.perf_counter() - started) / (3 * len(frames))
-        print(f"| {weights} | {100 * np.mean(shares['window']):.2f} | {100 * np.max(shares['window']):.2f} | "
-              f"{100 * np.mean(shares['frozen']):.2f} | {100 * np.mean(shares['single']):.2f} | {seconds:.2f} |",
-              flush=True)
+        print(
+            f"| {weights} | {100 * np.mean(shares['window']):.2f} | {100 * np.max(shares['window']):.2f} | "
+            f"{100 * np.mean(shares['frozen']):.2f} | {100 * np.mean(shares['single']):.2f} | {seconds:.2f} |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -29,12 +29,12 @@ from pathlib import Path
 import numpy as np
 from _common import resident_mb
 
-from staticmap.pipeline import pipeline
-from staticmap.pipeline.config import BuildConfig
-from staticmap.pipeline.build import build_static_map
-from staticmap.pipeline.report import peak_memory_mb
 from staticmap.integrator import VoxelMapIntegrator
 from staticmap.integrator.keys import neighbour_offsets, voxel_keys
+from staticmap.pipeline import pipeline
+from staticmap.pipeline.build import build_static_map
+from staticmap.pipeline.config import BuildConfig
+from staticmap.pipeline.report import peak_memory_mb
 from staticmap.simulation import SimulationConfig, simulate
 
 
@@ -97,8 +97,16 @@ class Sampled:
         self.start = time.perf_counter()
 
     def sample(self, label) -> None:
-        self.rows.append((label, resident_mb(), peak_memory_mb(), folder_mb(self.out),
-                          time.perf_counter() - self.start, *self.growth.take()))
+        self.rows.append(
+            (
+                label,
+                resident_mb(),
+                peak_memory_mb(),
+                folder_mb(self.out),
+                time.perf_counter() - self.start,
+                *self.growth.take(),
+            )
+        )
 
     def after(self, owner, name: str, label: str) -> None:
         """Sample once ``owner.name`` (a stage's function) returns."""
@@ -129,20 +137,34 @@ def main() -> None:
     parser.add_argument("--every", type=int, default=100)
     parser.add_argument("--labeler", default="none")
     parser.add_argument("--poses", default="ground-truth")
-    parser.add_argument("--max-points-per-voxel", type=int, default=None,
-                        help="integrator.max_points_per_voxel (default: the config's)")
-    parser.add_argument("--cap-cells", type=int, default=None,
-                        help="integrator.cap_cells (default: the config's)")
+    parser.add_argument(
+        "--max-points-per-voxel",
+        type=int,
+        default=None,
+        help="integrator.max_points_per_voxel (default: the config's)",
+    )
+    parser.add_argument(
+        "--cap-cells", type=int, default=None, help="integrator.cap_cells (default: the config's)"
+    )
     args = parser.parse_args()
     config = SimulationConfig(frames=args.frames, seed=args.seed, standstill=0.0)
     config.sensor.beams, config.sensor.columns = args.beams, args.columns
-    integrator = {name: value for name, value in (
-        ("max_points_per_voxel", args.max_points_per_voxel), ("cap_cells", args.cap_cells))
-        if value is not None}
-    settings = BuildConfig.model_validate({"labeler": {"name": args.labeler},
-                                           "poses": {"source": args.poses},
-                                           "integrator": integrator,
-                                           "output": {"picture": False}})
+    integrator = {
+        name: value
+        for name, value in (
+            ("max_points_per_voxel", args.max_points_per_voxel),
+            ("cap_cells", args.cap_cells),
+        )
+        if value is not None
+    }
+    settings = BuildConfig.model_validate(
+        {
+            "labeler": {"name": args.labeler},
+            "poses": {"source": args.poses},
+            "integrator": integrator,
+            "output": {"picture": False},
+        }
+    )
     with tempfile.TemporaryDirectory() as folder:
         out = Path(folder) / "map"
         drive = Sampled(simulate(config), out, args.every, VoxelGrowth())
@@ -151,25 +173,35 @@ def main() -> None:
         report = build_static_map(drive, settings, out, progress=False)
         drive.sample("end of build")
         output_mb = sum(p.stat().st_size for p in out.rglob("*") if p.is_file()) / 2**20
-    print(f"machine: {platform.node()} {platform.machine()}, {os.cpu_count()} cores, "
-          f"load average {os.getloadavg()[0]:.1f}")
+    print(
+        f"machine: {platform.node()} {platform.machine()}, {os.cpu_count()} cores, "
+        f"load average {os.getloadavg()[0]:.1f}"
+    )
     print("command: python " + " ".join(sys.argv))
-    print(f"max_points_per_voxel {settings.integrator.max_points_per_voxel}, cap_cells "
-          f"{settings.integrator.cap_cells}, "
-          f"raw map points {report['raw_points']:,}, voxels {report['voxels']:,}, "
-          f"outputs {output_mb:.0f} MB, stage seconds {report['seconds']}")
+    print(
+        f"max_points_per_voxel {settings.integrator.max_points_per_voxel}, cap_cells "
+        f"{settings.integrator.cap_cells}, "
+        f"raw map points {report['raw_points']:,}, voxels {report['voxels']:,}, "
+        f"outputs {output_mb:.0f} MB, stage seconds {report['seconds']}"
+    )
     print()
-    print("| scans read | RSS now [MB] | peak RSS [MB] | work folder [MB] | elapsed [s] "
-          "| voxels | new voxels | next to old | beyond 40 m |")
+    print(
+        "| scans read | RSS now [MB] | peak RSS [MB] | work folder [MB] | elapsed [s] "
+        "| voxels | new voxels | next to old | beyond 40 m |"
+    )
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for label, now, peak, disk, elapsed, voxels, new, adjacent, far in drive.rows:
-        print(f"| {label} | {now:,.0f} | {peak:,.0f} | {disk:,.1f} | {elapsed:,.0f} | "
-              f"{voxels:,} | {new:,} | {100 * adjacent:.0f} % | {100 * far:.0f} % |")
+        print(
+            f"| {label} | {now:,.0f} | {peak:,.0f} | {disk:,.1f} | {elapsed:,.0f} | "
+            f"{voxels:,} | {new:,} | {100 * adjacent:.0f} % | {100 * far:.0f} % |"
+        )
     half = [r for r in drive.rows if isinstance(r[0], int) and r[0] >= args.frames // 2]
     if len(half) >= 2:
         (k0, _, p0, d0, *_), (k1, _, p1, d1, *_) = half[0], half[-1]
-        print(f"\nsecond half: peak RSS {(p1 - p0) / (k1 - k0):+.3f} MB/scan, work folder "
-              f"{(d1 - d0) / (k1 - k0):+.3f} MB/scan")
+        print(
+            f"\nsecond half: peak RSS {(p1 - p0) / (k1 - k0):+.3f} MB/scan, work folder "
+            f"{(d1 - d0) / (k1 - k0):+.3f} MB/scan"
+        )
 
 
 if __name__ == "__main__":

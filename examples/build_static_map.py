@@ -12,8 +12,8 @@ import sys
 from pathlib import Path
 
 import staticmap
-from staticmap.pipeline.config import BuildConfig
 from staticmap.pipeline.build import build_static_map
+from staticmap.pipeline.config import BuildConfig
 from staticmap.pipeline.report import format_table
 
 sequence_folder = Path(sys.argv[1]) if len(sys.argv) > 1 else None
@@ -30,11 +30,15 @@ if sequence_folder is None:
     write_semantic_kitti(sequence_folder, simulate(config), overwrite=True)
 
 sequence = staticmap.open_sequence(sequence_folder)
-settings = BuildConfig.model_validate({
-    "labeler": {"name": labeler},
-    "poses": {"source": "ground-truth" if sequence.poses is not None else "smoothed"},
-    "integrator": {"voxel_size": 0.1},  # any section of `staticmap build --config` YAML, as a dict
-})
+settings = BuildConfig.model_validate(
+    {
+        "labeler": {"name": labeler},
+        "poses": {"source": "ground-truth" if sequence.poses is not None else "smoothed"},
+        "integrator": {
+            "voxel_size": 0.1
+        },  # any section of `staticmap build --config` YAML, as a dict
+    }
+)
 report = build_static_map(sequence, settings, out)
 print(format_table({f"{labeler} labeler": report}))
 print(f"clean map: {out / 'static_map.ply'} ({report['static_points']:,} points)")

@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 
 import staticmap
-from staticmap.pipeline.config import BuildConfig
-from staticmap.pipeline.build import build_static_map
-from staticmap.pipeline.report import format_table
 from staticmap.compare import compare_maps
 from staticmap.io.ply import read_ply
+from staticmap.pipeline.build import build_static_map
+from staticmap.pipeline.config import BuildConfig
+from staticmap.pipeline.report import format_table
 
 folder = Path(sys.argv[1]) if len(sys.argv) > 1 else None
 if folder is None:
@@ -31,14 +31,21 @@ if folder is None:
     write_semantic_kitti(folder, simulate(config), overwrite=True)
 sequence = staticmap.open_sequence(folder)
 
-runs = {"free space only": ("none", True, True), "MOS only (oracle)": ("oracle", True, False),
-        "both (oracle)": ("oracle", True, True)}
+runs = {
+    "free space only": ("none", True, True),
+    "MOS only (oracle)": ("oracle", True, False),
+    "both (oracle)": ("oracle", True, True),
+}
 reports = {}
 for name, (labeler, use_mos, use_free_space) in runs.items():
-    settings = BuildConfig.model_validate({
-        "labeler": {"name": labeler}, "poses": {"source": "ground-truth"},
-        "integrator": {"use_mos": use_mos, "use_free_space": use_free_space},
-        "output": {"picture": False, "labels": False}})
+    settings = BuildConfig.model_validate(
+        {
+            "labeler": {"name": labeler},
+            "poses": {"source": "ground-truth"},
+            "integrator": {"use_mos": use_mos, "use_free_space": use_free_space},
+            "output": {"picture": False, "labels": False},
+        }
+    )
     out = Path("data/example_compare") / labeler / str(use_free_space)
     reports[name] = build_static_map(sequence, settings, out, progress=False)
 print(format_table(reports))
@@ -50,5 +57,7 @@ for which in ("raw_map", "static_map"):
     maps[which] = np.stack([columns["x"], columns["y"], columns["z"]], axis=1)
 scores = compare_maps(maps, sequence, sequence.poses)
 for which, score in scores.items():
-    print(f"{which}: {score['points']:,} points, ghosts {score['ghosts_after']:,} "
-          f"of {score['ghosts_before']:,}, SA {score['SA']:.2f}")
+    print(
+        f"{which}: {score['points']:,} points, ghosts {score['ghosts_after']:,} "
+        f"of {score['ghosts_before']:,}, SA {score['SA']:.2f}"
+    )

@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 
 import staticmap
+from mambamos.labels import is_moving
 from staticmap.datasets import write_semantic_kitti
 from staticmap.info import sequence_info
-from mambamos.labels import is_moving
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.topdown import accumulate, plot_topdown
 
@@ -29,8 +29,10 @@ write_semantic_kitti(out, sequence, overwrite=True)
 # Any supported layout opens the same way; the reader is chosen from the path.
 loaded = staticmap.open_sequence(out)
 scan = loaded[10]
-print(f"{loaded.format}: {len(loaded)} scans, scan 10 has {len(scan)} points, "
-      f"{int(is_moving(scan.labels).sum())} of them moving")
+print(
+    f"{loaded.format}: {len(loaded)} scans, scan 10 has {len(scan)} points, "
+    f"{int(is_moving(scan.labels).sum())} of them moving"
+)
 print("pose error after the round trip:", float(np.abs(loaded.poses - sequence.poses).max()))
 
 summary = sequence_info(loaded, progress=False)

@@ -24,7 +24,11 @@ TRAIN_SEQUENCES = [
     ("train_102", 102, {"sensor": {"beams": 64}, "speed": 12.0, "traffic": {"moving_cars": 16}}),
     ("train_103", 103, {"sensor": {"beams": 32}, "speed": 5.0, "traffic": {"pedestrians": 24}}),
     ("train_104", 104, {"sensor": {"beams": 64}, "traffic": {"cyclists": 10, "stop_and_go": 0.6}}),
-    ("train_105", 105, {"sensor": {"beams": 32}, "speed": 10.0, "traffic": {"moving_cars": 14, "pedestrians": 20}}),
+    (
+        "train_105",
+        105,
+        {"sensor": {"beams": 32}, "speed": 10.0, "traffic": {"moving_cars": 14, "pedestrians": 20}},
+    ),
 ]
 EVAL_SEQUENCES = [
     ("eval_900", 900, {"sensor": {"beams": 64}}),
@@ -54,14 +58,26 @@ def randomized_overrides(seed: int) -> dict:
     return {
         "rate_hz": float(rng.choice([10.0, 10.0, 12.5, 20.0])),
         "speed": float(rng.uniform(3.0, 15.0)),
-        "sensor": {"beams": int(rng.choice([32, 40, 48, 64, 64])), "columns": int(rng.choice([512, 1024, 1024, 2048])),
-                   "height": float(rng.uniform(1.4, 2.5)), "range_noise": float(rng.uniform(0.01, 0.04)),
-                   "dropout": float(rng.uniform(0.0, 0.1))},
-        "world": {"block_width": float(rng.uniform(60, 140)), "block_height": float(rng.uniform(45, 100)),
-                  "relief": float(rng.uniform(0.3, 1.5)), "parked_cars": int(rng.integers(10, 60)),
-                  "standing_people": int(rng.integers(0, 30))},
-        "traffic": {"moving_cars": int(rng.integers(0, 20)), "pedestrians": int(rng.integers(0, 30)),
-                    "cyclists": int(rng.integers(0, 10)), "stop_and_go": float(rng.uniform(0.0, 0.7))},
+        "sensor": {
+            "beams": int(rng.choice([32, 40, 48, 64, 64])),
+            "columns": int(rng.choice([512, 1024, 1024, 2048])),
+            "height": float(rng.uniform(1.4, 2.5)),
+            "range_noise": float(rng.uniform(0.01, 0.04)),
+            "dropout": float(rng.uniform(0.0, 0.1)),
+        },
+        "world": {
+            "block_width": float(rng.uniform(60, 140)),
+            "block_height": float(rng.uniform(45, 100)),
+            "relief": float(rng.uniform(0.3, 1.5)),
+            "parked_cars": int(rng.integers(10, 60)),
+            "standing_people": int(rng.integers(0, 30)),
+        },
+        "traffic": {
+            "moving_cars": int(rng.integers(0, 20)),
+            "pedestrians": int(rng.integers(0, 30)),
+            "cyclists": int(rng.integers(0, 10)),
+            "stop_and_go": float(rng.uniform(0.0, 0.7)),
+        },
     }
 
 
@@ -69,16 +85,32 @@ def motion_configs() -> list[tuple[str, object]]:
     """(name, SimulationConfig) of the sequences the motion recipe adds."""
     from staticmap.simulation import SimulationConfig, randomized_config
 
-    configs = [(f"random_{seed}", SimulationConfig(frames=TRAIN_FRAMES, seed=seed, **randomized_overrides(seed)))
-               for seed in RANDOM_SEEDS]
-    configs += [(f"rand_{seed}", randomized_config(seed, frames=REAL_FRAMES,
-                                                   sensor={"model": REAL_MODELS[seed % len(REAL_MODELS)]},
-                                                   traffic={"generic_movers": 0}, world={"static_generic": 0}))
-                for seed in REAL_SEEDS]
+    configs = [
+        (
+            f"random_{seed}",
+            SimulationConfig(frames=TRAIN_FRAMES, seed=seed, **randomized_overrides(seed)),
+        )
+        for seed in RANDOM_SEEDS
+    ]
+    configs += [
+        (
+            f"rand_{seed}",
+            randomized_config(
+                seed,
+                frames=REAL_FRAMES,
+                sensor={"model": REAL_MODELS[seed % len(REAL_MODELS)]},
+                traffic={"generic_movers": 0},
+                world={"static_generic": 0},
+            ),
+        )
+        for seed in REAL_SEEDS
+    ]
     return configs
 
 
-def make_data(root: Path, overwrite: bool = False, recipe: str = "motion") -> tuple[list[Path], list[Path]]:
+def make_data(
+    root: Path, overwrite: bool = False, recipe: str = "motion"
+) -> tuple[list[Path], list[Path]]:
     """Simulate the training and evaluation sequences under ``root`` (SemanticKITTI layout);
     ``recipe`` "official" is the six sequences of the first weights, "motion" adds the randomized ones."""
     from staticmap.config import write_config
@@ -98,7 +130,10 @@ def make_data(root: Path, overwrite: bool = False, recipe: str = "motion") -> tu
         return paths
 
     def plain(specs, frames):
-        return [(name, SimulationConfig(frames=frames, seed=seed, **overrides)) for name, seed, overrides in specs]
+        return [
+            (name, SimulationConfig(frames=frames, seed=seed, **overrides))
+            for name, seed, overrides in specs
+        ]
 
     train = plain(TRAIN_SEQUENCES, TRAIN_FRAMES) + (motion_configs() if recipe == "motion" else [])
     return build(train), build(plain(EVAL_SEQUENCES, EVAL_FRAMES))
@@ -122,7 +157,12 @@ def plot_loss_curve(log_path: Path, png: Path, smooth: int = 25) -> None:
         values = np.array([r[key] for r in records])
         top.plot(step, values, color=color, alpha=0.15, linewidth=0.8)
         if len(values) >= smooth:
-            top.plot(step[smooth - 1:], np.convolve(values, kernel, mode="valid"), color=color, label=key)
+            top.plot(
+                step[smooth - 1 :],
+                np.convolve(values, kernel, mode="valid"),
+                color=color,
+                label=key,
+            )
     top.set_ylabel(f"loss (running mean of {smooth})")
     top.legend()
     top.grid(alpha=0.3)
@@ -137,18 +177,34 @@ def plot_loss_curve(log_path: Path, png: Path, smooth: int = 25) -> None:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("root", type=Path, help="where the simulated sequences go")
     parser.add_argument("--run", type=Path, default=Path("runs/sim"), help="checkpoints and log")
-    parser.add_argument("--recipe", choices=["motion", "official"], default="motion",
-                        help="motion: randomized sequences and window transforms (mambamos.training.window_augment), "
-                             "fine-tuned from --init; official: the first default weights' recipe")
-    parser.add_argument("--epochs", type=float, default=None,
-                        help="default: 1.7 (official, 1530 steps), 1.0 (motion)")
-    parser.add_argument("--init", default="default", help="motion recipe: start from these weights ('' for none)")
-    parser.add_argument("--lr", type=float, default=None, help="base lr (official 3e-3, motion 2e-3)")
+    parser.add_argument(
+        "--recipe",
+        choices=["motion", "official"],
+        default="motion",
+        help="motion: randomized sequences and window transforms (mambamos.training.window_augment), "
+        "fine-tuned from --init; official: the first default weights' recipe",
+    )
+    parser.add_argument(
+        "--epochs",
+        type=float,
+        default=None,
+        help="default: 1.7 (official, 1530 steps), 1.0 (motion)",
+    )
+    parser.add_argument(
+        "--init", default="default", help="motion recipe: start from these weights ('' for none)"
+    )
+    parser.add_argument(
+        "--lr", type=float, default=None, help="base lr (official 3e-3, motion 2e-3)"
+    )
     parser.add_argument("--only-data", action="store_true")
-    parser.add_argument("--plot", nargs=2, type=Path, metavar=("LOG", "PNG"), help="only plot a log.jsonl")
+    parser.add_argument(
+        "--plot", nargs=2, type=Path, metavar=("LOG", "PNG"), help="only plot a log.jsonl"
+    )
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
     if args.plot:
@@ -163,12 +219,22 @@ def main() -> None:
     # One window per step, sphere crop to at most 14000 voxels (0.25 m), blocks at 0.1x lr, one
     # CPU thread (two were 10-20x slower on a busy 2-core machine).
     motion = args.recipe == "motion"
-    run_training(TrainSettings(
-        data=[str(p) for p in train], preset="cpu", out=str(args.run), batch_size=1,
-        epochs=args.epochs if args.epochs is not None else (1.0 if motion else 1.7),
-        lr=args.lr if args.lr is not None else (2e-3 if motion else 3e-3), max_voxels=14000,
-        cache_scans=not motion, threads=1, save_every_s=120,
-        init=(args.init or None) if motion else None, window_augment={} if motion else None))
+    run_training(
+        TrainSettings(
+            data=[str(p) for p in train],
+            preset="cpu",
+            out=str(args.run),
+            batch_size=1,
+            epochs=args.epochs if args.epochs is not None else (1.0 if motion else 1.7),
+            lr=args.lr if args.lr is not None else (2e-3 if motion else 3e-3),
+            max_voxels=14000,
+            cache_scans=not motion,
+            threads=1,
+            save_every_s=120,
+            init=(args.init or None) if motion else None,
+            window_augment={} if motion else None,
+        )
+    )
 
 
 if __name__ == "__main__":

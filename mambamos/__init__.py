@@ -16,8 +16,12 @@ __version__ = "0.1.0"
 __all__ = ["__version__", "load_model", "predict_window", "predict_sequence", "preset"]
 
 # name -> module, imported on first access (PEP 562) so ``import mambamos`` stays torch-free
-_LAZY = {"load_model": "mambamos.checkpoint", "predict_window": "mambamos.inference.predict",
-         "predict_sequence": "mambamos.frontend", "preset": "mambamos.presets"}
+_LAZY = {
+    "load_model": "mambamos.checkpoint",
+    "predict_window": "mambamos.inference.predict",
+    "predict_sequence": "mambamos.frontend",
+    "preset": "mambamos.presets",
+}
 
 
 def __getattr__(name: str):

@@ -15,12 +15,12 @@ from pathlib import Path
 
 import torch
 
+from mambamos.errors import DataError
+from mambamos.files.atomic import atomic_path
 from mambamos.model import MambaMOS
 from mambamos.presets import ModelConfig, preset
 from mambamos.unpickle import tolerant_pickle
 from mambamos.weights.contents import check_ours
-from mambamos.files.atomic import atomic_path
-from mambamos.errors import DataError
 
 log = logging.getLogger(__name__)
 FORMAT = "mambamos"
@@ -29,8 +29,13 @@ HEAD_CONTEXT_KEY = "head_window_context.weight"  # absent from official files
 
 
 def save_checkpoint(model: MambaMOS, path: str | Path, extra: dict | None = None) -> None:
-    payload = {"format": FORMAT, "version": 1, "config": model.config.to_dict(),
-               "state_dict": model.state_dict(), **(extra or {})}
+    payload = {
+        "format": FORMAT,
+        "version": 1,
+        "config": model.config.as_dict(),
+        "state_dict": model.state_dict(),
+        **(extra or {}),
+    }
     with atomic_path(path) as tmp:
         torch.save(payload, tmp)
 
@@ -41,10 +46,15 @@ def _read(path: Path) -> object:
     except FileNotFoundError:
         raise DataError(path, "no such checkpoint file") from None
     except Exception as error:  # noqa: BLE001 - torch raises many types for foreign pickles
-        log.info("%s: not loadable with weights_only (%s); using the tolerant unpickler", path,
-                 type(error).__name__)
+        log.info(
+            "%s: not loadable with weights_only (%s); using the tolerant unpickler",
+            path,
+            type(error).__name__,
+        )
     try:
-        return torch.load(path, map_location="cpu", weights_only=False, pickle_module=tolerant_pickle)
+        return torch.load(
+            path, map_location="cpu", weights_only=False, pickle_module=tolerant_pickle
+        )
     except Exception as error:  # noqa: BLE001
         raise DataError(path, f"cannot read checkpoint: {error}") from error
 
@@ -66,7 +76,7 @@ def official_state_dict(raw: object, path: Path) -> dict[str, torch.Tensor]:
     for key, value in state.items():
         if not isinstance(value, torch.Tensor):
             raise DataError(path, f"state_dict entry {key!r} is not a tensor")
-        out[key[len("module."):] if key.startswith("module.") else key] = value
+        out[key[len("module.") :] if key.startswith("module.") else key] = value
     return out
 
 
@@ -90,28 +100,35 @@ def infer_config(state: dict[str, torch.Tensor], base: ModelConfig | None = None
     a_log = state["backbone.enc.enc0.block0.attn.mamba.A_log"]
     fc1 = state["backbone.enc.enc0.block0.mlp.0.fc1.weight"]
     context = state.get(WINDOW_CONTEXT_KEY)
-    return ModelConfig(**{
-        **base.to_dict(),
-        "window_context": context is not None,
-        "head_context": HEAD_CONTEXT_KEY in state,
-        "num_scans": base.num_scans if context is None else context.shape[1],
-        "in_channels": state["backbone.embedding.stem.0.weight"].shape[1] + 1,
-        "num_classes": state["seg_head.weight"].shape[0],
-        "enc_depths": tuple(enc[s][0] for s in range(len(enc))),
-        "enc_channels": tuple(enc[s][1] for s in range(len(enc))),
-        "dec_depths": tuple(dec[s][0] for s in range(len(dec))),
-        "dec_channels": tuple(dec[s][1] for s in range(len(dec))),
-        "d_state": a_log.shape[1], "expand": a_log.shape[0] // channels,
-        "d_conv": state["backbone.enc.enc0.block0.attn.mamba.conv1d.weight"].shape[-1],
-        "mlp_ratio": fc1.shape[0] / channels,
-    })
+    return ModelConfig(
+        **{
+            **base.as_dict(),
+            "window_context": context is not None,
+            "head_context": HEAD_CONTEXT_KEY in state,
+            "num_scans": base.num_scans if context is None else context.shape[1],
+            "in_channels": state["backbone.embedding.stem.0.weight"].shape[1] + 1,
+            "num_classes": state["seg_head.weight"].shape[0],
+            "enc_depths": tuple(enc[s][0] for s in range(len(enc))),
+            "enc_channels": tuple(enc[s][1] for s in range(len(enc))),
+            "dec_depths": tuple(dec[s][0] for s in range(len(dec))),
+            "dec_channels": tuple(dec[s][1] for s in range(len(dec))),
+            "d_state": a_log.shape[1],
+            "expand": a_log.shape[0] // channels,
+            "d_conv": state["backbone.enc.enc0.block0.attn.mamba.conv1d.weight"].shape[-1],
+            "mlp_ratio": fc1.shape[0] / channels,
+        }
+    )
 
 
 def flip_head_context(state: dict) -> dict:
     """The same function with the head context read the other way: W p = W 1 - W (1 - p), so the
     head's bias takes W 1 and the context -W (and back: the map is its own inverse)."""
     weight = state[HEAD_CONTEXT_KEY]
-    return {**state, HEAD_CONTEXT_KEY: -weight, "seg_head.bias": state["seg_head.bias"] + weight.sum(dim=1)}
+    return {
+        **state,
+        HEAD_CONTEXT_KEY: -weight,
+        "seg_head.bias": state["seg_head.bias"] + weight.sum(dim=1),
+    }
 
 
 def load_model(path: str | Path, config: ModelConfig | None = None) -> MambaMOS:
@@ -128,8 +145,11 @@ def load_model(path: str | Path, config: ModelConfig | None = None) -> MambaMOS:
         try:
             config = config or ModelConfig.from_dict(saved_config)
         except (TypeError, ValueError, KeyError) as error:
-            raise DataError(path, f"checkpoint's config does not describe a MambaMOS model "
-                            f"({type(error).__name__}: {error})") from None
+            raise DataError(
+                path,
+                f"checkpoint's config does not describe a MambaMOS model "
+                f"({type(error).__name__}: {error})",
+            ) from None
     else:
         state = official_state_dict(raw, path)
         try:
@@ -137,15 +157,26 @@ def load_model(path: str | Path, config: ModelConfig | None = None) -> MambaMOS:
         except (KeyError, ValueError) as error:
             raise DataError(path, f"not a MambaMOS checkpoint ({error})") from error
     model = MambaMOS(config)
-    for wanted, key in ((config.window_context, WINDOW_CONTEXT_KEY), (config.head_context, HEAD_CONTEXT_KEY)):
+    for wanted, key in (
+        (config.window_context, WINDOW_CONTEXT_KEY),
+        (config.head_context, HEAD_CONTEXT_KEY),
+    ):
         if wanted and key not in state:
             # Weights trained without this context: it starts at zero and outputs stay identical.
             log.info("%s: no %s in the weights; adding it zero-initialised", path, key)
             state = {**state, key: model.state_dict()[key]}
-    if config.head_context and HEAD_CONTEXT_KEY in state and saved_absence != config.head_context_absence:
+    if (
+        config.head_context
+        and HEAD_CONTEXT_KEY in state
+        and saved_absence != config.head_context_absence
+    ):
         state = flip_head_context(state)
-        log.info("%s: %s converted from scan %s to scan %s (same outputs)", path, HEAD_CONTEXT_KEY,
-                 *(("absence", "presence") if saved_absence else ("presence", "absence")))
+        log.info(
+            "%s: %s converted from scan %s to scan %s (same outputs)",
+            path,
+            HEAD_CONTEXT_KEY,
+            *(("absence", "presence") if saved_absence else ("presence", "absence")),
+        )
     try:
         model.load_state_dict(state, strict=True)
     except RuntimeError as error:

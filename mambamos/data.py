@@ -57,10 +57,14 @@ def unit_intensity(values: np.ndarray | None, count: int) -> np.ndarray:
     return values / (255.0 if top <= 255.0 else 65535.0 if top <= 65535.0 else top)
 
 
-def window_to_point(points: Seq[np.ndarray], intensities: Seq[np.ndarray | None] | None = None,
-                    grid_size: float = 0.09, num_scans: int | None = None,
-                    generator: torch.Generator | None = None, mode: str = "first",
-                    ) -> tuple[Point, torch.Tensor]:
+def window_to_point(
+    points: Seq[np.ndarray],
+    intensities: Seq[np.ndarray | None] | None = None,
+    grid_size: float = 0.09,
+    num_scans: int | None = None,
+    generator: torch.Generator | None = None,
+    mode: str = "first",
+) -> tuple[Point, torch.Tensor]:
     """One window of F scans, already in the current scan's frame (``points[0]`` is the
     current scan, ``points[i]`` the i-th predecessor), to a voxelized :class:`Point`.
 
@@ -89,8 +93,14 @@ def window_to_point(points: Seq[np.ndarray], intensities: Seq[np.ndarray | None]
     tn = torch.from_numpy(np.concatenate(scan_index)).index_select(0, index)
     inten = torch.from_numpy(np.concatenate(intens)).index_select(0, index)
     feat = torch.cat([kept, inten[:, None], tn[:, None].float()], dim=1)
-    point = Point(coord=kept, grid_coord=sampled.grid_coord, batch=torch.zeros(len(index), dtype=torch.long),
-                  tn=tn, feat=feat, num_scans=num_scans)
+    point = Point(
+        coord=kept,
+        grid_coord=sampled.grid_coord,
+        batch=torch.zeros(len(index), dtype=torch.long),
+        tn=tn,
+        feat=feat,
+        num_scans=num_scans,
+    )
     return point, sampled.inverse
 
 
@@ -98,7 +108,11 @@ def collate(points: Seq[Point]) -> Point:
     """Concatenate single-sample Points into one batch (batch index = position in the list)."""
     if not points:
         raise ValueError("nothing to collate")
-    return Point(coord=torch.cat([p.coord for p in points]), grid_coord=torch.cat([p.grid_coord for p in points]),
-                 batch=torch.cat([torch.full((len(p),), i, dtype=torch.long) for i, p in enumerate(points)]),
-                 tn=torch.cat([p.tn for p in points]), feat=torch.cat([p.feat for p in points]),
-                 num_scans=max(p.num_scans for p in points))
+    return Point(
+        coord=torch.cat([p.coord for p in points]),
+        grid_coord=torch.cat([p.grid_coord for p in points]),
+        batch=torch.cat([torch.full((len(p),), i, dtype=torch.long) for i, p in enumerate(points)]),
+        tn=torch.cat([p.tn for p in points]),
+        feat=torch.cat([p.feat for p in points]),
+        num_scans=max(p.num_scans for p in points),
+    )

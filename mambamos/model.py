@@ -11,9 +11,9 @@ import torch
 from torch import nn
 
 from mambamos.blocks.block import Block
+from mambamos.blocks.pooling import SerializedPooling, SerializedUnpooling
 from mambamos.blocks.tcbe import TCBE
 from mambamos.blocks.window_context import WindowContext
-from mambamos.blocks.pooling import SerializedPooling, SerializedUnpooling
 from mambamos.point import Point
 from mambamos.presets import ModelConfig
 
@@ -45,25 +45,41 @@ class MambaMOSBackbone(nn.Module):
     def __init__(self, config: ModelConfig):
         super().__init__()
         self.config = config
-        mssm = dict(d_state=config.d_state, d_conv=config.d_conv, expand=config.expand,
-                    scan_backend=config.scan_backend, scan_chunk=config.scan_chunk)
-        self.embedding = TCBE(config.in_channels, config.enc_channels[0], config.tcbe_dropout,
-                              config.num_scans if config.window_context else None)
+        mssm = dict(
+            d_state=config.d_state,
+            d_conv=config.d_conv,
+            expand=config.expand,
+            scan_backend=config.scan_backend,
+            scan_chunk=config.scan_chunk,
+        )
+        self.embedding = TCBE(
+            config.in_channels,
+            config.enc_channels[0],
+            config.tcbe_dropout,
+            config.num_scans if config.window_context else None,
+        )
         enc_rates = torch.linspace(0, config.drop_path, sum(config.enc_depths)).tolist()
         dec_rates = torch.linspace(0, config.drop_path, sum(config.dec_depths)).tolist()
         self.enc = nn.Module()
         for s, (depth, channels) in enumerate(zip(config.enc_depths, config.enc_channels)):
-            rates = enc_rates[sum(config.enc_depths[:s]):sum(config.enc_depths[:s + 1])]
-            down = None if s == 0 else ("down", SerializedPooling(config.enc_channels[s - 1], channels))
+            rates = enc_rates[sum(config.enc_depths[:s]) : sum(config.enc_depths[: s + 1])]
+            down = (
+                None
+                if s == 0
+                else ("down", SerializedPooling(config.enc_channels[s - 1], channels))
+            )
             blocks = [Block(channels, config.mlp_ratio, rates[i], **mssm) for i in range(depth)]
             self.enc.add_module(f"enc{s}", Stage(down, blocks))
         self.dec = nn.Module()
         dec_in = list(config.dec_channels[1:]) + [config.enc_channels[-1]]
         for s in reversed(range(len(config.dec_depths))):
-            rates = dec_rates[sum(config.dec_depths[:s]):sum(config.dec_depths[:s + 1])][::-1]
+            rates = dec_rates[sum(config.dec_depths[:s]) : sum(config.dec_depths[: s + 1])][::-1]
             channels = config.dec_channels[s]
             up = ("up", SerializedUnpooling(dec_in[s], config.enc_channels[s], channels))
-            blocks = [Block(channels, config.mlp_ratio, rates[i], **mssm) for i in range(config.dec_depths[s])]
+            blocks = [
+                Block(channels, config.mlp_ratio, rates[i], **mssm)
+                for i in range(config.dec_depths[s])
+            ]
             self.dec.add_module(f"dec{s}", Stage(up, blocks))
 
     def forward(self, point: Point, generator: torch.Generator | None = None) -> Point:
@@ -85,8 +101,11 @@ class MambaMOS(nn.Module):
         self.seg_head = nn.Linear(self.config.dec_channels[0], self.config.num_classes)
         self.backbone = MambaMOSBackbone(self.config)
         if self.config.head_context:  # not in the official layout; zero until trained
-            self.head_window_context = WindowContext(self.config.num_scans, self.config.num_classes,
-                                                     absence=self.config.head_context_absence)
+            self.head_window_context = WindowContext(
+                self.config.num_scans,
+                self.config.num_classes,
+                absence=self.config.head_context_absence,
+            )
 
     def forward(self, point: Point) -> torch.Tensor:
         generator = None

@@ -55,22 +55,39 @@ class Point:
     def fresh(self) -> "Point":
         """A new Point with the same input fields and nothing derived (the model never
         modifies the Point it is given)."""
-        return Point(coord=self.coord, grid_coord=self.grid_coord, batch=self.batch, tn=self.tn,
-                     feat=self.feat, num_scans=self.num_scans, order_names=self.order_names)
+        return Point(
+            coord=self.coord,
+            grid_coord=self.grid_coord,
+            batch=self.batch,
+            tn=self.tn,
+            feat=self.feat,
+            num_scans=self.num_scans,
+            order_names=self.order_names,
+        )
 
     def to(self, device: torch.device) -> "Point":
         """The same input fields on ``device`` (nothing derived, as ``fresh``)."""
-        return Point(coord=self.coord.to(device), grid_coord=self.grid_coord.to(device),
-                     batch=self.batch.to(device), tn=self.tn.to(device), feat=self.feat.to(device),
-                     num_scans=self.num_scans, order_names=self.order_names)
+        return Point(
+            coord=self.coord.to(device),
+            grid_coord=self.grid_coord.to(device),
+            batch=self.batch.to(device),
+            tn=self.tn.to(device),
+            feat=self.feat.to(device),
+            num_scans=self.num_scans,
+            order_names=self.order_names,
+        )
 
     def serialize(self, order_names: tuple[str, ...] | None = None) -> "Point":
         """Compute codes, orders and inverses for ``order_names`` (in this order)."""
         if order_names is not None:
             self.order_names = tuple(order_names)
         self.serialized_depth = serialization_depth(self.grid_coord)
-        codes = torch.stack([encode(self.grid_coord, self.batch, self.serialized_depth, name)
-                             for name in self.order_names])
+        codes = torch.stack(
+            [
+                encode(self.grid_coord, self.batch, self.serialized_depth, name)
+                for name in self.order_names
+            ]
+        )
         self.set_codes(codes)
         return self
 

@@ -39,16 +39,25 @@ class ModelConfig:
 
     def __post_init__(self) -> None:
         stages = len(self.enc_depths)
-        if len(self.enc_channels) != stages or len(self.dec_depths) != stages - 1 or len(self.dec_channels) != stages - 1:
-            raise ValueError("need len(enc_depths) == len(enc_channels) == len(dec_depths) + 1 == len(dec_channels) + 1")
+        if (
+            len(self.enc_channels) != stages
+            or len(self.dec_depths) != stages - 1
+            or len(self.dec_channels) != stages - 1
+        ):
+            raise ValueError(
+                "need len(enc_depths) == len(enc_channels) == len(dec_depths) + 1 == len(dec_channels) + 1"
+            )
 
-    def to_dict(self) -> dict:
+    def as_dict(self) -> dict:
         return asdict(self)
 
     @classmethod
     def from_dict(cls, values: dict) -> "ModelConfig":
-        known = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()
-                 if k in cls.__dataclass_fields__}
+        known = {
+            k: tuple(v) if isinstance(v, list) else v
+            for k, v in values.items()
+            if k in cls.__dataclass_fields__
+        }
         return cls(**known)
 
 
@@ -58,9 +67,17 @@ PRESETS: dict[str, ModelConfig] = {
     # window in well under a second of one core: 0.25 m voxels, one block per stage, narrow stages,
     # 8 SSM states and no SSM expansion (d_inner = C); the window context (issue 10) on.
     "cpu": ModelConfig(
-        enc_depths=(1, 1, 1, 1, 1), enc_channels=(16, 32, 48, 64, 96),
-        dec_depths=(1, 1, 1, 1), dec_channels=(16, 32, 48, 64),
-        d_state=8, expand=1, mlp_ratio=2.0, drop_path=0.1, grid_size=0.25, window_context=True, head_context=True,
+        enc_depths=(1, 1, 1, 1, 1),
+        enc_channels=(16, 32, 48, 64, 96),
+        dec_depths=(1, 1, 1, 1),
+        dec_channels=(16, 32, 48, 64),
+        d_state=8,
+        expand=1,
+        mlp_ratio=2.0,
+        drop_path=0.1,
+        grid_size=0.25,
+        window_context=True,
+        head_context=True,
     ),
 }
 

@@ -19,15 +19,21 @@ def layer_rows(model: MambaMOS) -> list[tuple[str, str, int]]:
         for stage_name, stage in getattr(backbone, part).named_children():
             for name, module in stage.named_children():
                 if name == "down":
-                    text = f"SerializedPooling {module.proj.in_features}->{module.proj.out_features}"
+                    text = (
+                        f"SerializedPooling {module.proj.in_features}->{module.proj.out_features}"
+                    )
                 elif name == "up":
                     text = f"SerializedUnpooling {module.proj[0].in_features}+{module.proj_skip[0].in_features}->{module.proj[0].out_features}"
                 else:
                     mamba = module.attn.mamba
                     text = f"Block C={mamba.norm.normalized_shape[0]} d_inner={mamba.d_inner} N={mamba.d_state}"
-                rows.append((f"backbone.{part}.{stage_name}.{name}", text, count_parameters(module)))
+                rows.append(
+                    (f"backbone.{part}.{stage_name}.{name}", text, count_parameters(module))
+                )
     head = model.seg_head
-    rows.append(("seg_head", f"Linear {head.in_features}->{head.out_features}", count_parameters(head)))
+    rows.append(
+        ("seg_head", f"Linear {head.in_features}->{head.out_features}", count_parameters(head))
+    )
     return rows
 
 

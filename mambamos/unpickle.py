@@ -43,7 +43,9 @@ class Placeholder:
 
 
 def _placeholder(module: str, name: str) -> type:
-    return type(name, (Placeholder,), {"source": f"{module}.{name}", "__module__": "mambamos.unpickle"})
+    return type(
+        name, (Placeholder,), {"source": f"{module}.{name}", "__module__": "mambamos.unpickle"}
+    )
 
 
 class TolerantUnpickler(pickle.Unpickler):
@@ -61,4 +63,6 @@ def _load(file, **kwargs):
 
 
 # torch.load(pickle_module=...) wants an object with ``Unpickler`` and ``load``.
-tolerant_pickle = types.SimpleNamespace(Unpickler=TolerantUnpickler, load=_load, __name__="tolerant_pickle")
+tolerant_pickle = types.SimpleNamespace(
+    Unpickler=TolerantUnpickler, load=_load, __name__="tolerant_pickle"
+)

@@ -11,12 +11,26 @@ __version__ = "0.1.0"
 from staticmap.errors import DataError, StaticMapError
 from staticmap.scan import Scan, Sequence
 
-__all__ = ["BuildConfig", "DataError", "PosesConfig", "Scan", "Sequence", "StaticMapError",
-           "__version__", "build_static_map", "estimate_poses", "open_sequence"]
+__all__ = [
+    "BuildConfig",
+    "DataError",
+    "PosesConfig",
+    "Scan",
+    "Sequence",
+    "StaticMapError",
+    "__version__",
+    "build_static_map",
+    "estimate_poses",
+    "open_sequence",
+]
 
 # name -> module, imported on first access (PEP 562)
-_LAZY = {"build_static_map": "staticmap.pipeline.build", "BuildConfig": "staticmap.pipeline.config",
-         "estimate_poses": "staticmap.poses.pipeline", "PosesConfig": "staticmap.poses.pipeline"}
+_LAZY = {
+    "build_static_map": "staticmap.pipeline.build",
+    "BuildConfig": "staticmap.pipeline.config",
+    "estimate_poses": "staticmap.poses.pipeline",
+    "PosesConfig": "staticmap.poses.pipeline",
+}
 
 
 def __getattr__(name: str):

@@ -22,9 +22,14 @@ def held_out_positions(count: int, every: int) -> list[int]:
     return [k for k in range(count) if every > 0 and k % every == every - 1]
 
 
-def compare_maps(maps: dict[str, np.ndarray], sequence=None, poses: np.ndarray | None = None,
-                 config: IntegratorConfig | None = None, progress: bool = False,
-                 held_out_every: int = 0) -> dict[str, dict]:
+def compare_maps(
+    maps: dict[str, np.ndarray],
+    sequence=None,
+    poses: np.ndarray | None = None,
+    config: IntegratorConfig | None = None,
+    progress: bool = False,
+    held_out_every: int = 0,
+) -> dict[str, dict]:
     """A report per map: points, and ghosts (by labels, by free space, or unknown)."""
     reports = {name: {"points": int(len(points))} for name, points in maps.items()}
     if sequence is None:
@@ -37,18 +42,27 @@ def compare_maps(maps: dict[str, np.ndarray], sequence=None, poses: np.ndarray |
     scans = held_out_positions(len(sequence), held_out_every) if held_out_every else None
     if held_out_every and not scans:
         return reports  # too few scans to hold one out: no estimate
-    conflicts = free_space_conflicts(maps, sequence, poses, config or IntegratorConfig(), progress,
-                                     scans)
-    source = (f"held-out scans' rays (every {held_out_every}th, {len(scans)} scans; no labels)"
-              if scans else "free-space conflicts, all scans' rays (no labels)")
+    conflicts = free_space_conflicts(
+        maps, sequence, poses, config or IntegratorConfig(), progress, scans
+    )
+    source = (
+        f"held-out scans' rays (every {held_out_every}th, {len(scans)} scans; no labels)"
+        if scans
+        else "free-space conflicts, all scans' rays (no labels)"
+    )
     for name, count in conflicts.items():
         reports[name].update(ghosts=count, ghost_source=source)
     return reports
 
 
-def free_space_conflicts(maps: dict[str, np.ndarray], sequence, poses: np.ndarray,
-                         config: IntegratorConfig, progress: bool = False,
-                         scans: list[int] | None = None) -> dict[str, int]:
+def free_space_conflicts(
+    maps: dict[str, np.ndarray],
+    sequence,
+    poses: np.ndarray,
+    config: IntegratorConfig,
+    progress: bool = False,
+    scans: list[int] | None = None,
+) -> dict[str, int]:
     """Points of each map in voxels that the rays of ``scans`` (default: every scan of the
     sequence) see free (DUFOMap's void)."""
     from tqdm import tqdm
@@ -61,5 +75,6 @@ def free_space_conflicts(maps: dict[str, np.ndarray], sequence, poses: np.ndarra
         world = sequence[k].world_points(poses[k])
         space.add_scan(poses[k][:3, 3], world, voxel_keys(world, config.voxel_size))
     void = space.void()
-    return {name: int(void[np.searchsorted(occupied, keys)].sum())
-            for name, keys in all_keys.items()}
+    return {
+        name: int(void[np.searchsorted(occupied, keys)].sum()) for name, keys in all_keys.items()
+    }

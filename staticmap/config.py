@@ -67,8 +67,11 @@ def _check_keys(model: type[BaseModel], values: dict, path: Path | None, where: 
         name = f"{where}{key}"
         if key not in fields:
             close = difflib.get_close_matches(str(key), list(fields), n=1, cutoff=0.6)
-            hint = f"did you mean {where + close[0]!r}?" if close else \
-                f"known keys here: {', '.join(fields)}"
+            hint = (
+                f"did you mean {where + close[0]!r}?"
+                if close
+                else f"known keys here: {', '.join(fields)}"
+            )
             raise DataError(path, f"unknown config key {name!r}; {hint}")
         section = _model_of(fields[key].annotation)
         if section is not None and isinstance(value, dict):

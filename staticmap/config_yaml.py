@@ -13,8 +13,8 @@ from pathlib import Path
 
 import yaml
 
-from staticmap.errors import DataError
 from mambamos.files.reading import read_bytes
+from staticmap.errors import DataError
 
 MAX_DEPTH = 32
 MAX_ALIASES = 100
@@ -74,8 +74,7 @@ def load_yaml(path: str | Path) -> object:
     try:
         text = read_bytes(path, "config").decode("utf-8")
     except UnicodeDecodeError:
-        raise DataError(path, "cannot read the config: not UTF-8 text (a binary file?)") \
-            from None
+        raise DataError(path, "cannot read the config: not UTF-8 text (a binary file?)") from None
     try:
         loader = _BoundedLoader(text)
         try:
@@ -84,8 +83,9 @@ def load_yaml(path: str | Path) -> object:
             loader.dispose()
         _expanded_size(document, {}, set())
     except _TooComplex as error:
-        raise DataError(path, f"cannot read the config: {error}; a config needs none of "
-                        "that") from None
+        raise DataError(
+            path, f"cannot read the config: {error}; a config needs none of that"
+        ) from None
     except yaml.YAMLError as error:
         raise DataError(path, f"cannot read the config: {error}") from None
     return document

@@ -39,12 +39,17 @@ def assumed_timestamps(seq: Sequence, timestamps: np.ndarray) -> bool:
     from staticmap.datasets.base import default_timestamps
 
     folder = Path(seq.path)
-    return (folder.is_dir() and not (folder / "times.txt").exists()
-            and np.array_equal(timestamps, default_timestamps(len(timestamps))))
+    return (
+        folder.is_dir()
+        and not (folder / "times.txt").exists()
+        and np.array_equal(timestamps, default_timestamps(len(timestamps)))
+    )
 
 
 def sequence_info(
-    source: Sequence | str | Path, sequence: str | None = None, progress: bool = True,
+    source: Sequence | str | Path,
+    sequence: str | None = None,
+    progress: bool = True,
     topic: str | None = None,
 ) -> dict:
     """Summary of a sequence (or of the sequence at a path, see ``open_sequence``).

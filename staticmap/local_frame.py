@@ -39,9 +39,13 @@ def check_in_grid(world_points: np.ndarray, voxel_size: float, path, frame: int)
     reach = float(np.abs(world_points).max())
     half = COORDINATE_LIMIT * voxel_size
     if not reach < half:
-        raise DataError(path, f"points {reach:,.0f} m from the map origin, beyond the voxel "
-                        f"grid (+-{half:,.1f} m at integrator.voxel_size {voxel_size:g} m): "
-                        "raise integrator.voxel_size", frame)
+        raise DataError(
+            path,
+            f"points {reach:,.0f} m from the map origin, beyond the voxel "
+            f"grid (+-{half:,.1f} m at integrator.voxel_size {voxel_size:g} m): "
+            "raise integrator.voxel_size",
+            frame,
+        )
 
 
 def origin_comments(origin: np.ndarray) -> list[str]:

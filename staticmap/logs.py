@@ -7,9 +7,16 @@ import logging
 
 # Loggers whose INFO lines are the stages' inner workings (voxels seen through, areas scored,
 # closures rejected): shown with ``-v`` only, so that a build's output is its result.
-DETAIL_LOGGERS = ("staticmap.integrator", "staticmap.pipeline.scoring", "staticmap.poses.loops",
-                  "staticmap.poses.graph", "staticmap.pipeline.ego", "staticmap.pipeline.crop",
-                  "staticmap.pipeline.ground", "staticmap.pipeline.derived")
+DETAIL_LOGGERS = (
+    "staticmap.integrator",
+    "staticmap.pipeline.scoring",
+    "staticmap.poses.loops",
+    "staticmap.poses.graph",
+    "staticmap.pipeline.ego",
+    "staticmap.pipeline.crop",
+    "staticmap.pipeline.ground",
+    "staticmap.pipeline.derived",
+)
 
 
 def setup_logging(level: int = logging.INFO) -> None:
@@ -22,13 +29,15 @@ def setup_logging(level: int = logging.INFO) -> None:
         level=level,
         format="%(message)s",
         datefmt="[%X]",
-        handlers=[RichHandler(console=Console(stderr=True), show_path=False,
-                              rich_tracebacks=False)],
+        handlers=[
+            RichHandler(console=Console(stderr=True), show_path=False, rich_tracebacks=False)
+        ],
         force=True,
     )
     for name in DETAIL_LOGGERS:
-        logging.getLogger(name).setLevel(logging.NOTSET if level <= logging.DEBUG
-                                         else max(level, logging.WARNING))
+        logging.getLogger(name).setLevel(
+            logging.NOTSET if level <= logging.DEBUG else max(level, logging.WARNING)
+        )
 
 
 def verbose() -> bool:

@@ -50,12 +50,20 @@ class GhostScores:
 
     def as_dict(self) -> dict:
         scores = {name: round(getattr(self, name), 4) for name in ("SA", "DA", "AA", "HA")}
-        return {**asdict(self), **scores, "ghosts_before": self.ghosts_before,
-                "ghosts_after": self.ghosts_after}
+        return {
+            **asdict(self),
+            **scores,
+            "ghosts_before": self.ghosts_before,
+            "ghosts_after": self.ghosts_after,
+        }
 
 
-def score_map(output_points: np.ndarray, gt_chunks: Iterable[tuple[np.ndarray, np.ndarray]],
-              tolerance: float = TOLERANCE, workers: int = 1) -> GhostScores:
+def score_map(
+    output_points: np.ndarray,
+    gt_chunks: Iterable[tuple[np.ndarray, np.ndarray]],
+    tolerance: float = TOLERANCE,
+    workers: int = 1,
+) -> GhostScores:
     """Score an output map against ground truth given as chunks of (points, dynamic flags);
     ``workers`` threads query the k-d tree (-1: every core; the result does not change)."""
     from scipy.spatial import cKDTree
@@ -67,11 +75,19 @@ def score_map(output_points: np.ndarray, gt_chunks: Iterable[tuple[np.ndarray, n
         if tree is None:
             removed = np.ones(len(points), bool)
         else:
-            distance, _ = tree.query(np.asarray(points, np.float64), k=1,
-                                     distance_upper_bound=tolerance * 1.5, workers=workers)
+            distance, _ = tree.query(
+                np.asarray(points, np.float64),
+                k=1,
+                distance_upper_bound=tolerance * 1.5,
+                workers=workers,
+            )
             removed = distance > tolerance
-        counts += [(~dynamic).sum(), dynamic.sum(), (~dynamic & ~removed).sum(),
-                   (dynamic & removed).sum()]
+        counts += [
+            (~dynamic).sum(),
+            dynamic.sum(),
+            (~dynamic & ~removed).sum(),
+            (dynamic & removed).sum(),
+        ]
     return GhostScores(*(int(c) for c in counts))
 
 

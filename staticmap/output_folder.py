@@ -31,17 +31,28 @@ from staticmap.output_policy import check_not_input, check_replaceable, write_ma
 logger = logging.getLogger(__name__)
 
 # Failures of the disk, not of the run: a full disk, a quota, a read-only or vanished mount.
-_WRITE_ERRORS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.EIO,
-                 errno.EFBIG}
+_WRITE_ERRORS = {
+    errno.ENOSPC,
+    errno.EDQUOT,
+    errno.EROFS,
+    errno.EACCES,
+    errno.EPERM,
+    errno.EIO,
+    errno.EFBIG,
+}
 
 # What a build writes into OUT (atomic writes used ``.<stem>.XXXX.tmp<suffix>`` beside them).
 _OUTPUT_STEMS = ("raw_map", "static_map", "report", "config", "poses", "poses_tum")
 
 
 @contextlib.contextmanager
-def output_folder(out: str | Path, overwrite: bool = False,
-                  inputs: Iterable[str | Path | None] = (), command: str = "run",
-                  run_id: str | None = None) -> Iterator[Path]:
+def output_folder(
+    out: str | Path,
+    overwrite: bool = False,
+    inputs: Iterable[str | Path | None] = (),
+    command: str = "run",
+    run_id: str | None = None,
+) -> Iterator[Path]:
     """Yield a work folder whose contents become ``out`` when the block succeeds.
 
     ``inputs`` are the paths the run reads (sequence, config, weights): ``out`` may not be,
@@ -65,8 +76,11 @@ def output_folder(out: str | Path, overwrite: bool = False,
                 if reason is None:
                     raise
                 where = f" writing {Path(error.filename).name}" if error.filename else ""
-                raise DataError(out, f"cannot write the output ({reason}{where}); the "
-                                "previous contents are unchanged") from error
+                raise DataError(
+                    out,
+                    f"cannot write the output ({reason}{where}); the "
+                    "previous contents are unchanged",
+                ) from error
             finally:
                 shutil.rmtree(work, ignore_errors=True)
     except BaseException:
@@ -75,8 +89,9 @@ def output_folder(out: str | Path, overwrite: bool = False,
         raise
 
 
-def check_output(out: str | Path, overwrite: bool = False,
-                 inputs: Iterable[str | Path | None] = ()) -> Path:
+def check_output(
+    out: str | Path, overwrite: bool = False, inputs: Iterable[str | Path | None] = ()
+) -> Path:
     """The checks of :func:`output_folder` that change nothing: run them before long work."""
     out = Path(os.path.abspath(out))
     check_not_input(out, inputs)
@@ -87,8 +102,11 @@ def check_output(out: str | Path, overwrite: bool = False,
         raise DataError(folder, f"is a file, not a folder: {out} cannot be made (not writable)")
     writable = out if out.is_dir() and os.path.ismount(out) else folder
     if not os.access(writable, os.W_OK | os.X_OK):
-        raise DataError(writable, f"the folder is not writable: the run is written beside "
-                        f"{out.name} and moved into place")
+        raise DataError(
+            writable,
+            f"the folder is not writable: the run is written beside "
+            f"{out.name} and moved into place",
+        )
     check_replaceable(out, overwrite)
     return out
 
@@ -122,8 +140,11 @@ def _make_parent(out: Path) -> Path | None:
     except OSError as error:
         if created is not None:
             shutil.rmtree(created, ignore_errors=True)
-        raise DataError(probe, f"the folder is not writable ({error.strerror}): the run "
-                        f"is written beside {out.name} and moved into place") from None
+        raise DataError(
+            probe,
+            f"the folder is not writable ({error.strerror}): the run "
+            f"is written beside {out.name} and moved into place",
+        ) from None
     return created
 
 
@@ -138,8 +159,11 @@ def _locked(out: Path, path: Path) -> Iterator[None]:
             handle.seek(0)
             holder = handle.read(64).strip() or "?"
             handle.close()
-            raise DataError(out, f"another run (pid {holder}) is writing this output folder; "
-                            "wait for it or choose another --out") from None
+            raise DataError(
+                out,
+                f"another run (pid {holder}) is writing this output folder; "
+                "wait for it or choose another --out",
+            ) from None
         # The holder before us may have unlinked the file after we opened it: lock the new one.
         if path.exists() and os.stat(path).st_ino == os.fstat(handle.fileno()).st_ino:
             break
@@ -166,15 +190,19 @@ def _clean_leftovers(out: Path, layout: Layout) -> None:
             logger.info("removing %s, a previous run left by a killed run", entry)
             shutil.rmtree(entry, ignore_errors=True)
         else:  # killed between moving the previous run aside and moving the new one in
-            logger.warning("restoring %s from %s (a run was killed while replacing it)",
-                           out, entry.name)
+            logger.warning(
+                "restoring %s from %s (a run was killed while replacing it)", out, entry.name
+            )
             os.replace(entry, out)
     for entry in sorted(layout.work_dir.glob(f"{layout.work_prefix}*")):
         logger.info("removing %s, the work folder of a killed run", entry)
         shutil.rmtree(entry, ignore_errors=True)
     if out.is_dir():  # temporary files of runs before the work folder existed
-        old_style = [out.glob(".staticmap-work-*"), out.glob(".*_output.*.tmp.*"),
-                     *(out.glob(f".{stem}.*.tmp.*") for stem in _OUTPUT_STEMS)]
+        old_style = [
+            out.glob(".staticmap-work-*"),
+            out.glob(".*_output.*.tmp.*"),
+            *(out.glob(f".{stem}.*.tmp.*") for stem in _OUTPUT_STEMS),
+        ]
         for entry in [entry for entries in old_style for entry in entries]:
             logger.info("removing %s, left by a killed run", entry)
             if entry.is_dir():

@@ -37,8 +37,13 @@ class Layout:
 def layout_of(out: Path) -> Layout:
     if out.is_dir() and os.path.ismount(out):
         return Layout(True, out, ".staticmap-work-", ".staticmap-old-", out / ".staticmap.lock")
-    return Layout(False, out.parent, f".{out.name}.work-", f".{out.name}.old-",
-                  out.parent / f".{out.name}.lock")
+    return Layout(
+        False,
+        out.parent,
+        f".{out.name}.work-",
+        f".{out.name}.old-",
+        out.parent / f".{out.name}.lock",
+    )
 
 
 def swap_contents(work: Path, out: Path) -> None:
@@ -66,8 +71,7 @@ def recover_swap(out: Path) -> None:
             logger.info("removing %s, a previous run left by a killed run", old)
             shutil.rmtree(old, ignore_errors=True)
             continue
-        logger.warning("restoring %s from %s (a run was killed while replacing it)",
-                       out, old.name)
+        logger.warning("restoring %s from %s (a run was killed while replacing it)", out, old.name)
         if journal.exists():
             for name in json.loads(journal.read_text(encoding="utf-8")):
                 entry = out / name

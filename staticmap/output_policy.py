@@ -55,11 +55,17 @@ def check_not_input(out: str | Path, inputs: Iterable[str | Path | None]) -> Non
         if identity == out_identity:
             raise DataError(out, f"the output is the input {given}: choose another --out")
         if identity in out_chain:
-            raise DataError(out, f"the output lies inside the input {given}: writing there "
-                            "would change the input; choose an --out outside it")
+            raise DataError(
+                out,
+                f"the output lies inside the input {given}: writing there "
+                "would change the input; choose an --out outside it",
+            )
         if out_identity is not None and out_identity in _chain(path):
-            raise DataError(out, f"the output folder holds the input {given}: --overwrite "
-                            "would delete it; choose another --out")
+            raise DataError(
+                out,
+                f"the output folder holds the input {given}: --overwrite "
+                "would delete it; choose another --out",
+            )
 
 
 def visible_entries(folder: Path) -> list[Path]:
@@ -68,8 +74,9 @@ def visible_entries(folder: Path) -> list[Path]:
 
 
 def _is_bookkeeping(name: str) -> bool:
-    return name == MARKER or name.startswith((".staticmap-work-", ".staticmap-old-",
-                                              ".staticmap.lock"))
+    return name == MARKER or name.startswith(
+        (".staticmap-work-", ".staticmap-old-", ".staticmap.lock")
+    )
 
 
 def check_replaceable(out: Path, overwrite: bool) -> None:
@@ -85,12 +92,18 @@ def check_replaceable(out: Path, overwrite: bool) -> None:
     if not entries:
         return
     if not overwrite:
-        raise DataError(out, "the output folder is not empty (pass --overwrite to replace "
-                        "an earlier run, or choose another --out)")
+        raise DataError(
+            out,
+            "the output folder is not empty (pass --overwrite to replace "
+            "an earlier run, or choose another --out)",
+        )
     if not (out / MARKER).is_file():
-        raise DataError(out, f"--overwrite replaces only the folder of an earlier staticmap run, "
-                        f"and this one holds other files (e.g. {entries[0].name!r}, "
-                        f"{len(entries)} entries in all): choose another --out")
+        raise DataError(
+            out,
+            f"--overwrite replaces only the folder of an earlier staticmap run, "
+            f"and this one holds other files (e.g. {entries[0].name!r}, "
+            f"{len(entries)} entries in all): choose another --out",
+        )
 
 
 def write_marker(folder: Path, command: str, run_id: str) -> None:
@@ -99,8 +112,13 @@ def write_marker(folder: Path, command: str, run_id: str) -> None:
         version = metadata.version("staticmap")
     except metadata.PackageNotFoundError:  # run from a source tree that is not installed
         version = "unknown"
-    record = {"tool": "staticmap", "version": version, "command": command,
-              "run_id": run_id, "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    record = {
+        "tool": "staticmap",
+        "version": version,
+        "command": command,
+        "run_id": run_id,
+        "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
     (folder / MARKER).write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
 
 
@@ -112,8 +130,9 @@ def read_marker(folder: str | Path) -> dict | None:
         return None
 
 
-def check_run_folder(out: str | Path, inputs: Iterable[str | Path | None],
-                     own_files: Iterable[str]) -> None:
+def check_run_folder(
+    out: str | Path, inputs: Iterable[str | Path | None], own_files: Iterable[str]
+) -> None:
     """For a folder a command resumes into (``mambamos train``'s run folder): not an input, and
     either empty, absent, or holding one of the command's ``own_files`` (else not its folder)."""
     check_not_input(out, inputs)
@@ -124,6 +143,9 @@ def check_run_folder(out: str | Path, inputs: Iterable[str | Path | None],
         return
     entries = visible_entries(out)
     if entries and not any((out / name).is_file() for name in own_files):
-        raise DataError(out, f"the folder holds other files (e.g. {entries[0].name!r}), not a "
-                        f"run of this command (none of {', '.join(own_files)}): choose another "
-                        "--out")
+        raise DataError(
+            out,
+            f"the folder holds other files (e.g. {entries[0].name!r}), not a "
+            f"run of this command (none of {', '.join(own_files)}): choose another "
+            "--out",
+        )

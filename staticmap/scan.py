@@ -49,7 +49,11 @@ class Scan:
     def __post_init__(self) -> None:
         self.points = np.ascontiguousarray(self.points, dtype=np.float32).reshape(-1, 3)
         n = len(self.points)
-        for name, dtype in (("intensity", np.float32), ("times", np.float64), ("labels", np.uint32)):
+        for name, dtype in (
+            ("intensity", np.float32),
+            ("times", np.float64),
+            ("labels", np.uint32),
+        ):
             value = getattr(self, name)
             if value is None:
                 continue
@@ -83,6 +87,7 @@ class Scan:
         """A copy that keeps the points where ``mask`` is true (or the given indices).
 
         ``kept`` is not carried: a selection is a new point set, not the input file's."""
+
         def pick(a):
             return None if a is None else a[mask]
 
@@ -123,8 +128,9 @@ class Sequence(Protocol):
     def has_labels(self) -> bool: ...
 
 
-def world_scans(sequence: Sequence, poses: np.ndarray | None = None,
-                step: int = 1) -> Iterator[tuple[Scan, np.ndarray]]:
+def world_scans(
+    sequence: Sequence, poses: np.ndarray | None = None, step: int = 1
+) -> Iterator[tuple[Scan, np.ndarray]]:
     """(scan, its world points float32) of every ``step``-th scan, read one at a time, with
     ``poses`` (default: each scan's ground-truth pose)."""
     for index in range(0, len(sequence), step):
@@ -153,7 +159,10 @@ def check_poses(path: Path | None, poses: np.ndarray, first_frame: int = 0) -> n
     bad = (error > ROTATION_TOLERANCE) | (np.linalg.det(rotations) <= 0)
     if bad.any():
         frame = int(np.argmax(bad))
-        raise DataError(path, f"the pose's 3x3 block is not a rotation (|R^T R - I| = "
-                        f"{error[frame]:.3g}, det {np.linalg.det(rotations[frame]):.3g})",
-                        first_frame + frame)
+        raise DataError(
+            path,
+            f"the pose's 3x3 block is not a rotation (|R^T R - I| = "
+            f"{error[frame]:.3g}, det {np.linalg.det(rotations[frame]):.3g})",
+            first_frame + frame,
+        )
     return poses

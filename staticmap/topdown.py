@@ -23,17 +23,39 @@ def accumulate(sequence, step: int = 1, every_nth_point: int = 1, poses: np.ndar
     return np.concatenate(points), np.concatenate(moving)
 
 
-def draw_topdown(axis, points: np.ndarray, moving: np.ndarray | None, title: str = "",
-                 trajectory: np.ndarray | None = None, moving_name: str = "moving points") -> None:
+def draw_topdown(
+    axis,
+    points: np.ndarray,
+    moving: np.ndarray | None,
+    title: str = "",
+    trajectory: np.ndarray | None = None,
+    moving_name: str = "moving points",
+) -> None:
     """Draw one top-down view on a matplotlib axis: static shaded by height, moving red."""
     moving = np.zeros(len(points), bool) if moving is None else moving
     static = points[~moving]
     low, high = np.percentile(static[:, 2], [2, 98]) if len(static) else (0, 1)
-    axis.scatter(static[:, 0], static[:, 1], c=static[:, 2], s=0.05, cmap="Greys",
-                 vmin=low - (high - low) * 0.6, vmax=high, linewidths=0, rasterized=True)
+    axis.scatter(
+        static[:, 0],
+        static[:, 1],
+        c=static[:, 2],
+        s=0.05,
+        cmap="Greys",
+        vmin=low - (high - low) * 0.6,
+        vmax=high,
+        linewidths=0,
+        rasterized=True,
+    )
     if moving.any():
-        axis.scatter(points[moving, 0], points[moving, 1], s=0.15, c="#e0301e", linewidths=0,
-                     rasterized=True, label=f"{moving_name} ({int(moving.sum()):,})")
+        axis.scatter(
+            points[moving, 0],
+            points[moving, 1],
+            s=0.15,
+            c="#e0301e",
+            linewidths=0,
+            rasterized=True,
+            label=f"{moving_name} ({int(moving.sum()):,})",
+        )
     if trajectory is not None:
         axis.plot(trajectory[:, 0], trajectory[:, 1], color="#1f77b4", lw=1.2, label="sensor path")
     axis.set_aspect("equal")
@@ -62,8 +84,17 @@ def plot_panels(panels: list[dict], path: str | Path, dpi: int = 150) -> Path:
     return path
 
 
-def plot_topdown(points: np.ndarray, moving: np.ndarray | None, path: str | Path,
-                 title: str = "", trajectory: np.ndarray | None = None, dpi: int = 150) -> Path:
+def plot_topdown(
+    points: np.ndarray,
+    moving: np.ndarray | None,
+    path: str | Path,
+    title: str = "",
+    trajectory: np.ndarray | None = None,
+    dpi: int = 150,
+) -> Path:
     """Write a PNG: static points shaded by height, moving points red, optional trajectory."""
-    return plot_panels([{"points": points, "moving": moving, "title": title,
-                         "trajectory": trajectory}], path, dpi=dpi)
+    return plot_panels(
+        [{"points": points, "moving": moving, "title": title, "trajectory": trajectory}],
+        path,
+        dpi=dpi,
+    )

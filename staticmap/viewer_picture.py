@@ -26,12 +26,18 @@ def save_view(view: MapView, path: str | Path, show: str = "raw", dpi: int = 150
         pick = np.sort(np.random.default_rng(0).choice(len(points), MAX_POINTS, replace=False))
         points, removed = points[pick], removed[pick]
     kept, gone = int((~view.removed).sum()), int(view.removed.sum())
-    title = {"raw": f"raw map: {kept:,} points kept, {gone:,} removed (red)",
-             "static": f"static map: {kept:,} points",
-             "removed": f"removed points: {gone:,}"}[show]
-    panel = {"points": points, "moving": removed, "title": title,
-             "trajectory": view.path if len(view.path) else None,
-             "moving_name": "removed points; drawn"}
+    title = {
+        "raw": f"raw map: {kept:,} points kept, {gone:,} removed (red)",
+        "static": f"static map: {kept:,} points",
+        "removed": f"removed points: {gone:,}",
+    }[show]
+    panel = {
+        "points": points,
+        "moving": removed,
+        "title": title,
+        "trajectory": view.path if len(view.path) else None,
+        "moving_name": "removed points; drawn",
+    }
     return plot_raster_panels([panel], path, dpi=dpi)
 
 

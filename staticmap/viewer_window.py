@@ -25,10 +25,13 @@ PATH_RGB = (0.12, 0.47, 0.71)
 
 def check_display() -> None:
     """StaticMapError on a Linux machine without a display (open3d would wait or crash)."""
-    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
-                                                 or os.environ.get("WAYLAND_DISPLAY")):
-        raise StaticMapError("no display (DISPLAY is not set): draw the map into a picture "
-                             "with staticmap view OUT --save view.png")
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        raise StaticMapError(
+            "no display (DISPLAY is not set): draw the map into a picture "
+            "with staticmap view OUT --save view.png"
+        )
 
 
 def show_window(view: MapView, title: str) -> None:
@@ -40,8 +43,9 @@ def show_window(view: MapView, title: str) -> None:
     shown = {"static": True, "removed": True, "path": path is not None}
     window = o3d.visualization.VisualizerWithKeyCallback()
     if not window.create_window(window_name=title, width=1280, height=800):
-        raise StaticMapError("cannot open a window (no display?): use staticmap view OUT "
-                             "--save view.png")
+        raise StaticMapError(
+            "cannot open a window (no display?): use staticmap view OUT --save view.png"
+        )
     geometries = {"static": static, "removed": removed, "path": path}
     for geometry in geometries.values():
         if geometry is not None:
@@ -55,6 +59,7 @@ def show_window(view: MapView, title: str) -> None:
                     _toggle(vis, geometries[name], on)
                     shown[name] = on
             return True
+
         return callback
 
     def toggle_path(vis) -> bool:
@@ -101,7 +106,8 @@ def _path(positions: np.ndarray):
     if len(positions) < 2:
         return None
     lines = np.c_[np.arange(len(positions) - 1), np.arange(1, len(positions))]
-    path = o3d.geometry.LineSet(o3d.utility.Vector3dVector(positions.astype(np.float64)),
-                                o3d.utility.Vector2iVector(lines))
+    path = o3d.geometry.LineSet(
+        o3d.utility.Vector3dVector(positions.astype(np.float64)), o3d.utility.Vector2iVector(lines)
+    )
     path.paint_uniform_color(PATH_RGB)
     return path

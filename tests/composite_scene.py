@@ -58,20 +58,41 @@ class StaticBackground(ScanSequence):
         return True
 
     def _read(self, index: int) -> Scan:
-        return Scan(points=self.points.copy(), index=index, timestamp=float(self.timestamps[index]),
-                    intensity=np.full(len(self.points), 0.3, np.float32),
-                    labels=np.full(len(self.points), 9, np.uint32), pose=self.poses[index])
+        return Scan(
+            points=self.points.copy(),
+            index=index,
+            timestamp=float(self.timestamps[index]),
+            intensity=np.full(len(self.points), 0.3, np.float32),
+            labels=np.full(len(self.points), 9, np.uint32),
+            pose=self.poses[index],
+        )
 
 
-def box_mover(instance: int, start_xy, velocity_xy, length: float = 4.0, width: float = 2.0,
-              height: float = 1.5, frames: int = 10, kind: str = "generic") -> Mover:
+def box_mover(
+    instance: int,
+    start_xy,
+    velocity_xy,
+    length: float = 4.0,
+    width: float = 2.0,
+    height: float = 1.5,
+    frames: int = 10,
+    kind: str = "generic",
+) -> Mover:
     """A box (other-vehicle: 259 moving, 20 at rest) moving at a constant velocity (zero: standing)."""
     from staticmap.simulation import agents, shapes
 
     steps = int((frames * 0.1 + 1.0) / agents._DT) + 2
     speed = float(np.hypot(*velocity_xy))
     direction = np.asarray(velocity_xy, np.float64) / speed if speed else np.zeros(2)
-    return Mover(kind=kind, parts=[shapes.box(length, width, height)], moving_semantic=259,
-                 static_semantic=20, instance=instance, reflectivity=0.5,
-                 start_xy=np.asarray(start_xy, np.float64), direction_xy=direction,
-                 distance=np.arange(steps) * agents._DT * speed, yaw0=0.0)
+    return Mover(
+        kind=kind,
+        parts=[shapes.box(length, width, height)],
+        moving_semantic=259,
+        static_semantic=20,
+        instance=instance,
+        reflectivity=0.5,
+        start_xy=np.asarray(start_xy, np.float64),
+        direction_xy=direction,
+        distance=np.arange(steps) * agents._DT * speed,
+        yaw0=0.0,
+    )

@@ -28,8 +28,9 @@ def simulated_scans():
     def scans(frames: int, beams: int, columns: int) -> list:
         key = (frames, beams, columns)
         if key not in made:
-            config = SimulationConfig(frames=frames, seed=7,
-                                      sensor=SensorConfig(beams=beams, columns=columns))
+            config = SimulationConfig(
+                frames=frames, seed=7, sensor=SensorConfig(beams=beams, columns=columns)
+            )
             made[key] = list(simulate(config))
         return made[key]
 
@@ -49,8 +50,19 @@ def simulated_sequence(tmp_path_factory):
     def sequence(frames: int):
         if frames not in made:
             out = tmp_path_factory.mktemp("sim") / "seq"
-            result = CliRunner().invoke(app, ["simulate", str(out), "--frames", str(frames),
-                                              "--beams", "32", "--columns", "512"])
+            result = CliRunner().invoke(
+                app,
+                [
+                    "simulate",
+                    str(out),
+                    "--frames",
+                    str(frames),
+                    "--beams",
+                    "32",
+                    "--columns",
+                    "512",
+                ],
+            )
             assert result.exit_code == 0, result.output
             made[frames] = out
         return made[frames]

@@ -24,13 +24,17 @@ from typing import Callable
 ROOT = Path(__file__).resolve().parents[1]
 # The child reports its own peak (VmHWM of its memory after exec): ``wait4``'s ru_maxrss would
 # count the pages of the parent it was forked from, a pytest process of several hundred MB.
-_PEAK = ("import atexit, os\n"
-         "def _peak():\n"
-         "    with open('/proc/self/status') as status, open(os.environ['HOSTILE_PEAK'], 'w') as out:\n"
-         "        out.write(status.read())\n"
-         "atexit.register(_peak)\n")
-ENTRY = {"staticmap": _PEAK + "from staticmap.cli import main; main()",
-         "mambamos": _PEAK + "from mambamos.cli import main; main()"}
+_PEAK = (
+    "import atexit, os\n"
+    "def _peak():\n"
+    "    with open('/proc/self/status') as status, open(os.environ['HOSTILE_PEAK'], 'w') as out:\n"
+    "        out.write(status.read())\n"
+    "atexit.register(_peak)\n"
+)
+ENTRY = {
+    "staticmap": _PEAK + "from staticmap.cli import main; main()",
+    "mambamos": _PEAK + "from mambamos.cli import main; main()",
+}
 
 
 @dataclass
@@ -95,8 +99,13 @@ def run_probe(probe: Probe, timeout: float = 120) -> Outcome:
     env = {**os.environ, "PYTHONPATH": str(ROOT), "HOSTILE_PEAK": peak_file.name}
     with tempfile.TemporaryFile("w+") as stdout, tempfile.TemporaryFile("w+") as stderr:
         start = time.monotonic()
-        process = subprocess.Popen([sys.executable, "-c", ENTRY[probe.tool], *probe.argv],
-                                   cwd=ROOT, env=env, stdout=stdout, stderr=stderr)
+        process = subprocess.Popen(
+            [sys.executable, "-c", ENTRY[probe.tool], *probe.argv],
+            cwd=ROOT,
+            env=env,
+            stdout=stdout,
+            stderr=stderr,
+        )
         timer = threading.Timer(timeout, process.kill)
         timer.start()
         try:
@@ -109,9 +118,12 @@ def run_probe(probe: Probe, timeout: float = 120) -> Outcome:
         stderr.seek(0)
         out_text, err_text = stdout.read(), stderr.read()
     after = checksums(probe.protected)
-    changed = sorted(name for name in set(before) | set(after) if before.get(name) != after.get(name))
-    return Outcome(process.returncode, err_text, out_text, seconds, _peak_mb(peak_file.name),
-                   changed)
+    changed = sorted(
+        name for name in set(before) | set(after) if before.get(name) != after.get(name)
+    )
+    return Outcome(
+        process.returncode, err_text, out_text, seconds, _peak_mb(peak_file.name), changed
+    )
 
 
 def _peak_mb(path: str) -> float:
@@ -142,6 +154,7 @@ def _out_of(space: Workspace, name: str) -> Path:
 
 # --- the cases: name -> how to prepare it ---------------------------------------------------
 
+
 def poses_out_is_input(space: Workspace) -> Probe:
     seq = space.copy("poses_out_is_input")
     return Probe(["poses", str(seq), "--out", str(seq), "--overwrite"], [seq], "is the input")
@@ -149,32 +162,51 @@ def poses_out_is_input(space: Workspace) -> Probe:
 
 def poses_out_in_scans(space: Workspace) -> Probe:
     seq = space.copy("poses_out_in_scans")
-    return Probe(["poses", str(seq), "--out", str(seq / "velodyne"), "--overwrite"], [seq],
-                 "inside the input")
+    return Probe(
+        ["poses", str(seq), "--out", str(seq / "velodyne"), "--overwrite"],
+        [seq],
+        "inside the input",
+    )
 
 
 def build_out_in_scans(space: Workspace) -> Probe:
     seq = space.copy("build_out_in_scans")
-    return Probe(["build", str(seq), "--out", str(seq / "velodyne"), "--overwrite",
-                  "--labeler", "none"], [seq], "inside the input")
+    return Probe(
+        ["build", str(seq), "--out", str(seq / "velodyne"), "--overwrite", "--labeler", "none"],
+        [seq],
+        "inside the input",
+    )
 
 
 def build_out_in_labels(space: Workspace) -> Probe:
     seq = space.copy("build_out_in_labels")
-    return Probe(["build", str(seq), "--out", str(seq / "labels"), "--overwrite"], [seq],
-                 "inside the input")
+    return Probe(
+        ["build", str(seq), "--out", str(seq / "labels"), "--overwrite"], [seq], "inside the input"
+    )
 
 
 def build_out_holds_input(space: Workspace) -> Probe:
     seq = space.copy("build_out_holds_input")
-    return Probe(["build", str(seq), "--out", str(seq.parent), "--overwrite"], [seq],
-                 "holds the input")
+    return Probe(
+        ["build", str(seq), "--out", str(seq.parent), "--overwrite"], [seq], "holds the input"
+    )
 
 
 def simulate_out_holds_config(space: Workspace) -> Probe:
     seq = space.copy("simulate_out_holds_config")  # an earlier simulate run: it has the marker
-    return Probe(["simulate", str(seq), "--frames", "2", "--config", str(seq / "simulation.yaml"),
-                  "--overwrite"], [seq], "holds the input")
+    return Probe(
+        [
+            "simulate",
+            str(seq),
+            "--frames",
+            "2",
+            "--config",
+            str(seq / "simulation.yaml"),
+            "--overwrite",
+        ],
+        [seq],
+        "holds the input",
+    )
 
 
 def build_over_foreign_files(space: Workspace) -> Probe:
@@ -182,8 +214,11 @@ def build_over_foreign_files(space: Workspace) -> Probe:
     out = space.folder("build_over_foreign_files/thesis")
     (out / "thesis.tex").write_text("\\chapter{Introduction}\n")
     (out / "photo.jpg").write_bytes(b"\xff\xd8\xff\xe0" + bytes(64))
-    return Probe(["build", str(seq), "--out", str(out), "--overwrite", "--labeler", "none"],
-                 [seq, out], "photo.jpg")
+    return Probe(
+        ["build", str(seq), "--out", str(out), "--overwrite", "--labeler", "none"],
+        [seq, out],
+        "photo.jpg",
+    )
 
 
 def poses_over_foreign_files(space: Workspace) -> Probe:
@@ -195,46 +230,70 @@ def poses_over_foreign_files(space: Workspace) -> Probe:
 
 def predict_out_is_input(space: Workspace) -> Probe:
     seq = space.copy("predict_out_is_input")
-    return Probe(["predict", str(seq), "--out", str(seq), "--overwrite"], [seq], "is the input",
-                 tool="mambamos")
+    return Probe(
+        ["predict", str(seq), "--out", str(seq), "--overwrite"],
+        [seq],
+        "is the input",
+        tool="mambamos",
+    )
 
 
 def predict_over_foreign_files(space: Workspace) -> Probe:
     seq = space.copy("predict_over_foreign_files")
     out = space.folder("predict_over_foreign_files/mine")
     (out / "draft.md").write_text("mine\n")
-    return Probe(["predict", str(seq), "--out", str(out), "--overwrite"], [seq, out],
-                 "draft.md", tool="mambamos")
+    return Probe(
+        ["predict", str(seq), "--out", str(out), "--overwrite"],
+        [seq, out],
+        "draft.md",
+        tool="mambamos",
+    )
 
 
 def predict_under_a_file(space: Workspace) -> Probe:
     seq = space.copy("predict_under_a_file")
     blocker = seq.parent / "a_file"
     blocker.write_text("mine\n")
-    return Probe(["predict", str(seq), "--out", str(blocker / "out")], [seq, blocker],
-                 "not writable", tool="mambamos")
+    return Probe(
+        ["predict", str(seq), "--out", str(blocker / "out")],
+        [seq, blocker],
+        "not writable",
+        tool="mambamos",
+    )
 
 
 def train_out_in_data(space: Workspace) -> Probe:
     seq = space.copy("train_out_in_data")
-    return Probe(["train", "--data", str(seq), "--out", str(seq / "run"), "--max-steps", "1"],
-                 [seq], "inside the input", tool="mambamos")
+    return Probe(
+        ["train", "--data", str(seq), "--out", str(seq / "run"), "--max-steps", "1"],
+        [seq],
+        "inside the input",
+        tool="mambamos",
+    )
 
 
 def train_over_foreign_files(space: Workspace) -> Probe:
     seq = space.copy("train_over_foreign_files")
     out = space.folder("train_over_foreign_files/mine")
     (out / "paper.pdf").write_bytes(b"%PDF-1.5\n")
-    return Probe(["train", "--data", str(seq), "--out", str(out), "--max-steps", "1"],
-                 [seq, out], "paper.pdf", tool="mambamos")
+    return Probe(
+        ["train", "--data", str(seq), "--out", str(out), "--max-steps", "1"],
+        [seq, out],
+        "paper.pdf",
+        tool="mambamos",
+    )
 
 
 def _device_file(file: str, device: str = "/dev/zero") -> Callable[[Workspace], Probe]:
     def case(space: Workspace) -> Probe:
         seq = space.copy(f"{file.replace('/', '_')}_{Path(device).name}")
         _zero_link(seq / file, device)
-        return Probe(["build", str(seq), "--out", str(_out_of(space, seq.parent.name)),
-                      "--labeler", "none"], [seq], f"{file}: " if "/" not in file else file)
+        return Probe(
+            ["build", str(seq), "--out", str(_out_of(space, seq.parent.name)), "--labeler", "none"],
+            [seq],
+            f"{file}: " if "/" not in file else file,
+        )
+
     return case
 
 
@@ -242,8 +301,12 @@ def _fifo_file(file: str) -> Callable[[Workspace], Probe]:
     def case(space: Workspace) -> Probe:
         seq = space.copy(f"fifo_{file.replace('/', '_')}")
         _fifo(seq / file)
-        return Probe(["build", str(seq), "--out", str(_out_of(space, seq.parent.name)),
-                      "--labeler", "none"], [seq], "not a regular file (a FIFO")
+        return Probe(
+            ["build", str(seq), "--out", str(_out_of(space, seq.parent.name)), "--labeler", "none"],
+            [seq],
+            "not a regular file (a FIFO",
+        )
+
     return case
 
 
@@ -251,8 +314,11 @@ def fifo_config(space: Workspace) -> Probe:
     seq = space.copy("fifo_config")
     config = seq.parent / "config.yaml"
     _fifo(config)
-    return Probe(["build", str(seq), "--out", str(_out_of(space, "fifo_config")), "-c",
-                  str(config)], [seq], "config.yaml: not a regular file (a FIFO")
+    return Probe(
+        ["build", str(seq), "--out", str(_out_of(space, "fifo_config")), "-c", str(config)],
+        [seq],
+        "config.yaml: not a regular file (a FIFO",
+    )
 
 
 def _config_case(name: str, text: str, expect: str) -> Callable[[Workspace], Probe]:
@@ -260,27 +326,61 @@ def _config_case(name: str, text: str, expect: str) -> Callable[[Workspace], Pro
         seq = space.copy(name)
         config = seq.parent / "config.yaml"
         config.write_text(text)
-        return Probe(["build", str(seq), "--out", str(_out_of(space, name)), "-c", str(config),
-                      "--labeler", "none"], [seq], expect)
+        return Probe(
+            [
+                "build",
+                str(seq),
+                "--out",
+                str(_out_of(space, name)),
+                "-c",
+                str(config),
+                "--labeler",
+                "none",
+            ],
+            [seq],
+            expect,
+        )
+
     return case
 
 
 _LAUGHS = "integrator:\n  voxel_size: &a [1,1,1,1,1,1,1,1,1]\n" + "".join(
-    f"  {b}: &{b} [{', '.join(['*' + a] * 9)}]\n" for a, b in zip("abcdefgh", "bcdefghi"))
+    f"  {b}: &{b} [{', '.join(['*' + a] * 9)}]\n" for a, b in zip("abcdefgh", "bcdefghi")
+)
 
 
 def weights_missing(space: Workspace) -> Probe:
     seq = space.copy("weights_missing")
-    return Probe(["build", str(seq), "--out", str(_out_of(space, "weights_missing")),
-                  "--weights", str(seq.parent / "nope.pt")], [seq], "no such checkpoint file")
+    return Probe(
+        [
+            "build",
+            str(seq),
+            "--out",
+            str(_out_of(space, "weights_missing")),
+            "--weights",
+            str(seq.parent / "nope.pt"),
+        ],
+        [seq],
+        "no such checkpoint file",
+    )
 
 
 def weights_not_a_checkpoint(space: Workspace) -> Probe:
     seq = space.copy("weights_not_a_checkpoint")
     weights = seq.parent / "weights.pt"
     weights.write_text("these are not weights\n")
-    return Probe(["build", str(seq), "--out", str(_out_of(space, "weights_not_a_checkpoint")),
-                  "--weights", str(weights)], [seq, weights], "not a checkpoint")
+    return Probe(
+        [
+            "build",
+            str(seq),
+            "--out",
+            str(_out_of(space, "weights_not_a_checkpoint")),
+            "--weights",
+            str(weights),
+        ],
+        [seq, weights],
+        "not a checkpoint",
+    )
 
 
 def weights_foreign_config(space: Workspace) -> Probe:
@@ -289,11 +389,27 @@ def weights_foreign_config(space: Workspace) -> Probe:
 
     seq = space.copy("weights_foreign_config")
     weights = seq.parent / "foreign.pt"
-    payload = {"format": "mambamos", "version": 1, "config": _Foreign(),
-               "state_dict": {"w": torch.zeros(1)}}
+    payload = {
+        "format": "mambamos",
+        "version": 1,
+        "config": _Foreign(),
+        "state_dict": {"w": torch.zeros(1)},
+    }
     torch.save(payload, weights)
-    return Probe(["build", str(seq), "--out", str(_out_of(space, "weights_foreign_config")),
-                  "--weights", str(weights), "--frames", "0:2"], [seq, weights], "'config'")
+    return Probe(
+        [
+            "build",
+            str(seq),
+            "--out",
+            str(_out_of(space, "weights_foreign_config")),
+            "--weights",
+            str(weights),
+            "--frames",
+            "0:2",
+        ],
+        [seq, weights],
+        "'config'",
+    )
 
 
 class _Foreign:
@@ -302,8 +418,18 @@ class _Foreign:
 
 def device_cuda_on_cpu_torch(space: Workspace) -> Probe:
     seq = space.copy("device_cuda_on_cpu_torch")
-    return Probe(["build", str(seq), "--out", str(_out_of(space, "device_cuda_on_cpu_torch")),
-                  "--device", "cuda"], [seq], "labeler.device 'cuda'")
+    return Probe(
+        [
+            "build",
+            str(seq),
+            "--out",
+            str(_out_of(space, "device_cuda_on_cpu_torch")),
+            "--device",
+            "cuda",
+        ],
+        [seq],
+        "labeler.device 'cuda'",
+    )
 
 
 CASES: dict[str, Callable[[Workspace], Probe]] = {
@@ -330,13 +456,17 @@ CASES: dict[str, Callable[[Workspace], Probe]] = {
     "--config a FIFO": fifo_config,
     "config: billion laughs": _config_case("laughs", _LAUGHS, "aliases"),
     "config: a 20,000-deep list": _config_case(
-        "deep", "integrator: " + "[" * 20000 + "]" * 20000 + "\n", "nested deeper than"),
+        "deep", "integrator: " + "[" * 20000 + "]" * 20000 + "\n", "nested deeper than"
+    ),
     "config: voxel_size 1e9": _config_case(
-        "voxel_huge", "integrator:\n  voxel_size: 1e9\n", "integrator.voxel_size"),
+        "voxel_huge", "integrator:\n  voxel_size: 1e9\n", "integrator.voxel_size"
+    ),
     "config: voxel_size .inf": _config_case(
-        "voxel_inf", "integrator:\n  voxel_size: .inf\n", "must be a finite number"),
+        "voxel_inf", "integrator:\n  voxel_size: .inf\n", "must be a finite number"
+    ),
     "config: voxel_size true": _config_case(
-        "voxel_bool", "integrator:\n  voxel_size: true\n", "must be a number, not True"),
+        "voxel_bool", "integrator:\n  voxel_size: true\n", "must be a number, not True"
+    ),
     "--weights missing": weights_missing,
     "--weights not a checkpoint": weights_not_a_checkpoint,
     "--weights with a foreign config object": weights_foreign_config,

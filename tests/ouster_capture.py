@@ -80,8 +80,11 @@ def write_capture(path: Path, scans, start_ns: int = 1_700_000_000_000_000_000) 
         writer.close()
         return path
     packet_format = core.PacketFormat(info)
-    packets = [packet for frame in frames for packet in
-               core.frame_to_packets(frame, packet_format, info.init_id, int(info.sn))]
+    packets = [
+        packet
+        for frame in frames
+        for packet in core.frame_to_packets(frame, packet_format, info.init_id, int(info.sn))
+    ]
     pcap.record(packets, str(path), lidar_port=7502, imu_port=7503)
     path.with_suffix(".json").write_text(info.to_json_string())
     return path

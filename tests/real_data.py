@@ -7,15 +7,20 @@ from pathlib import Path
 
 import pytest
 
-SHARED_DATA = Path(os.environ.get("STATICMAP_SHARED_DATA",
-                                  Path(__file__).resolve().parents[1].parent / "shared" / "data"))
+SHARED_DATA = Path(
+    os.environ.get(
+        "STATICMAP_SHARED_DATA", Path(__file__).resolve().parents[1].parent / "shared" / "data"
+    )
+)
 KITTI360_DRIVE = SHARED_DATA / "kitti360_drive" / "velodyne"
 
 
 def require_kitti360() -> Path:
     """The 30-scan KITTI-360 drive, or a skip that says where it was looked for."""
     if not KITTI360_DRIVE.is_dir() or not any(KITTI360_DRIVE.glob("*.bin")):
-        pytest.skip(f"real KITTI-360 scans not found at {KITTI360_DRIVE} (set STATICMAP_SHARED_DATA)")
+        pytest.skip(
+            f"real KITTI-360 scans not found at {KITTI360_DRIVE} (set STATICMAP_SHARED_DATA)"
+        )
     return KITTI360_DRIVE
 
 

@@ -9,16 +9,16 @@ from typer.testing import CliRunner
 
 from mambamos.checkpoint import load_model, save_checkpoint
 from mambamos.cli import app as mambamos_app
+from mambamos.labels import mos_classes
 from mambamos.model import MambaMOS
 from mambamos.presets import preset
 from mambamos.training.adapt import FineTuneSettings, TargetWindows, fine_tune, target_score
 from staticmap.adapt import AdaptConfig, pseudo_labels
 from staticmap.adapt.run import adapt_sequence, split_frames
-from staticmap.pipeline.config import BuildConfig
-from staticmap.pipeline.build import build_static_map
 from staticmap.datasets import open_sequence, write_semantic_kitti
 from staticmap.errors import DataError
-from mambamos.labels import mos_classes
+from staticmap.pipeline.build import build_static_map
+from staticmap.pipeline.config import BuildConfig
 from tests.adapt_scene import street_scans
 from tests.mambamos_tiny import TINY_MODEL
 
@@ -65,15 +65,24 @@ def test_pseudo_labels_are_precise_and_look_both_ways_in_time(labels):
     for k in (0, FRAMES - 1):
         hits = (pseudo.targets[k] == 3) & (truth[k] == 3)
         assert hits.sum() >= 500, k
-    assert pseudo.counts["moving"] + pseudo.counts["static"] + pseudo.counts["ignored"] == len(guess)
+    assert pseudo.counts["moving"] + pseudo.counts["static"] + pseudo.counts["ignored"] == len(
+        guess
+    )
 
 
 @pytest.mark.slow  # over 5 s: the default run stays under 10 minutes on 2 cores
 def test_a_tiny_fine_tune_learns_the_targets(labels, tiny_weights):
     sequence, pseudo = labels
     model = load_model(tiny_weights)
-    windows = TargetWindows(sequence, sequence.poses, pseudo.targets, range(FRAMES), model.config.num_scans,
-                            model.config.grid_size, max_voxels=3000)
+    windows = TargetWindows(
+        sequence,
+        sequence.poses,
+        pseudo.targets,
+        range(FRAMES),
+        model.config.num_scans,
+        model.config.grid_size,
+        max_voxels=3000,
+    )
     before = target_score(model, sequence, sequence.poses, pseudo.targets, [4, 12])
     result = fine_tune(model, windows, FineTuneSettings(steps=40, lr=1e-2), progress=False)
     after = target_score(model, sequence, sequence.poses, pseudo.targets, [4, 12])
@@ -85,8 +94,15 @@ def test_a_tiny_fine_tune_learns_the_targets(labels, tiny_weights):
 def test_fine_tune_stops_at_its_time_limit(labels, tiny_weights):
     sequence, pseudo = labels
     model = load_model(tiny_weights)
-    windows = TargetWindows(sequence, sequence.poses, pseudo.targets, range(FRAMES), 3, 0.5, max_voxels=3000)
-    assert fine_tune(model, windows, FineTuneSettings(steps=1000, max_seconds=0.5), progress=False).steps < 1000
+    windows = TargetWindows(
+        sequence, sequence.poses, pseudo.targets, range(FRAMES), 3, 0.5, max_voxels=3000
+    )
+    assert (
+        fine_tune(
+            model, windows, FineTuneSettings(steps=1000, max_seconds=0.5), progress=False
+        ).steps
+        < 1000
+    )
 
 
 def test_held_out_frames_are_in_no_training_window():
@@ -97,8 +113,15 @@ def test_held_out_frames_are_in_no_training_window():
 
 def test_adapt_writes_loadable_weights_and_a_card(labels, tiny_weights, tmp_path):
     sequence, pseudo = labels
-    result = adapt_sequence(sequence, sequence.poses, sequence.poses, tmp_path / "a.pt", quick(tiny_weights),
-                            progress=False, labels=pseudo)
+    result = adapt_sequence(
+        sequence,
+        sequence.poses,
+        sequence.poses,
+        tmp_path / "a.pt",
+        quick(tiny_weights),
+        progress=False,
+        labels=pseudo,
+    )
     assert result.summary["steps"] == 3 and result.summary["pseudo_labels"] == pseudo.counts
     assert load_model(result.weights).config.num_scans == 3
     card = result.card.read_text()
@@ -109,8 +132,15 @@ def test_adapt_writes_loadable_weights_and_a_card(labels, tiny_weights, tmp_path
 
 def test_a_check_that_gets_worse_keeps_the_starting_weights(labels, tiny_weights, tmp_path):
     sequence, pseudo = labels
-    result = adapt_sequence(sequence, sequence.poses, sequence.poses, tmp_path / "b.pt",
-                            quick(tiny_weights, min_gain=1000.0), progress=False, labels=pseudo)
+    result = adapt_sequence(
+        sequence,
+        sequence.poses,
+        sequence.poses,
+        tmp_path / "b.pt",
+        quick(tiny_weights, min_gain=1000.0),
+        progress=False,
+        labels=pseudo,
+    )
     assert not result.adopted and "min_gain" in result.summary["reason"]
     start, written = load_model(tiny_weights).state_dict(), load_model(result.weights).state_dict()
     assert all(torch.equal(start[key], written[key]) for key in start)
@@ -120,7 +150,9 @@ def test_a_check_that_gets_worse_keeps_the_starting_weights(labels, tiny_weights
 def test_bad_input_is_refused_with_the_file_named(labels, tiny_weights, tmp_path):
     sequence, pseudo = labels
     with pytest.raises(DataError, match="a.ckpt"):
-        adapt_sequence(sequence, sequence.poses, sequence.poses, tmp_path / "a.ckpt", quick(tiny_weights))
+        adapt_sequence(
+            sequence, sequence.poses, sequence.poses, tmp_path / "a.ckpt", quick(tiny_weights)
+        )
     with pytest.raises(DataError, match="poses for"):
         pseudo_labels(sequence, sequence.poses[:3], progress=False)
     with pytest.raises(DataError, match="frame 2"):
@@ -131,18 +163,35 @@ def test_bad_input_is_refused_with_the_file_named(labels, tiny_weights, tmp_path
 
 def test_mambamos_adapt_cli_writes_weights_card_and_labels(sim, tiny_weights, tmp_path):
     out = tmp_path / "w.pt"
-    result = CliRunner().invoke(mambamos_app, ["adapt", str(sim), "--out", str(out), "--weights", str(tiny_weights),
-                                               "--steps", "2", "--labels", str(tmp_path / "pred")])
+    result = CliRunner().invoke(
+        mambamos_app,
+        [
+            "adapt",
+            str(sim),
+            "--out",
+            str(out),
+            "--weights",
+            str(tiny_weights),
+            "--steps",
+            "2",
+            "--labels",
+            str(tmp_path / "pred"),
+        ],
+    )
     assert result.exit_code == 0, result.output
     assert load_model(out) is not None and (tmp_path / "w.md").exists()
     assert len(list((tmp_path / "pred" / "predictions").glob("*.label"))) == FRAMES
 
 
 def test_build_adapt_writes_the_weights_beside_the_map_and_names_them(sim, tiny_weights, tmp_path):
-    config = BuildConfig.model_validate({
-        "poses": {"source": "ground-truth"}, "labeler": {"weights": str(tiny_weights), "window": 3},
-        "output": {"picture": False, "labels": False},
-        "adapt": {"enabled": True, "steps": 2, "check_frames": 2, "min_moving": 0}})
+    config = BuildConfig.model_validate(
+        {
+            "poses": {"source": "ground-truth"},
+            "labeler": {"weights": str(tiny_weights), "window": 3},
+            "output": {"picture": False, "labels": False},
+            "adapt": {"enabled": True, "steps": 2, "check_frames": 2, "min_moving": 0},
+        }
+    )
     report = build_static_map(open_sequence(sim), config, tmp_path / "map", progress=False)
     assert report["adapted_weights"] == "adapted_weights.pt"
     assert report["adapted_card"] == "adapted_weights.md"
@@ -154,8 +203,13 @@ def test_build_adapt_writes_the_weights_beside_the_map_and_names_them(sim, tiny_
 
 
 def test_build_adapt_needs_the_mambamos_labeler(sim, tmp_path):
-    config = BuildConfig.model_validate({"poses": {"source": "ground-truth"}, "labeler": {"name": "none"},
-                                         "adapt": {"enabled": True}})
+    config = BuildConfig.model_validate(
+        {
+            "poses": {"source": "ground-truth"},
+            "labeler": {"name": "none"},
+            "adapt": {"enabled": True},
+        }
+    )
     with pytest.raises(DataError, match="adapts MambaMOS"):
         build_static_map(open_sequence(sim), config, tmp_path / "map", progress=False)
 
@@ -163,10 +217,29 @@ def test_build_adapt_needs_the_mambamos_labeler(sim, tmp_path):
 def test_staticmap_build_adapt_flag_names_the_weights(sim, tiny_weights, tmp_path):
     from staticmap.cli import app
 
-    (tmp_path / "c.yaml").write_text("labeler: {window: 3}\noutput: {picture: false, labels: false}\n"
-                                     "adapt: {steps: 1, check_frames: 1, min_moving: 0}\n")
-    result = CliRunner().invoke(app, ["build", str(sim), "--out", str(tmp_path / "map"), "--adapt", "--weights",
-                                      str(tiny_weights), "--poses", "ground-truth", "-c", str(tmp_path / "c.yaml")])
+    (tmp_path / "c.yaml").write_text(
+        "labeler: {window: 3}\noutput: {picture: false, labels: false}\n"
+        "adapt: {steps: 1, check_frames: 1, min_moving: 0}\n"
+    )
+    result = CliRunner().invoke(
+        app,
+        [
+            "build",
+            str(sim),
+            "--out",
+            str(tmp_path / "map"),
+            "--adapt",
+            "--weights",
+            str(tiny_weights),
+            "--poses",
+            "ground-truth",
+            "-c",
+            str(tmp_path / "c.yaml"),
+        ],
+    )
     assert result.exit_code == 0, result.output
     assert "adapted_weights.pt" in result.output
-    assert json.loads((tmp_path / "map" / "report.json").read_text())["adapted_weights"] == "adapted_weights.pt"
+    assert (
+        json.loads((tmp_path / "map" / "report.json").read_text())["adapted_weights"]
+        == "adapted_weights.pt"
+    )

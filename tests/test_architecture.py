@@ -19,22 +19,67 @@ PACKAGES = ("staticmap", "mambamos")
 FLOORS: list[tuple[str, tuple[str, ...]]] = [
     # What both packages share, in the lower one: errors, labels, files, compiled kernels.
     ("shared", ("mambamos.errors", "mambamos.labels", "mambamos.files", "mambamos.kernels")),
-    ("network", ("mambamos", "mambamos.point", "mambamos.ops", "mambamos.blocks",
-                 "mambamos.model", "mambamos.presets", "mambamos.data", "mambamos.summary",
-                 "mambamos.unpickle", "mambamos.checkpoint", "mambamos.weights",
-                 "mambamos.inference")),
-    ("ground", ("staticmap.errors", "staticmap.output_folder", "staticmap.logs",
-                "staticmap.output_policy", "staticmap.output_mount", "staticmap.config_yaml",
-                "staticmap.config", "staticmap.scan", "staticmap.io", "staticmap.datasets",
-                "staticmap.progress")),
-    ("stages", ("staticmap.poses", "staticmap.integrator", "staticmap.simulation",
-                "staticmap.metrics", "staticmap.topdown", "staticmap.info", "staticmap.kept_points",
-                "staticmap.local_frame", "staticmap.compare")),
+    (
+        "network",
+        (
+            "mambamos",
+            "mambamos.point",
+            "mambamos.ops",
+            "mambamos.blocks",
+            "mambamos.model",
+            "mambamos.presets",
+            "mambamos.data",
+            "mambamos.summary",
+            "mambamos.unpickle",
+            "mambamos.checkpoint",
+            "mambamos.weights",
+            "mambamos.inference",
+        ),
+    ),
+    (
+        "ground",
+        (
+            "staticmap.errors",
+            "staticmap.output_folder",
+            "staticmap.logs",
+            "staticmap.output_policy",
+            "staticmap.output_mount",
+            "staticmap.config_yaml",
+            "staticmap.config",
+            "staticmap.scan",
+            "staticmap.io",
+            "staticmap.datasets",
+            "staticmap.progress",
+        ),
+    ),
+    (
+        "stages",
+        (
+            "staticmap.poses",
+            "staticmap.integrator",
+            "staticmap.simulation",
+            "staticmap.metrics",
+            "staticmap.topdown",
+            "staticmap.info",
+            "staticmap.kept_points",
+            "staticmap.local_frame",
+            "staticmap.compare",
+        ),
+    ),
     # The network's front ends: they read sequences through staticmap, lazily.
     ("network front ends", ("mambamos.frontend", "mambamos.training")),
     ("labelers", ("staticmap.labelers", "staticmap.adapt")),
-    ("build", ("staticmap.pipeline", "staticmap.pipeline", "staticmap", "staticmap.viewer",
-               "staticmap.viewer_window", "staticmap.viewer_picture")),
+    (
+        "build",
+        (
+            "staticmap.pipeline",
+            "staticmap.pipeline",
+            "staticmap",
+            "staticmap.viewer",
+            "staticmap.viewer_window",
+            "staticmap.viewer_picture",
+        ),
+    ),
     ("cli", ("staticmap.cli", "mambamos.cli")),
 ]
 ROOTS = ("staticmap", "mambamos")
@@ -89,7 +134,9 @@ def floor(module: str) -> int:
             inside = module == prefix or (prefix not in ROOTS and module.startswith(prefix + "."))
             if inside and len(prefix) > best:
                 best, level = len(prefix), index
-    assert level is not None, f"{module} sits on no floor: add it to FLOORS and docs/architecture.md"
+    assert level is not None, (
+        f"{module} sits on no floor: add it to FLOORS and docs/architecture.md"
+    )
     return level
 
 
@@ -130,15 +177,20 @@ def circles(graph: dict[str, dict[str, int]]) -> list[list[str]]:
 
 def test_the_parser_sees_module_level_and_lazy_imports():
     graph = import_graph()
-    assert "staticmap.poses.pipeline" in graph["staticmap.pipeline.inputs"]  # lazy, inside a function
+    assert (
+        "staticmap.poses.pipeline" in graph["staticmap.pipeline.inputs"]
+    )  # lazy, inside a function
     assert "staticmap.scan" in graph["staticmap.io.kitti"]  # module level
-    assert "mambamos.training.window_motion" in graph["mambamos.training.window_augment"]  # from pkg import mod
+    assert (
+        "mambamos.training.window_motion" in graph["mambamos.training.window_augment"]
+    )  # from pkg import mod
 
 
 def test_no_import_circles():
     found = circles(import_graph())
     assert not found, "modules that import each other (break the circle): " + "; ".join(
-        " <-> ".join(component) for component in found)
+        " <-> ".join(component) for component in found
+    )
 
 
 def test_no_import_goes_up_a_floor():
@@ -177,7 +229,8 @@ def test_the_network_imports_nothing_of_staticmap():
         f"{known[module].relative_to(ROOT)}:{line}: imports {target}"
         for module, edges in import_graph().items()
         if module.startswith("mambamos") and FLOORS[floor(module)][0] in NETWORK_FLOORS
-        for target, line in edges.items() if target.startswith("staticmap")
+        for target, line in edges.items()
+        if target.startswith("staticmap")
     )
     assert not found, "the network must not import staticmap:\n" + "\n".join(found)
 
@@ -204,7 +257,8 @@ def test_no_folder_circles():
                 folders.setdefault(source, {})[_folder(target)] = 1
     found = circles(folders)
     assert not found, "folders that import each other: " + "; ".join(
-        " <-> ".join(component) for component in found)
+        " <-> ".join(component) for component in found
+    )
 
 
 def _folder(module: str) -> str:
@@ -219,9 +273,35 @@ def _folder(module: str) -> str:
 def test_the_integrator_imports_only_itself_and_the_ground_floor():
     ground = FLOORS[0][1] + FLOORS[2][1]
     outside = sorted(
-        (module, target) for module, edges in import_graph().items()
+        (module, target)
+        for module, edges in import_graph().items()
         if module.startswith("staticmap.integrator")
         for target in edges
         if not target.startswith("staticmap.integrator") and not target.startswith(ground)
     )
     assert not outside, outside
+
+
+def test_the_worker_is_the_builds():
+    """The labelers label: the process that shares the free space and draws is the pipeline's."""
+    assert (
+        "staticmap.pipeline.worker" in modules() and "staticmap.pipeline.worker_tasks" in modules()
+    )
+    found = []
+    for module, path in modules().items():
+        if not module.startswith("staticmap.labelers"):
+            continue
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            names = (
+                [alias.name for alias in node.names]
+                if isinstance(node, ast.Import)
+                else [node.module]
+                if isinstance(node, ast.ImportFrom)
+                else []
+            )
+            found += [
+                f"{module}: {name}"
+                for name in names
+                if name.startswith(("multiprocessing", "staticmap.integrator"))
+            ]
+    assert not found, found

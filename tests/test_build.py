@@ -8,15 +8,15 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from staticmap.pipeline.config import BuildConfig
-from staticmap.pipeline.build import build_static_map
 from staticmap.cli import app
 from staticmap.datasets import open_sequence, write_semantic_kitti
-from staticmap.output_policy import MARKER
 from staticmap.errors import DataError
 from staticmap.io.kitti import read_kitti_poses, read_label
 from staticmap.io.pcd import write_pcd
 from staticmap.io.ply import read_ply
+from staticmap.output_policy import MARKER
+from staticmap.pipeline.build import build_static_map
+from staticmap.pipeline.config import BuildConfig
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.simulation.config import SensorConfig, TrafficConfig
 
@@ -25,8 +25,13 @@ FRAMES = 30
 
 @pytest.fixture(scope="module")
 def sim(tmp_path_factory):
-    config = SimulationConfig(frames=FRAMES, seed=3, standstill=0.0, sensor=SensorConfig(beams=32, columns=512),
-                              traffic=TrafficConfig(moving_cars=20, pedestrians=20, cyclists=8))
+    config = SimulationConfig(
+        frames=FRAMES,
+        seed=3,
+        standstill=0.0,
+        sensor=SensorConfig(beams=32, columns=512),
+        traffic=TrafficConfig(moving_cars=20, pedestrians=20, cyclists=8),
+    )
     path = tmp_path_factory.mktemp("build") / "sim"
     write_semantic_kitti(path, simulate(config), progress=False)
     return path
@@ -39,8 +44,9 @@ def config(**sections):
 @pytest.fixture(scope="module")
 def oracle_run(sim, tmp_path_factory):
     out = tmp_path_factory.mktemp("oracle")
-    report = build_static_map(open_sequence(sim), config(labeler={"name": "oracle"}), out,
-                              progress=False)
+    report = build_static_map(
+        open_sequence(sim), config(labeler={"name": "oracle"}), out, progress=False
+    )
     return out, report
 
 
@@ -80,8 +86,9 @@ def test_free_space_alone_keeps_static_and_clears_every_conflict(sim, tmp_path):
     # On 3 s of a 32-beam drive few ghost voxels are ever seen through with their whole d_p
     # neighbourhood (DUFOMap's rule; the dufomap package removes none of them on the same
     # scans): the removal itself is shown on a constructed scene in test_integrator.py.
-    report = build_static_map(open_sequence(sim), config(labeler={"name": "none"}), tmp_path,
-                              progress=False)
+    report = build_static_map(
+        open_sequence(sim), config(labeler={"name": "none"}), tmp_path, progress=False
+    )
     assert report["ghosts_after"] < report["ghosts_before"]
     assert report["SA"] >= 99.9
     assert report["removed_by_free_space_only"] == report["removed_points"] > 0
@@ -100,14 +107,18 @@ class Unlabelled:
         return len(self.sequence)
 
     def __getitem__(self, k):
-        return dataclasses.replace(self.sequence[k], labels=None,
-                                   pose=self.sequence[k].pose if self.poses is not None else None)
+        return dataclasses.replace(
+            self.sequence[k],
+            labels=None,
+            pose=self.sequence[k].pose if self.poses is not None else None,
+        )
 
 
 def test_a_sequence_without_labels_gets_a_label_free_report(sim, tmp_path):
     data = Unlabelled(open_sequence(sim))
-    report = build_static_map(data, config(labeler={"name": "none"}), tmp_path, frames="1:",
-                              progress=False)
+    report = build_static_map(
+        data, config(labeler={"name": "none"}), tmp_path, frames="1:", progress=False
+    )
     assert report["ghost_source"].startswith("held-out scans")  # not the removal's own rays
     assert "SA" not in report and report["frames"] == FRAMES - 1
     assert report["held_out_scans"] == 2  # every 10th of 29
@@ -121,8 +132,9 @@ def test_a_sequence_without_labels_gets_a_label_free_report(sim, tmp_path):
 
 def test_a_sequence_without_poses_uses_the_odometry(sim, tmp_path):
     data = Unlabelled(open_sequence(sim), poses=False)
-    report = build_static_map(data, BuildConfig(labeler={"name": "none"}), tmp_path,
-                              frames="0:8", progress=False)
+    report = build_static_map(
+        data, BuildConfig(labeler={"name": "none"}), tmp_path, frames="0:8", progress=False
+    )
     assert report["pose_source"] == "smoothed" and report["frames"] == 8
 
 
@@ -143,8 +155,9 @@ def test_unwritable_output_folder_fails_before_any_work(tmp_path):
 
     with pytest.raises(DataError, match="not writable"):
         build_static_map(Untouchable(), BuildConfig(), blocker / "out")
-    result = CliRunner().invoke(app, ["build", str(tmp_path / "seq"), "--out",
-                                      str(blocker / "out")])
+    result = CliRunner().invoke(
+        app, ["build", str(tmp_path / "seq"), "--out", str(blocker / "out")]
+    )
     assert result.exit_code != 0 and "not writable" in str(result.exception)
 
 
@@ -153,14 +166,17 @@ def test_bad_frame_range_and_config_name_the_problem(sim, tmp_path):
         build_static_map(open_sequence(sim), config(), tmp_path, frames="5")
     bad = tmp_path / "bad.yaml"
     bad.write_text("integrator:\n  voxel_size: -1\n")
-    result = CliRunner().invoke(app, ["build", str(sim), "--out", str(tmp_path / "o"),
-                                      "--config", str(bad)])
+    result = CliRunner().invoke(
+        app, ["build", str(sim), "--out", str(tmp_path / "o"), "--config", str(bad)]
+    )
     assert result.exit_code != 0 and "voxel_size" in str(result.exception)
 
 
 def test_cli_names_a_missing_weights_file_before_any_work(sim, tmp_path):
-    result = CliRunner().invoke(app, ["build", str(sim), "--out", str(tmp_path / "m"),
-                                      "--weights", str(tmp_path / "nope.pt")])
+    result = CliRunner().invoke(
+        app,
+        ["build", str(sim), "--out", str(tmp_path / "m"), "--weights", str(tmp_path / "nope.pt")],
+    )
     assert isinstance(result.exception, DataError) and "nope.pt" in str(result.exception)
     assert not (tmp_path / "m" / "report.json").exists()
 
@@ -169,9 +185,23 @@ def test_cli_build_then_compare(sim, tmp_path):
     settings = tmp_path / "settings.yaml"
     settings.write_text("poses:\n  source: ground-truth\nintegrator:\n  voxel_size: 0.15\n")
     out = tmp_path / "map"
-    result = CliRunner().invoke(app, ["build", str(sim), "--out", str(out), "--labeler", "none",
-                                      "--frames", "2:10", "--config", str(settings),
-                                      "--format", "dynamicmap"])
+    result = CliRunner().invoke(
+        app,
+        [
+            "build",
+            str(sim),
+            "--out",
+            str(out),
+            "--labeler",
+            "none",
+            "--frames",
+            "2:10",
+            "--config",
+            str(settings),
+            "--format",
+            "dynamicmap",
+        ],
+    )
     assert result.exit_code == 0, result.output
     assert "of them left in the static map" in result.output and "SA" in result.output
     assert f"staticmap view {out}" in result.output and "time:" not in result.output
@@ -184,8 +214,9 @@ def test_cli_build_then_compare(sim, tmp_path):
     assert len(static["x"]) > 0
     assert sorted(p.name for p in (out / "labels").iterdir())[0] == "000002.label"
     report = json.loads((out / "report.json").read_text())
-    result = CliRunner().invoke(app, ["compare", str(out / "raw_map.ply"),
-                                      str(out / "static_map.ply"), "--gt", str(sim)])
+    result = CliRunner().invoke(
+        app, ["compare", str(out / "raw_map.ply"), str(out / "static_map.ply"), "--gt", str(sim)]
+    )
     assert result.exit_code == 0, result.output
     rows = {line.split("  ")[0]: line.split() for line in result.output.splitlines()}
     after = rows["ghost points after"]

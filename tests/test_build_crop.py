@@ -40,32 +40,53 @@ def street(rng, shift: float, wall: float | None = None) -> np.ndarray:
             posts.append(np.c_[np.full(30, px), np.full(30, side), np.linspace(-1.8, 1.0, 30)])
     parts = [road, *posts]
     if wall is not None:
-        parts.append(np.c_[rng.uniform(-20, 20, 3000), np.full(3000, wall),
-                           rng.uniform(-1.5, 0.5, 3000)])
+        parts.append(
+            np.c_[rng.uniform(-20, 20, 3000), np.full(3000, wall), rng.uniform(-1.5, 0.5, 3000)]
+        )
     return np.concatenate(parts).astype(np.float32)
 
 
 def hood(rng, count=200) -> np.ndarray:
     """Returns from a hood 1.5-2.2 m ahead, 1.2 m below the sensor."""
-    return np.c_[rng.uniform(1.5, 2.2, count), rng.uniform(-0.8, 0.8, count),
-                 rng.normal(-1.2, 0.01, count)].astype(np.float32)
+    return np.c_[
+        rng.uniform(1.5, 2.2, count), rng.uniform(-0.8, 0.8, count), rng.normal(-1.2, 0.01, count)
+    ].astype(np.float32)
 
 
 def test_crop_mask_drops_near_returns_and_the_roof_box():
-    points = np.array([[0.1, 0.0, 0.0], [0.5, 0.5, -0.6], [5.0, 0.0, -1.8],
-                       [0.0, 0.5, -1.15], [0.0, 0.0, np.nan]], np.float32)
+    points = np.array(
+        [
+            [0.1, 0.0, 0.0],
+            [0.5, 0.5, -0.6],
+            [5.0, 0.0, -1.8],
+            [0.0, 0.5, -1.15],
+            [0.0, 0.0, np.nan],
+        ],
+        np.float32,
+    )
     keep = crop_mask(points, CropConfig())
     assert keep.tolist() == [False, False, True, False, False]
     assert crop_mask(points, CropConfig(ego="off", min_range=0.0)).tolist() == [
-        True, True, True, True, False]
+        True,
+        True,
+        True,
+        True,
+        False,
+    ]
 
 
 def test_cropped_scans_keep_their_input_points_marked():
-    scan = Scan(points=np.array([[0.2, 0, 0], [4, 0, 0], [9, 0, 0]], np.float32), index=3,
-                kept=np.array([True, False, True, True]))
+    scan = Scan(
+        points=np.array([[0.2, 0, 0], [4, 0, 0], [9, 0, 0]], np.float32),
+        index=3,
+        kept=np.array([True, False, True, True]),
+    )
     view = CroppedView(Scans([]), CropConfig(), None)
-    view.sequence = type("One", (), {"__getitem__": lambda self, i: scan, "__len__": lambda s: 1,
-                                     "has_labels": False})()
+    view.sequence = type(
+        "One",
+        (),
+        {"__getitem__": lambda self, i: scan, "__len__": lambda s: 1, "has_labels": False},
+    )()
     cropped = view[0]
     assert len(cropped) == 2 and cropped.kept.tolist() == [False, False, True, True]
     assert view.total_cropped == 1 and view.summary()["mode"] == "auto"
@@ -79,9 +100,12 @@ def test_auto_finds_the_hood_that_stays_in_place_and_not_the_street():
     assert view.cells is not None
     for k in (0, 17, 39):
         scan = view[k]
-        assert not ((scan.points[:, 0] > 1.4) & (scan.points[:, 0] < 2.3)
-                    & (np.abs(scan.points[:, 1]) < 0.9)
-                    & (np.abs(scan.points[:, 2] + 1.2) < 0.1)).any()
+        assert not (
+            (scan.points[:, 0] > 1.4)
+            & (scan.points[:, 0] < 2.3)
+            & (np.abs(scan.points[:, 1]) < 0.9)
+            & (np.abs(scan.points[:, 2] + 1.2) < 0.1)
+        ).any()
     road = np.c_[rng.uniform(-3, 3, 500), rng.uniform(-3, 3, 500), np.full(500, -1.8)]
     assert crop_mask(road.astype(np.float32), CropConfig(), view.cells).all()
     assert abs(ground_height(clouds[0]) + 1.8) < 0.1
@@ -105,26 +129,41 @@ def test_auto_crops_nothing_beyond_the_box_for_a_standing_sensor(caplog):
 
 
 def test_simulated_self_returns_are_cropped_and_labelled_0(tmp_path):
-    from staticmap.pipeline.config import BuildConfig
-    from staticmap.pipeline.build import build_static_map
     from staticmap.datasets import open_sequence, write_semantic_kitti
     from staticmap.io.kitti import read_label
+    from staticmap.pipeline.build import build_static_map
+    from staticmap.pipeline.config import BuildConfig
     from staticmap.simulation import SimulationConfig, simulate
 
-    config = SimulationConfig.model_validate({
-        "frames": 20, "seed": 4, "standstill": 0.0,
-        "sensor": {"beams": 32, "columns": 512, "max_range": 40.0, "min_range": 0.5},
-        "returns": {"self_return_scans": 1.0, "self_return_share": 0.05}})
+    config = SimulationConfig.model_validate(
+        {
+            "frames": 20,
+            "seed": 4,
+            "standstill": 0.0,
+            "sensor": {"beams": 32, "columns": 512, "max_range": 40.0, "min_range": 0.5},
+            "returns": {"self_return_scans": 1.0, "self_return_share": 0.05},
+        }
+    )
     scans = simulate(config)
     write_semantic_kitti(tmp_path / "sim", scans, progress=False)
-    body = [(s.points[:, 0] > -2.6) & (s.points[:, 0] < 2.2) & (np.abs(s.points[:, 1]) < 1.0)
-            & (np.linalg.norm(s.points, axis=1) < 3.1) for s in scans]
+    body = [
+        (s.points[:, 0] > -2.6)
+        & (s.points[:, 0] < 2.2)
+        & (np.abs(s.points[:, 1]) < 1.0)
+        & (np.linalg.norm(s.points, axis=1) < 3.1)
+        for s in scans
+    ]
     assert sum(int(b.sum()) for b in body) > 200
-    settings = BuildConfig.model_validate({"poses": {"source": "ground-truth"},
-                                           "labeler": {"name": "oracle"},
-                                           "output": {"picture": False}})
-    report = build_static_map(open_sequence(tmp_path / "sim"), settings, tmp_path / "out",
-                              progress=False)
+    settings = BuildConfig.model_validate(
+        {
+            "poses": {"source": "ground-truth"},
+            "labeler": {"name": "oracle"},
+            "output": {"picture": False},
+        }
+    )
+    report = build_static_map(
+        open_sequence(tmp_path / "sim"), settings, tmp_path / "out", progress=False
+    )
     assert report["ego_crop"]["ego_cells"] > 0
     total = sum(len(s.points) for s in scans)
     assert sum(int(b.sum()) for b in body) <= report["ego_returns_cropped"] < 0.01 * total

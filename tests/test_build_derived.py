@@ -3,9 +3,14 @@
 import numpy as np
 import pytest
 
-from staticmap.pipeline.derived import (DerivedConfig, beam_spacing, derived_integrator,
-                                     drive_facts, given_fields)
 from staticmap.integrator import IntegratorConfig
+from staticmap.pipeline.derived import (
+    DerivedConfig,
+    beam_spacing,
+    derived_integrator,
+    drive_facts,
+    given_fields,
+)
 
 
 @pytest.mark.parametrize("beams, spacing", [(16, 2.0), (32, 1.33)])
@@ -24,14 +29,17 @@ def test_the_guard_window_follows_the_travel_between_scans(simulated_scans):
     poses[:, 0, 3] = np.arange(5) * 2.8  # 2.8 m a scan: nuScenes' keyframes
     facts = drive_facts(scans, poses[: len(scans)], 2)
     assert facts["travel_per_scan_m"] == pytest.approx(2.8)
-    low_rate = derived_integrator(IntegratorConfig(), {"travel_per_scan_m": 2.8,
-                                                       "scan_period_s": 0.5,
-                                                       "beam_spacing_deg": 1.33},
-                                  DerivedConfig(range_share=0.5), set())
+    low_rate = derived_integrator(
+        IntegratorConfig(),
+        {"travel_per_scan_m": 2.8, "scan_period_s": 0.5, "beam_spacing_deg": 1.33},
+        DerivedConfig(range_share=0.5),
+        set(),
+    )
     assert low_rate.guard.min_hit_scans == 3 and low_rate.guard.min_span == 0.4
     assert low_rate.ground.range_growth == pytest.approx(0.5 * np.radians(1.33), abs=1e-5)
-    fast = derived_integrator(IntegratorConfig(), {"travel_per_scan_m": 1.0,
-                                                   "scan_period_s": 0.1}, DerivedConfig(), set())
+    fast = derived_integrator(
+        IntegratorConfig(), {"travel_per_scan_m": 1.0, "scan_period_s": 0.1}, DerivedConfig(), set()
+    )
     assert fast.guard == IntegratorConfig().guard  # 10 Hz at 10 m/s: the defaults
 
 
@@ -39,11 +47,13 @@ def test_settings_the_user_gave_are_kept():
     config = IntegratorConfig.model_validate({"guard": {"min_hit_scans": 4}})
     given = given_fields(config)
     assert "guard.min_hit_scans" in given
-    kept = derived_integrator(config, {"travel_per_scan_m": 3.0, "scan_period_s": 0.5},
-                              DerivedConfig(), given)
+    kept = derived_integrator(
+        config, {"travel_per_scan_m": 3.0, "scan_period_s": 0.5}, DerivedConfig(), given
+    )
     assert kept.guard.min_hit_scans == 4
-    off = derived_integrator(IntegratorConfig(), {"travel_per_scan_m": 3.0},
-                             DerivedConfig(enabled=False), set())
+    off = derived_integrator(
+        IntegratorConfig(), {"travel_per_scan_m": 3.0}, DerivedConfig(enabled=False), set()
+    )
     assert off == IntegratorConfig()
 
 
@@ -51,6 +61,7 @@ def test_scans_that_agree_on_the_ground_turn_its_protection_off():
     facts = {"ground_spread_m": 0.005}
     off = derived_integrator(IntegratorConfig(), facts, DerivedConfig(), set())
     assert off.ground.margin == 0.0 and off.ground.band == 0.0
-    rough = derived_integrator(IntegratorConfig(), {"ground_spread_m": 0.03}, DerivedConfig(),
-                               set())
+    rough = derived_integrator(
+        IntegratorConfig(), {"ground_spread_m": 0.03}, DerivedConfig(), set()
+    )
     assert rough.ground == IntegratorConfig().ground

@@ -14,37 +14,57 @@ from pathlib import Path
 
 import pytest
 
-from staticmap.pipeline.build import PAUSE_ENV
 from staticmap.datasets import write_semantic_kitti
 from staticmap.output_policy import MARKER, read_marker
+from staticmap.pipeline.build import PAUSE_ENV
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.simulation.config import SensorConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 # The default run kills in the three stages that matter most (mid-map, mid-write, complete but
 # not yet moved); -m slow adds the others.
-STAGES = [pytest.param(stage, marks=[] if stage == "integrate"
-                       else pytest.mark.slow)
-          for stage in ["poses", "read", "integrate", "free space", "metrics", "write", "move"]]
+STAGES = [
+    pytest.param(stage, marks=[] if stage == "integrate" else pytest.mark.slow)
+    for stage in ["poses", "read", "integrate", "free space", "metrics", "write", "move"]
+]
 
 
 @pytest.fixture(scope="module")
 def sim(tmp_path_factory):
     path = tmp_path_factory.mktemp("faults") / "sim"
-    config = SimulationConfig(frames=6, seed=2, standstill=0.0,
-                              sensor=SensorConfig(beams=16, columns=256))
+    config = SimulationConfig(
+        frames=6, seed=2, standstill=0.0, sensor=SensorConfig(beams=16, columns=256)
+    )
     write_semantic_kitti(path, simulate(config), progress=False)
     return path
 
 
 def build_command(sim: Path, out: Path, *extra: str) -> list[str]:
-    return [sys.executable, "-c", "from staticmap.cli import main; main()", "build", str(sim),
-            "--out", str(out), "--labeler", "none", "--poses", "ground-truth", *extra]
+    return [
+        sys.executable,
+        "-c",
+        "from staticmap.cli import main; main()",
+        "build",
+        str(sim),
+        "--out",
+        str(out),
+        "--labeler",
+        "none",
+        "--poses",
+        "ground-truth",
+        *extra,
+    ]
 
 
 def run_build(sim: Path, out: Path, *extra: str) -> subprocess.CompletedProcess:
-    return subprocess.run(build_command(sim, out, *extra), cwd=ROOT, capture_output=True,
-                          text=True, env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=300)
+    return subprocess.run(
+        build_command(sim, out, *extra),
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        timeout=300,
+    )
 
 
 def build_killed_at(sim: Path, out: Path, stage: str, sig: int, *extra: str) -> int:
@@ -53,9 +73,14 @@ def build_killed_at(sim: Path, out: Path, stage: str, sig: int, *extra: str) -> 
     env = {**os.environ, "PYTHONPATH": str(ROOT), PAUSE_ENV: f"{stage}:{marker}"}
     # As in a terminal: a job started in the background of a non-interactive shell (CI run with
     # `&`) inherits SIGINT ignored, and Python keeps it ignored, so Ctrl-C would never arrive.
-    process = subprocess.Popen(build_command(sim, out, *extra), cwd=ROOT, env=env,
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    process = subprocess.Popen(
+        build_command(sim, out, *extra),
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     try:
         deadline = time.monotonic() + 240
         while not marker.exists():
@@ -91,20 +116,27 @@ def test_sigkill_at_any_stage_leaves_the_previous_run_whole(sim, previous, tmp_p
     out = tmp_path / "map"
     os.system(f"cp -a {previous} {out}")
     before, before_id = listing(out), run_id(out)
-    assert build_killed_at(sim, out, stage, signal.SIGKILL, "--overwrite", "--frames",
-                           "0:3") == -signal.SIGKILL
+    assert (
+        build_killed_at(sim, out, stage, signal.SIGKILL, "--overwrite", "--frames", "0:3")
+        == -signal.SIGKILL
+    )
     assert listing(out) == before and run_id(out) == before_id
     # The next run removes what the killed one left beside the folder, and replaces it whole.
     assert run_build(sim, out, "--overwrite", "--frames", "0:3").returncode == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["map"]
     assert sorted(p.name for p in (out / "labels").iterdir()) == [
-        "000000.label", "000001.label", "000002.label"]  # no stale labels of frames 3-5
+        "000000.label",
+        "000001.label",
+        "000002.label",
+    ]  # no stale labels of frames 3-5
     assert run_id(out) != before_id and [p.name for p in out.rglob(".*")] == [MARKER]
     assert read_marker(out)["run_id"] == run_id(out)  # the marker names the build it closes
 
 
-@pytest.mark.parametrize("stage,sig", [("integrate", signal.SIGKILL), ("write", signal.SIGTERM),
-                                       ("free space", signal.SIGINT)])
+@pytest.mark.parametrize(
+    "stage,sig",
+    [("integrate", signal.SIGKILL), ("write", signal.SIGTERM), ("free space", signal.SIGINT)],
+)
 def test_a_killed_first_run_leaves_no_folder(sim, tmp_path, stage, sig):
     out = tmp_path / "new" / "map"
     status = build_killed_at(sim, out, stage, sig)
@@ -122,8 +154,13 @@ def test_a_second_build_into_a_busy_folder_is_refused(sim, tmp_path):
     out = tmp_path / "map"
     marker = tmp_path / "paused"
     env = {**os.environ, "PYTHONPATH": str(ROOT), PAUSE_ENV: f"integrate:{marker}"}
-    first = subprocess.Popen(build_command(sim, out), cwd=ROOT, env=env,
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    first = subprocess.Popen(
+        build_command(sim, out),
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         deadline = time.monotonic() + 240
         while not marker.exists() and time.monotonic() < deadline and first.poll() is None:
@@ -145,13 +182,31 @@ def test_a_non_empty_folder_needs_overwrite(sim, previous, tmp_path):
 def test_compare_refuses_maps_of_two_builds(sim, previous, tmp_path):
     other = tmp_path / "other"
     assert run_build(sim, other, "--frames", "0:3").returncode == 0
-    mixed = [sys.executable, "-c", "from staticmap.cli import main; main()", "compare",
-             str(other / "raw_map.ply"), str(previous / "static_map.ply")]
-    done = subprocess.run(mixed, cwd=ROOT, capture_output=True, text=True,
-                          env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=120)
+    mixed = [
+        sys.executable,
+        "-c",
+        "from staticmap.cli import main; main()",
+        "compare",
+        str(other / "raw_map.ply"),
+        str(previous / "static_map.ply"),
+    ]
+    done = subprocess.run(
+        mixed,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        timeout=120,
+    )
     assert done.returncode == 2 and "come from different builds" in done.stderr
     same = mixed[:-2] + [str(other / "raw_map.ply"), str(other / "static_map.ply")]
-    done = subprocess.run(same, cwd=ROOT, capture_output=True, text=True,
-                          env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=120)
+    done = subprocess.run(
+        same,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        timeout=120,
+    )
     assert done.returncode == 0, done.stderr
     assert "removed points" in done.stdout

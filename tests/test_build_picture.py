@@ -43,10 +43,19 @@ def test_the_picture_is_written_for_panels_with_and_without_points(tmp_path):
     points, moving = street()
     trajectory = np.c_[np.linspace(0, 40, 20), np.full(20, 20.0), np.zeros(20)]
     empty = np.zeros((0, 3), np.float32)
-    path = plot_raster_panels([{"points": points, "moving": moving, "trajectory": trajectory,
-                                "title": "raw", "moving_name": "removed"},
-                               {"points": empty, "moving": None, "title": "empty"}],
-                              tmp_path / "report.png")
+    path = plot_raster_panels(
+        [
+            {
+                "points": points,
+                "moving": moving,
+                "trajectory": trajectory,
+                "title": "raw",
+                "moving_name": "removed",
+            },
+            {"points": empty, "moving": None, "title": "empty"},
+        ],
+        tmp_path / "report.png",
+    )
     assert path.stat().st_size > 10_000 and not list(tmp_path.glob(".*"))
 
 
@@ -59,8 +68,12 @@ def test_cover_changes_only_touched_pixels_as_the_whole_image_formula():
     pixel = rng.integers(0, 5000, 800) ** 2 % 5000  # a few pixels, some many times
     colour = rng.random((800, 3))
     count = np.bincount(pixel, minlength=5000)
-    mean = np.stack([np.bincount(pixel, weights=colour[:, c], minlength=5000)
-                     for c in range(3)], axis=1) / np.maximum(count, 1)[:, None]
+    mean = (
+        np.stack(
+            [np.bincount(pixel, weights=colour[:, c], minlength=5000) for c in range(3)], axis=1
+        )
+        / np.maximum(count, 1)[:, None]
+    )
     alpha = (1.0 - (1.0 - 0.17) ** count)[:, None]
     expected = image * (1.0 - alpha) + mean * alpha
     covered = _cover(image.copy(), pixel, colour, 0.17)
@@ -79,8 +92,11 @@ def _outside(figure) -> list[str]:
         ticks = [t.label1 for t in axis.xaxis.get_major_ticks() if x0 <= t.get_loc() <= x1]
         ticks += [t.label1 for t in axis.yaxis.get_major_ticks() if y0 <= t.get_loc() <= y1]
         texts = [axis.title, axis.xaxis.label, axis.yaxis.label, *ticks]
-        boxes = [(text.get_text(), text.get_window_extent(renderer)) for text in texts
-                 if text.get_visible() and text.get_text()]
+        boxes = [
+            (text.get_text(), text.get_window_extent(renderer))
+            for text in texts
+            if text.get_visible() and text.get_text()
+        ]
         boxes.append(("axes and everything drawn with it", axis.get_tightbbox(renderer)))
         for name, box in boxes:
             if box.x0 < -0.5 or box.y0 < -0.5 or box.x1 > width + 0.5 or box.y1 > height + 0.5:
@@ -102,18 +118,38 @@ def test_every_text_of_the_report_picture_is_inside_it_whatever_the_map_shape():
     points, moving = street()
     points, moving = points[::8], moving[::8]  # the layout is the test, not the raster
     trajectory = np.c_[np.linspace(0, 40, 20), np.full(20, 20.0), np.zeros(20)]
-    demo_title = ("static map (1,576,090 points)\nremoved by MOS only 6,613, free space only "
-                  "8,745, both 75,350\nkept by the guard against MOS 158\nheld-out rays "
-                  "(6 scans) see through 1 kept of 68,387 raw")
-    shapes = {"demo": (4.8, 3.6), "square": (1, 1), "tall": (0.1, 5), "wide": (20, 0.05),
-              "tiny": (0.001, 0.001), "kilometres": (100, 60)}
+    demo_title = (
+        "static map (1,576,090 points)\nremoved by MOS only 6,613, free space only "
+        "8,745, both 75,350\nkept by the guard against MOS 158\nheld-out rays "
+        "(6 scans) see through 1 kept of 68,387 raw"
+    )
+    shapes = {
+        "demo": (4.8, 3.6),
+        "square": (1, 1),
+        "tall": (0.1, 5),
+        "wide": (20, 0.05),
+        "tiny": (0.001, 0.001),
+        "kilometres": (100, 60),
+    }
     for name, scale in shapes.items():
         shaped, path = _shaped(points, trajectory, scale)
-        figure = raster_figure([
-            {"points": shaped, "moving": moving, "trajectory": path,
-             "title": "raw map (1,666,798 points)", "moving_name": "removed points, drawn"},
-            {"points": shaped[~moving], "moving": None, "trajectory": path,
-             "title": demo_title}])
+        figure = raster_figure(
+            [
+                {
+                    "points": shaped,
+                    "moving": moving,
+                    "trajectory": path,
+                    "title": "raw map (1,666,798 points)",
+                    "moving_name": "removed points, drawn",
+                },
+                {
+                    "points": shaped[~moving],
+                    "moving": None,
+                    "trajectory": path,
+                    "title": demo_title,
+                },
+            ]
+        )
         try:
             assert _outside(figure) == [], name
             for axis in figure.axes:  # one metre per metre across the whole box

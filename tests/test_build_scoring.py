@@ -4,24 +4,23 @@ every point, also where many pairs lie near the tolerance."""
 import numpy as np
 import pytest
 
-from staticmap.pipeline.scoring import scan_truth, score_streamed
 from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator
 from staticmap.integrator.result import map_sizes, static_points
 from staticmap.metrics import score_map
+from staticmap.pipeline.scoring import scan_truth, score_streamed
 
 
 def crowded_scans(frames=5, seed=0):
     """Points on a 3 cm lattice (many pairs near the 5 cm tolerance), random moving flags."""
     rng = np.random.default_rng(seed)
     for _ in range(frames):
-        points = (rng.integers(0, 40, (4000, 3)) * 0.03 + rng.normal(0, 0.004, (4000, 3)))
+        points = rng.integers(0, 40, (4000, 3)) * 0.03 + rng.normal(0, 0.004, (4000, 3))
         yield points.astype(np.float32), rng.random(4000) < 0.2, rng.normal(0, 2, 4000)
 
 
 @pytest.mark.parametrize("voxel_size,cap", [(0.1, 3), (0.1, 12), (0.1, 0)])
 def test_streamed_scores_equal_score_map_over_every_point(tmp_path, voxel_size, cap):
-    config = IntegratorConfig(voxel_size=voxel_size, max_points_per_voxel=cap,
-                              use_free_space=False)
+    config = IntegratorConfig(voxel_size=voxel_size, max_points_per_voxel=cap, use_free_space=False)
     integrator = VoxelMapIntegrator(config, tmp_path)
     for k, (points, moving, log_odds) in enumerate(crowded_scans()):
         integrator.add_scan(k, points, np.zeros(3), log_odds.astype(np.float32), moving_gt=moving)
@@ -87,8 +86,7 @@ def border_scans(frames=4, seed=2, area_voxels=4, voxel_size=0.1):
 
 
 @pytest.mark.parametrize("area_bits,cap", [(1, 3), (2, 0), (2, 12), (9, 3)])
-def test_scores_by_area_equal_score_map_across_area_borders(tmp_path, monkeypatch, area_bits,
-                                                            cap):
+def test_scores_by_area_equal_score_map_across_area_borders(tmp_path, monkeypatch, area_bits, cap):
     """Areas of 2 and 4 voxels (many spill files, most points near a border, neighbours in
     the next area), queries read in batches of 97: the counts are score_map's, over every
     point and with the map's own points flagged; the spill folder is gone afterwards."""
@@ -102,11 +100,15 @@ def test_scores_by_area_equal_score_map_across_area_borders(tmp_path, monkeypatc
     every = [(d["points"], d["moving_gt"]) for i, d in integrator.scan_data() if i in labelled]
     expected = score_map(static_points(result), every)
     work = tmp_path / "work"
-    assert score_streamed(result, integrator.index, 0.1, every, work_dir=work,
-                          area_bits=area_bits) == expected
+    assert (
+        score_streamed(result, integrator.index, 0.1, every, work_dir=work, area_bits=area_bits)
+        == expected
+    )
     truth = list(scan_truth(integrator, labelled))
-    assert score_streamed(result, integrator.index, 0.1, truth, work_dir=work,
-                          area_bits=area_bits) == expected
+    assert (
+        score_streamed(result, integrator.index, 0.1, truth, work_dir=work, area_bits=area_bits)
+        == expected
+    )
     assert expected.dynamic_removed > 0 and 0 < expected.static_kept < expected.static_points
     assert list(work.iterdir()) == []  # the spill files went with their folder
 

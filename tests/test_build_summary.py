@@ -7,18 +7,29 @@ import subprocess
 import sys
 from pathlib import Path
 
-
-from staticmap.pipeline.summary import build_summary
 from staticmap.cli.build import default_out
+from staticmap.pipeline.summary import build_summary
 
 ROOT = Path(__file__).resolve().parents[1]
 
-LABELLED = {"frames": 60, "raw_points": 1_666_798, "static_points": 1_576_090,
-            "removed_points": 90_708, "removed_by_both": 75_350, "removed_by_mos_only": 6_613,
-            "removed_by_free_space_only": 8_745, "input_points": 3_747_557,
-            "labelled_frames": 60, "SA": 99.58, "DA": 98.905, "AA": 99.242,
-            "held_out_scans": 6, "held_out_ghosts_before": 68_387, "held_out_ghosts_after": 1,
-            "ground_truth": {"dynamic_points": 122_520, "ghosts_after": 1_342}}
+LABELLED = {
+    "frames": 60,
+    "raw_points": 1_666_798,
+    "static_points": 1_576_090,
+    "removed_points": 90_708,
+    "removed_by_both": 75_350,
+    "removed_by_mos_only": 6_613,
+    "removed_by_free_space_only": 8_745,
+    "input_points": 3_747_557,
+    "labelled_frames": 60,
+    "SA": 99.58,
+    "DA": 98.905,
+    "AA": 99.242,
+    "held_out_scans": 6,
+    "held_out_ghosts_before": 68_387,
+    "held_out_ghosts_after": 1,
+    "ground_truth": {"dynamic_points": 122_520, "ghosts_after": 1_342},
+}
 
 
 def test_the_summary_names_map_points_and_input_points_apart():
@@ -66,9 +77,14 @@ def test_detail_loggers_are_quiet_unless_verbose():
 
 
 def cli(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", "from staticmap.cli import main; main()", *args],
-                          cwd=cwd, capture_output=True, text=True, timeout=120,
-                          env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
+    return subprocess.run(
+        [sys.executable, "-c", "from staticmap.cli import main; main()", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"},
+    )
 
 
 def test_a_text_file_named_bin_is_one_line_naming_it(tmp_path):
@@ -87,13 +103,14 @@ def test_wrong_labeler_and_cuda_on_a_cpu_torch_are_one_line_before_any_work(tmp_
     from importlib import metadata
 
     (tmp_path / "seq").mkdir()
-    for args, expected in ((["--labeler", "foo"], "labeler.name: Input should be"),
-                           (["--device", "cud"], "expected cpu, cuda, cuda:N or auto")):
+    for args, expected in (
+        (["--labeler", "foo"], "labeler.name: Input should be"),
+        (["--device", "cud"], "expected cpu, cuda, cuda:N or auto"),
+    ):
         done = cli("build", str(tmp_path / "seq"), "--out", str(tmp_path / "o"), *args)
         assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
         assert expected in done.stderr and "http" not in done.stderr
     if "+cpu" in metadata.version("torch"):
-        done = cli("build", str(tmp_path / "seq"), "--out", str(tmp_path / "o"), "--device",
-                   "cuda")
+        done = cli("build", str(tmp_path / "seq"), "--out", str(tmp_path / "o"), "--device", "cuda")
         assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
         assert "STATICMAP_TORCH" in done.stderr and "odometry" not in done.stderr

@@ -18,7 +18,7 @@ def test_demo_builds_a_clean_map_with_the_default_weights(tmp_path):
     # The result, not the stages' workings: a dozen lines at most after the progress bars.
     lines = result.output.replace("\r", "\n").splitlines()
     last_bar = max(k for k, line in enumerate(lines) if "%|" in line)
-    after = [line for line in lines[last_bar + 1:] if line.strip()]
+    after = [line for line in lines[last_bar + 1 :] if line.strip()]
     assert len(after) <= 12, "\n".join(after)
     assert "WARNING" not in result.output and "time:" not in result.output
     assert "ghosts (the input scans' moving points" in result.output

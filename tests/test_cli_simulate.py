@@ -27,7 +27,7 @@ def test_simulate_writes_the_semantic_kitti_layout(simulated):
 def test_info_reports_scans_labels_poses_and_moving_fraction(simulated):
     result = CliRunner().invoke(app, ["info", str(simulated), "--json"])
     assert result.exit_code == 0, result.output
-    info = json.loads(result.output[result.output.index("{"):])
+    info = json.loads(result.output[result.output.index("{") :])
     assert info["scans"] == 100
     assert info["has_labels"] and info["has_poses"]
     assert 0.005 < info["moving_fraction"] < 0.15

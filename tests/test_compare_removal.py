@@ -59,8 +59,7 @@ def test_isolated_run_scores_the_same(folder):
 
 
 def test_table_and_picture(folder, tmp_path):
-    rows = [{"sequence": "tiny", **cr.evaluate(m, folder)}
-            for m in ("raw", "staticmap-free-space")]
+    rows = [{"sequence": "tiny", **cr.evaluate(m, folder)} for m in ("raw", "staticmap-free-space")]
     text = cr.table(rows)
     assert text.count("\n") == 3 and "raw accumulation" in text and "| - |" in text
     picture = tmp_path / "aa.png"
@@ -74,13 +73,18 @@ def test_mambamos_rows_skip_without_weights(tmp_path):
 
 def test_staticmap_scored_like_its_own_report(folder, tmp_path):
     """Hiding the labels from the build changes nothing but who scores the map."""
-    from staticmap.pipeline.config import BuildConfig
     from staticmap.pipeline.build import build_static_map
+    from staticmap.pipeline.config import BuildConfig
 
     _, labeler, integrator = cr.STATICMAP["staticmap-free-space"]
-    config = BuildConfig.model_validate({
-        "labeler": {"name": labeler}, "poses": {"source": "ground-truth"},
-        "integrator": integrator, "output": {"picture": False, "labels": False}})
+    config = BuildConfig.model_validate(
+        {
+            "labeler": {"name": labeler},
+            "poses": {"source": "ground-truth"},
+            "integrator": integrator,
+            "output": {"picture": False, "labels": False},
+        }
+    )
     report = build_static_map(cr.load(folder)[0], config, tmp_path / "map", progress=False)
     row = cr.evaluate("staticmap-free-space", folder)
     assert row["ghosts_after"] == report["ghosts_after"]

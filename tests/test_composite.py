@@ -16,7 +16,14 @@ from staticmap.errors import DataError
 from staticmap.simulation.composite import CompositeConfig, CompositedSequence
 from staticmap.simulation.composite_rays import missing_rays
 
-EXACT = {"range_noise": 0.0, "dropout": 0.0, "movers": 0, "standing": 0, "beams": 16, "columns": COLUMNS}
+EXACT = {
+    "range_noise": 0.0,
+    "dropout": 0.0,
+    "movers": 0,
+    "standing": 0,
+    "beams": 16,
+    "columns": COLUMNS,
+}
 
 
 def composited(movers, frames: int = 10) -> CompositedSequence:
@@ -25,8 +32,9 @@ def composited(movers, frames: int = 10) -> CompositedSequence:
     return sequence
 
 
-def blocked_by_box(points: np.ndarray, centre_x: float, face_y: float, half_length: float,
-                   top: float) -> tuple[np.ndarray, np.ndarray]:
+def blocked_by_box(
+    points: np.ndarray, centre_x: float, face_y: float, half_length: float, top: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Which rays to ``points`` cross the box's face nearest the sensor (plane y = face_y, |x - centre_x|
     < half_length, ground to ``top`` above it), and the range there; the face edges are left out."""
     scale = face_y / np.where(np.abs(points[:, 1]) > 1e-9, points[:, 1], np.nan)
@@ -47,10 +55,15 @@ def test_blocked_points_move_onto_the_object_and_come_back_when_it_has_passed():
     assert len(first.points) >= len(real.points)
     rows = np.arange(len(real.points))
     moved = (first.labels[rows] & 0xFFFF) == 259
-    edges = blocked_by_box(real.points, 0.0, 5.0, 2.04, 1.54)[0] & ~blocked_by_box(real.points, 0.0, 5.0, 1.96, 1.46)[0]
+    edges = (
+        blocked_by_box(real.points, 0.0, 5.0, 2.04, 1.54)[0]
+        & ~blocked_by_box(real.points, 0.0, 5.0, 1.96, 1.46)[0]
+    )
     assert np.array_equal(moved[~edges], blocked[~edges])
     assert np.all(first.labels[rows][moved] >> 16 == 1000)
-    np.testing.assert_allclose(np.linalg.norm(first.points[rows][blocked], axis=1), face_range[blocked], atol=1e-3)
+    np.testing.assert_allclose(
+        np.linalg.norm(first.points[rows][blocked], axis=1), face_range[blocked], atol=1e-3
+    )
     unmoved = ~moved
     np.testing.assert_array_equal(first.points[rows][unmoved], real.points[unmoved])
     assert np.all(first.labels[rows][unmoved] == 9)
@@ -67,9 +80,9 @@ def test_rays_without_return_get_a_point_where_they_hit_an_object():
     missing = missing_rays(real.points, 16, COLUMNS)
     assert len(missing) and np.all(np.linalg.norm(missing, axis=1) > 0.99)
     scan = sequence[0]
-    new = scan.points[len(real.points):]
+    new = scan.points[len(real.points) :]
     assert len(new) > 20
-    assert np.all(scan.labels[len(real.points):] & 0xFFFF == 20)  # a standing box: at rest
+    assert np.all(scan.labels[len(real.points) :] & 0xFFFF == 20)  # a standing box: at rest
     np.testing.assert_allclose(new[:, 1], -5.0, atol=1e-3)  # on the box's near face
     # Above the rays that meet the ground within the 60 m the background's sensor sees.
     assert np.all(np.abs(new[:, 0]) <= 2.0 + 1e-3) and np.all(new[:, 2] > -0.2)
@@ -105,7 +118,9 @@ def test_a_stopped_mover_is_static_while_it_stands():
 
 
 def test_drawn_objects_keep_clear_of_the_sensor_and_the_wall():
-    sequence = CompositedSequence(StaticBackground(10), config=CompositeConfig(seed=3, movers=6, standing=3))
+    sequence = CompositedSequence(
+        StaticBackground(10), config=CompositeConfig(seed=3, movers=6, standing=3)
+    )
     assert len(sequence.movers) >= 1
     for mover in sequence.movers:
         for t in sequence.timestamps:
@@ -130,8 +145,21 @@ def test_simulate_background_writes_a_labelled_sequence(tmp_path):
     from staticmap.datasets import open_sequence, write_semantic_kitti
 
     background = write_semantic_kitti(tmp_path / "bg", StaticBackground(4), progress=False)
-    result = CliRunner().invoke(app, ["simulate", str(tmp_path / "out"), "--background", str(background),
-                                      "--movers", "3", "--standing", "2", "--seed", "5"])
+    result = CliRunner().invoke(
+        app,
+        [
+            "simulate",
+            str(tmp_path / "out"),
+            "--background",
+            str(background),
+            "--movers",
+            "3",
+            "--standing",
+            "2",
+            "--seed",
+            "5",
+        ],
+    )
     assert result.exit_code == 0, result.output
     out = open_sequence(tmp_path / "out")
     assert len(out) == 4 and out.has_labels
@@ -153,7 +181,9 @@ def test_uncovered_points_are_those_an_earlier_object_position_hid():
     assert hidden_at_2.sum() > 50
     assert np.all(uncovered[rows][hidden_at_2])
     assert not np.any(uncovered[rows][blocked_by_box(real.points, -20.0, 5.0, 2.0, 1.5)[0]])
-    assert not np.any(uncovered[len(real.points):])  # points on the object itself are not background
+    assert not np.any(
+        uncovered[len(real.points) :]
+    )  # points on the object itself are not background
 
 
 @pytest.mark.slow
@@ -171,4 +201,6 @@ def test_background_a_mover_uncovers_is_not_flagged():
     poses = estimate_poses(background, PosesConfig(detect_loops=False)).odometry.poses
     result = disocclusion(load_model("default"), background, poses)
     assert result["uncovered"] > 500, "the car should uncover background in several scans"
-    assert result["share"] <= 1.0, f"{result['flagged']} of {result['uncovered']} uncovered points flagged"
+    assert result["share"] <= 1.0, (
+        f"{result['flagged']} of {result['uncovered']} uncovered points flagged"
+    )

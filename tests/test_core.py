@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from staticmap import DataError, Scan
 from mambamos.files.atomic import atomic_open
 from mambamos.labels import is_moving, semantic
+from staticmap import DataError, Scan
 from staticmap.output_folder import output_folder
 
 

@@ -5,11 +5,11 @@ import logging
 import numpy as np
 import pytest
 
+from mambamos.labels import is_moving
 from staticmap import DataError, Scan, open_sequence
 from staticmap.datasets import write_dynamicmap, write_scan_folder
 from staticmap.datasets.dynamicmap import pose_to_viewpoint, viewpoint_to_pose
 from staticmap.io.pcd import read_pcd, write_pcd
-from mambamos.labels import is_moving
 
 
 def make_scans(count=3, seed=0):

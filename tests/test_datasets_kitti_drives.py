@@ -51,8 +51,9 @@ def write_velodyne_points(drive: Path, scans) -> None:
     for k, scan in enumerate(scans):
         kitti.write_bin(data / f"{k:010d}.bin", scan.points, scan.intensity)
     start = np.datetime64("2011-09-26T13:02:25.000000000", "ns")
-    stamps = [str(start + np.timedelta64(int(s.timestamp * 1e9), "ns")).replace("T", " ")
-              for s in scans]
+    stamps = [
+        str(start + np.timedelta64(int(s.timestamp * 1e9), "ns")).replace("T", " ") for s in scans
+    ]
     (drive / "velodyne_points" / "timestamps.txt").write_text("\n".join(stamps) + "\n")
 
 
@@ -84,8 +85,12 @@ def kitti_raw(scans, tmp_path_factory):
     imu_to_velo = rigid(1)
     R, T = imu_to_velo[:3, :3], imu_to_velo[:3, 3]
     (date / "calib_imu_to_velo.txt").write_text(
-        "calib_time: 25-May-2012 16:47:16\nR: " + " ".join(f"{v:.15e}" for v in R.reshape(-1))
-        + "\nT: " + " ".join(f"{v:.15e}" for v in T) + "\n")
+        "calib_time: 25-May-2012 16:47:16\nR: "
+        + " ".join(f"{v:.15e}" for v in R.reshape(-1))
+        + "\nT: "
+        + " ".join(f"{v:.15e}" for v in T)
+        + "\n"
+    )
     lidar = np.stack([s.pose for s in scans])
     (drive / "oxts" / "data").mkdir(parents=True)
     for k, row in enumerate(oxts_rows(lidar @ imu_to_velo)):
@@ -108,8 +113,9 @@ def test_kitti_raw_opens_from_its_velodyne_points_folders(kitti_raw):
     for inner in (kitti_raw / "velodyne_points", kitti_raw / "velodyne_points" / "data"):
         sequence = open_sequence(inner)
         assert sequence.format == "kitti-raw" and sequence.path == kitti_raw
-    result = CliRunner().invoke(app, ["info", str(kitti_raw / "velodyne_points" / "data"),
-                                      "--json"])
+    result = CliRunner().invoke(
+        app, ["info", str(kitti_raw / "velodyne_points" / "data"), "--json"]
+    )
     assert result.exit_code == 0, result.output
     info = json.loads(result.stdout)
     assert info["path"] == str(kitti_raw / "velodyne_points" / "data")
@@ -126,8 +132,9 @@ def test_kitti_raw_without_oxts_or_calib(kitti_raw, scans, tmp_path, caplog):
     with caplog.at_level(logging.WARNING):
         sequence = open_sequence(drive)
     assert "no calib_imu_to_velo.txt" in caplog.text
-    np.testing.assert_allclose(sequence.poses, relative(np.stack([s.pose for s in scans])),
-                               atol=1e-5)
+    np.testing.assert_allclose(
+        sequence.poses, relative(np.stack([s.pose for s in scans])), atol=1e-5
+    )
     (drive / "velodyne_points" / "timestamps.txt").write_text("2011-09-26 13:02:25.1\nnoon\n")
     with pytest.raises(DataError, match=r"timestamps\.txt: frame 1: line 2: 'noon'"):
         open_sequence(drive)
@@ -138,14 +145,16 @@ def write_kitti360(root: Path, scans, drive: str, posed: slice = slice(None)) ->
     pose_cam0, velo_cam0 = rigid(2), rigid(3)
     (root / "calibration").mkdir(exist_ok=True)
     (root / "calibration" / "calib_cam_to_pose.txt").write_text(
-        "\n".join(f"image_0{k}: {numbers(pose_cam0 if k == 0 else rigid(9))}" for k in range(4)))
+        "\n".join(f"image_0{k}: {numbers(pose_cam0 if k == 0 else rigid(9))}" for k in range(4))
+    )
     (root / "calibration" / "calib_cam_to_velo.txt").write_text(numbers(velo_cam0) + "\n")
     pose_velo = pose_cam0 @ np.linalg.inv(velo_cam0)
     world_pose = np.stack([s.pose for s in scans]) @ np.linalg.inv(pose_velo)
     (root / "data_poses" / drive).mkdir(parents=True)
     frames = list(range(len(scans)))[posed]
     (root / "data_poses" / drive / "poses.txt").write_text(
-        "".join(f"{k} {numbers(world_pose[k])}\n" for k in frames))
+        "".join(f"{k} {numbers(world_pose[k])}\n" for k in frames)
+    )
     return root / "data_3d_raw" / drive
 
 
@@ -153,11 +162,15 @@ def test_kitti360_drive_and_root_with_a_drive_number(scans, tmp_path):
     drive = write_kitti360(tmp_path / "KITTI-360", scans, "2013_05_28_drive_0003_sync")
     sequence = open_sequence(drive)
     assert sequence.format == "kitti-360" and len(sequence) == FRAMES
-    np.testing.assert_allclose(sequence.poses, relative(np.stack([s.pose for s in scans])),
-                               atol=1e-6)
+    np.testing.assert_allclose(
+        sequence.poses, relative(np.stack([s.pose for s in scans])), atol=1e-6
+    )
     assert open_sequence(tmp_path / "KITTI-360", sequence="3").path == drive
-    with pytest.raises(DataError, match=r"a KITTI-360 root: choose a drive with --sequence "
-                       r"\(available: 2013_05_28_drive_0003_sync\)"):
+    with pytest.raises(
+        DataError,
+        match=r"a KITTI-360 root: choose a drive with --sequence "
+        r"\(available: 2013_05_28_drive_0003_sync\)",
+    ):
         open_sequence(tmp_path / "KITTI-360")
     with pytest.raises(DataError, match="drive '7' not found"):
         open_sequence(tmp_path / "KITTI-360", sequence="7")

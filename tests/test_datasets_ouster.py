@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-pytest.importorskip("ouster.sdk", reason="the Ouster reader needs ouster-sdk "
-                    "(pip install --no-deps ouster-sdk more-itertools)")
+pytest.importorskip(
+    "ouster.sdk",
+    reason="the Ouster reader needs ouster-sdk (pip install --no-deps ouster-sdk more-itertools)",
+)
 
 from ouster_capture import PERIOD_NS, write_capture  # noqa: E402
 
@@ -30,16 +32,19 @@ def sim_scans(simulated_scans):
 @pytest.fixture(scope="module")
 def captures(sim_scans, tmp_path_factory):
     root = tmp_path_factory.mktemp("ouster")
-    return {suffix: write_capture(root / f"drive.{suffix}", sim_scans, START_NS)
-            for suffix in ("pcap", "osf")}
+    return {
+        suffix: write_capture(root / f"drive.{suffix}", sim_scans, START_NS)
+        for suffix in ("pcap", "osf")
+    }
 
 
 @pytest.mark.parametrize("suffix", ["pcap", "osf"])
 def test_capture_round_trip(captures, sim_scans, suffix):
     sequence = open_sequence(captures[suffix])
     assert sequence.format == f"ouster-{suffix}" and len(sequence) == FRAMES
-    np.testing.assert_allclose(sequence.timestamps - START_NS * 1e-9,
-                               [s.timestamp for s in sim_scans], atol=1e-6)
+    np.testing.assert_allclose(
+        sequence.timestamps - START_NS * 1e-9, [s.timestamp for s in sim_scans], atol=1e-6
+    )
     scan, original = sequence[3], sim_scans[3]
     assert len(scan) > 0.5 * len(original)
     # Each point sits on its pixel's beam at the original range: within the 0.6 degree
@@ -79,7 +84,8 @@ def test_info_poses_and_build_on_a_capture(captures, sim_scans, tmp_path, suffix
     # is off by up to 0.4 m over these 8 scans: a loose bound that a wrong frame would break.
     assert poses.shape == (FRAMES, 4, 4) and np.isfinite(poses).all()
     assert np.linalg.norm(poses[-1, :3, 3] - truth[-1, :3, 3]) < 1.0
-    result = runner.invoke(app, ["build", str(captures[suffix]), "--out", str(tmp_path / "map"),
-                                 "--labeler", "none"])
+    result = runner.invoke(
+        app, ["build", str(captures[suffix]), "--out", str(tmp_path / "map"), "--labeler", "none"]
+    )
     assert result.exit_code == 0, result.output
     assert json.loads((tmp_path / "map" / "report.json").read_text())["frames"] == FRAMES

@@ -36,8 +36,10 @@ def sim_scans(simulated_scans):
 @pytest.fixture(scope="module")
 def bags(sim_scans, tmp_path_factory):
     root = tmp_path_factory.mktemp("bags")
-    return {kind: write_rosbag(root / name, sim_scans, kind=kind, stamp_offset=START)
-            for kind, name in KINDS.items()}
+    return {
+        kind: write_rosbag(root / name, sim_scans, kind=kind, stamp_offset=START)
+        for kind, name in KINDS.items()
+    }
 
 
 def small_scans(count: int = 3) -> list[Scan]:
@@ -45,8 +47,15 @@ def small_scans(count: int = 3) -> list[Scan]:
     scans = []
     for k in range(count):
         points = rng.normal(size=(200, 3)) * 10
-        scans.append(Scan(points=points, index=k, timestamp=0.1 * k,
-                          intensity=rng.uniform(0, 1, 200), times=azimuth_times(points)))
+        scans.append(
+            Scan(
+                points=points,
+                index=k,
+                timestamp=0.1 * k,
+                intensity=rng.uniform(0, 1, 200),
+                times=azimuth_times(points),
+            )
+        )
     return scans
 
 
@@ -54,8 +63,9 @@ def small_scans(count: int = 3) -> list[Scan]:
 @pytest.mark.parametrize("time_field", ["time", "t", "timestamp", "offset_time"])
 def test_fields_round_trip_in_every_driver_convention(tmp_path, kind, time_field):
     scans = small_scans()
-    bag = write_rosbag(tmp_path / KINDS[kind], scans, kind=kind, time_field=time_field,
-                       stamp_offset=START)
+    bag = write_rosbag(
+        tmp_path / KINDS[kind], scans, kind=kind, time_field=time_field, stamp_offset=START
+    )
     sequence = open_sequence(bag)
     assert sequence.format == ("rosbag1" if kind == "ros1" else "rosbag2") and len(sequence) == 3
     np.testing.assert_allclose(sequence.timestamps, START + np.array([0.0, 0.1, 0.2]), atol=1e-6)
@@ -65,8 +75,13 @@ def test_fields_round_trip_in_every_driver_convention(tmp_path, kind, time_field
         # float32 seconds (Velodyne) and whole nanoseconds (Ouster, Livox) are exact to 1e-6 s;
         # float64 epoch seconds (Hesai) to about 1e-6 s.
         np.testing.assert_allclose(scan.times, original.times, atol=2e-6)
-    assert [f["name"] for f in sequence.describe()["fields"]] == ["x", "y", "z", "intensity",
-                                                                  time_field]
+    assert [f["name"] for f in sequence.describe()["fields"]] == [
+        "x",
+        "y",
+        "z",
+        "intensity",
+        time_field,
+    ]
 
 
 def test_raw_mcap_and_db3_files_open_without_their_folder(bags):
@@ -105,8 +120,11 @@ def write_two_topics(path, scans):
 
 def test_several_topics_need_a_choice_listing_them(tmp_path):
     bag = write_two_topics(tmp_path / "two", small_scans(2))
-    with pytest.raises(DataError, match=r"2 point-cloud topics; choose one with --topic: "
-                       r"/front/points \(sensor_msgs/msg/PointCloud2, 2 messages\), /rear/points"):
+    with pytest.raises(
+        DataError,
+        match=r"2 point-cloud topics; choose one with --topic: "
+        r"/front/points \(sensor_msgs/msg/PointCloud2, 2 messages\), /rear/points",
+    ):
         open_sequence(bag)
     assert open_sequence(bag, topic="/rear/points").topic == "/rear/points"
     with pytest.raises(DataError, match=r"no point-cloud topic '/top' in the bag"):
@@ -114,8 +132,10 @@ def test_several_topics_need_a_choice_listing_them(tmp_path):
     result = CliRunner().invoke(app, ["info", str(bag), "--topic", "/front/points", "--json"])
     assert result.exit_code == 0, result.output
     info = json.loads(result.stdout)
-    assert info["topic"] == "/front/points" and set(info["topics"]) == {"/front/points",
-                                                                        "/rear/points"}
+    assert info["topic"] == "/front/points" and set(info["topics"]) == {
+        "/front/points",
+        "/rear/points",
+    }
 
 
 def test_a_bag_without_point_clouds_names_its_topics(tmp_path):
@@ -128,8 +148,11 @@ def test_a_bag_without_point_clouds_names_its_topics(tmp_path):
         connection = writer.add_connection("/chatter", msgtype, typestore=typestore)
         message = typestore.types[msgtype](data="hello")
         writer.write(connection, 1, typestore.serialize_ros1(message, msgtype))
-    with pytest.raises(DataError, match=r"chat\.bag: no sensor_msgs/PointCloud2 or Livox "
-                       r"CustomMsg topic in the bag \(topics: /chatter \(std_msgs/msg/String"):
+    with pytest.raises(
+        DataError,
+        match=r"chat\.bag: no sensor_msgs/PointCloud2 or Livox "
+        r"CustomMsg topic in the bag \(topics: /chatter \(std_msgs/msg/String",
+    ):
         open_sequence(tmp_path / "chat.bag")
     with pytest.raises(FileExistsError):
         write_rosbag(tmp_path / "chat.bag", small_scans(1), kind="ros1")
@@ -146,10 +169,19 @@ def test_per_point_times_reach_kiss_icp_deskew(tmp_path, sim_scans):
     from staticmap.poses.odometry import Odometry
     from staticmap.poses.odometry_config import OdometryConfig, derive_config
 
-    timed = [Scan(points=s.points, index=s.index, timestamp=s.timestamp, intensity=s.intensity,
-                  times=azimuth_times(s.points)) for s in sim_scans[:3]]
-    sequence = open_sequence(write_rosbag(tmp_path / "timed", timed, kind="mcap",
-                                          time_field="t", stamp_offset=START))
+    timed = [
+        Scan(
+            points=s.points,
+            index=s.index,
+            timestamp=s.timestamp,
+            intensity=s.intensity,
+            times=azimuth_times(s.points),
+        )
+        for s in sim_scans[:3]
+    ]
+    sequence = open_sequence(
+        write_rosbag(tmp_path / "timed", timed, kind="mcap", time_field="t", stamp_offset=START)
+    )
     config = derive_config(OdometryConfig(), [sequence[0]])
     odometry = Odometry(config)
     seen = []
@@ -187,8 +219,9 @@ def test_poses_and_build_on_a_bag(bags, sim_scans, tmp_path, kind):
     truth = np.linalg.inv(truth[0]) @ truth
     travelled = np.linalg.norm(truth[-1, :3, 3])
     assert np.linalg.norm(poses[-1, :3, 3] - truth[-1, :3, 3]) < 0.1 * travelled + 0.1
-    result = runner.invoke(app, ["build", str(bags[kind]), "--out", str(tmp_path / "map"),
-                                 "--labeler", "none"])
+    result = runner.invoke(
+        app, ["build", str(bags[kind]), "--out", str(tmp_path / "map"), "--labeler", "none"]
+    )
     assert result.exit_code == 0, result.output
     report = json.loads((tmp_path / "map" / "report.json").read_text())
     assert report["frames"] == FRAMES and report["raw_points"] > 0

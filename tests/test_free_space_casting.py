@@ -58,8 +58,14 @@ def _integrated(tmp_path, helper=None, config=None):
     config = config or IntegratorConfig(holdout_every=3)
     integrator = VoxelMapIntegrator(config, tmp_path)
     for k, (origin, points, moving) in enumerate(wall_scene(frames=9)):
-        integrator.add_scan(k, points, origin, np.full(len(points), -5.0, np.float32),
-                            moving_gt=moving, timestamp=0.1 * k)
+        integrator.add_scan(
+            k,
+            points,
+            origin,
+            np.full(len(points), -5.0, np.float32),
+            moving_gt=moving,
+            timestamp=0.1 * k,
+        )
     integrator.integrate_free_space(helper=helper)
     return integrator
 
@@ -80,8 +86,11 @@ def test_the_second_caster_reads_the_group_table_the_first_built(tmp_path, monke
     from staticmap.integrator.freespace import FreeSpace
 
     loaded, with_table = [], FreeSpace.with_table
-    monkeypatch.setattr(FreeSpace, "with_table",
-                        classmethod(lambda cls, *args: loaded.append(args[0]) or with_table(*args)))
+    monkeypatch.setattr(
+        FreeSpace,
+        "with_table",
+        classmethod(lambda cls, *args: loaded.append(args[0]) or with_table(*args)),
+    )
     alone = _integrated(tmp_path / "a")
     assert not loaded  # one process: no table is written
     shared = _integrated(tmp_path / "b", _Helper())

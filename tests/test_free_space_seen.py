@@ -54,7 +54,7 @@ def test_word_starts_give_each_slot_its_key_index():
     blocks = BlockSet(keys, word_starts=True)
     slots = blocks.slots(*unpack_axes(keys))
     table = blocks.table.view(np.uint8)
-    before = np.array([table[s & ~7:s].sum() for s in slots])  # keys before it in its word
+    before = np.array([table[s & ~7 : s].sum() for s in slots])  # keys before it in its word
     np.testing.assert_array_equal(blocks.word_starts[slots >> 3] + before, np.arange(len(keys)))
     with pytest.raises(ValueError):
         BlockSet(keys, bits=2, word_starts=True)
@@ -84,8 +84,9 @@ def test_scans_count_as_the_former_path_counted_on_real_scans(tmp_path):
         before = (new.held_out_scans if held_out else new.free_scans).copy()
         found = new.add_scan(origin, points, hit, held_out)
         after = new.held_out_scans if held_out else new.free_scans
-        np.testing.assert_array_equal(np.flatnonzero(after - before),
-                                      np.searchsorted(new.tracked, seen))
+        np.testing.assert_array_equal(
+            np.flatnonzero(after - before), np.searchsorted(new.tracked, seen)
+        )
         np.testing.assert_array_equal(np.sort(found), seen[lookup_sorted(occupied, seen) >= 0])
         assert len(seen) > 10000 and len(found) > 1000
         reference_add_free(guards[0], points, np.sort(found), config.voxel_size)
@@ -101,12 +102,16 @@ def test_compiled_rays_equal_numpys_bit_for_bit():
     from staticmap.integrator.rays import compiled_rays, rays_of
 
     rng = np.random.default_rng(4)
-    points = [sequence_points.astype(np.float32) for sequence_points in
-              (open_sequence(require_kitti360())[k].points for k in (0, 17))]
+    points = [
+        sequence_points.astype(np.float32)
+        for sequence_points in (open_sequence(require_kitti360())[k].points for k in (0, 17))
+    ]
     points.append(rng.normal(size=(5000, 3)).astype(np.float32) * 40)
     points[-1][:10] = np.nan  # unusable rays, as numpy drops them
-    for config in (IntegratorConfig(), IntegratorConfig(ray_stride=3, ray_step=0.6,
-                                                        sensor_noise=0.0, voxel_size=0.2)):
+    for config in (
+        IntegratorConfig(),
+        IntegratorConfig(ray_stride=3, ray_step=0.6, sensor_noise=0.0, voxel_size=0.2),
+    ):
         for scan in points:
             origin = np.array([1.3, -0.7, 1.9])
             expected, got = rays_of(origin, scan, config), compiled_rays(origin, scan, config)

@@ -11,8 +11,9 @@ from staticmap.integrator.tiles import FreeSpacePlan
 
 def _integrated(tmp_path, budget, helper=None):
     # d_p 2 as in a build with estimated poses; a range that leaves some groups out of reach
-    config = IntegratorConfig(holdout_every=3, pose_error=2, free_space_range=9.0,
-                              free_space_tile_voxels=budget)
+    config = IntegratorConfig(
+        holdout_every=3, pose_error=2, free_space_range=9.0, free_space_tile_voxels=budget
+    )
     return integrated_wall(tmp_path, helper, config)
 
 
@@ -20,8 +21,9 @@ def _integrated(tmp_path, budget, helper=None):
 def test_many_groups_give_the_one_pass_result(tmp_path, monkeypatch, two_casters):
     alone = _integrated(tmp_path / "one", budget=10**9)
     monkeypatch.setattr(tiles, "TILE_CELL_BITS", 2)  # 1.2 m tiles: many on a small scene
-    integrator = VoxelMapIntegrator(alone.config.model_copy(
-        update={"free_space_tile_voxels": 2000}), tmp_path / "plan")
+    integrator = VoxelMapIntegrator(
+        alone.config.model_copy(update={"free_space_tile_voxels": 2000}), tmp_path / "plan"
+    )
     origins = np.array([alone.store.origins[k] for k in alone.scans])
     plan = FreeSpacePlan(integrator.config, alone.index, alone.guard, origins, tmp_path, 2)
     assert plan.count > 5  # the budget cuts the map into many groups
@@ -61,18 +63,26 @@ def _drive(frames=12):
         y = 2.0 * (k if k < frames - 3 else k - frames + 3)
         wall = np.c_[np.full(2000, 10.0), rng.uniform(y - 4, y + 4, 2000), rng.uniform(0, 4, 2000)]
         ground = np.c_[rng.uniform(1, 10, 2000), rng.uniform(y - 4, y + 4, 2000), np.zeros(2000)]
-        box = np.c_[rng.uniform(4.7, 5.3, 300), rng.uniform(-0.3, 0.3, 300) + y + 0.5 * k,
-                    rng.uniform(0.3, 0.9, 300)]
+        box = np.c_[
+            rng.uniform(4.7, 5.3, 300),
+            rng.uniform(-0.3, 0.3, 300) + y + 0.5 * k,
+            rng.uniform(0.3, 0.9, 300),
+        ]
         moving = np.r_[np.zeros(4000, bool), np.ones(300, bool)]
         # MOS flags the box and a strip of the wall (which the guard may keep)
         log_odds = np.where(moving | (np.r_[wall[:, 2], ground[:, 2], box[:, 2]] > 3.5), 5.0, -5.0)
-        yield np.array([0.0, y, 1.5]), np.concatenate([wall, ground, box]).astype(np.float32), \
-            moving, log_odds.astype(np.float32)
+        yield (
+            np.array([0.0, y, 1.5]),
+            np.concatenate([wall, ground, box]).astype(np.float32),
+            moving,
+            log_odds.astype(np.float32),
+        )
 
 
 def _driven(folder, budget, helper=None):
-    config = IntegratorConfig(holdout_every=3, pose_error=2, free_space_range=9.0,
-                              free_space_tile_voxels=budget)
+    config = IntegratorConfig(
+        holdout_every=3, pose_error=2, free_space_range=9.0, free_space_tile_voxels=budget
+    )
     integrator = VoxelMapIntegrator(config, folder)
     for k, (origin, points, moving, log_odds) in enumerate(_drive()):
         integrator.add_scan(k, points, origin, log_odds, moving_gt=moving, timestamp=0.1 * k)
@@ -102,8 +112,9 @@ def test_spilled_areas_and_pages_give_the_in_memory_map(tmp_path, monkeypatch, t
     assert (one.mos & one.guarded).any() and (one.mos & ~one.guarded).any()
     for name in ("points", "moving", "void", "guarded", "held_out_void", "voxel", "mos"):
         np.testing.assert_array_equal(getattr(one, name), getattr(other, name))
-    np.testing.assert_array_equal(alone.cap.point_count.to_array(),
-                                  spilled.cap.point_count.to_array())
+    np.testing.assert_array_equal(
+        alone.cap.point_count.to_array(), spilled.cap.point_count.to_array()
+    )
     labels = [moving for _, moving in spilled.scan_labels()]
     for (_, expected), got in zip(alone.scan_labels(), labels):
         np.testing.assert_array_equal(expected, got)

@@ -60,8 +60,9 @@ def test_ground_rays_stop_band_over_sine_before_their_end():
     assert extra[0] == pytest.approx(config.ground.band / depression)
     assert extra[1] == 0.0
     assert extra[2] == pytest.approx(config.ground.band / (2.0 / np.hypot(2.0, 2.0)))
-    grown = config.model_copy(update={"ground": config.ground.model_copy(
-        update={"range_growth": 0.01})})
+    grown = config.model_copy(
+        update={"ground": config.ground.model_copy(update={"range_growth": 0.01})}
+    )
     assert end_tolerance(points, origin, None, grown)[1] == pytest.approx(0.1)
     level = end_tolerance(np.array([[30.0, 0.0, 0.0]]), origin, np.array([True]), config)
     assert level[0] == pytest.approx(config.ground.max_share * 30.0)
@@ -70,21 +71,23 @@ def test_ground_rays_stop_band_over_sine_before_their_end():
 def test_mos_needs_more_evidence_on_ground_points(tmp_path):
     config = IntegratorConfig(use_free_space=False)
     integrator = VoxelMapIntegrator(config, tmp_path, mos_threshold=0.0)
-    points = np.array([[5.0, 0.0, 0.0], [5.0, 1.0, 0.0], [5.0, 2.0, 1.0], [5.0, 3.0, 0.0]],
-                      np.float32)
+    points = np.array(
+        [[5.0, 0.0, 0.0], [5.0, 1.0, 0.0], [5.0, 2.0, 1.0], [5.0, 3.0, 0.0]], np.float32
+    )
     log_odds = np.array([3.0, 9.0, 3.0, 3.0], np.float32)
     ground = np.array([True, True, False, False])
     integrator.add_scan(0, points, np.zeros(3), log_odds, ground=ground)
     # A second scan's ground point in the last voxel: MOS there needs the margin too.
-    integrator.add_scan(1, points[3:] + 0.01, np.zeros(3), np.array([-5.0], np.float32),
-                        ground=np.array([True]))
+    integrator.add_scan(
+        1, points[3:] + 0.01, np.zeros(3), np.array([-5.0], np.float32), ground=np.array([True])
+    )
     moving = next(integrator.labelled_chunks())[2]
     assert moving.tolist() == [False, True, True, False]
 
 
 def test_patchwork_marks_the_simulated_road(simulated_scans):
-    from staticmap.pipeline.ground import GroundConfig, GroundSegmenter, derived_ground
     from mambamos.labels import semantic
+    from staticmap.pipeline.ground import GroundConfig, GroundSegmenter, derived_ground
 
     scans = simulated_scans(3, 32, 1024)
     config = derived_ground(GroundConfig(), scans)
@@ -99,14 +102,18 @@ def test_patchwork_marks_the_simulated_road(simulated_scans):
 
 def test_nuscenes_free_space_keeps_the_road(tmp_path):
     folder = require_nuscenes("nuscenes_0002")
-    from staticmap.pipeline.config import BuildConfig
-    from staticmap.pipeline.build import build_static_map
     from staticmap.datasets import open_sequence
     from staticmap.io.kitti import read_label
+    from staticmap.pipeline.build import build_static_map
+    from staticmap.pipeline.config import BuildConfig
 
-    settings = BuildConfig.model_validate({"poses": {"source": "ground-truth"},
-                                           "labeler": {"name": "none"},
-                                           "output": {"picture": False}})
+    settings = BuildConfig.model_validate(
+        {
+            "poses": {"source": "ground-truth"},
+            "labeler": {"name": "none"},
+            "output": {"picture": False},
+        }
+    )
     build_static_map(open_sequence(folder), settings, tmp_path / "out", progress=False)
     kept = total = 0
     for k in range(40):
@@ -121,8 +128,15 @@ def test_nuscenes_free_space_keeps_the_road(tmp_path):
 def test_ground_under_an_object_is_not_ground():
     from staticmap.pipeline.ground import under_objects
 
-    points = np.array([[0.0, 0.0, -1.8], [0.05, 0.05, -1.2],  # a bumper above the first
-                       [3.0, 0.0, -1.8], [3.05, 0.0, -1.79]], np.float32)
+    points = np.array(
+        [
+            [0.0, 0.0, -1.8],
+            [0.05, 0.05, -1.2],  # a bumper above the first
+            [3.0, 0.0, -1.8],
+            [3.05, 0.0, -1.79],
+        ],
+        np.float32,
+    )
     ground = np.array([True, False, True, True])
     assert under_objects(points, ground, 0.3).tolist() == [True, False, False, False]
 
@@ -130,8 +144,9 @@ def test_ground_under_an_object_is_not_ground():
 def test_points_just_above_the_ground_count_as_ground_for_mos():
     from staticmap.pipeline.ground import near_ground
 
-    points = np.array([[0.2, 0.2, -1.8], [0.5, 0.5, -1.7], [0.6, 0.6, -1.2],
-                       [5.5, 5.5, -1.75]], np.float32)
+    points = np.array(
+        [[0.2, 0.2, -1.8], [0.5, 0.5, -1.7], [0.6, 0.6, -1.2], [5.5, 5.5, -1.75]], np.float32
+    )
     ground = np.array([True, False, False, False])
     assert near_ground(points, ground, 0.15).tolist() == [False, True, False, False]
 
@@ -145,8 +160,12 @@ def test_mos_margin_needs_ground_from_two_scans_where_the_road_is_seen_again(tmp
         foot = scan == 0
         ground = np.r_[np.ones(6, bool), [foot]]
         log_odds = np.r_[np.full(6, 3.0), [3.0 if foot else -5.0]].astype(np.float32)
-        integrator.add_scan(scan, points if foot else points[:6], np.zeros(3),
-                            log_odds if foot else log_odds[:6], ground=ground if foot
-                            else ground[:6])
+        integrator.add_scan(
+            scan,
+            points if foot else points[:6],
+            np.zeros(3),
+            log_odds if foot else log_odds[:6],
+            ground=ground if foot else ground[:6],
+        )
     moving = next(integrator.labelled_chunks())[2]
     assert not moving[:6].any() and moving[6]  # the road kept, the walker's foot removed

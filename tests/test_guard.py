@@ -10,8 +10,9 @@ RATE = 10.0  # scans per second
 
 
 def box(rng, centre, size=(0.6, 0.6, 0.6), n=300):
-    return rng.uniform(np.subtract(centre, np.divide(size, 2)), np.add(centre, np.divide(size, 2)),
-                       (n, 3))
+    return rng.uniform(
+        np.subtract(centre, np.divide(size, 2)), np.add(centre, np.divide(size, 2)), (n, 3)
+    )
 
 
 def street(frames, ego_speed, box_at, rng_seed=0):
@@ -33,8 +34,11 @@ def street(frames, ego_speed, box_at, rng_seed=0):
 
 def build(scenes, tmp_path, free_space=True, **guard):
     """Integrate with MOS calling the object (only) moving; returns the result."""
-    config = IntegratorConfig(use_free_space=free_space, holdout_every=0,
-                              guard=IntegratorConfig().guard.model_copy(update=guard))
+    config = IntegratorConfig(
+        use_free_space=free_space,
+        holdout_every=0,
+        guard=IntegratorConfig().guard.model_copy(update=guard),
+    )
     integrator = VoxelMapIntegrator(config, tmp_path)
     for k, (origin, points, flags) in enumerate(scenes):
         log_odds = np.where(flags, 5.0, -5.0).astype(np.float32)

@@ -9,18 +9,20 @@ from pathlib import Path
 import pytest
 from real_data import require_kitti360
 
-from staticmap.pipeline.config import BuildConfig
-from staticmap.pipeline.build import build_static_map
 from staticmap.datasets import open_sequence
+from staticmap.pipeline.build import build_static_map
+from staticmap.pipeline.config import BuildConfig
 
 
 @pytest.mark.slow  # over 5 s: the default run stays under 10 minutes on 2 cores
 def test_the_guard_keeps_the_static_street_of_real_scans(tmp_path):
     v1 = Path(__file__).resolve().parents[1] / "weights" / "v1.pt"  # not package data
-    config = BuildConfig.model_validate({"output": {"picture": False, "labels": False},
-                                         "labeler": {"weights": str(v1)}})
-    report = build_static_map(open_sequence(require_kitti360()), config, tmp_path / "map", frames="0:12",
-                              progress=False)
+    config = BuildConfig.model_validate(
+        {"output": {"picture": False, "labels": False}, "labeler": {"weights": str(v1)}}
+    )
+    report = build_static_map(
+        open_sequence(require_kitti360()), config, tmp_path / "map", frames="0:12", progress=False
+    )
     kept = report["static_points"] / report["raw_points"]
     assert report["guard"] is True
     # v1 flags about a third of this static street: the guard keeps most of that. The counts are

@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from staticmap.pipeline.config import BuildConfig
 from staticmap.cli import app
 from staticmap.config import load_config
 from staticmap.datasets import open_sequence, write_semantic_kitti
 from staticmap.errors import DataError
 from staticmap.io.pcd import read_pcd, write_pcd
+from staticmap.pipeline.config import BuildConfig
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.simulation.config import SensorConfig
 
@@ -27,21 +27,30 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def sim(tmp_path_factory):
     config = SimulationConfig(frames=4, seed=6, sensor=SensorConfig(beams=16, columns=256))
-    return write_semantic_kitti(tmp_path_factory.mktemp("hostile") / "sim", simulate(config),
-                                progress=False)
+    return write_semantic_kitti(
+        tmp_path_factory.mktemp("hostile") / "sim", simulate(config), progress=False
+    )
 
 
 def cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", "from staticmap.cli import main; main()", *args],
-                          cwd=ROOT, capture_output=True, text=True, timeout=120,
-                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    return subprocess.run(
+        [sys.executable, "-c", "from staticmap.cli import main; main()", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
 
 
 def test_unknown_config_keys_suggest_the_right_name(tmp_path):
     config = tmp_path / "c.yaml"
     config.write_text("integrator:\n  voxel_sise: 0.2\n")
-    with pytest.raises(DataError, match=r"c.yaml: unknown config key 'integrator.voxel_sise'; "
-                                        r"did you mean 'integrator.voxel_size'\?"):
+    with pytest.raises(
+        DataError,
+        match=r"c.yaml: unknown config key 'integrator.voxel_sise'; "
+        r"did you mean 'integrator.voxel_size'\?",
+    ):
         load_config(BuildConfig, config)
     config.write_text("poses:\n  chain:\n    odometry:\n      max_rang: 50\n")
     with pytest.raises(DataError, match="did you mean 'poses.chain.odometry.max_range'"):
@@ -56,8 +65,10 @@ def test_a_binary_config_is_a_one_line_error(tmp_path):
     config.write_bytes(b"integrator:\n  \xff\xfe\x00\x81 voxel\n")
     done = cli("build", str(tmp_path / "seq"), "--out", str(tmp_path / "o"), "-c", str(config))
     assert done.returncode == 2
-    assert done.stderr.strip() == f"error: {config}: cannot read the config: not UTF-8 text " \
-                                  "(a binary file?)"
+    assert (
+        done.stderr.strip() == f"error: {config}: cannot read the config: not UTF-8 text "
+        "(a binary file?)"
+    )
 
 
 def test_a_fifo_named_like_a_scan_is_an_error_not_a_hang(sim, tmp_path):
@@ -85,8 +96,19 @@ def test_a_pcd_whose_points_hide_part_of_its_data_is_refused(tmp_path):
 
 
 def test_weights_without_the_mambamos_labeler_is_an_error(sim, tmp_path):
-    result = CliRunner().invoke(app, ["build", str(sim), "--out", str(tmp_path / "o"),
-                                      "--labeler", "none", "--weights", str(tmp_path / "w.pt")])
+    result = CliRunner().invoke(
+        app,
+        [
+            "build",
+            str(sim),
+            "--out",
+            str(tmp_path / "o"),
+            "--labeler",
+            "none",
+            "--weights",
+            str(tmp_path / "w.pt"),
+        ],
+    )
     assert isinstance(result.exception, DataError)
     assert "--weights is for the mambamos labeler, not 'none'" in str(result.exception)
     assert not (tmp_path / "o").exists()
@@ -103,8 +125,7 @@ def test_poses_and_simulate_check_their_output_before_the_work(sim, tmp_path):
     assert blocker.read_text() == "mine"
 
 
-def test_a_full_disk_is_a_one_line_error_and_leaves_nothing(sim, tmp_path, monkeypatch,
-                                                            capsys):
+def test_a_full_disk_is_a_one_line_error_and_leaves_nothing(sim, tmp_path, monkeypatch, capsys):
     import staticmap.pipeline.outputs as outputs
     from staticmap.cli import main
 
@@ -113,14 +134,29 @@ def test_a_full_disk_is_a_one_line_error_and_leaves_nothing(sim, tmp_path, monke
 
     monkeypatch.setattr(outputs, "PlyWriter", full)
     out = tmp_path / "map"
-    monkeypatch.setattr(sys, "argv", ["staticmap", "build", str(sim), "--out", str(out),
-                                      "--labeler", "none", "--poses", "ground-truth"])
+    monkeypatch.setattr(
+        sys,
+        "argv",
+        [
+            "staticmap",
+            "build",
+            str(sim),
+            "--out",
+            str(out),
+            "--labeler",
+            "none",
+            "--poses",
+            "ground-truth",
+        ],
+    )
     with pytest.raises(SystemExit) as exit:
         main()
     assert exit.value.code == 2
-    assert capsys.readouterr().err.strip().splitlines()[-1] == \
-        f"error: {out}: cannot write the output (No space left on device writing x.ply); " \
+    assert (
+        capsys.readouterr().err.strip().splitlines()[-1]
+        == f"error: {out}: cannot write the output (No space left on device writing x.ply); "
         "the previous contents are unchanged"
+    )
     assert sorted(p.name for p in tmp_path.iterdir()) == []  # no raw_map.ply, no work folder
 
 
@@ -128,6 +164,7 @@ def test_overwrite_never_replaces_a_folder_that_holds_the_input(sim):
     from staticmap.pipeline.build import build_static_map
 
     with pytest.raises(DataError, match="the output folder holds the input"):
-        build_static_map(open_sequence(sim), BuildConfig(), sim.parent, overwrite=True,
-                         progress=False)
+        build_static_map(
+            open_sequence(sim), BuildConfig(), sim.parent, overwrite=True, progress=False
+        )
     assert len(open_sequence(sim)) == 4

@@ -35,8 +35,9 @@ def wall_scene(frames=9):
         origin = np.array([0.0, k * 1.0, 1.5])
         wall = np.c_[np.full(3000, 10.0), rng.uniform(-8, 16, 3000), rng.uniform(0, 4, 3000)]
         ground = np.c_[rng.uniform(1, 10, 3000), rng.uniform(-8, 16, 3000), np.zeros(3000)]
-        box = np.c_[rng.uniform(4.7, 5.3, 300), rng.uniform(-0.3, 0.3, 300) + k,
-                    rng.uniform(0.3, 0.9, 300)]
+        box = np.c_[
+            rng.uniform(4.7, 5.3, 300), rng.uniform(-0.3, 0.3, 300) + k, rng.uniform(0.3, 0.9, 300)
+        ]
         points = np.concatenate([wall, ground, box]).astype(np.float32)
         moving = np.r_[np.zeros(6000, bool), np.ones(300, bool)]
         scenes.append((origin, points, moving))
@@ -46,7 +47,9 @@ def wall_scene(frames=9):
 def integrate(config, tmp_path, log_odds_for=None):
     integrator = VoxelMapIntegrator(config, tmp_path)
     for k, (origin, points, moving) in enumerate(wall_scene()):
-        log_odds = np.where(moving, 5.0, -5.0) if log_odds_for == "oracle" else np.full(len(points), -5.0)
+        log_odds = (
+            np.where(moving, 5.0, -5.0) if log_odds_for == "oracle" else np.full(len(points), -5.0)
+        )
         integrator.add_scan(k, points, origin, log_odds.astype(np.float32), moving_gt=moving)
     if config.use_free_space:
         integrator.integrate_free_space()

@@ -39,7 +39,7 @@ def test_keys_beyond_the_grid_raise_as_pack_does():
 def test_unique_inverse_is_numpys(seed):
     rng = np.random.default_rng(seed)
     keys = voxel_keys(street(rng, n=50_000 * (seed + 1)), 0.1)
-    keys = np.r_[keys, rng.integers(-2**62, 2**62, 1000)]  # far keys: other hash slots
+    keys = np.r_[keys, rng.integers(-(2**62), 2**62, 1000)]  # far keys: other hash slots
     unique, inverse = np.unique(keys, return_inverse=True)
     mine, my_inverse = unique_inverse(keys)
     assert mine.dtype == np.int64 and (mine == unique).all()

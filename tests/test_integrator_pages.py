@@ -17,8 +17,10 @@ def test_paged_array_matches_a_plain_array_through_spills_and_revisits(tmp_path)
     for step in range(300):
         size = len(plain) + int(rng.integers(0, 6))
         paged.resize(size), mask.resize(size)
-        plain, plain_mask = np.r_[plain, np.zeros(size - len(plain), np.int32)], np.r_[
-            plain_mask, np.zeros(size - len(plain_mask), np.uint8)]
+        plain, plain_mask = (
+            np.r_[plain, np.zeros(size - len(plain), np.int32)],
+            np.r_[plain_mask, np.zeros(size - len(plain_mask), np.uint8)],
+        )
         if not size:
             continue
         # mostly recent ids, sometimes old ones (a revisit)
@@ -82,7 +84,7 @@ def test_area_index_gives_one_index_ids_through_spills_and_revisits(tmp_path):
             with pytest.raises(RuntimeError, match="read-only"):
                 copy.insert(probe)
     assert areas.spilled > 0 and areas.loaded > 0 and len(areas._areas) <= 4
-    wide = pack(np.c_[rng.integers(-10**5, 10**5, (300, 2)), np.zeros(300, int)])  # int64 sort
+    wide = pack(np.c_[rng.integers(-(10**5), 10**5, (300, 2)), np.zeros(300, int)])  # int64 sort
     np.testing.assert_array_equal(areas.insert(wide), one.insert(wide))
     assert len(areas) == len(one)
     for mine, theirs in zip(areas.sorted_keys(), one.sorted_keys()):
@@ -123,7 +125,9 @@ class _Boxes(Residency):
         state["held"] = {}
 
 
-def test_residency_drops_the_least_recent_spares_the_running_operation_and_writes_only_changes(tmp_path):
+def test_residency_drops_the_least_recent_spares_the_running_operation_and_writes_only_changes(
+    tmp_path,
+):
     boxes = _Boxes(tmp_path, limit=2)
     boxes.use([1, 2], value=7)
     boxes.use([3, 4], value=9)  # one operation of two units: both stay although 1 and 2 go

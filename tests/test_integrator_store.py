@@ -2,13 +2,13 @@
 
 import numpy as np
 
-from staticmap.pipeline.outputs import write_maps
 from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator
 from staticmap.integrator.freespace import FreeSpace
 from staticmap.integrator.keys import voxel_keys
 from staticmap.integrator.result import map_counts, removal_evidence
 from staticmap.integrator.store import ScanStore
 from staticmap.io.ply import read_ply, write_ply
+from staticmap.pipeline.outputs import write_maps
 from tests.test_integrator import wall_scene
 
 
@@ -37,8 +37,15 @@ def test_read_kept_gives_the_kept_rows_of_read(tmp_path):
     store = ScanStore(tmp_path)
     for index, n in ((0, 1000), (1, 0)):  # an empty scan too
         kept = rng.random(n) < 0.4
-        store.write(index, rng.normal(0, 9, (n, 3)).astype(np.float32), rng.integers(0, 99, n),
-                    np.zeros(3), rng.random(n) < 0.5, kept, rng.random(n).astype(np.float32))
+        store.write(
+            index,
+            rng.normal(0, 9, (n, 3)).astype(np.float32),
+            rng.integers(0, 99, n),
+            np.zeros(3),
+            rng.random(n) < 0.5,
+            kept,
+            rng.random(n).astype(np.float32),
+        )
         store.write_log_odds(index, rng.normal(size=n))
         whole, part = store.read(index), store.read_kept(index)
         for name in ("points", "voxel", "log_odds", "moving_gt"):
@@ -51,8 +58,14 @@ def filled(config, folder):
     integrator = VoxelMapIntegrator(config, folder)
     for k, (origin, points, moving) in enumerate(wall_scene()):
         log_odds = np.where(moving, 5.0, -5.0).astype(np.float32)
-        integrator.add_scan(k, points, origin, log_odds, moving_gt=moving,
-                            intensity=np.arange(len(points), dtype=np.float32))
+        integrator.add_scan(
+            k,
+            points,
+            origin,
+            log_odds,
+            moving_gt=moving,
+            intensity=np.arange(len(points), dtype=np.float32),
+        )
     return integrator
 
 
@@ -68,8 +81,9 @@ def test_cap_keeps_at_most_n_points_a_voxel_and_the_same_voxels(tmp_path):
 
 
 def test_sub_cells_hold_one_kept_point_each_over_all_scans(tmp_path):
-    integrator = filled(IntegratorConfig(max_points_per_voxel=0, cap_cells=2,
-                                         use_free_space=False), tmp_path)
+    integrator = filled(
+        IntegratorConfig(max_points_per_voxel=0, cap_cells=2, use_free_space=False), tmp_path
+    )
     points = integrator.result().points
     size = integrator.config.voxel_size
     half_voxel_keys = voxel_keys(points, size / 2)  # a sub-cell of 2 a side is half a voxel
@@ -98,10 +112,14 @@ def test_streamed_map_writes_the_bytes_and_counts_of_the_whole_map(tmp_path):
     write_maps(tmp_path / "streamed", streamed, ["run_id x"])
     for name, mask in (("raw_map", slice(None)), ("static_map", whole.static)):  # today's writer
         xyz = whole.points[mask]
-        write_ply(tmp_path / f"{name}.ply", {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2],
-                                             "intensity": whole.intensity[mask]}, ["run_id x"])
-        assert (tmp_path / "streamed" / f"{name}.ply").read_bytes() == \
-            (tmp_path / f"{name}.ply").read_bytes()
+        write_ply(
+            tmp_path / f"{name}.ply",
+            {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2], "intensity": whole.intensity[mask]},
+            ["run_id x"],
+        )
+        assert (tmp_path / "streamed" / f"{name}.ply").read_bytes() == (
+            tmp_path / f"{name}.ply"
+        ).read_bytes()
     counts = map_counts(streamed)
     assert counts["raw_points"] == len(whole.points) == len(read_ply(tmp_path / "raw_map.ply")["x"])
     assert counts["static_points"] == int(whole.static.sum()) > 0
@@ -110,9 +128,9 @@ def test_streamed_map_writes_the_bytes_and_counts_of_the_whole_map(tmp_path):
 
 
 def test_scoring_by_voxels_equals_the_k_d_tree(tmp_path):
-    from staticmap.pipeline.scoring import score_streamed
     from staticmap.integrator.result import static_points
     from staticmap.metrics import score_map
+    from staticmap.pipeline.scoring import score_streamed
 
     integrator = filled(IntegratorConfig(max_points_per_voxel=2, cap_cells=0), tmp_path)
     integrator.integrate_free_space()

@@ -55,7 +55,7 @@ def test_delta_index_gives_the_plain_index_ids(monkeypatch, seed):
     np.testing.assert_array_equal(ids, plain.ids)
     more = np.arange(10**6, 10**6 + 300)  # a view from sorted_keys is alive: grows by a copy
     np.testing.assert_array_equal(index.insert(more), plain.insert(more))
-    np.testing.assert_array_equal(keys, plain.keys[:len(keys)])
+    np.testing.assert_array_equal(keys, plain.keys[: len(keys)])
 
 
 @pytest.mark.parametrize("radius", [1, 2])
@@ -65,9 +65,13 @@ def test_dilate_in_slabs_gives_the_whole_dilation(monkeypatch, radius):
 
     rng = np.random.default_rng(radius)
     # clusters of voxels along x (some x planes with many keys, gaps wider than 2r between)
-    coordinates = np.concatenate([rng.integers(-40, 40, (3000, 3)),
-                                  np.c_[np.full(500, 7), rng.integers(-30, 30, (500, 2))],
-                                  rng.integers(200, 260, (800, 3))])
+    coordinates = np.concatenate(
+        [
+            rng.integers(-40, 40, (3000, 3)),
+            np.c_[np.full(500, 7), rng.integers(-30, 30, (500, 2))],
+            rng.integers(200, 260, (800, 3)),
+        ]
+    )
     keys = pack(coordinates)
     whole = freespace._dilate(np.unique(keys), radius)
     monkeypatch.setattr(freespace, "DILATE_CHUNK", 97)

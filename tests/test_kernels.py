@@ -17,10 +17,24 @@ from mambamos.kernels.types import any_layout_key, call_key, numba_key, value_ke
 ROOT = Path(__file__).resolve().parents[1]
 KITTI360 = ROOT.parent / "shared" / "data" / "kitti360_drive"
 
-VALUES = [np.zeros(3, np.float32), np.zeros((2, 3), np.int64), np.zeros((2, 3), np.float32).T,
-          np.zeros((4, 3))[::2], np.zeros(5)[::2], np.zeros((1, 3), np.float32),
-          np.zeros(4, bool), np.zeros(2, np.uint8), np.zeros((1, 2, 3, 4), np.int32),
-          np.float32(0.5), np.int64(3), np.uint64(7), 3, 0.25, True, np.bool_(False)]
+VALUES = [
+    np.zeros(3, np.float32),
+    np.zeros((2, 3), np.int64),
+    np.zeros((2, 3), np.float32).T,
+    np.zeros((4, 3))[::2],
+    np.zeros(5)[::2],
+    np.zeros((1, 3), np.float32),
+    np.zeros(4, bool),
+    np.zeros(2, np.uint8),
+    np.zeros((1, 2, 3, 4), np.int32),
+    np.float32(0.5),
+    np.int64(3),
+    np.uint64(7),
+    3,
+    0.25,
+    True,
+    np.bool_(False),
+]
 
 
 def test_argument_keys_match_numba_types():
@@ -39,12 +53,18 @@ def test_a_changed_kernel_source_makes_the_extension_stale(tmp_path, monkeypatch
     import staticmap  # noqa: F401  (the package whose folder the hashes are taken under)
 
     modules = ["staticmap.integrator.rays"]
-    record = {"module": "missing_module", "file": "missing.so", "exports": {},
-              "machine": extension.machine(),
-              "sources": extension.source_hashes(modules)}
+    record = {
+        "module": "missing_module",
+        "file": "missing.so",
+        "exports": {},
+        "machine": extension.machine(),
+        "sources": extension.source_hashes(modules),
+    }
     monkeypatch.setattr(extension, "folders", lambda package: [tmp_path])
-    for change in ({"sources": {modules[0]: "0" * 64}},
-                   {"machine": {**record["machine"], "cpu": "another"}}):
+    for change in (
+        {"sources": {modules[0]: "0" * 64}},
+        {"machine": {**record["machine"], "cpu": "another"}},
+    ):
         (tmp_path / extension.RECORD).write_text(json.dumps({**record, **change}))
         assert extension._stale("staticmap", {**record, **change})
         assert extension.find_extension("staticmap") is None
@@ -81,8 +101,9 @@ def _probe(jit: bool) -> dict:
     env.pop("STATICMAP_KERNELS", None)
     if jit:
         env["STATICMAP_KERNELS"] = "jit"
-    done = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True,
-                          env=env, cwd=ROOT, check=True)
+    done = subprocess.run(
+        [sys.executable, "-c", PROBE], capture_output=True, text=True, env=env, cwd=ROOT, check=True
+    )
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
@@ -90,8 +111,9 @@ def _compiled() -> bool:
     return mode("staticmap") == "aot" and mode("mambamos") == "aot"
 
 
-@pytest.mark.skipif(not _compiled(), reason="no fresh compiled kernels here "
-                    "(staticmap compile-kernels)")
+@pytest.mark.skipif(
+    not _compiled(), reason="no fresh compiled kernels here (staticmap compile-kernels)"
+)
 def test_compiled_kernels_skip_numba_and_equal_the_jit():
     compiled, jit = _probe(jit=False), _probe(jit=True)
     assert compiled["modes"] == ["aot", "aot"] and not compiled["numba"]
@@ -110,17 +132,24 @@ print(before, mode("mambamos"), "numba" in sys.modules, np.asarray(low).tolist()
 """
 
 
-@pytest.mark.skipif(not _compiled(), reason="no fresh compiled kernels here "
-                    "(staticmap compile-kernels)")
+@pytest.mark.skipif(
+    not _compiled(), reason="no fresh compiled kernels here (staticmap compile-kernels)"
+)
 def test_a_call_with_types_not_compiled_switches_to_the_jit():
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     env.pop("STATICMAP_KERNELS", None)
-    words = subprocess.run([sys.executable, "-c", FALLBACK], capture_output=True, text=True,
-                           env=env, cwd=ROOT, check=True).stdout.split(maxsplit=3)
+    words = subprocess.run(
+        [sys.executable, "-c", FALLBACK],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=ROOT,
+        check=True,
+    ).stdout.split(maxsplit=3)
     assert words[:3] == ["aot", "jit", "True"]
 
 
-KERNEL_MODULE = '''
+KERNEL_MODULE = """
 import numpy as np
 from mambamos.kernels import intrinsic, kernel
 
@@ -142,7 +171,7 @@ def halves(values, out):
     for i in range(len(values)):
         out[i] = _half(values[i])
     return out.sum()
-'''
+"""
 
 RUN = """
 import sys, numpy as np
@@ -172,9 +201,14 @@ def test_compile_a_package_ahead_of_time(tmp_path):
 
     def run(*args, jit=False):
         extra = {"STATICMAP_KERNELS": "jit"} if jit else {}
-        return subprocess.run([sys.executable, "-c", RUN, *args], capture_output=True,
-                              text=True, env={**env, **extra}, cwd=tmp_path,
-                              check=True).stdout.split()
+        return subprocess.run(
+            [sys.executable, "-c", RUN, *args],
+            capture_output=True,
+            text=True,
+            env={**env, **extra},
+            cwd=tmp_path,
+            check=True,
+        ).stdout.split()
 
     assert run("compile", jit=True) == ["jit", "True", "5.0"]
     assert (package / "_compiled" / extension.RECORD).is_file()
@@ -184,15 +218,18 @@ def test_compile_a_package_ahead_of_time(tmp_path):
     assert run() == ["jit", "True", "5.0"]
 
 
-@pytest.mark.skipif(not _compiled(), reason="no fresh compiled kernels here "
-                    "(staticmap compile-kernels)")
+@pytest.mark.skipif(
+    not _compiled(), reason="no fresh compiled kernels here (staticmap compile-kernels)"
+)
 def test_keyword_arguments_reach_the_compiled_function():
     from mambamos.ops.voxelize import cell_bounds
 
     coord = np.random.default_rng(0).random((50, 3), dtype=np.float32)
     batch = np.zeros(50, np.int64)
-    assert np.array_equal(cell_bounds(coord, np.float32(0.25), batch, 1),
-                          cell_bounds(coord, np.float32(0.25), batch=batch, samples=1))
+    assert np.array_equal(
+        cell_bounds(coord, np.float32(0.25), batch, 1),
+        cell_bounds(coord, np.float32(0.25), batch=batch, samples=1),
+    )
 
 
 def test_without_a_c_compiler_compiling_says_so(tmp_path):
@@ -201,13 +238,26 @@ def test_without_a_c_compiler_compiling_says_so(tmp_path):
     package.mkdir()
     (package / "__init__.py").write_text("")
     (package / "loops.py").write_text(KERNEL_MODULE)
-    script = RUN.replace('compile_package("kdemo")', """try:
+    script = RUN.replace(
+        'compile_package("kdemo")',
+        """try:
         compile_package("kdemo")
     except Exception as error:
-        print(type(error).__name__, "C compiler" in str(error))""")
-    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{ROOT}",
-           "STATICMAP_KERNELS": "jit", "CC": str(tmp_path / "no-such-cc")}
-    words = subprocess.run([sys.executable, "-c", script, "compile"], capture_output=True,
-                           text=True, env=env, cwd=tmp_path, check=True).stdout.split()
+        print(type(error).__name__, "C compiler" in str(error))""",
+    )
+    env = {
+        **os.environ,
+        "PYTHONPATH": f"{tmp_path}{os.pathsep}{ROOT}",
+        "STATICMAP_KERNELS": "jit",
+        "CC": str(tmp_path / "no-such-cc"),
+    }
+    words = subprocess.run(
+        [sys.executable, "-c", script, "compile"],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+        check=True,
+    ).stdout.split()
     assert words[:2] == ["MambaMOSError", "True"]
     assert not (package / "_compiled" / extension.RECORD).exists()

@@ -7,13 +7,13 @@ import dataclasses
 import numpy as np
 import pytest
 
-from staticmap.pipeline.config import BuildConfig
-from staticmap.pipeline.build import build_static_map
 from staticmap.datasets import open_sequence, write_dynamicmap, write_semantic_kitti
 from staticmap.errors import DataError
 from staticmap.io.kitti import read_kitti_poses
 from staticmap.io.ply import read_ply, read_ply_comments
 from staticmap.local_frame import read_origin
+from staticmap.pipeline.build import build_static_map
+from staticmap.pipeline.config import BuildConfig
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.simulation.config import SensorConfig
 
@@ -22,8 +22,9 @@ UTM = np.array([500_000.0, 5_400_000.0, 300.0])  # where GNSS/INS poses sit
 
 @pytest.fixture(scope="module")
 def sim(tmp_path_factory):
-    config = SimulationConfig(frames=6, seed=4, standstill=0.0,
-                              sensor=SensorConfig(beams=16, columns=256))
+    config = SimulationConfig(
+        frames=6, seed=4, standstill=0.0, sensor=SensorConfig(beams=16, columns=256)
+    )
     path = tmp_path_factory.mktemp("local") / "sim"
     write_semantic_kitti(path, simulate(config), progress=False)
     return path
@@ -48,15 +49,20 @@ class Shifted:
 
 
 def settings():
-    return BuildConfig.model_validate({"poses": {"source": "ground-truth"},
-                                       "labeler": {"name": "oracle"},
-                                       "output": {"picture": False}})
+    return BuildConfig.model_validate(
+        {
+            "poses": {"source": "ground-truth"},
+            "labeler": {"name": "oracle"},
+            "output": {"picture": False},
+        }
+    )
 
 
 def test_utm_scale_poses_build_in_a_local_frame(sim, tmp_path):
     plain = build_static_map(open_sequence(sim), settings(), tmp_path / "plain", progress=False)
-    far = build_static_map(Shifted(open_sequence(sim), UTM), settings(), tmp_path / "utm",
-                           progress=False)
+    far = build_static_map(
+        Shifted(open_sequence(sim), UTM), settings(), tmp_path / "utm", progress=False
+    )
     origin = np.array(far["map_origin"])
     first = open_sequence(sim).poses[0, :3, 3] + UTM
     np.testing.assert_allclose(origin, np.round(first))
@@ -68,8 +74,7 @@ def test_utm_scale_poses_build_in_a_local_frame(sim, tmp_path):
     np.testing.assert_allclose(read_origin(comments), origin)
     assert "frame local: input frame minus origin" in comments
     local = read_kitti_poses(tmp_path / "utm" / "poses.txt")[:, :3, 3]
-    np.testing.assert_allclose(local + origin, open_sequence(sim).poses[:, :3, 3] + UTM,
-                               atol=1e-6)
+    np.testing.assert_allclose(local + origin, open_sequence(sim).poses[:, :3, 3] + UTM, atol=1e-6)
     a, b = (read_ply(tmp_path / name / "raw_map.ply") for name in ("plain", "utm"))
     shift = UTM - origin  # local = input - origin = plain + UTM - origin
     assert np.abs(np.sort(b["x"]) - np.sort(a["x"] + shift[0])).max() < 1e-3
@@ -86,8 +91,9 @@ def test_a_tiny_voxel_size_is_a_config_error_naming_the_setting(sim, tmp_path):
 def test_a_non_rotation_or_nan_pose_stops_before_any_output(sim, tmp_path):
     sheared = np.array([[1.0, 0.3, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
     with pytest.raises(DataError, match="frame 0: the pose's 3x3 block is not a rotation"):
-        build_static_map(Shifted(open_sequence(sim), 0.0, sheared), settings(), tmp_path / "s",
-                         progress=False)
+        build_static_map(
+            Shifted(open_sequence(sim), 0.0, sheared), settings(), tmp_path / "s", progress=False
+        )
     broken = Shifted(open_sequence(sim), 0.0)
     broken.poses[3, 0, 3] = np.nan
     with pytest.raises(DataError, match="frame 3: the pose has NaN/inf values"):

@@ -26,10 +26,13 @@ def _local_map(scene, poses, anchor, count, id_, rng, voxel=0.5):
 
     voxels = VoxelMap(voxel, 100.0)
     for i in range(anchor, anchor + count):
-        voxels.integrate_frame(render_scan(scene, poses[i], rng, points=3000), INV(poses[anchor]) @ poses[i])
+        voxels.integrate_frame(
+            render_scan(scene, poses[i], rng, points=3000), INV(poses[anchor]) @ poses[i]
+        )
     points = voxels.point_cloud()
-    return LocalMap(id_, anchor, (anchor, anchor + count - 1), points.astype(np.float32),
-                    ground_height(points))
+    return LocalMap(
+        id_, anchor, (anchor, anchor + count - 1), points.astype(np.float32), ground_height(points)
+    )
 
 
 @pytest.mark.slow  # over 5 s: the default run stays under 10 minutes on 2 cores

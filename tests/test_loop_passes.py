@@ -8,9 +8,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from staticmap.poses.graph import optimize_pose_graph
+from staticmap.poses.loop_passes import close_loops, moved_enough, placed_maps
 from staticmap.poses.loops.closure import LocalMap
 from staticmap.poses.loops.detector import LoopClosureConfig, LoopDetector
-from staticmap.poses.loop_passes import close_loops, moved_enough, placed_maps
 from staticmap.poses.loops.revisits import score_revisits, true_revisits
 from staticmap.poses.trajectory import trajectory_error
 from tests.test_loop_proximity import INV, _detect
@@ -35,8 +35,10 @@ def test_a_pair_is_retried_only_when_its_guess_moved():
 
 def test_maps_are_re_placed_by_the_smoothed_poses():
     detector = LoopDetector(LoopClosureConfig(sources="proximity"), max_range=40.0)
-    detector.local_maps = [LocalMap(0, 0, (0, 2), np.zeros((1, 3), np.float32)),
-                           LocalMap(1, 3, (3, 4), np.zeros((1, 3), np.float32))]
+    detector.local_maps = [
+        LocalMap(0, 0, (0, 2), np.zeros((1, 3), np.float32)),
+        LocalMap(1, 3, (3, 4), np.zeros((1, 3), np.float32)),
+    ]
     poses = np.stack([_pose(float(x)) for x in range(5)])
     placed = placed_maps(detector, poses)
     assert np.allclose(placed[1].pose, poses[3]) and np.allclose(placed[1].centre, [3.5, 0, 0])

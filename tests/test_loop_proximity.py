@@ -37,8 +37,12 @@ def test_candidates_need_path_and_time_between_and_the_radius_grows_with_travel(
     guess = found[0][1]  # the odometry pose of map 1 seen from the query's anchor
     assert np.allclose(guess[:3, 3], [3.0, 0.0, 0.0])
     # Radius 10 + 0.05 * 280 m = 24 m reaches map 0 at 15 m; with no growth it does not.
-    assert [r.id for r, _ in proximity_candidates(after_a_lap, maps, config.model_copy(
-        update={"radius_per_m": 0.0}))] == [1]
+    assert [
+        r.id
+        for r, _ in proximity_candidates(
+            after_a_lap, maps, config.model_copy(update={"radius_per_m": 0.0})
+        )
+    ] == [1]
 
 
 def test_a_correction_from_the_last_closure_moves_the_prior():

@@ -24,4 +24,7 @@ def test_every_revisit_is_found_without_false_closures(name):
         assert case["recall"] >= 0.95, (name, case["missed"], case["counts"])
         assert case["false"] == 0, (name, case["counts"])
     assert clean["ate_after"] <= clean["ate_before"] + 1e-6
-    assert drift["ate_after"] <= 0.2 * drift["ate_before"], (drift["ate_before"], drift["ate_after"])
+    assert drift["ate_after"] <= 0.2 * drift["ate_before"], (
+        drift["ate_before"],
+        drift["ate_after"],
+    )

@@ -20,8 +20,14 @@ from mambamos.presets import preset
 from staticmap.errors import DataError
 
 MANIFEST = Path(__file__).parent / "data" / "mambamos_state_dict_manifest.json"
-SMALL = dict(enc_depths=(1, 2, 1, 1, 1), enc_channels=(8, 8, 16, 16, 24), dec_depths=(1, 1, 1, 2),
-             dec_channels=(8, 8, 16, 16), d_state=4, mlp_ratio=2.0)
+SMALL = dict(
+    enc_depths=(1, 2, 1, 1, 1),
+    enc_channels=(8, 8, 16, 16, 24),
+    dec_depths=(1, 1, 1, 2),
+    dec_channels=(8, 8, 16, 16),
+    d_state=4,
+    mlp_ratio=2.0,
+)
 
 
 @pytest.fixture(scope="module")
@@ -31,11 +37,18 @@ def paper_model():
 
 def test_paper_state_dict_matches_the_official_manifest(paper_model):
     manifest = json.loads(MANIFEST.read_text())
-    ours = [(name, list(t.shape), str(t.dtype).replace("torch.", "")) for name, t in paper_model.state_dict().items()]
+    ours = [
+        (name, list(t.shape), str(t.dtype).replace("torch.", ""))
+        for name, t in paper_model.state_dict().items()
+    ]
     assert len(ours) == manifest["num_entries"] == 689
     for index, (mine, theirs) in enumerate(zip(ours, manifest["entries"])):
         assert mine == (theirs[0], theirs[1], theirs[2]), f"entry {index}"
-    assert sum(p.numel() for p in paper_model.parameters()) == manifest["total_parameters"] == 49_204_647
+    assert (
+        sum(p.numel() for p in paper_model.parameters())
+        == manifest["total_parameters"]
+        == 49_204_647
+    )
 
 
 def test_config_is_read_back_from_the_shapes(paper_model):
@@ -79,9 +92,17 @@ def write_official(model: MambaMOS, path: Path) -> None:
     try:
         scheduler = OneCycleLR()
         optimizer = torch.optim.AdamW(model.parameters(), lr=1e-3)
-        torch.save({"epoch": 50, "state_dict": {f"module.{k}": v for k, v in model.state_dict().items()},
-                    "optimizer": optimizer.state_dict(), "scheduler": {"anneal_func": scheduler.anneal_func},
-                    "scaler": None, "best_metric_value": 0.823}, path)
+        torch.save(
+            {
+                "epoch": 50,
+                "state_dict": {f"module.{k}": v for k, v in model.state_dict().items()},
+                "optimizer": optimizer.state_dict(),
+                "scheduler": {"anneal_func": scheduler.anneal_func},
+                "scaler": None,
+                "best_metric_value": 0.823,
+            },
+            path,
+        )
     finally:
         for name in names:
             del sys.modules[name]

@@ -33,9 +33,23 @@ def test_two_gloo_processes_train_identical_replicas(tmp_path):
 
     sequence = write_tiny_sequence(tmp_path / "seq", frames=4)
     report = tmp_path / "report.json"
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "tests")]), "OMP_NUM_THREADS": "1"}
-    command = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
-               str(Path(__file__).resolve()), str(sequence), str(tmp_path / "run"), str(report)]
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "tests")]),
+        "OMP_NUM_THREADS": "1",
+    }
+    command = [
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--standalone",
+        "--nproc_per_node",
+        "2",
+        str(Path(__file__).resolve()),
+        str(sequence),
+        str(tmp_path / "run"),
+        str(report),
+    ]
     done = subprocess.run(command, env=env, capture_output=True, text=True, timeout=240)
     assert done.returncode == 0, done.stderr[-3000:]
     result = json.loads(report.read_text())
@@ -53,15 +67,26 @@ def main(sequence: str, out: str, report: str) -> None:
     from mambamos.training.train import TrainSettings, run_training
 
     torch.set_num_threads(1)
-    settings = TrainSettings(data=[sequence], out=out, model_overrides=TINY_MODEL, epochs=1, max_steps=2, lr=1e-3)
+    settings = TrainSettings(
+        data=[sequence], out=out, model_overrides=TINY_MODEL, epochs=1, max_steps=2, lr=1e-3
+    )
     last, model = run_training(settings)
-    checksum = torch.tensor([float(sum(p.detach().double().sum() for p in model.parameters()))], dtype=torch.float64)
+    checksum = torch.tensor(
+        [float(sum(p.detach().double().sum() for p in model.parameters()))], dtype=torch.float64
+    )
     gathered = [torch.zeros_like(checksum) for _ in range(torch.distributed.get_world_size())]
     torch.distributed.all_gather(gathered, checksum)
     if torch.distributed.get_rank() == 0:
         state = torch.load(last, weights_only=True)
-        Path(report).write_text(json.dumps({"world": torch.distributed.get_world_size(), "step": state["step"],
-                                            "checksums": [float(np.round(g.item(), 10)) for g in gathered]}))
+        Path(report).write_text(
+            json.dumps(
+                {
+                    "world": torch.distributed.get_world_size(),
+                    "step": state["step"],
+                    "checksums": [float(np.round(g.item(), 10)) for g in gathered],
+                }
+            )
+        )
     torch.distributed.destroy_process_group()
 
 

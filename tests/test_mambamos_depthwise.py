@@ -9,8 +9,10 @@ from torch import nn
 from mambamos.ops.depthwise import depthwise_conv_tokens
 
 
-@pytest.mark.parametrize("shape", [(1, 4000, 16), (8, 600, 16), (8, 200, 32), (3, 7, 48), (2, 3, 96),
-                                   (2, 2, 8), (2, 1, 8)])
+@pytest.mark.parametrize(
+    "shape",
+    [(1, 4000, 16), (8, 600, 16), (8, 200, 32), (3, 7, 48), (2, 3, 96), (2, 2, 8), (2, 1, 8)],
+)
 @pytest.mark.parametrize("kernel", [5, 3])
 def test_depthwise_tokens_equal_conv1d(shape, kernel):
     torch.manual_seed(sum(shape) + kernel)
@@ -34,4 +36,6 @@ def test_depthwise_tokens_strided_input_and_fallback():
         assert torch.equal(depthwise_conv_tokens(x, conv), conv(x.transpose(1, 2)).transpose(1, 2))
         for other in (nn.Conv1d(16, 16, 5, padding=2), nn.Conv1d(16, 16, 4, padding=1, groups=16)):
             # not depthwise, an even kernel: torch's own call
-            assert torch.equal(depthwise_conv_tokens(x, other), other(x.transpose(1, 2)).transpose(1, 2))
+            assert torch.equal(
+                depthwise_conv_tokens(x, other), other(x.transpose(1, 2)).transpose(1, 2)
+            )

@@ -29,7 +29,9 @@ def test_iou_matches_hand_computation():
     evaluator = MOSEvaluator()
     evaluator.add(predicted, target, points)
     result = evaluator.result()
-    assert result["moving"]["tp"] == 2 and result["moving"]["fp"] == 2 and result["moving"]["fn"] == 2
+    assert (
+        result["moving"]["tp"] == 2 and result["moving"]["fp"] == 2 and result["moving"]["fn"] == 2
+    )
     assert result["moving"]["iou"] == pytest.approx(2 / 6)
     assert result["moving"]["recall"] == pytest.approx(0.5)
     assert result["moving"]["precision"] == pytest.approx(0.5)
@@ -81,8 +83,19 @@ def test_evaluate_sequence_scores_only_current_labelled_points(tiny_setup):
 
 def test_eval_command_json(tiny_setup):
     root, sequence, _ = tiny_setup
-    result = CliRunner().invoke(app, ["eval", "--weights", str(root / "tiny.pt"), "--data", str(sequence), "--json",
-                                      "--max-frames", "2"])
+    result = CliRunner().invoke(
+        app,
+        [
+            "eval",
+            "--weights",
+            str(root / "tiny.pt"),
+            "--data",
+            str(sequence),
+            "--json",
+            "--max-frames",
+            "2",
+        ],
+    )
     assert result.exit_code == 0, result.output
     scores = json.loads(result.output)["sequences"][str(sequence)]
     assert scores["frames"] == 2 and set(scores["by_distance"]) == {"< 20 m", "20-50 m", ">= 50 m"}

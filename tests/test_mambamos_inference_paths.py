@@ -16,8 +16,10 @@ from mambamos.presets import preset
 def old_window_features(points, intensities, grid_size, generator):
     """window_to_point's former feature code: [x, y, z, intensity, tn] for every raw point,
     then the kept rows."""
-    feats = [np.column_stack([p, i, np.full(len(p), k, np.float32)])
-             for k, (p, i) in enumerate(zip(points, intensities))]
+    feats = [
+        np.column_stack([p, i, np.full(len(p), k, np.float32)])
+        for k, (p, i) in enumerate(zip(points, intensities))
+    ]
     coord = torch.from_numpy(np.concatenate(points))
     feat = torch.from_numpy(np.concatenate(feats).astype(np.float32))
     index = grid_sample(coord, grid_size, mode="random", generator=generator).index
@@ -26,9 +28,12 @@ def old_window_features(points, intensities, grid_size, generator):
 
 def test_window_features_are_the_former_ones_exactly():
     clouds, _ = random_window(seed=4)
-    intensity = [np.random.default_rng(i).random(len(c)).astype(np.float32) for i, c in enumerate(clouds)]
-    point, _ = window_to_point(clouds, intensity, grid_size=0.2, mode="random",
-                               generator=torch.Generator().manual_seed(5))
+    intensity = [
+        np.random.default_rng(i).random(len(c)).astype(np.float32) for i, c in enumerate(clouds)
+    ]
+    point, _ = window_to_point(
+        clouds, intensity, grid_size=0.2, mode="random", generator=torch.Generator().manual_seed(5)
+    )
     coord, feat, tn = old_window_features(clouds, intensity, 0.2, torch.Generator().manual_seed(5))
     assert torch.equal(point.coord, coord)
     assert torch.equal(point.feat, feat) and point.feat.dtype == torch.float32
@@ -61,7 +66,11 @@ def test_compiled_packing_positions_and_scan_groups_are_the_sorted_ones():
     order = torch.argsort(group, stable=True)
     position = torch.empty_like(group)
     position[order] = torch.arange(group.numel()) - (torch.cumsum(counts, 0) - counts)[group[order]]
-    assert torch.equal(pack.position, position) and pack.length == int(counts.max()) and pack.groups == 9
+    assert (
+        torch.equal(pack.position, position)
+        and pack.length == int(counts.max())
+        and pack.groups == 9
+    )
     # MSSM's per-scan group ids: unique's inverse
     bt = group * 3 + 2
     _, inverse = torch.unique(bt, return_inverse=True)

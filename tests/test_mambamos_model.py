@@ -7,12 +7,20 @@ import pytest
 import torch
 
 from mambamos.data import collate, scans_to_current_frame, window_to_point
+from mambamos.labels import mos_classes
 from mambamos.model import MambaMOS
 from mambamos.presets import preset
-from mambamos.labels import mos_classes
 
-TINY = dict(enc_depths=(1, 1, 1, 1, 1), enc_channels=(8, 8, 16, 16, 16), dec_depths=(1, 1, 1, 1),
-            dec_channels=(8, 8, 16, 16), d_state=4, mlp_ratio=2.0, drop_path=0.0, tcbe_dropout=0.0)
+TINY = dict(
+    enc_depths=(1, 1, 1, 1, 1),
+    enc_channels=(8, 8, 16, 16, 16),
+    dec_depths=(1, 1, 1, 1),
+    dec_channels=(8, 8, 16, 16),
+    d_state=4,
+    mlp_ratio=2.0,
+    drop_path=0.0,
+    tcbe_dropout=0.0,
+)
 
 
 def random_window(seed=0, scans=8, points=600):
@@ -20,15 +28,34 @@ def random_window(seed=0, scans=8, points=600):
     rng = np.random.default_rng(seed)
     clouds, labels = [], []
     for t in range(scans):
-        ground = np.column_stack([rng.uniform(-10, 10, points), rng.uniform(-4, 4, points),
-                                  rng.normal(-1.7, 0.02, points)])
-        wall = np.column_stack([rng.uniform(-10, 10, points // 2), np.where(rng.random(points // 2) < 0.5, -5, 5),
-                                rng.uniform(-1.7, 1.5, points // 2)])
-        car = np.column_stack([rng.uniform(0, 4, points // 3) - 3 + 1.0 * t, rng.uniform(-1, 1, points // 3),
-                               rng.uniform(-1.7, -0.3, points // 3)])
+        ground = np.column_stack(
+            [
+                rng.uniform(-10, 10, points),
+                rng.uniform(-4, 4, points),
+                rng.normal(-1.7, 0.02, points),
+            ]
+        )
+        wall = np.column_stack(
+            [
+                rng.uniform(-10, 10, points // 2),
+                np.where(rng.random(points // 2) < 0.5, -5, 5),
+                rng.uniform(-1.7, 1.5, points // 2),
+            ]
+        )
+        car = np.column_stack(
+            [
+                rng.uniform(0, 4, points // 3) - 3 + 1.0 * t,
+                rng.uniform(-1, 1, points // 3),
+                rng.uniform(-1.7, -0.3, points // 3),
+            ]
+        )
         cloud = np.concatenate([ground, wall, car]).astype(np.float32)
         clouds.append(cloud)
-        labels.append(np.concatenate([np.ones(len(ground) + len(wall)), np.full(len(car), 3)]).astype(np.int64))
+        labels.append(
+            np.concatenate([np.ones(len(ground) + len(wall)), np.full(len(car), 3)]).astype(
+                np.int64
+            )
+        )
     return clouds, labels
 
 
@@ -62,8 +89,14 @@ def test_eval_is_deterministic_and_batches_run():
     with torch.no_grad():
         first = model(window_to_point(clouds, grid_size=0.25)[0])
         second = model(window_to_point(clouds, grid_size=0.25)[0])
-        batched = model(collate([window_to_point(clouds, grid_size=0.25)[0],
-                                 window_to_point(clouds[:4] * 2, grid_size=0.25)[0]]))
+        batched = model(
+            collate(
+                [
+                    window_to_point(clouds, grid_size=0.25)[0],
+                    window_to_point(clouds[:4] * 2, grid_size=0.25)[0],
+                ]
+            )
+        )
     assert torch.equal(first, second)
     assert batched.shape[0] > first.shape[0] and torch.isfinite(batched).all()
 
@@ -100,7 +133,9 @@ def test_window_to_point_rejects_mismatched_intensity():
 
 def test_forward_backward_on_a_simulated_8_scan_window():
     simulation = pytest.importorskip("staticmap.simulation")
-    config = simulation.SimulationConfig(frames=8, seed=0, sensor=simulation.SensorConfig(beams=32, columns=512))
+    config = simulation.SimulationConfig(
+        frames=8, seed=0, sensor=simulation.SensorConfig(beams=32, columns=512)
+    )
     sequence = simulation.simulate(config)
     scans = [sequence[i] for i in range(7, -1, -1)]  # the current scan first, then its predecessors
     clouds = scans_to_current_frame(scans)
@@ -121,5 +156,7 @@ def test_forward_backward_on_a_simulated_8_scan_window():
 
 
 def test_mos_class_mapping():
-    labels = np.array([0, 1, 9, 40, 99, 10, 30, 250, 251, 252, 259, 260 + 0, (7 << 16) | 252], dtype=np.uint32)
+    labels = np.array(
+        [0, 1, 9, 40, 99, 10, 30, 250, 251, 252, 259, 260 + 0, (7 << 16) | 252], dtype=np.uint32
+    )
     assert mos_classes(labels).tolist() == [0, 0, 1, 1, 1, 2, 2, 2, 3, 3, 3, 0, 3]

@@ -5,14 +5,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-# The issue-10 cue tests build and predict whole drives (about 90 s together): run with -m slow.
-pytestmark = pytest.mark.slow
 from real_data import require_kitti360
 
 from mambamos.checkpoint import load_model
 from mambamos.inference.predict import predict_window
 from mambamos.labels import MOS_MOVING
+
+# The issue-10 cue tests build and predict whole drives (about 90 s together): run with -m slow.
+pytestmark = pytest.mark.slow
 
 
 def moving_share(model, scans, poses=None) -> float:
@@ -58,11 +58,18 @@ def test_a_single_scan_has_almost_nothing_moving(model, unseen_drive, frame):
 def test_a_drive_without_moving_agents_is_static(model):
     from staticmap.simulation import SimulationConfig, simulate
 
-    parked = simulate(SimulationConfig(frames=20, seed=951, traffic={"moving_cars": 0, "pedestrians": 0,
-                                                                      "cyclists": 0},
-                                       world={"parked_cars": 50, "standing_people": 20}))
-    shares = [moving_share(model, [parked[max(k - i, 0)] for i in range(model.config.num_scans)])
-              for k in range(7, 20, 3)]
+    parked = simulate(
+        SimulationConfig(
+            frames=20,
+            seed=951,
+            traffic={"moving_cars": 0, "pedestrians": 0, "cyclists": 0},
+            world={"parked_cars": 50, "standing_people": 20},
+        )
+    )
+    shares = [
+        moving_share(model, [parked[max(k - i, 0)] for i in range(model.config.num_scans)])
+        for k in range(7, 20, 3)
+    ]
     assert np.mean(shares) <= 0.003, shares
 
 
@@ -89,10 +96,20 @@ def new_shapes():
     and at the curbs."""
     from staticmap.simulation import SimulationConfig, simulate
 
-    return simulate(SimulationConfig(
-        frames=60, seed=960, traffic={"moving_cars": 0, "pedestrians": 0, "cyclists": 0, "generic_movers": 40,
-                                      "stopped_static": True},
-        world={"static_generic": 25, "lane_parked_cars": 8, "road_people": 8}))
+    return simulate(
+        SimulationConfig(
+            frames=60,
+            seed=960,
+            traffic={
+                "moving_cars": 0,
+                "pedestrians": 0,
+                "cyclists": 0,
+                "generic_movers": 40,
+                "stopped_static": True,
+            },
+            world={"static_generic": 25, "lane_parked_cars": 8, "road_people": 8},
+        )
+    )
 
 
 def _new_shape_counts(model, sequence) -> dict[str, int]:
@@ -135,5 +152,7 @@ def test_real_build_keeps_the_static_structure(tmp_path):
     from staticmap.datasets import open_sequence
 
     sequence = open_sequence(require_kitti360())
-    report = build_static_map(sequence, BuildConfig(), tmp_path / "map", frames="0:12", progress=False)
+    report = build_static_map(
+        sequence, BuildConfig(), tmp_path / "map", frames="0:12", progress=False
+    )
     assert report["static_points"] / report["raw_points"] >= 0.97, report

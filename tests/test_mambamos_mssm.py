@@ -37,9 +37,17 @@ def official_mssm(m: MotionAwareStateSpaceModel, x, batch, bt):
     x_dbl = m.x_proj(u.transpose(1, 2))
     r, n = m.dt_rank, m.d_state
     delta = (x_dbl[..., :r] @ m.dt_proj.weight.t()).transpose(1, 2)
-    y = selective_scan_sequential(u, delta, -torch.exp(m.A_log), x_dbl[..., r:r + n].transpose(1, 2),
-                                  x_dbl[..., r + n:].transpose(1, 2), m.D, z,
-                                  delta_bias=m.dt_proj.bias, delta_softplus=True)
+    y = selective_scan_sequential(
+        u,
+        delta,
+        -torch.exp(m.A_log),
+        x_dbl[..., r : r + n].transpose(1, 2),
+        x_dbl[..., r + n :].transpose(1, 2),
+        m.D,
+        z,
+        delta_bias=m.dt_proj.bias,
+        delta_softplus=True,
+    )
     out = m.out_proj(y.transpose(1, 2))
     result = torch.zeros(x.shape[0], out.shape[-1])
     for row, members in enumerate(samples):

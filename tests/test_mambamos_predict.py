@@ -56,8 +56,17 @@ def test_predict_command_writes_labels_and_probabilities(model, tmp_path):
 
     sequence = write_tiny_sequence(tmp_path / "seq", frames=3)
     save_checkpoint(model, tmp_path / "tiny.pt")
-    result = CliRunner().invoke(app, ["predict", str(sequence), "--out", str(tmp_path / "out"),
-                                      "--weights", str(tmp_path / "tiny.pt")])
+    result = CliRunner().invoke(
+        app,
+        [
+            "predict",
+            str(sequence),
+            "--out",
+            str(tmp_path / "out"),
+            "--weights",
+            str(tmp_path / "tiny.pt"),
+        ],
+    )
     assert result.exit_code == 0, result.output
     for frame, scan in enumerate(tiny_scans(3)):
         labels = read_label(tmp_path / "out" / "predictions" / f"{frame:06d}.label")

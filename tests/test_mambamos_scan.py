@@ -22,9 +22,16 @@ def make_inputs(length, dtype, batch=2, dim=3, state=4, seed=0, grouped=False, d
         return torch.randn(*shape, generator=gen, dtype=dtype)
 
     bc_shape = (batch, 1, state, length) if grouped else (batch, state, length)
-    tensors = dict(u=rand(batch, dim, length), delta=rand(batch, dim, length) * delta_scale,
-                   A=-torch.exp(rand(dim, state)), B=rand(*bc_shape), C=rand(*bc_shape),
-                   D=rand(dim), z=rand(batch, dim, length), delta_bias=rand(dim))
+    tensors = dict(
+        u=rand(batch, dim, length),
+        delta=rand(batch, dim, length) * delta_scale,
+        A=-torch.exp(rand(dim, state)),
+        B=rand(*bc_shape),
+        C=rand(*bc_shape),
+        D=rand(dim),
+        z=rand(batch, dim, length),
+        delta_bias=rand(dim),
+    )
     return {k: v.requires_grad_() for k, v in tensors.items()}
 
 
@@ -37,8 +44,12 @@ def relative_error(ref: torch.Tensor, got: torch.Tensor) -> float:
 def compare(length, dtype, use_z, use_d, **kwargs):
     x = make_inputs(length, dtype, **kwargs)
     args = (x["u"], x["delta"], x["A"], x["B"], x["C"])
-    extra = dict(D=x["D"] if use_d else None, z=x["z"] if use_z else None,
-                 delta_bias=x["delta_bias"], delta_softplus=True)
+    extra = dict(
+        D=x["D"] if use_d else None,
+        z=x["z"] if use_z else None,
+        delta_bias=x["delta_bias"],
+        delta_softplus=True,
+    )
     ref = selective_scan_sequential(*args, **extra)
     got = selective_scan_chunked(*args, **extra, chunk=16, block=128)
     assert got.shape == ref.shape == (x["u"].shape[0], x["u"].shape[1], length)
@@ -63,11 +74,15 @@ def test_chunked_matches_sequential(length, dtype, use_z, use_d):
 
 
 # One combination by default (6 s each on 2 cores); the other three with -m slow.
-@pytest.mark.parametrize("dtype,use_z,use_d", [
-    (torch.float32, True, True),
-    pytest.param(torch.float64, True, True, marks=pytest.mark.slow),
-    pytest.param(torch.float32, False, False, marks=pytest.mark.slow),
-    pytest.param(torch.float64, False, False, marks=pytest.mark.slow)])
+@pytest.mark.parametrize(
+    "dtype,use_z,use_d",
+    [
+        (torch.float32, True, True),
+        pytest.param(torch.float64, True, True, marks=pytest.mark.slow),
+        pytest.param(torch.float32, False, False, marks=pytest.mark.slow),
+        pytest.param(torch.float64, False, False, marks=pytest.mark.slow),
+    ],
+)
 def test_chunked_matches_sequential_length_10000(dtype, use_z, use_d):
     compare(10_000, dtype, use_z, use_d, batch=1, dim=2, state=2)
 
@@ -114,7 +129,12 @@ def test_inference_path_matches_sequential(dtype, delta_scale):
     # Without grad the chunked scan works in place; it must give the same numbers.
     x = make_inputs(1000, dtype, grouped=True, delta_scale=delta_scale)
     args = [x[k].detach() for k in ("u", "delta", "A", "B", "C")]
-    extra = dict(D=x["D"].detach(), z=x["z"].detach(), delta_bias=x["delta_bias"].detach(), delta_softplus=True)
+    extra = dict(
+        D=x["D"].detach(),
+        z=x["z"].detach(),
+        delta_bias=x["delta_bias"].detach(),
+        delta_softplus=True,
+    )
     with torch.no_grad():
         ref = selective_scan_sequential(*args, **extra)
         got = selective_scan_chunked(*args, **extra, chunk=32, block=256)
@@ -132,8 +152,12 @@ def test_compiled_inference_scan_matches_sequential(dtype, grouped, delta_scale)
 
     x = make_inputs(700, dtype, grouped=grouped, delta_scale=delta_scale)
     args = [x[k].detach() for k in ("u", "delta", "A", "B", "C")]
-    extra = {"D": x["D"].detach(), "z": x["z"].detach(), "delta_bias": x["delta_bias"].detach(),
-             "delta_softplus": True}
+    extra = {
+        "D": x["D"].detach(),
+        "z": x["z"].detach(),
+        "delta_bias": x["delta_bias"].detach(),
+        "delta_softplus": True,
+    }
     ref = selective_scan_sequential(*args, **extra)
     with torch.inference_mode():
         got = selective_scan_compiled(*args, **extra, block=256)

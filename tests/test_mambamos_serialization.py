@@ -49,7 +49,9 @@ def test_transposed_variant_is_code_of_swapped_grid(curve):
     grid = torch.randint(0, 50, (300, 3), generator=gen)
     depth = serialization_depth(grid)
     swapped = grid[:, [1, 0, 2]]
-    assert torch.equal(encode(grid, None, depth, f"{curve}-trans"), encode(swapped, None, depth, curve))
+    assert torch.equal(
+        encode(grid, None, depth, f"{curve}-trans"), encode(swapped, None, depth, curve)
+    )
 
 
 def test_depth_rule_and_batch_bits():
@@ -75,7 +77,7 @@ def test_grid_sample_keeps_one_point_per_voxel():
     gen = torch.Generator().manual_seed(0)
     coord = torch.rand(2000, 3, generator=gen) * 2.0 - 1.0
     sampled = grid_sample(coord, 0.25, mode="random", generator=gen)
-    assert sampled.index.numel() <= 8 ** 3
+    assert sampled.index.numel() <= 8**3
     assert (sampled.grid_coord >= 0).all()
     keys = sampled.grid_coord[:, 0] * 64 + sampled.grid_coord[:, 1] * 8 + sampled.grid_coord[:, 2]
     assert keys.unique().numel() == keys.numel()
@@ -86,7 +88,8 @@ def test_grid_sample_keeps_one_point_per_voxel():
     first = grid_sample(coord, 0.25, mode="first")
     # "first" keeps the lowest-index member of each voxel
     lowest = torch.full((first.index.numel(),), coord.shape[0]).scatter_reduce(
-        0, first.inverse, torch.arange(coord.shape[0]), reduce="amin")
+        0, first.inverse, torch.arange(coord.shape[0]), reduce="amin"
+    )
     assert torch.equal(first.index, lowest)
 
 
@@ -96,8 +99,12 @@ def test_compiled_keys_are_the_torch_keys_exactly(depth):
 
     grid = torch.randint(0, 1 << depth, (5000, 3), generator=torch.Generator().manual_seed(depth))
     for ix, iy, coords in ((0, 1, grid), (1, 0, grid[:, [1, 0, 2]])):
-        assert torch.equal(torch.from_numpy(z_order_keys(grid.numpy(), depth, ix, iy)), z_order_key(coords, depth))
-        assert torch.equal(torch.from_numpy(hilbert_keys(grid.numpy(), depth, ix, iy)), hilbert_key(coords, depth))
+        assert torch.equal(
+            torch.from_numpy(z_order_keys(grid.numpy(), depth, ix, iy)), z_order_key(coords, depth)
+        )
+        assert torch.equal(
+            torch.from_numpy(hilbert_keys(grid.numpy(), depth, ix, iy)), hilbert_key(coords, depth)
+        )
     batch = torch.randint(0, 3, (5000,), generator=torch.Generator().manual_seed(1))
     for order in ORDERS:  # encode takes the compiled keys on the CPU
         coords = grid[:, [1, 0, 2]] if order.endswith("-trans") else grid

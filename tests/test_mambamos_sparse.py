@@ -48,7 +48,9 @@ def test_submconv_equals_dense_conv3d_on_active_voxels():
     dense = torch.zeros(2, 5, 7, 7, 7)
     dense[batch, :, grid[:, 0], grid[:, 1], grid[:, 2]] = feat
     weight = conv.weight.permute(0, 4, 1, 2, 3)  # (out, 3, 3, 3, in) -> (out, in, 3, 3, 3)
-    expected = F.conv3d(dense, weight, conv.bias, padding=1)[batch, :, grid[:, 0], grid[:, 1], grid[:, 2]]
+    expected = F.conv3d(dense, weight, conv.bias, padding=1)[
+        batch, :, grid[:, 0], grid[:, 1], grid[:, 2]
+    ]
     assert torch.allclose(out, expected, atol=1e-5)
 
 
@@ -72,9 +74,14 @@ def make_point(seed=0):
     grid, batch = random_voxels(seed=seed, side=16, count=400)
     gen = torch.Generator().manual_seed(seed)
     n = grid.shape[0]
-    point = Point(coord=grid.float() * 0.1 + 0.05, grid_coord=grid, batch=batch,
-                  tn=torch.randint(0, 3, (n,), generator=gen), feat=torch.randn(n, 8, generator=gen),
-                  num_scans=3)
+    point = Point(
+        coord=grid.float() * 0.1 + 0.05,
+        grid_coord=grid,
+        batch=batch,
+        tn=torch.randint(0, 3, (n,), generator=gen),
+        feat=torch.randn(n, 8, generator=gen),
+        num_scans=3,
+    )
     return point.serialize()
 
 
@@ -124,7 +131,9 @@ def test_inference_conv_equals_the_training_form_exactly(bias, dtype):
     assert torch.equal(inference, reference.detach())
 
 
-@pytest.mark.parametrize("seed,side,count,batches", [(0, 7, 120, 2), (1, 40, 3000, 3), (2, 3, 30, 1)])
+@pytest.mark.parametrize(
+    "seed,side,count,batches", [(0, 7, 120, 2), (1, 40, 3000, 3), (2, 3, 30, 1)]
+)
 def test_hashed_neighbour_pairs_are_the_searchsorted_ones_exactly(seed, side, count, batches):
     from mambamos.ops.sparse import neighbour_pairs_torch
 

@@ -71,7 +71,9 @@ def test_augmentations_keep_geometry_plausible():
     rng = np.random.default_rng(0)
     xyz = rng.normal(size=(500, 3)).astype(np.float32) * 10
     rotated = random_rotate_z(xyz, np.random.default_rng(1), p=1.0)
-    assert np.allclose(np.linalg.norm(rotated[:, :2], axis=1), np.linalg.norm(xyz[:, :2], axis=1), atol=1e-3)
+    assert np.allclose(
+        np.linalg.norm(rotated[:, :2], axis=1), np.linalg.norm(xyz[:, :2], axis=1), atol=1e-3
+    )
     assert np.allclose(rotated[:, 2], xyz[:, 2])
     flipped = random_flip(xyz, np.random.default_rng(2), p=1.0)
     assert np.allclose(flipped, xyz * [-1, -1, 1])
@@ -94,7 +96,9 @@ def test_build_sample_crops_and_keeps_targets_aligned():
     rng = np.random.default_rng(0)
     points = [rng.uniform(-20, 20, (300, 3)).astype(np.float32) for _ in range(2)]
     classes = [np.full(300, 1), np.full(300, 3)]
-    sample = build_sample(points, [np.zeros(300)] * 2, classes, 0.5, 2, rng, augment=True, max_voxels=150)
+    sample = build_sample(
+        points, [np.zeros(300)] * 2, classes, 0.5, 2, rng, augment=True, max_voxels=150
+    )
     assert len(sample.point) == len(sample.target) <= 150
     # scan 1 carries class 3 only, scan 0 class 1 only: targets follow the kept points' scan
     assert torch.equal(sample.target == 3, sample.point.tn == 1)
@@ -116,16 +120,22 @@ def test_lovasz_is_zero_for_perfect_and_ignores_label_zero():
 
 def test_block_parameters_get_a_tenth_of_the_learning_rate():
     model = MambaMOS(preset("cpu", **TINY_MODEL))
-    optimizer, scheduler = make_optimizer(model, 1e-3, TrainSettings(data=[], out=""), total_steps=100)
+    optimizer, scheduler = make_optimizer(
+        model, 1e-3, TrainSettings(data=[], out=""), total_steps=100
+    )
     other, block, context = optimizer.param_groups
     assert block["lr"] == pytest.approx(other["lr"] * 0.1)
     assert context["lr"] == pytest.approx(other["lr"] * 10)  # the zero-initialised window context
     assert other["weight_decay"] == block["weight_decay"] == 0.005
     names = {id(p): n for n, p in model.named_parameters()}
     assert all("block" in names[id(p)] for p in block["params"])
-    assert sorted(names[id(p)] for p in context["params"]) == ["backbone.embedding.window_context.weight",
-                                                               "head_window_context.weight"]
-    assert not any("block" in names[id(p)] or "window_context" in names[id(p)] for p in other["params"])
+    assert sorted(names[id(p)] for p in context["params"]) == [
+        "backbone.embedding.window_context.weight",
+        "head_window_context.weight",
+    ]
+    assert not any(
+        "block" in names[id(p)] or "window_context" in names[id(p)] for p in other["params"]
+    )
     for _ in range(5):
         optimizer.step()
         scheduler.step()
@@ -133,8 +143,15 @@ def test_block_parameters_get_a_tenth_of_the_learning_rate():
 
 
 def test_training_writes_log_and_checkpoint_and_resumes(sequence, tmp_path):
-    settings = TrainSettings(data=[str(sequence)], out=str(tmp_path / "run"), model_overrides=TINY_MODEL,
-                             epochs=2, max_steps=2, save_every_s=0.0, lr=1e-3)
+    settings = TrainSettings(
+        data=[str(sequence)],
+        out=str(tmp_path / "run"),
+        model_overrides=TINY_MODEL,
+        epochs=2,
+        max_steps=2,
+        save_every_s=0.0,
+        lr=1e-3,
+    )
     last, _ = run_training(settings)
     log = [json.loads(line) for line in (tmp_path / "run" / "log.jsonl").read_text().splitlines()]
     assert [r["step"] for r in log] == [1, 2]
@@ -159,11 +176,24 @@ def test_collate_batches_samples(sequence):
 
 
 def test_training_can_start_from_given_weights(sequence, tmp_path):
-    first = TrainSettings(data=[str(sequence)], out=str(tmp_path / "a"), model_overrides=TINY_MODEL,
-                          epochs=1, max_steps=1, lr=1e-3)
+    first = TrainSettings(
+        data=[str(sequence)],
+        out=str(tmp_path / "a"),
+        model_overrides=TINY_MODEL,
+        epochs=1,
+        max_steps=1,
+        lr=1e-3,
+    )
     start, trained = run_training(first)
-    second = TrainSettings(data=[str(sequence)], out=str(tmp_path / "b"), model_overrides=TINY_MODEL,
-                           epochs=1, max_steps=0, lr=1e-3, init=str(start))
+    second = TrainSettings(
+        data=[str(sequence)],
+        out=str(tmp_path / "b"),
+        model_overrides=TINY_MODEL,
+        epochs=1,
+        max_steps=0,
+        lr=1e-3,
+        init=str(start),
+    )
     _, initialized = run_training(second)  # no step taken: the weights are the given ones
     for key, value in trained.state_dict().items():
         assert torch.equal(value, initialized.state_dict()[key])
@@ -171,44 +201,105 @@ def test_training_can_start_from_given_weights(sequence, tmp_path):
 
 
 def test_train_only_changes_the_named_parameters_alone(sequence, tmp_path):
-    first = TrainSettings(data=[str(sequence)], out=str(tmp_path / "a"), model_overrides=TINY_MODEL,
-                          epochs=1, max_steps=1, lr=1e-3)
+    first = TrainSettings(
+        data=[str(sequence)],
+        out=str(tmp_path / "a"),
+        model_overrides=TINY_MODEL,
+        epochs=1,
+        max_steps=1,
+        lr=1e-3,
+    )
     start, before = run_training(first)
-    only = TrainSettings(data=[str(sequence)], out=str(tmp_path / "b"), model_overrides=TINY_MODEL,
-                         epochs=1, max_steps=3, lr=1e-2, init=str(start), train_only="head_window_context",
-                         window_augment={"single": 0.5})
+    only = TrainSettings(
+        data=[str(sequence)],
+        out=str(tmp_path / "b"),
+        model_overrides=TINY_MODEL,
+        epochs=1,
+        max_steps=3,
+        lr=1e-2,
+        init=str(start),
+        train_only="head_window_context",
+        window_augment={"single": 0.5},
+    )
     _, after = run_training(only)
-    changed = [key for key, value in after.state_dict().items()
-               if not torch.equal(value, before.state_dict()[key])]
+    changed = [
+        key
+        for key, value in after.state_dict().items()
+        if not torch.equal(value, before.state_dict()[key])
+    ]
     assert changed == ["head_window_context.weight"]
     with pytest.raises(ValueError, match="names no parameter"):
-        run_training(TrainSettings(data=[str(sequence)], out=str(tmp_path / "c"), model_overrides=TINY_MODEL,
-                                   epochs=1, max_steps=1, train_only="no_such_parameter"))
+        run_training(
+            TrainSettings(
+                data=[str(sequence)],
+                out=str(tmp_path / "c"),
+                model_overrides=TINY_MODEL,
+                epochs=1,
+                max_steps=1,
+                train_only="no_such_parameter",
+            )
+        )
 
 
 def test_keep_fixed_leaves_the_named_parameters_as_the_init_has_them(sequence, tmp_path):
-    first = TrainSettings(data=[str(sequence)], out=str(tmp_path / "a"), model_overrides=TINY_MODEL,
-                          epochs=1, max_steps=1, lr=1e-3, window_augment={"single": 0.5})
+    first = TrainSettings(
+        data=[str(sequence)],
+        out=str(tmp_path / "a"),
+        model_overrides=TINY_MODEL,
+        epochs=1,
+        max_steps=1,
+        lr=1e-3,
+        window_augment={"single": 0.5},
+    )
     start, before = run_training(first)
-    body = TrainSettings(data=[str(sequence)], out=str(tmp_path / "b"), model_overrides=TINY_MODEL,
-                         epochs=1, max_steps=2, lr=1e-2, init=str(start), keep_fixed="head_window_context",
-                         window_augment={"single": 0.5})
+    body = TrainSettings(
+        data=[str(sequence)],
+        out=str(tmp_path / "b"),
+        model_overrides=TINY_MODEL,
+        epochs=1,
+        max_steps=2,
+        lr=1e-2,
+        init=str(start),
+        keep_fixed="head_window_context",
+        window_augment={"single": 0.5},
+    )
     _, after = run_training(body)
-    changed = {key for key, value in after.state_dict().items() if not torch.equal(value, before.state_dict()[key])}
+    changed = {
+        key
+        for key, value in after.state_dict().items()
+        if not torch.equal(value, before.state_dict()[key])
+    }
     assert "head_window_context.weight" not in changed
     assert len(changed) > 10  # the body trained
     with pytest.raises(ValueError, match="names no parameter"):
-        run_training(TrainSettings(data=[str(sequence)], out=str(tmp_path / "c"), model_overrides=TINY_MODEL,
-                                   epochs=1, max_steps=1, keep_fixed="no_such_parameter"))
+        run_training(
+            TrainSettings(
+                data=[str(sequence)],
+                out=str(tmp_path / "c"),
+                model_overrides=TINY_MODEL,
+                epochs=1,
+                max_steps=1,
+                keep_fixed="no_such_parameter",
+            )
+        )
 
 
 def test_frozen_batch_norm_trains_with_the_running_statistics(sequence, tmp_path):
-    settings = TrainSettings(data=[str(sequence)], out=str(tmp_path / "run"), model_overrides=TINY_MODEL,
-                             epochs=1, max_steps=2, lr=1e-3, freeze_batch_norm=True)
+    settings = TrainSettings(
+        data=[str(sequence)],
+        out=str(tmp_path / "run"),
+        model_overrides=TINY_MODEL,
+        epochs=1,
+        max_steps=2,
+        lr=1e-3,
+        freeze_batch_norm=True,
+    )
     torch.manual_seed(settings.seed)
     fresh = MambaMOS(preset("cpu", **TINY_MODEL)).state_dict()
     _, model = run_training(settings)
     trained = model.state_dict()
-    stats = [k for k in trained if k.endswith(("running_mean", "running_var", "num_batches_tracked"))]
+    stats = [
+        k for k in trained if k.endswith(("running_mean", "running_var", "num_batches_tracked"))
+    ]
     assert stats and all(torch.equal(trained[k], fresh[k]) for k in stats)
     assert not torch.equal(trained["seg_head.weight"], fresh["seg_head.weight"])  # the rest trains

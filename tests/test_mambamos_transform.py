@@ -28,8 +28,14 @@ def cloud(n: int, seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
     angle = rng.uniform(0, 2 * np.pi, n)
     ranges = 1 + 79 * rng.uniform(size=n) ** 2
-    points = np.stack([ranges * np.cos(angle), ranges * np.sin(angle),
-                       np.where(rng.uniform(size=n) < 0.5, -1.73, rng.normal(size=n))], 1)
+    points = np.stack(
+        [
+            ranges * np.cos(angle),
+            ranges * np.sin(angle),
+            np.where(rng.uniform(size=n) < 0.5, -1.73, rng.normal(size=n)),
+        ],
+        1,
+    )
     points[:50] = 0.0
     points[50:100, 1] = -0.0
     return points.astype(np.float32)
@@ -48,7 +54,9 @@ def test_transform_equals_numpy_bit_for_bit(seed, dtype):
         got = transform_points(points, transform, dtype)
         assert got.dtype == dtype
         # The float64 sums themselves (dtype float64) must agree, not only their float32 rounding.
-        assert np.array_equal(got.view(np.uint8), reference(points, transform, dtype).view(np.uint8))
+        assert np.array_equal(
+            got.view(np.uint8), reference(points, transform, dtype).view(np.uint8)
+        )
 
 
 def test_transform_float64_points_and_fallback():
@@ -66,7 +74,9 @@ def test_scans_to_current_frame_equals_the_numpy_expression():
     got = scans_to_current_frame(scans, poses)
     to_current = np.linalg.inv(poses[0])
     for scan, p, points in zip(scans, poses, got):
-        assert np.array_equal(points.view(np.uint32), reference(scan.points, to_current @ p).view(np.uint32))
+        assert np.array_equal(
+            points.view(np.uint32), reference(scan.points, to_current @ p).view(np.uint32)
+        )
 
 
 def test_transform_on_the_real_kitti360_scans():
@@ -78,4 +88,6 @@ def test_transform_on_the_real_kitti360_scans():
         points = np.fromfile(path, dtype=np.float32).reshape(-1, 4)[:, :3]
         for dtype in (np.float32, np.float64):
             got = transform_points(points, transform, dtype)
-            assert np.array_equal(got.view(np.uint8), reference(points, transform, dtype).view(np.uint8))
+            assert np.array_equal(
+                got.view(np.uint8), reference(points, transform, dtype).view(np.uint8)
+            )

@@ -14,8 +14,9 @@ def lidar_like(n: int, seed: int) -> torch.Tensor:
     gen = torch.Generator().manual_seed(seed)
     angle = torch.rand(n, generator=gen) * 6.2832
     ranges = 1.0 + 79.0 * torch.rand(n, generator=gen) ** 2
-    height = torch.where(torch.rand(n, generator=gen) < 0.5, torch.full((n,), -1.73),
-                         torch.randn(n, generator=gen))
+    height = torch.where(
+        torch.rand(n, generator=gen) < 0.5, torch.full((n,), -1.73), torch.randn(n, generator=gen)
+    )
     return torch.stack([ranges * torch.cos(angle), ranges * torch.sin(angle), height], 1).float()
 
 
@@ -36,7 +37,9 @@ def test_compiled_grid_sample_with_batches_and_duplicates():
     batch = torch.cat([torch.zeros(5_000), torch.full((5_000,), 3), torch.ones(3000)]).long()
     for mode in ("random", "first"):
         got = grid_sample(coord, 0.2, batch, mode=mode, generator=torch.Generator().manual_seed(9))
-        ref = grid_sample_torch(coord, 0.2, batch, mode=mode, generator=torch.Generator().manual_seed(9))
+        ref = grid_sample_torch(
+            coord, 0.2, batch, mode=mode, generator=torch.Generator().manual_seed(9)
+        )
         for name in ("index", "inverse", "grid_coord", "counts"):
             assert torch.equal(getattr(got, name), getattr(ref, name)), name
 

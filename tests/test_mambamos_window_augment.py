@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from mambamos_tiny import tiny_scans, write_tiny_sequence
 
+from mambamos.labels import MOS_MOVABLE, MOS_MOVING
 from mambamos.training.dataset import MultiScanDataset, scan_window
 from mambamos.training.window_augment import (
     WindowAugmentConfig,
@@ -24,7 +25,6 @@ from mambamos.training.window_motion import (
     pose_noise,
     sweep_distortion,
 )
-from mambamos.labels import MOS_MOVABLE, MOS_MOVING
 from staticmap.scan import Scan
 
 
@@ -35,16 +35,29 @@ def town_scans(frames: int = 4) -> list[Scan]:
     for k in range(frames):
         pose = np.eye(4)
         pose[0, 3] = 0.5 * k
-        ground = np.column_stack([rng.uniform(-20, 20, 3000), rng.uniform(-8, 8, 3000), np.full(3000, -1.7)])
-        wall = np.column_stack([rng.uniform(-20, 20, 3000), np.full(3000, 9.0), rng.uniform(-1.7, 3.0, 3000)])
+        ground = np.column_stack(
+            [rng.uniform(-20, 20, 3000), rng.uniform(-8, 8, 3000), np.full(3000, -1.7)]
+        )
+        wall = np.column_stack(
+            [rng.uniform(-20, 20, 3000), np.full(3000, 9.0), rng.uniform(-1.7, 3.0, 3000)]
+        )
         bush = rng.normal(0, 0.6, (800, 3)) + [4.0, -7.0, -1.0]
         car = rng.uniform(-1, 1, (600, 3)) * [2.0, 0.9, 0.7] + [-10.0 + 1.0 * k, 3.0, -0.9]
         world = np.concatenate([ground, wall, bush, car])
-        labels = np.concatenate([np.full(3000, 40), np.full(3000, 50), np.full(800, 70),
-                                 np.full(600, 252 | (7 << 16))]).astype(np.uint32)
-        scans.append(Scan(points=(world - pose[:3, 3]).astype(np.float32), index=k, timestamp=0.1 * k,
-                          intensity=rng.uniform(0, 1, len(world)).astype(np.float32), labels=labels, pose=pose))
-    return scans[::-1][: frames]  # current (newest) first
+        labels = np.concatenate(
+            [np.full(3000, 40), np.full(3000, 50), np.full(800, 70), np.full(600, 252 | (7 << 16))]
+        ).astype(np.uint32)
+        scans.append(
+            Scan(
+                points=(world - pose[:3, 3]).astype(np.float32),
+                index=k,
+                timestamp=0.1 * k,
+                intensity=rng.uniform(0, 1, len(world)).astype(np.float32),
+                labels=labels,
+                pose=pose,
+            )
+        )
+    return scans[::-1][:frames]  # current (newest) first
 
 
 @pytest.fixture
@@ -99,8 +112,10 @@ def test_injected_chunks_move_and_are_labelled_moving(window):
 def test_porous_regions_redraw_static_points_in_every_scan(window):
     frozen = frozen_window(window, np.random.default_rng(0), noisy=False)
     porous = porous_regions(frozen, np.random.default_rng(2))
-    changed = [not np.array_equal(p, frozen.points[0][: len(p)]) or len(p) != len(frozen.points[0])
-               for p in porous.points]
+    changed = [
+        not np.array_equal(p, frozen.points[0][: len(p)]) or len(p) != len(frozen.points[0])
+        for p in porous.points
+    ]
     assert all(changed)
     assert not np.array_equal(porous.points[1], porous.points[2])  # a fresh draw per scan
     assert all(not (c == MOS_MOVING).any() for c in porous.classes)
@@ -110,7 +125,10 @@ def test_occluded_regions_hide_static_points_from_some_scans(window):
     hidden = occlude_regions(window, np.random.default_rng(6))
     lost = [len(a) - len(b) for a, b in zip(window.points, hidden.points)]
     assert any(n > 0 for n in lost) and all(n >= 0 for n in lost)
-    assert all((b == MOS_MOVING).sum() == (a == MOS_MOVING).sum() for a, b in zip(window.classes, hidden.classes))
+    assert all(
+        (b == MOS_MOVING).sum() == (a == MOS_MOVING).sum()
+        for a, b in zip(window.classes, hidden.classes)
+    )
 
 
 def test_pose_noise_keeps_the_current_scan_and_moves_older_ones_rigidly(window):
@@ -137,7 +155,9 @@ def test_intensity_height_and_offsets():
     assert all(np.all((i >= 0) & (i <= 1)) for i in changed.intensity)
     raised = height_change(window, rng)
     dz = raised.points[0][:, 2] - window.points[0][:, 2]
-    assert np.allclose(dz, dz[0]) and np.allclose(raised.origins[:, 2] - window.origins[:, 2], dz[0])
+    assert np.allclose(dz, dz[0]) and np.allclose(
+        raised.origins[:, 2] - window.origins[:, 2], dz[0]
+    )
     config = WindowAugmentConfig(stride=1.0, strides=(5,), short=0.0, single=0.0)
     assert window_offsets(rng, 4, config) == [0, 5, 10, 15]
     short = WindowAugmentConfig(stride=0.0, short=1.0, single=0.0)
@@ -154,11 +174,14 @@ def test_augment_window_and_the_training_dataset(tmp_path):
         for p, i, c in zip(out.points, out.intensity, out.classes):
             assert p.dtype == np.float32 and len(p) == len(i) == len(c)
     folder = write_tiny_sequence(tmp_path / "seq", frames=6)
-    dataset = MultiScanDataset([folder], num_scans=3, grid_size=0.5, window_augment=WindowAugmentConfig(single=0.5))
+    dataset = MultiScanDataset(
+        [folder], num_scans=3, grid_size=0.5, window_augment=WindowAugmentConfig(single=0.5)
+    )
     for index in range(len(dataset)):
         sample = dataset[index]
         if int(sample.point.tn.max()) == 0:  # a single scan: nothing is labelled moving
             assert not (sample.target == MOS_MOVING).any()
-    plain = MultiScanDataset([folder], num_scans=3, grid_size=0.5, augment=False,
-                             window_augment=WindowAugmentConfig())
+    plain = MultiScanDataset(
+        [folder], num_scans=3, grid_size=0.5, augment=False, window_augment=WindowAugmentConfig()
+    )
     assert plain.window_augment is None  # evaluation samples are never transformed

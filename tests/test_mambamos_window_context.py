@@ -35,16 +35,23 @@ def test_scan_presence_marks_the_scans_each_sample_holds():
 def test_presets_and_official_layout():
     assert preset("cpu").window_context and not preset("paper").window_context
     assert not ModelConfig.from_dict({"num_scans": 8}).window_context  # configs saved before it
-    without = MambaMOS(preset("cpu", **TINY_MODEL, window_context=False, head_context=False)).state_dict()
+    without = MambaMOS(
+        preset("cpu", **TINY_MODEL, window_context=False, head_context=False)
+    ).state_dict()
     assert not any("window_context" in key for key in without)
     assert not ModelConfig.from_dict({"num_scans": 8}).head_context
     with_context = MambaMOS(preset("cpu", **TINY_MODEL)).state_dict()
-    assert with_context[WINDOW_CONTEXT_KEY].shape == (TINY_MODEL["enc_channels"][0], TINY_MODEL["num_scans"])
+    assert with_context[WINDOW_CONTEXT_KEY].shape == (
+        TINY_MODEL["enc_channels"][0],
+        TINY_MODEL["num_scans"],
+    )
     assert torch.count_nonzero(with_context[WINDOW_CONTEXT_KEY]) == 0
     assert with_context[HEAD_CONTEXT_KEY].shape == (4, TINY_MODEL["num_scans"])
     assert torch.count_nonzero(with_context[HEAD_CONTEXT_KEY]) == 0
     base = preset("cpu", **TINY_MODEL)
-    assert infer_config(without, base=base) == preset("cpu", **TINY_MODEL, window_context=False, head_context=False)
+    assert infer_config(without, base=base) == preset(
+        "cpu", **TINY_MODEL, window_context=False, head_context=False
+    )
     assert infer_config(with_context, base=base) == base
 
 
@@ -66,8 +73,12 @@ def test_weights_without_it_load_with_it_and_predict_bit_identically(tmp_path):
 
 def test_shipped_default_weights_are_unchanged_with_a_zero_context():
     shipped = load_model("default")
-    extended = load_model("default", ModelConfig.from_dict({**shipped.config.to_dict(), "window_context": True,
-                                                            "head_context": True}))
+    extended = load_model(
+        "default",
+        ModelConfig.from_dict(
+            {**shipped.config.as_dict(), "window_context": True, "head_context": True}
+        ),
+    )
     point = window_to_point(window(scans=8, points=200), grid_size=0.25, num_scans=8)[0]
     with torch.no_grad():
         assert torch.equal(shipped(point), extended(point))
@@ -89,7 +100,10 @@ def test_the_network_can_tell_a_lone_scan_from_a_full_window():
         offsets = context(batch.tn, batch.batch)
     # Once learned, every point of the lone sample gets another offset than the full window's.
     assert not torch.allclose(offsets[batch.batch == 0][0], offsets[batch.batch == 1][0])
-    assert torch.equal(offsets[batch.batch == 1], offsets[batch.batch == 1][:1].expand_as(offsets[batch.batch == 1]))
+    assert torch.equal(
+        offsets[batch.batch == 1],
+        offsets[batch.batch == 1][:1].expand_as(offsets[batch.batch == 1]),
+    )
 
 
 def test_the_head_context_offsets_the_logits_of_a_lone_scan_only_once_learned():
@@ -100,11 +114,15 @@ def test_the_head_context_offsets_the_logits_of_a_lone_scan_only_once_learned():
     full = window_to_point(clouds, grid_size=0.5, num_scans=3)[0]
     with torch.no_grad():
         before_lone, before_full = model(lone), model(full)
-        model.head_window_context.weight[:, 0] = torch.tensor([0.0, 0.0, 0.0, -5.0])  # a lone-scan prior
+        model.head_window_context.weight[:, 0] = torch.tensor(
+            [0.0, 0.0, 0.0, -5.0]
+        )  # a lone-scan prior
         model.head_window_context.weight[:, 1:] = torch.tensor([0.0, 0.0, 0.0, 2.5])[:, None]
         after_lone, after_full = model(lone), model(full)
     # A lone window (only scan 0 present) gets -5 on the moving logit; a full one -5 + 2 x 2.5 = 0.
-    assert torch.allclose(after_lone - before_lone, torch.tensor([0.0, 0.0, 0.0, -5.0]).expand_as(before_lone))
+    assert torch.allclose(
+        after_lone - before_lone, torch.tensor([0.0, 0.0, 0.0, -5.0]).expand_as(before_lone)
+    )
     assert torch.allclose(after_full, before_full, atol=1e-5)
 
 
@@ -127,9 +145,13 @@ def test_a_head_context_of_the_other_form_is_converted_exactly(tmp_path):
     torch.manual_seed(0)
     presence = MambaMOS(preset("cpu", **TINY_MODEL)).eval()
     with torch.no_grad():
-        presence.head_window_context.weight.copy_(torch.randn_like(presence.head_window_context.weight))
+        presence.head_window_context.weight.copy_(
+            torch.randn_like(presence.head_window_context.weight)
+        )
     save_checkpoint(presence, tmp_path / "presence.pt")
-    absence = load_model(tmp_path / "presence.pt", preset("cpu", **TINY_MODEL, head_context_absence=True))
+    absence = load_model(
+        tmp_path / "presence.pt", preset("cpu", **TINY_MODEL, head_context_absence=True)
+    )
     assert absence.head_window_context.absence
     save_checkpoint(absence, tmp_path / "absence.pt")
     back = load_model(tmp_path / "absence.pt", preset("cpu", **TINY_MODEL))

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from real_data import SHARED_DATA
-from staticmap.pipeline.inputs import FrameRange
+
 from staticmap.datasets import open_sequence
+from staticmap.pipeline.inputs import FrameRange
 from staticmap.poses.pipeline import PosesConfig, estimate_poses
 from staticmap.poses.seeds import FitScorer, seed_offsets
 from staticmap.poses.trajectory import trajectory_error

@@ -28,8 +28,13 @@ def ground_height(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return 0.3 * np.sin(x / 9.0) + 0.2 * np.cos(y / 7.0)
 
 
-def loop_trajectory(width: float = 80.0, height: float = 50.0, step: float = 2.0,
-                    laps: float = 1.1, corner: float = 8.0) -> np.ndarray:
+def loop_trajectory(
+    width: float = 80.0,
+    height: float = 50.0,
+    step: float = 2.0,
+    laps: float = 1.1,
+    corner: float = 8.0,
+) -> np.ndarray:
     """Poses (N,4,4) driving a rounded rectangle centred on the origin, counter-clockwise."""
     hx, hy = width / 2 - corner, height / 2 - corner
     dense = []
@@ -50,16 +55,22 @@ def loop_trajectory(width: float = 80.0, height: float = 50.0, step: float = 2.0
     return np.stack([_yaw_pose(x, y, h, a) for (x, y), h, a in zip(xy, z, yaw)])
 
 
-def street_scene(width: float = 80.0, height: float = 50.0, seed: int = 0,
-                 spacing: float = 0.35, repeat_every: float | None = None) -> np.ndarray:
+def street_scene(
+    width: float = 80.0,
+    height: float = 50.0,
+    seed: int = 0,
+    spacing: float = 0.35,
+    repeat_every: float | None = None,
+) -> np.ndarray:
     """World-frame surface samples of a block circuit: ground, facades, poles, boxes.
 
     ``repeat_every`` makes the clutter along the streets periodic (two places look alike).
     """
     rng = np.random.default_rng(seed)
     extent_x, extent_y = width / 2 + 18, height / 2 + 18
-    gx, gy = np.meshgrid(np.arange(-extent_x, extent_x, 2 * spacing),
-                         np.arange(-extent_y, extent_y, 2 * spacing))
+    gx, gy = np.meshgrid(
+        np.arange(-extent_x, extent_x, 2 * spacing), np.arange(-extent_y, extent_y, 2 * spacing)
+    )
     gx, gy = gx.ravel(), gy.ravel()
     parts = [np.c_[gx, gy, ground_height(gx, gy)]]
     # Facades: inner block (offset -7 m from the road centre line) and outer blocks (+7 m).
@@ -112,8 +123,14 @@ def _box(cx: float, cy: float, size: float, tall: float, spacing: float) -> np.n
     return box
 
 
-def render_scan(scene: np.ndarray, pose: np.ndarray, rng: np.random.Generator,
-                max_range: float = 40.0, points: int = 12000, noise: float = 0.02) -> np.ndarray:
+def render_scan(
+    scene: np.ndarray,
+    pose: np.ndarray,
+    rng: np.random.Generator,
+    max_range: float = 40.0,
+    points: int = 12000,
+    noise: float = 0.02,
+) -> np.ndarray:
     """Scene samples within ``max_range`` of the sensor, in the sensor frame, subsampled."""
     local = (scene - pose[:3, 3]) @ pose[:3, :3]
     near = local[np.linalg.norm(local, axis=1) < max_range]
@@ -150,10 +167,12 @@ class SyntheticSequence:
         return False
 
 
-def make_loop_sequence(laps: float = 1.1, step: float = 2.0, seed: int = 0,
-                       points: int = 12000) -> SyntheticSequence:
-    return SyntheticSequence(loop_trajectory(step=step, laps=laps), street_scene(seed=seed),
-                             seed=seed, points=points)
+def make_loop_sequence(
+    laps: float = 1.1, step: float = 2.0, seed: int = 0, points: int = 12000
+) -> SyntheticSequence:
+    return SyntheticSequence(
+        loop_trajectory(step=step, laps=laps), street_scene(seed=seed), seed=seed, points=points
+    )
 
 
 def test_loop_trajectory_closes_and_scans_are_in_range():

@@ -73,8 +73,10 @@ def test_leftovers_of_killed_runs_are_removed_or_restored(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["map"]
     # Killed between moving the previous run aside and moving the new one in: restore it.
     os.replace(out, tmp_path / ".map.old-77")
-    old_style = [tmp_path / ".map.old-77" / ".staticmap-work-x1",
-                 tmp_path / ".map.old-77" / ".static_map.q.tmp.ply"]
+    old_style = [
+        tmp_path / ".map.old-77" / ".staticmap-work-x1",
+        tmp_path / ".map.old-77" / ".static_map.q.tmp.ply",
+    ]
     old_style[0].mkdir()
     old_style[1].write_bytes(b"")
     (tmp_path / ".map.old-77" / ".mine.tmp.txt").write_text("not ours")

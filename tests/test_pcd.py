@@ -156,7 +156,9 @@ def test_pcd_written_in_chunks_has_write_pcd_bytes(tmp_path, data):
 def test_pcd_writer_short_of_its_count_leaves_no_file(tmp_path):
     from staticmap.io.pcd_writer import PcdWriter
 
-    with pytest.raises(ValueError, match="2 points written, the header says 3"), \
-            PcdWriter(tmp_path / "short.pcd", {"x": (np.float32, 1)}, 3) as writer:
+    with (
+        pytest.raises(ValueError, match="2 points written, the header says 3"),
+        PcdWriter(tmp_path / "short.pcd", {"x": (np.float32, 1)}, 3) as writer,
+    ):
         writer.write({"x": np.zeros(2, np.float32)})
     assert list(tmp_path.iterdir()) == []

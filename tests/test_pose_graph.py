@@ -31,8 +31,10 @@ def _revisit_closures(reference: np.ndarray, every: int = 5) -> list[Closure]:
     """Exact closures from each scan of the second lap to the nearest scan of the first."""
     positions = reference[:, :3, 3]
     lap = 50 + int(np.argmin(np.linalg.norm(positions[50:] - positions[0], axis=1)))
-    return [Closure(j, j - lap, INV(reference[j - lap]) @ reference[j])
-            for j in range(lap, len(reference), every)]
+    return [
+        Closure(j, j - lap, INV(reference[j - lap]) @ reference[j])
+        for j in range(lap, len(reference), every)
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -65,8 +67,9 @@ def test_a_wrong_closure_moves_the_trajectory_by_less_than_half_a_metre(loop, ga
     reference, odometry, closures = loop
     config = PoseGraphConfig()
     if not gate:  # leave it to the robust kernel and the consistency check alone
-        config = config.model_copy(update={"gate_translation_fraction": 10.0,
-                                           "gate_rotation_deg_per_m": 10.0})
+        config = config.model_copy(
+            update={"gate_translation_fraction": 10.0, "gate_rotation_deg_per_m": 10.0}
+        )
     lap = closures[0].source
     shift = np.eye(4)
     shift[0, 3] = 4.0
@@ -84,7 +87,10 @@ def test_a_wrong_closure_moves_the_trajectory_by_less_than_half_a_metre(loop, ga
 def test_huber_kernel_also_recovers_the_loop(loop):
     reference, odometry, closures = loop
     poses = optimize_pose_graph(odometry, closures, PoseGraphConfig(robust_kernel="huber")).poses
-    assert trajectory_error(poses, reference).ate_rmse < 0.2 * trajectory_error(odometry, reference).ate_rmse
+    assert (
+        trajectory_error(poses, reference).ate_rmse
+        < 0.2 * trajectory_error(odometry, reference).ate_rmse
+    )
 
 
 def test_a_weak_odometry_edge_lets_a_closure_absorb_a_jump():
@@ -103,7 +109,7 @@ def test_a_weak_odometry_edge_lets_a_closure_absorb_a_jump():
 
 def test_bad_shapes_and_indices():
     with pytest.raises(ValueError, match="N, 4, 4"):
-        optimize_pose_graph(np.eye(4), []).poses
+        optimize_pose_graph(np.eye(4), [])
     poses = loop_trajectory(step=2.0, laps=0.5)
     result = optimize_pose_graph(poses, [Closure(5, 500, np.eye(4))])
     assert "not in" in result.rejected[0][1]

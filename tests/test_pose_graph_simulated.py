@@ -36,7 +36,11 @@ def drive():
     drifted, previous = [], []
 
     def feed(frame):
-        pose = frame.pose if not drifted else drifted[-1] @ yaw @ np.linalg.inv(previous[-1]) @ frame.pose
+        pose = (
+            frame.pose
+            if not drifted
+            else drifted[-1] @ yaw @ np.linalg.inv(previous[-1]) @ frame.pose
+        )
         clean.add(len(drifted), frame.points, frame.pose)
         drifting.add(len(drifted), frame.points, pose)
         drifted.append(pose)
@@ -44,8 +48,12 @@ def drive():
 
     run = run_odometry(sequence, config.odometry, feed, progress=False)
     return {
-        "gt": sequence.poses, "config": config, "odometry": run.poses,
-        "closures": clean.finish(), "drifted": np.stack(drifted), "drift_closures": drifting.finish(),
+        "gt": sequence.poses,
+        "config": config,
+        "odometry": run.poses,
+        "closures": clean.finish(),
+        "drifted": np.stack(drifted),
+        "drift_closures": drifting.finish(),
     }
 
 
@@ -53,8 +61,10 @@ def test_closed_loop_smoothing_is_no_worse_and_finds_a_closure(drive):
     result = optimize_pose_graph(drive["odometry"], drive["closures"], drive["config"].graph)
     before = trajectory_error(drive["odometry"], drive["gt"]).ate_rmse
     after = trajectory_error(result.poses, drive["gt"]).ate_rmse
-    print(f"\nclosed loop: {len(result.accepted)} closures used of {len(drive['closures'])} verified;"
-          f" ATE odometry {before:.3f} m, smoothed {after:.3f} m")
+    print(
+        f"\nclosed loop: {len(result.accepted)} closures used of {len(drive['closures'])} verified;"
+        f" ATE odometry {before:.3f} m, smoothed {after:.3f} m"
+    )
     assert len(result.accepted) >= 1
     assert after <= before + 1e-6
 
@@ -63,8 +73,10 @@ def test_injected_yaw_drift_is_cut_by_80_percent(drive):
     result = optimize_pose_graph(drive["drifted"], drive["drift_closures"], drive["config"].graph)
     before = trajectory_error(drive["drifted"], drive["gt"]).ate_rmse
     after = trajectory_error(result.poses, drive["gt"]).ate_rmse
-    print(f"\nyaw drift 0.05 deg/scan: {len(result.accepted)} closures; ATE {before:.2f} m -> "
-          f"{after:.2f} m ({100 * (1 - after / before):.1f} % cut)")
+    print(
+        f"\nyaw drift 0.05 deg/scan: {len(result.accepted)} closures; ATE {before:.2f} m -> "
+        f"{after:.2f} m ({100 * (1 - after / before):.1f} % cut)"
+    )
     assert after <= 0.2 * before
 
 
@@ -82,5 +94,7 @@ def test_a_wrong_closure_added_by_hand_moves_the_map_less_than_half_a_metre(driv
     near = Closure(300, 290, np.linalg.inv(gt[290]) @ gt[300] @ offset)
     dirty_near = optimize_pose_graph(drive["odometry"], drive["closures"] + [near], config)
     moved_near = trajectory_error(dirty_near.poses, clean.poses).ate_rmse
-    print(f"\nwrong closures: far one moves the trajectory {moved:.3f} m, near one {moved_near:.3f} m")
+    print(
+        f"\nwrong closures: far one moves the trajectory {moved:.3f} m, near one {moved_near:.3f} m"
+    )
     assert moved < 0.5 and moved_near < 0.5

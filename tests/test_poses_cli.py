@@ -22,8 +22,14 @@ def test_poses_command_writes_every_output(simulated, tmp_path):
     out = tmp_path / "run"
     result = CliRunner().invoke(app, ["poses", str(simulated), "--out", str(out)])
     assert result.exit_code == 0, result.output
-    for name in ("odometry_poses.txt", "poses.txt", "poses_tum.txt", "trajectory.json",
-                 "trajectory.png", "config.yaml"):
+    for name in (
+        "odometry_poses.txt",
+        "poses.txt",
+        "poses_tum.txt",
+        "trajectory.json",
+        "trajectory.png",
+        "config.yaml",
+    ):
         assert (out / name).is_file(), name
     poses = read_kitti_poses(out / "poses.txt")
     assert poses.shape == (25, 4, 4)
@@ -71,6 +77,9 @@ def test_a_drive_without_a_revisit_says_so_at_info_not_as_a_warning(simulated, c
         result = estimate_poses(open_sequence(simulated), progress=False)
     assert result.closures == []
     assert [r for r in caplog.records if r.levelno >= logging.WARNING] == []
-    said = [r.getMessage() for r in caplog.records if r.levelno == logging.INFO
-            and "loop closure" in r.getMessage()]
+    said = [
+        r.getMessage()
+        for r in caplog.records
+        if r.levelno == logging.INFO and "loop closure" in r.getMessage()
+    ]
     assert len(said) == 1 and "normal for a drive that does not come back" in said[0]

@@ -16,12 +16,17 @@ def simulated(simulated_sequence):
     return simulated_sequence(12)
 
 
-@pytest.mark.parametrize("sources, expected", [
-    (None, {"map_closures", "proximity"}), ("proximity", {"proximity"}),
-    ("map_closures", {"map_closures"}),
-])
-def test_loops_option_picks_the_sources_counted_in_trajectory_json(simulated, tmp_path, sources,
-                                                                    expected):
+@pytest.mark.parametrize(
+    "sources, expected",
+    [
+        (None, {"map_closures", "proximity"}),
+        ("proximity", {"proximity"}),
+        ("map_closures", {"map_closures"}),
+    ],
+)
+def test_loops_option_picks_the_sources_counted_in_trajectory_json(
+    simulated, tmp_path, sources, expected
+):
     out = tmp_path / "run"
     extra = [] if sources is None else ["--loops", sources]
     result = CliRunner().invoke(app, ["poses", str(simulated), "--out", str(out), *extra])
@@ -36,7 +41,8 @@ def test_loops_option_picks_the_sources_counted_in_trajectory_json(simulated, tm
 
 
 def test_an_unknown_source_is_refused(simulated, tmp_path):
-    result = CliRunner().invoke(app, ["poses", str(simulated), "--out", str(tmp_path / "run"),
-                                      "--loops", "gps"])
+    result = CliRunner().invoke(
+        app, ["poses", str(simulated), "--out", str(tmp_path / "run"), "--loops", "gps"]
+    )
     assert result.exit_code != 0
     assert not (tmp_path / "run").exists()

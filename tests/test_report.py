@@ -6,20 +6,28 @@ import json
 import numpy as np
 from typer.testing import CliRunner
 
-from staticmap.pipeline.report import format_table, make_report
 from staticmap.compare import compare_maps, held_out_positions
 from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator
 from staticmap.integrator.map import MapResult
 from staticmap.integrator.result import removal_evidence
+from staticmap.pipeline.report import format_table, make_report
 
 
 def result_with(mos, guarded, void, held_out_void=None):
     n = len(mos)
     moving = (mos & ~guarded) | void
-    return MapResult(points=np.zeros((n, 3), np.float32), intensity=np.zeros(n, np.float32),
-                     moving=moving, moving_gt=np.zeros(n, bool), void=void, voxels=n, mos=mos,
-                     guarded=guarded, held_out_void=held_out_void,
-                     held_out_scans=0 if held_out_void is None else 2)
+    return MapResult(
+        points=np.zeros((n, 3), np.float32),
+        intensity=np.zeros(n, np.float32),
+        moving=moving,
+        moving_gt=np.zeros(n, bool),
+        void=void,
+        voxels=n,
+        mos=mos,
+        guarded=guarded,
+        held_out_void=held_out_void,
+        held_out_scans=0 if held_out_void is None else 2,
+    )
 
 
 def flags(text):
@@ -34,8 +42,12 @@ def test_removed_points_are_split_by_the_evidence_that_removed_them():
     evidence = removal_evidence(result)
     # point 0: MOS, guarded, kept; 1: MOS + void; 2: MOS guarded but seen through: free space;
     # 3: MOS only; 4: guarded, no MOS: kept; 5: void only; 6, 7: kept.
-    assert evidence == {"removed_by_mos_only": 1, "removed_by_free_space_only": 2,
-                        "removed_by_both": 1, "guard_kept_against_mos": 1}
+    assert evidence == {
+        "removed_by_mos_only": 1,
+        "removed_by_free_space_only": 2,
+        "removed_by_both": 1,
+        "guard_kept_against_mos": 1,
+    }
     assert sum(v for k, v in evidence.items() if k.startswith("removed")) == result.moving.sum()
 
 
@@ -67,8 +79,9 @@ def ghost_scene():
 def integrate(tmp_path, holdout_every):
     origin, scans = ghost_scene()
     # No cap: the raw map is every point, so the box is points 20000 to 22000 of it.
-    config = IntegratorConfig(holdout_every=holdout_every, use_mos=False, max_points_per_voxel=0,
-                              cap_cells=0)
+    config = IntegratorConfig(
+        holdout_every=holdout_every, use_mos=False, max_points_per_voxel=0, cap_cells=0
+    )
     integrator = VoxelMapIntegrator(config, tmp_path)
     for k, points in enumerate(scans):
         integrator.add_scan(k, points, origin, np.full(len(points), -5.0, np.float32))
@@ -132,12 +145,20 @@ def test_cli_compare_prints_the_build_figures(tmp_path):
     raw = np.concatenate(scans)
     for name, points in (("raw_map", raw), ("static_map", scans[1])):
         write_ply(out / f"{name}.ply", {"x": points[:, 0], "y": points[:, 1], "z": points[:, 2]})
-    built = {"frame_range": [0, 2], "held_out_every": 2, "free_space_pose_error": 1,
-             "removed_by_mos_only": 7, "removed_by_free_space_only": 0, "removed_by_both": 0,
-             "guard_kept_against_mos": 5}
+    built = {
+        "frame_range": [0, 2],
+        "held_out_every": 2,
+        "free_space_pose_error": 1,
+        "removed_by_mos_only": 7,
+        "removed_by_free_space_only": 0,
+        "removed_by_both": 0,
+        "guard_kept_against_mos": 5,
+    }
     (out / "report.json").write_text(json.dumps(built))
-    result = CliRunner().invoke(app, ["compare", str(out / "raw_map.ply"),
-                                      str(out / "static_map.ply"), "--gt", str(sequence)])
+    result = CliRunner().invoke(
+        app,
+        ["compare", str(out / "raw_map.ply"), str(out / "static_map.ply"), "--gt", str(sequence)],
+    )
     assert result.exit_code == 0, result.output
     rows = {line.split("  ")[0]: line.split() for line in result.output.splitlines()}
     assert rows["kept by the guard against MOS"][-1] == "5"

@@ -35,8 +35,9 @@ FRAMES = 6
 def partly_labelled(tmp_path_factory):
     """A short simulated drive whose frames 0-2 have no label files (3 of 6 labelled)."""
     config = SimulationConfig(frames=FRAMES, seed=5, sensor=SensorConfig(beams=16, columns=360))
-    path = write_semantic_kitti(tmp_path_factory.mktemp("partial") / "seq00", simulate(config),
-                                progress=False)
+    path = write_semantic_kitti(
+        tmp_path_factory.mktemp("partial") / "seq00", simulate(config), progress=False
+    )
     for frame in range(3):
         (path / "labels" / f"{frame:06d}.label").unlink()
     return path
@@ -61,28 +62,62 @@ def test_partial_labels_open_and_info_counts_labelled_frames(partly_labelled):
 
 def test_partial_labels_build_scores_the_labelled_frames(partly_labelled, tmp_path):
     runner = CliRunner()
-    none = runner.invoke(app, ["build", str(partly_labelled), "--out", str(tmp_path / "none"),
-                               "--labeler", "none", "--poses", "ground-truth"])
+    none = runner.invoke(
+        app,
+        [
+            "build",
+            str(partly_labelled),
+            "--out",
+            str(tmp_path / "none"),
+            "--labeler",
+            "none",
+            "--poses",
+            "ground-truth",
+        ],
+    )
     assert none.exit_code == 0, none.output
     report = json.loads((tmp_path / "none" / "report.json").read_text())
     assert report["labelled_frames"] == 3 and report["ghost_source"] == "ground-truth labels"
     assert "ghosts scored on the 3 of 6 frames that have labels" in none.output
-    compare = runner.invoke(app, ["compare", str(tmp_path / "none" / "raw_map.ply"),
-                                  str(tmp_path / "none" / "static_map.ply"), "--gt",
-                                  str(partly_labelled)])
+    compare = runner.invoke(
+        app,
+        [
+            "compare",
+            str(tmp_path / "none" / "raw_map.ply"),
+            str(tmp_path / "none" / "static_map.ply"),
+            "--gt",
+            str(partly_labelled),
+        ],
+    )
     assert compare.exit_code == 0, compare.output
     assert "ground-truth labels" in compare.stdout
     # Frames 0:3 have no labels at all: the build runs and counts ghosts by free space.
-    head = runner.invoke(app, ["build", str(partly_labelled), "--out", str(tmp_path / "head"),
-                               "--labeler", "none", "--poses", "ground-truth", "--frames", "0:3"])
+    head = runner.invoke(
+        app,
+        [
+            "build",
+            str(partly_labelled),
+            "--out",
+            str(tmp_path / "head"),
+            "--labeler",
+            "none",
+            "--poses",
+            "ground-truth",
+            "--frames",
+            "0:3",
+        ],
+    )
     assert head.exit_code == 0, head.output
     report = json.loads((tmp_path / "head" / "report.json").read_text())
-    assert report["labelled_frames"] == 0 and report["ghost_source"].startswith(("held-out", "none"))
+    assert report["labelled_frames"] == 0 and report["ghost_source"].startswith(
+        ("held-out", "none")
+    )
 
 
 def test_partial_labels_poses_command(partly_labelled, tmp_path):
-    result = CliRunner().invoke(app, ["poses", str(partly_labelled), "--out", str(tmp_path / "p"),
-                                      "--no-loops"])
+    result = CliRunner().invoke(
+        app, ["poses", str(partly_labelled), "--out", str(tmp_path / "p"), "--no-loops"]
+    )
     assert result.exit_code == 0, result.output
     assert (tmp_path / "p" / "poses.txt").exists()
 
@@ -90,34 +125,59 @@ def test_partial_labels_poses_command(partly_labelled, tmp_path):
 def test_partial_labels_eval_scores_labelled_frames(tmp_path, tiny_weights):
     sequence = write_tiny_sequence(tmp_path / "seq", frames=3)
     (sequence / "labels" / "000001.label").unlink()
-    result = CliRunner().invoke(mambamos_app, ["eval", "--weights", str(tiny_weights), "--data",
-                                               str(sequence), "--json"])
+    result = CliRunner().invoke(
+        mambamos_app, ["eval", "--weights", str(tiny_weights), "--data", str(sequence), "--json"]
+    )
     assert result.exit_code == 0, result.output
     scores = json.loads(result.stdout)["sequences"][str(sequence)]
     assert scores["frames"] == 2 and scores["unlabelled_frames"] == 1
 
 
-def test_predict_without_poses_estimates_them_or_takes_a_file(partly_labelled, tmp_path,
-                                                              tiny_weights):
-    no_poses = write_semantic_kitti(tmp_path / "seq", (s for s in _without_poses(partly_labelled)),
-                                    progress=False)
+def test_predict_without_poses_estimates_them_or_takes_a_file(
+    partly_labelled, tmp_path, tiny_weights
+):
+    no_poses = write_semantic_kitti(
+        tmp_path / "seq", (s for s in _without_poses(partly_labelled)), progress=False
+    )
     assert open_sequence(no_poses).poses is None
     runner = CliRunner()
-    result = runner.invoke(mambamos_app, ["predict", str(no_poses), "--out", str(tmp_path / "est"),
-                                          "--weights", str(tiny_weights)])
+    result = runner.invoke(
+        mambamos_app,
+        ["predict", str(no_poses), "--out", str(tmp_path / "est"), "--weights", str(tiny_weights)],
+    )
     assert result.exit_code == 0, result.output
     assert len(list((tmp_path / "est" / "predictions").glob("*.label"))) == FRAMES
     poses_file = tmp_path / "poses.txt"
     write_kitti_poses(poses_file, open_sequence(partly_labelled).poses)
-    result = runner.invoke(mambamos_app, ["predict", str(no_poses), "--out",
-                                          str(tmp_path / "file"), "--weights", str(tiny_weights),
-                                          "--poses", str(poses_file)])
+    result = runner.invoke(
+        mambamos_app,
+        [
+            "predict",
+            str(no_poses),
+            "--out",
+            str(tmp_path / "file"),
+            "--weights",
+            str(tiny_weights),
+            "--poses",
+            str(poses_file),
+        ],
+    )
     assert result.exit_code == 0, result.output
     assert len(list((tmp_path / "file" / "probabilities").glob("*.npy"))) == FRAMES
     write_kitti_poses(poses_file, open_sequence(partly_labelled).poses[:2])
-    result = runner.invoke(mambamos_app, ["predict", str(no_poses), "--out",
-                                          str(tmp_path / "short"), "--weights", str(tiny_weights),
-                                          "--poses", str(poses_file)])
+    result = runner.invoke(
+        mambamos_app,
+        [
+            "predict",
+            str(no_poses),
+            "--out",
+            str(tmp_path / "short"),
+            "--weights",
+            str(tiny_weights),
+            "--poses",
+            str(poses_file),
+        ],
+    )
     assert isinstance(result.exception, DataError)
     assert "poses.txt: frame 2: 2 poses for 6 scans" in str(result.exception)
     assert not (tmp_path / "short").exists()
@@ -133,24 +193,56 @@ def test_failed_build_and_predict_leave_nothing_behind(partly_labelled, tmp_path
     runner = CliRunner()
     # The oracle needs labels on every frame: frame 0 has none, so the build fails mid-way.
     out = tmp_path / "deep" / "map"
-    result = runner.invoke(app, ["build", str(partly_labelled), "--out", str(out),
-                                 "--labeler", "oracle", "--poses", "ground-truth"])
+    result = runner.invoke(
+        app,
+        [
+            "build",
+            str(partly_labelled),
+            "--out",
+            str(out),
+            "--labeler",
+            "oracle",
+            "--poses",
+            "ground-truth",
+        ],
+    )
     assert "oracle labeler needs ground-truth labels" in str(result.exception)
     assert not (tmp_path / "deep").exists()  # nor the parent the build made for it
     # An existing (user-made) folder is kept, with nothing added to it.
     kept = tmp_path / "kept"
     kept.mkdir()
     (kept / "notes.txt").write_text("mine")
-    result = runner.invoke(app, ["build", str(partly_labelled), "--out", str(kept),
-                                 "--labeler", "oracle", "--poses", "ground-truth"])
+    result = runner.invoke(
+        app,
+        [
+            "build",
+            str(partly_labelled),
+            "--out",
+            str(kept),
+            "--labeler",
+            "oracle",
+            "--poses",
+            "ground-truth",
+        ],
+    )
     assert result.exit_code != 0
     assert [p.name for p in kept.iterdir()] == ["notes.txt"]
     # predict with a bad poses file fails after the model loads: no folder either.
     bad = tmp_path / "bad_poses.txt"
     bad.write_text("1 2 3\n")
-    result = runner.invoke(mambamos_app, ["predict", str(partly_labelled), "--out",
-                                          str(tmp_path / "pred"), "--weights", str(tiny_weights),
-                                          "--poses", str(bad)])
+    result = runner.invoke(
+        mambamos_app,
+        [
+            "predict",
+            str(partly_labelled),
+            "--out",
+            str(tmp_path / "pred"),
+            "--weights",
+            str(tiny_weights),
+            "--poses",
+            str(bad),
+        ],
+    )
     assert result.exit_code != 0 and not (tmp_path / "pred").exists()
 
 
@@ -173,8 +265,12 @@ def test_failed_predict_midway_removes_its_folders(partly_labelled, tmp_path, ti
             return self.inner[index]
 
     with pytest.raises(OSError):
-        write_predictions(load_model(tiny_weights), Breaks(open_sequence(partly_labelled)),
-                          tmp_path / "pred", progress=False)
+        write_predictions(
+            load_model(tiny_weights),
+            Breaks(open_sequence(partly_labelled)),
+            tmp_path / "pred",
+            progress=False,
+        )
     assert not (tmp_path / "pred").exists()
 
 

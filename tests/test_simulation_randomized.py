@@ -10,16 +10,25 @@ from staticmap.simulation.lidar import ray_directions
 from staticmap.simulation.sensors import MODEL_BEAMS, beam_elevations
 
 
-@pytest.mark.parametrize("model,beams,top,bottom", [
-    ("hdl-64e", 64, 2.0, -24.33), ("hdl-32e", 32, 10.67, -30.67), ("vlp-16", 16, 15.0, -15.0),
-    ("os1-64", 64, 22.5, -22.5), ("os1-128", 128, 22.5, -22.5)])
+@pytest.mark.parametrize(
+    "model,beams,top,bottom",
+    [
+        ("hdl-64e", 64, 2.0, -24.33),
+        ("hdl-32e", 32, 10.67, -30.67),
+        ("vlp-16", 16, 15.0, -15.0),
+        ("os1-64", 64, 22.5, -22.5),
+        ("os1-128", 128, 22.5, -22.5),
+    ],
+)
 def test_sensor_model_sets_beams_and_elevations(model, beams, top, bottom):
     config = SensorConfig(model=model, columns=64)
     assert config.beams == beams
     directions = ray_directions(config, 0.0)
     elevation = np.rad2deg(np.arcsin(directions[:, 2]))
     assert len(directions) == beams * 64
-    assert elevation.max() == pytest.approx(top, abs=1e-6) and elevation.min() == pytest.approx(bottom, abs=1e-6)
+    assert elevation.max() == pytest.approx(top, abs=1e-6) and elevation.min() == pytest.approx(
+        bottom, abs=1e-6
+    )
 
 
 def test_beam_count_alone_keeps_the_old_tables():
@@ -46,16 +55,24 @@ def test_randomized_config_is_deterministic_and_diverse():
 
 
 def test_randomized_config_takes_overrides():
-    config = randomized_config(3, sensor={"model": "os1-128", "columns": 256}, traffic={"moving_cars": 0})
-    assert config.sensor.beams == 128 and config.sensor.columns == 256 and config.traffic.moving_cars == 0
+    config = randomized_config(
+        3, sensor={"model": "os1-128", "columns": 256}, traffic={"moving_cars": 0}
+    )
+    assert (
+        config.sensor.beams == 128
+        and config.sensor.columns == 256
+        and config.traffic.moving_cars == 0
+    )
     assert randomized_config(3, sensor={"beams": 24}).sensor.model is None
 
 
 @pytest.mark.parametrize("seed", [11, 12])  # a snapshot and a raw sweep
 def test_randomized_sequence_simulates_deterministically(seed):
     # A small town and range keep the ground mesh (built once per sequence) quick.
-    small = {"sensor": {"model": "hdl-32e", "columns": 512, "max_range": 40.0},
-             "world": {"block_width": 70.0, "block_height": 50.0}}
+    small = {
+        "sensor": {"model": "hdl-32e", "columns": 512, "max_range": 40.0},
+        "world": {"block_width": 70.0, "block_height": 50.0},
+    }
     config = randomized_config(seed, frames=12, **small)
     scan = simulate(config)[11]
     assert len(scan.points) > 3000 and scan.labels.shape == (len(scan.points),)

@@ -16,8 +16,13 @@ VEGETATION = 70
 
 def waiting_config(**sections) -> SimulationConfig:
     """32 beams, ego standing still for 5 s so frames 0-3 share one pose."""
-    values = {"frames": 4, "seed": 2, "standstill": 5.0,
-              "sensor": {"beams": 32, "columns": 1024, "max_range": 40.0}, "world": {}}
+    values = {
+        "frames": 4,
+        "seed": 2,
+        "standstill": 5.0,
+        "sensor": {"beams": 32, "columns": 1024, "max_range": 40.0},
+        "world": {},
+    }
     values.update(sections)
     return SimulationConfig.model_validate(values)
 
@@ -30,8 +35,10 @@ def small_town(**sections) -> SimulationConfig:
     """The waiting config in a small town with a short range: the ground mesh builds in ~1 s."""
     config = waiting_config(**sections).model_dump()
     config["sensor"]["max_range"] = 30.0
-    config["world"].update({"block_width": 64.0, "block_height": 44.0, "corner_radius": 12.0},
-                           **sections.get("world", {}))
+    config["world"].update(
+        {"block_width": 64.0, "block_height": 44.0, "corner_radius": 12.0},
+        **sections.get("world", {}),
+    )
     return SimulationConfig.model_validate(config)
 
 
@@ -54,8 +61,12 @@ def test_porous_vegetation_is_a_fresh_draw_every_scan():
 
 def test_vegetation_rays_pass_through():
     solid = simulate(small_town())[0]
-    through = simulate(small_town(returns={"vegetation_porosity": 0.5, "vegetation_interior": 0.0}))[0]
-    kept = (semantic(through.labels) == VEGETATION).sum() / (semantic(solid.labels) == VEGETATION).sum()
+    through = simulate(
+        small_town(returns={"vegetation_porosity": 0.5, "vegetation_interior": 0.0})
+    )[0]
+    kept = (semantic(through.labels) == VEGETATION).sum() / (
+        semantic(solid.labels) == VEGETATION
+    ).sum()
     assert 0.4 < kept < 0.6
 
 
@@ -69,7 +80,10 @@ def test_glass_passes_a_share_of_rays():
     assert 0.4 * building[0] < building[1] < 0.75 * building[0]
     # ... or return from the building's far wall behind the glass, farther away.
     assert building[2] > 0.9 * building[0]
-    far = [np.median(np.linalg.norm(s.points[semantic(s.labels) == 50], axis=1)) for s in (opaque, behind)]
+    far = [
+        np.median(np.linalg.norm(s.points[semantic(s.labels) == 50], axis=1))
+        for s in (opaque, behind)
+    ]
     assert far[1] > far[0] + 1.0
 
 
@@ -111,7 +125,9 @@ def test_mixed_pixels_put_a_few_points_between_surfaces():
 
 def test_self_returns_come_from_the_ego_body_in_some_scans():
     sensor = {"sensor": {"beams": 32, "columns": 1024, "max_range": 30.0, "min_range": 0.5}}
-    always = simulate(small_town(**sensor, returns={"self_return_scans": 1.0, "self_return_share": 0.05}))
+    always = simulate(
+        small_town(**sensor, returns={"self_return_scans": 1.0, "self_return_share": 0.05})
+    )
     scan = always[0]
     own = semantic(scan.labels) == 9
     ranges = np.linalg.norm(scan.points[own], axis=1)

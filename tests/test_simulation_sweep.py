@@ -12,10 +12,21 @@ from staticmap.simulation import SimulationConfig, simulate
 
 def sweep_config(sweep: str, **values) -> SimulationConfig:
     # A long straight (200 m block) so the ego reaches 11-12 m/s by frame 80; no noise.
-    base = {"frames": 81, "seed": 2, "speed": 12.0, "standstill": 0.0,
-            "sensor": {"beams": 32, "columns": 1024, "max_range": 30.0, "sweep": sweep,
-                       "range_noise": 0.0, "dropout": 0.0},
-            "world": {"block_width": 200.0, "block_height": 40.0}}
+    base = {
+        "frames": 81,
+        "seed": 2,
+        "speed": 12.0,
+        "standstill": 0.0,
+        "sensor": {
+            "beams": 32,
+            "columns": 1024,
+            "max_range": 30.0,
+            "sweep": sweep,
+            "range_noise": 0.0,
+            "dropout": 0.0,
+        },
+        "world": {"block_width": 200.0, "block_height": 40.0},
+    }
     base.update(values)
     return SimulationConfig.model_validate(base)
 
@@ -41,7 +52,7 @@ def test_per_point_times_span_the_sweep(raw_sequence):
 def test_static_structure_is_distorted_and_kiss_icp_deskews_it(raw_sequence):
     index = 80
     scan = raw_sequence[index]
-    speed = np.linalg.norm(np.diff(raw_sequence.poses[index - 1:index + 1, :3, 3], axis=0)) * 10
+    speed = np.linalg.norm(np.diff(raw_sequence.poses[index - 1 : index + 1, :3, 3], axis=0)) * 10
     assert speed > 10.0
     static = ~is_moving(scan.labels) & (semantic(scan.labels) >= 50)  # buildings, poles, trees ...
 
@@ -52,7 +63,9 @@ def test_static_structure_is_distorted_and_kiss_icp_deskews_it(raw_sequence):
 
     raw = off_surface(scan.points.astype(np.float64))
     delta = np.linalg.inv(raw_sequence.poses[index - 1]) @ raw_sequence.poses[index]
-    deskewed = Preprocessor(np.inf, 0.0, True, 1).preprocess(scan.points.astype(np.float64), scan.times, delta)
+    deskewed = Preprocessor(np.inf, 0.0, True, 1).preprocess(
+        scan.points.astype(np.float64), scan.times, delta
+    )
     fixed = off_surface(np.asarray(deskewed))
     # Up to a sweep of motion (1.2 m) off the walls raw; deskewed, the constant-velocity
     # model leaves about a centimetre.
@@ -61,8 +74,15 @@ def test_static_structure_is_distorted_and_kiss_icp_deskews_it(raw_sequence):
 
 
 def test_raw_sweep_at_rest_equals_the_snapshot():
-    quiet = {"standstill": 5.0, "frames": 3, "traffic": {"moving_cars": 0, "pedestrians": 0, "cyclists": 0}}
-    raw, snapshot = simulate(sweep_config("raw", **quiet))[2], simulate(sweep_config("snapshot", **quiet))[2]
+    quiet = {
+        "standstill": 5.0,
+        "frames": 3,
+        "traffic": {"moving_cars": 0, "pedestrians": 0, "cyclists": 0},
+    }
+    raw, snapshot = (
+        simulate(sweep_config("raw", **quiet))[2],
+        simulate(sweep_config("snapshot", **quiet))[2],
+    )
     assert np.array_equal(raw.labels, snapshot.labels)
     assert np.allclose(raw.points, snapshot.points, atol=1e-4)
     assert snapshot.times is None and raw.times is not None

@@ -17,15 +17,22 @@ def _heading_steps_deg(road: RoadLoop) -> np.ndarray:
     return np.degrees(np.abs(np.diff(heading)))
 
 
-@pytest.mark.parametrize("town", [TownConfig(route="three_blocks"), TownConfig(route="grid_tour"),
-                                  TownConfig(route="perimeter", blocks_x=2, blocks_y=1)])
+@pytest.mark.parametrize(
+    "town",
+    [
+        TownConfig(route="three_blocks"),
+        TownConfig(route="grid_tour"),
+        TownConfig(route="perimeter", blocks_x=2, blocks_y=1),
+    ],
+)
 def test_routes_are_closed_smooth_and_centred(town):
     road = make_road(town, 60.0, 45.0, 12.0)
     steps = np.linalg.norm(np.diff(road.points, axis=0, append=road.points[:1]), axis=1)
     assert steps.max() < 0.06  # closed: the last point leads back to the first
     assert _heading_steps_deg(road).max() < 0.5  # turns are arcs, no kinks
-    assert np.allclose(np.abs(road.points).max(axis=0), [30.0 * town.blocks_x, 22.5 * town.blocks_y],
-                       atol=0.1)
+    assert np.allclose(
+        np.abs(road.points).max(axis=0), [30.0 * town.blocks_x, 22.5 * town.blocks_y], atol=0.1
+    )
     assert road.is_straight(0.0) and 0.5 < road.straight.mean() < 0.95
 
 
@@ -64,9 +71,13 @@ def test_bad_routes_are_refused():
 
 @pytest.mark.slow  # over 5 s: the default run stays under 10 minutes on 2 cores
 def test_a_route_town_is_simulated_with_streets_facades_and_the_ego_on_the_road():
-    config = SimulationConfig(frames=3, seed=2, sensor={"beams": 32, "columns": 256},
-                              world={"block_width": 60.0, "block_height": 45.0},
-                              town={"route": "three_blocks", "facade_setback": 4.0})
+    config = SimulationConfig(
+        frames=3,
+        seed=2,
+        sensor={"beams": 32, "columns": 256},
+        world={"block_width": 60.0, "block_height": 45.0},
+        town={"route": "three_blocks", "facade_setback": 4.0},
+    )
     sequence = simulate(config)
     assert isinstance(sequence.loop, RoadRoute)
     offsets = sequence.loop.lateral_offset(sequence.poses[:, :2, 3])
@@ -88,7 +99,10 @@ def test_building_gap_scales_the_density_of_the_rows():
     terrain = Terrain(road, np.random.default_rng(0))
 
     def buildings(gap: float) -> int:
-        return len(scene.add_buildings(shapes.MeshBuilder(), road, terrain, np.random.default_rng(0),
-                                       gap_scale=gap))
+        return len(
+            scene.add_buildings(
+                shapes.MeshBuilder(), road, terrain, np.random.default_rng(0), gap_scale=gap
+            )
+        )
 
     assert buildings(3.0) < buildings(1.0) < buildings(0.3)

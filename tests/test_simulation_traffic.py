@@ -10,23 +10,36 @@ from staticmap.simulation import road as cross
 from staticmap.simulation.agents_extra import _clear_of_ego
 
 NO_TRAFFIC = {"moving_cars": 0, "pedestrians": 0, "cyclists": 0}
-SMALL_TOWN = {"block_width": 64.0, "block_height": 44.0, "corner_radius": 12.0, "parked_cars": 0,
-              "standing_people": 0}
+SMALL_TOWN = {
+    "block_width": 64.0,
+    "block_height": 44.0,
+    "corner_radius": 12.0,
+    "parked_cars": 0,
+    "standing_people": 0,
+}
 
 
 def config(frames=20, standstill=5.0, traffic=None, world=None, max_range=30.0) -> SimulationConfig:
-    return SimulationConfig.model_validate({
-        "frames": frames, "seed": 5, "standstill": standstill,
-        "sensor": {"beams": 32, "columns": 1024, "max_range": max_range},
-        "world": {**SMALL_TOWN, **(world or {})}, "traffic": {**NO_TRAFFIC, **(traffic or {})}})
+    return SimulationConfig.model_validate(
+        {
+            "frames": frames,
+            "seed": 5,
+            "standstill": standstill,
+            "sensor": {"beams": 32, "columns": 1024, "max_range": max_range},
+            "world": {**SMALL_TOWN, **(world or {})},
+            "traffic": {**NO_TRAFFIC, **(traffic or {})},
+        }
+    )
 
 
 def instance_centroids(scan, semantic_ids, min_points=20):
     sem, instance = semantic(scan.labels), scan.labels >> 16
     world = scan.world_points()
-    return {int(i): world[(instance == i) & np.isin(sem, semantic_ids)].mean(0)
-            for i in np.unique(instance[np.isin(sem, semantic_ids)])
-            if ((instance == i) & np.isin(sem, semantic_ids)).sum() >= min_points}
+    return {
+        int(i): world[(instance == i) & np.isin(sem, semantic_ids)].mean(0)
+        for i in np.unique(instance[np.isin(sem, semantic_ids)])
+        if ((instance == i) & np.isin(sem, semantic_ids)).sum() >= min_points
+    }
 
 
 def test_generic_movers_have_moving_labels_and_move():
@@ -34,8 +47,15 @@ def test_generic_movers_have_moving_labels_and_move():
     sequence = simulate(config(traffic={"generic_movers": 20, "stop_and_go": 0.0}, max_range=60.0))
     movers = [a for a in sequence.agents if a.semantic == 259]
     assert len(movers) == 20
-    moved = [np.hypot(*(sequence.loop.frame(a.arc_length(2.0), a.offset)[0] - sequence.loop.frame(a.arc_length(0.0), a.offset)[0]))
-             for a in movers]
+    moved = [
+        np.hypot(
+            *(
+                sequence.loop.frame(a.arc_length(2.0), a.offset)[0]
+                - sequence.loop.frame(a.arc_length(0.0), a.offset)[0]
+            )
+        )
+        for a in movers
+    ]
     assert min(moved) > 0.5
     first, last = sequence[5], sequence[19]
     for scan in (first, last):
@@ -47,7 +67,9 @@ def test_generic_movers_have_moving_labels_and_move():
 
 
 def test_static_movables_stand_in_the_lanes_and_stay_static():
-    sequence = simulate(config(world={"static_generic": 25, "lane_parked_cars": 8, "road_people": 8}))
+    sequence = simulate(
+        config(world={"static_generic": 25, "lane_parked_cars": 8, "road_people": 8})
+    )
     first, last = sequence[0], sequence[3]
     sem = semantic(first.labels)
     movable = np.isin(sem, [10, 20, 30])
@@ -80,7 +102,9 @@ def assert_clear_of_the_ego(sequence, agents, duration=15.0):
         xy, _ = sequence.loop.frame(arc, offset)
         local = np.einsum("nij,ni->nj", poses[:, :2, :2], xy - poses[:, :2, 3])
         inside = (np.abs(local[:, 0]) < 3.0) & (np.abs(local[:, 1]) < 1.3)
-        assert not inside.any(), f"agent {agent.instance} ({agent.semantic}) in the ego at {times[inside][0]:.2f} s"
+        assert not inside.any(), (
+            f"agent {agent.instance} ({agent.semantic}) in the ego at {times[inside][0]:.2f} s"
+        )
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -113,8 +137,11 @@ def test_cars_pull_out_from_the_curb_and_are_static_while_parked():
 
 def test_stopped_agents_are_labelled_static():
     moving = {"moving_cars": 6, "pedestrians": 8, "stop_and_go": 1.0}
-    labelled = simulate(config(frames=60, standstill=10.0, traffic={**moving, "stopped_static": True},
-                               max_range=60.0))
+    labelled = simulate(
+        config(
+            frames=60, standstill=10.0, traffic={**moving, "stopped_static": True}, max_range=60.0
+        )
+    )
     times = np.arange(0, 6.0, 0.1)
     stops = [(a, t) for a in labelled.agents for t in times if a.speed(t) < 0.1]
     assert stops and all(a.semantic_at(t, True) in (10, 30) for a, t in stops)

@@ -8,10 +8,15 @@ from staticmap.simulation import road as cross
 
 
 def town(**world) -> SimulationConfig:
-    return SimulationConfig.model_validate({
-        "frames": 2, "seed": 8, "standstill": 5.0,
-        "sensor": {"beams": 32, "columns": 1024, "max_range": 30.0},
-        "world": {"block_width": 64.0, "block_height": 44.0, "corner_radius": 12.0, **world}})
+    return SimulationConfig.model_validate(
+        {
+            "frames": 2,
+            "seed": 8,
+            "standstill": 5.0,
+            "sensor": {"beams": 32, "columns": 1024, "max_range": 30.0},
+            "world": {"block_width": 64.0, "block_height": 44.0, "corner_radius": 12.0, **world},
+        }
+    )
 
 
 def test_hedges_line_the_verge():
@@ -31,5 +36,7 @@ def test_clutter_stands_on_sidewalks_and_verges_and_is_static():
     assert {99, 52} <= set(np.unique(sem).tolist())
     assert not is_moving(scan.labels).any()
     clutter = np.isin(sem, [99, 52])
-    offset = np.abs(sequence.loop.lateral_offset(scan.world_points()[clutter][:, :2].astype(np.float64)))
+    offset = np.abs(
+        sequence.loop.lateral_offset(scan.world_points()[clutter][:, :2].astype(np.float64))
+    )
     assert (offset > cross.CURB).all()  # never on the road

@@ -60,14 +60,18 @@ def test_errors_match_evo():
     est_path.align(ref_path, correct_scale=False)
     ape = evo_metrics.APE(evo_metrics.PoseRelation.translation_part)
     ape.process_data((ref_path, est_path))
-    assert ours.ate_rmse == pytest.approx(ape.get_statistic(evo_metrics.StatisticsType.rmse), rel=1e-9)
+    assert ours.ate_rmse == pytest.approx(
+        ape.get_statistic(evo_metrics.StatisticsType.rmse), rel=1e-9
+    )
 
     ref_path, est_path = PosePath3D(poses_se3=list(reference)), PosePath3D(poses_se3=list(estimate))
     for relation, value in (
         (evo_metrics.PoseRelation.translation_part, ours.rpe_translation_rmse),
         (evo_metrics.PoseRelation.rotation_angle_deg, ours.rpe_rotation_rmse_deg),
     ):
-        rpe = evo_metrics.RPE(relation, delta=1, delta_unit=evo_metrics.Unit.frames, all_pairs=False)
+        rpe = evo_metrics.RPE(
+            relation, delta=1, delta_unit=evo_metrics.Unit.frames, all_pairs=False
+        )
         rpe.process_data((ref_path, est_path))
         assert value == pytest.approx(rpe.get_statistic(evo_metrics.StatisticsType.rmse), rel=1e-6)
 
@@ -109,5 +113,7 @@ def test_plot_writes_a_png(tmp_path):
     from staticmap.poses.plot import plot_trajectories
 
     poses = _random_trajectory(20)
-    plot_trajectories(tmp_path / "t.png", {"ground truth": poses, "smoothed": _noisy(poses)}, [(15, 2)])
+    plot_trajectories(
+        tmp_path / "t.png", {"ground truth": poses, "smoothed": _noisy(poses)}, [(15, 2)]
+    )
     assert (tmp_path / "t.png").read_bytes()[:4] == b"\x89PNG"

@@ -14,8 +14,8 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
-
 from hostile_cases import CASES, Probe, Workspace, checksums, run_probe
+
 from staticmap.datasets import write_semantic_kitti
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.simulation.config import SensorConfig
@@ -25,8 +25,12 @@ from staticmap.simulation.config import SensorConfig
 def space(tmp_path_factory) -> Workspace:
     config = SimulationConfig(frames=4, seed=6, sensor=SensorConfig(beams=16, columns=256))
     root = tmp_path_factory.mktemp("safety")
-    sequence = write_semantic_kitti(root / "original" / "seq", simulate(config), progress=False,
-                                    extra_text={"simulation.yaml": "frames: 4\nseed: 6\n"})
+    sequence = write_semantic_kitti(
+        root / "original" / "seq",
+        simulate(config),
+        progress=False,
+        extra_text={"simulation.yaml": "frames: 4\nseed: 6\n"},
+    )
     return Workspace(root, sequence)
 
 
@@ -49,8 +53,7 @@ def test_each_hostile_case_is_one_early_line_and_the_input_is_untouched(space):
     # Four at a time: each case is a fresh process that mostly waits on its imports.
     probes = {name: make(space) for name, make in CASES.items()}
     with ThreadPoolExecutor(max_workers=4) as pool:
-        outcomes = dict(zip(probes, pool.map(lambda probe: run_probe(probe, 120),
-                                             probes.values())))
+        outcomes = dict(zip(probes, pool.map(lambda probe: run_probe(probe, 120), probes.values())))
     failures = []
     for name, probe in probes.items():
         try:
@@ -64,23 +67,50 @@ def test_through_a_bind_mount_the_input_is_still_recognised(space, tmp_path):
     seq = space.copy("bind_mount")
     view = tmp_path / "view"
     view.mkdir()
-    if subprocess.run(["mount", "--bind", str(seq.parent), str(view)],
-                      capture_output=True).returncode != 0:
+    if (
+        subprocess.run(
+            ["mount", "--bind", str(seq.parent), str(view)], capture_output=True
+        ).returncode
+        != 0
+    ):
         pytest.skip("bind mounts need root and mount rights here")
     try:
         # The same folder under another path: resolve() cannot tell, device and inode can.
-        assert_refused(Probe(["build", str(seq), "--out", str(view / "seq" / "velodyne"),
-                              "--overwrite", "--labeler", "none"], [seq], "inside the input"))
-        assert_refused(Probe(["poses", str(view / "seq"), "--out", str(seq), "--overwrite"],
-                             [seq], "is the input"))
+        assert_refused(
+            Probe(
+                [
+                    "build",
+                    str(seq),
+                    "--out",
+                    str(view / "seq" / "velodyne"),
+                    "--overwrite",
+                    "--labeler",
+                    "none",
+                ],
+                [seq],
+                "inside the input",
+            )
+        )
+        assert_refused(
+            Probe(
+                ["poses", str(view / "seq"), "--out", str(seq), "--overwrite"],
+                [seq],
+                "is the input",
+            )
+        )
     finally:
         subprocess.run(["umount", str(view)], check=True)
 
 
 def _mount_tmpfs(folder: Path, size: str = "64m") -> None:
     folder.mkdir()
-    if subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)],
-                      capture_output=True).returncode != 0:
+    if (
+        subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)],
+            capture_output=True,
+        ).returncode
+        != 0
+    ):
         pytest.skip("mounting a tmpfs needs root and mount rights here")
 
 
@@ -90,15 +120,23 @@ def test_a_mount_point_as_out_gets_the_run_inside_it(space, tmp_path):
     _mount_tmpfs(out)
     try:
         before = checksums([seq])
-        first = run_probe(Probe(["build", str(seq), "--out", str(out), "--labeler", "none"],
-                                [seq], ""), timeout=300)
+        first = run_probe(
+            Probe(["build", str(seq), "--out", str(out), "--labeler", "none"], [seq], ""),
+            timeout=300,
+        )
         assert first.returncode == 0, first.stderr[-3000:]
         names = sorted(p.name for p in out.iterdir())
         assert "static_map.ply" in names and ".staticmap-run.json" in names
         assert not [n for n in names if n.startswith((".staticmap-work", ".staticmap-old"))]
         (out / "static_map.ply").write_bytes(b"stale")  # replaced by the rerun, not merged
-        again = run_probe(Probe(["build", str(seq), "--out", str(out), "--labeler", "none",
-                                 "--overwrite"], [seq], ""), timeout=300)
+        again = run_probe(
+            Probe(
+                ["build", str(seq), "--out", str(out), "--labeler", "none", "--overwrite"],
+                [seq],
+                "",
+            ),
+            timeout=300,
+        )
         assert again.returncode == 0, again.stderr[-3000:]
         assert (out / "static_map.ply").read_bytes() != b"stale"
         assert sorted(p.name for p in out.iterdir()) == names
@@ -112,8 +150,10 @@ def test_a_full_disk_is_one_line_and_leaves_no_half_output(space, tmp_path):
     disk = tmp_path / "small"
     _mount_tmpfs(disk, size="64k")
     try:
-        outcome = run_probe(Probe(["predict", str(seq), "--out", str(disk / "out")], [seq],
-                                  "", tool="mambamos"), timeout=300)
+        outcome = run_probe(
+            Probe(["predict", str(seq), "--out", str(disk / "out")], [seq], "", tool="mambamos"),
+            timeout=300,
+        )
         assert outcome.returncode == 2, outcome.stderr[-3000:]
         assert "Traceback" not in outcome.stderr
         assert "No space left on device" in outcome.stderr.strip().splitlines()[-1]
@@ -130,8 +170,7 @@ def test_poses_during_a_build_is_refused_before_its_odometry(space, tmp_path):
     out = tmp_path / "map"
     with output_folder(out, command="build") as work:  # what a running build holds
         (work / "static_map.ply").write_text("the build's")
-        probe = Probe(["poses", str(seq), "--out", str(out), "--overwrite"], [seq],
-                      "another run")
+        probe = Probe(["poses", str(seq), "--out", str(out), "--overwrite"], [seq], "another run")
         assert_refused(probe)
     assert (out / "static_map.ply").read_text() == "the build's"
 
@@ -173,12 +212,22 @@ def test_a_read_only_disk_is_one_line_before_any_work(space, tmp_path):
     seq = space.copy("read_only")
     disk = tmp_path / "ro"
     disk.mkdir()
-    if subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=1m", "tmpfs", str(disk)],
-                      capture_output=True).returncode != 0:
+    if (
+        subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", "ro,size=1m", "tmpfs", str(disk)], capture_output=True
+        ).returncode
+        != 0
+    ):
         pytest.skip("mounting a tmpfs needs root and mount rights here")
     try:
         for tool, command in (("mambamos", "predict"), ("staticmap", "build")):
-            assert_refused(Probe([command, str(seq), "--out", str(disk / "out")], [seq],
-                                 "not writable", tool=tool))
+            assert_refused(
+                Probe(
+                    [command, str(seq), "--out", str(disk / "out")],
+                    [seq],
+                    "not writable",
+                    tool=tool,
+                )
+            )
     finally:
         subprocess.run(["umount", str(disk)], check=True)

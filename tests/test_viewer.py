@@ -23,8 +23,9 @@ def test_the_removed_points_are_the_raw_ones_the_static_map_lacks_duplicates_too
     assert removed.sum() == (~kept).sum()
     assert Counter(map(tuple, raw[removed])) == Counter(map(tuple, raw[~kept]))
     points = rng.normal(size=(50_000, 3)).astype(np.float32)  # distinct: exactly the flags
-    np.testing.assert_array_equal(removed_points(points, points[kept.repeat(17)[:50_000]]),
-                                  ~kept.repeat(17)[:50_000])
+    np.testing.assert_array_equal(
+        removed_points(points, points[kept.repeat(17)[:50_000]]), ~kept.repeat(17)[:50_000]
+    )
     assert removed_points(points, points[:0]).all()
     with pytest.raises(DataError, match="different builds"):
         removed_points(points[:10], points[10:20])
@@ -34,14 +35,22 @@ def fake_build(folder, rng=None):
     """A build's folder: a street of kept points, a car of removed ones, a straight path."""
     rng = rng or np.random.default_rng(1)
     ground = np.c_[rng.uniform(-20, 20, (20000, 2)), rng.uniform(-0.1, 0.1, 20000)]
-    car = np.c_[rng.uniform(4, 8, (2000, 1)), rng.uniform(-1, 1, (2000, 1)),
-                rng.uniform(0, 1.5, (2000, 1))]
+    car = np.c_[
+        rng.uniform(4, 8, (2000, 1)), rng.uniform(-1, 1, (2000, 1)), rng.uniform(0, 1.5, (2000, 1))
+    ]
     raw = np.concatenate([ground, car]).astype(np.float32)
     static = raw[:20000]
     folder.mkdir(parents=True)
     for name, points in (("raw_map.ply", raw), ("static_map.ply", static)):
-        write_ply(folder / name, {"x": points[:, 0], "y": points[:, 1], "z": points[:, 2],
-                                  "intensity": np.zeros(len(points), np.float32)})
+        write_ply(
+            folder / name,
+            {
+                "x": points[:, 0],
+                "y": points[:, 1],
+                "z": points[:, 2],
+                "intensity": np.zeros(len(points), np.float32),
+            },
+        )
     poses = np.repeat(np.eye(4)[None], 10, axis=0)
     poses[:, 0, 3] = np.linspace(-15, 15, 10)
     write_kitti_poses(folder / "poses.txt", poses)
@@ -62,8 +71,12 @@ def test_view_save_draws_the_map_without_a_display(tmp_path, monkeypatch):
     grey = (abs(image[..., 0] - image[..., 1]) < 8) & (image[..., 0] < 235)
     assert red.sum() > 500 and blue.sum() > 100 and grey.sum() > 5000
     static = tmp_path / "static.png"
-    assert CliRunner().invoke(app, ["view", str(out), "--save", str(static),
-                                    "--show", "static"]).exit_code == 0
+    assert (
+        CliRunner()
+        .invoke(app, ["view", str(out), "--save", str(static), "--show", "static"])
+        .exit_code
+        == 0
+    )
     image = np.asarray(Image.open(static).convert("RGB")).astype(int)
     red = (image[..., 0] > 150) & (image[..., 1] < 100) & (image[..., 2] < 100)
     assert red.sum() < 50  # the legend's marker at most

@@ -40,11 +40,14 @@ class MLP(nn.Module):
 
 
 class Block(nn.Module):
-    def __init__(self, channels: int, mlp_ratio: float = 4.0, drop_path: float = 0.0, **mssm_options):
+    def __init__(
+        self, channels: int, mlp_ratio: float = 4.0, drop_path: float = 0.0, **mssm_options
+    ):
         super().__init__()
         # xCPE: submanifold conv (k=3, bias), Linear, LayerNorm; named cpe.0 / cpe.1 / cpe.2.
-        self.cpe = nn.ModuleList([SubMConv3d(channels, channels), nn.Linear(channels, channels),
-                                  nn.LayerNorm(channels)])
+        self.cpe = nn.ModuleList(
+            [SubMConv3d(channels, channels), nn.Linear(channels, channels), nn.LayerNorm(channels)]
+        )
         self.norm1 = nn.Sequential(nn.LayerNorm(channels))
         self.attn = MotionAwareStateSpaceModelBlock(channels, **mssm_options)
         self.norm2 = nn.Sequential(nn.LayerNorm(channels))

@@ -23,9 +23,18 @@ from mambamos.point import Point
 
 
 class MotionAwareStateSpaceModel(nn.Module):
-    def __init__(self, channels: int, d_state: int = 16, d_conv: int = 5, expand: int = 2,
-                 dt_min: float = 1e-3, dt_max: float = 0.1, dt_init_floor: float = 1e-4,
-                 scan_backend: str = "auto", scan_chunk: int = 64):
+    def __init__(
+        self,
+        channels: int,
+        d_state: int = 16,
+        d_conv: int = 5,
+        expand: int = 2,
+        dt_min: float = 1e-3,
+        dt_max: float = 0.1,
+        dt_init_floor: float = 1e-4,
+        scan_backend: str = "auto",
+        scan_chunk: int = 64,
+    ):
         super().__init__()
         inner = expand * channels
         self.d_inner, self.d_state = inner, d_state
@@ -38,7 +47,9 @@ class MotionAwareStateSpaceModel(nn.Module):
         self.norm = nn.LayerNorm(channels)
         self.in_proj = nn.Linear(channels, 2 * inner, bias=False)
         self.conv1d = nn.Conv1d(inner, inner, d_conv, padding=(d_conv - 1) // 2, groups=inner)
-        self.conv1d_single = nn.Conv1d(inner, inner, d_conv, padding=(d_conv - 1) // 2, groups=inner)
+        self.conv1d_single = nn.Conv1d(
+            inner, inner, d_conv, padding=(d_conv - 1) // 2, groups=inner
+        )
         self.x_proj = nn.Linear(inner, self.dt_rank + 2 * d_state, bias=False)
         self.dt_proj = nn.Linear(self.dt_rank, inner, bias=True)
         self.out_proj = nn.Linear(inner, channels, bias=False)
@@ -46,9 +57,11 @@ class MotionAwareStateSpaceModel(nn.Module):
 
     def _init_dt(self, dt_min: float, dt_max: float, floor: float) -> None:
         """Mamba v1: dt_proj weight ~ U(+-rank^-0.5), bias = softplus^-1(dt), dt log-uniform."""
-        std = self.dt_rank ** -0.5
+        std = self.dt_rank**-0.5
         nn.init.uniform_(self.dt_proj.weight, -std, std)
-        dt = torch.exp(torch.rand(self.d_inner) * (math.log(dt_max) - math.log(dt_min)) + math.log(dt_min))
+        dt = torch.exp(
+            torch.rand(self.d_inner) * (math.log(dt_max) - math.log(dt_min)) + math.log(dt_min)
+        )
         dt = dt.clamp(min=floor)
         with torch.no_grad():
             self.dt_proj.bias.copy_(dt + torch.log(-torch.expm1(-dt)))
@@ -59,7 +72,9 @@ class MotionAwareStateSpaceModel(nn.Module):
         xz = self.in_proj(self.norm(x))
         pad = self.in_proj(self.norm.bias)  # LN of a zero padding token is its bias
         a = -torch.exp(self.A_log.float())
-        if scan_backend(xz, self.scan_backend, (a,)) == "compiled" and not needs_grad(xz):  # CPU inference
+        if scan_backend(xz, self.scan_backend, (a,)) == "compiled" and not needs_grad(
+            xz
+        ):  # CPU inference
             return self._forward_tokens(xz, pad, a, multi, single)
         x_multi = multi.pad(xz[:, :inner], pad[:inner]).transpose(1, 2)
         z = multi.pad(xz[:, inner:], pad[inner:]).transpose(1, 2)
@@ -74,15 +89,26 @@ class MotionAwareStateSpaceModel(nn.Module):
         x_dbl = self.x_proj(u.transpose(1, 2))  # (B, L, rank + 2N)
         rank, n = self.dt_rank, self.d_state
         delta = (x_dbl[..., :rank] @ self.dt_proj.weight.t()).transpose(1, 2)
-        b = x_dbl[..., rank:rank + n].transpose(1, 2).contiguous()
-        c = x_dbl[..., rank + n:].transpose(1, 2).contiguous()
-        y = selective_scan(u.contiguous(), delta.contiguous(), a, b, c, self.D.float(), z.contiguous(),
-                           delta_bias=self.dt_proj.bias.float(), delta_softplus=True,
-                           backend=self.scan_backend, chunk=self.scan_chunk)
+        b = x_dbl[..., rank : rank + n].transpose(1, 2).contiguous()
+        c = x_dbl[..., rank + n :].transpose(1, 2).contiguous()
+        y = selective_scan(
+            u.contiguous(),
+            delta.contiguous(),
+            a,
+            b,
+            c,
+            self.D.float(),
+            z.contiguous(),
+            delta_bias=self.dt_proj.bias.float(),
+            delta_softplus=True,
+            backend=self.scan_backend,
+            chunk=self.scan_chunk,
+        )
         return multi.unpad(self.out_proj(y.transpose(1, 2)))
 
-    def _forward_tokens(self, xz: torch.Tensor, pad: torch.Tensor, a: torch.Tensor, multi: Packing,
-                        single: Packing) -> torch.Tensor:
+    def _forward_tokens(
+        self, xz: torch.Tensor, pad: torch.Tensor, a: torch.Tensor, multi: Packing, single: Packing
+    ) -> torch.Tensor:
         """``forward`` at CPU inference, every tensor token-major (B, L, D): the depthwise
         convolutions read the padded tokens as they are (:mod:`mambamos.ops.depthwise`, oneDNN's
         sums), so nothing is transposed into (B, D, L) and back; the same values as ``forward``."""
@@ -92,20 +118,33 @@ class MotionAwareStateSpaceModel(nn.Module):
         x_multi = multi.pad(xz[:, :inner], pad[:inner])
         z = multi.pad(xz[:, inner:], pad[inner:])
         m = depthwise_conv_tokens(x_multi, self.conv1d)
-        s = F.silu(depthwise_conv_tokens(single.pad(xz[:, :inner], pad[:inner]), self.conv1d_single))
+        s = F.silu(
+            depthwise_conv_tokens(single.pad(xz[:, :inner], pad[:inner]), self.conv1d_single)
+        )
         u = F.silu(torch.sigmoid(m) * multi.pad(single.unpad(s)) + m)
         x_dbl = self.x_proj(u)
-        return multi.unpad(self.out_proj(self._scan_tokens(u.transpose(1, 2), x_dbl, a, z.transpose(1, 2))))
+        return multi.unpad(
+            self.out_proj(self._scan_tokens(u.transpose(1, 2), x_dbl, a, z.transpose(1, 2)))
+        )
 
-    def _scan_tokens(self, u: torch.Tensor, x_dbl: torch.Tensor, a: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+    def _scan_tokens(
+        self, u: torch.Tensor, x_dbl: torch.Tensor, a: torch.Tensor, z: torch.Tensor
+    ) -> torch.Tensor:
         """The same scan in (B, L, D) token-major layout (:func:`selective_scan_tokens`): no
         operand is transposed into (B, D, L) and back. ``u`` and ``z`` are (B, D, L) views."""
         from mambamos.ops.selective_scan.compiled import selective_scan_tokens  # imports numba
 
         rank, n = self.dt_rank, self.d_state
         delta = F.softplus(x_dbl[..., :rank] @ self.dt_proj.weight.t() + self.dt_proj.bias.float())
-        return selective_scan_tokens(u.transpose(1, 2), delta, a, x_dbl[..., rank:rank + n],
-                                     x_dbl[..., rank + n:], self.D.float(), F.silu(z.transpose(1, 2)))
+        return selective_scan_tokens(
+            u.transpose(1, 2),
+            delta,
+            a,
+            x_dbl[..., rank : rank + n],
+            x_dbl[..., rank + n :],
+            self.D.float(),
+            F.silu(z.transpose(1, 2)),
+        )
 
 
 class MotionAwareStateSpaceModelBlock(nn.Module):

@@ -29,7 +29,9 @@ class SerializedPooling(nn.Module):
         if point.serialized_code is None:
             raise ValueError("pooling needs a serialized Point")
         code = point.serialized_code >> 3
-        _, cluster, counts = torch.unique(code[0], sorted=True, return_inverse=True, return_counts=True)
+        _, cluster, counts = torch.unique(
+            code[0], sorted=True, return_inverse=True, return_counts=True
+        )
         members = torch.argsort(cluster, stable=True)
         starts = torch.cumsum(counts, 0) - counts
         head = members[starts]
@@ -49,10 +51,18 @@ class SerializedPooling(nn.Module):
             names = tuple(point.order_names[int(i)] for i in perm)
         else:
             names = point.order_names
-        pooled = Point(coord=coord, grid_coord=point.grid_coord[head] >> 1, batch=point.batch[head],
-                       tn=point.tn[head], feat=self.act(self.norm(feat)), num_scans=point.num_scans,
-                       order_names=names, serialized_depth=point.serialized_depth - 1,
-                       pooling_parent=point, pooling_inverse=cluster)
+        pooled = Point(
+            coord=coord,
+            grid_coord=point.grid_coord[head] >> 1,
+            batch=point.batch[head],
+            tn=point.tn[head],
+            feat=self.act(self.norm(feat)),
+            num_scans=point.num_scans,
+            order_names=names,
+            serialized_depth=point.serialized_depth - 1,
+            pooling_parent=point,
+            pooling_inverse=cluster,
+        )
         pooled.set_codes(code)
         return pooled
 
@@ -62,8 +72,12 @@ class SerializedUnpooling(nn.Module):
 
     def __init__(self, in_channels: int, skip_channels: int, out_channels: int):
         super().__init__()
-        self.proj = nn.Sequential(nn.Linear(in_channels, out_channels), batch_norm(out_channels), nn.GELU())
-        self.proj_skip = nn.Sequential(nn.Linear(skip_channels, out_channels), batch_norm(out_channels), nn.GELU())
+        self.proj = nn.Sequential(
+            nn.Linear(in_channels, out_channels), batch_norm(out_channels), nn.GELU()
+        )
+        self.proj_skip = nn.Sequential(
+            nn.Linear(skip_channels, out_channels), batch_norm(out_channels), nn.GELU()
+        )
 
     def forward(self, point: Point) -> Point:
         parent, inverse = point.pooling_parent, point.pooling_inverse

@@ -12,9 +12,9 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from mambamos.blocks.pooling import batch_norm
 from mambamos.blocks.window_context import WindowContext
 from mambamos.ops.packing import packing
-from mambamos.blocks.pooling import batch_norm
 from mambamos.point import Point
 
 
@@ -23,15 +23,22 @@ def _conv(in_channels: int, out_channels: int) -> nn.Conv1d:
 
 
 class TCBE(nn.Module):
-    def __init__(self, in_channels: int = 5, embed_channels: int = 32, dropout: float = 0.3,
-                 num_scans: int | None = None):
+    def __init__(
+        self,
+        in_channels: int = 5,
+        embed_channels: int = 32,
+        dropout: float = 0.3,
+        num_scans: int | None = None,
+    ):
         super().__init__()
         if in_channels < 2:
             raise ValueError("TCBE needs spatial channels plus the scan index as the last channel")
         self.stem = nn.Sequential(_conv(in_channels - 1, embed_channels), nn.GELU())
         self.tn_stem1 = nn.Sequential(_conv(1, 1), nn.GELU())
         self.tn_stem2 = nn.Sequential(_conv(1, embed_channels), nn.GELU())
-        self.stem_final = nn.Sequential(_conv(embed_channels, embed_channels), batch_norm(embed_channels), nn.GELU())
+        self.stem_final = nn.Sequential(
+            _conv(embed_channels, embed_channels), batch_norm(embed_channels), nn.GELU()
+        )
         self.dropout = nn.Dropout(dropout)
         if num_scans is not None:
             self.window_context = WindowContext(num_scans, embed_channels)

@@ -38,9 +38,15 @@ class Counts:
         return a / b if b else None
 
     def scores(self) -> dict:
-        return {"iou": self._ratio(self.tp, self.tp + self.fp + self.fn), "recall": self._ratio(self.tp, self.tp + self.fn),
-                "precision": self._ratio(self.tp, self.tp + self.fp), "tp": self.tp, "fp": self.fp, "fn": self.fn,
-                "points": self.points}
+        return {
+            "iou": self._ratio(self.tp, self.tp + self.fp + self.fn),
+            "recall": self._ratio(self.tp, self.tp + self.fn),
+            "precision": self._ratio(self.tp, self.tp + self.fp),
+            "tp": self.tp,
+            "fp": self.fp,
+            "fn": self.fn,
+            "points": self.points,
+        }
 
 
 @dataclass
@@ -48,10 +54,14 @@ class MOSEvaluator:
     """Accumulates moving-object counts over frames: overall and per distance bin."""
 
     total: Counts = field(default_factory=Counts)
-    by_distance: dict[str, Counts] = field(default_factory=lambda: {name: Counts() for name, _, _ in DISTANCE_BINS})
+    by_distance: dict[str, Counts] = field(
+        default_factory=lambda: {name: Counts() for name, _, _ in DISTANCE_BINS}
+    )
     frames: int = 0
 
-    def add(self, predicted_class: np.ndarray, target_class: np.ndarray, points: np.ndarray) -> None:
+    def add(
+        self, predicted_class: np.ndarray, target_class: np.ndarray, points: np.ndarray
+    ) -> None:
         """One current scan: predicted and true 4-class ids, and its sensor-frame points."""
         predicted_class, target_class = np.asarray(predicted_class), np.asarray(target_class)
         if predicted_class.shape != target_class.shape:
@@ -66,13 +76,18 @@ class MOSEvaluator:
             self.by_distance[name].add(predicted_moving[inside], moving[inside])
         self.frames += 1
 
-    def add_labels(self, predicted_class: np.ndarray, labels: np.ndarray, points: np.ndarray) -> None:
+    def add_labels(
+        self, predicted_class: np.ndarray, labels: np.ndarray, points: np.ndarray
+    ) -> None:
         """As ``add`` with raw SemanticKITTI labels as the truth."""
         self.add(predicted_class, mos_classes(labels), points)
 
     def result(self) -> dict:
-        return {"frames": self.frames, "moving": self.total.scores(),
-                "by_distance": {name: counts.scores() for name, counts in self.by_distance.items()}}
+        return {
+            "frames": self.frames,
+            "moving": self.total.scores(),
+            "by_distance": {name: counts.scores() for name, counts in self.by_distance.items()},
+        }
 
 
 def _percent(value: float | None, width: int) -> str:
@@ -86,11 +101,17 @@ def format_result(result: dict, title: str = "") -> str:
     scored = f"over {result['frames']} current scans"
     if result.get("unlabelled_frames"):
         scored += f" ({result['unlabelled_frames']} frames without labels not scored)"
-    lines.append(f"moving IoU {_percent(moving['iou'], 0).strip()} %  (recall "
-                 f"{_percent(moving['recall'], 0).strip()} %, precision "
-                 f"{_percent(moving['precision'], 0).strip()} %) {scored}")
-    lines.append(f"{'distance':<10}{'IoU %':>8}{'recall %':>10}{'precision %':>13}{'moving pts':>12}{'points':>10}")
+    lines.append(
+        f"moving IoU {_percent(moving['iou'], 0).strip()} %  (recall "
+        f"{_percent(moving['recall'], 0).strip()} %, precision "
+        f"{_percent(moving['precision'], 0).strip()} %) {scored}"
+    )
+    lines.append(
+        f"{'distance':<10}{'IoU %':>8}{'recall %':>10}{'precision %':>13}{'moving pts':>12}{'points':>10}"
+    )
     for name, s in result["by_distance"].items():
-        lines.append(f"{name:<10}{_percent(s['iou'], 8)}{_percent(s['recall'], 10)}"
-                     f"{_percent(s['precision'], 13)}{s['tp'] + s['fn']:>12d}{s['points']:>10d}")
+        lines.append(
+            f"{name:<10}{_percent(s['iou'], 8)}{_percent(s['recall'], 10)}"
+            f"{_percent(s['precision'], 13)}{s['tp'] + s['fn']:>12d}{s['points']:>10d}"
+        )
     return "\n".join(lines)

@@ -19,35 +19,39 @@ import torch
 from tqdm import tqdm
 
 from mambamos.data import scans_to_current_frame, window_to_point
-from mambamos.model import MambaMOS
 from mambamos.labels import MOS_MOVING, MOVING_ID, STATIC_ID
+from mambamos.model import MambaMOS
+
 
 def _device(model: MambaMOS) -> torch.device:
     return next(model.parameters()).device
 
 
 @torch.inference_mode()
-def predict_window(model: MambaMOS, scans: Seq, poses: Seq[np.ndarray] | None = None,
-                   seed: int = 0) -> list[np.ndarray]:
+def predict_window(
+    model: MambaMOS, scans: Seq, poses: Seq[np.ndarray] | None = None, seed: int = 0
+) -> list[np.ndarray]:
     """Class probabilities (n_i, 4) of every point of every scan of the window."""
     probs, inverse, sizes = _voxel_probabilities(model, scans, poses, seed)
     per_point = probs.index_select(0, inverse).numpy()
-    return [per_point[sizes[i]:sizes[i + 1]] for i in range(len(sizes) - 1)]
+    return [per_point[sizes[i] : sizes[i + 1]] for i in range(len(sizes) - 1)]
 
 
 @torch.inference_mode()
-def predict_window_moving(model: MambaMOS, scans: Seq, poses: Seq[np.ndarray] | None = None,
-                          seed: int = 0) -> list[np.ndarray]:
+def predict_window_moving(
+    model: MambaMOS, scans: Seq, poses: Seq[np.ndarray] | None = None, seed: int = 0
+) -> list[np.ndarray]:
     """``moving_probability`` of ``predict_window``'s probabilities, float32 (n_i,) per scan, the
     same values: only the moving column is gathered for the ~1 M points of a window (the
     labeler's case; a (N, 4) gather cost 6-12 ms of CPU a KITTI-360 window)."""
     probs, inverse, sizes = _voxel_probabilities(model, scans, poses, seed)
     per_point = probs[:, MOS_MOVING].contiguous().index_select(0, inverse).numpy()
-    return [per_point[sizes[i]:sizes[i + 1]] for i in range(len(sizes) - 1)]
+    return [per_point[sizes[i] : sizes[i + 1]] for i in range(len(sizes) - 1)]
 
 
-def _voxel_probabilities(model: MambaMOS, scans: Seq, poses: Seq[np.ndarray] | None,
-                         seed: int) -> tuple[torch.Tensor, torch.Tensor, np.ndarray]:
+def _voxel_probabilities(
+    model: MambaMOS, scans: Seq, poses: Seq[np.ndarray] | None, seed: int
+) -> tuple[torch.Tensor, torch.Tensor, np.ndarray]:
     """(V, 4) class probabilities of the window's voxels on the CPU, every point's voxel
     (sum of scan sizes,) and the scans' offsets into it."""
     if not scans:
@@ -60,9 +64,14 @@ def _voxel_probabilities(model: MambaMOS, scans: Seq, poses: Seq[np.ndarray] | N
     # surfaces no earlier scan saw (moving objects), and parked cars would come out moving.
     # A fixed seed keeps the prediction deterministic.
     generator = torch.Generator().manual_seed(seed)
-    point, inverse = window_to_point(points, intensities, grid_size=model.config.grid_size,
-                                     num_scans=model.config.num_scans, generator=generator,
-                                     mode="random")
+    point, inverse = window_to_point(
+        points,
+        intensities,
+        grid_size=model.config.grid_size,
+        num_scans=model.config.num_scans,
+        generator=generator,
+        mode="random",
+    )
     logits = model(point.to(_device(model)))
     probs = torch.softmax(logits.float(), dim=1).cpu()
     return probs, inverse, np.cumsum([0] + [len(p) for p in points])
@@ -78,8 +87,13 @@ def to_semantic_kitti(probs: np.ndarray) -> np.ndarray:
     return np.where(moving, MOVING_ID, STATIC_ID).astype(np.uint32)
 
 
-def predict_frames(model: MambaMOS, sequence, poses: np.ndarray, num_scans: int | None = None,
-                   progress: bool = True) -> Iterator[tuple[int, np.ndarray]]:
+def predict_frames(
+    model: MambaMOS,
+    sequence,
+    poses: np.ndarray,
+    num_scans: int | None = None,
+    progress: bool = True,
+) -> Iterator[tuple[int, np.ndarray]]:
     """``(frame, probs of the current scan)`` for every frame of ``sequence``, with ``poses``
     (N, 4, 4) placing each window in its current frame (``mambamos.frontend.predict_sequence``
     estimates them for a sequence that has none)."""

@@ -50,8 +50,11 @@ class Kernel:
             compiled = self._compiled.get(key) or self._compiled.get(any_layout_key(key))
             if compiled is not None:
                 return compiled(*args)
-            logger.debug("kernels: %s%s was not compiled ahead of time; numba's JIT from now "
-                         "on", self.name, call_key(args))
+            logger.debug(
+                "kernels: %s%s was not compiled ahead of time; numba's JIT from now on",
+                self.name,
+                call_key(args),
+            )
             use_jit_everywhere()
         return self.jit(*args)
 
@@ -99,9 +102,13 @@ class _Package:
                 wrapped = Kernel(function, self, compiled)
                 self.kernels.append(wrapped)
                 return wrapped
-            logger.debug("kernels: %s.%s is not in %s's extension (compiled before it was "
-                         "written?); numba's JIT", function.__module__, function.__name__,
-                         self.name)
+            logger.debug(
+                "kernels: %s.%s is not in %s's extension (compiled before it was "
+                "written?); numba's JIT",
+                function.__module__,
+                function.__name__,
+                self.name,
+            )
             use_jit_everywhere()
         return _njit(function)
 
@@ -136,8 +143,11 @@ def use_jit_everywhere() -> None:
                 placeholder.numba = numba_intrinsic(placeholder.py_func)
     # Every module of the packages, those being imported included (one that imported a
     # kernel of the other package before defining its own): a few hundred dicts, once.
-    modules = [module for name, module in list(sys.modules.items())
-               if name.partition(".")[0] in _PACKAGES and module is not None]
+    modules = [
+        module
+        for name, module in list(sys.modules.items())
+        if name.partition(".")[0] in _PACKAGES and module is not None
+    ]
     for module in modules:
         for attribute, value in list(vars(module).items()):
             if isinstance(value, Kernel):

@@ -34,8 +34,10 @@ def compiled_versions(package: str) -> dict[str, list[tuple[tuple, object]]]:
             result = dispatcher.overloads[arguments].signature.return_type
             key = tuple(numba_key(argument) for argument in arguments)
             for layouts_key, any_layout in ((key, False), (any_layout_key(key), True)):
-                kept.setdefault(layouts_key, result(*(compiled_type(argument, any_layout)
-                                                      for argument in arguments)))
+                kept.setdefault(
+                    layouts_key,
+                    result(*(compiled_type(argument, any_layout) for argument in arguments)),
+                )
         if kept:
             versions[name] = list(kept.items())
     return versions
@@ -46,10 +48,14 @@ def compile_package(package: str, folder: Path | None = None) -> Path:
     folder (the first writable of ``extension.folders``, or ``folder``)."""
     from numba.pycc import CC
 
-    if any(not hasattr(kernel, "signatures") and getattr(kernel, "jit", None) is None
-           for kernel in defined(package).values()):
-        raise RuntimeError(f"{package}'s kernels run ahead-of-time code in this process: compile "
-                           "with STATICMAP_KERNELS=jit set before they are imported")
+    if any(
+        not hasattr(kernel, "signatures") and getattr(kernel, "jit", None) is None
+        for kernel in defined(package).values()
+    ):
+        raise RuntimeError(
+            f"{package}'s kernels run ahead-of-time code in this process: compile "
+            "with STATICMAP_KERNELS=jit set before they are imported"
+        )
     versions = compiled_versions(package)
     if not versions:
         raise RuntimeError(f"no kernel of {package} has run in this process")
@@ -65,15 +71,23 @@ def compile_package(package: str, folder: Path | None = None) -> Path:
                 symbol = f"{kernel.replace('.', '_')}_{number}"
                 cc.export(symbol, signature)(function)
                 exports[kernel].append([list(key), symbol])
-        logger.info("kernels: compiling %d versions of %d %s kernels ahead of time",
-                    sum(map(len, versions.values())), len(versions), package)
+        logger.info(
+            "kernels: compiling %d versions of %d %s kernels ahead of time",
+            sum(map(len, versions.values())),
+            len(versions),
+            package,
+        )
         _compiling(package, cc.compile)
         built = Path(scratch) / cc.output_file
         target = _writable([folder] if folder else folders(package))
-        record = {"package": package, "module": name, "file": built.name,
-                  "machine": machine(),
-                  "sources": source_hashes(source_modules()),
-                  "exports": exports}
+        record = {
+            "package": package,
+            "module": name,
+            "file": built.name,
+            "machine": machine(),
+            "sources": source_hashes(source_modules()),
+            "exports": exports,
+        }
         (target / RECORD).unlink(missing_ok=True)  # no record: the old file is never read
         shutil.move(str(built), target / f".{built.name}.partial")
         (target / f".{built.name}.partial").replace(target / built.name)
@@ -89,9 +103,11 @@ def _compiling(package: str, step):
     try:
         return step()
     except Exception as error:  # noqa: BLE001 (see above: no common base class to name)
-        raise MambaMOSError(f"compiling {package}'s kernels ahead of time failed "
-                             f"({type(error).__name__}: {error}); is a C compiler installed? "
-                             "Builds keep numba's JIT") from error
+        raise MambaMOSError(
+            f"compiling {package}'s kernels ahead of time failed "
+            f"({type(error).__name__}: {error}); is a C compiler installed? "
+            "Builds keep numba's JIT"
+        ) from error
 
 
 def _writable(candidates: list[Path]) -> Path:

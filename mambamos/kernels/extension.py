@@ -45,8 +45,11 @@ def machine() -> dict[str, str]:
             flags = next((line for line in handle if line.startswith("flags")), flags)
     except OSError:
         pass
-    return {"python": sys.version, "machine": platform.machine(),
-            "cpu": hashlib.sha256(flags.encode()).hexdigest()[:16]}
+    return {
+        "python": sys.version,
+        "machine": platform.machine(),
+        "cpu": hashlib.sha256(flags.encode()).hexdigest()[:16],
+    }
 
 
 def source_hashes(modules: list[str]) -> dict[str, str]:

@@ -18,8 +18,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from mambamos.ops.fma import fma
 from mambamos.kernels import kernel
+from mambamos.ops.fma import fma
 
 
 @kernel
@@ -43,13 +43,24 @@ def depthwise_conv_tokens(x: torch.Tensor, conv: torch.nn.Conv1d) -> torch.Tenso
     and a depthwise ``conv`` (groups = channels, stride 1, an odd kernel with the zero padding
     that keeps the length, a bias); (B, L, D). Any other case takes ``conv`` itself."""
     dim = x.shape[2]
-    if (conv.groups != dim or conv.in_channels != dim or conv.out_channels != dim or conv.bias is None
-            or conv.stride != (1,) or conv.dilation != (1,) or conv.padding_mode != "zeros"
-            or conv.padding != ((conv.kernel_size[0] - 1) // 2,) or conv.kernel_size[0] % 2 == 0
-            or x.shape[1] < 2
-            or x.dtype != torch.float32 or x.device.type != "cpu"):
+    if (
+        conv.groups != dim
+        or conv.in_channels != dim
+        or conv.out_channels != dim
+        or conv.bias is None
+        or conv.stride != (1,)
+        or conv.dilation != (1,)
+        or conv.padding_mode != "zeros"
+        or conv.padding != ((conv.kernel_size[0] - 1) // 2,)
+        or conv.kernel_size[0] % 2 == 0
+        or x.shape[1] < 2
+        or x.dtype != torch.float32
+        or x.device.type != "cpu"
+    ):
         return conv(x.transpose(1, 2)).transpose(1, 2)
     weight = conv.weight.detach()[:, 0, :].t().contiguous().numpy()  # (K, D): a tap's row
     out = np.empty(tuple(x.shape), dtype=np.float32)
-    _depthwise_tokens(x.detach().numpy(), weight, conv.bias.detach().numpy(), int(conv.padding[0]), out)
+    _depthwise_tokens(
+        x.detach().numpy(), weight, conv.bias.detach().numpy(), int(conv.padding[0]), out
+    )
     return torch.from_numpy(out)

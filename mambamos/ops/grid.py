@@ -23,7 +23,9 @@ class GridSampled:
     counts: torch.Tensor
 
 
-def grid_coordinates(coord: torch.Tensor, grid_size: float, batch: torch.Tensor | None = None) -> torch.Tensor:
+def grid_coordinates(
+    coord: torch.Tensor, grid_size: float, batch: torch.Tensor | None = None
+) -> torch.Tensor:
     """``floor(coord / grid_size)`` shifted so that each batch sample starts at 0."""
     cells = torch.floor(coord / grid_size).long()
     if batch is None or batch.numel() == 0:
@@ -45,8 +47,13 @@ def voxel_key(grid_coord: torch.Tensor, batch: torch.Tensor | None = None) -> to
     return key
 
 
-def grid_sample(coord: torch.Tensor, grid_size: float, batch: torch.Tensor | None = None,
-                mode: str = "random", generator: torch.Generator | None = None) -> GridSampled:
+def grid_sample(
+    coord: torch.Tensor,
+    grid_size: float,
+    batch: torch.Tensor | None = None,
+    mode: str = "random",
+    generator: torch.Generator | None = None,
+) -> GridSampled:
     """Keep one point per voxel: a random member (``mode="random"``, the training rule) or the
     first one in input order (``mode="first"``). CPU tensors take the compiled loops of
     :mod:`mambamos.ops.voxelize` (a hash of the voxel keys and a sort of the distinct voxels
@@ -71,14 +78,24 @@ def grid_sample(coord: torch.Tensor, grid_size: float, batch: torch.Tensor | Non
         raise ValueError("grid coordinates must lie in [0, 2^20) to be hashed")
     # The same random stream as the torch path: one randperm of all points.
     perm = torch.randperm(n, generator=generator) if mode == "random" else torch.arange(n)
-    index, inverse, counts, grid_coord = sample_voxels(coord_array, size, batch_array, samples, mins,
-                                                       perm.numpy())
-    return GridSampled(index=torch.from_numpy(index), inverse=torch.from_numpy(inverse),
-                       grid_coord=torch.from_numpy(grid_coord), counts=torch.from_numpy(counts))
+    index, inverse, counts, grid_coord = sample_voxels(
+        coord_array, size, batch_array, samples, mins, perm.numpy()
+    )
+    return GridSampled(
+        index=torch.from_numpy(index),
+        inverse=torch.from_numpy(inverse),
+        grid_coord=torch.from_numpy(grid_coord),
+        counts=torch.from_numpy(counts),
+    )
 
 
-def grid_sample_torch(coord: torch.Tensor, grid_size: float, batch: torch.Tensor | None = None,
-                      mode: str = "random", generator: torch.Generator | None = None) -> GridSampled:
+def grid_sample_torch(
+    coord: torch.Tensor,
+    grid_size: float,
+    batch: torch.Tensor | None = None,
+    mode: str = "random",
+    generator: torch.Generator | None = None,
+) -> GridSampled:
     """:func:`grid_sample` in torch operations (any device; the reference of the compiled path)."""
     grid_coord = grid_coordinates(coord, grid_size, batch)
     key = voxel_key(grid_coord, batch)
@@ -88,7 +105,9 @@ def grid_sample_torch(coord: torch.Tensor, grid_size: float, batch: torch.Tensor
         perm = torch.arange(key.numel(), device=key.device)
     else:
         raise ValueError(f"unknown grid-sample mode {mode!r}")
-    unique, inverse, counts = torch.unique(key, sorted=True, return_inverse=True, return_counts=True)
+    unique, inverse, counts = torch.unique(
+        key, sorted=True, return_inverse=True, return_counts=True
+    )
     # For each voxel, the member that comes first in `perm` order.
     rank = torch.empty_like(perm)
     rank[perm] = torch.arange(perm.numel(), device=perm.device)

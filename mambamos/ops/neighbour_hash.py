@@ -47,8 +47,12 @@ def lower_neighbours(grid, batch, offsets):
     starts = np.zeros(count + 1, dtype=np.int64)
     for i in range(n):
         for k in range(count):
-            key = _key(grid[i, 0] + offsets[k, 0], grid[i, 1] + offsets[k, 1], grid[i, 2] + offsets[k, 2],
-                       batch[i])
+            key = _key(
+                grid[i, 0] + offsets[k, 0],
+                grid[i, 1] + offsets[k, 1],
+                grid[i, 2] + offsets[k, 2],
+                batch[i],
+            )
             slot = hash_slot(key, bits)
             while True:
                 j = table[slot]

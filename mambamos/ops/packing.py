@@ -50,12 +50,17 @@ def packing(group_of_item: torch.Tensor, groups: int | None = None) -> Packing:
     if group_of_item.device.type == "cpu":
         from mambamos.ops.packing_compiled import group_positions  # imports numba
 
-        position, counts = (torch.from_numpy(a) for a in group_positions(group_of_item.long().numpy(), groups))
+        position, counts = (
+            torch.from_numpy(a) for a in group_positions(group_of_item.long().numpy(), groups)
+        )
         return Packing(group_of_item, position, groups, int(counts.max()), groups == 1)
     counts = torch.bincount(group_of_item, minlength=groups)
     starts = torch.cumsum(counts, 0) - counts
     order = torch.argsort(group_of_item, stable=True)
     position = torch.empty_like(group_of_item)
-    position[order] = torch.arange(group_of_item.numel(), device=group_of_item.device) - starts[group_of_item[order]]
+    position[order] = (
+        torch.arange(group_of_item.numel(), device=group_of_item.device)
+        - starts[group_of_item[order]]
+    )
     identity = groups == 1
     return Packing(group_of_item, position, groups, int(counts.max()), identity)

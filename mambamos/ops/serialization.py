@@ -63,7 +63,9 @@ def hilbert_key(grid_coord: torch.Tensor, depth: int) -> torch.Tensor:
     return gray
 
 
-def encode(grid_coord: torch.Tensor, batch: torch.Tensor | None, depth: int, order: str) -> torch.Tensor:
+def encode(
+    grid_coord: torch.Tensor, batch: torch.Tensor | None, depth: int, order: str
+) -> torch.Tensor:
     """Code of every voxel for one order, with the batch index above the 3*depth key bits
     (on the CPU from :mod:`mambamos.ops.serialization_compiled`, the same bits)."""
     if depth > MAX_DEPTH:

@@ -16,7 +16,9 @@ from torch import nn
 
 from mambamos.ops.gradients import needs_grad
 
-OFFSETS = torch.tensor([[dx, dy, dz] for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)])
+OFFSETS = torch.tensor(
+    [[dx, dy, dz] for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)]
+)
 
 
 def _keys(grid_coord: torch.Tensor, batch: torch.Tensor, extent: torch.Tensor) -> torch.Tensor:
@@ -31,8 +33,11 @@ def _lookup(grid_coord: torch.Tensor, batch: torch.Tensor, offsets: torch.Tensor
     extent = grid_coord.long().amax(dim=0) + 3
     sorted_keys, sort_index = torch.sort(_keys(grid_coord, batch, extent))
     k = offsets.shape[0]
-    query = _keys((grid_coord.long()[:, None, :] + offsets[None]).reshape(-1, 3),
-                  batch.repeat_interleave(k), extent)
+    query = _keys(
+        (grid_coord.long()[:, None, :] + offsets[None]).reshape(-1, 3),
+        batch.repeat_interleave(k),
+        extent,
+    )
     pos = torch.searchsorted(sorted_keys, query).clamp_max(n - 1)
     found = sorted_keys[pos] == query
     return torch.where(found, sort_index[pos], torch.full_like(pos, n)).view(n, k)
@@ -43,11 +48,17 @@ def _hashable(grid_coord: torch.Tensor, batch: torch.Tensor) -> bool:
     (coordinates + 1 in [0, 2^20)) and 3 batch bits."""
     if grid_coord.device.type != "cpu" or batch.device.type != "cpu":
         return False
-    return bool(grid_coord.min() >= 0 and grid_coord.max() < (1 << 20) - 2
-                and batch.min() >= 0 and batch.max() < 8)
+    return bool(
+        grid_coord.min() >= 0
+        and grid_coord.max() < (1 << 20) - 2
+        and batch.min() >= 0
+        and batch.max() < 8
+    )
 
 
-def neighbour_pairs(grid_coord: torch.Tensor, batch: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor] | None]:
+def neighbour_pairs(
+    grid_coord: torch.Tensor, batch: torch.Tensor
+) -> list[tuple[torch.Tensor, torch.Tensor] | None]:
     """Per kernel offset k, (output rows, input rows) of the voxel pairs at that offset; None
     for the centre (k = 13, every voxel itself). Only the 13 offsets before the centre are
     looked up: offset 26 - k is offset k with the roles of the two voxels exchanged. On the CPU
@@ -60,18 +71,23 @@ def neighbour_pairs(grid_coord: torch.Tensor, batch: torch.Tensor) -> list[tuple
     if _hashable(grid_coord, batch):
         from mambamos.ops.neighbour_hash import lower_neighbours  # imports numba
 
-        found = lower_neighbours(grid_coord.long().contiguous().numpy(), batch.long().contiguous().numpy(),
-                                 OFFSETS[:13].numpy())
+        found = lower_neighbours(
+            grid_coord.long().contiguous().numpy(),
+            batch.long().contiguous().numpy(),
+            OFFSETS[:13].numpy(),
+        )
         rows, sources = torch.from_numpy(found[0]), torch.from_numpy(found[1])
         starts = found[2].tolist()
         for k in range(13):
-            pair = (rows[starts[k]:starts[k + 1]], sources[starts[k]:starts[k + 1]])
+            pair = (rows[starts[k] : starts[k + 1]], sources[starts[k] : starts[k + 1]])
             pairs[k], pairs[26 - k] = pair, pair[::-1]
         return pairs
     return neighbour_pairs_torch(grid_coord, batch)
 
 
-def neighbour_pairs_torch(grid_coord: torch.Tensor, batch: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor] | None]:
+def neighbour_pairs_torch(
+    grid_coord: torch.Tensor, batch: torch.Tensor
+) -> list[tuple[torch.Tensor, torch.Tensor] | None]:
     """:func:`neighbour_pairs` by ``searchsorted`` over sorted keys (any device)."""
     n = grid_coord.shape[0]
     pairs: list = [None] * 27
@@ -131,4 +147,6 @@ class SubMConv3d(nn.Module):
         return out
 
     def extra_repr(self) -> str:
-        return f"{self.in_channels}, {self.out_channels}, kernel_size=3, bias={self.bias is not None}"
+        return (
+            f"{self.in_channels}, {self.out_channels}, kernel_size=3, bias={self.bias is not None}"
+        )

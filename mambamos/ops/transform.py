@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mambamos.ops.fma import fma
 from mambamos.kernels import kernel
+from mambamos.ops.fma import fma
 
 
 @kernel
@@ -41,10 +41,18 @@ def transform_points(points: np.ndarray, transform: np.ndarray, dtype=np.float32
     float32 or float64 (the sum before its rounding: what the tests compare)."""
     points = np.asarray(points)
     transform = np.asarray(transform, dtype=np.float64)
-    if (points.dtype not in (np.float32, np.float64) or points.ndim != 2 or points.shape[1] != 3
-            or np.dtype(dtype) not in (np.float32, np.float64)):
+    if (
+        points.dtype not in (np.float32, np.float64)
+        or points.ndim != 2
+        or points.shape[1] != 3
+        or np.dtype(dtype) not in (np.float32, np.float64)
+    ):
         return (points @ transform[:3, :3].T + transform[:3, 3]).astype(dtype)
     out = np.empty(points.shape, dtype=dtype)
-    _transform_into(np.ascontiguousarray(points), np.ascontiguousarray(transform[:3, :3]),
-                    np.ascontiguousarray(transform[:3, 3]), out)
+    _transform_into(
+        np.ascontiguousarray(points),
+        np.ascontiguousarray(transform[:3, :3]),
+        np.ascontiguousarray(transform[:3, 3]),
+        out,
+    )
     return out

@@ -62,8 +62,12 @@ def sample_voxels(coord, size, batch, samples, mins, perm):
     previous, previous_voxel = -1, -1
     for i in range(n):
         b = batch[i] if samples else 0
-        key = ((_cell(coord, i, 0, size, mins[b, 0]) << 40) | (_cell(coord, i, 1, size, mins[b, 1]) << 20)
-               | _cell(coord, i, 2, size, mins[b, 2]) | (np.int64(b) << 60))
+        key = (
+            (_cell(coord, i, 0, size, mins[b, 0]) << 40)
+            | (_cell(coord, i, 1, size, mins[b, 1]) << 20)
+            | _cell(coord, i, 2, size, mins[b, 2])
+            | (np.int64(b) << 60)
+        )
         if key == previous:
             first_seen[i] = previous_voxel
             continue

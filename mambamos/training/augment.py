@@ -21,7 +21,9 @@ def random_rotate_z(xyz: np.ndarray, rng: np.random.Generator, p: float = 0.5) -
     return xyz @ rotation.T
 
 
-def random_scale(xyz: np.ndarray, rng: np.random.Generator, low: float = 0.9, high: float = 1.1) -> np.ndarray:
+def random_scale(
+    xyz: np.ndarray, rng: np.random.Generator, low: float = 0.9, high: float = 1.1
+) -> np.ndarray:
     return xyz * np.float32(rng.uniform(low, high))
 
 
@@ -34,7 +36,9 @@ def random_flip(xyz: np.ndarray, rng: np.random.Generator, p: float = 0.5) -> np
     return out
 
 
-def random_jitter(xyz: np.ndarray, rng: np.random.Generator, sigma: float = 0.005, clip: float = 0.02) -> np.ndarray:
+def random_jitter(
+    xyz: np.ndarray, rng: np.random.Generator, sigma: float = 0.005, clip: float = 0.02
+) -> np.ndarray:
     noise = np.clip(rng.normal(0.0, sigma, size=xyz.shape), -clip, clip).astype(np.float32)
     return xyz + noise
 
@@ -47,8 +51,12 @@ def augment_points(xyz: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return xyz.astype(np.float32)
 
 
-def sphere_crop(xyz: np.ndarray, rng: np.random.Generator, sample_rate: float = 0.8,
-                max_points: int | None = None) -> np.ndarray:
+def sphere_crop(
+    xyz: np.ndarray,
+    rng: np.random.Generator,
+    sample_rate: float = 0.8,
+    max_points: int | None = None,
+) -> np.ndarray:
     """Indices of the points kept by a random sphere crop: the ``sample_rate`` share (and at
     most ``max_points``) of points nearest to a randomly chosen point, in input order."""
     n = len(xyz)

@@ -18,6 +18,8 @@ import numpy as np
 import torch
 
 from mambamos.data import collate, scans_to_current_frame, unit_intensity, window_frames
+from mambamos.errors import DataError
+from mambamos.labels import mos_classes
 from mambamos.ops.grid import grid_sample
 from mambamos.point import Point
 from mambamos.training.augment import augment_points, sphere_crop
@@ -28,8 +30,6 @@ from mambamos.training.window_augment import (
     augment_window,
     window_offsets,
 )
-from mambamos.errors import DataError
-from mambamos.labels import mos_classes
 
 log = logging.getLogger(__name__)
 
@@ -40,9 +40,17 @@ class Sample:
     target: torch.Tensor  # (M,) MOS class of each voxel's kept point
 
 
-def build_sample(points: Seq[np.ndarray], intensities: Seq[np.ndarray], classes: Seq[np.ndarray],
-                 grid_size: float, num_scans: int, rng: np.random.Generator, augment: bool = True,
-                 crop_rate: float = 0.8, max_voxels: int | None = None) -> Sample:
+def build_sample(
+    points: Seq[np.ndarray],
+    intensities: Seq[np.ndarray],
+    classes: Seq[np.ndarray],
+    grid_size: float,
+    num_scans: int,
+    rng: np.random.Generator,
+    augment: bool = True,
+    crop_rate: float = 0.8,
+    max_voxels: int | None = None,
+) -> Sample:
     """Merge a window (already in the current frame), augment, grid sample, crop."""
     xyz = np.concatenate([np.asarray(p, np.float32).reshape(-1, 3) for p in points])
     inten = np.concatenate([np.asarray(i, np.float32).reshape(-1) for i in intensities])
@@ -51,8 +59,9 @@ def build_sample(points: Seq[np.ndarray], intensities: Seq[np.ndarray], classes:
     if augment:
         xyz = augment_points(xyz, rng)
     generator = torch.Generator().manual_seed(int(rng.integers(1 << 62)))
-    sampled = grid_sample(torch.from_numpy(xyz), grid_size, mode="random" if augment else "first",
-                          generator=generator)
+    sampled = grid_sample(
+        torch.from_numpy(xyz), grid_size, mode="random" if augment else "first", generator=generator
+    )
     index = sampled.index.numpy()
     grid_coord = sampled.grid_coord
     if augment or max_voxels is not None:
@@ -60,10 +69,22 @@ def build_sample(points: Seq[np.ndarray], intensities: Seq[np.ndarray], classes:
         index, grid_coord = index[kept], grid_coord[torch.from_numpy(kept)]
         grid_coord = grid_coord - grid_coord.min(dim=0).values
     coord = torch.from_numpy(xyz[index])
-    feat = torch.cat([coord, torch.from_numpy(inten[index])[:, None],
-                      torch.from_numpy(tn[index]).float()[:, None]], dim=1)
-    point = Point(coord=coord, grid_coord=grid_coord, batch=torch.zeros(len(index), dtype=torch.long),
-                  tn=torch.from_numpy(tn[index]), feat=feat, num_scans=num_scans)
+    feat = torch.cat(
+        [
+            coord,
+            torch.from_numpy(inten[index])[:, None],
+            torch.from_numpy(tn[index]).float()[:, None],
+        ],
+        dim=1,
+    )
+    point = Point(
+        coord=coord,
+        grid_coord=grid_coord,
+        batch=torch.zeros(len(index), dtype=torch.long),
+        tn=torch.from_numpy(tn[index]),
+        feat=feat,
+        num_scans=num_scans,
+    )
     return Sample(point=point, target=torch.from_numpy(target[index]))
 
 
@@ -74,10 +95,18 @@ class MultiScanDataset(torch.utils.data.Dataset):
     changes the random draws, which are otherwise fixed per (seed, epoch, index).
     """
 
-    def __init__(self, paths: Seq[str | Path], num_scans: int = 8, grid_size: float = 0.09,
-                 augment: bool = True, crop_rate: float = 0.8, max_voxels: int | None = None,
-                 seed: int = 0, cache_scans: bool = False,
-                 window_augment: WindowAugmentConfig | None = None):
+    def __init__(
+        self,
+        paths: Seq[str | Path],
+        num_scans: int = 8,
+        grid_size: float = 0.09,
+        augment: bool = True,
+        crop_rate: float = 0.8,
+        max_voxels: int | None = None,
+        seed: int = 0,
+        cache_scans: bool = False,
+        window_augment: WindowAugmentConfig | None = None,
+    ):
         from staticmap.datasets import open_sequence
 
         if not paths:
@@ -90,7 +119,9 @@ class MultiScanDataset(torch.utils.data.Dataset):
             if sequence.poses is None:
                 raise DataError(path, "sequence has no poses (poses.txt) to build scan windows")
             self.sequences.append(sequence)
-        self.items = [(s, k) for s, sequence in enumerate(self.sequences) for k in range(len(sequence))]
+        self.items = [
+            (s, k) for s, sequence in enumerate(self.sequences) for k in range(len(sequence))
+        ]
         self.num_scans, self.grid_size, self.augment = num_scans, grid_size, augment
         self.crop_rate, self.max_voxels, self.seed, self.epoch = crop_rate, max_voxels, seed, 0
         self.cache: dict[tuple[int, int], object] | None = {} if cache_scans else None
@@ -119,8 +150,14 @@ class MultiScanDataset(torch.utils.data.Dataset):
         if self.window_augment is None:
             frames = window_frames(frame, self.num_scans)
         else:
-            config = replace(self.window_augment, stride=0.0) if self.keyframes[s] else self.window_augment
-            frames = [max(frame - offset, 0) for offset in window_offsets(rng, self.num_scans, config)]
+            config = (
+                replace(self.window_augment, stride=0.0)
+                if self.keyframes[s]
+                else self.window_augment
+            )
+            frames = [
+                max(frame - offset, 0) for offset in window_offsets(rng, self.num_scans, config)
+            ]
         scans = [self._scan(s, k) for k in frames]
         for offset, scan in zip(frames, scans):
             if scan.labels is None:
@@ -134,8 +171,17 @@ class MultiScanDataset(torch.utils.data.Dataset):
             points = scans_to_current_frame(scans)
             intensities = [unit_intensity(scan.intensity, len(scan.points)) for scan in scans]
             classes = [mos_classes(scan.labels) for scan in scans]
-        return build_sample(points, intensities, classes, self.grid_size, self.num_scans, rng, self.augment,
-                            self.crop_rate, self.max_voxels)
+        return build_sample(
+            points,
+            intensities,
+            classes,
+            self.grid_size,
+            self.num_scans,
+            rng,
+            self.augment,
+            self.crop_rate,
+            self.max_voxels,
+        )
 
 
 KEYFRAME_PERIOD_S = 0.25  # scans further apart than this are keyframes (2 Hz), not sweeps (10 Hz)
@@ -151,17 +197,22 @@ def scan_window(scans: Seq) -> Window:
     """A :class:`Window` of labelled, posed scans (current first) in the current scan's frame."""
     points = scans_to_current_frame(scans)
     to_current = np.linalg.inv(np.asarray(scans[0].pose, dtype=np.float64))
-    origins = np.stack([(to_current @ np.asarray(scan.pose, dtype=np.float64))[:3, 3] for scan in scans])
+    origins = np.stack(
+        [(to_current @ np.asarray(scan.pose, dtype=np.float64))[:3, 3] for scan in scans]
+    )
     seconds = np.array([scans[0].timestamp - scan.timestamp for scan in scans], dtype=np.float64)
     if len(scans) > 1 and not np.any(seconds > 0):  # no times: KITTI's 10 Hz
         seconds = 0.1 * np.array([scans[0].index - scan.index for scan in scans], dtype=np.float64)
     labels = [np.asarray(scan.labels, dtype=np.int64) for scan in scans]
-    return Window(points=points,
-                  intensity=[unit_intensity(scan.intensity, len(scan.points)) for scan in scans],
-                  classes=[mos_classes(label) for label in labels],
-                  semantic=[label & 0xFFFF for label in labels],
-                  instance=[label >> 16 for label in labels],
-                  origins=origins, seconds=np.maximum(seconds, 0.0))
+    return Window(
+        points=points,
+        intensity=[unit_intensity(scan.intensity, len(scan.points)) for scan in scans],
+        classes=[mos_classes(label) for label in labels],
+        semantic=[label & 0xFFFF for label in labels],
+        instance=[label >> 16 for label in labels],
+        origins=origins,
+        seconds=np.maximum(seconds, 0.0),
+    )
 
 
 def collate_samples(samples: Seq[Sample]) -> tuple[Point, torch.Tensor]:

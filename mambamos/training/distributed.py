@@ -31,8 +31,11 @@ def setup_distributed() -> Distributed:
         torch.distributed.init_process_group(backend="nccl" if cuda else "gloo")
     if cuda:
         torch.cuda.set_device(local)
-    return Distributed(rank=torch.distributed.get_rank(), world=torch.distributed.get_world_size(),
-                       device=torch.device(f"cuda:{local}" if cuda else "cpu"))
+    return Distributed(
+        rank=torch.distributed.get_rank(),
+        world=torch.distributed.get_world_size(),
+        device=torch.device(f"cuda:{local}" if cuda else "cpu"),
+    )
 
 
 def epoch_indices(n: int, epoch: int, seed: int, dist: Distributed) -> list[int]:
@@ -40,4 +43,4 @@ def epoch_indices(n: int, epoch: int, seed: int, dist: Distributed) -> list[int]
     order = np.random.default_rng([seed, epoch]).permutation(n)
     per_rank = -(-n // dist.world)
     order = np.concatenate([order, order[: per_rank * dist.world - n]])
-    return order[dist.rank::dist.world].tolist()
+    return order[dist.rank :: dist.world].tolist()

@@ -19,7 +19,9 @@ def lovasz_gradient(ground_truth_sorted: torch.Tensor) -> torch.Tensor:
     return jaccard
 
 
-def lovasz_softmax(logits: torch.Tensor, target: torch.Tensor, ignore: int = IGNORE) -> torch.Tensor:
+def lovasz_softmax(
+    logits: torch.Tensor, target: torch.Tensor, ignore: int = IGNORE
+) -> torch.Tensor:
     """Multi-class Lovasz-softmax over the classes present in ``target`` (points with label
     ``ignore`` are left out), averaged over those classes; 0 when nothing is labelled."""
     keep = target != ignore
@@ -36,7 +38,9 @@ def lovasz_softmax(logits: torch.Tensor, target: torch.Tensor, ignore: int = IGN
     return torch.stack(losses).mean()
 
 
-def mos_loss(logits: torch.Tensor, target: torch.Tensor, ignore: int = IGNORE) -> dict[str, torch.Tensor]:
+def mos_loss(
+    logits: torch.Tensor, target: torch.Tensor, ignore: int = IGNORE
+) -> dict[str, torch.Tensor]:
     """``{"loss", "ce", "lovasz"}`` with loss = ce + lovasz."""
     if bool((target != ignore).any()):
         ce = F.cross_entropy(logits.float(), target, ignore_index=ignore)

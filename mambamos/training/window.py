@@ -6,7 +6,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-GROUND_SEMANTICS = (40, 44, 48, 49, 60, 72)  # road, parking, sidewalk, other-ground, lane-marking, terrain
+GROUND_SEMANTICS = (
+    40,
+    44,
+    48,
+    49,
+    60,
+    72,
+)  # road, parking, sidewalk, other-ground, lane-marking, terrain
 
 
 @dataclass
@@ -26,10 +33,22 @@ class Window:
 
     def scan(self, i: int) -> tuple[np.ndarray, ...]:
         """Scan ``i``'s per-point arrays: points, intensity, classes, semantic, instance."""
-        return self.points[i], self.intensity[i], self.classes[i], self.semantic[i], self.instance[i]
+        return (
+            self.points[i],
+            self.intensity[i],
+            self.classes[i],
+            self.semantic[i],
+            self.instance[i],
+        )
 
     def map(self, function) -> "Window":
         """A window whose every per-scan list went through ``function(i, point_arrays) -> arrays``."""
         out = [function(i, self.scan(i)) for i in range(len(self))]
-        return replace(self, points=[o[0] for o in out], intensity=[o[1] for o in out],
-                       classes=[o[2] for o in out], semantic=[o[3] for o in out], instance=[o[4] for o in out])
+        return replace(
+            self,
+            points=[o[0] for o in out],
+            intensity=[o[1] for o in out],
+            classes=[o[2] for o in out],
+            semantic=[o[3] for o in out],
+            instance=[o[4] for o in out],
+        )

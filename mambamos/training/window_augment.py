@@ -26,9 +26,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from mambamos.labels import MOS_MOVABLE, MOS_MOVING
 from mambamos.training import window_motion as motion
 from mambamos.training.window import Window
-from mambamos.labels import MOS_MOVABLE, MOS_MOVING
 
 
 @dataclass
@@ -44,7 +44,9 @@ class WindowAugmentConfig:
     occlude: float = 0.4  # a window gets 1-4 static regions that only some of its scans see
     pose_noise: float = 0.5  # older scans get a few cm / a few tenths of a degree of pose error
     pose_sigma: tuple[float, float] = (0.03, 0.2)  # metres, degrees
-    sweep_distortion: float = 0.3  # raw (not deskewed) sweeps: points shifted by the in-sweep motion
+    sweep_distortion: float = (
+        0.3  # raw (not deskewed) sweeps: points shifted by the in-sweep motion
+    )
     intensity: float = 0.3  # scaled, shuffled or zeroed
     height: float = 0.3  # the sensor mounted higher or lower (all z shifted)
     stride: float = 0.25  # keyframe windows: every s-th scan (s = 5 is 2 Hz at 10 Hz)
@@ -71,7 +73,12 @@ def frozen_window(window: Window, rng: np.random.Generator, noisy: bool) -> Wind
             ranges = np.linalg.norm(rays, axis=1, keepdims=True)
             noise = rng.normal(0.0, rng.uniform(0.005, 0.03), (len(rays), 1))
             xyz = (origin + rays * (1.0 + noise / np.maximum(ranges, 1e-6))).astype(np.float32)
-            inten, classes, semantic, instance = inten[keep], classes[keep], semantic[keep], instance[keep]
+            inten, classes, semantic, instance = (
+                inten[keep],
+                classes[keep],
+                semantic[keep],
+                instance[keep],
+            )
         return xyz, inten, at_rest(classes), semantic, instance
 
     frozen = window.map(copy)
@@ -95,7 +102,9 @@ def freeze_objects(window: Window, rng: np.random.Generator, probability: float)
             out[2] = np.where(chosen_here, MOS_MOVABLE, arrays[2])
             return tuple(out)
         keep = ~chosen_here
-        sampled = rng.random(len(template[0])) < rng.uniform(0.6, 1.0)  # another scan samples it differently
+        sampled = rng.random(len(template[0])) < rng.uniform(
+            0.6, 1.0
+        )  # another scan samples it differently
         jitter = rng.normal(0.0, 0.01, (int(sampled.sum()), 3)).astype(np.float32)
         copies = [t[sampled] for t in template]
         copies[0] = copies[0] + jitter
@@ -129,7 +138,9 @@ def augment_window(window: Window, rng: np.random.Generator, config: WindowAugme
     return window
 
 
-def window_offsets(rng: np.random.Generator, num_scans: int, config: WindowAugmentConfig) -> list[int]:
+def window_offsets(
+    rng: np.random.Generator, num_scans: int, config: WindowAugmentConfig
+) -> list[int]:
     """How far back each scan of a training window lies (0 first): consecutive, strided or short."""
     stride = int(rng.choice(config.strides)) if rng.random() < config.stride else 1
     draw = rng.random()

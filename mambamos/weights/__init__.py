@@ -32,9 +32,14 @@ def resolve_weights(name_or_path: str | Path) -> Path:
     from mambamos.errors import DataError
 
     if str(name_or_path) in FORMER_NAMES:
-        raise DataError(path, f"the {name_or_path} weights are not shipped in the package: they are "
-                        f"weights/{name_or_path}.pt in the staticmap repository; pass that file's path")
-    raise DataError(path, f"no such checkpoint file or shipped weights (shipped: {shipped_names() or 'none'})")
+        raise DataError(
+            path,
+            f"the {name_or_path} weights are not shipped in the package: they are "
+            f"weights/{name_or_path}.pt in the staticmap repository; pass that file's path",
+        )
+    raise DataError(
+        path, f"no such checkpoint file or shipped weights (shipped: {shipped_names() or 'none'})"
+    )
 
 
 # A checkpoint is a zip archive (torch.save since torch 1.6) or a bare pickle (older files).
@@ -57,8 +62,11 @@ def check_weights(name_or_path: str | Path) -> Path:
         except OSError as error:
             raise DataError(path, f"cannot read checkpoint ({error.strerror})") from None
     if not head.startswith(_CHECKPOINT_MAGIC):
-        raise DataError(path, "not a checkpoint (neither a torch zip archive nor a pickle): "
-                        "give a file written by mambamos train, or an official model_best.pth")
+        raise DataError(
+            path,
+            "not a checkpoint (neither a torch zip archive nor a pickle): "
+            "give a file written by mambamos train, or an official model_best.pth",
+        )
     from mambamos.weights.contents import TensorMark, check_ours, peek
 
     try:

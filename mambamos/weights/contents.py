@@ -72,15 +72,22 @@ def check_ours(raw: dict, is_tensor: Callable[[object], bool]) -> str | None:
             return f"state_dict entry {key!r} is not a tensor"
     defaults = ModelConfig()
     for key, value in saved_config.items():
-        if key in ModelConfig.__dataclass_fields__ and not _same_kind(getattr(defaults, key), value):
-            return (f"checkpoint config entry {key!r} is {_kind(value)}, not "
-                    f"{type(getattr(defaults, key)).__name__}")
+        if key in ModelConfig.__dataclass_fields__ and not _same_kind(
+            getattr(defaults, key), value
+        ):
+            return (
+                f"checkpoint config entry {key!r} is {_kind(value)}, not "
+                f"{type(getattr(defaults, key)).__name__}"
+            )
     return None
 
 
 def _kind(value: object) -> str:
-    return f"an object of {type(value).__name__}" if isinstance(value, _Inert) else \
-        type(value).__name__
+    return (
+        f"an object of {type(value).__name__}"
+        if isinstance(value, _Inert)
+        else type(value).__name__
+    )
 
 
 def _same_kind(default: object, value: object) -> bool:
@@ -91,7 +98,8 @@ def _same_kind(default: object, value: object) -> bool:
         return isinstance(value, bool) and isinstance(default, bool)
     if isinstance(default, (tuple, list)):
         return isinstance(value, (tuple, list)) and all(
-            isinstance(item, (int, float, str)) and not isinstance(item, bool) for item in value)
+            isinstance(item, (int, float, str)) and not isinstance(item, bool) for item in value
+        )
     if isinstance(default, float):
         return isinstance(value, (int, float))
     return isinstance(value, type(default))

@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from mambamos.labels import MOS_IGNORED, MOS_MOVING, MOS_STATIC
 from staticmap.adapt.config import PseudoLabelConfig
 from staticmap.errors import DataError
 from staticmap.integrator import IntegratorConfig, VoxelMapIntegrator
-from mambamos.labels import MOS_IGNORED, MOS_MOVING, MOS_STATIC
 
 logger = logging.getLogger(__name__)
 
@@ -35,35 +35,59 @@ class PseudoLabels:
         """Moving / static / ignored points of these frames (default: all)."""
         chosen = range(len(self.targets)) if frames is None else frames
         values = np.concatenate([self.targets[k] for k in chosen]) if len(chosen) else np.zeros(0)
-        return {"moving": int((values == MOS_MOVING).sum()), "static": int((values == MOS_STATIC).sum()),
-                "ignored": int((values == MOS_IGNORED).sum())}
+        return {
+            "moving": int((values == MOS_MOVING).sum()),
+            "static": int((values == MOS_STATIC).sum()),
+            "ignored": int((values == MOS_IGNORED).sum()),
+        }
 
 
-def pseudo_labels(sequence, poses: np.ndarray, integrator: IntegratorConfig | None = None,
-                  config: PseudoLabelConfig | None = None, progress: bool = True,
-                  work_dir: str | Path | None = None) -> PseudoLabels:
+def pseudo_labels(
+    sequence,
+    poses: np.ndarray,
+    integrator: IntegratorConfig | None = None,
+    config: PseudoLabelConfig | None = None,
+    progress: bool = True,
+    work_dir: str | Path | None = None,
+) -> PseudoLabels:
     """Per-point pseudo-labels of every scan of ``sequence`` with sensor-to-world ``poses``."""
     config = config or PseudoLabelConfig()
-    integrator = (integrator or IntegratorConfig()).model_copy(update={
-        "use_mos": False, "use_free_space": True, "holdout_every": config.holdout_every,
-        "min_free_scans": config.min_free_scans,
-        "guard": (integrator or IntegratorConfig()).guard.model_copy(update={"enabled": True})})
+    integrator = (integrator or IntegratorConfig()).model_copy(
+        update={
+            "use_mos": False,
+            "use_free_space": True,
+            "holdout_every": config.holdout_every,
+            "min_free_scans": config.min_free_scans,
+            "guard": (integrator or IntegratorConfig()).guard.model_copy(update={"enabled": True}),
+        }
+    )
     poses = np.asarray(poses, dtype=np.float64)
     if poses.shape != (len(sequence), 4, 4):
-        raise DataError(getattr(sequence, "path", None),
-                        f"{len(poses)} poses for {len(sequence)} scans (pseudo-labels)")
+        raise DataError(
+            getattr(sequence, "path", None),
+            f"{len(poses)} poses for {len(sequence)} scans (pseudo-labels)",
+        )
     if len(sequence) < 2:
-        raise DataError(getattr(sequence, "path", None),
-                        "pseudo-labels need at least 2 scans (one scan sees nothing through)")
+        raise DataError(
+            getattr(sequence, "path", None),
+            "pseudo-labels need at least 2 scans (one scan sees nothing through)",
+        )
     with tempfile.TemporaryDirectory(prefix="pseudo-", dir=work_dir) as work:
         voxel_map = VoxelMapIntegrator(integrator, work)
-        for k in tqdm(range(len(sequence)), desc="pseudo-labels: map", unit="scan",
-                      disable=not progress):
+        for k in tqdm(
+            range(len(sequence)), desc="pseudo-labels: map", unit="scan", disable=not progress
+        ):
             scan = sequence[k]
-            voxel_map.add_scan(k, scan.world_points(poses[k]), poses[k][:3, 3],
-                               np.zeros(len(scan.points), np.float32), timestamp=scan.timestamp)
-        with tqdm(total=len(sequence), desc="pseudo-labels: rays", unit="scan",
-                  disable=not progress) as bar:
+            voxel_map.add_scan(
+                k,
+                scan.world_points(poses[k]),
+                poses[k][:3, 3],
+                np.zeros(len(scan.points), np.float32),
+                timestamp=scan.timestamp,
+            )
+        with tqdm(
+            total=len(sequence), desc="pseudo-labels: rays", unit="scan", disable=not progress
+        ) as bar:
             voxel_map.integrate_free_space(bar)
         void = voxel_map.void  # whole, per voxel id (the integrator keeps them in pages)
         persistent = voxel_map.guarded & ~void  # decided by the free-space pass
@@ -76,6 +100,8 @@ def pseudo_labels(sequence, poses: np.ndarray, integrator: IntegratorConfig | No
             targets[k] = target
     labels = PseudoLabels(targets)
     labels.counts = labels.count()
-    logger.info("pseudo-labels: %(moving)d moving, %(static)d static, %(ignored)d ignored points",
-                labels.counts)
+    logger.info(
+        "pseudo-labels: %(moving)d moving, %(static)d static, %(ignored)d ignored points",
+        labels.counts,
+    )
     return labels

@@ -8,9 +8,18 @@ from pathlib import Path
 import typer
 
 
-def write_composite(out: Path, background: Path, poses_path: Path | None, frames: int, seed: int,
-                    movers: int, standing: int, kinds: str | None, ignore_beyond: float | None,
-                    overwrite: bool) -> None:
+def write_composite(
+    out: Path,
+    background: Path,
+    poses_path: Path | None,
+    frames: int,
+    seed: int,
+    movers: int,
+    standing: int,
+    kinds: str | None,
+    ignore_beyond: float | None,
+    overwrite: bool,
+) -> None:
     """Compose ``background`` (its first ``frames`` scans) and write it in the SemanticKITTI layout."""
     from staticmap.datasets import open_sequence, write_semantic_kitti
     from staticmap.errors import DataError
@@ -30,9 +39,17 @@ def write_composite(out: Path, background: Path, poses_path: Path | None, frames
             raise
         raise DataError(background, f"invalid composition: {error}") from None
     count = min(frames, len(sequence))
-    record = {"background": str(background), "poses": None if poses_path is None else str(poses_path),
-              "frames": count, **config.model_dump()}
-    write_semantic_kitti(out, (sequence[i] for i in range(count)), overwrite=overwrite,
-                         inputs=[background, poses_path],
-                         extra_text={"composite.json": json.dumps(record, indent=2) + "\n"})
+    record = {
+        "background": str(background),
+        "poses": None if poses_path is None else str(poses_path),
+        "frames": count,
+        **config.model_dump(),
+    }
+    write_semantic_kitti(
+        out,
+        (sequence[i] for i in range(count)),
+        overwrite=overwrite,
+        inputs=[background, poses_path],
+        extra_text={"composite.json": json.dumps(record, indent=2) + "\n"},
+    )
     typer.echo(f"wrote {count} composited scans of {background} to {out}")

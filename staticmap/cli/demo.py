@@ -24,20 +24,26 @@ HELP = (
 
 @app.command(help=HELP)
 def demo(
-    out: Path = typer.Option(DEMO_OUT, "--out", "-o", help="Output folder (refused when not "
-                             "empty, unless --overwrite)."),
-    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an earlier demo in OUT "
-                                   "(its scans are reused when --frames and --seed match)."),
+    out: Path = typer.Option(
+        DEMO_OUT, "--out", "-o", help="Output folder (refused when not empty, unless --overwrite)."
+    ),
+    overwrite: bool = typer.Option(
+        False,
+        "--overwrite",
+        help="Replace an earlier demo in OUT "
+        "(its scans are reused when --frames and --seed match).",
+    ),
     frames: int = typer.Option(60, "--frames", "-n", min=10, help="Scans to simulate (10 Hz)."),
-    seed: int = typer.Option(DEMO_SEED, "--seed", "-s", help="Seed of the simulated town and "
-                             "traffic."),
+    seed: int = typer.Option(
+        DEMO_SEED, "--seed", "-s", help="Seed of the simulated town and traffic."
+    ),
 ) -> None:
-    from staticmap.pipeline.config import BuildConfig
-    from staticmap.pipeline.build import build_static_map
     from staticmap.cli.build import echo_summary
     from staticmap.config import dump_config
     from staticmap.datasets import open_sequence, write_semantic_kitti
     from staticmap.output_folder import check_output
+    from staticmap.pipeline.build import build_static_map
+    from staticmap.pipeline.config import BuildConfig
     from staticmap.simulation import SimulationConfig, simulate
 
     out = check_output(out, overwrite)  # before any work, as for build
@@ -49,8 +55,9 @@ def demo(
         typer.echo(f"reusing the {frames} simulated scans in {sequence_dir}")
     else:
         typer.echo(f"simulating {frames} scans (seed {seed}) into {sequence_dir}")
-        write_semantic_kitti(sequence_dir, simulate(settings), overwrite=True,
-                             extra_text={"simulation.yaml": wanted})
+        write_semantic_kitti(
+            sequence_dir, simulate(settings), overwrite=True, extra_text={"simulation.yaml": wanted}
+        )
         _mark(out, "scans")  # a demo folder from now on: --overwrite may replace it
     report = build_static_map(open_sequence(sequence_dir), BuildConfig(), map_dir, overwrite=True)
     _mark(out, report["run_id"])
@@ -65,8 +72,9 @@ def check_earlier_demo(out: Path) -> None:
 
     marker = read_marker(out) if out.is_dir() else None
     if marker is not None and marker.get("command") != "demo":
-        raise DataError(out, f"holds a staticmap {marker.get('command')} run, not a demo: "
-                        "choose another --out")
+        raise DataError(
+            out, f"holds a staticmap {marker.get('command')} run, not a demo: choose another --out"
+        )
 
 
 def _simulated_with(sequence_dir: Path) -> str | None:

@@ -10,11 +10,10 @@ import typer
 
 from staticmap.cli.app import app
 
-
 # What each reader's format name means to someone who did not write the reader.
 FORMATS = {
     "semantic-kitti": "KITTI odometry / SemanticKITTI layout (velodyne/*.bin, optional "
-                      "labels/, poses.txt, calib.txt, times.txt)",
+    "labels/, poses.txt, calib.txt, times.txt)",
     "kitti-360": "KITTI-360 drive (velodyne_points/data/*.bin)",
     "kitti-raw": "KITTI raw drive (velodyne_points/data/*.bin, oxts/)",
     "dynamicmap": "DynamicMap benchmark (pcd/*.pcd in the world frame)",
@@ -42,8 +41,12 @@ def print_info(info: dict) -> None:
     if info["has_labels"] and info.get("labelled_frames", info["scans"]) < info["scans"]:
         labels += f" ({info['labelled_frames']} of {info['scans']} scans)"
     rows += [
-        ("format", f"{info['format']}: {FORMATS[info['format']]}" if info["format"] in FORMATS
-         else info["format"]),
+        (
+            "format",
+            f"{info['format']}: {FORMATS[info['format']]}"
+            if info["format"] in FORMATS
+            else info["format"],
+        ),
         ("scans", str(info["scans"])),
         (
             "points per scan",
@@ -103,8 +106,9 @@ def print_info(info: dict) -> None:
 @app.command()
 def info(
     path: Path = typer.Argument(
-        ..., help="A sequence folder, a dataset root (with --sequence), a folder of scans, a "
-        "ROS bag (.bag, ROS 2 folder, .db3, .mcap) or an Ouster capture (.pcap, .osf)."
+        ...,
+        help="A sequence folder, a dataset root (with --sequence), a folder of scans, a "
+        "ROS bag (.bag, ROS 2 folder, .db3, .mcap) or an Ouster capture (.pcap, .osf).",
     ),
     sequence: Optional[str] = typer.Option(
         None, "--sequence", "-s", help="Sequence id under a KITTI dataset root, e.g. 08."

@@ -13,8 +13,11 @@ from staticmap.cli.app import app
 
 @app.command("compile-kernels")
 def compile_kernels(
-    folder: Optional[Path] = typer.Option(None, help="Write the extensions under this folder "
-                                          "(default: inside each package, else ~/.cache/staticmap)."),
+    folder: Optional[Path] = typer.Option(
+        None,
+        help="Write the extensions under this folder "
+        "(default: inside each package, else ~/.cache/staticmap).",
+    ),
 ) -> None:
     """Compile staticmap's and MambaMOS's numba kernels ahead of time for this CPU.
 
@@ -28,8 +31,8 @@ def compile_kernels(
     if "mambamos.kernels" in __import__("sys").modules:
         raise typer.BadParameter("kernels were imported before compile-kernels could set the JIT")
     os.environ["STATICMAP_KERNELS"] = "jit"  # before any kernel module is imported
-    from staticmap.pipeline.kernel_workload import run_workload
     from mambamos.kernels.compile import compile_package
+    from staticmap.pipeline.kernel_workload import run_workload
 
     run_workload()
     for package in ("mambamos", "staticmap"):

@@ -19,18 +19,30 @@ class LoopSources(str, Enum):
 
 @app.command()
 def poses(
-    sequence: Path = typer.Argument(..., help="A LiDAR sequence (SemanticKITTI layout, scan folder, ...)."),
+    sequence: Path = typer.Argument(
+        ..., help="A LiDAR sequence (SemanticKITTI layout, scan folder, ...)."
+    ),
     out: Path = typer.Option(..., "--out", "-o", help="Output folder."),
     no_loops: bool = typer.Option(False, "--no-loops", help="Odometry only: no loop closures."),
     loops: Optional[LoopSources] = typer.Option(
-        None, "--loops", case_sensitive=False,
+        None,
+        "--loops",
+        case_sensitive=False,
         help="Loop candidate sources: map_closures (place recognition), proximity (the odometry "
-             "prior) or both [default: both, or the config file's loops.sources]."),
-    config: Optional[Path] = typer.Option(None, "--config", "-c", help="YAML with PosesConfig sections."),
-    sequence_id: Optional[str] = typer.Option(None, "--sequence", "-s", help="Sequence id under a dataset root."),
-    overwrite: bool = typer.Option(False, help="Replace an earlier run in OUT (only a folder this tool wrote)."),
-    topic: Optional[str] = typer.Option(None, "--topic", "-t",
-                                        help="PointCloud2 topic of a ROS bag (when it has several)."),
+        "prior) or both [default: both, or the config file's loops.sources].",
+    ),
+    config: Optional[Path] = typer.Option(
+        None, "--config", "-c", help="YAML with PosesConfig sections."
+    ),
+    sequence_id: Optional[str] = typer.Option(
+        None, "--sequence", "-s", help="Sequence id under a dataset root."
+    ),
+    overwrite: bool = typer.Option(
+        False, help="Replace an earlier run in OUT (only a folder this tool wrote)."
+    ),
+    topic: Optional[str] = typer.Option(
+        None, "--topic", "-t", help="PointCloud2 topic of a ROS bag (when it has several)."
+    ),
 ) -> None:
     """Estimate the trajectory: KISS-ICP odometry, loop closures, GTSAM smoothing.
 
@@ -46,8 +58,12 @@ def poses(
 
     inputs = [sequence, config]
     check_output(out, overwrite, inputs=inputs)  # before the odometry, not after it
-    settings = load_config(PosesConfig, config, detect_loops=False if no_loops else None,
-                           loops={"sources": loops.value} if loops else None)
+    settings = load_config(
+        PosesConfig,
+        config,
+        detect_loops=False if no_loops else None,
+        loops={"sources": loops.value} if loops else None,
+    )
     data = open_sequence(sequence, sequence=sequence_id, topic=topic)
     # The lock is held from before the odometry: a build into OUT meanwhile is refused.
     with output_folder(out, overwrite=overwrite, inputs=inputs, command="poses") as folder:
@@ -56,8 +72,14 @@ def poses(
         write_config(result.config, folder / "config.yaml")
     line = f"{summary['scans']} scans, {len(summary['closures'])} loop closures"
     if summary["candidate_sources"]:
-        line += " (" + ", ".join(f"{name} {count['candidates']} candidates/{count['used']} used"
-                                 for name, count in summary["candidate_sources"].items()) + ")"
+        line += (
+            " ("
+            + ", ".join(
+                f"{name} {count['candidates']} candidates/{count['used']} used"
+                for name, count in summary["candidate_sources"].items()
+            )
+            + ")"
+        )
     if summary["error"]:
         before, after = summary["error"]["odometry"], summary["error"]["smoothed"]
         line += f", ATE {before['ate_rmse']:.3f} m -> {after['ate_rmse']:.3f} m"

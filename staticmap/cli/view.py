@@ -20,10 +20,12 @@ VIEW_HELP = (
 @app.command(help=VIEW_HELP)
 def view(
     out: Path = typer.Argument(..., help="The --out folder of a build (or of the demo)."),
-    save: Optional[Path] = typer.Option(None, "--save", help="Write a PNG instead of opening "
-                                        "a window (no display needed)."),
-    show: str = typer.Option("raw", "--show", help="What --save draws: raw (kept and removed), "
-                             "static or removed."),
+    save: Optional[Path] = typer.Option(
+        None, "--save", help="Write a PNG instead of opening a window (no display needed)."
+    ),
+    show: str = typer.Option(
+        "raw", "--show", help="What --save draws: raw (kept and removed), static or removed."
+    ),
 ) -> None:
     from staticmap.errors import DataError
     from staticmap.viewer import find_build, load_map_view

@@ -25,5 +25,10 @@ from staticmap.datasets.folder_writer import write_scan_folder
 from staticmap.datasets.rosbag_writer import write_rosbag
 from staticmap.datasets.semantic_kitti_writer import write_semantic_kitti
 
-__all__ = ["open_sequence", "write_dynamicmap", "write_rosbag", "write_scan_folder",
-           "write_semantic_kitti"]
+__all__ = [
+    "open_sequence",
+    "write_dynamicmap",
+    "write_rosbag",
+    "write_scan_folder",
+    "write_semantic_kitti",
+]

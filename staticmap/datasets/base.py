@@ -14,6 +14,7 @@ from staticmap.scan import DEFAULT_SCAN_PERIOD_S, Scan
 
 log = logging.getLogger(__name__)
 
+
 class ScanSequence:
     """Base of the readers: subclasses set ``format``, ``path``, ``poses`` and implement
     ``__len__`` and ``_read(index)``; a scan is read from disk only when it is indexed."""
@@ -62,8 +63,9 @@ def scan_files(folder: Path, suffix: str) -> list[Path]:
     for frame, path in enumerate(files):
         if not path.is_file():
             kind = "a folder" if path.is_dir() else "a FIFO, socket or device"
-            raise DataError(path, f"not a regular file ({kind}): only regular files are scans",
-                            frame)
+            raise DataError(
+                path, f"not a regular file ({kind}): only regular files are scans", frame
+            )
     return files
 
 

@@ -42,8 +42,10 @@ def find_kitti360_drive(root: Path, sequence: str) -> Path:
     for name in drives:
         if name == wanted or (wanted.isdigit() and f"_drive_{int(wanted):04d}_" in name):
             return root / "data_3d_raw" / name
-    raise DataError(root / "data_3d_raw",
-                    f"drive {wanted!r} not found (available: {', '.join(drives) or 'none'})")
+    raise DataError(
+        root / "data_3d_raw",
+        f"drive {wanted!r} not found (available: {', '.join(drives) or 'none'})",
+    )
 
 
 def velodyne_points_drive(path: Path) -> Path | None:
@@ -66,8 +68,11 @@ def open_file(path: Path, topic: str | None) -> Sequence:
         from staticmap.datasets.ouster import open_ouster
 
         return open_ouster(path)
-    raise DataError(path, "expected a folder of scans, a ROS bag (.bag, .db3, .mcap) or an "
-                    "Ouster capture (.pcap, .osf), not this file")
+    raise DataError(
+        path,
+        "expected a folder of scans, a ROS bag (.bag, .db3, .mcap) or an "
+        "Ouster capture (.pcap, .osf), not this file",
+    )
 
 
 def open_sequence(
@@ -110,8 +115,11 @@ def open_sequence(
         return DynamicMapSequence(path)
     if (path / "data_3d_raw").is_dir():
         drives = sorted(p.name for p in (path / "data_3d_raw").iterdir() if p.is_dir())
-        raise DataError(path, "a KITTI-360 root: choose a drive with --sequence (available: "
-                        f"{', '.join(drives) or 'none'})")
+        raise DataError(
+            path,
+            "a KITTI-360 root: choose a drive with --sequence (available: "
+            f"{', '.join(drives) or 'none'})",
+        )
     if (path / "sequences").is_dir():
         available = sorted(p.name for p in (path / "sequences").iterdir() if p.is_dir())
         raise DataError(

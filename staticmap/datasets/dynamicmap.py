@@ -14,12 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
+from mambamos.files.reading import open_regular
 from staticmap.datasets.base import ScanSequence, default_timestamps, drop_non_finite, scan_files
 from staticmap.errors import DataError
 from staticmap.io.pcd import read_pcd
 from staticmap.io.pcd_header import parse_header
 from staticmap.io.quaternions import matrix_to_quaternion, quaternion_to_matrix
-from mambamos.files.reading import open_regular
 from staticmap.scan import Scan
 
 GT_CLOUD = "gt_cloud.pcd"

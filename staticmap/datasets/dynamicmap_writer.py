@@ -16,10 +16,10 @@ from typing import Iterable
 import numpy as np
 from tqdm import tqdm
 
+from mambamos.labels import is_moving
 from staticmap.datasets.dynamicmap import GT_CLOUD, pose_to_viewpoint
 from staticmap.datasets.writing import OptionalColumn, scan_name
 from staticmap.io.pcd import write_pcd
-from mambamos.labels import is_moving
 from staticmap.output_folder import output_folder
 from staticmap.scan import Scan
 

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
+from mambamos.files.reading import read_text
 from staticmap.datasets.kitti_raw import VelodyneDrive
 from staticmap.errors import DataError
-from mambamos.files.reading import read_text
 
 log = logging.getLogger(__name__)
 
@@ -53,10 +53,17 @@ def read_lidar_to_pose(calibration: Path) -> np.ndarray:
     cam_to_pose = calibration / "calib_cam_to_pose.txt"
     cam_to_velo = calibration / "calib_cam_to_velo.txt"
     if not (cam_to_pose.exists() and cam_to_velo.exists()):
-        log.warning("%s: no calib_cam_to_pose.txt / calib_cam_to_velo.txt; taking the IMU poses "
-                    "as LiDAR poses", calibration)
+        log.warning(
+            "%s: no calib_cam_to_pose.txt / calib_cam_to_velo.txt; taking the IMU poses "
+            "as LiDAR poses",
+            calibration,
+        )
         return np.eye(4)
-    rows = dict(line.split(":", 1) for line in read_text(cam_to_pose, "calibration").splitlines() if ":" in line)
+    rows = dict(
+        line.split(":", 1)
+        for line in read_text(cam_to_pose, "calibration").splitlines()
+        if ":" in line
+    )
     if "image_00" not in rows:
         raise DataError(cam_to_pose, "no image_00 row")
     pose_cam0 = _matrix(cam_to_pose, rows["image_00"].split())
@@ -81,9 +88,14 @@ class Kitti360Drive(VelodyneDrive):
         frames = [int(f.stem) for f in self.files]
         missing = [f for f in frames if f not in by_frame]
         if missing:
-            log.warning("%s: %d of %d scans have a pose (first without: frame %d); reading "
-                        "without ground-truth poses", poses_file, len(frames) - len(missing),
-                        len(frames), missing[0])
+            log.warning(
+                "%s: %d of %d scans have a pose (first without: frame %d); reading "
+                "without ground-truth poses",
+                poses_file,
+                len(frames) - len(missing),
+                len(frames),
+                missing[0],
+            )
             return None
         lidar_to_pose = read_lidar_to_pose(self.root / "calibration")
         lidar = np.stack([by_frame[f] for f in frames]) @ lidar_to_pose

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mambamos.files.reading import read_text
 from staticmap.datasets.base import (
     ScanSequence,
     check_count,
@@ -23,7 +24,6 @@ from staticmap.datasets.base import (
 )
 from staticmap.errors import DataError
 from staticmap.io import kitti
-from mambamos.files.reading import read_text
 from staticmap.scan import Scan
 
 log = logging.getLogger(__name__)
@@ -39,8 +39,12 @@ def read_kitti_timestamps(path: Path) -> np.ndarray:
         try:
             stamp = np.datetime64(line.strip().replace(" ", "T"), "ns")
         except ValueError:
-            raise DataError(path, f"line {line_number + 1}: {line.strip()!r} is not a "
-                            "timestamp like 2011-09-26 13:02:25.964389445", len(stamps)) from None
+            raise DataError(
+                path,
+                f"line {line_number + 1}: {line.strip()!r} is not a "
+                "timestamp like 2011-09-26 13:02:25.964389445",
+                len(stamps),
+            ) from None
         stamps.append(stamp.astype(np.int64))
     return np.asarray(stamps, dtype=np.int64) * 1e-9
 
@@ -89,8 +93,9 @@ class VelodyneDrive(ScanSequence):
         stamps = folder / "timestamps.txt"
         self.timestamps = default_timestamps(len(self.files))
         if stamps.exists():
-            self.timestamps = check_count(stamps, read_kitti_timestamps(stamps), len(self.files),
-                                          "timestamps")
+            self.timestamps = check_count(
+                stamps, read_kitti_timestamps(stamps), len(self.files), "timestamps"
+            )
         self.poses = None
 
     def __len__(self) -> int:
@@ -99,9 +104,14 @@ class VelodyneDrive(ScanSequence):
     def _read(self, index: int) -> Scan:
         path = self.files[index]
         points, remission = kitti.read_bin(path, frame=index)
-        scan = Scan(points=points, index=index, timestamp=float(self.timestamps[index]),
-                    intensity=remission, pose=None if self.poses is None else self.poses[index],
-                    source=path)
+        scan = Scan(
+            points=points,
+            index=index,
+            timestamp=float(self.timestamps[index]),
+            intensity=remission,
+            pose=None if self.poses is None else self.poses[index],
+            source=path,
+        )
         return drop_non_finite(scan)
 
 
@@ -118,14 +128,18 @@ class KittiRawDrive(VelodyneDrive):
         rows = []
         for frame, path in enumerate(files[: len(self.files)]):
             try:
-                rows.append(np.asarray(read_text(path, "poses", frame).split()[:6], dtype=np.float64))
+                rows.append(
+                    np.asarray(read_text(path, "poses", frame).split()[:6], dtype=np.float64)
+                )
             except ValueError:
-                raise DataError(path, "expected OXTS numbers (lat lon alt roll pitch yaw ...)",
-                                frame) from None
+                raise DataError(
+                    path, "expected OXTS numbers (lat lon alt roll pitch yaw ...)", frame
+                ) from None
             if len(rows[-1]) < 6:
                 raise DataError(path, "fewer than 6 OXTS numbers", frame)
-        oxts = check_count(self.path / "oxts" / "data", np.stack(rows), len(self.files),
-                           "OXTS files")
+        oxts = check_count(
+            self.path / "oxts" / "data", np.stack(rows), len(self.files), "OXTS files"
+        )
         calib = self.path.parent / "calib_imu_to_velo.txt"
         imu_to_velo = np.eye(4)
         if calib.exists():

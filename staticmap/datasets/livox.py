@@ -40,8 +40,9 @@ def livox_types() -> dict:
     types: dict = {}
     for package in PACKAGES:
         types.update(get_types_from_msg(CUSTOM_POINT, f"{package}/msg/CustomPoint"))
-        types.update(get_types_from_msg(CUSTOM_MSG.format(package=package),
-                                        f"{package}/msg/CustomMsg"))
+        types.update(
+            get_types_from_msg(CUSTOM_MSG.format(package=package), f"{package}/msg/CustomMsg")
+        )
     return types
 
 

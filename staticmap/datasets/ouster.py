@@ -13,7 +13,6 @@ column), so kiss-icp deskews Ouster scans column by column.
 
 from __future__ import annotations
 
-import logging
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +21,6 @@ from staticmap.datasets.base import ScanSequence, drop_non_finite
 from staticmap.errors import DataError
 from staticmap.scan import Scan
 
-log = logging.getLogger(__name__)
 INSTALL = "pip install --no-deps ouster-sdk more-itertools"
 
 
@@ -35,8 +33,11 @@ def find_metadata(pcap: Path) -> Path:
     if len(candidates) == 1:
         return candidates[0]
     found = ", ".join(p.name for p in candidates) or "none"
-    raise DataError(pcap, f"needs the sensor's metadata JSON: put it beside the capture as "
-                    f"{same.name} (JSON files there: {found})")
+    raise DataError(
+        pcap,
+        f"needs the sensor's metadata JSON: put it beside the capture as "
+        f"{same.name} (JSON files there: {found})",
+    )
 
 
 class OusterSequence(ScanSequence):
@@ -47,8 +48,9 @@ class OusterSequence(ScanSequence):
         try:
             from ouster.sdk import core, open_source
         except ImportError:
-            raise DataError(self.path, f"reading Ouster captures needs ouster-sdk: {INSTALL}"
-                            ) from None
+            raise DataError(
+                self.path, f"reading Ouster captures needs ouster-sdk: {INSTALL}"
+            ) from None
         self.format = f"ouster-{self.path.suffix[1:]}"
         options = {"meta": [str(find_metadata(self.path))]} if self.path.suffix == ".pcap" else {}
         try:
@@ -62,8 +64,10 @@ class OusterSequence(ScanSequence):
         self._cursor, self._next = None, -1
         if self._count == 0:
             raise DataError(self.path, "no complete scan in the capture")
-        self.timestamps = np.array([self._stamp_ns(self._frame(k)) for k in range(self._count)],
-                                   dtype=np.float64) * 1e-9
+        self.timestamps = (
+            np.array([self._stamp_ns(self._frame(k)) for k in range(self._count)], dtype=np.float64)
+            * 1e-9
+        )
 
     def _frame(self, index: int):
         """Frame ``index``: streamed on when read in order, else from a slice starting there
@@ -85,10 +89,15 @@ class OusterSequence(ScanSequence):
 
     def describe(self) -> dict:
         """What ``staticmap info`` shows beyond the scans: the sensor and its fields."""
-        fields = [{"name": name, "type": str(self._frame(0).field(name).dtype), "count": 1}
-                  for name in self._frame(0).fields]
-        return {"sensor": f"{self.info.prod_line} {self.info.config.lidar_mode}",
-                "serial": str(self.info.sn), "fields": fields}
+        fields = [
+            {"name": name, "type": str(self._frame(0).field(name).dtype), "count": 1}
+            for name in self._frame(0).fields
+        ]
+        return {
+            "sensor": f"{self.info.prod_line} {self.info.config.lidar_mode}",
+            "serial": str(self.info.sn),
+            "fields": fields,
+        }
 
     def _read(self, index: int) -> Scan:
         core = self._core
@@ -103,8 +112,14 @@ class OusterSequence(ScanSequence):
         if core.ChanField.REFLECTIVITY in frame.fields:
             reflectivity = frame.field(core.ChanField.REFLECTIVITY)[valid].astype(np.float32)
             intensity = np.clip(reflectivity / 255.0, 0.0, 1.0)
-        scan = Scan(points=xyz, index=index, timestamp=stamp * 1e-9, intensity=intensity,
-                    times=(columns - stamp).astype(np.float64) * 1e-9, source=self.path)
+        scan = Scan(
+            points=xyz,
+            index=index,
+            timestamp=stamp * 1e-9,
+            intensity=intensity,
+            times=(columns - stamp).astype(np.float64) * 1e-9,
+            source=self.path,
+        )
         return drop_non_finite(scan)
 
 

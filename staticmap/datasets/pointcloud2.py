@@ -14,11 +14,7 @@ Field names differ by driver; the first present of each list is used:
 
 from __future__ import annotations
 
-import logging
-
 import numpy as np
-
-log = logging.getLogger(__name__)
 
 INTENSITY_FIELDS = ("intensity", "reflectivity", "remission", "i")
 TIME_FIELDS = ("time", "t", "timestamp", "offset_time")
@@ -45,13 +41,16 @@ def structured_points(message) -> np.ndarray:
         names.append(field.name)
         formats.append((order + kind, (field.count,)) if field.count > 1 else order + kind)
         offsets.append(field.offset)
-    dtype = np.dtype({"names": names, "formats": formats, "offsets": offsets,
-                      "itemsize": message.point_step})
+    dtype = np.dtype(
+        {"names": names, "formats": formats, "offsets": offsets, "itemsize": message.point_step}
+    )
     data = np.asarray(message.data, dtype=np.uint8).reshape(-1)
     rows, width, step = message.height, message.width, message.point_step
     if len(data) < rows * message.row_step or message.row_step < width * step:
-        raise ValueError(f"{len(data)} data bytes for {rows} rows of {message.row_step} bytes "
-                         f"({width} points of {step} bytes)")
+        raise ValueError(
+            f"{len(data)} data bytes for {rows} rows of {message.row_step} bytes "
+            f"({width} points of {step} bytes)"
+        )
     # Rows may be padded (row_step > width * point_step): cut each row to its points.
     data = data[: rows * message.row_step].reshape(rows, message.row_step)[:, : width * step]
     return np.ascontiguousarray(data).view(dtype).reshape(-1)

@@ -10,7 +10,6 @@ streaming when read in order.
 
 from __future__ import annotations
 
-import logging
 import struct
 from pathlib import Path
 
@@ -22,8 +21,6 @@ from staticmap.datasets.pointcloud2 import decode_pointcloud2, field_table
 from staticmap.errors import DataError
 from staticmap.scan import Scan
 
-log = logging.getLogger(__name__)
-
 POINTCLOUD2 = "sensor_msgs/msg/PointCloud2"
 SCAN_TYPES = (POINTCLOUD2, *CUSTOM_MSG_TYPES)
 BAG_SUFFIXES = (".bag", ".db3", ".mcap")
@@ -31,7 +28,8 @@ BAG_SUFFIXES = (".bag", ".db3", ".mcap")
 
 def is_rosbag(path: Path) -> bool:
     return (path.is_file() and path.suffix in BAG_SUFFIXES) or (
-        path.is_dir() and (path / "metadata.yaml").is_file())
+        path.is_dir() and (path / "metadata.yaml").is_file()
+    )
 
 
 def _open_reader(path: Path):
@@ -39,8 +37,9 @@ def _open_reader(path: Path):
         from rosbags.highlevel import AnyReader, AnyReaderError
         from rosbags.typesys import Stores, get_typestore
     except ImportError:
-        raise DataError(path, "reading ROS bags needs the rosbags library: "
-                        "pip install 'staticmap[ros]'") from None
+        raise DataError(
+            path, "reading ROS bags needs the rosbags library: pip install 'staticmap[ros]'"
+        ) from None
     typestore = get_typestore(Stores.LATEST)
     typestore.register(livox_types())
     reader = AnyReader([path], default_typestore=typestore)
@@ -68,8 +67,10 @@ class RosbagSequence(ScanSequence):
         self.path = Path(path)
         self._reader = _open_reader(self.path)
         self.format = "rosbag2" if self._reader.is2 else "rosbag1"
-        self.topics = {name: {"type": info.msgtype, "messages": info.msgcount}
-                       for name, info in sorted(self._reader.topics.items())}
+        self.topics = {
+            name: {"type": info.msgtype, "messages": info.msgcount}
+            for name, info in sorted(self._reader.topics.items())
+        }
         self.topic = self._choose_topic(topic)
         self._connections = [c for c in self._reader.connections if c.topic == self.topic]
         self.msgtype = self._connections[0].msgtype
@@ -87,19 +88,28 @@ class RosbagSequence(ScanSequence):
 
     def _choose_topic(self, topic: str | None) -> str:
         scans = {name: t for name, t in self.topics.items() if t["type"] in SCAN_TYPES}
-        listing = ", ".join(f"{name} ({t['type']}, {t['messages']} messages)"
-                            for name, t in (scans or self.topics).items())
+        listing = ", ".join(
+            f"{name} ({t['type']}, {t['messages']} messages)"
+            for name, t in (scans or self.topics).items()
+        )
         if topic is not None:
             if topic not in scans:
-                raise DataError(self.path, f"no point-cloud topic {topic!r} in the bag "
-                                f"(point-cloud topics: {listing or 'none'})")
+                raise DataError(
+                    self.path,
+                    f"no point-cloud topic {topic!r} in the bag "
+                    f"(point-cloud topics: {listing or 'none'})",
+                )
             return topic
         if not scans:
-            raise DataError(self.path, "no sensor_msgs/PointCloud2 or Livox CustomMsg topic "
-                            f"in the bag (topics: {listing or 'none'})")
+            raise DataError(
+                self.path,
+                "no sensor_msgs/PointCloud2 or Livox CustomMsg topic "
+                f"in the bag (topics: {listing or 'none'})",
+            )
         if len(scans) > 1:
-            raise DataError(self.path, f"{len(scans)} point-cloud topics; choose one with "
-                            f"--topic: {listing}")
+            raise DataError(
+                self.path, f"{len(scans)} point-cloud topics; choose one with --topic: {listing}"
+            )
         return next(iter(scans))
 
     def __len__(self) -> int:
@@ -121,16 +131,27 @@ class RosbagSequence(ScanSequence):
     def describe(self) -> dict:
         """What ``staticmap info`` shows beyond the scans: the topics and the fields read."""
         fields = [{"name": n, "type": t, "count": c} for n, t, c in self.fields()]
-        return {"topic": self.topic, "message_type": self.msgtype, "topics": self.topics,
-                "fields": fields}
+        return {
+            "topic": self.topic,
+            "message_type": self.msgtype,
+            "topics": self.topics,
+            "fields": fields,
+        }
 
     def fields(self) -> list[tuple[str, str, int]]:
         """(name, type, count) of the fields of the first message."""
         message = self._reader.deserialize(self._raw(0), self.msgtype)
         if self.msgtype == POINTCLOUD2:
             return field_table(message)
-        return [("offset_time", "u4", 1), ("x", "f4", 1), ("y", "f4", 1), ("z", "f4", 1),
-                ("reflectivity", "u1", 1), ("tag", "u1", 1), ("line", "u1", 1)]
+        return [
+            ("offset_time", "u4", 1),
+            ("x", "f4", 1),
+            ("y", "f4", 1),
+            ("z", "f4", 1),
+            ("reflectivity", "u1", 1),
+            ("tag", "u1", 1),
+            ("line", "u1", 1),
+        ]
 
     def _read(self, index: int) -> Scan:
         message = self._reader.deserialize(self._raw(index), self.msgtype)

@@ -51,13 +51,23 @@ def pointcloud2(typestore, scan: Scan, stamp_ns: int, frame_id: str, time_field:
     if time_field:
         cloud[time_field] = _time_values(scan, time_field, stamp_ns)
     types = typestore.types
-    fields = [types["sensor_msgs/msg/PointField"](name=n, offset=dtype.fields[n][1],
-                                                  datatype=_DATATYPES[k], count=1)
-              for n, k in zip(names, kinds)]
+    fields = [
+        types["sensor_msgs/msg/PointField"](
+            name=n, offset=dtype.fields[n][1], datatype=_DATATYPES[k], count=1
+        )
+        for n, k in zip(names, kinds)
+    ]
     return types["sensor_msgs/msg/PointCloud2"](
-        header=_header(typestore, stamp_ns, frame_id), height=1, width=len(scan), fields=fields,
-        is_bigendian=False, point_step=dtype.itemsize, row_step=dtype.itemsize * len(scan),
-        data=np.frombuffer(cloud.tobytes(), np.uint8), is_dense=True)
+        header=_header(typestore, stamp_ns, frame_id),
+        height=1,
+        width=len(scan),
+        fields=fields,
+        is_bigendian=False,
+        point_step=dtype.itemsize,
+        row_step=dtype.itemsize * len(scan),
+        data=np.frombuffer(cloud.tobytes(), np.uint8),
+        is_dense=True,
+    )
 
 
 def custom_msg(typestore, scan: Scan, stamp_ns: int, frame_id: str):
@@ -65,26 +75,48 @@ def custom_msg(typestore, scan: Scan, stamp_ns: int, frame_id: str):
     point_type = typestore.types["livox_ros_driver2/msg/CustomPoint"]
     times = np.zeros(len(scan)) if scan.times is None else scan.times
     intensity = np.zeros(len(scan)) if scan.intensity is None else scan.intensity
-    points = [point_type(offset_time=int(round(t * 1e9)), x=float(p[0]), y=float(p[1]),
-                         z=float(p[2]), reflectivity=int(round(i * 255)), tag=0, line=0)
-              for p, t, i in zip(scan.points, times, intensity)]
+    points = [
+        point_type(
+            offset_time=int(round(t * 1e9)),
+            x=float(p[0]),
+            y=float(p[1]),
+            z=float(p[2]),
+            reflectivity=int(round(i * 255)),
+            tag=0,
+            line=0,
+        )
+        for p, t, i in zip(scan.points, times, intensity)
+    ]
     return typestore.types["livox_ros_driver2/msg/CustomMsg"](
-        header=_header(typestore, stamp_ns, frame_id), timebase=stamp_ns, point_num=len(points),
-        lidar_id=0, rsvd=np.zeros(3, np.uint8), points=points)
+        header=_header(typestore, stamp_ns, frame_id),
+        timebase=stamp_ns,
+        point_num=len(points),
+        lidar_id=0,
+        rsvd=np.zeros(3, np.uint8),
+        points=points,
+    )
 
 
 def _header(typestore, stamp_ns: int, frame_id: str):
     types = typestore.types
-    stamp = types["builtin_interfaces/msg/Time"](sec=stamp_ns // 1_000_000_000,
-                                                 nanosec=stamp_ns % 1_000_000_000)
+    stamp = types["builtin_interfaces/msg/Time"](
+        sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000
+    )
     fields = types["std_msgs/msg/Header"].__dataclass_fields__
     extra = {"seq": 0} if "seq" in fields else {}
     return types["std_msgs/msg/Header"](stamp=stamp, frame_id=frame_id, **extra)
 
 
-def write_rosbag(path: str | Path, scans: Iterable[Scan], kind: BagKind = "mcap",
-                 topic: str = "/points", time_field: str | None = "time",
-                 livox: bool = False, stamp_offset: float = 0.0, frame_id: str = "lidar") -> Path:
+def write_rosbag(
+    path: str | Path,
+    scans: Iterable[Scan],
+    kind: BagKind = "mcap",
+    topic: str = "/points",
+    time_field: str | None = "time",
+    livox: bool = False,
+    stamp_offset: float = 0.0,
+    frame_id: str = "lidar",
+) -> Path:
     """Write ``scans`` to a bag: ``kind`` ros1 writes the file ``path`` (.bag), sqlite3 and
     mcap a ROS 2 bag folder ``path``. Header stamps are ``stamp_offset`` + scan timestamps."""
     from rosbags.typesys import Stores, get_typestore
@@ -105,8 +137,17 @@ def write_rosbag(path: str | Path, scans: Iterable[Scan], kind: BagKind = "mcap"
         with atomic_path(path) as tmp:
             tmp.unlink()  # the writer creates the file itself
             with Writer(tmp) as writer:
-                _write_all(writer, typestore, scans, msgtype, topic, time_field, stamp_offset,
-                           frame_id, typestore.serialize_ros1)
+                _write_all(
+                    writer,
+                    typestore,
+                    scans,
+                    msgtype,
+                    topic,
+                    time_field,
+                    stamp_offset,
+                    frame_id,
+                    typestore.serialize_ros1,
+                )
         return path
     from rosbags.rosbag2 import StoragePlugin, Writer
 
@@ -117,14 +158,24 @@ def write_rosbag(path: str | Path, scans: Iterable[Scan], kind: BagKind = "mcap"
     with tempfile.TemporaryDirectory(prefix=f".{path.name}.", dir=path.parent) as work:
         bag = Path(work) / path.name
         with Writer(bag, version=9, storage_plugin=plugin) as writer:
-            _write_all(writer, typestore, scans, msgtype, topic, time_field, stamp_offset,
-                       frame_id, typestore.serialize_cdr)
+            _write_all(
+                writer,
+                typestore,
+                scans,
+                msgtype,
+                topic,
+                time_field,
+                stamp_offset,
+                frame_id,
+                typestore.serialize_cdr,
+            )
         os.replace(bag, path)
     return path
 
 
-def _write_all(writer, typestore, scans, msgtype, topic, time_field, stamp_offset, frame_id,
-               serialize) -> None:
+def _write_all(
+    writer, typestore, scans, msgtype, topic, time_field, stamp_offset, frame_id, serialize
+) -> None:
     connection = writer.add_connection(topic, msgtype, typestore=typestore)
     for scan in scans:
         stamp_ns = int(round((stamp_offset + scan.timestamp) * 1e9))

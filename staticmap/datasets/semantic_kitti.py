@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mambamos.files.reading import file_kind
 from staticmap.datasets.base import (
     ScanSequence,
     check_count,
@@ -23,7 +24,6 @@ from staticmap.datasets.base import (
 )
 from staticmap.errors import DataError
 from staticmap.io import kitti
-from mambamos.files.reading import file_kind
 from staticmap.scan import Scan
 
 log = logging.getLogger(__name__)
@@ -69,8 +69,9 @@ class SemanticKittiSequence(ScanSequence):
         if labelled == 0:
             return None
         if labelled < n:
-            log.info("%s: %d of %d scans have labels; the others are read without",
-                     folder, labelled, n)
+            log.info(
+                "%s: %d of %d scans have labels; the others are read without", folder, labelled, n
+            )
         return found
 
     def _read_tr(self) -> np.ndarray:
@@ -129,12 +130,19 @@ def _check_label_size(label_file: Path, scan_file: Path, frame: int) -> None:
     sequence opens, so a device or a wrong file fails before any work, not mid-build."""
     status = os.stat(label_file)
     if not stat.S_ISREG(status.st_mode):
-        raise DataError(label_file, f"not a regular file ({file_kind(status.st_mode)}): cannot "
-                        "read labels from it", frame)
+        raise DataError(
+            label_file,
+            f"not a regular file ({file_kind(status.st_mode)}): cannot read labels from it",
+            frame,
+        )
     scan_bytes = os.stat(scan_file).st_size
     if scan_bytes % kitti.BIN_RECORD_BYTES:
         return  # a damaged scan: its own read says so, naming it
     points = scan_bytes // kitti.BIN_RECORD_BYTES
     if status.st_size != 4 * points:
-        raise DataError(label_file, f"{status.st_size / 4:g} labels for a scan of {points} "
-                        f"points ({status.st_size:,} bytes, not {4 * points:,})", frame)
+        raise DataError(
+            label_file,
+            f"{status.st_size / 4:g} labels for a scan of {points} "
+            f"points ({status.st_size:,} bytes, not {4 * points:,})",
+            frame,
+        )

@@ -39,8 +39,7 @@ def write_semantic_kitti(
     """
     tr = np.eye(4) if calib_tr is None else np.asarray(calib_tr, dtype=np.float64).reshape(4, 4)
     given_times = None if timestamps is None else np.asarray(list(timestamps), dtype=np.float64)
-    with output_folder(out_dir, overwrite=overwrite, inputs=inputs,
-                       command="sequence") as partial:
+    with output_folder(out_dir, overwrite=overwrite, inputs=inputs, command="sequence") as partial:
         (partial / "velodyne").mkdir()
         poses = OptionalColumn("poses")
         times = []

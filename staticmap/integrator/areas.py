@@ -33,11 +33,21 @@ _FIELD = (1 << X_SHIFT // 2) - 1  # one packed coordinate (21 bits)
 
 
 class AreaIndex(Residency):
-    def __init__(self, folder: Path | str, name: str, area_bits: int | None = None,
-                 idle_ticks: int | None = None, resident_areas: int | None = None):
+    def __init__(
+        self,
+        folder: Path | str,
+        name: str,
+        area_bits: int | None = None,
+        idle_ticks: int | None = None,
+        resident_areas: int | None = None,
+    ):
         # the module's settings where not given (read now: tests shrink them)
-        self._init_residency(folder, name, IDLE_TICKS if idle_ticks is None else idle_ticks,
-                             RESIDENT_AREAS if resident_areas is None else resident_areas)
+        self._init_residency(
+            folder,
+            name,
+            IDLE_TICKS if idle_ticks is None else idle_ticks,
+            RESIDENT_AREAS if resident_areas is None else resident_areas,
+        )
         self.bits = AREA_BITS if area_bits is None else area_bits
         self._areas: dict[int, VoxelIndex] = {}  # resident, by area code
         self._count = 0
@@ -172,8 +182,8 @@ class AreaIndex(Residency):
             if release:
                 self._drop([code for code in strip if code in self._areas])
             order = np.argsort(strip_keys, kind="stable")
-            keys[filled:filled + len(order)] = strip_keys[order]
-            ids[filled:filled + len(order)] = strip_ids[order]
+            keys[filled : filled + len(order)] = strip_keys[order]
+            ids[filled : filled + len(order)] = strip_ids[order]
             filled += len(order)
         return keys, ids
 

@@ -15,15 +15,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from staticmap.integrator.keys import _BITS, _OFFSET, pack_axes, unpack_axes
 from mambamos.kernels import kernel
+from staticmap.integrator.keys import _BITS, _OFFSET, pack_axes, unpack_axes
 
 
 class BlockSet:
     CHUNK_KEYS = 1 << 20  # keys packed into block keys at once (the sorted form's temporaries)
 
-    def __init__(self, keys: np.ndarray, bits: int = 3, max_cells: int = 1 << 27,
-                 word_starts: bool = False):
+    def __init__(
+        self, keys: np.ndarray, bits: int = 3, max_cells: int = 1 << 27, word_starts: bool = False
+    ):
         """``word_starts``: also ``self.word_starts``, per 8-slot word of the table the index in
         ``keys`` (sorted and unique then) of the word's first key (0 where it holds none): the
         keys of one aligned word (one block, x and y, 8 consecutive z) are consecutive in the
@@ -46,18 +47,22 @@ class BlockSet:
         self.dense = int(np.prod(self.padded)) <= max_cells
         if self.dense:  # number the used cells in grid order: no sort of the keys
             used = np.zeros(int(np.prod(self.padded)), bool)
-            _mark_cells(keys, bits, np.asarray(self.low, np.int64),
-                        np.asarray(self.padded, np.int64), used)
+            _mark_cells(
+                keys, bits, np.asarray(self.low, np.int64), np.asarray(self.padded, np.int64), used
+            )
             self.count = int(used.sum())  # non-empty blocks; number ``count`` is the empty one
             numbers = np.cumsum(used, dtype=np.int32) - 1
             self.grid = np.where(used, numbers, self.count).astype(np.int32)
         else:
-            parts = [keys[i:i + self.CHUNK_KEYS] for i in range(0, len(keys), self.CHUNK_KEYS)]
-            self.block_keys = np.unique(np.concatenate(
-                [np.unique(pack_axes(*self._blocks(part))) for part in parts] or
-                [np.empty(0, np.int64)]))
+            parts = [keys[i : i + self.CHUNK_KEYS] for i in range(0, len(keys), self.CHUNK_KEYS)]
+            self.block_keys = np.unique(
+                np.concatenate(
+                    [np.unique(pack_axes(*self._blocks(part))) for part in parts]
+                    or [np.empty(0, np.int64)]
+                )
+            )
             self.count = len(self.block_keys)
-        self.table = np.zeros((self.count + 1) * self.size ** 3, bool)
+        self.table = np.zeros((self.count + 1) * self.size**3, bool)
         starts = np.zeros(len(self.table) // 8 if word_starts else 0, np.int32)
         _fill_table(keys, self.table, starts, bits, *self.lookup())
         self.word_starts = starts if word_starts else None
@@ -86,18 +91,22 @@ class BlockSet:
     def slot_keys(self, slots: np.ndarray) -> np.ndarray:
         """Keys of the voxels at ``slots`` (slots of non-empty blocks), the inverse of ``slots``."""
         b, mask = self.bits, self.size - 1
-        numbers, local = slots >> (3 * b), slots & (self.size ** 3 - 1)
+        numbers, local = slots >> (3 * b), slots & (self.size**3 - 1)
         block = [c[numbers] for c in self._block_coordinates()]
-        return pack_axes((block[0] << b) | (local >> (2 * b)), (block[1] << b) | ((local >> b) & mask),
-                         (block[2] << b) | (local & mask))
+        return pack_axes(
+            (block[0] << b) | (local >> (2 * b)),
+            (block[1] << b) | ((local >> b) & mask),
+            (block[2] << b) | (local & mask),
+        )
 
     def _block_coordinates(self) -> list[np.ndarray]:
         """Block coordinates (int64, per axis) of every block number, computed once."""
         if self._coordinates is None:
             if self.dense:  # numbers follow the used cells in grid order
                 cells = np.unravel_index(np.flatnonzero(self.grid < self.count), self.padded)
-                self._coordinates = [c.astype(np.int64) + (low - 1)
-                                     for c, low in zip(cells, self.low)]
+                self._coordinates = [
+                    c.astype(np.int64) + (low - 1) for c, low in zip(cells, self.low)
+                ]
             else:
                 self._coordinates = list(unpack_axes(self.block_keys))
         return self._coordinates
@@ -107,8 +116,14 @@ class BlockSet:
         padded, grid, block keys, count), the unused form's array empty."""
         grid = self.grid if self.dense else np.empty(0, np.int32)
         block_keys = np.empty(0, np.int64) if self.dense else self.block_keys
-        return (self.dense, np.asarray(self.low, np.int64), np.asarray(self.padded, np.int64),
-                grid, block_keys, self.count)
+        return (
+            self.dense,
+            np.asarray(self.low, np.int64),
+            np.asarray(self.padded, np.int64),
+            grid,
+            block_keys,
+            self.count,
+        )
 
 
 @kernel
@@ -131,18 +146,23 @@ def block_number(bi, bj, bk, dense, low, padded, grid, block_keys, count):
 def _slot(i, j, k, bits, dense, low, padded, grid, block_keys, count):
     """``BlockSet.slots`` of one voxel."""
     local = (1 << bits) - 1
-    number = block_number(i >> bits, j >> bits, k >> bits, dense, low, padded, grid, block_keys,
-                          count)
-    return (number << (3 * bits)) + (((i & local) << (2 * bits)) | ((j & local) << bits)
-                                     | (k & local))
+    number = block_number(
+        i >> bits, j >> bits, k >> bits, dense, low, padded, grid, block_keys, count
+    )
+    return (number << (3 * bits)) + (
+        ((i & local) << (2 * bits)) | ((j & local) << bits) | (k & local)
+    )
 
 
 @kernel
 def _unpacked(key):
     """Voxel coordinates (i, j, k) of one key (``keys.unpack_axes``)."""
     mask = (1 << _BITS) - 1
-    return (((key >> (2 * _BITS)) & mask) - _OFFSET, ((key >> _BITS) & mask) - _OFFSET,
-            (key & mask) - _OFFSET)
+    return (
+        ((key >> (2 * _BITS)) & mask) - _OFFSET,
+        ((key >> _BITS) & mask) - _OFFSET,
+        (key & mask) - _OFFSET,
+    )
 
 
 @kernel

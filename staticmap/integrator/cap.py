@@ -22,10 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
+from mambamos.kernels import kernel
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.pages import PagedArray
 from staticmap.integrator.unique import unique_inverse
-from mambamos.kernels import kernel
 
 _MASKS = {1: np.uint8, 2: np.uint8, 3: np.uint32, 4: np.uint64}  # cap_cells -> bits per voxel
 
@@ -43,8 +43,13 @@ class VoxelCap:
         self.point_count.advance()
         self.used.advance()
 
-    def keep(self, ids: np.ndarray, points: np.ndarray, voxels: int,
-             numbered: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    def keep(
+        self,
+        ids: np.ndarray,
+        points: np.ndarray,
+        voxels: int,
+        numbered: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> np.ndarray:
         """Which points (voxel ``ids``) the map keeps; counts them. ``voxels``: the index size;
         ``numbered``: (the scan's distinct ids, each point's position among them), where the
         caller has them (``AreaIndex.insert_numbered``)."""
@@ -56,9 +61,17 @@ class VoxelCap:
         count_at = self.point_count.positions(distinct, write=True)
         used_at = self.used.positions(distinct, write=True) if self.cells else count_at[:0]
         used = self.used.flat() if self.cells else np.zeros(0, np.uint8)
-        return _keep(np.asarray(points), float(self.voxel_size), int(self.cells), int(self.cap),
-                     self.point_count.flat(), count_at, used, used_at,
-                     np.ascontiguousarray(inverse, np.int64))
+        return _keep(
+            np.asarray(points),
+            float(self.voxel_size),
+            int(self.cells),
+            int(self.cap),
+            self.point_count.flat(),
+            count_at,
+            used,
+            used_at,
+            np.ascontiguousarray(inverse, np.int64),
+        )
 
     def keep_sorted(self, ids: np.ndarray, points: np.ndarray, voxels: int) -> np.ndarray:
         """``keep`` by sorting (the former form: the tests' reference)."""
@@ -67,7 +80,7 @@ class VoxelCap:
         kept = np.ones(len(ids), bool)
         if self.cells:
             cell = self._sub_cells(np.asarray(points))
-            _, first = np.unique(ids * self.cells ** 3 + cell, return_index=True)
+            _, first = np.unique(ids * self.cells**3 + cell, return_index=True)
             kept[:] = False
             kept[first] = True  # the first point of each sub-cell in this scan
             bit = np.left_shift(np.ones(len(ids), self.used.dtype), cell.astype(self.used.dtype))
@@ -97,8 +110,9 @@ class VoxelCap:
         order = chosen[np.argsort(ids[chosen], kind="stable")]
         sorted_ids = ids[order]
         group_start = np.r_[0, np.flatnonzero(np.diff(sorted_ids)) + 1]
-        rank = np.arange(len(order)) - np.repeat(group_start,
-                                                 np.diff(np.r_[group_start, len(order)]))
+        rank = np.arange(len(order)) - np.repeat(
+            group_start, np.diff(np.r_[group_start, len(order)])
+        )
         fits = np.zeros(len(ids), bool)
         fits[order] = self.point_count.gather(sorted_ids) + rank < self.cap
         return fits

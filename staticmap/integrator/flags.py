@@ -94,8 +94,13 @@ class VoxelFlags:
     def all_pages(self) -> list[PagedArray]:
         return [self.mos, self.ground, *self.pages.values()]
 
-    def decide_guard(self, index: AreaIndex, guard: PersistenceGuard, config: IntegratorConfig,
-                     everywhere: bool = False) -> PagedArray:
+    def decide_guard(
+        self,
+        index: AreaIndex,
+        guard: PersistenceGuard,
+        config: IntegratorConfig,
+        everywhere: bool = False,
+    ) -> PagedArray:
         """``guarded``, an area of the index at a time: for the voxels holding a point MOS
         flags (the only ones the map and the report ask about), or for every voxel when
         ``everywhere``; nothing is guarded before a free-space pass (``void``)."""
@@ -113,6 +118,10 @@ class VoxelFlags:
             asked += len(ids)
             if len(ids):
                 guarded.scatter(ids, guard.persistent(keys, config.voxel_size))
-        logger.info("persistence guard: %d of %d voxels persistent (%d asked)", guarded.sum(),
-                    len(index), asked)
+        logger.info(
+            "persistence guard: %d of %d voxels persistent (%d asked)",
+            guarded.sum(),
+            len(index),
+            asked,
+        )
         return guarded

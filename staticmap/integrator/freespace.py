@@ -20,8 +20,13 @@ import numpy as np
 from mambamos.files.atomic import atomic_open
 from staticmap.integrator.blocks import BlockSet
 from staticmap.integrator.config import IntegratorConfig
-from staticmap.integrator.keys import (AXIS_STEPS, X_SHIFT, neighbour_offsets,
-                                       neighbour_steps, unpack_axes)
+from staticmap.integrator.keys import (
+    AXIS_STEPS,
+    X_SHIFT,
+    neighbour_offsets,
+    neighbour_steps,
+    unpack_axes,
+)
 from staticmap.integrator.rays import GROUND, cast_rays
 from staticmap.integrator.seen import OCCUPIED, clear_near, collect_seen, set_bit
 from staticmap.integrator.voxels import grown, lookup_sorted, with_room
@@ -50,9 +55,9 @@ def dilate(keys: np.ndarray, radius: int) -> np.ndarray:
         stop = int(np.searchsorted(x, high))
         first, last = np.searchsorted(x, [low - radius, high + radius])
         part = _dilate(keys[first:last], radius)
-        part = part[np.searchsorted(part, low << X_SHIFT):np.searchsorted(part, high << X_SHIFT)]
+        part = part[np.searchsorted(part, low << X_SHIFT) : np.searchsorted(part, high << X_SHIFT)]
         out = with_room(out, size + len(part))
-        out[size:size + len(part)] = part
+        out[size : size + len(part)] = part
         size += len(part)
         low, position = high, stop
     return grown(out, size)  # the spare capacity back (realloc)
@@ -74,8 +79,14 @@ def _dilate(keys: np.ndarray, radius: int) -> np.ndarray:
 
 
 class FreeSpace:
-    def __init__(self, occupied_keys: np.ndarray, config: IntegratorConfig, cast: bool = True,
-                 tracked: np.ndarray | None = None, ground_keys: np.ndarray | None = None):
+    def __init__(
+        self,
+        occupied_keys: np.ndarray,
+        config: IntegratorConfig,
+        cast: bool = True,
+        tracked: np.ndarray | None = None,
+        ground_keys: np.ndarray | None = None,
+    ):
         """``cast`` False: only the tracked voxels and their tallies (to decide ``void`` from
         tallies cast elsewhere), no block table. ``tracked``: ``dilate(occupied_keys,
         config.pose_error)`` when the caller has it (another process computed it).
@@ -117,8 +128,9 @@ class FreeSpace:
             return pickle.load(handle)
 
     @classmethod
-    def with_table(cls, path: Path, occupied_keys: np.ndarray, config: IntegratorConfig
-                   ) -> FreeSpace:
+    def with_table(
+        cls, path: Path, occupied_keys: np.ndarray, config: IntegratorConfig
+    ) -> FreeSpace:
         """The FreeSpace of ``occupied_keys`` from ``save_table``'s file: no dilation, no
         table to build (about 0.01 against 0.3-0.5 CPU s for 2.9 M tracked voxels)."""
         with open(path, "rb") as handle:
@@ -135,8 +147,14 @@ class FreeSpace:
         slots = self.blocks.slots(*unpack_axes(self.tracked))
         return (self._state[slots] & GROUND) > 0
 
-    def add_scan(self, origin: np.ndarray, points: np.ndarray, hit_keys: np.ndarray,
-                 held_out: bool = False, extra: np.ndarray | None = None) -> np.ndarray:
+    def add_scan(
+        self,
+        origin: np.ndarray,
+        points: np.ndarray,
+        hit_keys: np.ndarray,
+        held_out: bool = False,
+        extra: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Count the tracked voxels this scan's rays see free (not within d_p of its own
         hits, ``hit_keys``), in the held-out tally when ``held_out``; returns the keys of the
         occupied voxels among them (in no particular order: the guard's). ``extra``: each

@@ -27,13 +27,13 @@ from pathlib import Path
 
 import numpy as np
 
+from mambamos.kernels import kernel
 from staticmap.integrator.areas import AreaIndex
 from staticmap.integrator.config import PersistenceGuardConfig
 from staticmap.integrator.keys import _BITS, _OFFSET, unpack
 from staticmap.integrator.keys import cell_keys as keys_of_cells
 from staticmap.integrator.pages import PagedArray
 from staticmap.integrator.unique import distinct_keys
-from mambamos.kernels import kernel
 
 CELL_AREA_BITS = 8  # areas of 256 cells: 76.8 m with 0.3 m cells
 
@@ -108,8 +108,7 @@ class PersistenceGuard:
         """Key of the guard cell of each point (world frame, metres)."""
         return keys_of_cells(points, self._edges)  # floor(float64 point / edge), one loop
 
-    def viewpoint_change(self, cell: np.ndarray, cell_keys: np.ndarray | None = None
-                         ) -> np.ndarray:
+    def viewpoint_change(self, cell: np.ndarray, cell_keys: np.ndarray | None = None) -> np.ndarray:
         """Degrees between the directions the cell was seen from at its first and last hit
         (``cell_keys``: the keys of ``cell``, when the caller has them)."""
         if cell_keys is None:
@@ -118,8 +117,9 @@ class PersistenceGuard:
         first = self._states[self._first_scan.gather(cell)]
         last = self._states[self._last_scan.gather(cell)]
         a, b = centre - first[:, 2:], centre - last[:, 2:]
-        cos = (a * b).sum(1) / np.maximum(np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1),
-                                          1e-9)
+        cos = (a * b).sum(1) / np.maximum(
+            np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1), 1e-9
+        )
         return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
 
     def cell_of_voxels(self, voxel_keys_: np.ndarray, voxel_size: float) -> np.ndarray:
@@ -146,11 +146,16 @@ class PersistenceGuard:
         cell, cell_keys = cell[known], cell_keys[known]
         hits = self._hit_scans.gather(cell)
         free = self.free_scans[cell] if len(self.free_scans) else np.zeros(len(cell))
-        span = (self._states[self._last_scan.gather(cell), :2]
-                - self._states[self._first_scan.gather(cell), :2])  # (time, travel)
-        result[known] = ((hits >= config.min_hit_scans)
-                         & (hits >= config.min_hit_ratio * (hits + free))
-                         & (span[:, 0] >= config.min_span) & (span[:, 1] >= config.min_travel))
+        span = (
+            self._states[self._last_scan.gather(cell), :2]
+            - self._states[self._first_scan.gather(cell), :2]
+        )  # (time, travel)
+        result[known] = (
+            (hits >= config.min_hit_scans)
+            & (hits >= config.min_hit_ratio * (hits + free))
+            & (span[:, 0] >= config.min_span)
+            & (span[:, 1] >= config.min_travel)
+        )
         result[known] &= self.viewpoint_change(cell, cell_keys) >= config.min_viewpoint_change
         return result
 

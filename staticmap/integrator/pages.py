@@ -11,16 +11,13 @@ of it is touched again (the policy is ``Residency``'s). Pages never written are 
 
 from __future__ import annotations
 
-import logging
 from pathlib import Path
 
 import numpy as np
 
 from mambamos.files.atomic import atomic_path
-from staticmap.integrator.residency import Residency
 from mambamos.kernels import kernel
-
-logger = logging.getLogger(__name__)
+from staticmap.integrator.residency import Residency
 
 PAGE_BITS = 16  # 65,536 ids a page: 64 KB (flags) to 512 KB (keys), ~8 KITTI-360 scans' new voxels
 IDLE_TICKS = 100  # scans a page stays without use: 100 m of road at 10 m/s, the sensor's reach
@@ -32,11 +29,22 @@ RESIDENT_PAGES = 64
 
 
 class PagedArray(Residency):
-    def __init__(self, dtype, folder: Path | str, name: str, idle_ticks: int | None = None,
-                 resident_pages: int | None = None, page_bits: int | None = None):
+    def __init__(
+        self,
+        dtype,
+        folder: Path | str,
+        name: str,
+        idle_ticks: int | None = None,
+        resident_pages: int | None = None,
+        page_bits: int | None = None,
+    ):
         # the module's settings where not given (read now: tests shrink them)
-        self._init_residency(folder, name, IDLE_TICKS if idle_ticks is None else idle_ticks,
-                             RESIDENT_PAGES if resident_pages is None else resident_pages)
+        self._init_residency(
+            folder,
+            name,
+            IDLE_TICKS if idle_ticks is None else idle_ticks,
+            RESIDENT_PAGES if resident_pages is None else resident_pages,
+        )
         self.dtype = np.dtype(dtype)
         self.bits = PAGE_BITS if page_bits is None else page_bits
         self.page = 1 << self.bits
@@ -84,7 +92,7 @@ class PagedArray(Residency):
                 self._free = list(range(len(self._buffer) + rows - 1, len(self._buffer) - 1, -1))
                 # zeros (calloc): the spare rows take no memory until a page is brought there
                 grown = np.zeros((len(self._buffer) + rows, self.page), self.dtype)
-                grown[:len(self._buffer)] = self._buffer
+                grown[: len(self._buffer)] = self._buffer
                 self._buffer = grown
             slot = self._free.pop()
             if page in self._on_disk:
@@ -149,8 +157,10 @@ class PagedArray(Residency):
 
     def sum(self) -> int:
         """The sum over every id, page by page (the counts of a flag)."""
-        return sum(int(self.gather(np.arange(start, min(start + self.page, self.size))).sum())
-                   for start in range(0, self.size, self.page))
+        return sum(
+            int(self.gather(np.arange(start, min(start + self.page, self.size))).sum())
+            for start in range(0, self.size, self.page)
+        )
 
 
 @kernel

@@ -28,17 +28,20 @@ from __future__ import annotations
 
 import numpy as np
 
+from mambamos.kernels import kernel
 from staticmap.integrator.blocks import BlockSet, block_number
 from staticmap.integrator.config import IntegratorConfig
-from mambamos.kernels import kernel
 
 TRACKED, SEEN = 1, 3  # slot states (one byte a slot: one read per sample)
 GROUND = 8  # state bit of ground voxels (beside seen.OCCUPIED = 4)
 
 
-def rays_of(origin: np.ndarray, points: np.ndarray, config: IntegratorConfig,
-            extra: np.ndarray | None = None
-            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def rays_of(
+    origin: np.ndarray,
+    points: np.ndarray,
+    config: IntegratorConfig,
+    extra: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(origin in voxels float32 (3,), unit directions float32 (n, 3), samples per ray int64,
     the voxel z of each ray's end int64) of the rays with at least one sample; ``extra``:
     metres per point left out before the end beside ``sensor_noise``."""
@@ -48,8 +51,9 @@ def rays_of(origin: np.ndarray, points: np.ndarray, config: IntegratorConfig,
     extra = _extra(extra, len(points) * config.ray_stride)[:: config.ray_stride]
     rays = (points - origin) / voxel
     ranges = np.linalg.norm(rays, axis=1)
-    lengths = np.minimum(ranges - (config.sensor_noise + extra) / voxel,
-                         config.free_space_range / voxel)
+    lengths = np.minimum(
+        ranges - (config.sensor_noise + extra) / voxel, config.free_space_range / voxel
+    )
     usable = lengths > config.ray_step
     unit = (rays[usable] / ranges[usable, None]).astype(np.float32)
     counts = np.floor(lengths[usable] / config.ray_step).astype(np.int64)
@@ -61,29 +65,54 @@ def _extra(extra: np.ndarray | None, count: int) -> np.ndarray:
     return np.zeros(count) if extra is None else np.ascontiguousarray(extra, np.float64)
 
 
-def compiled_rays(origin: np.ndarray, points: np.ndarray, config: IntegratorConfig,
-                  extra: np.ndarray | None = None
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def compiled_rays(
+    origin: np.ndarray,
+    points: np.ndarray,
+    config: IntegratorConfig,
+    extra: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``rays_of`` in one compiled pass, bit for bit (the same float64 operations in the same
     order, the norm's sum as numpy's reduction adds: (x² + y²) + z²), without its five
     temporaries of the scan's size."""
     voxel = config.voxel_size
     origin = np.asarray(origin, dtype=np.float64).reshape(3)
-    unit, counts, ends = _rays(np.ascontiguousarray(points), _extra(extra, len(points)),
-                               config.ray_stride, origin, voxel, config.sensor_noise,
-                               config.free_space_range / voxel, config.ray_step)
+    unit, counts, ends = _rays(
+        np.ascontiguousarray(points),
+        _extra(extra, len(points)),
+        config.ray_stride,
+        origin,
+        voxel,
+        config.sensor_noise,
+        config.free_space_range / voxel,
+        config.ray_step,
+    )
     return (origin / voxel).astype(np.float32), unit, counts, ends
 
 
-def cast_rays(origin: np.ndarray, points: np.ndarray, config: IntegratorConfig,
-              blocks: BlockSet, state: np.ndarray, extra: np.ndarray | None = None) -> None:
+def cast_rays(
+    origin: np.ndarray,
+    points: np.ndarray,
+    config: IntegratorConfig,
+    blocks: BlockSet,
+    state: np.ndarray,
+    extra: np.ndarray | None = None,
+) -> None:
     """Set the ``SEEN`` bit of ``state[slot]`` (uint8 per ``blocks.table`` slot: with the
     ``TRACKED`` bit where the table holds a voxel, else 0; other bits are left as they are)
     for every tracked voxel a free-space sample of this scan falls in (a ``GROUND`` one only
     from rays ending ``ground.margin`` below it)."""
     origin_voxels, unit, counts, ends = compiled_rays(origin, points, config, extra)
-    _mark(origin_voxels, unit, counts, ends, _margin(config), np.float32(config.ray_step),
-          state, blocks.bits, *blocks.lookup())
+    _mark(
+        origin_voxels,
+        unit,
+        counts,
+        ends,
+        _margin(config),
+        np.float32(config.ray_step),
+        state,
+        blocks.bits,
+        *blocks.lookup(),
+    )
 
 
 def _margin(config: IntegratorConfig) -> int:
@@ -91,16 +120,32 @@ def _margin(config: IntegratorConfig) -> int:
     return int(np.ceil(config.ground.margin / config.voxel_size - 1e-9))
 
 
-def mark_free_space(origin: np.ndarray, points: np.ndarray, config: IntegratorConfig,
-                    blocks: BlockSet, state: np.ndarray, extra: np.ndarray | None = None
-                    ) -> np.ndarray:
+def mark_free_space(
+    origin: np.ndarray,
+    points: np.ndarray,
+    config: IntegratorConfig,
+    blocks: BlockSet,
+    state: np.ndarray,
+    extra: np.ndarray | None = None,
+) -> np.ndarray:
     """``cast_rays`` (with the rays of numpy's ``rays_of``: the reference form) on states that
     are ``TRACKED`` or 0; returns the slots it turned ``SEEN``, sorted (the caller sets them
     back)."""
     origin_voxels, unit, counts, ends = rays_of(origin, points, config, extra)
-    _mark(origin_voxels, unit, counts, ends, _margin(config), np.float32(config.ray_step),
-          state, blocks.bits, *blocks.lookup())
-    return np.flatnonzero(state & ~np.uint8(GROUND) == SEEN)  # one pass over 1 byte a slot: cheaper than a list
+    _mark(
+        origin_voxels,
+        unit,
+        counts,
+        ends,
+        _margin(config),
+        np.float32(config.ray_step),
+        state,
+        blocks.bits,
+        *blocks.lookup(),
+    )
+    return np.flatnonzero(
+        state & ~np.uint8(GROUND) == SEEN
+    )  # one pass over 1 byte a slot: cheaper than a list
 
 
 @kernel
@@ -135,8 +180,22 @@ def _floor(x):
 
 
 @kernel
-def _mark(origin, unit, counts, ends, margin, step, state, bits, dense, low, padded, grid,
-          block_keys, count):
+def _mark(
+    origin,
+    unit,
+    counts,
+    ends,
+    margin,
+    step,
+    state,
+    bits,
+    dense,
+    low,
+    padded,
+    grid,
+    block_keys,
+    count,
+):
     block_voxels = 1 << (3 * bits)
     local = (1 << bits) - 1
     ox, oy, oz = origin[0], origin[1], origin[2]
@@ -151,8 +210,9 @@ def _mark(origin, unit, counts, ends, margin, step, state, bits, dense, low, pad
             if number < 0 or (i >> bits) != bi or (j >> bits) != bj or (k >> bits) != bk:
                 bi, bj, bk = i >> bits, j >> bits, k >> bits
                 number = block_number(bi, bj, bk, dense, low, padded, grid, block_keys, count)
-            slot = number * block_voxels + (((i & local) << (2 * bits)) | ((j & local) << bits)
-                                            | (k & local))
+            slot = number * block_voxels + (
+                ((i & local) << (2 * bits)) | ((j & local) << bits) | (k & local)
+            )
             value = state[slot]
             # TRACKED (1) -> SEEN (3); 0 stays 0; a ground voxel only when the ray ends
             # clearly below it (no branch: see the module's note)

@@ -18,8 +18,7 @@ from pathlib import Path
 class Residency:
     """The spill policy over integer units; subclasses call ``_init_residency`` first."""
 
-    def _init_residency(self, folder: Path | str, name: str, idle_ticks: int,
-                        limit: int) -> None:
+    def _init_residency(self, folder: Path | str, name: str, idle_ticks: int, limit: int) -> None:
         self.folder, self.name = Path(folder), name
         self.idle_ticks, self.limit = idle_ticks, max(1, limit)
         self._tick_used: dict[int, int] = {}

@@ -38,8 +38,13 @@ class MapResult:
 class StreamedMap:
     """The map as per-scan ``MapResult`` chunks read back from disk on each ``chunks()``."""
 
-    def __init__(self, chunks: Callable[[], Iterator[MapResult]], voxels: int,
-                 held_out_scans: int, raw_points: int | None = None):
+    def __init__(
+        self,
+        chunks: Callable[[], Iterator[MapResult]],
+        voxels: int,
+        held_out_scans: int,
+        raw_points: int | None = None,
+    ):
         self._chunks = chunks
         self.voxels = voxels
         self.held_out_scans = held_out_scans
@@ -95,9 +100,14 @@ def counted_chunks(result: MapResult | StreamedMap) -> Iterable[MapResult]:
 
 
 def _add_counts(totals: dict, chunk: MapResult) -> None:
-    counts = {"raw_points": len(chunk.points), "static_points": int(chunk.static.sum()),
-              "removed_points": int(chunk.moving.sum()), **removal_evidence(chunk),
-              **held_out_estimate(chunk), "free_space_conflicts_before": int(chunk.void.sum())}
+    counts = {
+        "raw_points": len(chunk.points),
+        "static_points": int(chunk.static.sum()),
+        "removed_points": int(chunk.moving.sum()),
+        **removal_evidence(chunk),
+        **held_out_estimate(chunk),
+        "free_space_conflicts_before": int(chunk.void.sum()),
+    }
     for key, value in counts.items():  # None: no scan held out, in every chunk
         totals[key] = None if value is None else totals.get(key, 0) + value
 
@@ -107,16 +117,25 @@ def _counted(result: MapResult | StreamedMap, totals: dict) -> dict:
     totals["held_out_scans"] = result.held_out_scans
     for key in ("held_out_ghosts_before", "held_out_ghosts_after"):
         totals.setdefault(key, None)
-    for key in ("raw_points", "static_points", "removed_points", *EVIDENCE_ROWS,
-                "free_space_conflicts_before"):
+    for key in (
+        "raw_points",
+        "static_points",
+        "removed_points",
+        *EVIDENCE_ROWS,
+        "free_space_conflicts_before",
+    ):
         totals.setdefault(key, 0)
     if isinstance(result, StreamedMap):
         result.counts = dict(totals)
     return totals
 
 
-EVIDENCE_ROWS = ("removed_by_mos_only", "removed_by_free_space_only", "removed_by_both",
-                 "guard_kept_against_mos")
+EVIDENCE_ROWS = (
+    "removed_by_mos_only",
+    "removed_by_free_space_only",
+    "removed_by_both",
+    "guard_kept_against_mos",
+)
 HELD_OUT_SOURCE = "held-out scans' rays (no labels; rays the removal did not use)"
 
 
@@ -126,21 +145,27 @@ def removal_evidence(result: MapResult) -> dict[str, int]:
     mos = np.zeros(n, bool) if result.mos is None else result.mos
     guarded = np.zeros(n, bool) if result.guarded is None else result.guarded
     by_mos = mos & ~guarded & result.moving  # MOS evidence the guard let through
-    return {"removed_by_mos_only": int((by_mos & ~result.void).sum()),
-            "removed_by_free_space_only": int((result.void & ~by_mos).sum()),
-            "removed_by_both": int((by_mos & result.void).sum()),
-            "guard_kept_against_mos": int((mos & guarded & result.static).sum())}
+    return {
+        "removed_by_mos_only": int((by_mos & ~result.void).sum()),
+        "removed_by_free_space_only": int((result.void & ~by_mos).sum()),
+        "removed_by_both": int((by_mos & result.void).sum()),
+        "guard_kept_against_mos": int((mos & guarded & result.static).sum()),
+    }
 
 
 def held_out_estimate(result: MapResult) -> dict:
     """Raw and kept points whose voxels the held-out scans see through (None: none held out)."""
     if result.held_out_void is None:
-        return {"held_out_scans": result.held_out_scans, "held_out_ghosts_before": None,
-                "held_out_ghosts_after": None}
-    return {"held_out_scans": result.held_out_scans,
-            "held_out_ghosts_before": int(result.held_out_void.sum()),
-            "held_out_ghosts_after": int((result.held_out_void & result.static).sum())}
-
+        return {
+            "held_out_scans": result.held_out_scans,
+            "held_out_ghosts_before": None,
+            "held_out_ghosts_after": None,
+        }
+    return {
+        "held_out_scans": result.held_out_scans,
+        "held_out_ghosts_before": int(result.held_out_void.sum()),
+        "held_out_ghosts_after": int((result.held_out_void & result.static).sum()),
+    }
 
 
 def concatenate(chunks: list[MapResult], voxels: int, held_out_scans: int) -> MapResult:
@@ -150,9 +175,16 @@ def concatenate(chunks: list[MapResult], voxels: int, held_out_scans: int) -> Ma
             return None
         return np.concatenate(values) if values else np.empty(shape, dtype)
 
-    return MapResult(points=join("points", (0, 3), np.float32),
-                     intensity=join("intensity", dtype=np.float32), moving=join("moving"),
-                     moving_gt=join("moving_gt"), void=join("void"), voxels=voxels,
-                     mos=join("mos"), guarded=join("guarded"),
-                     held_out_void=join("held_out_void") if held_out_scans else None,
-                     held_out_scans=held_out_scans, voxel=join("voxel", dtype=np.int64))
+    return MapResult(
+        points=join("points", (0, 3), np.float32),
+        intensity=join("intensity", dtype=np.float32),
+        moving=join("moving"),
+        moving_gt=join("moving_gt"),
+        void=join("void"),
+        voxels=voxels,
+        mos=join("mos"),
+        guarded=join("guarded"),
+        held_out_void=join("held_out_void") if held_out_scans else None,
+        held_out_scans=held_out_scans,
+        voxel=join("voxel", dtype=np.int64),
+    )

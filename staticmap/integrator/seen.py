@@ -20,9 +20,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from mambamos.kernels import kernel
 from staticmap.integrator.blocks import BlockSet, _slot, _unpacked, block_number
 from staticmap.integrator.keys import AXIS_STEPS
-from mambamos.kernels import kernel
 
 _Z_BITS = AXIS_STEPS[1].bit_length() - 1  # key >> _Z_BITS: the key's (x, y) column
 
@@ -34,8 +34,9 @@ _UNSEE_WORD = np.uint64(0xFDFDFDFDFDFDFDFD)
 
 def set_bit(keys: np.ndarray, blocks: BlockSet, state: np.ndarray, bit: int) -> None:
     """``state[slot] |= bit`` at the slots of ``keys`` (keys of the table)."""
-    _set_bit(np.ascontiguousarray(keys, np.int64), state, np.uint8(bit), blocks.bits,
-             *blocks.lookup())
+    _set_bit(
+        np.ascontiguousarray(keys, np.int64), state, np.uint8(bit), blocks.bits, *blocks.lookup()
+    )
 
 
 def clear_near(hit_keys: np.ndarray, radius: int, blocks: BlockSet, state: np.ndarray) -> None:
@@ -43,12 +44,18 @@ def clear_near(hit_keys: np.ndarray, radius: int, blocks: BlockSet, state: np.nd
     if blocks.bits < 3:  # rows of 8 slots or more: a row's part of a block is in one word
         raise ValueError("clear_near needs blocks of 8 voxels a side or more")
     # Sorted: neighbouring hits come together (cache), duplicates and z runs are merged.
-    _clear_near(np.sort(np.asarray(hit_keys, np.int64)), radius, state.view(np.uint64),
-                blocks.bits, *blocks.lookup())
+    _clear_near(
+        np.sort(np.asarray(hit_keys, np.int64)),
+        radius,
+        state.view(np.uint64),
+        blocks.bits,
+        *blocks.lookup(),
+    )
 
 
-def collect_seen(state: np.ndarray, starts: np.ndarray, tally: np.ndarray,
-                 buffer: np.ndarray) -> np.ndarray:
+def collect_seen(
+    state: np.ndarray, starts: np.ndarray, tally: np.ndarray, buffer: np.ndarray
+) -> np.ndarray:
     """Add 1 to ``tally`` (per key) of every seen slot, set them back to TRACKED; returns the
     key indices of the seen slots marked OCCUPIED (a view of ``buffer``, in slot order)."""
     found = _collect(state.view(np.uint64), state, starts, tally, buffer)
@@ -84,16 +91,19 @@ def _clear_box(a0, a1, b0, b1, c0, c1, words, bits, dense, low, padded, grid, bl
             c = c0
             while c <= c1:
                 c_stop = min(c1, c | local)
-                number = block_number(a >> bits, b >> bits, c >> bits, dense, low, padded, grid,
-                                      block_keys, count)
+                number = block_number(
+                    a >> bits, b >> bits, c >> bits, dense, low, padded, grid, block_keys, count
+                )
                 z0, z1 = c & local, c_stop & local
                 for x in range(a, a_stop + 1):
                     for y in range(b, b_stop + 1):
-                        row = ((number << (3 * bits)) | ((x & local) << (2 * bits))
-                               | ((y & local) << bits)) >> 3  # its first word
+                        row = (
+                            (number << (3 * bits))
+                            | ((x & local) << (2 * bits))
+                            | ((y & local) << bits)
+                        ) >> 3  # its first word
                         for w in range(z0 >> 3, (z1 >> 3) + 1):  # one word at bits = 3
-                            words[row + w] &= ~_seen_bytes(max(z0 - 8 * w, 0),
-                                                           min(z1 - 8 * w, 7))
+                            words[row + w] &= ~_seen_bytes(max(z0 - 8 * w, 0), min(z1 - 8 * w, 7))
                 c = c_stop + 1
             b = b_stop + 1
         a = a_stop + 1
@@ -114,8 +124,22 @@ def _clear_near(hit_keys, radius, words, bits, dense, low, padded, grid, block_k
                 break
             last = k
             n += 1
-        _clear_box(i - radius, i + radius, j - radius, j + radius, first - radius, last + radius,
-                   words, bits, dense, low, padded, grid, block_keys, count)
+        _clear_box(
+            i - radius,
+            i + radius,
+            j - radius,
+            j + radius,
+            first - radius,
+            last + radius,
+            words,
+            bits,
+            dense,
+            low,
+            padded,
+            grid,
+            block_keys,
+            count,
+        )
 
 
 @kernel

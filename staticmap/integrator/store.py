@@ -45,8 +45,11 @@ def read_points(path: Path) -> tuple[np.ndarray, np.ndarray]:
 def read_rays(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``read_points`` and each point's ground flag."""
     records = mapped(path)
-    return (np.ascontiguousarray(records["xyz"]), records["voxel"].astype(np.int64),
-            (records["flags"] & GROUND).astype(bool))
+    return (
+        np.ascontiguousarray(records["xyz"]),
+        records["voxel"].astype(np.int64),
+        (records["flags"] & GROUND).astype(bool),
+    )
 
 
 class ScanStore:
@@ -66,10 +69,18 @@ class ScanStore:
     def _log_odds_file(self, index: int) -> Path:
         return self.folder / f"log_odds_{index:06d}.npy"
 
-    def write(self, index: int, xyz: np.ndarray, voxel: np.ndarray, origin: np.ndarray,
-              moving_gt: np.ndarray, kept: np.ndarray, intensity: np.ndarray,
-              ground: np.ndarray | None = None, near_ground: np.ndarray | None = None
-              ) -> None:
+    def write(
+        self,
+        index: int,
+        xyz: np.ndarray,
+        voxel: np.ndarray,
+        origin: np.ndarray,
+        moving_gt: np.ndarray,
+        kept: np.ndarray,
+        intensity: np.ndarray,
+        ground: np.ndarray | None = None,
+        near_ground: np.ndarray | None = None,
+    ) -> None:
         """One scan: every point, and which of them the map keeps (``kept``, a bool mask);
         ``ground``, ``near_ground``: which are ground points, and just above it (None: none)."""
         if len(voxel) and int(voxel.max()) >= 2**31:
@@ -98,15 +109,17 @@ class ScanStore:
         """One scan: points, voxel (int64), origin, log_odds, moving_gt, kept (indices) and
         intensity (of the kept points). Copies of memory-mapped rows: the map is released."""
         records, map_part = mapped(self.scan_file(index)), mapped(self._kept_file(index))
-        return {"points": np.ascontiguousarray(records["xyz"]),
-                "voxel": records["voxel"].astype(np.int64),
-                "origin": self.origins[index],
-                "log_odds": np.load(self._log_odds_file(index)),
-                "moving_gt": (records["flags"] & MOVING_GT).astype(bool),
-                "ground": (records["flags"] & GROUND).astype(bool),
-                "mos_ground": (records["flags"] & (GROUND | NEAR_GROUND)).astype(bool),
-                "kept": map_part["point"].astype(np.int64),
-                "intensity": np.ascontiguousarray(map_part["intensity"])}
+        return {
+            "points": np.ascontiguousarray(records["xyz"]),
+            "voxel": records["voxel"].astype(np.int64),
+            "origin": self.origins[index],
+            "log_odds": np.load(self._log_odds_file(index)),
+            "moving_gt": (records["flags"] & MOVING_GT).astype(bool),
+            "ground": (records["flags"] & GROUND).astype(bool),
+            "mos_ground": (records["flags"] & (GROUND | NEAR_GROUND)).astype(bool),
+            "kept": map_part["point"].astype(np.int64),
+            "intensity": np.ascontiguousarray(map_part["intensity"]),
+        }
 
     def read_kept(self, index: int) -> dict[str, np.ndarray]:
         """``read``'s points, voxel, log_odds and moving_gt of the kept points only (the map's
@@ -114,11 +127,13 @@ class ScanStore:
         records, map_part = mapped(self.scan_file(index)), mapped(self._kept_file(index))
         kept = map_part["point"].astype(np.int64)
         rows = records[kept]  # the kept records, copied once
-        return {"points": np.ascontiguousarray(rows["xyz"]),
-                "voxel": rows["voxel"].astype(np.int64),
-                "origin": self.origins[index],
-                "log_odds": np.load(self._log_odds_file(index))[kept],
-                "moving_gt": (rows["flags"] & MOVING_GT).astype(bool),
-                "ground": (rows["flags"] & GROUND).astype(bool),
-                "mos_ground": (rows["flags"] & (GROUND | NEAR_GROUND)).astype(bool),
-                "intensity": np.ascontiguousarray(map_part["intensity"])}
+        return {
+            "points": np.ascontiguousarray(rows["xyz"]),
+            "voxel": rows["voxel"].astype(np.int64),
+            "origin": self.origins[index],
+            "log_odds": np.load(self._log_odds_file(index))[kept],
+            "moving_gt": (rows["flags"] & MOVING_GT).astype(bool),
+            "ground": (rows["flags"] & GROUND).astype(bool),
+            "mos_ground": (rows["flags"] & (GROUND | NEAR_GROUND)).astype(bool),
+            "intensity": np.ascontiguousarray(map_part["intensity"]),
+        }

@@ -35,8 +35,15 @@ MIN_BOX_TILES = 64  # ... or 8 x 8 tiles (154 m: wider than the sensor's reach, 
 class FreeSpacePlan:
     """Which voxels and which scans each group holds, and the chunks of scans to claim."""
 
-    def __init__(self, config: IntegratorConfig, index: AreaIndex, guard: PersistenceGuard,
-                 origins: np.ndarray, folder: Path, chunk_scans: int):
+    def __init__(
+        self,
+        config: IntegratorConfig,
+        index: AreaIndex,
+        guard: PersistenceGuard,
+        origins: np.ndarray,
+        folder: Path,
+        chunk_scans: int,
+    ):
         self.folder = Path(folder)  # where each process leaves the tallies of its groups
         self.shared = False  # another process casts too (``FreeSpaceCaster.save_setup``)
         self.config, self.guard = config, guard
@@ -45,12 +52,16 @@ class FreeSpacePlan:
         self.count = int(groups_of_tiles.max()) + 1 if len(tiles) else 1
         # The group of each tile (no per-voxel array: a group's voxels come from its areas).
         self.tiles, self.tile_group = tiles, groups_of_tiles
-        self.scans = [_reaching(tiles[groups_of_tiles == g], origins, config, guard)
-                      for g in range(self.count)]
+        self.scans = [
+            _reaching(tiles[groups_of_tiles == g], origins, config, guard)
+            for g in range(self.count)
+        ]
         # Chunk c: (group, first, stop) positions into that group's scans; group-major.
-        self.chunks = [(g, start, min(start + chunk_scans, len(scans)))
-                       for g, scans in enumerate(self.scans)
-                       for start in range(0, len(scans), chunk_scans)]
+        self.chunks = [
+            (g, start, min(start + chunk_scans, len(scans)))
+            for g, scans in enumerate(self.scans)
+            for start in range(0, len(scans), chunk_scans)
+        ]
 
     @staticmethod
     def _count_tiles(index: AreaIndex, config, guard) -> tuple[np.ndarray, np.ndarray, dict]:
@@ -98,13 +109,13 @@ def _tiles(keys: np.ndarray, config: IntegratorConfig, guard: PersistenceGuard) 
     """Tile code of each voxel, ``CHUNK_VOXELS`` at a time (the temporaries)."""
     codes = np.empty(len(keys), np.int64)
     for start in range(0, len(keys), CHUNK_VOXELS):
-        codes[start:start + CHUNK_VOXELS] = _tile_codes(keys[start:start + CHUNK_VOXELS],
-                                                         config, guard)
+        codes[start : start + CHUNK_VOXELS] = _tile_codes(
+            keys[start : start + CHUNK_VOXELS], config, guard
+        )
     return codes
 
 
-def _tile_codes(keys: np.ndarray, config: IntegratorConfig, guard: PersistenceGuard
-                ) -> np.ndarray:
+def _tile_codes(keys: np.ndarray, config: IntegratorConfig, guard: PersistenceGuard) -> np.ndarray:
     """Tile code of each voxel: its guard cell's (i, j) over 2**TILE_CELL_BITS, packed."""
     centres = [(c + 0.5) * config.voxel_size for c in unpack_axes(keys)]
     cells = unpack_axes(guard.cell_keys(np.stack(centres, axis=1)))
@@ -130,11 +141,15 @@ def _group(tiles: np.ndarray, counts: np.ndarray, budget: int) -> np.ndarray:
     group, filled, members, box = 0, 0, 0, None
     for tile, count in zip(order.tolist(), counts[order].tolist()):
         ti, tj = int(i[tile]), int(j[tile])
-        grown_box = (ti, ti, tj, tj) if box is None else (
-            min(box[0], ti), max(box[1], ti), min(box[2], tj), max(box[3], tj))
+        grown_box = (
+            (ti, ti, tj, tj)
+            if box is None
+            else (min(box[0], ti), max(box[1], ti), min(box[2], tj), max(box[3], tj))
+        )
         area = (grown_box[1] - grown_box[0] + 1) * (grown_box[3] - grown_box[2] + 1)
-        if filled and (filled + count > budget
-                       or area > max(MIN_BOX_TILES, SPREAD * (members + 1))):
+        if filled and (
+            filled + count > budget or area > max(MIN_BOX_TILES, SPREAD * (members + 1))
+        ):
             group, filled, members, grown_box = group + 1, 0, 0, (ti, ti, tj, tj)
         groups[tile] = group
         filled, members, box = filled + count, members + 1, grown_box
@@ -149,8 +164,9 @@ def _morton(i: np.ndarray, j: np.ndarray) -> np.ndarray:
     return code
 
 
-def _reaching(tiles: np.ndarray, origins: np.ndarray, config: IntegratorConfig,
-              guard: PersistenceGuard) -> np.ndarray:
+def _reaching(
+    tiles: np.ndarray, origins: np.ndarray, config: IntegratorConfig, guard: PersistenceGuard
+) -> np.ndarray:
     """Positions of the scans whose rays can reach a tracked voxel of these tiles: the xy
     distance from the origin to a tile's square (grown by d_p voxels and a voxel of rounding)
     within free_space_range (the samples' reach)."""
@@ -162,7 +178,7 @@ def _reaching(tiles: np.ndarray, origins: np.ndarray, config: IntegratorConfig,
     i, j = _tile_axes(tiles)
     reach = np.zeros(len(origins), bool)
     for start in range(0, len(tiles), 256):  # origins x tiles distances, a block at a time
-        low = np.stack([i[start:start + 256], j[start:start + 256]], 1) * edge - grow
+        low = np.stack([i[start : start + 256], j[start : start + 256]], 1) * edge - grow
         high = low + edge + 2 * grow
         xy = origins[:, None, :2]
         gap = np.maximum(np.maximum(low[None] - xy, xy - high[None]), 0.0)

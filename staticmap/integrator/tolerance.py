@@ -19,8 +19,9 @@ from staticmap.integrator.config import IntegratorConfig
 MIN_DEPRESSION = 1e-3  # sin of the smallest depression angle: level rays get the share's cap
 
 
-def end_tolerance(points: np.ndarray, origin: np.ndarray, ground: np.ndarray | None,
-                  config: IntegratorConfig) -> np.ndarray | None:
+def end_tolerance(
+    points: np.ndarray, origin: np.ndarray, ground: np.ndarray | None, config: IntegratorConfig
+) -> np.ndarray | None:
     """Metres per point (float64) left out before each ray's end, or None where nothing is (no
     ground point and no range growth: the rays are cast as without tolerance)."""
     settings = config.ground
@@ -34,6 +35,5 @@ def end_tolerance(points: np.ndarray, origin: np.ndarray, ground: np.ndarray | N
         ground = np.asarray(ground, bool)
         with np.errstate(divide="ignore", invalid="ignore"):
             depression = np.maximum(-rays[ground, 2] / ranges[ground], MIN_DEPRESSION)
-        extra[ground] += np.minimum(settings.band / depression,
-                                    settings.max_share * ranges[ground])
+        extra[ground] += np.minimum(settings.band / depression, settings.max_share * ranges[ground])
     return extra

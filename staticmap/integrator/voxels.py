@@ -32,7 +32,7 @@ class VoxelIndex:
     def __getstate__(self) -> dict:
         """Pickled without the spare capacity."""
         state = dict(self.__dict__)
-        state["_keys"], state["_ids"] = self._keys[:self._size], self._ids[:self._size]
+        state["_keys"], state["_ids"] = self._keys[: self._size], self._ids[: self._size]
         return state
 
     def __setstate__(self, state: dict) -> None:
@@ -67,7 +67,10 @@ class VoxelIndex:
         of delta keys below them, from the top down, so no entry is overwritten before it moved."""
         keys, ids = self._delta_keys, self._delta_ids
         size, total = self._size, self._size + len(keys)
-        self._keys, self._ids = with_room(self._keys, total, 1024), with_room(self._ids, total, 1024)
+        self._keys, self._ids = (
+            with_room(self._keys, total, 1024),
+            with_room(self._ids, total, 1024),
+        )
         delta_positions = np.searchsorted(self._keys[:size], keys) + np.arange(len(keys))
         for stop in range(size, 0, -self.MERGE_CHUNK):
             start = max(0, stop - self.MERGE_CHUNK)
@@ -82,7 +85,7 @@ class VoxelIndex:
     def lookup(self, keys: np.ndarray) -> np.ndarray:
         """Voxel ids of ``keys``; -1 where a key has no voxel."""
         keys = np.asarray(keys, dtype=np.int64)
-        ids = lookup_sorted(self._keys[:self._size], keys, self._ids[:self._size])
+        ids = lookup_sorted(self._keys[: self._size], keys, self._ids[: self._size])
         if len(self._delta_keys):
             missing = np.flatnonzero(ids < 0)
             ids[missing] = lookup_sorted(self._delta_keys, keys[missing], self._delta_ids)
@@ -92,12 +95,12 @@ class VoxelIndex:
         """(keys in ascending order, the voxel id of each): the delta merged in first."""
         if len(self._delta_keys):
             self._merge()
-        return self._keys[:self._size], self._ids[:self._size]
+        return self._keys[: self._size], self._ids[: self._size]
 
     def keys_by_id(self) -> np.ndarray:
         """The key of every voxel, indexed by voxel id."""
         keys = np.empty(len(self), np.int64)
-        keys[self._ids[:self._size]] = self._keys[:self._size]
+        keys[self._ids[: self._size]] = self._keys[: self._size]
         keys[self._delta_ids] = self._delta_keys
         return keys
 
@@ -124,8 +127,9 @@ def with_room(array: np.ndarray, needed: int, minimum: int = 0) -> np.ndarray:
     return grown(array, max(needed, len(array) * 3 // 2, minimum))
 
 
-def lookup_sorted(sorted_keys: np.ndarray, keys: np.ndarray, values: np.ndarray | None = None
-                  ) -> np.ndarray:
+def lookup_sorted(
+    sorted_keys: np.ndarray, keys: np.ndarray, values: np.ndarray | None = None
+) -> np.ndarray:
     """Position (or ``values`` entry) of each key in ``sorted_keys``; -1 where absent."""
     positions = np.searchsorted(sorted_keys, keys)
     inside = positions < len(sorted_keys)

@@ -32,8 +32,9 @@ class CountedWriter:
 
     def __exit__(self, kind, error, traceback) -> bool:
         if kind is None and self.written != self.count:
-            mismatch = ValueError(f"{self.path}: {self.written} {self.rows_are} written, the "
-                                  f"header says {self.count}")
+            mismatch = ValueError(
+                f"{self.path}: {self.written} {self.rows_are} written, the header says {self.count}"
+            )
             self._opened.__exit__(ValueError, mismatch, None)  # removes the temporary file
             raise mismatch
         return self._opened.__exit__(kind, error, traceback)  # renames only without an error

@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from mambamos.files.atomic import atomic_open, write_text
-from staticmap.errors import DataError
 from mambamos.files.reading import open_regular, read_bytes, read_text
+from staticmap.errors import DataError
 from staticmap.scan import check_poses
 
 BIN_RECORD_BYTES = 16  # float32 x, y, z, remission
@@ -43,9 +43,12 @@ def _check_plausible(points: np.ndarray, path: Path, frame: int | None) -> None:
         far = np.abs(points[np.isfinite(points).all(axis=1)])
     largest = float(far.max()) if far.size else 0.0
     if largest > MAX_BIN_COORDINATE:
-        raise DataError(path, f"not a LiDAR scan: a coordinate of {largest:.2g} m (a .bin scan "
-                        "holds float32 x, y, z, remission in metres); is this file a scan?",
-                        frame)
+        raise DataError(
+            path,
+            f"not a LiDAR scan: a coordinate of {largest:.2g} m (a .bin scan "
+            "holds float32 x, y, z, remission in metres); is this file a scan?",
+            frame,
+        )
 
 
 def write_bin(path: str | Path, points: np.ndarray, intensity: np.ndarray | None = None) -> None:
@@ -70,8 +73,12 @@ def read_label(
     if expected is not None:  # the size against the scan's point count, before reading
         with open_regular(path, "labels", frame) as (_handle, size):
             if size != 4 * expected:
-                raise DataError(path, f"{size / 4:g} labels for a scan of {expected} points "
-                                f"({size:,} bytes, not {4 * expected:,})", frame)
+                raise DataError(
+                    path,
+                    f"{size / 4:g} labels for a scan of {expected} points "
+                    f"({size:,} bytes, not {4 * expected:,})",
+                    frame,
+                )
     raw = read_bytes(path, "labels", frame, limit=None if expected is None else 4 * expected)
     if len(raw) % 4:
         raise DataError(

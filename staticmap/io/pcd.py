@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
+from mambamos.files.reading import read_bytes
 from staticmap.errors import DataError
 from staticmap.io.lzf import lzf_decompress
 from staticmap.io.pcd_header import PcdHeader, parse_header
 from staticmap.io.pcd_writer import PcdWriter
-from mambamos.files.reading import read_bytes
 
 
 def _decode(path: Path, header: PcdHeader, body: bytes, frame: int | None) -> np.ndarray:

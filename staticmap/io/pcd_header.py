@@ -97,8 +97,12 @@ def parse_header(path: Path, raw: bytes, frame: int | None = None) -> tuple[PcdH
     if points < 0:
         raise DataError(path, "unreadable PCD header: no POINTS or WIDTH line", frame)
     if width >= 0 and points != width * height:
-        raise DataError(path, f"unreadable PCD header: POINTS {points} but WIDTH x HEIGHT "
-                        f"{width} x {height} = {width * height}", frame)
+        raise DataError(
+            path,
+            f"unreadable PCD header: POINTS {points} but WIDTH x HEIGHT "
+            f"{width} x {height} = {width * height}",
+            frame,
+        )
     try:
         viewpoint = np.array(entries.get("VIEWPOINT", IDENTITY_VIEWPOINT), dtype=np.float64)
     except ValueError:

@@ -33,16 +33,24 @@ class PcdWriter(CountedWriter):
 
     rows_are = "points"
 
-    def __init__(self, path: str | Path, specs: dict[str, tuple], count: int,
-                 viewpoint: np.ndarray | None = None, data: str = "binary"):
+    def __init__(
+        self,
+        path: str | Path,
+        specs: dict[str, tuple],
+        count: int,
+        viewpoint: np.ndarray | None = None,
+        data: str = "binary",
+    ):
         if data not in ("binary", "ascii"):
             raise NotImplementedError(
-                f"writing PCD DATA {data!r} is not supported (use binary or ascii)")
+                f"writing PCD DATA {data!r} is not supported (use binary or ascii)"
+            )
         fields = {name: field_spec(name, *spec) for name, spec in specs.items()}
         kinds, sizes, counts = ([f[k] for f in fields.values()] for k in range(3))
         viewpoint = IDENTITY_VIEWPOINT if viewpoint is None else np.asarray(viewpoint, np.float64)
-        self.header = PcdHeader(list(fields), sizes, kinds, counts, int(count),
-                                viewpoint.reshape(7), data)
+        self.header = PcdHeader(
+            list(fields), sizes, kinds, counts, int(count), viewpoint.reshape(7), data
+        )
         n = int(count)
         text = (
             "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\n"

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
+from mambamos.files.reading import open_regular, read_bytes
 from staticmap.errors import DataError
 from staticmap.io.counted_writer import CountedWriter
-from mambamos.files.reading import open_regular, read_bytes
 
 # PLY scalar type names (both spellings) and the numpy codes they stand for.
 _ALIASES = {
@@ -106,11 +106,10 @@ def read_ply_comments(path: str | Path) -> list[str]:
         except OSError as error:
             raise DataError(path, f"cannot read PLY ({error.strerror})") from error
     lines = head.split(b"end_header")[0].decode("ascii", "replace").splitlines()
-    return [line[len("comment "):].strip() for line in lines if line.startswith("comment ")]
+    return [line[len("comment ") :].strip() for line in lines if line.startswith("comment ")]
 
 
-def write_ply(path: str | Path, columns: dict[str, np.ndarray],
-              comments: list[str] = ()) -> None:
+def write_ply(path: str | Path, columns: dict[str, np.ndarray], comments: list[str] = ()) -> None:
     """Write (N,) columns as the vertex element of a binary little-endian PLY, atomically.
 
     ``comments`` become header ``comment`` lines (one line each)."""
@@ -137,14 +136,18 @@ class PlyWriter(CountedWriter):
 
     rows_are = "vertices"
 
-    def __init__(self, path: str | Path, dtypes: dict[str, np.dtype], count: int,
-                 comments: list[str] = ()):
-        kinds = {name: np.dtype(d).str[1:] if np.dtype(d) != bool else "u1"
-                 for name, d in dtypes.items()}
+    def __init__(
+        self, path: str | Path, dtypes: dict[str, np.dtype], count: int, comments: list[str] = ()
+    ):
+        kinds = {
+            name: np.dtype(d).str[1:] if np.dtype(d) != bool else "u1" for name, d in dtypes.items()
+        }
         unknown = [name for name, k in kinds.items() if k not in _NAMES]
         if unknown:
-            raise TypeError(f"PLY cannot store columns {unknown} of dtypes "
-                            f"{[str(np.dtype(dtypes[u])) for u in unknown]}")
+            raise TypeError(
+                f"PLY cannot store columns {unknown} of dtypes "
+                f"{[str(np.dtype(dtypes[u])) for u in unknown]}"
+            )
         self.table = np.dtype([(name, "<" + kind) for name, kind in kinds.items()])
         header = [
             "ply",

@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 
 from mambamos.files.atomic import write_text
+from mambamos.files.reading import read_text
 from staticmap.errors import DataError
 from staticmap.io.quaternions import matrix_to_quaternion, quaternion_to_matrix
-from mambamos.files.reading import read_text
 
 log = logging.getLogger(__name__)
 
@@ -25,7 +25,9 @@ def tum_timestamps(timestamps: np.ndarray, rate_hz: float = 10.0) -> np.ndarray:
     timestamps = np.asarray(timestamps, dtype=np.float64)
     if len(timestamps) < 2 or (np.isfinite(timestamps).all() and np.all(np.diff(timestamps) > 0)):
         return timestamps
-    log.warning("scan timestamps do not strictly increase: the TUM file uses index / %g Hz", rate_hz)
+    log.warning(
+        "scan timestamps do not strictly increase: the TUM file uses index / %g Hz", rate_hz
+    )
     return np.arange(len(timestamps)) / rate_hz
 
 
@@ -49,12 +51,10 @@ def read_tum_poses(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     try:
         rows = np.loadtxt(io.StringIO(text), ndmin=2)
     except ValueError as error:
-        raise DataError(path, f"not a TUM trajectory (t x y z qx qy qz qw rows): {error}") \
-            from None
+        raise DataError(path, f"not a TUM trajectory (t x y z qx qy qz qw rows): {error}") from None
     if rows.size and (rows.shape[1] != 8 or not np.isfinite(rows).all()):
         raise DataError(path, f"expected 8 finite numbers a row, got {rows.shape[1]}")
     poses = np.tile(np.eye(4), (len(rows), 1, 1))
     poses[:, :3, :3] = quaternion_to_matrix(rows[:, 4:8])
     poses[:, :3, 3] = rows[:, 1:4]
     return rows[:, 0], poses
-

@@ -9,4 +9,11 @@ from staticmap.labelers.base import LabelerProtocol, make_labeler
 from staticmap.labelers.config import LabelerConfig
 from staticmap.labelers.fusion import LogOddsFusion, logit, probability
 
-__all__ = ["LabelerConfig", "LabelerProtocol", "LogOddsFusion", "logit", "make_labeler", "probability"]
+__all__ = [
+    "LabelerConfig",
+    "LabelerProtocol",
+    "LogOddsFusion",
+    "logit",
+    "make_labeler",
+    "probability",
+]

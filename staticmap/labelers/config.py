@@ -15,22 +15,30 @@ class LabelerConfig(BaseModel):
     weights: Path | None = Field(None, description="MambaMOS weights; None = the default weights")
     window: int = Field(8, ge=1, description="F: scans per MambaMOS window")
     stride: int = Field(
-        4, ge=1, description="k: predict every k-th window only (and the last); each scan is "
-        "still fused from about F/k windows, at 1/k of the network's cost. 4: the AA of issue "
-        "7's four sequences held against every window's (v4 weights: 85.22 / 98.92 / 63.08 / "
-        "72.42 against 84.02 / 98.94 / 62.45 / 72.52; v2: 87.26 / 99.10 / 68.33 / 72.42 against "
-        "85.86 / 99.16 / 65.21 / 72.22), k = 8 lost 0.41 on seed 31 with v2 "
-        "(docs/benchmarks.md, issue 12); 1: every window. At most the window (a larger stride "
-        "leaves scans in no window)")
+        4,
+        ge=1,
+        description="k: predict every k-th window only (and the last); each scan is "
+        "still fused from about F/k windows, at 1/k of the network's cost (4 kept the map's "
+        "quality of every window on the benchmark drives, 8 lost some: docs/benchmarks.md); "
+        "1: every window. At most the window (a larger stride leaves scans in no window)",
+    )
     threads: int = Field(
-        1, ge=1, description="torch CPU threads for MambaMOS: 1 by default, as more threads were "
-        "10-20x slower on a busy 2-core machine; raise it on an idle machine with many cores")
+        1,
+        ge=1,
+        description="torch CPU threads for MambaMOS: 1 by default, as more threads were "
+        "10-20x slower on a busy 2-core machine; raise it on an idle machine with many cores",
+    )
     device: str = Field(
-        "cpu", description="torch device of the network: cpu, cuda, cuda:1, or auto (cuda when "
+        "cpu",
+        description="torch device of the network: cpu, cuda, cuda:1, or auto (cuda when "
         "torch sees a GPU); on CUDA the selective scan uses the mamba_ssm kernel when it "
-        "imports (model.scan_backend auto)")
+        "imports (model.scan_backend auto)",
+    )
     threshold: float = Field(
-        0.5, gt=0.0, lt=1.0, description="a point with fused moving probability above this is moving"
+        0.5,
+        gt=0.0,
+        lt=1.0,
+        description="a point with fused moving probability above this is moving",
     )
     oracle_confidence: float = Field(
         0.99, gt=0.5, lt=1.0, description="probability the oracle gives its ground-truth answer"

@@ -33,21 +33,28 @@ def check_device(device: str) -> None:
         raise DataError(None, f"labeler.device {device!r}: expected cpu, cuda, cuda:N or auto")
     if device in ("cpu", "auto"):
         return
-    hint = ("install a CUDA build of torch (STATICMAP_TORCH=... bash scripts/setup.sh, see the "
-            "README) or use --device cpu")
+    hint = (
+        "install a CUDA build of torch (STATICMAP_TORCH=... bash scripts/setup.sh, see the "
+        "README) or use --device cpu"
+    )
     try:
         version = metadata.version("torch")
     except metadata.PackageNotFoundError:
         raise DataError(None, "torch is not installed: run bash scripts/setup.sh") from None
     if "+cpu" in version:
-        raise DataError(None, f"labeler.device {device!r}: this torch ({version}) is a CPU "
-                        f"build without CUDA; {hint}")
+        raise DataError(
+            None,
+            f"labeler.device {device!r}: this torch ({version}) is a CPU "
+            f"build without CUDA; {hint}",
+        )
     import torch
 
     if not torch.cuda.is_available():
-        raise DataError(None, f"labeler.device {device!r}: torch {version} sees no CUDA GPU; "
-                        f"{hint}")
+        raise DataError(
+            None, f"labeler.device {device!r}: torch {version} sees no CUDA GPU; {hint}"
+        )
     index = int(device.partition(":")[2] or 0)
     if index >= torch.cuda.device_count():
-        raise DataError(None, f"labeler.device {device!r}: only {torch.cuda.device_count()} "
-                        "CUDA device(s)")
+        raise DataError(
+            None, f"labeler.device {device!r}: only {torch.cuda.device_count()} CUDA device(s)"
+        )

@@ -6,9 +6,9 @@ from typing import Iterable, Iterator
 
 import numpy as np
 
+from mambamos.labels import is_moving
 from staticmap.errors import DataError
 from staticmap.labelers.fusion import logit
-from mambamos.labels import is_moving
 from staticmap.scan import Scan
 
 
@@ -24,8 +24,9 @@ class OracleLabeler:
     def label(self, scans: Iterable[tuple[Scan, np.ndarray]]) -> Iterator[tuple[Scan, np.ndarray]]:
         for scan, _pose in scans:
             if scan.labels is None:
-                raise DataError(scan.source, "the oracle labeler needs ground-truth labels",
-                                scan.index)
+                raise DataError(
+                    scan.source, "the oracle labeler needs ground-truth labels", scan.index
+                )
             values = np.where(is_moving(scan.labels), self.moving, self.static)
             yield scan, values.astype(np.float32)
 

@@ -21,7 +21,9 @@ WindowPredictor = Callable[[Sequence[Scan], np.ndarray], list]
 
 
 def sliding_window_labels(
-    scans: Iterable[tuple[Scan, np.ndarray]], window: int, predict: WindowPredictor,
+    scans: Iterable[tuple[Scan, np.ndarray]],
+    window: int,
+    predict: WindowPredictor,
     stride: int = 1,
 ) -> Iterator[tuple[Scan, np.ndarray]]:
     """Yield ``(scan, fused log-odds)`` in order, each scan once all its windows were predicted.
@@ -32,8 +34,10 @@ def sliding_window_labels(
     one; ``stride`` 1 predicts every window.
     """
     if not 1 <= stride <= window:
-        raise ValueError(f"stride {stride} must be between 1 and the window {window}: a larger "
-                         "stride leaves scans in no window")
+        raise ValueError(
+            f"stride {stride} must be between 1 and the window {window}: a larger "
+            "stride leaves scans in no window"
+        )
     fusion = LogOddsFusion()
     buffer: deque[tuple[Scan, np.ndarray]] = deque()
     position = -1  # of the newest scan in the stream

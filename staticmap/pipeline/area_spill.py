@@ -17,8 +17,9 @@ from staticmap.integrator.keys import _OFFSET
 _CODE_SHIFT = 24  # an area code: (x area + 1) << 24 | (y area + 1), both below 2**22
 
 
-def area_codes(points: np.ndarray, voxel_size: float, bits: int,
-               margin: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def area_codes(
+    points: np.ndarray, voxel_size: float, bits: int, margin: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
     """(area code, row of ``points``) pairs: the area of each point's voxel (floor(p /
     voxel_size) in float64, as the scoring's look-ups compute it) and, with ``margin``, the
     areas whose border lies within ``margin`` voxels of it (a point near a corner: 4 areas)."""
@@ -84,5 +85,6 @@ class AreaSpill:
         count = size - start if count is None else min(count, size - start)
         if count <= 0:
             return np.empty(0, self.dtype)
-        return np.fromfile(self._file(code), dtype=self.dtype, count=count,
-                           offset=start * self.dtype.itemsize)
+        return np.fromfile(
+            self._file(code), dtype=self.dtype, count=count, offset=start * self.dtype.itemsize
+        )

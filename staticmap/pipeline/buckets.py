@@ -19,8 +19,14 @@ class StaticBuckets:
     """Static map points in voxel-id order, with each voxel's range (CSR), and the look-up of
     the points within the tolerance of queries (the map's ``index`` finds the voxels)."""
 
-    def __init__(self, index, voxel_size: float, points: np.ndarray, voxel: np.ndarray,
-                 lock: threading.Lock | None = None):
+    def __init__(
+        self,
+        index,
+        voxel_size: float,
+        points: np.ndarray,
+        voxel: np.ndarray,
+        lock: threading.Lock | None = None,
+    ):
         self.index, self.voxel_size = index, voxel_size
         self.lock = lock or threading.Lock()  # the index reads areas back: one look-up at a time
         order = np.argsort(voxel, kind="stable")

@@ -15,7 +15,6 @@ across the drive.
 
 from __future__ import annotations
 
-import logging
 from typing import Iterator, Literal
 
 import numpy as np
@@ -23,47 +22,68 @@ from pydantic import BaseModel, Field
 
 from staticmap.scan import Scan
 
-logger = logging.getLogger(__name__)
-
 
 class CropConfig(BaseModel):
     min_range: float = Field(
-        1.0, ge=0.0, description="metres: nearer returns are dropped before any stage. Half of "
+        1.0,
+        ge=0.0,
+        description="metres: nearer returns are dropped before any stage. Half of "
         "nuScenes' ego returns lie within 0.5 m (zero points); its nearest other returns are at "
         "1.2 m, the simulator drops returns within 1.5 m and a roof-mounted HDL-64 sees nothing "
-        "within 2.5 m")
+        "within 2.5 m",
+    )
     ego: Literal["auto", "box", "off"] = Field(
-        "auto", description="the ego vehicle's own returns: auto (the box and the cells hit in "
-        "place across the drive, build.ego), box (the box only) or off")
+        "auto",
+        description="the ego vehicle's own returns: auto (the box and the cells hit in "
+        "place across the drive, build.ego), box (the box only) or off",
+    )
     box: tuple[float, float, float, float, float, float] = Field(
-        (-0.9, -0.9, -1.2, 0.9, 0.9, 0.3), description="x, y, z minimum then maximum (metres, "
+        (-0.9, -0.9, -1.2, 0.9, 0.9, 0.3),
+        description="x, y, z minimum then maximum (metres, "
         "sensor frame) of the returns cropped as the car's own: the roof under a roof-mounted "
         "sensor, 0.9 m to every side (within half a car's width, so both x-forward and y-forward "
         "frames fit) and down to 1.2 m below it; the car's body blocks every view of what is "
-        "there")
+        "there",
+    )
     auto_range: float = Field(
-        3.5, gt=0.0, description="metres, horizontal: ego cells are looked for this near the "
-        "sensor (a roof sensor is at most about 3 m from a bumper)")
+        3.5,
+        gt=0.0,
+        description="metres, horizontal: ego cells are looked for this near the "
+        "sensor (a roof sensor is at most about 3 m from a bumper)",
+    )
     auto_cell: float = Field(0.2, gt=0.0, description="metres: the cells of the auto search")
     auto_samples: int = Field(
-        60, ge=4, description="scans (spread over the drive) the auto search counts hits in")
+        60, ge=4, description="scans (spread over the drive) the auto search counts hits in"
+    )
     auto_min_share: float = Field(
-        0.05, gt=0.0, le=1.0, description="share of the sampled scans that must hit a cell: a "
+        0.05,
+        gt=0.0,
+        le=1.0,
+        description="share of the sampled scans that must hit a cell: a "
         "world object within auto_range of a driving car is there for a few scans only, while "
-        "the car's own returns come back in many (the simulator's in 1-60 % of the scans)")
+        "the car's own returns come back in many (the simulator's in 1-60 % of the scans)",
+    )
     auto_min_scans: int = Field(3, ge=1, description="sampled scans that must hit a cell")
     auto_spread: float = Field(
-        0.5, gt=0.0, le=1.0, description="a cell's first and last hit must lie this share of "
+        0.5,
+        gt=0.0,
+        le=1.0,
+        description="a cell's first and last hit must lie this share of "
         "the sampled drive apart: a car waiting beside a wall for a while does not make the "
-        "wall its own")
+        "wall its own",
+    )
     auto_ground_clearance: float = Field(
-        0.3, ge=0.0, description="metres above the ground (estimated in the sensor frame): "
+        0.3,
+        ge=0.0,
+        description="metres above the ground (estimated in the sensor frame): "
         "lower cells are never the car's. Ground rings come back in place in every scan on a "
-        "flat road; bumpers are higher")
+        "flat road; bumpers are higher",
+    )
 
 
-def crop_mask(points: np.ndarray, config: CropConfig, cells: "EgoCells | None" = None
-              ) -> np.ndarray:
+def crop_mask(
+    points: np.ndarray, config: CropConfig, cells: "EgoCells | None" = None
+) -> np.ndarray:
     """(N,) True for the points the crop keeps."""
     points = np.asarray(points, np.float32)
     with np.errstate(invalid="ignore"):
@@ -80,8 +100,7 @@ class EgoCells:
     """A dense boolean grid of sensor-frame cells that hold the ego vehicle's returns; no
     point below ``floor`` (z, metres: the ground's clearance) is among them."""
 
-    def __init__(self, occupied: np.ndarray, low: np.ndarray, cell: float,
-                 floor: float = -np.inf):
+    def __init__(self, occupied: np.ndarray, low: np.ndarray, cell: float, floor: float = -np.inf):
         self.occupied, self.low, self.cell = occupied, np.asarray(low, np.float64), float(cell)
         self.floor = float(floor)
 
@@ -136,9 +155,13 @@ class CroppedView:
 
     def summary(self) -> dict:
         """What the crop did, for report.json."""
-        return {"mode": self.config.ego, "min_range": self.config.min_range,
-                "ego_cells": 0 if self.cells is None else self.cells.count,
-                "cell_size": self.config.auto_cell, "scans": len(self.cropped)}
+        return {
+            "mode": self.config.ego,
+            "min_range": self.config.min_range,
+            "ego_cells": 0 if self.cells is None else self.cells.count,
+            "cell_size": self.config.auto_cell,
+            "scans": len(self.cropped),
+        }
 
     @property
     def total_cropped(self) -> int:

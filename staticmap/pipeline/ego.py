@@ -40,8 +40,9 @@ def ground_height(points: np.ndarray) -> float:
     return float((values[np.argmax(counts)] + 0.5) * 0.1)
 
 
-def _hits(scans: list[np.ndarray], low: np.ndarray, shape: np.ndarray, cell: float
-          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _hits(
+    scans: list[np.ndarray], low: np.ndarray, shape: np.ndarray, cell: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per cell of the grid: sampled scans that hit it, the first and the last of them."""
     count = np.zeros(tuple(shape), np.int32)
     first = np.full(tuple(shape), len(scans), np.int32)
@@ -56,8 +57,9 @@ def _hits(scans: list[np.ndarray], low: np.ndarray, shape: np.ndarray, cell: flo
     return count, first, last
 
 
-def _persistent(scans: list[np.ndarray], low: np.ndarray, high: np.ndarray,
-                config: CropConfig) -> np.ndarray:
+def _persistent(
+    scans: list[np.ndarray], low: np.ndarray, high: np.ndarray, config: CropConfig
+) -> np.ndarray:
     cell = config.auto_cell
     shape = np.ceil((high - low) / cell).astype(np.int64)
     count, first, last = _hits(scans, low, shape, cell)
@@ -96,8 +98,14 @@ def _compact(cells: np.ndarray, low: np.ndarray, config: CropConfig) -> np.ndarr
 
 def _standing(scans: list[np.ndarray], ground: float, config: CropConfig) -> bool:
     """Whether far cells persist in place as ego cells do (the sensor barely moved)."""
-    far = [p[(np.hypot(p[:, 0], p[:, 1]) > FAR[0]) & (np.hypot(p[:, 0], p[:, 1]) < FAR[1])
-             & (p[:, 2] > ground + 0.5)] for p in scans]
+    far = [
+        p[
+            (np.hypot(p[:, 0], p[:, 1]) > FAR[0])
+            & (np.hypot(p[:, 0], p[:, 1]) < FAR[1])
+            & (p[:, 2] > ground + 0.5)
+        ]
+        for p in scans
+    ]
     low = np.array([-FAR[1], -FAR[1], ground])
     high = np.array([FAR[1], FAR[1], ground + 6.0])
     coarse = config.model_copy(update={"auto_cell": 0.5})
@@ -119,21 +127,29 @@ def detect_ego_cells(sequence, config: CropConfig) -> EgoCells | None:
     if not np.isfinite(ground):
         ground = -np.inf  # no road seen: no cell is ruled out as ground
     if _standing(scans, ground if np.isfinite(ground) else -3.0, config):
-        logger.info("%s: ego auto: the sensor hardly moves (its far surroundings stay in "
-                       "place), so only the ego box is cropped", sequence.path)
+        logger.info(
+            "%s: ego auto: the sensor hardly moves (its far surroundings stay in "
+            "place), so only the ego box is cropped",
+            sequence.path,
+        )
         return None
     reach = 2.0 * config.auto_range  # the search reaches twice as far: see _compact
     low = np.array([-reach, -reach, max(ground + config.auto_ground_clearance, -reach)])
     high = np.array([reach, reach, 1.0])
-    near = [p[np.einsum("ij,ij->i", p, p) > config.min_range ** 2] for p in scans]
+    near = [p[np.einsum("ij,ij->i", p, p) > config.min_range**2] for p in scans]
     cells = _compact(_persistent(near, low, high, config), low, config)
     if not cells.any():
         logger.info("ego auto: no return stays in place in the sensor frame")
         return None
-    found = EgoCells(_dilated(np.pad(cells, 1)), low - config.auto_cell, config.auto_cell,
-                     floor=low[2])
-    logger.info("ego auto: %d cells of %.1f m hold the car's own returns (ground at %.2f m)",
-                found.count, config.auto_cell, ground)
+    found = EgoCells(
+        _dilated(np.pad(cells, 1)), low - config.auto_cell, config.auto_cell, floor=low[2]
+    )
+    logger.info(
+        "ego auto: %d cells of %.1f m hold the car's own returns (ground at %.2f m)",
+        found.count,
+        config.auto_cell,
+        ground,
+    )
     return found
 
 

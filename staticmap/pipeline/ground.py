@@ -23,25 +23,36 @@ logger = logging.getLogger(__name__)
 
 class GroundConfig(BaseModel):
     enabled: bool = Field(
-        True, description="find ground points per scan: free space clears ground voxels only "
+        True,
+        description="find ground points per scan: free space clears ground voxels only "
         "from below, with an end tolerance for grazing rays, and MOS needs more evidence on "
-        "them (integrator.ground)")
+        "them (integrator.ground)",
+    )
     sensor_height: float | None = Field(
-        None, gt=0.0, description="metres above the ground; None = from the scans (the build "
-        "writes the value it found)")
+        None,
+        gt=0.0,
+        description="metres above the ground; None = from the scans (the build "
+        "writes the value it found)",
+    )
     min_range: float = Field(1.0, ge=0.0, description="metres: Patchwork++'s own minimum range")
     max_range: float = Field(80.0, gt=0.0, description="metres: Patchwork++'s maximum range")
     near_lift: float = Field(
-        0.15, ge=0.0, description="metres: points at most this far above the ground of their "
+        0.15,
+        ge=0.0,
+        description="metres: points at most this far above the ground of their "
         "1 m cell (its highest ground point) count as ground for MOS (integrator.ground."
         "mos_margin): the segmenter misses road points beside cars, where MOS bleeds onto the "
-        "road")
+        "road",
+    )
     under_objects: float = Field(
-        0.0, ge=0.0, description="metres: ground points with a non-ground point this near "
+        0.0,
+        ge=0.0,
+        description="metres: ground points with a non-ground point this near "
         "horizontally and 0.15-2 m above them are not ground (the lowest points of a car or a "
         "pedestrian that the plane fit took in); 0 = keep every ground point (0.3 m: DA 69.2 "
         "instead of 68.9 on nuScenes 0002, free space only, 0.12 instead of 0.11 % of the "
-        "ground removed)")
+        "ground removed)",
+    )
 
 
 @contextmanager
@@ -90,7 +101,6 @@ class GroundSegmenter:
             ground &= ~under_objects(points, ground, self.under_objects)
         return ground
 
-
     def near_ground(self, points: np.ndarray, ground: np.ndarray) -> np.ndarray:
         return near_ground(points, ground, self.near_lift)
 
@@ -102,8 +112,9 @@ def _columns(points: np.ndarray, cell: float) -> tuple[np.ndarray, int]:
     return inverse.reshape(-1), len(unique)
 
 
-def near_ground(points: np.ndarray, ground: np.ndarray, lift: float, cell: float = 1.0
-                ) -> np.ndarray:
+def near_ground(
+    points: np.ndarray, ground: np.ndarray, lift: float, cell: float = 1.0
+) -> np.ndarray:
     """(N,) True for the non-ground points at most ``lift`` above the highest ground point of
     their column."""
     if lift <= 0 or not np.any(ground):
@@ -138,8 +149,11 @@ def derived_ground(config: GroundConfig, sequence, samples: int = 10) -> GroundC
     heights = [ground_height(np.asarray(sequence[int(k)].points)) for k in picks]
     height = -float(np.nanmedian(heights)) if np.isfinite(heights).any() else 1.73
     if not height > 0.2:
-        logger.warning("%s: the ground found %.2f m from the sensor; assuming 1.73 m",
-                       getattr(sequence, "path", "sequence"), height)
+        logger.warning(
+            "%s: the ground found %.2f m from the sensor; assuming 1.73 m",
+            getattr(sequence, "path", "sequence"),
+            height,
+        )
         height = 1.73
     logger.info("ground: sensor %.2f m above the ground", height)
     return config.model_copy(update={"sensor_height": round(height, 3)})

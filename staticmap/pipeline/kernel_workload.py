@@ -28,18 +28,26 @@ def run_workload(frames: int = FRAMES) -> None:
 
 
 def _build_twice(frames: int) -> None:
-    from staticmap.pipeline.config import BuildConfig
-    from staticmap.pipeline.build import build_static_map
     from staticmap.datasets import open_sequence, write_semantic_kitti
+    from staticmap.pipeline.build import build_static_map
+    from staticmap.pipeline.config import BuildConfig
     from staticmap.simulation import SimulationConfig, simulate
 
     with tempfile.TemporaryDirectory(prefix="staticmap-kernels-") as scratch:
         sequence_dir = Path(scratch) / "sequence"
-        write_semantic_kitti(sequence_dir, simulate(SimulationConfig(frames=frames, seed=1)),
-                             overwrite=True, progress=False)
+        write_semantic_kitti(
+            sequence_dir,
+            simulate(SimulationConfig(frames=frames, seed=1)),
+            overwrite=True,
+            progress=False,
+        )
         for output_format in ("ply", "dynamicmap"):
-            config = BuildConfig.model_validate({
-                "pipeline": {"labeler_process": False},
-                "output": {"format": output_format, "labels": True}})
-            build_static_map(open_sequence(sequence_dir), config, Path(scratch) / output_format,
-                             progress=False)
+            config = BuildConfig.model_validate(
+                {
+                    "pipeline": {"labeler_process": False},
+                    "output": {"format": output_format, "labels": True},
+                }
+            )
+            build_static_map(
+                open_sequence(sequence_dir), config, Path(scratch) / output_format, progress=False
+            )

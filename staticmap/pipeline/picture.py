@@ -44,8 +44,9 @@ def raster_figure(panels: list[dict], dpi: int = 150):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    figure, axes = plt.subplots(1, len(panels), figsize=(9 * len(panels), 7), squeeze=False,
-                                dpi=dpi, layout="constrained")
+    figure, axes = plt.subplots(
+        1, len(panels), figsize=(9 * len(panels), 7), squeeze=False, dpi=dpi, layout="constrained"
+    )
     for axis, panel in zip(axes[0], panels):
         _frame(axis, panel)
     for _ in range(2):  # the limits change the tick labels, which change the layout: twice
@@ -88,12 +89,12 @@ def _frame(axis, panel: dict) -> None:
     axis.set_title(panel.get("title", ""))
     trajectory = panel.get("trajectory")
     if trajectory is not None:
-        axis.plot(trajectory[:, 0], trajectory[:, 1], color="#1f77b4", lw=1.2,
-                  label="sensor path")
+        axis.plot(trajectory[:, 0], trajectory[:, 1], color="#1f77b4", lw=1.2, label="sensor path")
     if moving is not None and moving.any():  # an empty scatter: the legend's red marker
         name = panel.get("moving_name", "moving points")
-        axis.scatter([], [], s=0.15, c=[MOVING_RGB], linewidths=0,
-                     label=f"{name} ({int(moving.sum()):,})")
+        axis.scatter(
+            [], [], s=0.15, c=[MOVING_RGB], linewidths=0, label=f"{name} ({int(moving.sum()):,})"
+        )
     if (moving is not None and moving.any()) or trajectory is not None:
         axis.legend(loc="upper right", markerscale=20, fontsize=8)
 
@@ -104,15 +105,23 @@ def _draw_raster(axis, points: np.ndarray, moving: np.ndarray | None) -> None:
     size = max(1, int(round(box.width))), max(1, int(round(box.height)))
     limits = axis.get_xlim(), axis.get_ylim()
     image = raster_image(points, moving, limits, size)
-    axis.imshow(image, origin="lower", extent=(*limits[0], *limits[1]),
-                interpolation="nearest", aspect="auto")  # equal: fill_box
+    axis.imshow(
+        image,
+        origin="lower",
+        extent=(*limits[0], *limits[1]),
+        interpolation="nearest",
+        aspect="auto",
+    )  # equal: fill_box
     axis.set_xlim(*limits[0])
     axis.set_ylim(*limits[1])
 
 
-def raster_image(points: np.ndarray, moving: np.ndarray | None,
-                 limits: tuple[tuple[float, float], tuple[float, float]],
-                 size: tuple[int, int]) -> np.ndarray:
+def raster_image(
+    points: np.ndarray,
+    moving: np.ndarray | None,
+    limits: tuple[tuple[float, float], tuple[float, float]],
+    size: tuple[int, int],
+) -> np.ndarray:
     """(height, width, 3) RGB in [0, 1], row 0 at the bottom: the points seen from above
     within ``limits`` ((x0, x1), (y0, y1)), static ones shaded by height, moving ones red."""
     from matplotlib import colormaps
@@ -136,8 +145,9 @@ def raster_image(points: np.ndarray, moving: np.ndarray | None,
         colour = colormaps["Greys"](shade(static[:, 2]))[:, :3]
         image = _cover(image, pixels(static), colour, STATIC_COVER)
     if moving.any():
-        image = _cover(image, pixels(points[moving]), np.tile(MOVING_RGB, (moving.sum(), 1)),
-                       MOVING_COVER)
+        image = _cover(
+            image, pixels(points[moving]), np.tile(MOVING_RGB, (moving.sum(), 1)), MOVING_COVER
+        )
     return image.reshape(height, width, 3)
 
 
@@ -148,8 +158,16 @@ def _cover(image: np.ndarray, pixel: np.ndarray, colour: np.ndarray, cover: floa
     count = np.bincount(pixel, minlength=len(image))
     touched = np.flatnonzero(count)
     count = count[touched]
-    mean = np.stack([np.bincount(pixel, weights=colour[:, c], minlength=len(image))[touched]
-                     for c in range(3)], axis=1) / count[:, None]
+    mean = (
+        np.stack(
+            [
+                np.bincount(pixel, weights=colour[:, c], minlength=len(image))[touched]
+                for c in range(3)
+            ],
+            axis=1,
+        )
+        / count[:, None]
+    )
     alpha = (1.0 - (1.0 - cover) ** count)[:, None]
     image[touched] = image[touched] * (1.0 - alpha) + mean * alpha
     return image

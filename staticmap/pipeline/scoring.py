@@ -32,17 +32,18 @@ from typing import Callable, Iterable, Iterator
 
 import numpy as np
 
-from staticmap.pipeline.area_spill import AreaSpill, area_codes
-from staticmap.pipeline.buckets import StaticBuckets
 from staticmap.integrator.areas import AREA_BITS
 from staticmap.integrator.result import StreamedMap, map_chunks, static_points
 from staticmap.metrics import TOLERANCE, GhostScores, score_map
+from staticmap.pipeline.area_spill import AreaSpill, area_codes
+from staticmap.pipeline.buckets import StaticBuckets
 
 logger = logging.getLogger(__name__)
 
 # The scoring runs last, when the labeler process has drawn the picture and left its core.
-SCORING_THREADS = min(2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
-                      else os.cpu_count() or 1)
+SCORING_THREADS = min(
+    2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+)
 
 
 def scan_truth(integrator, labelled: set[int]) -> Iterator[tuple[np.ndarray, ...]]:
@@ -54,8 +55,9 @@ def scan_truth(integrator, labelled: set[int]) -> Iterator[tuple[np.ndarray, ...
             continue
         kept = data["kept"]
         in_map = np.zeros(len(data["points"]), bool)
-        in_map[kept] = ~integrator.moving_points(data["log_odds"][kept], data["voxel"][kept],
-                                                 data["mos_ground"][kept])
+        in_map[kept] = ~integrator.moving_points(
+            data["log_odds"][kept], data["voxel"][kept], data["mos_ground"][kept]
+        )
         yield data["points"], data["moving_gt"], in_map
 
 
@@ -72,10 +74,15 @@ HALO_VOXELS = 2
 QUERY_BATCH = 65_536
 
 
-def score_streamed(result: StreamedMap, index, voxel_size: float,
-                   gt_chunks: Iterable[tuple[np.ndarray, ...]], tolerance: float = TOLERANCE,
-                   work_dir: str | Path | None = None, area_bits: int | None = None
-                   ) -> GhostScores:
+def score_streamed(
+    result: StreamedMap,
+    index,
+    voxel_size: float,
+    gt_chunks: Iterable[tuple[np.ndarray, ...]],
+    tolerance: float = TOLERANCE,
+    work_dir: str | Path | None = None,
+    area_bits: int | None = None,
+) -> GhostScores:
     """``score_map`` of the static map of ``result`` against ground truth, area by area.
 
     A chunk is (points, dynamic flags) or (points, dynamic flags, in the static map): points
@@ -85,8 +92,9 @@ def score_streamed(result: StreamedMap, index, voxel_size: float,
     files go to a temporary folder in ``work_dir`` (the build's work folder; default the
     system's). The k-d tree fallback (tolerance over half a voxel) holds the whole map."""
     if tolerance > voxel_size / 2:  # candidates beyond the 8 voxels: the k-d tree
-        return score_map(static_points(result), (chunk[:2] for chunk in gt_chunks), tolerance,
-                         workers=-1)
+        return score_map(
+            static_points(result), (chunk[:2] for chunk in gt_chunks), tolerance, workers=-1
+        )
     bits = area_bits if area_bits is not None else getattr(index, "bits", AREA_BITS)
     if work_dir is not None:
         Path(work_dir).mkdir(parents=True, exist_ok=True)
@@ -105,11 +113,16 @@ def score_streamed(result: StreamedMap, index, voxel_size: float,
             counts += [(~dynamic).sum(), dynamic.sum(), (~dynamic & ~ask).sum(), 0]
             asked = np.asarray(points)[ask]
             codes, rows = area_codes(asked, voxel_size, bits)
-            queries.append(codes, _records(QUERY_RECORD, point=asked[rows],
-                                           dynamic=dynamic[ask][rows]))
+            queries.append(
+                codes, _records(QUERY_RECORD, point=asked[rows], dynamic=dynamic[ask][rows])
+            )
         lock = threading.Lock()
-        logger.info("scoring %d queries in %d areas (%d static map records)",
-                    queries.records, len(queries.codes()), static.records)
+        logger.info(
+            "scoring %d queries in %d areas (%d static map records)",
+            queries.records,
+            len(queries.codes()),
+            static.records,
+        )
 
         def count(code: int) -> np.ndarray:
             spilled = static.read(code)

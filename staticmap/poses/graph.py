@@ -51,7 +51,9 @@ class PoseGraphConfig(BaseModel):
     kernel_width: float = Field(10.0, gt=0, description="in loop sigmas (10: 1 m / 5 deg)")
     gate_translation_m: float = Field(3.0, ge=0, description="allowed correction at zero travel")
     gate_translation_fraction: float = Field(0.2, ge=0, description="allowed drift per m travelled")
-    gate_rotation_deg: float = Field(3.0, ge=0, description="allowed rotation correction at zero travel")
+    gate_rotation_deg: float = Field(
+        3.0, ge=0, description="allowed rotation correction at zero travel"
+    )
     gate_rotation_deg_per_m: float = Field(0.1, ge=0, description="allowed rotation drift per m")
     consistency_sigmas: float = Field(5.0, gt=0, description="max closure residual after the solve")
     max_iterations: int = Field(100, ge=1)
@@ -93,7 +95,9 @@ def optimize_pose_graph(
     while candidates:
         # Trusted solve first (Gaussian loops), then the robust solve started from it.
         trusted, _ = solve_graph(poses, weak, candidates, config, robust=False, initial=poses)
-        smoothed, errors = solve_graph(poses, weak, candidates, config, robust=True, initial=trusted)
+        smoothed, errors = solve_graph(
+            poses, weak, candidates, config, robust=True, initial=trusted
+        )
         residuals = [closure_residual(c, smoothed, config) for c in candidates]
         worst = int(np.argmax(residuals))
         if residuals[worst] <= config.consistency_sigmas:
@@ -111,7 +115,10 @@ def optimize_pose_graph(
 
 def _gate(closure: Closure, poses: np.ndarray, config: PoseGraphConfig) -> str:
     n = len(poses)
-    if not (0 <= closure.source < n and 0 <= closure.target < n) or closure.source == closure.target:
+    if (
+        not (0 <= closure.source < n and 0 <= closure.target < n)
+        or closure.source == closure.target
+    ):
         return f"scan indices {closure.source}, {closure.target} not in 0..{n - 1} or equal"
     lo, hi = sorted((closure.source, closure.target))
     travel = float(np.linalg.norm(np.diff(poses[lo : hi + 1, :3, 3], axis=0), axis=1).sum())

@@ -24,8 +24,9 @@ def loop_sigmas(config) -> np.ndarray:
     return np.array([rot, rot, rot] + [config.loop_sigma_translation] * 3)
 
 
-def solve_graph(poses: np.ndarray, weak: np.ndarray, closures: list, config, robust: bool,
-                initial: np.ndarray) -> tuple[np.ndarray, tuple[float, float]]:
+def solve_graph(
+    poses: np.ndarray, weak: np.ndarray, closures: list, config, robust: bool, initial: np.ndarray
+) -> tuple[np.ndarray, tuple[float, float]]:
     """Levenberg-Marquardt on the graph from ``initial``; poses and (start, end) error."""
     import gtsam
 

@@ -31,9 +31,14 @@ log = logging.getLogger(__name__)
 
 def placed_maps(detector: LoopDetector, poses: np.ndarray) -> list:
     """The detector's local maps with anchor pose and centre taken from ``poses`` (N,4,4)."""
-    return [replace(local, pose=poses[local.anchor],
-                    centre=poses[local.scans[0] : local.scans[1] + 1, :3, 3].mean(axis=0))
-            for local in detector.local_maps]
+    return [
+        replace(
+            local,
+            pose=poses[local.anchor],
+            centre=poses[local.scans[0] : local.scans[1] + 1, :3, 3].mean(axis=0),
+        )
+        for local in detector.local_maps
+    ]
 
 
 def moved_enough(guess: np.ndarray, tried: list[np.ndarray], shift: float, turn_deg: float) -> bool:
@@ -55,20 +60,26 @@ def reverify(detector: LoopDetector, poses: np.ndarray) -> list[Closure]:
     for query in placed:
         for reference, guess in proximity_candidates(query, placed[: query.id], config):
             pair = (query.id, reference.id)
-            if pair in closed or not moved_enough(guess, detector.tried.get(pair, []),
-                                                  config.retry_shift, config.retry_turn_deg):
+            if pair in closed or not moved_enough(
+                guess, detector.tried.get(pair, []), config.retry_shift, config.retry_turn_deg
+            ):
                 continue
             offer = [("proximity", guess, 0)]
-            closure = detector.verify_offers(detector.local_maps[reference.id],
-                                             detector.local_maps[query.id], offer)
+            closure = detector.verify_offers(
+                detector.local_maps[reference.id], detector.local_maps[query.id], offer
+            )
             if closure is not None:
                 closed.add(pair)
                 found.append(closure)
     return found
 
 
-def close_loops(poses: np.ndarray, detector: LoopDetector, config: PoseGraphConfig | None = None,
-                weak_scans: np.ndarray | None = None) -> PoseGraphResult:
+def close_loops(
+    poses: np.ndarray,
+    detector: LoopDetector,
+    config: PoseGraphConfig | None = None,
+    weak_scans: np.ndarray | None = None,
+) -> PoseGraphResult:
     """The pose graph over the detector's closures, re-solved after each round that adds some
     (at most ``LoopClosureConfig.passes`` rounds; ``detector.rounds`` counts each's closures,
     ``detector.round_seconds`` is the later rounds' candidate search and ICP)."""
@@ -85,7 +96,10 @@ def close_loops(poses: np.ndarray, detector: LoopDetector, config: PoseGraphConf
         detector.rounds.append(len(found))
         if not found:
             break
-        log.info("loop round %d: %d more closures from the smoothed poses",
-                 len(detector.rounds), len(found))
+        log.info(
+            "loop round %d: %d more closures from the smoothed poses",
+            len(detector.rounds),
+            len(found),
+        )
         result = optimize_pose_graph(poses, detector.closures, config, weak_scans)
     return result

@@ -65,7 +65,9 @@ class _PassThrough:
     """Stands in for kiss-icp's preprocessor: the points arrive masked and deskewed."""
 
     @staticmethod
-    def preprocess(frame: np.ndarray, timestamps: np.ndarray, relative_motion: np.ndarray) -> np.ndarray:
+    def preprocess(
+        frame: np.ndarray, timestamps: np.ndarray, relative_motion: np.ndarray
+    ) -> np.ndarray:
         return frame
 
 
@@ -78,7 +80,9 @@ class OdometryFrame:
     mask: np.ndarray
     points: np.ndarray
     status: str = "ok"
-    fit: float = float("nan")  # share of its points near the previous scan's (staticmap.poses.seeds)
+    fit: float = float(
+        "nan"
+    )  # share of its points near the previous scan's (staticmap.poses.seeds)
     reseeded: bool = False  # registered from a seed, not from the constant-velocity prediction
 
 
@@ -111,11 +115,16 @@ class Odometry:
         if len(points) < cfg.min_points:
             log.warning(
                 "%s frame %d: %d points in range (< %d): constant-velocity prediction",
-                scan.source or "sequence", scan.index, len(points), cfg.min_points,
+                scan.source or "sequence",
+                scan.index,
+                len(points),
+                cfg.min_points,
             )
             kiss = self.kiss
             kiss.last_pose = kiss.last_pose @ (np.eye(4) if first else kiss.last_delta)
-            return OdometryFrame(scan.index, kiss.last_pose.copy(), mask, points.astype(np.float32), "degenerate")
+            return OdometryFrame(
+                scan.index, kiss.last_pose.copy(), mask, points.astype(np.float32), "degenerate"
+            )
         if cfg.deskew and scan.times is not None and not first:
             if usable_times(scan):
                 points = self._deskewer.preprocess(points, scan.times[mask], self.kiss.last_delta)
@@ -123,14 +132,17 @@ class Odometry:
                 self._warned_times = True
                 log.warning(
                     "%s frame %d: per-point times are constant or invalid: not deskewing such scans",
-                    scan.source or "sequence", scan.index,
+                    scan.source or "sequence",
+                    scan.index,
                 )
         gap = self._time_gap(scan)
         if gap > 1.0:
             log.warning(
                 "%s frame %d: sudden jump (%.1f scan periods since the last scan): "
                 "extrapolating the motion over the gap",
-                scan.source or "sequence", scan.index, gap,
+                scan.source or "sequence",
+                scan.index,
+                gap,
             )
             steps = max(int(round(gap)), 1)
             self.kiss.last_delta = np.linalg.matrix_power(self.kiss.last_delta, steps)
@@ -142,8 +154,14 @@ class Odometry:
         status = "jump" if gap > 1.0 else "ok"
         where = scan.source or "sequence"
         if reseeded:
-            log.info("%s frame %d: registered from a seed (%.0f %% of its points fit the "
-                     "previous scan; step %.1f m)", where, scan.index, 100 * fit, step)
+            log.info(
+                "%s frame %d: registered from a seed (%.0f %% of its points fit the "
+                "previous scan; step %.1f m)",
+                where,
+                scan.index,
+                100 * fit,
+                step,
+            )
         # A step is a jump against the drive's own pace: keyframes a second apart at speed
         # move 10 m every scan.
         usual_step = float(np.median(self._steps[-20:])) if self._steps else 0.0
@@ -151,14 +169,25 @@ class Odometry:
         limit = max(cfg.max_step, 2.5 * usual_step)
         if not first and (step > limit or deviation > cfg.max_deviation) and not reseeded:
             status = "jump"
-            log.warning("%s frame %d: sudden jump (step %.1f m, %.1f m off the prediction)",
-                        where, scan.index, step, deviation)
+            log.warning(
+                "%s frame %d: sudden jump (step %.1f m, %.1f m off the prediction)",
+                where,
+                scan.index,
+                step,
+                deviation,
+            )
         if not first and fit < cfg.min_fit:
             status = "poor"
-            log.warning("%s frame %d: registration fits poorly (%.0f %% of its points near the "
-                        "previous scan's): its pose may be wrong", where, scan.index, 100 * fit)
-        return OdometryFrame(scan.index, pose, mask, points.astype(np.float32), status, fit,
-                             reseeded)
+            log.warning(
+                "%s frame %d: registration fits poorly (%.0f %% of its points near the "
+                "previous scan's): its pose may be wrong",
+                where,
+                scan.index,
+                100 * fit,
+            )
+        return OdometryFrame(
+            scan.index, pose, mask, points.astype(np.float32), status, fit, reseeded
+        )
 
     def _register_checked(self, points: np.ndarray) -> tuple[np.ndarray, float, bool]:
         """kiss-icp's ``register_frame`` step by step, with the result scored by its fit to the
@@ -188,8 +217,12 @@ class Odometry:
 
     def _align(self, source: np.ndarray, guess: np.ndarray, sigma: float) -> np.ndarray:
         return self.kiss.registration.align_points_to_map(
-            points=source, voxel_map=self.kiss.local_map, initial_guess=guess,
-            max_correspondance_distance=3 * sigma, kernel=sigma)
+            points=source,
+            voxel_map=self.kiss.local_map,
+            initial_guess=guess,
+            max_correspondance_distance=3 * sigma,
+            kernel=sigma,
+        )
 
     def _needs_seeds(self, fit: float) -> bool:
         """The first step (no velocity to predict with), or a fit under half the usual one."""

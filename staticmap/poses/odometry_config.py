@@ -19,8 +19,13 @@ class OdometryConfig(BaseModel):
     max_step: float = Field(5.0, gt=0, description="m per scan before a jump is reported")
     max_deviation: float = Field(2.0, gt=0, description="m between ICP and the prediction")
     max_gap: float = Field(2.5, gt=1, description="scan periods before a time gap is a jump")
-    min_fit: float = Field(0.2, ge=0, le=1, description="share of a scan's points near the "
-                           "previous scan's below which its registration is reported as poor")
+    min_fit: float = Field(
+        0.2,
+        ge=0,
+        le=1,
+        description="share of a scan's points near the "
+        "previous scan's below which its registration is reported as poor",
+    )
     max_num_threads: int = Field(0, ge=0, description="kiss-icp threads, 0 = all")
 
 

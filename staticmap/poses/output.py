@@ -41,8 +41,12 @@ def summary(result: PosesResult, sequence_path: str | Path | None = None) -> dic
     }
 
 
-def write_outputs(result: PosesResult, out: str | Path, reference: np.ndarray | None = None,
-                  sequence_path: str | Path | None = None) -> dict:
+def write_outputs(
+    result: PosesResult,
+    out: str | Path,
+    reference: np.ndarray | None = None,
+    sequence_path: str | Path | None = None,
+) -> dict:
     """Write every output file into the folder ``out``; returns the summary written."""
     from mambamos.files.atomic import write_json
     from staticmap.io.kitti import write_kitti_poses
@@ -54,8 +58,9 @@ def write_outputs(result: PosesResult, out: str | Path, reference: np.ndarray | 
     write_kitti_poses(out / FILES["odometry_poses"], result.odometry.poses)
     write_kitti_poses(out / FILES["poses"], result.poses)
     write_tum_poses(out / FILES["poses_tum"], result.odometry.timestamps, result.poses)
-    write_tum_poses(out / FILES["odometry_poses_tum"], result.odometry.timestamps,
-                    result.odometry.poses)
+    write_tum_poses(
+        out / FILES["odometry_poses_tum"], result.odometry.timestamps, result.odometry.poses
+    )
     data = summary(result, sequence_path)
     write_json(out / FILES["summary"], data)
     trajectories = {}
@@ -64,14 +69,23 @@ def write_outputs(result: PosesResult, out: str | Path, reference: np.ndarray | 
 
         # Show the estimates in the ground-truth frame (aligned as the ATE is).
         trajectories["ground truth"] = np.asarray(reference, float)
-        trajectories["odometry"] = align_trajectory(result.odometry.poses, trajectories["ground truth"])
+        trajectories["odometry"] = align_trajectory(
+            result.odometry.poses, trajectories["ground truth"]
+        )
         trajectories["smoothed"] = align_trajectory(result.poses, trajectories["ground truth"])
     else:
         trajectories = {"odometry": result.odometry.poses, "smoothed": result.poses}
     title = f"{len(result.poses)} scans, {len(result.closures)} loop closures"
     if result.errors:
-        title += (f"; ATE {result.errors['odometry']['ate_rmse']:.2f} m -> "
-                  f"{result.errors['smoothed']['ate_rmse']:.2f} m")
-    plot_trajectories(out / FILES["plot"], trajectories,
-                      [(c.source, c.target) for c in result.closures], "smoothed", title)
+        title += (
+            f"; ATE {result.errors['odometry']['ate_rmse']:.2f} m -> "
+            f"{result.errors['smoothed']['ate_rmse']:.2f} m"
+        )
+    plot_trajectories(
+        out / FILES["plot"],
+        trajectories,
+        [(c.source, c.target) for c in result.closures],
+        "smoothed",
+        title,
+    )
     return data

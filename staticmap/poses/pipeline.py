@@ -35,9 +35,9 @@ import numpy as np
 from pydantic import BaseModel
 
 from staticmap.poses.graph import PoseGraphConfig, optimize_pose_graph
+from staticmap.poses.loop_passes import close_loops
 from staticmap.poses.loops.closure import Closure
 from staticmap.poses.loops.detector import LoopClosureConfig, LoopDetector
-from staticmap.poses.loop_passes import close_loops
 from staticmap.poses.odometry import Odometry, OdometryFrame
 from staticmap.poses.odometry_config import OdometryConfig, derive_config
 from staticmap.poses.trajectory import trajectory_error
@@ -124,8 +124,9 @@ def run_odometry(
     odometry = Odometry(config)
     poses, status, stamps, fits, reseeded = [], [], [], [], []
     busy = 0.0
-    for scan in tqdm(sequence, total=len(sequence), unit=" scans", desc="odometry",
-                     disable=not progress):
+    for scan in tqdm(
+        sequence, total=len(sequence), unit=" scans", desc="odometry", disable=not progress
+    ):
         start = time.perf_counter()
         frame = odometry.register(scan)
         busy += time.perf_counter() - start
@@ -139,13 +140,18 @@ def run_odometry(
     stamps = np.asarray(stamps, dtype=np.float64)
     if len(stamps) > 1 and not np.all(np.diff(stamps) > 0):
         repeats = int(np.sum(np.diff(stamps) <= 0))
-        log.warning("%s: %d scan timestamps do not increase (duplicates or out of order)",
-                    sequence.path, repeats)
+        log.warning(
+            "%s: %d scan timestamps do not increase (duplicates or out of order)",
+            sequence.path,
+            repeats,
+        )
     return OdometryRun(np.stack(poses), status, stamps, busy, fits, reseeded)
 
 
 def estimate_poses(
-    sequence: Sequence, config: PosesConfig | None = None, progress: bool = True,
+    sequence: Sequence,
+    config: PosesConfig | None = None,
+    progress: bool = True,
     on_pose: Callable[[int, np.ndarray], None] | None = None,
 ) -> PosesResult:
     """Odometry, loop closures and pose-graph smoothing of a sequence, evaluated on its GT.
@@ -153,7 +159,9 @@ def estimate_poses(
     ``on_pose(position, odometry pose)`` sees each scan's odometry pose as soon as it is
     registered (a labeler in another process starts on it at once)."""
     config = resolve_config(config, sequence)
-    detector = LoopDetector(config.loops, config.odometry.max_range) if config.detect_loops else None
+    detector = (
+        LoopDetector(config.loops, config.odometry.max_range) if config.detect_loops else None
+    )
     loop_seconds = [0.0]
     position = [0]  # closures and the graph index scans by position in the sequence
 
@@ -182,31 +190,45 @@ def estimate_poses(
     else:
         graph = optimize_pose_graph(odometry.poses, closures, config.graph, weak)
     result = PosesResult(
-        config=config, odometry=odometry, poses=graph.poses, closures=graph.accepted,
+        config=config,
+        odometry=odometry,
+        poses=graph.poses,
+        closures=graph.accepted,
         rejected=graph.rejected,
         candidates=detector.candidates if detector else 0,
         local_maps=len(detector.local_maps) if detector else 0,
         sources=source_counts(detector.counts, graph.accepted) if detector else {},
-        seconds={"odometry": odometry.seconds, "loops": loop_seconds[0],
-                 "graph": time.perf_counter() - start - later_rounds},
+        seconds={
+            "odometry": odometry.seconds,
+            "loops": loop_seconds[0],
+            "graph": time.perf_counter() - start - later_rounds,
+        },
     )
     if not config.detect_loops:
         log.info("loop detection is off: the smoothed poses are the odometry poses")
     elif not graph.accepted:
-        per_source = ", ".join(f"{n} from {source}" for source, n in
-                               ((s, c["candidates"]) for s, c in result.sources.items()))
+        per_source = ", ".join(
+            f"{n} from {source}"
+            for source, n in ((s, c["candidates"]) for s, c in result.sources.items())
+        )
         # A drive that never returns to a place has none to find: normal, not a warning.
         log.info("no loop closure: normal for a drive that does not come back")
-        log.debug("no closure among the candidates (%s): the smoothed poses are the "
-                  "odometry's", per_source)
+        log.debug(
+            "no closure among the candidates (%s): the smoothed poses are the odometry's",
+            per_source,
+        )
     result.errors = evaluate(result, sequence.poses)
     return result
 
 
-def source_counts(counts: dict[str, dict[str, int]], used: list[Closure]) -> dict[str, dict[str, int]]:
+def source_counts(
+    counts: dict[str, dict[str, int]], used: list[Closure]
+) -> dict[str, dict[str, int]]:
     """Candidates and verified closures per source, with the closures the graph used."""
-    return {source: dict(count, used=sum(source in c.origins for c in used))
-            for source, count in counts.items()}
+    return {
+        source: dict(count, used=sum(source in c.origins for c in used))
+        for source, count in counts.items()
+    }
 
 
 def evaluate(result: PosesResult, reference: np.ndarray | None) -> dict[str, dict] | None:
@@ -215,8 +237,11 @@ def evaluate(result: PosesResult, reference: np.ndarray | None) -> dict[str, dic
         return None
     reference = np.asarray(reference, dtype=np.float64)
     if reference.shape != result.poses.shape or len(reference) < 3:
-        log.warning("ground-truth poses %s do not match %d scans: no evaluation",
-                    reference.shape, len(result.poses))
+        log.warning(
+            "ground-truth poses %s do not match %d scans: no evaluation",
+            reference.shape,
+            len(result.poses),
+        )
         return None
     return {
         "odometry": trajectory_error(result.odometry.poses, reference).as_dict(),

@@ -24,7 +24,11 @@ def plot_trajectories(
     import matplotlib.pyplot as plt
 
     figure, axes = plt.subplots(figsize=(7, 7))
-    styles = {"ground truth": ("k", "--"), "odometry": ("tab:red", "-"), "smoothed": ("tab:blue", "-")}
+    styles = {
+        "ground truth": ("k", "--"),
+        "odometry": ("tab:red", "-"),
+        "smoothed": ("tab:blue", "-"),
+    }
     for name, poses in trajectories.items():
         colour, line = styles.get(name, (None, "-"))
         axes.plot(poses[:, 0, 3], poses[:, 1, 3], line, color=colour, lw=1.2, label=name)
@@ -32,8 +36,15 @@ def plot_trajectories(
         on = trajectories[closure_poses or list(trajectories)[-1]]
         for k, (source, target) in enumerate(closures):
             a, b = on[source, :2, 3], on[target, :2, 3]
-            axes.plot([a[0], b[0]], [a[1], b[1]], "-", color="tab:green", lw=2, alpha=0.8,
-                      label="loop closures" if k == 0 else None)
+            axes.plot(
+                [a[0], b[0]],
+                [a[1], b[1]],
+                "-",
+                color="tab:green",
+                lw=2,
+                alpha=0.8,
+                label="loop closures" if k == 0 else None,
+            )
             axes.plot([a[0], b[0]], [a[1], b[1]], "o", color="tab:green", ms=4)
         first = next(iter(trajectories.values()))
         axes.plot(first[0, 0, 3], first[0, 1, 3], "k*", ms=10, label="start")

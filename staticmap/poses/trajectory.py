@@ -82,7 +82,9 @@ def rotation_angle_deg(rotation: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(cos))
 
 
-def trajectory_error(estimate: np.ndarray, reference: np.ndarray, delta: int = 1) -> TrajectoryError:
+def trajectory_error(
+    estimate: np.ndarray, reference: np.ndarray, delta: int = 1
+) -> TrajectoryError:
     """ATE (aligned) and RPE statistics of an estimate against a reference trajectory."""
     ate = absolute_trajectory_error(estimate, reference)
     rpe_t, rpe_r = relative_pose_errors(estimate, reference, delta)

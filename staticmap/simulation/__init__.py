@@ -5,5 +5,13 @@ from staticmap.simulation.config_returns import ReturnsConfig
 from staticmap.simulation.randomize import randomized_config
 from staticmap.simulation.sequence import SimulatedSequence, simulate
 
-__all__ = ["ReturnsConfig", "SensorConfig", "SimulatedSequence", "SimulationConfig", "TrafficConfig",
-           "WorldConfig", "randomized_config", "simulate"]
+__all__ = [
+    "ReturnsConfig",
+    "SensorConfig",
+    "SimulatedSequence",
+    "SimulationConfig",
+    "TrafficConfig",
+    "WorldConfig",
+    "randomized_config",
+    "simulate",
+]

@@ -58,8 +58,9 @@ class Agent:
         return self.semantic
 
 
-def speed_profile(rng: np.random.Generator, cruise: float, duration: float, stop_and_go: bool,
-                  acceleration: float) -> np.ndarray:
+def speed_profile(
+    rng: np.random.Generator, cruise: float, duration: float, stop_and_go: bool, acceleration: float
+) -> np.ndarray:
     """Distance travelled over time: cruise, and for stop-and-go agents, stops of 2-6 s."""
     steps = int(duration / _DT) + 2
     target = np.full(steps, cruise)
@@ -67,7 +68,7 @@ def speed_profile(rng: np.random.Generator, cruise: float, duration: float, stop
         t = rng.uniform(1.0, 8.0)
         while t < duration:
             stop = rng.uniform(2.0, 6.0)
-            target[int(t / _DT): int((t + stop) / _DT)] = 0.0
+            target[int(t / _DT) : int((t + stop) / _DT)] = 0.0
             t += stop + rng.uniform(4.0, 12.0)
     return track(target, acceleration)
 
@@ -82,8 +83,13 @@ def track(target: np.ndarray, acceleration: float) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(speed[:-1] * _DT)])
 
 
-def make_agents(rng: np.random.Generator, config: TrafficConfig, loop_length: float,
-                duration: float, first_instance: int) -> list[Agent]:
+def make_agents(
+    rng: np.random.Generator,
+    config: TrafficConfig,
+    loop_length: float,
+    duration: float,
+    first_instance: int,
+) -> list[Agent]:
     agents: list[Agent] = []
     instance = first_instance
 
@@ -95,8 +101,19 @@ def make_agents(rng: np.random.Generator, config: TrafficConfig, loop_length: fl
         # still, KISS-ICP's adaptive threshold is still wide and a passing car drags the
         # estimate along (measured: 0.7 m of drift in the first second). Later encounters stay.
         start = rng.uniform(40.0, loop_length - 40.0)
-        agents.append(Agent(semantic, instance, offset, direction, start, distance, parts,
-                            reflectivity, STATIC_CLASS[semantic]))
+        agents.append(
+            Agent(
+                semantic,
+                instance,
+                offset,
+                direction,
+                start,
+                distance,
+                parts,
+                reflectivity,
+                STATIC_CLASS[semantic],
+            )
+        )
         instance += 1
 
     lanes = [(cross.SAME_LANE, 1), (cross.ONCOMING_LANES[0], -1), (cross.ONCOMING_LANES[1], -1)]
@@ -104,12 +121,26 @@ def make_agents(rng: np.random.Generator, config: TrafficConfig, loop_length: fl
         offset, direction = lanes[k % len(lanes)]
         # Speeds from walking pace to 15 m/s; one in five crawls.
         cruise = rng.uniform(1.5, 3.0) if rng.random() < 0.2 else rng.uniform(5.0, 15.0)
-        add(MOVING_CAR, offset, direction, cruise, 2.0,
-            car_parts(rng.uniform(3.9, 4.9), rng.uniform(1.7, 1.95)), 0.6)
+        add(
+            MOVING_CAR,
+            offset,
+            direction,
+            cruise,
+            2.0,
+            car_parts(rng.uniform(3.9, 4.9), rng.uniform(1.7, 1.95)),
+            0.6,
+        )
     for _ in range(config.pedestrians):
         side = rng.choice([-1, 1])
-        add(MOVING_PERSON, side * (cross.WALKWAY + rng.uniform(-0.8, 0.8)), rng.choice([-1, 1]),
-            rng.uniform(0.8, 1.7), 1.0, person_parts(rng.uniform(1.55, 1.9)), 0.35)
+        add(
+            MOVING_PERSON,
+            side * (cross.WALKWAY + rng.uniform(-0.8, 0.8)),
+            rng.choice([-1, 1]),
+            rng.uniform(0.8, 1.7),
+            1.0,
+            person_parts(rng.uniform(1.55, 1.9)),
+            0.35,
+        )
     for _ in range(config.cyclists):
         side = rng.choice([-1, 1])
         bike_v, bike_t = shapes.box(1.7, 0.5, 1.0)
@@ -119,15 +150,23 @@ def make_agents(rng: np.random.Generator, config: TrafficConfig, loop_length: fl
     return agents
 
 
-def agents_mesh(agents: list[Agent], loop: cross.RoadLoop, terrain, t: float,
-                centre: np.ndarray, radius: float, stopped_static: bool = False) -> shapes.MeshBuilder:
+def agents_mesh(
+    agents: list[Agent],
+    loop: cross.RoadLoop,
+    terrain,
+    t: float,
+    centre: np.ndarray,
+    radius: float,
+    stopped_static: bool = False,
+) -> shapes.MeshBuilder:
     """Meshes of the agents within ``radius`` of ``centre`` at time ``t``."""
     builder = shapes.MeshBuilder()
     if not agents:
         return builder
     # One vectorised road and terrain query for all agents: per agent they cost most of a scan.
-    xy_all, tangent_all = loop.frame(np.array([a.arc_length(t) for a in agents]),
-                                     np.array([a.offset_at(t) for a in agents]))
+    xy_all, tangent_all = loop.frame(
+        np.array([a.arc_length(t) for a in agents]), np.array([a.offset_at(t) for a in agents])
+    )
     near = np.flatnonzero(np.hypot(*(xy_all - centre[:2]).T) <= radius)
     heights = terrain.height(xy_all[near]) if len(near) else np.zeros(0)
     for k, z in zip(near, heights):
@@ -136,6 +175,11 @@ def agents_mesh(agents: list[Agent], loop: cross.RoadLoop, terrain, t: float,
         yaw += agent.heading
         semantic = agent.semantic_at(t, stopped_static)
         for vertices, triangles in agent.parts:
-            builder.add(shapes.place(vertices, yaw, [xy[0], xy[1], z]), triangles,
-                        semantic, agent.instance, agent.reflectivity)
+            builder.add(
+                shapes.place(vertices, yaw, [xy[0], xy[1], z]),
+                triangles,
+                semantic,
+                agent.instance,
+                agent.reflectivity,
+            )
     return builder

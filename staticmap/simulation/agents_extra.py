@@ -31,14 +31,40 @@ logger = logging.getLogger(__name__)
 PULL_OUT_DISTANCE = 12.0  # metres of travel over which a car moves from the curb into its lane
 
 
-def _agent(semantic, instance, offset, direction, start, distance, parts, reflectivity, lateral=None,
-           heading=0.0) -> Agent:
-    return Agent(semantic, instance, offset, direction, start, distance, parts, reflectivity,
-                 STATIC_CLASS[semantic], lateral, heading)
+def _agent(
+    semantic,
+    instance,
+    offset,
+    direction,
+    start,
+    distance,
+    parts,
+    reflectivity,
+    lateral=None,
+    heading=0.0,
+) -> Agent:
+    return Agent(
+        semantic,
+        instance,
+        offset,
+        direction,
+        start,
+        distance,
+        parts,
+        reflectivity,
+        STATIC_CLASS[semantic],
+        lateral,
+        heading,
+    )
 
 
-def generic_movers(rng: np.random.Generator, config: TrafficConfig, loop_length: float,
-                   duration: float, instance: int) -> list[Agent]:
+def generic_movers(
+    rng: np.random.Generator,
+    config: TrafficConfig,
+    loop_length: float,
+    duration: float,
+    instance: int,
+) -> list[Agent]:
     """Generic shapes (259) in the lanes (1-12 m/s), parking strips and sidewalks (0.5-4 m/s)."""
     movers = []
     for _ in range(config.generic_movers):
@@ -48,17 +74,36 @@ def generic_movers(rng: np.random.Generator, config: TrafficConfig, loop_length:
             offset, direction, cruise = LANES[k], (1 if k == 0 else -1), rng.uniform(1.0, 12.0)
         else:
             side = rng.choice([-1, 1])
-            offset = side * (cross.PARKING if place == 1 else rng.uniform(cross.CURB + 1.3, cross.SIDEWALK_EDGE - 0.5))
+            offset = side * (
+                cross.PARKING
+                if place == 1
+                else rng.uniform(cross.CURB + 1.3, cross.SIDEWALK_EDGE - 0.5)
+            )
             direction, cruise = int(rng.choice([-1, 1])), rng.uniform(0.5, 4.0)
         distance = speed_profile(rng, cruise, duration, rng.random() < config.stop_and_go, 1.5)
-        movers.append(_agent(MOVING_OTHER, instance, offset, direction, rng.uniform(40.0, loop_length - 40.0),
-                             distance, generic_parts(rng), float(rng.uniform(0.15, 0.8))))
+        movers.append(
+            _agent(
+                MOVING_OTHER,
+                instance,
+                offset,
+                direction,
+                rng.uniform(40.0, loop_length - 40.0),
+                distance,
+                generic_parts(rng),
+                float(rng.uniform(0.15, 0.8)),
+            )
+        )
         instance += 1
     return movers
 
 
-def pulling_out(rng: np.random.Generator, config: TrafficConfig, loop_length: float,
-                duration: float, instance: int) -> list[Agent]:
+def pulling_out(
+    rng: np.random.Generator,
+    config: TrafficConfig,
+    loop_length: float,
+    duration: float,
+    instance: int,
+) -> list[Agent]:
     """Cars that stand at the curb, then pull out into the outer lane of their side."""
     cars = []
     for _ in range(config.pulling_out):
@@ -68,9 +113,19 @@ def pulling_out(rng: np.random.Generator, config: TrafficConfig, loop_length: fl
         target[: max(1, int(rng.uniform(0.0, 0.6) * duration / _DT))] = 0.0  # parked, then off
         distance = track(target, 2.0)
         blend = 0.5 * (1 + np.cos(np.pi * np.minimum(distance / PULL_OUT_DISTANCE, 1.0)))
-        cars.append(_agent(MOVING_CAR, instance, lane, -side, rng.uniform(40.0, loop_length - 40.0),
-                           distance, car_parts(rng.uniform(3.9, 4.9), rng.uniform(1.7, 1.95)), 0.6,
-                           lateral=(side * cross.PARKING - lane) * blend))
+        cars.append(
+            _agent(
+                MOVING_CAR,
+                instance,
+                lane,
+                -side,
+                rng.uniform(40.0, loop_length - 40.0),
+                distance,
+                car_parts(rng.uniform(3.9, 4.9), rng.uniform(1.7, 1.95)),
+                0.6,
+                lateral=(side * cross.PARKING - lane) * blend,
+            )
+        )
         instance += 1
     return cars
 
@@ -83,11 +138,11 @@ def _crossing_schedule(rng: np.random.Generator, steps: int) -> np.ndarray:
     position = side * edge
     while i < steps:
         wait = int(rng.uniform(1.0, 8.0) / _DT)
-        lateral[i: i + wait] = position
+        lateral[i : i + wait] = position
         i += wait
         walk = np.arange(1, int(2 * edge / speed / _DT) + 1) * speed * _DT
         path = position - np.sign(position) * np.minimum(walk, 2 * edge)
-        lateral[i: i + len(path)] = path[: max(0, steps - i)]
+        lateral[i : i + len(path)] = path[: max(0, steps - i)]
         i += len(path)
         position = -position
     return lateral
@@ -103,16 +158,34 @@ def _clear_of_ego(ego: EgoMotion, loop_length: float, start: float, lateral: np.
     return bool(gap.min() > 4.0)
 
 
-def crossing_pedestrians(rng: np.random.Generator, config: TrafficConfig, loop_length: float,
-                         duration: float, instance: int, ego: EgoMotion) -> list[Agent]:
+def crossing_pedestrians(
+    rng: np.random.Generator,
+    config: TrafficConfig,
+    loop_length: float,
+    duration: float,
+    instance: int,
+    ego: EgoMotion,
+) -> list[Agent]:
     people = []
     steps = int(duration / _DT) + 2
     for _ in range(config.crossing_pedestrians):
         for _attempt in range(30):
             start, lateral = rng.uniform(0, loop_length), _crossing_schedule(rng, steps)
             if _clear_of_ego(ego, loop_length, start, lateral):
-                people.append(_agent(MOVING_PERSON, instance, 0.0, 1, start, np.zeros(steps),
-                                     person_parts(rng.uniform(1.55, 1.9)), 0.35, lateral, np.pi / 2))
+                people.append(
+                    _agent(
+                        MOVING_PERSON,
+                        instance,
+                        0.0,
+                        1,
+                        start,
+                        np.zeros(steps),
+                        person_parts(rng.uniform(1.55, 1.9)),
+                        0.35,
+                        lateral,
+                        np.pi / 2,
+                    )
+                )
                 instance += 1
                 break
         else:

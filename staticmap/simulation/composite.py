@@ -44,7 +44,9 @@ class CompositeConfig(BaseModel):
     kinds: list[str] = Field(default_factory=lambda: list(KINDS))
     crossing: float = Field(0.3, ge=0, le=1)  # share of movers crossing the trajectory
     stop_and_go: float = Field(0.3, ge=0, le=1)
-    reach: float = Field(15.0, ge=0)  # metres before the first and after the last pose objects are placed
+    reach: float = Field(
+        15.0, ge=0
+    )  # metres before the first and after the last pose objects are placed
     offset_scale: float = Field(4.0, gt=0)  # mean lateral offset from the trajectory beyond 2.5 m
     range_noise: float = Field(0.02, ge=0)
     dropout: float = Field(0.03, ge=0, le=1)
@@ -64,21 +66,29 @@ class CompositedSequence(ScanSequence):
 
     format = "composited"
 
-    def __init__(self, background: ScanSequence, poses: np.ndarray | None = None,
-                 config: CompositeConfig | None = None):
+    def __init__(
+        self,
+        background: ScanSequence,
+        poses: np.ndarray | None = None,
+        config: CompositeConfig | None = None,
+    ):
         self.config = config or CompositeConfig()
         self.background = background
         self.path = Path(f"composited-{Path(str(background.path)).name}-seed{self.config.seed}")
         poses = background.poses if poses is None else np.asarray(poses, np.float64)
         if poses is None:
-            raise DataError(background.path, "a background needs poses (poses.txt, or staticmap poses)")
+            raise DataError(
+                background.path, "a background needs poses (poses.txt, or staticmap poses)"
+            )
         if len(poses) < len(background):
-            raise DataError(background.path, f"{len(poses)} poses for {len(background)} scans", frame=len(poses))
+            raise DataError(
+                background.path, f"{len(poses)} poses for {len(background)} scans", frame=len(poses)
+            )
         unknown = sorted(set(self.config.kinds) - set(KINDS))
         if unknown:
             raise ValueError(f"unknown object kinds {unknown}; known: {', '.join(KINDS)}")
-        self.poses = poses[:len(background)]
-        self.timestamps = np.asarray(background.timestamps[:len(background)], np.float64)
+        self.poses = poses[: len(background)]
+        self.timestamps = np.asarray(background.timestamps[: len(background)], np.float64)
         self.timestamps = self.timestamps - self.timestamps[0]
         self._labelled = background.has_labels
         counts, world = [], []
@@ -91,8 +101,12 @@ class CompositedSequence(ScanSequence):
         self.beams = self.config.beams or (64 if median > 60000 else 32 if median > 20000 else 16)
         self.columns = self.config.columns or round(median / self.beams / 0.9)
         self.movers = self._draw()
-        log.info("%s: %d movers, %d standing objects", self.path, sum(m.distance[-1] > 0 for m in self.movers),
-                 sum(m.distance[-1] == 0 for m in self.movers))
+        log.info(
+            "%s: %d movers, %d standing objects",
+            self.path,
+            sum(m.distance[-1] > 0 for m in self.movers),
+            sum(m.distance[-1] == 0 for m in self.movers),
+        )
 
     def __len__(self) -> int:
         return len(self.background)
@@ -131,12 +145,18 @@ class CompositedSequence(ScanSequence):
                     movers.append(mover)
                     placed += 1
             if placed < count:
-                log.warning("%s: placed %d of %d %s objects (the street is full)", self.background.path,
-                            placed, count, "standing" if standing else "moving")
+                log.warning(
+                    "%s: placed %d of %d %s objects (the street is full)",
+                    self.background.path,
+                    placed,
+                    count,
+                    "standing" if standing else "moving",
+                )
         return movers
 
-    def _draw_one(self, rng: np.random.Generator, track: Track, duration: float, standing: bool,
-                  instance: int) -> Mover:
+    def _draw_one(
+        self, rng: np.random.Generator, track: Track, duration: float, standing: bool, instance: int
+    ) -> Mover:
         config = self.config
         kind = str(rng.choice(config.kinds))
         moving, static, (slow, fast), (dim, bright) = KINDS[kind]
@@ -145,15 +165,32 @@ class CompositedSequence(ScanSequence):
         s = track.origin + rng.uniform(-config.reach, span + config.reach)
         offset = rng.choice([-1, 1]) * (2.5 + rng.exponential(config.offset_scale))
         steps = int(duration / agents._DT) + 2
-        common = {"kind": kind, "parts": parts, "moving_semantic": moving, "static_semantic": static,
-                  "instance": instance, "reflectivity": float(rng.uniform(dim, bright))}
+        common = {
+            "kind": kind,
+            "parts": parts,
+            "moving_semantic": moving,
+            "static_semantic": static,
+            "instance": instance,
+            "reflectivity": float(rng.uniform(dim, bright)),
+        }
         if standing:
             xy, tangent = track.frame(s, offset)
-            yaw = float(np.arctan2(tangent[0, 1], tangent[0, 0])) + rng.normal(0, 0.3) + rng.choice([0, np.pi])
-            return Mover(start_xy=xy[0], direction_xy=np.zeros(2), distance=np.zeros(steps), yaw0=yaw, **common)
+            yaw = (
+                float(np.arctan2(tangent[0, 1], tangent[0, 0]))
+                + rng.normal(0, 0.3)
+                + rng.choice([0, np.pi])
+            )
+            return Mover(
+                start_xy=xy[0],
+                direction_xy=np.zeros(2),
+                distance=np.zeros(steps),
+                yaw0=yaw,
+                **common,
+            )
         cruise = float(np.exp(rng.uniform(np.log(slow), np.log(fast))))
-        distance = agents.speed_profile(rng, cruise, duration, rng.random() < config.stop_and_go,
-                                        float(rng.uniform(1.0, 3.0)))
+        distance = agents.speed_profile(
+            rng, cruise, duration, rng.random() < config.stop_and_go, float(rng.uniform(1.0, 3.0))
+        )
         travel = float(distance[-1])
         if rng.random() < config.crossing:
             centre, tangent = track.frame(s, 0.0)
@@ -162,8 +199,16 @@ class CompositedSequence(ScanSequence):
             return Mover(start_xy=start, direction_xy=normal, distance=distance, **common)
         sign = int(rng.choice([-1, 1]))
         start_s = s - sign * rng.uniform(0.0, 1.0) * travel
-        return Mover(start_xy=np.zeros(2), direction_xy=np.zeros(2), distance=distance, along=track,
-                     start_s=start_s, offset=float(offset), sign=sign, **common)
+        return Mover(
+            start_xy=np.zeros(2),
+            direction_xy=np.zeros(2),
+            distance=distance,
+            along=track,
+            start_s=start_s,
+            offset=float(offset),
+            sign=sign,
+            **common,
+        )
 
     def mesh(self, index: int) -> tuple:
         """Every object at scan ``index``'s time, in its sensor frame (vertices, triangles, labels, reflectivity)."""
@@ -174,8 +219,13 @@ class CompositedSequence(ScanSequence):
             xy, yaw, z = _place(mover, t, self.grid)
             for vertices, triangles in mover.parts:
                 world = shapes.place(vertices, yaw, [xy[0], xy[1], z])
-                builder.add(world @ to_sensor[:3, :3].T + to_sensor[:3, 3], triangles, mover.semantic(t),
-                            mover.instance, mover.reflectivity)
+                builder.add(
+                    world @ to_sensor[:3, :3].T + to_sensor[:3, 3],
+                    triangles,
+                    mover.semantic(t),
+                    mover.instance,
+                    mover.reflectivity,
+                )
         return builder.build()
 
     def _read(self, index: int) -> Scan:
@@ -189,11 +239,26 @@ class CompositedSequence(ScanSequence):
             labels = np.full(len(scan.points), STATIC_LABEL, np.uint32)
             if config.ignore_beyond is not None:
                 labels[np.linalg.norm(scan.points, axis=1) > config.ignore_beyond] = 0
-        intensity = np.zeros(len(scan.points), np.float32) if scan.intensity is None else scan.intensity
+        intensity = (
+            np.zeros(len(scan.points), np.float32) if scan.intensity is None else scan.intensity
+        )
         rng = np.random.default_rng([config.seed, index, 1])
-        result = composite_scan(scan.points, intensity, labels, self.mesh(index), rng,
-                                missing_rays(scan.points, self.beams, self.columns),
-                                config.range_noise, config.dropout)
-        return Scan(points=result.points, index=index, timestamp=float(self.timestamps[index]),
-                    intensity=result.intensity, labels=result.labels, pose=self.poses[index],
-                    source=scan.source)
+        result = composite_scan(
+            scan.points,
+            intensity,
+            labels,
+            self.mesh(index),
+            rng,
+            missing_rays(scan.points, self.beams, self.columns),
+            config.range_noise,
+            config.dropout,
+        )
+        return Scan(
+            points=result.points,
+            index=index,
+            timestamp=float(self.timestamps[index]),
+            intensity=result.intensity,
+            labels=result.labels,
+            pose=self.poses[index],
+            source=scan.source,
+        )

@@ -42,16 +42,22 @@ def object_parts(kind: str, rng: np.random.Generator) -> Parts:
     if kind == "van":
         length, width = rng.uniform(5.0, 8.0), rng.uniform(1.9, 2.5)
         cab = rng.uniform(1.2, 1.8)
-        return [_box_at(length - cab, width, rng.uniform(2.0, 3.2), -cab / 2, 0.35),
-                _box_at(cab, width, rng.uniform(1.6, 2.2), (length - cab) / 2, 0.35)]
+        return [
+            _box_at(length - cab, width, rng.uniform(2.0, 3.2), -cab / 2, 0.35),
+            _box_at(cab, width, rng.uniform(1.6, 2.2), (length - cab) / 2, 0.35),
+        ]
     if kind == "bus":
-        return [_box_at(rng.uniform(9.0, 13.0), rng.uniform(2.4, 2.6), rng.uniform(2.6, 3.2), 0.0, 0.35)]
+        return [
+            _box_at(rng.uniform(9.0, 13.0), rng.uniform(2.4, 2.6), rng.uniform(2.6, 3.2), 0.0, 0.35)
+        ]
     if kind == "trailer":
         car = car_parts(rng.uniform(4.0, 4.8), rng.uniform(1.7, 1.9))
         length = rng.uniform(2.0, 5.0)
         gap = 2.4 + length / 2 + rng.uniform(0.6, 1.2)
         body = _box_at(length, rng.uniform(1.4, 2.2), rng.uniform(0.5, 2.2), -gap, 0.4)
-        bar = _box_at(gap - 2.4 - length / 2 + 0.2, 0.1, 0.1, -2.4 - (gap - 2.4 - length / 2) / 2, 0.45)
+        bar = _box_at(
+            gap - 2.4 - length / 2 + 0.2, 0.1, 0.1, -2.4 - (gap - 2.4 - length / 2) / 2, 0.45
+        )
         return [*car, body, bar]
     if kind == "person":
         return person_parts(rng.uniform(1.2, 1.95))
@@ -88,7 +94,9 @@ class Track:
         self.arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(self.points, axis=0).T))])
         self.origin = float(self.arc[1])  # arc length of the first pose
 
-    def frame(self, s: np.ndarray | float, offset: np.ndarray | float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    def frame(
+        self, s: np.ndarray | float, offset: np.ndarray | float = 0.0
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Points at arc lengths ``s`` moved ``offset`` to the left, and the unit tangents there."""
         s = np.clip(np.atleast_1d(np.asarray(s, np.float64)), 0.0, self.arc[-1])
         segment = np.clip(np.searchsorted(self.arc, s, side="right") - 1, 0, len(self.arc) - 2)
@@ -134,7 +142,9 @@ class Mover:
         travelled = float(self.distance[self._step(t)])
         if self.along is not None:
             xy, tangent = self.along.frame(self.start_s + self.sign * travelled, self.offset)
-            yaw = float(np.arctan2(tangent[0, 1], tangent[0, 0])) + (np.pi if self.sign < 0 else 0.0)
+            yaw = float(np.arctan2(tangent[0, 1], tangent[0, 0])) + (
+                np.pi if self.sign < 0 else 0.0
+            )
             return xy[0], yaw
         if not np.any(self.direction_xy):
             return self.start_xy, self.yaw0

@@ -41,7 +41,9 @@ def missing_rays(points: np.ndarray, beams: int, columns: int, min_fill: float =
     elevation = np.arcsin(np.clip(points[valid, 2] / r[valid], -1, 1))
     azimuth = np.arctan2(points[valid, 1], points[valid, 0])
     low, high = elevation.min(), elevation.max()
-    row = np.clip(((elevation - low) / max(high - low, 1e-9) * beams).astype(np.int64), 0, beams - 1)
+    row = np.clip(
+        ((elevation - low) / max(high - low, 1e-9) * beams).astype(np.int64), 0, beams - 1
+    )
     col = np.clip(((azimuth + np.pi) / (2 * np.pi) * columns).astype(np.int64), 0, columns - 1)
     filled = np.zeros((beams, columns), bool)
     filled[row, col] = True
@@ -61,28 +63,47 @@ def _cast(mesh: tuple, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
 
     vertices, triangles = mesh[0], mesh[1]
     scene = o3d.t.geometry.RaycastingScene()
-    scene.add_triangles(o3d.core.Tensor(np.asarray(vertices, np.float32)),
-                        o3d.core.Tensor(np.asarray(triangles, np.uint32)))
+    scene.add_triangles(
+        o3d.core.Tensor(np.asarray(vertices, np.float32)),
+        o3d.core.Tensor(np.asarray(triangles, np.uint32)),
+    )
     rays = np.concatenate([np.zeros_like(directions), directions], 1).astype(np.float32)
     hit = scene.cast_rays(o3d.core.Tensor(rays))
-    return (hit["t_hit"].numpy().astype(np.float64), hit["primitive_ids"].numpy().astype(np.int64),
-            hit["primitive_normals"].numpy())
+    return (
+        hit["t_hit"].numpy().astype(np.float64),
+        hit["primitive_ids"].numpy().astype(np.int64),
+        hit["primitive_normals"].numpy(),
+    )
 
 
-def _intensity(reflectivity: np.ndarray, normals: np.ndarray, directions: np.ndarray,
-               reference: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+def _intensity(
+    reflectivity: np.ndarray,
+    normals: np.ndarray,
+    directions: np.ndarray,
+    reference: np.ndarray,
+    rng: np.random.Generator,
+) -> np.ndarray:
     """Reflectivity and incidence as a level in [0, 1], read off the scan's own intensities."""
     cosine = np.abs(np.einsum("ij,ij->i", normals, directions))
-    level = np.clip(reflectivity * (0.35 + 0.65 * np.sqrt(cosine)) + rng.normal(0, 0.05, len(cosine)), 0, 1)
+    level = np.clip(
+        reflectivity * (0.35 + 0.65 * np.sqrt(cosine)) + rng.normal(0, 0.05, len(cosine)), 0, 1
+    )
     if not len(reference):
         return level.astype(np.float32)
     return np.quantile(reference, level).astype(np.float32)
 
 
-def composite_scan(points: np.ndarray, intensity: np.ndarray, labels: np.ndarray, mesh: tuple,
-                   rng: np.random.Generator, no_return: np.ndarray | None = None,
-                   range_noise: float = 0.02, dropout: float = 0.0,
-                   max_range: float = 120.0) -> Composited:
+def composite_scan(
+    points: np.ndarray,
+    intensity: np.ndarray,
+    labels: np.ndarray,
+    mesh: tuple,
+    rng: np.random.Generator,
+    no_return: np.ndarray | None = None,
+    range_noise: float = 0.02,
+    dropout: float = 0.0,
+    max_range: float = 120.0,
+) -> Composited:
     """Ray-cast ``mesh`` (vertices, triangles, per-triangle label, reflectivity; sensor frame) into a scan.
 
     ``no_return``: unit directions of rays that returned nothing (``missing_rays``), or None.
@@ -104,8 +125,9 @@ def composite_scan(points: np.ndarray, intensity: np.ndarray, labels: np.ndarray
     out_points, out_intensity, out_labels = points.copy(), intensity.copy(), labels.copy()
     out_points[moved] = directions[moved] * noisy[moved, None]
     out_labels[moved] = tri_labels[triangle[moved]]
-    out_intensity[moved] = _intensity(tri_reflectivity[triangle[moved]], normal[moved], directions[moved],
-                                      intensity, rng)
+    out_intensity[moved] = _intensity(
+        tri_reflectivity[triangle[moved]], normal[moved], directions[moved], intensity, rng
+    )
     source[moved] = ON_OBJECT
     keep = ~lost
     parts = [(out_points[keep], out_intensity[keep], out_labels[keep], source[keep])]
@@ -113,9 +135,21 @@ def composite_scan(points: np.ndarray, intensity: np.ndarray, labels: np.ndarray
         t_new, tri_new, normal_new = _cast(mesh, no_return)
         hit = (t_new < max_range) & (rng.random(len(t_new)) >= dropout)
         ranges = t_new[hit] + rng.normal(0.0, range_noise, int(hit.sum()))
-        parts.append((no_return[hit] * ranges[:, None], _intensity(
-            tri_reflectivity[tri_new[hit]], normal_new[hit], no_return[hit], intensity, rng),
-            tri_labels[tri_new[hit]], np.full(int(hit.sum()), NEW, np.uint8)))
+        parts.append(
+            (
+                no_return[hit] * ranges[:, None],
+                _intensity(
+                    tri_reflectivity[tri_new[hit]], normal_new[hit], no_return[hit], intensity, rng
+                ),
+                tri_labels[tri_new[hit]],
+                np.full(int(hit.sum()), NEW, np.uint8),
+            )
+        )
     merged = [np.concatenate(column) for column in zip(*parts)]
-    return Composited(merged[0].astype(np.float32), merged[1].astype(np.float32), merged[2].astype(np.uint32),
-                      merged[3], int(taken.sum()))
+    return Composited(
+        merged[0].astype(np.float32),
+        merged[1].astype(np.float32),
+        merged[2].astype(np.uint32),
+        merged[3],
+        int(taken.sum()),
+    )

@@ -19,8 +19,13 @@ def real_points(labels: np.ndarray) -> np.ndarray:
     return (np.asarray(labels, np.uint32) >> 16) < FIRST_INSTANCE
 
 
-def uncovered_mask(sequence: CompositedSequence, points: np.ndarray, labels: np.ndarray, index: int,
-                   window: int = 8) -> np.ndarray:
+def uncovered_mask(
+    sequence: CompositedSequence,
+    points: np.ndarray,
+    labels: np.ndarray,
+    index: int,
+    window: int = 8,
+) -> np.ndarray:
     """Mask of the real points of composited scan ``index`` (``points``, ``labels``) uncovered by a mover."""
     points = np.asarray(points, np.float64)
     mask = np.zeros(len(points), bool)
@@ -35,7 +40,7 @@ def uncovered_mask(sequence: CompositedSequence, points: np.ndarray, labels: np.
         vertices, triangles, _, _ = sequence.mesh(earlier)
         if not len(triangles):
             continue
-        moved = (to_current @ sequence.poses[earlier])
+        moved = to_current @ sequence.poses[earlier]
         vertices = vertices @ moved[:3, :3].T + moved[:3, 3]
         t, _, _ = _cast((vertices, triangles), directions)
         behind |= t < r - MARGIN

@@ -17,7 +17,14 @@ WHEELBASE, TRACK = 2.7, 1.6
 
 
 def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
+    cr, sr, cp, sp, cy, sy = (
+        np.cos(roll),
+        np.sin(roll),
+        np.cos(pitch),
+        np.sin(pitch),
+        np.cos(yaw),
+        np.sin(yaw),
+    )
     rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
     ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
     rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
@@ -27,8 +34,16 @@ def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
 class EgoMotion:
     """Arc length, speed and acceleration of the ego over time, and its sensor poses."""
 
-    def __init__(self, loop: RoadLoop, terrain: Terrain, rng: np.random.Generator, cruise: float,
-                 standstill: float, duration: float, sensor_height: float):
+    def __init__(
+        self,
+        loop: RoadLoop,
+        terrain: Terrain,
+        rng: np.random.Generator,
+        cruise: float,
+        standstill: float,
+        duration: float,
+        sensor_height: float,
+    ):
         self.loop, self.terrain, self.sensor_height = loop, terrain, sensor_height
         # Speed limit along the loop, propagated backwards so the car brakes before turns.
         grid = np.arange(0, 2 * loop.length, 0.5)
@@ -41,7 +56,9 @@ class EgoMotion:
         s = v = 0.0
         for i in range(steps):
             t = i * _DT
-            target = 0.0 if t < standstill else limit[int(np.mod(s, loop.length) / 0.5) % len(limit)]
+            target = (
+                0.0 if t < standstill else limit[int(np.mod(s, loop.length) / 0.5) % len(limit)]
+            )
             a = float(np.clip((target - v) / 0.5, -2.5, 1.5))
             v = max(v + a * _DT, 0.0)
             s += v * _DT
@@ -58,19 +75,27 @@ class EgoMotion:
 
     def pose(self, t: float) -> np.ndarray:
         """Sensor pose (4x4, sensor to world) at time ``t``."""
-        s, v, a = self._sample(self.arc, t), self._sample(self.speed, t), self._sample(self.accel, t)
+        s, v, a = (
+            self._sample(self.arc, t),
+            self._sample(self.speed, t),
+            self._sample(self.accel, t),
+        )
         xy, tangent = self.loop.frame(s, cross.EGO_LANE)
         normal = np.array([-tangent[1], tangent[0]])
         # Body oscillations grow with speed: a car waiting at rest does not rock.
         rocking = min(v / 5.0, 1.0)
-        yaw = np.arctan2(tangent[1], tangent[0]) + rocking * 0.002 * np.sin(2.1 * t + self.wobble[0])
+        yaw = np.arctan2(tangent[1], tangent[0]) + rocking * 0.002 * np.sin(
+            2.1 * t + self.wobble[0]
+        )
         h = self.terrain.height
         front, back = h(xy + tangent * WHEELBASE / 2)[0], h(xy - tangent * WHEELBASE / 2)[0]
         left, right = h(xy + normal * TRACK / 2)[0], h(xy - normal * TRACK / 2)[0]
         ground = (front + back + left + right) / 4
         # Left turns (positive yaw rate) push the body outwards: right side down is +roll.
         yaw_rate = v / self._turn_radius(s)
-        pitch = -np.arctan((front - back) / WHEELBASE) - 0.0015 * a  # squat and dive, ~0.09 deg per m/s^2
+        pitch = (
+            -np.arctan((front - back) / WHEELBASE) - 0.0015 * a
+        )  # squat and dive, ~0.09 deg per m/s^2
         pitch += rocking * 0.0025 * np.sin(2 * np.pi * 1.3 * t + self.wobble[1])
         roll = np.arctan((left - right) / TRACK) + 0.006 * v * yaw_rate
         roll += rocking * 0.0017 * np.sin(2 * np.pi * 1.1 * t + self.wobble[2])

@@ -29,8 +29,14 @@ def body_range(directions: np.ndarray, height: float) -> np.ndarray:
     return np.where((far >= near) & (near > 0), near, np.inf)
 
 
-def apply_self_returns(hit: dict, directions_sensor: np.ndarray, directions_world: np.ndarray,
-                       height: float, config: ReturnsConfig, rng: np.random.Generator) -> None:
+def apply_self_returns(
+    hit: dict,
+    directions_sensor: np.ndarray,
+    directions_world: np.ndarray,
+    height: float,
+    config: ReturnsConfig,
+    rng: np.random.Generator,
+) -> None:
     """Block the rays the body is in the way of; in a ``self_return_scans`` share of scans a
     ``self_return_share`` of those between 1 and 3 m return from the body."""
     body = body_range(directions_sensor, height)

@@ -30,7 +30,11 @@ def generic_parts(rng: np.random.Generator) -> list[tuple[np.ndarray, np.ndarray
     kind = rng.integers(4)
     if kind == 0:
         length = rng.uniform(0.3, 6.0)
-        return [shapes.box(length, rng.uniform(0.3, min(length, 2 * MAX_HALF_WIDTH)), rng.uniform(0.3, 3.0))]
+        return [
+            shapes.box(
+                length, rng.uniform(0.3, min(length, 2 * MAX_HALF_WIDTH)), rng.uniform(0.3, 3.0)
+            )
+        ]
     if kind == 1:
         radius = rng.uniform(0.15, MAX_HALF_WIDTH)
         return [shapes.cylinder(radius, rng.uniform(0.3, 2.5), sides=int(rng.integers(6, 14)))]
@@ -40,8 +44,10 @@ def generic_parts(rng: np.random.Generator) -> list[tuple[np.ndarray, np.ndarray
     # A fence segment: a panel on two feet.
     length, height = rng.uniform(1.5, 4.0), rng.uniform(1.0, 2.2)
     panel_v, panel_t = shapes.box(length, rng.uniform(0.04, 0.12), height - 0.1)
-    feet = [(shapes.box(0.3, 0.6, 0.1)[0] + [x, 0, 0], shapes.box(0.3, 0.6, 0.1)[1])
-            for x in (-length / 2 + 0.15, length / 2 - 0.15)]
+    feet = [
+        (shapes.box(0.3, 0.6, 0.1)[0] + [x, 0, 0], shapes.box(0.3, 0.6, 0.1)[1])
+        for x in (-length / 2 + 0.15, length / 2 - 0.15)
+    ]
     return [(panel_v + [0, 0, 0.1], panel_t), *feet]
 
 
@@ -59,12 +65,23 @@ def _place(builder, loop, terrain, rng, parts, semantic, instance, offset, refle
     yaw = float(np.arctan2(tangent[1], tangent[0])) + rng.normal(0, spin) + rng.choice([0, np.pi])
     z = float(terrain.height(xy)[0])
     for vertices, triangles in parts:
-        builder.add(shapes.place(vertices, yaw, [xy[0], xy[1], z]), triangles, semantic, instance,
-                    reflectivity)
+        builder.add(
+            shapes.place(vertices, yaw, [xy[0], xy[1], z]),
+            triangles,
+            semantic,
+            instance,
+            reflectivity,
+        )
 
 
-def add_static_movables(builder: shapes.MeshBuilder, loop: RoadLoop, terrain: Terrain,
-                        rng: np.random.Generator, config: WorldConfig, first_instance: int) -> int:
+def add_static_movables(
+    builder: shapes.MeshBuilder,
+    loop: RoadLoop,
+    terrain: Terrain,
+    rng: np.random.Generator,
+    config: WorldConfig,
+    first_instance: int,
+) -> int:
     """Static generic shapes (20) at curbs, on sidewalks and in lanes; cars (10) in the lanes;
     people (30) standing in the road. Returns the next free instance id."""
     instance = first_instance
@@ -76,8 +93,17 @@ def add_static_movables(builder: shapes.MeshBuilder, loop: RoadLoop, terrain: Te
             offset = float(rng.choice(LANES))
         else:
             offset = rng.choice([-1, 1]) * rng.uniform(cross.CURB + 1.3, cross.SIDEWALK_EDGE - 0.5)
-        _place(builder, loop, terrain, rng, generic_parts(rng), STATIC_OTHER, instance, offset,
-               float(rng.uniform(0.15, 0.8)))
+        _place(
+            builder,
+            loop,
+            terrain,
+            rng,
+            generic_parts(rng),
+            STATIC_OTHER,
+            instance,
+            offset,
+            float(rng.uniform(0.15, 0.8)),
+        )
         instance += 1
     for _ in range(config.lane_parked_cars):
         parts = car_parts(rng.uniform(3.9, 4.9), rng.uniform(1.7, 1.95))

@@ -23,28 +23,42 @@ def ray_directions(config: SensorConfig, phase: float) -> np.ndarray:
     elevation = beam_elevations(config.beams, config.model)
     azimuth = phase + np.arange(config.columns) * 2 * np.pi / config.columns
     el, az = np.meshgrid(elevation, azimuth, indexing="xy")
-    return np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], -1).reshape(-1, 3)
+    return np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], -1).reshape(
+        -1, 3
+    )
 
 
 class RayCaster:
     """Casts a scan into one static scene and per-frame scenes of moving agents."""
 
-    def __init__(self, ground: tuple[np.ndarray, np.ndarray], objects: tuple,
-                 surface: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+    def __init__(
+        self,
+        ground: tuple[np.ndarray, np.ndarray],
+        objects: tuple,
+        surface: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
         import open3d as o3d
 
         self._o3d = o3d
         self.static = o3d.t.geometry.RaycastingScene()
-        self.ground_id = self.static.add_triangles(o3d.core.Tensor(ground[0]), o3d.core.Tensor(ground[1]))
+        self.ground_id = self.static.add_triangles(
+            o3d.core.Tensor(ground[0]), o3d.core.Tensor(ground[1])
+        )
         vertices, triangles, self.object_labels, self.object_reflectivity = objects
-        self.objects_id = self.static.add_triangles(o3d.core.Tensor(vertices), o3d.core.Tensor(triangles))
+        self.objects_id = self.static.add_triangles(
+            o3d.core.Tensor(vertices), o3d.core.Tensor(triangles)
+        )
         count = len(self.object_labels)
-        self.object_material, self.object_solid = surface if surface is not None else (
-            np.zeros(count, np.uint8), np.arange(count))
+        self.object_material, self.object_solid = (
+            surface if surface is not None else (np.zeros(count, np.uint8), np.arange(count))
+        )
 
     def _cast(self, scene, rays: np.ndarray) -> dict[str, np.ndarray]:
         result = scene.cast_rays(self._o3d.core.Tensor(rays))
-        return {key: result[key].numpy() for key in ("t_hit", "geometry_ids", "primitive_ids", "primitive_normals")}
+        return {
+            key: result[key].numpy()
+            for key in ("t_hit", "geometry_ids", "primitive_ids", "primitive_normals")
+        }
 
     def cast_static(self, rays: np.ndarray) -> dict[str, np.ndarray]:
         """Nearest static hit per ray (N, 6 float32): range, kind (0 miss, 1 ground, 2 object),
@@ -60,8 +74,14 @@ class RayCaster:
         labels[is_object] = self.object_labels[primitive[is_object]]
         reflectivity[is_object] = self.object_reflectivity[primitive[is_object]]
         primitive[~is_object] = -1
-        return {"range": t, "kind": kind, "labels": labels, "reflectivity": reflectivity,
-                "normals": hit["primitive_normals"], "primitive": primitive}
+        return {
+            "range": t,
+            "kind": kind,
+            "labels": labels,
+            "reflectivity": reflectivity,
+            "normals": hit["primitive_normals"],
+            "primitive": primitive,
+        }
 
     def cast_beyond(self, rays: np.ndarray, start: np.ndarray) -> dict[str, np.ndarray]:
         """Static hits of ``rays`` counted from ``start`` + EPSILON along them; ranges stay
@@ -86,7 +106,9 @@ class RayCaster:
         if not len(agent_triangles):
             return
         scene = self._o3d.t.geometry.RaycastingScene()
-        scene.add_triangles(self._o3d.core.Tensor(agent_vertices), self._o3d.core.Tensor(agent_triangles))
+        scene.add_triangles(
+            self._o3d.core.Tensor(agent_vertices), self._o3d.core.Tensor(agent_triangles)
+        )
         moving = self._cast(scene, rays[rows])
         index = np.arange(len(hit["range"]))[rows]
         nearer = moving["t_hit"] < hit["range"][index]
@@ -98,25 +120,33 @@ class RayCaster:
         hit["reflectivity"][chosen] = agent_reflectivity[primitive]
         hit["normals"][chosen] = moving["primitive_normals"][nearer]
 
-    def cast(self, origin: np.ndarray, directions: np.ndarray, agents: tuple | list,
-             resolve: Callable[["RayCaster", np.ndarray, dict], None] | None = None) -> dict[str, np.ndarray]:
+    def cast(
+        self,
+        origin: np.ndarray,
+        directions: np.ndarray,
+        agents: tuple | list,
+        resolve: Callable[["RayCaster", np.ndarray, dict], None] | None = None,
+    ) -> dict[str, np.ndarray]:
         """Nearest hit per ray: range, kind (0 miss, 1 ground, 2 object, 3 agent), label, reflectivity, normal.
 
         ``origin`` is one point or one per ray; ``agents`` one mesh tuple, or a list of
         (rows, mesh tuple) for rays cast at different times. ``resolve`` may change the static
         hits (rays passing into vegetation, through glass) before the agents are added.
         """
-        rays = np.concatenate([np.broadcast_to(origin, directions.shape), directions], 1).astype(np.float32)
+        rays = np.concatenate([np.broadcast_to(origin, directions.shape), directions], 1).astype(
+            np.float32
+        )
         hit = self.cast_static(rays)
         if resolve is not None:
             resolve(self, rays, hit)
-        for rows, mesh in ([(slice(None), agents)] if isinstance(agents, tuple) else agents):
+        for rows, mesh in [(slice(None), agents)] if isinstance(agents, tuple) else agents:
             self.add_agents(hit, rays, mesh, rows)
         return hit
 
 
-def intensity(reflectivity: np.ndarray, normals: np.ndarray, directions: np.ndarray,
-              rng: np.random.Generator) -> np.ndarray:
+def intensity(
+    reflectivity: np.ndarray, normals: np.ndarray, directions: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
     """Remission in [0, 1]: reflectivity times a soft incidence-angle falloff, plus noise."""
     cosine = np.abs(np.einsum("ij,ij->i", normals, directions))
     value = reflectivity * (0.35 + 0.65 * np.sqrt(cosine)) + rng.normal(0, 0.02, len(cosine))

@@ -28,7 +28,9 @@ def _pass_through(caster: RayCaster, rays: np.ndarray, hit: dict, rows: np.ndarr
     solid = caster.solid(hit["primitive"][rows])
     beyond = caster.cast_beyond(rays[rows], hit["range"][rows])
     for _ in range(2):  # the far side of the solid itself, then (rarely) a second face of it
-        again = np.flatnonzero((caster.solid(beyond["primitive"]) == solid) & np.isfinite(beyond["range"]))
+        again = np.flatnonzero(
+            (caster.solid(beyond["primitive"]) == solid) & np.isfinite(beyond["range"])
+        )
         if not len(again):
             break
         more = caster.cast_beyond(rays[rows[again]], beyond["range"][again])
@@ -38,21 +40,27 @@ def _pass_through(caster: RayCaster, rays: np.ndarray, hit: dict, rows: np.ndarr
 
 
 def _vegetation(caster, rays, hit, config: ReturnsConfig, rng) -> None:
-    entering = (caster.material(hit["primitive"]) == VEGETATION) & (rng.random(len(rays)) < config.vegetation_porosity)
+    entering = (caster.material(hit["primitive"]) == VEGETATION) & (
+        rng.random(len(rays)) < config.vegetation_porosity
+    )
     rows = np.flatnonzero(entering)
     if not len(rows):
         return
     entry = hit["range"][rows]
     inner = caster.cast_beyond(rays[rows], entry)  # far side of the crown, or a trunk inside it
     inside = rng.random(len(rows)) < config.vegetation_interior
-    depth = entry + rng.random(len(rows)) * np.where(np.isfinite(inner["range"]), inner["range"] - entry, 0.5)
+    depth = entry + rng.random(len(rows)) * np.where(
+        np.isfinite(inner["range"]), inner["range"] - entry, 0.5
+    )
     hit["range"][rows[inside]] = depth[inside]
     through = rows[~inside]
     _replace(hit, through, _pass_through(caster, rays, hit, through))
 
 
 def _glass(caster, rays, hit, config: ReturnsConfig, rng) -> None:
-    passing = (caster.material(hit["primitive"]) == GLASS) & (rng.random(len(rays)) < config.glass_pass)
+    passing = (caster.material(hit["primitive"]) == GLASS) & (
+        rng.random(len(rays)) < config.glass_pass
+    )
     behind = passing & (rng.random(len(rays)) < config.glass_behind)
     rows = np.flatnonzero(behind)
     # What is behind the glass: the interior (the building's far wall) or the street beyond.
@@ -62,15 +70,20 @@ def _glass(caster, rays, hit, config: ReturnsConfig, rng) -> None:
 
 
 def _thin(caster, rays, hit, config: ReturnsConfig, rng) -> None:
-    missed = (caster.material(hit["primitive"]) == THIN) & (rng.random(len(rays)) >= config.thin_return)
+    missed = (caster.material(hit["primitive"]) == THIN) & (
+        rng.random(len(rays)) >= config.thin_return
+    )
     rows = np.flatnonzero(missed)
     _replace(hit, rows, _pass_through(caster, rays, hit, rows))
 
 
 def static_resolver(config: ReturnsConfig, rng: np.random.Generator):
     """A ``resolve`` callback for ``RayCaster.cast``; None when every surface is solid."""
-    steps = [(config.vegetation_porosity > 0, _vegetation), (config.glass_pass > 0, _glass),
-             (config.thin_return < 1, _thin)]
+    steps = [
+        (config.vegetation_porosity > 0, _vegetation),
+        (config.glass_pass > 0, _glass),
+        (config.thin_return < 1, _thin),
+    ]
     active = [step for on, step in steps if on]
     if not active:
         return None
@@ -82,8 +95,9 @@ def static_resolver(config: ReturnsConfig, rng: np.random.Generator):
     return resolve
 
 
-def mix_edges(ranges: np.ndarray, columns: int, share: float, edge: float,
-              rng: np.random.Generator) -> np.ndarray:
+def mix_edges(
+    ranges: np.ndarray, columns: int, share: float, edge: float, rng: np.random.Generator
+) -> np.ndarray:
     """Ranges with a ``share`` of the returns next to a depth edge (a jump of more than ``edge``
     to a neighbour in azimuth) blended towards that neighbour's range.
 

@@ -23,10 +23,31 @@ from scipy.spatial import cKDTree
 from staticmap.simulation.road import RoadLoop
 
 ROUTES: dict[str, tuple[tuple[int, int], tuple[tuple[int, int], ...]]] = {
-    "three_blocks": ((3, 1), ((0, 0), (1, 0), (2, 0), (3, 0), (3, 1), (2, 1), (2, 0), (1, 0),
-                              (1, 1), (0, 1))),
-    "grid_tour": ((2, 2), ((0, 0), (1, 0), (2, 0), (2, 1), (1, 1), (0, 1), (0, 2), (1, 2), (2, 2),
-                           (2, 1), (2, 0), (1, 0), (1, 1), (1, 2), (0, 2), (0, 1))),
+    "three_blocks": (
+        (3, 1),
+        ((0, 0), (1, 0), (2, 0), (3, 0), (3, 1), (2, 1), (2, 0), (1, 0), (1, 1), (0, 1)),
+    ),
+    "grid_tour": (
+        (2, 2),
+        (
+            (0, 0),
+            (1, 0),
+            (2, 0),
+            (2, 1),
+            (1, 1),
+            (0, 1),
+            (0, 2),
+            (1, 2),
+            (2, 2),
+            (2, 1),
+            (2, 0),
+            (1, 0),
+            (1, 1),
+            (1, 2),
+            (0, 2),
+            (0, 1),
+        ),
+    ),
 }
 
 
@@ -38,16 +59,18 @@ def route_nodes(route: str, blocks_x: int, blocks_y: int) -> tuple[tuple[int, in
         raise ValueError(f"unknown route {route!r}; known: perimeter, {', '.join(ROUTES)}")
     grid, nodes = ROUTES[route]
     if (blocks_x, blocks_y) != grid:
-        raise ValueError(f"route {route} runs on {grid[0]} x {grid[1]} blocks, not "
-                         f"{blocks_x} x {blocks_y}")
+        raise ValueError(
+            f"route {route} runs on {grid[0]} x {grid[1]} blocks, not {blocks_x} x {blocks_y}"
+        )
     return nodes
 
 
 class RoadRoute(RoadLoop):
     """A closed route through the grid, centred on the origin, parametrised by arc length."""
 
-    def __init__(self, nodes, block_width: float, block_height: float, radius: float,
-                 spacing: float = 0.05):
+    def __init__(
+        self, nodes, block_width: float, block_height: float, radius: float, spacing: float = 0.05
+    ):
         grid = np.asarray(nodes, dtype=np.float64)
         corners = (grid - grid.max(axis=0) / 2) * [block_width, block_height]
         self.corner_radius = radius
@@ -64,8 +87,9 @@ class RoadRoute(RoadLoop):
             pieces.append(start + (end - start) * (np.arange(n) / n)[:, None])
             straight.append(np.ones(n, bool))
             if _turns(corners, k + 1):
-                arc = _quarter_arc(ahead, heading, _unit(corners[(k + 2) % count] - ahead),
-                                   radius, spacing)
+                arc = _quarter_arc(
+                    ahead, heading, _unit(corners[(k + 2) % count] - ahead), radius, spacing
+                )
                 pieces.append(arc)
                 straight.append(np.zeros(len(arc), bool))
         points, self.straight = np.concatenate(pieces), np.concatenate(straight)
@@ -94,8 +118,9 @@ def _turns(corners: np.ndarray, k: int) -> bool:
     return cos < 0.5
 
 
-def _quarter_arc(node: np.ndarray, heading_in: np.ndarray, heading_out: np.ndarray,
-                 radius: float, spacing: float) -> np.ndarray:
+def _quarter_arc(
+    node: np.ndarray, heading_in: np.ndarray, heading_out: np.ndarray, radius: float, spacing: float
+) -> np.ndarray:
     """Points of the quarter circle from ``radius`` before ``node`` to ``radius`` after it."""
     left = np.array([-heading_in[1], heading_in[0]])
     side = 1.0 if np.dot(left, heading_out) > 0 else -1.0  # +1: a left turn

@@ -7,7 +7,13 @@ from typing import Literal
 import numpy as np
 
 SensorModel = Literal["hdl-64e", "hdl-32e", "vlp-16", "os1-64", "os1-128"]
-MODEL_BEAMS: dict[str, int] = {"hdl-64e": 64, "hdl-32e": 32, "vlp-16": 16, "os1-64": 64, "os1-128": 128}
+MODEL_BEAMS: dict[str, int] = {
+    "hdl-64e": 64,
+    "hdl-32e": 32,
+    "vlp-16": 16,
+    "os1-64": 64,
+    "os1-128": 128,
+}
 _BEAMS_MODEL = {64: "hdl-64e", 32: "hdl-32e", 16: "vlp-16"}
 
 

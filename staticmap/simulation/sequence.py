@@ -47,19 +47,36 @@ class SimulatedSequence(ScanSequence):
         self.path = Path(f"simulated-seed{config.seed}")
         rng = np.random.default_rng(config.seed)
         world = config.world
-        self.loop = make_road(config.town, world.block_width, world.block_height, world.corner_radius)
+        self.loop = make_road(
+            config.town, world.block_width, world.block_height, world.corner_radius
+        )
         self.terrain = Terrain(self.loop, rng, world.relief)
         self._objects = shapes.MeshBuilder()
-        buildings = scene.add_buildings(self._objects, self.loop, self.terrain, rng,
-                                        config.town.facade_setback, config.town.building_gap)
+        buildings = scene.add_buildings(
+            self._objects,
+            self.loop,
+            self.terrain,
+            rng,
+            config.town.facade_setback,
+            config.town.building_gap,
+        )
         scene.add_street_furniture(self._objects, self.loop, self.terrain, rng)
         scene.add_verge_clutter(self._objects, self.loop, self.terrain, rng)
         next_instance = scene.add_parked(self._objects, self.loop, self.terrain, rng, world, 1)
         duration = config.frames / config.rate_hz + 1.0
-        self.agents = traffic.make_agents(rng, config.traffic, self.loop.length, duration, next_instance)
+        self.agents = traffic.make_agents(
+            rng, config.traffic, self.loop.length, duration, next_instance
+        )
         self.agents = clear_of_return_passes(self.agents, config.town)
-        self.ego = EgoMotion(self.loop, self.terrain, rng, config.speed, config.standstill,
-                             duration, config.sensor.height)
+        self.ego = EgoMotion(
+            self.loop,
+            self.terrain,
+            rng,
+            config.speed,
+            config.standstill,
+            duration,
+            config.sensor.height,
+        )
         self._add_optional_world(buildings, next_instance + len(self.agents), duration)
         self.timestamps = np.arange(config.frames) / config.rate_hz
         self.poses = np.stack([self.ego.pose(t) for t in self.timestamps])
@@ -74,21 +91,29 @@ class SimulatedSequence(ScanSequence):
         clutter.make_glass(objects, buildings, self._feature_rng(_GLASS), world.glass_facades)
         clutter.add_wires_and_posts(objects, *args, self._feature_rng(_WIRES), world)
         clutter.add_clutter(objects, *args, self._feature_rng(_CLUTTER), world.clutter)
-        instance = generic.add_static_movables(objects, *args, self._feature_rng(_STATIC_MOVABLES),
-                                               world, instance)
+        instance = generic.add_static_movables(
+            objects, *args, self._feature_rng(_STATIC_MOVABLES), world, instance
+        )
         length = self.loop.length
-        for make, feature in ((agents_extra.generic_movers, _GENERIC), (agents_extra.pulling_out, _PULLING)):
+        for make, feature in (
+            (agents_extra.generic_movers, _GENERIC),
+            (agents_extra.pulling_out, _PULLING),
+        ):
             more = make(self._feature_rng(feature), traffic_config, length, duration, instance)
             self.agents += more
             instance += len(more)
-        self.agents += agents_extra.crossing_pedestrians(self._feature_rng(_CROSSING), traffic_config,
-                                                         length, duration, instance, self.ego)
+        self.agents += agents_extra.crossing_pedestrians(
+            self._feature_rng(_CROSSING), traffic_config, length, duration, instance, self.ego
+        )
 
     @cached_property
     def _caster(self) -> lidar.RayCaster:
         logger.debug("building the ray-casting scene")
-        return lidar.RayCaster(self.terrain.mesh(margin=self.config.sensor.max_range * 0.9),
-                               self._objects.build(), self._objects.surface())
+        return lidar.RayCaster(
+            self.terrain.mesh(margin=self.config.sensor.max_range * 0.9),
+            self._objects.build(),
+            self._objects.surface(),
+        )
 
     @property
     def has_labels(self) -> bool:
@@ -98,9 +123,15 @@ class SimulatedSequence(ScanSequence):
         return self.config.frames
 
     def _agents(self, t: float, centre: np.ndarray) -> tuple:
-        return traffic.agents_mesh(self.agents, self.loop, self.terrain, t, centre,
-                                   self.config.sensor.max_range + 10.0,
-                                   self.config.traffic.stopped_static).build()
+        return traffic.agents_mesh(
+            self.agents,
+            self.loop,
+            self.terrain,
+            t,
+            centre,
+            self.config.sensor.max_range + 10.0,
+            self.config.traffic.stopped_static,
+        ).build()
 
     def _cast_raw(self, t: float, phase: float, directions_sensor: np.ndarray, resolve):
         """Each column from the pose at its own time; returns (hit, origins, world directions, times)."""
@@ -109,9 +140,13 @@ class SimulatedSequence(ScanSequence):
         times = sweep.column_times(sensor.columns, phase, period)
         rotations, origins = sweep.column_poses(self.ego.pose, t, times, period)
         origins = np.repeat(origins, sensor.beams, axis=0)
-        directions = np.einsum("nij,nj->ni", np.repeat(rotations, sensor.beams, axis=0), directions_sensor)
-        groups = [(rows, self._agents(t + mid, origins[rows[0]]))
-                  for rows, mid in sweep.agent_slices(times, sensor.beams, period)]
+        directions = np.einsum(
+            "nij,nj->ni", np.repeat(rotations, sensor.beams, axis=0), directions_sensor
+        )
+        groups = [
+            (rows, self._agents(t + mid, origins[rows[0]]))
+            for rows, mid in sweep.agent_slices(times, sensor.beams, period)
+        ]
         hit = self._caster.cast(origins, directions, groups, resolve)
         return hit, origins, directions, np.repeat(times, sensor.beams)
 
@@ -130,10 +165,13 @@ class SimulatedSequence(ScanSequence):
             directions = directions_sensor @ pose[:3, :3].T
             hit = self._caster.cast(pose[:3, 3], directions, self._agents(t, pose[:3, 3]), resolve)
         if extra.mixed_pixels > 0:
-            hit["range"] = returns.mix_edges(hit["range"], sensor.columns, extra.mixed_pixels,
-                                             extra.mixed_pixel_edge, effects)
+            hit["range"] = returns.mix_edges(
+                hit["range"], sensor.columns, extra.mixed_pixels, extra.mixed_pixel_edge, effects
+            )
         if extra.self_return_scans > 0:
-            ego_body.apply_self_returns(hit, directions_sensor, directions, sensor.height, extra, effects)
+            ego_body.apply_self_returns(
+                hit, directions_sensor, directions, sensor.height, extra, effects
+            )
         ranges = hit["range"] + rng.normal(0.0, sensor.range_noise, len(hit["range"]))
         keep = (hit["kind"] > 0) & (ranges > sensor.min_range) & (ranges < sensor.max_range)
         keep &= rng.random(len(keep)) >= sensor.dropout
@@ -145,12 +183,21 @@ class SimulatedSequence(ScanSequence):
             if times is None:
                 world_xy = (points_sensor[ground] @ pose[:3, :3].T + pose[:3, 3])[:, :2]
             else:
-                world_xy = (origins[keep][ground] + directions[keep][ground] * ranges[ground, None])[:, :2]
+                world_xy = (
+                    origins[keep][ground] + directions[keep][ground] * ranges[ground, None]
+                )[:, :2]
             labels[ground] = self.terrain.ground_label(world_xy)
             reflectivity[ground] = np.vectorize(GROUND_LABELS_REFLECTIVITY.get)(labels[ground])
         remission = lidar.intensity(reflectivity, hit["normals"][keep], directions[keep], rng)
-        return Scan(points=points_sensor, index=index, timestamp=t, intensity=remission,
-                    times=None if times is None else times[keep], labels=labels, pose=pose)
+        return Scan(
+            points=points_sensor,
+            index=index,
+            timestamp=t,
+            intensity=remission,
+            times=None if times is None else times[keep],
+            labels=labels,
+            pose=pose,
+        )
 
 
 def simulate(config: SimulationConfig | None = None, **overrides) -> SimulatedSequence:

@@ -15,8 +15,20 @@ _BOX_VERTICES = np.array(
     [[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (0.0, 1.0)], dtype=np.float64
 )
 _BOX_TRIANGLES = np.array(
-    [[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
-     [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]],
+    [
+        [0, 1, 3],
+        [0, 3, 2],
+        [4, 6, 7],
+        [4, 7, 5],
+        [0, 4, 5],
+        [0, 5, 1],
+        [2, 3, 7],
+        [2, 7, 6],
+        [0, 2, 6],
+        [0, 6, 4],
+        [1, 5, 7],
+        [1, 7, 3],
+    ],
     dtype=np.int64,
 )
 
@@ -30,14 +42,24 @@ def cylinder(radius: float, height: float, sides: int = 8) -> tuple[np.ndarray, 
     """Vertical prism standing on z=0."""
     angle = np.arange(sides) * 2 * np.pi / sides
     ring = np.stack([radius * np.cos(angle), radius * np.sin(angle)], 1)
-    vertices = np.concatenate([np.column_stack([ring, np.zeros(sides)]),
-                               np.column_stack([ring, np.full(sides, height)]),
-                               [[0, 0, 0], [0, 0, height]]])
+    vertices = np.concatenate(
+        [
+            np.column_stack([ring, np.zeros(sides)]),
+            np.column_stack([ring, np.full(sides, height)]),
+            [[0, 0, 0], [0, 0, height]],
+        ]
+    )
     i = np.arange(sides)
     j = (i + 1) % sides
-    sides_tri = np.concatenate([np.stack([i, j, j + sides], 1), np.stack([i, j + sides, i + sides], 1)])
-    caps = np.concatenate([np.stack([np.full(sides, 2 * sides), j, i], 1),
-                           np.stack([np.full(sides, 2 * sides + 1), i + sides, j + sides], 1)])
+    sides_tri = np.concatenate(
+        [np.stack([i, j, j + sides], 1), np.stack([i, j + sides, i + sides], 1)]
+    )
+    caps = np.concatenate(
+        [
+            np.stack([np.full(sides, 2 * sides), j, i], 1),
+            np.stack([np.full(sides, 2 * sides + 1), i + sides, j + sides], 1),
+        ]
+    )
     return vertices, np.concatenate([sides_tri, caps])
 
 
@@ -61,7 +83,9 @@ def sphere(radius: float, rings: int = 6, segments: int = 10) -> tuple[np.ndarra
     return vertices, np.array(triangles, dtype=np.int64)
 
 
-def convex_blob(rng: np.random.Generator, size: np.ndarray, points: int = 14) -> tuple[np.ndarray, np.ndarray]:
+def convex_blob(
+    rng: np.random.Generator, size: np.ndarray, points: int = 14
+) -> tuple[np.ndarray, np.ndarray]:
     """Convex hull of random points in an ellipsoid of extents ``size`` (x, y, z), standing on z=0."""
     from scipy.spatial import ConvexHull
 
@@ -93,8 +117,15 @@ class MeshBuilder:
         self._materials: list[int] = []
         self._count = 0
 
-    def add(self, vertices: np.ndarray, triangles: np.ndarray, semantic: int,
-            instance: int = 0, reflectivity: float = 0.3, material: int = SOLID) -> int:
+    def add(
+        self,
+        vertices: np.ndarray,
+        triangles: np.ndarray,
+        semantic: int,
+        instance: int = 0,
+        reflectivity: float = 0.3,
+        material: int = SOLID,
+    ) -> int:
         """Add one solid; returns its index (for ``set_material``)."""
         self._vertices.append(vertices)
         self._triangles.append(triangles + self._count)
@@ -109,8 +140,10 @@ class MeshBuilder:
     def surface(self) -> tuple[np.ndarray, np.ndarray]:
         """(per-triangle material uint8, per-triangle solid index int64), in ``build`` order."""
         counts = [a[3] for a in self._attributes]
-        return (np.repeat(np.asarray(self._materials, np.uint8), counts),
-                np.repeat(np.arange(len(counts)), counts))
+        return (
+            np.repeat(np.asarray(self._materials, np.uint8), counts),
+            np.repeat(np.arange(len(counts)), counts),
+        )
 
     def __len__(self) -> int:
         return len(self._attributes)
@@ -122,10 +155,20 @@ class MeshBuilder:
         """
         if not self._attributes:
             empty = np.zeros((0, 3))
-            return (empty.astype(np.float32), empty.astype(np.uint32),
-                    np.zeros(0, np.uint32), np.zeros(0, np.float32))
+            return (
+                empty.astype(np.float32),
+                empty.astype(np.uint32),
+                np.zeros(0, np.uint32),
+                np.zeros(0, np.float32),
+            )
         counts = [a[3] for a in self._attributes]
-        labels = np.repeat([a[0] | (a[1] << 16) for a in self._attributes], counts).astype(np.uint32)
+        labels = np.repeat([a[0] | (a[1] << 16) for a in self._attributes], counts).astype(
+            np.uint32
+        )
         reflectivity = np.repeat([a[2] for a in self._attributes], counts).astype(np.float32)
-        return (np.concatenate(self._vertices).astype(np.float32),
-                np.concatenate(self._triangles).astype(np.uint32), labels, reflectivity)
+        return (
+            np.concatenate(self._vertices).astype(np.float32),
+            np.concatenate(self._triangles).astype(np.uint32),
+            labels,
+            reflectivity,
+        )

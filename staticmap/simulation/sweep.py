@@ -24,7 +24,9 @@ def column_times(columns: int, phase: float, period: float) -> np.ndarray:
     return (fraction - 1.0) * period
 
 
-def column_poses(pose_at, t: float, times: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
+def column_poses(
+    pose_at, t: float, times: np.ndarray, period: float
+) -> tuple[np.ndarray, np.ndarray]:
     """(rotations (C, 3, 3), origins (C, 3)) of the sensor at ``t + times``, interpolated
     between KNOTS poses ``pose_at(time)`` over the sweep."""
     knot_times = t + np.linspace(-period, 0.0, KNOTS)
@@ -40,5 +42,8 @@ def agent_slices(times: np.ndarray, beams: int, period: float) -> list[tuple[np.
     edges = np.linspace(-period, 0.0, AGENT_SLICES + 1)
     part = np.clip(np.searchsorted(edges, times, side="right") - 1, 0, AGENT_SLICES - 1)
     ray_part = np.repeat(part, beams)
-    return [(np.flatnonzero(ray_part == k), float((edges[k] + edges[k + 1]) / 2))
-            for k in range(AGENT_SLICES) if np.any(part == k)]
+    return [
+        (np.flatnonzero(ray_part == k), float((edges[k] + edges[k + 1]) / 2))
+        for k in range(AGENT_SLICES)
+        if np.any(part == k)
+    ]

@@ -24,12 +24,19 @@ class Terrain:
                 direction = rng.uniform(0, 2 * np.pi)
                 wavelength = rng.uniform(shortest, longest)
                 k = 2 * np.pi / wavelength * np.array([np.cos(direction), np.sin(direction)])
-                waves.append((amplitude * relief / 3 * rng.uniform(0.6, 1.4), k, rng.uniform(0, 2 * np.pi)))
+                waves.append(
+                    (amplitude * relief / 3 * rng.uniform(0.6, 1.4), k, rng.uniform(0, 2 * np.pi))
+                )
         self.waves = waves
         # Rougher ground off the road (grass, soil): short bumps that only the verge carries.
-        self.rough = [(0.04 * relief * rng.uniform(0.6, 1.4),
-                       2 * np.pi / rng.uniform(1.0, 3.0) * np.array([np.cos(a), np.sin(a)]),
-                       rng.uniform(0, 2 * np.pi)) for a in rng.uniform(0, 2 * np.pi, size=4)]
+        self.rough = [
+            (
+                0.04 * relief * rng.uniform(0.6, 1.4),
+                2 * np.pi / rng.uniform(1.0, 3.0) * np.array([np.cos(a), np.sin(a)]),
+                rng.uniform(0, 2 * np.pi),
+            )
+            for a in rng.uniform(0, 2 * np.pi, size=4)
+        ]
 
     def relief(self, xy: np.ndarray) -> np.ndarray:
         xy = np.asarray(xy, dtype=np.float64)

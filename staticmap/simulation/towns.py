@@ -20,15 +20,27 @@ RouteName = Literal["perimeter", "three_blocks", "grid_tour"]
 
 class TownConfig(BaseModel):
     route: Optional[RouteName] = Field(
-        None, description="None: the single-block loop (world.block_width x block_height); "
+        None,
+        description="None: the single-block loop (world.block_width x block_height); "
         "perimeter: round a grid of blocks_x x blocks_y blocks; three_blocks (3 x 1) and "
-        "grid_tour (2 x 2): routes that drive streets twice, some in the opposite direction")
+        "grid_tour (2 x 2): routes that drive streets twice, some in the opposite direction",
+    )
     blocks_x: int = Field(1, ge=1, le=6, description="blocks along x (each world.block_width)")
     blocks_y: int = Field(1, ge=1, le=6, description="blocks along y (each world.block_height)")
-    facade_setback: float = Field(0.0, ge=0.0, le=20.0, description="m added to the building line "
-                                  "(14.5 m from the centre line): a wider street between facades")
-    building_gap: float = Field(1.0, gt=0.0, le=10.0, description="scale of the gaps between "
-                                "buildings (1.5-9 m): below 1 denser rows, above 1 sparser")
+    facade_setback: float = Field(
+        0.0,
+        ge=0.0,
+        le=20.0,
+        description="m added to the building line "
+        "(14.5 m from the centre line): a wider street between facades",
+    )
+    building_gap: float = Field(
+        1.0,
+        gt=0.0,
+        le=10.0,
+        description="scale of the gaps between "
+        "buildings (1.5-9 m): below 1 denser rows, above 1 sparser",
+    )
 
     @model_validator(mode="after")
     def _grid_of_the_route(self) -> "TownConfig":
@@ -41,8 +53,9 @@ class TownConfig(BaseModel):
         return self
 
 
-def make_road(town: TownConfig, block_width: float, block_height: float,
-              corner_radius: float) -> RoadLoop:
+def make_road(
+    town: TownConfig, block_width: float, block_height: float, corner_radius: float
+) -> RoadLoop:
     """The centre line the town is built along and the ego drives."""
     if town.route is None:
         return RoadLoop(block_width, block_height, corner_radius)

@@ -34,8 +34,13 @@ from mambamos.ops.gradients import needs_grad
 from mambamos.ops.selective_scan.chunked import selective_scan_chunked
 from mambamos.ops.selective_scan.reference import selective_scan_sequential
 
-__all__ = ["mamba_ssm_kernel", "scan_backend", "selective_scan", "selective_scan_chunked",
-           "selective_scan_sequential"]
+__all__ = [
+    "mamba_ssm_kernel",
+    "scan_backend",
+    "selective_scan",
+    "selective_scan_chunked",
+    "selective_scan_sequential",
+]
 
 log = logging.getLogger(__name__)
 
@@ -64,8 +69,20 @@ def scan_backend(u: torch.Tensor, backend: str = "auto", others=()) -> str:
     return "chunked"
 
 
-def selective_scan(u, delta, A, B, C, D=None, z=None, delta_bias=None, delta_softplus=False,
-                   backend: str = "auto", chunk: int = 64, block: int = 2048):
+def selective_scan(
+    u,
+    delta,
+    A,
+    B,
+    C,
+    D=None,
+    z=None,
+    delta_bias=None,
+    delta_softplus=False,
+    backend: str = "auto",
+    chunk: int = 64,
+    block: int = 2048,
+):
     """Selective scan with run-time dispatch: ``mamba_ssm`` on CUDA when installed, the compiled
     recurrence at inference on the CPU, else chunked.
 
@@ -76,8 +93,17 @@ def selective_scan(u, delta, A, B, C, D=None, z=None, delta_bias=None, delta_sof
         kernel = mamba_ssm_kernel()
         if kernel is None:
             raise RuntimeError("backend 'mamba_ssm' requested but mamba_ssm does not import")
-        return kernel(u.contiguous(), delta.contiguous(), A.contiguous(), B.contiguous(),
-                      C.contiguous(), D, z, delta_bias, delta_softplus)
+        return kernel(
+            u.contiguous(),
+            delta.contiguous(),
+            A.contiguous(),
+            B.contiguous(),
+            C.contiguous(),
+            D,
+            z,
+            delta_bias,
+            delta_softplus,
+        )
     if chosen == "compiled":
         if needs_grad(u, delta, A, B, C, D, z, delta_bias):
             raise RuntimeError("backend 'compiled' has no backward; use 'chunked' under autograd")
@@ -86,5 +112,6 @@ def selective_scan(u, delta, A, B, C, D=None, z=None, delta_bias=None, delta_sof
         return selective_scan_compiled(u, delta, A, B, C, D, z, delta_bias, delta_softplus)
     if chosen == "sequential":
         return selective_scan_sequential(u, delta, A, B, C, D, z, delta_bias, delta_softplus)
-    return selective_scan_chunked(u, delta, A, B, C, D, z, delta_bias, delta_softplus,
-                                  chunk=chunk, block=block)
+    return selective_scan_chunked(
+        u, delta, A, B, C, D, z, delta_bias, delta_softplus, chunk=chunk, block=block
+    )

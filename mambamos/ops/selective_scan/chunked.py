@@ -51,7 +51,9 @@ def _block_step(u, delta, A, B, C, x0, chunk: int):
         B, C = F.pad(B, (0, extra)), F.pad(C, (0, extra))
     u = u.view(batch, dim, chunks, size)
     delta = delta.view(batch, dim, chunks, size)
-    B = B.view(batch, B.shape[1], B.shape[2], chunks, size).permute(0, 1, 3, 4, 2)  # (B, G, K, T, N)
+    B = B.view(batch, B.shape[1], B.shape[2], chunks, size).permute(
+        0, 1, 3, 4, 2
+    )  # (B, G, K, T, N)
     C = C.view(batch, C.shape[1], C.shape[2], chunks, size).permute(0, 1, 3, 4, 2)
     S = torch.cumsum(delta, dim=3).unsqueeze(-1) * A[:, None, None, :]  # (B, D, K, T, N)
     dBu = (delta * u).unsqueeze(-1) * B
@@ -77,9 +79,21 @@ def _block_step(u, delta, A, B, C, x0, chunk: int):
     return y.reshape(batch, dim, chunks * size)[..., :length], x
 
 
-def selective_scan_chunked(u, delta, A, B, C, D=None, z=None, delta_bias=None,
-                           delta_softplus=False, return_last_state=False, chunk: int = 64,
-                           block: int = 2048, use_checkpoint: bool | None = None):
+def selective_scan_chunked(
+    u,
+    delta,
+    A,
+    B,
+    C,
+    D=None,
+    z=None,
+    delta_bias=None,
+    delta_softplus=False,
+    return_last_state=False,
+    chunk: int = 64,
+    block: int = 2048,
+    use_checkpoint: bool | None = None,
+):
     """Chunked selective scan; same signature and results as the sequential reference.
 
     ``chunk`` is the closed-form length (small, for numerical range); ``block`` tokens are

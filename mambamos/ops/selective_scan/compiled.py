@@ -18,8 +18,8 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from mambamos.ops.selective_scan.reference import prepare
 from mambamos.kernels import kernel
+from mambamos.ops.selective_scan.reference import prepare
 
 
 @kernel
@@ -62,18 +62,27 @@ def selective_scan_tokens(u, delta, A, B, C, D=None, gate=None, block: int = 204
     gate = u.new_empty(batch, 0, dim) if gate is None else gate
     arrays = [t.detach().numpy() for t in (delta, u, B, C, skip, gate)]
     for start in range(0, length, block):
-        decay = torch.mul(delta[:, start:start + block, :, None], A).exp_()
+        decay = torch.mul(delta[:, start : start + block, :, None], A).exp_()
         _scan_block(decay.numpy(), *arrays, start, state.numpy(), y.numpy())
     return y
 
 
-def selective_scan_compiled(u, delta, A, B, C, D=None, z=None, delta_bias=None,
-                            delta_softplus=False, block: int = 2048):
+def selective_scan_compiled(
+    u, delta, A, B, C, D=None, z=None, delta_bias=None, delta_softplus=False, block: int = 2048
+):
     """Same signature and results (to float rounding) as the sequential reference, channel-major
     (B, D, L); CPU tensors without gradients only."""
     out_dtype = u.dtype
     u, delta, A, B, C = (t.detach() for t in prepare(u, delta, A, B, C, delta_bias, delta_softplus))
     gate = None if z is None else F.silu(z.detach().to(u.dtype)).transpose(1, 2)
-    y = selective_scan_tokens(u.transpose(1, 2), delta.transpose(1, 2), A, B.permute(0, 3, 1, 2),
-                              C.permute(0, 3, 1, 2), None if D is None else D.detach(), gate, block)
+    y = selective_scan_tokens(
+        u.transpose(1, 2),
+        delta.transpose(1, 2),
+        A,
+        B.permute(0, 3, 1, 2),
+        C.permute(0, 3, 1, 2),
+        None if D is None else D.detach(),
+        gate,
+        block,
+    )
     return y.transpose(1, 2).to(out_dtype)

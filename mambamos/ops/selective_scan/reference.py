@@ -43,8 +43,18 @@ def finish(y, u, D, z, out_dtype):
     return out.to(out_dtype)
 
 
-def selective_scan_sequential(u, delta, A, B, C, D=None, z=None, delta_bias=None,
-                              delta_softplus=False, return_last_state=False):
+def selective_scan_sequential(
+    u,
+    delta,
+    A,
+    B,
+    C,
+    D=None,
+    z=None,
+    delta_bias=None,
+    delta_softplus=False,
+    return_last_state=False,
+):
     """The reference: a Python loop over L, exactly as ``selective_scan_ref`` defines it."""
     out_dtype = u.dtype
     u, delta, A, B, C = prepare(u, delta, A, B, C, delta_bias, delta_softplus)
@@ -52,7 +62,10 @@ def selective_scan_sequential(u, delta, A, B, C, D=None, z=None, delta_bias=None
     x = u.new_zeros(batch, dim, A.shape[1])
     ys = []
     for t in range(length):
-        x = torch.exp(delta[:, :, t, None] * A) * x + (delta[:, :, t] * u[:, :, t])[..., None] * B[:, :, :, t]
+        x = (
+            torch.exp(delta[:, :, t, None] * A) * x
+            + (delta[:, :, t] * u[:, :, t])[..., None] * B[:, :, :, t]
+        )
         ys.append((x * C[:, :, :, t]).sum(-1))
     y = torch.stack(ys, dim=-1) if ys else u.new_zeros(batch, dim, 0)
     out = finish(y, u, D, z, out_dtype)

@@ -29,11 +29,15 @@ class Closure:
 
     def as_dict(self) -> dict:
         return {
-            "source": self.source, "target": self.target, "origins": list(self.origins),
+            "source": self.source,
+            "target": self.target,
+            "origins": list(self.origins),
             "maps": list(self.maps),
             "relative_pose": np.asarray(self.relative_pose).round(6).tolist(),
-            "inliers": self.inliers, "fitness": round(self.fitness, 4),
-            "rmse": round(self.rmse, 4), "overlap": round(self.overlap, 4),
+            "inliers": self.inliers,
+            "fitness": round(self.fitness, 4),
+            "rmse": round(self.rmse, 4),
+            "overlap": round(self.overlap, 4),
         }
 
 
@@ -48,4 +52,6 @@ class LocalMap:
     ground: float = 0.0
     pose: np.ndarray = field(default_factory=lambda: np.eye(4), repr=False)  # odometry, anchor
     travel: float = 0.0  # odometry path length at the anchor, m
-    centre: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)  # mean scan position
+    centre: np.ndarray = field(
+        default_factory=lambda: np.zeros(3), repr=False
+    )  # mean scan position

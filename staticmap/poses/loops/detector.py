@@ -44,19 +44,27 @@ class LoopClosureConfig(BaseModel):
     voxel_size: float = Field(0.5, gt=0, description="local map voxel = density map cell, m")
     inliers_threshold: int = Field(5, ge=3, description="map_closures RANSAC inliers")
     icp_distance: float = Field(1.0, gt=0, description="ICP correspondence distance, m")
-    max_rmse: float = Field(0.4, gt=0, description="ICP inlier RMSE, m: point-to-point over the "
-                            "1 m correspondences; sparse 32-beam maps of a true revisit reach 0.37 "
-                            "(rings far apart), a wrong alignment spreads towards 0.58 (uniform)")
+    max_rmse: float = Field(
+        0.4,
+        gt=0,
+        description="ICP inlier RMSE, m: point-to-point over the "
+        "1 m correspondences; sparse 32-beam maps of a true revisit reach 0.37 "
+        "(rings far apart), a wrong alignment spreads towards 0.58 (uniform)",
+    )
     min_fitness: float = Field(0.3, gt=0, le=1, description="ICP fitness (matched share)")
     min_overlap: float = Field(0.4, gt=0, le=1, description="shared voxels / smaller map")
     max_icp_correction: float = Field(3.0, gt=0, description="m ICP may move the candidate")
     sources: Literal["map_closures", "proximity", "both"] = Field(
-        "both", description="candidate sources: place recognition, the odometry prior, or both")
+        "both", description="candidate sources: place recognition, the odometry prior, or both"
+    )
     passes: int = Field(
-        2, ge=1, description="rounds of proximity candidates (``poses.loop_passes``): after the pose "
+        2,
+        ge=1,
+        description="rounds of proximity candidates (``poses.loop_passes``): after the pose "
         "graph has used the first round's closures the drift around them is corrected, so the "
         "maps just before a revisit's first closure, whose prior was 7-10 m and 7-12 deg off with "
-        "0.03 deg/m of yaw drift (too far for the ICP), are proposed again from the smoothed poses")
+        "0.03 deg/m of yaw drift (too far for the ICP), are proposed again from the smoothed poses",
+    )
     proximity: ProximityConfig = ProximityConfig()
 
 
@@ -126,9 +134,16 @@ class LoopDetector:
 
         points = self._voxels.point_cloud()
         ground = ground_height(points)
-        local = LocalMap(len(self.local_maps), self._anchor, (self._anchor, self._last),
-                         points.astype(np.float32), ground, self._anchor_pose.copy(),
-                         self._anchor_travel, np.mean(self._positions, axis=0))
+        local = LocalMap(
+            len(self.local_maps),
+            self._anchor,
+            (self._anchor, self._last),
+            points.astype(np.float32),
+            ground,
+            self._anchor_pose.copy(),
+            self._anchor_travel,
+            np.mean(self._positions, axis=0),
+        )
         self._positions = []
         earlier = list(self.local_maps)
         self.local_maps.append(local)
@@ -138,8 +153,9 @@ class LoopDetector:
             for reference, guess, inliers in self._place_candidates(local):
                 proposals.setdefault(reference.id, []).append(("map_closures", guess, inliers))
         if "proximity" in self.sources:
-            for reference, guess in proximity_candidates(local, earlier, self.config.proximity,
-                                                         self._correction):
+            for reference, guess in proximity_candidates(
+                local, earlier, self.config.proximity, self._correction
+            ):
                 proposals.setdefault(reference.id, []).append(("proximity", guess, 0))
         for reference_id, offers in proposals.items():
             self._verify(self.local_maps[reference_id], local, offers)
@@ -180,8 +196,10 @@ class LoopDetector:
             allowed = self.config.max_icp_correction
             if source == "proximity":
                 proximity = self.config.proximity
-                allowed = min(allowed + proximity.icp_correction_per_m * (local.travel - reference.travel),
-                              proximity.max_radius)
+                allowed = min(
+                    allowed + proximity.icp_correction_per_m * (local.travel - reference.travel),
+                    proximity.max_radius,
+                )
             closure = verify_candidate(reference, local, guess, self.config, allowed)
             if closure is None:
                 continue

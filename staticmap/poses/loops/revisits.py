@@ -42,9 +42,15 @@ class RevisitScore:
         return sorted(set(self.revisits) - set(self.found))
 
 
-def true_revisits(local_maps: list, truth: np.ndarray, min_overlap: float, voxel: float,
-                  min_travel: float, max_path_distance: float = 10.0,
-                  near: float = 40.0) -> dict[int, list[int]]:
+def true_revisits(
+    local_maps: list,
+    truth: np.ndarray,
+    min_overlap: float,
+    voxel: float,
+    min_travel: float,
+    max_path_distance: float = 10.0,
+    near: float = 40.0,
+) -> dict[int, list[int]]:
     """Query map id -> earlier map ids it revisits, by ground-truth poses ``truth`` (N,4,4)."""
     path = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(truth[:, :3, 3], axis=0), axis=1))]
     revisits: dict[int, list[int]] = {}
@@ -72,8 +78,13 @@ def closure_error(closure, truth: np.ndarray) -> tuple[float, float]:
     return float(np.linalg.norm(offset)), float(np.degrees(abs(turn)))
 
 
-def score_revisits(revisits: dict[int, list[int]], used: list, truth: np.ndarray,
-                   max_error_m: float = 1.0, max_error_deg: float = 2.0) -> RevisitScore:
+def score_revisits(
+    revisits: dict[int, list[int]],
+    used: list,
+    truth: np.ndarray,
+    max_error_m: float = 1.0,
+    max_error_deg: float = 2.0,
+) -> RevisitScore:
     """Which revisits the used closures found, and which used closures are false."""
     score = RevisitScore(revisits=revisits)
     for closure in used:

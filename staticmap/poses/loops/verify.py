@@ -32,8 +32,9 @@ def voxel_overlap(a: np.ndarray, b: np.ndarray, voxel: float) -> float:
     return shared / min(len(keys_a), len(keys_b))
 
 
-def verify_candidate(reference, query, t_query_ref: np.ndarray, config,
-                     max_correction: float | None = None):
+def verify_candidate(
+    reference, query, t_query_ref: np.ndarray, config, max_correction: float | None = None
+):
     """A ``Closure`` (query anchor -> reference anchor) if ICP and overlap accept, else None.
 
     ``max_correction`` (m the ICP may move the guess) defaults to ``config.max_icp_correction``;
@@ -42,11 +43,18 @@ def verify_candidate(reference, query, t_query_ref: np.ndarray, config,
 
     from staticmap.poses.loops.closure import Closure
 
-    source = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(reference.points.astype(np.float64)))
+    source = o3d.geometry.PointCloud(
+        o3d.utility.Vector3dVector(reference.points.astype(np.float64))
+    )
     target = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(query.points.astype(np.float64)))
-    target.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=3 * config.voxel_size, max_nn=20))
+    target.estimate_normals(
+        o3d.geometry.KDTreeSearchParamHybrid(radius=3 * config.voxel_size, max_nn=20)
+    )
     result = o3d.pipelines.registration.registration_icp(
-        source, target, config.icp_distance, t_query_ref,
+        source,
+        target,
+        config.icp_distance,
+        t_query_ref,
         o3d.pipelines.registration.TransformationEstimationPointToPlane(),
         o3d.pipelines.registration.ICPConvergenceCriteria(max_iteration=50),
     )
@@ -62,13 +70,24 @@ def verify_candidate(reference, query, t_query_ref: np.ndarray, config,
     )
     log.info(
         "loop candidate maps %d->%d (scans %d->%d): fitness %.2f rmse %.2f overlap %.2f "
-        "ICP moved %.2f m: %s", query.id, reference.id, query.anchor, reference.anchor,
-        result.fitness, result.inlier_rmse, overlap, correction,
+        "ICP moved %.2f m: %s",
+        query.id,
+        reference.id,
+        query.anchor,
+        reference.anchor,
+        result.fitness,
+        result.inlier_rmse,
+        overlap,
+        correction,
         "accepted" if verdict else "rejected",
     )
     if not verdict:
         return None
     return Closure(
-        source=query.anchor, target=reference.anchor, relative_pose=np.linalg.inv(refined),
-        fitness=float(result.fitness), rmse=float(result.inlier_rmse), overlap=overlap,
+        source=query.anchor,
+        target=reference.anchor,
+        relative_pose=np.linalg.inv(refined),
+        fitness=float(result.fitness),
+        rmse=float(result.inlier_rmse),
+        overlap=overlap,
     )
