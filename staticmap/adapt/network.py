@@ -52,3 +52,17 @@ def score_network(model, sequence, poses, targets, frames) -> dict:
     from mambamos.training.adapt import target_score
 
     return target_score(model, sequence, poses, targets, frames)
+
+
+def network_poses(sequence, given):
+    """The poses the network's windows use: ``given`` or KISS-ICP's (``mambamos.frontend``)."""
+    from mambamos.frontend import window_poses
+
+    return window_poses(sequence, given)
+
+
+def write_network_labels(weights, sequence, out, poses, overwrite: bool, inputs) -> None:
+    """Predict every scan with ``weights`` and write the labels folder ``out`` atomically."""
+    from mambamos.frontend import write_predictions_folder
+
+    write_predictions_folder(weights, sequence, out, poses, overwrite, inputs)

@@ -58,8 +58,8 @@ def adapt(
     The adapted weights are kept only when a held-out part of the drive agrees better with its
     pseudo-labels; otherwise OUT holds the starting weights unchanged (the card says which).
     """
-    from mambamos.frontend import window_poses, write_predictions_folder
     from staticmap.adapt import AdaptConfig
+    from staticmap.adapt.network import network_poses, write_network_labels
     from staticmap.adapt.run import adapt_sequence
     from staticmap.config import load_config
     from staticmap.datasets import open_sequence
@@ -78,12 +78,12 @@ def adapt(
         if poses is None
         else check_count(Path(poses), read_kitti_poses(poses), len(data), "poses")
     )
-    posed = window_poses(data, given)
+    posed = network_poses(data, given)
     pose_source = "estimated" if given is None and data.poses is None else "ground-truth"
     integrator = IntegratorConfig().for_pose_source(pose_source)
     result = adapt_sequence(data, posed, posed, out, settings, integrator)
     kept = "adapted" if result.adopted else f"starting weights kept ({result.summary['reason']})"
     typer.echo(f"wrote {result.weights} ({kept}) and {result.card}")
     if labels:
-        write_predictions_folder(result.weights, data, labels, posed, False, [sequence, poses])
+        write_network_labels(result.weights, data, labels, posed, False, [sequence, poses])
         typer.echo(f"wrote {labels}")
