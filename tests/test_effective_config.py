@@ -3,6 +3,7 @@ a build rerun from it writes the same labels, maps and poses."""
 
 import hashlib
 
+import numpy as np
 import pytest
 import yaml
 from mambamos_tiny import write_tiny_sequence
@@ -65,7 +66,15 @@ def test_a_build_rerun_from_its_config_yaml_writes_the_same(tiny, tmp_path, labe
         tmp_path / "again",
         progress=False,
     )
-    assert _outputs(tmp_path / "first") == _outputs(tmp_path / "again")
-    assert len(_outputs(tmp_path / "first")) > 8
+    first_outputs, again_outputs = _outputs(tmp_path / "first"), _outputs(tmp_path / "again")
+    # KISS-ICP's poses can differ in the last bits from run to run on a loaded machine (its
+    # parallel loops sum in the order the threads finish): poses are compared as numbers
+    for name in ("poses.txt", "poses_tum.txt"):
+        first_outputs.pop(name), again_outputs.pop(name)
+        np.testing.assert_allclose(
+            np.loadtxt(tmp_path / "first" / name), np.loadtxt(tmp_path / "again" / name), atol=1e-9
+        )
+    assert first_outputs == again_outputs
+    assert len(first_outputs) > 8
     assert (tmp_path / "again" / "config.yaml").read_text() == written.read_text()
     assert again["free_space_pose_error"] == first["free_space_pose_error"]
