@@ -59,9 +59,8 @@ class PersistenceGuardConfig(BaseModel):
         le=180.0,
         description="degrees between the directions the cell was seen "
         "from at its first and last hit: static structure beside the street is passed and seen "
-        "from the side (KITTI-360: 95 % of the cells kept against MOS turn by more than 22 "
-        "deg), while agents that the ego follows or meets along the street are seen along much "
-        "the same line of sight (at 15 deg instead of 20, 10x more moving points were kept)",
+        "from the side, while agents that the ego follows or meets along the street are seen "
+        "along much the same line of sight",
     )
 
 

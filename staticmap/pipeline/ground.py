@@ -2,11 +2,10 @@
 
 Patchwork++ fits ground planes patch by patch on a concentric zone model around the sensor
 (region-wise plane fits, checked for uprightness, elevation and flatness): the field's
-ground segmentation for driving scans, 2-3 ms per 35 k points here. It needs the sensor's
+ground segmentation for driving scans. It needs the sensor's
 height above the ground; ``ground.sensor_height`` None takes it from the scans
 (``ego.ground_height``: the fullest bin of z 4-15 m around the sensor), written into the
-effective config. On the shared nuScenes scenes it marks 87-96 % of its ground points
-correctly and finds 87-95 % of the road, sidewalk and terrain.
+effective config.
 """
 
 from __future__ import annotations
@@ -49,9 +48,7 @@ class GroundConfig(BaseModel):
         ge=0.0,
         description="metres: ground points with a non-ground point this near "
         "horizontally and 0.15-2 m above them are not ground (the lowest points of a car or a "
-        "pedestrian that the plane fit took in); 0 = keep every ground point (0.3 m: DA 69.2 "
-        "instead of 68.9 on nuScenes 0002, free space only, 0.12 instead of 0.11 % of the "
-        "ground removed)",
+        "pedestrian that the plane fit took in); 0 = keep every ground point",
     )
 
 
