@@ -113,6 +113,13 @@ class GroundFreeSpaceConfig(BaseModel):
         "which a network flags at its threshold far more often than it flags it with "
         "certainty",
     )
+    carried_column: float = Field(
+        0.4,
+        ge=0.0,
+        description="metres: ground points in a column this wide under a point MOS "
+        "flags 0.05-2 m above them need only the plain threshold, not mos_margin: the wheels "
+        "and feet of a mover that the segmenter took for ground (integrator.carried); 0 = off",
+    )
     mos_scans: int | None = Field(
         None,
         ge=1,

@@ -10,6 +10,7 @@ import numpy as np
 
 from staticmap.integrator.areas import AreaIndex
 from staticmap.integrator.cap import VoxelCap
+from staticmap.integrator.carried import carried_points
 from staticmap.integrator.casting import CHUNK_SCANS, FreeSpaceCaster, FreeSpaceHelper, LocalClaims
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.flags import VoxelFlags
@@ -110,6 +111,9 @@ class VoxelMapIntegrator:
             paged.advance()
         intensity = np.zeros(n, np.float32) if intensity is None else intensity
         moving_gt = np.zeros(n, bool) if moving_gt is None else moving_gt
+        carried = None
+        if log_odds is not None and ground is not None:
+            carried = self._carried(world_points, ground, near_ground, log_odds)
         self.store.write(
             index,
             np.asarray(world_points, np.float32),
@@ -120,6 +124,7 @@ class VoxelMapIntegrator:
             intensity,
             ground,
             near_ground,
+            carried,
         )
         self.stored_points += int(kept.sum())
         if log_odds is None:
@@ -137,6 +142,18 @@ class VoxelMapIntegrator:
         data = self.store.read(index)
         self._mark_mos(data["voxel"], log_odds)
         self.flags.drop("guarded")  # decided again, with this scan's flags
+        if data["mos_ground"].any():
+            carried = self._carried(data["points"], data["mos_ground"], None, log_odds)
+            if carried.any():
+                self.store.write_carried(index, carried)
+
+    def _carried(self, points, ground, near_ground, log_odds) -> np.ndarray:
+        """Which ground points a flagged mover stands on (``integrator.carried``)."""
+        mos_ground = np.asarray(ground, bool)
+        if near_ground is not None:
+            mos_ground = mos_ground | np.asarray(near_ground, bool)
+        flagged = np.asarray(log_odds) > self.mos_threshold
+        return carried_points(points, mos_ground, flagged, self.config.ground.carried_column)
 
     def _mark_mos(
         self, voxel: np.ndarray, log_odds: np.ndarray, ground: np.ndarray | None = None
@@ -249,25 +266,35 @@ class VoxelMapIntegrator:
         )
 
     def _mos(
-        self, log_odds: np.ndarray, voxel: np.ndarray, ground: np.ndarray | None = None
+        self,
+        log_odds: np.ndarray,
+        voxel: np.ndarray,
+        ground: np.ndarray | None = None,
+        carried: np.ndarray | None = None,
     ) -> np.ndarray:
         """MOS evidence after the guard: moving by the labeler and not persistently hit."""
         if not self.config.use_mos:
             return np.zeros(len(voxel), bool)
-        return self._flagged(log_odds, self._on_ground(ground, voxel)) & ~self._guarded(voxel)
+        return self._flagged(log_odds, self._on_ground(ground, voxel, carried)) & ~self._guarded(
+            voxel
+        )
 
-    def _on_ground(self, ground: np.ndarray | None, voxel: np.ndarray) -> np.ndarray | None:
+    def _on_ground(
+        self, ground: np.ndarray | None, voxel: np.ndarray, carried: np.ndarray | None = None
+    ) -> np.ndarray | None:
         """Ground points for MOS: in a voxel where ``ground.mos_scans`` or more scans had a
         ground point. The road is found again scan after scan; the feet of a walker or the
         wheels of a car the segmenter took for ground are there for one scan. Where one scan
         is enough (low-rate drives), ``ground``, the points' own flags (ground or just above
-        it), count too."""
+        it), count too. ``carried`` points (under a flagged mover) are not."""
         if len(self.flags.ground) == 0:
             return ground
         scans = self._mos_scans()
         on = self.flags.ground_scans(voxel) >= scans
         if scans == 1 and ground is not None:  # and the points just above the ground
             on |= np.asarray(ground, bool)
+        if carried is not None:
+            on &= ~np.asarray(carried, bool)
         return on
 
     def _mos_scans(self) -> int:
@@ -285,11 +312,15 @@ class VoxelMapIntegrator:
         return self._ground_scans
 
     def moving_points(
-        self, log_odds: np.ndarray, voxel: np.ndarray, ground: np.ndarray | None = None
+        self,
+        log_odds: np.ndarray,
+        voxel: np.ndarray,
+        ground: np.ndarray | None = None,
+        carried: np.ndarray | None = None,
     ) -> np.ndarray:
         """The decision for points with these log-odds in these voxels (``ground``: which are
-        ground points)."""
-        return self._mos(log_odds, voxel, ground) | self._void(voxel)
+        ground points, ``carried``: which of them a flagged mover stands on)."""
+        return self._mos(log_odds, voxel, ground, carried) | self._void(voxel)
 
     def result(self) -> MapResult:
         """The whole map in memory (small maps, tests); the build streams ``streamed()``."""
@@ -332,7 +363,7 @@ class VoxelMapIntegrator:
             voxel, log_odds = data["voxel"], data["log_odds"]
             void, guarded = self._void(voxel), self._guarded(voxel)
             mos = (
-                self._flagged(log_odds, self._on_ground(data["mos_ground"], voxel))
+                self._flagged(log_odds, self._on_ground(data["mos_ground"], voxel, data["carried"]))
                 if self.config.use_mos
                 else np.zeros(len(voxel), bool)
             )
@@ -366,4 +397,9 @@ class VoxelMapIntegrator:
         """(scan index, moving flag of every point of the scan), for the per-scan .label files."""
         self._check_labelled()
         for index, data in self.scan_data():
-            yield index, self.moving_points(data["log_odds"], data["voxel"], data["mos_ground"])
+            yield (
+                index,
+                self.moving_points(
+                    data["log_odds"], data["voxel"], data["mos_ground"], data["carried"]
+                ),
+            )

@@ -6,7 +6,8 @@ process (the files are plain ``.npy``). Per scan, in the integrator's work folde
 
 * ``scan_NNNNNN.npy``: every point, 17 bytes each: float32 xyz (exact: the ray end points and
   the map's output points are the input points), int32 voxel id (2**31 voxels is far beyond any
-  map) and a flag byte (bit 0: moving by ground truth, bit 1: ground by the segmenter, bit 2: just above it);
+  map) and a flag byte (bit 0: moving by ground truth, bit 1: ground by the segmenter, bit 2: just above it,
+  bit 3: under a flagged mover);
 * ``kept_NNNNNN.npy``: the points under the per-voxel cap (the raw map's points of this scan),
   8 bytes each: int32 index into the scan and float32 intensity (only the map keeps intensity);
 * ``log_odds_NNNNNN.npy``: float32 moving log-odds of every point, written with the scan or
@@ -26,6 +27,7 @@ KEPT = np.dtype([("point", "<i4"), ("intensity", "<f4")])
 MOVING_GT = 1  # flag bit: moving by ground truth
 GROUND = 2  # flag bit: a ground point (the build's segmenter)
 NEAR_GROUND = 4  # flag bit: just above the ground (ground for MOS, not for free space)
+CARRIED = 8  # flag bit: a ground point under a flagged mover (integrator.carried)
 
 
 def mapped(path: Path) -> np.ndarray:
@@ -80,15 +82,17 @@ class ScanStore:
         intensity: np.ndarray,
         ground: np.ndarray | None = None,
         near_ground: np.ndarray | None = None,
+        carried: np.ndarray | None = None,
     ) -> None:
         """One scan: every point, and which of them the map keeps (``kept``, a bool mask);
-        ``ground``, ``near_ground``: which are ground points, and just above it (None: none)."""
+        ``ground``, ``near_ground``, ``carried``: which are ground points, just above it, and
+        under a flagged mover (None: none)."""
         if len(voxel) and int(voxel.max()) >= 2**31:
             raise OverflowError(f"voxel id {int(voxel.max())} does not fit the store's int32")
         records = np.empty(len(xyz), POINT)
         records["xyz"], records["voxel"] = xyz, voxel
         records["flags"] = np.asarray(moving_gt, bool) * MOVING_GT
-        for flag, bit in ((ground, GROUND), (near_ground, NEAR_GROUND)):
+        for flag, bit in ((ground, GROUND), (near_ground, NEAR_GROUND), (carried, CARRIED)):
             if flag is not None:
                 records["flags"] |= np.asarray(flag, bool) * np.uint8(bit)
         np.save(self.scan_file(index), records)
@@ -100,6 +104,14 @@ class ScanStore:
 
     def write_log_odds(self, index: int, log_odds: np.ndarray) -> None:
         np.save(self._log_odds_file(index), np.asarray(log_odds, np.float32))
+
+    def write_carried(self, index: int, carried: np.ndarray) -> None:
+        """Set the CARRIED bit of a stored scan's points (found once its log-odds came)."""
+        records = np.load(self.scan_file(index))
+        records["flags"] = (records["flags"] & np.uint8(~CARRIED & 0xFF)) | (
+            np.asarray(carried, bool) * np.uint8(CARRIED)
+        )
+        np.save(self.scan_file(index), records)
 
     def voxel(self, index: int) -> np.ndarray:
         """The int64 voxel id of every point of one scan."""
@@ -117,6 +129,7 @@ class ScanStore:
             "moving_gt": (records["flags"] & MOVING_GT).astype(bool),
             "ground": (records["flags"] & GROUND).astype(bool),
             "mos_ground": (records["flags"] & (GROUND | NEAR_GROUND)).astype(bool),
+            "carried": (records["flags"] & CARRIED).astype(bool),
             "kept": map_part["point"].astype(np.int64),
             "intensity": np.ascontiguousarray(map_part["intensity"]),
         }
@@ -135,5 +148,6 @@ class ScanStore:
             "moving_gt": (rows["flags"] & MOVING_GT).astype(bool),
             "ground": (rows["flags"] & GROUND).astype(bool),
             "mos_ground": (rows["flags"] & (GROUND | NEAR_GROUND)).astype(bool),
+            "carried": (rows["flags"] & CARRIED).astype(bool),
             "intensity": np.ascontiguousarray(map_part["intensity"]),
         }

@@ -56,7 +56,10 @@ def scan_truth(integrator, labelled: set[int]) -> Iterator[tuple[np.ndarray, ...
         kept = data["kept"]
         in_map = np.zeros(len(data["points"]), bool)
         in_map[kept] = ~integrator.moving_points(
-            data["log_odds"][kept], data["voxel"][kept], data["mos_ground"][kept]
+            data["log_odds"][kept],
+            data["voxel"][kept],
+            data["mos_ground"][kept],
+            data["carried"][kept],
         )
         yield data["points"], data["moving_gt"], in_map
 
