@@ -26,8 +26,8 @@ class _Helper:
         one = _Once(SharedClaims(self.counter))
         self.cast_scans += self.caster.cast(self.files, self.held_out, one)
 
-    def cast_result(self):
-        while self.caster.cast(self.files, self.held_out, SharedClaims(self.counter)):
+    def cast_result(self, progress=None):
+        while self.caster.cast(self.files, self.held_out, SharedClaims(self.counter), progress):
             pass
         return {**self.caster.tallies(), "scans": np.array(self.cast_scans)}
 

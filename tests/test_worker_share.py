@@ -41,3 +41,27 @@ def test_the_worker_starts_with_one_blas_thread(monkeypatch):
         seen = {name: os.environ.get(name) for name in BLAS_THREADS}
     assert seen == {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "3", "MKL_NUM_THREADS": "1"}
     assert "OPENBLAS_NUM_THREADS" not in os.environ and os.environ["OMP_NUM_THREADS"] == "3"
+
+
+def test_the_bar_counts_the_workers_scans_as_it_casts_them(tmp_path):
+    """While the build waits for the worker's share, the free-space bar moves with each scan
+    the worker casts (it used to jump by the whole share at the end)."""
+    import types
+
+    from staticmap.pipeline.worker import BuildWorker
+
+    tallies = tmp_path / "tallies.npz"
+    np.savez(tallies, scans=np.array(5))
+    count = multiprocessing.get_context("spawn").Value("i", 0)
+
+    def drain(block, timeout_returns=False):  # the worker casts one scan per poll
+        count.value += 1
+        if count.value == 5:
+            worker._cast = str(tallies)
+
+    worker = types.SimpleNamespace(_cast=None, _cast_scans=count, waited=0.0, _drain=drain)
+    updates = []
+    bar = types.SimpleNamespace(update=updates.append)
+    result = BuildWorker.cast_result(worker, bar)
+    assert int(result["scans"]) == 5
+    assert sum(updates) == 5 and len(updates) == 5  # one scan at a time, all of them

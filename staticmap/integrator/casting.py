@@ -74,8 +74,9 @@ class FreeSpaceHelper(Protocol):
     ) -> SharedClaims:
         """Start casting; the claims this process shares with the helper."""
 
-    def cast_result(self) -> dict[str, np.ndarray] | None:
-        """The helper's tallies (None: it cast no chunk)."""
+    def cast_result(self, progress=None) -> dict[str, np.ndarray] | None:
+        """The helper's tallies (None: it cast no chunk); ``progress`` (a tqdm bar, or None)
+        is updated by the scans the helper casts, as it casts them."""
 
 
 class FreeSpaceCaster:

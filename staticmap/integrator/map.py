@@ -232,11 +232,9 @@ class VoxelMapIntegrator:
         if helper is not None:
             if progress is not None:  # the rest is the helper's (the worker ends its labels first)
                 progress.set_postfix_str("the rest: the worker process", refresh=True)
-            tallies = helper.cast_result()
+            tallies = helper.cast_result(progress)
             if tallies is not None:
                 caster.add(tallies)
-                if progress is not None:
-                    progress.update(int(tallies["scans"]))
         self.flags.drop("held_out_void")
         held_out_void = (
             self.flags.new("held_out_void", len(self.index)) if self.held_out_count else None

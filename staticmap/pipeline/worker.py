@@ -98,6 +98,7 @@ class BuildWorker:
         self._poses = context.Queue()  # poses, None, tasks (free space, picture), None
         self._events = context.Queue()
         self._claims = context.Value("i", 0)  # the free-space chunks claimed so far
+        self._cast_scans = context.Value("i", 0)  # the scans of the worker's share cast so far
         self._ready: set[int] = set()
         self.seconds: dict[str, float] = {}  # the worker's own, once it has labelled
         self._labelled = False
@@ -109,7 +110,16 @@ class BuildWorker:
             target=work,
             name="staticmap-labeler",
             daemon=True,
-            args=(sequence, config, self.folder, self._poses, self._events, self._claims, draws),
+            args=(
+                sequence,
+                config,
+                self.folder,
+                self._poses,
+                self._events,
+                self._claims,
+                draws,
+                self._cast_scans,
+            ),
         )
         try:  # spawn pickles the sequence here, before any process exists
             with _one_blas_thread():
@@ -155,12 +165,18 @@ class BuildWorker:
         self._poses.put(("cast", str(setup), [str(f) for f in files], list(held_out), int(chunks)))
         return SharedClaims(self._claims)
 
-    def cast_result(self) -> dict[str, np.ndarray] | None:
-        """The worker's free-space tallies (None: it cast no scan)."""
-        start = time.perf_counter()
+    def cast_result(self, progress=None) -> dict[str, np.ndarray] | None:
+        """The worker's free-space tallies (None: it cast no scan); ``progress`` (a tqdm
+        bar) counts the worker's scans as it casts them."""
+        start, shown = time.perf_counter(), 0
         while self._cast is None:
-            self._drain(block=True)
+            self._drain(block=True, timeout_returns=True)
+            if progress is not None and self._cast_scans.value > shown:
+                progress.update(self._cast_scans.value - shown)
+                shown = self._cast_scans.value
         self.waited += time.perf_counter() - start  # mostly: the worker still labelling
+        if progress is not None and self._cast_scans.value > shown:
+            progress.update(self._cast_scans.value - shown)
         with np.load(self._cast) as data:
             tallies = {name: data[name] for name in data.files}
         return tallies or None
@@ -203,7 +219,9 @@ class BuildWorker:
     def _file(self, position: int) -> Path:
         return self.folder / f"mos_{position:06d}.npy"
 
-    def _drain(self, block: bool) -> None:
+    def _drain(self, block: bool, timeout_returns: bool = False) -> None:
+        """Take the worker's events: all that are there (``block`` False), or the next one
+        (``block``; with ``timeout_returns`` also after POLL_S without one)."""
         while True:
             try:
                 event = self._events.get(timeout=POLL_S) if block else self._events.get_nowait()
@@ -213,7 +231,7 @@ class BuildWorker:
                         f"the labeler process died (exit code "
                         f"{self._process.exitcode}) before labelling every scan"
                     ) from None
-                if block:
+                if block and not timeout_returns:
                     continue
                 return
             kind, payload = event

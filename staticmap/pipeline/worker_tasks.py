@@ -44,7 +44,14 @@ def next_message(channel):
 
 
 def work(
-    sequence, config: LabelerConfig, folder: Path, poses, events, claims, draws: bool = False
+    sequence,
+    config: LabelerConfig,
+    folder: Path,
+    poses,
+    events,
+    claims,
+    draws: bool = False,
+    cast_scans=None,
 ) -> None:
     """The worker: label the scans whose poses arrive, in order, into ``folder``; then cast
     the free-space chunks the build has not claimed yet, and draw (``draws``: the build will
@@ -59,7 +66,11 @@ def work(
             _load_drawing()
         while (task := next_message(poses)) is not None:
             kind, *arguments = task
-            done = _cast(folder, claims, *arguments) if kind == "cast" else _draw(*arguments)
+            done = (
+                _cast(folder, claims, *arguments, cast_scans=cast_scans)
+                if kind == "cast"
+                else _draw(*arguments)
+            )
             events.put((kind, done))
     except Exception as error:  # every failure goes back to the build, which raises it
         events.put(
@@ -129,10 +140,28 @@ def _label(sequence, config: LabelerConfig, folder: Path, poses, events) -> dict
     return _seconds("label", started, idle=waited[0])
 
 
+class _SharedCount:
+    """A progress bar's ``update`` that adds to a shared integer (the build's bar reads it)."""
+
+    def __init__(self, value):
+        self.value = value
+
+    def update(self, count: int) -> None:
+        with self.value.get_lock():
+            self.value.value += count
+
+
 def _cast(
-    folder: Path, counter, setup: str, files: list[str], held_out: list[bool], chunks: int
+    folder: Path,
+    counter,
+    setup: str,
+    files: list[str],
+    held_out: list[bool],
+    chunks: int,
+    cast_scans=None,
 ) -> dict:
-    """The worker's share of the free-space pass: its tallies, saved in ``folder``."""
+    """The worker's share of the free-space pass: its tallies, saved in ``folder``;
+    ``cast_scans``: a shared integer counting the scans cast, for the build's progress bar."""
     from staticmap.integrator.casting import FreeSpaceCaster, SharedClaims
 
     started = _clocks()
@@ -141,7 +170,8 @@ def _cast(
     # tiles, two a chunk) are unclaimed: chunk number chunks - MIN_SHARED_CHUNKS is not yet.
     if not claims.exhausted(chunks - MIN_SHARED_CHUNKS + 1):
         caster = FreeSpaceCaster.from_setup(Path(setup))
-        cast = caster.cast([Path(f) for f in files], held_out, claims)
+        progress = None if cast_scans is None else _SharedCount(cast_scans)
+        cast = caster.cast([Path(f) for f in files], held_out, claims, progress)
         if cast:
             tallies = {**caster.tallies(), "scans": np.array(cast)}
     path = folder / "free_space_tallies.npz"
