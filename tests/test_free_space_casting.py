@@ -26,9 +26,12 @@ class _Helper:
         one = _Once(SharedClaims(self.counter))
         self.cast_scans += self.caster.cast(self.files, self.held_out, one)
 
-    def cast_result(self, progress=None):
-        while self.caster.cast(self.files, self.held_out, SharedClaims(self.counter), progress):
-            pass
+    def scans_cast(self):
+        return self.cast_scans
+
+    def cast_result(self, on_wait=None):
+        while cast := self.caster.cast(self.files, self.held_out, SharedClaims(self.counter)):
+            self.cast_scans += cast
         return {**self.caster.tallies(), "scans": np.array(self.cast_scans)}
 
 

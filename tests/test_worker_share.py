@@ -44,10 +44,12 @@ def test_the_worker_starts_with_one_blas_thread(monkeypatch):
 
 
 def test_the_bar_counts_the_workers_scans_as_it_casts_them(tmp_path):
-    """While the build waits for the worker's share, the free-space bar moves with each scan
-    the worker casts (it used to jump by the whole share at the end)."""
+    """The free-space bar moves with each scan either process casts: the worker's count is
+    read at every local update and while the build waits for the worker's share (it used to
+    jump by the whole share at the end)."""
     import types
 
+    from staticmap.integrator.casting import HelperBar
     from staticmap.pipeline.worker import BuildWorker
 
     tallies = tmp_path / "tallies.npz"
@@ -60,8 +62,12 @@ def test_the_bar_counts_the_workers_scans_as_it_casts_them(tmp_path):
             worker._cast = str(tallies)
 
     worker = types.SimpleNamespace(_cast=None, _cast_scans=count, waited=0.0, _drain=drain)
+    worker.scans_cast = lambda: BuildWorker.scans_cast(worker)
     updates = []
-    bar = types.SimpleNamespace(update=updates.append)
-    result = BuildWorker.cast_result(worker, bar)
+    bar = HelperBar(types.SimpleNamespace(update=updates.append), worker)
+    count.value = 2  # the worker cast two while this process cast one
+    bar.update(1)
+    assert updates == [1, 2]
+    result = BuildWorker.cast_result(worker, bar.poll)
     assert int(result["scans"]) == 5
-    assert sum(updates) == 5 and len(updates) == 5  # one scan at a time, all of them
+    assert updates == [1, 2, 1, 1, 1]  # one scan at a time, all of them

@@ -74,9 +74,35 @@ class FreeSpaceHelper(Protocol):
     ) -> SharedClaims:
         """Start casting; the claims this process shares with the helper."""
 
-    def cast_result(self, progress=None) -> dict[str, np.ndarray] | None:
-        """The helper's tallies (None: it cast no chunk); ``progress`` (a tqdm bar, or None)
-        is updated by the scans the helper casts, as it casts them."""
+    def scans_cast(self) -> int:
+        """Scans the helper has cast so far (for the progress bar)."""
+
+    def cast_result(self, on_wait=None) -> dict[str, np.ndarray] | None:
+        """The helper's tallies (None: it cast no chunk); ``on_wait()`` is called now and
+        then while it still casts."""
+
+
+class HelperBar:
+    """A progress bar of both processes' scans: this process's ``update`` calls, and the
+    helper's count (``scans_cast``), read at each update and by ``poll``."""
+
+    def __init__(self, bar, helper: FreeSpaceHelper):
+        self.bar, self.helper, self.shown = bar, helper, 0
+
+    def update(self, count: int = 1) -> None:
+        self.bar.update(count)
+        self.poll()
+
+    def poll(self) -> None:
+        done = self.helper.scans_cast()
+        if done > self.shown:
+            self.bar.update(done - self.shown)
+            self.shown = done
+
+    def set_postfix_str(self, text: str, refresh: bool = True) -> None:
+        """The bar's postfix, unless every scan is already counted."""
+        if getattr(self.bar, "n", 0) < (getattr(self.bar, "total", None) or float("inf")):
+            self.bar.set_postfix_str(text, refresh=refresh)
 
 
 class FreeSpaceCaster:

@@ -11,7 +11,13 @@ import numpy as np
 from staticmap.integrator.areas import AreaIndex
 from staticmap.integrator.cap import VoxelCap
 from staticmap.integrator.carried import carried_points
-from staticmap.integrator.casting import CHUNK_SCANS, FreeSpaceCaster, FreeSpaceHelper, LocalClaims
+from staticmap.integrator.casting import (
+    CHUNK_SCANS,
+    FreeSpaceCaster,
+    FreeSpaceHelper,
+    HelperBar,
+    LocalClaims,
+)
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.flags import VoxelFlags
 from staticmap.integrator.guard import PersistenceGuard
@@ -228,11 +234,15 @@ class VoxelMapIntegrator:
         caster = FreeSpaceCaster(
             self.config, self.index, self.guard, origins, plan, self.voxel_keys, self.flags.ground
         )
+        if helper is not None and progress is not None:
+            progress = HelperBar(progress, helper)  # the bar counts the helper's scans too
         caster.cast(files, held_out, claims, progress)
         if helper is not None:
             if progress is not None:  # the rest is the helper's (the worker ends its labels first)
                 progress.set_postfix_str("the rest: the worker process", refresh=True)
-            tallies = helper.cast_result(progress)
+            tallies = helper.cast_result(None if progress is None else progress.poll)
+            if progress is not None:
+                progress.poll()
             if tallies is not None:
                 caster.add(tallies)
         self.flags.drop("held_out_void")

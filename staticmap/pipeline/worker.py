@@ -165,18 +165,21 @@ class BuildWorker:
         self._poses.put(("cast", str(setup), [str(f) for f in files], list(held_out), int(chunks)))
         return SharedClaims(self._claims)
 
-    def cast_result(self, progress=None) -> dict[str, np.ndarray] | None:
-        """The worker's free-space tallies (None: it cast no scan); ``progress`` (a tqdm
-        bar) counts the worker's scans as it casts them."""
-        start, shown = time.perf_counter(), 0
+    def scans_cast(self) -> int:
+        """Scans of the free-space pass the worker has cast so far."""
+        return int(self._cast_scans.value)
+
+    def cast_result(
+        self, on_wait: Callable[[], None] | None = None
+    ) -> dict[str, np.ndarray] | None:
+        """The worker's free-space tallies (None: it cast no scan); ``on_wait`` is called
+        every POLL_S while the worker still casts (a progress bar reads ``scans_cast``)."""
+        start = time.perf_counter()
         while self._cast is None:
             self._drain(block=True, timeout_returns=True)
-            if progress is not None and self._cast_scans.value > shown:
-                progress.update(self._cast_scans.value - shown)
-                shown = self._cast_scans.value
+            if on_wait is not None:
+                on_wait()
         self.waited += time.perf_counter() - start  # mostly: the worker still labelling
-        if progress is not None and self._cast_scans.value > shown:
-            progress.update(self._cast_scans.value - shown)
         with np.load(self._cast) as data:
             tallies = {name: data[name] for name in data.files}
         return tallies or None
