@@ -104,6 +104,12 @@ class HelperBar:
         if getattr(self.bar, "n", 0) < (getattr(self.bar, "total", None) or float("inf")):
             self.bar.set_postfix_str(text, refresh=refresh)
 
+    def done(self) -> None:
+        """Every scan counted: the helper's last ones, and no postfix left."""
+        self.poll()
+        if hasattr(self.bar, "set_postfix_str"):
+            self.bar.set_postfix_str("", refresh=True)
+
 
 class FreeSpaceCaster:
     """Casts the rays of saved scans (``ScanStore`` files, ``origins`` in the same order) into

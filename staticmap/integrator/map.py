@@ -242,7 +242,7 @@ class VoxelMapIntegrator:
                 progress.set_postfix_str("the rest: the worker process", refresh=True)
             tallies = helper.cast_result(None if progress is None else progress.poll)
             if progress is not None:
-                progress.poll()
+                progress.done()
             if tallies is not None:
                 caster.add(tallies)
         self.flags.drop("held_out_void")
