@@ -85,7 +85,12 @@ def score_sequence(
     return result
 
 
-def disocclusion(model, background, poses: np.ndarray, seed: int = 13) -> dict:
+# Seed 13 (the first runs') places no car on the KITTI-360 frames since objects near the sensor
+# must stand on ground the background saw: it measured 0 of 0 points.
+DISOCCLUSION_SEED = 17
+
+
+def disocclusion(model, background, poses: np.ndarray, seed: int = DISOCCLUSION_SEED) -> dict:
     """One car composited into ``background`` (along its trajectory, no stops): how many of the real
     points it uncovered (``composite_shadow.uncovered_mask``) every window flags."""
     from mambamos.inference.predict import predict_window
@@ -103,6 +108,10 @@ def disocclusion(model, background, poses: np.ndarray, seed: int = 13) -> dict:
         ignore_beyond=50.0,
     )
     sequence = CompositedSequence(background, poses, config)
+    if not sequence.movers:
+        raise ValueError(
+            f"disocclusion: seed {seed} places no car on {background.path}; try another seed"
+        )
     scans = [sequence[i] for i in range(len(sequence))]
     num_scans = model.config.num_scans
     flagged = uncovered = 0
@@ -139,6 +148,7 @@ def main() -> None:
         action="store_true",
         help="also the disocclusion check on --kitti360 (one car passing, needs --kitti360-poses)",
     )
+    parser.add_argument("--disocclusion-seed", type=int, default=DISOCCLUSION_SEED)
     parser.add_argument("--stride", type=int, default=1, help="every n-th window (1: every window)")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--json", type=Path, help="also write every figure here")
@@ -170,7 +180,10 @@ def main() -> None:
             logging.getLogger(__name__).warning("%s %s: %s", weights, name, results[name][weights])
         if args.disocclusion:
             share = disocclusion(
-                model, open_sequence(args.kitti360), read_kitti_poses(args.kitti360_poses)
+                model,
+                open_sequence(args.kitti360),
+                read_kitti_poses(args.kitti360_poses),
+                args.disocclusion_seed,
             )
             results.setdefault("disocclusion", {})[weights] = share
             logging.getLogger(__name__).warning("%s disocclusion: %s", weights, share)
