@@ -1,14 +1,17 @@
 """The issue-26 fine-tune: the v4 default on real backgrounds with movers composited in, and real labels.
 
     python examples/train_composite.py --data-root DATA --sim-root SIM --shared ../shared/data --out RUN
+        [--recipe ft3|ft4] [--steps N] [--lr LR] [--block-lr-scale S]
 
 Training sources (the held-out scene, nuscenes_0004, appears in none of them):
-- composited KITTI-360 (``staticmap simulate --background``, poses from ``staticmap poses``), seeds 1-6;
-- composited nuScenes 0001 and 0002 (their own poses), seeds 1-3 each;
+- composited KITTI-360 (``staticmap simulate --background``, poses from ``staticmap poses``);
+- composited nuScenes 0001 and 0002 (their own poses);
 - the real moving labels of nuScenes 0001 and 0002, listed twice (they are 80 windows of about 900);
 - simulated sequences as the v4 recipe makes them (``examples/train_simulated.py``).
 The composites leave out the object kinds ``bus`` and ``trailer``: the evaluation composite (seed
-901) has them, unseen. Running the same command again resumes from ``RUN/last.pt``.
+901) has them, unseen. Recipes: ``ft3`` (the first run: KITTI-360 seeds 1-6, nuScenes seeds 1-3,
+``experiments/issue26/make_comp.sh``) and ``ft4`` (KITTI-360 seeds 11-22 and 31-40 with cars and vans
+only, nuScenes seeds 11-14, ``experiments/issue26/make_comp2.sh``). Running the same command again resumes from ``RUN/last.pt``.
 """
 
 from __future__ import annotations
@@ -18,18 +21,27 @@ import logging
 from pathlib import Path
 
 TRAIN_KINDS = "car,van,person,cyclist,fence,generic"
-KITTI_SEEDS = range(1, 7)
 NUSCENES_TRAIN = ("0001", "0002")
-NUSCENES_SEEDS = range(1, 4)
+
+
+def _composites(kitti: list[str], nuscenes_seeds: range) -> list[str]:
+    return kitti + [f"nus{scene}_c{seed}" for scene in NUSCENES_TRAIN for seed in nuscenes_seeds]
+
+
+RECIPES = {  # the composited sequences (folders of --data-root) of each run
+    "ft3": _composites([f"k360_c{seed}" for seed in range(1, 7)], range(1, 4)),
+    "ft4": _composites(
+        [f"k360_c{seed}" for seed in range(11, 23)]
+        + [f"k360_cars{seed}" for seed in range(31, 41)],
+        range(11, 15),
+    ),
+}
 SIM_SEQUENCES = ("train_100", "train_101", "rand_300", "rand_301", "random_200")
 
 
-def training_paths(data_root: Path, sim_root: Path, shared: Path) -> list[str]:
+def training_paths(data_root: Path, sim_root: Path, shared: Path, recipe: str = "ft3") -> list[str]:
     """Every training sequence, in the order the run used."""
-    paths = [data_root / f"k360_c{seed}" for seed in KITTI_SEEDS]
-    paths += [
-        data_root / f"nus{scene}_c{seed}" for scene in NUSCENES_TRAIN for seed in NUSCENES_SEEDS
-    ]
+    paths = [data_root / name for name in RECIPES[recipe]]
     paths += [shared / f"nuscenes_{scene}" for scene in NUSCENES_TRAIN] * 2
     paths += [sim_root / name for name in SIM_SEQUENCES]
     missing = [str(p) for p in paths if not Path(p).exists()]
@@ -54,15 +66,22 @@ def main() -> None:
         "--shared", type=Path, required=True, help="folder holding nuscenes_0001, nuscenes_0002"
     )
     parser.add_argument("--out", type=Path, required=True, help="run folder (last.pt, log.jsonl)")
+    parser.add_argument("--recipe", choices=sorted(RECIPES), default="ft3", help="which composites")
     parser.add_argument("--steps", type=int, default=1200, help="OneCycle schedule length")
     parser.add_argument("--lr", type=float, default=3e-4)
+    parser.add_argument(
+        "--block-lr-scale",
+        type=float,
+        default=0.1,
+        help="learning rate of the Mamba blocks (96 %% of the weights) relative to --lr",
+    )
     parser.add_argument("--init", default="default", help="weights to start from (v4: the default)")
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
 
     from mambamos.training.train import TrainSettings, train
 
-    data = training_paths(args.data_root, args.sim_root, args.shared)
+    data = training_paths(args.data_root, args.sim_root, args.shared, args.recipe)
     from staticmap.datasets import open_sequence
 
     windows = sum(len(open_sequence(path)) for path in data)
@@ -72,6 +91,7 @@ def main() -> None:
         preset="cpu",
         epochs=args.steps / windows,
         lr=args.lr,
+        block_lr_scale=args.block_lr_scale,
         max_voxels=14000,
         save_every_s=120,
         threads=1,
