@@ -12,8 +12,8 @@ DETAIL_LOGGERS = (
     "staticmap.pipeline.scoring",
     "staticmap.poses.loops",
     "staticmap.poses.graph",
-    "staticmap.pipeline.ego",
-    "staticmap.pipeline.crop",
+    "staticmap.crop.ego",
+    "staticmap.crop.view",
     "staticmap.pipeline.ground",
     "staticmap.pipeline.derived",
 )

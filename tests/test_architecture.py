@@ -64,6 +64,7 @@ FLOORS: list[tuple[str, tuple[str, ...]]] = [
             "staticmap.kept_points",
             "staticmap.local_frame",
             "staticmap.compare",
+            "staticmap.crop",
         ),
     ),
     # The network's front ends: they read sequences through staticmap, lazily.

@@ -1,4 +1,4 @@
-"""The sensor-frame crop: too-near returns, the ego box and ``ego: auto`` (build.crop, build.ego)."""
+"""The sensor-frame crop: too-near returns, the ego box and ``ego: auto`` (staticmap.crop: view, ego)."""
 
 import logging
 from pathlib import Path
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from real_data import NUSCENES_SCENES, require_kitti360, require_nuscenes
 
-from staticmap.pipeline.crop import CropConfig, CroppedView, crop_mask
-from staticmap.pipeline.ego import cropped_view, detect_ego_cells, ground_height
+from staticmap.crop.ego import cropped_view, detect_ego_cells, ground_height
+from staticmap.crop.view import CropConfig, CroppedView, crop_mask
 from staticmap.scan import Scan
 
 
@@ -121,7 +121,7 @@ def test_auto_leaves_a_wall_beside_the_whole_drive_alone():
 
 
 def test_auto_crops_nothing_beyond_the_box_for_a_standing_sensor(caplog):
-    caplog.set_level(logging.INFO, logger="staticmap.pipeline.ego")
+    caplog.set_level(logging.INFO, logger="staticmap.crop.ego")
     rng = np.random.default_rng(2)
     clouds = [np.concatenate([street(rng, 0.0), hood(rng)]) for k in range(20)]
     assert detect_ego_cells(Scans(clouds), CropConfig()) is None

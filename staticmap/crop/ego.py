@@ -5,7 +5,7 @@ frame scan after scan, while the world moves past. Over scans spread across the 
 near the sensor (``auto_range``) hit by many of them (``auto_min_share``, ``auto_min_scans``),
 from early to late in the drive (``auto_spread``) and above the ground (ground rings repeat in
 place on a flat road) are the car's. They are dilated by one cell (a return's place jitters
-with the beam's azimuth) and cropped from every scan (``build.crop``).
+with the beam's azimuth) and cropped from every scan (``crop.view.CroppedView``).
 
 A sensor that hardly moves keeps everything in place, its surroundings too. Such a drive is
 told by cells far from the sensor (6-30 m, above the ground) that persist as the car's cells
@@ -18,7 +18,7 @@ import logging
 
 import numpy as np
 
-from staticmap.pipeline.crop import CropConfig, CroppedView, EgoCells
+from staticmap.crop.view import CropConfig, CroppedView, EgoCells
 
 logger = logging.getLogger(__name__)
 

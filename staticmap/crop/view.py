@@ -9,7 +9,7 @@ top). A cropped point stays in ``Scan.kept`` as dropped, so ``labels/`` gives it
 
 What is cropped (``CropConfig``): points nearer than ``min_range``; with ``ego`` "box" or
 "auto" the points in ``box`` (metres, sensor frame: within the car's roof whatever the axes'
-convention); with "auto" also the cells that ``build.ego.detect_ego_cells`` finds hit in place
+convention); with "auto" also the cells that ``crop.ego.detect_ego_cells`` finds hit in place
 across the drive.
 """
 
@@ -35,7 +35,7 @@ class CropConfig(BaseModel):
     ego: Literal["auto", "box", "off"] = Field(
         "auto",
         description="the ego vehicle's own returns: auto (the box and the cells hit in "
-        "place across the drive, build.ego), box (the box only) or off",
+        "place across the drive, crop.ego), box (the box only) or off",
     )
     box: tuple[float, float, float, float, float, float] = Field(
         (-0.9, -0.9, -1.2, 0.9, 0.9, 0.3),
@@ -128,6 +128,7 @@ class CroppedView:
         self.format, self.path = sequence.format, sequence.path
         self.poses = getattr(sequence, "poses", None)
         self.frames = getattr(sequence, "frames", None)
+        self.timestamps = getattr(sequence, "timestamps", None)
         self.cropped: dict[int, int] = {}
 
     def __len__(self) -> int:

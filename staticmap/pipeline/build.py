@@ -17,6 +17,7 @@ from tqdm import tqdm
 
 from mambamos.labels import is_moving
 from staticmap.config import write_config
+from staticmap.crop.ego import cropped_view
 from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
 from staticmap.kept_points import KeptPoints
@@ -28,7 +29,6 @@ from staticmap.pipeline import outputs
 from staticmap.pipeline.config import BuildConfig
 from staticmap.pipeline.derived import drive_facts
 from staticmap.pipeline.effective import after_poses, before_poses
-from staticmap.pipeline.ego import cropped_view
 from staticmap.pipeline.files import FILES
 from staticmap.pipeline.ground import GroundSegmenter, derived_ground
 from staticmap.pipeline.inputs import FrameRange, parse_frames, resolve_poses

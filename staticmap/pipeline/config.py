@@ -7,9 +7,9 @@ from typing import Literal
 from pydantic import BaseModel, Field
 
 from staticmap.adapt.config import BuildAdaptConfig
+from staticmap.crop.view import CropConfig
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.labelers.config import LabelerConfig
-from staticmap.pipeline.crop import CropConfig
 from staticmap.pipeline.derived import DerivedConfig
 from staticmap.pipeline.ground import GroundConfig
 from staticmap.poses.pipeline import PosesConfig
@@ -69,7 +69,7 @@ class BuildConfig(BaseModel):
     crop: CropConfig = Field(
         default_factory=CropConfig,
         description="the sensor-frame crop before every stage: "
-        "too-near returns and the ego vehicle's own (build.crop)",
+        "too-near returns and the ego vehicle's own (staticmap.crop)",
     )
     ground: GroundConfig = Field(
         default_factory=GroundConfig,

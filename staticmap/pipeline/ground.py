@@ -140,7 +140,7 @@ def derived_ground(config: GroundConfig, sequence, samples: int = 10) -> GroundC
     in the sensor frame; 1.73 m, KITTI's, where no ground is found)."""
     if config.sensor_height is not None or not config.enabled:
         return config
-    from staticmap.pipeline.ego import ground_height
+    from staticmap.crop.ego import ground_height
 
     picks = np.unique(np.linspace(0, len(sequence) - 1, min(len(sequence), samples)).astype(int))
     heights = [ground_height(np.asarray(sequence[int(k)].points)) for k in picks]
