@@ -192,20 +192,32 @@ def predict(
     topic: str = typer.Option(
         None, "--topic", "-t", help="PointCloud2 topic of a ROS bag (when it has several)."
     ),
+    ego: str = typer.Option(
+        "auto",
+        "--ego",
+        help="The sensor-frame crop before the network, as staticmap build's: returns within "
+        "1 m and the ego vehicle's own, auto (the roof box and the returns that stay in place in "
+        "the sensor frame), box or off (only the 1 m). Cropped points get label 0.",
+    ),
+    crop: bool = typer.Option(
+        True, "--crop/--no-crop", help="--no-crop: the network reads every return, its car's too."
+    ),
     overwrite: bool = typer.Option(False, help="Replace OUT when it holds an earlier run."),
 ) -> None:
     """Per-scan moving predictions: .label files (9 static, 251 moving) and moving probabilities."""
-    from mambamos.frontend import write_predictions_folder
+    from mambamos.frontend import EGO_MODES, sensor_cropped, write_predictions_folder
     from mambamos.weights import check_weights
     from staticmap.datasets import open_sequence
     from staticmap.datasets.base import check_count
     from staticmap.io.kitti import read_kitti_poses
     from staticmap.output_folder import check_output
 
+    if ego not in EGO_MODES:
+        raise typer.BadParameter(f"one of {', '.join(EGO_MODES)}, not {ego!r}", param_hint="--ego")
     inputs = [sequence, poses, check_weights(weights)]  # the weights checked before any work
     check_output(out, overwrite, inputs=inputs)
     _set_threads(threads)
-    data = open_sequence(sequence, topic=topic)
+    data = sensor_cropped(open_sequence(sequence, topic=topic), ego if crop else None)
     given = (
         None
         if poses is None

@@ -2,8 +2,9 @@
 predictions written scan by scan, a labelled sequence scored.
 
 A front end, as the command line and training are: the only modules of the network's package
-that read through staticmap (its readers, odometry and label writer), always lazily, so the
-network itself (model, ops, inference, checkpoint, weights) imports nothing of staticmap.
+that read through staticmap (its readers, odometry, sensor-frame crop and label writer), always
+lazily, so the network itself (model, ops, inference, checkpoint, weights) imports nothing of
+staticmap.
 """
 
 from __future__ import annotations
@@ -22,6 +23,25 @@ if TYPE_CHECKING:
     from mambamos.model import MambaMOS
 
 log = logging.getLogger(__name__)
+
+
+EGO_MODES = ("auto", "box", "off")
+
+
+def sensor_cropped(sequence, ego: str | None = "auto"):
+    """``sequence`` read through staticmap's sensor-frame crop, as ``staticmap build`` reads it
+    (``staticmap.crop``): returns within 1 m dropped, and with ``ego`` "box" or "auto" the ego
+    vehicle's roof box, with "auto" also the sensor-frame cells its own returns fill ("off":
+    only the 1 m). A cropped point is ``Scan.kept`` False, so predictions give it label 0 and
+    training never sees it. ``ego=None``: the sequence as it is."""
+    if ego is None:
+        return sequence
+    if ego not in EGO_MODES:
+        raise ValueError(f"ego must be one of {EGO_MODES} or None, not {ego!r}")
+    from staticmap.crop.ego import cropped_view
+    from staticmap.crop.view import CropConfig
+
+    return cropped_view(sequence, CropConfig(ego=ego))
 
 
 def window_poses(sequence, poses: np.ndarray | None = None, progress: bool = True) -> np.ndarray:
@@ -66,9 +86,9 @@ def write_predictions(
 ) -> Path:
     """``out/predictions/NNNNNN.label`` (9 static, 251 moving) and ``out/probabilities/NNNNNN.npy``
     (float32 moving probability per point) for every scan; each file is written atomically.
-    Both have one entry per point of the input scan: points the reader dropped (NaN/inf) get
-    label 0 (unlabeled) and probability NaN. A run that fails leaves ``out`` as it found it
-    (removed if the run created it)."""
+    Both have one entry per point of the input scan: points the reader dropped (NaN/inf) or
+    the crop did (``sensor_cropped``) get label 0 (unlabeled) and probability NaN. A run that
+    fails leaves ``out`` as it found it (removed if the run created it)."""
     from staticmap.io.kitti import write_label
     from staticmap.scan import per_input_point
 

@@ -92,7 +92,9 @@ class MultiScanDataset(torch.utils.data.Dataset):
     """All frames of the given labelled sequences as multi-scan samples.
 
     ``augment`` switches the training transforms (and random voxel picks) on; ``set_epoch``
-    changes the random draws, which are otherwise fixed per (seed, epoch, index).
+    changes the random draws, which are otherwise fixed per (seed, epoch, index). ``ego``: the
+    sensor-frame crop of ``mambamos predict`` (``frontend.sensor_cropped``: "auto", "box",
+    "off") on every scan, so the network trains on what it will read; None: every return.
     """
 
     def __init__(
@@ -106,7 +108,9 @@ class MultiScanDataset(torch.utils.data.Dataset):
         seed: int = 0,
         cache_scans: bool = False,
         window_augment: WindowAugmentConfig | None = None,
+        ego: str | None = None,
     ):
+        from mambamos.frontend import sensor_cropped
         from staticmap.datasets import open_sequence
 
         if not paths:
@@ -118,7 +122,7 @@ class MultiScanDataset(torch.utils.data.Dataset):
                 raise DataError(path, "sequence has no labels (labels/*.label) to train on")
             if sequence.poses is None:
                 raise DataError(path, "sequence has no poses (poses.txt) to build scan windows")
-            self.sequences.append(sequence)
+            self.sequences.append(sensor_cropped(sequence, ego))
         self.items = [
             (s, k) for s, sequence in enumerate(self.sequences) for k in range(len(sequence))
         ]
@@ -189,7 +193,8 @@ KEYFRAME_PERIOD_S = 0.25  # scans further apart than this are keyframes (2 Hz), 
 
 def keyframe_sequence(sequence) -> bool:
     """Whether the sequence's scans are keyframes: a median time step of at least 0.25 s."""
-    times = np.asarray(getattr(sequence, "timestamps", []), dtype=np.float64)
+    times = getattr(sequence, "timestamps", None)
+    times = np.asarray([] if times is None else times, dtype=np.float64)
     return len(times) > 1 and float(np.median(np.diff(times))) >= KEYFRAME_PERIOD_S
 
 

@@ -73,6 +73,10 @@ class TrainSettings:
     # Window transforms that remove appearance shortcuts (mambamos.training.window_augment): None (the
     # official augmentations only), or WindowAugmentConfig fields ({} for its defaults).
     window_augment: dict | None = None
+    # The sensor-frame crop of ``mambamos predict`` on every training scan (``"auto"``, ``"box"``,
+    # ``"off"``: mambamos.frontend.sensor_cropped); None: every return, the ego vehicle's too
+    # (nuScenes: 9,000 a scan, labelled 0 and so never supervised, but in every window's input).
+    ego_crop: str | None = None
 
 
 def base_lr(settings: TrainSettings, world: int) -> float:
@@ -221,6 +225,7 @@ def _dataset(settings: TrainSettings, config: ModelConfig) -> MultiScanDataset:
         window_augment=None
         if settings.window_augment is None
         else WindowAugmentConfig(**settings.window_augment),
+        ego=settings.ego_crop,
     )
 
 
