@@ -28,15 +28,25 @@ ROAD_CLASSES = (24, 26, 27)
 
 
 def score_sequence(
-    model, sequence, stride: int = 1, poses: np.ndarray | None = None, lidarseg: Path | None = None
+    model,
+    sequence,
+    stride: int = 1,
+    poses: np.ndarray | None = None,
+    lidarseg: Path | None = None,
+    ego: str | None = "auto",
 ) -> dict:
-    """Counts over every ``stride``-th window of a sequence: moving TP/FP/FN, static and road points."""
+    """Counts over every ``stride``-th window of a sequence: moving TP/FP/FN, static and road points.
+
+    The network reads the scans through the sensor-frame crop of ``mambamos predict``
+    (``mambamos.frontend.sensor_cropped(sequence, ego)``); a cropped point counts as not flagged
+    (label 0), and every point of the scan is scored. ``ego=None``: the scans as they are."""
     from mambamos.data import window_frames
-    from mambamos.frontend import window_poses
+    from mambamos.frontend import sensor_cropped, window_poses
     from mambamos.inference.predict import predict_window
     from mambamos.labels import MOS_MOVING, mos_classes
 
-    poses = window_poses(sequence, poses, progress=False)
+    view = sensor_cropped(sequence, ego)
+    poses = window_poses(view, poses, progress=False)
     counts = {
         "tp": 0,
         "fp": 0,
@@ -50,8 +60,13 @@ def score_sequence(
     for frame in range(0, len(sequence), stride):
         frames = window_frames(frame, model.config.num_scans)
         scan = sequence[frame]
-        probs = predict_window(model, [sequence[i] for i in frames], [poses[i] for i in frames])[0]
+        window = [view[i] for i in frames]
+        probs = predict_window(model, window, [poses[i] for i in frames])[0]
         predicted = np.argmax(probs, axis=1) == MOS_MOVING
+        if view is not sequence and window[0].kept is not None:  # cropped points: not flagged
+            full = np.zeros(len(window[0].kept), bool)
+            full[window[0].kept] = predicted
+            predicted = full if scan.kept is None else full[scan.kept]
         flagged.append(float(predicted.mean()) if len(predicted) else 0.0)
         if scan.labels is None:
             continue
@@ -149,6 +164,13 @@ def main() -> None:
         help="also the disocclusion check on --kitti360 (one car passing, needs --kitti360-poses)",
     )
     parser.add_argument("--disocclusion-seed", type=int, default=DISOCCLUSION_SEED)
+    parser.add_argument(
+        "--ego",
+        choices=("auto", "box", "off", "none"),
+        default="auto",
+        help="the sensor-frame crop before the network, as mambamos predict's --ego (cropped "
+        "points: not flagged); none: no crop at all (as the figures before 2026-12-23 20:30)",
+    )
     parser.add_argument("--stride", type=int, default=1, help="every n-th window (1: every window)")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--json", type=Path, help="also write every figure here")
@@ -175,7 +197,11 @@ def main() -> None:
         model = load_model(weights)
         for name, path, extra in jobs:
             results.setdefault(name, {})[weights] = score_sequence(
-                model, open_sequence(path), args.stride, **extra
+                model,
+                open_sequence(path),
+                args.stride,
+                ego=None if args.ego == "none" else args.ego,
+                **extra,
             )
             logging.getLogger(__name__).warning("%s %s: %s", weights, name, results[name][weights])
         if args.disocclusion:

@@ -1,7 +1,7 @@
 """The issue-26 fine-tune: the v4 default on real backgrounds with movers composited in, and real labels.
 
     python examples/train_composite.py --data-root DATA --sim-root SIM --shared ../shared/data --out RUN
-        [--recipe ft3|ft4] [--steps N] [--lr LR] [--block-lr-scale S]
+        [--recipe ft3|ft4] [--steps N] [--lr LR] [--block-lr-scale S] [--ego auto|box|off|none]
 
 Training sources (the held-out scene, nuscenes_0004, appears in none of them):
 - composited KITTI-360 (``staticmap simulate --background``, poses from ``staticmap poses``);
@@ -11,7 +11,10 @@ Training sources (the held-out scene, nuscenes_0004, appears in none of them):
 The composites leave out the object kinds ``bus`` and ``trailer``: the evaluation composite (seed
 901) has them, unseen. Recipes: ``ft3`` (the first run: KITTI-360 seeds 1-6, nuScenes seeds 1-3,
 ``experiments/issue26/make_comp.sh``) and ``ft4`` (KITTI-360 seeds 11-22 and 31-40 with cars and vans
-only, nuScenes seeds 11-14, ``experiments/issue26/make_comp2.sh``). Running the same command again resumes from ``RUN/last.pt``.
+only, nuScenes seeds 11-14, ``experiments/issue26/make_comp2.sh``). ``ft4`` reads every training
+scan through the sensor-frame crop of ``mambamos predict`` (``--ego``, default ``auto`` for ft4 and
+``none`` for ft3, which trained on every return). Running the same command again resumes from
+``RUN/last.pt``.
 """
 
 from __future__ import annotations
@@ -76,11 +79,18 @@ def main() -> None:
         help="learning rate of the Mamba blocks (96 %% of the weights) relative to --lr",
     )
     parser.add_argument("--init", default="default", help="weights to start from (v4: the default)")
+    parser.add_argument(
+        "--ego",
+        choices=("auto", "box", "off", "none"),
+        help="sensor-frame crop of every training scan (none: every return; default: auto for "
+        "ft4, none for ft3)",
+    )
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
 
     from mambamos.training.train import TrainSettings, train
 
+    ego = args.ego or ("auto" if args.recipe == "ft4" else "none")
     data = training_paths(args.data_root, args.sim_root, args.shared, args.recipe)
     from staticmap.datasets import open_sequence
 
@@ -99,6 +109,7 @@ def main() -> None:
         freeze_batch_norm=True,
         keep_fixed="head_window_context",
         window_augment={"single": 0.03},
+        ego_crop=None if ego == "none" else ego,
     )
     logging.getLogger(__name__).info("last checkpoint: %s", train(settings))
 
