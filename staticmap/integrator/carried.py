@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from staticmap.integrator.keys import column_index
+
 LOW, HIGH = 0.05, 2.0  # metres above a ground point where the flagged body must be
 
 
@@ -32,13 +34,12 @@ def carried_points(
     carried = np.zeros(len(points), bool)
     if cell <= 0 or not candidates.any() or not bodies.any():
         return carried
-    columns = np.floor(points[:, :2] / cell).astype(np.int64)
-    keys = columns[:, 0] * 1_000_003 + columns[:, 1]
-    unique, inverse = np.unique(keys[candidates | bodies], return_inverse=True)
+    involved = candidates | bodies
+    inverse, count = column_index(points[involved], cell)
     column = np.full(len(points), -1, np.int64)
-    column[candidates | bodies] = inverse.reshape(-1)
+    column[involved] = inverse
     # the lowest flagged body point of every column
-    lowest = np.full(len(unique), np.inf)
+    lowest = np.full(count, np.inf)
     np.minimum.at(lowest, column[bodies], points[bodies, 2])
     height = lowest[column[candidates]] - points[candidates, 2]
     carried[candidates] = (height >= LOW) & (height <= HIGH)

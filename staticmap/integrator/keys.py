@@ -25,6 +25,13 @@ X_SHIFT = 2 * _BITS  # key >> X_SHIFT: the packed x field (x + offset), monotone
 Axes = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
+def column_index(points: np.ndarray, cell: float) -> tuple[np.ndarray, int]:
+    """Each point's column (``cell``-metre xy cells) as an index 0..count-1, and the count."""
+    columns = np.floor(np.asarray(points)[:, :2] / cell).astype(np.int64)
+    unique, inverse = np.unique(columns[:, 0] * 1_000_003 + columns[:, 1], return_inverse=True)
+    return inverse.reshape(-1), len(unique)
+
+
 def voxel_coordinates(points: np.ndarray, voxel_size: float) -> np.ndarray:
     """(N, 3) int64 voxel coordinates floor(point / voxel_size)."""
     return np.floor(np.asarray(points, dtype=np.float64) / voxel_size).astype(np.int64)

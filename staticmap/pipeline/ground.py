@@ -17,6 +17,8 @@ from contextlib import contextmanager
 import numpy as np
 from pydantic import BaseModel, Field
 
+from staticmap.integrator.keys import column_index
+
 logger = logging.getLogger(__name__)
 
 
@@ -102,13 +104,6 @@ class GroundSegmenter:
         return near_ground(points, ground, self.near_lift)
 
 
-def _columns(points: np.ndarray, cell: float) -> tuple[np.ndarray, int]:
-    """Each point's column (``cell``-metre xy cells) as an index, and the number of columns."""
-    columns = np.floor(np.asarray(points)[:, :2] / cell).astype(np.int64)
-    unique, inverse = np.unique(columns[:, 0] * 1_000_003 + columns[:, 1], return_inverse=True)
-    return inverse.reshape(-1), len(unique)
-
-
 def near_ground(
     points: np.ndarray, ground: np.ndarray, lift: float, cell: float = 1.0
 ) -> np.ndarray:
@@ -116,7 +111,7 @@ def near_ground(
     their column."""
     if lift <= 0 or not np.any(ground):
         return np.zeros(len(points), bool)
-    inverse, count = _columns(points, cell)
+    inverse, count = column_index(points, cell)
     top = np.full(count, -np.inf)
     np.maximum.at(top, inverse[ground], np.asarray(points)[ground, 2])
     return ~ground & (np.asarray(points)[:, 2] <= top[inverse] + lift)
@@ -125,7 +120,7 @@ def near_ground(
 def under_objects(points: np.ndarray, ground: np.ndarray, cell: float) -> np.ndarray:
     """(N,) True for the ground points with a non-ground point 0.15-2 m above them in their
     ``cell``-metre column."""
-    inverse, count = _columns(points, cell)
+    inverse, count = column_index(points, cell)
     lowest = np.full(count, np.inf)
     others = ~ground
     np.minimum.at(lowest, inverse[others], points[others, 2])
