@@ -101,14 +101,13 @@ class HelperBar:
 
     def set_postfix_str(self, text: str, refresh: bool = True) -> None:
         """The bar's postfix, unless every scan is already counted."""
-        if getattr(self.bar, "n", 0) < (getattr(self.bar, "total", None) or float("inf")):
+        if self.bar.n < self.bar.total:
             self.bar.set_postfix_str(text, refresh=refresh)
 
     def done(self) -> None:
         """Every scan counted: the helper's last ones, and no postfix left."""
         self.poll()
-        if hasattr(self.bar, "set_postfix_str"):
-            self.bar.set_postfix_str("", refresh=True)
+        self.bar.set_postfix_str("", refresh=True)
 
 
 class FreeSpaceCaster:
