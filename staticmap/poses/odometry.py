@@ -36,6 +36,7 @@ import numpy as np
 
 from staticmap.poses.odometry_config import OdometryConfig, kiss_config
 from staticmap.poses.seeds import SEED_MARGIN, FitScorer, seed_offsets
+from staticmap.poses.start import SlowStart
 from staticmap.scan import Scan
 
 log = logging.getLogger(__name__)
@@ -59,6 +60,10 @@ def usable_times(scan: Scan) -> bool:
     if times is None or len(times) == 0 or not np.isfinite(times).all():
         return False
     return float(times.max() - times.min()) > 1e-9
+
+
+def _step_length(previous: np.ndarray, pose: np.ndarray) -> float:
+    return float(np.linalg.norm((np.linalg.inv(previous) @ pose)[:3, 3]))
 
 
 class _PassThrough:
@@ -104,6 +109,9 @@ class Odometry:
         self._scorer = FitScorer(radius=0.5 * float(config.voxel_size))
         self._fits: list[float] = []
         self._steps: list[float] = []
+        self._start = SlowStart(
+            config.start_refine, config.slow_step, config.start_distance, float(config.voxel_size)
+        )
 
     def register(self, scan: Scan) -> OdometryFrame:
         """Register one scan; returns its pose (sensor to odometry world) and kept points."""
@@ -206,6 +214,11 @@ class Odometry:
                 candidate_fit = self._scorer.fit(source, candidate)
                 if candidate_fit > fit + SEED_MARGIN:
                     pose, fit, reseeded = candidate, candidate_fit, True
+        if not kiss.local_map.empty():
+            if self._start.wants(_step_length(kiss.last_pose, pose)):
+                pose = self._start.refine(source, pose, kiss.local_map.point_cloud())
+                fit = self._scorer.fit(source, pose)
+            self._start.advance(_step_length(kiss.last_pose, pose))
         kiss.adaptive_threshold.update_model_deviation(np.linalg.inv(prediction) @ pose)
         kiss.local_map.update(frame_downsample, pose)
         kiss.last_delta = np.linalg.inv(kiss.last_pose) @ pose

@@ -26,6 +26,14 @@ class OdometryConfig(BaseModel):
         description="share of a scan's points near the "
         "previous scan's below which its registration is reported as poor",
     )
+    start_refine: bool = Field(
+        True,
+        description="a drive whose first step is under slow_step: refine each pose "
+        "point-to-plane against the local map until start_distance is travelled "
+        "(staticmap.poses.start; point-to-point ICP slips on the road's rings at a standstill start)",
+    )
+    slow_step: float = Field(0.5, gt=0, description="m; a first step under it is a slow start")
+    start_distance: float = Field(5.0, ge=0, description="m travelled before the refinement ends")
     max_num_threads: int = Field(0, ge=0, description="kiss-icp threads, 0 = all")
 
 
