@@ -55,6 +55,12 @@ def test_oracle_labeler_loses_nothing_static_and_keeps_no_ghost(oracle_run):
     assert report["ghosts_before"] > 500
     assert report["DA"] == 100.0 and report["ghosts_after"] == 0
     assert report["SA"] >= 99.9
+    # The given poses are checked as the odometry's are (issue 29): each scan against the last.
+    registration = report["registration"]
+    assert registration["checked_poses"] == "given"
+    assert registration["quality"]["judged_scans"] == FRAMES - 1
+    assert registration["quality"]["poor_fit_scans"] == []
+    assert registration["quality"]["rmse_median"] < 0.05
 
 
 def test_outputs_are_complete_and_consistent(oracle_run, sim):
@@ -136,6 +142,9 @@ def test_a_sequence_without_poses_uses_the_odometry(sim, tmp_path):
         data, BuildConfig(labeler={"name": "none"}), tmp_path, frames="0:8", progress=False
     )
     assert report["pose_source"] == "smoothed" and report["frames"] == 8
+    registration = report["registration"]  # the odometry's statuses and fit, as they came
+    assert registration["checked_poses"] == "odometry" and registration["jump_scans"] == []
+    assert registration["quality"]["judged_scans"] == 7
 
 
 def test_unwritable_output_folder_fails_before_any_work(tmp_path):

@@ -24,6 +24,11 @@ class PoseSourceConfig(BaseModel):
         description="odometry (KISS-ICP), smoothed (pose graph with loop closures) or the "
         "sequence's ground-truth poses",
     )
+    check_given: bool = Field(
+        True,
+        description="with source ground-truth: measure each scan's fit at its given pose "
+        "against the scans before it (report.json registration.quality; one more pass)",
+    )
     chain: PosesConfig = Field(
         default_factory=PosesConfig,
         description="odometry, loop closure and pose graph settings (those of staticmap poses)",

@@ -30,10 +30,11 @@ Bad input
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from staticmap.poses.fit_quality import FitMeter, ScanQuality
 from staticmap.poses.odometry_config import OdometryConfig, kiss_config
 from staticmap.poses.seeds import SEED_MARGIN, FitScorer, seed_offsets
 from staticmap.poses.start import SlowStart
@@ -89,6 +90,7 @@ class OdometryFrame:
         "nan"
     )  # share of its points near the previous scan's (staticmap.poses.seeds)
     reseeded: bool = False  # registered from a seed, not from the constant-velocity prediction
+    quality: ScanQuality = field(default_factory=ScanQuality)  # fit to the map so far
 
 
 class Odometry:
@@ -109,6 +111,8 @@ class Odometry:
         self._scorer = FitScorer(radius=0.5 * float(config.voxel_size))
         self._fits: list[float] = []
         self._steps: list[float] = []
+        self._meter = FitMeter(float(config.voxel_size), config.quality_scans)
+        self.quality = ScanQuality()  # the last registered scan's
         self._start = SlowStart(
             config.start_refine, config.slow_step, config.start_distance, float(config.voxel_size)
         )
@@ -194,7 +198,7 @@ class Odometry:
                 100 * fit,
             )
         return OdometryFrame(
-            scan.index, pose, mask, points.astype(np.float32), status, fit, reseeded
+            scan.index, pose, mask, points.astype(np.float32), status, fit, reseeded, self.quality
         )
 
     def _register_checked(self, points: np.ndarray) -> tuple[np.ndarray, float, bool]:
@@ -224,6 +228,8 @@ class Odometry:
         kiss.last_delta = np.linalg.inv(kiss.last_pose) @ pose
         kiss.last_pose = pose
         self._scorer.remember(frame_downsample, pose)
+        self.quality = self._meter.measure(source, pose)
+        self._meter.remember(frame_downsample, pose)
         if np.isfinite(fit):
             self._fits.append(fit)
         return pose.copy(), fit, reseeded

@@ -34,6 +34,9 @@ class OdometryConfig(BaseModel):
     )
     slow_step: float = Field(0.5, gt=0, description="m; a first step under it is a slow start")
     start_distance: float = Field(5.0, ge=0, description="m travelled before the refinement ends")
+    quality_scans: int = Field(
+        3, ge=1, description="scans in the map each scan's fit is measured against (fit_quality)"
+    )
     max_num_threads: int = Field(0, ge=0, description="kiss-icp threads, 0 = all")
 
 

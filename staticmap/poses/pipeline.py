@@ -34,12 +34,14 @@ from typing import Callable
 import numpy as np
 from pydantic import BaseModel
 
+from staticmap.poses.fit_quality import ScanQuality
 from staticmap.poses.graph import PoseGraphConfig, optimize_pose_graph
 from staticmap.poses.loop_passes import close_loops
 from staticmap.poses.loops.closure import Closure
 from staticmap.poses.loops.detector import LoopClosureConfig, LoopDetector
 from staticmap.poses.odometry import Odometry, OdometryFrame
 from staticmap.poses.odometry_config import OdometryConfig, derive_config
+from staticmap.poses.quality_summary import summarize_quality, warn_about
 from staticmap.poses.trajectory import trajectory_error
 from staticmap.scan import Sequence
 
@@ -66,6 +68,7 @@ class OdometryRun:
     seconds: float = 0.0
     fits: list[float] = field(default_factory=list)  # share of each scan's points near the last
     reseeded: list[bool] = field(default_factory=list)
+    qualities: list[ScanQuality] = field(default_factory=list)  # each scan's fit to the map
 
     def registration(self) -> dict:
         """How the registration went, scan by scan (trajectory.json and report.json)."""
@@ -79,6 +82,7 @@ class OdometryRun:
             "reseeded_scans": np.flatnonzero(np.asarray(self.reseeded, bool)).tolist(),
             "jump_scans": np.flatnonzero(status == "jump").tolist(),
             "degenerate_scans": np.flatnonzero(status == "degenerate").tolist(),
+            "quality": summarize_quality(self.qualities),
         }
 
 
@@ -122,7 +126,7 @@ def run_odometry(
     from tqdm.auto import tqdm
 
     odometry = Odometry(config)
-    poses, status, stamps, fits, reseeded = [], [], [], [], []
+    poses, status, stamps, fits, reseeded, qualities = [], [], [], [], [], []
     busy = 0.0
     for scan in tqdm(
         sequence, total=len(sequence), unit=" scans", desc="odometry", disable=not progress
@@ -134,9 +138,11 @@ def run_odometry(
         status.append(frame.status)
         fits.append(frame.fit)
         reseeded.append(frame.reseeded)
+        qualities.append(frame.quality)
         stamps.append(scan.timestamp)
         if on_frame is not None:
             on_frame(frame)
+    warn_about(summarize_quality(qualities), str(sequence.path), "odometry")
     stamps = np.asarray(stamps, dtype=np.float64)
     if len(stamps) > 1 and not np.all(np.diff(stamps) > 0):
         repeats = int(np.sum(np.diff(stamps) <= 0))
@@ -145,7 +151,7 @@ def run_odometry(
             sequence.path,
             repeats,
         )
-    return OdometryRun(np.stack(poses), status, stamps, busy, fits, reseeded)
+    return OdometryRun(np.stack(poses), status, stamps, busy, fits, reseeded, qualities)
 
 
 def estimate_poses(
