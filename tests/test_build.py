@@ -144,6 +144,7 @@ def test_a_sequence_without_poses_uses_the_odometry(sim, tmp_path):
     assert report["pose_source"] == "smoothed" and report["frames"] == 8
     registration = report["registration"]  # the odometry's statuses and fit, as they came
     assert registration["checked_poses"] == "odometry" and registration["jump_scans"] == []
+    assert registration["unconverged_scans"] == []
     assert registration["quality"]["judged_scans"] == 7
 
 

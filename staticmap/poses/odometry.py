@@ -23,6 +23,10 @@ Bad input
 - a step longer than ``max_step`` metres or an ICP result far from the prediction: a warning,
   status ``jump``. The pose graph gives the increment into a ``jump`` scan a weak noise model.
   (A jump in place without a time gap that ICP does not notice cannot be seen here.)
+- a registration that stopped before it converged (one more ICP iteration from its result
+  still moves it, ``staticmap.poses.convergence``): a warning, status ``unconverged``;
+- each scan's fit at its pose against the scans before it (``staticmap.poses.fit_quality``):
+  the drive's poorly fitting and weakly constrained scans are named in one warning at the end.
 - per-point times that are constant, non-finite or absent: no deskewing for that scan (kiss-icp
   aborts the process on constant times), with one warning per sequence.
 """
@@ -34,6 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from staticmap.poses.convergence import ConvergenceCheck
 from staticmap.poses.fit_quality import FitMeter, ScanQuality
 from staticmap.poses.odometry_config import OdometryConfig, kiss_config
 from staticmap.poses.seeds import SEED_MARGIN, FitScorer, seed_offsets
@@ -91,6 +96,7 @@ class OdometryFrame:
     )  # share of its points near the previous scan's (staticmap.poses.seeds)
     reseeded: bool = False  # registered from a seed, not from the constant-velocity prediction
     quality: ScanQuality = field(default_factory=ScanQuality)  # fit to the map so far
+    converged: bool = True  # kiss-icp's ICP settled (staticmap.poses.convergence)
 
 
 class Odometry:
@@ -111,6 +117,9 @@ class Odometry:
         self._scorer = FitScorer(radius=0.5 * float(config.voxel_size))
         self._fits: list[float] = []
         self._steps: list[float] = []
+        self._convergence = ConvergenceCheck(
+            self.kiss.config.registration.convergence_criterion, config.max_num_threads
+        )
         self._meter = FitMeter(float(config.voxel_size), config.quality_scans)
         self.quality = ScanQuality()  # the last registered scan's
         self._start = SlowStart(
@@ -160,7 +169,7 @@ class Odometry:
             self.kiss.last_delta = np.linalg.matrix_power(self.kiss.last_delta, steps)
         previous = self.kiss.last_pose.copy()
         prediction = previous @ self.kiss.last_delta
-        pose, fit, reseeded = self._register_checked(points)
+        pose, fit, reseeded, converged = self._register_checked(points)
         step = float(np.linalg.norm((np.linalg.inv(previous) @ pose)[:3, 3]))
         deviation = float(np.linalg.norm((np.linalg.inv(prediction) @ pose)[:3, 3]))
         status = "jump" if gap > 1.0 else "ok"
@@ -197,14 +206,30 @@ class Odometry:
                 scan.index,
                 100 * fit,
             )
+        if not converged:
+            status = "unconverged" if status == "ok" else status
+            log.warning(
+                "%s frame %d: registration did not converge: its pose may be wrong",
+                where,
+                scan.index,
+            )
         return OdometryFrame(
-            scan.index, pose, mask, points.astype(np.float32), status, fit, reseeded, self.quality
+            scan.index,
+            pose,
+            mask,
+            points.astype(np.float32),
+            status,
+            fit,
+            reseeded,
+            self.quality,
+            converged,
         )
 
-    def _register_checked(self, points: np.ndarray) -> tuple[np.ndarray, float, bool]:
+    def _register_checked(self, points: np.ndarray) -> tuple[np.ndarray, float, bool, bool]:
         """kiss-icp's ``register_frame`` step by step, with the result scored by its fit to the
         previous scan and registered again from seeds where the prediction cannot hold (the
-        first step; a fit far below the drive's usual one). Identical to kiss-icp otherwise."""
+        first step; a fit far below the drive's usual one). Identical to kiss-icp otherwise.
+        Returns the pose, its fit, whether it came from a seed and whether ICP converged."""
         kiss = self.kiss
         source, frame_downsample = kiss.voxelize(points)
         sigma = kiss.adaptive_threshold.get_threshold()
@@ -218,7 +243,9 @@ class Odometry:
                 candidate_fit = self._scorer.fit(source, candidate)
                 if candidate_fit > fit + SEED_MARGIN:
                     pose, fit, reseeded = candidate, candidate_fit, True
+        converged = True
         if not kiss.local_map.empty():
+            converged = self._convergence.converged(source, kiss.local_map, pose, sigma)
             if self._start.wants(_step_length(kiss.last_pose, pose)):
                 pose = self._start.refine(source, pose, kiss.local_map.point_cloud())
                 fit = self._scorer.fit(source, pose)
@@ -232,7 +259,7 @@ class Odometry:
         self._meter.remember(frame_downsample, pose)
         if np.isfinite(fit):
             self._fits.append(fit)
-        return pose.copy(), fit, reseeded
+        return pose.copy(), fit, reseeded, converged
 
     def _align(self, source: np.ndarray, guess: np.ndarray, sigma: float) -> np.ndarray:
         return self.kiss.registration.align_points_to_map(

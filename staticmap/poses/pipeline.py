@@ -69,6 +69,7 @@ class OdometryRun:
     fits: list[float] = field(default_factory=list)  # share of each scan's points near the last
     reseeded: list[bool] = field(default_factory=list)
     qualities: list[ScanQuality] = field(default_factory=list)  # each scan's fit to the map
+    converged: list[bool] = field(default_factory=list)  # whether each scan's ICP settled
 
     def registration(self) -> dict:
         """How the registration went, scan by scan (trajectory.json and report.json)."""
@@ -82,6 +83,7 @@ class OdometryRun:
             "reseeded_scans": np.flatnonzero(np.asarray(self.reseeded, bool)).tolist(),
             "jump_scans": np.flatnonzero(status == "jump").tolist(),
             "degenerate_scans": np.flatnonzero(status == "degenerate").tolist(),
+            "unconverged_scans": np.flatnonzero(~np.asarray(self.converged, bool)).tolist(),
             "quality": summarize_quality(self.qualities),
         }
 
@@ -126,7 +128,7 @@ def run_odometry(
     from tqdm.auto import tqdm
 
     odometry = Odometry(config)
-    poses, status, stamps, fits, reseeded, qualities = [], [], [], [], [], []
+    poses, status, stamps, fits, reseeded, qualities, converged = [], [], [], [], [], [], []
     busy = 0.0
     for scan in tqdm(
         sequence, total=len(sequence), unit=" scans", desc="odometry", disable=not progress
@@ -139,6 +141,7 @@ def run_odometry(
         fits.append(frame.fit)
         reseeded.append(frame.reseeded)
         qualities.append(frame.quality)
+        converged.append(frame.converged)
         stamps.append(scan.timestamp)
         if on_frame is not None:
             on_frame(frame)
@@ -151,7 +154,7 @@ def run_odometry(
             sequence.path,
             repeats,
         )
-    return OdometryRun(np.stack(poses), status, stamps, busy, fits, reseeded, qualities)
+    return OdometryRun(np.stack(poses), status, stamps, busy, fits, reseeded, qualities, converged)
 
 
 def estimate_poses(
