@@ -42,7 +42,8 @@ class PlaneReference:
         self.points = np.asarray(points, dtype=np.float64)
         self.neighbours = neighbours
         self.planarity = planarity
-        self.tree = cKDTree(self.points)
+        # Unbalanced, uncompacted: about half the build time, queries as fast.
+        self.tree = cKDTree(self.points, balanced_tree=False, compact_nodes=False)
 
     def __len__(self) -> int:
         return len(self.points)
