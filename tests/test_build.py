@@ -146,6 +146,7 @@ def test_a_sequence_without_poses_uses_the_odometry(sim, tmp_path):
     assert registration["checked_poses"] == "odometry" and registration["jump_scans"] == []
     assert registration["unconverged_scans"] == []
     assert registration["quality"]["judged_scans"] == 7
+    assert registration["smoothed_quality"]["judged_scans"] == 7
 
 
 def test_unwritable_output_folder_fails_before_any_work(tmp_path):

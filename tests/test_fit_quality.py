@@ -127,3 +127,31 @@ def test_given_poses_are_checked_and_a_wrong_one_is_named(loop):
     poses[6, :3, 3] += [0.3, 0.2, 0.0]
     summary = summarize_quality(check_given_poses(sequence, poses, config))
     assert 6 in summary["poor_fit_scans"]
+
+
+def test_the_build_checks_the_smoothed_poses_where_they_moved(loop, monkeypatch):
+    from staticmap.pipeline.config import PoseSourceConfig
+    from staticmap.pipeline.inputs import resolve_poses
+    from staticmap.poses import pipeline
+
+    sequence, _config = loop
+    source = PoseSourceConfig(source="smoothed", chain=PosesConfig(detect_loops=False))
+    registration: dict = {}
+    resolve_poses(sequence, source, progress=False, registration=registration)
+    assert registration["smoothed_quality"] == registration["quality"]  # nothing moved them
+    estimate = pipeline.estimate_poses
+
+    def moved(*args, **kwargs):  # the graph moves scan 6 (as a wrong closure would)
+        result = estimate(*args, **kwargs)
+        result.poses = np.array(result.poses)
+        result.poses[6, :3, 3] += [0.3, 0.2, 0.0]
+        return result
+
+    monkeypatch.setattr(pipeline, "estimate_poses", moved)
+    registration = {}
+    resolve_poses(sequence, source, progress=False, registration=registration)
+    assert registration["quality"]["poor_fit_scans"] == []
+    assert 6 in registration["smoothed_quality"]["poor_fit_scans"]
+    given = {}
+    resolve_poses(sequence, PoseSourceConfig(source="ground-truth"), registration=given)
+    assert given["checked_poses"] == "given" and given["quality"]["poor_fit_scans"] == []

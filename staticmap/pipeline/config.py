@@ -24,10 +24,12 @@ class PoseSourceConfig(BaseModel):
         description="odometry (KISS-ICP), smoothed (pose graph with loop closures) or the "
         "sequence's ground-truth poses",
     )
-    check_given: bool = Field(
+    check_poses: bool = Field(
         True,
-        description="with source ground-truth: measure each scan's fit at its given pose "
-        "against the scans before it (report.json registration.quality; one more pass)",
+        description="measure each scan's fit at the map's poses against the scans before it: "
+        "the given ones with source ground-truth (report.json registration.quality), the "
+        "smoothed ones where loop closures moved them (registration.smoothed_quality); one "
+        "more pass over the scans. The odometry's own fit is always measured",
     )
     chain: PosesConfig = Field(
         default_factory=PosesConfig,

@@ -66,7 +66,8 @@ def resolve_poses(
     the map uses ``config.source``. ``on_pose(position, MOS pose)`` sees every MOS pose as
     soon as it is known. ``registration``, when given, is filled with how the odometry's
     registration went (``OdometryRun.registration``: fits, poor and reseeded scans, each
-    scan's fit quality), or with the given poses' fit quality (``check_given``).
+    scan's fit quality; with ``smoothed``, the smoothed poses' too), or with the given poses'
+    fit quality (``check_given``).
     """
     if config.source == "ground-truth":
         if sequence.poses is None:
@@ -80,27 +81,34 @@ def resolve_poses(
         )
         for position, pose in enumerate(ground_truth if on_pose is not None else ()):
             on_pose(position, pose)
-        if registration is not None and config.check_given:
+        if registration is not None and config.check_poses:
             registration.update(check_given(sequence, ground_truth, config))
         return ground_truth, ground_truth, "ground-truth"
     from staticmap.poses.pipeline import estimate_poses
 
     result = estimate_poses(sequence, config.chain, progress=progress, on_pose=on_pose)
+    odometry = np.asarray(result.odometry.poses, np.float64)
+    poses = np.asarray(result.poses, np.float64) if config.source == "smoothed" else odometry
     if registration is not None:
         registration.update(result.odometry.registration())
         registration["checked_poses"] = "odometry"
-    odometry = np.asarray(result.odometry.poses, np.float64)
-    poses = np.asarray(result.poses, np.float64) if config.source == "smoothed" else odometry
+        if config.source == "smoothed" and config.check_poses:
+            registration["smoothed_quality"] = (
+                registration["quality"]  # no closure moved a pose: the odometry's fit
+                if np.allclose(poses, odometry, rtol=0, atol=1e-6)
+                else check_given(sequence, poses, config, "smoothed")["quality"]
+            )
     return poses, odometry, config.source
 
 
-def check_given(sequence, poses: np.ndarray, config: PoseSourceConfig) -> dict:
-    """The ``registration`` entry of given poses: each scan's fit against the map so far."""
+def check_given(sequence, poses: np.ndarray, config: PoseSourceConfig, name: str = "given") -> dict:
+    """The ``registration`` entry of given (or smoothed) poses: each scan's fit against the
+    map so far at these poses."""
     from staticmap.poses.given import check_given_poses
     from staticmap.poses.pipeline import resolve_config
     from staticmap.poses.quality_summary import summarize_quality, warn_about
 
     odometry = resolve_config(config.chain, sequence).odometry
     summary = summarize_quality(check_given_poses(sequence, poses, odometry))
-    warn_about(summary, str(sequence.path), "given")
-    return {"checked_poses": "given", "quality": summary}
+    warn_about(summary, str(sequence.path), name)
+    return {"checked_poses": name, "quality": summary}
