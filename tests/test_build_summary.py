@@ -42,6 +42,21 @@ def test_the_summary_names_map_points_and_input_points_apart():
     assert "staticmap view out/map" in text and "time" not in text
 
 
+def test_the_poses_fit_is_said_and_bad_scans_named():
+    quality = {"rmse_median": 0.017, "rmse_max": 0.022, "poor_fit_scans": [], "weak_scans": []}
+    report = dict(LABELLED, registration={"checked_poses": "odometry", "quality": quality})
+    text = "\n".join(build_summary(report, Path("m")))
+    assert "poses (odometry): each scan 1.7 cm rmse off the surfaces" in text
+    assert "fit poorly" not in text
+    bad = dict(quality, poor_fit_scans=[3], weak_scans=[10, 13])
+    report["registration"] = {"checked_poses": "given", "quality": bad, "unconverged_scans": [4]}
+    text = "\n".join(build_summary(report, Path("m")))
+    assert (
+        "poses (given)" in text and "fit poorly: scans 3; weakly constrained: scans 10, 13" in text
+    )
+    assert "ICP did not converge: 1 scans" in text
+
+
 def test_without_labels_the_held_out_check_is_not_called_a_ghost_count():
     report = {k: v for k, v in LABELLED.items() if k not in ("ground_truth", "SA", "DA", "AA")}
     text = "\n".join(build_summary(report, Path("m")))

@@ -34,6 +34,7 @@ def build_summary(report: dict, out: str | Path) -> list[str]:
             f"thinned in the voxel map ({_share(raw, inputs)} of them)"
         )
     lines.extend(_ghost_lines(report))
+    lines.extend(_pose_lines(report))
     lines.extend(_output_lines(report, Path(out)))
     return lines
 
@@ -59,6 +60,31 @@ def _ghost_lines(report: dict) -> list[str]:
         f"  they see through {before:,} raw map points and {after:,} of the kept ones "
         "(a lower bound on the ghosts left, not a count)",
     ]
+
+
+def _pose_lines(report: dict) -> list[str]:
+    """How the map's poses fit (``registration.quality``), naming the scans that did not."""
+    registration = report.get("registration") or {}
+    quality = registration.get("smoothed_quality") or registration.get("quality") or {}
+    if quality.get("rmse_median") is None:
+        return []
+    checked = (
+        "smoothed" if "smoothed_quality" in registration else registration.get("checked_poses")
+    )
+    line = (
+        f"poses ({checked}): each scan {100 * quality['rmse_median']:.1f} cm rmse off the "
+        f"surfaces of the scans before it (median; {100 * quality['rmse_max']:.1f} max)"
+    )
+    named = []
+    for key, what in (("poor_fit_scans", "fit poorly"), ("weak_scans", "weakly constrained")):
+        positions = quality.get(key) or []
+        if positions:
+            more = " ..." if len(positions) > 5 else ""
+            named.append(f"{what}: scans {', '.join(map(str, positions[:5]))}{more}")
+    unconverged = registration.get("unconverged_scans") or []
+    if unconverged:
+        named.append(f"ICP did not converge: {len(unconverged)} scans")
+    return [line, "  " + "; ".join(named) + " (report.json registration)"] if named else [line]
 
 
 def _output_lines(report: dict, out: Path) -> list[str]:

@@ -228,7 +228,8 @@ class Odometry:
     def _register_checked(self, points: np.ndarray) -> tuple[np.ndarray, float, bool, bool]:
         """kiss-icp's ``register_frame`` step by step, with the result scored by its fit to the
         previous scan and registered again from seeds where the prediction cannot hold (the
-        first step; a fit far below the drive's usual one). Identical to kiss-icp otherwise.
+        first step; a fit far below the drive's usual one), and refined point-to-plane at a slow
+        start (``staticmap.poses.start``). Identical to kiss-icp otherwise.
         Returns the pose, its fit, whether it came from a seed and whether ICP converged."""
         kiss = self.kiss
         source, frame_downsample = kiss.voxelize(points)
