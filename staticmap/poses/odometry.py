@@ -24,11 +24,16 @@ Bad input
   status ``jump``. The pose graph gives the increment into a ``jump`` scan a weak noise model.
   (A jump in place without a time gap that ICP does not notice cannot be seen here.)
 - a registration that stopped before it converged (one more ICP iteration from its result
-  still moves it, ``staticmap.poses.convergence``): a warning, status ``unconverged``;
+  still moves it, ``staticmap.poses.convergence``): a warning, status ``unconverged`` unless
+  another status was given (``OdometryFrame.converged`` says it either way);
 - each scan's fit at its pose against the scans before it (``staticmap.poses.fit_quality``):
   the drive's poorly fitting and weakly constrained scans are named in one warning at the end.
 - per-point times that are constant, non-finite or absent: no deskewing for that scan (kiss-icp
   aborts the process on constant times), with one warning per sequence.
+
+A drive that starts slowly (first step under ``slow_step``) has the poses of its first
+``start_distance`` metres refined point-to-plane (``staticmap.poses.start``): at a standstill
+start, point-to-point ICP slips on the road's rings.
 """
 
 from __future__ import annotations
