@@ -17,7 +17,7 @@ from staticmap.poses.plane_icp import refine_point_to_plane
 from staticmap.poses.planes import PlaneReference
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.simulation.config import SensorConfig
-from tests.test_odometry_synthetic import make_loop_sequence
+from tests.test_odometry_synthetic import SyntheticSequence, make_loop_sequence, street_scene
 
 
 class _Scans(list):
@@ -67,6 +67,20 @@ def test_a_drive_that_starts_at_speed_is_left_to_kiss_icp():
     plain = _odometry(sequence, start_refine=False)
     # kiss-icp's threaded sums differ in the last bits from run to run: equal up to those.
     np.testing.assert_allclose(refined, plain, rtol=0, atol=1e-12)
+
+
+def test_a_slow_start_in_sparse_scans_keeps_kiss_icps_poses():
+    # Random samples of the scene (no rings), 4,000 a scan: few neighbourhoods are planes, the
+    # planes hold the pose weakly, and the refinement (1-3 cm steps here against kiss-icp's
+    # 1 mm) is not taken.
+    start = make_loop_sequence(laps=0.1, step=1.0).poses[0]
+    creep = np.r_[np.zeros(5), np.cumsum(np.linspace(0.01, 0.08, 7))]
+    poses = np.repeat(start[None], len(creep), axis=0)
+    poses[:, :3, 3] += creep[:, None] * start[:3, 0]
+    sequence = SyntheticSequence(poses, street_scene(), points=4000)
+    np.testing.assert_allclose(
+        _odometry(sequence), _odometry(sequence, start_refine=False), rtol=0, atol=1e-12
+    )
 
 
 def _plane_and_boxes(rng: np.random.Generator) -> np.ndarray:

@@ -9,7 +9,8 @@ millimetres (``staticmap.poses.planes``).
 
 A drive starts slowly when its first step is under ``slow_step`` metres; from then until it
 has travelled ``start_distance`` metres, each kiss-icp result is refined point-to-plane against
-the local map. A drive that starts at speed is never refined: kiss-icp's result stands as it is.
+the local map, where the map's planes hold every direction of the pose. A drive that starts at
+speed is never refined: kiss-icp's result stands as it is.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import logging
 
 import numpy as np
 
+from staticmap.poses.fit_quality import measure_fit
 from staticmap.poses.plane_icp import refine_point_to_plane
 from staticmap.poses.planes import PlaneReference
 
@@ -26,6 +28,11 @@ log = logging.getLogger(__name__)
 # Correspondence distance and Cauchy kernel of the refinement, in voxel sizes.
 MAX_DISTANCE_VOXELS = 1.0
 KERNEL_VOXELS = 0.15
+# The refinement is taken only where the planes hold every direction of the pose: the weakest
+# eigenvalue of its normalised information (``fit_quality``) at least this. Dense scans of
+# streets give 0.03-0.14; sparse scans, where few neighbourhoods are planes, 0.003, and there
+# the refinement was worse than kiss-icp (1-3 cm steps against 1 mm).
+MIN_WEAKEST = 0.01
 
 
 class SlowStart:
@@ -65,6 +72,11 @@ class SlowStart:
         )
         if not converged:
             log.debug("slow start: point-to-plane did not converge, kiss-icp's pose kept")
+            return pose
+        distance = MAX_DISTANCE_VOXELS * self.voxel_size
+        held = measure_fit(source, refined, reference, distance, distance).weakest
+        if not held >= MIN_WEAKEST:
+            log.debug("slow start: the planes hold the pose weakly (%.4f), kiss-icp's kept", held)
             return pose
         self.refined += 1
         return refined
