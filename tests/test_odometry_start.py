@@ -47,16 +47,22 @@ def start_among_movers():
     return _Scans(list(sequence), np.asarray(sequence.poses))
 
 
-def _odometry(scans, **settings):
+def _run(scans, **settings):
     config = resolve_config(PosesConfig(odometry=OdometryConfig(**settings)), scans).odometry
-    return run_odometry(scans, config, progress=False).poses
+    return run_odometry(scans, config, progress=False)
+
+
+def _odometry(scans, **settings):
+    return _run(scans, **settings).poses
 
 
 def test_a_start_among_movers_has_every_step_within_five_centimetres(start_among_movers):
     truth = start_among_movers.poses
     assert np.linalg.norm(truth[-1, :3, 3] - truth[0, :3, 3]) > 0.25  # it does move off
-    errors = _step_errors(_odometry(start_among_movers), truth)
+    run = _run(start_among_movers)
+    errors = _step_errors(run.poses, truth)
     assert errors.max() < 0.05, np.round(errors, 3)
+    assert run.registration()["start_refined_scans"] == len(truth) - 1  # all but the first
     plain = _step_errors(_odometry(start_among_movers, start_refine=False), truth)
     assert plain.max() > 0.08, np.round(plain, 3)  # kiss-icp alone slips here
 

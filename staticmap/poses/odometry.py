@@ -131,6 +131,11 @@ class Odometry:
             config.start_refine, config.slow_step, config.start_distance, float(config.voxel_size)
         )
 
+    @property
+    def start_refined(self) -> int:
+        """Scans whose pose the slow start refined point-to-plane (``staticmap.poses.start``)."""
+        return self._start.refined
+
     def register(self, scan: Scan) -> OdometryFrame:
         """Register one scan; returns its pose (sensor to odometry world) and kept points."""
         cfg = self.config

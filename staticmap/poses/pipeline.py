@@ -70,6 +70,7 @@ class OdometryRun:
     reseeded: list[bool] = field(default_factory=list)
     qualities: list[ScanQuality] = field(default_factory=list)  # each scan's fit to the map
     converged: list[bool] = field(default_factory=list)  # whether each scan's ICP settled
+    start_refined: int = 0  # scans the slow start refined point-to-plane
 
     def registration(self) -> dict:
         """How the registration went, scan by scan (trajectory.json and report.json)."""
@@ -84,6 +85,7 @@ class OdometryRun:
             "jump_scans": np.flatnonzero(status == "jump").tolist(),
             "degenerate_scans": np.flatnonzero(status == "degenerate").tolist(),
             "unconverged_scans": np.flatnonzero(~np.asarray(self.converged, bool)).tolist(),
+            "start_refined_scans": self.start_refined,
             "quality": summarize_quality(self.qualities),
         }
 
@@ -154,7 +156,17 @@ def run_odometry(
             sequence.path,
             repeats,
         )
-    return OdometryRun(np.stack(poses), status, stamps, busy, fits, reseeded, qualities, converged)
+    return OdometryRun(
+        np.stack(poses),
+        status,
+        stamps,
+        busy,
+        fits,
+        reseeded,
+        qualities,
+        converged,
+        odometry.start_refined,
+    )
 
 
 def estimate_poses(
