@@ -20,6 +20,10 @@ log = logging.getLogger(__name__)
 
 # Fewer matched points than this: no step (the result is the initial pose).
 MIN_MATCHES = 30
+# Planes are matched again once the pose moved this many kernels from where they were matched.
+REMATCH = 0.25
+# Metres a radian of rotation counts for, in that distance (a point at 20 m range).
+LEVER = 20.0
 # Levenberg damping, relative to the mean curvature: no step along an unconstrained direction.
 _DAMPING = 1e-3
 
@@ -37,6 +41,13 @@ def increment(step: np.ndarray) -> np.ndarray:
     return transform
 
 
+def _moved(anchor: np.ndarray, pose: np.ndarray) -> float:
+    """How far ``pose`` is from ``anchor``: metres, a radian counted as ``LEVER`` metres."""
+    delta = np.linalg.inv(anchor) @ pose
+    angle = np.arccos(np.clip((np.trace(delta[:3, :3]) - 1.0) / 2.0, -1.0, 1.0))
+    return float(np.linalg.norm(delta[:3, 3]) + LEVER * angle)
+
+
 def refine_point_to_plane(
     source: np.ndarray,
     pose: np.ndarray,
@@ -49,16 +60,23 @@ def refine_point_to_plane(
     """``pose`` refined so that ``source`` (sensor frame) lies on the reference's planes.
 
     Correspondences farther than ``max_distance`` are left out, the rest weighted
-    ``1 / (1 + (r / kernel)^2)``. Returns the pose and whether the steps converged (under
-    ``tolerance``) within ``iterations``; too few matches: the pose as given, False."""
+    ``1 / (1 + (r / kernel)^2)``. The planes are matched again only once the pose has moved
+    ``REMATCH`` kernels from where they were matched, and once more before convergence is
+    declared. Returns the pose and whether the steps converged (under ``tolerance``) within
+    ``iterations``; too few matches: the pose as given, False."""
     pose = np.array(pose, dtype=np.float64)
+    anchor = None
     for _ in range(iterations):
-        matches = reference.match(source, pose, max_distance)
-        if len(matches.points) < MIN_MATCHES:
-            log.debug("point-to-plane: %d matches, no step", len(matches.points))
-            return pose, False
-        residuals = matches.residuals
-        jacobian = plane_jacobian(matches.points, matches.normals)
+        fresh = anchor is None or _moved(anchor, pose) > REMATCH * kernel
+        if fresh:
+            matches = reference.match(source, pose, max_distance)
+            if len(matches.points) < MIN_MATCHES:
+                log.debug("point-to-plane: %d matches, no step", len(matches.points))
+                return pose, False
+            anchor, local = pose, np.asarray(source, np.float64)[matches.matched]
+        points = local @ pose[:3, :3].T + pose[:3, 3]
+        residuals = np.einsum("mi,mi->m", matches.normals, points - matches.centroids)
+        jacobian = plane_jacobian(points, matches.normals)
         weights = 1.0 / (1.0 + (residuals / kernel) ** 2)
         hessian = jacobian.T @ (jacobian * weights[:, None])
         hessian += _DAMPING * np.trace(hessian) / 6.0 * np.eye(6)  # a plane leaves 3 free
@@ -69,5 +87,7 @@ def refine_point_to_plane(
             return pose, False
         pose = increment(step) @ pose
         if np.linalg.norm(step) < tolerance:
-            return pose, True
+            if fresh:
+                return pose, True
+            anchor = None  # settled on planes matched elsewhere: match here and go on
     return pose, False
