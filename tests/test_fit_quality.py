@@ -155,3 +155,16 @@ def test_the_build_checks_the_smoothed_poses_where_they_moved(loop, monkeypatch)
     given = {}
     resolve_poses(sequence, PoseSourceConfig(source="ground-truth"), registration=given)
     assert given["checked_poses"] == "given" and given["quality"]["poor_fit_scans"] == []
+
+
+def test_trajectory_json_carries_every_scans_quality(loop):
+    from staticmap.poses.output import summary
+    from staticmap.poses.pipeline import estimate_poses
+
+    sequence, _config = loop
+    result = estimate_poses(sequence, PosesConfig(detect_loops=False), progress=False)
+    written = summary(result)
+    assert len(written["scan_quality"]) == len(sequence)
+    assert written["scan_quality"][0]["rmse"] is None  # nothing before the first scan
+    assert written["scan_quality"][5]["rmse"] < 0.05
+    assert written["registration"]["quality"]["judged_scans"] >= len(sequence) - 2
