@@ -27,6 +27,7 @@ import numpy as np
 
 from staticmap.errors import DataError
 from staticmap.labelers.config import LabelerConfig
+from staticmap.pipeline.spawn_main import main_script_hidden
 from staticmap.pipeline.worker_tasks import work
 
 logger = logging.getLogger(__name__)
@@ -106,23 +107,21 @@ class BuildWorker:
         self._cast: str | None = None  # the file of the worker's free-space tallies
         self._drawing = 0  # pictures asked for and not yet written
         self.waited = 0.0  # seconds the build waited for the worker's free-space tallies
+        arguments = (
+            sequence,
+            config,
+            self.folder,
+            self._poses,
+            self._events,
+            self._claims,
+            draws,
+            self._cast_scans,
+        )
         self._process = context.Process(
-            target=work,
-            name="staticmap-labeler",
-            daemon=True,
-            args=(
-                sequence,
-                config,
-                self.folder,
-                self._poses,
-                self._events,
-                self._claims,
-                draws,
-                self._cast_scans,
-            ),
+            target=work, name="staticmap-labeler", daemon=True, args=arguments
         )
         try:  # spawn pickles the sequence here, before any process exists
-            with _one_blas_thread():
+            with _one_blas_thread(), main_script_hidden((sequence, config)):
                 self._process.start()
         except (TypeError, AttributeError, pickle.PicklingError) as error:
             self._close_queues()
