@@ -152,6 +152,15 @@ class IntegratorConfig(BaseModel):
         "voxel worse",
     )
     use_mos: bool = Field(True, description="drop points the labeler judges moving")
+    mos_min_range: float = Field(
+        0.0,
+        ge=0.0,
+        description="metres: MOS flags on points nearer than this to their scan's sensor "
+        "are not taken alone (free space still removes such points): where the sensor travels "
+        "metres between scans, near static structure is new in every scan and the network "
+        "takes it for motion. 0 = off; the build derives it from the travel between scans "
+        "(build.derived.mos_near_travel)",
+    )
     use_free_space: bool = Field(True, description="drop points in voxels that rays see through")
     ground: GroundFreeSpaceConfig = Field(
         default_factory=GroundFreeSpaceConfig,

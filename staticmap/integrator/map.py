@@ -109,8 +109,8 @@ class VoxelMapIntegrator:
         self.guard.add_scan(world_points, origin, timestamp)
         self.flags.drop("guarded")
         kept = self.cap.keep(ids, world_points, len(self.index), (distinct, inverse))
-        if log_odds is not None:
-            self._mark_mos(ids, log_odds)  # at the plain threshold: every voxel asked
+        if log_odds is not None:  # at the plain threshold: every voxel asked
+            self._mark_mos(ids, log_odds, near=self.near_sensor(world_points, origin))
         if ground is not None:
             self.flags.mark_ground(ids, ground, len(self.index))
         for paged in (self.index, self.cap, self.voxel_keys, self.flags):
@@ -146,7 +146,9 @@ class VoxelMapIntegrator:
         self.store.write_log_odds(index, log_odds)
         self._late.discard(index)
         data = self.store.read(index)
-        self._mark_mos(data["voxel"], log_odds)
+        self._mark_mos(
+            data["voxel"], log_odds, near=self.near_sensor(data["points"], data["origin"])
+        )
         self.flags.drop("guarded")  # decided again, with this scan's flags
         if data["mos_ground"].any():
             carried = self._carried(data["points"], data["mos_ground"], None, log_odds)
@@ -162,19 +164,35 @@ class VoxelMapIntegrator:
         return carried_points(points, mos_ground, flagged, self.config.ground.carried_column)
 
     def _mark_mos(
-        self, voxel: np.ndarray, log_odds: np.ndarray, ground: np.ndarray | None = None
+        self,
+        voxel: np.ndarray,
+        log_odds: np.ndarray,
+        ground: np.ndarray | None = None,
+        near: np.ndarray | None = None,
     ) -> None:
         """Which voxels hold a point the labeler flags (the ones the guard is asked about)."""
         if self.config.use_mos:
-            self.flags.mark_mos(voxel, self._flagged(log_odds, ground), len(self.index))
+            self.flags.mark_mos(voxel, self._flagged(log_odds, ground, near), len(self.index))
 
-    def _flagged(self, log_odds: np.ndarray, ground: np.ndarray | None) -> np.ndarray:
+    def _flagged(
+        self, log_odds: np.ndarray, ground: np.ndarray | None, near: np.ndarray | None = None
+    ) -> np.ndarray:
         """MOS flags: log-odds above the threshold, by ``ground.mos_margin`` more on ground
-        points."""
+        points; none on points ``near`` the sensor (``near_sensor``)."""
         threshold = self.mos_threshold
         if ground is not None and self.config.ground.mos_margin:
             threshold = threshold + self.config.ground.mos_margin * np.asarray(ground, bool)
-        return np.asarray(log_odds) > threshold
+        flagged = np.asarray(log_odds) > threshold
+        return flagged if near is None else flagged & ~np.asarray(near, bool)
+
+    def near_sensor(self, points: np.ndarray, origin: np.ndarray) -> np.ndarray | None:
+        """Which points lie within ``mos_min_range`` of their scan's sensor, where MOS alone
+        does not remove them (None: the rule is off)."""
+        radius = self.config.mos_min_range
+        if not radius:
+            return None
+        offset = np.asarray(points, np.float64) - np.asarray(origin, np.float64).reshape(1, 3)
+        return np.einsum("ij,ij->i", offset, offset) < radius * radius
 
     def _check_labelled(self) -> None:
         """Every late scan has its log-odds."""
@@ -279,13 +297,13 @@ class VoxelMapIntegrator:
         voxel: np.ndarray,
         ground: np.ndarray | None = None,
         carried: np.ndarray | None = None,
+        near: np.ndarray | None = None,
     ) -> np.ndarray:
         """MOS evidence after the guard: moving by the labeler and not persistently hit."""
         if not self.config.use_mos:
             return np.zeros(len(voxel), bool)
-        return self._flagged(log_odds, self._on_ground(ground, voxel, carried)) & ~self._guarded(
-            voxel
-        )
+        on_ground = self._on_ground(ground, voxel, carried)
+        return self._flagged(log_odds, on_ground, near) & ~self._guarded(voxel)
 
     def _on_ground(
         self, ground: np.ndarray | None, voxel: np.ndarray, carried: np.ndarray | None = None
@@ -325,10 +343,12 @@ class VoxelMapIntegrator:
         voxel: np.ndarray,
         ground: np.ndarray | None = None,
         carried: np.ndarray | None = None,
+        near: np.ndarray | None = None,
     ) -> np.ndarray:
         """The decision for points with these log-odds in these voxels (``ground``: which are
-        ground points, ``carried``: which of them a flagged mover stands on)."""
-        return self._mos(log_odds, voxel, ground, carried) | self._void(voxel)
+        ground points, ``carried``: which of them a flagged mover stands on, ``near``: which
+        lie near their sensor, ``near_sensor``)."""
+        return self._mos(log_odds, voxel, ground, carried, near) | self._void(voxel)
 
     def result(self) -> MapResult:
         """The whole map in memory (small maps, tests); the build streams ``streamed()``."""
@@ -370,8 +390,10 @@ class VoxelMapIntegrator:
                 kept = slice(None)
             voxel, log_odds = data["voxel"], data["log_odds"]
             void, guarded = self._void(voxel), self._guarded(voxel)
+            on_ground = self._on_ground(data["mos_ground"], voxel, data["carried"])
+            near = self.near_sensor(data["points"], data["origin"])
             mos = (
-                self._flagged(log_odds, self._on_ground(data["mos_ground"], voxel, data["carried"]))
+                self._flagged(log_odds, on_ground, near)
                 if self.config.use_mos
                 else np.zeros(len(voxel), bool)
             )
@@ -408,6 +430,10 @@ class VoxelMapIntegrator:
             yield (
                 index,
                 self.moving_points(
-                    data["log_odds"], data["voxel"], data["mos_ground"], data["carried"]
+                    data["log_odds"],
+                    data["voxel"],
+                    data["mos_ground"],
+                    data["carried"],
+                    self.near_sensor(data["points"], data["origin"]),
                 ),
             )

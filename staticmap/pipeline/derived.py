@@ -11,6 +11,12 @@ of travel between scans). A sparse or low-rate drive differs in two measured qua
   the guard's window, ``min_hit_scans`` hits over ``min_span`` seconds, is the number of scans
   the sensor takes to travel ``guard_travel`` metres (4 scans at 10 Hz and 10 m/s, as the
   defaults), at least 3, at most the default; ``min_span`` follows as that many scan periods.
+  Within ``mos_near_travel`` x the travel of the sensor, MOS flags alone remove nothing
+  (``integrator.mos_min_range``): a static surface that near is seen from directions that
+  differ by tens of degrees from one scan to the next when the sensor moves metres between
+  them, new structure in every scan to a network that learnt motion from 10 Hz drives (on
+  nuscenes_0004 the network's flags within 5 m removed 15.3 k static points and 1.7 k moving
+  ones that free space did not). At 10 Hz the radius lies inside the crop's.
 
 * how well consecutive scans agree on the ground's height: the robust spread (1.4826 x MAD)
   of the differences between two scans' mean ground heights in shared 0.5 m cells, over a few
@@ -55,6 +61,14 @@ class DerivedConfig(BaseModel):
         gt=0.0,
         description="metres of sensor travel the guard's hits must span: the "
         "defaults' 5 hits at 10 Hz and 10 m/s",
+    )
+    mos_near_travel: float = Field(
+        1.25,
+        ge=0.0,
+        description="integrator.mos_min_range in scans' travel: within this many times "
+        "the travel between scans of the sensor, MOS alone removes nothing (on nuScenes' 2 Hz "
+        "keyframes, 4 m apart, 83 % of the static points the network flagged were within "
+        "5 m); 0 = off",
     )
     samples: int = Field(5, ge=1, description="scans whose beam spacing is measured")
     min_ground_spread: float = Field(
@@ -163,16 +177,20 @@ def derived_integrator(
         if period and "guard.min_span" not in given:
             update["min_span"] = round(min(guard.min_span, (scans - 1) * period), 3)
         guard = guard.model_copy(update=update)
-    result = config.model_copy(update={"ground": ground, "guard": guard})
+    update = {"ground": ground, "guard": guard}
+    if travel and travel > 0 and "mos_min_range" not in given:
+        update["mos_min_range"] = round(derived.mos_near_travel * travel, 2)
+    result = config.model_copy(update=update)
     logger.info(
         "derived: %s -> guard %d hits over %.2f s, ground margin %.2f m, band %.2f m, "
-        "range growth %.4f",
+        "range growth %.4f, MOS alone beyond %.2f m",
         facts,
         result.guard.min_hit_scans,
         result.guard.min_span,
         result.ground.margin,
         result.ground.band,
         result.ground.range_growth,
+        result.mos_min_range,
     )
     return result
 
