@@ -14,7 +14,7 @@ import numpy as np
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.freespace import FreeSpace
 from staticmap.integrator.keys import voxel_keys
-from staticmap.metrics import ground_truth_chunks, score_map
+from staticmap.metrics import ground_truth_chunks, score_maps
 
 
 def held_out_positions(count: int, every: int) -> list[int]:
@@ -30,14 +30,17 @@ def compare_maps(
     progress: bool = False,
     held_out_every: int = 0,
 ) -> dict[str, dict]:
-    """A report per map: points, and ghosts (by labels, by free space, or unknown)."""
+    """A report per map: points, and ghosts (by labels, by free space, or unknown). With labels
+    and a map named "raw", every map is scored on the labelled points the raw map holds."""
     reports = {name: {"points": int(len(points))} for name, points in maps.items()}
     if sequence is None:
         return reports
     if sequence.has_labels:
-        for name, points in maps.items():
-            scores = score_map(points, ground_truth_chunks(sequence, poses))
-            reports[name].update(ghost_source="ground-truth labels", **scores.as_dict())
+        # Scored on the labelled points the raw map holds (``score_maps``), in one pass.
+        reference = "raw" if "raw" in maps else None
+        scores = score_maps(maps, ground_truth_chunks(sequence, poses), reference)
+        for name, score in scores.items():
+            reports[name].update(ghost_source="ground-truth labels", **score.as_dict())
         return reports
     scans = held_out_positions(len(sequence), held_out_every) if held_out_every else None
     if held_out_every and not scans:

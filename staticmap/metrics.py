@@ -66,29 +66,48 @@ def score_map(
 ) -> GhostScores:
     """Score an output map against ground truth given as chunks of (points, dynamic flags);
     ``workers`` threads query the k-d tree (-1: every core; the result does not change)."""
+    return score_maps({"map": output_points}, gt_chunks, None, tolerance, workers)["map"]
+
+
+def score_maps(
+    maps: dict[str, np.ndarray],
+    gt_chunks: Iterable[tuple[np.ndarray, np.ndarray]],
+    reference: str | None = None,
+    tolerance: float = TOLERANCE,
+    workers: int = 1,
+) -> dict[str, GhostScores]:
+    """``score_map`` of several maps in one pass over the ground truth. With ``reference`` (the
+    name of the raw map) only the ground-truth points that map holds are scored, for every map:
+    a point the raw map's voxel thinning left out was never there to keep or remove, so the raw
+    map scores SA 100 and DA 0 exactly and the others are scored on the same points."""
+    trees = {name: _tree(points) for name, points in maps.items()}
+    counts = {name: np.zeros(4, np.int64) for name in maps}  # N_s, N_d, static kept, dyn. removed
+    for points, dynamic in gt_chunks:
+        points, dynamic = np.asarray(points, np.float64), np.asarray(dynamic, bool)
+        removed = {name: _removed(tree, points, tolerance, workers) for name, tree in trees.items()}
+        scored = ~removed[reference] if reference is not None else np.ones(len(points), bool)
+        for name, gone in removed.items():
+            counts[name] += [
+                (scored & ~dynamic).sum(),
+                (scored & dynamic).sum(),
+                (scored & ~dynamic & ~gone).sum(),
+                (scored & dynamic & gone).sum(),
+            ]
+    return {name: GhostScores(*(int(c) for c in total)) for name, total in counts.items()}
+
+
+def _tree(points: np.ndarray):
     from scipy.spatial import cKDTree
 
-    tree = cKDTree(np.asarray(output_points, np.float64)) if len(output_points) else None
-    counts = np.zeros(4, np.int64)  # N_s, N_d, static kept, dynamic removed
-    for points, dynamic in gt_chunks:
-        dynamic = np.asarray(dynamic, bool)
-        if tree is None:
-            removed = np.ones(len(points), bool)
-        else:
-            distance, _ = tree.query(
-                np.asarray(points, np.float64),
-                k=1,
-                distance_upper_bound=tolerance * 1.5,
-                workers=workers,
-            )
-            removed = distance > tolerance
-        counts += [
-            (~dynamic).sum(),
-            dynamic.sum(),
-            (~dynamic & ~removed).sum(),
-            (dynamic & removed).sum(),
-        ]
-    return GhostScores(*(int(c) for c in counts))
+    return cKDTree(np.asarray(points, np.float64)) if len(points) else None
+
+
+def _removed(tree, points: np.ndarray, tolerance: float, workers: int) -> np.ndarray:
+    """Which ground-truth points have no map point within ``tolerance``."""
+    if tree is None:
+        return np.ones(len(points), bool)
+    distance, _ = tree.query(points, k=1, distance_upper_bound=tolerance * 1.5, workers=workers)
+    return distance > tolerance
 
 
 def ground_truth_chunks(sequence, poses: np.ndarray):

@@ -222,4 +222,6 @@ def test_cli_build_then_compare(sim, tmp_path):
     after = rows["ghost points after"]
     assert int(after[-1].replace(",", "")) == report["ghosts_after"]
     assert int(after[-2].replace(",", "")) == report["ghosts_before"]
-    assert "raw: nothing removed, so its DA" in result.output  # the raw column's zero, said
+    assert "labelled points the raw map holds" in result.output  # what the scores count, said
+    da = rows["DA %"] if "DA %" in rows else next(r for k, r in rows.items() if k.startswith("DA"))
+    assert float(da[-2]) == 0.0  # nothing removed from the raw map: its DA is 0 exactly

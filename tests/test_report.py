@@ -166,3 +166,21 @@ def test_cli_compare_prints_the_build_figures(tmp_path):
     after = rows["ghost points after"]
     assert after[-1] == "0" and int(after[-2].replace(",", "")) >= 1000
     assert "held-out scans' rays" in result.output
+
+
+def test_maps_are_scored_on_the_points_the_raw_map_holds():
+    """A labelled point the raw map's thinning left out counts for neither map: the raw map
+    scores SA 100 and DA 0 exactly, the clean map on the same points (issue 30, item 12)."""
+    from staticmap.metrics import score_maps
+
+    static = np.c_[np.arange(10.0), np.zeros(10), np.zeros(10)]
+    moving = np.c_[np.arange(4.0), np.full(4, 5.0), np.zeros(4)]
+    truth = [(np.r_[static, moving], np.r_[np.zeros(10, bool), np.ones(4, bool)])]
+    raw = np.r_[static[:9], moving[:3]]  # thinned: one static and one moving point gone
+    clean = np.r_[static[:8], moving[2:3]]  # one more static point and two moving ones removed
+    plain = score_maps({"raw": raw, "clean": clean}, truth)
+    assert plain["raw"].DA == 25.0  # the thinned moving point counts as removed
+    scores = score_maps({"raw": raw, "clean": clean}, truth, reference="raw")
+    assert (scores["raw"].SA, scores["raw"].DA, scores["raw"].AA) == (100.0, 0.0, 0.0)
+    assert scores["clean"].static_points == 9 and scores["clean"].dynamic_points == 3
+    assert scores["clean"].static_kept == 8 and scores["clean"].dynamic_removed == 2

@@ -75,3 +75,38 @@ def test_a_script_without_a_main_guard_builds_with_the_labeler_process(tmp_path)
     assert done.returncode == 0, done.stderr[-2000:]
     assert "labeler process: True" in done.stdout
     assert (tmp_path / "out" / "static_map.ply").exists()
+
+
+def test_a_reader_defined_in_a_script_is_seen_from_its_pool_workers_too(tmp_path):
+    """A script's pool worker (itself spawned) names the script ``__mp_main__``: a reader class
+    defined there still needs the script in the labeler process (compare_removal.py's case)."""
+    script = tmp_path / "pool.py"
+    script.write_text(
+        textwrap.dedent(
+            """
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            class Reader:
+                pass
+
+            def check():
+                from staticmap.pipeline.spawn_main import refers_to_main
+                return refers_to_main((Reader(),))
+
+            if __name__ == "__main__":
+                context = multiprocessing.get_context("spawn")
+                with ProcessPoolExecutor(1, mp_context=context) as pool:
+                    print("refers:", pool.submit(check).result())
+            """
+        )
+    )
+    done = subprocess.run(
+        [sys.executable, str(script)],
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "refers: True" in done.stdout

@@ -192,6 +192,8 @@ def compare(
             progress=True,
             held_out_every=built.get("held_out_every", 0),
         )
+    raw = reports["raw"]
+    held = raw.get("static_points", 0) + raw.get("dynamic_points", 0)  # labelled, in the raw map
     for key in EVIDENCE_ROWS:  # what removed the clean map's points, from its build report
         if key in built:
             reports["clean"][key] = built[key]
@@ -204,8 +206,9 @@ def compare(
     typer.echo(format_table(reports))
     if "DA" in reports["raw"]:
         typer.echo(
-            "raw: nothing removed, so its DA (moving points removed) is near 0 and its "
-            "AA = sqrt(SA x DA) with it: the scale's zero, for the clean column to beat"
+            f"scored on the {held:,} labelled points the raw map holds (a point its voxel "
+            "thinning left out counts for neither map): the raw map's DA and AA are 0, the "
+            "scale's zero for the clean column to beat"
         )
     if gt is None:
         typer.echo(

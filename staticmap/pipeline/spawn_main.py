@@ -20,11 +20,13 @@ from contextlib import contextmanager
 
 
 def refers_to_main(arguments: tuple) -> bool:
-    """Whether pickling ``arguments`` names something defined in ``__main__``."""
+    """Whether pickling ``arguments`` names something defined in the main script (``__main__``,
+    or ``__mp_main__`` in a process that was itself spawned from a script)."""
     try:
-        return b"__main__" in pickle.dumps(arguments, protocol=pickle.HIGHEST_PROTOCOL)
+        pickled = pickle.dumps(arguments, protocol=pickle.HIGHEST_PROTOCOL)
     except (TypeError, AttributeError, pickle.PicklingError):
         return True  # the start itself will say what cannot be sent
+    return b"__main__" in pickled or b"__mp_main__" in pickled
 
 
 @contextmanager
