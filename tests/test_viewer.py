@@ -103,3 +103,55 @@ def test_view_errors_are_one_line_and_early(tmp_path, monkeypatch):
     assert "--save view.png" in str(result.exception)
     result = CliRunner().invoke(app, ["view", str(out), "--save", str(tmp_path / "v.jpg")])
     assert isinstance(result.exception, DataError) and "PNG" in str(result.exception)
+
+
+def test_the_window_keys_toggle_raw_static_removed_and_the_path(monkeypatch):
+    """The interactive window without a display: open3d's visualizer replaced by a recorder
+    whose ``run`` presses the keys; what is on screen after each key is the documented view."""
+    import open3d as o3d
+
+    from staticmap.viewer import MapView
+    from staticmap.viewer_window import show_window
+
+    class Recorder:
+        def __init__(self):
+            self.shown, self.callbacks, self.seen = [], {}, []
+            self.options = type("Options", (), {"point_size": 1.0})()
+
+        def create_window(self, **kwargs):
+            return True
+
+        def add_geometry(self, geometry, reset_bounding_box=True):
+            self.shown.append(geometry)
+
+        def remove_geometry(self, geometry, reset_bounding_box=True):
+            self.shown.remove(geometry)
+
+        def get_render_option(self):
+            return self.options
+
+        def register_key_callback(self, key, callback):
+            self.callbacks[chr(key)] = callback
+
+        def run(self):
+            for key in "231PP":
+                self.callbacks[key](self)
+                self.seen.append((key, {type(g).__name__ + str(len(g.points)) for g in self.shown}))
+
+        def destroy_window(self):
+            self.destroyed = True
+
+    recorder = Recorder()
+    monkeypatch.setattr(o3d.visualization, "VisualizerWithKeyCallback", lambda: recorder)
+    points = np.arange(30, dtype=np.float32).reshape(10, 3)
+    removed = np.r_[np.ones(3, bool), np.zeros(7, bool)]
+    path = np.c_[np.arange(4.0), np.zeros(4), np.zeros(4)]
+    show_window(MapView(points, removed, path), "test")
+    static, gone, line = "PointCloud7", "PointCloud3", "LineSet4"
+    assert dict(recorder.seen[:3]) == {
+        "2": {static, line},  # the static map
+        "3": {gone, line},  # the removed points
+        "1": {static, gone, line},  # the raw map: both
+    }
+    assert recorder.seen[3] == ("P", {static, gone}) and recorder.seen[4][1] == {static, gone, line}
+    assert recorder.destroyed and recorder.options.point_size == 1.5
