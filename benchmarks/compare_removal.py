@@ -217,14 +217,18 @@ class _WithoutLabels:
 
 
 def run_staticmap(folder: Path, options: dict) -> Output:
+    from staticmap.config import load_config
     from staticmap.io.ply import read_ply
     from staticmap.pipeline.build import build_static_map
     from staticmap.pipeline.config import BuildConfig
 
     _, labeler, integrator = STATICMAP[options["method"]]
     sequence, _ = load(folder)
-    config = BuildConfig.model_validate(
-        {
+    # ``--config``: a build config YAML under the method's own settings (an ablation)
+    config = load_config(
+        BuildConfig,
+        options.get("config"),
+        **{
             "labeler": {
                 "name": labeler,
                 "weights": options.get("weights"),
@@ -233,7 +237,7 @@ def run_staticmap(folder: Path, options: dict) -> Output:
             "poses": {"source": "ground-truth"},
             "integrator": integrator,
             "output": {"picture": False, "labels": False},
-        }
+        },
     )
     with tempfile.TemporaryDirectory(prefix="compare-removal-") as out:
         report = build_static_map(_WithoutLabels(sequence), config, out, progress=False)
@@ -254,7 +258,11 @@ RUNNERS: dict[str, Callable[[Path, dict], Output]] = {
 
 
 def evaluate(
-    method: str, folder: str | Path, weights: str | None = None, stride: int | None = None
+    method: str,
+    folder: str | Path,
+    weights: str | None = None,
+    stride: int | None = None,
+    config: str | None = None,
 ) -> dict:
     """Run one method on the sequence at ``folder`` and score its map: one table row
     (``stride``: the MambaMOS window stride of the staticmap rows; None: the default)."""
@@ -265,6 +273,7 @@ def evaluate(
         "method": method,
         "weights": weights,
         "stride": stride,
+        "config": config,
         "mode": "fusion" if method == "dor-fusion" else "range_scan_ratio",
     }
     output = RUNNERS[method](folder, options)
@@ -412,7 +421,9 @@ def run_all(args, methods: list[str], rows: list[dict]) -> list[dict]:
         for method in methods:
             row = {
                 "sequence": title,
-                **isolated(evaluate, method, str(folder), args.weights, args.mos_stride),
+                **isolated(
+                    evaluate, method, str(folder), args.weights, args.mos_stride, args.config
+                ),
             }
             rows = [r for r in rows if (r["sequence"], r["method"]) != (title, method)] + [row]
             print(
@@ -439,6 +450,9 @@ def main() -> None:
         type=int,
         default=None,
         help="MambaMOS window stride of the staticmap rows (labeler.stride; default: the build's)",
+    )
+    parser.add_argument(
+        "--config", help="a build config YAML for the staticmap rows (under their own settings)"
     )
     parser.add_argument("--out", type=Path, default=Path("compare_out"))
     parser.add_argument("--picture", type=Path, default=Path("docs/images/removal_aa_vs_speed.png"))
