@@ -41,9 +41,9 @@ def test_the_guard_window_follows_the_travel_between_scans(simulated_scans):
         IntegratorConfig(), {"travel_per_scan_m": 1.0, "scan_period_s": 0.1}, DerivedConfig(), set()
     )
     assert fast.guard == IntegratorConfig().guard  # 10 Hz at 10 m/s: the defaults
-    # MOS alone removes nothing within 1.25 scans' travel: 3.5 m at 2 Hz, inside the crop at 10 Hz
-    assert low_rate.mos_min_range == pytest.approx(3.5)
-    assert fast.mos_min_range == pytest.approx(1.25)
+    # the near guard within 1.5 scans' travel: 4.2 m at 2 Hz, inside the crop at 10 Hz
+    assert low_rate.mos_min_range == pytest.approx(4.2)
+    assert fast.mos_min_range == pytest.approx(1.5)
 
 
 def test_settings_the_user_gave_are_kept():

@@ -125,12 +125,15 @@ class FreeSpaceCaster:
         plan: FreeSpacePlan,
         voxel_keys: PagedArray,
         ground: PagedArray | None = None,
+        near_guard: PersistenceGuard | None = None,
     ):
         self.config, self.index, self.guard, self.plan = config, index, guard, plan
+        self.near_guard = near_guard  # the near guard's cells count scans seeing into them too
         self.voxel_keys = voxel_keys  # per voxel id: its key, in pages (a scan's few resident)
         self.ground = ground  # per voxel id: holds a ground point (None: no ground known)
         self.origins = np.asarray(origins, np.float64).reshape(-1, 3)
-        self.guard.clear_free()
+        for counted in self._guards():
+            counted.clear_free()
         self.group: int | None = None  # the group whose FreeSpace this caster holds
         self.space: FreeSpace | None = None
         self._members: tuple[np.ndarray, np.ndarray] | None = None  # (sorted keys, ids)
@@ -146,13 +149,14 @@ class FreeSpaceCaster:
         plan: FreeSpacePlan,
         voxel_keys: PagedArray,
         ground: PagedArray | None = None,
+        near_guard: PersistenceGuard | None = None,
     ) -> Path:
         """What another process needs to build the same caster (``from_setup``); the keys'
         pages are read from their folder (``voxel_keys.flush()`` first)."""
         plan.shared = True  # both processes' casters leave each group's table to the other
         with open(path, "wb") as handle:
             pickle.dump(
-                (config, index, guard, origins, plan, voxel_keys, ground),
+                (config, index, guard, origins, plan, voxel_keys, ground, near_guard),
                 handle,
                 protocol=pickle.HIGHEST_PROTOCOL,
             )
@@ -162,6 +166,9 @@ class FreeSpaceCaster:
     def from_setup(cls, path: Path) -> FreeSpaceCaster:
         with open(path, "rb") as handle:
             return cls(*pickle.load(handle))
+
+    def _guards(self) -> list[PersistenceGuard]:
+        return [self.guard] + ([self.near_guard] if self.near_guard is not None else [])
 
     def _enter(self, group: int) -> None:
         """Hold the FreeSpace of ``group`` (the former group's tallies saved first)."""
@@ -226,20 +233,23 @@ class FreeSpaceCaster:
                     end_tolerance(points, origin, ground, self.config),
                 )
                 if not held_out[position]:
-                    self.guard.add_free(points, seen, self.config.voxel_size)
+                    for counted in self._guards():
+                        counted.add_free(points, seen, self.config.voxel_size)
                 cast += 1
                 if progress is not None:
                     progress.update(1)
         return cast
 
     def tallies(self) -> dict[str, np.ndarray]:
-        """This process's guard tally (its groups' tallies are in the plan's folder)."""
+        """This process's guard tallies (its groups' tallies are in the plan's folder)."""
         self._spill()
-        return {"guard": self.guard.free_scans}
+        names = ("guard", "near_guard")
+        return {name: counted.free_scans for name, counted in zip(names, self._guards())}
 
     def add(self, tallies: dict[str, np.ndarray]) -> None:
         """Add another process's tallies (same setup) to this one's."""
-        self.guard.free_scans += tallies["guard"]
+        for name, counted in zip(("guard", "near_guard"), self._guards()):
+            counted.free_scans += tallies[name]
 
     def finish(self, void: PagedArray, held_out_void: PagedArray | None) -> None:
         """Per voxel id, into pages: void, and void by the held-out scans (when they are

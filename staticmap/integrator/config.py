@@ -64,6 +64,32 @@ class PersistenceGuardConfig(BaseModel):
     )
 
 
+class NearGuardConfig(BaseModel):
+    """The near guard's cells and what makes one persistent (``integrator.near_guard``)."""
+
+    cell_size: float = Field(1.0, gt=0.0, description="horizontal cell edge, metres")
+    cell_height: float = Field(0.5, gt=0.0, description="vertical cell edge, metres")
+    min_hit_scans: int = Field(3, ge=1, description="scans that hit the cell (non-ground points)")
+    min_hit_ratio: float = Field(
+        0.5,
+        gt=0.0,
+        le=1.0,
+        description="share of the scans that observed the cell (hit it, or saw an "
+        "occupied voxel of it free) that hit it: a stream of cars passing one place is seen "
+        "through between them",
+    )
+    min_travel: float = Field(
+        1.0, ge=0.0, description="metres the sensor travelled between the first and last hit"
+    )
+    min_viewpoint_change: float = Field(
+        20.0,
+        ge=0.0,
+        le=180.0,
+        description="degrees between the directions the cell was seen from at its first "
+        "and last hit",
+    )
+
+
 class GroundFreeSpaceConfig(BaseModel):
     """How free space and MOS treat the ground (points a segmenter marks per scan: the build's
     ``ground`` section). Rays graze the ground they fly over; on sparse, low-rate scans a
@@ -155,11 +181,16 @@ class IntegratorConfig(BaseModel):
     mos_min_range: float = Field(
         0.0,
         ge=0.0,
-        description="metres: MOS flags on points nearer than this to their scan's sensor "
-        "are not taken alone (free space still removes such points): where the sensor travels "
-        "metres between scans, near static structure is new in every scan and the network "
-        "takes it for motion. 0 = off; the build derives it from the travel between scans "
+        description="metres: MOS flags on points nearer than this to their scan's sensor do "
+        "not count where the near guard finds the place persistent (free space still removes "
+        "such points): where the sensor travels metres between scans, near static structure is "
+        "new in every scan and the network takes it for motion (integrator/near_guard.py). "
+        "0 = off; the build derives it from the travel between scans "
         "(build.derived.mos_near_travel)",
+    )
+    near_guard: NearGuardConfig = Field(
+        default_factory=NearGuardConfig,
+        description="the near guard's coarse cells (only with mos_min_range)",
     )
     use_free_space: bool = Field(True, description="drop points in voxels that rays see through")
     ground: GroundFreeSpaceConfig = Field(

@@ -138,8 +138,11 @@ class PersistenceGuard:
         return result
 
     def _persistent(self, voxel_keys_: np.ndarray, voxel_size: float) -> np.ndarray:
+        return self.persistent_cells(self.cell_keys((unpack(voxel_keys_) + 0.5) * voxel_size))
+
+    def persistent_cells(self, cell_keys: np.ndarray) -> np.ndarray:
+        """Per cell key (``cell_keys``): persistently hit in place (the module docstring)."""
         config = self.config
-        cell_keys = self.cell_keys((unpack(voxel_keys_) + 0.5) * voxel_size)  # by centre
         cell = self.cells.lookup(cell_keys)
         known = cell >= 0
         result = np.zeros(len(cell), bool)

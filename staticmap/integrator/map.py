@@ -22,6 +22,7 @@ from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.flags import VoxelFlags
 from staticmap.integrator.guard import PersistenceGuard
 from staticmap.integrator.keys import voxel_keys
+from staticmap.integrator.near_guard import NearGuard
 from staticmap.integrator.pages import PagedArray
 from staticmap.integrator.result import MapResult, StreamedMap
 from staticmap.integrator.store import ScanStore
@@ -56,6 +57,11 @@ class VoxelMapIntegrator:
         # not come yet (``set_log_odds``).
         self._late: set[int] = set()
         self.guard = PersistenceGuard(config.guard, self.work_dir)
+        self.near_guard = (
+            NearGuard(config.near_guard, self.work_dir / "near_guard")
+            if config.mos_min_range > 0
+            else None
+        )
         # Per voxel id, in pages: void, held-out void, guarded, MOS-flagged (``flags.py``);
         # the properties below give them whole.
         self.flags = VoxelFlags(self.pages)
@@ -107,10 +113,15 @@ class VoxelMapIntegrator:
         self.voxel_keys.resize(len(self.index))
         self.voxel_keys.scatter(distinct[new], unique[new])
         self.guard.add_scan(world_points, origin, timestamp)
+        if self.near_guard is not None:
+            on_ground = np.zeros(n, bool) if ground is None else np.asarray(ground, bool)
+            if near_ground is not None:
+                on_ground = on_ground | np.asarray(near_ground, bool)
+            self.near_guard.add_scan(world_points, origin, timestamp, on_ground)
         self.flags.drop("guarded")
         kept = self.cap.keep(ids, world_points, len(self.index), (distinct, inverse))
-        if log_odds is not None:  # at the plain threshold: every voxel asked
-            self._mark_mos(ids, log_odds, near=self.near_sensor(world_points, origin))
+        if log_odds is not None:
+            self._mark_mos(ids, log_odds)  # at the plain threshold: every voxel asked
         if ground is not None:
             self.flags.mark_ground(ids, ground, len(self.index))
         for paged in (self.index, self.cap, self.voxel_keys, self.flags):
@@ -146,9 +157,7 @@ class VoxelMapIntegrator:
         self.store.write_log_odds(index, log_odds)
         self._late.discard(index)
         data = self.store.read(index)
-        self._mark_mos(
-            data["voxel"], log_odds, near=self.near_sensor(data["points"], data["origin"])
-        )
+        self._mark_mos(data["voxel"], log_odds)
         self.flags.drop("guarded")  # decided again, with this scan's flags
         if data["mos_ground"].any():
             carried = self._carried(data["points"], data["mos_ground"], None, log_odds)
@@ -164,35 +173,34 @@ class VoxelMapIntegrator:
         return carried_points(points, mos_ground, flagged, self.config.ground.carried_column)
 
     def _mark_mos(
-        self,
-        voxel: np.ndarray,
-        log_odds: np.ndarray,
-        ground: np.ndarray | None = None,
-        near: np.ndarray | None = None,
+        self, voxel: np.ndarray, log_odds: np.ndarray, ground: np.ndarray | None = None
     ) -> None:
         """Which voxels hold a point the labeler flags (the ones the guard is asked about)."""
         if self.config.use_mos:
-            self.flags.mark_mos(voxel, self._flagged(log_odds, ground, near), len(self.index))
+            self.flags.mark_mos(voxel, self._flagged(log_odds, ground), len(self.index))
 
     def _flagged(
         self, log_odds: np.ndarray, ground: np.ndarray | None, near: np.ndarray | None = None
     ) -> np.ndarray:
         """MOS flags: log-odds above the threshold, by ``ground.mos_margin`` more on ground
-        points; none on points ``near`` the sensor (``near_sensor``)."""
+        points; none on the points ``near`` (``near_persistent``)."""
         threshold = self.mos_threshold
         if ground is not None and self.config.ground.mos_margin:
             threshold = threshold + self.config.ground.mos_margin * np.asarray(ground, bool)
         flagged = np.asarray(log_odds) > threshold
         return flagged if near is None else flagged & ~np.asarray(near, bool)
 
-    def near_sensor(self, points: np.ndarray, origin: np.ndarray) -> np.ndarray | None:
-        """Which points lie within ``mos_min_range`` of their scan's sensor, where MOS alone
-        does not remove them (None: the rule is off)."""
+    def near_persistent(self, points: np.ndarray, origin: np.ndarray) -> np.ndarray | None:
+        """Which points of a scan lie within ``mos_min_range`` of its sensor, in a place the
+        near guard finds persistent: MOS alone does not remove them (None: the rule is off).
+        Asked once every scan is in."""
         radius = self.config.mos_min_range
-        if not radius:
+        if self.near_guard is None:
             return None
         offset = np.asarray(points, np.float64) - np.asarray(origin, np.float64).reshape(1, 3)
-        return np.einsum("ij,ij->i", offset, offset) < radius * radius
+        near = np.einsum("ij,ij->i", offset, offset) < radius * radius
+        near[near] = self.near_guard.persistent(np.asarray(points)[near])
+        return near
 
     def _check_labelled(self) -> None:
         """Every late scan has its log-odds."""
@@ -235,8 +243,10 @@ class VoxelMapIntegrator:
             )
         claims = LocalClaims()
         self.flags.ground.resize(len(self.index))  # every voxel, ground or not
-        for paged in (self.index, self.voxel_keys, self.guard, self.flags.ground):
-            paged.flush()  # on disk: a group reads its areas, the helper everything
+        near_guard = self.near_guard.guard if self.near_guard is not None else None
+        for paged in (self.index, self.voxel_keys, self.guard, self.flags.ground, near_guard):
+            if paged is not None:
+                paged.flush()  # on disk: a group reads its areas, the helper everything
         if helper is not None:  # the task first: the helper builds its caster meanwhile
             setup = FreeSpaceCaster.save_setup(
                 self.work_dir / "free_space_setup.pkl",
@@ -247,10 +257,18 @@ class VoxelMapIntegrator:
                 plan,
                 self.voxel_keys,
                 self.flags.ground,
+                near_guard,
             )
             claims = helper.cast(setup, files, held_out, len(plan.chunks))
         caster = FreeSpaceCaster(
-            self.config, self.index, self.guard, origins, plan, self.voxel_keys, self.flags.ground
+            self.config,
+            self.index,
+            self.guard,
+            origins,
+            plan,
+            self.voxel_keys,
+            self.flags.ground,
+            near_guard,
         )
         if helper is not None and progress is not None:
             progress = HelperBar(progress, helper)  # the bar counts the helper's scans too
@@ -347,7 +365,7 @@ class VoxelMapIntegrator:
     ) -> np.ndarray:
         """The decision for points with these log-odds in these voxels (``ground``: which are
         ground points, ``carried``: which of them a flagged mover stands on, ``near``: which
-        lie near their sensor, ``near_sensor``)."""
+        lie near their sensor in a persistent place, ``near_persistent``)."""
         return self._mos(log_odds, voxel, ground, carried, near) | self._void(voxel)
 
     def result(self) -> MapResult:
@@ -391,7 +409,7 @@ class VoxelMapIntegrator:
             voxel, log_odds = data["voxel"], data["log_odds"]
             void, guarded = self._void(voxel), self._guarded(voxel)
             on_ground = self._on_ground(data["mos_ground"], voxel, data["carried"])
-            near = self.near_sensor(data["points"], data["origin"])
+            near = self.near_persistent(data["points"], data["origin"])
             mos = (
                 self._flagged(log_odds, on_ground, near)
                 if self.config.use_mos
@@ -434,6 +452,6 @@ class VoxelMapIntegrator:
                     data["voxel"],
                     data["mos_ground"],
                     data["carried"],
-                    self.near_sensor(data["points"], data["origin"]),
+                    self.near_persistent(data["points"], data["origin"]),
                 ),
             )

@@ -11,12 +11,10 @@ of travel between scans). A sparse or low-rate drive differs in two measured qua
   the guard's window, ``min_hit_scans`` hits over ``min_span`` seconds, is the number of scans
   the sensor takes to travel ``guard_travel`` metres (4 scans at 10 Hz and 10 m/s, as the
   defaults), at least 3, at most the default; ``min_span`` follows as that many scan periods.
-  Within ``mos_near_travel`` x the travel of the sensor, MOS flags alone remove nothing
-  (``integrator.mos_min_range``): a static surface that near is seen from directions that
-  differ by tens of degrees from one scan to the next when the sensor moves metres between
-  them, new structure in every scan to a network that learnt motion from 10 Hz drives (on
-  nuscenes_0004 the network's flags within 5 m removed 15.3 k static points and 1.7 k moving
-  ones that free space did not). At 10 Hz the radius lies inside the crop's.
+  Within ``mos_near_travel`` x the travel of the sensor, MOS flags do not count where the near
+  guard finds the place persistent (``integrator.mos_min_range``, integrator/near_guard.py):
+  static structure that near is new in every scan to a network that learnt motion from 10 Hz
+  drives. At 10 Hz the radius lies inside the crop's.
 
 * how well consecutive scans agree on the ground's height: the robust spread (1.4826 x MAD)
   of the differences between two scans' mean ground heights in shared 0.5 m cells, over a few
@@ -63,12 +61,12 @@ class DerivedConfig(BaseModel):
         "defaults' 5 hits at 10 Hz and 10 m/s",
     )
     mos_near_travel: float = Field(
-        1.25,
+        1.5,
         ge=0.0,
         description="integrator.mos_min_range in scans' travel: within this many times "
-        "the travel between scans of the sensor, MOS alone removes nothing (on nuScenes' 2 Hz "
-        "keyframes, 4 m apart, 83 % of the static points the network flagged were within "
-        "5 m); 0 = off",
+        "the travel between scans of the sensor, MOS flags do not count in places the near "
+        "guard finds persistent (on nuScenes' 2 Hz keyframes, 4 m apart, 83 % of the static "
+        "points the network flagged were within 5 m); 0 = off",
     )
     samples: int = Field(5, ge=1, description="scans whose beam spacing is measured")
     min_ground_spread: float = Field(
@@ -183,7 +181,7 @@ def derived_integrator(
     result = config.model_copy(update=update)
     logger.info(
         "derived: %s -> guard %d hits over %.2f s, ground margin %.2f m, band %.2f m, "
-        "range growth %.4f, MOS alone beyond %.2f m",
+        "range growth %.4f, near guard within %.2f m",
         facts,
         result.guard.min_hit_scans,
         result.guard.min_span,

@@ -60,7 +60,7 @@ def scan_truth(integrator, labelled: set[int]) -> Iterator[tuple[np.ndarray, ...
             data["voxel"][kept],
             data["mos_ground"][kept],
             data["carried"][kept],
-            integrator.near_sensor(data["points"][kept], data["origin"]),
+            integrator.near_persistent(data["points"][kept], data["origin"]),
         )
         yield data["points"], data["moving_gt"], in_map
 
