@@ -44,6 +44,16 @@ def test_the_guard_window_follows_the_travel_between_scans(simulated_scans):
     # the near guard within 1.5 scans' travel: 4.2 m at 2 Hz, inside the crop at 10 Hz
     assert low_rate.mos_min_range == pytest.approx(4.2)
     assert fast.mos_min_range == pytest.approx(1.5)
+    inside = derived_integrator(
+        IntegratorConfig(),
+        {"travel_per_scan_m": 1.0, "scan_period_s": 0.1, "nearest_return_m": 2.5},
+        DerivedConfig(),
+        set(),
+    )
+    assert inside.mos_min_range == 0.0  # nothing that near (the crop): no near guard
+    assert facts["nearest_return_m"] == pytest.approx(
+        min(np.linalg.norm(s.points, axis=1).min() for s in scans), abs=1e-3
+    )
 
 
 def test_settings_the_user_gave_are_kept():

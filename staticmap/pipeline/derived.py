@@ -135,8 +135,11 @@ def drive_facts(sequence, poses: np.ndarray, samples: int, ground=None, pairs: i
     """Beam spacing (deg), scan period (s), travel between scans (m) and, with a ground
     segmenter, the ground's spread between scans (m) of the drive."""
     picks = np.unique(np.linspace(0, len(sequence) - 1, min(len(sequence), samples)).astype(int))
-    spacings = [beam_spacing(sequence[int(k)].points) for k in picks]
+    scans = [sequence[int(k)] for k in picks]
+    spacings = [beam_spacing(scan.points) for scan in scans]
     spacings = [s for s in spacings if s is not None]
+    nearest = [nearest_return(scan) for scan in scans]
+    nearest = [r for r in nearest if r is not None]
     steps = np.linalg.norm(np.diff(np.asarray(poses)[:, :3, 3], axis=0), axis=1)
     times = [sequence[int(k)].timestamp for k in (0, len(sequence) - 1)]
     period = (times[1] - times[0]) / max(len(sequence) - 1, 1)
@@ -146,7 +149,15 @@ def drive_facts(sequence, poses: np.ndarray, samples: int, ground=None, pairs: i
         "scan_period_s": round(period, 4) if period > 0 else None,
         "travel_per_scan_m": round(float(np.median(steps)), 3) if len(steps) else None,
         "ground_spread_m": None if spread is None else round(spread, 4),
+        "nearest_return_m": round(min(nearest), 3) if nearest else None,
     }
+
+
+def nearest_return(scan) -> float | None:
+    """The range (m) of the scan's nearest return (the crop's points are gone; None: none)."""
+    ranges = np.linalg.norm(np.asarray(scan.points, np.float64), axis=1)
+    ranges = ranges[np.isfinite(ranges)]
+    return float(ranges.min()) if len(ranges) else None
 
 
 def derived_integrator(
@@ -177,7 +188,10 @@ def derived_integrator(
         guard = guard.model_copy(update=update)
     update = {"ground": ground, "guard": guard}
     if travel and travel > 0 and "mos_min_range" not in given:
-        update["mos_min_range"] = round(derived.mos_near_travel * travel, 2)
+        radius = round(derived.mos_near_travel * travel, 2)
+        nearest = facts.get("nearest_return_m")
+        # nothing that near (10 Hz: the radius lies inside the crop): no near guard to keep
+        update["mos_min_range"] = 0.0 if nearest is not None and radius <= nearest else radius
     result = config.model_copy(update=update)
     logger.info(
         "derived: %s -> guard %d hits over %.2f s, ground margin %.2f m, band %.2f m, "
