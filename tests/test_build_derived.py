@@ -85,3 +85,29 @@ def test_scans_that_agree_on_the_ground_turn_its_protection_off():
         IntegratorConfig(), {"ground_spread_m": 0.03}, DerivedConfig(), set()
     )
     assert rough.ground == IntegratorConfig().ground
+
+
+def test_the_ground_spread_takes_the_slope_out():
+    """Two scans that sample a sloping ground at different places agree on it (terrain is not
+    disagreement); a scan 2 cm higher does not."""
+    from staticmap.pipeline.derived import _cell_moments, _height_difference
+
+    rng = np.random.default_rng(0)
+
+    def hill(points: np.ndarray, lift: float = 0.0) -> np.ndarray:
+        return np.c_[points, 0.2 * points[:, 0] + 0.1 * points[:, 1] + lift]
+
+    # the two scans' beams fall at different places of each 0.5 m cell, more of one scan's
+    # on the left: the plain cell means differ by centimetres of slope
+    first = rng.uniform(0, 4, (4000, 2))
+    second = rng.uniform(0, 4, (4000, 2))
+    first[:, 0] = np.floor(first[:, 0] * 2) / 2 + rng.beta(1, 3, 4000) * 0.5
+    a, b = _cell_moments(hill(first)), _cell_moments(hill(second))
+    cells = sorted(a.keys() & b.keys())
+    plain = [a[c][3] / a[c][0] - b[c][3] / b[c][0] for c in cells]
+    assert np.median(np.abs(plain)) > 0.01
+    same = [_height_difference(a[c], b[c]) for c in cells]
+    assert np.abs(same).max() < 1e-9
+    lifted = _cell_moments(hill(second, lift=0.02))
+    moved = [_height_difference(a[c], lifted[c]) for c in cells]
+    assert abs(np.median(moved) + 0.02) < 0.005  # the offset is seen (partly: see the doc)

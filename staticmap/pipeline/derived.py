@@ -17,10 +17,12 @@ of travel between scans). A sparse or low-rate drive differs in two measured qua
   drives. At 10 Hz the radius lies inside the crop's.
 
 * how well consecutive scans agree on the ground's height: the robust spread (1.4826 x MAD)
-  of the differences between two scans' mean ground heights in shared 0.5 m cells, over a few
-  pairs of scans. Pose error in z and pitch and a rough real ground make it 2.3-3.7 cm on the
-  nuScenes scenes with their ground-truth poses; the simulator's exact poses and smooth mesh
-  0.5-0.6 cm. Below ``min_ground_spread`` the scans agree on the ground to a fraction of a
+  of the differences between two scans' mean ground heights in shared 0.5 m cells, the cell's
+  slope taken out (two scans' beams sample a sloping cell at different places), over a few
+  pairs of scans. Pose error in z and pitch and a rough real ground make it 0.8-1.1 cm on the
+  nuScenes scenes with their ground-truth poses; the simulator's exact poses 0.2-0.4 cm, hilly
+  terrain included (without the slope taken out: 2.3-3.7 cm and 1.5-6.7 cm, which did not tell
+  them apart). Below ``min_ground_spread`` the scans agree on the ground to a fraction of a
   voxel, the rays that graze it do not cut into it, and the ground protection
   (``integrator.ground.margin`` and ``band``) only keeps the lowest parts of moving objects:
   both are set to 0 (on simulated seed 31, free space only: DA 45.4 instead of 41.7).
@@ -70,7 +72,7 @@ class DerivedConfig(BaseModel):
     )
     samples: int = Field(5, ge=1, description="scans whose beam spacing is measured")
     min_ground_spread: float = Field(
-        0.015,
+        0.006,
         ge=0.0,
         description="metres: below this spread of the ground's height between "
         "consecutive scans the ground protection is off (margin and band 0); 0 keeps it on",
@@ -99,32 +101,60 @@ def beam_spacing(points: np.ndarray) -> float | None:
 
 CELL = 0.5  # metres: the cells whose mean ground height two scans compare
 SPREAD_RANGE = (3.0, 25.0)  # metres from the sensor: ground points compared (dense, reliable)
+MIN_CELL_POINTS = 3  # a scan's ground points in a cell before its mean height is compared
+MIN_SLOPE_DET = 1e-4  # m^4: the points' horizontal covariance below which no slope is fit
 
 
-def _cell_heights(world: np.ndarray) -> dict[int, float]:
+def _cell_moments(world: np.ndarray) -> dict[int, np.ndarray]:
+    """Per 0.5 m cell: the point count and the sums of x, y, z, xx, xy, yy, xz, yz."""
     cells = np.floor(world[:, :2] / CELL).astype(np.int64)
     keys, inverse = np.unique(cells[:, 0] * 1_000_003 + cells[:, 1], return_inverse=True)
-    sums, counts = np.zeros(len(keys)), np.zeros(len(keys))
-    np.add.at(sums, inverse, world[:, 2])
-    np.add.at(counts, inverse, 1)
-    return dict(zip(keys.tolist(), (sums / counts).tolist()))
+    x, y, z = world.T
+    moments = np.zeros((len(keys), 9))
+    for column, value in enumerate((np.ones_like(x), x, y, z, x * x, x * y, y * y, x * z, y * z)):
+        np.add.at(moments[:, column], inverse, value)
+    return dict(zip(keys.tolist(), moments))
+
+
+def _height_difference(a: np.ndarray, b: np.ndarray) -> float | None:
+    """Mean ground height of scan a minus scan b in one cell (``_cell_moments`` rows), with the
+    cell's slope, fitted to both scans' points, taken out: two scans' beams sample a sloping cell
+    at different places, which is terrain, not disagreement. (Where the two scans sample
+    disjoint halves of a cell, part of an offset between them passes for slope: the spread
+    then reads low. Each scan's own slope, from the one or two beam rings it has in a cell,
+    was too noisy to tell the simulator's exact poses from nuScenes'.)"""
+    if a[0] < MIN_CELL_POINTS or b[0] < MIN_CELL_POINTS:
+        return None
+    total = a + b
+    mean = total[1:4] / total[0]
+    xx, xy, yy = total[4:7] / total[0] - [mean[0] ** 2, mean[0] * mean[1], mean[1] ** 2]
+    xz, yz = total[7:9] / total[0] - [mean[0] * mean[2], mean[1] * mean[2]]
+    det = xx * yy - xy * xy
+    if det < MIN_SLOPE_DET:
+        return None  # a line or a spot of points: no slope to take out
+    slope = np.array([yy * xz - xy * yz, xx * yz - xy * xz]) / det
+    centre_a, centre_b = a[1:4] / a[0], b[1:4] / b[0]
+    return float(centre_a[2] - centre_b[2] - slope @ (centre_a[:2] - centre_b[:2]))
 
 
 def ground_spread(sequence, poses: np.ndarray, ground, pairs: int) -> float | None:
     """The robust spread (m) of the height differences between consecutive scans' ground in
-    shared cells (``ground``: a ``GroundSegmenter``); None with too few."""
+    shared cells, slope taken out (``ground``: a ``GroundSegmenter``); None with too few."""
     if len(sequence) < 2:
         return None
     differences = []
     for k in np.unique(np.linspace(0, len(sequence) - 2, pairs).astype(int)):
-        heights = []
+        moments = []
         for j in (int(k), int(k) + 1):
             scan = sequence[j]
             on = ground(scan.points)
             ranges = np.linalg.norm(scan.points, axis=1)
             on &= (ranges > SPREAD_RANGE[0]) & (ranges < SPREAD_RANGE[1])
-            heights.append(_cell_heights(scan.world_points(poses[j])[on].astype(np.float64)))
-        differences += [heights[0][c] - heights[1][c] for c in heights[0].keys() & heights[1]]
+            moments.append(_cell_moments(scan.world_points(poses[j])[on].astype(np.float64)))
+        for cell in moments[0].keys() & moments[1].keys():
+            difference = _height_difference(moments[0][cell], moments[1][cell])
+            if difference is not None:
+                differences.append(difference)
     if len(differences) < 100:
         return None
     differences = np.asarray(differences)
