@@ -11,12 +11,18 @@ of travel between scans). A sparse or low-rate drive differs in two measured qua
   the guard's window, ``min_hit_scans`` hits over ``min_span`` seconds, is the number of scans
   the sensor takes to travel ``guard_travel`` metres (4 scans at 10 Hz and 10 m/s, as the
   defaults), at least 3, at most the default; ``min_span`` follows as that many scan periods.
+  Within ``mos_near_travel`` x the travel of the sensor, MOS flags do not count where the near
+  guard finds the place persistent (``integrator.mos_min_range``, integrator/near_guard.py):
+  static structure that near is new in every scan to a network that learnt motion from 10 Hz
+  drives. At 10 Hz the radius lies inside the crop's.
 
 * how well consecutive scans agree on the ground's height: the robust spread (1.4826 x MAD)
-  of the differences between two scans' mean ground heights in shared 0.5 m cells, over a few
-  pairs of scans. Pose error in z and pitch and a rough real ground make it 2.3-3.7 cm on the
-  nuScenes scenes with their ground-truth poses; the simulator's exact poses and smooth mesh
-  0.5-0.6 cm. Below ``min_ground_spread`` the scans agree on the ground to a fraction of a
+  of the differences between two scans' mean ground heights in shared 0.5 m cells, the cell's
+  slope taken out (two scans' beams sample a sloping cell at different places), over a few
+  pairs of scans. Pose error in z and pitch and a rough real ground make it 0.8-1.1 cm on the
+  nuScenes scenes with their ground-truth poses; the simulator's exact poses 0.2-0.4 cm, hilly
+  terrain included (without the slope taken out: 2.3-3.7 cm and 1.5-6.7 cm, which did not tell
+  them apart). Below ``min_ground_spread`` the scans agree on the ground to a fraction of a
   voxel, the rays that graze it do not cut into it, and the ground protection
   (``integrator.ground.margin`` and ``band``) only keeps the lowest parts of moving objects:
   both are set to 0 (on simulated seed 31, free space only: DA 45.4 instead of 41.7).
@@ -56,9 +62,17 @@ class DerivedConfig(BaseModel):
         description="metres of sensor travel the guard's hits must span: the "
         "defaults' 5 hits at 10 Hz and 10 m/s",
     )
+    mos_near_travel: float = Field(
+        1.5,
+        ge=0.0,
+        description="integrator.mos_min_range in scans' travel: within this many times "
+        "the travel between scans of the sensor, MOS flags do not count in places the near "
+        "guard finds persistent (on nuScenes' 2 Hz keyframes, 4 m apart, 83 % of the static "
+        "points the network flagged were within 5 m); 0 = off",
+    )
     samples: int = Field(5, ge=1, description="scans whose beam spacing is measured")
     min_ground_spread: float = Field(
-        0.015,
+        0.006,
         ge=0.0,
         description="metres: below this spread of the ground's height between "
         "consecutive scans the ground protection is off (margin and band 0); 0 keeps it on",
@@ -87,32 +101,60 @@ def beam_spacing(points: np.ndarray) -> float | None:
 
 CELL = 0.5  # metres: the cells whose mean ground height two scans compare
 SPREAD_RANGE = (3.0, 25.0)  # metres from the sensor: ground points compared (dense, reliable)
+MIN_CELL_POINTS = 3  # a scan's ground points in a cell before its mean height is compared
+MIN_SLOPE_DET = 1e-4  # m^4: the points' horizontal covariance below which no slope is fit
 
 
-def _cell_heights(world: np.ndarray) -> dict[int, float]:
+def _cell_moments(world: np.ndarray) -> dict[int, np.ndarray]:
+    """Per 0.5 m cell: the point count and the sums of x, y, z, xx, xy, yy, xz, yz."""
     cells = np.floor(world[:, :2] / CELL).astype(np.int64)
     keys, inverse = np.unique(cells[:, 0] * 1_000_003 + cells[:, 1], return_inverse=True)
-    sums, counts = np.zeros(len(keys)), np.zeros(len(keys))
-    np.add.at(sums, inverse, world[:, 2])
-    np.add.at(counts, inverse, 1)
-    return dict(zip(keys.tolist(), (sums / counts).tolist()))
+    x, y, z = world.T
+    moments = np.zeros((len(keys), 9))
+    for column, value in enumerate((np.ones_like(x), x, y, z, x * x, x * y, y * y, x * z, y * z)):
+        np.add.at(moments[:, column], inverse, value)
+    return dict(zip(keys.tolist(), moments))
+
+
+def _height_difference(a: np.ndarray, b: np.ndarray) -> float | None:
+    """Mean ground height of scan a minus scan b in one cell (``_cell_moments`` rows), with the
+    cell's slope, fitted to both scans' points, taken out: two scans' beams sample a sloping cell
+    at different places, which is terrain, not disagreement. (Where the two scans sample
+    disjoint halves of a cell, part of an offset between them passes for slope: the spread
+    then reads low. Each scan's own slope, from the one or two beam rings it has in a cell,
+    was too noisy to tell the simulator's exact poses from nuScenes'.)"""
+    if a[0] < MIN_CELL_POINTS or b[0] < MIN_CELL_POINTS:
+        return None
+    total = a + b
+    mean = total[1:4] / total[0]
+    xx, xy, yy = total[4:7] / total[0] - [mean[0] ** 2, mean[0] * mean[1], mean[1] ** 2]
+    xz, yz = total[7:9] / total[0] - [mean[0] * mean[2], mean[1] * mean[2]]
+    det = xx * yy - xy * xy
+    if det < MIN_SLOPE_DET:
+        return None  # a line or a spot of points: no slope to take out
+    slope = np.array([yy * xz - xy * yz, xx * yz - xy * xz]) / det
+    centre_a, centre_b = a[1:4] / a[0], b[1:4] / b[0]
+    return float(centre_a[2] - centre_b[2] - slope @ (centre_a[:2] - centre_b[:2]))
 
 
 def ground_spread(sequence, poses: np.ndarray, ground, pairs: int) -> float | None:
     """The robust spread (m) of the height differences between consecutive scans' ground in
-    shared cells (``ground``: a ``GroundSegmenter``); None with too few."""
+    shared cells, slope taken out (``ground``: a ``GroundSegmenter``); None with too few."""
     if len(sequence) < 2:
         return None
     differences = []
     for k in np.unique(np.linspace(0, len(sequence) - 2, pairs).astype(int)):
-        heights = []
+        moments = []
         for j in (int(k), int(k) + 1):
             scan = sequence[j]
             on = ground(scan.points)
             ranges = np.linalg.norm(scan.points, axis=1)
             on &= (ranges > SPREAD_RANGE[0]) & (ranges < SPREAD_RANGE[1])
-            heights.append(_cell_heights(scan.world_points(poses[j])[on].astype(np.float64)))
-        differences += [heights[0][c] - heights[1][c] for c in heights[0].keys() & heights[1]]
+            moments.append(_cell_moments(scan.world_points(poses[j])[on].astype(np.float64)))
+        for cell in moments[0].keys() & moments[1].keys():
+            difference = _height_difference(moments[0][cell], moments[1][cell])
+            if difference is not None:
+                differences.append(difference)
     if len(differences) < 100:
         return None
     differences = np.asarray(differences)
@@ -123,8 +165,11 @@ def drive_facts(sequence, poses: np.ndarray, samples: int, ground=None, pairs: i
     """Beam spacing (deg), scan period (s), travel between scans (m) and, with a ground
     segmenter, the ground's spread between scans (m) of the drive."""
     picks = np.unique(np.linspace(0, len(sequence) - 1, min(len(sequence), samples)).astype(int))
-    spacings = [beam_spacing(sequence[int(k)].points) for k in picks]
+    scans = [sequence[int(k)] for k in picks]
+    spacings = [beam_spacing(scan.points) for scan in scans]
     spacings = [s for s in spacings if s is not None]
+    nearest = [nearest_return(scan) for scan in scans]
+    nearest = [r for r in nearest if r is not None]
     steps = np.linalg.norm(np.diff(np.asarray(poses)[:, :3, 3], axis=0), axis=1)
     times = [sequence[int(k)].timestamp for k in (0, len(sequence) - 1)]
     period = (times[1] - times[0]) / max(len(sequence) - 1, 1)
@@ -134,7 +179,15 @@ def drive_facts(sequence, poses: np.ndarray, samples: int, ground=None, pairs: i
         "scan_period_s": round(period, 4) if period > 0 else None,
         "travel_per_scan_m": round(float(np.median(steps)), 3) if len(steps) else None,
         "ground_spread_m": None if spread is None else round(spread, 4),
+        "nearest_return_m": round(min(nearest), 3) if nearest else None,
     }
+
+
+def nearest_return(scan) -> float | None:
+    """The range (m) of the scan's nearest return (the crop's points are gone; None: none)."""
+    ranges = np.linalg.norm(np.asarray(scan.points, np.float64), axis=1)
+    ranges = ranges[np.isfinite(ranges)]
+    return float(ranges.min()) if len(ranges) else None
 
 
 def derived_integrator(
@@ -163,16 +216,23 @@ def derived_integrator(
         if period and "guard.min_span" not in given:
             update["min_span"] = round(min(guard.min_span, (scans - 1) * period), 3)
         guard = guard.model_copy(update=update)
-    result = config.model_copy(update={"ground": ground, "guard": guard})
+    update = {"ground": ground, "guard": guard}
+    if travel and travel > 0 and "mos_min_range" not in given:
+        radius = round(derived.mos_near_travel * travel, 2)
+        nearest = facts.get("nearest_return_m")
+        # nothing that near (10 Hz: the radius lies inside the crop): no near guard to keep
+        update["mos_min_range"] = 0.0 if nearest is not None and radius <= nearest else radius
+    result = config.model_copy(update=update)
     logger.info(
         "derived: %s -> guard %d hits over %.2f s, ground margin %.2f m, band %.2f m, "
-        "range growth %.4f",
+        "range growth %.4f, near guard within %.2f m",
         facts,
         result.guard.min_hit_scans,
         result.guard.min_span,
         result.ground.margin,
         result.ground.band,
         result.ground.range_growth,
+        result.mos_min_range,
     )
     return result
 
