@@ -214,6 +214,7 @@ def test_build_adapt_needs_the_mambamos_labeler(sim, tmp_path):
         build_static_map(open_sequence(sim), config, tmp_path / "map", progress=False)
 
 
+@pytest.mark.slow  # over 5 s: the default run stays under 10 minutes on 2 cores
 def test_staticmap_build_adapt_flag_names_the_weights(sim, tiny_weights, tmp_path):
     from staticmap.cli import app
 

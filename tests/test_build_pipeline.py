@@ -193,6 +193,7 @@ def test_a_killed_build_leaves_no_labeler_process_behind(tiny, tmp_path):
         build.kill()
 
 
+@pytest.mark.slow  # over 5 s: the default run stays under 10 minutes on 2 cores
 def test_the_labeler_process_draws_the_picture_of_the_one_process_build(tiny, tmp_path):
     sequence, weights = tiny
     reports = {}
@@ -212,6 +213,7 @@ def test_the_labeler_process_draws_the_picture_of_the_one_process_build(tiny, tm
     assert not multiprocessing.active_children()
 
 
+@pytest.mark.slow  # over 5 s: the default run stays under 10 minutes on 2 cores
 def test_an_error_drawing_in_the_labeler_process_is_raised(tiny, tmp_path):
     from staticmap.pipeline.inputs import FrameRange
     from staticmap.pipeline.picture import plot_raster_panels

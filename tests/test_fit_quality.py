@@ -129,6 +129,7 @@ def test_given_poses_are_checked_and_a_wrong_one_is_named(loop):
     assert 6 in summary["poor_fit_scans"]
 
 
+@pytest.mark.slow  # over 5 s: the default run stays under 10 minutes on 2 cores
 def test_the_build_checks_the_smoothed_poses_where_they_moved(loop, monkeypatch):
     from staticmap.pipeline.config import PoseSourceConfig
     from staticmap.pipeline.inputs import resolve_poses

@@ -75,6 +75,7 @@ def test_a_drive_that_starts_at_speed_is_left_to_kiss_icp():
     np.testing.assert_allclose(refined, plain, rtol=0, atol=1e-12)
 
 
+@pytest.mark.slow  # over 5 s: the default run stays under 10 minutes on 2 cores
 def test_a_slow_start_in_sparse_scans_keeps_kiss_icps_poses():
     # Random samples of the scene (no rings), 4,000 a scan: few neighbourhoods are planes, the
     # planes hold the pose weakly, and the refinement (1-3 cm steps here against kiss-icp's
