@@ -114,9 +114,9 @@ class VoxelMapIntegrator:
         self.voxel_keys.scatter(distinct[new], unique[new])
         self.guard.add_scan(world_points, origin, timestamp)
         if self.near_guard is not None:
-            on_ground = np.zeros(n, bool) if ground is None else np.asarray(ground, bool)
-            if near_ground is not None:
-                on_ground = on_ground | np.asarray(near_ground, bool)
+            on_ground = _ground_or_near(ground, near_ground)
+            if on_ground is None:
+                on_ground = np.zeros(n, bool)
             self.near_guard.add_scan(world_points, origin, timestamp, on_ground)
         self.flags.drop("guarded")
         kept = self.cap.keep(ids, world_points, len(self.index), (distinct, inverse))
@@ -166,9 +166,7 @@ class VoxelMapIntegrator:
 
     def _carried(self, points, ground, near_ground, log_odds) -> np.ndarray:
         """Which ground points a flagged mover stands on (``integrator.carried``)."""
-        mos_ground = np.asarray(ground, bool)
-        if near_ground is not None:
-            mos_ground = mos_ground | np.asarray(near_ground, bool)
+        mos_ground = _ground_or_near(ground, near_ground)
         flagged = np.asarray(log_odds) > self.mos_threshold
         return carried_points(points, mos_ground, flagged, self.config.ground.carried_column)
 
@@ -247,20 +245,7 @@ class VoxelMapIntegrator:
         for paged in (self.index, self.voxel_keys, self.guard, self.flags.ground, near_guard):
             if paged is not None:
                 paged.flush()  # on disk: a group reads its areas, the helper everything
-        if helper is not None:  # the task first: the helper builds its caster meanwhile
-            setup = FreeSpaceCaster.save_setup(
-                self.work_dir / "free_space_setup.pkl",
-                self.config,
-                self.index,
-                self.guard,
-                origins,
-                plan,
-                self.voxel_keys,
-                self.flags.ground,
-                near_guard,
-            )
-            claims = helper.cast(setup, files, held_out, len(plan.chunks))
-        caster = FreeSpaceCaster(
+        parts = (
             self.config,
             self.index,
             self.guard,
@@ -269,7 +254,11 @@ class VoxelMapIntegrator:
             self.voxel_keys,
             self.flags.ground,
             near_guard,
-        )
+        )  # the caster's, in this process and in the helper's
+        if helper is not None:  # the task first: the helper builds its caster meanwhile
+            setup = FreeSpaceCaster.save_setup(self.work_dir / "free_space_setup.pkl", *parts)
+            claims = helper.cast(setup, files, held_out, len(plan.chunks))
+        caster = FreeSpaceCaster(*parts)
         if helper is not None and progress is not None:
             progress = HelperBar(progress, helper)  # the bar counts the helper's scans too
         caster.cast(files, held_out, claims, progress)
@@ -445,13 +434,23 @@ class VoxelMapIntegrator:
         """(scan index, moving flag of every point of the scan), for the per-scan .label files."""
         self._check_labelled()
         for index, data in self.scan_data():
-            yield (
-                index,
-                self.moving_points(
-                    data["log_odds"],
-                    data["voxel"],
-                    data["mos_ground"],
-                    data["carried"],
-                    self.near_persistent(data["points"], data["origin"]),
-                ),
-            )
+            yield index, self.scan_moving(data)
+
+    def scan_moving(self, data: dict[str, np.ndarray], rows=slice(None)) -> np.ndarray:
+        """``moving_points`` of these ``rows`` of a stored scan (``ScanStore.read``'s dict)."""
+        return self.moving_points(
+            data["log_odds"][rows],
+            data["voxel"][rows],
+            data["mos_ground"][rows],
+            data["carried"][rows],
+            self.near_persistent(data["points"][rows], data["origin"]),
+        )
+
+
+def _ground_or_near(ground: np.ndarray | None, near_ground: np.ndarray | None) -> np.ndarray | None:
+    """The points that are ground or just above it (the store's ``mos_ground``); None: no
+    ground known."""
+    if ground is None:
+        return None
+    on = np.asarray(ground, bool)
+    return on if near_ground is None else on | np.asarray(near_ground, bool)

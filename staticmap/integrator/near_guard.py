@@ -53,6 +53,3 @@ class NearGuard:
         if len(world_points) == 0:
             return np.zeros(0, bool)
         return self.guard.persistent_cells(self.guard.cell_keys(world_points))
-
-    def flush(self) -> None:
-        self.guard.flush()

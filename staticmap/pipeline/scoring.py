@@ -55,13 +55,7 @@ def scan_truth(integrator, labelled: set[int]) -> Iterator[tuple[np.ndarray, ...
             continue
         kept = data["kept"]
         in_map = np.zeros(len(data["points"]), bool)
-        in_map[kept] = ~integrator.moving_points(
-            data["log_odds"][kept],
-            data["voxel"][kept],
-            data["mos_ground"][kept],
-            data["carried"][kept],
-            integrator.near_persistent(data["points"][kept], data["origin"]),
-        )
+        in_map[kept] = ~integrator.scan_moving(data, kept)
         yield data["points"], data["moving_gt"], in_map
 
 
