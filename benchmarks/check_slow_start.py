@@ -24,16 +24,6 @@ class _Scans(list):
         self.poses, self.path = poses, path
 
 
-def step_errors(estimated: np.ndarray, truth: np.ndarray) -> np.ndarray:
-    """Translation error (m) of each step between consecutive scans."""
-    errors = []
-    for k in range(1, len(truth)):
-        true_step = np.linalg.inv(truth[k - 1]) @ truth[k]
-        step = np.linalg.inv(estimated[k - 1]) @ estimated[k]
-        errors.append(np.linalg.norm((np.linalg.inv(true_step) @ step)[:3, 3]))
-    return np.asarray(errors)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=60)
@@ -41,7 +31,7 @@ def main() -> None:
     args = parser.parse_args()
     from staticmap.poses.odometry_config import OdometryConfig
     from staticmap.poses.pipeline import PosesConfig, resolve_config, run_odometry
-    from staticmap.poses.trajectory import trajectory_error
+    from staticmap.poses.trajectory import relative_pose_errors, trajectory_error
     from staticmap.simulation import SimulationConfig, simulate
 
     print(f"machine: {machine()}")
@@ -59,7 +49,7 @@ def main() -> None:
         start = time.perf_counter()
         run = run_odometry(scans, odometry, progress=False)
         seconds = time.perf_counter() - start
-        errors = step_errors(run.poses, truth)
+        errors = relative_pose_errors(run.poses, truth)[0]
         ate = trajectory_error(run.poses, truth)
         quality = run.registration()["quality"]
         print(

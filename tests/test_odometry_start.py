@@ -15,6 +15,7 @@ from staticmap.poses.odometry_config import OdometryConfig
 from staticmap.poses.pipeline import PosesConfig, resolve_config, run_odometry
 from staticmap.poses.plane_icp import refine_point_to_plane
 from staticmap.poses.planes import PlaneReference
+from staticmap.poses.trajectory import relative_pose_errors
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.simulation.config import SensorConfig
 from tests.test_odometry_synthetic import SyntheticSequence, make_loop_sequence, street_scene
@@ -26,16 +27,6 @@ class _Scans(list):
     def __init__(self, scans, poses):
         super().__init__(scans)
         self.poses = poses
-
-
-def _step_errors(estimated: np.ndarray, truth: np.ndarray) -> np.ndarray:
-    """Translation error (m) of every step between consecutive scans."""
-    errors = []
-    for k in range(1, len(truth)):
-        true_step = np.linalg.inv(truth[k - 1]) @ truth[k]
-        step = np.linalg.inv(estimated[k - 1]) @ estimated[k]
-        errors.append(np.linalg.norm((np.linalg.inv(true_step) @ step)[:3, 3]))
-    return np.asarray(errors)
 
 
 @pytest.fixture(scope="module")
@@ -60,10 +51,10 @@ def test_a_start_among_movers_has_every_step_within_five_centimetres(start_among
     truth = start_among_movers.poses
     assert np.linalg.norm(truth[-1, :3, 3] - truth[0, :3, 3]) > 0.25  # it does move off
     run = _run(start_among_movers)
-    errors = _step_errors(run.poses, truth)
+    errors = relative_pose_errors(run.poses, truth)[0]
     assert errors.max() < 0.05, np.round(errors, 3)
     assert run.registration()["start_refined_scans"] == len(truth) - 1  # all but the first
-    plain = _step_errors(_odometry(start_among_movers, start_refine=False), truth)
+    plain = relative_pose_errors(_odometry(start_among_movers, start_refine=False), truth)[0]
     assert plain.max() > 0.08, np.round(plain, 3)  # kiss-icp alone slips here
 
 
