@@ -132,7 +132,7 @@ class FreeSpaceCaster:
         self.voxel_keys = voxel_keys  # per voxel id: its key, in pages (a scan's few resident)
         self.ground = ground  # per voxel id: holds a ground point (None: no ground known)
         self.origins = np.asarray(origins, np.float64).reshape(-1, 3)
-        for counted in self._guards():
+        for counted in self._guards().values():
             counted.clear_free()
         self.group: int | None = None  # the group whose FreeSpace this caster holds
         self.space: FreeSpace | None = None
@@ -167,8 +167,10 @@ class FreeSpaceCaster:
         with open(path, "rb") as handle:
             return cls(*pickle.load(handle))
 
-    def _guards(self) -> list[PersistenceGuard]:
-        return [self.guard] + ([self.near_guard] if self.near_guard is not None else [])
+    def _guards(self) -> dict[str, PersistenceGuard]:
+        """The guards whose cells count the scans that saw into them, by tally name."""
+        guards = {"guard": self.guard, "near_guard": self.near_guard}
+        return {name: guard for name, guard in guards.items() if guard is not None}
 
     def _enter(self, group: int) -> None:
         """Hold the FreeSpace of ``group`` (the former group's tallies saved first)."""
@@ -233,7 +235,7 @@ class FreeSpaceCaster:
                     end_tolerance(points, origin, ground, self.config),
                 )
                 if not held_out[position]:
-                    for counted in self._guards():
+                    for counted in self._guards().values():
                         counted.add_free(points, seen, self.config.voxel_size)
                 cast += 1
                 if progress is not None:
@@ -243,12 +245,11 @@ class FreeSpaceCaster:
     def tallies(self) -> dict[str, np.ndarray]:
         """This process's guard tallies (its groups' tallies are in the plan's folder)."""
         self._spill()
-        names = ("guard", "near_guard")
-        return {name: counted.free_scans for name, counted in zip(names, self._guards())}
+        return {name: counted.free_scans for name, counted in self._guards().items()}
 
     def add(self, tallies: dict[str, np.ndarray]) -> None:
         """Add another process's tallies (same setup) to this one's."""
-        for name, counted in zip(("guard", "near_guard"), self._guards()):
+        for name, counted in self._guards().items():
             counted.free_scans += tallies[name]
 
     def finish(self, void: PagedArray, held_out_void: PagedArray | None) -> None:
