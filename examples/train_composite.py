@@ -1,7 +1,7 @@
 """The issue-26 fine-tune: the v4 default on real backgrounds with movers composited in, and real labels.
 
     python examples/train_composite.py --data-root DATA --sim-root SIM --shared ../shared/data --out RUN
-        [--recipe ft3|ft4] [--steps N] [--lr LR] [--block-lr-scale S] [--ego auto|box|off|none]
+        [--recipe ft3|ft4|ft5] [--barrier-root BARRIERS] [--steps N] [--lr LR] [--block-lr-scale S] [--ego auto|box|off|none]
 
 Training sources (the held-out scene, nuscenes_0004, appears in none of them):
 - composited KITTI-360 (``staticmap simulate --background``, poses from ``staticmap poses``);
@@ -11,7 +11,9 @@ Training sources (the held-out scene, nuscenes_0004, appears in none of them):
 The composites leave out the object kinds ``bus`` and ``trailer``: the evaluation composite (seed
 901) has them, unseen. Recipes: ``ft3`` (the first run: KITTI-360 seeds 1-6, nuScenes seeds 1-3,
 ``experiments/issue26/make_comp.sh``) and ``ft4`` (KITTI-360 seeds 11-22 and 31-40 with cars and vans
-only, nuScenes seeds 11-14, ``experiments/issue26/make_comp2.sh``). ``ft4`` reads every training
+only, nuScenes seeds 11-14, ``experiments/issue26/make_comp2.sh``) and ``ft5`` (a quarter of ft4's
+composites and the drives of ``experiments/issue26/make_barriers.py``: static barriers beside the
+ego lane at 2 and 10 Hz). ``ft4`` and ``ft5`` read every training
 scan through the sensor-frame crop of ``mambamos predict`` (``--ego``, default ``auto`` for ft4 and
 ``none`` for ft3, which trained on every return). Running the same command again resumes from
 ``RUN/last.pt``.
@@ -38,15 +40,33 @@ RECIPES = {  # the composited sequences (folders of --data-root) of each run
         + [f"k360_cars{seed}" for seed in range(31, 41)],
         range(11, 15),
     ),
+    # ft5: a quarter of ft4's composites beside the barrier drives (--barrier-root)
+    "ft5": _composites([f"k360_c{seed}" for seed in range(11, 17)], range(11, 12)),
 }
 SIM_SEQUENCES = ("train_100", "train_101", "rand_300", "rand_301", "random_200")
+# experiments/issue26/make_barriers.py: static barriers beside the ego lane at 2 and 10 Hz
+BARRIER_SEQUENCES = tuple(f"bar2hz_{seed}" for seed in range(600, 614)) + tuple(
+    f"bar10hz_{seed}" for seed in range(620, 626)
+)
 
 
-def training_paths(data_root: Path, sim_root: Path, shared: Path, recipe: str = "ft3") -> list[str]:
+def training_paths(
+    data_root: Path,
+    sim_root: Path,
+    shared: Path,
+    recipe: str = "ft3",
+    barrier_root: Path | None = None,
+) -> list[str]:
     """Every training sequence, in the order the run used."""
     paths = [data_root / name for name in RECIPES[recipe]]
     paths += [shared / f"nuscenes_{scene}" for scene in NUSCENES_TRAIN] * 2
     paths += [sim_root / name for name in SIM_SEQUENCES]
+    if recipe == "ft5":
+        if barrier_root is None:
+            raise ValueError(
+                "recipe ft5 needs --barrier-root (experiments/issue26/make_barriers.py)"
+            )
+        paths += [barrier_root / name for name in BARRIER_SEQUENCES]
     missing = [str(p) for p in paths if not Path(p).exists()]
     if missing:
         raise FileNotFoundError(
@@ -68,6 +88,9 @@ def main() -> None:
     parser.add_argument(
         "--shared", type=Path, required=True, help="folder holding nuscenes_0001, nuscenes_0002"
     )
+    parser.add_argument(
+        "--barrier-root", type=Path, help="folder of the barrier drives (recipe ft5)"
+    )
     parser.add_argument("--out", type=Path, required=True, help="run folder (last.pt, log.jsonl)")
     parser.add_argument("--recipe", choices=sorted(RECIPES), default="ft3", help="which composites")
     parser.add_argument("--steps", type=int, default=1200, help="OneCycle schedule length")
@@ -82,16 +105,18 @@ def main() -> None:
     parser.add_argument(
         "--ego",
         choices=("auto", "box", "off", "none"),
-        help="sensor-frame crop of every training scan (none: every return; default: auto for "
-        "ft4, none for ft3)",
+        help="sensor-frame crop of every training scan (none: every return; default: auto, "
+        "none for ft3)",
     )
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
 
     from mambamos.training.train import TrainSettings, train
 
-    ego = args.ego or ("auto" if args.recipe == "ft4" else "none")
-    data = training_paths(args.data_root, args.sim_root, args.shared, args.recipe)
+    ego = args.ego or ("none" if args.recipe == "ft3" else "auto")
+    data = training_paths(
+        args.data_root, args.sim_root, args.shared, args.recipe, args.barrier_root
+    )
     from staticmap.datasets import open_sequence
 
     windows = sum(len(open_sequence(path)) for path in data)

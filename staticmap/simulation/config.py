@@ -101,6 +101,12 @@ class WorldConfig(BaseModel):
     road_people: int = Field(
         0, ge=0, description="static people (30) standing in the road (never the ego lane)"
     )
+    lane_barriers: int = Field(
+        0,
+        ge=0,
+        description="runs of 6-40 m of jersey barriers, works fences or low walls (52, 51) on the "
+        "lane lines beside the ego lane, 1.5-2 m from the sensor's path",
+    )
 
 
 class TrafficConfig(BaseModel):

@@ -13,6 +13,7 @@ from staticmap.scan import Scan
 from staticmap.simulation import agents as traffic
 from staticmap.simulation import (
     agents_extra,
+    barriers,
     clutter,
     ego_body,
     generic,
@@ -33,6 +34,7 @@ GROUND_LABELS_REFLECTIVITY = {40: 0.12, 44: 0.14, 48: 0.25, 72: 0.2}
 # Each optional feature has its own generator, seeded by (seed, feature): switching one on
 # leaves the town, the traffic and the noise of the others as they were.
 _HEDGES, _GLASS, _WIRES, _CLUTTER, _STATIC_MOVABLES, _GENERIC, _PULLING, _CROSSING = range(101, 109)
+_BARRIERS = 109
 _SCAN_EFFECTS = 1
 
 
@@ -91,6 +93,9 @@ class SimulatedSequence(ScanSequence):
         clutter.make_glass(objects, buildings, self._feature_rng(_GLASS), world.glass_facades)
         clutter.add_wires_and_posts(objects, *args, self._feature_rng(_WIRES), world)
         clutter.add_clutter(objects, *args, self._feature_rng(_CLUTTER), world.clutter)
+        barriers.add_lane_barriers(
+            objects, *args, self._feature_rng(_BARRIERS), world.lane_barriers
+        )
         instance = generic.add_static_movables(
             objects, *args, self._feature_rng(_STATIC_MOVABLES), world, instance
         )
