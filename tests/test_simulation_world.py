@@ -40,3 +40,22 @@ def test_clutter_stands_on_sidewalks_and_verges_and_is_static():
         sequence.loop.lateral_offset(scan.world_points()[clutter][:, :2].astype(np.float64))
     )
     assert (offset > cross.CURB).all()  # never on the road
+
+
+def test_lane_barriers_stand_beside_the_ego_lane_clear_of_it():
+    # Issue 26: static walls 1.5-2 m from the sensor, which 2 Hz keyframes see as motion.
+    sequence = simulate(town(lane_barriers=30))
+    scan = sequence[0]
+    sem = semantic(scan.labels)
+    offset = sequence.loop.lateral_offset(scan.world_points().astype(np.float64)[:, :2])
+    in_road = np.abs(offset) < cross.ROAD_EDGE
+    barrier = in_road & np.isin(sem, [51, 52, 70])
+    assert barrier.sum() > 500
+    assert not is_moving(scan.labels[barrier]).any()
+    gap = np.abs(offset[barrier] - cross.EGO_LANE)
+    assert gap.min() > 1.2  # the ego car (1.8 m wide) passes
+    assert np.median(gap) < 2.0  # right beside it
+    plain = simulate(town())[0]
+    plain_offset = sequence.loop.lateral_offset(plain.world_points().astype(np.float64)[:, :2])
+    plain_sem = semantic(plain.labels)
+    assert not (np.isin(plain_sem, [51, 52, 70]) & (np.abs(plain_offset) < cross.ROAD_EDGE)).any()

@@ -104,8 +104,8 @@ class WorldConfig(BaseModel):
     lane_barriers: int = Field(
         0,
         ge=0,
-        description="runs of 6-40 m of jersey barriers, works fences or low walls (52, 51) on the "
-        "lane lines beside the ego lane, 1.5-2 m from the sensor's path",
+        description="runs of 6-40 m of jersey barriers, works fences, low walls (52, 51) or "
+        "hedges (70) on the lane lines beside the ego lane, 1.5-2 m from the sensor's path",
     )
 
 
