@@ -10,6 +10,27 @@ import torch
 from mambamos.ops.grid import grid_sample
 from mambamos.point import Point
 
+# Scans further apart than this are keyframes (nuScenes' 2 Hz), not sweeps (10 Hz).
+KEYFRAME_PERIOD_S = 0.25
+
+
+def keyframe_times(times) -> bool:
+    """Whether scans at these times (seconds, any order of a window or a sequence) are
+    keyframes: a median step of at least ``KEYFRAME_PERIOD_S`` between distinct times."""
+    times = np.unique(np.asarray([] if times is None else times, dtype=np.float64))
+    return len(times) > 1 and float(np.median(np.diff(times))) >= KEYFRAME_PERIOD_S
+
+
+def representative_mode(scans: Seq) -> str:
+    """How a window's voxels are represented: a random member (``"random"``, sweeps) or a
+    member of a random scan among those in the voxel (``"scan"``, keyframes). Keyframes metres
+    apart sample a surface beside the sensor densely in the current scan only; a random member
+    then shows it as new (``mambamos.ops.grid.scan_uniform_order``, issue 26)."""
+    times = [getattr(scan, "timestamp", None) for scan in scans]
+    if any(t is None for t in times):
+        return "random"
+    return "scan" if keyframe_times(times) else "random"
+
 
 def window_frames(frame: int, num_scans: int) -> list[int]:
     """Frames of the window ending at ``frame``: current first, clamped at the sequence start."""
@@ -86,11 +107,12 @@ def window_to_point(
         intens.append(inten)
         scan_index.append(np.full(len(xyz), i, np.int64))
     coord = torch.from_numpy(np.concatenate(coords))
-    sampled = grid_sample(coord, grid_size, mode=mode, generator=generator)
+    scans = torch.from_numpy(np.concatenate(scan_index))
+    sampled = grid_sample(coord, grid_size, mode=mode, generator=generator, scans=scans)
     index = sampled.index
     # Features of the kept points only (a window keeps ~7 % of its ~970k points).
     kept = coord.index_select(0, index)
-    tn = torch.from_numpy(np.concatenate(scan_index)).index_select(0, index)
+    tn = scans.index_select(0, index)
     inten = torch.from_numpy(np.concatenate(intens)).index_select(0, index)
     feat = torch.cat([kept, inten[:, None], tn[:, None].float()], dim=1)
     point = Point(

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from mambamos.data import scans_to_current_frame, window_to_point
+from mambamos.data import representative_mode, scans_to_current_frame, window_to_point
 from mambamos.labels import MOS_MOVING, MOVING_ID, STATIC_ID
 from mambamos.model import MambaMOS
 
@@ -62,7 +62,8 @@ def _voxel_probabilities(
     # Random voxel representatives, as in training: taking the first point of each voxel would
     # give every voxel the current scan touches tn = 0, a pattern training only shows for
     # surfaces no earlier scan saw (moving objects), and parked cars would come out moving.
-    # A fixed seed keeps the prediction deterministic.
+    # Keyframes take a random scan's point (representative_mode). A fixed seed keeps the
+    # prediction deterministic.
     generator = torch.Generator().manual_seed(seed)
     point, inverse = window_to_point(
         points,
@@ -70,7 +71,7 @@ def _voxel_probabilities(
         grid_size=model.config.grid_size,
         num_scans=model.config.num_scans,
         generator=generator,
-        mode="random",
+        mode=representative_mode(scans),
     )
     logits = model(point.to(_device(model)))
     probs = torch.softmax(logits.float(), dim=1).cpu()

@@ -17,7 +17,13 @@ from typing import Sequence as Seq
 import numpy as np
 import torch
 
-from mambamos.data import collate, scans_to_current_frame, unit_intensity, window_frames
+from mambamos.data import (
+    collate,
+    keyframe_times,
+    scans_to_current_frame,
+    unit_intensity,
+    window_frames,
+)
 from mambamos.errors import DataError
 from mambamos.labels import mos_classes
 from mambamos.ops.grid import grid_sample
@@ -50,8 +56,11 @@ def build_sample(
     augment: bool = True,
     crop_rate: float = 0.8,
     max_voxels: int | None = None,
+    keyframes: bool = False,
 ) -> Sample:
-    """Merge a window (already in the current frame), augment, grid sample, crop."""
+    """Merge a window (already in the current frame), augment, grid sample, crop. Keyframe
+    windows take each voxel's point from a random scan among those in it, as prediction does
+    (``mambamos.data.representative_mode``)."""
     xyz = np.concatenate([np.asarray(p, np.float32).reshape(-1, 3) for p in points])
     inten = np.concatenate([np.asarray(i, np.float32).reshape(-1) for i in intensities])
     tn = np.concatenate([np.full(len(p), i, np.int64) for i, p in enumerate(points)])
@@ -59,8 +68,9 @@ def build_sample(
     if augment:
         xyz = augment_points(xyz, rng)
     generator = torch.Generator().manual_seed(int(rng.integers(1 << 62)))
+    mode = ("scan" if keyframes else "random") if augment else "first"
     sampled = grid_sample(
-        torch.from_numpy(xyz), grid_size, mode="random" if augment else "first", generator=generator
+        torch.from_numpy(xyz), grid_size, mode=mode, generator=generator, scans=torch.from_numpy(tn)
     )
     index = sampled.index.numpy()
     grid_coord = sampled.grid_coord
@@ -185,17 +195,13 @@ class MultiScanDataset(torch.utils.data.Dataset):
             self.augment,
             self.crop_rate,
             self.max_voxels,
+            self.keyframes[s],
         )
 
 
-KEYFRAME_PERIOD_S = 0.25  # scans further apart than this are keyframes (2 Hz), not sweeps (10 Hz)
-
-
 def keyframe_sequence(sequence) -> bool:
-    """Whether the sequence's scans are keyframes: a median time step of at least 0.25 s."""
-    times = getattr(sequence, "timestamps", None)
-    times = np.asarray([] if times is None else times, dtype=np.float64)
-    return len(times) > 1 and float(np.median(np.diff(times))) >= KEYFRAME_PERIOD_S
+    """Whether the sequence's scans are keyframes (``mambamos.data.keyframe_times``)."""
+    return keyframe_times(getattr(sequence, "timestamps", None))
 
 
 def scan_window(scans: Seq) -> Window:
