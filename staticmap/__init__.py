@@ -14,6 +14,8 @@ from staticmap.scan import Scan, Sequence
 __all__ = [
     "BuildConfig",
     "DataError",
+    "OnlineConfig",
+    "OnlineMapper",
     "PosesConfig",
     "Scan",
     "Sequence",
@@ -29,6 +31,8 @@ _LAZY = {
     "build_static_map": "staticmap.pipeline.build",
     "BuildConfig": "staticmap.pipeline.config",
     "estimate_poses": "staticmap.poses.pipeline",
+    "OnlineConfig": "staticmap.pipeline.online_config",
+    "OnlineMapper": "staticmap.pipeline.online",
     "PosesConfig": "staticmap.poses.pipeline",
 }
 

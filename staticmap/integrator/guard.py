@@ -95,8 +95,9 @@ class PersistenceGuard:
 
     def add_free(self, world_points: np.ndarray, seen_keys: np.ndarray, voxel_size: float) -> None:
         """Count the cells a scan saw into (voxels of them seen free) without hitting them."""
-        if len(self.free_scans) < len(self.cells):
-            self.free_scans = np.zeros(len(self.cells), np.int32)
+        if len(self.free_scans) < len(self.cells):  # cells added since (scans cast as they come)
+            grown = len(self.cells) - len(self.free_scans)
+            self.free_scans = np.r_[self.free_scans, np.zeros(grown, np.int32)]
         # In cell keys (the few seen cells, sorted and unique), then ids: the scan's points
         # are only tested against them, not looked up in the index (a hit cell counts as hit).
         seen = np.unique(self.cell_keys((unpack(seen_keys) + 0.5) * voxel_size))

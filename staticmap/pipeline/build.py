@@ -290,7 +290,9 @@ class Build:
         """The maps, the labels (on the way) and the effective config.yaml."""
         config, out = self.config, self.out
         with self.times("write"):
-            chunks = _labelled(out, self.integrator, self.kept) if config.output.labels else None
+            chunks = (
+                labelled_chunks(out, self.integrator, self.kept) if config.output.labels else None
+            )
             outputs.write_maps(
                 out, self.result, [f"run_id {self.run_id}", *origin_comments(self.origin)], chunks
             )
@@ -348,7 +350,7 @@ class Build:
         return report
 
 
-def _labelled(out: Path, integrator: VoxelMapIntegrator, kept: KeptPoints):
+def labelled_chunks(out: Path, integrator: VoxelMapIntegrator, kept: KeptPoints):
     """The map's chunks, each scan's .label file written on the way (one read of the store
     and one decision a scan for both)."""
     for index, chunk, moving in integrator.labelled_chunks():

@@ -1,0 +1,110 @@
+"""Free space as the scans come (the online mapper's): each scan cast once, into the tracked
+voxels near the sensor only.
+
+The batch pass (``VoxelMapIntegrator.integrate_free_space``) casts every scan into the tracked
+voxels of the finished map. Online the map is not finished, so a ``LocalFreeSpace`` holds a
+``FreeSpace`` of the occupied voxels within ``free_space_range + margin`` of the sensor (the
+only ones its rays reach), built again every ``refresh`` scans or when the sensor has moved
+``margin`` metres: the voxels that appeared since are tracked from then on (their tallies
+start then), the tallies of voxels still in the window are carried over by key, and the void
+flags of the voxels that leave it are final (their tallies leave memory). Void flags go into
+the integrator's ``void`` pages, so the map's decision (``streamed``) reads them as it reads
+the batch pass's. What differs from the batch pass: a scan's rays count only for voxels that
+were occupied at the last rebuild before it (the batch pass counts every scan against the
+final map), and a scan never revises voxels that left the window before it came.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from staticmap.integrator.freespace import FreeSpace
+from staticmap.integrator.keys import X_SHIFT
+from staticmap.integrator.store import read_rays
+from staticmap.integrator.tolerance import end_tolerance
+
+logger = logging.getLogger(__name__)
+
+
+class LocalFreeSpace:
+    """The free-space tallies of the voxels near the sensor, cast scan by scan."""
+
+    def __init__(self, integrator, refresh: int = 10, margin: float = 20.0):
+        self.integrator, self.config = integrator, integrator.config
+        self.refresh, self.margin = refresh, margin
+        self.space: FreeSpace | None = None
+        self.ids = np.zeros(0, np.int64)  # voxel id of each of the space's occupied keys
+        self.centre = np.zeros(3)
+        self.since = 0  # scans cast since the last rebuild
+        self.rebuilds = 0
+        integrator.flags.new("void", len(integrator.index))
+
+    @property
+    def tracked(self) -> int:
+        """Voxels whose tallies are in memory now."""
+        return 0 if self.space is None else len(self.space.tracked)
+
+    def add_scan(self, index: int) -> None:
+        """Cast the stored scan ``index`` once (rebuilding the window first when it is due)."""
+        origin = np.asarray(self.integrator.store.origins[index], np.float64)
+        moved = float(np.linalg.norm((origin - self.centre)[:2]))
+        if self.space is None or self.since >= self.refresh or moved > self.margin:
+            self._rebuild(origin)
+        points, voxel, ground = read_rays(self.integrator.store.scan_file(index))
+        seen = self.space.add_scan(
+            origin,
+            points,
+            self.integrator.voxel_keys.gather(voxel),
+            False,
+            end_tolerance(points, origin, ground, self.config),
+        )
+        self.integrator.guard.add_free(points, seen, self.config.voxel_size)
+        self.since += 1
+
+    def decide(self) -> None:
+        """The void flags of the window's voxels from their tallies so far (before a map)."""
+        void = self.integrator.flags.pages["void"]
+        void.resize(len(self.integrator.index))
+        if self.space is not None and len(self.ids):
+            void.scatter(self.ids, self.space.void())
+        self.integrator.flags.drop("guarded")  # decided again with the new void flags
+
+    def _rebuild(self, origin: np.ndarray) -> None:
+        """A FreeSpace of the occupied voxels within reach of ``origin``; the old one's
+        decisions written first, its tallies carried over where the windows overlap."""
+        self.decide()
+        keys, ids = self._window(origin)
+        index = self.integrator.index
+        ground = self.integrator.flags.ground
+        ground.resize(len(index))
+        ground_keys = keys[ground.gather(ids) > 0] if len(ids) else None
+        space = FreeSpace(keys, self.config, ground_keys=ground_keys)
+        old = self.space
+        if old is not None and len(old.tracked) and len(space.tracked):
+            at = np.minimum(np.searchsorted(old.tracked, space.tracked), len(old.tracked) - 1)
+            both = old.tracked[at] == space.tracked
+            space.free_scans[both] = old.free_scans[at[both]]
+        self.space, self.ids, self.centre, self.since = space, ids, origin.copy(), 0
+        self.rebuilds += 1
+        logger.debug("free space window: %d occupied, %d tracked", len(ids), len(space.tracked))
+
+    def _window(self, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(keys, ids) of the occupied voxels in the areas within reach of ``origin``."""
+        index, size = self.integrator.index, self.config.voxel_size
+        reach = self.config.free_space_range + self.margin
+        side = (1 << index.bits) * size  # an area's square, metres
+        offset = 1 << (X_SHIFT // 2 - 1)  # the packed coordinates' offset
+        parts = []
+        for code in index.codes():
+            corner = (np.array([code >> 32, code & 0xFFFFFFFF]) << index.bits) - offset
+            low = corner * size
+            nearest = np.clip(origin[:2], low, low + side)
+            if np.linalg.norm(nearest - origin[:2]) <= reach:
+                parts.append(index.area_keys(code))
+        if not parts:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        keys = np.concatenate([k for k, _ in parts])
+        ids = np.concatenate([i for _, i in parts]).astype(np.int64)
+        return keys, ids
