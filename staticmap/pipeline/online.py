@@ -224,9 +224,11 @@ class OnlineMapper:
             return
         for scan, log_odds in self.causal.finish():
             self._integrate(scan, log_odds)
-        if self.integrator is not None and self.config.online.final_pass:
-            if self.integrator.config.use_free_space:
+        if self.integrator is not None and self.integrator.config.use_free_space:
+            if self.config.online.final_pass:
                 self.integrator.integrate_free_space()
+            else:
+                self.space.decide()
         self.closed = True
 
     def save(self, folder: str | Path, overwrite: bool = False, extra: dict | None = None) -> dict:
