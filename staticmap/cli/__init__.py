@@ -10,6 +10,7 @@ import staticmap.cli.info  # noqa: F401
 import staticmap.cli.kernels  # noqa: F401
 import staticmap.cli.poses  # noqa: F401
 import staticmap.cli.simulate  # noqa: F401
+import staticmap.cli.stream  # noqa: F401
 import staticmap.cli.view  # noqa: F401
 from staticmap.cli.app import app
 from staticmap.errors import run_command_line
