@@ -56,6 +56,7 @@ class VoxelMapIntegrator:
         # Scans added before their labels (a labeler in another process) whose log-odds have
         # not come yet (``set_log_odds``).
         self._late: set[int] = set()
+        self._late_points: dict[int, int] = {}  # their points under the cap
         self.guard = PersistenceGuard(config.guard, self.work_dir)
         self.near_guard = (
             NearGuard(config.near_guard, self.work_dir / "near_guard")
@@ -146,6 +147,7 @@ class VoxelMapIntegrator:
         self.stored_points += int(kept.sum())
         if log_odds is None:
             self._late.add(index)
+            self._late_points[index] = int(kept.sum())
         else:
             self.store.write_log_odds(index, log_odds)
         self.scans.append(index)
@@ -156,6 +158,7 @@ class VoxelMapIntegrator:
             raise ValueError(f"scan {index} was not added without log-odds")
         self.store.write_log_odds(index, log_odds)
         self._late.discard(index)
+        self._late_points.pop(index, None)
         data = self.store.read(index)
         self._mark_mos(data["voxel"], log_odds)
         self.flags.drop("guarded")  # decided again, with this scan's flags
@@ -361,19 +364,22 @@ class VoxelMapIntegrator:
         """The whole map in memory (small maps, tests); the build streams ``streamed()``."""
         return self.streamed().materialize()
 
-    def streamed(self) -> StreamedMap:
-        """The map's decision, read back from the store one scan at a time on each pass."""
-        self._check_labelled()
+    def streamed(self, without_late: bool = False) -> StreamedMap:
+        """The map's decision, read back from the store one scan at a time on each pass;
+        ``without_late``: the scans still waiting for their log-odds are left out (the online
+        mapper's map between windows), else there must be none."""
+        if not without_late:
+            self._check_labelled()
         if "guarded" not in self.flags:
             self.decide_guard()  # decided once, before any chunk
-        return StreamedMap(
-            self._map_chunks, len(self.index), self.held_out_count, raw_points=self.stored_points
-        )
+        skip = frozenset(self._late) if without_late else frozenset()
+        raw = self.stored_points - sum(self._late_points[index] for index in skip)
 
-    def _map_chunks(self) -> Iterator[MapResult]:
-        """Per scan: the raw map's points of that scan (under the cap) and their decision."""
-        for _index, chunk, _moving in self._decided(every_point=False):
-            yield chunk
+        def chunks() -> Iterator[MapResult]:
+            for _index, chunk, _moving in self._decided(every_point=False, skip=skip):
+                yield chunk
+
+        return StreamedMap(chunks, len(self.index), self.held_out_count, raw_points=raw)
 
     def labelled_chunks(self) -> Iterator[tuple[int, MapResult, np.ndarray]]:
         """Per scan: (index, the ``streamed()`` chunk, the moving flag of every point of the
@@ -383,12 +389,16 @@ class VoxelMapIntegrator:
             self.decide_guard()
         yield from self._decided(every_point=True)
 
-    def _decided(self, every_point: bool) -> Iterator[tuple[int, MapResult, np.ndarray | None]]:
+    def _decided(
+        self, every_point: bool, skip: frozenset = frozenset()
+    ) -> Iterator[tuple[int, MapResult, np.ndarray | None]]:
         """Per scan: its map chunk and, with ``every_point``, every point's moving flag. Each
         flag is gathered once per scan (for the kept points, or for every point and then
         indexed: the same values, elementwise)."""
         held_out = "held_out_void" in self.flags
         for index in self.scans:
+            if index in skip:
+                continue
             if every_point:
                 data = self.store.read(index)
                 kept = data["kept"]

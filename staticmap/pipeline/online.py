@@ -3,9 +3,11 @@ and the area near the sensor.
 
 Per ``add``: the sensor-frame crop (min range and the car's box), the pose (KISS-ICP through
 ``poses.odometry.Odometry``, or the one given), the causal MambaMOS labels
-(``labelers.causal.CausalLabels``: the window that ends at this scan, every ``stride``-th scan),
-and for each scan whose labels are settled the voxel map (``VoxelMapIntegrator.add_scan``, as
-the build inserts a scan) and one cast of its rays (``integrator.local_space``). The maps are
+(``labelers.causal.CausalLabels``: the window that ends at this scan, every ``stride``-th scan,
+predicted in a thread beside the caller with ``online.background``), the voxel map
+(``VoxelMapIntegrator.add_scan`` without labels, then ``set_log_odds`` when its window is
+in: the build's path with its labeler process) and one cast of its rays
+(``integrator.local_space``). The maps are
 the integrator's decision at that moment (``static_map``, ``raw_map``); ``save`` writes a
 build's files. ``close`` settles the last scans' labels and, with ``online.final_pass``, casts
 every scan again into the finished map: the batch decision for these poses and labels. Loop
@@ -79,7 +81,7 @@ class OnlineMapper:
         self.config = config
         self.labeler = make_labeler(config.labeler)
         window, stride = getattr(self.labeler, "window", 1), getattr(self.labeler, "stride", 1)
-        self.causal = CausalLabels(self.labeler, window, stride)
+        self.causal = CausalLabels(self.labeler, window, stride, config.online.background)
         self._temporary = None
         if work_dir is None:
             self._temporary = tempfile.TemporaryDirectory(prefix="staticmap-online-")
@@ -137,8 +139,8 @@ class OnlineMapper:
         self.poses.append(mos_pose)
         self.timestamps.append(stamp)
         result = ScanResult(index, self.pose(index))
-        for settled, log_odds in self.causal.push(scan, mos_pose):
-            result.labels[settled.index] = self._integrate(settled, log_odds)
+        self._integrate(scan)
+        result.labels.update(self._settle(self.causal.push(scan, mos_pose)))
         result.seconds = time.perf_counter() - start
         self.seconds.append(result.seconds)
         return result
@@ -170,9 +172,9 @@ class OnlineMapper:
         )
         self.space = LocalFreeSpace(self.integrator, config.online.refresh, config.online.margin)
 
-    def _integrate(self, scan: Scan, log_odds: np.ndarray) -> np.ndarray:
-        """Insert a scan with its settled log-odds and cast its rays; its moving flags by the
-        labels (one per input point)."""
+    def _integrate(self, scan: Scan) -> None:
+        """Insert a scan (its log-odds come when its window is predicted, ``_settle``) and
+        cast its rays once."""
         integrator, pose = self.integrator, self.poses[scan.index]
         world = scan.world_points(pose)
         check_in_grid(world, integrator.config.voxel_size, None, scan.index)
@@ -188,7 +190,7 @@ class OnlineMapper:
             scan.index,
             world,
             pose[:3, 3],
-            log_odds,
+            None,
             scan.intensity,
             moving_gt,
             scan.timestamp,
@@ -197,15 +199,25 @@ class OnlineMapper:
         )
         if integrator.config.use_free_space:
             self.space.add_scan(scan.index)
-        return scan.per_input_point(np.asarray(log_odds) > self.threshold, fill=False)
+
+    def _settle(self, settled) -> dict[int, np.ndarray]:
+        """The log-odds of scans whose window came into the map; their moving flags by the
+        labels, one per input point (cropped points False), by scan index."""
+        flags = {}
+        for scan, log_odds in settled:
+            self.integrator.set_log_odds(scan.index, log_odds)
+            moving = np.asarray(log_odds) > self.threshold
+            flags[scan.index] = scan.per_input_point(moving, fill=False)
+        return flags
 
     def _decided(self):
-        """The integrator's map now (the window's void flags decided first)."""
+        """The integrator's map now (the window's void flags decided first), without the
+        scans still waiting for their labels."""
         if self.integrator is None:
             raise RuntimeError("no scan has been added yet")
         if not self.closed or not self.config.online.final_pass:
             self.space.decide()
-        return self.integrator.streamed()
+        return self.integrator.streamed(without_late=True)
 
     def static_map(self) -> np.ndarray:
         """(M, 3) float32: the static map now, in the map frame (input frame minus ``origin``)."""
@@ -222,8 +234,8 @@ class OnlineMapper:
         ``online.final_pass``, cast every scan into the finished map (the batch pass)."""
         if self.closed:
             return
-        for scan, log_odds in self.causal.finish():
-            self._integrate(scan, log_odds)
+        self._settle(self.causal.finish())
+        self.causal.close()
         if self.integrator is not None and self.integrator.config.use_free_space:
             if self.config.online.final_pass:
                 self.integrator.integrate_free_space()
@@ -238,6 +250,7 @@ class OnlineMapper:
 
         if self.integrator is None:
             raise RuntimeError("no scan has been added yet")
+        self._settle(self.causal.finish())  # every scan in the files: the waiting ones now
         return save_online(self, Path(folder), overwrite, extra or {})
 
     def latency(self) -> dict:
@@ -262,6 +275,7 @@ class OnlineMapper:
 
     def cleanup(self) -> None:
         """Remove the work folder (the mapper's per-scan files) when the mapper made it."""
+        self.causal.close()
         if self._temporary is not None:
             self._temporary.cleanup()
             self._temporary = None

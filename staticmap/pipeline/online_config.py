@@ -25,6 +25,12 @@ class OnlineSettings(BaseModel):
         description="metres beyond free_space_range that the free-space window reaches; it is "
         "rebuilt when the sensor has moved this far from the window's centre",
     )
+    background: bool = Field(
+        True,
+        description="predict MambaMOS windows in a thread beside add() (torch and the "
+        "kernels release the GIL: the network runs on another core while the next scans are "
+        "registered and integrated); a scan's labels then come with a later add()",
+    )
     final_pass: bool = Field(
         True,
         description="close() casts every scan again into the finished map (the batch "
