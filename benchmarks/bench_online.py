@@ -43,6 +43,8 @@ def main() -> None:
     parser.add_argument("--sim-seed", type=int, default=41)
     parser.add_argument("--stride", type=int, default=4)
     parser.add_argument("--snapshot-every", type=int, default=50)
+    parser.add_argument("--refresh", type=int, default=None, help="online.refresh")
+    parser.add_argument("--ray-stride", type=int, default=None, help="integrator.ray_stride")
     parser.add_argument("--no-batch", action="store_true")
     parser.add_argument("--work", default=None)
     parser.add_argument("--json", default=None)
@@ -86,6 +88,10 @@ def online_row(sequence, out: Path, args) -> dict:
     shutil.rmtree(snapshots, ignore_errors=True)
     snapshots.mkdir(parents=True)
     config = OnlineConfig(labeler={"stride": args.stride})
+    if args.refresh is not None:
+        config.online.refresh = args.refresh
+    if args.ray_stride is not None:
+        config.integrator.ray_stride = args.ray_stride
     mapper = OnlineMapper(config)
     rss, causal = [], {}
     start = time.perf_counter()
@@ -126,6 +132,8 @@ def online_row(sequence, out: Path, args) -> dict:
         "free_space_rebuilds": mapper.space.rebuilds,
         "tracked_voxels_end": mapper.space.tracked,
         "static_points": report["static_points"],
+        "seconds": [round(float(v), 3) for v in seconds],
+        "rss_series_mb": [round(v, 1) for v in rss],
         "raw_points": report["raw_points"],
     }
     for key in ("SA", "DA", "AA"):

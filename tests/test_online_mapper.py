@@ -113,9 +113,7 @@ def test_free_space_as_the_scans_come_removes_what_later_rays_pass_through():
 def test_close_settles_the_waiting_scans_and_a_thread_changes_no_label(scans):
     maps, labels = [], []
     for background in (False, True):
-        config = OnlineConfig(
-            labeler={"stride": 4, "window": 8}, online={"background": background}
-        )
+        config = OnlineConfig(labeler={"stride": 4, "window": 8}, online={"background": background})
         with staticmap.OnlineMapper(config) as mapper:
             results = feed(mapper, scans[:6], poses=False)
             if not background:  # in order: the window ending at scan 3 settles scans 0-3
