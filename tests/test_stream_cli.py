@@ -101,3 +101,16 @@ def test_a_stream_killed_between_snapshots_leaves_the_last_complete_one(drive, t
     assert len(points["x"]) > 0
     assert [p.name for p in visible_entries(out)] == [FILES["static map"]]
     assert not list(out.glob("*.tmp*"))  # nothing half-written under a visible name
+
+
+@pytest.mark.parametrize(
+    "rate, least, most", [(None, 0.1, 0.5), (20.0, 0.1, 0.5), (0.0, 0.0, 0.05)]
+)
+def test_the_clock_plays_at_the_recorded_rate_a_given_rate_or_at_once(rate, least, most):
+    from staticmap.pipeline.stream import _Clock
+
+    clock = _Clock(rate)
+    start = time.perf_counter()
+    for stamp in (100.0, 100.05, 100.1):  # recorded at 20 Hz
+        clock.wait(stamp)
+    assert least <= time.perf_counter() - start < most
