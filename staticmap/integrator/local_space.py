@@ -5,7 +5,7 @@ The batch pass (``VoxelMapIntegrator.integrate_free_space``) casts every scan in
 voxels of the finished map. Online the map is not finished, so a ``LocalFreeSpace`` holds a
 ``FreeSpace`` of the occupied voxels within ``free_space_range + margin`` of the sensor (the
 only ones its rays reach), built again every ``refresh`` scans or when the sensor has moved
-``margin`` metres: the voxels that appeared since are tracked from then on (their tallies
+``margin`` metres (with ``background``, in a thread while the scans go on into the old one): the voxels that appeared since are tracked from then on (their tallies
 start then), the tallies of voxels still in the window are carried over by key, and the void
 flags of the voxels that leave it are final (their tallies leave memory). Void flags go into
 the integrator's ``void`` pages, so the map's decision (``streamed``) reads them as it reads
@@ -17,11 +17,12 @@ final map), and a scan never revises voxels that left the window before it came.
 from __future__ import annotations
 
 import logging
+from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
 
 from staticmap.integrator.freespace import FreeSpace
-from staticmap.integrator.keys import X_SHIFT
+from staticmap.integrator.keys import X_SHIFT, unpack_axes
 from staticmap.integrator.store import read_rays
 from staticmap.integrator.tolerance import end_tolerance
 
@@ -31,7 +32,9 @@ logger = logging.getLogger(__name__)
 class LocalFreeSpace:
     """The free-space tallies of the voxels near the sensor, cast scan by scan."""
 
-    def __init__(self, integrator, refresh: int = 10, margin: float = 20.0):
+    def __init__(
+        self, integrator, refresh: int = 10, margin: float = 20.0, background: bool = False
+    ):
         self.integrator, self.config = integrator, integrator.config
         self.refresh, self.margin = refresh, margin
         self.space: FreeSpace | None = None
@@ -39,6 +42,10 @@ class LocalFreeSpace:
         self.centre = np.zeros(3)
         self.since = 0  # scans cast since the last rebuild
         self.rebuilds = 0
+        # The next window's FreeSpace, built in a thread while the scans go on into this one
+        # (the keys are taken here, in the caller's thread: the index is not shared).
+        self._executor = ThreadPoolExecutor(1, thread_name_prefix="window") if background else None
+        self._next: tuple[Future, np.ndarray, np.ndarray] | None = None
         integrator.flags.new("void", len(integrator.index))
 
     @property
@@ -50,8 +57,14 @@ class LocalFreeSpace:
         """Cast the stored scan ``index`` once (rebuilding the window first when it is due)."""
         origin = np.asarray(self.integrator.store.origins[index], np.float64)
         moved = float(np.linalg.norm((origin - self.centre)[:2]))
-        if self.space is None or self.since >= self.refresh or moved > self.margin:
-            self._rebuild(origin)
+        if self._next is not None and self._next[0].done():
+            self._swap(*self._next)
+        elif self.space is None:
+            self._swap(*self._start(origin, wait=True))
+        elif self._next is None and (self.since >= self.refresh or moved > self.margin):
+            self._next = self._start(origin, wait=self._executor is None)
+            if self._executor is None:
+                self._swap(*self._next)
         points, voxel, ground = read_rays(self.integrator.store.scan_file(index))
         seen = self.space.add_scan(
             origin,
@@ -71,24 +84,41 @@ class LocalFreeSpace:
             void.scatter(self.ids, self.space.void())
         self.integrator.flags.drop("guarded")  # decided again with the new void flags
 
-    def _rebuild(self, origin: np.ndarray) -> None:
-        """A FreeSpace of the occupied voxels within reach of ``origin``; the old one's
-        decisions written first, its tallies carried over where the windows overlap."""
-        self.decide()
+    def _start(self, origin: np.ndarray, wait: bool) -> tuple[Future, np.ndarray, np.ndarray]:
+        """The FreeSpace of the occupied voxels within reach of ``origin``: built now
+        (``wait``) or in the thread; (its future, the voxels' ids, ``origin``)."""
         keys, ids = self._window(origin)
-        index = self.integrator.index
         ground = self.integrator.flags.ground
-        ground.resize(len(index))
+        ground.resize(len(self.integrator.index))
         ground_keys = keys[ground.gather(ids) > 0] if len(ids) else None
-        space = FreeSpace(keys, self.config, ground_keys=ground_keys)
+        if wait or self._executor is None:
+            future: Future = Future()
+            future.set_result(FreeSpace(keys, self.config, ground_keys=ground_keys))
+        else:
+            future = self._executor.submit(FreeSpace, keys, self.config, ground_keys=ground_keys)
+        return future, ids, origin.copy()
+
+    def _swap(self, future: Future, ids: np.ndarray, origin: np.ndarray) -> None:
+        """The new window in place: the old one's decisions written first, its tallies
+        carried over where the windows overlap."""
+        space = future.result()
+        self.decide()
         old = self.space
         if old is not None and len(old.tracked) and len(space.tracked):
             at = np.minimum(np.searchsorted(old.tracked, space.tracked), len(old.tracked) - 1)
             both = old.tracked[at] == space.tracked
             space.free_scans[both] = old.free_scans[at[both]]
-        self.space, self.ids, self.centre, self.since = space, ids, origin.copy(), 0
+        self.space, self.ids, self.centre, self.since = space, ids, origin, 0
+        self._next = None
         self.rebuilds += 1
         logger.debug("free space window: %d occupied, %d tracked", len(ids), len(space.tracked))
+
+    def close(self) -> None:
+        """The thread ended (a window still being built is dropped)."""
+        if self._executor is not None:
+            self._executor.shutdown(wait=True)
+            self._executor = None
+        self._next = None
 
     def _window(self, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(keys, ids) of the occupied voxels in the areas within reach of ``origin``."""
@@ -107,4 +137,9 @@ class LocalFreeSpace:
             return np.zeros(0, np.int64), np.zeros(0, np.int64)
         keys = np.concatenate([k for k, _ in parts])
         ids = np.concatenate([i for _, i in parts]).astype(np.int64)
-        return keys, ids
+        # The areas' corners reach beyond the circle (a 51 m area, up to 3x its area): the
+        # voxels themselves, by their centres.
+        i, j, _ = unpack_axes(keys)
+        dx, dy = (i + 0.5) * size - origin[0], (j + 0.5) * size - origin[1]
+        near = dx * dx + dy * dy <= reach * reach
+        return keys[near], ids[near]

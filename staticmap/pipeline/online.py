@@ -170,7 +170,9 @@ class OnlineMapper:
         self.integrator = VoxelMapIntegrator(
             integrator_config, self.work_dir / "scans", mos_threshold=self.threshold
         )
-        self.space = LocalFreeSpace(self.integrator, config.online.refresh, config.online.margin)
+        self.space = LocalFreeSpace(
+            self.integrator, config.online.refresh, config.online.margin, config.online.background
+        )
 
     def _integrate(self, scan: Scan) -> None:
         """Insert a scan (its log-odds come when its window is predicted, ``_settle``) and
@@ -236,6 +238,8 @@ class OnlineMapper:
             return
         self._settle(self.causal.finish())
         self.causal.close()
+        if self.space is not None:
+            self.space.close()
         if self.integrator is not None and self.integrator.config.use_free_space:
             if self.config.online.final_pass:
                 self.integrator.integrate_free_space()
@@ -276,6 +280,8 @@ class OnlineMapper:
     def cleanup(self) -> None:
         """Remove the work folder (the mapper's per-scan files) when the mapper made it."""
         self.causal.close()
+        if self.space is not None:
+            self.space.close()
         if self._temporary is not None:
             self._temporary.cleanup()
             self._temporary = None

@@ -14,7 +14,7 @@ from staticmap.poses.odometry_config import OdometryConfig
 
 class OnlineSettings(BaseModel):
     refresh: int = Field(
-        10,
+        20,
         ge=1,
         description="scans between rebuilds of the free-space window: voxels that appeared "
         "since the last rebuild are seen free only by the scans after the next one",
@@ -27,9 +27,10 @@ class OnlineSettings(BaseModel):
     )
     background: bool = Field(
         True,
-        description="predict MambaMOS windows in a thread beside add() (torch and the "
-        "kernels release the GIL: the network runs on another core while the next scans are "
-        "registered and integrated); a scan's labels then come with a later add()",
+        description="predict MambaMOS windows, and build the next free-space window, in "
+        "threads beside add() (torch and the kernels release the GIL: they run on another core "
+        "while the next scans are registered and integrated); a scan's labels then come with a "
+        "later add()",
     )
     final_pass: bool = Field(
         True,
