@@ -106,6 +106,15 @@ def online_row(sequence, out: Path, args) -> dict:
         if (position + 1) % args.snapshot_every == 0:
             write_snapshot(mapper, snapshots)
         rss.append(resident_mb())
+        if (position + 1) % 50 == 0:  # partial figures, should the run be stopped
+            recent = np.asarray(mapper.seconds[-50:])
+            print(
+                f"{position + 1} scans: {(position + 1) / (time.perf_counter() - start):.2f} "
+                f"scans/s, last 50 p50 {np.median(recent):.2f} p95 "
+                f"{np.percentile(recent, 95):.2f} s, RSS {rss[-1]:.0f} MB",
+                file=sys.stderr,
+                flush=True,
+            )
     loop = time.perf_counter() - start
     steady = time.perf_counter() - steady_start if len(sequence) > WARM else float("nan")
     begin = time.perf_counter()

@@ -17,7 +17,7 @@ import numpy as np
 import staticmap
 
 out = Path(sys.argv[2] if len(sys.argv) > 2 else "data/online_map")
-if len(sys.argv) > 1:
+if len(sys.argv) > 1 and sys.argv[1]:
     sequence = staticmap.open_sequence(sys.argv[1])
 else:
     from staticmap.simulation import SimulationConfig, simulate
