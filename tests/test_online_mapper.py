@@ -110,28 +110,35 @@ def test_free_space_as_the_scans_come_removes_what_later_rays_pass_through():
     assert (static[:, 0] > 15).sum() > 0.9 * (raw[:, 0] > 15).sum()  # the wall stays
 
 
-def test_close_settles_the_waiting_scans_and_a_thread_changes_no_label(scans):
-    maps, labels = [], []
-    for background in (False, True):
-        config = OnlineConfig(labeler={"stride": 4, "window": 8}, online={"background": background})
-        with staticmap.OnlineMapper(config) as mapper:
-            results = feed(mapper, scans[:6], poses=False)
-            if not background:  # in order: the window ending at scan 3 settles scans 0-3
-                assert [sorted(r.labels) for r in results] == [[], [], [], [0, 1, 2, 3], [], []]
-                assert mapper.causal.waiting == 2
-            assert len(mapper.integrator.scans) == 6  # the geometry at once, labels later
-            assert len(mapper.raw_map()) < mapper.integrator.stored_points  # waiting: left out
-            mapper.close()
-            assert mapper.causal.waiting == 0
-            assert len(mapper.raw_map()) == mapper.integrator.stored_points
-            maps.append(mapper.static_map())
-            labels.append({k: v for r in results for k, v in r.labels.items()})
-            with pytest.raises(RuntimeError, match="closed"):
-                mapper.add(scans[6].points)
-    assert sorted(labels[1]) == sorted(k for k in labels[1])  # no scan settled twice
-    for k in labels[1]:
-        np.testing.assert_array_equal(labels[1][k], labels[0][k])
-    np.testing.assert_array_equal(maps[0], maps[1])
+def run_network(scans, background: bool):
+    """Six scans through MambaMOS at stride 4; the maps and labels, checked on the way."""
+    config = OnlineConfig(labeler={"stride": 4, "window": 8}, online={"background": background})
+    with staticmap.OnlineMapper(config) as mapper:
+        results = feed(mapper, scans[:6], poses=False)
+        if not background:  # in order: the window ending at scan 3 settles scans 0-3
+            assert [sorted(r.labels) for r in results] == [[], [], [], [0, 1, 2, 3], [], []]
+            assert mapper.causal.waiting == 2
+        assert len(mapper.integrator.scans) == 6  # the geometry at once, labels later
+        assert len(mapper.raw_map()) < mapper.integrator.stored_points  # waiting: left out
+        mapper.close()
+        assert mapper.causal.waiting == 0
+        assert len(mapper.raw_map()) == mapper.integrator.stored_points
+        with pytest.raises(RuntimeError, match="closed"):
+            mapper.add(scans[6].points)
+        return mapper.static_map(), {k: v for r in results for k, v in r.labels.items()}
+
+
+def test_close_settles_the_scans_that_wait_for_their_window(scans):
+    run_network(scans, background=False)
+
+
+@pytest.mark.slow
+def test_the_network_in_a_thread_changes_no_label_and_no_map(scans):
+    static, labels = run_network(scans, background=False)
+    static_thread, labels_thread = run_network(scans, background=True)
+    for k in labels_thread:
+        np.testing.assert_array_equal(labels_thread[k], labels[k])
+    np.testing.assert_array_equal(static_thread, static)
 
 
 def test_causal_windows_never_hold_a_later_scan():
