@@ -58,6 +58,7 @@ def test_ctrl_c_stops_after_the_scan_in_hand_and_saves_the_map_so_far(drive, tmp
         if status["scans"] == 4:
             os.kill(os.getpid(), signal.SIGINT)
 
+    before = signal.getsignal(signal.SIGINT)  # SIG_IGN where a shell started us in the background
     report = stream_sequence(
         staticmap.open_sequence(drive),
         out,
@@ -71,7 +72,7 @@ def test_ctrl_c_stops_after_the_scan_in_hand_and_saves_the_map_so_far(drive, tmp
     assert len(seen) == 4 and report["frames"] == 4
     assert len(read_ply(out / FILES["static map"])["x"]) == report["static_points"]
     assert len(list((out / FILES["labels"]).glob("*.label"))) == 4
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before  # the handler given back
 
 
 @pytest.mark.slow
