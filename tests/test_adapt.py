@@ -183,6 +183,7 @@ def test_mambamos_adapt_cli_writes_weights_card_and_labels(sim, tiny_weights, tm
     assert len(list((tmp_path / "pred" / "predictions").glob("*.label"))) == FRAMES
 
 
+@pytest.mark.slow
 def test_build_adapt_writes_the_weights_beside_the_map_and_names_them(sim, tiny_weights, tmp_path):
     config = BuildConfig.model_validate(
         {

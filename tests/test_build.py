@@ -120,6 +120,7 @@ class Unlabelled:
         )
 
 
+@pytest.mark.slow
 def test_a_sequence_without_labels_gets_a_label_free_report(sim, tmp_path):
     data = Unlabelled(open_sequence(sim))
     report = build_static_map(
@@ -136,6 +137,7 @@ def test_a_sequence_without_labels_gets_a_label_free_report(sim, tmp_path):
         build_static_map(data, config(labeler={"name": "oracle"}), tmp_path / "o", progress=False)
 
 
+@pytest.mark.slow
 def test_a_sequence_without_poses_uses_the_odometry(sim, tmp_path):
     data = Unlabelled(open_sequence(sim), poses=False)
     report = build_static_map(

@@ -128,6 +128,7 @@ def test_auto_crops_nothing_beyond_the_box_for_a_standing_sensor(caplog):
     assert "hardly moves" in caplog.text
 
 
+@pytest.mark.slow
 def test_simulated_self_returns_are_cropped_and_labelled_0(tmp_path):
     from staticmap.datasets import open_sequence, write_semantic_kitti
     from staticmap.io.kitti import read_label

@@ -179,6 +179,7 @@ def test_a_non_empty_folder_needs_overwrite(sim, previous, tmp_path):
     assert len(list((previous / "labels").iterdir())) == 6
 
 
+@pytest.mark.slow
 def test_compare_refuses_maps_of_two_builds(sim, previous, tmp_path):
     other = tmp_path / "other"
     assert run_build(sim, other, "--frames", "0:3").returncode == 0

@@ -1,6 +1,7 @@
 """report.png as rasters: points where they are, dense and high points dark, moving red."""
 
 import numpy as np
+import pytest
 
 from staticmap.pipeline.picture import plot_raster_panels, raster_image
 
@@ -108,6 +109,7 @@ def _shaped(points, trajectory, scale):
     return points * np.float32([*scale, 1]), trajectory * np.array([*scale, 1])
 
 
+@pytest.mark.slow
 def test_every_text_of_the_report_picture_is_inside_it_whatever_the_map_shape():
     """The demo's map (wider than tall, a four-line title on the right) used to lose the
     right title's first line and both x labels: the layout came before the equal aspect."""

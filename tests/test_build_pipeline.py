@@ -144,6 +144,7 @@ def _gone(pid: int) -> bool:
     return state in ("Z", "X")  # a zombie has ended: only its parent's wait is missing
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="needs Linux /proc")
 def test_a_killed_build_leaves_no_labeler_process_behind(tiny, tmp_path):
     from staticmap.pipeline.build import PAUSE_ENV
@@ -248,6 +249,7 @@ def test_kiss_icp_leaves_the_worker_its_core():
     assert before_poses(chosen, with_worker=True).poses.chain.odometry.max_num_threads == 3
 
 
+@pytest.mark.slow
 def test_ctrl_c_while_the_labeler_process_draws_stops_it(tiny, tmp_path, monkeypatch):
     from staticmap.pipeline import outputs
 

@@ -92,6 +92,7 @@ def test_staticmap_scored_like_its_own_report(folder, tmp_path):
         assert row[key] == pytest.approx(report[key], abs=1e-3)
 
 
+@pytest.mark.slow
 def test_mambamos_rows_run_with_given_weights(folder, tmp_path):
     """The MOS rows' code path, with a tiny untrained network standing in for the weights."""
     import torch

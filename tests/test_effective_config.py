@@ -42,6 +42,7 @@ def _outputs(out) -> dict[str, str]:
     return hashes
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("labeler", ["mambamos", "oracle"])
 def test_a_build_rerun_from_its_config_yaml_writes_the_same(tiny, tmp_path, labeler):
     sequence, weights = tiny

@@ -100,6 +100,7 @@ def test_patchwork_marks_the_simulated_road(simulated_scans):
         assert (road & ground).sum() / road.sum() > 0.7
 
 
+@pytest.mark.slow
 def test_nuscenes_free_space_keeps_the_road(tmp_path):
     folder = require_nuscenes("nuscenes_0002")
     from staticmap.datasets import open_sequence

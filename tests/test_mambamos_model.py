@@ -131,6 +131,7 @@ def test_window_to_point_rejects_mismatched_intensity():
         window_to_point([np.zeros((5, 3), np.float32)], [np.zeros(4)], grid_size=0.1)
 
 
+@pytest.mark.slow
 def test_forward_backward_on_a_simulated_8_scan_window():
     simulation = pytest.importorskip("staticmap.simulation")
     config = simulation.SimulationConfig(

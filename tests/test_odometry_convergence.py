@@ -34,6 +34,7 @@ def test_a_settled_pose_converged_and_one_left_on_the_way_did_not(loop):
     assert not check.converged(source, odometry.kiss.local_map, off, sigma=0.5)
 
 
+@pytest.mark.slow
 def test_scans_whose_icp_stopped_early_are_named(loop, caplog):
     sequence, config = loop
     odometry = Odometry(config)

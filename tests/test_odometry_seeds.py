@@ -36,6 +36,7 @@ def test_the_seeds_are_rigid_steps_along_both_horizontal_axes_and_turns():
     assert (steps[:, 0] > 5).any() and (steps[:, 1] > 5).any() and (steps[:, 1] < -5).any()
 
 
+@pytest.mark.slow
 def test_a_keyframe_drive_taken_at_speed_starts_with_its_real_first_step():
     path = SHARED_DATA / "nuscenes_0002"
     if not (path / "velodyne").is_dir():

@@ -47,6 +47,7 @@ def _odometry(scans, **settings):
     return _run(scans, **settings).poses
 
 
+@pytest.mark.slow
 def test_a_start_among_movers_has_every_step_within_five_centimetres(start_among_movers):
     truth = start_among_movers.poses
     assert np.linalg.norm(truth[-1, :3, 3] - truth[0, :3, 3]) > 0.25  # it does move off
@@ -58,6 +59,7 @@ def test_a_start_among_movers_has_every_step_within_five_centimetres(start_among
     assert plain.max() > 0.08, np.round(plain, 3)  # kiss-icp alone slips here
 
 
+@pytest.mark.slow
 def test_a_drive_that_starts_at_speed_is_left_to_kiss_icp():
     sequence = make_loop_sequence(laps=0.1, step=1.0, points=4000)
     refined = _odometry(sequence)

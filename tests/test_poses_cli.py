@@ -45,6 +45,7 @@ def test_poses_command_writes_every_output(simulated, tmp_path):
     assert "ATE" in result.output
 
 
+@pytest.mark.slow
 def test_no_loops_flag_and_existing_output(simulated, tmp_path):
     out = tmp_path / "run"
     first = CliRunner().invoke(app, ["poses", str(simulated), "--out", str(out), "--no-loops"])

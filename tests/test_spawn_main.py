@@ -7,6 +7,7 @@ import sys
 import textwrap
 from pathlib import Path
 
+import pytest
 from mambamos_tiny import write_tiny_sequence
 
 from staticmap.pipeline.spawn_main import main_script_hidden, refers_to_main
@@ -32,6 +33,7 @@ def test_arguments_that_name_the_main_script_keep_it(monkeypatch):
     assert main.__file__ == "/somewhere/script.py"
 
 
+@pytest.mark.slow
 def test_a_script_without_a_main_guard_builds_with_the_labeler_process(tmp_path):
     import torch
 

@@ -49,6 +49,7 @@ def check_refused(probe: Probe, outcome) -> None:
     assert outcome.peak_mb < 400, f"{outcome.peak_mb:.0f} MB"
 
 
+@pytest.mark.slow
 def test_each_hostile_case_is_one_early_line_and_the_input_is_untouched(space):
     # Four at a time: each case is a fresh process that mostly waits on its imports.
     probes = {name: make(space) for name, make in CASES.items()}
@@ -114,6 +115,7 @@ def _mount_tmpfs(folder: Path, size: str = "64m") -> None:
         pytest.skip("mounting a tmpfs needs root and mount rights here")
 
 
+@pytest.mark.slow
 def test_a_mount_point_as_out_gets_the_run_inside_it(space, tmp_path):
     seq = space.copy("mount_point")
     out = tmp_path / "disk"
