@@ -15,6 +15,18 @@ from staticmap.pipeline.spawn_main import main_script_hidden, refers_to_main
 REPO = Path(__file__).resolve().parents[1]
 
 
+def run_script(script: Path, timeout: float, cwd: Path | None = None):
+    """``python script`` with this checkout on the path, its output captured."""
+    return subprocess.run(
+        [sys.executable, str(script)],
+        cwd=cwd,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
 class _Reader:
     pass
 
@@ -66,14 +78,7 @@ def test_a_script_without_a_main_guard_builds_with_the_labeler_process(tmp_path)
             """
         )
     )
-    done = subprocess.run(
-        [sys.executable, str(script)],
-        cwd=tmp_path,
-        env={**os.environ, "PYTHONPATH": str(REPO)},
-        capture_output=True,
-        text=True,
-        timeout=240,
-    )
+    done = run_script(script, timeout=240, cwd=tmp_path)
     assert done.returncode == 0, done.stderr[-2000:]
     assert "labeler process: True" in done.stdout
     assert (tmp_path / "out" / "static_map.ply").exists()
@@ -103,12 +108,6 @@ def test_a_reader_defined_in_a_script_is_seen_from_its_pool_workers_too(tmp_path
             """
         )
     )
-    done = subprocess.run(
-        [sys.executable, str(script)],
-        env={**os.environ, "PYTHONPATH": str(REPO)},
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    done = run_script(script, timeout=120)
     assert done.returncode == 0, done.stderr[-2000:]
     assert "refers: True" in done.stdout
