@@ -1,7 +1,7 @@
 """The issue-26 fine-tune: the v4 default on real backgrounds with movers composited in, and real labels.
 
     python examples/train_composite.py --data-root DATA --sim-root SIM --shared ../shared/data --out RUN
-        [--recipe ft3|ft4|ft5] [--barrier-root BARRIERS] [--steps N] [--lr LR] [--block-lr-scale S] [--ego auto|box|off|none]
+        [--recipe ft3|ft4|ft5|ft6] [--barrier-root BARRIERS] [--steps N] [--lr LR] [--block-lr-scale S] [--ego auto|box|off|none]
 
 Training sources (the held-out scene, nuscenes_0004, appears in none of them):
 - composited KITTI-360 (``staticmap simulate --background``, poses from ``staticmap poses``);
@@ -13,7 +13,9 @@ The composites leave out the object kinds ``bus`` and ``trailer``: the evaluatio
 ``experiments/issue26/make_comp.sh``) and ``ft4`` (KITTI-360 seeds 11-22 and 31-40 with cars and vans
 only, nuScenes seeds 11-14, ``experiments/issue26/make_comp2.sh``) and ``ft5`` (a quarter of ft4's
 composites and the drives of ``experiments/issue26/make_barriers.py``: static barriers beside the
-ego lane at 2 and 10 Hz). ``ft4`` and ``ft5`` read every training
+ego lane at 2 and 10 Hz) and ``ft6`` (from ft5, trained with keyframe windows voxelized by scan
+as prediction now does; half the 2 Hz barrier drives, the simulated drives twice). ``ft4``-``ft6``
+read every training
 scan through the sensor-frame crop of ``mambamos predict`` (``--ego``, default ``auto`` for ft4 and
 ``none`` for ft3, which trained on every return). Running the same command again resumes from
 ``RUN/last.pt``.
@@ -42,10 +44,17 @@ RECIPES = {  # the composited sequences (folders of --data-root) of each run
     ),
     # ft5: a quarter of ft4's composites beside the barrier drives (--barrier-root)
     "ft5": _composites([f"k360_c{seed}" for seed in range(11, 17)], range(11, 12)),
+    # ft6: ft5's composites; half the 2 Hz barrier drives, the simulated drives twice (below)
+    "ft6": _composites([f"k360_c{seed}" for seed in range(11, 17)], range(11, 12)),
 }
 SIM_SEQUENCES = ("train_100", "train_101", "rand_300", "rand_301", "random_200")
 # experiments/issue26/make_barriers.py: static barriers beside the ego lane at 2 and 10 Hz
 BARRIER_SEQUENCES = tuple(f"bar2hz_{seed}" for seed in range(600, 614)) + tuple(
+    f"bar10hz_{seed}" for seed in range(620, 626)
+)
+# ft6: ft5 cost 10 Hz recall on the unseen simulated seeds (eval_900 IoU 95.4 -> 84.9), so fewer
+# 2 Hz barrier windows and the simulated drives of the v4 recipe listed twice
+BARRIER_SEQUENCES_FT6 = tuple(f"bar2hz_{seed}" for seed in range(600, 607)) + tuple(
     f"bar10hz_{seed}" for seed in range(620, 626)
 )
 
@@ -60,13 +69,14 @@ def training_paths(
     """Every training sequence, in the order the run used."""
     paths = [data_root / name for name in RECIPES[recipe]]
     paths += [shared / f"nuscenes_{scene}" for scene in NUSCENES_TRAIN] * 2
-    paths += [sim_root / name for name in SIM_SEQUENCES]
-    if recipe == "ft5":
+    paths += [sim_root / name for name in SIM_SEQUENCES] * (2 if recipe == "ft6" else 1)
+    if recipe in ("ft5", "ft6"):
         if barrier_root is None:
             raise ValueError(
-                "recipe ft5 needs --barrier-root (experiments/issue26/make_barriers.py)"
+                f"recipe {recipe} needs --barrier-root (experiments/issue26/make_barriers.py)"
             )
-        paths += [barrier_root / name for name in BARRIER_SEQUENCES]
+        barriers = BARRIER_SEQUENCES if recipe == "ft5" else BARRIER_SEQUENCES_FT6
+        paths += [barrier_root / name for name in barriers]
     missing = [str(p) for p in paths if not Path(p).exists()]
     if missing:
         raise FileNotFoundError(
@@ -89,7 +99,7 @@ def main() -> None:
         "--shared", type=Path, required=True, help="folder holding nuscenes_0001, nuscenes_0002"
     )
     parser.add_argument(
-        "--barrier-root", type=Path, help="folder of the barrier drives (recipe ft5)"
+        "--barrier-root", type=Path, help="folder of the barrier drives (recipes ft5, ft6)"
     )
     parser.add_argument("--out", type=Path, required=True, help="run folder (last.pt, log.jsonl)")
     parser.add_argument("--recipe", choices=sorted(RECIPES), default="ft3", help="which composites")
