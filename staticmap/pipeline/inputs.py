@@ -92,10 +92,13 @@ def resolve_poses(
     if registration is not None:
         registration.update(result.odometry.registration())
         registration["checked_poses"] = "odometry"
+        if config.source == "smoothed" and result.refinement is not None:
+            registration["refinement"] = result.refinement
+        graph = result.graph_poses if result.refinement is not None else poses
         if config.source == "smoothed" and config.check_poses:
             registration["smoothed_quality"] = (
                 registration["quality"]  # no closure moved a pose: the odometry's fit
-                if np.allclose(poses, odometry, rtol=0, atol=1e-6)
+                if np.allclose(graph, odometry, rtol=0, atol=1e-6)
                 else check_given(sequence, poses, config, "smoothed")["quality"]
             )
     return poses, odometry, config.source

@@ -34,6 +34,7 @@ def summary(result: PosesResult, sequence_path: str | Path | None = None) -> dic
         "degenerate_scans": np.flatnonzero(status == "degenerate").tolist(),
         "jump_scans": np.flatnonzero(status == "jump").tolist(),
         "registration": result.odometry.registration(),
+        "refinement": result.refinement,
         "scan_quality": [q.as_dict() for q in result.odometry.qualities],
         "error": result.errors,
         "seconds": {k: round(v, 3) for k, v in result.seconds.items()},

@@ -42,6 +42,7 @@ from staticmap.poses.loops.detector import LoopClosureConfig, LoopDetector
 from staticmap.poses.odometry import Odometry, OdometryFrame
 from staticmap.poses.odometry_config import OdometryConfig, derive_config
 from staticmap.poses.quality_summary import summarize_quality, warn_about
+from staticmap.poses.refine import RefineConfig, refine_poses
 from staticmap.poses.trajectory import trajectory_error
 from staticmap.scan import Sequence
 
@@ -54,6 +55,7 @@ class PosesConfig(BaseModel):
     odometry: OdometryConfig = OdometryConfig()
     loops: LoopClosureConfig = LoopClosureConfig()
     graph: PoseGraphConfig = PoseGraphConfig()
+    refine: RefineConfig = RefineConfig()
     detect_loops: bool = True
     sample_scans: int = 5
 
@@ -105,6 +107,8 @@ class PosesResult:
     sources: dict[str, dict[str, int]] = field(default_factory=dict)
     seconds: dict[str, float] = field(default_factory=dict)
     errors: dict[str, dict] | None = None
+    graph_poses: np.ndarray | None = None  # the pose graph's, before the refinement
+    refinement: dict | None = None  # staticmap.poses.refine.RefineResult.as_dict()
 
 
 def resolve_config(config: PosesConfig | None, sequence: Sequence) -> PosesConfig:
@@ -185,8 +189,14 @@ def estimate_poses(
     )
     loop_seconds = [0.0]
     position = [0]  # closures and the graph index scans by position in the sequence
+    clouds: list[np.ndarray] = []  # each scan's points for the refinement, thinned
 
     def feed(frame: OdometryFrame) -> None:
+        if config.refine.enabled:
+            from kiss_icp.voxelization import voxel_down_sample
+
+            points = np.asarray(frame.points, np.float64)
+            clouds.append(voxel_down_sample(points, config.refine.reference_voxel))
         if detector is not None:
             start = time.perf_counter()
             detector.add(position[0], frame.points, frame.pose)
@@ -210,10 +220,17 @@ def estimate_poses(
         loop_seconds[0] += later_rounds
     else:
         graph = optimize_pose_graph(odometry.poses, closures, config.graph, weak)
+    graph_seconds = time.perf_counter() - start - later_rounds
+    poses, refinement = graph.poses, None
+    if config.refine.enabled and len(clouds) >= 2:
+        refined = refine_poses(clouds, graph.poses, config.refine)
+        poses, refinement = refined.poses, refined.as_dict()
     result = PosesResult(
         config=config,
         odometry=odometry,
-        poses=graph.poses,
+        poses=poses,
+        graph_poses=graph.poses,
+        refinement=refinement,
         closures=graph.accepted,
         rejected=graph.rejected,
         candidates=detector.candidates if detector else 0,
@@ -222,7 +239,8 @@ def estimate_poses(
         seconds={
             "odometry": odometry.seconds,
             "loops": loop_seconds[0],
-            "graph": time.perf_counter() - start - later_rounds,
+            "graph": graph_seconds,
+            "refine": refinement["seconds"] if refinement else 0.0,
         },
     )
     if not config.detect_loops:

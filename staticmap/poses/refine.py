@@ -1,0 +1,219 @@
+"""Scan-to-map refinement: each scan registered again, point-to-plane, to the scans around it.
+
+The odometry registers a scan to the map of the scans before it only, so an error of one scan
+stays in the map the next ones are fitted to. After the pose graph, every scan is registered
+again to the map of the scans around it (``neighbours`` on each side, at their smoothed poses:
+voxel planes, ``NeighbourPlanes``) with its own points taken out; all scans move at once (a Jacobi round), the first keeps its
+pose (the gauge), and the rounds repeat. Point-to-plane and the Cauchy kernel keep moving
+objects out of the fit: their surfaces are not where the neighbours saw them, so they match no
+plane within ``max_distance`` or weigh little.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydantic import BaseModel, Field
+
+from staticmap.poses.plane_icp import refine_point_to_plane
+from staticmap.poses.planes import PlaneMatches
+
+log = logging.getLogger(__name__)
+
+
+class RefineConfig(BaseModel):
+    """Settings of the scan-to-map refinement (``poses.refine``)."""
+
+    enabled: bool = Field(False, description="refine every scan's pose against its neighbours")
+    neighbours: int = Field(10, ge=1, description="scans on each side that form the map")
+    rounds: int = Field(2, ge=1, description="Jacobi rounds over all scans")
+    source_voxel: float = Field(0.5, gt=0, description="voxel of the registered points, m")
+    reference_voxel: float = Field(0.3, gt=0, description="voxel of the map's points, m")
+    map_voxel: float = Field(0.5, gt=0, description="voxel of the map's planes, m")
+    max_distance: float = Field(0.5, gt=0, description="farthest correspondence, m")
+    kernel: float = Field(0.1, gt=0, description="Cauchy kernel of the residuals, m")
+    iterations: int = Field(8, ge=1, description="Gauss-Newton steps per scan and round")
+    block: int = Field(16, ge=1, description="scans registered to one map")
+
+
+@dataclass
+class RefineResult:
+    """Refined poses and what the refinement did."""
+
+    poses: np.ndarray
+    residual_before_cm: float  # median |point-to-plane residual| of the matched points
+    residual_after_cm: float
+    correction_cm: np.ndarray = field(default_factory=lambda: np.zeros(0))  # per scan
+    seconds: float = 0.0
+
+    def as_dict(self) -> dict:
+        correction = self.correction_cm
+        return {
+            "residual_before_cm": round(self.residual_before_cm, 3),
+            "residual_after_cm": round(self.residual_after_cm, 3),
+            "correction_median_cm": round(float(np.median(correction)), 3)
+            if len(correction)
+            else None,
+            "correction_max_cm": round(float(np.max(correction)), 3) if len(correction) else None,
+            "seconds": round(self.seconds, 2),
+        }
+
+
+def _voxel_keys(points: np.ndarray, voxel: float) -> np.ndarray:
+    """One int64 per point: its voxel's integer coordinates packed (21 bits each)."""
+    cells = np.floor(points / voxel).astype(np.int64) + (1 << 20)
+    return (cells[:, 0] << 42) | (cells[:, 1] << 21) | cells[:, 2]
+
+
+def _moments(keys: np.ndarray, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted unique keys and, per key, (count, sum x, y, z, sum xx, xy, xz, yy, yz, zz)."""
+    unique, inverse = np.unique(keys, return_inverse=True)
+    x, y, z = local.T
+    columns = (np.ones(len(keys)), x, y, z, x * x, x * y, x * z, y * y, y * z, z * z)
+    stats = np.stack([np.bincount(inverse, c, len(unique)) for c in columns], axis=1)
+    return unique, stats
+
+
+class NeighbourPlanes:
+    """The map of several scans as voxel planes (NDT-like moments per voxel, from every scan);
+    a scan's points are matched to the plane of their voxel without the scan's own points:
+    the moments add up, so its own share is taken out exactly."""
+
+    def __init__(
+        self,
+        clouds: list[np.ndarray],
+        scan_ids: list[int],
+        voxel: float = 0.5,
+        min_points: int = 5,
+        planarity: float = 0.1,
+    ):
+        self.voxel, self.min_points, self.planarity = voxel, min_points, planarity
+        keys = [_voxel_keys(c, voxel) for c in clouds]
+        local = [c - np.floor(c / voxel) * voxel for c in clouds]  # within the voxel: exact sums
+        self.keys, self.stats = _moments(np.concatenate(keys), np.concatenate(local))
+        self.own = {i: _moments(k, c) for i, k, c in zip(scan_ids, keys, local)}
+        self.without(-1)
+
+    def without(self, scan: int) -> NeighbourPlanes:
+        """This map with ``scan``'s own points taken out of every match."""
+        self.exclude = scan
+        # planes met so far for this scan (the steps of one registration meet the same voxels)
+        self._known = np.zeros(0, np.int64)
+        self._planes = np.zeros((0, 7))  # centroid, normal, planar
+        return self
+
+    def _voxel_planes(self, keys: np.ndarray) -> np.ndarray:
+        """(K, 7) per sorted unique key: the centroid and normal of the others' points in the
+        voxel, and 1.0 where they are enough and planar (else 0.0)."""
+        slot = np.minimum(np.searchsorted(self.keys, keys), len(self.keys) - 1)
+        stats = np.where((self.keys[slot] == keys)[:, None], self.stats[slot], 0.0)
+        if self.exclude in self.own:
+            own_keys, own_stats = self.own[self.exclude]
+            own = np.minimum(np.searchsorted(own_keys, keys), len(own_keys) - 1)
+            mine = own_keys[own] == keys
+            stats[mine] -= own_stats[own[mine]]
+        count = np.maximum(stats[:, 0], 1.0)
+        mean = stats[:, 1:4] / count[:, None]
+        second = stats[:, [4, 5, 6, 5, 7, 8, 6, 8, 9]].reshape(-1, 3, 3) / count[:, None, None]
+        variances, axes = np.linalg.eigh(second - np.einsum("mi,mj->mij", mean, mean))
+        planar = (stats[:, 0] >= self.min_points) & (
+            variances[:, 0] <= self.planarity * variances[:, 1]
+        )
+        cells = np.stack([(keys >> 42) & 0x1FFFFF, (keys >> 21) & 0x1FFFFF, keys & 0x1FFFFF], 1)
+        corner = (cells - (1 << 20)) * self.voxel
+        return np.c_[mean + corner, axes[:, :, 0], planar]
+
+    def match(self, source: np.ndarray, pose: np.ndarray, max_distance: float) -> PlaneMatches:
+        """``PlaneReference.match``: each point's voxel plane, the other scans' points only."""
+        world = np.asarray(source, np.float64) @ pose[:3, :3].T + pose[:3, 3]
+        keys, inverse = np.unique(_voxel_keys(world, self.voxel), return_inverse=True)
+        slot = np.minimum(np.searchsorted(self._known, keys), max(len(self._known) - 1, 0))
+        new = ~(self._known[slot] == keys) if len(self._known) else np.ones(len(keys), bool)
+        if new.any():
+            self._known = np.r_[self._known, keys[new]]
+            self._planes = np.r_[self._planes, self._voxel_planes(keys[new])]
+            order = np.argsort(self._known)
+            self._known, self._planes = self._known[order], self._planes[order]
+        planes = self._planes[np.searchsorted(self._known, keys)][inverse]
+        centroids, normals = planes[:, :3], planes[:, 3:6]
+        residual = np.einsum("mi,mi->m", normals, world - centroids)
+        matched = (planes[:, 6] > 0) & (np.abs(residual) <= max_distance)
+        return PlaneMatches(matched, world[matched], centroids[matched], normals[matched])
+
+
+def _pass(
+    clouds: list[np.ndarray],
+    sources: list[np.ndarray],
+    poses: np.ndarray,
+    config: RefineConfig,
+    refine: bool = True,
+) -> tuple[np.ndarray, np.ndarray]:
+    """One Jacobi round: every scan refined against its neighbours at ``poses`` (or only
+    matched, ``refine=False``). Returns the new poses and the |residuals| before the step."""
+    count, refined, residuals = len(poses), poses.copy(), []
+    for first in range(0, count, config.block):
+        scans = range(first, min(count, first + config.block))
+        around = range(
+            max(0, first - config.neighbours), min(count, scans[-1] + 1 + config.neighbours)
+        )
+        reference = NeighbourPlanes(
+            [clouds[j] @ poses[j][:3, :3].T + poses[j][:3, 3] for j in around],
+            list(around),
+            config.map_voxel,
+        )
+        for i in scans:
+            planes = reference.without(i)
+            residuals.append(
+                np.abs(planes.match(sources[i], poses[i], config.max_distance).residuals)
+            )
+            if refine:
+                refined[i], _ = refine_point_to_plane(
+                    sources[i],
+                    poses[i],
+                    planes,
+                    config.max_distance,
+                    config.kernel,
+                    config.iterations,
+                )
+    return refined, np.concatenate(residuals) if residuals else np.zeros(0)
+
+
+def refine_poses(
+    clouds: list[np.ndarray], poses: np.ndarray, config: RefineConfig | None = None
+) -> RefineResult:
+    """``poses`` (N,4,4) refined so each scan's ``clouds[i]`` (sensor frame) fits the others'."""
+    from kiss_icp.voxelization import voxel_down_sample
+
+    config = config or RefineConfig()
+    start = time.perf_counter()
+    poses = np.array(poses, dtype=np.float64)
+    original = poses.copy()
+    sources = [voxel_down_sample(np.asarray(c, np.float64), config.source_voxel) for c in clouds]
+    before = None
+    for _ in range(config.rounds):
+        refined, residuals = _pass(clouds, sources, poses, config)
+        before = residuals if before is None else before
+        # the first scan keeps its pose: the refinement must not move the whole map
+        poses = np.einsum("ij,njk->nik", original[0] @ np.linalg.inv(refined[0]), refined)
+    _, after = _pass(clouds, sources, poses, config, refine=False)
+
+    def median_cm(values: np.ndarray | None) -> float:
+        return (
+            float(np.median(values) * 100.0) if values is not None and len(values) else float("nan")
+        )
+
+    correction = np.linalg.norm(poses[:, :3, 3] - original[:, :3, 3], axis=1) * 100.0
+    result = RefineResult(
+        poses, median_cm(before), median_cm(after), correction, time.perf_counter() - start
+    )
+    log.info(
+        "scan-to-map refinement: residual %.2f -> %.2f cm, correction median %.1f cm, %.1f s",
+        result.residual_before_cm,
+        result.residual_after_cm,
+        float(np.median(correction)) if len(correction) else 0.0,
+        result.seconds,
+    )
+    return result

@@ -1,0 +1,77 @@
+"""Scan-to-map refinement (staticmap.poses.refine): perturbed poses come back towards the truth."""
+
+import numpy as np
+import pytest
+
+from staticmap.poses.plane_icp import increment
+from staticmap.poses.refine import NeighbourPlanes, RefineConfig, refine_poses
+
+FRAMES = 8  # the drive test_datasets_ouster simulates (shared per session)
+
+
+def _relative_errors(poses: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """Per scan, metres: the position error after putting the first pose on the truth's."""
+    aligned = np.einsum("ij,njk->nik", truth[0] @ np.linalg.inv(poses[0]), poses)
+    return np.linalg.norm(aligned[:, :3, 3] - truth[:, :3, 3], axis=1)
+
+
+@pytest.fixture(scope="module")
+def drive(simulated_scans):
+    from kiss_icp.voxelization import voxel_down_sample
+
+    scans = simulated_scans(FRAMES, 64, 512)
+    clouds = [voxel_down_sample(np.asarray(s.points, np.float64), 0.3) for s in scans]
+    return clouds, np.stack([s.pose for s in scans])
+
+
+def test_refinement_brings_perturbed_poses_back(drive):
+    clouds, truth = drive
+    rng = np.random.default_rng(3)
+    noisy = truth.copy()
+    for i in range(1, len(noisy)):  # 4 cm and 0.3 degrees of error per scan, the first exact
+        step = np.r_[rng.normal(0, 0.04, 3), np.deg2rad(rng.normal(0, 0.3, 3))]
+        noisy[i] = increment(step) @ truth[i]
+    result = refine_poses(clouds, noisy, RefineConfig(neighbours=3, rounds=3))
+    before, after = _relative_errors(noisy, truth), _relative_errors(result.poses, truth)
+    assert np.sqrt(np.mean(after**2)) < 0.4 * np.sqrt(np.mean(before**2))
+    assert result.residual_after_cm < result.residual_before_cm
+    assert np.allclose(result.poses[0], noisy[0])  # the gauge: the first scan does not move
+    assert len(result.correction_cm) == FRAMES and result.as_dict()["seconds"] >= 0
+
+
+def test_exact_poses_stay_put(drive):
+    clouds, truth = drive
+    result = refine_poses(clouds, truth, RefineConfig(neighbours=3, rounds=1))
+    assert _relative_errors(result.poses, truth).max() < 0.01
+
+
+def test_a_scan_never_matches_its_own_points():
+    # two planes in one row of voxels, 0.1 m and 0.3 m high: scan 0 finds scan 1's plane only
+    axis = np.arange(0.05, 5, 0.1)
+    grid = np.stack(np.meshgrid(axis, axis), -1).reshape(-1, 2)
+    low, high = np.c_[grid, np.full(len(grid), 0.1)], np.c_[grid, np.full(len(grid), 0.3)]
+    planes = NeighbourPlanes([low, high], [0, 1], voxel=0.5)
+    matches = planes.without(0).match(low, np.eye(4), max_distance=0.5)
+    assert matches.matched.all()
+    assert np.allclose(matches.centroids[:, 2], 0.3)
+    assert np.allclose(np.abs(matches.residuals), 0.2)
+    mixed = NeighbourPlanes([low, high], [0, 1], voxel=0.5).match(low, np.eye(4), 0.5)
+    assert not mixed.matched.any()  # both planes in one voxel: no plane
+
+
+def test_the_poses_chain_refines_when_asked():
+    from staticmap.poses.output import summary
+    from staticmap.poses.pipeline import PosesConfig, estimate_poses
+    from staticmap.poses.trajectory import trajectory_error
+    from tests.test_odometry_synthetic import make_loop_sequence
+
+    sequence = make_loop_sequence(laps=0.15, step=1.0, points=4000)
+    config = PosesConfig(detect_loops=False, refine={"enabled": True, "reference_voxel": 0.2})
+    refined = estimate_poses(sequence, config, progress=False)
+    report = summary(refined)["refinement"]
+    assert report["residual_after_cm"] <= report["residual_before_cm"]
+    assert refined.seconds["refine"] > 0
+    truth = np.asarray(sequence.poses)
+    before = trajectory_error(refined.graph_poses, truth).ate_rmse  # the chain without it
+    assert trajectory_error(refined.poses, truth).ate_rmse <= before + 0.005
+    assert PosesConfig().refine.enabled is False  # off by default (docs/architecture.md)
