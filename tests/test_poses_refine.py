@@ -66,7 +66,7 @@ def test_the_poses_chain_refines_when_asked():
     from tests.test_odometry_synthetic import make_loop_sequence
 
     sequence = make_loop_sequence(laps=0.15, step=1.0, points=4000)
-    config = PosesConfig(detect_loops=False, refine={"enabled": True, "reference_voxel": 0.2})
+    config = PosesConfig(detect_loops=False, refine={"reference_voxel": 0.2})  # on by default
     refined = estimate_poses(sequence, config, progress=False)
     report = summary(refined)["refinement"]
     assert report["residual_after_cm"] <= report["residual_before_cm"]
@@ -74,4 +74,13 @@ def test_the_poses_chain_refines_when_asked():
     truth = np.asarray(sequence.poses)
     before = trajectory_error(refined.graph_poses, truth).ate_rmse  # the chain without it
     assert trajectory_error(refined.poses, truth).ate_rmse <= before + 0.005
-    assert PosesConfig().refine.enabled is False  # off by default (docs/architecture.md)
+
+
+def test_tight_refined_poses_take_the_ground_truth_tolerance():
+    from staticmap.integrator.config import IntegratorConfig
+
+    config = IntegratorConfig(pose_error=1, estimated_pose_error=2, refined_pose_residual=1.0)
+    assert config.for_pose_source("ground-truth").pose_error == 1
+    assert config.for_pose_source("smoothed").pose_error == 2  # not refined
+    assert config.for_pose_source("smoothed", residual_cm=0.4).pose_error == 1
+    assert config.for_pose_source("smoothed", residual_cm=1.5).pose_error == 2

@@ -229,6 +229,13 @@ class IntegratorConfig(BaseModel):
         description="d_p with estimated poses (odometry, smoothed): their error "
         "lets rays see through static surfaces at d_p = 1",
     )
+    refined_pose_residual: float = Field(
+        1.0,
+        ge=0.0,
+        description="estimated poses that the scan-to-map refinement (poses.chain.refine) left "
+        "with a median point-to-plane residual of at most this many cm take pose_error, not "
+        "estimated_pose_error",
+    )
     min_free_scans: int = Field(
         1, ge=1, description="scans that must see a voxel free before its points are dropped"
     )
@@ -260,9 +267,15 @@ class IntegratorConfig(BaseModel):
         "only; the build's compiled ray loop holds no samples, so it does not change a build",
     )
 
-    def for_pose_source(self, pose_source: str) -> "IntegratorConfig":
+    def for_pose_source(
+        self, pose_source: str, residual_cm: float | None = None
+    ) -> "IntegratorConfig":
         """These settings for poses of ``pose_source``: d_p is ``estimated_pose_error`` unless
-        the poses are the ground truth (odometry's error lets rays see through surfaces)."""
+        the poses are the ground truth or the refinement measured them as tight
+        (``residual_cm``, its median residual, at most ``refined_pose_residual``); odometry's
+        error lets rays see through surfaces."""
         if pose_source == "ground-truth":
+            return self
+        if residual_cm is not None and residual_cm <= self.refined_pose_residual:
             return self
         return self.model_copy(update={"pose_error": self.estimated_pose_error})

@@ -161,7 +161,10 @@ class Build:
                 self.ground,
                 config.derived.ground_pairs,
             )
-            self.config = after_poses(config, self.facts, self.pose_source)
+            refinement = self.registration.get("refinement") or {}
+            self.config = after_poses(
+                config, self.facts, self.pose_source, refinement.get("residual_after_cm")
+            )
         # Everything downstream works in the local frame (small float32 coordinates).
         self.origin = local_origin(self.map_poses)
         self.map_poses = shifted(self.map_poses, self.origin)

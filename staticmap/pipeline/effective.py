@@ -5,7 +5,8 @@ Two moments, because the inputs arrive in two: what the machine and the labeler 
 (KISS-ICP's threads beside the worker, where adaptation starts) is fixed before the poses
 (``before_poses``); what the drive and its poses decide (the free-space tolerances, the ground
 margin, d_p for the pose source) once they are known (``after_poses``). A setting the user gave
-is kept, except d_p, which follows the pose source (``IntegratorConfig.for_pose_source``).
+is kept, except d_p, which follows the pose source and the refinement's residual
+(``IntegratorConfig.for_pose_source``).
 """
 
 from __future__ import annotations
@@ -44,9 +45,12 @@ def worker_free_cores() -> int:
     return max(1, (cores or 1) - 1)
 
 
-def after_poses(config: BuildConfig, facts: dict, pose_source: str) -> BuildConfig:
+def after_poses(
+    config: BuildConfig, facts: dict, pose_source: str, pose_residual_cm: float | None = None
+) -> BuildConfig:
     """``config`` with the integrator's settings for this drive (``facts``: beam spacing,
-    travel, ground spread) and its poses' source."""
+    travel, ground spread), its poses' source and, where the refinement ran, their measured
+    residual (``pose_residual_cm``)."""
     given = given_fields(config.integrator)  # what the user set, before derivation
     integrator = derived_integrator(config.integrator, facts, config.derived, given)
     if config.labeler.name != "mambamos" and "ground.mos_margin" not in given:
@@ -54,5 +58,5 @@ def after_poses(config: BuildConfig, facts: dict, pose_source: str) -> BuildConf
         integrator = integrator.model_copy(
             update={"ground": integrator.ground.model_copy(update={"mos_margin": 0.0})}
         )
-    integrator = integrator.for_pose_source(pose_source)
+    integrator = integrator.for_pose_source(pose_source, pose_residual_cm)
     return config.model_copy(update={"integrator": integrator})

@@ -27,7 +27,7 @@ log = logging.getLogger(__name__)
 class RefineConfig(BaseModel):
     """Settings of the scan-to-map refinement (``poses.refine``)."""
 
-    enabled: bool = Field(False, description="refine every scan's pose against its neighbours")
+    enabled: bool = Field(True, description="refine every scan's pose against its neighbours")
     neighbours: int = Field(10, ge=1, description="scans on each side that form the map")
     rounds: int = Field(2, ge=1, description="Jacobi rounds over all scans")
     source_voxel: float = Field(0.5, gt=0, description="voxel of the registered points, m")
