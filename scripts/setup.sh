@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # One-command set-up on a fresh Debian/Ubuntu machine (run as root or with sudo):
-# the system library open3d needs, a CPU build of torch, then staticmap with its test extras in .venv.
+# the system library open3d needs, a CPU build of torch, then staticmap with its test and Ray extras in .venv.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -25,8 +25,8 @@ step 2 "torch into .venv (${STATICMAP_TORCH:-torch==2.13.0}; about a minute, qui
 # Unquoted on purpose: the variable may carry pip options (--index-url ...).
 # shellcheck disable=SC2086
 .venv/bin/python -m pip install -q ${STATICMAP_TORCH:-torch==2.13.0}
-step 3 "staticmap and its test extras into .venv (about a minute, quiet)"
-.venv/bin/python -m pip install -q -e ".[test]"
+step 3 "staticmap with its test and ray extras into .venv (about a minute, quiet)"
+.venv/bin/python -m pip install -q -e ".[test,ray]"
 .venv/bin/staticmap --version
 # The numba kernels ahead of time for this CPU (a build then skips numba's import and set-up);
 # without a C compiler this fails and numba's JIT is used instead, with the same results.
