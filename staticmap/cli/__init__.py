@@ -8,6 +8,7 @@ import staticmap.cli.build  # noqa: F401
 import staticmap.cli.demo  # noqa: F401
 import staticmap.cli.info  # noqa: F401
 import staticmap.cli.kernels  # noqa: F401
+import staticmap.cli.many  # noqa: F401
 import staticmap.cli.poses  # noqa: F401
 import staticmap.cli.simulate  # noqa: F401
 import staticmap.cli.stream  # noqa: F401

@@ -16,6 +16,9 @@ from pathlib import Path
 logger = logging.getLogger(__name__)
 
 PAUSE_ENV = "STATICMAP_PAUSE_AT"  # "STAGE:MARKER": crash tests kill the build at a stage
+# "STAGE:MARKER": the first build to reach STAGE creates MARKER and dies at once (os._exit), as
+# a killed worker would; later builds (MARKER exists) go on. The retry tests of build-many.
+CRASH_ENV = "STATICMAP_CRASH_AT"
 
 
 class StageTimer(dict):
@@ -74,8 +77,21 @@ class StageTimer(dict):
 
 
 def _pause_if_asked(stage: str) -> None:
+    _crash_if_asked(stage)
     asked, _, marker = os.environ.get(PAUSE_ENV, "").partition(":")
     if asked == stage:
         logger.warning("pausing at stage %r ($%s)", stage, PAUSE_ENV)
         Path(marker).touch()
         time.sleep(120)
+
+
+def _crash_if_asked(stage: str) -> None:
+    asked, _, marker = os.environ.get(CRASH_ENV, "").partition(":")
+    if asked != stage or not marker:
+        return
+    try:  # O_EXCL: of builds running at once, exactly one dies
+        os.close(os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+    except FileExistsError:
+        return
+    logger.warning("dying at stage %r ($%s)", stage, CRASH_ENV)
+    os._exit(70)
