@@ -96,8 +96,20 @@ def train(
         "freeze, motion injection, porous and occluded regions, pose noise, sweep distortion); the "
         "default weights' recipe (docs/model_card.md).",
     ),
+    ray: str = typer.Option(
+        None,
+        "--ray",
+        help="Train on Ray workers: auto (the cluster ray start began), the head's IP:PORT, or "
+        "local (a Ray instance on this machine); see --workers.",
+    ),
+    workers: int = typer.Option(
+        2,
+        "--workers",
+        min=1,
+        help="Ray workers (DDP ranks) with --ray: gloo on CPUs, NCCL on GPUs.",
+    ),
 ) -> None:
-    """Train MambaMOS (single process, or every rank under torchrun).
+    """Train MambaMOS (single process, every rank under torchrun, or N Ray workers with --ray).
 
     Example: [bold]mambamos train --data data/sim/train_100 --data data/sim/train_101 --preset cpu --out runs/sim[/bold]
     """
@@ -110,23 +122,27 @@ def train(
 
     if preset_name not in PRESETS:
         raise typer.BadParameter(f"unknown preset {preset_name!r}; choose one of {sorted(PRESETS)}")
-    last = run_training(
-        TrainSettings(
-            data=paths,
-            out=out,
-            preset=preset_name,
-            epochs=epochs,
-            batch_size=batch_size,
-            lr=lr,
-            max_voxels=max_voxels,
-            max_steps=max_steps,
-            threads=threads,
-            cache_scans=cache_scans,
-            resume=resume,
-            init=init,
-            window_augment={} if motion_augment else None,
-        )
+    settings = TrainSettings(
+        data=paths,
+        out=out,
+        preset=preset_name,
+        epochs=epochs,
+        batch_size=batch_size,
+        lr=lr,
+        max_voxels=max_voxels,
+        max_steps=max_steps,
+        threads=threads,
+        cache_scans=cache_scans,
+        resume=resume,
+        init=init,
+        window_augment={} if motion_augment else None,
     )
+    if ray is not None:
+        from mambamos.training.on_ray import train_on_ray
+
+        last = train_on_ray(settings, None if ray == "local" else ray, workers)
+    else:
+        last = run_training(settings)
     typer.echo(f"checkpoint: {last}")
 
 

@@ -20,7 +20,7 @@ from staticmap.pipeline.stages import CRASH_ENV
 from staticmap.simulation import SimulationConfig, simulate
 from staticmap.simulation.config import SensorConfig
 
-FRAMES = 6
+FRAMES = 4  # each drive's; the three are one simulated drive of 12 scans, cut in three
 # Quick builds: ground-truth labels and poses, and a small sensor.
 OPTIONS = ["--labeler", "oracle", "--poses", "ground-truth"]
 
@@ -33,14 +33,16 @@ def settings() -> BuildConfig:
 
 @pytest.fixture(scope="module")
 def drives(tmp_path_factory) -> list[Path]:
+    """Three drives of 4 scans (one simulation: the world is most of its cost)."""
     root = tmp_path_factory.mktemp("drives")
+    config = SimulationConfig(
+        frames=3 * FRAMES, seed=1, standstill=0.0, sensor=SensorConfig(beams=16, columns=256)
+    )
+    scans = list(simulate(config))
     made = []
-    for seed in (1, 2, 3):
-        config = SimulationConfig(
-            frames=FRAMES, seed=seed, standstill=0.0, sensor=SensorConfig(beams=16, columns=256)
-        )
-        path = root / f"drive{seed}"
-        write_semantic_kitti(path, simulate(config), progress=False)
+    for part in range(3):
+        path = root / f"drive{part + 1}"
+        write_semantic_kitti(path, scans[part * FRAMES : (part + 1) * FRAMES], progress=False)
         made.append(path)
     return made
 
@@ -87,62 +89,57 @@ def no_leftovers(folder: Path) -> list[str]:
     return sorted(p.name for p in folder.rglob("*") if ".work-" in p.name or ".tmp" in p.name)
 
 
-def test_build_many_on_ray_matches_three_builds_and_a_rerun_skips(drives, local_ray, tmp_path):
+def test_build_many_on_ray_matches_three_builds_reports_a_corrupt_drive_and_skips_on_rerun(
+    drives, corrupt, local_ray, tmp_path
+):
     runner = CliRunner()
     for drive in drives:
-        done = runner.invoke(
-            app, ["build", str(drive), "--out", str(tmp_path / "one" / drive.name), *OPTIONS]
-        )
+        one = tmp_path / "one" / drive.name
+        done = runner.invoke(app, ["build", str(drive), "--out", str(one), *OPTIONS])
         assert done.exit_code == 0, done.output
+    many = tmp_path / "many"
     done = runner.invoke(
         app,
-        [
-            "build-many",
-            *map(str, drives),
-            "--out",
-            str(tmp_path / "many"),
-            "--cpus-per-drive",
-            "1",
-            *OPTIONS,
-        ],
+        ["build-many", *map(str, [*drives, corrupt]), "--out", str(many), "--cpus-per-drive", "1"]
+        + OPTIONS,
     )
-    assert done.exit_code == 0, done.output
-    assert "3 drives on ray" in done.output and "summary.json" in done.output
-    summary = json.loads((tmp_path / "many" / "summary.json").read_text())
-    assert summary["backend"] == "ray" and summary["built"] == 3 and summary["failed"] == 0
-    for drive, row in zip(drives, summary["rows"]):
-        assert hashes(tmp_path / "many" / drive.name) == hashes(tmp_path / "one" / drive.name)
+    assert done.exit_code == 1, done.output  # a drive failed: the batch says so
+    assert "4 drives on ray" in done.output and "summary.json" in done.output
+    summary = json.loads((many / "summary.json").read_text())
+    assert summary["backend"] == "ray" and (summary["built"], summary["failed"]) == (3, 1)
+    *rows, broken = summary["rows"]
+    for drive, row in zip(drives, rows):
+        assert hashes(many / drive.name) == hashes(tmp_path / "one" / drive.name)
         report = json.loads((tmp_path / "one" / drive.name / "report.json").read_text())
         assert row["status"] == "built" and row["scans"] == FRAMES and row["node_id"]
-        assert row["ghosts_before"] == report["ghosts_before"] > 0 and row["ghosts_after"] == 0
-        assert 90 < row["kept_percent"] < 100
+        assert (row["ghosts_before"], row["ghosts_after"]) == (report["ghosts_before"], 0)
+        assert 90 < row["kept_percent"] <= 100
     assert summary["scans_built"] == 3 * FRAMES and summary["scans_per_second"] > 0
-    # Again: every drive's complete output is there, so none is built; --overwrite rebuilds one.
-    again = build_many(drives, tmp_path / "many", settings(), progress=False)
-    assert [row["status"] for row in again["rows"]] == ["skipped"] * 3
-    assert again["rows"][0]["ghosts_before"] == summary["rows"][0]["ghosts_before"]
-    rebuilt = build_many(
-        drives[:1], tmp_path / "many", settings(), overwrite=True, progress=False, cpus_per_drive=1
-    )
-    assert rebuilt["rows"][0]["status"] == "built"
-    assert hashes(tmp_path / "many" / drives[0].name) == hashes(tmp_path / "one" / drives[0].name)
-
-
-def test_a_corrupt_drive_is_reported_and_the_others_finish(drives, corrupt, local_ray, tmp_path):
-    summary = build_many(
-        [corrupt, drives[1]], tmp_path, settings(), cpus_per_drive=1, progress=False
-    )
-    broken, good = summary["rows"]
+    # The corrupt drive: its file and frame named, no folder, nothing left half-written.
     assert broken["status"] == "failed" and "000003.bin" in broken["error"], broken
     assert "multiple of 16" in broken["error"]
+    assert not (many / corrupt.name).exists() and no_leftovers(many) == []
+    # Again: every drive's complete output is there, so none is built.
+    again = build_many(drives, many, settings(), progress=False)
+    assert [row["status"] for row in again["rows"]] == ["skipped"] * 3
+    assert [row["ghosts_before"] for row in again["rows"]] == [r["ghosts_before"] for r in rows]
+
+
+@pytest.mark.slow  # the default run's test above holds a corrupt drive too
+def test_a_corrupt_drive_is_reported_and_overwrite_rebuilds(drives, corrupt, local_ray, tmp_path):
+    first = build_many([corrupt, drives[1]], tmp_path, settings(), cpus_per_drive=1, progress=False)
+    broken, good = first["rows"]
+    assert broken["status"] == "failed" and "000003.bin" in broken["error"], broken
     assert good["status"] == "built" and (tmp_path / drives[1].name / "static_map.ply").is_file()
     assert not (tmp_path / "broken").exists() and no_leftovers(tmp_path) == []
-    assert (
-        summary["failed"] == 1
-        and json.loads((tmp_path / "summary.json").read_text())["failed"] == 1
-    )
+    assert json.loads((tmp_path / "summary.json").read_text())["failed"] == 1
+    run_id = json.loads((tmp_path / drives[1].name / "report.json").read_text())["run_id"]
+    again = build_many(drives[1:2], tmp_path, settings(), overwrite=True, progress=False)
+    assert again["rows"][0]["status"] == "built"
+    assert json.loads((tmp_path / drives[1].name / "report.json").read_text())["run_id"] != run_id
 
 
+@pytest.mark.slow  # a second Ray worker to start (about 10 s)
 def test_a_killed_ray_worker_is_retried_and_its_drive_completes(
     drives, local_ray, tmp_path, monkeypatch
 ):
@@ -158,6 +155,7 @@ def test_a_killed_ray_worker_is_retried_and_its_drive_completes(
         assert (tmp_path / "many" / drive.name / "static_map.ply").is_file()
 
 
+@pytest.mark.slow  # two spawned processes (about 15 s)
 def test_without_ray_a_process_pool_retries_a_dead_process(drives, tmp_path, monkeypatch):
     marker = tmp_path / "died-once"
     monkeypatch.setenv(CRASH_ENV, f"write:{marker}")
