@@ -6,8 +6,10 @@ Simulates N drives, then times, each as a fresh command line as a user runs it:
   Ray's start-up is in its time), with 1, 2 and all cores' worth of drives at once
   (``--cpus-per-drive`` = cores, cores / 2, 1);
 - the same with ``--processes`` (the pool used without Ray).
-Ray's overhead per drive is (build-many at 1 drive at once - the loop) / N: both build one drive
-after another, so what differs is Ray (its start, its task worker) against one process per drive.
+Ray's overhead per drive: at 1 drive at once, (wall - the start of the Ray instance - the
+drives' own seconds inside their tasks) / N, i.e. the scheduling and the hand-over of each task;
+the task's own seconds include the worker's first imports. Against the loop, what differs is one
+fresh ``staticmap build`` process per drive (its imports each time) against Ray's reused workers.
 
     python benchmarks/bench_many.py [--drives 8] [--frames 10] [--labeler oracle]
 """
@@ -80,6 +82,7 @@ def main() -> None:
         drives = make_drives(root / "drives", args.drives, args.frames, args.beams, args.columns)
         scans = args.drives * args.frames
         rows = []
+        inside: dict[tuple[str, int], float] = {}
         loop = 0.0
         for drive in drives:
             loop += timed([*CLI, "build", str(drive), "--out", str(root / "loop" / drive.name)])
@@ -95,6 +98,7 @@ def main() -> None:
                 wall = timed(command)
                 summary = json.loads((out / "summary.json").read_text())
                 assert summary["built"] == args.drives, summary
+                inside[(backend, at_once)] = sum(row["seconds"] for row in summary["rows"])
                 shown = f"build-many --cpus-per-drive {per} {' '.join(flag)}".strip()
                 rows.append((f"build-many, {backend}", at_once, wall, shown))
                 shutil.rmtree(out)

@@ -2,7 +2,8 @@
 ``torchrun`` run of 2 processes with the same seed, and resumes from its checkpoint (issue 32).
 
 Run as a script inside the test: ``torchrun SEQ OUT STEPS`` (by torchrun, one per rank) or
-``ray SEQ OUT STEPS`` (one process, which starts a local Ray instance of 2 CPUs).
+``ray SEQ OUT STEPS MORE KEEP`` (one process, which starts a local Ray instance of 2 CPUs, trains
+STEPS steps, copies the run to KEEP/ray-STEPS, then resumes it to MORE steps).
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ def losses(run: Path) -> list[tuple[int, float]]:
     return [(record["step"], record["loss"]) for record in map(json.loads, lines)]
 
 
-@pytest.mark.slow  # two trainings of 20 steps and a Ray instance (about a minute and a half)
+@pytest.mark.slow  # torchrun, then Ray Train twice (4 minutes on 2 busy cores)
 def test_two_ray_workers_train_as_torchrun_does_and_resume(tmp_path):
     pytest.importorskip("ray.train.torch")
     from mambamos_tiny import write_tiny_sequence
@@ -73,19 +74,23 @@ def test_two_ray_workers_train_as_torchrun_does_and_resume(tmp_path):
         str(tmp_path / "torchrun"),
         str(STEPS),
     )
-    # On Ray: half the steps, then the run resumed from its last.pt to the end.
-    run_script(script, "ray", sequence, str(tmp_path / "ray"), str(STEPS // 2), str(STEPS))
-    expected, got = losses(tmp_path / "torchrun"), losses(tmp_path / "ray")
+    # On Ray: the same 20 steps, kept aside, then the run resumed from its last.pt for 5 more.
+    ray_run = tmp_path / "ray"
+    run_script(script, "ray", sequence, str(ray_run), str(STEPS), str(STEPS + 5), str(tmp_path))
+    expected, got = losses(tmp_path / "torchrun"), losses(tmp_path / "ray-20")
     assert [step for step, _ in got] == list(range(1, STEPS + 1)) == [s for s, _ in expected]
     # The log keeps 5 decimals: the same steps on the same data, up to float summation order.
     np.testing.assert_allclose([v for _, v in got], [v for _, v in expected], atol=2e-5)
     import torch
 
-    ray_state = torch.load(tmp_path / "ray" / "last.pt", weights_only=True)
+    ray_state = torch.load(tmp_path / "ray-20" / "last.pt", weights_only=True)
     torchrun_state = torch.load(tmp_path / "torchrun" / "last.pt", weights_only=True)
     assert ray_state["step"] == torchrun_state["step"] == STEPS
     for name, value in torchrun_state["state_dict"].items():
         torch.testing.assert_close(ray_state["state_dict"][name], value, atol=1e-5, rtol=1e-4)
+    # Resumed: the log goes on at step 21 and the checkpoint is at step 25.
+    assert [step for step, _ in losses(ray_run)] == list(range(1, STEPS + 6))
+    assert torch.load(ray_run / "last.pt", weights_only=True)["step"] == STEPS + 5
 
 
 def main(mode: str, sequence: str, out: str, *steps: str) -> None:
@@ -98,13 +103,17 @@ def main(mode: str, sequence: str, out: str, *steps: str) -> None:
         run_training(settings(sequence, out, int(steps[0])))
         torch.distributed.destroy_process_group()
         return
+    import shutil
+
     import ray
 
     from mambamos.training.on_ray import train_on_ray
 
+    first, then, keep = steps
     ray.init(num_cpus=2, include_dashboard=False, configure_logging=False)
-    for stop in steps:  # each a run of its own: the later ones resume from last.pt
-        train_on_ray(settings(sequence, out, int(stop)), None, workers=2)
+    train_on_ray(settings(sequence, out, int(first)), None, workers=2)
+    shutil.copytree(out, Path(keep) / f"ray-{first}")  # the run as it was, for the comparison
+    train_on_ray(settings(sequence, out, int(then)), None, workers=2)  # resumes from last.pt
     ray.shutdown()
 
 

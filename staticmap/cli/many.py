@@ -46,6 +46,9 @@ def build_many_command(
     frames: Optional[str] = typer.Option(None, help="Frame range A:B of every drive."),
     poses: Optional[str] = typer.Option(None, help="smoothed (default), odometry, ground-truth."),
     ego: Optional[str] = typer.Option(None, "--ego", help="auto (default), box or off."),
+    topic: Optional[str] = typer.Option(
+        None, "--topic", "-t", help="Point-cloud topic of ROS bags with several."
+    ),
 ) -> None:
     from rich.console import Console
 
@@ -78,6 +81,7 @@ def build_many_command(
         overwrite=overwrite,
         frames=frames,
         inputs=[config, weights],
+        topic=topic,
     )
     Console(width=140).print(summary_table(summary))
     typer.echo(f"wrote {summary['summary_file']}")

@@ -37,6 +37,7 @@ def build_many(
     overwrite: bool = False,
     frames: str | None = None,
     inputs: Sequence[str | Path | None] = (),
+    topic: str | None = None,
     progress: bool = True,
 ) -> dict:
     """Build every drive into ``out/<drive name>/`` as ``staticmap build`` would; the summary.
@@ -44,7 +45,8 @@ def build_many(
     ``ray``: a cluster's address (``"auto"``, ``IP:PORT``); None starts a Ray instance on this
     machine (a process pool when Ray is not installed, or with ``processes``). A drive whose
     complete output is there is skipped unless ``overwrite``; a failed drive is a row with its
-    error. ``inputs``: more files the builds read (a config file), never written over."""
+    error. ``inputs``: more files the builds read (a config file), never written over;
+    ``topic``: the point-cloud topic of bags with several."""
     out = Path(os.path.abspath(out))
     drives = [Path(os.path.abspath(drive)) for drive in drives]
     # Only the fields that were set: the build derives the others from the drive, as build does.
@@ -54,7 +56,14 @@ def build_many(
     jobs = []
     for name, drive in zip(name_drives(drives), drives):
         job = DriveJob(
-            name, str(drive), str(out / name), settings, frames, overwrite, env=passed_env()
+            name,
+            str(drive),
+            str(out / name),
+            settings,
+            frames,
+            overwrite,
+            topic=topic,
+            env=passed_env(),
         )
         if not overwrite and is_complete(Path(job.out)):
             rows[name] = read_row(job)
