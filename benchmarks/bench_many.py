@@ -72,6 +72,9 @@ def main() -> None:
     parser.add_argument("--labeler", default="oracle")
     parser.add_argument("--poses", default="ground-truth")
     parser.add_argument("--no-processes", action="store_true", help="Skip the --processes rows.")
+    parser.add_argument(
+        "--ray-overhead", action="store_true", help="Only Ray at 1 drive at once (no loop)."
+    )
     args = parser.parse_args()
     cores = os.cpu_count() or 1
     options = ["--labeler", args.labeler, "--poses", args.poses]
@@ -84,11 +87,14 @@ def main() -> None:
         rows = []
         inside: dict[tuple[str, int], float] = {}
         loop = 0.0
-        for drive in drives:
+        for drive in [] if args.ray_overhead else drives:
             loop += timed([*CLI, "build", str(drive), "--out", str(root / "loop" / drive.name)])
-        rows.append(("shell loop of staticmap build", 1, loop, "for d in ...; staticmap build $d"))
-        widths = sorted({1, max(1, cores // 2), cores})
-        backends = [("ray", [])] + ([] if args.no_processes else [("processes", ["--processes"])])
+        if loop:
+            rows.append(("shell loop", 1, loop, "for d in ...; staticmap build $d"))
+        widths = [1] if args.ray_overhead else sorted({1, max(1, cores // 2), cores})
+        backends = [("ray", [])]
+        if not (args.no_processes or args.ray_overhead):
+            backends.append(("processes", ["--processes"]))
         for backend, flag in backends:
             for at_once in widths:
                 out = root / f"{backend}{at_once}"
@@ -111,15 +117,21 @@ def main() -> None:
         for name, at_once, wall, shown in rows:
             print(
                 f"| {name} | {at_once} | {wall:.1f} | {scans / wall:.2f} | "
-                f"{loop / wall:.2f}x | `{shown}` |"
+                f"{loop / wall if loop else 0:.2f}x | `{shown}` |"
             )
         ray_one = next(wall for name, n, wall, _ in rows if name.endswith("ray") and n == 1)
         start = ray_start_seconds()
+        tasks = inside[("ray", 1)]
         print(
-            f"Ray's overhead per drive (build-many at 1 at once - loop) / {args.drives}: "
-            f"{(ray_one - loop) / args.drives:+.2f} s; a local Ray instance's start and "
-            f"stop alone: {start:.1f} s (once per batch)"
+            f"a local Ray instance's start and stop alone: {start:.1f} s (once per batch); at "
+            f"1 drive at once the drives' own seconds inside their tasks add up to {tasks:.1f} "
+            f"s, so Ray's overhead per drive is {(ray_one - start - tasks) / args.drives:.2f} "
+            f"s (wall {ray_one:.1f} s)"
         )
+        if loop:
+            print(
+                f"the loop: {loop / args.drives:.1f} s a drive, a fresh process's imports each time"
+            )
 
 
 if __name__ == "__main__":

@@ -88,6 +88,8 @@ def build_many(
 
 def _run(jobs, address, processes, cpus, retries, rows, progress) -> dict:
     """Run the jobs on the backend that is there; the facts of how they ran."""
+    if not jobs:  # every drive skipped or refused: no Ray instance to start
+        return {"backend": "nothing to build", "cpus_per_drive": cpus, "retries": retries}
     bar = tqdm(total=len(jobs), desc="drives", unit="drive", disable=not progress or not jobs)
     started, scans = time.perf_counter(), 0
 
