@@ -164,3 +164,19 @@ def test_without_ray_a_process_pool_retries_a_dead_process(drives, tmp_path, mon
     row = summary["rows"][0]
     assert row["status"] == "built" and row["attempts"] == 2
     assert no_leftovers(tmp_path / "many") == []
+
+
+def test_two_drives_of_one_name_and_a_foreign_folder_are_refused_before_any_work(tmp_path):
+    from staticmap.errors import DataError
+
+    for name in ("a/drive", "b/drive", "c/other"):
+        (tmp_path / name).mkdir(parents=True)
+    with pytest.raises(DataError, match="two drives are named 'drive'"):
+        build_many([tmp_path / "a/drive", tmp_path / "b/drive"], tmp_path / "out", progress=False)
+    (tmp_path / "out" / "other").mkdir(parents=True)
+    (tmp_path / "out" / "other" / "notes.txt").write_text("the user's own")
+    summary = build_many([tmp_path / "c/other"], tmp_path / "out", overwrite=True, progress=False)
+    row = summary["rows"][0]
+    assert summary["backend"] == "nothing to build" and row["status"] == "failed"
+    assert "--overwrite replaces only" in row["error"]
+    assert (tmp_path / "out" / "other" / "notes.txt").read_text() == "the user's own"

@@ -11,6 +11,7 @@ import logging
 from dataclasses import asdict
 from pathlib import Path
 
+from mambamos.errors import MambaMOSError
 from mambamos.training.train import TrainSettings
 
 log = logging.getLogger(__name__)
@@ -22,9 +23,14 @@ def train_on_ray(
     """Train with ``workers`` Ray workers on the cluster at ``address`` (``"auto"``, ``IP:PORT``;
     None or ``"local"``: a Ray instance on this machine); the last checkpoint's path. ``gpu``:
     one GPU a worker (None: when the cluster has a GPU for every worker)."""
-    import ray
-    from ray.train import RunConfig, ScalingConfig
-    from ray.train.torch import TorchConfig, TorchTrainer
+    try:
+        import ray
+        from ray.train import RunConfig, ScalingConfig
+        from ray.train.torch import TorchConfig, TorchTrainer
+    except ImportError as error:
+        raise MambaMOSError(
+            f"--ray needs Ray Train ({error.name} is missing): pip install 'staticmap[ray]'"
+        ) from None
 
     started = not ray.is_initialized()
     if started:
