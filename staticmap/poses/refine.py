@@ -20,6 +20,7 @@ from pydantic import BaseModel, Field
 
 from staticmap.poses.plane_icp import refine_point_to_plane
 from staticmap.poses.planes import PlaneMatches
+from staticmap.poses.trajectory import umeyama_alignment
 
 log = logging.getLogger(__name__)
 
@@ -46,7 +47,8 @@ class RefineResult:
     poses: np.ndarray
     residual_before_cm: float  # median |point-to-plane residual| of the matched points
     residual_after_cm: float
-    correction_cm: np.ndarray = field(default_factory=lambda: np.zeros(0))  # per scan
+    # per scan, the rigid motion of the whole drive taken out
+    correction_cm: np.ndarray = field(default_factory=lambda: np.zeros(0))
     seconds: float = 0.0
 
     def as_dict(self) -> dict:
@@ -205,7 +207,11 @@ def refine_poses(
             float(np.median(values) * 100.0) if values is not None and len(values) else float("nan")
         )
 
-    correction = np.linalg.norm(poses[:, :3, 3] - original[:, :3, 3], axis=1) * 100.0
+    # how far each scan moved against the others: the rigid motion of the whole drive (the
+    # first scan is held, a small turn about it moves far scans by metres) is taken out first
+    align = umeyama_alignment(poses[:, :3, 3], original[:, :3, 3])
+    moved = poses[:, :3, 3] @ align[:3, :3].T + align[:3, 3]
+    correction = np.linalg.norm(moved - original[:, :3, 3], axis=1) * 100.0
     result = RefineResult(
         poses, median_cm(before), median_cm(after), correction, time.perf_counter() - start
     )
