@@ -36,12 +36,16 @@ def test_poses_command_writes_every_output(simulated, tmp_path):
     assert len((out / "poses_tum.txt").read_text().splitlines()) == 25
     summary = json.loads((out / "trajectory.json").read_text())
     assert summary["scans"] == 25 and summary["loop_detection"] is True
-    # A short straight-ish drive: no revisit, so smoothing leaves the odometry as it is.
+    # A short straight-ish drive: no revisit, so smoothing leaves the odometry as it is and
+    # the scan-to-map refinement moves each scan by centimetres.
     assert summary["closures"] == []
-    assert np.allclose(poses, read_kitti_poses(out / "odometry_poses.txt"), atol=1e-9)
+    odometry = read_kitti_poses(out / "odometry_poses.txt")
+    assert np.allclose(poses[:, :3, 3], odometry[:, :3, 3], atol=0.15)
+    refinement = summary["refinement"]
+    assert refinement["residual_after_cm"] <= refinement["residual_before_cm"]
     error = summary["error"]
     assert error["odometry"]["ate_rmse"] < 0.3
-    assert error["smoothed"]["ate_rmse"] <= error["odometry"]["ate_rmse"] + 1e-9
+    assert error["smoothed"]["ate_rmse"] <= error["odometry"]["ate_rmse"] + 0.005
     assert "ATE" in result.output
 
 
@@ -63,7 +67,8 @@ def test_python_api_runs_the_same_stages(simulated):
     sequence = open_sequence(simulated)
     result = estimate_poses(sequence, PosesConfig(detect_loops=False), progress=False)
     assert result.poses.shape == (len(sequence), 4, 4)
-    assert np.array_equal(result.poses, result.odometry.poses)
+    assert np.array_equal(result.graph_poses, result.odometry.poses)  # no loops: no graph
+    assert result.refinement is not None and not np.array_equal(result.poses, result.graph_poses)
     assert result.errors["odometry"]["frames"] == len(sequence)
 
 
