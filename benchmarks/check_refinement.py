@@ -6,7 +6,7 @@ poses (``graph_poses``) are the chain without it, ``poses`` with it. Prints ATE 
 definitions, ``staticmap.poses.trajectory``), the RPE over one step, the refinement's median
 point-to-plane residual before and after, and its seconds.
 
-Run:  python benchmarks/check_refinement.py SEQ [SEQ ...] [--rounds N]
+Run:  python benchmarks/check_refinement.py SEQ [SEQ ...] [--rounds N] [--neighbours K]
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("sequences", nargs="+", help="sequence folders with ground-truth poses")
     parser.add_argument("--rounds", type=int, help="refinement rounds (default: the config's)")
+    parser.add_argument("--neighbours", type=int, help="scans on each side (default: the config's)")
     args = parser.parse_args()
     from staticmap.datasets import open_sequence
     from staticmap.poses.pipeline import PosesConfig, estimate_poses
@@ -32,6 +33,8 @@ def main() -> None:
     config = PosesConfig()
     if args.rounds:
         config.refine.rounds = args.rounds
+    if args.neighbours:
+        config.refine.neighbours = args.neighbours
     print(
         "| sequence | scans | ATE rmse / max, cm, without | with | RPE, cm, without / with "
         "| residual before / after, cm | refinement s | odometry s |"

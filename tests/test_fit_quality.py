@@ -146,6 +146,8 @@ def test_the_build_checks_the_smoothed_poses_where_they_moved(loop, monkeypatch)
         result = estimate(*args, **kwargs)
         result.poses = np.array(result.poses)
         result.poses[6, :3, 3] += [0.3, 0.2, 0.0]
+        result.graph_poses = np.array(result.graph_poses)
+        result.graph_poses[6, :3, 3] += [0.3, 0.2, 0.0]
         return result
 
     monkeypatch.setattr(pipeline, "estimate_poses", moved)

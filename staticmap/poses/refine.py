@@ -29,8 +29,8 @@ class RefineConfig(BaseModel):
     """Settings of the scan-to-map refinement (``poses.refine``)."""
 
     enabled: bool = Field(True, description="refine every scan's pose against its neighbours")
-    neighbours: int = Field(10, ge=1, description="scans on each side that form the map")
-    rounds: int = Field(2, ge=1, description="Jacobi rounds over all scans")
+    neighbours: int = Field(30, ge=1, description="scans on each side that form the map")
+    rounds: int = Field(3, ge=1, description="Jacobi rounds over all scans")
     source_voxel: float = Field(0.5, gt=0, description="voxel of the registered points, m")
     reference_voxel: float = Field(0.3, gt=0, description="voxel of the map's points, m")
     map_voxel: float = Field(0.5, gt=0, description="voxel of the map's planes, m")
