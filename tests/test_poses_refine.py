@@ -79,8 +79,8 @@ def test_the_poses_chain_refines_when_asked():
 def test_tight_refined_poses_take_the_ground_truth_tolerance():
     from staticmap.integrator.config import IntegratorConfig
 
-    config = IntegratorConfig(pose_error=1, estimated_pose_error=2, refined_pose_residual=1.0)
+    config = IntegratorConfig(pose_error=1, estimated_pose_error=2)  # 0.6 cm
     assert config.for_pose_source("ground-truth").pose_error == 1
     assert config.for_pose_source("smoothed").pose_error == 2  # not refined
     assert config.for_pose_source("smoothed", residual_cm=0.4).pose_error == 1
-    assert config.for_pose_source("smoothed", residual_cm=1.5).pose_error == 2
+    assert config.for_pose_source("smoothed", residual_cm=0.95).pose_error == 2
