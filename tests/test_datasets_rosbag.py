@@ -207,7 +207,10 @@ def test_info_lists_topics_scans_and_fields(bags, kind):
     assert "x f4, y f4, z f4, intensity f4" in text and f"{FRAMES}" in text
 
 
-@pytest.mark.parametrize("kind", list(KINDS))
+# over 6 s each: the default run builds from one kind of bag (the readers' tests cover the rest)
+@pytest.mark.parametrize(
+    "kind", [k if k == "ros1" else pytest.param(k, marks=pytest.mark.slow) for k in KINDS]
+)
 def test_poses_and_build_on_a_bag(bags, sim_scans, tmp_path, kind):
     runner = CliRunner()
     result = runner.invoke(app, ["poses", str(bags[kind]), "--out", str(tmp_path / "poses")])

@@ -60,6 +60,7 @@ def test_no_loops_flag_and_existing_output(simulated, tmp_path):
     assert again.exit_code != 0  # refuses to overwrite without --overwrite
 
 
+@pytest.mark.slow  # over 7 s; test_poses_command_writes_every_output runs the chain
 def test_python_api_runs_the_same_stages(simulated):
     from staticmap import open_sequence
     from staticmap.poses.pipeline import PosesConfig, estimate_poses
@@ -72,6 +73,7 @@ def test_python_api_runs_the_same_stages(simulated):
     assert result.errors["odometry"]["frames"] == len(sequence)
 
 
+@pytest.mark.slow  # over 7 s; test_poses_command_writes_every_output runs the chain
 def test_a_drive_without_a_revisit_says_so_at_info_not_as_a_warning(simulated, caplog):
     """A drive that never comes back has no loop to close: normal, one INFO line."""
     import logging

@@ -19,8 +19,9 @@ def simulated(simulated_sequence):
 @pytest.mark.parametrize(
     "sources, expected",
     [
-        (None, {"map_closures", "proximity"}),
-        ("proximity", {"proximity"}),
+        # over 5 s each: the default run keeps one source (both are counted the same way)
+        pytest.param(None, {"map_closures", "proximity"}, marks=pytest.mark.slow),
+        pytest.param("proximity", {"proximity"}, marks=pytest.mark.slow),
         ("map_closures", {"map_closures"}),
     ],
 )

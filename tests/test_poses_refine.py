@@ -59,6 +59,7 @@ def test_a_scan_never_matches_its_own_points():
     assert not mixed.matched.any()  # both planes in one voxel: no plane
 
 
+@pytest.mark.slow  # over 7 s; test_poses_cli's command test checks the chain's refinement
 def test_the_poses_chain_refines_when_asked():
     from staticmap.poses.output import summary
     from staticmap.poses.pipeline import PosesConfig, estimate_poses
