@@ -89,6 +89,7 @@ def no_leftovers(folder: Path) -> list[str]:
     return sorted(p.name for p in folder.rglob("*") if ".work-" in p.name or ".tmp" in p.name)
 
 
+@pytest.mark.slow  # about 30 s (Ray's start, three builds): the default run stays under 10 min
 def test_build_many_on_ray_matches_three_builds_reports_a_corrupt_drive_and_skips_on_rerun(
     drives, corrupt, local_ray, tmp_path
 ):

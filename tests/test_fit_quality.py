@@ -160,6 +160,7 @@ def test_the_build_checks_the_smoothed_poses_where_they_moved(loop, monkeypatch)
     assert given["checked_poses"] == "given" and given["quality"]["poor_fit_scans"] == []
 
 
+@pytest.mark.slow  # over 7 s; the odometry's own quality test runs the same scans
 def test_trajectory_json_carries_every_scans_quality(loop):
     from staticmap.poses.output import summary
     from staticmap.poses.pipeline import estimate_poses
