@@ -4,12 +4,12 @@ dies is retried and leaves no half-written folder; a rerun skips what is built."
 
 from __future__ import annotations
 
-import hashlib
 import json
 import shutil
 from pathlib import Path
 
 import pytest
+from check_identical import file_hash  # benchmarks/: PLY comment lines left out
 from typer.testing import CliRunner
 
 from staticmap.cli import app
@@ -64,18 +64,6 @@ def local_ray():
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, configure_logging=False)
     yield ray
     ray.shutdown()
-
-
-def file_hash(path: Path) -> str:
-    """sha256 of a file; a PLY's ``comment`` lines (the run id) are left out."""
-    data = path.read_bytes()
-    if path.suffix == ".ply":
-        end = data.index(b"end_header\n") + len(b"end_header\n")
-        header = b"".join(
-            line for line in data[:end].splitlines(keepends=True) if not line.startswith(b"comment")
-        )
-        data = header + data[end:]
-    return hashlib.sha256(data).hexdigest()
 
 
 def hashes(out: Path) -> dict[str, str]:

@@ -86,12 +86,7 @@ def build(
     out = out if out is not None else default_out(sequence)
     check_output(out, overwrite, inputs=[sequence, config, weights])
     overrides = {
-        "labeler": {
-            "name": labeler,
-            "weights": str(weights) if weights else None,
-            "stride": mos_stride,
-            "device": device,
-        },
+        "labeler": labeler_overrides(labeler, weights, mos_stride, device),
         "poses": {"source": poses},
         "output": {"format": format},
         "crop": {"ego": ego},
@@ -110,6 +105,18 @@ def build(
     if "adapted_weights" in report:
         kept = "adapted" if report["adaptation"]["adopted"] else "the starting weights, kept"
         typer.echo(f"wrote {out}/{report['adapted_weights']} ({kept}) and {report['adapted_card']}")
+
+
+def labeler_overrides(
+    labeler: str | None, weights: Path | None, mos_stride: int | None, device: str | None
+) -> dict:
+    """The ``labeler`` section the command-line options give (None: the config's value)."""
+    return {
+        "name": labeler,
+        "weights": str(weights) if weights else None,
+        "stride": mos_stride,
+        "device": device,
+    }
 
 
 def default_out(sequence: Path) -> Path:

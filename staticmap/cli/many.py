@@ -8,6 +8,7 @@ from typing import List, Optional
 import typer
 
 from staticmap.cli.app import app
+from staticmap.cli.build import labeler_overrides
 
 BUILD_MANY_HELP = (
     "Build many drives at once, each as [bold]staticmap build[/bold] does, into DIR/<drive "
@@ -59,12 +60,7 @@ def build_many_command(
     from staticmap.pipeline.many.summary import summary_table
 
     overrides = {
-        "labeler": {
-            "name": labeler,
-            "weights": str(weights) if weights else None,
-            "stride": mos_stride,
-            "device": device,
-        },
+        "labeler": labeler_overrides(labeler, weights, mos_stride, device),
         "poses": {"source": poses},
         "crop": {"ego": ego},
     }

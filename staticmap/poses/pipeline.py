@@ -190,11 +190,10 @@ def estimate_poses(
     loop_seconds = [0.0]
     position = [0]  # closures and the graph index scans by position in the sequence
     clouds: list[np.ndarray] = []  # each scan's points for the refinement, thinned
+    from kiss_icp.voxelization import voxel_down_sample
 
     def feed(frame: OdometryFrame) -> None:
         if config.refine.enabled:
-            from kiss_icp.voxelization import voxel_down_sample
-
             points = np.asarray(frame.points, np.float64)
             clouds.append(voxel_down_sample(points, config.refine.reference_voxel))
         if detector is not None:
