@@ -10,7 +10,7 @@ from real_data import SHARED_DATA
 from staticmap.datasets import open_sequence
 from staticmap.pipeline.inputs import FrameRange
 from staticmap.poses.pipeline import PosesConfig, estimate_poses
-from staticmap.poses.seeds import FitScorer, seed_offsets
+from staticmap.poses.seeds import HOLD_TURNS, FitScorer, seed_guesses, seed_offsets
 from staticmap.poses.trajectory import trajectory_error
 
 
@@ -34,6 +34,43 @@ def test_the_seeds_are_rigid_steps_along_both_horizontal_axes_and_turns():
         assert offset[2, 3] == 0.0
     steps = np.array([offset[:2, 3] for offset in offsets])
     assert (steps[:, 0] > 5).any() and (steps[:, 1] > 5).any() and (steps[:, 1] < -5).any()
+
+
+def test_the_guesses_also_start_from_the_previous_pose_turned_far():
+    previous, prediction = np.eye(4), np.eye(4)
+    prediction[:3, 3] = [4.0, 0.0, 0.0]
+    guesses = seed_guesses(previous, prediction)
+    assert len(guesses) == len(seed_offsets()) + 1 + len(HOLD_TURNS)
+    held = [g for g in guesses if np.allclose(g[:3, 3], 0.0)]  # from the previous pose
+    turns = sorted(np.degrees(np.arctan2(g[1, 0], g[0, 0])) for g in held)
+    assert (
+        min(turns) <= -90 + 1e-9 and max(turns) >= 90 - 1e-9 and any(abs(t) < 1e-9 for t in turns)
+    )
+
+
+def _simulated_drive(name: str, frames: int):
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from check_hard_motion import simulated
+
+    return simulated(name, frames, columns=512)
+
+
+@pytest.mark.slow  # about 40 s: simulated scans and 3 reseeded reversals
+@pytest.mark.parametrize("drive", ["handheld", "street"])
+def test_hard_motion_at_2hz_is_followed(drive):
+    # handheld: swept 20-45 degrees between scans, the sweep reversing every 6 scans (the
+    # prediction then off by up to 90 degrees); street: 10 m/s from the first scan (5 m steps)
+    sequence = _simulated_drive(drive, 14)
+    result = estimate_poses(sequence, PosesConfig(detect_loops=False), progress=False)
+    error = trajectory_error(result.poses, sequence.poses)
+    assert error.ate_rmse < 0.05 and error.ate_max < 0.10, error
+    registration = result.odometry.registration()
+    assert registration["poor_scans"] == [] and 1 in registration["reseeded_scans"]
+    if drive == "handheld":
+        assert {7, 13} <= set(registration["reseeded_scans"])  # the reversals
 
 
 @pytest.mark.slow

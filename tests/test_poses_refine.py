@@ -85,3 +85,43 @@ def test_tight_refined_poses_take_the_ground_truth_tolerance():
     assert config.for_pose_source("smoothed").pose_error == 2  # not refined
     assert config.for_pose_source("smoothed", residual_cm=0.4).pose_error == 1
     assert config.for_pose_source("smoothed", residual_cm=0.95).pose_error == 2
+
+
+def test_closed_form_plane_axes_agree_with_eigh():
+    from staticmap.poses.planes import plane_axes
+
+    rng = np.random.default_rng(5)
+    # flat patches in random orientations, and general covariances
+    patches = rng.normal(size=(500, 12, 3)) * [1.0, 0.5, 0.01]
+    turns = np.linalg.qr(rng.normal(size=(500, 3, 3)))[0]
+    patches = np.einsum("mij,mkj->mki", turns, patches)
+    spread = patches - patches.mean(axis=1, keepdims=True)
+    general = rng.normal(size=(500, 3, 3))
+    for covariance in (np.einsum("mki,mkj->mij", spread, spread) / 12, general @ general.mT):
+        expected_values, expected_axes = np.linalg.eigh(covariance)
+        values, axes = plane_axes(covariance)
+        assert np.allclose(values, expected_values, atol=1e-12 * np.abs(expected_values).max())
+        assert np.allclose(np.abs(np.einsum("mi,mi->m", axes, expected_axes[:, :, 0])), 1.0)
+    values, axes = plane_axes(np.zeros((1, 3, 3)))  # an empty voxel: no NaN
+    assert np.all(np.isfinite(values)) and np.allclose(np.linalg.norm(axes, axis=1), 1.0)
+
+
+def test_a_map_of_moments_is_the_map_of_its_clouds():
+    from staticmap.poses.refine import scan_moments
+
+    rng = np.random.default_rng(2)
+    clouds = [rng.uniform(-3, 3, (2000, 3)) * [1, 1, 0.05] for _ in range(3)]
+    direct = NeighbourPlanes(clouds, [4, 5, 6], voxel=0.5)
+    merged = NeighbourPlanes.of_moments(
+        {i: scan_moments(c, 0.5) for i, c in zip([4, 5, 6], clouds)}, 0.5
+    )
+    assert np.array_equal(direct.keys, merged.keys) and np.allclose(direct.stats, merged.stats)
+    assert direct.stats[:, 0].sum() == 6000
+    # scan 5 seen without its own points: other centroids than with them
+    alone = direct.without(5).match(clouds[1], np.eye(4), 0.5)
+    with_own = direct.match(clouds[1], np.eye(4), 0.5)
+    both = alone.matched & with_own.matched
+    assert both.any()
+    assert not np.allclose(
+        alone.centroids[both[alone.matched]], with_own.centroids[both[with_own.matched]]
+    )

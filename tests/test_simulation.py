@@ -74,3 +74,26 @@ def test_loop_is_closed():
 def test_index_out_of_range(small_sequence):
     with pytest.raises(IndexError, match="scan 80 out of range"):
         small_sequence[80]
+
+
+def test_a_handheld_sensor_walks_and_sweeps_to_and_fro():
+    from staticmap.simulation import SimulationConfig
+
+    config = SimulationConfig(frames=24, seed=51, rate_hz=2.0, speed=5.0, carry="handheld")
+    poses = simulate(config).poses  # poses come with the sequence; no scan is cast here
+    steps = np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1)
+    assert steps.max() < 1.02  # walking pace (speed capped at 2 m/s) at 2 Hz, slopes aside
+    yaw = np.degrees(np.arctan2(poses[:, 1, 0], poses[:, 0, 0]))
+    turns = (np.diff(yaw) + 180) % 360 - 180
+    assert 10 <= np.median(np.abs(turns)) <= 45 and np.abs(turns).max() <= 45.5
+    assert (turns > 0).any() and (turns < 0).any()  # to and fro
+    tilt = np.degrees(np.arcsin(np.abs(poses[:, 2, :2]))).max()
+    assert 1.0 < tilt <= 8.5
+
+
+def test_a_drive_under_way_moves_from_the_first_scan():
+    from staticmap.simulation import SimulationConfig
+
+    config = SimulationConfig(frames=4, seed=52, rate_hz=2.0, speed=10.0, start_speed=10.0)
+    first_step = np.linalg.norm(np.diff(simulate(config).poses[:2, :3, 3], axis=0))
+    assert 4.5 < first_step < 5.02  # 10 m/s for half a second, no standstill

@@ -46,7 +46,7 @@ import numpy as np
 from staticmap.poses.convergence import ConvergenceCheck
 from staticmap.poses.fit_quality import FitMeter, ScanQuality
 from staticmap.poses.odometry_config import OdometryConfig, kiss_config
-from staticmap.poses.seeds import SEED_MARGIN, FitScorer, seed_offsets
+from staticmap.poses.seeds import SEED_MARGIN, FitScorer, seed_guesses
 from staticmap.poses.start import SlowStart
 from staticmap.scan import Scan
 
@@ -249,8 +249,8 @@ class Odometry:
         fit = self._scorer.fit(source, pose)
         reseeded = False
         if self._scorer.ready and self._needs_seeds(fit):
-            for offset in seed_offsets():
-                candidate = self._align(source, prediction @ offset, sigma)
+            for guess in seed_guesses(kiss.last_pose, prediction):
+                candidate = self._align(source, guess, sigma)
                 candidate_fit = self._scorer.fit(source, candidate)
                 if candidate_fit > fit + SEED_MARGIN:
                     pose, fit, reseeded = candidate, candidate_fit, True

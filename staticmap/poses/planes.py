@@ -35,6 +35,51 @@ class PlaneMatches:
         return np.einsum("mi,mi->m", self.normals, self.points - self.centroids)
 
 
+def plane_axes(covariance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues (M, 3), ascending, and the smallest one's unit eigenvector (M, 3) of
+    symmetric 3x3 matrices, in closed form (several times faster than ``np.linalg.eigh``,
+    which pays a LAPACK call per matrix): the trigonometric solution of the characteristic
+    cubic, and the eigenvector as the longest cross product of two rows of ``A - lambda I``."""
+    a = np.asarray(covariance, dtype=np.float64)
+    xx, yy, zz = a[:, 0, 0], a[:, 1, 1], a[:, 2, 2]
+    xy, xz, yz = a[:, 0, 1], a[:, 0, 2], a[:, 1, 2]
+    mean = (xx + yy + zz) / 3.0
+    dx, dy, dz = xx - mean, yy - mean, zz - mean
+    off = xy * xy + xz * xz + yz * yz
+    scale = np.sqrt((dx * dx + dy * dy + dz * dz + 2.0 * off) / 6.0)
+    safe = np.where(scale > 0, scale, 1.0)
+    # det(A - mean I) / scale^3 / 2: the cosine of three times the angle of the roots
+    det = dx * (dy * dz - yz * yz) - xy * (xy * dz - yz * xz) + xz * (xy * yz - dy * xz)
+    angle = np.arccos(np.clip(det / (2.0 * safe**3), -1.0, 1.0)) / 3.0
+    largest = mean + 2.0 * scale * np.cos(angle)
+    smallest = mean + 2.0 * scale * np.cos(angle + 2.0 * np.pi / 3.0)
+    values = np.stack([smallest, 3.0 * mean - largest - smallest, largest], axis=1)
+    # rows of A - smallest I; their cross products are parallel to the eigenvector
+    r0 = np.stack([xx - smallest, xy, xz], axis=1)
+    r1 = np.stack([xy, yy - smallest, yz], axis=1)
+    r2 = np.stack([xz, yz, zz - smallest], axis=1)
+    crosses = np.stack([_cross(r0, r1), _cross(r0, r2), _cross(r1, r2)], axis=1)
+    lengths = np.einsum("mki,mki->mk", crosses, crosses)
+    best = np.argmax(lengths, axis=1)
+    picked = np.arange(len(a))
+    longest = np.sqrt(lengths[picked, best])
+    axis = crosses[picked, best] / np.where(longest > 0, longest, 1.0)[:, None]
+    axis[longest == 0] = [0.0, 0.0, 1.0]  # isotropic (or empty): any axis will do
+    return values, axis
+
+
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (M, 3) arrays (``np.cross`` is several times slower)."""
+    return np.stack(
+        [
+            u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1],
+            u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2],
+            u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0],
+        ],
+        axis=1,
+    )
+
+
 class PlaneReference:
     """World-frame reference points (a local map, the previous scan) in a k-d tree."""
 
@@ -62,7 +107,7 @@ class PlaneReference:
         centroids = group.mean(axis=1)
         spread = group - centroids[:, None]
         covariance = np.einsum("mki,mkj->mij", spread, spread) / k
-        variances, axes = np.linalg.eigh(covariance)
+        variances, normals = plane_axes(covariance)
         planar = variances[:, 0] <= self.planarity * np.maximum(variances[:, 1], 1e-12)
         matched[near[planar]] = True
-        return PlaneMatches(matched, world[near[planar]], centroids[planar], axes[planar, :, 0])
+        return PlaneMatches(matched, world[near[planar]], centroids[planar], normals[planar])

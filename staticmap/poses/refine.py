@@ -19,7 +19,7 @@ import numpy as np
 from pydantic import BaseModel, Field
 
 from staticmap.poses.plane_icp import refine_point_to_plane
-from staticmap.poses.planes import PlaneMatches
+from staticmap.poses.planes import PlaneMatches, plane_axes
 from staticmap.poses.trajectory import umeyama_alignment
 
 log = logging.getLogger(__name__)
@@ -37,7 +37,7 @@ class RefineConfig(BaseModel):
     max_distance: float = Field(0.5, gt=0, description="farthest correspondence, m")
     kernel: float = Field(0.1, gt=0, description="Cauchy kernel of the residuals, m")
     iterations: int = Field(8, ge=1, description="Gauss-Newton steps per scan and round")
-    block: int = Field(16, ge=1, description="scans registered to one map")
+    block: int = Field(30, ge=1, description="scans registered to one map")
 
 
 @dataclass
@@ -70,19 +70,30 @@ def _voxel_keys(points: np.ndarray, voxel: float) -> np.ndarray:
     return (cells[:, 0] << 42) | (cells[:, 1] << 21) | cells[:, 2]
 
 
-def _moments(keys: np.ndarray, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Sorted unique keys and, per key, (count, sum x, y, z, sum xx, xy, xz, yy, yz, zz)."""
-    unique, inverse = np.unique(keys, return_inverse=True)
-    x, y, z = local.T
+Moments = tuple[np.ndarray, np.ndarray]  # sorted unique voxel keys, (K, 10) sums per key
+
+
+def _summed(keys: np.ndarray, values: np.ndarray) -> Moments:
+    """Sorted unique ``keys`` and the sum of ``values`` rows per key."""
+    order = np.argsort(keys)
+    keys, values = keys[order], values[order]
+    first = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]]) if len(keys) else np.zeros(0, int)
+    return keys[first], np.add.reduceat(values, first, axis=0) if len(first) else values[:0]
+
+
+def scan_moments(cloud: np.ndarray, voxel: float) -> Moments:
+    """Per voxel of a world-frame cloud: (count, sum x, y, z, sum xx, xy, xz, yy, yz, zz), the
+    coordinates taken within the voxel (exact sums, and the same origin for every scan)."""
+    keys = _voxel_keys(cloud, voxel)
+    x, y, z = (cloud - np.floor(cloud / voxel) * voxel).T
     columns = (np.ones(len(keys)), x, y, z, x * x, x * y, x * z, y * y, y * z, z * z)
-    stats = np.stack([np.bincount(inverse, c, len(unique)) for c in columns], axis=1)
-    return unique, stats
+    return _summed(keys, np.stack(columns, axis=1))
 
 
 class NeighbourPlanes:
     """The map of several scans as voxel planes (NDT-like moments per voxel, from every scan);
-    a scan's points are matched to the plane of their voxel without the scan's own points:
-    the moments add up, so its own share is taken out exactly."""
+    a scan's points are matched (``without(scan).match``) to the plane of their voxel without
+    the scan's own points: the moments add up, so its own share is taken out exactly."""
 
     def __init__(
         self,
@@ -92,51 +103,75 @@ class NeighbourPlanes:
         min_points: int = 5,
         planarity: float = 0.1,
     ):
+        moments = {i: scan_moments(c, voxel) for i, c in zip(scan_ids, clouds)}
+        self._setup(moments, voxel, min_points, planarity)
+
+    @classmethod
+    def of_moments(
+        cls, moments: dict[int, Moments], voxel: float, min_points: int = 5, planarity: float = 0.1
+    ) -> NeighbourPlanes:
+        """The map of the scans whose ``scan_moments`` (at ``voxel``) are given, by scan id."""
+        planes = cls.__new__(cls)
+        planes._setup(moments, voxel, min_points, planarity)
+        return planes
+
+    def _setup(self, moments: dict[int, Moments], voxel: float, min_points: int, planarity: float):
         self.voxel, self.min_points, self.planarity = voxel, min_points, planarity
-        keys = [_voxel_keys(c, voxel) for c in clouds]
-        local = [c - np.floor(c / voxel) * voxel for c in clouds]  # within the voxel: exact sums
-        self.keys, self.stats = _moments(np.concatenate(keys), np.concatenate(local))
-        self.own = {i: _moments(k, c) for i, k, c in zip(scan_ids, keys, local)}
-        self.without(-1)
+        self.own = moments
+        self.keys, self.stats = _summed(
+            np.concatenate([k for k, _ in moments.values()]),
+            np.concatenate([s for _, s in moments.values()]),
+        )
 
-    def without(self, scan: int) -> NeighbourPlanes:
-        """This map with ``scan``'s own points taken out of every match."""
-        self.exclude = scan
-        # planes met so far for this scan (the steps of one registration meet the same voxels)
-        self._known = np.zeros(0, np.int64)
-        self._planes = np.zeros((0, 7))  # centroid, normal, planar
-        return self
+    def without(self, scan: int) -> ScanPlanes:
+        """This map as ``scan`` sees it: its own points taken out of every match."""
+        return ScanPlanes(self, scan)
 
-    def _voxel_planes(self, keys: np.ndarray) -> np.ndarray:
-        """(K, 7) per sorted unique key: the centroid and normal of the others' points in the
-        voxel, and 1.0 where they are enough and planar (else 0.0)."""
+    def match(self, source: np.ndarray, pose: np.ndarray, max_distance: float) -> PlaneMatches:
+        """Every scan's points in the planes (a scan matched here meets its own points)."""
+        return self.without(-1).match(source, pose, max_distance)
+
+    def voxel_planes(self, keys: np.ndarray, exclude: int) -> np.ndarray:
+        """(K, 7) per sorted unique key: the centroid and normal of the points in the voxel,
+        scan ``exclude``'s left out, and 1.0 where they are enough and planar (else 0.0)."""
         slot = np.minimum(np.searchsorted(self.keys, keys), len(self.keys) - 1)
         stats = np.where((self.keys[slot] == keys)[:, None], self.stats[slot], 0.0)
-        if self.exclude in self.own:
-            own_keys, own_stats = self.own[self.exclude]
+        if exclude in self.own:
+            own_keys, own_stats = self.own[exclude]
             own = np.minimum(np.searchsorted(own_keys, keys), len(own_keys) - 1)
             mine = own_keys[own] == keys
             stats[mine] -= own_stats[own[mine]]
         count = np.maximum(stats[:, 0], 1.0)
         mean = stats[:, 1:4] / count[:, None]
         second = stats[:, [4, 5, 6, 5, 7, 8, 6, 8, 9]].reshape(-1, 3, 3) / count[:, None, None]
-        variances, axes = np.linalg.eigh(second - np.einsum("mi,mj->mij", mean, mean))
+        variances, normals = plane_axes(second - np.einsum("mi,mj->mij", mean, mean))
         planar = (stats[:, 0] >= self.min_points) & (
             variances[:, 0] <= self.planarity * variances[:, 1]
         )
         cells = np.stack([(keys >> 42) & 0x1FFFFF, (keys >> 21) & 0x1FFFFF, keys & 0x1FFFFF], 1)
         corner = (cells - (1 << 20)) * self.voxel
-        return np.c_[mean + corner, axes[:, :, 0], planar]
+        return np.c_[mean + corner, normals, planar]
+
+
+class ScanPlanes:
+    """``NeighbourPlanes`` without one scan's points (a ``PlaneReference`` for
+    ``refine_point_to_plane``); it keeps the planes met so far: the steps of one registration
+    meet the same voxels again."""
+
+    def __init__(self, planes: NeighbourPlanes, scan: int):
+        self.planes, self.scan = planes, scan
+        self._known = np.zeros(0, np.int64)
+        self._planes = np.zeros((0, 7))  # centroid, normal, planar
 
     def match(self, source: np.ndarray, pose: np.ndarray, max_distance: float) -> PlaneMatches:
         """``PlaneReference.match``: each point's voxel plane, the other scans' points only."""
         world = np.asarray(source, np.float64) @ pose[:3, :3].T + pose[:3, 3]
-        keys, inverse = np.unique(_voxel_keys(world, self.voxel), return_inverse=True)
+        keys, inverse = np.unique(_voxel_keys(world, self.planes.voxel), return_inverse=True)
         slot = np.minimum(np.searchsorted(self._known, keys), max(len(self._known) - 1, 0))
         new = ~(self._known[slot] == keys) if len(self._known) else np.ones(len(keys), bool)
         if new.any():
             self._known = np.r_[self._known, keys[new]]
-            self._planes = np.r_[self._planes, self._voxel_planes(keys[new])]
+            self._planes = np.r_[self._planes, self.planes.voxel_planes(keys[new], self.scan)]
             order = np.argsort(self._known)
             self._known, self._planes = self._known[order], self._planes[order]
         planes = self._planes[np.searchsorted(self._known, keys)][inverse]
@@ -156,16 +191,16 @@ def _pass(
     """One Jacobi round: every scan refined against its neighbours at ``poses`` (or only
     matched, ``refine=False``). Returns the new poses and the |residuals| before the step."""
     count, refined, residuals = len(poses), poses.copy(), []
+    # each scan's voxel moments at its current pose, once a round: the blocks' maps share them
+    moments = [
+        scan_moments(c @ p[:3, :3].T + p[:3, 3], config.map_voxel) for c, p in zip(clouds, poses)
+    ]
     for first in range(0, count, config.block):
         scans = range(first, min(count, first + config.block))
         around = range(
             max(0, first - config.neighbours), min(count, scans[-1] + 1 + config.neighbours)
         )
-        reference = NeighbourPlanes(
-            [clouds[j] @ poses[j][:3, :3].T + poses[j][:3, 3] for j in around],
-            list(around),
-            config.map_voxel,
-        )
+        reference = NeighbourPlanes.of_moments({j: moments[j] for j in around}, config.map_voxel)
         for i in scans:
             planes = reference.without(i)
             residuals.append(

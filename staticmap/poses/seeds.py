@@ -7,7 +7,10 @@ road, the velocity stays near zero, and the trajectory never starts (a 1 Hz stre
 10 m/s: 17 m rmse, every scan reported ok). Here each scan's result is scored by the share of
 its points that land within half a voxel of the previous scan (its *fit*); the first step, and
 any scan whose fit falls far below the drive's usual one, is registered again from seeds
-(steps along either horizontal axis, turns), and the best-fitting result is kept.
+(steps along either horizontal axis, turns), and the best-fitting result is kept. A sensor
+swept to and fro (hand-held, 10-45 degrees between keyframes) breaks the prediction the other
+way: when the turn reverses, the prediction is off by twice the turn. So the seeds also start
+from the previous pose (no motion) and from it turned by up to ``HOLD_TURNS``.
 """
 
 from __future__ import annotations
@@ -19,23 +22,35 @@ from scipy.spatial import cKDTree
 # which axis looks ahead: KITTI's x, nuScenes' y), turns about z (degrees).
 SEED_STEPS = (-10.0, -5.0, -2.5, 2.5, 5.0, 7.5, 10.0, 13.0, 16.0)
 SEED_TURNS = (-45.0, -30.0, -15.0, 15.0, 30.0, 45.0)
+# Seeds from the previous pose: no motion, and turns about z (degrees) wide enough for a
+# reversed sweep.
+HOLD_TURNS = (-90.0, -60.0, -40.0, -20.0, 20.0, 40.0, 60.0, 90.0)
 # A seed's result is taken only if it fits this much better (share of points) than the prediction's.
 SEED_MARGIN = 0.05
 
 
 def seed_offsets() -> list[np.ndarray]:
-    """4x4 offsets, applied on the right of the previous pose, of every seed."""
+    """4x4 offsets, applied on the right of the predicted pose, of the prediction's seeds."""
     offsets = []
     for axis in (0, 1):
         for step in SEED_STEPS:
             offset = np.eye(4)
             offset[axis, 3] = step
             offsets.append(offset)
-    for turn in np.radians(SEED_TURNS):
-        offset = np.eye(4)
-        offset[:2, :2] = [[np.cos(turn), -np.sin(turn)], [np.sin(turn), np.cos(turn)]]
-        offsets.append(offset)
-    return offsets
+    return offsets + [_turn(turn) for turn in SEED_TURNS]
+
+
+def _turn(degrees: float) -> np.ndarray:
+    offset, angle = np.eye(4), np.radians(degrees)
+    offset[:2, :2] = [[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]]
+    return offset
+
+
+def seed_guesses(previous: np.ndarray, prediction: np.ndarray) -> list[np.ndarray]:
+    """Initial poses to register from when the prediction failed: the prediction moved by every
+    ``seed_offsets``, then the previous pose unmoved and turned by every ``HOLD_TURNS``."""
+    guesses = [prediction @ offset for offset in seed_offsets()]
+    return guesses + [previous] + [previous @ _turn(turn) for turn in HOLD_TURNS]
 
 
 class FitScorer:

@@ -143,6 +143,15 @@ class TrafficConfig(BaseModel):
     )
 
 
+class HandheldConfig(BaseModel):
+    """How a hand-held sensor turns: at a yaw rate between ``turn_rate`` (deg/s) that changes
+    direction every ``turn_period`` seconds, tilted up to ``tilt`` degrees."""
+
+    turn_rate: tuple[float, float] = Field((20.0, 90.0), description="yaw rate range, deg/s")
+    turn_period: float = Field(3.0, gt=0.0, description="seconds between changes of direction")
+    tilt: float = Field(8.0, ge=0.0, le=30.0, description="largest roll and pitch, degrees")
+
+
 class SimulationConfig(BaseModel):
     """A closed-loop urban drive with exact labels and poses. Deterministic for a seed."""
 
@@ -151,6 +160,19 @@ class SimulationConfig(BaseModel):
     rate_hz: float = Field(10.0, gt=0.0, description="scan rate; raw sweeps last 1 / rate_hz")
     speed: float = Field(8.0, gt=0.0, le=20.0, description="ego cruise speed, m/s")
     standstill: float = Field(0.5, ge=0.0, description="seconds at rest before driving off")
+    start_speed: float = Field(
+        0.0,
+        ge=0.0,
+        le=20.0,
+        description="ego speed at the first scan, m/s (a recording cut from a drive under "
+        "way); over 0 the standstill is skipped",
+    )
+    carry: Literal["car", "handheld"] = Field(
+        "car",
+        description="car: the sensor on a car's roof; handheld: carried by a walker along the "
+        "street at walking pace (`speed` is capped at 2 m/s), swept to and fro (handheld.*)",
+    )
+    handheld: HandheldConfig = HandheldConfig()
     sensor: SensorConfig = SensorConfig()
     world: WorldConfig = WorldConfig()
     town: TownConfig = TownConfig()

@@ -43,6 +43,7 @@ class EgoMotion:
         standstill: float,
         duration: float,
         sensor_height: float,
+        start_speed: float = 0.0,
     ):
         self.loop, self.terrain, self.sensor_height = loop, terrain, sensor_height
         # Speed limit along the loop, propagated backwards so the car brakes before turns.
@@ -53,7 +54,8 @@ class EgoMotion:
         limit = limit[: len(grid) // 2]
         steps = int(duration / _DT) + 2
         arc, speed, accel = np.zeros(steps), np.zeros(steps), np.zeros(steps)
-        s = v = 0.0
+        s, v = 0.0, float(start_speed)
+        standstill = 0.0 if start_speed > 0 else standstill  # a drive under way does not wait
         for i in range(steps):
             t = i * _DT
             target = (

@@ -25,6 +25,7 @@ from staticmap.simulation import (
 )
 from staticmap.simulation.config import SimulationConfig
 from staticmap.simulation.ego import EgoMotion
+from staticmap.simulation.handheld import WALKING_SPEED, HandheldMotion
 from staticmap.simulation.terrain import Terrain
 from staticmap.simulation.towns import clear_of_return_passes, make_road
 
@@ -35,6 +36,7 @@ GROUND_LABELS_REFLECTIVITY = {40: 0.12, 44: 0.14, 48: 0.25, 72: 0.2}
 # leaves the town, the traffic and the noise of the others as they were.
 _HEDGES, _GLASS, _WIRES, _CLUTTER, _STATIC_MOVABLES, _GENERIC, _PULLING, _CROSSING = range(101, 109)
 _BARRIERS = 109
+_HANDHELD = 110
 _SCAN_EFFECTS = 1
 
 
@@ -70,15 +72,19 @@ class SimulatedSequence(ScanSequence):
             rng, config.traffic, self.loop.length, duration, next_instance
         )
         self.agents = clear_of_return_passes(self.agents, config.town)
+        handheld = config.carry == "handheld"
         self.ego = EgoMotion(
             self.loop,
             self.terrain,
             rng,
-            config.speed,
+            min(config.speed, WALKING_SPEED) if handheld else config.speed,
             config.standstill,
             duration,
             config.sensor.height,
+            config.start_speed,
         )
+        if handheld:
+            self.ego = HandheldMotion(self.ego, self._feature_rng(_HANDHELD), config.handheld)
         self._add_optional_world(buildings, next_instance + len(self.agents), duration)
         self.timestamps = np.arange(config.frames) / config.rate_hz
         self.poses = np.stack([self.ego.pose(t) for t in self.timestamps])
