@@ -80,7 +80,7 @@ def test_the_poses_chain_refines_when_asked():
 def test_tight_refined_poses_take_the_ground_truth_tolerance():
     from staticmap.integrator.config import IntegratorConfig
 
-    config = IntegratorConfig(pose_error=1, estimated_pose_error=2)  # 0.6 cm
+    config = IntegratorConfig(pose_error=1, estimated_pose_error=2)  # 0.75 cm
     assert config.for_pose_source("ground-truth").pose_error == 1
     assert config.for_pose_source("smoothed").pose_error == 2  # not refined
     assert config.for_pose_source("smoothed", residual_cm=0.4).pose_error == 1
@@ -125,3 +125,15 @@ def test_a_map_of_moments_is_the_map_of_its_clouds():
     assert not np.allclose(
         alone.centroids[both[alone.matched]], with_own.centroids[both[with_own.matched]]
     )
+
+
+def test_a_scan_that_cannot_fit_is_named(drive, caplog):
+    clouds, truth = drive
+    broken = truth.copy()
+    broken[5, :3, :3] = broken[5, :3, :3] @ increment(np.r_[0, 0, 0, 0, np.pi / 2, 0])[:3, :3]
+    with caplog.at_level("WARNING", logger="staticmap.poses.refine"):
+        result = refine_poses(clouds, broken, RefineConfig(neighbours=3, coarse_rounds=1))
+    assert result.poor_scans == [5]
+    assert "fit the others poorly" in caplog.text and caplog.text.rstrip().endswith(": 5")
+    report = result.as_dict()
+    assert report["poor_scans"] == [5] and len(report["scan_residual_cm"]) == FRAMES

@@ -230,7 +230,7 @@ class IntegratorConfig(BaseModel):
         "lets rays see through static surfaces at d_p = 1",
     )
     refined_pose_residual: float = Field(
-        0.6,
+        0.75,
         ge=0.0,
         description="estimated poses that the scan-to-map refinement (poses.chain.refine) left "
         "with a median point-to-plane residual of at most this many cm take pose_error, not "

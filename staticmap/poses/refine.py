@@ -3,8 +3,9 @@
 The odometry registers a scan to the map of the scans before it only, so an error of one scan
 stays in the map the next ones are fitted to. After the pose graph, every scan is registered
 again to the map of the scans around it (``neighbours`` on each side, at their smoothed poses:
-voxel planes, ``NeighbourPlanes``) with its own points taken out; all scans move at once (a Jacobi round), the first keeps its
-pose (the gauge), and the rounds repeat. Point-to-plane and the Cauchy kernel keep moving
+voxel planes, ``NeighbourPlanes``) with its own points taken out; all scans move at once (a
+Jacobi round), the first keeps its pose (the gauge), and the rounds repeat: ``coarse_rounds``
+on 1 m planes, then ``rounds`` on 0.5 m ones. Point-to-plane and the Cauchy kernel keep moving
 objects out of the fit: their surfaces are not where the neighbours saw them, so they match no
 plane within ``max_distance`` or weigh little.
 """
@@ -24,13 +25,24 @@ from staticmap.poses.trajectory import umeyama_alignment
 
 log = logging.getLogger(__name__)
 
+# A scan whose residual after the refinement is over this many times the drive's median fits
+# the others poorly: named in a warning and in report.json (``poor_scans``).
+POOR_FACTOR = 3.0
+POOR_MARGIN_CM = 1.0  # and over the median by this much: a drive of tight fits has a low median
+
 
 class RefineConfig(BaseModel):
     """Settings of the scan-to-map refinement (``poses.refine``)."""
 
     enabled: bool = Field(True, description="refine every scan's pose against its neighbours")
     neighbours: int = Field(30, ge=1, description="scans on each side that form the map")
-    rounds: int = Field(3, ge=1, description="Jacobi rounds over all scans")
+    coarse_rounds: int = Field(
+        2, ge=0, description="Jacobi rounds over all scans on planes of coarse_voxel first"
+    )
+    coarse_voxel: float = Field(
+        1.0, gt=0, description="voxel of the coarse rounds' planes (and their farthest match), m"
+    )
+    rounds: int = Field(1, ge=1, description="Jacobi rounds over all scans on map_voxel planes")
     source_voxel: float = Field(0.5, gt=0, description="voxel of the registered points, m")
     reference_voxel: float = Field(0.3, gt=0, description="voxel of the map's points, m")
     map_voxel: float = Field(0.5, gt=0, description="voxel of the map's planes, m")
@@ -50,6 +62,18 @@ class RefineResult:
     # per scan, the rigid motion of the whole drive taken out
     correction_cm: np.ndarray = field(default_factory=lambda: np.zeros(0))
     seconds: float = 0.0
+    # per scan, the median |residual| after (NaN: no match): its fit to the others, measured
+    scan_residual_cm: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @property
+    def poor_scans(self) -> list[int]:
+        """Scans that fit the others after the refinement far worse than the drive's usual:
+        over ``POOR_FACTOR`` times the median scan's residual and ``POOR_MARGIN_CM`` over it,
+        or with no match at all."""
+        residual = self.scan_residual_cm
+        usual = np.nanmedian(residual) if np.isfinite(residual).any() else np.nan
+        poor = ~(residual <= max(POOR_FACTOR * usual, usual + POOR_MARGIN_CM))
+        return np.flatnonzero(poor).tolist()
 
     def as_dict(self) -> dict:
         correction = self.correction_cm
@@ -61,6 +85,10 @@ class RefineResult:
             else None,
             "correction_max_cm": round(float(np.max(correction)), 3) if len(correction) else None,
             "seconds": round(self.seconds, 2),
+            "poor_scans": self.poor_scans,
+            "scan_residual_cm": [
+                round(float(r), 3) if np.isfinite(r) else None for r in self.scan_residual_cm
+            ],
         }
 
 
@@ -186,36 +214,30 @@ def _pass(
     sources: list[np.ndarray],
     poses: np.ndarray,
     config: RefineConfig,
+    voxel: float,
+    max_distance: float,
     refine: bool = True,
-) -> tuple[np.ndarray, np.ndarray]:
-    """One Jacobi round: every scan refined against its neighbours at ``poses`` (or only
-    matched, ``refine=False``). Returns the new poses and the |residuals| before the step."""
+) -> tuple[np.ndarray, list[np.ndarray]]:
+    """One Jacobi round on planes of ``voxel``: every scan refined against its neighbours at
+    ``poses`` (or only matched, ``refine=False``). Returns the new poses and, per scan, the
+    |residuals| before the step."""
     count, refined, residuals = len(poses), poses.copy(), []
     # each scan's voxel moments at its current pose, once a round: the blocks' maps share them
-    moments = [
-        scan_moments(c @ p[:3, :3].T + p[:3, 3], config.map_voxel) for c, p in zip(clouds, poses)
-    ]
+    moments = [scan_moments(c @ p[:3, :3].T + p[:3, 3], voxel) for c, p in zip(clouds, poses)]
     for first in range(0, count, config.block):
         scans = range(first, min(count, first + config.block))
         around = range(
             max(0, first - config.neighbours), min(count, scans[-1] + 1 + config.neighbours)
         )
-        reference = NeighbourPlanes.of_moments({j: moments[j] for j in around}, config.map_voxel)
+        reference = NeighbourPlanes.of_moments({j: moments[j] for j in around}, voxel)
         for i in scans:
             planes = reference.without(i)
-            residuals.append(
-                np.abs(planes.match(sources[i], poses[i], config.max_distance).residuals)
-            )
+            residuals.append(np.abs(planes.match(sources[i], poses[i], max_distance).residuals))
             if refine:
                 refined[i], _ = refine_point_to_plane(
-                    sources[i],
-                    poses[i],
-                    planes,
-                    config.max_distance,
-                    config.kernel,
-                    config.iterations,
+                    sources[i], poses[i], planes, max_distance, config.kernel, config.iterations
                 )
-    return refined, np.concatenate(residuals) if residuals else np.zeros(0)
+    return refined, residuals
 
 
 def refine_poses(
@@ -229,18 +251,22 @@ def refine_poses(
     poses = np.array(poses, dtype=np.float64)
     original = poses.copy()
     sources = [voxel_down_sample(np.asarray(c, np.float64), config.source_voxel) for c in clouds]
-    before = None
-    for _ in range(config.rounds):
-        refined, residuals = _pass(clouds, sources, poses, config)
-        before = residuals if before is None else before
+    fine = (config.map_voxel, config.max_distance)
+    _, before = _pass(clouds, sources, poses, config, *fine, refine=False)
+    # coarse to fine: sparse scans (32 beams and fewer) fill few 0.5 m voxels enough for a
+    # plane, and an error of several centimetres needs matches farther than 0.5 m
+    coarse = (config.coarse_voxel, config.coarse_voxel)
+    for voxel, distance in [coarse] * config.coarse_rounds + [fine] * config.rounds:
+        refined, _ = _pass(clouds, sources, poses, config, voxel, distance)
         # the first scan keeps its pose: the refinement must not move the whole map
         poses = np.einsum("ij,njk->nik", original[0] @ np.linalg.inv(refined[0]), refined)
-    _, after = _pass(clouds, sources, poses, config, refine=False)
+    _, after = _pass(clouds, sources, poses, config, *fine, refine=False)
 
-    def median_cm(values: np.ndarray | None) -> float:
-        return (
-            float(np.median(values) * 100.0) if values is not None and len(values) else float("nan")
-        )
+    def median_cm(per_scan: list[np.ndarray]) -> float:
+        values = np.concatenate(per_scan) if per_scan else np.zeros(0)
+        return float(np.median(values) * 100.0) if len(values) else float("nan")
+
+    scan_residual = np.array([np.median(r) * 100.0 if len(r) else np.nan for r in after])
 
     # how far each scan moved against the others: the rigid motion of the whole drive (the
     # first scan is held, a small turn about it moves far scans by metres) is taken out first
@@ -248,8 +274,23 @@ def refine_poses(
     moved = poses[:, :3, 3] @ align[:3, :3].T + align[:3, 3]
     correction = np.linalg.norm(moved - original[:, :3, 3], axis=1) * 100.0
     result = RefineResult(
-        poses, median_cm(before), median_cm(after), correction, time.perf_counter() - start
+        poses,
+        median_cm(before),
+        median_cm(after),
+        correction,
+        time.perf_counter() - start,
+        scan_residual,
     )
+    if result.poor_scans:
+        log.warning(
+            "scan-to-map refinement: %d scans fit the others poorly (median residual over "
+            "%.0f times and %.0f cm over the drive's %.2f cm, or none matched): %s",
+            len(result.poor_scans),
+            POOR_FACTOR,
+            POOR_MARGIN_CM,
+            float(np.nanmedian(scan_residual)) if np.isfinite(scan_residual).any() else np.nan,
+            ", ".join(str(i) for i in result.poor_scans[:20]),
+        )
     log.info(
         "scan-to-map refinement: residual %.2f -> %.2f cm, correction median %.1f cm, %.1f s",
         result.residual_before_cm,
