@@ -43,11 +43,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from staticmap.poses.convergence import ConvergenceCheck
-from staticmap.poses.fit_quality import FitMeter, ScanQuality
+from staticmap.poses.checked_registration import CheckedRegistration
+from staticmap.poses.fit_quality import ScanQuality
 from staticmap.poses.odometry_config import OdometryConfig, kiss_config
-from staticmap.poses.seeds import SEED_MARGIN, FitScorer, seed_guesses
-from staticmap.poses.start import SlowStart
 from staticmap.scan import Scan
 
 log = logging.getLogger(__name__)
@@ -71,10 +69,6 @@ def usable_times(scan: Scan) -> bool:
     if times is None or len(times) == 0 or not np.isfinite(times).all():
         return False
     return float(times.max() - times.min()) > 1e-9
-
-
-def _step_length(previous: np.ndarray, pose: np.ndarray) -> float:
-    return float(np.linalg.norm((np.linalg.inv(previous) @ pose)[:3, 3]))
 
 
 class _PassThrough:
@@ -119,22 +113,18 @@ class Odometry:
         self._warned_times = False
         self._frames = 0
         self._stamps: list[float] = []
-        self._scorer = FitScorer(radius=0.5 * float(config.voxel_size))
-        self._fits: list[float] = []
         self._steps: list[float] = []
-        self._convergence = ConvergenceCheck(
-            self.kiss.config.registration.convergence_criterion, config.max_num_threads
-        )
-        self._meter = FitMeter(float(config.voxel_size), config.quality_scans)
-        self.quality = ScanQuality()  # the last registered scan's
-        self._start = SlowStart(
-            config.start_refine, config.slow_step, config.start_distance, float(config.voxel_size)
-        )
+        self._checked = CheckedRegistration(self.kiss, config)
+
+    @property
+    def quality(self) -> ScanQuality:
+        """The last registered scan's fit to the map so far."""
+        return self._checked.quality
 
     @property
     def start_refined(self) -> int:
         """Scans whose pose the slow start refined point-to-plane (``staticmap.poses.start``)."""
-        return self._start.refined
+        return self._checked.start.refined
 
     def register(self, scan: Scan) -> OdometryFrame:
         """Register one scan; returns its pose (sensor to odometry world) and kept points."""
@@ -179,7 +169,7 @@ class Odometry:
             self.kiss.last_delta = np.linalg.matrix_power(self.kiss.last_delta, steps)
         previous = self.kiss.last_pose.copy()
         prediction = previous @ self.kiss.last_delta
-        pose, fit, reseeded, converged = self._register_checked(points)
+        pose, fit, reseeded, converged = self._checked.register(points)
         step = float(np.linalg.norm((np.linalg.inv(previous) @ pose)[:3, 3]))
         deviation = float(np.linalg.norm((np.linalg.inv(prediction) @ pose)[:3, 3]))
         status = "jump" if gap > 1.0 else "ok"
@@ -234,59 +224,6 @@ class Odometry:
             self.quality,
             converged,
         )
-
-    def _register_checked(self, points: np.ndarray) -> tuple[np.ndarray, float, bool, bool]:
-        """kiss-icp's ``register_frame`` step by step, with the result scored by its fit to the
-        previous scan and registered again from seeds where the prediction cannot hold (the
-        first step; a fit far below the drive's usual one), and refined point-to-plane at a slow
-        start (``staticmap.poses.start``). Identical to kiss-icp otherwise.
-        Returns the pose, its fit, whether it came from a seed and whether ICP converged."""
-        kiss = self.kiss
-        source, frame_downsample = kiss.voxelize(points)
-        sigma = kiss.adaptive_threshold.get_threshold()
-        prediction = kiss.last_pose @ kiss.last_delta
-        pose = self._align(source, prediction, sigma)
-        fit = self._scorer.fit(source, pose)
-        reseeded = False
-        if self._scorer.ready and self._needs_seeds(fit):
-            for guess in seed_guesses(kiss.last_pose, prediction):
-                candidate = self._align(source, guess, sigma)
-                candidate_fit = self._scorer.fit(source, candidate)
-                if candidate_fit > fit + SEED_MARGIN:
-                    pose, fit, reseeded = candidate, candidate_fit, True
-        converged = True
-        if not kiss.local_map.empty():
-            converged = self._convergence.converged(source, kiss.local_map, pose, sigma)
-            if self._start.wants(_step_length(kiss.last_pose, pose)):
-                pose = self._start.refine(source, pose, kiss.local_map.point_cloud())
-                fit = self._scorer.fit(source, pose)
-            self._start.advance(_step_length(kiss.last_pose, pose))
-        kiss.adaptive_threshold.update_model_deviation(np.linalg.inv(prediction) @ pose)
-        kiss.local_map.update(frame_downsample, pose)
-        kiss.last_delta = np.linalg.inv(kiss.last_pose) @ pose
-        kiss.last_pose = pose
-        self._scorer.remember(frame_downsample, pose)
-        self.quality = self._meter.measure(source, pose)
-        self._meter.remember(frame_downsample, pose)
-        if np.isfinite(fit):
-            self._fits.append(fit)
-        return pose.copy(), fit, reseeded, converged
-
-    def _align(self, source: np.ndarray, guess: np.ndarray, sigma: float) -> np.ndarray:
-        return self.kiss.registration.align_points_to_map(
-            points=source,
-            voxel_map=self.kiss.local_map,
-            initial_guess=guess,
-            max_correspondance_distance=3 * sigma,
-            kernel=sigma,
-        )
-
-    def _needs_seeds(self, fit: float) -> bool:
-        """The first step (no velocity to predict with), or a fit under half the usual one."""
-        if len(self._fits) == 0:
-            return True
-        usual = float(np.median(self._fits[-20:]))
-        return fit < 0.5 * usual
 
     def _time_gap(self, scan: Scan) -> float:
         """Scan periods since the previous scan when more than ``max_gap``, else 0."""
