@@ -303,3 +303,22 @@ def test_frozen_batch_norm_trains_with_the_running_statistics(sequence, tmp_path
     ]
     assert stats and all(torch.equal(trained[k], fresh[k]) for k in stats)
     assert not torch.equal(trained["seg_head.weight"], fresh["seg_head.weight"])  # the rest trains
+
+
+def test_a_resumed_run_ends_where_an_uninterrupted_one_does(sequence, tmp_path):
+    def settings(folder: str, steps: int) -> TrainSettings:
+        return TrainSettings(
+            data=[str(sequence)],
+            out=str(tmp_path / folder),
+            model_overrides=TINY_MODEL,
+            epochs=2,
+            max_steps=steps,
+            save_every_s=0.0,
+            lr=1e-3,
+        )
+
+    _, straight = run_training(settings("straight", 4))
+    run_training(settings("resumed", 2))
+    _, resumed = run_training(settings("resumed", 4))  # from last.pt at step 2
+    for key, value in straight.state_dict().items():
+        assert torch.allclose(value, resumed.state_dict()[key], atol=1e-6), key

@@ -166,6 +166,11 @@ def save_training_state(
     )
 
 
+def step_seed(seed: int, step: int, rank: int, world: int) -> int:
+    """torch's seed for a training step on a rank: one per (seed, step, rank)."""
+    return (seed * 1_000_003 + step) * world + rank
+
+
 def train(settings: TrainSettings) -> Path:
     """Run (or resume) a training; returns the path of the last checkpoint."""
     return run_training(settings)[0]
@@ -324,6 +329,9 @@ def _train_steps(run: _Run, step: int, stop: int) -> None:
                 if step >= stop:
                     break
                 started = time.perf_counter()
+                # torch's own draws (the pooling's order shuffles) from a seed of the step, so
+                # that a resumed run takes the draws of an uninterrupted one
+                torch.manual_seed(step_seed(settings.seed, step, dist.rank, dist.world))
                 point, target = collate_samples([run.dataset[i] for i in batch])
                 point, target = point.to(dist.device), target.to(dist.device)
                 losses = train_step(
