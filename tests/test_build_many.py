@@ -169,3 +169,15 @@ def test_two_drives_of_one_name_and_a_foreign_folder_are_refused_before_any_work
     assert summary["backend"] == "nothing to build" and row["status"] == "failed"
     assert "--overwrite replaces only" in row["error"]
     assert (tmp_path / "out" / "other" / "notes.txt").read_text() == "the user's own"
+
+
+def test_each_drive_gets_kiss_icp_threads_for_its_cpus_unless_given():
+    from staticmap.pipeline.config import BuildConfig
+    from staticmap.pipeline.many.batch import drive_settings
+
+    odometry = drive_settings(None, 1)["poses"]["chain"]["odometry"]
+    assert odometry == {"max_num_threads": 1}
+    given = BuildConfig.model_validate({"poses": {"chain": {"odometry": {"max_num_threads": 3}}}})
+    assert drive_settings(given, 2)["poses"]["chain"]["odometry"]["max_num_threads"] == 3
+    settings = BuildConfig.model_validate(drive_settings(None, 2.5))  # a valid build config
+    assert settings.poses.chain.odometry.max_num_threads == 2

@@ -49,8 +49,7 @@ def build_many(
     ``topic``: the point-cloud topic of bags with several."""
     out = Path(os.path.abspath(out))
     drives = [Path(os.path.abspath(drive)) for drive in drives]
-    # Only the fields that were set: the build derives the others from the drive, as build does.
-    settings = (config or BuildConfig()).model_dump(mode="json", exclude_unset=True)
+    settings = drive_settings(config, cpus_per_drive)
     weights = config.labeler.weights if config and config.labeler.name == "mambamos" else None
     rows: dict[str, dict] = {}
     jobs = []
@@ -84,6 +83,17 @@ def build_many(
     summary = make_summary(ordered, facts, time.perf_counter() - started)
     summary["summary_file"] = str(write_summary(out, summary))
     return summary
+
+
+def drive_settings(config: BuildConfig | None, cpus_per_drive: float) -> dict:
+    """The settings each drive's build gets: only the fields that were set (the build derives
+    the others from the drive, as ``build`` does), and KISS-ICP's threads sized to the drive's
+    CPUs unless given (its default, all cores, has drives built side by side each take the
+    whole machine)."""
+    settings = (config or BuildConfig()).model_dump(mode="json", exclude_unset=True)
+    chain = settings.setdefault("poses", {}).setdefault("chain", {})
+    chain.setdefault("odometry", {}).setdefault("max_num_threads", max(1, int(cpus_per_drive)))
+    return settings
 
 
 def _run(jobs, address, processes, cpus, retries, rows, progress) -> dict:
