@@ -55,6 +55,11 @@ def test_the_poses_fit_is_said_and_bad_scans_named():
         "poses (given)" in text and "fit poorly: scans 3; weakly constrained: scans 10, 13" in text
     )
     assert "ICP did not converge: 1 scans" in text
+    refined = {"residual_before_cm": 0.569, "residual_after_cm": 0.406, "poor_scans": [7]}
+    report["registration"] = {"smoothed_quality": quality, "refinement": refined}
+    text = "\n".join(build_summary(report, Path("m")))
+    assert "residual 0.569 -> 0.406 cm (median)" in text
+    assert "fit poorly after refining: scans 7" in text
 
 
 def test_without_labels_the_held_out_check_is_not_called_a_ghost_count():

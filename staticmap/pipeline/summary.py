@@ -84,7 +84,18 @@ def _pose_lines(report: dict) -> list[str]:
     unconverged = registration.get("unconverged_scans") or []
     if unconverged:
         named.append(f"ICP did not converge: {len(unconverged)} scans")
-    return [line, "  " + "; ".join(named) + " (report.json registration)"] if named else [line]
+    refinement = registration.get("refinement") or {}
+    lines = [line]
+    if refinement.get("residual_after_cm") is not None:
+        lines.append(
+            f"  refined against the scans around each: residual {refinement['residual_before_cm']}"
+            f" -> {refinement['residual_after_cm']} cm (median)"
+        )
+        poor = refinement.get("poor_scans") or []
+        if poor:
+            more = " ..." if len(poor) > 5 else ""
+            named.append(f"fit poorly after refining: scans {', '.join(map(str, poor[:5]))}{more}")
+    return [*lines, "  " + "; ".join(named) + " (report.json registration)"] if named else lines
 
 
 def _output_lines(report: dict, out: Path) -> list[str]:
