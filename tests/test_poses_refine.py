@@ -85,6 +85,9 @@ def test_tight_refined_poses_take_the_ground_truth_tolerance():
     assert config.for_pose_source("smoothed").pose_error == 2  # not refined
     assert config.for_pose_source("smoothed", residual_cm=0.4).pose_error == 1
     assert config.for_pose_source("smoothed", residual_cm=0.95).pose_error == 2
+    # given poses that poses.refine_given refined follow their residual too
+    assert config.for_pose_source("ground-truth", residual_cm=1.04).pose_error == 2
+    assert config.for_pose_source("ground-truth", residual_cm=0.4).pose_error == 1
 
 
 def test_closed_form_plane_axes_agree_with_eigh():
@@ -137,3 +140,31 @@ def test_a_scan_that_cannot_fit_is_named(drive, caplog):
     assert "fit the others poorly" in caplog.text and caplog.text.rstrip().endswith(": 5")
     report = result.as_dict()
     assert report["poor_scans"] == [5] and len(report["scan_residual_cm"]) == FRAMES
+
+
+class _Drive(list):
+    """Scans with poses, as a reader gives them."""
+
+    def __init__(self, scans, poses):
+        super().__init__(scans)
+        self.poses, self.path = poses, "simulated"
+
+
+def test_given_poses_are_refined_only_where_that_tightens_them(simulated_scans):
+    from staticmap.pipeline.config import PoseSourceConfig
+    from staticmap.pipeline.inputs import refined_given
+
+    scans = simulated_scans(FRAMES, 64, 512)
+    truth = np.stack([s.pose for s in scans])
+    config = PoseSourceConfig(source="ground-truth", refine_given=True)
+    kept, report = refined_given(_Drive(scans, truth), truth, config)
+    assert not report["applied"] and np.array_equal(kept, truth)  # exact: as given
+    rng = np.random.default_rng(4)
+    loose = truth.copy()
+    for i in range(1, len(loose)):  # 5 cm and 0.3 degrees off, as a GNSS/INS trajectory
+        loose[i] = (
+            increment(np.r_[rng.normal(0, 0.05, 3), np.deg2rad(rng.normal(0, 0.3, 3))]) @ truth[i]
+        )
+    refined, report = refined_given(_Drive(scans, loose), loose, config)
+    assert report["applied"] and report["residual_after_cm"] < 0.8 * report["residual_before_cm"]
+    assert _relative_errors(refined, truth).mean() < 0.5 * _relative_errors(loose, truth).mean()

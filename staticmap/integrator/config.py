@@ -274,8 +274,8 @@ class IntegratorConfig(BaseModel):
         the poses are the ground truth or the refinement measured them as tight
         (``residual_cm``, its median residual, at most ``refined_pose_residual``); odometry's
         error lets rays see through surfaces."""
-        if pose_source == "ground-truth":
-            return self
+        if pose_source == "ground-truth" and residual_cm is None:
+            return self  # as given (refined given poses follow their residual)
         if residual_cm is not None and residual_cm <= self.refined_pose_residual:
             return self
         return self.model_copy(update={"pose_error": self.estimated_pose_error})

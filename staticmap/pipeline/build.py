@@ -162,9 +162,9 @@ class Build:
                 config.derived.ground_pairs,
             )
             refinement = self.registration.get("refinement") or {}
-            self.config = after_poses(
-                config, self.facts, self.pose_source, refinement.get("residual_after_cm")
-            )
+            # given poses keep d_p of the ground truth unless their refinement was taken
+            residual = refinement.get("residual_after_cm") if refinement.get("applied", 1) else None
+            self.config = after_poses(config, self.facts, self.pose_source, residual)
         # Everything downstream works in the local frame (small float32 coordinates).
         self.origin = local_origin(self.map_poses)
         self.map_poses = shifted(self.map_poses, self.origin)

@@ -31,6 +31,13 @@ class PoseSourceConfig(BaseModel):
         "smoothed ones where loop closures moved them (registration.smoothed_quality); one "
         "more pass over the scans. The odometry's own fit is always measured",
     )
+    refine_given: bool = Field(
+        False,
+        description="with source ground-truth: register the given poses scan to map as the "
+        "estimated ones are (poses.chain.refine) and take the refined poses where that lowers "
+        "their median residual by more than a fifth (report.json registration.refinement); "
+        "d_p then follows the refined residual. Exact poses stay as given",
+    )
     chain: PosesConfig = Field(
         default_factory=PosesConfig,
         description="odometry, loop closure and pose graph settings (those of staticmap poses)",

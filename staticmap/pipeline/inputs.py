@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from typing import Callable, Iterator
 
 import numpy as np
@@ -9,6 +10,8 @@ import numpy as np
 from staticmap.errors import DataError
 from staticmap.pipeline.config import PoseSourceConfig
 from staticmap.scan import Scan, check_poses
+
+logger = logging.getLogger(__name__)
 
 
 def parse_frames(text: str | None, count: int) -> range:
@@ -83,7 +86,12 @@ def resolve_poses(
             on_pose(position, pose)
         if registration is not None and config.check_poses:
             registration.update(check_given(sequence, ground_truth, config))
-        return ground_truth, ground_truth, "ground-truth"
+        poses = ground_truth
+        if config.refine_given:
+            poses, refinement = refined_given(sequence, ground_truth, config)
+            if registration is not None:
+                registration["refinement"] = refinement
+        return poses, ground_truth, "ground-truth"
     from staticmap.poses.pipeline import estimate_poses
 
     result = estimate_poses(sequence, config.chain, progress=progress, on_pose=on_pose)
@@ -102,6 +110,37 @@ def resolve_poses(
                 else check_given(sequence, poses, config, "smoothed")["quality"]
             )
     return poses, odometry, config.source
+
+
+# Given poses are replaced by refined ones only where the refinement lowers their median
+# residual below this share of theirs: exact poses (simulated drives) keep theirs to 0.3 %.
+REFINED_GIVEN_GAIN = 0.8
+
+
+def refined_given(sequence, poses: np.ndarray, config: PoseSourceConfig) -> tuple[np.ndarray, dict]:
+    """Given poses refined scan to map (``poses.chain.refine``) and what it did; the given
+    ones where it could not lower their fit by more than a fifth."""
+    from kiss_icp.voxelization import voxel_down_sample
+
+    from staticmap.poses.odometry import range_mask
+    from staticmap.poses.pipeline import resolve_config
+    from staticmap.poses.refine import refine_poses
+
+    odometry = resolve_config(config.chain, sequence).odometry
+    refine = config.chain.refine
+    clouds = []
+    for scan in sequence:
+        points = scan.points[range_mask(scan.points, odometry.min_range, odometry.max_range)]
+        clouds.append(voxel_down_sample(np.asarray(points, np.float64), refine.reference_voxel))
+    result = refine_poses(clouds, poses, refine)
+    applied = result.residual_after_cm < REFINED_GIVEN_GAIN * result.residual_before_cm
+    logger.info(
+        "given poses refined: residual %.2f -> %.2f cm: %s",
+        result.residual_before_cm,
+        result.residual_after_cm,
+        "the refined poses make the map" if applied else "the given poses kept",
+    )
+    return (result.poses if applied else poses), {**result.as_dict(), "applied": bool(applied)}
 
 
 def check_given(sequence, poses: np.ndarray, config: PoseSourceConfig, name: str = "given") -> dict:
