@@ -1,7 +1,8 @@
 """The issue-26 fine-tune: the v4 default on real backgrounds with movers composited in, and real labels.
 
     python examples/train_composite.py --data-root DATA --sim-root SIM --shared ../shared/data --out RUN
-        [--recipe ft3|ft4|ft5|ft6] [--barrier-root BARRIERS] [--steps N] [--lr LR] [--block-lr-scale S] [--ego auto|box|off|none]
+        [--recipe ft3|ft4|ft5|ft6|ft7] [--barrier-root BARRIERS] [--sparse-root SPARSE] [--steps N]
+        [--lr LR] [--block-lr-scale S] [--init WEIGHTS] [--ego auto|box|off|none]
 
 Training sources (the held-out scene, nuscenes_0004, appears in none of them):
 - composited KITTI-360 (``staticmap simulate --background``, poses from ``staticmap poses``);
@@ -14,8 +15,9 @@ The composites leave out the object kinds ``bus`` and ``trailer``: the evaluatio
 only, nuScenes seeds 11-14, ``experiments/issue26/make_comp2.sh``) and ``ft5`` (a quarter of ft4's
 composites and the drives of ``experiments/issue26/make_barriers.py``: static barriers beside the
 ego lane at 2 and 10 Hz) and ``ft6`` (from ft5, trained with keyframe windows voxelized by scan
-as prediction now does; half the 2 Hz barrier drives, the simulated drives twice). ``ft4``-``ft6``
-read every training
+as prediction now does; half the 2 Hz barrier drives, the simulated drives twice) and ``ft7``
+(issue 28: ft6's data from v4, not ft5, plus the 2 Hz VLP-16 (twice) and HDL-32 hilly drives of
+``experiments/issue28/make_sparse.py``, ``--sparse-root``). ``ft4``-``ft7`` read every training
 scan through the sensor-frame crop of ``mambamos predict`` (``--ego``, default ``auto`` for ft4 and
 ``none`` for ft3, which trained on every return). Running the same command again resumes from
 ``RUN/last.pt``.
@@ -46,6 +48,8 @@ RECIPES = {  # the composited sequences (folders of --data-root) of each run
     "ft5": _composites([f"k360_c{seed}" for seed in range(11, 17)], range(11, 12)),
     # ft6: ft5's composites; half the 2 Hz barrier drives, the simulated drives twice (below)
     "ft6": _composites([f"k360_c{seed}" for seed in range(11, 17)], range(11, 12)),
+    # ft7: ft6's data (run from v4: --init default) and the sparse 2 Hz drives (below)
+    "ft7": _composites([f"k360_c{seed}" for seed in range(11, 17)], range(11, 12)),
 }
 SIM_SEQUENCES = ("train_100", "train_101", "rand_300", "rand_301", "random_200")
 # experiments/issue26/make_barriers.py: static barriers beside the ego lane at 2 and 10 Hz
@@ -57,6 +61,11 @@ BARRIER_SEQUENCES = tuple(f"bar2hz_{seed}" for seed in range(600, 614)) + tuple(
 BARRIER_SEQUENCES_FT6 = tuple(f"bar2hz_{seed}" for seed in range(600, 607)) + tuple(
     f"bar10hz_{seed}" for seed in range(620, 626)
 )
+# ft7: v4 recalls 75.8 % of the movers of compare_removal's vlp16-hilly-2hz (92.4 % at 32 beams):
+# 2 Hz VLP-16 drives listed twice, HDL-32 ones once (experiments/issue28/make_sparse.py)
+SPARSE_SEQUENCES_FT7 = tuple(f"vlp16_2hz_{seed}" for seed in range(700, 708)) * 2 + tuple(
+    f"hdl32_2hz_{seed}" for seed in range(708, 712)
+)
 
 
 def training_paths(
@@ -65,18 +74,23 @@ def training_paths(
     shared: Path,
     recipe: str = "ft3",
     barrier_root: Path | None = None,
+    sparse_root: Path | None = None,
 ) -> list[str]:
     """Every training sequence, in the order the run used."""
     paths = [data_root / name for name in RECIPES[recipe]]
     paths += [shared / f"nuscenes_{scene}" for scene in NUSCENES_TRAIN] * 2
-    paths += [sim_root / name for name in SIM_SEQUENCES] * (2 if recipe == "ft6" else 1)
-    if recipe in ("ft5", "ft6"):
+    paths += [sim_root / name for name in SIM_SEQUENCES] * (2 if recipe in ("ft6", "ft7") else 1)
+    if recipe in ("ft5", "ft6", "ft7"):
         if barrier_root is None:
             raise ValueError(
                 f"recipe {recipe} needs --barrier-root (experiments/issue26/make_barriers.py)"
             )
         barriers = BARRIER_SEQUENCES if recipe == "ft5" else BARRIER_SEQUENCES_FT6
         paths += [barrier_root / name for name in barriers]
+    if recipe == "ft7":
+        if sparse_root is None:
+            raise ValueError("recipe ft7 needs --sparse-root (experiments/issue28/make_sparse.py)")
+        paths += [sparse_root / name for name in SPARSE_SEQUENCES_FT7]
     missing = [str(p) for p in paths if not Path(p).exists()]
     if missing:
         raise FileNotFoundError(
@@ -99,7 +113,10 @@ def main() -> None:
         "--shared", type=Path, required=True, help="folder holding nuscenes_0001, nuscenes_0002"
     )
     parser.add_argument(
-        "--barrier-root", type=Path, help="folder of the barrier drives (recipes ft5, ft6)"
+        "--barrier-root", type=Path, help="folder of the barrier drives (recipes ft5-ft7)"
+    )
+    parser.add_argument(
+        "--sparse-root", type=Path, help="folder of the sparse 2 Hz drives (recipe ft7)"
     )
     parser.add_argument("--out", type=Path, required=True, help="run folder (last.pt, log.jsonl)")
     parser.add_argument("--recipe", choices=sorted(RECIPES), default="ft3", help="which composites")
@@ -125,7 +142,12 @@ def main() -> None:
 
     ego = args.ego or ("none" if args.recipe == "ft3" else "auto")
     data = training_paths(
-        args.data_root, args.sim_root, args.shared, args.recipe, args.barrier_root
+        args.data_root,
+        args.sim_root,
+        args.shared,
+        args.recipe,
+        args.barrier_root,
+        args.sparse_root,
     )
     from staticmap.datasets import open_sequence
 
