@@ -1,0 +1,27 @@
+"""Export the ft7 run's weights (no optimizer) with their provenance.
+
+python experiments/issue28/export_ft7.py RUN/last.pt weights/ft7.pt
+"""
+
+import sys
+from pathlib import Path
+
+import torch
+
+from mambamos.checkpoint import load_model, save_checkpoint
+
+src, dst = Path(sys.argv[1]), Path(sys.argv[2])
+raw = torch.load(src, weights_only=False, map_location="cpu")
+save_checkpoint(
+    load_model(src),
+    dst,
+    extra={
+        "training": {
+            "init": "v4 (the default weights)",
+            "recipe": "examples/train_composite.py --recipe ft7 (docs/model_card.md)",
+            "step": int(raw["step"]),
+            "settings": raw.get("settings"),
+        }
+    },
+)
+print("exported step", raw["step"], "to", dst)
