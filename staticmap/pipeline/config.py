@@ -32,11 +32,12 @@ class PoseSourceConfig(BaseModel):
         "more pass over the scans. The odometry's own fit is always measured",
     )
     refine_given: bool = Field(
-        False,
+        True,
         description="with source ground-truth: register the given poses scan to map as the "
         "estimated ones are (poses.chain.refine) and take the refined poses where that lowers "
         "their median residual by more than a fifth (report.json registration.refinement); "
-        "d_p then follows the refined residual. Exact poses stay as given",
+        "d_p then follows the refined residual. Exact poses stay as given (a round on the "
+        "coarse planes finds that first)",
     )
     chain: PosesConfig = Field(
         default_factory=PosesConfig,

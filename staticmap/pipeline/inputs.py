@@ -119,7 +119,8 @@ REFINED_GIVEN_GAIN = 0.8
 
 def refined_given(sequence, poses: np.ndarray, config: PoseSourceConfig) -> tuple[np.ndarray, dict]:
     """Given poses refined scan to map (``poses.chain.refine``) and what it did; the given
-    ones where it could not lower their fit by more than a fifth."""
+    ones where it could not lower their fit by more than a fifth (a round on the coarse planes
+    decides whether the whole refinement runs)."""
     from kiss_icp.voxelization import voxel_down_sample
 
     from staticmap.poses.odometry import range_mask
@@ -132,15 +133,37 @@ def refined_given(sequence, poses: np.ndarray, config: PoseSourceConfig) -> tupl
     for scan in sequence:
         points = scan.points[range_mask(scan.points, odometry.min_range, odometry.max_range)]
         clouds.append(voxel_down_sample(np.asarray(points, np.float64), refine.reference_voxel))
-    result = refine_poses(clouds, poses, refine)
-    applied = result.residual_after_cm < REFINED_GIVEN_GAIN * result.residual_before_cm
+    # one round on the coarse planes first: exact poses do not move (their residual stays to
+    # 0.3 %), loose ones drop by 40 % and more; only those get the whole refinement
+    probe = refine_poses(
+        clouds,
+        poses,
+        refine.model_copy(
+            update={
+                "coarse_rounds": 0,
+                "rounds": 1,
+                "map_voxel": refine.coarse_voxel,
+                "max_distance": refine.coarse_voxel,
+            }
+        ),
+    )
+    result = probe
+    if probe.residual_after_cm < REFINED_GIVEN_GAIN * probe.residual_before_cm:
+        result = refine_poses(clouds, poses, refine)
+    applied = (
+        result is not probe
+        and result.residual_after_cm < REFINED_GIVEN_GAIN * result.residual_before_cm
+    )
     logger.info(
         "given poses refined: residual %.2f -> %.2f cm: %s",
         result.residual_before_cm,
         result.residual_after_cm,
         "the refined poses make the map" if applied else "the given poses kept",
     )
-    return (result.poses if applied else poses), {**result.as_dict(), "applied": bool(applied)}
+    report = {**result.as_dict(), "applied": bool(applied)}
+    if result is probe:  # its residuals are on the coarse planes: say so
+        report["probe_voxel"] = refine.coarse_voxel
+    return (result.poses if applied else poses), report
 
 
 def check_given(sequence, poses: np.ndarray, config: PoseSourceConfig, name: str = "given") -> dict:
