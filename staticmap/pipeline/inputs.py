@@ -87,7 +87,7 @@ def resolve_poses(
         if registration is not None and config.check_poses:
             registration.update(check_given(sequence, ground_truth, config))
         poses = ground_truth
-        if config.refine_given:
+        if config.refine_given and len(ground_truth) >= 2:  # one scan has nothing to fit to
             poses, refinement = refined_given(sequence, ground_truth, config)
             if registration is not None:
                 registration["refinement"] = refinement
