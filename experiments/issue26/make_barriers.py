@@ -52,10 +52,11 @@ def jobs():
     return out
 
 
-if __name__ == "__main__":
-    root = Path(sys.argv[1])
-    part, parts = (int(x) for x in (sys.argv[3].split("/") if len(sys.argv) > 3 else ("0", "1")))
-    for i, (name, cfg) in enumerate(jobs()):
+def simulate_jobs(root: Path, named_configs, argv: list[str], extra=lambda cfg: ()) -> None:
+    """Simulate each (name, config) into ``root/name`` unless it is there; ``argv[3]`` = K/N
+    takes every N-th job from the K-th (two processes share the work). One line a drive."""
+    part, parts = (int(x) for x in (argv[3].split("/") if len(argv) > 3 else ("0", "1")))
+    for i, (name, cfg) in enumerate(named_configs):
         if i % parts != part or (root / name / "simulation.yaml").exists():
             continue
         t = time.time()
@@ -66,7 +67,12 @@ if __name__ == "__main__":
             cfg.sensor.model,
             cfg.rate_hz,
             round(cfg.speed, 1),
+            *extra(cfg),
             round(time.time() - t),
             "s",
             flush=True,
         )
+
+
+if __name__ == "__main__":
+    simulate_jobs(Path(sys.argv[1]), jobs(), sys.argv)

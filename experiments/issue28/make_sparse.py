@@ -18,9 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from staticmap.config import write_config
-from staticmap.datasets import write_semantic_kitti
-from staticmap.simulation import randomized_config, simulate
+from staticmap.simulation import randomized_config
 
 VLP16_2HZ = range(700, 708)
 HDL32_2HZ = range(708, 712)
@@ -66,20 +64,7 @@ if __name__ == "__main__":
     if "--benchmark" in sys.argv:
         benchmark(root)
         sys.exit()
-    part, parts = (int(x) for x in (sys.argv[3].split("/") if len(sys.argv) > 3 else ("0", "1")))
-    for i, (name, cfg) in enumerate(jobs()):
-        if i % parts != part or (root / name / "simulation.yaml").exists():
-            continue
-        t = time.time()
-        write_semantic_kitti(root / name, simulate(cfg), overwrite=True, progress=False)
-        write_config(cfg, root / name / "simulation.yaml")
-        print(
-            name,
-            cfg.sensor.model,
-            cfg.rate_hz,
-            round(cfg.speed, 1),
-            round(cfg.world.relief, 1),
-            round(time.time() - t),
-            "s",
-            flush=True,
-        )
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "issue26"))
+    from make_barriers import simulate_jobs
+
+    simulate_jobs(root, jobs(), sys.argv, extra=lambda cfg: (round(cfg.world.relief, 1),))
