@@ -50,12 +50,12 @@ def test_a_scan_never_matches_its_own_points():
     axis = np.arange(0.05, 5, 0.1)
     grid = np.stack(np.meshgrid(axis, axis), -1).reshape(-1, 2)
     low, high = np.c_[grid, np.full(len(grid), 0.1)], np.c_[grid, np.full(len(grid), 0.3)]
-    planes = NeighbourPlanes([low, high], [0, 1], voxel=0.5)
+    planes = NeighbourPlanes.of_clouds([low, high], [0, 1], voxel=0.5)
     matches = planes.without(0).match(low, np.eye(4), max_distance=0.5)
     assert matches.matched.all()
     assert np.allclose(matches.centroids[:, 2], 0.3)
     assert np.allclose(np.abs(matches.residuals), 0.2)
-    mixed = NeighbourPlanes([low, high], [0, 1], voxel=0.5).match(low, np.eye(4), 0.5)
+    mixed = NeighbourPlanes.of_clouds([low, high], [0, 1], voxel=0.5).match(low, np.eye(4), 0.5)
     assert not mixed.matched.any()  # both planes in one voxel: no plane
 
 
@@ -114,10 +114,8 @@ def test_a_map_of_moments_is_the_map_of_its_clouds():
 
     rng = np.random.default_rng(2)
     clouds = [rng.uniform(-3, 3, (2000, 3)) * [1, 1, 0.05] for _ in range(3)]
-    direct = NeighbourPlanes(clouds, [4, 5, 6], voxel=0.5)
-    merged = NeighbourPlanes.of_moments(
-        {i: scan_moments(c, 0.5) for i, c in zip([4, 5, 6], clouds)}, 0.5
-    )
+    direct = NeighbourPlanes.of_clouds(clouds, [4, 5, 6], voxel=0.5)
+    merged = NeighbourPlanes({i: scan_moments(c, 0.5) for i, c in zip([4, 5, 6], clouds)}, 0.5)
     assert np.array_equal(direct.keys, merged.keys) and np.allclose(direct.stats, merged.stats)
     assert direct.stats[:, 0].sum() == 6000
     # scan 5 seen without its own points: other centroids than with them

@@ -124,32 +124,22 @@ class NeighbourPlanes:
     the scan's own points: the moments add up, so its own share is taken out exactly."""
 
     def __init__(
-        self,
-        clouds: list[np.ndarray],
-        scan_ids: list[int],
-        voxel: float = 0.5,
-        min_points: int = 5,
-        planarity: float = 0.1,
+        self, moments: dict[int, Moments], voxel: float, min_points: int = 5, planarity: float = 0.1
     ):
-        moments = {i: scan_moments(c, voxel) for i, c in zip(scan_ids, clouds)}
-        self._setup(moments, voxel, min_points, planarity)
-
-    @classmethod
-    def of_moments(
-        cls, moments: dict[int, Moments], voxel: float, min_points: int = 5, planarity: float = 0.1
-    ) -> NeighbourPlanes:
         """The map of the scans whose ``scan_moments`` (at ``voxel``) are given, by scan id."""
-        planes = cls.__new__(cls)
-        planes._setup(moments, voxel, min_points, planarity)
-        return planes
-
-    def _setup(self, moments: dict[int, Moments], voxel: float, min_points: int, planarity: float):
         self.voxel, self.min_points, self.planarity = voxel, min_points, planarity
         self.own = moments
         self.keys, self.stats = _summed(
             np.concatenate([k for k, _ in moments.values()]),
             np.concatenate([s for _, s in moments.values()]),
         )
+
+    @classmethod
+    def of_clouds(
+        cls, clouds: list[np.ndarray], scan_ids: list[int], voxel: float = 0.5, **kwargs
+    ) -> NeighbourPlanes:
+        """The map of world-frame ``clouds``, one per scan id."""
+        return cls({i: scan_moments(c, voxel) for i, c in zip(scan_ids, clouds)}, voxel, **kwargs)
 
     def without(self, scan: int) -> ScanPlanes:
         """This map as ``scan`` sees it: its own points taken out of every match."""
@@ -229,7 +219,7 @@ def _pass(
         around = range(
             max(0, first - config.neighbours), min(count, scans[-1] + 1 + config.neighbours)
         )
-        reference = NeighbourPlanes.of_moments({j: moments[j] for j in around}, voxel)
+        reference = NeighbourPlanes({j: moments[j] for j in around}, voxel)
         for i in scans:
             planes = reference.without(i)
             residuals.append(np.abs(planes.match(sources[i], poses[i], max_distance).residuals))
