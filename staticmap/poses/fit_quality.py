@@ -28,6 +28,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from staticmap.poses.plane_icp import plane_jacobian
 from staticmap.poses.planes import PlaneReference
 
 
@@ -70,7 +71,8 @@ def measure_fit(
     offsets = matches.points[inlier] - pose[:3, 3]
     length = max(float(np.median(np.linalg.norm(offsets, axis=1))), 1e-6)
     normals = matches.normals[inlier]
-    jacobian = np.c_[normals, np.cross(offsets, normals) / length]
+    jacobian = plane_jacobian(offsets, normals)  # rotation about the sensor, per lever metre
+    jacobian[:, 3:] /= length
     eigenvalues = np.linalg.eigvalsh(jacobian.T @ jacobian / count)
     quality.weakest = float(max(eigenvalues[0], 0.0))
     quality.condition = float(eigenvalues[-1] / max(eigenvalues[0], 1e-12))

@@ -14,7 +14,7 @@ import logging
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from staticmap.poses.planes import PlaneReference, _cross
+from staticmap.poses.planes import PlaneReference, row_cross
 
 log = logging.getLogger(__name__)
 
@@ -30,7 +30,7 @@ _DAMPING = 1e-3
 
 def plane_jacobian(points: np.ndarray, normals: np.ndarray) -> np.ndarray:
     """(M, 6) Jacobian of point-to-plane residuals w.r.t. a left increment (t, rotation)."""
-    return np.c_[normals, _cross(points, normals)]
+    return np.c_[normals, row_cross(points, normals)]
 
 
 def increment(step: np.ndarray) -> np.ndarray:

@@ -58,7 +58,7 @@ def plane_axes(covariance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     r0 = np.stack([xx - smallest, xy, xz], axis=1)
     r1 = np.stack([xy, yy - smallest, yz], axis=1)
     r2 = np.stack([xz, yz, zz - smallest], axis=1)
-    crosses = np.stack([_cross(r0, r1), _cross(r0, r2), _cross(r1, r2)], axis=1)
+    crosses = np.stack([row_cross(r0, r1), row_cross(r0, r2), row_cross(r1, r2)], axis=1)
     lengths = np.einsum("mki,mki->mk", crosses, crosses)
     best = np.argmax(lengths, axis=1)
     picked = np.arange(len(a))
@@ -68,7 +68,7 @@ def plane_axes(covariance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return values, axis
 
 
-def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+def row_cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Row-wise cross product of (M, 3) arrays (``np.cross`` is several times slower)."""
     return np.stack(
         [
