@@ -163,7 +163,9 @@ class Build:
             )
             refinement = self.registration.get("refinement") or {}
             # given poses keep d_p of the ground truth unless their refinement was taken
-            residual = refinement.get("residual_after_cm") if refinement.get("applied", 1) else None
+            residual = (
+                refinement.get("residual_after_cm") if refinement.get("applied", True) else None
+            )
             self.config = after_poses(config, self.facts, self.pose_source, residual)
         # Everything downstream works in the local frame (small float32 coordinates).
         self.origin = local_origin(self.map_poses)
