@@ -44,7 +44,14 @@ def main() -> None:
     parser.add_argument("--stride", type=int, default=4)
     parser.add_argument("--snapshot-every", type=int, default=50)
     parser.add_argument("--refresh", type=int, default=None, help="online.refresh")
-    parser.add_argument("--ray-stride", type=int, default=None, help="integrator.ray_stride")
+    parser.add_argument(
+        "--ray-stride", type=int, default=None, help="online.ray_stride (the casts as scans come)"
+    )
+    parser.add_argument(
+        "--no-sensor-process",
+        action="store_true",
+        help="online.sensor_process off: odometry and ground in the mapper's process",
+    )
     parser.add_argument("--no-batch", action="store_true")
     parser.add_argument("--work", default=None)
     parser.add_argument("--json", default=None)
@@ -91,7 +98,8 @@ def online_row(sequence, out: Path, args) -> dict:
     if args.refresh is not None:
         config.online.refresh = args.refresh
     if args.ray_stride is not None:
-        config.integrator.ray_stride = args.ray_stride
+        config.online.ray_stride = args.ray_stride
+    config.online.sensor_process = not args.no_sensor_process
     mapper = OnlineMapper(config)
     rss, causal = [], {}
     start = time.perf_counter()

@@ -118,8 +118,10 @@ def run_network(scans, background: bool):
         if not background:  # in order: the window ending at scan 3 settles scans 0-3
             assert [sorted(r.labels) for r in results] == [[], [], [], [0, 1, 2, 3], [], []]
             assert mapper.causal.waiting == 2
-        assert len(mapper.integrator.scans) == 6  # the geometry at once, labels later
+        # every scan's geometry but the newest (it goes in during the next add, map or close)
+        assert len(mapper.integrator.scans) == 5
         assert len(mapper.raw_map()) < mapper.integrator.stored_points  # waiting: left out
+        assert len(mapper.integrator.scans) == 6  # the map took the newest in first
         mapper.close()
         assert mapper.causal.waiting == 0
         assert len(mapper.raw_map()) == mapper.integrator.stored_points

@@ -32,12 +32,12 @@ def test_the_worker_starts_with_one_blas_thread(monkeypatch):
     own environment is as it was."""
     import os
 
-    from staticmap.pipeline.worker import BLAS_THREADS, _one_blas_thread
+    from staticmap.blas import BLAS_THREADS, one_blas_thread_env
 
     monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
     monkeypatch.delenv("MKL_NUM_THREADS", raising=False)
     monkeypatch.setenv("OMP_NUM_THREADS", "3")
-    with _one_blas_thread():
+    with one_blas_thread_env():
         seen = {name: os.environ.get(name) for name in BLAS_THREADS}
     assert seen == {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "3", "MKL_NUM_THREADS": "1"}
     assert "OPENBLAS_NUM_THREADS" not in os.environ and os.environ["OMP_NUM_THREADS"] == "3"

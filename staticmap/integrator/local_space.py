@@ -33,9 +33,17 @@ class LocalFreeSpace:
     """The free-space tallies of the voxels near the sensor, cast scan by scan."""
 
     def __init__(
-        self, integrator, refresh: int = 10, margin: float = 20.0, background: bool = False
+        self,
+        integrator,
+        refresh: int = 10,
+        margin: float = 20.0,
+        background: bool = False,
+        ray_stride: int | None = None,
     ):
+        """``ray_stride``: every how many points a ray is cast (None: ``integrator.ray_stride``)."""
         self.integrator, self.config = integrator, integrator.config
+        if ray_stride is not None:
+            self.config = self.config.model_copy(update={"ray_stride": ray_stride})
         self.refresh, self.margin = refresh, margin
         self.space: FreeSpace | None = None
         self.ids = np.zeros(0, np.int64)  # voxel id of each of the space's occupied keys

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from mambamos.labels import is_moving
+from staticmap.blas import OneBlasThread
 from staticmap.crop.view import crop_mask
 from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
@@ -34,13 +35,19 @@ from staticmap.labelers import logit, make_labeler
 from staticmap.labelers.causal import CausalLabels
 from staticmap.labelers.preflight import check_labeler
 from staticmap.local_frame import check_in_grid, local_origin
-from staticmap.pipeline.ground import GroundSegmenter, derived_ground
+from staticmap.pipeline.ground import derived_ground
 from staticmap.pipeline.online_config import OnlineConfig
 from staticmap.pipeline.online_input import (
     checked_column,
     checked_points,
     checked_pose,
     checked_time,
+)
+from staticmap.pipeline.online_sensor import (
+    SensorProcess,
+    SensorResult,
+    SensorSide,
+    sensor_side,
 )
 from staticmap.scan import Scan
 
@@ -91,7 +98,10 @@ class OnlineMapper:
         self.integrator: VoxelMapIntegrator | None = None  # at the first scan (its pose source)
         self.space: LocalFreeSpace | None = None
         self.kept = KeptPoints(self.work_dir / "kept")
-        self.odometry = self.ground = None
+        self.sensor: SensorSide | SensorProcess | None = None  # at the first scan
+        self._pending: tuple[Scan, SensorResult] | None = None  # integrated by the next call
+        self._early: dict[int, np.ndarray] = {}  # log-odds of the scan not yet integrated
+        self._one_blas_thread = OneBlasThread()  # the other core runs the sensor side, MOS
         self.origin = np.zeros(3)
         self.poses: list[np.ndarray] = []  # map frame (input frame minus ``origin``)
         self.timestamps: list[float] = []
@@ -110,6 +120,13 @@ class OnlineMapper:
         if self.closed:
             raise RuntimeError("the mapper is closed: make a new OnlineMapper")
         start = time.perf_counter()
+        with self._one_blas_thread:
+            result = self._add(points, timestamp, intensity, pose, labels)
+        result.seconds = time.perf_counter() - start
+        self.seconds.append(result.seconds)
+        return result
+
+    def _add(self, points, timestamp, intensity, pose, labels) -> ScanResult:
         index = len(self.poses)
         points = checked_points(points, index)
         intensity = checked_column(intensity, len(points), "intensity", index, np.float32)
@@ -131,7 +148,10 @@ class OnlineMapper:
         )
         if self.integrator is None:
             self._start(scan, pose)
-        mos_pose = self.odometry.register(scan).pose if pose is None else pose
+        self.sensor.submit(scan)
+        self._flush()  # the scan before, while the sensor side registers this one
+        sensed = self.sensor.result()
+        mos_pose = sensed.pose if pose is None else pose
         if index == 0:
             self.origin = local_origin(mos_pose[None])
         mos_pose = mos_pose.copy()
@@ -139,10 +159,8 @@ class OnlineMapper:
         self.poses.append(mos_pose)
         self.timestamps.append(stamp)
         result = ScanResult(index, self.pose(index))
-        self._integrate(scan)
+        self._pending = (scan, sensed)
         result.labels.update(self._settle(self.causal.push(scan, mos_pose)))
-        result.seconds = time.perf_counter() - start
-        self.seconds.append(result.seconds)
         return result
 
     def pose(self, index: int) -> np.ndarray:
@@ -156,34 +174,41 @@ class OnlineMapper:
         segmenter's sensor height, the integrator's tolerances for the pose source."""
         config = self.config
         self.pose_source = "odometry" if pose is None else "ground-truth"
+        odometry = ground = None
         if pose is None:
-            from staticmap.poses.odometry import Odometry
             from staticmap.poses.odometry_config import derive_config
 
-            self.odometry = Odometry(derive_config(config.odometry, [scan]))
+            odometry = derive_config(config.odometry, [scan])
         if config.ground.enabled:
             ground = derived_ground(config.ground, [scan], samples=1)
             self.config = config = config.model_copy(update={"ground": ground})
-            self.ground = GroundSegmenter(ground)
+        self.sensor = sensor_side(odometry, ground, config.online.sensor_process)
         integrator_config = config.integrator.for_pose_source(self.pose_source)
         self.config = config.model_copy(update={"integrator": integrator_config})
         self.integrator = VoxelMapIntegrator(
             integrator_config, self.work_dir / "scans", mos_threshold=self.threshold
         )
         self.space = LocalFreeSpace(
-            self.integrator, config.online.refresh, config.online.margin, config.online.background
+            self.integrator,
+            config.online.refresh,
+            config.online.margin,
+            config.online.background,
+            config.online.ray_stride,
         )
 
-    def _integrate(self, scan: Scan) -> None:
+    def _flush(self) -> None:
+        """Integrate the scan that waits for it (``add`` integrates each scan during the next
+        call, while the sensor side works on the next scan)."""
+        if self._pending is not None:
+            pending, self._pending = self._pending, None
+            self._integrate(*pending)
+
+    def _integrate(self, scan: Scan, sensed: SensorResult) -> None:
         """Insert a scan (its log-odds come when its window is predicted, ``_settle``) and
         cast its rays once."""
         integrator, pose = self.integrator, self.poses[scan.index]
         world = scan.world_points(pose)
         check_in_grid(world, integrator.config.voxel_size, None, scan.index)
-        on_ground = near = None
-        if self.ground is not None:
-            on_ground = self.ground(scan.points)
-            near = self.ground.near_ground(scan.points, on_ground)
         moving_gt = None if scan.labels is None else is_moving(scan.labels)
         if moving_gt is not None:
             self.labelled.add(scan.index)
@@ -196,18 +221,25 @@ class OnlineMapper:
             scan.intensity,
             moving_gt,
             scan.timestamp,
-            on_ground,
-            near,
+            sensed.ground,
+            sensed.near,
         )
         if integrator.config.use_free_space:
             self.space.add_scan(scan.index)
+        if scan.index in self._early:  # settled before the scan was integrated
+            integrator.set_log_odds(scan.index, self._early.pop(scan.index))
 
     def _settle(self, settled) -> dict[int, np.ndarray]:
-        """The log-odds of scans whose window came into the map; their moving flags by the
-        labels, one per input point (cropped points False), by scan index."""
+        """The log-odds of scans whose window came into the map (kept for the scan still to be
+        integrated); their moving flags by the labels, one per input point (cropped points
+        False), by scan index."""
         flags = {}
+        waiting = None if self._pending is None else self._pending[0].index
         for scan, log_odds in settled:
-            self.integrator.set_log_odds(scan.index, log_odds)
+            if scan.index == waiting:
+                self._early[scan.index] = log_odds
+            else:
+                self.integrator.set_log_odds(scan.index, log_odds)
             moving = np.asarray(log_odds) > self.threshold
             flags[scan.index] = scan.per_input_point(moving, fill=False)
         return flags
@@ -217,6 +249,7 @@ class OnlineMapper:
         scans still waiting for their labels."""
         if self.integrator is None:
             raise RuntimeError("no scan has been added yet")
+        self._flush()
         if not self.closed or not self.config.online.final_pass:
             self.space.decide()
         return self.integrator.streamed(without_late=True)
@@ -236,10 +269,13 @@ class OnlineMapper:
         ``online.final_pass``, cast every scan into the finished map (the batch pass)."""
         if self.closed:
             return
+        self._flush()
         self._settle(self.causal.finish())
         self.causal.close()
         if self.space is not None:
             self.space.close()
+        if self.sensor is not None:
+            self.sensor.close()
         if self.integrator is not None and self.integrator.config.use_free_space:
             if self.config.online.final_pass:
                 self.integrator.integrate_free_space()
@@ -254,6 +290,7 @@ class OnlineMapper:
 
         if self.integrator is None:
             raise RuntimeError("no scan has been added yet")
+        self._flush()
         self._settle(self.causal.finish())  # every scan in the files: the waiting ones now
         return save_online(self, Path(folder), overwrite, extra or {})
 
@@ -282,6 +319,8 @@ class OnlineMapper:
         self.causal.close()
         if self.space is not None:
             self.space.close()
+        if self.sensor is not None:
+            self.sensor.close()
         if self._temporary is not None:
             self._temporary.cleanup()
             self._temporary = None

@@ -32,6 +32,20 @@ class OnlineSettings(BaseModel):
         "while the next scans are registered and integrated); a scan's labels then come with a "
         "later add()",
     )
+    sensor_process: bool = Field(
+        True,
+        description="register each scan (KISS-ICP) and segment its ground in a process of "
+        "its own while the mapper integrates and casts the scan before (kiss-icp and "
+        "Patchwork++ hold the GIL: a thread would not run beside them); each scan goes into "
+        "the map during the next add() (or the next map, save or close)",
+    )
+    ray_stride: int = Field(
+        2,
+        ge=1,
+        description="every how many points a ray is cast as the scans come (half the rays: "
+        "half the cost of the cast that each scan pays); the final pass of close() casts "
+        "every integrator.ray_stride-th point, as the build does",
+    )
     final_pass: bool = Field(
         True,
         description="close() casts every scan again into the finished map (the batch "
@@ -44,7 +58,10 @@ class OnlineSettings(BaseModel):
 class OnlineConfig(BaseModel):
     labeler: LabelerConfig = LabelerConfig()
     integrator: IntegratorConfig = IntegratorConfig(holdout_every=0)
-    odometry: OdometryConfig = OdometryConfig()
+    odometry: OdometryConfig = Field(
+        default_factory=lambda: OdometryConfig(max_num_threads=1),
+        description="kiss-icp on one thread: the mapper's other stages fill the other cores",
+    )
     crop: CropConfig = Field(
         default_factory=lambda: CropConfig(ego="box"),
         description="the sensor-frame crop of every scan; 'auto' needs the whole drive, "

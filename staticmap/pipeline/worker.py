@@ -15,16 +15,15 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
-import os
 import pickle
 import queue
 import time
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable, Iterator
 
 import numpy as np
 
+from staticmap.blas import one_blas_thread_env
 from staticmap.errors import DataError
 from staticmap.labelers.config import LabelerConfig
 from staticmap.pipeline.spawn_main import main_script_hidden
@@ -70,23 +69,6 @@ class LabelsLater:
             yield scan, None
 
 
-BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-
-
-@contextmanager
-def _one_blas_thread():
-    """The worker's numpy on one BLAS thread, unless the user set the variables (the child
-    reads them when it imports numpy): it has one core, and OpenBLAS's second thread spun on
-    the build's core after each product (0.10-0.25 CPU s a window in the old transforms)."""
-    names = [name for name in BLAS_THREADS if name not in os.environ]
-    os.environ.update(dict.fromkeys(names, "1"))
-    try:
-        yield
-    finally:
-        for name in names:
-            os.environ.pop(name, None)
-
-
 class BuildWorker:
     """``put(position, pose)`` for every scan, ``close()``, then ``results()`` in order."""
 
@@ -121,7 +103,7 @@ class BuildWorker:
             target=work, name="staticmap-labeler", daemon=True, args=arguments
         )
         try:  # spawn pickles the sequence here, before any process exists
-            with _one_blas_thread(), main_script_hidden((sequence, config)):
+            with one_blas_thread_env(), main_script_hidden((sequence, config)):
                 self._process.start()
         except (TypeError, AttributeError, pickle.PicklingError) as error:
             self._close_queues()
