@@ -1,6 +1,7 @@
 """The online mapper against the batch build on the same scans, in one run.
 
-Run: python benchmarks/bench_online.py [--kitti360 PATH] [--sim-frames N] [--sim-seed S]
+Run: python benchmarks/bench_online.py [--kitti360 PATH] [--sequences PATH ...]
+     [--sim-frames N] [--sim-seed S]
      [--stride K] [--snapshot-every N] [--no-batch] [--work DIR] [--json FILE]
 
 Per sequence (the shared KITTI-360 scans, and a simulated 64-beam drive when ``--sim-frames``
@@ -39,9 +40,14 @@ WARM = 10  # scans that pay loading and first calls
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--kitti360", default="../shared/data/kitti360_drive")
+    parser.add_argument(
+        "--sequences", nargs="*", default=[], help="more sequences (labelled ones are scored)"
+    )
     parser.add_argument("--sim-frames", type=int, default=0)
     parser.add_argument("--sim-seed", type=int, default=41)
-    parser.add_argument("--stride", type=int, default=4)
+    parser.add_argument(
+        "--stride", type=int, default=None, help="labeler.stride (default: the online one, 8)"
+    )
     parser.add_argument("--snapshot-every", type=int, default=50)
     parser.add_argument("--refresh", type=int, default=None, help="online.refresh")
     parser.add_argument(
@@ -70,6 +76,8 @@ def main() -> None:
         config = drive(args.sim_frames, args.sim_seed, beams=64, columns=1024)
         folder = ensure_sequence(work / f"sim{args.sim_seed}_{args.sim_frames}", config)
         sequences.append((f"sim64 seed {args.sim_seed}", staticmap.open_sequence(folder)))
+    for path in args.sequences:
+        sequences.append((Path(path).name, staticmap.open_sequence(path)))
     for name, sequence in sequences:
         rows[name] = online_row(sequence, work / f"{name.replace(' ', '_')}_online", args)
         if not args.no_batch:
@@ -94,7 +102,9 @@ def online_row(sequence, out: Path, args) -> dict:
     snapshots = out.with_name(out.name + "_snapshots")
     shutil.rmtree(snapshots, ignore_errors=True)
     snapshots.mkdir(parents=True)
-    config = OnlineConfig(labeler={"stride": args.stride})
+    config = OnlineConfig()
+    if args.stride is not None:
+        config.labeler.stride = args.stride
     if args.refresh is not None:
         config.online.refresh = args.refresh
     if args.ray_stride is not None:

@@ -38,7 +38,7 @@ def stream(
     labeler: Optional[str] = typer.Option(None, help="mambamos (default), oracle or none."),
     weights: Optional[Path] = typer.Option(None, help="MambaMOS weights (default: shipped)."),
     mos_stride: Optional[int] = typer.Option(
-        None, "--mos-stride", min=1, help="Run MambaMOS on every K-th scan's window [4]."
+        None, "--mos-stride", min=1, help="Run MambaMOS on every K-th scan's window [8]."
     ),
     poses: StreamPoses = typer.Option(
         StreamPoses.odometry, help="odometry (KISS-ICP, scan by scan) or the sequence's own."

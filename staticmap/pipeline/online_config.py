@@ -3,6 +3,8 @@ for the stages it shares, and the ``online`` section of its own."""
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, Field
 
 from staticmap.crop.view import CropConfig
@@ -55,17 +57,43 @@ class OnlineSettings(BaseModel):
     )
 
 
+# The online mapper's own defaults, as subclasses: a YAML section that sets other fields of one
+# keeps them (a field default of the section would be lost with any section given).
+class OnlineLabelerConfig(LabelerConfig):
+    stride: int = Field(
+        8,
+        ge=1,
+        description="k: predict the window that ends at every k-th scan; each scan takes its "
+        "belief from the first window that holds it (8: causal moving IoU 96.9 / 94.0 on the "
+        "held-out 64- / 32-beam seeds against 95.8 / 93.1 with 4, at half the network's cost; "
+        "docs/benchmarks.md). At most the window",
+    )
+
+
+class OnlineOdometryConfig(OdometryConfig):
+    max_num_threads: int = Field(
+        1, ge=0, description="kiss-icp threads: one, the mapper's other stages fill the cores"
+    )
+
+
+class OnlineCropConfig(CropConfig):
+    ego: Literal["auto", "box", "off"] = Field(
+        "box",
+        description="the ego vehicle's own returns: box (the box only) or off; auto finds "
+        "the cells hit in place across the whole drive, so online it crops the box, as box",
+    )
+
+
+class OnlineIntegratorConfig(IntegratorConfig):
+    holdout_every: int = Field(
+        0, ge=0, description="no scan held out online: every ray removes (see the build's)"
+    )
+
+
 class OnlineConfig(BaseModel):
-    labeler: LabelerConfig = LabelerConfig()
-    integrator: IntegratorConfig = IntegratorConfig(holdout_every=0)
-    odometry: OdometryConfig = Field(
-        default_factory=lambda: OdometryConfig(max_num_threads=1),
-        description="kiss-icp on one thread: the mapper's other stages fill the other cores",
-    )
-    crop: CropConfig = Field(
-        default_factory=lambda: CropConfig(ego="box"),
-        description="the sensor-frame crop of every scan; 'auto' needs the whole drive, "
-        "so online crops the box (and min_range) only",
-    )
+    labeler: OnlineLabelerConfig = OnlineLabelerConfig()
+    integrator: OnlineIntegratorConfig = OnlineIntegratorConfig()
+    odometry: OnlineOdometryConfig = OnlineOdometryConfig()
+    crop: OnlineCropConfig = OnlineCropConfig()
     ground: GroundConfig = Field(default_factory=GroundConfig)
     online: OnlineSettings = OnlineSettings()
