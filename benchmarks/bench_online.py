@@ -58,6 +58,11 @@ def main() -> None:
         action="store_true",
         help="online.sensor_process off: odometry and ground in the mapper's process",
     )
+    parser.add_argument(
+        "--given-poses",
+        action="store_true",
+        help="add(pose=...) with the sequence's poses (no KISS-ICP; the batch build too)",
+    )
     parser.add_argument("--no-batch", action="store_true")
     parser.add_argument("--work", default=None)
     parser.add_argument("--json", default=None)
@@ -81,7 +86,9 @@ def main() -> None:
     for name, sequence in sequences:
         rows[name] = online_row(sequence, work / f"{name.replace(' ', '_')}_online", args)
         if not args.no_batch:
-            rows[name]["batch"] = batch_row(sequence, work / f"{name.replace(' ', '_')}_batch")
+            rows[name]["batch"] = batch_row(
+                sequence, work / f"{name.replace(' ', '_')}_batch", args.given_poses
+            )
             if sequence.has_labels:
                 rows[name]["batch"]["final_iou"] = labels_iou(
                     sequence, work / f"{name.replace(' ', '_')}_batch" / "labels"
@@ -118,7 +125,11 @@ def online_row(sequence, out: Path, args) -> dict:
         if position == WARM:
             steady_start = time.perf_counter()
         result = mapper.add(
-            scan.points, timestamp=scan.timestamp, intensity=scan.intensity, labels=scan.labels
+            scan.points,
+            timestamp=scan.timestamp,
+            intensity=scan.intensity,
+            pose=scan.pose if args.given_poses else None,
+            labels=scan.labels,
         )
         causal.update(result.labels)
         if (position + 1) % args.snapshot_every == 0:
@@ -173,12 +184,13 @@ def online_row(sequence, out: Path, args) -> dict:
     return row
 
 
-def batch_row(sequence, out: Path) -> dict:
+def batch_row(sequence, out: Path, given_poses: bool = False) -> dict:
     from staticmap import BuildConfig, build_static_map
 
     shutil.rmtree(out, ignore_errors=True)
+    config = BuildConfig(poses={"source": "ground-truth"}) if given_poses else BuildConfig()
     start = time.perf_counter()
-    report = build_static_map(sequence, BuildConfig(), out, progress=False)
+    report = build_static_map(sequence, config, out, progress=False)
     wall = time.perf_counter() - start
     row = {"scans_per_s": len(sequence) / wall, "wall_s": wall}
     row.update(
