@@ -20,21 +20,19 @@ from pydantic import BaseModel, Field
 from staticmap.datasets.base import ScanSequence
 from staticmap.errors import DataError
 from staticmap.scan import Scan
-from staticmap.simulation import agents, shapes
+from staticmap.simulation import shapes
+from staticmap.simulation.composite_draw import draw_object, place
 from staticmap.simulation.composite_ground import BackgroundGrid
-from staticmap.simulation.composite_objects import (
-    KINDS,
-    Mover,
-    Track,
-    footprint_radius,
-    object_parts,
-)
+from staticmap.simulation.composite_objects import KINDS
+from staticmap.simulation.composite_paths import Mover, Track
+from staticmap.simulation.composite_place import PathCheck
 from staticmap.simulation.composite_rays import composite_scan, missing_rays
+from staticmap.simulation.composite_report import draw_record, warn_unplaced
 
 log = logging.getLogger(__name__)
 FIRST_INSTANCE = 1000  # inserted instances start here, above a background's own
 STATIC_LABEL = 9
-SEEN_RANGE = 40.0  # metres within which an object must stand on ground the background saw
+EGO_RETURNS = 3.0  # metres (horizontal): a background's points this near its sensor take no cell
 
 
 class CompositeConfig(BaseModel):
@@ -53,7 +51,10 @@ class CompositeConfig(BaseModel):
     beams: int | None = None  # of the background's sensor (for rays without return); None: guessed
     columns: int | None = None  # azimuth steps of a revolution; None: guessed from the point count
     ignore_beyond: float | None = None  # unlabelled backgrounds: label 0 beyond this range
-    ego_clearance: float = Field(2.0, ge=0)  # metres between an object and the sensor, at least
+    ego_clearance: float = Field(2.0, ge=0)  # metres between an object and the ego, at least
+    ego_reach: float = Field(1.5, ge=0)  # metres the ego reaches ahead of and behind its sensor
+    place_tries: int = Field(400, ge=1)  # placements tried for one drawn object
+    object_gap: float = Field(0.3, ge=0)  # metres between inserted objects, while there is room
 
 
 def _place(mover: Mover, t: float, ground: BackgroundGrid) -> tuple[np.ndarray, float, float]:
@@ -91,12 +92,15 @@ class CompositedSequence(ScanSequence):
         self.timestamps = np.asarray(background.timestamps[: len(background)], np.float64)
         self.timestamps = self.timestamps - self.timestamps[0]
         self._labelled = background.has_labels
-        counts, world = [], []
+        counts, world, far = [], [], []
         for index in range(len(background)):
             scan = background[index]
             counts.append(len(scan.points))
-            world.append(scan.points[::4] @ self.poses[index][:3, :3].T + self.poses[index][:3, 3])
-        self.grid = BackgroundGrid(np.concatenate(world))
+            points = scan.points[::4]
+            world.append(points @ self.poses[index][:3, :3].T + self.poses[index][:3, 3])
+            far.append(np.hypot(points[:, 0], points[:, 1]) >= EGO_RETURNS)
+        # The ego's own returns (a roof mount, mirrors) would take cells all along the drive.
+        self.grid = BackgroundGrid(np.concatenate(world), structure=np.concatenate(far))
         median = float(np.median(counts))
         self.beams = self.config.beams or (64 if median > 60000 else 32 if median > 20000 else 16)
         self.columns = self.config.columns or round(median / self.beams / 0.9)
@@ -115,100 +119,44 @@ class CompositedSequence(ScanSequence):
     def has_labels(self) -> bool:
         return True
 
-    def _clear(self, mover: Mover, radius: float) -> bool:
-        """Clear of real structure and of the sensor at every scan time."""
-        for t, pose in zip(self.timestamps, self.poses):
-            xy, _, _ = _place(mover, float(t), self.grid)
-            if np.hypot(*(xy - pose[:2, 3])) < radius + self.config.ego_clearance:
-                return False
-            distance = np.hypot(*(xy - pose[:2, 3]))
-            # Near the sensor its ground must have been seen (not the blind space behind a facade).
-            if distance < SEEN_RANGE and not self.grid.is_clear(xy, radius * 0.8):
-                return False
-            if distance < 80 and not self.grid.is_clear(xy, radius * 0.8, seen=False):
-                return False
-        return True
-
     def _draw(self) -> list[Mover]:
+        """Draw objects and place each draw (``composite_draw``): a crossing one across the
+        trajectory in the first half of its tries, along it in the rest; apart from the objects
+        placed before in the first three quarters, overlapping them allowed in the last. A draw
+        that fits nowhere is replaced by a new one; what did not fit, or overlaps, is told."""
         config = self.config
         rng = np.random.default_rng([config.seed, 26])
         heading = float(np.arctan2(self.poses[0][1, 0], self.poses[0][0, 0]))
         track = Track(self.poses[:, :2, 3], heading)
         duration = float(self.timestamps[-1]) + 1.0
+        check = PathCheck(
+            self.grid,
+            self.poses,
+            self.timestamps,
+            config.ego_clearance,
+            config.ego_reach,
+            config.object_gap,
+        )
         movers: list[Mover] = []
+        self.draws: list[dict] = []
         for count, standing in ((config.movers, False), (config.standing, True)):
-            placed, tries = 0, 0
-            while placed < count and tries < 60 * count:
-                tries += 1
-                mover = self._draw_one(rng, track, duration, standing, FIRST_INSTANCE + len(movers))
-                if self._clear(mover, footprint_radius(mover.parts)):
-                    movers.append(mover)
-                    placed += 1
-            if placed < count:
-                log.warning(
-                    "%s: placed %d of %d %s objects (the street is full)",
-                    self.background.path,
-                    placed,
-                    count,
-                    "standing" if standing else "moving",
-                )
+            placed, drawn = 0, 0
+            while placed < count and drawn < 3 * count:
+                drawn += 1
+                item = draw_object(rng, config, duration, standing)
+                item.fields["instance"] = FIRST_INSTANCE + len(movers)
+                for tries in range(1, config.place_tries + 1):
+                    crossing = item.crossing and tries <= config.place_tries // 2
+                    apart = tries <= config.place_tries * 3 // 4
+                    mover = place(item, rng, track, check, config.reach, crossing, apart)
+                    if mover is not None:
+                        check.add(mover, item.shape)
+                        movers.append(mover)
+                        placed += 1
+                        break
+                self.draws.append(draw_record(item, mover, tries, not apart))
+            warn_unplaced(self.background.path, self.draws, placed, count, standing)
         return movers
-
-    def _draw_one(
-        self, rng: np.random.Generator, track: Track, duration: float, standing: bool, instance: int
-    ) -> Mover:
-        config = self.config
-        kind = str(rng.choice(config.kinds))
-        moving, static, (slow, fast), (dim, bright) = KINDS[kind]
-        parts = object_parts(kind, rng)
-        span = track.arc[-2] - track.origin
-        s = track.origin + rng.uniform(-config.reach, span + config.reach)
-        offset = rng.choice([-1, 1]) * (2.5 + rng.exponential(config.offset_scale))
-        steps = int(duration / agents._DT) + 2
-        common = {
-            "kind": kind,
-            "parts": parts,
-            "moving_semantic": moving,
-            "static_semantic": static,
-            "instance": instance,
-            "reflectivity": float(rng.uniform(dim, bright)),
-        }
-        if standing:
-            xy, tangent = track.frame(s, offset)
-            yaw = (
-                float(np.arctan2(tangent[0, 1], tangent[0, 0]))
-                + rng.normal(0, 0.3)
-                + rng.choice([0, np.pi])
-            )
-            return Mover(
-                start_xy=xy[0],
-                direction_xy=np.zeros(2),
-                distance=np.zeros(steps),
-                yaw0=yaw,
-                **common,
-            )
-        cruise = float(np.exp(rng.uniform(np.log(slow), np.log(fast))))
-        distance = agents.speed_profile(
-            rng, cruise, duration, rng.random() < config.stop_and_go, float(rng.uniform(1.0, 3.0))
-        )
-        travel = float(distance[-1])
-        if rng.random() < config.crossing:
-            centre, tangent = track.frame(s, 0.0)
-            normal = np.array([-tangent[0, 1], tangent[0, 0]]) * rng.choice([-1, 1])
-            start = centre[0] - normal * rng.uniform(0.3, 1.0) * max(travel, 6.0)
-            return Mover(start_xy=start, direction_xy=normal, distance=distance, **common)
-        sign = int(rng.choice([-1, 1]))
-        start_s = s - sign * rng.uniform(0.0, 1.0) * travel
-        return Mover(
-            start_xy=np.zeros(2),
-            direction_xy=np.zeros(2),
-            distance=distance,
-            along=track,
-            start_s=start_s,
-            offset=float(offset),
-            sign=sign,
-            **common,
-        )
 
     def mesh(self, index: int) -> tuple:
         """Every object at scan ``index``'s time, in its sensor frame (vertices, triangles, labels, reflectivity)."""

@@ -5,6 +5,8 @@ a cell is a low percentile of its points' z, and a cell is taken (a wall, a hedg
 enough of its points stand between 0.3 and 2.5 m above the ground, and seen when the sensor saw its
 ground. Inserted objects stand on seen ground and keep clear of taken cells, so that nothing drives
 through a real wall or hides behind one (the unseen space behind a facade has no points at all).
+Points that may not take a cell (``structure`` False: the ego vehicle's own returns, which follow
+the sensor along the whole drive) still tell the ground.
 """
 
 from __future__ import annotations
@@ -16,7 +18,13 @@ from scipy.spatial import cKDTree
 class BackgroundGrid:
     """Ground heights and taken cells of a background, from world-frame points."""
 
-    def __init__(self, points: np.ndarray, cell: float = 1.0, min_count: int = 3):
+    def __init__(
+        self,
+        points: np.ndarray,
+        cell: float = 1.0,
+        min_count: int = 3,
+        structure: np.ndarray | None = None,
+    ):
         points = np.asarray(points, np.float64).reshape(-1, 3)
         self.cell = cell
         keys = np.floor(points[:, :2] / cell).astype(np.int64)
@@ -36,26 +44,35 @@ class BackgroundGrid:
         self._ground = np.array([low[n].min() for n in neighbours])
         above = points[:, 2] - self._ground[inverse]
         standing = (above > 0.3) & (above < 2.5)
+        if structure is not None:
+            standing &= np.asarray(structure, bool).reshape(-1)
         taken = np.bincount(inverse[standing], minlength=len(unique)) >= min_count
-        self._taken = {tuple(k) for k in unique[taken]}
+        # Centres of taken cells (a far dummy when none is, so that queries need no special case).
+        centres = (unique[taken] + 0.5) * cell
+        self._taken = cKDTree(centres if len(centres) else np.array([[1e9, 1e9]]))
         on_ground = np.bincount(inverse[np.abs(above) < 0.3], minlength=len(unique)) >= 1
-        self._seen = {tuple(k) for k in unique[on_ground]}
+        self._seen = np.sort(_code(unique[on_ground]))
 
     def ground(self, xy: np.ndarray) -> np.ndarray:
         """Ground height at x/y points (the nearest cell with points)."""
         _, nearest = self._tree.query(np.atleast_2d(xy))
         return self._ground[nearest]
 
-    def is_clear(self, xy: np.ndarray, radius: float, seen: bool = True) -> bool:
-        """No taken cell lies within ``radius`` of ``xy``, and (``seen``) the ground at ``xy`` was seen."""
-        reach = int(np.ceil(radius / self.cell))
-        centre = np.floor(np.asarray(xy) / self.cell).astype(np.int64)
-        if seen and (int(centre[0]), int(centre[1])) not in self._seen:
-            return False
-        for dx in range(-reach, reach + 1):
-            for dy in range(-reach, reach + 1):
-                if (centre[0] + dx, centre[1] + dy) in self._taken:
-                    corner = (centre + [dx, dy] + 0.5) * self.cell
-                    if np.hypot(*(corner - xy)) <= radius + 0.71 * self.cell:
-                        return False
-        return True
+    def clearance(self, xy: np.ndarray) -> np.ndarray:
+        """Distance from x/y points to the nearest taken cell's square (0 inside one; the square's
+        half diagonal is taken off its centre's distance, so that this never overstates)."""
+        distance, _ = self._taken.query(np.atleast_2d(xy))
+        return np.maximum(distance - 0.71 * self.cell, 0.0)
+
+    def seen(self, xy: np.ndarray) -> np.ndarray:
+        """Whether the sensor saw the ground in the cells of x/y points."""
+        codes = _code(np.floor(np.atleast_2d(xy) / self.cell).astype(np.int64))
+        if not len(self._seen):
+            return np.zeros(len(codes), bool)
+        at = np.minimum(np.searchsorted(self._seen, codes), len(self._seen) - 1)
+        return self._seen[at] == codes
+
+
+def _code(keys: np.ndarray) -> np.ndarray:
+    """One integer per cell (x, y) index pair."""
+    return keys[:, 0] * (1 << 32) + keys[:, 1]
