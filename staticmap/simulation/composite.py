@@ -4,7 +4,9 @@
 sensor, its vegetation and glass, its own noise) and inserts objects along world-frame paths:
 along the background's trajectory in either direction or across it, at random speeds, some
 stopping and starting, and standing copies that are identical in every scan (labelled at rest),
-so that "inserted" never tells "moving". Each scan is ray-cast by ``composite_rays``. Real points
+so that "inserted" never tells "moving". Each object is drawn first and only its placement is
+retried (``composite_draw``, ``composite_place``), so that the placed population is the drawn one
+(``draws`` records every draw). Each scan is ray-cast by ``composite_rays``. Real points
 keep their labels; a background without labels is taken as static (9), optionally ignored (0)
 beyond ``ignore_beyond`` metres, where real movers may drive unlabelled.
 """
