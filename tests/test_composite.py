@@ -188,8 +188,10 @@ def test_uncovered_points_are_those_an_earlier_object_position_hid():
 
 @pytest.mark.slow
 @pytest.mark.xfail(
-    reason="issue 26 is open: with the composition's ground rule (seed 17) the default weights "
-    "flag 1.30 % of the uncovered background, above the issue's 1 % (docs/model_card.md)",
+    reason="issue 26 is open: the share depends on the car drawn. With the draw-then-place "
+    "composition (composite_draw) seed 17's car uncovers 418 points, under this test's 500; "
+    "seeds 19 / 20 / 28 flag 0.97 / 4.37 / 1.42 % (default weights, 2026-12-24); before it, "
+    "seed 17 flagged 1.30 % (docs/model_card.md)",
     strict=False,
 )
 def test_background_a_mover_uncovers_is_not_flagged():
