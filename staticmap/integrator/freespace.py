@@ -165,11 +165,13 @@ class FreeSpace:
         found = collect_seen(self._state, self.blocks.word_starts, tally, self._found)
         return self.tracked[found]
 
-    def void(self, held_out: bool = False) -> np.ndarray:
-        """Per occupied voxel id: seen through by enough scans, with a seen-free neighbourhood
-        (by the held-out scans' rays alone when ``held_out``)."""
+    def void(self, held_out: bool = False, rows: np.ndarray | None = None) -> np.ndarray:
+        """Per occupied voxel id (of those at ``rows`` of the occupied keys, when given): seen
+        through by enough scans, with a seen-free neighbourhood (by the held-out scans' rays
+        alone when ``held_out``)."""
         tally = self.held_out_scans if held_out else self.free_scans
-        own = tally[lookup_sorted(self.tracked, self.occupied)]
+        occupied = self.occupied if rows is None else self.occupied[rows]
+        own = tally[lookup_sorted(self.tracked, occupied)]
         void = own >= self.config.min_free_scans
         radius = self.config.pose_error
         # The ground under a voxel is known surface (``ground.known_surface``): it counts
@@ -182,7 +184,7 @@ class FreeSpace:
             need = self.config.free_neighbours * len(offsets)
             seen = np.zeros(len(candidates), np.int32)
             for done, (offset, under) in enumerate(zip(offsets, below), start=1):
-                around = lookup_sorted(self.tracked, self.occupied[candidates] + offset)
+                around = lookup_sorted(self.tracked, occupied[candidates] + offset)
                 seen += (tally[around] > 0) | (self.ground[around] & under)
                 # Drop candidates that can no longer reach ``need`` with the offsets left:
                 # most fail early (unknown space under the ground), so the 124 lookups of

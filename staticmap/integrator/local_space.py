@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import logging
 from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -93,29 +94,35 @@ class LocalFreeSpace:
         self.integrator.flags.drop("guarded")  # decided again with the new void flags
 
     def _start(self, origin: np.ndarray, wait: bool) -> tuple[Future, np.ndarray, np.ndarray]:
-        """The FreeSpace of the occupied voxels within reach of ``origin``: built now
-        (``wait``) or in the thread; (its future, the voxels' ids, ``origin``)."""
+        """The next window for ``origin``, built now (``wait``) or in the thread: a future of
+        ``_Window`` (the new FreeSpace and how the old window's tallies and voxels map onto
+        it), the voxels' ids, ``origin``."""
         keys, ids = self._window(origin)
         ground = self.integrator.flags.ground
         ground.resize(len(self.integrator.index))
         ground_keys = keys[ground.gather(ids) > 0] if len(ids) else None
+        old = None if self.space is None else (self.space.tracked, self.ids)
+        arguments = (keys, self.config, ground_keys, old, ids)
         if wait or self._executor is None:
             future: Future = Future()
-            future.set_result(FreeSpace(keys, self.config, ground_keys=ground_keys))
+            future.set_result(_next_window(*arguments))
         else:
-            future = self._executor.submit(FreeSpace, keys, self.config, ground_keys=ground_keys)
+            future = self._executor.submit(_next_window, *arguments)
         return future, ids, origin.copy()
 
     def _swap(self, future: Future, ids: np.ndarray, origin: np.ndarray) -> None:
-        """The new window in place: the old one's decisions written first, its tallies
-        carried over where the windows overlap."""
-        space = future.result()
-        self.decide()
-        old = self.space
-        if old is not None and len(old.tracked) and len(space.tracked):
-            at = np.minimum(np.searchsorted(old.tracked, space.tracked), len(old.tracked) - 1)
-            both = old.tracked[at] == space.tracked
-            space.free_scans[both] = old.free_scans[at[both]]
+        """The new window in place: the final decisions of the voxels that leave it written
+        first, the tallies carried over where the windows overlap (the voxels that stay are
+        decided before the next map, ``decide``)."""
+        window = future.result()
+        old, space = self.space, window.space
+        if old is not None:
+            void = self.integrator.flags.pages["void"]
+            void.resize(len(self.integrator.index))
+            if len(window.leaving):
+                void.scatter(self.ids[window.leaving], old.void(rows=window.leaving))
+            self.integrator.flags.drop("guarded")
+            space.free_scans[window.rows] = old.free_scans[window.old_rows]
         self.space, self.ids, self.centre, self.since = space, ids, origin, 0
         self._next = None
         self.rebuilds += 1
@@ -151,3 +158,33 @@ class LocalFreeSpace:
         dx, dy = (i + 0.5) * size - origin[0], (j + 0.5) * size - origin[1]
         near = dx * dx + dy * dy <= reach * reach
         return keys[near], ids[near]
+
+
+@dataclass
+class _Window:
+    """A new window's FreeSpace; the rows of its tracked voxels (``rows``) that the old
+    window tracked (at ``old_rows``), and the rows of the old window's occupied voxels that
+    it does not hold (``leaving``: their decisions are final)."""
+
+    space: FreeSpace
+    rows: np.ndarray
+    old_rows: np.ndarray
+    leaving: np.ndarray
+
+
+def _next_window(keys, config, ground_keys, old, ids) -> _Window:
+    """``_Window`` of the occupied ``keys`` (voxel ``ids``); ``old``: the old window's
+    (tracked keys, occupied ids), or None. Sorted-array work that releases the GIL: in the
+    thread, not in the ``add`` that swaps the windows in."""
+    space = FreeSpace(keys, config, ground_keys=ground_keys)
+    empty = np.zeros(0, np.int64)
+    if old is None:
+        return _Window(space, empty, empty, empty)
+    old_tracked, old_ids = old
+    rows, old_rows = empty, empty
+    if len(old_tracked) and len(space.tracked):
+        at = np.minimum(np.searchsorted(old_tracked, space.tracked), len(old_tracked) - 1)
+        both = old_tracked[at] == space.tracked
+        rows, old_rows = np.flatnonzero(both), at[both]
+    leaving = np.flatnonzero(~np.isin(old_ids, ids))
+    return _Window(space, rows, old_rows, leaving)

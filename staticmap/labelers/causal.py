@@ -20,14 +20,26 @@ from __future__ import annotations
 
 from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
 
 import numpy as np
 
 from staticmap.labelers.base import LabelerProtocol
+from staticmap.labelers.config import LabelerConfig
 from staticmap.labelers.fusion import logit
 from staticmap.scan import Scan
 
 Settled = list[tuple[Scan, np.ndarray]]
+
+
+@dataclass
+class _Asked:
+    """A window in flight: its future probabilities, its scans (newest first), the scans it
+    settles."""
+
+    future: Future
+    scans: list[Scan]
+    waiting: list[int]
 
 
 class CausalLabels:
@@ -40,21 +52,27 @@ class CausalLabels:
         stride: int = 1,
         background: bool = False,
         max_pending: int = 2,
+        process: LabelerConfig | None = None,
     ):
+        """``background``: windows predicted beside the caller, in a thread, or with
+        ``process`` (the labeler's config) in a spawned process of their own
+        (``window_process``)."""
         if not 1 <= stride <= window:
             raise ValueError(f"stride {stride} must be between 1 and the window {window}")
         self.labeler, self.window, self.stride = labeler, window, stride
         self.windowed = hasattr(labeler, "predict")  # MambaMOS; oracle and none label per scan
         self.max_pending = max_pending
-        self._executor = (
-            ThreadPoolExecutor(1, thread_name_prefix="mos")
-            if background and self.windowed
-            else None
-        )
+        self._executor = self._process = None
+        if background and self.windowed and process is not None:
+            from staticmap.labelers.window_process import WindowProcess
+
+            self._process = WindowProcess(process)
+        elif background and self.windowed:
+            self._executor = ThreadPoolExecutor(1, thread_name_prefix="mos")
         self._buffer: deque[tuple[Scan, np.ndarray]] = deque(maxlen=window)
         self._waiting: list[int] = []  # scans pushed, in no window asked yet
         # windows asked, oldest first: (the future or its result, the scans it settles)
-        self._asked: deque[tuple[Future | Settled, int]] = deque()
+        self._asked: deque[tuple[_Asked | Settled, int]] = deque()
         self._pushed = 0
         self.predicted = 0  # windows asked so far
 
@@ -90,6 +108,9 @@ class CausalLabels:
         if self._executor is not None:
             self._executor.shutdown(wait=True)
             self._executor = None
+        if self._process is not None:
+            self._process.shutdown()
+            self._process = None
 
     def _ask(self) -> None:
         newest_first = list(self._buffer)[::-1]
@@ -97,17 +118,20 @@ class CausalLabels:
         poses = np.stack([pose for _, pose in newest_first])
         waiting, self._waiting = self._waiting, []
         self.predicted += 1
-        if self._executor is None:
-            self._asked.append((self._predict(scans, poses, waiting), len(waiting)))
+        if self._executor is None and self._process is None:
+            probabilities = self.labeler.predict(scans, poses)
+            self._asked.append((self._settled(probabilities, scans, waiting), len(waiting)))
             return
-        in_flight = [item for item, _ in self._asked if isinstance(item, Future)]
+        in_flight = [item for item, _ in self._asked if isinstance(item, _Asked)]
         if len(in_flight) >= self.max_pending:
-            in_flight[0].result()  # back-pressure: the network cannot fall further behind
-        future = self._executor.submit(self._predict, scans, poses, waiting)
-        self._asked.append((future, len(waiting)))
+            in_flight[0].future.result()  # back-pressure: the network cannot fall further behind
+        if self._process is not None:
+            future = self._process.submit(scans, poses)
+        else:
+            future = self._executor.submit(self.labeler.predict, scans, poses)
+        self._asked.append((_Asked(future, scans, waiting), len(waiting)))
 
-    def _predict(self, scans: list[Scan], poses: np.ndarray, waiting: list[int]) -> Settled:
-        probabilities = self.labeler.predict(scans, poses)
+    def _settled(self, probabilities, scans: list[Scan], waiting: list[int]) -> Settled:
         if len(probabilities) != len(scans):
             raise ValueError(f"predictor gave {len(probabilities)} outputs for {len(scans)} scans")
         by_index = {scan.index: (scan, p) for scan, p in zip(scans, probabilities)}
@@ -117,10 +141,11 @@ class CausalLabels:
         settled: Settled = []
         while self._asked:
             item = self._asked[0][0]
-            if isinstance(item, Future):
-                if not wait and not item.done():
+            if isinstance(item, _Asked):
+                if not wait and not item.future.done():
                     break
-                item = item.result()  # a predictor's error surfaces here
+                # a predictor's error surfaces here
+                item = self._settled(item.future.result(), item.scans, item.waiting)
             self._asked.popleft()
             settled.extend(item)
         return settled

@@ -88,7 +88,10 @@ class OnlineMapper:
         self.config = config
         self.labeler = make_labeler(config.labeler)
         window, stride = getattr(self.labeler, "window", 1), getattr(self.labeler, "stride", 1)
-        self.causal = CausalLabels(self.labeler, window, stride, config.online.background)
+        process = config.labeler if config.online.labeler_process else None
+        self.causal = CausalLabels(
+            self.labeler, window, stride, config.online.background, process=process
+        )
         self._temporary = None
         if work_dir is None:
             self._temporary = tempfile.TemporaryDirectory(prefix="staticmap-online-")

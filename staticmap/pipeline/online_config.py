@@ -34,6 +34,13 @@ class OnlineSettings(BaseModel):
         "while the next scans are registered and integrated); a scan's labels then come with a "
         "later add()",
     )
+    labeler_process: bool = Field(
+        True,
+        description="with background: predict the MambaMOS windows in a process of their "
+        "own, not a thread (the mapper's compiled kernels hold the GIL that the network's "
+        "thread needs between its torch calls: 2.2-3.1 s a window on a 64-beam drive in a "
+        "thread)",
+    )
     sensor_process: bool = Field(
         True,
         description="register each scan (KISS-ICP) and segment its ground in a process of "
