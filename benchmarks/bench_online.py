@@ -12,6 +12,8 @@ Measured: per-scan latency of ``add`` (p50, p95, max; all scans, and the steady 
 first 10, which pay model loading and the kernels' first calls), scans per second (the loop
 with snapshots; steady), the resident memory after every scan (at a quarter, half, three
 quarters and the end, and its slope over the second half in MB a scan), close + save seconds.
+The mapper is built and ``ready()`` waited for (the network's process loads its weights, as
+before a live drive) before the first scan; those seconds are ``ready_s``, not in the table.
 Then ``staticmap build`` on the same scans (its default config, a worker process for MambaMOS)
 for its scans per second. With ground-truth labels (the simulated drive): moving IoU of the
 causal labels (each scan's from the window that settled it) and of both maps' final per-point
@@ -118,6 +120,9 @@ def online_row(sequence, out: Path, args) -> dict:
         config.online.ray_stride = args.ray_stride
     config.online.sensor_process = not args.no_sensor_process
     mapper = OnlineMapper(config)
+    ready_s = time.perf_counter()
+    mapper.ready()  # the network's process loads its weights before the first scan, as live
+    ready_s = time.perf_counter() - ready_s
     rss, causal = [], {}
     start = time.perf_counter()
     for position in range(len(sequence)):
@@ -166,6 +171,7 @@ def online_row(sequence, out: Path, args) -> dict:
         if len(half) > 2
         else None,
         "close_save_s": closing,
+        "ready_s": ready_s,
         "windows": mapper.causal.predicted,
         "free_space_rebuilds": mapper.space.rebuilds,
         "tracked_voxels_end": mapper.space.tracked,

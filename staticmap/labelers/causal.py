@@ -104,6 +104,10 @@ class CausalLabels:
             self._ask()
         return self._collect(wait=True)
 
+    def ready(self, timeout: float | None = None) -> bool:
+        """Wait until the windows' process has loaded its labeler (True at once without one)."""
+        return True if self._process is None else self._process.ready(timeout)
+
     def close(self) -> None:
         if self._executor is not None:
             self._executor.shutdown(wait=True)

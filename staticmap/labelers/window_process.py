@@ -48,7 +48,14 @@ class WindowProcess:
             self._executor = ProcessPoolExecutor(
                 1, mp_context=context, initializer=_start, initargs=(config,)
             )
-            self._executor.submit(_ready)  # spawns the process now
+            self._started = self._executor.submit(_ready)  # spawns the process now
+
+    def ready(self, timeout: float | None = None) -> bool:
+        """Wait until the process has its labeler (weights loaded); False on ``timeout``."""
+        try:
+            return bool(self._started.result(timeout=timeout))
+        except TimeoutError:
+            return False
 
     def submit(self, scans: list[Scan], poses: np.ndarray) -> Future:
         """The window's probabilities (one array per scan, in order), later."""

@@ -166,6 +166,11 @@ class OnlineMapper:
         result.labels.update(self._settle(self.causal.push(scan, mos_pose)))
         return result
 
+    def ready(self, timeout: float | None = None) -> bool:
+        """Wait until MambaMOS's process has loaded the weights (it starts with the mapper;
+        until then the first windows wait for it); False on ``timeout``."""
+        return self.causal.ready(timeout)
+
     def pose(self, index: int) -> np.ndarray:
         """Scan ``index``'s pose in the input frame."""
         pose = self.poses[index].copy()
