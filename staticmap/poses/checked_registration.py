@@ -15,7 +15,13 @@ import numpy as np
 from staticmap.poses.convergence import ConvergenceCheck
 from staticmap.poses.fit_quality import FitMeter, ScanQuality
 from staticmap.poses.odometry_config import OdometryConfig
-from staticmap.poses.seeds import SEED_MARGIN, FitScorer, seed_guesses
+from staticmap.poses.seeds import (
+    SCREEN_ITERATIONS,
+    SCREEN_KEEP,
+    SEED_MARGIN,
+    FitScorer,
+    seed_guesses,
+)
 from staticmap.poses.start import SlowStart
 
 
@@ -36,6 +42,13 @@ class CheckedRegistration:
             kiss.config.registration.convergence_criterion, config.max_num_threads
         )
         self.meter = FitMeter(voxel, config.quality_scans)
+        from kiss_icp.registration import Registration
+
+        self._screen = Registration(
+            max_num_iterations=SCREEN_ITERATIONS,
+            convergence_criterion=kiss.config.registration.convergence_criterion,
+            max_num_threads=config.max_num_threads,
+        )
         self.quality = ScanQuality()  # the last registered scan's
         self.start = SlowStart(config.start_refine, config.slow_step, config.start_distance, voxel)
 
@@ -51,8 +64,8 @@ class CheckedRegistration:
         fit = self.scorer.fit(source, pose)
         reseeded = False
         if self.scorer.ready and self._needs_seeds(fit):
-            for guess in seed_guesses(kiss.last_pose, prediction):
-                candidate = self._align(source, guess, sigma)
+            for start in self._screened(source, seed_guesses(kiss.last_pose, prediction), sigma):
+                candidate = self._align(source, start, sigma)
                 candidate_fit = self.scorer.fit(source, candidate)
                 if candidate_fit > fit + SEED_MARGIN:
                     pose, fit, reseeded = candidate, candidate_fit, True
@@ -82,6 +95,23 @@ class CheckedRegistration:
             max_correspondance_distance=3 * sigma,
             kernel=sigma,
         )
+
+    def _screened(self, source: np.ndarray, guesses: list[np.ndarray], sigma: float):
+        """The ``SCREEN_KEEP`` best of ``guesses`` after ``SCREEN_ITERATIONS`` ICP iterations
+        each, by their fit: only those are registered to convergence (a seed far off runs
+        kiss-icp's iterations to their limit, 0.15 s each on a 64-beam scan, 33 seeds)."""
+        shortened = []
+        for guess in guesses:
+            short = self._screen.align_points_to_map(
+                points=source,
+                voxel_map=self.kiss.local_map,
+                initial_guess=guess,
+                max_correspondance_distance=3 * sigma,
+                kernel=sigma,
+            )
+            shortened.append((self.scorer.fit(source, short), len(shortened), short))
+        shortened.sort(key=lambda item: (-item[0], item[1]))  # ties: the guesses' order
+        return [start for _, _, start in shortened[:SCREEN_KEEP]]
 
     def _needs_seeds(self, fit: float) -> bool:
         """The first step (no velocity to predict with), or a fit under half the usual one."""

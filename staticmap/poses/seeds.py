@@ -27,6 +27,9 @@ SEED_TURNS = (-45.0, -30.0, -15.0, 15.0, 30.0, 45.0)
 HOLD_TURNS = (-90.0, -60.0, -40.0, -20.0, 20.0, 40.0, 60.0, 90.0)
 # A seed's result is taken only if it fits this much better (share of points) than the prediction's.
 SEED_MARGIN = 0.05
+# Seeds are screened with a few ICP iterations each; the best few are registered in full.
+SCREEN_ITERATIONS = 10
+SCREEN_KEEP = 3
 
 
 def seed_offsets() -> list[np.ndarray]:
