@@ -30,6 +30,24 @@ def resident_mb() -> float:
         return int(handle.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 
+def tree_resident_mb() -> float:
+    """Resident memory of this process and its child processes (the online mapper's sensor and
+    network processes), in MB (Linux: /proc's children lists)."""
+    total, todo = 0.0, [os.getpid()]
+    page = os.sysconf("SC_PAGE_SIZE") / 2**20
+    while todo:
+        pid = todo.pop()
+        try:
+            with open(f"/proc/{pid}/statm") as handle:
+                total += int(handle.read().split()[1]) * page
+            for task in os.listdir(f"/proc/{pid}/task"):
+                with open(f"/proc/{pid}/task/{task}/children") as handle:
+                    todo.extend(int(child) for child in handle.read().split())
+        except (FileNotFoundError, ProcessLookupError, PermissionError):
+            continue  # a child that ended meanwhile
+    return total
+
+
 def tree_environment(tree: Path, threads: int) -> dict[str, str]:
     """This environment with ``PYTHONPATH`` on a source ``tree`` and ``OMP_NUM_THREADS`` set to
     ``threads`` (OpenBLAS reads it too); 0 leaves the thread variables unset, as a plain

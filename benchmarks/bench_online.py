@@ -10,7 +10,7 @@ of ``staticmap stream --rate 0``), with a ``static_map.ply`` snapshot every ``--
 scans (``pipeline.stream.write_snapshot``, the command's own); then ``close()`` and ``save()``.
 Measured: per-scan latency of ``add`` (p50, p95, max; all scans, and the steady ones after the
 first 10, which pay model loading and the kernels' first calls), scans per second (the loop
-with snapshots; steady), the resident memory after every scan (at a quarter, half, three
+with snapshots; steady), the resident memory of the process and its children (the sensor and network processes) after every scan (at a quarter, half, three
 quarters and the end, and its slope over the second half in MB a scan), close + save seconds.
 The mapper is built and ``ready()`` waited for (the network's process loads its weights, as
 before a live drive) before the first scan; those seconds are ``ready_s``, not in the table.
@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, resident_mb  # noqa: E402
+from _common import machine, tree_resident_mb  # noqa: E402
 
 WARM = 10  # scans that pay loading and first calls
 
@@ -139,7 +139,7 @@ def online_row(sequence, out: Path, args) -> dict:
         causal.update(result.labels)
         if (position + 1) % args.snapshot_every == 0:
             write_snapshot(mapper, snapshots)
-        rss.append(resident_mb())
+        rss.append(tree_resident_mb())
         if (position + 1) % 50 == 0:  # partial figures, should the run be stopped
             recent = np.asarray(mapper.seconds[-50:])
             print(

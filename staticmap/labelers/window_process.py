@@ -10,6 +10,7 @@ has ``ThreadPoolExecutor.submit``'s contract for ``predict(scans, poses)``.
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
 from concurrent.futures import Future, ProcessPoolExecutor
 
@@ -35,7 +36,19 @@ def _ready() -> bool:
 
 
 def _predict(scans: list[Scan], poses: np.ndarray) -> list[np.ndarray]:
-    return [np.asarray(p, np.float32) for p in _labeler.predict(scans, poses)]
+    probabilities = [np.asarray(p, np.float32) for p in _labeler.predict(scans, poses)]
+    _trim()
+    return probabilities
+
+
+def _trim() -> None:
+    """Give the heap's free pages back (glibc): a window's tensors differ in size from the
+    last one's, and the freed ones stayed in the process's arenas (without it the process
+    grew from 1,157 to 1,235 MB over a minute of the 1,000-scan simulated drive)."""
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc
+        pass
 
 
 class WindowProcess:
