@@ -50,6 +50,7 @@ FLOORS: list[tuple[str, tuple[str, ...]]] = [
             "staticmap.io",
             "staticmap.datasets",
             "staticmap.progress",
+            "staticmap.blas",
         ),
     ),
     (

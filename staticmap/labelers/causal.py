@@ -25,7 +25,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from staticmap.labelers.base import LabelerProtocol
-from staticmap.labelers.config import LabelerConfig
 from staticmap.labelers.fusion import logit
 from staticmap.scan import Scan
 
@@ -52,21 +51,19 @@ class CausalLabels:
         stride: int = 1,
         background: bool = False,
         max_pending: int = 2,
-        process: LabelerConfig | None = None,
+        remote=None,
     ):
-        """``background``: windows predicted beside the caller, in a thread, or with
-        ``process`` (the labeler's config) in a spawned process of their own
-        (``window_process``)."""
+        """``background``: windows predicted beside the caller, in a thread, or by ``remote``
+        (``submit(scans, poses)`` -> a Future of the probabilities, ``ready``, ``shutdown``:
+        the online mapper's network process, ``pipeline.online_network``)."""
         if not 1 <= stride <= window:
             raise ValueError(f"stride {stride} must be between 1 and the window {window}")
         self.labeler, self.window, self.stride = labeler, window, stride
         self.windowed = hasattr(labeler, "predict")  # MambaMOS; oracle and none label per scan
         self.max_pending = max_pending
         self._executor = self._process = None
-        if background and self.windowed and process is not None:
-            from staticmap.labelers.window_process import WindowProcess
-
-            self._process = WindowProcess(process)
+        if background and self.windowed and remote is not None:
+            self._process = remote
         elif background and self.windowed:
             self._executor = ThreadPoolExecutor(1, thread_name_prefix="mos")
         self._buffer: deque[tuple[Scan, np.ndarray]] = deque(maxlen=window)

@@ -43,6 +43,7 @@ from staticmap.pipeline.online_input import (
     checked_pose,
     checked_time,
 )
+from staticmap.pipeline.online_network import WindowProcess
 from staticmap.pipeline.online_sensor import (
     SensorProcess,
     SensorResult,
@@ -88,9 +89,12 @@ class OnlineMapper:
         self.config = config
         self.labeler = make_labeler(config.labeler)
         window, stride = getattr(self.labeler, "window", 1), getattr(self.labeler, "stride", 1)
-        process = config.labeler if config.online.labeler_process else None
+        remote = None
+        if config.online.background and config.online.labeler_process:
+            if hasattr(self.labeler, "predict"):  # a windowed labeler (MambaMOS)
+                remote = WindowProcess(config.labeler)
         self.causal = CausalLabels(
-            self.labeler, window, stride, config.online.background, process=process
+            self.labeler, window, stride, config.online.background, remote=remote
         )
         self._temporary = None
         if work_dir is None:

@@ -1,4 +1,5 @@
-"""MambaMOS windows predicted in a process of their own (the online mapper's network).
+"""MambaMOS windows predicted in a process of their own (the online mapper's network; the
+``remote`` of ``labelers.causal.CausalLabels``).
 
 In a thread beside the mapper the network waited for the GIL: the mapper's compiled kernels
 (the ray cast, the voxel index) hold it for their whole call, and the thread needs it between
