@@ -1,5 +1,5 @@
-"""The online mapper's sensor side: the same poses and ground in a process as in the caller's,
-its warnings and errors back in the caller."""
+"""The online mapper's sensor side: the same poses (to rounding) and ground in a process as in
+the caller's, its warnings and errors back in the caller."""
 
 from __future__ import annotations
 
@@ -41,7 +41,8 @@ def test_the_process_gives_the_poses_and_ground_of_the_caller_s_process(scans):
     here = run(SensorSide(*configs(scans)), scans)
     there = run(SensorProcess(*configs(scans)), scans)
     for a, b in zip(here, there):
-        np.testing.assert_array_equal(a.pose, b.pose)
+        # to rounding: the child's BLAS runs on one thread, the caller's may not
+        np.testing.assert_allclose(a.pose, b.pose, rtol=0, atol=1e-9)
         np.testing.assert_array_equal(a.ground, b.ground)
         np.testing.assert_array_equal(a.near, b.near)
     truth = np.linalg.inv(scans[0].pose) @ scans[-1].pose  # the process ran the odometry
@@ -78,5 +79,6 @@ def test_the_mapper_s_poses_and_maps_do_not_depend_on_the_process(scans):
 
     poses, static = build(True)
     poses_here, static_here = build(False)
-    np.testing.assert_array_equal(poses, poses_here)
-    np.testing.assert_array_equal(static, static_here)
+    np.testing.assert_allclose(poses, poses_here, rtol=0, atol=1e-9)
+    assert static.shape == static_here.shape
+    np.testing.assert_allclose(static, static_here, rtol=0, atol=1e-4)

@@ -7,7 +7,8 @@ the core that integrates and casts the scans. ``SensorProcess`` runs them in a s
 ``submit`` sends the cropped scan (points and per-point times: a few MB through a pipe),
 ``result`` waits for its pose and masks, and between the two the mapper integrates the scan
 before. ``SensorSide`` is the same work in the caller's process (``online.sensor_process``
-off, or nothing to compute). Both give the same numbers: the same code on the same input.
+off, or nothing to compute). Both give the same numbers to rounding: the same code on the same
+input (the child's BLAS on one thread may round a product differently, 1e-17 in a pose).
 
 The process's warnings (a poor registration, a jump) come back with each result and are
 logged in the caller's process under their own logger names.
