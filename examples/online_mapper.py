@@ -4,9 +4,9 @@ The same as the CLI:
     staticmap stream SEQUENCE --out data/online_map --rate 0 --snapshot-every 20
 Run: python examples/online_mapper.py [SEQUENCE] [OUT]
 Without a sequence it simulates a short 32-beam drive in memory. Each scan goes in with its
-time and intensity only (no pose: KISS-ICP registers it); the mapper returns its pose at once
-and the moving points of the scans whose MambaMOS window is in (with the default stride of 4,
-a window every 4th scan, predicted in a thread beside the caller).
+time and intensity only (no pose: KISS-ICP registers it, in a process of its own); the mapper
+returns its pose at once and the moving points of the scans whose MambaMOS window is in (a
+window every 8th scan by default, every 4th here, predicted in a process beside the caller).
 """
 
 import sys
@@ -28,6 +28,7 @@ else:
 
 settings = staticmap.OnlineConfig.model_validate({"labeler": {"stride": 4}})
 with staticmap.OnlineMapper(settings, weights="default") as mapper:
+    mapper.ready()  # the network's process has loaded the weights (a few seconds)
     for k in range(len(sequence)):
         scan = sequence[k]
         result = mapper.add(scan.points, timestamp=scan.timestamp, intensity=scan.intensity)
