@@ -61,9 +61,9 @@ class CausalLabels:
         self.labeler, self.window, self.stride = labeler, window, stride
         self.windowed = hasattr(labeler, "predict")  # MambaMOS; oracle and none label per scan
         self.max_pending = max_pending
-        self._executor = self._process = None
+        self._executor = self._remote = None
         if background and self.windowed and remote is not None:
-            self._process = remote
+            self._remote = remote
         elif background and self.windowed:
             self._executor = ThreadPoolExecutor(1, thread_name_prefix="mos")
         self._buffer: deque[tuple[Scan, np.ndarray]] = deque(maxlen=window)
@@ -103,15 +103,15 @@ class CausalLabels:
 
     def ready(self, timeout: float | None = None) -> bool:
         """Wait until the windows' process has loaded its labeler (True at once without one)."""
-        return True if self._process is None else self._process.ready(timeout)
+        return True if self._remote is None else self._remote.ready(timeout)
 
     def close(self) -> None:
         if self._executor is not None:
             self._executor.shutdown(wait=True)
             self._executor = None
-        if self._process is not None:
-            self._process.shutdown()
-            self._process = None
+        if self._remote is not None:
+            self._remote.shutdown()
+            self._remote = None
 
     def _ask(self) -> None:
         newest_first = list(self._buffer)[::-1]
@@ -119,15 +119,15 @@ class CausalLabels:
         poses = np.stack([pose for _, pose in newest_first])
         waiting, self._waiting = self._waiting, []
         self.predicted += 1
-        if self._executor is None and self._process is None:
+        if self._executor is None and self._remote is None:
             probabilities = self.labeler.predict(scans, poses)
             self._asked.append((self._settled(probabilities, scans, waiting), len(waiting)))
             return
         in_flight = [item for item, _ in self._asked if isinstance(item, _Asked)]
         if len(in_flight) >= self.max_pending:
             in_flight[0].future.result()  # back-pressure: the network cannot fall further behind
-        if self._process is not None:
-            future = self._process.submit(scans, poses)
+        if self._remote is not None:
+            future = self._remote.submit(scans, poses)
         else:
             future = self._executor.submit(self.labeler.predict, scans, poses)
         self._asked.append((_Asked(future, scans, waiting), len(waiting)))

@@ -87,8 +87,13 @@ class CheckedRegistration:
             self.fits.append(fit)
         return pose.copy(), fit, reseeded, converged
 
-    def _align(self, source: np.ndarray, guess: np.ndarray, sigma: float) -> np.ndarray:
-        return self.kiss.registration.align_points_to_map(
+    def _align(
+        self, source: np.ndarray, guess: np.ndarray, sigma: float, registration=None
+    ) -> np.ndarray:
+        """kiss-icp's alignment from ``guess`` (with ``registration``'s iterations: kiss-icp's
+        own by default)."""
+        registration = self.kiss.registration if registration is None else registration
+        return registration.align_points_to_map(
             points=source,
             voxel_map=self.kiss.local_map,
             initial_guess=guess,
@@ -102,13 +107,7 @@ class CheckedRegistration:
         kiss-icp's iterations to their limit, 0.15 s each on a 64-beam scan, 33 seeds)."""
         shortened = []
         for guess in guesses:
-            short = self._screen.align_points_to_map(
-                points=source,
-                voxel_map=self.kiss.local_map,
-                initial_guess=guess,
-                max_correspondance_distance=3 * sigma,
-                kernel=sigma,
-            )
+            short = self._align(source, guess, sigma, self._screen)
             shortened.append((self.scorer.fit(source, short), len(shortened), short))
         shortened.sort(key=lambda item: (-item[0], item[1]))  # ties: the guesses' order
         return [start for _, _, start in shortened[:SCREEN_KEEP]]
