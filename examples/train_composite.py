@@ -1,7 +1,7 @@
 """The issue-26 fine-tune: the v4 default on real backgrounds with movers composited in, and real labels.
 
     python examples/train_composite.py --data-root DATA --sim-root SIM --shared ../shared/data --out RUN
-        [--recipe ft3|ft4|ft5|ft6|ft7] [--barrier-root BARRIERS] [--sparse-root SPARSE] [--steps N]
+        [--recipe ft3|ft4|ft5|ft6|ft7|ft8] [--barrier-root BARRIERS] [--sparse-root SPARSE] [--steps N]
         [--lr LR] [--block-lr-scale S] [--init WEIGHTS] [--ego auto|box|off|none]
 
 Training sources (the held-out scene, nuscenes_0004, appears in none of them):
@@ -17,7 +17,9 @@ composites and the drives of ``experiments/issue26/make_barriers.py``: static ba
 ego lane at 2 and 10 Hz) and ``ft6`` (from ft5, trained with keyframe windows voxelized by scan
 as prediction now does; half the 2 Hz barrier drives, the simulated drives twice) and ``ft7``
 (issue 28: ft6's data from v4, not ft5, plus the 2 Hz VLP-16 (twice) and HDL-32 hilly drives of
-``experiments/issue28/make_sparse.py``, ``--sparse-root``). ``ft4``-``ft7`` read every training
+``experiments/issue28/make_sparse.py``, ``--sparse-root``) and ``ft8`` (from v4: composites of the
+fixed composition, ``experiments/issue26/make_comp3.sh``, which hold fast cars and vans, with ft6's
+barrier drives and the simulated drives twice). ``ft4``-``ft8`` read every training
 scan through the sensor-frame crop of ``mambamos predict`` (``--ego``, default ``auto`` for ft4 and
 ``none`` for ft3, which trained on every return). Running the same command again resumes from
 ``RUN/last.pt``.
@@ -50,6 +52,9 @@ RECIPES = {  # the composited sequences (folders of --data-root) of each run
     "ft6": _composites([f"k360_c{seed}" for seed in range(11, 17)], range(11, 12)),
     # ft7: ft6's data (run from v4: --init default) and the sparse 2 Hz drives (below)
     "ft7": _composites([f"k360_c{seed}" for seed in range(11, 17)], range(11, 12)),
+    # ft8: the fixed composition (each object drawn once; fast movers placed), make_comp3.sh
+    "ft8": [f"k360_f{seed}" for seed in range(41, 57)]
+    + [f"nus{scene}_f{seed}" for scene in NUSCENES_TRAIN for seed in range(41, 44)],
 }
 SIM_SEQUENCES = ("train_100", "train_101", "rand_300", "rand_301", "random_200")
 # experiments/issue26/make_barriers.py: static barriers beside the ego lane at 2 and 10 Hz
@@ -79,8 +84,10 @@ def training_paths(
     """Every training sequence, in the order the run used."""
     paths = [data_root / name for name in RECIPES[recipe]]
     paths += [shared / f"nuscenes_{scene}" for scene in NUSCENES_TRAIN] * 2
-    paths += [sim_root / name for name in SIM_SEQUENCES] * (2 if recipe in ("ft6", "ft7") else 1)
-    if recipe in ("ft5", "ft6", "ft7"):
+    paths += [sim_root / name for name in SIM_SEQUENCES] * (
+        2 if recipe in ("ft6", "ft7", "ft8") else 1
+    )
+    if recipe in ("ft5", "ft6", "ft7", "ft8"):
         if barrier_root is None:
             raise ValueError(
                 f"recipe {recipe} needs --barrier-root (experiments/issue26/make_barriers.py)"
@@ -113,7 +120,7 @@ def main() -> None:
         "--shared", type=Path, required=True, help="folder holding nuscenes_0001, nuscenes_0002"
     )
     parser.add_argument(
-        "--barrier-root", type=Path, help="folder of the barrier drives (recipes ft5-ft7)"
+        "--barrier-root", type=Path, help="folder of the barrier drives (recipes ft5-ft8)"
     )
     parser.add_argument(
         "--sparse-root", type=Path, help="folder of the sparse 2 Hz drives (recipe ft7)"
