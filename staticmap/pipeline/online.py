@@ -9,9 +9,11 @@ predicted in a thread beside the caller with ``online.background``), the voxel m
 in: the build's path with its labeler process) and one cast of its rays
 (``integrator.local_space``). The maps are
 the integrator's decision at that moment (``static_map``, ``raw_map``); ``save`` writes a
-build's files. ``close`` settles the last scans' labels and, with ``online.final_pass``, casts
-every scan again into the finished map: the batch decision for these poses and labels. Loop
-closures are not run: the poses stay the odometry's (or the given ones).
+build's files. ``close`` settles the last scans' labels and, with ``online.final_pass``, integrates every
+scan again with the settings the build derives from the whole drive and, for odometry poses,
+the poses refined against the scans on both sides (``online_close``), then casts every scan
+into the finished map: the batch decision for these poses and labels. Loop closures are not
+run.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from staticmap.labelers.causal import CausalLabels
 from staticmap.labelers.preflight import check_labeler
 from staticmap.local_frame import check_in_grid, local_origin
 from staticmap.pipeline.ground import derived_ground
+from staticmap.pipeline.online_close import FullIntensity, settle_drive
 from staticmap.pipeline.online_config import OnlineConfig
 from staticmap.pipeline.online_input import (
     checked_column,
@@ -87,6 +90,7 @@ class OnlineMapper:
             )
         check_labeler(config.labeler)
         self.config = config
+        self.base_config = config  # as given: close() derives the drive's settings from it
         self.labeler = make_labeler(config.labeler)
         window, stride = getattr(self.labeler, "window", 1), getattr(self.labeler, "stride", 1)
         remote = None
@@ -105,6 +109,8 @@ class OnlineMapper:
         self.integrator: VoxelMapIntegrator | None = None  # at the first scan (its pose source)
         self.space: LocalFreeSpace | None = None
         self.kept = KeptPoints(self.work_dir / "kept")
+        self.intensity = FullIntensity(self.work_dir / "intensity")  # for close()
+        self.closing: dict = {}  # what close() changed (report.json)
         self.sensor: SensorSide | SensorProcess | None = None  # at the first scan
         self._pending: tuple[Scan, SensorResult] | None = None  # integrated by the next call
         self._early: dict[int, np.ndarray] = {}  # log-odds of the scan not yet integrated
@@ -225,6 +231,8 @@ class OnlineMapper:
         if moving_gt is not None:
             self.labelled.add(scan.index)
         self.kept.add(scan)
+        if self.config.online.final_pass:
+            self.intensity.add(scan.index, scan.intensity)
         integrator.add_scan(
             scan.index,
             world,
@@ -288,11 +296,12 @@ class OnlineMapper:
             self.space.close()
         if self.sensor is not None:
             self.sensor.close()
-        if self.integrator is not None and self.integrator.config.use_free_space:
-            if self.config.online.final_pass:
+        if self.integrator is not None and self.config.online.final_pass:
+            self.closing = settle_drive(self)
+            if self.integrator.config.use_free_space:
                 self.integrator.integrate_free_space()
-            else:
-                self.space.decide()
+        elif self.integrator is not None and self.integrator.config.use_free_space:
+            self.space.decide()
         self.closed = True
 
     def save(self, folder: str | Path, overwrite: bool = False, extra: dict | None = None) -> dict:

@@ -10,8 +10,10 @@ from pydantic import BaseModel, Field
 from staticmap.crop.view import CropConfig
 from staticmap.integrator.config import IntegratorConfig
 from staticmap.labelers.config import LabelerConfig
+from staticmap.pipeline.derived import DerivedConfig
 from staticmap.pipeline.ground import GroundConfig
 from staticmap.poses.odometry_config import OdometryConfig
+from staticmap.poses.refine import RefineConfig
 
 
 class OnlineSettings(BaseModel):
@@ -57,10 +59,11 @@ class OnlineSettings(BaseModel):
     )
     final_pass: bool = Field(
         True,
-        description="close() casts every scan again into the finished map (the batch "
-        "free-space pass): voxels that appeared after a scan passed count its rays too, so the "
-        "final map is the batch decision for the online poses and labels (a pass over the "
-        "whole drive, once)",
+        description="close() integrates every scan again with the settings the build derives "
+        "from the whole drive (derived) and, for odometry poses, the poses refined against the "
+        "scans on both sides (refine), then casts every scan into the finished map (the batch "
+        "free-space pass): the final map is the batch decision for these poses and the causal "
+        "labels (a pass over the whole drive, once)",
     )
 
 
@@ -103,4 +106,6 @@ class OnlineConfig(BaseModel):
     odometry: OnlineOdometryConfig = OnlineOdometryConfig()
     crop: OnlineCropConfig = OnlineCropConfig()
     ground: GroundConfig = Field(default_factory=GroundConfig)
+    derived: DerivedConfig = DerivedConfig()  # at close, from the whole drive (final_pass)
+    refine: RefineConfig = RefineConfig()  # odometry poses at close (final_pass)
     online: OnlineSettings = OnlineSettings()

@@ -62,6 +62,7 @@ def _write(mapper, work: Path, run_id: str, extra: dict) -> dict:
             "waiting_scans": mapper.causal.waiting,
             "windows_predicted": mapper.causal.predicted,
             "free_space_rebuilds": mapper.space.rebuilds,
+            "close": mapper.closing,
         },
         input_points=mapper.kept.points,
         map_origin=mapper.origin.tolist(),
