@@ -103,6 +103,9 @@ def score_sequence(
 # Seed 13 (the first runs') places no car on the KITTI-360 frames since objects near the sensor
 # must stand on ground the background saw: it measured 0 of 0 points.
 DISOCCLUSION_SEED = 17
+# One car's share depends on the car drawn (seeds 17 / 19 / 20 / 28: 418 to a few thousand
+# uncovered points, 0.97-4.37 % flagged by v4): the check pools these.
+DISOCCLUSION_SEEDS = (17, 19, 20, 28)
 
 
 def disocclusion(model, background, poses: np.ndarray, seed: int = DISOCCLUSION_SEED) -> dict:
@@ -141,6 +144,26 @@ def disocclusion(model, background, poses: np.ndarray, seed: int = DISOCCLUSION_
     return {"uncovered": uncovered, "flagged": flagged, "share": 100 * flagged / max(uncovered, 1)}
 
 
+def pooled_disocclusion(model, background, poses: np.ndarray, seeds=DISOCCLUSION_SEEDS) -> dict:
+    """``disocclusion`` summed over one car of each seed (seeds that place none are skipped)."""
+    flagged = uncovered = 0
+    per_seed = {}
+    for seed in seeds:
+        try:
+            result = disocclusion(model, background, poses, seed)
+        except ValueError as error:
+            logging.getLogger(__name__).warning("%s", error)
+            continue
+        per_seed[seed] = result
+        flagged, uncovered = flagged + result["flagged"], uncovered + result["uncovered"]
+    return {
+        "uncovered": uncovered,
+        "flagged": flagged,
+        "share": 100 * flagged / max(uncovered, 1),
+        "seeds": per_seed,
+    }
+
+
 def cell(result: dict, key: str) -> str:
     value = result.get(key)
     return "" if value is None else f"{value:.2f}"
@@ -163,7 +186,13 @@ def main() -> None:
         action="store_true",
         help="also the disocclusion check on --kitti360 (one car passing, needs --kitti360-poses)",
     )
-    parser.add_argument("--disocclusion-seed", type=int, default=DISOCCLUSION_SEED)
+    parser.add_argument(
+        "--disocclusion-seeds",
+        type=int,
+        nargs="+",
+        default=list(DISOCCLUSION_SEEDS),
+        help="one car of each seed, the shares pooled",
+    )
     parser.add_argument(
         "--ego",
         choices=("auto", "box", "off", "none"),
@@ -205,11 +234,11 @@ def main() -> None:
             )
             logging.getLogger(__name__).warning("%s %s: %s", weights, name, results[name][weights])
         if args.disocclusion:
-            share = disocclusion(
+            share = pooled_disocclusion(
                 model,
                 open_sequence(args.kitti360),
                 read_kitti_poses(args.kitti360_poses),
-                args.disocclusion_seed,
+                args.disocclusion_seeds,
             )
             results.setdefault("disocclusion", {})[weights] = share
             logging.getLogger(__name__).warning("%s disocclusion: %s", weights, share)
@@ -221,7 +250,7 @@ def main() -> None:
     for name, by_weights in results.items():
         if name == "disocclusion":
             print(
-                "| uncovered background flagged (one car, KITTI-360) | "
+                "| uncovered background flagged (one car per seed, pooled, KITTI-360) | "
                 + " | ".join(
                     f"{by_weights[w]['share']:.2f} % of {by_weights[w]['uncovered']}"
                     for w in args.weights

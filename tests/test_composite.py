@@ -188,16 +188,15 @@ def test_uncovered_points_are_those_an_earlier_object_position_hid():
 
 @pytest.mark.slow
 @pytest.mark.xfail(
-    reason="issue 26 is open: the share depends on the car drawn. With the draw-then-place "
-    "composition (composite_draw) seed 17's car uncovers 418 points, under this test's 500; "
-    "seeds 19 / 20 / 28 flag 0.97 / 4.37 / 1.42 % (default weights, 2026-12-24); before it, "
-    "seed 17 flagged 1.30 % (docs/model_card.md)",
+    reason="issue 26 is open: v4 (the default) flags 0.97 / 4.37 / 1.42 % of what the cars of "
+    "seeds 19 / 20 / 28 uncover (2026-12-24; docs/model_card.md has the pooled figure)",
     strict=False,
 )
 def test_background_a_mover_uncovers_is_not_flagged():
     """The issue's disocclusion check, on the real KITTI-360 frames with one car passing: at most 1 % of
-    the background points it uncovered are flagged by the shipped weights (every window)."""
-    from composite_mos_check import disocclusion
+    the background points it uncovered are flagged by the shipped weights (every window), pooled
+    over the cars of four seeds (one car's share depends on the car drawn)."""
+    from composite_mos_check import pooled_disocclusion
     from real_data import require_kitti360
 
     from mambamos.checkpoint import load_model
@@ -206,8 +205,8 @@ def test_background_a_mover_uncovers_is_not_flagged():
 
     background = open_sequence(require_kitti360().parent)
     poses = estimate_poses(background, PosesConfig(detect_loops=False)).odometry.poses
-    result = disocclusion(load_model("default"), background, poses)
-    assert result["uncovered"] > 500, "the car should uncover background in several scans"
+    result = pooled_disocclusion(load_model("default"), background, poses)
+    assert result["uncovered"] > 2000, "the cars should uncover background in several scans"
     assert result["share"] <= 1.0, (
         f"{result['flagged']} of {result['uncovered']} uncovered points flagged"
     )
