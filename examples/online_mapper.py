@@ -39,7 +39,7 @@ with staticmap.OnlineMapper(settings, weights="default") as mapper:
             print(f"after {k + 1} scans: static map {len(static):,} of {len(raw):,} points")
         x, y = result.pose[:2, 3]
         print(f"scan {k}: at x {x:.1f} y {y:.1f} m, add() took {result.seconds:.2f} s")
-    mapper.close()  # the last window, then every scan cast again into the finished map
+    mapper.close()  # the last window; refined poses, the drive's settings, every scan cast again
     report = mapper.save(out, overwrite=True)  # the files of `staticmap build`, atomically
 latency = report["online"]["latency"]
 print(f"latency p50 {latency['p50_s']:.2f} s, p95 {latency['p95_s']:.2f} s")
