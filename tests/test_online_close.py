@@ -65,6 +65,11 @@ def test_close_refines_odometry_poses_and_integrates_every_scan_again(scans):
 
 def test_close_keeps_given_poses_and_takes_the_drive_s_settings(scans):
     with drive(scans, poses=True) as mapper:
+        mapper.raw_map()  # the newest scan integrated
+        view = StoredScans(mapper.integrator, mapper.poses, mapper.timestamps)
+        assert len(view) == FRAMES  # the stored scans read back in the sensor frame
+        keep = np.linalg.norm(scans[3].points, axis=1) > 1.0
+        np.testing.assert_allclose(view[3].points, scans[3].points[keep], atol=1e-3)
         mapper.close()
         assert not mapper.closing["refined"]
         assert mapper.closing["pose_change_cm"]["max"] == 0.0
@@ -74,12 +79,3 @@ def test_close_keeps_given_poses_and_takes_the_drive_s_settings(scans):
         assert facts["scan_period_s"] == pytest.approx(scans[1].timestamp - scans[0].timestamp)
         assert facts["travel_per_scan_m"] == 0.0  # this sensor stands still
         assert mapper.config.integrator.ground.mos_margin == 0.0  # the oracle's, as build
-
-
-def test_the_stored_scans_read_back_in_the_sensor_frame(scans):
-    with drive(scans, poses=True, final_pass=False) as mapper:
-        mapper.raw_map()  # the newest scan integrated
-        view = StoredScans(mapper.integrator, mapper.poses, mapper.timestamps)
-        assert len(view) == FRAMES
-        keep = np.linalg.norm(scans[3].points, axis=1) > 1.0
-        np.testing.assert_allclose(view[3].points, scans[3].points[keep], atol=1e-3)
