@@ -190,6 +190,7 @@ def test_uncovered_points_are_those_an_earlier_object_position_hid():
 @pytest.mark.xfail(
     reason="issue 26 is open: v4 (the default) flags 0.97 / 4.37 / 1.42 % of what the cars of "
     "seeds 19 / 20 / 28 uncover (2026-12-24; docs/model_card.md has the pooled figure)",
+    raises=AssertionError,
     strict=False,
 )
 def test_background_a_mover_uncovers_is_not_flagged():
