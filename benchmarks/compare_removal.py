@@ -415,6 +415,8 @@ def run_all(args, methods: list[str], rows: list[dict]) -> list[dict]:
     """Run ``methods`` on every sequence; a new row replaces an old one of the same pair."""
     for name in args.sequences if methods else []:
         title, settings = SEQUENCES[name]
+        if args.motion_labels:  # standing agents static while they stand, as nuScenes labels
+            settings = {**settings, "stopped_static": True}
         folder = ensure_sequence(
             args.out / name, drive(args.frames, columns=args.columns, **settings)
         )
@@ -453,6 +455,13 @@ def main() -> None:
     )
     parser.add_argument(
         "--config", help="a build config YAML for the staticmap rows (under their own settings)"
+    )
+    parser.add_argument(
+        "--motion-labels",
+        action="store_true",
+        help="label each agent by its motion at each scan (traffic.stopped_static: static while "
+        "it stands, as nuScenes and SemanticKITTI label); default: moving for the whole drive "
+        "if it moves at all (the figures of docs/benchmarks.md). Use its own --out",
     )
     parser.add_argument("--out", type=Path, default=Path("compare_out"))
     parser.add_argument("--picture", type=Path, default=Path("docs/images/removal_aa_vs_speed.png"))
