@@ -1,7 +1,9 @@
 #!/bin/bash
 # usage: eval_ft8.sh WEIGHTS TAG: issue 26's table (network alone, every window) as
 # experiments/issue28/eval.sh, with the composite of the fixed composition (seed 902, COMPOSITE)
-# in place of k360_eval901; json into $RUNS.
+# in place of k360_eval901 (made by `staticmap simulate COMPOSITE --background
+# ../shared/data/kitti360_drive --background-poses POSES --seed 902 --movers 18 --standing 8
+# --ignore-beyond 50`); json into $RUNS.
 W=$1; T=$2
 cd "$(dirname "$0")/../.."
 R=/work/runs26b; C=/work/runs26c; S=/work/shared/data; RUNS=${RUNS:-/work/runs41}
