@@ -16,7 +16,7 @@ def shipped_names() -> list[str]:
 # Older and candidate weights (v1-v3, ft5-ft7: docs/model_card.md) are not package data: they live in the
 # repository's top-level weights/ folder, found by name from a source checkout only.
 REPOSITORY_WEIGHTS_DIR = WEIGHTS_DIR.parents[1] / "weights"
-FORMER_NAMES = ("v1", "v2", "v3", "ft5", "ft6", "ft7", "ft8")
+FORMER_NAMES = ("v1", "v2", "v3", "ft5", "ft6", "ft7", "ft8", "ft9")
 
 
 def resolve_weights(name_or_path: str | Path) -> Path:
