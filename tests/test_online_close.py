@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_online_mapper import feed
 
 import staticmap
 from staticmap.pipeline.online_close import StoredScans
@@ -20,14 +21,7 @@ def scans(simulated_scans):
 def drive(scans, poses: bool, **online):
     config = OnlineConfig(labeler={"name": "oracle"}, online=online)
     mapper = staticmap.OnlineMapper(config, weights=None)
-    for s in scans:
-        mapper.add(
-            s.points,
-            timestamp=s.timestamp,
-            intensity=s.intensity,
-            pose=s.pose if poses else None,
-            labels=s.labels,
-        )
+    feed(mapper, scans, poses)
     return mapper
 
 
