@@ -34,70 +34,91 @@ def score_sequence(
     poses: np.ndarray | None = None,
     lidarseg: Path | None = None,
     ego: str | None = "auto",
+    gates: dict | None = None,
 ) -> dict:
     """Counts over every ``stride``-th window of a sequence: moving TP/FP/FN, static and road points.
 
     The network reads the scans through the sensor-frame crop of ``mambamos predict``
     (``mambamos.frontend.sensor_cropped(sequence, ego)``); a cropped point counts as not flagged
-    (label 0), and every point of the scan is scored. ``ego=None``: the scans as they are."""
+    (label 0), and every point of the scan is scored. ``ego=None``: the scans as they are.
+    ``gates``: name -> ``VisibilityGate`` or None (the network's flags as they are); each is
+    scored on the same predictions and the result is by name (default: the network alone)."""
     from mambamos.data import window_frames
     from mambamos.frontend import sensor_cropped, window_poses
     from mambamos.inference.predict import predict_window
-    from mambamos.labels import MOS_MOVING, mos_classes
+    from mambamos.labels import MOS_MOVING
 
     view = sensor_cropped(sequence, ego)
     poses = window_poses(view, poses, progress=False)
-    counts = {
-        "tp": 0,
-        "fp": 0,
-        "fn": 0,
-        "static": 0,
-        "static_flagged": 0,
-        "road": 0,
-        "road_flagged": 0,
-    }
-    flagged: list[float] = []
+    variants = gates if gates is not None else {"network": None}
+    tallies = {name: _Tally() for name in variants}
     for frame in range(0, len(sequence), stride):
         frames = window_frames(frame, model.config.num_scans)
         scan = sequence[frame]
         window = [view[i] for i in frames]
-        probs = predict_window(model, window, [poses[i] for i in frames])[0]
-        predicted = np.argmax(probs, axis=1) == MOS_MOVING
-        if view is not sequence and window[0].kept is not None:  # cropped points: not flagged
-            full = np.zeros(len(window[0].kept), bool)
-            full[window[0].kept] = predicted
-            predicted = full if scan.kept is None else full[scan.kept]
-        flagged.append(float(predicted.mean()) if len(predicted) else 0.0)
-        if scan.labels is None:
-            continue
-        classes = mos_classes(scan.labels)
+        window_poses_ = [poses[i] for i in frames]
+        probs = predict_window(model, window, window_poses_)[0]
+        seg = None
+        if lidarseg is not None and scan.labels is not None:
+            path = lidarseg / f"{frame:06d}.lidarseg"
+            seg = np.fromfile(path, dtype=np.uint8)
+            if len(seg) != len(scan.points):
+                raise ValueError(f"{path}: {len(seg)} classes for {len(scan.points)} points")
+        for name, gate in variants.items():
+            gated = probs if gate is None else gate.gate(probs, window, window_poses_)
+            predicted = np.argmax(gated, axis=1) == MOS_MOVING
+            if view is not sequence and window[0].kept is not None:  # cropped: not flagged
+                full = np.zeros(len(window[0].kept), bool)
+                full[window[0].kept] = predicted
+                predicted = full if scan.kept is None else full[scan.kept]
+            tallies[name].add(predicted, scan.labels, seg)
+    results = {name: tally.result() for name, tally in tallies.items()}
+    return results if gates is not None else results["network"]
+
+
+class _Tally:
+    """Moving TP/FP/FN, static and road points flagged, and the share flagged per scan."""
+
+    def __init__(self):
+        self.counts = dict.fromkeys(
+            ("tp", "fp", "fn", "static", "static_flagged", "road", "road_flagged"), 0
+        )
+        self.flagged: list[float] = []
+
+    def add(self, predicted: np.ndarray, labels, seg) -> None:
+        from mambamos.labels import MOS_MOVING, mos_classes
+
+        counts = self.counts
+        self.flagged.append(float(predicted.mean()) if len(predicted) else 0.0)
+        if labels is None:
+            return
+        classes = mos_classes(labels)
         moving, static = classes == MOS_MOVING, (classes != MOS_MOVING) & (classes != 0)
         counts["tp"] += int((predicted & moving).sum())
         counts["fp"] += int((predicted & static).sum())
         counts["fn"] += int((~predicted & moving).sum())
         counts["static"] += int(static.sum())
         counts["static_flagged"] += int((predicted & static).sum())
-        if lidarseg is not None:
-            path = lidarseg / f"{frame:06d}.lidarseg"
-            seg = np.fromfile(path, dtype=np.uint8)
-            if len(seg) != len(predicted):
-                raise ValueError(f"{path}: {len(seg)} classes for {len(predicted)} points")
+        if seg is not None:
             road = np.isin(seg, ROAD_CLASSES)
             counts["road"] += int(road.sum())
             counts["road_flagged"] += int((predicted & road).sum())
-    result: dict = {
-        "windows": len(flagged),
-        "flagged_mean": 100 * float(np.mean(flagged)),
-        "flagged_max": 100 * float(np.max(flagged)),
-    }
-    if counts["tp"] + counts["fn"] + counts["fp"]:
-        result["iou"] = 100 * counts["tp"] / (counts["tp"] + counts["fp"] + counts["fn"])
-        result["recall"] = 100 * counts["tp"] / max(counts["tp"] + counts["fn"], 1)
-    if counts["static"]:
-        result["sa"] = 100 * (1 - counts["static_flagged"] / counts["static"])
-    if counts["road"]:
-        result["road_flagged"] = 100 * counts["road_flagged"] / counts["road"]
-    return result
+
+    def result(self) -> dict:
+        counts = self.counts
+        result: dict = {
+            "windows": len(self.flagged),
+            "flagged_mean": 100 * float(np.mean(self.flagged)),
+            "flagged_max": 100 * float(np.max(self.flagged)),
+        }
+        if counts["tp"] + counts["fn"] + counts["fp"]:
+            result["iou"] = 100 * counts["tp"] / (counts["tp"] + counts["fp"] + counts["fn"])
+            result["recall"] = 100 * counts["tp"] / max(counts["tp"] + counts["fn"], 1)
+        if counts["static"]:
+            result["sa"] = 100 * (1 - counts["static_flagged"] / counts["static"])
+        if counts["road"]:
+            result["road_flagged"] = 100 * counts["road_flagged"] / counts["road"]
+        return result
 
 
 # Seed 13 (the first runs') places no car on the KITTI-360 frames since objects near the sensor
@@ -108,9 +129,12 @@ DISOCCLUSION_SEED = 17
 DISOCCLUSION_SEEDS = (17, 19, 20, 28)
 
 
-def disocclusion(model, background, poses: np.ndarray, seed: int = DISOCCLUSION_SEED) -> dict:
+def disocclusion(
+    model, background, poses: np.ndarray, seed: int = DISOCCLUSION_SEED, gate=None
+) -> dict:
     """One car composited into ``background`` (along its trajectory, no stops): how many of the real
-    points it uncovered (``composite_shadow.uncovered_mask``) every window flags."""
+    points it uncovered (``composite_shadow.uncovered_mask``) every window flags (``gate``: a
+    ``VisibilityGate`` after the network, or None)."""
     from mambamos.inference.predict import predict_window
     from mambamos.labels import MOS_MOVING
     from staticmap.simulation.composite import CompositeConfig, CompositedSequence
@@ -138,19 +162,24 @@ def disocclusion(model, background, poses: np.ndarray, seed: int = DISOCCLUSION_
         if not mask.any():
             continue
         frames = [max(k - i, 0) for i in range(num_scans)]
-        probs = predict_window(model, [scans[i] for i in frames], [poses[i] for i in frames])[0]
+        window, window_poses = [scans[i] for i in frames], [poses[i] for i in frames]
+        probs = predict_window(model, window, window_poses)[0]
+        if gate is not None:
+            probs = gate.gate(probs, window, window_poses)
         flagged += int((np.argmax(probs[mask], axis=1) == MOS_MOVING).sum())
         uncovered += int(mask.sum())
     return {"uncovered": uncovered, "flagged": flagged, "share": 100 * flagged / max(uncovered, 1)}
 
 
-def pooled_disocclusion(model, background, poses: np.ndarray, seeds=DISOCCLUSION_SEEDS) -> dict:
+def pooled_disocclusion(
+    model, background, poses: np.ndarray, seeds=DISOCCLUSION_SEEDS, gate=None
+) -> dict:
     """``disocclusion`` summed over one car of each seed (seeds that place none are skipped)."""
     flagged = uncovered = 0
     per_seed = {}
     for seed in seeds:
         try:
-            result = disocclusion(model, background, poses, seed)
+            result = disocclusion(model, background, poses, seed, gate)
         except ValueError as error:
             logging.getLogger(__name__).warning("%s", error)
             continue
@@ -200,6 +229,13 @@ def main() -> None:
         help="the sensor-frame crop before the network, as mambamos predict's --ego (cropped "
         "points: not flagged); none: no crop at all (as the figures before 2026-12-23 20:30)",
     )
+    parser.add_argument(
+        "--gate",
+        choices=("off", "on", "both"),
+        default="off",
+        help="the visibility gate after the network (mambamos.inference.visibility); both: "
+        "each figure with and without it, from the same predictions",
+    )
     parser.add_argument("--stride", type=int, default=1, help="every n-th window (1: every window)")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--json", type=Path, help="also write every figure here")
@@ -222,38 +258,50 @@ def main() -> None:
     jobs += [(f"sim {p.name}", p, {}) for p in args.sim]
     results: dict = {}
     started = time.time()
+    from mambamos.inference.visibility import VisibilityGate
+
+    gated = {"off": [False], "on": [True], "both": [False, True]}[args.gate]
+    columns = [f"{w} + gate" if g else w for w in args.weights for g in gated]
     for weights in args.weights:
         model = load_model(weights)
         for name, path, extra in jobs:
-            results.setdefault(name, {})[weights] = score_sequence(
+            gates = {  # a gate per sequence: its range images are the sequence's
+                f"{weights} + gate" if g else weights: VisibilityGate() if g else None
+                for g in gated
+            }
+            scored = score_sequence(
                 model,
                 open_sequence(path),
                 args.stride,
                 ego=None if args.ego == "none" else args.ego,
+                gates=gates,
                 **extra,
             )
-            logging.getLogger(__name__).warning("%s %s: %s", weights, name, results[name][weights])
-        if args.disocclusion:
+            results.setdefault(name, {}).update(scored)
+            logging.getLogger(__name__).warning("%s %s: %s", weights, name, scored)
+        for g in gated if args.disocclusion else []:
             share = pooled_disocclusion(
                 model,
                 open_sequence(args.kitti360),
                 read_kitti_poses(args.kitti360_poses),
                 args.disocclusion_seeds,
+                VisibilityGate() if g else None,
             )
-            results.setdefault("disocclusion", {})[weights] = share
-            logging.getLogger(__name__).warning("%s disocclusion: %s", weights, share)
+            column = f"{weights} + gate" if g else weights
+            results.setdefault("disocclusion", {})[column] = share
+            logging.getLogger(__name__).warning("%s disocclusion: %s", column, share)
     print(f"machine: {machine()}; {time.time() - started:.0f} s")
     print("command: python " + " ".join(sys.argv))
-    header = " | ".join(f"{w} IoU / recall / SA / road / flagged mean, max" for w in args.weights)
+    header = " | ".join(f"{w} IoU / recall / SA / road / flagged mean, max" for w in columns)
     print(f"| sequence | {header} |")
-    print("|---|" + "---|" * len(args.weights))
+    print("|---|" + "---|" * len(columns))
     for name, by_weights in results.items():
         if name == "disocclusion":
             print(
                 "| uncovered background flagged (one car per seed, pooled, KITTI-360) | "
                 + " | ".join(
                     f"{by_weights[w]['share']:.2f} % of {by_weights[w]['uncovered']}"
-                    for w in args.weights
+                    for w in columns
                 )
                 + " |"
             )
@@ -261,7 +309,7 @@ def main() -> None:
         cells = [
             " / ".join(cell(by_weights[w], k) for k in ("iou", "recall", "sa", "road_flagged"))
             + f" / {cell(by_weights[w], 'flagged_mean')}, {cell(by_weights[w], 'flagged_max')}"
-            for w in args.weights
+            for w in columns
         ]
         print(f"| {name} | " + " | ".join(cells) + " |")
     if args.json is not None:

@@ -159,6 +159,9 @@ def evaluate(
     threads: int = typer.Option(
         1, help="torch CPU threads (more were 10-20x slower on a busy 2-core machine)."
     ),
+    gate: bool = typer.Option(
+        True, "--gate/--no-gate", help="Score after the visibility gate, as predict writes."
+    ),
 ) -> None:
     """Moving IoU (official protocol, current scans) and the IoU/recall/precision by distance."""
     import json
@@ -174,7 +177,7 @@ def evaluate(
     results = {}
     for path in data:
         results[path] = evaluate_sequence(
-            model, open_sequence(path), progress=not as_json, max_frames=max_frames
+            model, open_sequence(path), progress=not as_json, max_frames=max_frames, gate=gate
         )
     if as_json:
         typer.echo(
@@ -218,6 +221,13 @@ def predict(
     crop: bool = typer.Option(
         True, "--crop/--no-crop", help="--no-crop: the network reads every return, its car's too."
     ),
+    gate: bool = typer.Option(
+        True,
+        "--gate/--no-gate",
+        help="The visibility gate after the network: a cluster of flagged points stays moving "
+        "only where the window's other scans saw its place free or its old place is now seen "
+        "through (--no-gate: the network's own flags).",
+    ),
     overwrite: bool = typer.Option(False, help="Replace OUT when it holds an earlier run."),
 ) -> None:
     """Per-scan moving predictions: .label files (9 static, 251 moving) and moving probabilities."""
@@ -239,7 +249,7 @@ def predict(
         if poses is None
         else check_count(Path(poses), read_kitti_poses(poses), len(data), "poses")
     )
-    write_predictions_folder(weights, data, out, given, overwrite, inputs)
+    write_predictions_folder(weights, data, out, given, overwrite, inputs, gate)
     typer.echo(f"wrote {out}")
 
 

@@ -69,12 +69,17 @@ def predict_sequence(
     num_scans: int | None = None,
     progress: bool = True,
     poses: np.ndarray | None = None,
+    gate: bool = True,
 ) -> Iterator[tuple[int, np.ndarray]]:
     """``(frame, probs of the current scan)`` for every frame of ``sequence``, the official
     protocol; ``poses`` (N, 4, 4) default to the sequence's, else they are estimated
-    (``window_poses``)."""
+    (``window_poses``). ``gate``: the flags pass the visibility gate
+    (``mambamos.inference.visibility``); False: the network's own."""
+    from mambamos.inference.visibility import VisibilityGate
+
     poses = window_poses(sequence, poses, progress)
-    yield from predict_frames(model, sequence, poses, num_scans, progress)
+    visibility = VisibilityGate() if gate else None
+    yield from predict_frames(model, sequence, poses, num_scans, progress, visibility)
 
 
 def write_predictions(
@@ -83,6 +88,7 @@ def write_predictions(
     out: str | Path,
     progress: bool = True,
     poses: np.ndarray | None = None,
+    gate: bool = True,
 ) -> Path:
     """``out/predictions/NNNNNN.label`` (9 static, 251 moving) and ``out/probabilities/NNNNNN.npy``
     (float32 moving probability per point) for every scan; each file is written atomically.
@@ -95,7 +101,8 @@ def write_predictions(
     out = Path(out)
     recorded = _RecordsKept(sequence)
     with removed_on_failure(out):
-        for frame, probs in predict_sequence(model, recorded, progress=progress, poses=poses):
+        predictions = predict_sequence(model, recorded, progress=progress, poses=poses, gate=gate)
+        for frame, probs in predictions:
             if frame == 0:  # folders appear with the first prediction, not before the poses
                 (out / "predictions").mkdir(parents=True, exist_ok=True)
                 (out / "probabilities").mkdir(parents=True, exist_ok=True)
@@ -143,9 +150,10 @@ class _RecordsKept:
 
 
 def evaluate_sequence(
-    model, sequence, progress: bool = True, max_frames: int | None = None
+    model, sequence, progress: bool = True, max_frames: int | None = None, gate: bool = True
 ) -> dict:
-    """The official protocol over one labelled sequence (every frame, or the first ``max_frames``)."""
+    """The official protocol over one labelled sequence (every frame, or the first ``max_frames``),
+    after the visibility gate unless ``gate`` is False (as ``predict_sequence``)."""
     if not sequence.has_labels:
         raise DataError(
             getattr(sequence, "path", "?"), "sequence has no labels to evaluate against"
@@ -154,7 +162,7 @@ def evaluate_sequence(
 
     evaluator = MOSEvaluator()
     unlabelled = 0
-    for frame, probs in predict_sequence(model, sequence, progress=progress):
+    for frame, probs in predict_sequence(model, sequence, progress=progress, gate=gate):
         if max_frames is not None and frame >= max_frames:
             break
         scan = sequence[frame]
@@ -175,7 +183,7 @@ def evaluate_sequence(
 
 
 def write_predictions_folder(
-    weights, sequence, out: str | Path, poses, overwrite: bool, inputs: list
+    weights, sequence, out: str | Path, poses, overwrite: bool, inputs: list, gate: bool = True
 ) -> None:
     """``write_predictions`` of ``weights`` into a work folder that becomes ``out`` when
     complete (staticmap's output policy: never an input, ``overwrite`` only over an earlier
@@ -185,4 +193,4 @@ def write_predictions_folder(
 
     model = load_model(weights)
     with output_folder(out, overwrite=overwrite, inputs=inputs, command="predict") as work:
-        write_predictions(model, sequence, work, poses=poses)
+        write_predictions(model, sequence, work, poses=poses, gate=gate)

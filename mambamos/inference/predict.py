@@ -94,14 +94,19 @@ def predict_frames(
     poses: np.ndarray,
     num_scans: int | None = None,
     progress: bool = True,
+    gate=None,
 ) -> Iterator[tuple[int, np.ndarray]]:
     """``(frame, probs of the current scan)`` for every frame of ``sequence``, with ``poses``
     (N, 4, 4) placing each window in its current frame (``mambamos.frontend.predict_sequence``
-    estimates them for a sequence that has none)."""
+    estimates them for a sequence that has none). ``gate``: a
+    ``mambamos.inference.visibility.VisibilityGate`` the probabilities pass (None: the
+    network's own)."""
     from mambamos.data import window_frames
 
     num_scans = num_scans or model.config.num_scans
     for frame in tqdm(range(len(sequence)), desc="predicting", unit="scan", disable=not progress):
         frames = window_frames(frame, num_scans)
         scans = [sequence[i] for i in frames]
-        yield frame, predict_window(model, scans, [poses[i] for i in frames])[0]
+        window_poses = [poses[i] for i in frames]
+        probs = predict_window(model, scans, window_poses)[0]
+        yield frame, probs if gate is None else gate.gate(probs, scans, window_poses)

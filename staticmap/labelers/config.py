@@ -40,6 +40,13 @@ class LabelerConfig(BaseModel):
         lt=1.0,
         description="a point with fused moving probability above this is moving",
     )
+    gate: bool = Field(
+        False,
+        description="MambaMOS's flags pass the visibility gate (mambamos.inference.visibility): "
+        "a cluster of flagged points counts as moving only where another scan of its window "
+        "saw its place free or its old place is seen through now; the others count as no "
+        "evidence (probability 0.5)",
+    )
     oracle_confidence: float = Field(
         0.99, gt=0.5, lt=1.0, description="probability the oracle gives its ground-truth answer"
     )

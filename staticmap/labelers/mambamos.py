@@ -50,6 +50,11 @@ class MambaMOSLabeler:
                 self.model.config.num_scans,
                 self.window,
             )
+        self.gate = None
+        if config.gate:
+            from mambamos.inference.visibility import VisibilityGate
+
+            self.gate = VisibilityGate()
         self.stride = min(config.stride, self.window)
         if self.stride < config.stride:
             logger.warning(
@@ -63,7 +68,10 @@ class MambaMOSLabeler:
         """Moving probabilities of every point of every scan of a window (newest first)."""
         from mambamos.inference.predict import predict_window_moving
 
-        return predict_window_moving(self.model, list(window), list(poses))
+        moving = predict_window_moving(self.model, list(window), list(poses))
+        if self.gate is None:
+            return moving
+        return self.gate.gate_window(moving, list(window), list(poses))
 
 
 def check_weights_file(weights) -> None:
