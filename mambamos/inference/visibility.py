@@ -67,7 +67,11 @@ class RangeImage:
         distance, row, column = self._pixels(points)
         image = np.full(self.rows * self.columns, np.inf)
         inside = (row >= 0) & (row < self.rows)
-        np.minimum.at(image, row[inside] * self.columns + column[inside], distance[inside])
+        pixel, distance = row[inside] * self.columns + column[inside], distance[inside]
+        order = np.lexsort((distance, pixel))  # by pixel, nearest first
+        first = np.ones(len(order), bool)
+        first[1:] = pixel[order][1:] != pixel[order][:-1]
+        image[pixel[order][first]] = distance[order][first]
         self.image = image.reshape(self.rows, self.columns)
 
     def _pixels(self, points: np.ndarray):
@@ -119,16 +123,14 @@ class VisibilityGate:
     def __init__(self, config: GateConfig | None = None, cache: int = 16):
         self.config = config or GateConfig()
         self._images: dict[tuple, RangeImage] = {}
+        self._worlds: dict[tuple, np.ndarray] = {}
         self._cache = cache
 
     def _image(self, scan) -> RangeImage:
         points = np.asarray(scan.points, np.float64)
-        index = getattr(scan, "index", None)
-        if index is None or not len(points):  # a scan without an index is not kept
+        if _key(scan) is None:  # a scan without an index (or points) is not kept
             return RangeImage(points, self.config.azimuth_deg)
-        # the index and a fingerprint of the points: another sequence's scan of that index
-        # (a gate reused) is not taken for this one
-        key = (int(index), len(points), float(points[0, 0]), float(points[-1, 2]))
+        key = _key(scan)
         image = self._images.get(key)
         if image is None:
             image = RangeImage(points, self.config.azimuth_deg)
@@ -180,28 +182,31 @@ class VisibilityGate:
         evidence of motion."""
         config = self.config
         world = _to_world(points, poses[0])
-        tree = cKDTree(world)
+        # clusters of the flagged points' 0.1 m cells (their first points): a car's 13,000
+        # flagged points have 3.5 M pairs within 0.5 m, their cells far fewer
+        cell, representative, inverse = np.unique(
+            _keys(world, CLUSTER_CELL), return_index=True, return_inverse=True
+        )
+        tree = cKDTree(world[representative])
         pairs = tree.query_pairs(config.cluster_radius, output_type="ndarray")
         graph = coo_matrix(
-            (np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(world), len(world))
+            (np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(cell), len(cell))
         )
-        _, cluster = connected_components(graph, directed=False)
+        _, cell_cluster = connected_components(graph, directed=False)
+        cluster = cell_cluster[inverse.ravel()]
         sizes = np.bincount(cluster)
         seen_free = np.zeros(len(world), bool)
         vacated = np.zeros(len(sizes))
         current_image = self._image(scans[0])
-        low, high = (
-            world.min(axis=0) - config.vacated_radius,
-            world.max(axis=0) + config.vacated_radius,
-        )
+        near_cells = _dilated(world, config.vacated_radius)
         for k in others:
             image = self._image(scans[k])
             seen_free |= image.sees_through(
                 _in_frame(world, poses[k]), config.margin, config.margin_per_m, config.row_reach
             )
             # the older scan's points near a cluster that this scan's rays now pass through
-            older = _to_world(np.asarray(scans[k].points, np.float64), poses[k])
-            older = older[np.all((older >= low) & (older <= high), axis=1)]
+            older = self._world(scans[k], poses[k])
+            older = older[np.isin(_keys(older, config.vacated_radius), near_cells)]
             if not len(older):
                 continue
             distance, nearest = tree.query(older, distance_upper_bound=config.vacated_radius)
@@ -212,10 +217,50 @@ class VisibilityGate:
                 config.margin_per_m,
                 config.row_reach,
             )
-            vacated += np.bincount(cluster[nearest[near][through]], minlength=len(sizes))
+            vacated += np.bincount(cell_cluster[nearest[near][through]], minlength=len(sizes))
         needed = np.maximum(config.min_points, config.share * sizes)
         free = np.bincount(cluster, weights=seen_free, minlength=len(sizes))
         return ((free >= needed) | (vacated >= needed))[cluster]
+
+    def _world(self, scan, pose: np.ndarray) -> np.ndarray:
+        """The scan's points in the world frame, kept beside its range image."""
+        key = (_key(scan), pose.tobytes())
+        world = self._worlds.get(key)
+        if world is None:
+            world = _to_world(np.asarray(scan.points, np.float64), pose)
+            if key[0] is not None:
+                self._worlds[key] = world
+                while len(self._worlds) > self._cache:
+                    self._worlds.pop(next(iter(self._worlds)))
+        return world
+
+
+CLUSTER_CELL = 0.1  # m
+
+
+def _keys(points: np.ndarray, cell: float) -> np.ndarray:
+    """One int64 per ``cell``-metre cube (21 bits an axis, +-100 km at 0.1 m)."""
+    index = np.floor(points / cell).astype(np.int64) + (1 << 20)
+    return (index[:, 0] << 42) | (index[:, 1] << 21) | index[:, 2]
+
+
+def _dilated(points: np.ndarray, cell: float) -> np.ndarray:
+    """Keys of the ``cell``-metre cubes of ``points`` and their 26 neighbours: every place
+    within ``cell`` of a point lies in one of them."""
+    index = np.unique(np.floor(points / cell).astype(np.int64), axis=0)
+    steps = np.stack(np.meshgrid(*[np.arange(-1, 2)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    around = (index[:, None, :] + steps[None]).reshape(-1, 3)
+    return np.unique(_keys((around + 0.5) * cell, cell))
+
+
+def _key(scan) -> tuple | None:
+    """A scan's index and a fingerprint of its points (another sequence's scan of that index,
+    a gate reused, is not taken for this one); None without an index or points."""
+    index = getattr(scan, "index", None)
+    points = scan.points
+    if index is None or not len(points):
+        return None
+    return (int(index), len(points), float(points[0][0]), float(points[-1][2]))
 
 
 def _index(scan) -> int:
