@@ -86,16 +86,18 @@ class FreeSpace:
         cast: bool = True,
         tracked: np.ndarray | None = None,
         ground_keys: np.ndarray | None = None,
+        held_out: bool = True,
     ):
         """``cast`` False: only the tracked voxels and their tallies (to decide ``void`` from
         tallies cast elsewhere), no block table. ``tracked``: ``dilate(occupied_keys,
         config.pose_error)`` when the caller has it (another process computed it).
-        ``ground_keys``: the occupied voxels that hold ground (cleared only from below)."""
+        ``ground_keys``: the occupied voxels that hold ground (cleared only from below).
+        ``held_out`` False: no held-out tally (no scan is held out: 4 bytes a tracked voxel)."""
         self.config = config
         self.occupied = occupied_keys  # key per voxel id
         self.tracked = dilate(occupied_keys, config.pose_error) if tracked is None else tracked
         self.free_scans = np.zeros(len(self.tracked), np.int32)
-        self.held_out_scans = np.zeros(len(self.tracked), np.int32)
+        self.held_out_scans = np.zeros(len(self.tracked), np.int32) if held_out else None
         # Per tracked voxel: holds ground. Known surface, not unknown space: it counts as seen
         # in its neighbours' d_p test (``ground.known_surface``).
         self.ground = np.zeros(len(self.tracked), bool)
