@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, tree_resident_mb  # noqa: E402
+from _common import machine, resident_mb, tree_resident_mb  # noqa: E402
 
 WARM = 10  # scans that pay loading and first calls
 
@@ -123,7 +123,7 @@ def online_row(sequence, out: Path, args) -> dict:
     ready_s = time.perf_counter()
     mapper.ready()  # the network's process loads its weights before the first scan, as live
     ready_s = time.perf_counter() - ready_s
-    rss, causal = [], {}
+    rss, rss_main, causal = [], [], {}
     start = time.perf_counter()
     for position in range(len(sequence)):
         scan = sequence[position]
@@ -140,6 +140,7 @@ def online_row(sequence, out: Path, args) -> dict:
         if (position + 1) % args.snapshot_every == 0:
             write_snapshot(mapper, snapshots)
         rss.append(tree_resident_mb())
+        rss_main.append(resident_mb())  # the mapper's own process (the children vary apart)
         if (position + 1) % 50 == 0:  # partial figures, should the run be stopped
             recent = np.asarray(mapper.seconds[-50:])
             print(
@@ -178,6 +179,7 @@ def online_row(sequence, out: Path, args) -> dict:
         "static_points": report["static_points"],
         "seconds": [round(float(v), 3) for v in seconds],
         "rss_series_mb": [round(v, 1) for v in rss],
+        "rss_main_series_mb": [round(v, 1) for v in rss_main],
         "raw_points": report["raw_points"],
     }
     for key in ("SA", "DA", "AA"):

@@ -3,11 +3,18 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 import staticmap
 from staticmap.integrator.keys import voxel_keys
+from staticmap.integrator.store import read_rays
 from staticmap.pipeline.online_config import OnlineConfig
-from tests.test_online_mapper import box_then_gone
+from tests.test_online_mapper import BEAMS, COLUMNS, box_then_gone
+
+
+@pytest.fixture
+def scans_with_poses(simulated_scans):
+    return simulated_scans(6, BEAMS, COLUMNS)
 
 
 def test_a_voxel_seen_void_leaves_the_window_and_stays_removed():
@@ -51,3 +58,18 @@ def test_void_flags_only_turn_on():
     for before, after in zip(flags, flags[1:]):
         assert not (before & ~after[: len(before)]).any()
     assert flags[-1].any()
+
+
+def test_the_hits_keys_from_the_stored_points_are_the_index_keys(scans_with_poses):
+    config = OnlineConfig(labeler={"name": "none"}, online={"final_pass": False})
+    with staticmap.OnlineMapper(config, weights=None) as mapper:
+        for scan in scans_with_poses:
+            mapper.add(scan.points, timestamp=scan.timestamp, pose=scan.pose)
+        mapper.static_map()
+        integrator = mapper.integrator
+        for index in integrator.scans:
+            points, voxel, _ = read_rays(integrator.store.scan_file(index))
+            np.testing.assert_array_equal(
+                voxel_keys(points, integrator.config.voxel_size),
+                integrator.voxel_keys.gather(voxel),
+            )

@@ -25,6 +25,7 @@ import numpy as np
 
 from staticmap.heap import trim_heap
 from staticmap.integrator.freespace import FreeSpace
+from staticmap.integrator.keys import voxel_keys
 from staticmap.integrator.local_window import next_window, voxels_in_reach
 from staticmap.integrator.store import read_rays
 from staticmap.integrator.tolerance import end_tolerance
@@ -76,11 +77,14 @@ class LocalFreeSpace:
             self._next = self._start(origin, wait=self._executor is None)
             if self._executor is None:
                 self._swap(*self._next)
-        points, voxel, ground = read_rays(self.integrator.store.scan_file(index))
+        points, _, ground = read_rays(self.integrator.store.scan_file(index))
+        # The hits' keys from the stored points (the float32 points the index keyed), not
+        # from the per-id key pages: the online cast reads no page of old ids, so those go to
+        # disk as the drive leaves them (8 bytes a voxel).
         seen = self.space.add_scan(
             origin,
             points,
-            self.integrator.voxel_keys.gather(voxel),
+            voxel_keys(points, self.config.voxel_size),
             False,
             end_tolerance(points, origin, ground, self.config),
         )
