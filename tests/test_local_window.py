@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import staticmap
+from staticmap.integrator import local_window
 from staticmap.integrator.keys import voxel_keys
 from staticmap.integrator.store import read_rays
 from staticmap.pipeline.online_config import OnlineConfig
@@ -73,3 +74,14 @@ def test_the_hits_keys_from_the_stored_points_are_the_index_keys(scans_with_pose
                 voxel_keys(points, integrator.config.voxel_size),
                 integrator.voxel_keys.gather(voxel),
             )
+
+
+def test_common_rows_match_the_keys_both_windows_track(monkeypatch):
+    monkeypatch.setattr(local_window, "ROWS_CHUNK", 3)  # several chunks
+    old = np.array([1, 4, 5, 9, 12], np.int64)
+    new = np.array([0, 1, 5, 6, 9, 13, 14], np.int64)
+    rows, old_rows = local_window.common_rows(old, new)
+    np.testing.assert_array_equal(new[rows], old[old_rows])
+    np.testing.assert_array_equal(new[rows], [1, 5, 9])
+    assert rows.dtype == old_rows.dtype == np.int32
+    assert len(local_window.common_rows(old[:0], new)[0]) == 0

@@ -34,8 +34,9 @@ from staticmap.integrator.voxels import grown, lookup_sorted, with_room
 DILATE_CHUNK = 1 << 18  # input keys dilated at once: the copies of a whole map cost ~390 B a key
 
 
-def dilate(keys: np.ndarray, radius: int) -> np.ndarray:
-    """Sorted unique keys of the (2r+1)^3 neighbourhoods of ``keys``.
+def dilate(keys: np.ndarray, radius: int, chunk: int = DILATE_CHUNK) -> np.ndarray:
+    """Sorted unique keys of the (2r+1)^3 neighbourhoods of ``keys`` (``chunk``: input keys
+    dilated at once).
 
     In slabs of x (the keys' most significant field): the output keys of the slab [low, high)
     come from the input keys with x in [low - r, high + r), a contiguous run of the sorted
@@ -43,13 +44,13 @@ def dilate(keys: np.ndarray, radius: int) -> np.ndarray:
     appended to one array grown in place: the temporaries follow the slab, not the map.
     """
     keys = np.unique(keys)
-    if not radius or len(keys) <= DILATE_CHUNK:
+    if not radius or len(keys) <= chunk:
         return _dilate(keys, radius)
     x = keys >> X_SHIFT  # monotone in the key (the packed coordinates are non-negative)
     out, size = np.empty(0, np.int64), 0
     low, position = int(x[0]) - radius, 0
     while position < len(keys):
-        stop = min(position + DILATE_CHUNK, len(keys))
+        stop = min(position + chunk, len(keys))
         high = int(x[stop]) if stop < len(keys) else int(x[-1]) + radius + 1
         high = max(high, int(x[position]) + 1)  # a slab holds at least one x
         stop = int(np.searchsorted(x, high))

@@ -102,7 +102,9 @@ class LocalFreeSpace:
         window (a voxel decided, or one that left and came back) stays."""
         page = self.integrator.flags.pages["void"]
         page.resize(len(self.integrator.index))
-        page.scatter(ids, page.gather(ids) | void)
+        turned = ids[void & ~page.gather(ids)]  # written alone: the other pages stay clean
+        if len(turned):
+            page.scatter(turned, True)
 
     def _start(self, origin: np.ndarray, wait: bool) -> tuple[Future, np.ndarray]:
         """The next window for ``origin``, built now (``wait``) or in the thread: a future of
@@ -144,7 +146,7 @@ class LocalFreeSpace:
         self.space, self.ids, self.centre, self.since = space, window.ids, origin, 0
         self._next = None
         self.rebuilds += 1
-        del old, window  # the old window's arrays, then their freed pages back to the system
+        del old, window, future  # the old window and the rows, then their pages back
         trim_heap()
         logger.debug("free space window: %d occupied, %d tracked", len(self.ids), self.tracked)
 

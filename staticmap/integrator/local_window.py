@@ -22,29 +22,33 @@ from staticmap.integrator.freespace import FreeSpace, dilate
 from staticmap.integrator.keys import X_SHIFT, unpack_axes
 from staticmap.integrator.voxels import lookup_sorted
 
+# Keys dilated at once (a slab's copies cost ~390 B a key: 25 MB beside the two windows, where
+# the batch pass's 2**18 cost 100 MB) and tracked keys matched at once (``common_rows``).
+DILATE_CHUNK = 1 << 16
+ROWS_CHUNK = 1 << 20
+
 
 def voxels_in_reach(index, origin: np.ndarray, reach: float, size: float) -> tuple:
     """(keys, int32 ids) of the voxels of ``index`` (an ``AreaIndex``) whose centres lie within
     ``reach`` metres of ``origin`` in x and y."""
     side = (1 << index.bits) * size  # an area's square, metres
     offset = 1 << (X_SHIFT // 2 - 1)  # the packed coordinates' offset
-    parts = []
+    keys, ids = [np.zeros(0, np.int64)], [np.zeros(0, np.int32)]
     for code in index.codes():
         corner = (np.array([code >> 32, code & 0xFFFFFFFF]) << index.bits) - offset
         low = corner * size
         nearest = np.clip(origin[:2], low, low + side)
-        if np.linalg.norm(nearest - origin[:2]) <= reach:
-            parts.append(index.area_keys(code))
-    if not parts:
-        return np.zeros(0, np.int64), np.zeros(0, np.int32)
-    keys = np.concatenate([k for k, _ in parts])
-    ids = np.concatenate([i for _, i in parts]).astype(np.int32)
-    # The areas' corners reach beyond the circle (a 51 m area, up to 3x its area): the
-    # voxels themselves, by their centres.
-    i, j, _ = unpack_axes(keys)
-    dx, dy = (i + 0.5) * size - origin[0], (j + 0.5) * size - origin[1]
-    near = dx * dx + dy * dy <= reach * reach
-    return keys[near], ids[near]
+        if np.linalg.norm(nearest - origin[:2]) > reach:
+            continue
+        # The areas' corners reach beyond the circle (a 51 m area, up to 3x its area): the
+        # voxels themselves, by their centres, an area at a time (the temporaries its own).
+        area_keys, area_ids = index.area_keys(code)
+        i, j, _ = unpack_axes(area_keys)
+        dx, dy = (i + 0.5) * size - origin[0], (j + 0.5) * size - origin[1]
+        near = dx * dx + dy * dy <= reach * reach
+        keys.append(area_keys[near])
+        ids.append(area_ids[near].astype(np.int32))
+    return np.concatenate(keys), np.concatenate(ids)
 
 
 @dataclass
@@ -74,26 +78,37 @@ def next_window(
     decided ones too (they stay known surface for their tracked neighbours). Sorted-array work
     that releases the GIL: in a thread while the scans go on into the old window, whose tallies
     it reads as they grow (a void flag read early is still right: they only turn on)."""
-    empty = np.zeros(0, np.int64)
+    empty = np.zeros(0, np.int32)
     old_void = None
     if old is not None:
         old_space, old_ids = old
         old_void = old_space.void()
         decided = old_ids[old_void]
         if len(decided):
-            undecided = ~np.isin(ids, decided)
+            undecided = ~np.isin(ids, decided, kind="table")  # ids: a table of the id range
             keys, ids = keys[undecided], ids[undecided]
-    tracked = dilate(keys, config.pose_error)
+    tracked = dilate(keys, config.pose_error, chunk=DILATE_CHUNK)
     if ground_keys is not None and len(ground_keys):
         ground_keys = ground_keys[lookup_sorted(tracked, ground_keys) >= 0]
     space = FreeSpace(keys, config, tracked=tracked, ground_keys=ground_keys, held_out=False)
     if old is None:
         return Window(space, ids, empty, empty, empty, None)
-    rows, old_rows = empty, empty
-    old_tracked = old_space.tracked
-    if len(old_tracked) and len(space.tracked):
-        at = np.minimum(np.searchsorted(old_tracked, space.tracked), len(old_tracked) - 1)
-        both = old_tracked[at] == space.tracked
-        rows, old_rows = np.flatnonzero(both), at[both]
-    leaving = np.flatnonzero(~np.isin(old_ids, ids))
+    rows, old_rows = common_rows(old_space.tracked, space.tracked)
+    leaving = np.flatnonzero(~np.isin(old_ids, ids, kind="table"))
     return Window(space, ids, rows, old_rows, leaving, old_void)
+
+
+def common_rows(old: np.ndarray, new: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(rows in ``new``, rows in ``old``) of the keys both sorted unique arrays hold, int32, a
+    chunk of ``new`` at a time: the int64 positions follow the chunk, not the window (whole,
+    they were four tracked-sized int64 arrays beside the two windows)."""
+    rows, old_rows = [np.zeros(0, np.int32)], [np.zeros(0, np.int32)]
+    if len(old):
+        for start in range(0, len(new), ROWS_CHUNK):
+            part = new[start : start + ROWS_CHUNK]
+            at = np.searchsorted(old, part)
+            np.minimum(at, len(old) - 1, out=at)
+            both = old[at] == part
+            rows.append((np.flatnonzero(both) + start).astype(np.int32))
+            old_rows.append(at[both].astype(np.int32))
+    return np.concatenate(rows), np.concatenate(old_rows)
