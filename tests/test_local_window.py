@@ -7,6 +7,7 @@ import pytest
 
 import staticmap
 from staticmap.integrator import local_window
+from staticmap.integrator.config import IntegratorConfig
 from staticmap.integrator.keys import voxel_keys
 from staticmap.integrator.store import read_rays
 from staticmap.pipeline.online_config import OnlineConfig
@@ -85,3 +86,16 @@ def test_common_rows_match_the_keys_both_windows_track(monkeypatch):
     np.testing.assert_array_equal(new[rows], [1, 5, 9])
     assert rows.dtype == old_rows.dtype == np.int32
     assert len(local_window.common_rows(old[:0], new)[0]) == 0
+
+
+def test_a_decided_neighbour_counts_as_seen_free_in_a_new_window():
+    config = IntegratorConfig(pose_error=1, min_free_scans=1)
+    decided, new = voxel_keys(np.array([[0.05, 0.05, 0.05], [0.15, 0.05, 0.05]]), 0.1)
+    window = local_window.next_window(
+        np.array([new]), np.array([1], np.int32), config, None, None, np.array([decided])
+    )
+    window.carry(None)
+    tracked, tally = window.space.tracked, window.space.free_scans
+    assert decided in tracked and new in tracked
+    assert tally[np.searchsorted(tracked, decided)] == 1  # its tally left with it: seen free
+    assert tally.sum() == 1  # the others start unseen

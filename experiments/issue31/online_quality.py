@@ -2,6 +2,7 @@
 window's decisions, scored point by point against the ground-truth moving labels.
 
     python experiments/issue31/online_quality.py SEQ [--labeler oracle|none] [--every 20]
+        [--scans N]
 """
 
 import argparse
@@ -35,17 +36,19 @@ def main() -> None:
     parser.add_argument("sequence")
     parser.add_argument("--labeler", default="oracle")
     parser.add_argument("--every", type=int, default=20)
+    parser.add_argument("--scans", type=int, default=None, help="the first SCANS only")
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     seq = staticmap.open_sequence(args.sequence)
     config = OnlineConfig(labeler={"name": args.labeler},
                           online={"sensor_process": False, "final_pass": False})
     with staticmap.OnlineMapper(config, weights=None) as mapper:
-        for i in range(len(seq)):
+        count = len(seq) if args.scans is None else min(args.scans, len(seq))
+        for i in range(count):
             scan = seq[i]
             mapper.add(scan.points, timestamp=scan.timestamp, intensity=scan.intensity,
                        pose=seq.poses[i], labels=scan.labels)
-            if (i + 1) % args.every == 0 or i + 1 == len(seq):
+            if (i + 1) % args.every == 0 or i + 1 == count:
                 logger.info("%d %s", i + 1, scores(mapper))
         mapper.close()
 

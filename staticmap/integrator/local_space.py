@@ -118,11 +118,13 @@ class LocalFreeSpace:
         for page in (flags.ground, flags.pages["void"]):
             page.resize(len(index))
         ground_keys = keys[flags.ground.gather(ids) > 0] if len(ids) else None
+        decided = None
         if len(ids):
             undecided = ~flags.pages["void"].gather(ids)
+            decided = keys[~undecided]
             keys, ids = keys[undecided], ids[undecided]
         old = None if self.space is None else (self.space, self.ids)
-        arguments = (keys, ids, self.config, ground_keys, old)
+        arguments = (keys, ids, self.config, ground_keys, old, decided)
         if wait or self._executor is None:
             future: Future = Future()
             future.set_result(next_window(*arguments))
@@ -142,7 +144,7 @@ class LocalFreeSpace:
                 void[window.leaving] |= old.void(rows=window.leaving)
             self._set_void(self.ids, void)
             self.integrator.flags.drop("guarded")
-            space.free_scans[window.rows] = old.free_scans[window.old_rows]
+        window.carry(old)
         self.space, self.ids, self.centre, self.since = space, window.ids, origin, 0
         self._next = None
         self.rebuilds += 1

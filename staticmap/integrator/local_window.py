@@ -56,7 +56,9 @@ class Window:
     """A new window: its FreeSpace and voxel ids; the rows of its tracked voxels (``rows``)
     that the old window tracked (at ``old_rows``); the rows of the old window's occupied voxels
     that it does not hold (``leaving``: their decisions are final); the old window's void flags
-    when the new one was chosen (``old_void``, per old occupied voxel; None without one)."""
+    when the new one was chosen (``old_void``, per old occupied voxel; None without one); the
+    rows of its tracked voxels that are decided occupied voxels (``decided``: seen free by
+    ``min_free_scans`` scans at least, whatever the tally they start with)."""
 
     space: FreeSpace
     ids: np.ndarray
@@ -64,6 +66,17 @@ class Window:
     old_rows: np.ndarray
     leaving: np.ndarray
     old_void: np.ndarray | None
+    decided: np.ndarray
+
+    def carry(self, old: FreeSpace | None) -> None:
+        """The tallies into the new FreeSpace: the old window's where both track a voxel, and
+        at least ``min_free_scans`` for the decided voxels it tracks as neighbours (their
+        tallies left with them: a voxel first occupied beside one counts it seen free, as the
+        batch pass would)."""
+        tally = self.space.free_scans
+        if old is not None:
+            tally[self.rows] = old.free_scans[self.old_rows]
+        tally[self.decided] = np.maximum(tally[self.decided], self.space.config.min_free_scans)
 
 
 def next_window(
@@ -72,30 +85,35 @@ def next_window(
     config: IntegratorConfig,
     ground_keys: np.ndarray | None,
     old: tuple[FreeSpace, np.ndarray] | None,
+    decided_keys: np.ndarray | None = None,
 ) -> Window:
     """``Window`` of the occupied ``keys`` (voxel ``ids``) less those the old window (``old``:
     its FreeSpace and ids, or None) finds void now. ``ground_keys``: the ground voxels in reach,
-    decided ones too (they stay known surface for their tracked neighbours). Sorted-array work
+    decided ones too (they stay known surface for their tracked neighbours); ``decided_keys``:
+    the voxels in reach decided before (void flags set). Sorted-array work
     that releases the GIL: in a thread while the scans go on into the old window, whose tallies
     it reads as they grow (a void flag read early is still right: they only turn on)."""
     empty = np.zeros(0, np.int32)
     old_void = None
+    decided = [np.zeros(0, np.int64) if decided_keys is None else decided_keys]
     if old is not None:
         old_space, old_ids = old
         old_void = old_space.void()
-        decided = old_ids[old_void]
-        if len(decided):
-            undecided = ~np.isin(ids, decided, kind="table")  # ids: a table of the id range
+        if old_void.any():
+            undecided = ~np.isin(ids, old_ids[old_void], kind="table")  # a table of the ids
+            decided.append(keys[~undecided])
             keys, ids = keys[undecided], ids[undecided]
     tracked = dilate(keys, config.pose_error, chunk=DILATE_CHUNK)
     if ground_keys is not None and len(ground_keys):
         ground_keys = ground_keys[lookup_sorted(tracked, ground_keys) >= 0]
     space = FreeSpace(keys, config, tracked=tracked, ground_keys=ground_keys, held_out=False)
+    decided_rows = lookup_sorted(tracked, np.concatenate(decided))
+    decided_rows = decided_rows[decided_rows >= 0].astype(np.int32)
     if old is None:
-        return Window(space, ids, empty, empty, empty, None)
+        return Window(space, ids, empty, empty, empty, None, decided_rows)
     rows, old_rows = common_rows(old_space.tracked, space.tracked)
     leaving = np.flatnonzero(~np.isin(old_ids, ids, kind="table"))
-    return Window(space, ids, rows, old_rows, leaving, old_void)
+    return Window(space, ids, rows, old_rows, leaving, old_void, decided_rows)
 
 
 def common_rows(old: np.ndarray, new: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
