@@ -37,11 +37,13 @@ def main() -> None:
     parser.add_argument("--labeler", default="oracle")
     parser.add_argument("--every", type=int, default=20)
     parser.add_argument("--scans", type=int, default=None, help="the first SCANS only")
+    parser.add_argument("--foreground", action="store_true", help="windows built in add()")
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     seq = staticmap.open_sequence(args.sequence)
     config = OnlineConfig(labeler={"name": args.labeler},
-                          online={"sensor_process": False, "final_pass": False})
+                          online={"sensor_process": False, "final_pass": False,
+                                  "background": not args.foreground})
     with staticmap.OnlineMapper(config, weights=None) as mapper:
         count = len(seq) if args.scans is None else min(args.scans, len(seq))
         for i in range(count):
