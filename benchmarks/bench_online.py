@@ -11,7 +11,8 @@ scans (``pipeline.stream.write_snapshot``, the command's own); then ``close()`` 
 Measured: per-scan latency of ``add`` (p50, p95, max; all scans, and the steady ones after the
 first 10, which pay model loading and the kernels' first calls), scans per second (the loop
 with snapshots; steady), the resident memory of the process and its children (the sensor and network processes) after every scan (at a quarter, half, three
-quarters and the end, and its slope over the second half in MB a scan), close + save seconds.
+quarters and the end, and its slope over the second half in MB a scan; the JSON also has the
+mapper's own process alone, ``rss_main_series_mb``), close + save seconds.
 The mapper is built and ``ready()`` waited for (the network's process loads its weights, as
 before a live drive) before the first scan; those seconds are ``ready_s``, not in the table.
 Then ``staticmap build`` on the same scans (its default config, a worker process for MambaMOS)

@@ -6,9 +6,12 @@ voxel's void flag only ever turns on (its tally and its neighbours' only grow, a
 below it stays known), so a voxel seen void is decided for good: it leaves the window even
 while the sensor is near (a looping drive never leaves its block, and the movers' trails,
 30-70 % of the voxels a 64-beam drive gains a scan once it has covered its block, are void a few
-scans after they appear). What it loses against the batch pass: the persistence guard no longer
-counts the rays through a voxel that is void already (``guard.add_free``), and a voxel that is
-first occupied beside a decided one finds that neighbour's tally started again.
+scans after they appear). A decided voxel that a new window tracks as a neighbour starts seen
+free. What it loses against the batch pass: the persistence guard no longer counts the rays
+through a voxel that is void already (``guard.add_free``), and the free voxels around a decided
+one that no undecided voxel keeps tracked leave with it, so a voxel first occupied beside them
+finds their tallies started again (the online map of the 1,000-scan simulated drive's first 250
+scans: AA 91.29 against 91.70, docs/benchmarks.md).
 """
 
 from __future__ import annotations
