@@ -179,7 +179,9 @@ def pooled_disocclusion(
     per_seed = {}
     for seed in seeds:
         try:
-            result = disocclusion(model, background, poses, seed, gate)
+            # a gate per seed: its range images are that composite's
+            fresh = None if gate is None else type(gate)(gate.config)
+            result = disocclusion(model, background, poses, seed, fresh)
         except ValueError as error:
             logging.getLogger(__name__).warning("%s", error)
             continue

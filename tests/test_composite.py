@@ -187,26 +187,23 @@ def test_uncovered_points_are_those_an_earlier_object_position_hid():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="issue 26 is open: v4 (the default) flags 0.97 / 4.37 / 1.42 % of what the cars of "
-    "seeds 19 / 20 / 28 uncover (2026-12-24; docs/model_card.md has the pooled figure)",
-    raises=AssertionError,
-    strict=False,
-)
 def test_background_a_mover_uncovers_is_not_flagged():
     """The issue's disocclusion check, on the real KITTI-360 frames with one car passing: at most 1 % of
-    the background points it uncovered are flagged by the shipped weights (every window), pooled
+    the background points it uncovered are flagged by the shipped weights (every window) as
+    ``mambamos predict`` flags them (after the visibility gate; the network alone: 1.38 %), pooled
     over the cars of four seeds (one car's share depends on the car drawn)."""
     from composite_mos_check import pooled_disocclusion
     from real_data import require_kitti360
 
     from mambamos.checkpoint import load_model
+    from mambamos.inference.visibility import VisibilityGate
     from staticmap.datasets import open_sequence
     from staticmap.poses.pipeline import PosesConfig, estimate_poses
 
     background = open_sequence(require_kitti360().parent)
     poses = estimate_poses(background, PosesConfig(detect_loops=False)).odometry.poses
-    result = pooled_disocclusion(load_model("default"), background, poses)
+    gate = VisibilityGate()
+    result = pooled_disocclusion(load_model("default"), background, poses, gate=gate)
     assert result["uncovered"] > 2000, "the cars should uncover background in several scans"
     assert result["share"] <= 1.0, (
         f"{result['flagged']} of {result['uncovered']} uncovered points flagged"

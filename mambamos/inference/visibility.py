@@ -260,7 +260,7 @@ def _key(scan) -> tuple | None:
     points = scan.points
     if index is None or not len(points):
         return None
-    return (int(index), len(points), float(points[0][0]), float(points[-1][2]))
+    return (int(index), len(points), float(np.asarray(points, np.float64).sum()))
 
 
 def _index(scan) -> int:
