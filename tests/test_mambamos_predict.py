@@ -75,6 +75,25 @@ def test_predict_command_writes_labels_and_probabilities(model, tmp_path):
         assert set(np.unique(labels)) <= {9, 251} and moving.dtype == np.float32
 
 
+def test_predict_gates_by_default_and_no_gate_writes_the_networks_own(model, tmp_path):
+    """The gate only takes flags away: every point moving after it was moving without it."""
+    from staticmap.io.kitti import read_label
+
+    sequence = write_tiny_sequence(tmp_path / "seq", frames=3)
+    save_checkpoint(model, tmp_path / "tiny.pt")
+    written = {}
+    for name, extra in (("gated", []), ("network", ["--no-gate"])):
+        command = ["predict", str(sequence), "--out", str(tmp_path / name)]
+        result = CliRunner().invoke(app, command + ["--weights", str(tmp_path / "tiny.pt")] + extra)
+        assert result.exit_code == 0, result.output
+        written[name] = [
+            read_label(tmp_path / name / "predictions" / f"{frame:06d}.label") for frame in range(3)
+        ]
+    for gated, network in zip(written["gated"], written["network"]):
+        assert len(gated) == len(network)
+        assert not np.any((gated == 251) & (network != 251))
+
+
 def test_unknown_weight_name_is_a_data_error():
     with pytest.raises(DataError, match="shipped"):
         resolve_weights("no_such_weights")
