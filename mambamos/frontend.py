@@ -10,6 +10,7 @@ staticmap.
 from __future__ import annotations
 
 import logging
+from contextlib import closing
 from pathlib import Path
 from typing import TYPE_CHECKING, Iterator
 
@@ -101,18 +102,20 @@ def write_predictions(
     out = Path(out)
     recorded = _RecordsKept(sequence)
     with removed_on_failure(out):
+        # closed on failure before the error is reported: its progress bar ends above it
         predictions = predict_sequence(model, recorded, progress=progress, poses=poses, gate=gate)
-        for frame, probs in predictions:
-            if frame == 0:  # folders appear with the first prediction, not before the poses
-                (out / "predictions").mkdir(parents=True, exist_ok=True)
-                (out / "probabilities").mkdir(parents=True, exist_ok=True)
-            kept = recorded.kept.get(frame)
-            labels = per_input_point(to_semantic_kitti(probs), kept, 0)
-            moving = per_input_point(moving_probability(probs).astype(np.float32), kept, np.nan)
-            write_label(out / "predictions" / f"{frame:06d}.label", labels)
-            with atomic_path(out / "probabilities" / f"{frame:06d}.npy") as tmp:
-                with open(tmp, "wb") as handle:
-                    np.save(handle, moving)
+        with closing(predictions):
+            for frame, probs in predictions:
+                if frame == 0:  # folders appear with the first prediction, not before the poses
+                    (out / "predictions").mkdir(parents=True, exist_ok=True)
+                    (out / "probabilities").mkdir(parents=True, exist_ok=True)
+                kept = recorded.kept.get(frame)
+                labels = per_input_point(to_semantic_kitti(probs), kept, 0)
+                moving = per_input_point(moving_probability(probs).astype(np.float32), kept, np.nan)
+                write_label(out / "predictions" / f"{frame:06d}.label", labels)
+                with atomic_path(out / "probabilities" / f"{frame:06d}.npy") as tmp:
+                    with open(tmp, "wb") as handle:
+                        np.save(handle, moving)
     log.info("wrote %d predictions to %s", len(sequence), out)
     return out
 
