@@ -11,8 +11,7 @@ scans (``pipeline.stream.write_snapshot``, the command's own); then ``close()`` 
 Measured: per-scan latency of ``add`` (p50, p95, max; all scans, and the steady ones after the
 first 10, which pay model loading and the kernels' first calls), scans per second (the loop
 with snapshots; steady), the resident memory of the process and its children (the sensor and network processes) after every scan (at a quarter, half, three
-quarters and the end, and its slope over the second half in MB a scan; the JSON also has the
-mapper's own process alone, ``rss_main_series_mb``), close + save seconds.
+quarters and the end, and its slope over the second half in MB a scan), close + save seconds.
 The mapper is built and ``ready()`` waited for (the network's process loads its weights, as
 before a live drive) before the first scan; those seconds are ``ready_s``, not in the table.
 Then ``staticmap build`` on the same scans (its default config, a worker process for MambaMOS)
@@ -35,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, resident_mb, tree_resident_mb  # noqa: E402
+from _common import machine, tree_resident_mb  # noqa: E402
 
 WARM = 10  # scans that pay loading and first calls
 
@@ -124,7 +123,7 @@ def online_row(sequence, out: Path, args) -> dict:
     ready_s = time.perf_counter()
     mapper.ready()  # the network's process loads its weights before the first scan, as live
     ready_s = time.perf_counter() - ready_s
-    rss, rss_main, causal = [], [], {}
+    rss, causal = [], {}
     start = time.perf_counter()
     for position in range(len(sequence)):
         scan = sequence[position]
@@ -141,7 +140,6 @@ def online_row(sequence, out: Path, args) -> dict:
         if (position + 1) % args.snapshot_every == 0:
             write_snapshot(mapper, snapshots)
         rss.append(tree_resident_mb())
-        rss_main.append(resident_mb())  # the mapper's own process (the children vary apart)
         if (position + 1) % 50 == 0:  # partial figures, should the run be stopped
             recent = np.asarray(mapper.seconds[-50:])
             print(
@@ -180,7 +178,6 @@ def online_row(sequence, out: Path, args) -> dict:
         "static_points": report["static_points"],
         "seconds": [round(float(v), 3) for v in seconds],
         "rss_series_mb": [round(v, 1) for v in rss],
-        "rss_main_series_mb": [round(v, 1) for v in rss_main],
         "raw_points": report["raw_points"],
     }
     for key in ("SA", "DA", "AA"):

@@ -51,7 +51,6 @@ FLOORS: list[tuple[str, tuple[str, ...]]] = [
             "staticmap.datasets",
             "staticmap.progress",
             "staticmap.blas",
-            "staticmap.heap",
         ),
     ),
     (
@@ -88,11 +87,7 @@ FLOORS: list[tuple[str, tuple[str, ...]]] = [
 ROOTS = ("staticmap", "mambamos")
 NETWORK_FLOORS = ("shared", "network")
 # The bridges from staticmap into the network (the shared floor is open to every module).
-MAMBAMOS_BRIDGES = (
-    "staticmap.labelers.mambamos",
-    "staticmap.adapt.network",
-    "staticmap.pipeline.online_labeler",  # the checkpoint's window, read without torch
-)
+MAMBAMOS_BRIDGES = ("staticmap.labelers.mambamos", "staticmap.adapt.network")
 
 
 @functools.cache

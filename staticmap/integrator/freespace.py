@@ -34,9 +34,8 @@ from staticmap.integrator.voxels import grown, lookup_sorted, with_room
 DILATE_CHUNK = 1 << 18  # input keys dilated at once: the copies of a whole map cost ~390 B a key
 
 
-def dilate(keys: np.ndarray, radius: int, chunk: int = DILATE_CHUNK) -> np.ndarray:
-    """Sorted unique keys of the (2r+1)^3 neighbourhoods of ``keys`` (``chunk``: input keys
-    dilated at once).
+def dilate(keys: np.ndarray, radius: int) -> np.ndarray:
+    """Sorted unique keys of the (2r+1)^3 neighbourhoods of ``keys``.
 
     In slabs of x (the keys' most significant field): the output keys of the slab [low, high)
     come from the input keys with x in [low - r, high + r), a contiguous run of the sorted
@@ -44,13 +43,13 @@ def dilate(keys: np.ndarray, radius: int, chunk: int = DILATE_CHUNK) -> np.ndarr
     appended to one array grown in place: the temporaries follow the slab, not the map.
     """
     keys = np.unique(keys)
-    if not radius or len(keys) <= chunk:
+    if not radius or len(keys) <= DILATE_CHUNK:
         return _dilate(keys, radius)
     x = keys >> X_SHIFT  # monotone in the key (the packed coordinates are non-negative)
     out, size = np.empty(0, np.int64), 0
     low, position = int(x[0]) - radius, 0
     while position < len(keys):
-        stop = min(position + chunk, len(keys))
+        stop = min(position + DILATE_CHUNK, len(keys))
         high = int(x[stop]) if stop < len(keys) else int(x[-1]) + radius + 1
         high = max(high, int(x[position]) + 1)  # a slab holds at least one x
         stop = int(np.searchsorted(x, high))
@@ -87,18 +86,16 @@ class FreeSpace:
         cast: bool = True,
         tracked: np.ndarray | None = None,
         ground_keys: np.ndarray | None = None,
-        held_out: bool = True,
     ):
         """``cast`` False: only the tracked voxels and their tallies (to decide ``void`` from
         tallies cast elsewhere), no block table. ``tracked``: ``dilate(occupied_keys,
         config.pose_error)`` when the caller has it (another process computed it).
-        ``ground_keys``: the occupied voxels that hold ground (cleared only from below).
-        ``held_out`` False: no held-out tally (no scan is held out: 4 bytes a tracked voxel)."""
+        ``ground_keys``: the occupied voxels that hold ground (cleared only from below)."""
         self.config = config
         self.occupied = occupied_keys  # key per voxel id
         self.tracked = dilate(occupied_keys, config.pose_error) if tracked is None else tracked
         self.free_scans = np.zeros(len(self.tracked), np.int32)
-        self.held_out_scans = np.zeros(len(self.tracked), np.int32) if held_out else None
+        self.held_out_scans = np.zeros(len(self.tracked), np.int32)
         # Per tracked voxel: holds ground. Known surface, not unknown space: it counts as seen
         # in its neighbours' d_p test (``ground.known_surface``).
         self.ground = np.zeros(len(self.tracked), bool)

@@ -4,29 +4,26 @@ voxels near the sensor only.
 The batch pass (``VoxelMapIntegrator.integrate_free_space``) casts every scan into the tracked
 voxels of the finished map. Online the map is not finished, so a ``LocalFreeSpace`` holds a
 ``FreeSpace`` of the occupied voxels within ``free_space_range + margin`` of the sensor (the
-only ones its rays reach) that are not void yet (``local_window``: a void voxel is decided for
-good), built again every ``refresh`` scans or when the sensor has moved ``margin`` metres
-(with ``background``, in a thread while the scans go on into the old one): the voxels that
-appeared since are tracked from then on (their tallies start then), the tallies of voxels still
-in the window are carried over by key, and the void flags of the voxels that leave it are final
-(their tallies leave memory). Void flags go into the integrator's ``void`` pages, only ever
-turned on, so the map's decision (``streamed``) reads them as it reads the batch pass's. What
-differs from the batch pass: a scan's rays count only for voxels that were occupied and
-undecided at the last rebuild before it (the batch pass counts every scan against the final
-map), and a scan never revises voxels that left the window before it came.
+only ones its rays reach), built again every ``refresh`` scans or when the sensor has moved
+``margin`` metres (with ``background``, in a thread while the scans go on into the old one): the voxels that appeared since are tracked from then on (their tallies
+start then), the tallies of voxels still in the window are carried over by key, and the void
+flags of the voxels that leave it are final (their tallies leave memory). Void flags go into
+the integrator's ``void`` pages, so the map's decision (``streamed``) reads them as it reads
+the batch pass's. What differs from the batch pass: a scan's rays count only for voxels that
+were occupied at the last rebuild before it (the batch pass counts every scan against the
+final map), and a scan never revises voxels that left the window before it came.
 """
 
 from __future__ import annotations
 
 import logging
 from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
 
 import numpy as np
 
-from staticmap.heap import trim_heap
 from staticmap.integrator.freespace import FreeSpace
-from staticmap.integrator.keys import voxel_keys
-from staticmap.integrator.local_window import next_window, voxels_in_reach
+from staticmap.integrator.keys import X_SHIFT, unpack_axes
 from staticmap.integrator.store import read_rays
 from staticmap.integrator.tolerance import end_tolerance
 
@@ -50,14 +47,14 @@ class LocalFreeSpace:
             self.config = self.config.model_copy(update={"ray_stride": ray_stride})
         self.refresh, self.margin = refresh, margin
         self.space: FreeSpace | None = None
-        self.ids = np.zeros(0, np.int32)  # voxel id of each of the space's occupied keys
+        self.ids = np.zeros(0, np.int64)  # voxel id of each of the space's occupied keys
         self.centre = np.zeros(3)
         self.since = 0  # scans cast since the last rebuild
         self.rebuilds = 0
         # The next window's FreeSpace, built in a thread while the scans go on into this one
         # (the keys are taken here, in the caller's thread: the index is not shared).
         self._executor = ThreadPoolExecutor(1, thread_name_prefix="window") if background else None
-        self._next: tuple[Future, np.ndarray] | None = None
+        self._next: tuple[Future, np.ndarray, np.ndarray] | None = None
         integrator.flags.new("void", len(integrator.index))
 
     @property
@@ -77,14 +74,11 @@ class LocalFreeSpace:
             self._next = self._start(origin, wait=self._executor is None)
             if self._executor is None:
                 self._swap(*self._next)
-        points, _, ground = read_rays(self.integrator.store.scan_file(index))
-        # The hits' keys from the stored points (the float32 points the index keyed), not
-        # from the per-id key pages: the online cast reads no page of old ids, so those go to
-        # disk as the drive leaves them (8 bytes a voxel).
+        points, voxel, ground = read_rays(self.integrator.store.scan_file(index))
         seen = self.space.add_scan(
             origin,
             points,
-            voxel_keys(points, self.config.voxel_size),
+            self.integrator.voxel_keys.gather(voxel),
             False,
             end_tolerance(points, origin, ground, self.config),
         )
@@ -93,64 +87,46 @@ class LocalFreeSpace:
 
     def decide(self) -> None:
         """The void flags of the window's voxels from their tallies so far (before a map)."""
+        void = self.integrator.flags.pages["void"]
+        void.resize(len(self.integrator.index))
         if self.space is not None and len(self.ids):
-            self._set_void(self.ids, self.space.void())
+            void.scatter(self.ids, self.space.void())
         self.integrator.flags.drop("guarded")  # decided again with the new void flags
 
-    def _set_void(self, ids: np.ndarray, void: np.ndarray) -> None:
-        """Turn on the void flag of ``ids`` where ``void``; never off: a flag set by an earlier
-        window (a voxel decided, or one that left and came back) stays."""
-        page = self.integrator.flags.pages["void"]
-        page.resize(len(self.integrator.index))
-        turned = ids[void & ~page.gather(ids)]  # written alone: the other pages stay clean
-        if len(turned):
-            page.scatter(turned, True)
-
-    def _start(self, origin: np.ndarray, wait: bool) -> tuple[Future, np.ndarray]:
+    def _start(self, origin: np.ndarray, wait: bool) -> tuple[Future, np.ndarray, np.ndarray]:
         """The next window for ``origin``, built now (``wait``) or in the thread: a future of
-        ``Window`` (the new FreeSpace and how the old window's tallies and voxels map onto
-        it), ``origin``. The keys are taken here, in the caller's thread (the index and the
-        pages are not shared): the voxels in reach less those void already."""
-        index = self.integrator.index
-        reach = self.config.free_space_range + self.margin
-        keys, ids = voxels_in_reach(index, origin, reach, self.config.voxel_size)
-        flags = self.integrator.flags
-        for page in (flags.ground, flags.pages["void"]):
-            page.resize(len(index))
-        ground_keys = keys[flags.ground.gather(ids) > 0] if len(ids) else None
-        decided = None
-        if len(ids):
-            undecided = ~flags.pages["void"].gather(ids)
-            decided = keys[~undecided]
-            keys, ids = keys[undecided], ids[undecided]
-        old = None if self.space is None else (self.space, self.ids)
-        arguments = (keys, ids, self.config, ground_keys, old, decided)
+        ``_Window`` (the new FreeSpace and how the old window's tallies and voxels map onto
+        it), the voxels' ids, ``origin``."""
+        keys, ids = self._window(origin)
+        ground = self.integrator.flags.ground
+        ground.resize(len(self.integrator.index))
+        ground_keys = keys[ground.gather(ids) > 0] if len(ids) else None
+        old = None if self.space is None else (self.space.tracked, self.ids)
+        arguments = (keys, self.config, ground_keys, old, ids)
         if wait or self._executor is None:
             future: Future = Future()
-            future.set_result(next_window(*arguments))
+            future.set_result(_next_window(*arguments))
         else:
-            future = self._executor.submit(next_window, *arguments)
-        return future, origin.copy()
+            future = self._executor.submit(_next_window, *arguments)
+        return future, ids, origin.copy()
 
-    def _swap(self, future: Future, origin: np.ndarray) -> None:
-        """The new window in place: the decisions of the old window's voxels written first
-        (final for those that leave it), the tallies carried over where the windows overlap
-        (the voxels that stay are decided again before the next map, ``decide``)."""
+    def _swap(self, future: Future, ids: np.ndarray, origin: np.ndarray) -> None:
+        """The new window in place: the final decisions of the voxels that leave it written
+        first, the tallies carried over where the windows overlap (the voxels that stay are
+        decided before the next map, ``decide``)."""
         window = future.result()
         old, space = self.space, window.space
         if old is not None:
-            void = window.old_void.copy()
+            void = self.integrator.flags.pages["void"]
+            void.resize(len(self.integrator.index))
             if len(window.leaving):
-                void[window.leaving] |= old.void(rows=window.leaving)
-            self._set_void(self.ids, void)
+                void.scatter(self.ids[window.leaving], old.void(rows=window.leaving))
             self.integrator.flags.drop("guarded")
-        window.carry(old)
-        self.space, self.ids, self.centre, self.since = space, window.ids, origin, 0
+            space.free_scans[window.rows] = old.free_scans[window.old_rows]
+        self.space, self.ids, self.centre, self.since = space, ids, origin, 0
         self._next = None
         self.rebuilds += 1
-        del old, window, future  # the old window and the rows, then their pages back
-        trim_heap()
-        logger.debug("free space window: %d occupied, %d tracked", len(self.ids), self.tracked)
+        logger.debug("free space window: %d occupied, %d tracked", len(ids), len(space.tracked))
 
     def close(self) -> None:
         """The thread ended (a window still being built is dropped)."""
@@ -158,3 +134,57 @@ class LocalFreeSpace:
             self._executor.shutdown(wait=True)
             self._executor = None
         self._next = None
+
+    def _window(self, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(keys, ids) of the occupied voxels in the areas within reach of ``origin``."""
+        index, size = self.integrator.index, self.config.voxel_size
+        reach = self.config.free_space_range + self.margin
+        side = (1 << index.bits) * size  # an area's square, metres
+        offset = 1 << (X_SHIFT // 2 - 1)  # the packed coordinates' offset
+        parts = []
+        for code in index.codes():
+            corner = (np.array([code >> 32, code & 0xFFFFFFFF]) << index.bits) - offset
+            low = corner * size
+            nearest = np.clip(origin[:2], low, low + side)
+            if np.linalg.norm(nearest - origin[:2]) <= reach:
+                parts.append(index.area_keys(code))
+        if not parts:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        keys = np.concatenate([k for k, _ in parts])
+        ids = np.concatenate([i for _, i in parts]).astype(np.int64)
+        # The areas' corners reach beyond the circle (a 51 m area, up to 3x its area): the
+        # voxels themselves, by their centres.
+        i, j, _ = unpack_axes(keys)
+        dx, dy = (i + 0.5) * size - origin[0], (j + 0.5) * size - origin[1]
+        near = dx * dx + dy * dy <= reach * reach
+        return keys[near], ids[near]
+
+
+@dataclass
+class _Window:
+    """A new window's FreeSpace; the rows of its tracked voxels (``rows``) that the old
+    window tracked (at ``old_rows``), and the rows of the old window's occupied voxels that
+    it does not hold (``leaving``: their decisions are final)."""
+
+    space: FreeSpace
+    rows: np.ndarray
+    old_rows: np.ndarray
+    leaving: np.ndarray
+
+
+def _next_window(keys, config, ground_keys, old, ids) -> _Window:
+    """``_Window`` of the occupied ``keys`` (voxel ``ids``); ``old``: the old window's
+    (tracked keys, occupied ids), or None. Sorted-array work that releases the GIL: in the
+    thread, not in the ``add`` that swaps the windows in."""
+    space = FreeSpace(keys, config, ground_keys=ground_keys)
+    empty = np.zeros(0, np.int64)
+    if old is None:
+        return _Window(space, empty, empty, empty)
+    old_tracked, old_ids = old
+    rows, old_rows = empty, empty
+    if len(old_tracked) and len(space.tracked):
+        at = np.minimum(np.searchsorted(old_tracked, space.tracked), len(old_tracked) - 1)
+        both = old_tracked[at] == space.tracked
+        rows, old_rows = np.flatnonzero(both), at[both]
+    leaving = np.flatnonzero(~np.isin(old_ids, ids))
+    return _Window(space, rows, old_rows, leaving)

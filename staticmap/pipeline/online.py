@@ -33,7 +33,7 @@ from staticmap.errors import DataError
 from staticmap.integrator import VoxelMapIntegrator
 from staticmap.integrator.local_space import LocalFreeSpace
 from staticmap.kept_points import KeptPoints
-from staticmap.labelers import logit
+from staticmap.labelers import logit, make_labeler
 from staticmap.labelers.causal import CausalLabels
 from staticmap.labelers.preflight import check_labeler
 from staticmap.local_frame import check_in_grid, local_origin
@@ -46,7 +46,7 @@ from staticmap.pipeline.online_input import (
     checked_pose,
     checked_time,
 )
-from staticmap.pipeline.online_labeler import online_labeler
+from staticmap.pipeline.online_network import WindowProcess
 from staticmap.pipeline.online_sensor import (
     SensorProcess,
     SensorResult,
@@ -91,8 +91,12 @@ class OnlineMapper:
         check_labeler(config.labeler)
         self.config = config
         self.base_config = config  # as given: close() derives the drive's settings from it
-        self.labeler, remote = online_labeler(config.labeler, config.online)
+        self.labeler = make_labeler(config.labeler)
         window, stride = getattr(self.labeler, "window", 1), getattr(self.labeler, "stride", 1)
+        remote = None
+        if config.online.background and config.online.labeler_process:
+            if hasattr(self.labeler, "predict"):  # a windowed labeler (MambaMOS)
+                remote = WindowProcess(config.labeler)
         self.causal = CausalLabels(
             self.labeler, window, stride, config.online.background, remote=remote
         )

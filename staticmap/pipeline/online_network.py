@@ -11,13 +11,13 @@ has ``ThreadPoolExecutor.submit``'s contract for ``predict(scans, poses)``.
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
 from concurrent.futures import Future, ProcessPoolExecutor
 
 import numpy as np
 
 from staticmap.blas import one_blas_thread_env
-from staticmap.heap import trim_heap
 from staticmap.labelers.config import LabelerConfig
 from staticmap.pipeline.spawn_main import main_script_hidden
 from staticmap.scan import Scan
@@ -46,7 +46,10 @@ def _trim() -> None:
     """Give the heap's free pages back (glibc): a window's tensors differ in size from the
     last one's, and the freed ones stayed in the process's arenas (without it the process
     grew from 1,157 to 1,235 MB over a minute of the 1,000-scan simulated drive)."""
-    trim_heap()
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc
+        pass
 
 
 class WindowProcess:
