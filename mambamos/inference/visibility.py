@@ -128,9 +128,9 @@ class VisibilityGate:
 
     def _image(self, scan) -> RangeImage:
         points = np.asarray(scan.points, np.float64)
-        if _key(scan) is None:  # a scan without an index (or points) is not kept
+        key = _key(scan)  # a sum over the scan's points: once a call
+        if key is None:  # a scan without an index (or points) is not kept
             return RangeImage(points, self.config.azimuth_deg)
-        key = _key(scan)
         image = self._images.get(key)
         if image is None:
             image = RangeImage(points, self.config.azimuth_deg)
